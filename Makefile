@@ -1,0 +1,38 @@
+# Two commands do all the set-up: `make demo` (the main job) and `make test` (the suite).
+# Both create .venv on first use and reuse it afterwards.
+#
+# PyTorch is installed first and pinned, so that pip never pulls a multi-GB CUDA build into an
+# empty venv; elsewhere, override it: `make test TORCH_SPEC="torch --index-url ..."`.
+
+PYTHON ?= python3
+VENV ?= .venv
+TORCH_SPEC ?= torch==2.13.0
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+OUT ?= out
+
+.PHONY: demo test lint bench clean-venv
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/python -m pip install --quiet -e ".[rl,dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/bot field --ocean temperate --source-depth 100 --frequency 300 --out $(OUT)/tl_temperate.png
+	$(BIN)/bot field --ocean munk --source-depth 100 --frequency 300 --out $(OUT)/tl_munk.png
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/tl_fields.py --json $(OUT)/bench_tl_fields.json
+
+clean-venv:
+	rm -rf $(VENV)

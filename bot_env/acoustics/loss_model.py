@@ -1,0 +1,162 @@
+"""Transmission loss between any two depths: a family of PyRAM fields built on demand.
+
+A platform that changes depth needs a field for every source depth it may take, and
+counter-detection needs the carrier as the source. :class:`TransmissionLossModel` keeps one
+field per source depth (computed on first use, then cached on disk and in memory) and answers
+``loss(source_depth, receiver_depth, range)`` for arrays of depths and ranges.
+
+In a range-independent ocean at one frequency acoustic reciprocity holds,
+``TL(z1 -> z2, r) = TL(z2 -> z1, r)`` (Jensen et al. 2011, section 2.3), so a query whose
+source depth varies but whose receiver depth is fixed is answered from the single field of the
+receiver depth. ``tests/test_loss_model.py`` checks that PyRAM agrees with itself on this.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from bot_env.acoustics.cache import FieldCache, field_key
+from bot_env.acoustics.field import TLField
+from bot_env.acoustics.pyram_solver import (
+    FIELD_ALGORITHM_VERSION,
+    check_field_request,
+    compute_field,
+    pyram_version,
+)
+from bot_env.acoustics.settings import FieldGrid, SolverSettings
+from bot_env.ocean import Ocean, load_ocean
+
+DEPTH_KEY_DECIMALS = 2  # source depths equal to 1 cm share a field
+
+
+class TransmissionLossModel:
+    """TL (dB) between depths at one frequency in one ocean.
+
+    Parameters
+    ----------
+    ocean : Ocean or str
+        The ocean, or the name / path of one.
+    frequency : float
+        Frequency (Hz).
+    grid : FieldGrid, optional
+        Output grid of every field.
+    settings : SolverSettings, optional
+        PyRAM settings.
+    cache : FieldCache, None or False
+        Disk cache (default: ``FieldCache()`` at ``$BOT_ENV_CACHE_DIR``); ``False`` disables it.
+    use_reciprocity : bool, optional
+        Answer varying-source queries from the receiver's field. Default: True exactly when the
+        ocean is range-independent (reciprocity does not hold across a sloping floor).
+    """
+
+    def __init__(
+        self,
+        ocean: Ocean | str,
+        frequency: float,
+        grid: FieldGrid | None = None,
+        settings: SolverSettings | None = None,
+        cache: FieldCache | bool | None = None,
+        use_reciprocity: bool | None = None,
+        compute: Callable[..., TLField] = compute_field,
+    ) -> None:
+        self.ocean = load_ocean(ocean)
+        self.frequency, _ = check_field_request(self.ocean, frequency, 1e-3)
+        self.grid = grid or FieldGrid()
+        self.settings = settings or SolverSettings()
+        if cache is None or cache is True:
+            cache = FieldCache()
+        self.cache: FieldCache | None = cache or None
+        if use_reciprocity and not self.ocean.is_range_independent:
+            raise ValueError(
+                "use_reciprocity: got True; allowed: only for a range-independent ocean "
+                f"(ocean {self.ocean.name!r} has a sloping floor)"
+            )
+        self.use_reciprocity = (
+            self.ocean.is_range_independent if use_reciprocity is None else bool(use_reciprocity)
+        )
+        self._compute = compute
+        self._fields: dict[float, TLField] = {}
+
+    # ------------------------------------------------------------------ fields
+    def key(self, source_depth: float) -> str:
+        """Cache key of the field for ``source_depth``."""
+        return field_key(
+            {
+                "ocean": self.ocean.key(),
+                "frequency": self.frequency,
+                "source_depth": round(float(source_depth), DEPTH_KEY_DECIMALS),
+                "grid": self.grid.to_dict(),
+                "settings": self.settings.to_dict(),
+                "pyram": pyram_version(),
+                "algorithm": FIELD_ALGORITHM_VERSION,
+            }
+        )
+
+    def field(self, source_depth: float) -> TLField:
+        """The field of a source at ``source_depth`` (m): from memory, disk, or PyRAM."""
+        _, zs = check_field_request(self.ocean, self.frequency, source_depth)
+        zs = round(zs, DEPTH_KEY_DECIMALS)
+        fld = self._fields.get(zs)
+        if fld is None:
+
+            def compute() -> TLField:
+                return self._compute(self.ocean, self.frequency, zs, self.grid, self.settings)
+
+            if self.cache is None:
+                fld = compute()
+            else:
+                fld = self.cache.get_or_compute(self.key(zs), compute)
+            self._fields[zs] = fld
+        return fld
+
+    def prefetch(self, source_depths: Iterable[float], progress: bool = False) -> None:
+        """Build the fields of all ``source_depths`` now (with a tqdm bar if ``progress``)."""
+        depths = sorted({round(float(z), DEPTH_KEY_DECIMALS) for z in source_depths})
+        if progress:
+            from tqdm.auto import tqdm
+
+            depths = tqdm(depths, desc=f"TL fields {self.ocean.name} {self.frequency:g} Hz")
+        for z in depths:
+            self.field(z)
+
+    # ------------------------------------------------------------------ queries
+    def loss(
+        self,
+        source_depth: np.ndarray | float,
+        receiver_depth: np.ndarray | float,
+        range_m: np.ndarray | float,
+    ) -> np.ndarray:
+        """TL (dB) from sources at ``source_depth`` to receivers at ``receiver_depth``.
+
+        Parameters
+        ----------
+        source_depth, receiver_depth, range_m : array_like
+            Depths (m) and horizontal ranges (m), broadcast together.
+
+        Returns
+        -------
+        np.ndarray
+            Loss in dB, of the broadcast shape. Each distinct source depth (to 1 cm) costs one
+            field; with reciprocity a single receiver depth costs one field whatever the sources.
+        """
+        zs, zr, r = np.broadcast_arrays(
+            np.asarray(source_depth, dtype=float),
+            np.asarray(receiver_depth, dtype=float),
+            np.asarray(range_m, dtype=float),
+        )
+        src_unique = np.unique(np.round(zs, DEPTH_KEY_DECIMALS))
+        if src_unique.size > 1 and self.use_reciprocity:
+            rcv_unique = np.unique(np.round(zr, DEPTH_KEY_DECIMALS))
+            if rcv_unique.size < src_unique.size:
+                zs, zr = zr, zs  # reciprocity: swap the roles of source and receiver
+                src_unique = rcv_unique
+        if src_unique.size == 1:
+            return self.field(float(src_unique[0])).tl(r, zr)
+        out = np.empty(zs.shape)
+        rounded = np.round(zs, DEPTH_KEY_DECIMALS)
+        for z in src_unique:
+            sel = rounded == z
+            out[sel] = self.field(float(z)).tl(r[sel], zr[sel])
+        return out

@@ -1,0 +1,144 @@
+"""Validation helpers shared by every config-driven object in :mod:`bot_env`.
+
+Every error raised here is a :class:`ConfigError` whose message names the field (as a dotted
+path such as ``ocean.seabed.density``), the bad value and what is allowed, so that a user who
+mistyped a YAML file sees the cause at once instead of a numpy traceback.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """A configuration value is missing, unknown, of the wrong type or out of range."""
+
+
+def fail(field: str, value: Any, allowed: str) -> ConfigError:
+    """Build the standard error message: ``field: got VALUE; allowed: ALLOWED``."""
+    return ConfigError(f"{field}: got {value!r}; allowed: {allowed}")
+
+
+def check_keys(
+    mapping: Any,
+    field: str,
+    *,
+    required: Iterable[str] = (),
+    optional: Iterable[str] = (),
+) -> dict[str, Any]:
+    """Check that ``mapping`` is a mapping with exactly the allowed keys.
+
+    Parameters
+    ----------
+    mapping : Any
+        The object read from YAML (or given by the user).
+    field : str
+        Dotted path of this mapping, used in messages.
+    required, optional : iterable of str
+        Keys that must / may be present.
+
+    Returns
+    -------
+    dict
+        A shallow copy of the mapping.
+    """
+    if not isinstance(mapping, Mapping):
+        raise fail(field, mapping, "a mapping (YAML dictionary)")
+    required = list(required)
+    allowed = set(required) | set(optional)
+    unknown = sorted(str(k) for k in mapping if k not in allowed)
+    if unknown:
+        raise ConfigError(f"{field}: unknown key(s) {unknown}; allowed keys: {sorted(allowed)}")
+    missing = [k for k in required if k not in mapping]
+    if missing:
+        raise ConfigError(f"{field}: missing required key(s) {missing}")
+    return dict(mapping)
+
+
+def as_float(
+    value: Any,
+    field: str,
+    *,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    unit: str = "",
+) -> float:
+    """Convert ``value`` to a finite float and check its bounds.
+
+    Raises
+    ------
+    ConfigError
+        If the value is not a real number, not finite, or outside the bounds.
+    """
+    bounds = []
+    if gt is not None:
+        bounds.append(f"> {gt:g}")
+    if ge is not None:
+        bounds.append(f">= {ge:g}")
+    if lt is not None:
+        bounds.append(f"< {lt:g}")
+    if le is not None:
+        bounds.append(f"<= {le:g}")
+    allowed = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
+    if unit:
+        allowed += f" ({unit})"
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise fail(field, value, allowed)
+    x = float(value)
+    if not math.isfinite(x):
+        raise fail(field, value, allowed)
+    if (
+        (gt is not None and not x > gt)
+        or (ge is not None and not x >= ge)
+        or (lt is not None and not x < lt)
+        or (le is not None and not x <= le)
+    ):
+        raise fail(field, value, allowed)
+    return x
+
+
+def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = None) -> int:
+    """Convert ``value`` to an int (no silent truncation of 2.5) and check its bounds."""
+    bounds = []
+    if ge is not None:
+        bounds.append(f">= {ge}")
+    if le is not None:
+        bounds.append(f"<= {le}")
+    allowed = "an integer" + (" " + " and ".join(bounds) if bounds else "")
+    if isinstance(value, bool):
+        raise fail(field, value, allowed)
+    if isinstance(value, (float, np.floating)) and float(value).is_integer():
+        value = int(value)
+    if not isinstance(value, (int, np.integer)):
+        raise fail(field, value, allowed)
+    x = int(value)
+    if (ge is not None and x < ge) or (le is not None and x > le):
+        raise fail(field, value, allowed)
+    return x
+
+
+def as_choice(value: Any, field: str, choices: Iterable[str]) -> str:
+    """Check that ``value`` is one of the allowed strings."""
+    choices = list(choices)
+    if not isinstance(value, str) or value not in choices:
+        raise fail(field, value, f"one of {choices}")
+    return value
+
+
+def as_float_array(value: Any, field: str, *, ndim: int = 1, min_len: int = 1) -> np.ndarray:
+    """Convert a list (or array) to a finite float64 array of the given dimension."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise fail(field, value, f"a {ndim}-D list of numbers") from None
+    if arr.ndim != ndim or (arr.shape[0] if arr.ndim else 0) < min_len:
+        raise fail(field, value, f"a {ndim}-D list of numbers with at least {min_len} rows")
+    if not np.all(np.isfinite(arr)):
+        raise fail(field, value, "finite numbers only (no NaN or inf)")
+    return arr
