@@ -31,6 +31,7 @@ CANDIDATES = {
     "dr=3, dz=0.05 lambda": dict(dr_wavelengths=3.0, dz_wavelengths=0.05),
     "dr=3, dz=0.025 lambda (default)": dict(dr_wavelengths=3.0, dz_wavelengths=0.025),
     "dr=3, dz=0.025 lambda, np=6": dict(dr_wavelengths=3.0, dz_wavelengths=0.025, pade_terms=6),
+    "dr=3, dz=0.0125 lambda": dict(dr_wavelengths=3.0, dz_wavelengths=0.0125),
 }
 
 
@@ -44,8 +45,9 @@ def _half(kw: dict) -> dict:
     }
 
 
-def _diff(a, b) -> tuple[float, float]:
-    mask = b.values <= 120.0
+def _diff(a, b, ceiling: float = 120.0) -> tuple[float, float]:
+    """Mean and p95 of |a - b| (dB) over cells where the reference loss is <= ceiling."""
+    mask = b.values <= ceiling
     d = np.abs(a.values - b.values)[mask]
     return float(d.mean()), float(np.percentile(d, 95))
 
@@ -63,11 +65,12 @@ def main() -> None:
     default = SolverSettings().to_dict()
     rows = []
     print(
-        "|d| against twice the resolution (dr/2, dz/2); 'vs conv.' against the default's "
-        "twice-resolution field; cells with TL <= 120 dB"
+        "|d| (dB) against twice the resolution (dr/2, dz/2) over cells with TL <= 120 dB; "
+        "'<=100dB': mean over cells with TL <= 100 dB; 'vs conv.': against the default's "
+        "twice-resolution field"
     )
     head = f"{'ocean':9s} {'f Hz':>5s} {'settings':36s} {'mean|d|':>8s} {'p95|d|':>7s} "
-    print(head + f"{'vs conv.':>8s} {'cpu s':>6s}")
+    print(head + f"{'<=100dB':>8s} {'vs conv.':>8s} {'cpu s':>6s}")
     for name in args.ocean:
         ocean = load_ocean(name)
         for f in args.frequency:
@@ -86,6 +89,7 @@ def main() -> None:
                     print(f"{name:9s} {f:5.0f} {label:36s} failed: {err}")
                     continue
                 mean_d, p95_d = _diff(fld, ref)
+                mean_100, _ = _diff(fld, ref, ceiling=100.0)
                 mean_c, _ = _diff(fld, conv)
                 rows.append(
                     dict(
@@ -94,13 +98,14 @@ def main() -> None:
                         settings=label,
                         mean_abs_db=mean_d,
                         p95_abs_db=p95_d,
+                        mean_abs_tl100_db=mean_100,
                         mean_abs_vs_converged_db=mean_c,
                         cpu_s=cpu,
                     )
                 )
                 print(
                     f"{name:9s} {f:5.0f} {label:36s} {mean_d:8.2f} {p95_d:7.2f} "
-                    f"{mean_c:8.2f} {cpu:6.1f}"
+                    f"{mean_100:8.2f} {mean_c:8.2f} {cpu:6.1f}"
                 )
     if args.json:
         with open(args.json, "w") as fh:

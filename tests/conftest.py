@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 from bot_env.acoustics.settings import FieldGrid
@@ -29,10 +31,17 @@ def small_ocean_spec(**overrides) -> dict:
     return spec
 
 
-@pytest.fixture(autouse=True)
-def _isolated_cache(tmp_path, monkeypatch):
-    """Every test gets its own empty TL cache (never the user's)."""
-    monkeypatch.setenv("BOT_ENV_CACHE_DIR", str(tmp_path / "cache"))
+@pytest.fixture(autouse=True, scope="session")
+def _session_cache(tmp_path_factory):
+    """One empty TL cache for the whole session (never the user's): each scenario's fields are
+    computed once per run (CI starts with an empty cache)."""
+    old = os.environ.get("BOT_ENV_CACHE_DIR")
+    os.environ["BOT_ENV_CACHE_DIR"] = str(tmp_path_factory.mktemp("tl-cache"))
+    yield
+    if old is None:
+        os.environ.pop("BOT_ENV_CACHE_DIR", None)
+    else:
+        os.environ["BOT_ENV_CACHE_DIR"] = old
 
 
 @pytest.fixture

@@ -30,7 +30,8 @@ def test_key_depends_on_every_part():
     assert k != field_key({**base, "grid": {"a": 2}})
 
 
-def test_miss_then_hit_with_a_real_field(small_ocean, small_grid):
+def test_miss_then_hit_with_a_real_field(small_ocean, small_grid, tmp_path, monkeypatch):
+    monkeypatch.setenv("BOT_ENV_CACHE_DIR", str(tmp_path))  # an empty cache of its own
     calls = []
 
     def counting_compute(*args):

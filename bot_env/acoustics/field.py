@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,43 @@ class TLField:
             extra += self.absorption_db_per_m * (rb - self.max_range)
             out = np.where(beyond, out + extra, out)
         return np.asarray(out, dtype=float)
+
+    def tl_point(self, range_m: float, depth_m: float) -> float:
+        """:meth:`tl` for one (range, depth) pair, in plain Python floats.
+
+        The env evaluates a handful of single points per step, where numpy's per-call overhead
+        (about 20 us for :meth:`tl`) would dominate; this is the same bilinear rule in about
+        1 us. ``tests/test_field.py`` proves the two equal.
+        """
+        r = abs(float(range_m))
+        z = float(depth_m)
+        if not (math.isfinite(r) and math.isfinite(z)):
+            raise FieldLookupError("TLField.tl_point: range_m and depth_m must be finite")
+        nz, nr = self.values.shape
+        fr = min(r, self.max_range) / self._dr
+        fz = min(max(z, 0.0), self.max_depth) / self._dz
+        ir = min(int(fr), nr - 2)
+        iz = min(int(fz), nz - 2)
+        tr = fr - ir
+        tz = fz - iz
+        rows = self._rows
+        a, b = rows[iz][ir], rows[iz][ir + 1]
+        c, d = rows[iz + 1][ir], rows[iz + 1][ir + 1]
+        top = a + tr * (b - a)
+        out = top + tz * (c + tr * (d - c) - top)
+        if r > self.max_range:
+            out += 10.0 * math.log10(r / self.max_range) + self.absorption_db_per_m * (
+                r - self.max_range
+            )
+        return out
+
+    @property
+    def _rows(self) -> list[list[float]]:
+        rows = self.__dict__.get("_rows_cache")
+        if rows is None:
+            rows = self.values.tolist()
+            object.__setattr__(self, "_rows_cache", rows)
+        return rows
 
     # ---------------------------------------------------------------- persistence
     def checksum(self) -> str:

@@ -89,5 +89,5 @@ def draw_tl_diagram(
     ax.set_title(title)
     if colorbar:
         cb = fig.colorbar(mesh, ax=ax)
-        cb.set_label(f"transmission loss (dB), saturated at {hi:g}")
+        cb.set_label("TL (dB)")
     return fig

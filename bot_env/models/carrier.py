@@ -1,0 +1,206 @@
+"""The carrier: nominal course with scripted manoeuvres, the control lattice, feasibility.
+
+The carrier moves deterministically, ``s_{t+1} = s_t + d_t + a_t`` (paper section III.B with
+the nominal displacement ``d_t`` of its course added): ``d_t`` comes from the nominal speed and
+heading (which scripted turns change), ``a_t`` is chosen from the lattice
+``A = {(i1 D1, i2 D2, i3 D3) : i_j in [-L_j, L_j]}``. Positions are (x east, y north, z down) m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bot_env.validation import ConfigError, as_float, as_int, check_keys, fail
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """A scripted turn: ``turn_rate_deg_per_step`` during ``duration_steps`` from ``start_step``.
+
+    Positive rates turn right (clockwise seen from above).
+    """
+
+    start_step: int
+    duration_steps: int
+    turn_rate_deg_per_step: float
+
+    @classmethod
+    def from_dict(cls, spec: Any, field: str) -> Manoeuvre:
+        d = check_keys(
+            spec, field, required=["start_step", "duration_steps", "turn_rate_deg_per_step"]
+        )
+        return cls(
+            start_step=as_int(d["start_step"], f"{field}.start_step", ge=0),
+            duration_steps=as_int(d["duration_steps"], f"{field}.duration_steps", ge=1),
+            turn_rate_deg_per_step=as_float(
+                d["turn_rate_deg_per_step"], f"{field}.turn_rate_deg_per_step", ge=-180, le=180
+            ),
+        )
+
+
+@dataclass(frozen=True)
+class NominalCourse:
+    """Speed, initial heading and scripted turns of the carrier.
+
+    Attributes
+    ----------
+    speed : float
+        Nominal speed (m/s).
+    heading_deg : float
+        Initial heading (deg clockwise from north).
+    manoeuvres : tuple of Manoeuvre
+        Scripted turns, by decision step.
+    """
+
+    speed: float
+    heading_deg: float
+    manoeuvres: tuple[Manoeuvre, ...] = ()
+
+    def turn_rate(self, step: int) -> float:
+        """Turn rate (deg/step) during step ``step`` (from t = step to step + 1)."""
+        return sum(
+            m.turn_rate_deg_per_step
+            for m in self.manoeuvres
+            if m.start_step <= step < m.start_step + m.duration_steps
+        )
+
+    def headings(self, steps: int) -> np.ndarray:
+        """Heading (deg) at the start of each step 0..steps, shape (steps + 1,)."""
+        rates = np.array([self.turn_rate(t) for t in range(steps)])
+        return self.heading_deg + np.concatenate([[0.0], np.cumsum(rates)])
+
+    def displacements(self, steps: int, dt: float) -> np.ndarray:
+        """Nominal displacement ``d_t`` (m) of each step, shape (steps, 3), z = 0.
+
+        During a turn the carrier follows the arc's chord: the mean heading of the step.
+        """
+        h = self.headings(steps)
+        mid = np.radians(0.5 * (h[:-1] + h[1:]))
+        rates = np.radians(np.diff(h))
+        # chord of an arc of length speed*dt turning by `rate`: 2 R sin(rate/2), R = L / rate
+        arc = self.speed * dt
+        chord = np.where(np.abs(rates) > 1e-12, arc * np.sinc(rates / (2 * np.pi)), arc)
+        out = np.zeros((steps, 3))
+        out[:, 0] = chord * np.sin(mid)
+        out[:, 1] = chord * np.cos(mid)
+        return out
+
+
+@dataclass(frozen=True)
+class ActionLattice:
+    """The control set ``A`` and its index <-> offset mapping.
+
+    Action index ``k`` enumerates ``(i1, i2, i3)`` in C order over ``[-L1, L1] x [-L2, L2] x
+    [-L3, L3]``; the zero move has index ``n // 2``.
+
+    Attributes
+    ----------
+    step : tuple of 3 float
+        Lattice spacing (D1, D2, D3) in m.
+    half_width : tuple of 3 int
+        Control ranges (L1, L2, L3).
+    """
+
+    step: tuple[float, float, float]
+    half_width: tuple[int, int, int]
+
+    def __post_init__(self) -> None:
+        offsets = np.array(
+            [
+                (i * self.step[0], j * self.step[1], k * self.step[2])
+                for i in range(-self.half_width[0], self.half_width[0] + 1)
+                for j in range(-self.half_width[1], self.half_width[1] + 1)
+                for k in range(-self.half_width[2], self.half_width[2] + 1)
+            ],
+            dtype=float,
+        )
+        offsets.setflags(write=False)
+        object.__setattr__(self, "_offsets", offsets)
+
+    @classmethod
+    def from_dict(cls, spec: Any, field: str = "carrier.lattice") -> ActionLattice:
+        d = check_keys(spec, field, required=["step", "half_width"])
+        step, hw = d["step"], d["half_width"]
+        if not isinstance(step, (list, tuple)) or len(step) != 3:
+            raise fail(f"{field}.step", step, "three spacings [dx, dy, dz] in m")
+        if not isinstance(hw, (list, tuple)) or len(hw) != 3:
+            raise fail(f"{field}.half_width", hw, "three integers [L1, L2, L3]")
+        steps = tuple(as_float(s, f"{field}.step[{i}]", ge=0, unit="m") for i, s in enumerate(step))
+        hws = tuple(as_int(h, f"{field}.half_width[{i}]", ge=0, le=10) for i, h in enumerate(hw))
+        for i in range(3):
+            if hws[i] > 0 and steps[i] == 0:
+                raise ConfigError(
+                    f"{field}: axis {i} has half_width {hws[i]} but step 0; allowed: a positive "
+                    "step where half_width > 0"
+                )
+        return cls(step=steps, half_width=hws)  # type: ignore[arg-type]
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """All moves, shape (n_actions, 3), m (read-only)."""
+        return self._offsets
+
+    @property
+    def n_actions(self) -> int:
+        """Number of lattice moves."""
+        return self._offsets.shape[0]
+
+    @property
+    def zero_action(self) -> int:
+        """Index of the move (0, 0, 0)."""
+        return self.n_actions // 2
+
+    def index_to_offset(self, index: int) -> np.ndarray:
+        """The move (m, shape (3,)) of an action index."""
+        if not 0 <= int(index) < self.n_actions:
+            raise fail("action", index, f"an integer in [0, {self.n_actions - 1}]")
+        return self._offsets[int(index)].copy()
+
+    def offset_to_index(self, offset: np.ndarray) -> int:
+        """The action index of a move (m); it must be a lattice point."""
+        o = np.asarray(offset, dtype=float)
+        hit = np.flatnonzero(np.all(np.isclose(self._offsets, o, atol=1e-6), axis=1))
+        if hit.size != 1:
+            raise fail(
+                "offset",
+                o.tolist(),
+                f"a lattice move with steps {self.step} and half-widths {self.half_width}",
+            )
+        return int(hit[0])
+
+
+@dataclass(frozen=True)
+class OperatingLimits:
+    """Where the carrier may be: depth band and horizontal area.
+
+    Attributes
+    ----------
+    min_depth : float
+        Shallowest allowed depth (m), the surface margin.
+    max_depth : float
+        Deepest allowed depth (m): the smaller of the maximum operating depth and the sea floor
+        less the bottom margin.
+    x_range, y_range : (float, float)
+        The operating area (m).
+    """
+
+    min_depth: float
+    max_depth: float
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+
+    def feasible(self, positions: np.ndarray) -> np.ndarray:
+        """True where positions (..., 3) are inside the limits (bool, shape (...))."""
+        p = np.asarray(positions, dtype=float)
+        eps = 1e-6
+        return (
+            (p[..., 2] >= self.min_depth - eps)
+            & (p[..., 2] <= self.max_depth + eps)
+            & (p[..., 0] >= self.x_range[0] - eps)
+            & (p[..., 0] <= self.x_range[1] + eps)
+            & (p[..., 1] >= self.y_range[0] - eps)
+            & (p[..., 1] <= self.y_range[1] + eps)
+        )

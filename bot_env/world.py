@@ -1,0 +1,149 @@
+"""The scenario's world model: acoustics between the platforms, limits, costs.
+
+One :class:`World` is built from a :class:`~bot_env.scenario.Scenario`. The env steps it one
+state at a time; the planner (``agents``) evaluates it for many (carrier position, target
+state) pairs at once. Both go through the same loss models and cost, so the planner's MDP is
+the env's model.
+
+Loss terms for target k at horizontal range r, carrier depth z_c and target depth z_k:
+
+* ``C^W_k`` — TL from the target (source at z_k, its tonal frequency) to the carrier at z_c;
+* ``C^S_k`` — TL from the carrier (source at z_c, its radiated frequency) to the target at z_k.
+  In a range-independent ocean, reciprocity makes this the field of a source at z_k read at
+  z_c, so every loss of an episode comes from 2 fields per target.
+
+Range dependence: a field's bathymetry is taken along range from its source (the same in every
+direction), and the carrier's floor limit uses the shallowest floor depth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bot_env.acoustics.cache import FieldCache
+from bot_env.acoustics.field import TLField
+from bot_env.acoustics.loss_model import TransmissionLossModel
+from bot_env.models.carrier import OperatingLimits
+from bot_env.scenario import Scenario
+
+
+class World:
+    """Acoustics, limits and cost of a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    cache : FieldCache, None or False
+        TL field cache (default: the user's disk cache; False: none).
+    """
+
+    def __init__(self, scenario: Scenario, cache: FieldCache | bool | None = None) -> None:
+        self.scenario = scenario
+        sc = scenario
+        car = sc.carrier
+        self.limits = OperatingLimits(
+            min_depth=car.surface_margin,
+            max_depth=min(car.max_operating_depth, sc.ocean.min_depth - car.bottom_margin),
+            x_range=sc.x_range,
+            y_range=sc.y_range,
+        )
+        self.lattice = car.lattice
+        models: dict[float, TransmissionLossModel] = {}
+
+        def model_for(freq: float) -> TransmissionLossModel:
+            if freq not in models:
+                models[freq] = TransmissionLossModel(
+                    sc.ocean, freq, grid=sc.grid, settings=sc.solver, cache=cache
+                )
+            return models[freq]
+
+        self.target_loss_models = [model_for(t.tonal_frequency) for t in sc.targets]
+        self.carrier_loss_model = model_for(car.radiated_frequency)
+        self.target_depths = np.array([t.depth for t in sc.targets])
+        # C^W fields (source at the target) and, with reciprocity, C^S fields too
+        self.cw_fields: list[TLField] = [
+            m.field(t.depth) for m, t in zip(self.target_loss_models, sc.targets, strict=True)
+        ]
+        self.reciprocal = self.carrier_loss_model.use_reciprocity
+        self.cs_fields: list[TLField] | None = (
+            [self.carrier_loss_model.field(t.depth) for t in sc.targets]
+            if self.reciprocal
+            else None
+        )
+
+    # ------------------------------------------------------------- vectorized
+    def losses(
+        self, carrier_xyz: np.ndarray, target_xy: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``C^W`` and ``C^S`` (dB) for carrier positions and target positions.
+
+        Parameters
+        ----------
+        carrier_xyz : np.ndarray, shape (..., 3)
+            Carrier positions (m).
+        target_xy : np.ndarray, shape (..., K, 2)
+            Horizontal positions (m) of the K targets, broadcast against the carrier.
+
+        Returns
+        -------
+        (cw, cs) : two np.ndarray of shape (..., K)
+        """
+        c = np.asarray(carrier_xyz, dtype=float)[..., None, :]
+        w = np.asarray(target_xy, dtype=float)
+        r = np.hypot(w[..., 0] - c[..., 0], w[..., 1] - c[..., 1])
+        zc = np.broadcast_to(c[..., 2], r.shape)
+        cw = np.empty(r.shape)
+        cs = np.empty(r.shape)
+        for k in range(self.scenario.n_targets):
+            cw[..., k] = self.cw_fields[k].tl(r[..., k], zc[..., k])
+            if self.cs_fields is not None:
+                cs[..., k] = self.cs_fields[k].tl(r[..., k], zc[..., k])
+            else:
+                cs[..., k] = self.carrier_loss_model.loss(
+                    zc[..., k], self.target_depths[k], r[..., k]
+                )
+        return cw, cs
+
+    def stage_cost(self, carrier_xyz: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+        """Stage cost (dB) for broadcastable carrier (..., 3) and target (..., K, 2) positions."""
+        cw, cs = self.losses(carrier_xyz, target_xy)
+        return self.scenario.cost.stage_cost(cw, cs)
+
+    # ------------------------------------------------------------- one state
+    def point_losses(self, carrier_xyz: np.ndarray, target_xy: np.ndarray) -> tuple[list, list]:
+        """:meth:`losses` for one carrier position (3,) and targets (K, 2), as lists of floats.
+
+        The env's hot path (see :meth:`TLField.tl_point`); equal to :meth:`losses` (tested).
+        """
+        cx, cy, cz = float(carrier_xyz[0]), float(carrier_xyz[1]), float(carrier_xyz[2])
+        cw, cs = [], []
+        for k in range(self.scenario.n_targets):
+            r = float(np.hypot(target_xy[k][0] - cx, target_xy[k][1] - cy))
+            cw.append(self.cw_fields[k].tl_point(r, cz))
+            if self.cs_fields is not None:
+                cs.append(self.cs_fields[k].tl_point(r, cz))
+            else:
+                cs.append(float(self.carrier_loss_model.loss(cz, self.target_depths[k], r)))
+        return cw, cs
+
+    def point_cost(self, cw: list[float], cs: list[float]) -> float:
+        """Stage cost (dB) of one state from its per-target losses."""
+        cost = self.scenario.cost
+        if cost.kind == "detection":
+            return sum(a * x for a, x in zip(cost.weights, cw, strict=True))
+        hide = cost.hide
+        total = 0.0
+        for a, w, s in zip(cost.weights, cw, cs, strict=True):
+            f = min(1.0, max(hide.epsilon, 1.0 + hide.slope * (s - hide.low_db)))
+            total += a * w * f
+        return total
+
+    def action_mask(self, position: np.ndarray, displacement: np.ndarray) -> np.ndarray:
+        """Feasible moves from ``position`` (3,) after the nominal ``displacement`` (3,).
+
+        Returns
+        -------
+        np.ndarray of bool, shape (n_actions,)
+        """
+        return self.limits.feasible(position + displacement + self.lattice.offsets)

@@ -1,0 +1,48 @@
+# Scenario 1 of the paper (section IV.A): one target, its state known, depth control only,
+# the carrier wants to hear the target as well as possible (cost C^W).
+# The paper fixes: target depth 500 m, carrier start depth 300 m, closing speed 10 m/s, depth
+# control only (L1 = L2 = 0). Everything else is our choice; the reason is given beside it.
+name: scenario1
+description: One known target at 500 m closing at 10 m/s; depth control only; cost C^W.
+reference: Zhang et al., section IV.A (Fig. 3-4).
+ocean: temperate                 # ducts and shadow zones: depth choice matters (configs/oceans)
+time_step: 60.0                  # s, decision step T (paper: 1 min)
+horizon_steps: 40                # controlled steps N (40 min: 25 km -> 1 km at 10 m/s)
+prefix_steps: 0                  # the state is known: no filtering-only period
+area: {x: [-20000.0, 60000.0], y: [-40000.0, 40000.0]}   # m, operating area
+carrier:
+  position: [0.0, 0.0, 300.0]    # m (x east, y north, z down); paper: 300 m depth
+  speed: 5.0                     # m/s (about 10 kn), nominal course
+  heading_deg: 90.0              # east, towards the target
+  lattice:
+    step: [0.0, 0.0, 25.0]       # m per step; 25 m/min is a gentle depth change for a submarine
+    half_width: [0, 0, 2]        # L = (0, 0, 2): depth only, +-50 m per minute
+  surface_margin: 20.0           # m, keep below periscope depth
+  bottom_margin: 100.0           # m above the sea floor
+  max_operating_depth: 600.0     # m, a typical test depth
+  source_level: 130.0            # dB re 1 uPa^2 @ 1 m, the carrier's own radiated tonal
+  radiated_frequency: 100.0      # Hz, distinct from the target tonal (see docs/scenarios.md)
+targets:
+  - name: T1
+    depth: 500.0                 # m (paper)
+    initial_mean: [25000.0, -5.0, 0.0, 0.0]   # (x, vx, y, vy): 25 km east, westbound 5 m/s
+    initial_std: [0.0, 0.0, 0.0, 0.0]         # known initial state
+    sigma_eps: 0.003             # m/s^2; position std grows to about 1.6 km over 40 min
+    tonal_frequency: 300.0       # Hz, a machinery tonal
+    source_level: 140.0          # dB re 1 uPa^2 @ 1 m in the tonal's band
+sonar:                           # the carrier's passive sonar
+  noise_level: 65.0              # dB re 1 uPa^2 in a 1 Hz band at 300 Hz (Wenz, sea state 3)
+  directivity_index: 15.0        # dB, hull/towed array at 300 Hz
+  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 80 dB
+  bearing_std_deg: 1.0           # deg, bearing noise
+  frequency_std_hz: 0.05         # Hz, frequency-line tracker noise
+  require_detection: true        # no detection (SE <= 0), no measurement
+target_sonar:                    # the target's sonar, for counter-detection (logged)
+  noise_level: 70.0              # dB at 100 Hz (shipping noise)
+  directivity_index: 10.0        # dB
+  detection_threshold: 10.0      # dB; figure of merit 130 - 60 - 10 = 60 dB
+cost: {kind: detection}          # c = C^W
+reward_scale: 0.01               # reward = -0.01 * cost (dB)
+state_source: "true"             # the state is known (paper)
+fields:
+  grid: {max_range: 40000.0, range_step: 50.0, max_depth: 1000.0, depth_step: 5.0}
