@@ -18,6 +18,8 @@ direction), and the carrier's floor limit uses the shallowest floor depth.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bot_env.acoustics.cache import FieldCache
@@ -116,10 +118,10 @@ class World:
 
         The env's hot path (see :meth:`TLField.tl_point`); equal to :meth:`losses` (tested).
         """
-        cx, cy, cz = float(carrier_xyz[0]), float(carrier_xyz[1]), float(carrier_xyz[2])
+        cx, cy, cz = (float(v) for v in carrier_xyz)
         cw, cs = [], []
-        for k in range(self.scenario.n_targets):
-            r = float(np.hypot(target_xy[k][0] - cx, target_xy[k][1] - cy))
+        for k, (tx, ty) in enumerate(np.asarray(target_xy, dtype=float).tolist()):
+            r = math.hypot(tx - cx, ty - cy)
             cw.append(self.cw_fields[k].tl_point(r, cz))
             if self.cs_fields is not None:
                 cs.append(self.cs_fields[k].tl_point(r, cz))

@@ -132,7 +132,7 @@ def test_cost_is_the_field_at_the_carrier():
     assert info["cost_terms"]["C_W"][0] == pytest.approx(float(field.tl(r, c[2])))
     assert info["cost"] == pytest.approx(info["cost_terms"]["C_W"][0])
     # detection by the sonar equation: SE = SL - TL - (NL - DI) - DT
-    assert info["signal_excess"][0] == pytest.approx(140 - info["cost"] - (65 - 15) - 10)
+    assert info["signal_excess"][0] == pytest.approx(145 - info["cost"] - (65 - 15) - 10)
     assert info["detected"][0] == (info["signal_excess"][0] > 0)
 
 

@@ -150,6 +150,13 @@ class BOTEnv(gym.Env):
         self._headings = np.radians(sc.carrier.course.headings(sc.total_steps))
         self._bearing_std = math.radians(sc.sonar.bearing_std_deg)
         self._warned_infeasible = False
+        # SE = SL - TL - (NL - DI) - DT: everything but TL is fixed per scenario
+        eq, teq = sc.sonar.equation, sc.target_sonar
+        self._se_offset = np.array(
+            [float(eq.signal_excess(t.source_level, 0.0)) for t in sc.targets]
+        )
+        self._cse_offset = float(teq.signal_excess(sc.carrier.source_level, 0.0))
+        self._mask = np.ones(self.lattice.n_actions, dtype=bool)
         self._t = 0
         self._trackers: list[Any] = []
 
@@ -183,7 +190,8 @@ class BOTEnv(gym.Env):
         for _ in range(sc.prefix_steps):
             self._advance(np.zeros(3))
             info = self._observe(requested=None, applied=None)
-        info["action_mask"] = self.action_masks()
+        self._mask = self._compute_mask()
+        info["action_mask"] = self._mask
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -194,7 +202,7 @@ class BOTEnv(gym.Env):
             raise ValueError(
                 f"action: got {action!r}; allowed: an integer in [0, {self.lattice.n_actions - 1}]"
             )
-        mask = self.action_masks()
+        mask = self._mask
         applied = requested
         if not mask[requested]:
             applied = self._nearest_feasible(requested, mask)
@@ -212,13 +220,17 @@ class BOTEnv(gym.Env):
         self._controlled += 1
         info = self._observe(requested=requested, applied=applied)
         terminated = self._controlled >= self.scenario.horizon_steps
-        info["action_mask"] = self.action_masks() if not terminated else np.ones_like(mask)
+        self._mask = self._compute_mask() if not terminated else np.ones_like(mask)
+        info["action_mask"] = self._mask
         reward = -self.scenario.reward_scale * info["cost"]
         return self._observation(), float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
         """Feasible actions (bool, shape (n_actions,)) for the next decision (sb3-contrib's
         MaskablePPO convention)."""
+        return self._mask.copy()
+
+    def _compute_mask(self) -> np.ndarray:
         t = min(self._t, self.scenario.total_steps - 1)
         return self.world.action_mask(self._carrier[self._t], self._nominal[t])
 
@@ -230,6 +242,35 @@ class BOTEnv(gym.Env):
         which bounds what any causal policy can achieve; no fair agent may call it.
         """
         return self._targets.copy()
+
+    def target_belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the carrier knows of the targets now: mean, covariance, has-estimate.
+
+        With ``state_source: true`` (scenarios 1-2) the true state with zero covariance; with
+        ``tma`` (scenarios 3-4) the onboard filter's posterior, never the truth. This is the
+        only target information a fair agent may use.
+
+        Returns
+        -------
+        mean : np.ndarray, shape (K, 4)
+            (x, vx, y, vy) in m and m/s (zeros where there is no estimate yet).
+        cov : np.ndarray, shape (K, 4, 4)
+            Covariance of that state (identity where there is no estimate yet).
+        known : np.ndarray of bool, shape (K,)
+            Whether each target has an estimate.
+        """
+        k = self.n_targets
+        if self.scenario.state_source == "true":
+            return self._targets[self._t].copy(), np.zeros((k, 4, 4)), np.ones(k, dtype=bool)
+        mean = np.zeros((k, 4))
+        cov = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
+        known = np.zeros(k, dtype=bool)
+        for i, tracker in enumerate(self._trackers):
+            if tracker.initialized:
+                mean[i] = tracker.mean[:4]
+                cov[i] = tracker.cov[:4, :4]
+                known[i] = True
+        return mean, cov, known
 
     @property
     def current_time_index(self) -> int:
@@ -290,13 +331,8 @@ class BOTEnv(gym.Env):
         cw, cs = self.world.point_losses(carrier, states[:, [0, 2]])
         cost = self.world.point_cost(cw, cs)
         cw_a, cs_a = np.array(cw), np.array(cs)
-        se = np.array(
-            [
-                sc.sonar.equation.signal_excess(tg.source_level, cw[i])
-                for i, tg in enumerate(sc.targets)
-            ]
-        )
-        cse = sc.target_sonar.signal_excess(sc.carrier.source_level, cs_a)
+        se = self._se_offset - cw_a
+        cse = self._cse_offset - cs_a
         detected = self._detected(sc.sonar.equation, se, t)
         counter = cse > 0.0
         repaired = self._update_tma(detected, t)
@@ -362,64 +398,58 @@ class BOTEnv(gym.Env):
                 repaired |= bool(tracker.last_step_repaired)
         return repaired
 
-    def _target_estimates(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per target: state (K, 4), position covariance (K, 2, 2), has-estimate (K,)."""
-        t = self._t
-        if self.scenario.state_source == "true":
-            return (
-                self._targets[t],
-                np.broadcast_to(np.eye(2), (self.n_targets, 2, 2)),
-                np.ones(self.n_targets, dtype=bool),
-            )
-        states = np.zeros((self.n_targets, 4))
-        covs = np.broadcast_to(np.eye(2), (self.n_targets, 2, 2)).copy()
-        ok = np.zeros(self.n_targets, dtype=bool)
-        for i, tr in enumerate(self._trackers):
-            if tr.initialized:
-                states[i] = tr.mean[:4]
-                covs[i] = tr.position_cov
-                ok[i] = True
-        return states, covs, ok
-
     def _observation(self) -> np.ndarray:
         sc, t = self.scenario, self._t
-        obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         carrier = self._carrier[t]
         heading = self._headings[min(t, sc.total_steps - 1)]
-        obs[0] = carrier[2] / 1000.0
-        obs[1] = math.sin(heading)
-        obs[2] = math.cos(heading)
-        obs[3] = (sc.horizon_steps - self._controlled) / sc.horizon_steps
-        c_v = self._carrier_velocity(t) if t > 0 else self._nominal[0, :2] / sc.time_step
-        states, covs, ok = self._target_estimates()
-        for i in range(self.n_targets):
-            b = CARRIER_OBS + TARGET_OBS * i
-            if not ok[i]:
-                obs[b + 4] = sc.targets[i].depth / 1000.0
-                continue
-            s = states[i]
-            sx, sy = math.sqrt(max(covs[i][0, 0], 1.0)), math.sqrt(max(covs[i][1, 1], 1.0))
-            obs[b + 0] = (s[0] - carrier[0]) / 1000.0
-            obs[b + 1] = (s[2] - carrier[1]) / 1000.0
-            obs[b + 2] = s[1] - c_v[0]
-            obs[b + 3] = s[3] - c_v[1]
-            obs[b + 4] = sc.targets[i].depth / 1000.0
-            obs[b + 5] = math.log10(sx)
-            obs[b + 6] = math.log10(sy)
-            obs[b + 7] = float(np.clip(covs[i][0, 1] / (sx * sy), -1.0, 1.0))
-            obs[b + 8] = 1.0
+        c_v = self._carrier_velocity(t)
+        values = [
+            carrier[2] / 1000.0,
+            math.sin(heading),
+            math.cos(heading),
+            (sc.horizon_steps - self._controlled) / sc.horizon_steps,
+        ]
+        true_state = sc.state_source == "true"
+        for i, target in enumerate(sc.targets):
+            depth_km = target.depth / 1000.0
+            if true_state:
+                s = self._targets[t, i]
+                sx = sy = 1.0
+                rho = 0.0
+            else:
+                tracker = self._trackers[i]
+                if not tracker.initialized:
+                    values += [0.0, 0.0, 0.0, 0.0, depth_km, 0.0, 0.0, 0.0, 0.0]
+                    continue
+                s = tracker.mean
+                cov = tracker.position_cov
+                sx, sy = math.sqrt(max(cov[0, 0], 1.0)), math.sqrt(max(cov[1, 1], 1.0))
+                rho = min(1.0, max(-1.0, cov[0, 1] / (sx * sy)))
+            values += [
+                (s[0] - carrier[0]) / 1000.0,
+                (s[2] - carrier[1]) / 1000.0,
+                s[1] - c_v[0],
+                s[3] - c_v[1],
+                depth_km,
+                math.log10(sx),
+                math.log10(sy),
+                rho,
+                1.0,
+            ]
+        obs = np.array(values, dtype=np.float32)
         low, high = self.observation_space.low, self.observation_space.high
-        if np.any(obs < low) or np.any(obs > high):
+        clipped = np.clip(obs, low, high)
+        if not np.array_equal(clipped, obs):
             if not self._warned_clip:
                 warnings.warn(
-                    f"BOTEnv: observation outside its documented bounds (a diverged estimate?) "
-                    f"at indices {np.flatnonzero((obs < low) | (obs > high)).tolist()}; clipped "
-                    "to the bounds (info keeps the raw values; warned once per env)",
+                    "BOTEnv: observation outside its documented bounds (a diverged estimate?) "
+                    f"at indices {np.flatnonzero(clipped != obs).tolist()}; clipped to the "
+                    "bounds (info keeps the raw values; warned once per env)",
                     RuntimeWarning,
                     stacklevel=3,
                 )
                 self._warned_clip = True
-            np.clip(obs, low, high, out=obs)
+            obs = clipped
         return obs
 
     def _record(self, info: dict[str, Any]) -> None:

@@ -28,18 +28,18 @@ targets:
     initial_std: [0.0, 0.0, 0.0, 0.0]         # known initial state
     sigma_eps: 0.003             # m/s^2; position std grows to about 1.6 km over 40 min
     tonal_frequency: 300.0       # Hz, a machinery tonal
-    source_level: 140.0          # dB re 1 uPa^2 @ 1 m in the tonal's band
+    source_level: 145.0          # dB re 1 uPa^2 @ 1 m in the tonal's band (FOM 85 dB)
   - name: T2
     depth: 100.0                 # m (paper)
     initial_mean: [18000.0, -3.0, 9000.0, -3.0]  # north-east, heading south-west at 4.2 m/s
     initial_std: [0.0, 0.0, 0.0, 0.0]
     sigma_eps: 0.003
     tonal_frequency: 300.0
-    source_level: 140.0
+    source_level: 145.0
 sonar:                           # the carrier's passive sonar
   noise_level: 65.0              # dB re 1 uPa^2 in a 1 Hz band at 300 Hz (Wenz, sea state 3)
   directivity_index: 15.0        # dB, hull/towed array at 300 Hz
-  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 80 dB
+  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 85 dB
   bearing_std_deg: 1.0           # deg, bearing noise
   frequency_std_hz: 0.05         # Hz, frequency-line tracker noise
   require_detection: true        # no detection (SE <= 0), no measurement

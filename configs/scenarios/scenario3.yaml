@@ -32,11 +32,11 @@ targets:
     initial_std: [1000.0, 1.0, 1000.0, 1.0]       # the episode's target is drawn from this law
     sigma_eps: 0.001             # m/s^2: nearly rectilinear (paper)
     tonal_frequency: 300.0       # Hz, a machinery tonal
-    source_level: 140.0          # dB re 1 uPa^2 @ 1 m in the tonal's band
+    source_level: 145.0          # dB re 1 uPa^2 @ 1 m in the tonal's band (FOM 85 dB)
 sonar:                           # the carrier's passive sonar
   noise_level: 65.0              # dB re 1 uPa^2 in a 1 Hz band at 300 Hz (Wenz, sea state 3)
   directivity_index: 15.0        # dB, hull/towed array at 300 Hz
-  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 80 dB
+  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 85 dB
   bearing_std_deg: 1.0           # deg, bearing noise
   frequency_std_hz: 0.05         # Hz, frequency-line tracker noise
   require_detection: true        # no detection (SE <= 0), no measurement

@@ -1,0 +1,51 @@
+"""Regenerate the figures of the README and docs/.
+
+    python scripts/doc_figures.py            # writes docs/figures/*.png
+
+* ``tl_temperate_300Hz_src100m.png``: the README's propagation diagram (``bot field``).
+* ``scenarioN_no_control.png``: one episode of each scenario (seed 0) on the nominal course
+  (the zero move every step), drawn by ``bot_env.render.episode.save_episode_png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+
+import bot_env
+from agents.cli import main as bot
+from bot_env.render.episode import save_episode_png
+
+OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
+
+
+def main() -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    bot(
+        [
+            "field",
+            "--ocean",
+            "temperate",
+            "--source-depth",
+            "100",
+            "--frequency",
+            "300",
+            "--out",
+            str(OUT / "tl_temperate_300Hz_src100m.png"),
+        ]
+    )
+    for env_id, scenario in sorted(bot_env.SCENARIO_IDS.items()):
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        zero = env.unwrapped.lattice.zero_action
+        done = False
+        while not done:
+            _, _, term, trunc, _ = env.step(zero)
+            done = term or trunc
+        path = save_episode_png(env.unwrapped, OUT / f"{scenario}_no_control.png", dpi=60)
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
