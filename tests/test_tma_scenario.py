@@ -9,6 +9,11 @@ import bot_env  # noqa: F401  (registers the ids)
 RUNS = 60
 
 
+def position_error(history, t):
+    m, w = history["tma_mean"][t][0], history["targets"][t][0]
+    return float(np.hypot(m[0] - w[0], m[2] - w[2]))
+
+
 def prefix_statistics():
     env = gym.make("bot_env/Scenario3-v0").unwrapped
     f0 = env.scenario.targets[0].tonal_frequency
@@ -18,12 +23,8 @@ def prefix_statistics():
         h = env.history
         assert info["time_s"] == 22 * 60.0 and len(h["time_s"]) == 23  # the prefix ran in reset
 
-        def position_error(t):
-            m, w = h["tma_mean"][t][0], h["targets"][t][0]
-            return float(np.hypot(m[0] - w[0], m[2] - w[2]))
-
-        before.append(position_error(10))  # at the first turn
-        after.append(position_error(22))  # after both turns
+        before.append(position_error(h, 10))  # at the first turn
+        after.append(position_error(h, 22))  # after both turns
         m, p, w = h["tma_mean"][22][0], h["tma_cov"][22][0], h["targets"][22][0]
         e = np.append(m[:4] - w, m[4] - f0)
         nees.append(float(e @ np.linalg.solve(p, e)))
