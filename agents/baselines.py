@@ -60,7 +60,7 @@ def deterministic_plan(env, path: np.ndarray, horizon: int) -> list[int]:
     return plan
 
 
-def _fallback(agent: Agent, action: int) -> int:
+def nearest_feasible(agent: Agent, action: int) -> int:
     """``action`` if feasible now, else the feasible move nearest to it."""
     mask = agent.env.action_masks()
     if action >= 0 and mask[action]:
@@ -74,7 +74,7 @@ def _fallback(agent: Agent, action: int) -> int:
 
 def remaining_steps(env) -> int:
     """Controlled steps left in the episode."""
-    return env.scenario.horizon_steps - env._controlled
+    return env.steps_remaining
 
 
 class Greedy(Agent):
@@ -170,7 +170,7 @@ class CertaintyEquivalentMPC(Agent):
         horizon = min(remaining_steps(env), self.max_horizon)
         mean, _, _ = env.target_belief()
         plan = deterministic_plan(env, _mean_path(env, mean, horizon), horizon)
-        return _fallback(self, plan[0])
+        return nearest_feasible(self, plan[0])
 
 
 class ClairvoyantOracle(Agent):
@@ -197,4 +197,4 @@ class ClairvoyantOracle(Agent):
     def act(self) -> int:
         a = self._plan[self._k] if self._k < len(self._plan) else -1
         self._k += 1
-        return _fallback(self, a)
+        return nearest_feasible(self, a)

@@ -138,7 +138,7 @@ def cost_matrix(env: BOTEnv, positions: np.ndarray, joint_states: np.ndarray) ->
     np.ndarray, shape (P, S)
     """
     xy = target_positions(joint_states, env.n_targets)
-    return env.world.stage_cost(positions[:, None, :], xy[None, :, :, :])
+    return env.world.pair_costs(positions, xy)
 
 
 def joint_transition(env: BOTEnv) -> np.ndarray:

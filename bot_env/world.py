@@ -112,6 +112,66 @@ class World:
         cw, cs = self.losses(carrier_xyz, target_xy)
         return self.scenario.cost.stage_cost(cw, cs)
 
+    def pair_costs(self, positions: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+        """Stage cost (dB) of every carrier position against every target state.
+
+        Parameters
+        ----------
+        positions : np.ndarray, shape (P, 3)
+            Carrier positions (m).
+        target_xy : np.ndarray, shape (S, K, 2)
+            Target horizontal positions (m).
+
+        Returns
+        -------
+        np.ndarray, shape (P, S)
+            Equal to ``stage_cost(positions[:, None], target_xy[None])``; computed by the numba
+            kernel of :mod:`bot_env.acoustics.kernels` when every field shares one grid and
+            reciprocity holds, else by :meth:`stage_cost`.
+        """
+        positions = np.ascontiguousarray(positions, dtype=float)
+        target_xy = np.ascontiguousarray(target_xy, dtype=float)
+        packed = self._packed_fields()
+        if packed is None:
+            return self.stage_cost(positions[:, None, :], target_xy[None, :, :, :])
+        from bot_env.acoustics.kernels import pair_costs_kernel
+
+        return pair_costs_kernel(positions, target_xy, *packed)
+
+    def _packed_fields(self) -> tuple | None:
+        if "_packed" in self.__dict__:
+            return self._packed
+        packed = None
+        fields = self.cw_fields + (self.cs_fields or [])
+        ref = fields[0]
+        same_grid = all(
+            f.values.shape == ref.values.shape
+            and np.array_equal(f.ranges, ref.ranges)
+            and np.array_equal(f.depths, ref.depths)
+            for f in fields
+        )
+        if self.cs_fields is not None and same_grid:
+            cost = self.scenario.cost
+            hide = cost.hide
+            packed = (
+                np.stack([f.values for f in self.cw_fields]).astype(float),
+                np.stack([f.values for f in self.cs_fields]).astype(float),
+                np.array([ref._dr, ref._dz, ref.max_range, ref.max_depth]),
+                np.array([f.absorption_db_per_m for f in self.cw_fields]),
+                np.array([f.absorption_db_per_m for f in self.cs_fields]),
+                np.array(cost.weights, dtype=float),
+                np.array(
+                    [
+                        1.0 if cost.kind == "detect_and_hide" else 0.0,
+                        hide.epsilon,
+                        hide.low_db,
+                        hide.slope,
+                    ]
+                ),
+            )
+        self._packed = packed
+        return packed
+
     # ------------------------------------------------------------- one state
     def point_losses(self, carrier_xyz: np.ndarray, target_xy: np.ndarray) -> tuple[list, list]:
         """:meth:`losses` for one carrier position (3,) and targets (K, 2), as lists of floats.

@@ -273,6 +273,11 @@ class BOTEnv(gym.Env):
         return mean, cov, known
 
     @property
+    def steps_remaining(self) -> int:
+        """Controlled steps left before the episode terminates."""
+        return self.scenario.horizon_steps - self._controlled
+
+    @property
     def current_time_index(self) -> int:
         """Index of the present time in the episode's time grid (prefix included)."""
         return self._t

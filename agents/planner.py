@@ -1,0 +1,231 @@
+"""The quantized-MDP receding-horizon planner of the paper (Algorithms 1-4).
+
+Each (re)plan:
+
+1. simulates ``n_runs`` trajectories of the joint target chain over the window from the
+   carrier's belief (the known state in scenarios 1-2, the TMA posterior N(w, Sigma) in 3-4);
+2. quantizes them with extended CLVQ (``agents.quantization``, Algorithm 1) in the
+   time-to-go metric (velocity times the time left, i.e. metres of future displacement; the
+   metric chosen by ``benchmarks/quantization.py``);
+3. builds the stage costs ``c(m, j)`` on the carrier lattice of the window from the env's own
+   TL fields and cost (``agents.lattice_mdp``) and solves the backward DP (Algorithm 2,
+   ``agents.dp``).
+
+Online, two modes:
+
+``paper``
+    Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
+    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target state (true in scenarios
+    1-2, the TMA mean in 3-4).
+``improved`` (default)
+    (a) the DP's costs are averaged over each Voronoi cell's samples instead of taken at the
+    grid point; (b) online, a one-step lookahead: for each feasible move, the exact expected
+    cost of the next step from the present belief (Monte Carlo) plus the quantized
+    cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
+
+Long-horizon mode (scenarios 1-2) quantizes once over the whole mission; horizon splitting
+(scenarios 3-4, the default ``horizon: 5``) replans every ``horizon`` steps. The planner never
+reads the true target state where the env gives a TMA estimate: its only target input is
+:meth:`BOTEnv.target_belief`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.base import Agent
+from agents.baselines import nearest_feasible, remaining_steps
+from agents.dp import DPSolution, action_shifts, solve_lattice_dp
+from agents.lattice_mdp import (
+    PlanningWindow,
+    cost_matrix,
+    joint_transition,
+    make_window,
+    sample_trajectories,
+)
+from agents.quantization import QuantizedChain, QuantizerConfig, quantize_chain, time_to_go_scales
+from bot_env.validation import as_choice, as_int, check_keys
+
+MODES = ("improved", "paper")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of :class:`QuantizedMDPPlanner`.
+
+    Attributes
+    ----------
+    mode : str
+        ``"improved"`` (default) or ``"paper"``.
+    horizon : int or None
+        Steps per planning window; None plans once over the whole mission when the target
+        state is known (scenarios 1-2) and uses 5 steps with TMA (scenarios 3-4, the paper).
+    quantizer : QuantizerConfig
+        M, NR, CLVQ step, Lloyd passes.
+    cell_samples : int
+        Samples per cell used to average the stage cost over a cell (improved mode).
+    lookahead_samples : int
+        Monte Carlo draws of the next target state for the one-step lookahead.
+    """
+
+    mode: str = "improved"
+    horizon: int | None = None
+    quantizer: QuantizerConfig = field(default_factory=QuantizerConfig)
+    cell_samples: int = 16
+    lookahead_samples: int = 256
+
+    @classmethod
+    def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
+        d = check_keys(spec, field, optional=["mode", "horizon", "quantizer", "cell_samples",
+                                              "lookahead_samples"])
+        return cls(
+            mode=as_choice(d.get("mode", "improved"), f"{field}.mode", MODES),
+            horizon=None if d.get("horizon") is None
+            else as_int(d["horizon"], f"{field}.horizon", ge=1),
+            quantizer=QuantizerConfig.from_dict(d.get("quantizer", {}), f"{field}.quantizer"),
+            cell_samples=as_int(d.get("cell_samples", 16), f"{field}.cell_samples", ge=1),
+            lookahead_samples=as_int(d.get("lookahead_samples", 256),
+                                     f"{field}.lookahead_samples", ge=1),
+        )
+
+
+@dataclass
+class Plan:
+    """One window's MDP and its solution."""
+
+    window: PlanningWindow
+    chain: QuantizedChain
+    solution: DPSolution
+    forecast: float  # the DP's expected mean stage cost over the window, from the start state
+
+
+class QuantizedMDPPlanner(Agent):
+    """The paper's planner (see the module docstring).
+
+    Parameters
+    ----------
+    env : gym.Env
+        The env it acts in.
+    seed : int
+        Seed of the planner's simulations (same seed, same decisions).
+    config : PlannerConfig or dict, optional
+    """
+
+    name = "mdp"
+
+    def __init__(self, env: gym.Env, seed: int = 0,
+                 config: PlannerConfig | dict | None = None) -> None:
+        super().__init__(env, seed)
+        if isinstance(config, dict):
+            config = PlannerConfig.from_dict(config)
+        self.config = config or PlannerConfig()
+        if self.config.mode == "paper":
+            self.name = "mdp_paper"
+        self.plan: Plan | None = None
+        self._k = 0
+        self.forecasts: list[float] = []
+
+    # ----------------------------------------------------------------- episode
+    def reset(self) -> None:
+        super().reset()
+        self.plan = None
+        self._k = 0
+        self.forecasts = []
+
+    def window_horizon(self) -> int:
+        """Steps of the next window (never past the mission's end)."""
+        h = self.config.horizon
+        if h is None:
+            h = remaining_steps(self.env) if self.env.scenario.state_source == "true" else 5
+        return max(1, min(h, remaining_steps(self.env)))
+
+    def act(self) -> int:
+        if self.plan is None or self._k >= self.plan.window.horizon:
+            self.replan()
+        k = self._k
+        self._k += 1
+        if self.config.mode == "paper":
+            action = self._act_paper(k)
+        else:
+            action = self._act_lookahead(k)
+        return nearest_feasible(self, action)
+
+    # ------------------------------------------------------------------ planning
+    def replan(self) -> Plan:
+        """Quantize the target chain over the next window and solve its DP."""
+        t0 = time.perf_counter()
+        env, cfg = self.env, self.config
+        horizon = self.window_horizon()
+        window = make_window(env, horizon)
+        mean, cov, _ = env.target_belief()
+        samples = sample_trajectories(env, mean, cov, horizon, cfg.quantizer.n_runs, self.rng)
+        scales = time_to_go_scales(horizon, env.scenario.time_step, env.n_targets)
+        chain = quantize_chain(samples, cfg.quantizer, scales=scales,
+                               transition_matrix=joint_transition(env),
+                               seed=int(self.rng.integers(2**31)))
+        costs = [self._stage_cost(window, chain, k + 1) for k in range(horizon)]
+        solution = solve_lattice_dp(costs, chain.transitions, window.half_width,
+                                    feasible=window.feasible[1:], opt="min")
+        i0 = chain.nearest(0, mean.reshape(-1))
+        forecast = solution.value(0, (0, 0, 0), i0) / horizon
+        self.plan = Plan(window, chain, solution, forecast)
+        self.forecasts.append(forecast)
+        self._k = 0
+        self.replan_times.append(time.perf_counter() - t0)
+        return self.plan
+
+    def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
+        """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved)."""
+        env = self.env
+        shape = window.feasible[k].shape
+        positions = window.positions[k]
+        at_points = cost_matrix(env, positions, chain.grids[k])
+        if self.config.mode == "paper":
+            return at_points.reshape((*shape, -1))
+        cells = chain.cell_of_sample[:, k]
+        m = chain.grids[k].shape[0]
+        # keep at most `cell_samples` samples of each cell (samples are i.i.d.: take the first)
+        order = np.argsort(cells, kind="stable")
+        sorted_cells = cells[order]
+        first = np.searchsorted(sorted_cells, np.arange(m))
+        rank = np.arange(order.size) - first[sorted_cells]
+        keep = order[rank < self.config.cell_samples]
+        per_sample = cost_matrix(env, positions, chain.samples[keep, k])
+        kept_cells = cells[keep]
+        counts = np.bincount(kept_cells, minlength=m).astype(float)
+        sums = np.zeros((positions.shape[0], m))
+        np.add.at(sums.T, kept_cells, per_sample.T)
+        averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
+        return averaged.reshape((*shape, -1))
+
+    # ------------------------------------------------------------------ online
+    def _act_paper(self, k: int) -> int:
+        plan = self.plan
+        mean, _, _ = self.env.target_belief()
+        i = plan.chain.nearest(k, mean.reshape(-1))
+        n = plan.window.lattice_index(k, self.env.carrier_position)
+        return plan.solution.action(k, n, i)
+
+    def _act_lookahead(self, k: int) -> int:
+        env, plan = self.env, self.plan
+        mean, cov, _ = env.target_belief()
+        nxt = sample_trajectories(env, mean, cov, 1, self.config.lookahead_samples, self.rng)[:, 1]
+        actions = self.feasible_actions()
+        offsets = env.lattice.offsets[actions]
+        positions = env.carrier_position + env.nominal_displacement() + offsets
+        total = cost_matrix(env, positions, nxt).mean(axis=1)
+        if k + 1 < plan.window.horizon:
+            j = plan.chain.nearest(k + 1, nxt)  # (S,)
+            n = np.array(plan.window.lattice_index(k, env.carrier_position))
+            m = n + action_shifts(plan.window.half_width)[actions]  # (A, 3) box k+1 indices
+            hw = np.array(plan.window.half_width)
+            idx = m + (k + 1) * hw  # non-negative array indices into box k+1
+            values = plan.solution.values[k + 1]
+            future = values[idx[:, 0][:, None], idx[:, 1][:, None], idx[:, 2][:, None], j[None, :]]
+            total = total + future.mean(axis=1)
+        return int(actions[np.argmin(total)])

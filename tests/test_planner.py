@@ -1,0 +1,85 @@
+"""The quantized-MDP planner on seeded episodes (statistical facts, no wall-clock limits)."""
+
+import inspect
+import re
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import agents.planner as planner_module
+import bot_env  # noqa: F401
+from agents.base import RandomFeasible
+from agents.baselines import ClairvoyantOracle
+from agents.planner import PlannerConfig, QuantizedMDPPlanner
+from agents.quantization import QuantizerConfig
+from bot_env.envs.bot_env import BOTEnv
+from bot_env.validation import ConfigError
+
+SMALL = QuantizerConfig(n_points=40, n_runs=4000)
+
+
+def episode_cost(env, agent, seed):
+    env.reset(seed=seed)
+    agent.end_episode()
+    costs, done = [], False
+    while not done:
+        _, _, term, trunc, info = env.step(agent.decide())
+        assert not info["action_replaced"]
+        costs.append(info["cost"])
+        done = term or trunc
+    return float(np.mean(costs))
+
+
+def test_planner_beats_random_and_is_bounded_by_the_oracle():
+    env = gym.make("bot_env/Scenario1-v0", horizon_steps=20)
+    seeds = range(20)
+    cfg = PlannerConfig(quantizer=SMALL)
+    mdp = np.array([episode_cost(env, QuantizedMDPPlanner(env, s, cfg), s) for s in seeds])
+    rnd = np.array([episode_cost(env, RandomFeasible(env, s), s) for s in seeds])
+    orc = np.array([episode_cost(env, ClairvoyantOracle(env), s) for s in seeds])
+    assert np.all(orc <= mdp + 1e-9)
+    diff = rnd - mdp
+    assert diff.mean() > 3 * diff.std(ddof=1) / np.sqrt(len(diff))
+
+
+@pytest.mark.parametrize("mode", ["paper", "improved"])
+def test_same_seed_same_decisions(mode):
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=6)
+    cfg = PlannerConfig(mode=mode, quantizer=SMALL, horizon=3)
+    runs = []
+    for _ in range(2):
+        agent = QuantizedMDPPlanner(env, seed=4, config=cfg)
+        env.reset(seed=2)
+        actions, done = [], False
+        while not done:
+            a = agent.decide()
+            actions.append(a)
+            _, _, term, trunc, _ = env.step(a)
+            done = term or trunc
+        runs.append(actions)
+        assert len(agent.replan_times) == 2  # horizon splitting: windows of 3 steps
+    assert runs[0] == runs[1]
+
+
+def test_planner_never_reads_the_truth_when_the_state_is_estimated(monkeypatch):
+    def forbidden(self):
+        raise AssertionError("the planner read the privileged target trajectories")
+
+    monkeypatch.setattr(BOTEnv, "privileged_target_trajectories", forbidden)
+    env = gym.make("bot_env/Scenario4-v0", horizon_steps=4)
+    cfg = PlannerConfig(quantizer=SMALL, horizon=2)
+    episode_cost(env, QuantizedMDPPlanner(env, 0, cfg), 0)
+    # and nothing in the planner's source touches the env's true state
+    source = inspect.getsource(planner_module)
+    assert "privileged_target_trajectories" not in source
+    assert re.search(r"\b_targets\b", source) is None  # the env's private true states
+
+
+def test_planner_config_validation():
+    with pytest.raises(ConfigError, match=r"planner\.mode"):
+        PlannerConfig.from_dict({"mode": "fast"})
+    with pytest.raises(ConfigError, match="unknown key"):
+        PlannerConfig.from_dict({"horizn": 5})
+    cfg = PlannerConfig.from_dict({"mode": "paper", "horizon": 5, "quantizer": {"n_points": 50}})
+    assert cfg.quantizer.n_points == 50 and cfg.horizon == 5
