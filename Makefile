@@ -21,8 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/bot field --ocean temperate --source-depth 100 --frequency 300 --out $(OUT)/tl_temperate.png
-	$(BIN)/bot field --ocean munk --source-depth 100 --frequency 300 --out $(OUT)/tl_munk.png
+	$(BIN)/bot demo --out $(OUT)/demo
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -33,6 +32,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/tl_fields.py --json $(OUT)/bench_tl_fields.json
+	$(BIN)/python benchmarks/env_step.py --json $(OUT)/bench_env_step.json
+	$(BIN)/python benchmarks/tma_filter.py --json $(OUT)/bench_tma_filter.json
+	$(BIN)/python benchmarks/planner.py --json $(OUT)/bench_planner.json
 
 clean-venv:
 	rm -rf $(VENV)

@@ -5,6 +5,13 @@ Subcommands:
 ``bot field``
     Compute (or load from cache) a PyRAM transmission-loss field and draw its propagation
     diagram: ``bot field --ocean temperate --source-depth 100 --frequency 300 --out tl.png``.
+``bot eval``
+    Run agents on common seeds and report: ``bot eval --env bot_env/Scenario3-v0 --agent mdp
+    --agent ce_mpc --episodes 20 --seed 0 --out DIR`` prints a table and writes
+    ``episodes.{csv,json}``, ``summary.json``, ``report.md`` and one episode figure per env.
+``bot demo``
+    The main job: the planner and the classical baselines on the four scenarios, a few
+    episodes each, into a small report (``make demo``).
 ``bot oceans``
     List the shipped oceans.
 """
@@ -62,6 +69,119 @@ def _cmd_field(args: argparse.Namespace) -> int:
     return 0
 
 
+DEMO_AGENTS = [
+    "no_control",
+    "random",
+    "greedy",
+    "best_fixed_depth",
+    "ce_mpc",
+    "mdp_paper",
+    "mdp",
+    "oracle",
+]
+
+
+def _add_eval_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "eval",
+        help="evaluate agents on common seeds",
+        description="Run each agent on the same seeds of each env (common random numbers) and "
+        "report mean cost with 95%% CI, regret against the oracle, paired differences against "
+        "the planner, detection and counter-detection, TMA error and compute.",
+    )
+    p.add_argument("--env", action="append", help="env id (repeatable; 'all' for the four)")
+    p.add_argument("--agent", action="append", help="agent name (repeatable)")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=Path("out/eval"))
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_cmd_eval)
+    d = sub.add_parser("demo", help="the planner and the baselines on the four scenarios")
+    d.add_argument("--episodes", type=int, default=3)
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", type=Path, default=Path("out/demo"))
+    d.add_argument("--no-progress", action="store_true")
+    d.set_defaults(func=_cmd_demo, env=["all"], agent=DEMO_AGENTS)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    return _cmd_eval(args)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    import bot_env
+    from agents.evaluation import (
+        REFERENCE_AGENT,
+        evaluate,
+        format_table,
+        make_agent,
+        run_episode,
+        summarize,
+        write_results,
+    )
+
+    env_ids = args.env or ["all"]
+    if "all" in env_ids:
+        env_ids = sorted(bot_env.SCENARIO_IDS)
+    unknown = [e for e in env_ids if e not in bot_env.SCENARIO_IDS]
+    if unknown:
+        raise ConfigError(f"env: got {unknown}; allowed: {sorted(bot_env.SCENARIO_IDS)} or all")
+    agents = args.agent or DEMO_AGENTS
+    if args.episodes < 1:
+        raise ConfigError(f"episodes: got {args.episodes}; allowed: an integer >= 1")
+    t0 = time.perf_counter()
+    results = []
+    for env_id in env_ids:
+        results += evaluate(env_id, agents, args.episodes, args.seed, progress=not args.no_progress)
+    rows = summarize(results)
+    table = format_table(rows)
+    print(table)
+    out = args.out
+    write_results(results, rows, out)
+    figures = _episode_figures(env_ids, agents, args.seed, out, make_agent, run_episode)
+    elapsed = time.perf_counter() - t0
+    _write_report(out, table, figures, env_ids, agents, args, elapsed, REFERENCE_AGENT)
+    print(f"wrote {out / 'report.md'} ({elapsed:.0f} s)")
+    return 0
+
+
+def _episode_figures(env_ids, agents, seed, out, make_agent, run_episode) -> dict[str, str]:
+    """One episode per env (seed ``seed``) of the planner (or the first agent), drawn."""
+    import gymnasium as gym
+
+    from bot_env.render.episode import save_episode_png
+
+    name = "mdp" if "mdp" in agents else agents[0]
+    figures = {}
+    for env_id in env_ids:
+        env = gym.make(env_id)
+        run_episode(env, make_agent(name, env, seed), seed, env_id)
+        fname = f"episode_{env_id.split('/')[-1]}_{name}_seed{seed}.png"
+        save_episode_png(env.unwrapped, out / fname, dpi=70)
+        figures[env_id] = fname
+    return figures
+
+
+def _write_report(out, table, figures, env_ids, agents, args, elapsed, reference) -> None:
+    lines = [
+        "# bot_env evaluation",
+        "",
+        f"Command: `bot {args.command} --episodes {args.episodes} --seed {args.seed}` "
+        f"(envs: {', '.join(env_ids)}; agents: {', '.join(agents)}); {elapsed:.0f} s.",
+        "",
+        "Mean stage cost in dB over the controlled steps (lower is better), mean ± 95% CI over "
+        "episodes; regret and the difference against the planner (`mdp`) are paired over the "
+        "same seeds (common random numbers), with a t-test p-value. The oracle is privileged "
+        "(it knows the true future) and is only a bound.",
+        "",
+        table,
+        "",
+    ]
+    for env_id, fname in figures.items():
+        lines += [f"## {env_id}", "", f"![{env_id}]({fname})", ""]
+    (out / "report.md").write_text("\n".join(lines))
+
+
 def _cmd_oceans(args: argparse.Namespace) -> int:
     from bot_env.ocean import load_ocean, shipped_oceans
 
@@ -78,6 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
     _add_field_parser(sub)
+    _add_eval_parser(sub)
     p = sub.add_parser("oceans", help="list the shipped oceans")
     p.set_defaults(func=_cmd_oceans)
     return parser

@@ -81,16 +81,21 @@ class PlannerConfig:
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
-        d = check_keys(spec, field, optional=["mode", "horizon", "quantizer", "cell_samples",
-                                              "lookahead_samples"])
+        d = check_keys(
+            spec,
+            field,
+            optional=["mode", "horizon", "quantizer", "cell_samples", "lookahead_samples"],
+        )
         return cls(
             mode=as_choice(d.get("mode", "improved"), f"{field}.mode", MODES),
-            horizon=None if d.get("horizon") is None
+            horizon=None
+            if d.get("horizon") is None
             else as_int(d["horizon"], f"{field}.horizon", ge=1),
             quantizer=QuantizerConfig.from_dict(d.get("quantizer", {}), f"{field}.quantizer"),
             cell_samples=as_int(d.get("cell_samples", 16), f"{field}.cell_samples", ge=1),
-            lookahead_samples=as_int(d.get("lookahead_samples", 256),
-                                     f"{field}.lookahead_samples", ge=1),
+            lookahead_samples=as_int(
+                d.get("lookahead_samples", 256), f"{field}.lookahead_samples", ge=1
+            ),
         )
 
 
@@ -102,6 +107,7 @@ class Plan:
     chain: QuantizedChain
     solution: DPSolution
     forecast: float  # the DP's expected mean stage cost over the window, from the start state
+    timings: dict[str, float]  # wall time (s) of each phase: quantize, costs, dp
 
 
 class QuantizedMDPPlanner(Agent):
@@ -118,8 +124,9 @@ class QuantizedMDPPlanner(Agent):
 
     name = "mdp"
 
-    def __init__(self, env: gym.Env, seed: int = 0,
-                 config: PlannerConfig | dict | None = None) -> None:
+    def __init__(
+        self, env: gym.Env, seed: int = 0, config: PlannerConfig | dict | None = None
+    ) -> None:
         super().__init__(env, seed)
         if isinstance(config, dict):
             config = PlannerConfig.from_dict(config)
@@ -165,15 +172,24 @@ class QuantizedMDPPlanner(Agent):
         mean, cov, _ = env.target_belief()
         samples = sample_trajectories(env, mean, cov, horizon, cfg.quantizer.n_runs, self.rng)
         scales = time_to_go_scales(horizon, env.scenario.time_step, env.n_targets)
-        chain = quantize_chain(samples, cfg.quantizer, scales=scales,
-                               transition_matrix=joint_transition(env),
-                               seed=int(self.rng.integers(2**31)))
+        chain = quantize_chain(
+            samples,
+            cfg.quantizer,
+            scales=scales,
+            transition_matrix=joint_transition(env),
+            seed=int(self.rng.integers(2**31)),
+        )
+        t1 = time.perf_counter()
         costs = [self._stage_cost(window, chain, k + 1) for k in range(horizon)]
-        solution = solve_lattice_dp(costs, chain.transitions, window.half_width,
-                                    feasible=window.feasible[1:], opt="min")
+        t2 = time.perf_counter()
+        solution = solve_lattice_dp(
+            costs, chain.transitions, window.half_width, feasible=window.feasible[1:], opt="min"
+        )
+        t3 = time.perf_counter()
         i0 = chain.nearest(0, mean.reshape(-1))
         forecast = solution.value(0, (0, 0, 0), i0) / horizon
-        self.plan = Plan(window, chain, solution, forecast)
+        timings = {"quantize": t1 - t0, "costs": t2 - t1, "dp": t3 - t2}
+        self.plan = Plan(window, chain, solution, forecast, timings)
         self.forecasts.append(forecast)
         self._k = 0
         self.replan_times.append(time.perf_counter() - t0)

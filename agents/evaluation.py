@@ -1,0 +1,226 @@
+"""Evaluation with common random numbers: every agent sees the same seeds.
+
+Episode ``i`` of an evaluation uses env seed ``seed + i`` and agent seed ``seed + i``, so the
+targets' motion, the measurement noise and the detection draws are identical across agents
+(the env draws them all at ``reset``) and paired differences are meaningful.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from scipy import stats
+
+from agents.base import Agent, NoControl, RandomFeasible, unwrap
+from agents.baselines import BestFixedDepth, CertaintyEquivalentMPC, ClairvoyantOracle, Greedy
+from agents.planner import PlannerConfig, QuantizedMDPPlanner
+from bot_env.validation import fail
+
+
+def _paper_planner(env: gym.Env, seed: int) -> Agent:
+    return QuantizedMDPPlanner(env, seed, PlannerConfig(mode="paper"))
+
+
+AGENT_FACTORIES: dict[str, Callable[[gym.Env, int], Agent]] = {
+    "no_control": NoControl,
+    "random": RandomFeasible,
+    "greedy": Greedy,
+    "best_fixed_depth": BestFixedDepth,
+    "ce_mpc": CertaintyEquivalentMPC,
+    "mdp": QuantizedMDPPlanner,
+    "mdp_paper": _paper_planner,
+    "oracle": lambda env, seed: ClairvoyantOracle(env, seed),
+}
+REFERENCE_AGENT = "mdp"
+ORACLE_AGENT = "oracle"
+
+
+def make_agent(name: str, env: gym.Env, seed: int = 0) -> Agent:
+    """An agent by name (see ``AGENT_FACTORIES``), bound to ``env``."""
+    if name not in AGENT_FACTORIES:
+        raise fail("agent", name, f"one of {sorted(AGENT_FACTORIES)}")
+    return AGENT_FACTORIES[name](env, seed)
+
+
+@dataclass
+class EpisodeResult:
+    """Metrics of one episode (costs in dB, fractions in [0, 1], times in s)."""
+
+    env_id: str
+    agent: str
+    seed: int
+    steps: int
+    mean_cost: float
+    detection_fraction: float
+    counter_detection_fraction: float
+    tma_rmse_m: float
+    decision_p50_s: float
+    decision_p95_s: float
+    replan_p50_s: float
+    replan_p95_s: float
+    replans: int
+    forecast_cost: float
+
+
+def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> EpisodeResult:
+    """Run one episode of ``agent`` from ``env.reset(seed=seed)`` and measure it."""
+    base = unwrap(env)
+    env.reset(seed=seed)
+    agent.end_episode()
+    n_dec, n_rep = len(agent.decision_times), len(agent.replan_times)
+    costs, detected, counter, sq_err = [], [], [], []
+    done = False
+    while not done:
+        _, _, term, trunc, info = env.step(agent.decide())
+        done = term or trunc
+        costs.append(info["cost"])
+        detected.append(np.mean(info["detected"]))
+        counter.append(np.mean(info["counter_detected"]))
+        if "tma_mean" in info:
+            m, w = info["tma_mean"], info["true_target_states"]
+            sq_err.append(np.nanmean((m[:, 0] - w[:, 0]) ** 2 + (m[:, 2] - w[:, 2]) ** 2))
+    dec = np.array(agent.decision_times[n_dec:])
+    rep = np.array(agent.replan_times[n_rep:])
+    forecasts = getattr(agent, "forecasts", [])
+    return EpisodeResult(
+        env_id=env_id or (env.spec.id if env.spec else base.scenario.name),
+        agent=agent.name,
+        seed=int(seed),
+        steps=len(costs),
+        mean_cost=float(np.mean(costs)),
+        detection_fraction=float(np.mean(detected)),
+        counter_detection_fraction=float(np.mean(counter)),
+        tma_rmse_m=float(math.sqrt(np.mean(sq_err))) if sq_err else float("nan"),
+        decision_p50_s=float(np.percentile(dec, 50)),
+        decision_p95_s=float(np.percentile(dec, 95)),
+        replan_p50_s=float(np.percentile(rep, 50)) if rep.size else float("nan"),
+        replan_p95_s=float(np.percentile(rep, 95)) if rep.size else float("nan"),
+        replans=int(rep.size),
+        forecast_cost=float(forecasts[0]) if forecasts else float("nan"),
+    )
+
+
+def evaluate(
+    env_id: str,
+    agent_names: Sequence[str],
+    episodes: int,
+    seed: int = 0,
+    progress: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
+) -> list[EpisodeResult]:
+    """Every agent on the same ``episodes`` seeds ``seed .. seed + episodes - 1``."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    for name in agent_names:
+        make_agent(name, env)  # fail fast on a bad name
+    jobs = [(name, seed + i) for name in agent_names for i in range(episodes)]
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc=env_id, unit="episode")
+    results = []
+    for name in agent_names:
+        for i in range(episodes):
+            agent = make_agent(name, env, seed + i)
+            results.append(run_episode(env, agent, seed + i, env_id))
+            if bar is not None:
+                bar.set_postfix_str(name)
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return results
+
+
+def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """Mean and half-width of its Student-t confidence interval (0 for n = 1)."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return float(x.mean()), 0.0
+    half = stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
+    return float(x.mean()), float(half)
+
+
+def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT) -> list[dict]:
+    """One row per (env, agent): means with 95% CIs, regret against the oracle, and paired
+    differences against ``reference`` (t-test p-value)."""
+    rows = []
+    by_key: dict[tuple[str, str], list[EpisodeResult]] = {}
+    for r in results:
+        by_key.setdefault((r.env_id, r.agent), []).append(r)
+    for (env_id, agent), group in by_key.items():
+        group = sorted(group, key=lambda r: r.seed)
+        cost = np.array([r.mean_cost for r in group])
+        row: dict[str, Any] = {"env": env_id, "agent": agent, "episodes": len(group)}
+        row["cost"], row["cost_ci"] = mean_ci(cost)
+        for other, key in ((ORACLE_AGENT, "regret"), (reference, "vs_reference")):
+            ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
+            paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])
+            if paired.size and other != agent:
+                row[key], row[f"{key}_ci"] = mean_ci(paired)
+                if key == "vs_reference" and paired.size > 1 and np.std(paired) > 0:
+                    row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
+        row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
+        row["counter_detection_pct"] = 100 * float(
+            np.mean([r.counter_detection_fraction for r in group])
+        )
+        rmse = [r.tma_rmse_m for r in group if np.isfinite(r.tma_rmse_m)]
+        row["tma_rmse_m"] = float(np.mean(rmse)) if rmse else float("nan")
+        row["decision_p50_ms"] = 1000 * float(np.median([r.decision_p50_s for r in group]))
+        row["decision_p95_ms"] = 1000 * float(np.max([r.decision_p95_s for r in group]))
+        replans = [r.replan_p50_s for r in group if np.isfinite(r.replan_p50_s)]
+        row["replan_p50_s"] = float(np.median(replans)) if replans else float("nan")
+        forecasts = [(r.forecast_cost, r.mean_cost) for r in group if np.isfinite(r.forecast_cost)]
+        if forecasts:
+            row["forecast_cost"] = float(np.mean([f for f, _ in forecasts]))
+        rows.append(row)
+    return rows
+
+
+def _fmt(row: dict, key: str, digits: int = 2) -> str:
+    if key not in row or not np.isfinite(row[key]):
+        return "–"
+    ci = row.get(f"{key}_ci")
+    return (
+        f"{row[key]:.{digits}f} ± {ci:.{digits}f}" if ci is not None else f"{row[key]:.{digits}f}"
+    )
+
+
+def format_table(rows: Sequence[dict]) -> str:
+    """A Markdown table of :func:`summarize`'s rows."""
+    head = (
+        "| env | agent | n | mean cost (dB) | regret vs oracle | vs mdp (p) | detect % | "
+        "counter-det % | TMA RMSE (m) | decision p50 (ms) | replan p50 (s) |"
+    )
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        vs = _fmt(r, "vs_reference")
+        if "p_value" in r:
+            vs += f" ({r['p_value']:.2g})"
+        rmse = f"{r['tma_rmse_m']:.0f}" if np.isfinite(r["tma_rmse_m"]) else "–"
+        rep = f"{r['replan_p50_s']:.3f}" if np.isfinite(r["replan_p50_s"]) else "–"
+        lines.append(
+            f"| {r['env']} | {r['agent']} | {r['episodes']} | {_fmt(r, 'cost')} | "
+            f"{_fmt(r, 'regret')} | {vs} | {r['detection_pct']:.0f} | "
+            f"{r['counter_detection_pct']:.0f} | {rmse} | {r['decision_p50_ms']:.2f} | {rep} |"
+        )
+    return "\n".join(lines)
+
+
+def write_results(results: Sequence[EpisodeResult], rows: Sequence[dict], out: Path) -> None:
+    """``episodes.csv``, ``episodes.json`` and ``summary.json`` in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    records = [asdict(r) for r in results]
+    (out / "episodes.json").write_text(json.dumps(records, indent=2))
+    with open(out / "episodes.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(records[0]))
+        writer.writeheader()
+        writer.writerows(records)
+    (out / "summary.json").write_text(json.dumps(list(rows), indent=2))

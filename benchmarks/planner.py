@@ -1,0 +1,148 @@
+"""The quantized-MDP planner: replanning cost and decision quality.
+
+    python benchmarks/planner.py                          # timing + quality, 20 episodes
+    python benchmarks/planner.py --part timing            # replanning time only
+    python benchmarks/planner.py --part quality --episodes 50 --json out.json
+
+Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
++ Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
+online decision time. Quality: mean cost per step, regret against the clairvoyant oracle and
+paired differences against the baselines, for the paper mode and the improved mode, on
+common seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import bot_env
+from agents.evaluation import evaluate, mean_ci, run_episode
+from agents.planner import PlannerConfig, QuantizedMDPPlanner
+from agents.quantization import QuantizerConfig
+
+
+def time_replan(env_id: str, config: PlannerConfig, repeats: int = 3) -> dict:
+    """Best-of-``repeats`` phase times (s) of the first replan, and decision times (ms)."""
+    env = gym.make(env_id)
+    best = None
+    for _ in range(repeats):
+        env.reset(seed=0)
+        agent = QuantizedMDPPlanner(env, 0, config)
+        agent.reset()
+        agent.decide()  # replans, then decides
+        t = agent.plan.timings
+        if best is None or sum(t.values()) < sum(best.values()):
+            best = dict(t)
+    decisions = []
+    for _ in range(min(4, agent.plan.window.horizon - 1)):
+        env.step(agent.env.lattice.zero_action)
+        t0 = time.perf_counter()
+        agent.act()
+        decisions.append(time.perf_counter() - t0)
+    best["decision_ms"] = 1000 * float(np.median(decisions)) if decisions else float("nan")
+    best["total"] = best["quantize"] + best["costs"] + best["dp"]
+    return best
+
+
+def timing_part(rows: list) -> None:
+    print("\nReplanning time (s), first window of seed 0, best of 3; decision = online step")
+    head = f"{'env':22s} {'mode':9s} {'H':>3s} {'M':>4s} {'NR':>6s} {'quantize':>9s} "
+    print(head + f"{'costs':>7s} {'dp':>7s} {'total':>7s} {'decision ms':>12s}")
+    cases = []
+    for env_id, horizons in (("bot_env/Scenario1-v0", [40]), ("bot_env/Scenario3-v0", [3, 5, 8])):
+        for h in horizons:
+            for m in (25, 50, 100, 200):
+                for nr in (5_000, 20_000):
+                    if h != horizons[len(horizons) // 2] and (m != 100 or nr != 20_000):
+                        continue  # vary H only at the default M, NR
+                    for mode in ("paper", "improved"):
+                        cases.append((env_id, mode, h, m, nr))
+    time_replan("bot_env/Scenario3-v0", PlannerConfig(horizon=2))  # warm-up (numba)
+    for env_id, mode, h, m, nr in cases:
+        cfg = PlannerConfig(mode=mode, horizon=h, quantizer=QuantizerConfig(n_points=m, n_runs=nr))
+        t = time_replan(env_id, cfg)
+        rows.append({"part": "timing", "env": env_id, "mode": mode, "H": h, "M": m, "NR": nr, **t})
+        print(
+            f"{env_id:22s} {mode:9s} {h:3d} {m:4d} {nr:6d} {t['quantize']:9.3f} "
+            f"{t['costs']:7.3f} {t['dp']:7.3f} {t['total']:7.3f} {t['decision_ms']:12.2f}"
+        )
+
+
+def quality_part(rows: list, episodes: int, envs: list[str]) -> None:
+    print(f"\nDecision quality: mean cost per step (dB), {episodes} common seeds, 95% CI")
+    baselines = ["oracle", "no_control", "random", "greedy", "best_fixed_depth", "ce_mpc"]
+    for env_id in envs:
+        results = evaluate(env_id, baselines, episodes, seed=0, progress=False)
+        by_agent = {}
+        for r in results:
+            by_agent.setdefault(r.agent, []).append(r.mean_cost)
+        env = gym.make(env_id)
+        variants = {}
+        for mode in ("paper", "improved"):
+            for m in (25, 100):
+                cfg = PlannerConfig(mode=mode, quantizer=QuantizerConfig(n_points=m))
+                name = f"mdp_{mode}_M{m}"
+                costs, forecasts = [], []
+                for seed in range(episodes):
+                    res = run_episode(env, QuantizedMDPPlanner(env, seed, cfg), seed, env_id)
+                    costs.append(res.mean_cost)
+                    forecasts.append(res.forecast_cost)
+                variants[name] = (costs, forecasts)
+        oracle = np.array(by_agent["oracle"])
+        print(f"\n{env_id}")
+        print(
+            f"{'agent':22s} {'cost':>16s} {'regret vs oracle':>18s} {'mdp_improved_M100 - x':>24s}"
+        )
+        best = np.array(variants["mdp_improved_M100"][0])
+        table = {**{k: (v, None) for k, v in by_agent.items()}, **variants}
+        for name, (costs, forecasts) in table.items():
+            costs = np.array(costs)
+            c, c_ci = mean_ci(costs)
+            g, g_ci = mean_ci(costs - oracle)
+            d, d_ci = mean_ci(best - costs)
+            row = {
+                "part": "quality",
+                "env": env_id,
+                "agent": name,
+                "episodes": episodes,
+                "cost": c,
+                "cost_ci": c_ci,
+                "regret": g,
+                "regret_ci": g_ci,
+                "improved_minus_agent": d,
+                "improved_minus_agent_ci": d_ci,
+            }
+            if forecasts is not None:
+                row["forecast_first_window"] = float(np.nanmean(forecasts))
+            rows.append(row)
+            print(
+                f"{name:22s} {c:8.3f} ± {c_ci:5.3f} {g:9.3f} ± {g_ci:5.3f} {d:14.3f} ± {d_ci:5.3f}"
+            )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--part", choices=["timing", "quality", "all"], default="all")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--env", action="append", help="env ids for the quality part")
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    rows: list = []
+    if args.part in ("timing", "all"):
+        timing_part(rows)
+    if args.part in ("quality", "all"):
+        quality_part(rows, args.episodes, args.env or sorted(bot_env.SCENARIO_IDS))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
