@@ -23,8 +23,9 @@ Online, two modes:
     cost of the next step from the present belief (Monte Carlo) plus the quantized
     cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
 
-Long-horizon mode (scenarios 1-2) quantizes once over the whole mission; horizon splitting
-(scenarios 3-4, the default ``horizon: 5``) replans every ``horizon`` steps. The planner never
+Long-horizon mode (scenarios 1-2, paper) quantizes once over the whole mission; horizon
+splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps; the improved mode
+uses 20-step windows when the state is known. The planner never
 reads the true target state where the env gives a TMA estimate: its only target input is
 :meth:`BOTEnv.target_belief`.
 """
@@ -52,6 +53,8 @@ from agents.quantization import QuantizedChain, QuantizerConfig, quantize_chain,
 from bot_env.validation import as_choice, as_int, check_keys
 
 MODES = ("improved", "paper")
+TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
+KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
 
 
 @dataclass(frozen=True)
@@ -63,14 +66,17 @@ class PlannerConfig:
     mode : str
         ``"improved"`` (default) or ``"paper"``.
     horizon : int or None
-        Steps per planning window; None plans once over the whole mission when the target
-        state is known (scenarios 1-2) and uses 5 steps with TMA (scenarios 3-4, the paper).
+        Steps per planning window; None chooses by scenario and mode (see
+        :meth:`QuantizedMDPPlanner.window_horizon`).
     quantizer : QuantizerConfig
         M, NR, CLVQ step, Lloyd passes.
     cell_samples : int
         Samples per cell used to average the stage cost over a cell (improved mode).
     lookahead_samples : int
         Monte Carlo draws of the next target state for the one-step lookahead.
+    replan_every : int or None
+        Steps between replans; None replans when the window is used up (the paper). 1 gives
+        a receding horizon that re-quantizes from the latest belief every step.
     """
 
     mode: str = "improved"
@@ -78,13 +84,21 @@ class PlannerConfig:
     quantizer: QuantizerConfig = field(default_factory=QuantizerConfig)
     cell_samples: int = 16
     lookahead_samples: int = 256
+    replan_every: int | None = None
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
         d = check_keys(
             spec,
             field,
-            optional=["mode", "horizon", "quantizer", "cell_samples", "lookahead_samples"],
+            optional=[
+                "mode",
+                "horizon",
+                "quantizer",
+                "cell_samples",
+                "lookahead_samples",
+                "replan_every",
+            ],
         )
         return cls(
             mode=as_choice(d.get("mode", "improved"), f"{field}.mode", MODES),
@@ -96,6 +110,9 @@ class PlannerConfig:
             lookahead_samples=as_int(
                 d.get("lookahead_samples", 256), f"{field}.lookahead_samples", ge=1
             ),
+            replan_every=None
+            if d.get("replan_every") is None
+            else as_int(d["replan_every"], f"{field}.replan_every", ge=1),
         )
 
 
@@ -145,14 +162,30 @@ class QuantizedMDPPlanner(Agent):
         self.forecasts = []
 
     def window_horizon(self) -> int:
-        """Steps of the next window (never past the mission's end)."""
+        """Steps of the next window (never past the mission's end).
+
+        By default: with TMA (scenarios 3-4) 5 steps, the paper's horizon splitting; with a
+        known state (scenarios 1-2) the whole mission in paper mode (the paper's long-horizon
+        mode) and ``KNOWN_STATE_WINDOW`` = 20 steps in improved mode, which measured a lower
+        regret than one 40-step window (``benchmarks/planner.py --part window``).
+        """
         h = self.config.horizon
         if h is None:
-            h = remaining_steps(self.env) if self.env.scenario.state_source == "true" else 5
+            if self.env.scenario.state_source != "true":
+                h = TMA_WINDOW
+            elif self.config.mode == "paper":
+                h = remaining_steps(self.env)
+            else:
+                h = KNOWN_STATE_WINDOW
         return max(1, min(h, remaining_steps(self.env)))
 
     def act(self) -> int:
-        if self.plan is None or self._k >= self.plan.window.horizon:
+        every = self.config.replan_every
+        if (
+            self.plan is None
+            or self._k >= self.plan.window.horizon
+            or (every is not None and self._k >= every)
+        ):
             self.replan()
         k = self._k
         self._k += 1

@@ -24,14 +24,17 @@ import bot_env
 
 
 def run(env, steps: int, seed: int = 0) -> float:
-    """Steps per second over ``steps`` random feasible actions (resets included)."""
-    rng = np.random.default_rng(seed)
+    """Steps per second over ``steps`` random feasible actions (resets included).
+
+    The random choices are drawn in bulk beforehand so that the benchmark measures the env,
+    not ``Generator.choice`` (about 8 us per call)."""
+    u = np.random.default_rng(seed).random(steps)
     obs, info = env.reset(seed=seed)
     t0 = time.perf_counter()
     ep = 0
-    for _ in range(steps):
-        a = int(rng.choice(np.flatnonzero(info["action_mask"])))
-        obs, r, term, trunc, info = env.step(a)
+    for i in range(steps):
+        feasible = np.flatnonzero(info["action_mask"])
+        obs, r, term, trunc, info = env.step(int(feasible[int(u[i] * feasible.size)]))
         if term or trunc:
             ep += 1
             obs, info = env.reset(seed=seed + ep)

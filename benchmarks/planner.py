@@ -3,6 +3,8 @@
     python benchmarks/planner.py                          # timing + quality, 20 episodes
     python benchmarks/planner.py --part timing            # replanning time only
     python benchmarks/planner.py --part quality --episodes 50 --json out.json
+    python benchmarks/planner.py --part window            # window length, known state
+    python benchmarks/planner.py --part replan            # replanning period, scenario 3
 
 Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
 + Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
@@ -21,7 +23,7 @@ import gymnasium as gym
 import numpy as np
 
 import bot_env
-from agents.evaluation import evaluate, mean_ci, run_episode
+from agents.evaluation import evaluate, make_agent, mean_ci, run_episode
 from agents.planner import PlannerConfig, QuantizedMDPPlanner
 from agents.quantization import QuantizerConfig
 
@@ -125,11 +127,71 @@ def quality_part(rows: list, episodes: int, envs: list[str]) -> None:
             )
 
 
+def window_part(rows: list, episodes: int) -> None:
+    """Regret of the improved mode against its window length when the state is known."""
+    print(f"\nImproved mode, known state: regret vs oracle (dB/step) by window H, {episodes} seeds")
+    for env_id in ("bot_env/Scenario1-v0", "bot_env/Scenario2-v0"):
+        env = gym.make(env_id)
+        oracle = np.array(
+            [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
+        )
+        for h in (10, 15, 20, 30, 40):
+            cfg = PlannerConfig(horizon=h)
+            cost = np.array(
+                [
+                    run_episode(env, QuantizedMDPPlanner(env, s, cfg), s).mean_cost
+                    for s in range(episodes)
+                ]
+            )
+            g, g_ci = mean_ci(cost - oracle)
+            rows.append({"part": "window", "env": env_id, "H": h, "regret": g, "regret_ci": g_ci})
+            print(f"{env_id:22s} H={h:3d} regret {g:6.3f} ± {g_ci:5.3f}", flush=True)
+
+
+def replan_part(rows: list, episodes: int) -> None:
+    """Scenario 3: replanning every step (receding horizon) against the paper's 5-step windows,
+    paired against CE-MPC and greedy."""
+    env_id = "bot_env/Scenario3-v0"
+    env = gym.make(env_id)
+    refs = {
+        name: np.array(
+            [run_episode(env, make_agent(name, env, s), s).mean_cost for s in range(episodes)]
+        )
+        for name in ("ce_mpc", "greedy")
+    }
+    print(
+        f"\n{env_id}: improved planner, window H and replanning period; paired "
+        f"differences (dB/step), {episodes} seeds"
+    )
+    for label, cfg in (
+        ("H=5, every 5 (default)", PlannerConfig()),
+        ("H=5, every step", PlannerConfig(replan_every=1)),
+        ("H=5, every 2", PlannerConfig(replan_every=2)),
+        ("H=3, every step", PlannerConfig(horizon=3, replan_every=1)),
+    ):
+        cost = np.array(
+            [
+                run_episode(env, QuantizedMDPPlanner(env, s, cfg), s).mean_cost
+                for s in range(episodes)
+            ]
+        )
+        out = {"part": "replan", "env": env_id, "variant": label}
+        text = []
+        for name, ref in refs.items():
+            d, d_ci = mean_ci(cost - ref)
+            out[f"minus_{name}"], out[f"minus_{name}_ci"] = d, d_ci
+            text.append(f"minus {name} {d:+.3f} ± {d_ci:.3f}")
+        rows.append(out)
+        print(f"{label:24s} " + "   ".join(text), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--part", choices=["timing", "quality", "all"], default="all")
+    parser.add_argument(
+        "--part", choices=["timing", "quality", "window", "replan", "all"], default="all"
+    )
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--env", action="append", help="env ids for the quality part")
     parser.add_argument("--json")
@@ -139,6 +201,10 @@ def main() -> None:
         timing_part(rows)
     if args.part in ("quality", "all"):
         quality_part(rows, args.episodes, args.env or sorted(bot_env.SCENARIO_IDS))
+    if args.part in ("window", "all"):
+        window_part(rows, args.episodes)
+    if args.part in ("replan", "all"):
+        replan_part(rows, args.episodes)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

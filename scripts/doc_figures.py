@@ -5,6 +5,7 @@
 * ``tl_temperate_300Hz_src100m.png``: the README's propagation diagram (``bot field``).
 * ``scenarioN_no_control.png``: one episode of each scenario (seed 0) on the nominal course
   (the zero move every step), drawn by ``bot_env.render.episode.save_episode_png``.
+* ``scenario3_mdp.png``: scenario 3, seed 0, with the planner (the README's figure).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import gymnasium as gym
 
 import bot_env
 from agents.cli import main as bot
+from agents.evaluation import make_agent, run_episode
 from bot_env.render.episode import save_episode_png
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -45,6 +47,10 @@ def main() -> None:
             done = term or trunc
         path = save_episode_png(env.unwrapped, OUT / f"{scenario}_no_control.png", dpi=60)
         print(f"wrote {path}")
+    env = gym.make("bot_env/Scenario3-v0")
+    run_episode(env, make_agent("mdp", env, 0), 0)
+    path = save_episode_png(env.unwrapped, OUT / "scenario3_mdp.png", dpi=70)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
