@@ -52,3 +52,18 @@ def small_ocean() -> Ocean:
 @pytest.fixture
 def small_grid() -> FieldGrid:
     return FieldGrid(max_range=3000.0, range_step=50.0, max_depth=600.0, depth_step=10.0)
+
+
+def episode_cost(env, agent, seed):
+    """Mean stage cost of one episode of ``agent``; fails if it ever sends an infeasible move."""
+    import numpy as np
+
+    env.reset(seed=seed)
+    agent.end_episode()
+    costs, done = [], False
+    while not done:
+        _, _, term, trunc, info = env.step(agent.decide())
+        assert not info["action_replaced"], f"{agent.name} sent an infeasible action"
+        costs.append(info["cost"])
+        done = term or trunc
+    return float(np.mean(costs))

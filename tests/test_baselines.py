@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import episode_cost
 
 import bot_env  # noqa: F401
 from agents.base import NoControl, RandomFeasible
@@ -14,18 +15,6 @@ from agents.baselines import (
 )
 
 AGENTS = [NoControl, RandomFeasible, Greedy, BestFixedDepth, CertaintyEquivalentMPC]
-
-
-def episode_cost(env, agent, seed):
-    env.reset(seed=seed)
-    agent.end_episode()
-    costs, done = [], False
-    while not done:
-        _, _, term, trunc, info = env.step(agent.decide())
-        assert not info["action_replaced"], f"{agent.name} sent an infeasible action"
-        costs.append(info["cost"])
-        done = term or trunc
-    return float(np.mean(costs))
 
 
 @pytest.mark.parametrize(

@@ -67,7 +67,6 @@ def test_sloping_floor_computes_one_field_per_source_depth(small_grid):
 
 def test_prefetch_builds_a_depth_family(small_ocean, small_grid):
     counter = Counting()
-    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False,
-                                  compute=counter)
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
     model.prefetch([100.0, 150.0, 100.000001])
     assert counter.depths == [100.0, 150.0]

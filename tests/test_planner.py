@@ -6,6 +6,7 @@ import re
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import episode_cost
 
 import agents.planner as planner_module
 import bot_env  # noqa: F401
@@ -17,18 +18,6 @@ from bot_env.envs.bot_env import BOTEnv
 from bot_env.validation import ConfigError
 
 SMALL = QuantizerConfig(n_points=40, n_runs=4000)
-
-
-def episode_cost(env, agent, seed):
-    env.reset(seed=seed)
-    agent.end_episode()
-    costs, done = [], False
-    while not done:
-        _, _, term, trunc, info = env.step(agent.decide())
-        assert not info["action_replaced"]
-        costs.append(info["cost"])
-        done = term or trunc
-    return float(np.mean(costs))
 
 
 def test_planner_beats_random_and_is_bounded_by_the_oracle():

@@ -32,7 +32,7 @@ def prefix_statistics():
         # NaN ever leaves the filter
         means = np.array([x[0] for x in h["tma_mean"]])
         started = np.isfinite(means).all(axis=1)
-        assert started[-1] and np.all(started[np.argmax(started):])
+        assert started[-1] and np.all(started[np.argmax(started) :])
     return np.array(before), np.array(after), np.array(nees)
 
 
