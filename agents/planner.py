@@ -247,8 +247,10 @@ class QuantizedMDPPlanner(Agent):
         per_sample = cost_matrix(env, positions, chain.samples[keep, k])
         kept_cells = cells[keep]
         counts = np.bincount(kept_cells, minlength=m).astype(float)
-        sums = np.zeros((positions.shape[0], m))
-        np.add.at(sums.T, kept_cells, per_sample.T)
+        n_pos = positions.shape[0]
+        flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
+        sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m)
+        sums = sums.reshape(n_pos, m)
         averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
         return averaged.reshape((*shape, -1))
 
