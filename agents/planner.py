@@ -24,8 +24,9 @@ Online, two modes:
     cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
 
 Long-horizon mode (scenarios 1-2, paper) quantizes once over the whole mission; horizon
-splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps; the improved mode
-uses 20-step windows when the state is known. The planner never
+splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps. The improved mode
+uses 20-step windows when the state is known and, with TMA, re-plans its 5-step window every
+step from the latest posterior (a receding horizon). The planner never
 reads the true target state where the env gives a TMA estimate: its only target input is
 :meth:`BOTEnv.target_belief`.
 """
@@ -55,6 +56,7 @@ from bot_env.validation import as_choice, as_int, check_keys
 MODES = ("improved", "paper")
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
 KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
+TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
 
 
 @dataclass(frozen=True)
@@ -75,8 +77,10 @@ class PlannerConfig:
     lookahead_samples : int
         Monte Carlo draws of the next target state for the one-step lookahead.
     replan_every : int or None
-        Steps between replans; None replans when the window is used up (the paper). 1 gives
-        a receding horizon that re-quantizes from the latest belief every step.
+        Steps between replans. None: when the window is used up (the paper), except in
+        improved mode with an estimated state, which replans every step from the latest TMA
+        posterior (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
+        replan``).
     """
 
     mode: str = "improved"
@@ -161,6 +165,9 @@ class QuantizedMDPPlanner(Agent):
         self._k = 0
         self.forecasts = []
 
+    def _estimated_state(self) -> bool:
+        return self.env.scenario.state_source != "true"
+
     def window_horizon(self) -> int:
         """Steps of the next window (never past the mission's end).
 
@@ -181,6 +188,8 @@ class QuantizedMDPPlanner(Agent):
 
     def act(self) -> int:
         every = self.config.replan_every
+        if every is None and self.config.mode == "improved" and self._estimated_state():
+            every = TMA_REPLAN_EVERY
         if (
             self.plan is None
             or self._k >= self.plan.window.horizon

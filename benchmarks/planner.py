@@ -164,8 +164,8 @@ def replan_part(rows: list, episodes: int) -> None:
         f"differences (dB/step), {episodes} seeds"
     )
     for label, cfg in (
-        ("H=5, every 5 (default)", PlannerConfig()),
-        ("H=5, every step", PlannerConfig(replan_every=1)),
+        ("H=5, every 5 (paper)", PlannerConfig(replan_every=5)),
+        ("H=5, every step (default)", PlannerConfig()),
         ("H=5, every 2", PlannerConfig(replan_every=2)),
         ("H=3, every step", PlannerConfig(horizon=3, replan_every=1)),
     ):

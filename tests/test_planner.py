@@ -47,7 +47,8 @@ def test_same_seed_same_decisions(mode):
             _, _, term, trunc, _ = env.step(a)
             done = term or trunc
         runs.append(actions)
-        assert len(agent.replan_times) == 2  # horizon splitting: windows of 3 steps
+        # paper: horizon splitting, windows of 3 steps; improved: receding, every step
+        assert len(agent.replan_times) == (2 if mode == "paper" else 6)
     assert runs[0] == runs[1]
 
 
