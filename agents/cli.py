@@ -12,6 +12,9 @@ Subcommands:
 ``bot demo``
     The main job: the planner and the classical baselines on the four scenarios, a few
     episodes each, into a small report (``make demo``).
+``bot train``
+    Train an RL baseline: ``bot train --algo ppo --env bot_env/Scenario1-v0 --timesteps 100000
+    --seed 0``; evaluate it with ``bot eval --agent ppo:runs/ppo/.../model.zip``.
 ``bot oceans``
     List the shipped oceans.
 """
@@ -19,6 +22,7 @@ Subcommands:
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -156,7 +160,8 @@ def _episode_figures(env_ids, agents, seed, out, make_agent, run_episode) -> dic
     for env_id in env_ids:
         env = gym.make(env_id)
         run_episode(env, make_agent(name, env, seed), seed, env_id)
-        fname = f"episode_{env_id.split('/')[-1]}_{name}_seed{seed}.png"
+        safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+        fname = f"episode_{env_id.split('/')[-1]}_{safe}_seed{seed}.png"
         save_episode_png(env.unwrapped, out / fname, dpi=70)
         figures[env_id] = fname
     return figures
@@ -182,6 +187,46 @@ def _write_report(out, table, figures, env_ids, agents, args, elapsed, reference
     (out / "report.md").write_text("\n".join(lines))
 
 
+def _add_train_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train an RL baseline (stable-baselines3 / sb3-contrib)",
+        description="Train an RL baseline; writes runs/<algo>/<env>/<seed>/ with the model, "
+        "the resolved config, the learning curve (CSV) and the wall time.",
+    )
+    p.add_argument(
+        "--algo", required=True, choices=["ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo"]
+    )
+    p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
+    p.add_argument("--timesteps", type=int, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", type=Path, help="hyperparameter YAML (default configs/agents)")
+    p.add_argument("--out", type=Path, default=Path("runs"))
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    import bot_env
+    from agents.rl import train
+
+    if args.env not in bot_env.SCENARIO_IDS:
+        raise ConfigError(f"env: got {args.env!r}; allowed: {sorted(bot_env.SCENARIO_IDS)}")
+    if args.timesteps < 1:
+        raise ConfigError(f"timesteps: got {args.timesteps}; allowed: an integer >= 1")
+    run_dir = train(
+        args.algo,
+        args.env,
+        args.timesteps,
+        args.seed,
+        args.out,
+        args.config,
+        progress=not args.no_progress,
+    )
+    print(f"wrote {run_dir}")
+    return 0
+
+
 def _cmd_oceans(args: argparse.Namespace) -> int:
     from bot_env.ocean import load_ocean, shipped_oceans
 
@@ -199,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_field_parser(sub)
     _add_eval_parser(sub)
+    _add_train_parser(sub)
     p = sub.add_parser("oceans", help="list the shipped oceans")
     p.set_defaults(func=_cmd_oceans)
     return parser

@@ -44,9 +44,17 @@ ORACLE_AGENT = "oracle"
 
 
 def make_agent(name: str, env: gym.Env, seed: int = 0) -> Agent:
-    """An agent by name (see ``AGENT_FACTORIES``), bound to ``env``."""
+    """An agent by name (see ``AGENT_FACTORIES``), or a trained RL policy as ``ALGO:PATH``
+    (e.g. ``ppo:runs/ppo/bot_env_Scenario1-v0/0/model.zip``), bound to ``env``."""
+    if ":" in name:
+        from agents.rl import ALGOS, RLAgent
+
+        algo, path = name.split(":", 1)
+        if algo not in ALGOS:
+            raise fail("agent", name, f"ALGO:PATH with ALGO in {list(ALGOS)}")
+        return RLAgent(env, path, algo, seed)
     if name not in AGENT_FACTORIES:
-        raise fail("agent", name, f"one of {sorted(AGENT_FACTORIES)}")
+        raise fail("agent", name, f"one of {sorted(AGENT_FACTORIES)} or ALGO:PATH")
     return AGENT_FACTORIES[name](env, seed)
 
 

@@ -243,6 +243,10 @@ class BOTEnv(gym.Env):
         """
         return self._targets.copy()
 
+    def observation(self) -> np.ndarray:
+        """The present observation (the one the last ``reset``/``step`` returned)."""
+        return self._observation()
+
     def target_belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What the carrier knows of the targets now: mean, covariance, has-estimate.
 
