@@ -157,6 +157,10 @@ def train(
     run_dir = Path(out_root) / algo / env_id.replace("/", "_") / str(seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     kwargs = dict(env_kwargs or {})
+    if _has_tma(env_id) and "tma" not in kwargs:
+        # The numba UKF equals filterpy to ~1e-8 (tests/test_tma.py) and makes the TMA
+        # scenarios about 5x faster to simulate; evaluation keeps the configured kernel.
+        kwargs["tma"] = {"kernel": "numba"}
     venv = make_vec_env(
         env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=kwargs
     )
@@ -209,6 +213,7 @@ def train(
         "command": " ".join(sys.argv),
         "algo": algo,
         "env": env_id,
+        "env_kwargs": kwargs,
         "seed": seed,
         "timesteps": int(timesteps),
         "wall_time_s": wall,
@@ -216,6 +221,14 @@ def train(
     }
     (run_dir / "run.json").write_text(json.dumps(info, indent=2))
     return run_dir
+
+
+def _has_tma(env_id: str) -> bool:
+    from bot_env.registration import SCENARIO_IDS
+    from bot_env.scenario import read_scenario_dict
+
+    name = SCENARIO_IDS.get(env_id)
+    return bool(name and read_scenario_dict(name).get("tma"))
 
 
 def _plain(policy_kwargs: dict) -> dict:
@@ -262,8 +275,9 @@ class RLAgent(Agent):
     env : gym.Env
         The env to act in.
     path : str or Path
-        ``model.zip`` (or ``best_model.zip``) of a run; its ``vecnormalize.pkl`` and
-        ``config.yaml`` are read from the same folder when present.
+        ``model.zip`` (or ``best_model.zip``) of a run, whose ``vecnormalize.pkl`` is read
+        from the same folder, or ``models/<algo>/<env>/<seed>.zip`` with its
+        ``<seed>.vecnormalize.pkl``.
     algo : str
         The algorithm (``ppo``, ``dqn``, ...).
     """
@@ -284,9 +298,11 @@ class RLAgent(Agent):
                 f"model: {path} could not be loaded as a {algo} model ({type(err).__name__}: {err})"
             ) from None
         self.algo = algo
-        self.name = f"{algo}:{path.parent.parent.name}/{path.parent.name}"
+        self.name = f"{algo}:{path.parent.name}/{path.stem}"
         self.obs_rms = None
-        stats = path.parent / "vecnormalize.pkl"
+        stats = path.parent / f"{path.stem}.vecnormalize.pkl"  # models/<algo>/<env>/<seed>.zip
+        if not stats.exists():
+            stats = path.parent / "vecnormalize.pkl"  # a run folder of `bot train`
         if stats.exists():
             import pickle
 

@@ -1,0 +1,133 @@
+"""RL baselines against the planner: learning curves and final policies on common seeds.
+
+    python scripts/train_baselines.py --timesteps 100000       # trains models/ (once)
+    python benchmarks/rl_budget.py --episodes 20 --json out.json
+
+1. Learning curves: mean cost per step (dB) of each (algo, scenario), averaged over seeds, at
+   each evaluation of training (held-out seeds, ``models/*/*/<seed>.learning_curve.csv``;
+   cost = -reward / (reward_scale * horizon)), to see where the curve flattens.
+2. Final policies: every model of ``models/manifest.json`` evaluated on the common seeds
+   0..episodes-1 (the planner benchmark's seeds), with regret against the oracle, beside the
+   improved planner; training steps and wall time from the manifest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import bot_env  # noqa: F401
+from agents.evaluation import make_agent, mean_ci, run_episode
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def learning_curves(models: Path, manifest: list[dict]) -> list[dict]:
+    """Mean cost per step against training steps, per (algo, env), averaged over seeds."""
+    rows = []
+    curves: dict[tuple[str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for rec in manifest:
+        env = gym.make(rec["env"]).unwrapped
+        scale = env.scenario.reward_scale * env.scenario.horizon_steps
+        path = models / Path(rec["model"]).with_suffix("").as_posix()
+        path = path.parent / f"{path.name}.learning_curve.csv"
+        if not path.exists():
+            continue
+        with open(path) as fh:
+            for row in csv.DictReader(fh):
+                curves[(rec["algo"], rec["env"])][int(row["timesteps"])].append(
+                    -float(row["mean_reward"]) / scale
+                )
+    print("\nLearning curves: mean cost per step (dB) on held-out seeds, mean over training seeds")
+    for (algo, env_id), by_step in sorted(curves.items()):
+        steps = sorted(by_step)
+        text = " ".join(f"{s // 1000}k:{np.mean(by_step[s]):.1f}" for s in steps)
+        print(f"{algo:13s} {env_id:22s} {text}")
+        rows.append(
+            {
+                "part": "curve",
+                "algo": algo,
+                "env": env_id,
+                "timesteps": steps,
+                "cost": [float(np.mean(by_step[s])) for s in steps],
+            }
+        )
+    return rows
+
+
+def final_policies(models: Path, manifest: list[dict], episodes: int) -> list[dict]:
+    rows = []
+    by_env = defaultdict(list)
+    for rec in manifest:
+        by_env[rec["env"]].append(rec)
+    print(
+        f"\nFinal policies on common seeds 0..{episodes - 1}: mean cost per step (dB), regret "
+        "vs oracle; planner for reference"
+    )
+    for env_id, recs in sorted(by_env.items()):
+        env = gym.make(env_id)
+        seeds = range(episodes)
+        oracle = np.array(
+            [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds]
+        )
+        groups: dict[str, list] = defaultdict(list)
+        for rec in recs:
+            agent_spec = f"{rec['algo']}:{models / rec['model']}"
+            cost = np.array(
+                [run_episode(env, make_agent(agent_spec, env, s), s).mean_cost for s in seeds]
+            )
+            groups[rec["algo"]].append((cost, rec))
+        mdp = np.array([run_episode(env, make_agent("mdp", env, s), s).mean_cost for s in seeds])
+        groups["mdp (planner)"] = [(mdp, {"timesteps": 0, "wall_time_s": 0.0})]
+        print(f"\n{env_id}  (oracle {oracle.mean():.2f} dB)")
+        for name, items in groups.items():
+            per_seed = np.mean([c for c, _ in items], axis=0)  # mean over training seeds
+            c, c_ci = mean_ci(per_seed)
+            g, g_ci = mean_ci(per_seed - oracle)
+            steps = int(np.mean([r["timesteps"] for _, r in items]))
+            wall = float(np.mean([r["wall_time_s"] for _, r in items]))
+            rows.append(
+                {
+                    "part": "final",
+                    "env": env_id,
+                    "agent": name,
+                    "cost": c,
+                    "cost_ci": c_ci,
+                    "regret": g,
+                    "regret_ci": g_ci,
+                    "training_steps": steps,
+                    "training_wall_s": wall,
+                    "training_seeds": len(items),
+                }
+            )
+            print(
+                f"  {name:14s} {c:7.2f} ± {c_ci:4.2f}   regret {g:6.2f} ± {g_ci:4.2f}   "
+                f"{steps:>7d} steps, {wall:5.0f} s training, {len(items)} training seeds"
+            )
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--models", default=str(ROOT / "models"))
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    models = Path(args.models)
+    manifest = json.loads((models / "manifest.json").read_text())
+    rows = learning_curves(models, manifest) + final_policies(models, manifest, args.episodes)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(rows, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
