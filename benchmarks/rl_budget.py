@@ -7,8 +7,9 @@
    each evaluation of training (held-out seeds, ``models/*/*/<seed>.learning_curve.csv``;
    cost = -reward / (reward_scale * horizon)), to see where the curve flattens.
 2. Final policies: every model of ``models/manifest.json`` evaluated on the common seeds
-   0..episodes-1 (the planner benchmark's seeds), with regret against the oracle, beside the
-   improved planner; training steps and wall time from the manifest.
+   0..episodes-1 (the planner benchmark's seeds), with regret against the oracle and the
+   paired difference against the improved planner (each policy's cost averaged over its
+   training seeds); training steps and wall time from the manifest.
 """
 
 from __future__ import annotations
@@ -90,6 +91,7 @@ def final_policies(models: Path, manifest: list[dict], episodes: int) -> list[di
             per_seed = np.mean([c for c, _ in items], axis=0)  # mean over training seeds
             c, c_ci = mean_ci(per_seed)
             g, g_ci = mean_ci(per_seed - oracle)
+            d, d_ci = mean_ci(per_seed - mdp)  # paired against the planner
             steps = int(np.mean([r["timesteps"] for _, r in items]))
             wall = float(np.mean([r["wall_time_s"] for _, r in items]))
             rows.append(
@@ -101,6 +103,8 @@ def final_policies(models: Path, manifest: list[dict], episodes: int) -> list[di
                     "cost_ci": c_ci,
                     "regret": g,
                     "regret_ci": g_ci,
+                    "minus_planner": d,
+                    "minus_planner_ci": d_ci,
                     "training_steps": steps,
                     "training_wall_s": wall,
                     "training_seeds": len(items),
@@ -108,7 +112,8 @@ def final_policies(models: Path, manifest: list[dict], episodes: int) -> list[di
             )
             print(
                 f"  {name:14s} {c:7.2f} ± {c_ci:4.2f}   regret {g:6.2f} ± {g_ci:4.2f}   "
-                f"{steps:>7d} steps, {wall:5.0f} s training, {len(items)} training seeds"
+                f"minus planner {d:+6.2f} ± {d_ci:4.2f}   {steps:>7d} steps, "
+                f"{wall:5.0f} s training, {len(items)} training seeds"
             )
     return rows
 
