@@ -72,11 +72,6 @@ def nearest_feasible(agent: Agent, action: int) -> int:
     return int(np.argmin(d))
 
 
-def remaining_steps(env) -> int:
-    """Controlled steps left in the episode."""
-    return env.steps_remaining
-
-
 class Greedy(Agent):
     """One step ahead: the feasible move with the least expected next-step cost under the
     current belief (Monte Carlo over ``n_samples`` draws of the next target state)."""
@@ -116,7 +111,7 @@ class BestFixedDepth(Agent):
     def reset(self) -> None:
         super().reset()
         env = self.env
-        steps = remaining_steps(env)
+        steps = env.steps_remaining
         mean, cov, _ = env.target_belief()
         traj = sample_trajectories(env, mean, cov, steps, self.n_samples, self.rng)
         dz = env.lattice.step[2] or 25.0
@@ -167,7 +162,7 @@ class CertaintyEquivalentMPC(Agent):
 
     def act(self) -> int:
         env = self.env
-        horizon = min(remaining_steps(env), self.max_horizon)
+        horizon = min(env.steps_remaining, self.max_horizon)
         mean, _, _ = env.target_belief()
         plan = deterministic_plan(env, _mean_path(env, mean, horizon), horizon)
         return nearest_feasible(self, plan[0])
@@ -188,7 +183,7 @@ class ClairvoyantOracle(Agent):
     def reset(self) -> None:
         super().reset()
         env = self.env
-        horizon = remaining_steps(env)
+        horizon = env.steps_remaining
         t = env.current_time_index
         future = env.privileged_target_trajectories()[t : t + horizon + 1]
         self._plan = deterministic_plan(env, future.reshape(future.shape[0], -1), horizon)

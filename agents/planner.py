@@ -41,7 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.base import Agent
-from agents.baselines import nearest_feasible, remaining_steps
+from agents.baselines import nearest_feasible
 from agents.dp import DPSolution, action_shifts, solve_lattice_dp
 from agents.lattice_mdp import (
     PlanningWindow,
@@ -181,10 +181,10 @@ class QuantizedMDPPlanner(Agent):
             if self.env.scenario.state_source != "true":
                 h = TMA_WINDOW
             elif self.config.mode == "paper":
-                h = remaining_steps(self.env)
+                h = self.env.steps_remaining
             else:
                 h = KNOWN_STATE_WINDOW
-        return max(1, min(h, remaining_steps(self.env)))
+        return max(1, min(h, self.env.steps_remaining))
 
     def act(self) -> int:
         every = self.config.replan_every

@@ -16,9 +16,8 @@ from bot_env.validation import ConfigError
 STEPS = 2048
 
 
-@pytest.fixture(scope="module")
-def ppo_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
+def train_via_cli(out):
+    """``bot train`` of a short MaskablePPO run (seed 3) into ``out``; returns the run folder."""
     code = main(
         [
             "train",
@@ -39,6 +38,11 @@ def ppo_run(tmp_path_factory):
     return out / "maskable_ppo" / "bot_env_Scenario1-v0" / "3"
 
 
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    return train_via_cli(tmp_path_factory.mktemp("runs"))
+
+
 def test_training_run_writes_everything(ppo_run):
     for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "run.json", "learning_curve.csv"):
         assert (ppo_run / name).exists(), name
@@ -57,23 +61,7 @@ def test_trained_policy_plugs_into_evaluation(ppo_run):
 
 
 def test_training_is_reproducible_with_a_seed(ppo_run, tmp_path):
-    main(
-        [
-            "train",
-            "--algo",
-            "maskable_ppo",
-            "--env",
-            "bot_env/Scenario1-v0",
-            "--timesteps",
-            str(STEPS),
-            "--seed",
-            "3",
-            "--out",
-            str(tmp_path),
-            "--no-progress",
-        ]
-    )
-    again = tmp_path / "maskable_ppo" / "bot_env_Scenario1-v0" / "3" / "model.zip"
+    again = train_via_cli(tmp_path) / "model.zip"
     env = gym.make("bot_env/Scenario1-v0")
     a = make_agent(f"maskable_ppo:{ppo_run / 'model.zip'}", env, 0)
     b = make_agent(f"maskable_ppo:{again}", env, 0)
