@@ -11,7 +11,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo test lint bench clean-venv
+.PHONY: demo compare test lint bench clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,10 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/bot demo --out $(OUT)/demo
+	$(BIN)/bot compare --quick --out $(OUT)/compare
+
+compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell)
+	$(BIN)/bot compare --out $(OUT)/compare_full
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -9,9 +9,14 @@ Subcommands:
     Run agents on common seeds and report: ``bot eval --env bot_env/Scenario3-v0 --agent mdp
     --agent ce_mpc --episodes 20 --seed 0 --out DIR`` prints a table and writes
     ``episodes.{csv,json}``, ``summary.json``, ``report.md`` and one episode figure per env.
-``bot demo``
-    The main job: the planner and the classical baselines on the four scenarios, a few
-    episodes each, into a small report (``make demo``).
+``bot compare``
+    Every agent (classical, the planner, the RL models, the oracle) on every scenario on
+    common seeds, into a Markdown/HTML report: ``bot compare --config paper --out DIR``
+    (``--quick`` for a few episodes; ``--workers N``, ``--backend ray``). ``bot demo`` is
+    ``bot compare --quick``.
+``bot render``
+    Animate one episode: ``bot render --env bot_env/Scenario3-v0 --agent mdp --seed 0 --out
+    episode.gif``.
 ``bot train``
     Train an RL baseline: ``bot train --algo ppo --env bot_env/Scenario1-v0 --timesteps 100000
     --seed 0``; evaluate it with ``bot eval --agent ppo:runs/ppo/.../model.zip``.
@@ -23,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shlex
 import sys
 import time
 from collections.abc import Sequence
@@ -99,17 +105,89 @@ def _add_eval_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("out/eval"))
     p.add_argument("--no-progress", action="store_true")
+    _add_parallel_arguments(p)
     p.set_defaults(func=_cmd_eval)
-    d = sub.add_parser("demo", help="the planner and the baselines on the four scenarios")
-    d.add_argument("--episodes", type=int, default=3)
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", type=Path, default=Path("out/demo"))
-    d.add_argument("--no-progress", action="store_true")
-    d.set_defaults(func=_cmd_demo, env=["all"], agent=DEMO_AGENTS)
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    return _cmd_eval(args)
+def _add_parallel_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers", type=int, default=None, help="parallel jobs (default: the usable CPUs)"
+    )
+    p.add_argument(
+        "--backend",
+        default="local",
+        choices=["local", "ray"],
+        help="local processes, or Ray (pip install bot_env[ray])",
+    )
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="join this Ray cluster ('auto', 'ray://host:10001'); default: a local Ray",
+    )
+
+
+def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
+    help_ = "all agents (classical, planner, RL, oracle) on all scenarios, with a report"
+    for name, quick in (("compare", False), ("demo", True)):
+        p = sub.add_parser(
+            name,
+            help=help_ if name == "compare" else "the main job: `bot compare --quick`",
+            description="Run an experiment (configs/experiments/*.yaml): every agent and the "
+            "committed RL models on common seeds of every scenario; write report.md/.html "
+            "with tables (mean cost, regret, paired tests, detection, TMA error, compute), "
+            "bar charts, learning curves, episode figures and animations.",
+        )
+        p.add_argument(
+            "--config", default="paper", help="experiment YAML or shipped name (default: paper)"
+        )
+        p.add_argument("--out", type=Path, default=Path("out/compare"), help="report folder")
+        p.add_argument(
+            "--quick",
+            action="store_true",
+            default=quick,
+            help="the experiment's quick_episodes instead of its episodes",
+        )
+        p.add_argument("--episodes", type=int, default=None, help="override the episode count")
+        p.add_argument("--env", action="append", help="only these env ids (repeatable)")
+        p.add_argument("--models", type=Path, default=None, help="override rl.models")
+        p.add_argument("--no-rl", action="store_true", help="leave the RL policies out")
+        p.add_argument("--no-animations", action="store_true", help="no GIFs")
+        p.add_argument("--no-progress", action="store_true")
+        _add_parallel_arguments(p)
+        p.set_defaults(func=_cmd_compare)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from agents.compare import load_experiment, run_compare
+
+    config = load_experiment(args.config)
+    if args.env:
+        import bot_env
+
+        bad = [e for e in args.env if e not in bot_env.SCENARIO_IDS]
+        if bad:
+            raise ConfigError(f"env: got {bad}; allowed: {sorted(bot_env.SCENARIO_IDS)}")
+        config = dataclasses.replace(config, envs=tuple(args.env))
+    if args.models is not None:
+        config = dataclasses.replace(config, rl_models=args.models)
+    result = run_compare(
+        config,
+        args.out,
+        quick=args.quick,
+        episodes=args.episodes,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        use_rl=not args.no_rl,
+        animations=False if args.no_animations else None,
+        progress=not args.no_progress,
+        command="bot " + shlex.join(args.argv),
+    )
+    print((args.out / "summary.md").read_text() if (args.out / "summary.md").exists() else "")
+    print(f"wrote {result['report']} and report.html ({result['elapsed_s']:.0f} s)")
+    return 0
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
@@ -136,7 +214,16 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results = []
     for env_id in env_ids:
-        results += evaluate(env_id, agents, args.episodes, args.seed, progress=not args.no_progress)
+        results += evaluate(
+            env_id,
+            agents,
+            args.episodes,
+            args.seed,
+            progress=not args.no_progress,
+            workers=args.workers or 1,
+            backend=args.backend,
+            ray_address=args.ray_address,
+        )
     rows = summarize(results)
     table = format_table(rows)
     print(table)
@@ -236,6 +323,13 @@ def _cmd_oceans(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_render_parser(sub: argparse._SubParsersAction) -> None:
+    """``bot render`` (see :mod:`agents.render_cli`)."""
+    from agents.render_cli import add_render_parser as add
+
+    add(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``bot`` (one sub-parser per subcommand)."""
     parser = argparse.ArgumentParser(
@@ -244,6 +338,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_field_parser(sub)
     _add_eval_parser(sub)
+    _add_compare_parser(sub)
+    add_render_parser(sub)
     _add_train_parser(sub)
     p = sub.add_parser("oceans", help="list the shipped oceans")
     p.set_defaults(func=_cmd_oceans)
@@ -252,7 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bot`` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
         return int(args.func(args))
     except ConfigError as err:

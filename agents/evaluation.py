@@ -76,6 +76,7 @@ class EpisodeResult:
     replan_p95_s: float
     replans: int
     forecast_cost: float
+    replaced_fraction: float = 0.0
 
 
 def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> EpisodeResult:
@@ -84,12 +85,13 @@ def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> Epis
     env.reset(seed=seed)
     agent.end_episode()
     n_dec, n_rep = len(agent.decision_times), len(agent.replan_times)
-    costs, detected, counter, sq_err = [], [], [], []
+    costs, detected, counter, sq_err, replaced = [], [], [], [], []
     done = False
     while not done:
         _, _, term, trunc, info = env.step(agent.decide())
         done = term or trunc
         costs.append(info["cost"])
+        replaced.append(bool(info["action_replaced"]))
         detected.append(np.mean(info["detected"]))
         counter.append(np.mean(info["counter_detected"]))
         if "tma_mean" in info:
@@ -113,38 +115,103 @@ def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> Epis
         replan_p95_s=float(np.percentile(rep, 95)) if rep.size else float("nan"),
         replans=int(rep.size),
         forecast_cost=float(forecasts[0]) if forecasts else float("nan"),
+        replaced_fraction=float(np.mean(replaced)),
     )
+
+
+_ENVS: dict[tuple[str, str], gym.Env] = {}
+
+
+def _cached_env(env_id: str, env_kwargs: dict[str, Any] | None) -> gym.Env:
+    """One env per (id, overrides) and process: building the world loads its TL fields."""
+    key = (env_id, json.dumps(env_kwargs or {}, sort_keys=True, default=str))
+    if key not in _ENVS:
+        _ENVS[key] = gym.make(env_id, **(env_kwargs or {}))
+    return _ENVS[key]
+
+
+def run_episodes(
+    env_id: str,
+    agent: str,
+    seeds: Sequence[int],
+    env_kwargs: dict[str, Any] | None = None,
+    label: str | None = None,
+) -> list[EpisodeResult]:
+    """One agent on the given seeds (a job of :func:`evaluate`; picklable by name).
+
+    The agent is built anew for each episode with the episode's seed, so a result depends
+    only on (env, agent, seed) and not on how the seeds are split into jobs.
+    """
+    env = _cached_env(env_id, env_kwargs)
+    results = []
+    for s in seeds:
+        result = run_episode(env, make_agent(agent, env, s), s, env_id)
+        if label is not None:
+            result.agent = label
+        results.append(result)
+    return results
 
 
 def evaluate(
     env_id: str,
-    agent_names: Sequence[str],
+    agent_names: Sequence[str | tuple[str, str]],
     episodes: int,
     seed: int = 0,
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    chunk: int = 5,
 ) -> list[EpisodeResult]:
-    """Every agent on the same ``episodes`` seeds ``seed .. seed + episodes - 1``."""
-    env = gym.make(env_id, **(env_kwargs or {}))
-    for name in agent_names:
-        make_agent(name, env)  # fail fast on a bad name
-    jobs = [(name, seed + i) for name in agent_names for i in range(episodes)]
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
+    """Every agent on the same ``episodes`` seeds ``seed .. seed + episodes - 1``.
 
-        bar = tqdm(total=len(jobs), desc=env_id, unit="episode")
-    results = []
-    for name in agent_names:
-        for i in range(episodes):
-            agent = make_agent(name, env, seed + i)
-            results.append(run_episode(env, agent, seed + i, env_id))
-            if bar is not None:
-                bar.set_postfix_str(name)
-                bar.update(1)
-    if bar is not None:
-        bar.close()
-    return results
+    Parameters
+    ----------
+    env_id : str
+        A registered env id.
+    agent_names : sequence of str or (label, spec)
+        Agent names for :func:`make_agent`; a ``(label, spec)`` pair reports ``spec`` (e.g.
+        ``"ppo:models/ppo/.../0.zip"``) under ``label``.
+    episodes, seed : int
+        Episode ``i`` uses env and agent seed ``seed + i``.
+    workers, backend, ray_address
+        Where the jobs run (:func:`agents.parallel.run_jobs`); the results do not depend on
+        it (only the measured times do).
+    chunk : int
+        Episodes per job.
+
+    Returns
+    -------
+    list of EpisodeResult
+        Ordered by agent, then seed.
+    """
+    from agents.parallel import run_jobs
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise fail("episodes", episodes, "an integer >= 1")
+    pairs = [(a, a) if isinstance(a, str) else (str(a[0]), str(a[1])) for a in agent_names]
+    env = _cached_env(env_id, env_kwargs)
+    for _, spec in pairs:
+        make_agent(spec, env)  # fail fast on a bad name or model
+    seeds = [seed + i for i in range(episodes)]
+    chunks = [seeds[i : i + chunk] for i in range(0, len(seeds), chunk)]
+    jobs = [
+        (env_id, spec, part, env_kwargs, None if label == spec else label)
+        for label, spec in pairs
+        for part in chunks
+    ]
+    parts = run_jobs(
+        run_episodes,
+        jobs,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        progress=progress,
+        desc=env_id,
+    )
+    return [r for part in parts for r in part]
 
 
 def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
@@ -175,10 +242,13 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
                 row[key], row[f"{key}_ci"] = mean_ci(paired)
                 if key == "vs_reference" and paired.size > 1 and np.std(paired) > 0:
                     row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
+                    if np.count_nonzero(paired) > 0:
+                        row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
         row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
         row["counter_detection_pct"] = 100 * float(
             np.mean([r.counter_detection_fraction for r in group])
         )
+        row["infeasible_pct"] = 100 * float(np.mean([r.replaced_fraction for r in group]))
         rmse = [r.tma_rmse_m for r in group if np.isfinite(r.tma_rmse_m)]
         row["tma_rmse_m"] = float(np.mean(rmse)) if rmse else float("nan")
         row["decision_p50_ms"] = 1000 * float(np.median([r.decision_p50_s for r in group]))

@@ -20,6 +20,7 @@ A trained model plugs into evaluation as ``--agent ppo:runs/ppo/.../model.zip``.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import platform
 import sys
@@ -267,6 +268,35 @@ def _write_learning_curve(run_dir: Path) -> None:
         writer.writerows(rows)
 
 
+@functools.lru_cache(maxsize=64)
+def _load_policy(algo: str, path_str: str, mtime_ns: int, size: int) -> tuple[Any, tuple | None]:
+    """The SB3 model at ``path_str`` and its observation statistics ``(obs_rms, clip_obs,
+    epsilon)`` (or None), loaded once per process and file version (``mtime_ns``, ``size``):
+    a deterministic policy holds no per-episode state, so every :class:`RLAgent` on the
+    same file can share it."""
+    import torch
+
+    torch.set_num_threads(1)
+    path = Path(path_str)
+    cls = algo_class(algo)
+    try:
+        model = cls.load(str(path), device="cpu")
+    except Exception as err:  # zip/pickle/torch errors all mean "not a model"
+        raise ConfigError(
+            f"model: {path} could not be loaded as a {algo} model ({type(err).__name__}: {err})"
+        ) from None
+    stats_path = path.parent / f"{path.stem}.vecnormalize.pkl"  # models/<algo>/<env>/<seed>.zip
+    if not stats_path.exists():
+        stats_path = path.parent / "vecnormalize.pkl"  # a run folder of `bot train`
+    if not stats_path.exists():
+        return model, None
+    import pickle
+
+    with open(stats_path, "rb") as fh:
+        vn = pickle.load(fh)
+    return model, (vn.obs_rms, vn.clip_obs, vn.epsilon)
+
+
 class RLAgent(Agent):
     """A trained SB3 policy as an :class:`Agent` (same evaluation path as the planners).
 
@@ -284,31 +314,18 @@ class RLAgent(Agent):
 
     def __init__(self, env: gym.Env, path: str | Path, algo: str, seed: int = 0) -> None:
         super().__init__(env, seed)
-        import torch
-
-        torch.set_num_threads(1)
         path = Path(path)
         if not path.exists():
             raise fail("model", str(path), "an existing model.zip from `bot train`")
-        cls = algo_class(algo)
-        try:
-            self.model = cls.load(str(path), device="cpu")
-        except Exception as err:  # zip/pickle/torch errors all mean "not a model"
-            raise ConfigError(
-                f"model: {path} could not be loaded as a {algo} model ({type(err).__name__}: {err})"
-            ) from None
+        stamp = path.stat()
+        self.model, stats = _load_policy(
+            algo, str(path.resolve()), stamp.st_mtime_ns, stamp.st_size
+        )
         self.algo = algo
         self.name = f"{algo}:{path.parent.name}/{path.stem}"
         self.obs_rms = None
-        stats = path.parent / f"{path.stem}.vecnormalize.pkl"  # models/<algo>/<env>/<seed>.zip
-        if not stats.exists():
-            stats = path.parent / "vecnormalize.pkl"  # a run folder of `bot train`
-        if stats.exists():
-            import pickle
-
-            with open(stats, "rb") as fh:
-                vn = pickle.load(fh)
-            self.obs_rms, self.clip_obs, self.epsilon = vn.obs_rms, vn.clip_obs, vn.epsilon
+        if stats is not None:
+            self.obs_rms, self.clip_obs, self.epsilon = stats
         self._lstm_state = None
 
     def reset(self) -> None:

@@ -5,6 +5,8 @@
     python benchmarks/planner.py --part quality --episodes 50 --json out.json
     python benchmarks/planner.py --part window            # window length, known state
     python benchmarks/planner.py --part replan            # replanning period, scenario 3
+    python benchmarks/planner.py --part noise             # scenario 1 against sigma_eps
+    python benchmarks/planner.py --part grid              # scenario 2 against M (and NR)
 
 Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
 + Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
@@ -185,12 +187,70 @@ def replan_part(rows: list, episodes: int) -> None:
         print(f"{label:24s} " + "   ".join(text), flush=True)
 
 
+def _regret_rows(env, env_id: str, episodes: int, variants: dict, label: dict) -> list[dict]:
+    """Paired regret against the oracle of each named agent factory on seeds 0..episodes-1."""
+    oracle = np.array(
+        [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
+    )
+    rows = []
+    for name, factory in variants.items():
+        cost = np.array([run_episode(env, factory(env, s), s).mean_cost for s in range(episodes)])
+        g, g_ci = mean_ci(cost - oracle)
+        rows.append({**label, "env": env_id, "agent": name, "regret": g, "regret_ci": g_ci})
+        text = " ".join(f"{k}={v}" for k, v in label.items())
+        print(f"{env_id:22s} {text:18s} {name:22s} regret {g:6.3f} ± {g_ci:5.3f}", flush=True)
+    return rows
+
+
+def _planner(mode: str, m: int = 100, nr: int = 20_000):
+    cfg = PlannerConfig(mode=mode, quantizer=QuantizerConfig(n_points=m, n_runs=nr))
+    return lambda env, seed: QuantizedMDPPlanner(env, seed, cfg)
+
+
+def noise_part(rows: list, episodes: int) -> None:
+    """Scenario 1 with the target's acceleration noise sigma_eps varied: how the paper mode's
+    snapping error and the improved mode's regret grow with the uncertainty of the future."""
+    from bot_env.scenario import read_scenario_dict
+
+    env_id = "bot_env/Scenario1-v0"
+    print(f"\n{env_id}: regret vs oracle (dB/step) against sigma_eps, {episodes} seeds")
+    targets = read_scenario_dict("scenario1")["targets"]
+    for sigma in (0.001, 0.002, 0.003, 0.006, 0.01):
+        env = gym.make(env_id, targets=[{**t, "sigma_eps": sigma} for t in targets])
+        variants = {
+            "ce_mpc": lambda env, s: make_agent("ce_mpc", env, s),
+            "mdp_paper_M100": _planner("paper"),
+            "mdp_paper_M400": _planner("paper", 400),
+            "mdp_improved_M100": _planner("improved"),
+        }
+        rows += _regret_rows(env, env_id, episodes, variants, {"part": "noise", "sigma": sigma})
+
+
+def grid_part(rows: list, episodes: int) -> None:
+    """Scenario 2 (joint 8-D chain of two targets): regret against the grid size M and NR."""
+    env_id = "bot_env/Scenario2-v0"
+    print(f"\n{env_id}: regret vs oracle (dB/step) against M and NR, {episodes} seeds")
+    env = gym.make(env_id)
+    variants = {}
+    for mode, m, nr in (
+        ("improved", 100, 20_000),
+        ("improved", 200, 20_000),
+        ("improved", 200, 50_000),
+        ("improved", 400, 50_000),
+        ("paper", 400, 50_000),
+    ):
+        variants[f"mdp_{mode}_M{m}_NR{nr // 1000}k"] = _planner(mode, m, nr)
+    rows += _regret_rows(env, env_id, episodes, variants, {"part": "grid"})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--part", choices=["timing", "quality", "window", "replan", "all"], default="all"
+        "--part",
+        choices=["timing", "quality", "window", "replan", "noise", "grid", "all"],
+        default="all",
     )
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--env", action="append", help="env ids for the quality part")
@@ -205,6 +265,10 @@ def main() -> None:
         window_part(rows, args.episodes)
     if args.part in ("replan", "all"):
         replan_part(rows, args.episodes)
+    if args.part in ("noise", "all"):
+        noise_part(rows, args.episodes)
+    if args.part in ("grid", "all"):
+        grid_part(rows, args.episodes)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from bot_env.render.diagram import draw_tl_diagram
+from bot_env.validation import as_int
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -41,7 +42,8 @@ def draw_episode(env: BOTEnv, *, upto: int | None = None, figsize=(13.0, 5.2)) -
     env : BOTEnv
         An env after ``reset`` (and any number of steps); its ``history`` is drawn.
     upto : int, optional
-        Number of recorded times to draw (default: all).
+        Number of recorded times to draw, in ``[1, len(env.history["time_s"])]`` (default:
+        all): the figure shows the episode at recorded time ``upto - 1``.
 
     Returns
     -------
@@ -53,7 +55,8 @@ def draw_episode(env: BOTEnv, *, upto: int | None = None, figsize=(13.0, 5.2)) -
     import matplotlib.pyplot as plt
 
     h = env.history
-    n = len(h["time_s"]) if upto is None else int(upto)
+    n_all = len(h["time_s"])
+    n = n_all if upto is None else as_int(upto, "upto", ge=1, le=n_all)
     carrier = np.array(h["carrier"][:n])
     targets = np.array(h["targets"][:n])
     controlled = np.array(h["controlled"][:n], dtype=bool)

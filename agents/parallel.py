@@ -1,0 +1,149 @@
+"""Independent jobs on local processes or on a Ray cluster, with results in job order.
+
+Evaluation episodes and training runs are independent: each job is a picklable top-level
+function applied to one tuple of arguments, and its result depends only on those arguments
+(seeds included), never on the process that runs it. So the same jobs give the same results
+whichever backend runs them — ``tests/test_parallel.py`` checks it on a small sweep.
+
+Backends:
+
+``local`` (default)
+    ``workers == 1`` runs the jobs in this process; ``workers > 1`` uses a
+    :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method
+    (``fork`` is unsafe once torch or numba threads exist in the parent).
+``ray``
+    ``ray.remote`` tasks (``pip install bot_env[ray]``). ``ray_address=None`` starts a local
+    Ray with ``workers`` CPUs; ``ray_address="auto"`` or ``"ray://host:10001"`` joins the
+    user's cluster, whose nodes must have ``bot_env`` installed (or pass it through Ray's
+    ``runtime_env``). Ray is only imported when asked for.
+
+No scheduler of our own: ordering, retries and placement are the executor's.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Any
+
+from bot_env.validation import ConfigError, fail
+
+BACKENDS = ("local", "ray")
+
+
+def default_workers() -> int:
+    """The number of CPUs this process may use (at least 1)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def check_backend(backend: str, workers: int) -> None:
+    """Validate ``backend`` and ``workers`` (raises :class:`ConfigError`)."""
+    if backend not in BACKENDS:
+        raise fail("backend", backend, f"one of {list(BACKENDS)}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise fail("workers", workers, "an integer >= 1")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError as err:
+            raise ConfigError(
+                "backend: got 'ray' but Ray is not installed; allowed: 'local', or install "
+                "the optional extra with `pip install bot_env[ray]`"
+            ) from err
+
+
+def run_jobs(
+    fn: Callable[..., Any],
+    jobs: Sequence[tuple],
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = False,
+    desc: str = "jobs",
+) -> list[Any]:
+    """``[fn(*job) for job in jobs]``, possibly in parallel, in the order of ``jobs``.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function (it is pickled by name for the worker processes).
+    jobs : sequence of tuple
+        The arguments of each call.
+    workers : int
+        Processes (local) or CPUs of a local Ray (ignored when joining a cluster).
+    backend : {"local", "ray"}
+    ray_address : str, optional
+        Address of an existing Ray cluster (``"auto"``, ``"ray://host:port"``).
+    progress : bool
+        Show a tqdm bar over finished jobs.
+    desc : str
+        Label of the bar.
+
+    Returns
+    -------
+    list
+        The results, ``results[i] = fn(*jobs[i])``.
+    """
+    check_backend(backend, workers)
+    jobs = list(jobs)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc=desc, unit="job")
+    try:
+        if backend == "ray":
+            return _run_ray(fn, jobs, workers, ray_address, bar)
+        if workers == 1 or len(jobs) <= 1:
+            results = []
+            for job in jobs:
+                results.append(fn(*job))
+                if bar is not None:
+                    bar.update(1)
+            return results
+        context = multiprocessing.get_context("forkserver")
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+            futures = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
+            results: list[Any] = [None] * len(jobs)
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                if bar is not None:
+                    bar.update(1)
+            return results
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, bar) -> list[Any]:
+    import ray
+
+    started_here = False
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+        started_here = True
+    try:
+        remote = ray.remote(num_cpus=1)(fn)
+        refs = [remote.remote(*job) for job in jobs]
+        index = {ref: i for i, ref in enumerate(refs)}
+        results: list[Any] = [None] * len(jobs)
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                results[index[ref]] = ray.get(ref)
+                if bar is not None:
+                    bar.update(1)
+        return results
+    finally:
+        if started_here:
+            ray.shutdown()

@@ -1,0 +1,148 @@
+"""``bot render``: one episode of an agent as an animated GIF.
+
+``bot render --env bot_env/Scenario3-v0 --agent mdp --seed 0 --out episode.gif`` runs one
+episode and draws every recorded time (the filtering-only prefix of scenarios 3-4 included):
+the top view with the TMA 2-sigma ellipse, the target-as-source diagram with the carrier's
+(range, depth) history, and the carrier-as-source diagram at the carrier's depth of the time
+(see :mod:`bot_env.render.animation`).
+
+Registered in the main CLI by ``add_render_parser(sub)``; :func:`render_episode_gif` is the
+same thing as a function (for reports).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from bot_env.validation import fail
+
+
+def add_render_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the ``render`` subcommand on the main parser's subparsers."""
+    import bot_env
+
+    p = sub.add_parser(
+        "render",
+        help="draw one episode of an agent as an animated GIF",
+        description="Run one episode of an agent and write it as a looping GIF, one frame "
+        "per recorded time (prefix included): top view with the TMA 2-sigma ellipse, the "
+        "target-as-source diagram with the carrier's (range, depth) history and the "
+        "carrier-as-source diagram at the carrier's present depth.",
+    )
+    p.add_argument(
+        "--env", required=True, metavar="ID", help=f"one of {sorted(bot_env.SCENARIO_IDS)}"
+    )
+    p.add_argument(
+        "--agent",
+        default="mdp",
+        metavar="NAME",
+        help="agent name (as in `bot eval`) or ALGO:PATH of a trained RL model (default: mdp)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    p.add_argument(
+        "--out", type=Path, default=Path("episode.gif"), help="GIF to write (default: %(default)s)"
+    )
+    p.add_argument("--fps", type=float, default=4.0, help="frames per second (default: 4)")
+    p.add_argument(
+        "--every", type=int, default=1, help="draw every N-th recorded time (default: 1)"
+    )
+    p.set_defaults(func=_cmd_render)
+
+
+def _check_agent_name(name: str) -> None:
+    """An RL model given as ``ALGO:PATH`` must exist (checked before running anything)."""
+    if ":" in name:
+        path = Path(name.split(":", 1)[1])
+        if not (path.is_file() or path.with_name(path.name + ".zip").is_file()):
+            raise fail("agent", name, "ALGO:PATH with PATH an existing model file (.zip)")
+
+
+def render_episode_gif(
+    env_id: str,
+    agent_name: str,
+    seed: int,
+    out: Path,
+    fps: float = 4,
+    every: int = 1,
+) -> dict[str, Any]:
+    """Run one episode of ``agent_name`` on ``env_id`` and write it as a GIF.
+
+    Parameters
+    ----------
+    env_id : str
+        One of ``bot_env.SCENARIO_IDS``.
+    agent_name : str
+        Any name accepted by :func:`agents.evaluation.make_agent` (``ALGO:PATH`` included).
+    seed : int
+        Seed of the episode (``env.reset(seed=seed)``) and of the agent.
+    out : Path
+        GIF to write (must end in ``.gif``).
+    fps : float
+        Frames per second, in (0, 50].
+    every : int
+        Draw every ``every``-th recorded time (the last is always drawn).
+
+    Returns
+    -------
+    dict
+        ``path`` (Path), ``frames`` (int), ``kb`` (float, file size in KiB) and
+        ``mean_cost`` (float, dB, the episode's mean stage cost).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown env or agent, or a bad ``out``, ``fps``, ``every`` or ``seed``
+        (checked before the episode is run).
+    """
+    import gymnasium as gym
+
+    import bot_env
+    from agents.evaluation import make_agent, run_episode
+    from bot_env.render.animation import (
+        check_every,
+        check_fps,
+        check_gif_path,
+        episode_frames,
+        save_gif,
+    )
+    from bot_env.validation import as_int
+
+    if env_id not in bot_env.SCENARIO_IDS:
+        raise fail("env", env_id, f"one of {sorted(bot_env.SCENARIO_IDS)}")
+    seed = as_int(seed, "seed", ge=0)
+    out = check_gif_path(out)
+    fps = check_fps(fps)
+    every = check_every(every)
+    _check_agent_name(agent_name)
+    env = gym.make(env_id)
+    try:
+        agent = make_agent(agent_name, env, seed)
+        result = run_episode(env, agent, seed, env_id)
+        frames = episode_frames(env.unwrapped, every=every)
+    finally:
+        env.close()
+    path = save_gif(frames, out, fps=fps)
+    return {
+        "path": path,
+        "frames": len(frames),
+        "kb": path.stat().st_size / 1024.0,
+        "mean_cost": float(result.mean_cost),
+    }
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    info = render_episode_gif(args.env, args.agent, args.seed, args.out, args.fps, args.every)
+    elapsed = time.perf_counter() - t0
+    print(
+        f"wrote {info['path']}: {info['frames']} frames, {info['kb']:.0f} KB; "
+        f"{args.agent} on {args.env} seed {args.seed}: mean cost {info['mean_cost']:.2f} dB "
+        f"({elapsed:.0f} s)"
+    )
+    return 0
+
+
+__all__ = ["add_render_parser", "render_episode_gif"]

@@ -1,0 +1,33 @@
+# The comparison of the reference paper's four scenarios: every agent on common seeds
+# (`bot compare --config configs/experiments/paper.yaml --out DIR`; `--quick` for a smoke run).
+# Parsed by agents/compare.py with yaml.safe_load; unknown keys are errors.
+
+# Env ids ("all" = the four registered scenarios), each with its shipped config.
+envs: all
+
+# Agents by name (agents/evaluation.py: AGENT_FACTORIES). `oracle` is privileged: it knows the
+# episode's true future target path and is only a lower bound on any causal policy's cost.
+agents: [no_control, random, greedy, best_fixed_depth, ce_mpc, mdp_paper, mdp, oracle]
+
+# Trained RL policies: every model of these algorithms for the env in <models>/manifest.json
+# (3 training seeds each, scripts/train_baselines.py). An algorithm's cost on an episode is
+# the mean over its models, so it stays paired with the other agents' episodes.
+rl:
+  models: models            # relative to the current directory
+  algos: [ppo, dqn, maskable_ppo]
+
+# Episode i uses env seed and agent seed `seed + i` for every agent (common random numbers).
+# 5000+ is disjoint from the RL training seeds (0..15 at the first reset) and from their
+# evaluation seeds (1_000_000 + seed).
+seed: 5000
+episodes: 100               # per (scenario, agent)
+quick_episodes: 5           # with --quick
+
+reference: mdp              # paired differences and tests against this agent
+
+media:
+  agent: mdp                # the agent drawn in the episode figures and animations
+  seed: 5000
+  animations: true          # one GIF per scenario (bot render)
+  fps: 4
+  every: 1                  # draw every n-th recorded time
