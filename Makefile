@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/bot compare --quick --out $(OUT)/compare
+	$(BIN)/bot compare --quick --out $(OUT)/demo
 
 compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell)
 	$(BIN)/bot compare --out $(OUT)/compare_full

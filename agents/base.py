@@ -20,6 +20,8 @@ import numpy as np
 
 from bot_env.envs.bot_env import BOTEnv
 
+AGENT_STREAM = 0xA6E7  # extra entropy word: agent streams differ from the env's for one seed
+
 
 def unwrap(env: gym.Env) -> BOTEnv:
     """The BOTEnv under any wrappers (raises TypeError for another env)."""
@@ -53,7 +55,10 @@ class Agent:
     def __init__(self, env: gym.Env, seed: int = 0) -> None:
         self.env = unwrap(env)
         self.seed = int(seed)
-        self.rng = np.random.default_rng(seed)
+        # The agent's stream is derived from, not equal to, the episode seed: the env seeds
+        # its own generator with the same integer, and equal streams would correlate the
+        # agent's samples (random moves, sampled futures) with the true noise of the episode.
+        self.rng = np.random.default_rng([AGENT_STREAM, self.seed])
         self.decision_times: list[float] = []
         self.replan_times: list[float] = []
         self._episode_started = False

@@ -140,7 +140,12 @@ def _add_compare_parser(sub: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--config", default="paper", help="experiment YAML or shipped name (default: paper)"
         )
-        p.add_argument("--out", type=Path, default=Path("out/compare"), help="report folder")
+        p.add_argument(
+            "--out",
+            type=Path,
+            default=Path(f"out/{name}"),
+            help=f"report folder (default: out/{name})",
+        )
         p.add_argument(
             "--quick",
             action="store_true",
@@ -201,6 +206,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         summarize,
         write_results,
     )
+    from agents.parallel import default_workers
 
     env_ids = args.env or ["all"]
     if "all" in env_ids:
@@ -220,7 +226,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             args.episodes,
             args.seed,
             progress=not args.no_progress,
-            workers=args.workers or 1,
+            workers=default_workers() if args.workers is None else args.workers,
             backend=args.backend,
             ray_address=args.ray_address,
         )

@@ -25,7 +25,7 @@ import os
 import platform
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,7 @@ from agents.evaluation import (
     AGENT_FACTORIES,
     ORACLE_AGENT,
     EpisodeResult,
-    evaluate,
+    evaluate_jobs,
     summarize,
     write_results,
 )
@@ -44,18 +44,6 @@ from agents.parallel import check_backend, default_workers, run_jobs
 from agents.report import Block, to_markdown, write_report
 from bot_env.paths import config_dir
 from bot_env.validation import ConfigError, as_int, check_keys, fail
-
-FAIRNESS = (
-    "**Fairness.** Every agent acts in the same env, through the same action lattice and "
-    "feasibility mask, is scored by the same cost, and sees the same episodes (episode i of "
-    "every agent uses env seed `seed + i`: the same target motion, measurement noise and "
-    "detection draws). The RL policies observe what the planner uses: the carrier's state "
-    "and, in scenarios 3–4, the onboard TMA estimate and covariance (never the true target "
-    "state); in scenarios 1–2 both are given the true target state. The RL policies were "
-    "trained on other seeds than the ones evaluated here. The oracle is privileged — it "
-    "knows each episode's true future target path — and is only a lower bound on the cost of "
-    "any causal policy."
-)
 
 
 @dataclass(frozen=True)
@@ -107,15 +95,18 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
         envs = [envs]
     if not isinstance(envs, list) or not envs:
         raise fail("experiment.envs", envs, f"'all' or a list from {sorted(bot_env.SCENARIO_IDS)}")
-    for e in envs:
-        if e not in bot_env.SCENARIO_IDS:
-            raise fail("experiment.envs", e, f"one of {sorted(bot_env.SCENARIO_IDS)} or 'all'")
+    check_env_ids(envs, "experiment.envs")
     agents = d["agents"]
     if not isinstance(agents, list) or not agents:
         raise fail("experiment.agents", agents, f"a list from {sorted(AGENT_FACTORIES)}")
     for a in agents:
         if a not in AGENT_FACTORIES:
             raise fail("experiment.agents", a, f"one of {sorted(AGENT_FACTORIES)}")
+    _no_duplicates(agents, "experiment.agents")
+    if ORACLE_AGENT not in agents:
+        raise fail(
+            "experiment.agents", agents, f"a list that includes {ORACLE_AGENT!r} (regrets need it)"
+        )
     rl = check_keys(d.get("rl") or {}, "experiment.rl", optional=["models", "algos"])
     from agents.rl import ALGOS
 
@@ -125,6 +116,12 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
     for a in algos:
         if a not in ALGOS:
             raise fail("experiment.rl.algos", a, f"one of {list(ALGOS)}")
+    _no_duplicates(algos, "experiment.rl.algos")
+    if algos and "models" not in rl:
+        raise ConfigError(
+            f"experiment.rl: algos {algos} given without `models`; allowed: a models folder "
+            "with a manifest.json, or no rl section"
+        )
     reference = d.get("reference", "mdp")
     if reference not in agents:
         raise fail("experiment.reference", reference, f"one of the agents {agents}")
@@ -143,7 +140,7 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
     return ExperimentConfig(
         envs=tuple(envs),
         agents=tuple(agents),
-        rl_models=Path(rl["models"]) if algos and "models" in rl else None,
+        rl_models=Path(str(rl["models"])) if algos else None,
         rl_algos=tuple(algos),
         seed=seed,
         episodes=as_int(d["episodes"], "experiment.episodes", ge=1),
@@ -158,16 +155,41 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
     )
 
 
+def check_env_ids(envs: Sequence[str], field: str) -> None:
+    """Every id registered, none twice (a repeated env would double its episodes)."""
+    import bot_env
+
+    for e in envs:
+        if e not in bot_env.SCENARIO_IDS:
+            raise fail(field, e, f"one of {sorted(bot_env.SCENARIO_IDS)} or 'all'")
+    _no_duplicates(envs, field)
+
+
+def _no_duplicates(items: Sequence[str], field: str) -> None:
+    repeated = sorted({x for x in items if list(items).count(x) > 1})
+    if repeated:
+        raise fail(field, list(items), f"each entry once (repeated: {repeated})")
+
+
+def resolve_models(models: Path) -> Path:
+    """An absolute models folder: ``models`` as given if it exists (relative to the current
+    directory), else relative to the project root (the folder holding ``configs/``)."""
+    models = Path(models)
+    for candidate in (models, config_dir().parent / models):
+        if (candidate / "manifest.json").exists():
+            return candidate.resolve()
+    raise fail(
+        "rl.models",
+        str(models),
+        f"a folder with a manifest.json of trained models (looked in {models.resolve()} and "
+        f"{(config_dir().parent / models).resolve()}; scripts/train_baselines.py writes one), "
+        "or run without RL (--no-rl)",
+    )
+
+
 def read_manifest(models: Path) -> list[dict]:
     """The records of ``models/manifest.json`` (written by ``scripts/train_baselines.py``)."""
-    path = Path(models) / "manifest.json"
-    if not path.exists():
-        raise fail(
-            "rl.models",
-            str(models),
-            "a folder with a manifest.json of trained models (scripts/train_baselines.py), "
-            "or run without RL (--no-rl)",
-        )
+    path = resolve_models(models) / "manifest.json"
     try:
         records = json.loads(path.read_text())
     except json.JSONDecodeError as err:
@@ -181,6 +203,7 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
     """For each algorithm, its trained models for ``env_id``: records with ``label``,
     ``spec`` (``ALGO:PATH`` for :func:`agents.evaluation.make_agent`), ``timesteps`` and
     ``wall_time_s``."""
+    models = resolve_models(models)
     manifest = read_manifest(models)
     out: dict[str, list[dict]] = {}
     for algo in algos:
@@ -254,46 +277,99 @@ def learning_curve(
 
 
 def episode_media(
-    env_id: str, agent: str, seed: int, out: str, animate: bool, fps: int, every: int = 1
+    env_id: str, agent: str, seed: int, animate: bool, fps: int, every: int = 1
 ) -> dict[str, Any]:
-    """Run one episode of ``agent`` and draw it (PNG) and, if ``animate``, animate it (GIF).
+    """Run one episode of ``agent``, draw it (PNG) and, if ``animate``, animate it (GIF).
 
-    A job for :func:`agents.parallel.run_jobs`; returns the file names (relative to ``out``)
-    and the episode's mean cost.
+    A job for :func:`agents.parallel.run_jobs`. The files are returned as bytes (and written
+    by the caller), so the job can run on any node of a cluster.
     """
+    import tempfile
+
     import gymnasium as gym
 
     from agents.evaluation import make_agent, run_episode
     from bot_env.render.episode import save_episode_png
 
-    out_dir = Path(out)
     env = gym.make(env_id)
     result = run_episode(env, make_agent(agent, env, seed), seed, env_id)
     stem = f"episode_{env_id.split('/')[-1]}_{agent}_seed{seed}"
-    save_episode_png(env.unwrapped, out_dir / f"{stem}.png", dpi=70)
-    media: dict[str, Any] = {"png": f"{stem}.png", "mean_cost": result.mean_cost}
-    if animate:
-        from bot_env.render.animation import episode_frames, save_gif
+    files: dict[str, bytes] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        png = save_episode_png(env.unwrapped, Path(tmp) / f"{stem}.png", dpi=70)
+        files[png.name] = png.read_bytes()
+        if animate:
+            from bot_env.render.animation import episode_frames, save_gif
 
-        gif = save_gif(episode_frames(env.unwrapped, every=every), out_dir / f"{stem}.gif", fps=fps)
-        media["gif"] = f"{stem}.gif"
-        media["gif_kb"] = Path(gif).stat().st_size / 1024
+            frames = episode_frames(env.unwrapped, every=every)
+            gif = save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=48)  # smaller
+            files[Path(gif).name] = Path(gif).read_bytes()
     env.close()
-    return media
+    return {"files": files, "stem": stem, "mean_cost": result.mean_cost}
 
 
-def _fmt(x: float, ci: float | None = None, digits: int = 2) -> str:
+def _fmt(x: float | None, ci: float | None = None, digits: int = 2, sign: bool = False) -> str:
     if x is None or not np.isfinite(x):
         return "–"
-    return (
-        f"{x:.{digits}f} ± {ci:.{digits}f}"
-        if ci is not None and np.isfinite(ci)
-        else f"{x:.{digits}f}"
-    )
+    text = f"{x:+.{digits}f}" if sign else f"{x:.{digits}f}"
+    return f"{text} ± {ci:.{digits}f}" if ci is not None and np.isfinite(ci) else text
 
 
 def _p(x: float | None) -> str:
     return "–" if x is None or not np.isfinite(x) else f"{x:.2g}"
+
+
+def _training_seed_ranges(rl_info: dict[str, dict[str, list[dict]]]) -> list[tuple[int, int]]:
+    """Integer env seeds the RL runs reset with: ``[s, s + n_envs)`` for the training envs
+    and ``EVAL_SEED_OFFSET + s`` for their evaluation env (later resets continue the
+    generators and use no integer seed)."""
+    from agents.rl import EVAL_SEED_OFFSET, load_hyperparameters
+
+    ranges = []
+    for env_id, by_algo in rl_info.items():
+        for algo, models in by_algo.items():
+            n_envs = int(load_hyperparameters(algo, env_id).get("n_envs", 8))
+            for m in models:
+                s = m["train_seed"]
+                ranges += [(s, s + n_envs - 1), (EVAL_SEED_OFFSET + s, EVAL_SEED_OFFSET + s)]
+    return ranges
+
+
+def fairness_text(config: ExperimentConfig, rl_info: dict, n_episodes: int) -> str:
+    """The fairness statement of the report, with the seed check computed, not assumed."""
+    lo, hi = config.seed, config.seed + n_episodes - 1
+    overlap = [r for r in _training_seed_ranges(rl_info) if r[0] <= hi and lo <= r[1]]
+    if not rl_info or not any(rl_info.values()):
+        seeds = ""
+    elif overlap:
+        seeds = (
+            f" **Warning:** the evaluation seeds {lo}–{hi} overlap seeds the RL runs were "
+            f"trained or selected on ({sorted(set(overlap))[:4]}...); choose `seed` elsewhere."
+        )
+    else:
+        seeds = (
+            f" The evaluation seeds {lo}–{hi} are disjoint from every integer seed the RL "
+            "runs reset their training and evaluation envs with (checked from the manifest "
+            "and the hyperparameter files)."
+        )
+    return (
+        "Every agent acts in the same env through the same action lattice and is scored by "
+        "the same cost on the same episodes: episode i of every agent uses env seed "
+        "`seed + i` (the same target motion, measurement noise and detection draws), and each "
+        "agent's own randomness is a separate stream derived from that seed. The env applies "
+        "the same feasibility rule to everyone: the planners, the baselines and MaskablePPO "
+        "choose among feasible moves (the action mask); PPO and DQN act unmasked and the env "
+        "replaces an infeasible move by the nearest feasible one (the `infeasible %` "
+        "column). Observation: in scenarios 1–2 every agent is given the true target state; "
+        "in scenarios 3–4 no causal agent sees it — the planner and the baselines use the "
+        "onboard TMA posterior (mean and full covariance), the RL policies its observation "
+        "vector (TMA mean, position standard deviations and correlation, clipped to the "
+        "observation bounds). An RL row is the mean over its models (one per training seed) "
+        "on each episode, so its CI is over episodes for these models; the per-model table "
+        "shows the spread between training seeds." + seeds + " The oracle is privileged — it "
+        "knows each episode's true future target path — and is only a lower bound on the "
+        "cost of any causal policy."
+    )
 
 
 def run_compare(
@@ -312,51 +388,83 @@ def run_compare(
 ) -> dict[str, Any]:
     """Run the experiment and write the report into ``out``.
 
+    Everything is checked before anything runs (agents, envs, models of every scenario);
+    then all (env, agent, seeds) jobs and the figure jobs go to one
+    :func:`agents.parallel.run_jobs` call each, on one Ray session when ``backend="ray"``.
+
     Returns
     -------
     dict
         ``rows`` (the summary rows), ``report`` (path of report.md), ``elapsed_s``.
     """
-    import gymnasium as gym
-
-    from agents.compare_figures import learning_curve_chart, regret_chart
-
     t_start = time.perf_counter()
     workers = default_workers() if workers is None else workers
     check_backend(backend, workers)
-    n_episodes = (
-        episodes if episodes is not None else (config.quick_episodes if quick else config.episodes)
-    )
-    n_episodes = as_int(n_episodes, "episodes", ge=1)
+    n_episodes = config.quick_episodes if quick else config.episodes
+    n_episodes = as_int(n_episodes if episodes is None else episodes, "episodes", ge=1)
+    check_env_ids(config.envs, "envs")
     animate = config.animations if animations is None else animations
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     use_rl = use_rl and bool(config.rl_algos) and config.rl_models is not None
+    rl_info = {
+        e: (rl_specs(config.rl_models, config.rl_algos, e) if use_rl else {}) for e in config.envs
+    }
+    pairs_by_env = {
+        e: [(a, a) for a in config.agents]
+        + [(m["label"], m["spec"]) for models in rl_info[e].values() for m in models]
+        for e in config.envs
+    }
+    for e, pairs in pairs_by_env.items():  # fail fast: bad names, unreadable models
+        check_agents(e, [spec for _, spec in pairs])
+    out.mkdir(parents=True, exist_ok=True)
 
-    all_results: list[EpisodeResult] = []
-    model_results: list[EpisodeResult] = []
-    rl_info: dict[str, dict[str, list[dict]]] = {}
-    for env_id in config.envs:
-        specs = rl_specs(config.rl_models, config.rl_algos, env_id) if use_rl else {}
-        rl_info[env_id] = specs
-        pairs: list[str | tuple[str, str]] = list(config.agents)
-        pairs += [(m["label"], m["spec"]) for models in specs.values() for m in models]
-        results = evaluate(
-            env_id,
-            pairs,
-            n_episodes,
-            config.seed,
-            progress=progress,
-            workers=workers,
-            backend=backend,
-            ray_address=ray_address,
+    started_ray = False
+    if backend == "ray":
+        import ray
+
+        if not ray.is_initialized():
+            kwargs = {"address": ray_address} if ray_address else {"num_cpus": workers}
+            ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+            started_ray = True
+    try:
+        parallel = {"workers": workers, "backend": backend, "ray_address": ray_address}
+        results = evaluate_jobs(
+            pairs_by_env, n_episodes, config.seed, progress=progress, **parallel
         )
-        labels = {m["label"] for models in specs.values() for m in models}
-        model_results += [r for r in results if r.agent in labels]
-        all_results += [r for r in results if r.agent not in labels]
-        for algo, models in specs.items():
-            all_results += aggregate_models(results, algo, [m["label"] for m in models])
+        media_jobs = [
+            (e, config.media_agent, config.media_seed, animate, config.fps, config.every)
+            for e in config.envs
+        ]
+        media_list = run_jobs(
+            episode_media, media_jobs, progress=progress, desc="figures", **parallel
+        )
+    finally:
+        if started_ray:
+            ray.shutdown()
+    media = {}
+    for env_id, m in zip(config.envs, media_list, strict=True):
+        for name, data in m["files"].items():
+            (out / name).write_bytes(data)
+        media[env_id] = {
+            "png": f"{m['stem']}.png",
+            "gif": f"{m['stem']}.gif" if f"{m['stem']}.gif" in m["files"] else None,
+            "gif_kb": len(m["files"].get(f"{m['stem']}.gif", b"")) / 1024,
+            "mean_cost": m["mean_cost"],
+        }
+
+    labels = {m["label"]: algo for e in rl_info for algo, ms in rl_info[e].items() for m in ms}
+    model_results = [r for r in results if r.agent in labels]
+    all_results = [r for r in results if r.agent not in labels]
+    for e in config.envs:
+        for algo, models in rl_info[e].items():
+            env_results = [r for r in model_results if r.env_id == e]
+            all_results += aggregate_models(env_results, algo, [m["label"] for m in models])
     rows = summarize(all_results, reference=config.reference)
+    model_rows = summarize(
+        model_results + [r for r in all_results if r.agent == ORACLE_AGENT],
+        reference=config.reference,
+    )
+    model_rows = [r for r in model_rows if r["agent"] in labels]
     for row in rows:
         models = rl_info.get(row["env"], {}).get(row["agent"])
         if models:
@@ -366,111 +474,140 @@ def run_compare(
     write_results(all_results, rows, out)
     if model_results:
         (out / "episodes_rl_models.json").write_text(
-            json.dumps([r.__dict__ for r in model_results], indent=2)
+            json.dumps([asdict(r) for r in model_results], indent=2)
         )
+        (out / "summary_rl_models.json").write_text(json.dumps(model_rows, indent=2))
 
-    media_jobs = [
-        (e, config.media_agent, config.media_seed, str(out), animate, config.fps, config.every)
-        for e in config.envs
-    ]
-    media = dict(
-        zip(
-            config.envs,
-            run_jobs(
-                episode_media,
-                media_jobs,
-                workers=workers,
-                backend=backend,
-                ray_address=ray_address,
-                progress=progress,
-                desc="figures",
-            ),
-            strict=True,
-        )
-    )
-
-    blocks: list[Block] = []
-    agent_order = list(config.agents) + list(config.rl_algos if use_rl else [])
+    agent_order = list(config.agents) + [a for a in config.rl_algos if use_rl]
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
     elapsed = time.perf_counter() - t_start
-    blocks += _header_blocks(config, command, n_episodes, workers, backend, elapsed)
+    blocks: list[Block] = _header_blocks(config, command, n_episodes, workers, backend, elapsed)
     summary = _summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))
     for env_id in config.envs:
-        env = gym.make(env_id)
-        scen = env.unwrapped.scenario
-        env.close()
-        env_rows = by_env[env_id]
-        short = env_id.split("/")[-1]
-        blocks.append(
-            ("h2", f"{env_id}: {scen.description}" if getattr(scen, "description", "") else env_id)
+        blocks += _scenario_blocks(
+            config,
+            env_id,
+            by_env[env_id],
+            agent_order,
+            rl_info[env_id],
+            model_rows,
+            media[env_id],
+            n_episodes,
+            out,
         )
-        blocks.append(("table", *_scenario_table(env_rows, agent_order, config.reference)))
-        chart = regret_chart(
-            env_rows, agent_order, env_id, out / f"regret_{short}.png", classical=config.agents
-        )
-        blocks.append(
-            (
-                "img",
-                chart.name,
-                f"{env_id}: regret against the oracle (dB/step), mean ± 95% CI over "
-                f"{n_episodes} paired episodes.",
-            )
-        )
-        curves = {}
-        for algo, models in rl_info.get(env_id, {}).items():
-            curves[algo] = [
-                learning_curve(m["curve"], scen.reward_scale, scen.horizon_steps)
-                for m in models
-                if Path(m["curve"]).exists()
-            ]
-        if any(curves.values()):
-            levels = {
-                a: env_rows[a]["cost"]
-                for a in ("ce_mpc", config.reference, ORACLE_AGENT)
-                if a in env_rows
-            }
-            lc = learning_curve_chart(curves, levels, env_id, out / f"learning_{short}.png")
-            blocks.append(
-                (
-                    "img",
-                    lc.name,
-                    f"{env_id}: RL learning curves (mean cost per step on the training runs' own "
-                    "held-out evaluation seeds, one line per training seed) against the levels of "
-                    "the planner, CE-MPC and the oracle on this comparison's seeds.",
-                )
-            )
-        m = media[env_id]
-        blocks.append(
-            (
-                "img",
-                m["png"],
-                f"{env_id}: one episode of `{config.media_agent}` (seed {config.media_seed}), "
-                f"mean cost {m['mean_cost']:.2f} dB.",
-            )
-        )
-        if "gif" in m:
-            blocks.append(
-                (
-                    "img",
-                    m["gif"],
-                    f"{env_id}: the same episode, animated ({m['gif_kb']:.0f} KB): top view with "
-                    "the TMA 2σ ellipse; the target's diagram with the carrier's (range, depth) "
-                    "history; the carrier's own diagram at its present depth with the target "
-                    "marked.",
-                )
-            )
     blocks += _compute_blocks(config, by_env, rl_info, agent_order)
-    blocks.append(("h2", "Fairness"))
-    blocks.append(("p", FAIRNESS))
+    blocks += [("h2", "Fairness"), ("p", fairness_text(config, rl_info, n_episodes))]
     report = write_report(blocks, out, "bot_env comparison")
-    return {
-        "rows": rows,
-        "report": report,
-        "elapsed_s": time.perf_counter() - t_start,
-        "media": media,
+    return {"rows": rows, "report": report, "elapsed_s": time.perf_counter() - t_start}
+
+
+def check_agents(env_id: str, specs: Sequence[str]) -> None:
+    """Build every agent once on ``env_id`` (bad names and unreadable models fail here)."""
+    import gymnasium as gym
+
+    from agents.evaluation import make_agent
+
+    env = gym.make(env_id)
+    for spec in specs:
+        make_agent(spec, env)
+    env.close()
+
+
+def _scenario_blocks(
+    config, env_id, env_rows, agent_order, specs, model_rows, media, n_episodes, out
+) -> list[Block]:
+    import gymnasium as gym
+
+    from agents.compare_figures import learning_curve_chart, regret_chart
+
+    env = gym.make(env_id)
+    scen = env.unwrapped.scenario
+    env.close()
+    short = env_id.split("/")[-1]
+    blocks: list[Block] = [
+        ("h2", f"{env_id}: {scen.description}" if getattr(scen, "description", "") else env_id),
+        ("table", *_scenario_table(env_rows, agent_order, config.reference)),
+    ]
+    if specs:
+        header = ["model", "training steps", "mean cost (dB)", "regret vs oracle", "infeasible %"]
+        rows = [
+            [
+                r["agent"],
+                f"{_model_steps(specs, r['agent']):,}",
+                _fmt(r["cost"], r["cost_ci"]),
+                _fmt(r.get("regret"), r.get("regret_ci"), 3),
+                f"{r['infeasible_pct']:.1f}",
+            ]
+            for r in model_rows
+            if r["env"] == env_id
+        ]
+        blocks += [
+            ("p", "Each trained model separately (`algo[training seed]`), on the same episodes:"),
+            ("table", header, rows),
+        ]
+    chart = regret_chart(
+        env_rows, agent_order, env_id, out / f"regret_{short}.png", classical=config.agents
+    )
+    blocks.append(
+        (
+            "img",
+            chart.name,
+            f"{env_id}: regret against the oracle (dB/step), mean ± "
+            f"95% CI over {n_episodes} paired episodes (red: the planner; blue: RL).",
+        )
+    )
+    curves = {
+        algo: [
+            learning_curve(m["curve"], scen.reward_scale, scen.horizon_steps)
+            for m in models
+            if Path(m["curve"]).exists()
+        ]
+        for algo, models in specs.items()
     }
+    if any(curves.values()):
+        levels = {
+            a: env_rows[a]["cost"]
+            for a in ("ce_mpc", config.reference, ORACLE_AGENT)
+            if a in env_rows
+        }
+        lc = learning_curve_chart(curves, levels, env_id, out / f"learning_{short}.png")
+        blocks.append(
+            (
+                "img",
+                lc.name,
+                f"{env_id}: RL learning curves — mean cost per step on "
+                "each training run's own held-out evaluation episodes (thin: one "
+                "training seed; thick: their mean) — against the mean cost of the "
+                "planner, CE-MPC and the oracle on this comparison's episodes (other "
+                "episodes: compare levels, not single points).",
+            )
+        )
+    blocks.append(
+        (
+            "img",
+            media["png"],
+            f"{env_id}: one episode of `{config.media_agent}` "
+            f"(seed {config.media_seed}), mean cost {media['mean_cost']:.2f} dB.",
+        )
+    )
+    if media["gif"]:
+        blocks.append(
+            (
+                "img",
+                media["gif"],
+                f"{env_id}: the same episode, animated "
+                f"({media['gif_kb']:.0f} KB): the top view with the TMA 2σ ellipse; the "
+                "target's diagram with the carrier's (range, depth) history; the "
+                "carrier's own diagram at its present depth with the target marked.",
+            )
+        )
+    return blocks
+
+
+def _model_steps(specs: dict[str, list[dict]], label: str) -> int:
+    return next(m["timesteps"] for ms in specs.values() for m in ms if m["label"] == label)
 
 
 def _header_blocks(config, command, n_episodes, workers, backend, elapsed) -> list[Block]:
@@ -488,10 +625,11 @@ def _header_blocks(config, command, n_episodes, workers, backend, elapsed) -> li
         ),
         (
             "p",
-            "Cost: the mean stage cost over the controlled steps, in dB (lower is better). Mean ± "
-            "95% Student-t CI over episodes; regret and Δ are paired over the same episodes; "
-            "p-values from a paired t-test and a Wilcoxon signed-rank test against the reference "
-            "agent `" + config.reference + "`.",
+            "Cost: the mean stage cost over the controlled steps, in dB (lower is better). "
+            "Mean ± 95% Student-t CI over episodes; regret and Δ are paired over the same "
+            "episodes; p-values from a paired t-test and a Wilcoxon signed-rank test against "
+            f"`{config.reference}`, uncorrected for the number of comparisons (the Wilcoxon test "
+            "cannot reach p < 0.05 with fewer than 6 episodes).",
         ),
     ]
 
@@ -508,7 +646,7 @@ def _summary_blocks(config, by_env, agent_order) -> list[Block]:
             elif a == ORACLE_AGENT:
                 cells.append(f"{r['cost']:.2f} dB")
             else:
-                cells.append("+" + _fmt(r.get("regret", float("nan")), r.get("regret_ci"), 3))
+                cells.append(_fmt(r.get("regret"), r.get("regret_ci"), 3, sign=True))
         rows.append(cells)
     return [
         ("h2", "Summary: regret against the oracle (dB per step)"),
@@ -521,9 +659,7 @@ def _summary_blocks(config, by_env, agent_order) -> list[Block]:
     ]
 
 
-def _scenario_table(
-    env_rows: dict, agent_order: Sequence[str], reference: str
-) -> tuple[list, list]:
+def _scenario_table(env_rows: dict, agent_order: Sequence[str], reference: str):
     header = [
         "agent",
         "n",
@@ -548,8 +684,8 @@ def _scenario_table(
                 a,
                 str(r["episodes"]),
                 _fmt(r["cost"], r["cost_ci"]),
-                _fmt(r.get("regret", float("nan")), r.get("regret_ci"), 3),
-                _fmt(r.get("vs_reference", float("nan")), r.get("vs_reference_ci"), 3),
+                _fmt(r.get("regret"), r.get("regret_ci"), 3),
+                _fmt(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
                 _p(r.get("p_value")),
                 _p(r.get("p_wilcoxon")),
                 f"{r['detection_pct']:.0f}",
@@ -565,9 +701,10 @@ def _compute_blocks(config, by_env, rl_info, agent_order) -> list[Block]:
     header = [
         "env",
         "agent",
+        "compute / episode (s)",
         "replan p50 (s)",
         "decision p50 (ms)",
-        "decision p95 (ms)",
+        "decision max (ms)",
         "training steps",
         "training wall (s)",
         "model spread (dB)",
@@ -579,31 +716,30 @@ def _compute_blocks(config, by_env, rl_info, agent_order) -> list[Block]:
             if r is None:
                 continue
             models = rl_info.get(e, {}).get(a, [])
-            steps = f"{models[0]['timesteps']:,}" if models else "–"
-            wall = f"{np.mean([m['wall_time_s'] for m in models]):.0f}" if models else "–"
-            spread = _fmt(r.get("model_spread", float("nan")), None, 3) if models else "–"
-            rep = f"{r['replan_p50_s']:.3f}" if np.isfinite(r["replan_p50_s"]) else "–"
             rows.append(
                 [
                     e.split("/")[-1],
                     a,
-                    rep,
+                    f"{r['compute_per_episode_s']:.3f}",
+                    _fmt(r["replan_p50_s"], None, 3),
                     f"{r['decision_p50_ms']:.2f}",
-                    f"{r['decision_p95_ms']:.2f}",
-                    steps,
-                    wall,
-                    spread,
+                    f"{r['decision_max_ms']:.1f}",
+                    f"{models[0]['timesteps']:,}" if models else "–",
+                    f"{np.mean([m['wall_time_s'] for m in models]):.0f}" if models else "–",
+                    _fmt(r.get("model_spread"), None, 3) if models else "–",
                 ]
             )
     return [
         ("h2", "Compute"),
         (
             "p",
-            "Replanning and decision times are wall times measured during the episodes (medians "
-            "over episodes of the per-episode p50; the p95 column is the worst per-episode p95); "
-            "with several workers they share the machine. Training steps and wall time (mean over "
-            "the training seeds) come from the models' manifest; model spread is the standard "
-            "deviation, over the training seeds, of each model's mean cost on these episodes.",
+            "Wall times measured during the episodes, with the workers sharing the machine. "
+            "Compute / episode: all decision time of an episode, plans and replans included (the "
+            "oracle and the paper-mode planner plan the whole mission inside their first "
+            "decision, so their decision max is that plan). Replan p50: the median per-episode "
+            "median replanning time of the planners. Training steps and wall time (mean over "
+            "the training seeds) from the models' manifest; model spread: the standard "
+            "deviation over training seeds of each model's mean cost on these episodes.",
         ),
         ("table", header, rows),
     ]
@@ -613,15 +749,3 @@ def model_spread(model_results: Sequence[EpisodeResult], labels: Sequence[str]) 
     """Standard deviation over models of each model's mean cost (dB)."""
     means = [np.mean([r.mean_cost for r in model_results if r.agent == lab]) for lab in labels]
     return float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")
-
-
-__all__ = [
-    "ExperimentConfig",
-    "aggregate_models",
-    "episode_media",
-    "learning_curve",
-    "load_experiment",
-    "model_spread",
-    "rl_specs",
-    "run_compare",
-]

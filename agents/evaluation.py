@@ -77,6 +77,8 @@ class EpisodeResult:
     replans: int
     forecast_cost: float
     replaced_fraction: float = 0.0
+    decision_total_s: float = 0.0
+    decision_max_s: float = 0.0
 
 
 def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> EpisodeResult:
@@ -96,7 +98,9 @@ def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> Epis
         counter.append(np.mean(info["counter_detected"]))
         if "tma_mean" in info:
             m, w = info["tma_mean"], info["true_target_states"]
-            sq_err.append(np.nanmean((m[:, 0] - w[:, 0]) ** 2 + (m[:, 2] - w[:, 2]) ** 2))
+            err2 = (m[:, 0] - w[:, 0]) ** 2 + (m[:, 2] - w[:, 2]) ** 2  # NaN: no track yet
+            if np.isfinite(err2).any():
+                sq_err.append(np.nanmean(err2))
     dec = np.array(agent.decision_times[n_dec:])
     rep = np.array(agent.replan_times[n_rep:])
     forecasts = getattr(agent, "forecasts", [])
@@ -116,6 +120,8 @@ def run_episode(env: gym.Env, agent: Agent, seed: int, env_id: str = "") -> Epis
         replans=int(rep.size),
         forecast_cost=float(forecasts[0]) if forecasts else float("nan"),
         replaced_fraction=float(np.mean(replaced)),
+        decision_total_s=float(dec.sum()),
+        decision_max_s=float(dec.max()),
     )
 
 
@@ -187,18 +193,53 @@ def evaluate(
     list of EpisodeResult
         Ordered by agent, then seed.
     """
-    from agents.parallel import run_jobs
-
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise fail("episodes", episodes, "an integer >= 1")
     pairs = [(a, a) if isinstance(a, str) else (str(a[0]), str(a[1])) for a in agent_names]
     env = _cached_env(env_id, env_kwargs)
     for _, spec in pairs:
         make_agent(spec, env)  # fail fast on a bad name or model
+    return evaluate_jobs(
+        {env_id: pairs},
+        episodes,
+        seed,
+        progress=progress,
+        env_kwargs=env_kwargs,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        chunk=chunk,
+    )
+
+
+def evaluate_jobs(
+    pairs_by_env: dict[str, Sequence[tuple[str, str]]],
+    episodes: int,
+    seed: int = 0,
+    *,
+    progress: bool = True,
+    env_kwargs: dict[str, Any] | None = None,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    chunk: int = 5,
+) -> list[EpisodeResult]:
+    """Several envs' ``(label, spec)`` agents on the same seeds, as one list of jobs.
+
+    Returns
+    -------
+    list of EpisodeResult
+        Ordered by env, agent, then seed (whatever order the jobs finish in).
+    """
+    from agents.parallel import run_jobs
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise fail("episodes", episodes, "an integer >= 1")
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise fail("chunk", chunk, "an integer >= 1")
     seeds = [seed + i for i in range(episodes)]
     chunks = [seeds[i : i + chunk] for i in range(0, len(seeds), chunk)]
     jobs = [
         (env_id, spec, part, env_kwargs, None if label == spec else label)
+        for env_id, pairs in pairs_by_env.items()
         for label, spec in pairs
         for part in chunks
     ]
@@ -209,16 +250,16 @@ def evaluate(
         backend=backend,
         ray_address=ray_address,
         progress=progress,
-        desc=env_id,
+        desc=" ".join(e.split("/")[-1] for e in pairs_by_env),
     )
     return [r for part in parts for r in part]
 
 
 def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
-    """Mean and half-width of its Student-t confidence interval (0 for n = 1)."""
+    """Mean and half-width of its Student-t confidence interval (NaN for n = 1)."""
     x = np.asarray(x, dtype=float)
     if x.size < 2:
-        return float(x.mean()), 0.0
+        return float(x.mean()), float("nan")
     half = stats.t.ppf(0.5 + level / 2, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size)
     return float(x.mean()), float(half)
 
@@ -253,6 +294,8 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
         row["tma_rmse_m"] = float(np.mean(rmse)) if rmse else float("nan")
         row["decision_p50_ms"] = 1000 * float(np.median([r.decision_p50_s for r in group]))
         row["decision_p95_ms"] = 1000 * float(np.max([r.decision_p95_s for r in group]))
+        row["decision_max_ms"] = 1000 * float(np.max([r.decision_max_s for r in group]))
+        row["compute_per_episode_s"] = float(np.mean([r.decision_total_s for r in group]))
         replans = [r.replan_p50_s for r in group if np.isfinite(r.replan_p50_s)]
         row["replan_p50_s"] = float(np.median(replans)) if replans else float("nan")
         forecasts = [(r.forecast_cost, r.mean_cost) for r in group if np.isfinite(r.forecast_cost)]
@@ -266,16 +309,16 @@ def _fmt(row: dict, key: str, digits: int = 2) -> str:
     if key not in row or not np.isfinite(row[key]):
         return "–"
     ci = row.get(f"{key}_ci")
-    return (
-        f"{row[key]:.{digits}f} ± {ci:.{digits}f}" if ci is not None else f"{row[key]:.{digits}f}"
-    )
+    if ci is None or not np.isfinite(ci):
+        return f"{row[key]:.{digits}f}"
+    return f"{row[key]:.{digits}f} ± {ci:.{digits}f}"
 
 
-def format_table(rows: Sequence[dict]) -> str:
-    """A Markdown table of :func:`summarize`'s rows."""
+def format_table(rows: Sequence[dict], reference: str = REFERENCE_AGENT) -> str:
+    """A Markdown table of :func:`summarize`'s rows (``reference`` as in :func:`summarize`)."""
     head = (
-        "| env | agent | n | mean cost (dB) | regret vs oracle | vs mdp (p) | detect % | "
-        "counter-det % | TMA RMSE (m) | decision p50 (ms) | replan p50 (s) |"
+        f"| env | agent | n | mean cost (dB) | regret vs oracle | vs {reference} (p) | "
+        "detect % | counter-det % | TMA RMSE (m) | decision p50 (ms) | replan p50 (s) |"
     )
     lines = [head, "|" + "---|" * 11]
     for r in rows:

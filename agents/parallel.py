@@ -15,7 +15,11 @@ Backends:
     ``ray.remote`` tasks (``pip install bot_env[ray]``). ``ray_address=None`` starts a local
     Ray with ``workers`` CPUs; ``ray_address="auto"`` or ``"ray://host:10001"`` joins the
     user's cluster, whose nodes must have ``bot_env`` installed (or pass it through Ray's
-    ``runtime_env``). Ray is only imported when asked for.
+    ``runtime_env``). Ray is only imported when asked for. A job's files (models, run
+    folders) are read and written by the worker: on a multi-node cluster, give paths on a
+    filesystem every node shares (or use the driver for I/O, as ``bot compare`` does for
+    its figures). A Ray started here is shut down at the end; one that is already
+    initialized (``ray.init`` by the caller) is reused and left running.
 
 No scheduler of our own: ordering, retries and placement are the executor's.
 """
@@ -66,6 +70,7 @@ def run_jobs(
     ray_address: str | None = None,
     progress: bool = False,
     desc: str = "jobs",
+    on_result: Callable[[int, Any], None] | None = None,
 ) -> list[Any]:
     """``[fn(*job) for job in jobs]``, possibly in parallel, in the order of ``jobs``.
 
@@ -84,6 +89,9 @@ def run_jobs(
         Show a tqdm bar over finished jobs.
     desc : str
         Label of the bar.
+    on_result : callable, optional
+        Called as ``on_result(i, result)`` in this process as each job finishes (in the
+        order they finish), e.g. to save partial results.
 
     Returns
     -------
@@ -97,31 +105,41 @@ def run_jobs(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=len(jobs), desc=desc, unit="job")
+    results: list[Any] = [None] * len(jobs)
+
+    def done(i: int, result: Any) -> None:
+        results[i] = result
+        if on_result is not None:
+            on_result(i, result)
+        if bar is not None:
+            bar.update(1)
+
     try:
         if backend == "ray":
-            return _run_ray(fn, jobs, workers, ray_address, bar)
-        if workers == 1 or len(jobs) <= 1:
-            results = []
-            for job in jobs:
-                results.append(fn(*job))
-                if bar is not None:
-                    bar.update(1)
-            return results
-        context = multiprocessing.get_context("forkserver")
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
-            futures = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
-            results: list[Any] = [None] * len(jobs)
-            for fut in as_completed(futures):
-                results[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update(1)
-            return results
+            _run_ray(fn, jobs, workers, ray_address, done)
+        elif workers == 1 or len(jobs) <= 1:
+            for i, job in enumerate(jobs):
+                done(i, fn(*job))
+        else:
+            context = multiprocessing.get_context("forkserver")
+            n = min(workers, len(jobs))
+            pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
+            try:
+                futures = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
+                for fut in as_completed(futures):
+                    done(futures[fut], fut.result())
+            except BaseException:
+                # fail fast: do not run the queued jobs whose results would be thrown away
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True)
     finally:
         if bar is not None:
             bar.close()
+    return results
 
 
-def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, bar) -> list[Any]:
+def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, done) -> None:
     import ray
 
     started_here = False
@@ -135,15 +153,16 @@ def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, bar) -> l
         remote = ray.remote(num_cpus=1)(fn)
         refs = [remote.remote(*job) for job in jobs]
         index = {ref: i for i, ref in enumerate(refs)}
-        results: list[Any] = [None] * len(jobs)
         pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
-                results[index[ref]] = ray.get(ref)
-                if bar is not None:
-                    bar.update(1)
-        return results
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                for ref in ready:
+                    done(index[ref], ray.get(ref))
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref)
+            raise
     finally:
         if started_here:
             ray.shutdown()

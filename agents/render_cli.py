@@ -56,7 +56,7 @@ def _check_agent_name(name: str) -> None:
     """An RL model given as ``ALGO:PATH`` must exist (checked before running anything)."""
     if ":" in name:
         path = Path(name.split(":", 1)[1])
-        if not (path.is_file() or path.with_name(path.name + ".zip").is_file()):
+        if not path.is_file():
             raise fail("agent", name, "ALGO:PATH with PATH an existing model file (.zip)")
 
 

@@ -7,7 +7,8 @@
   seeds), ``vecnormalize.pkl`` when observations/rewards are normalized;
 * ``config.yaml``, the resolved hyperparameters, and ``run.json`` (command, seed, steps, wall
   time, library versions);
-* ``learning_curve.csv``: mean evaluation reward and cost per evaluation.
+* ``learning_curve.csv``: mean evaluation reward and cost per evaluation;
+* ``tb/``: TensorBoard logs, when ``tensorboard`` is installed.
 
 Hyperparameters come from zoo-style YAML files, ``configs/agents/<algo>.yaml``, keyed by env id
 with a ``default:`` entry, parsed with ``yaml.safe_load`` (no ``eval``): ``policy_kwargs`` is
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import importlib.util
 import json
 import platform
 import sys
@@ -139,8 +141,12 @@ def train(
     config_path: str | Path | None = None,
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
+    command: str | None = None,
 ) -> Path:
-    """Train one RL baseline; returns its run folder (see the module docstring)."""
+    """Train one RL baseline; returns its run folder (see the module docstring).
+
+    ``command`` is recorded in ``run.json`` (default: this process's command line; pass it
+    when the run executes in a worker, whose own command line means nothing)."""
     import torch
     from stable_baselines3.common.callbacks import EvalCallback
     from stable_baselines3.common.env_util import make_vec_env
@@ -172,7 +178,17 @@ def train(
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=params.get("gamma", 0.99))
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
     policy_kwargs = _policy_kwargs(params.pop("policy_kwargs", None))
-    model = cls(policy, venv, seed=seed, verbose=0, policy_kwargs=policy_kwargs, **params)
+    # TensorBoard logs (runs/<algo>/<env>/<seed>/tb) only when tensorboard is installed.
+    tb_log = str(run_dir / "tb") if importlib.util.find_spec("tensorboard") else None
+    model = cls(
+        policy,
+        venv,
+        seed=seed,
+        verbose=0,
+        policy_kwargs=policy_kwargs,
+        tensorboard_log=tb_log,
+        **params,
+    )
     callbacks = []
     if algo == "maskable_ppo":
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
@@ -211,7 +227,7 @@ def train(
     (run_dir / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))
     _write_learning_curve(run_dir)
     info = {
-        "command": " ".join(sys.argv),
+        "command": command if command is not None else " ".join(sys.argv),
         "algo": algo,
         "env": env_id,
         "env_kwargs": kwargs,
@@ -268,12 +284,22 @@ def _write_learning_curve(run_dir: Path) -> None:
         writer.writerows(rows)
 
 
+def _stats_paths(model_path: Path) -> tuple[Path, Path]:
+    """Where a model's VecNormalize statistics may be, in order: ``models/<algo>/<env>/
+    <seed>.vecnormalize.pkl`` beside ``<seed>.zip``, or a `bot train` run's
+    ``vecnormalize.pkl``."""
+    return (
+        model_path.parent / f"{model_path.stem}.vecnormalize.pkl",
+        model_path.parent / "vecnormalize.pkl",
+    )
+
+
 @functools.lru_cache(maxsize=64)
-def _load_policy(algo: str, path_str: str, mtime_ns: int, size: int) -> tuple[Any, tuple | None]:
+def _load_policy(algo: str, path_str: str, stamps: tuple) -> tuple[Any, tuple | None]:
     """The SB3 model at ``path_str`` and its observation statistics ``(obs_rms, clip_obs,
-    epsilon)`` (or None), loaded once per process and file version (``mtime_ns``, ``size``):
-    a deterministic policy holds no per-episode state, so every :class:`RLAgent` on the
-    same file can share it."""
+    epsilon)`` (or None), loaded once per process and file version (``stamps``: mtime and
+    size of the model and of its statistics files): a deterministic policy holds no
+    per-episode state, so every :class:`RLAgent` on the same files can share it."""
     import torch
 
     torch.set_num_threads(1)
@@ -285,10 +311,8 @@ def _load_policy(algo: str, path_str: str, mtime_ns: int, size: int) -> tuple[An
         raise ConfigError(
             f"model: {path} could not be loaded as a {algo} model ({type(err).__name__}: {err})"
         ) from None
-    stats_path = path.parent / f"{path.stem}.vecnormalize.pkl"  # models/<algo>/<env>/<seed>.zip
-    if not stats_path.exists():
-        stats_path = path.parent / "vecnormalize.pkl"  # a run folder of `bot train`
-    if not stats_path.exists():
+    stats_path = next((q for q in _stats_paths(path) if q.exists()), None)
+    if stats_path is None:
         return model, None
     import pickle
 
@@ -317,10 +341,12 @@ class RLAgent(Agent):
         path = Path(path)
         if not path.exists():
             raise fail("model", str(path), "an existing model.zip from `bot train`")
-        stamp = path.stat()
-        self.model, stats = _load_policy(
-            algo, str(path.resolve()), stamp.st_mtime_ns, stamp.st_size
+        # cache key: the model's and its statistics' file versions
+        stamps = tuple(
+            (q.stat().st_mtime_ns, q.stat().st_size) if q.exists() else None
+            for q in (path, *_stats_paths(path))
         )
+        self.model, stats = _load_policy(algo, str(path.resolve()), stamps)
         self.algo = algo
         self.name = f"{algo}:{path.parent.name}/{path.stem}"
         self.obs_rms = None

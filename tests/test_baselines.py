@@ -68,3 +68,17 @@ def test_sb3_evaluate_policy_scores_an_agent():
     vec.seed(0)
     mean_reward, _ = evaluate_policy(agent, vec, n_eval_episodes=2)
     assert -1.0 < mean_reward / env.unwrapped.scenario.horizon_steps < -0.5
+
+
+def test_agent_random_stream_is_not_the_envs_stream():
+    """Env and agent get the same integer seed per episode; their generators must differ (an
+    equal stream would reuse the episode's true noise in the agent's sampled futures), and
+    the agent's must still be fixed by the seed."""
+    env = gym.make("bot_env/Scenario1-v0")
+    env.reset(seed=7)
+    env_draws = env.unwrapped.np_random.random(8)
+    fresh_env_draws = np.random.default_rng(7).random(8)
+    agent_draws = RandomFeasible(env, 7).rng.random(8)
+    assert not np.allclose(agent_draws, fresh_env_draws)
+    assert not np.allclose(agent_draws, env_draws)
+    assert np.array_equal(agent_draws, RandomFeasible(env, 7).rng.random(8))

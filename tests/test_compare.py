@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -35,11 +36,22 @@ def test_shipped_experiment_loads_with_all_agents_and_rl():
         ("envs: all\nagents: [mdp]\nseed: 0\nepisodes: 3\nbogus: 1\n", "unknown key"),
         ("envs: [bot_env/Nope-v0]\nagents: [mdp]\nseed: 0\nepisodes: 3\n", "experiment.envs"),
         ("envs: all\nagents: [mdp, alphago]\nseed: 0\nepisodes: 3\n", "experiment.agents"),
-        ("envs: all\nagents: [mdp]\nseed: 0\nepisodes: 0\n", "experiment.episodes"),
-        ("envs: all\nagents: [greedy]\nseed: 0\nepisodes: 3\n", "experiment.reference"),
+        ("envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 0\n", "experiment.episodes"),
+        ("envs: all\nagents: [greedy, oracle]\nseed: 0\nepisodes: 3\n", "experiment.reference"),
         (
-            "envs: all\nagents: [mdp]\nseed: 0\nepisodes: 3\nrl: {algos: [sac]}\n",
+            "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [sac]}\n",
             "experiment.rl.algos",
+        ),
+        (
+            "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [ppo]}\n",
+            "without `models`",
+        ),
+        ("envs: all\nagents: [mdp, greedy]\nseed: 0\nepisodes: 3\n", "includes 'oracle'"),
+        ("envs: all\nagents: [mdp, oracle, mdp]\nseed: 0\nepisodes: 3\n", "repeated"),
+        (
+            "envs: [bot_env/Scenario1-v0, bot_env/Scenario1-v0]\nagents: [mdp, oracle]\n"
+            "seed: 0\nepisodes: 3\n",
+            "repeated",
         ),
     ],
 )
@@ -137,3 +149,25 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     assert all(r["cost"] >= oracle["cost"] - 1e-9 for r in rows)
     episodes = json.loads((out / "episodes_rl_models.json").read_text())
     assert len(episodes) == 2 * 3 * len(config.rl_algos)  # 2 episodes x 3 models x algos
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"), [("--workers", "0", "workers"), ("--episodes", "0", "episodes")]
+)
+def test_bot_compare_bad_counts_are_clear_errors(tmp_path, capsys, flag, value, message):
+    code = main(
+        ["compare", "--env", "bot_env/Scenario1-v0", "--no-rl", flag, value, "--out", str(tmp_path)]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"{message}: got 0" in err and "allowed" in err
+
+
+def test_fairness_text_checks_the_seed_ranges():
+    from agents.compare import fairness_text
+
+    config = load_experiment("paper")
+    info = {"bot_env/Scenario1-v0": rl_specs(ROOT / "models", ["ppo"], "bot_env/Scenario1-v0")}
+    assert "disjoint" in fairness_text(config, info, 100)
+    clash = dataclasses.replace(config, seed=3)  # training envs of seed 0 reset with 0..7
+    assert "Warning" in fairness_text(clash, info, 10)
