@@ -572,7 +572,14 @@ def _scenario_blocks(
             for a in ("ce_mpc", config.reference, ORACLE_AGENT)
             if a in env_rows
         }
-        lc = learning_curve_chart(curves, levels, env_id, out / f"learning_{short}.png")
+        finals = {
+            algo: (max(m["timesteps"] for m in specs[algo]), env_rows[algo]["cost"])
+            for algo in curves
+            if algo in env_rows
+        }
+        lc = learning_curve_chart(
+            curves, levels, env_id, out / f"learning_{short}.png", finals=finals
+        )
         blocks.append(
             (
                 "img",
@@ -580,8 +587,10 @@ def _scenario_blocks(
                 f"{env_id}: RL learning curves — mean cost per step on "
                 "each training run's own held-out evaluation episodes (thin: one "
                 "training seed; thick: their mean) — against the mean cost of the "
-                "planner, CE-MPC and the oracle on this comparison's episodes (other "
-                "episodes: compare levels, not single points).",
+                "planner, CE-MPC and the oracle on this comparison's episodes; the "
+                "diamonds are the final policies on this comparison's episodes, so the "
+                "gap between a curve's end and its diamond is the difference between "
+                "the two sets of episodes.",
             )
         )
     blocks.append(
@@ -614,11 +623,15 @@ def _header_blocks(config, command, n_episodes, workers, backend, elapsed) -> li
     from agents.rl import library_versions
 
     versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
+    source = Path(config.source)
+    root = config_dir().parent.resolve()
+    if source.is_absolute() and source.is_relative_to(root):
+        source = source.relative_to(root)  # the report reads the same on any machine
     return [
         ("h1", "bot_env: planner against classical and learned baselines"),
         (
             "p",
-            f"Command: `{command}` (experiment `{config.source}`); {n_episodes} episodes per "
+            f"Command: `{command}` (experiment `{source}`); {n_episodes} episodes per "
             f"(scenario, agent), seeds {config.seed}–{config.seed + n_episodes - 1}; {workers} "
             f"worker(s), backend {backend}; {elapsed:.0f} s on {os.cpu_count()} CPU(s), "
             f"{platform.processor() or platform.machine()}. Versions: {versions}.",

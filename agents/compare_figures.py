@@ -70,6 +70,7 @@ def learning_curve_chart(
     levels: Mapping[str, float],
     env_id: str,
     path: Path,
+    finals: Mapping[str, tuple[int, float]] | None = None,
 ) -> Path:
     """RL learning curves (mean cost per step vs training steps) against reference levels.
 
@@ -83,9 +84,14 @@ def learning_curve_chart(
         Title.
     path : Path
         PNG to write.
+    finals : mapping algo -> (training steps, cost in dB), optional
+        The final policies' mean cost on the comparison's episodes, drawn as a diamond in the
+        algorithm's colour at its training budget (the curves are on each run's own
+        held-out episodes, so the two can differ).
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 3.8), layout="constrained")
+    finals = finals or {}
     for i, (algo, runs) in enumerate(curves.items()):
         if not runs:
             continue
@@ -95,6 +101,17 @@ def learning_curve_chart(
         n = min(len(c) for _, c in runs)
         mean = np.mean([c[:n] for _, c in runs], axis=0)
         ax.plot(runs[0][0][:n], mean, color=color, linewidth=2, label=f"{algo} ({len(runs)} seeds)")
+        if algo in finals:
+            steps_final, cost_final = finals[algo]
+            ax.plot(
+                steps_final,
+                cost_final,
+                marker="D",
+                color=color,
+                markersize=7,
+                markeredgecolor="black",
+                linestyle="none",
+            )
     styles = {"mdp": ("tab:red", "-"), "ce_mpc": ("black", ":"), ORACLE_AGENT: ("black", "--")}
     for name, level in levels.items():
         color, ls = styles.get(name, ("gray", "-."))

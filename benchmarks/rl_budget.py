@@ -2,6 +2,7 @@
 
     python scripts/train_baselines.py --timesteps 100000       # trains models/ (once)
     python benchmarks/rl_budget.py --episodes 20 --json out.json
+    python benchmarks/rl_budget.py --episodes 0              # learning curves only
 
 1. Learning curves: mean cost per step (dB) of each (algo, scenario), averaged over seeds, at
    each evaluation of training (held-out seeds, ``models/*/*/<seed>.learning_curve.csv``;
@@ -29,8 +30,12 @@ from agents.evaluation import make_agent, mean_ci, run_episode
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def learning_curves(models: Path, manifest: list[dict]) -> list[dict]:
-    """Mean cost per step against training steps, per (algo, env), averaged over seeds."""
+def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) -> list[dict]:
+    """Mean cost per step against training steps, per (algo, env), averaged over seeds.
+
+    Printed as means over windows of ``window`` training steps (an evaluation every 10k steps
+    on a few held-out episodes is noisy); the JSON rows keep every evaluation.
+    """
     rows = []
     curves: dict[tuple[str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     for rec in manifest:
@@ -45,10 +50,18 @@ def learning_curves(models: Path, manifest: list[dict]) -> list[dict]:
                 curves[(rec["algo"], rec["env"])][int(row["timesteps"])].append(
                     -float(row["mean_reward"]) / scale
                 )
-    print("\nLearning curves: mean cost per step (dB) on held-out seeds, mean over training seeds")
+    print(
+        "\nLearning curves: mean cost per step (dB) on held-out seeds, mean over training seeds "
+        f"and over windows of {window // 1000}k steps (label: the window's end)"
+    )
     for (algo, env_id), by_step in sorted(curves.items()):
         steps = sorted(by_step)
-        text = " ".join(f"{s // 1000}k:{np.mean(by_step[s]):.1f}" for s in steps)
+        ends = sorted({-(-s // window) * window for s in steps})
+        text = " ".join(
+            f"{end // 1000}k:"
+            f"{np.mean([np.mean(by_step[s]) for s in steps if end - window < s <= end]):.1f}"
+            for end in ends
+        )
         print(f"{algo:13s} {env_id:22s} {text}")
         rows.append(
             {
@@ -123,12 +136,21 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--models", default=str(ROOT / "models"))
-    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument(
+        "--episodes", type=int, default=20, help="common seeds per policy; 0: curves only"
+    )
+    parser.add_argument("--window", type=int, default=50_000, help="training steps per mean")
     parser.add_argument("--json")
     args = parser.parse_args()
+    if args.episodes < 0 or args.window <= 0:
+        raise SystemExit(
+            f"--episodes must be >= 0 (got {args.episodes}) and --window > 0 (got {args.window})"
+        )
     models = Path(args.models)
     manifest = json.loads((models / "manifest.json").read_text())
-    rows = learning_curves(models, manifest) + final_policies(models, manifest, args.episodes)
+    rows = learning_curves(models, manifest, args.window)
+    if args.episodes:
+        rows += final_policies(models, manifest, args.episodes)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)
