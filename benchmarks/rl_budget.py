@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -25,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 
 import bot_env  # noqa: F401
+from agents.compare import learning_curve
 from agents.evaluation import make_agent, mean_ci, run_episode
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,17 +39,14 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
     rows = []
     curves: dict[tuple[str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     for rec in manifest:
-        env = gym.make(rec["env"]).unwrapped
-        scale = env.scenario.reward_scale * env.scenario.horizon_steps
+        scen = gym.make(rec["env"]).unwrapped.scenario
         path = models / Path(rec["model"]).with_suffix("").as_posix()
         path = path.parent / f"{path.name}.learning_curve.csv"
         if not path.exists():
             continue
-        with open(path) as fh:
-            for row in csv.DictReader(fh):
-                curves[(rec["algo"], rec["env"])][int(row["timesteps"])].append(
-                    -float(row["mean_reward"]) / scale
-                )
+        steps, cost = learning_curve(path, scen.reward_scale, scen.horizon_steps)
+        for step, c in zip(steps, cost, strict=True):
+            curves[(rec["algo"], rec["env"])][int(step)].append(float(c))
     print(
         "\nLearning curves: mean cost per step (dB) on held-out seeds, mean over training seeds "
         f"and over windows of {window // 1000}k steps (label: the window's end)"
