@@ -57,6 +57,7 @@ MODES = ("improved", "paper")
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
 KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
 TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
+KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured, see replan_every)
 
 
 @dataclass(frozen=True)
@@ -78,9 +79,10 @@ class PlannerConfig:
         Monte Carlo draws of the next target state for the one-step lookahead.
     replan_every : int or None
         Steps between replans. None: when the window is used up (the paper), except in
-        improved mode with an estimated state, which replans every step from the latest TMA
-        posterior (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
-        replan``).
+        improved mode, which replans every step from the latest TMA posterior with an
+        estimated state (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
+        replan``) and every 5 steps from the true state with a known one
+        (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
     """
 
     mode: str = "improved"
@@ -188,8 +190,8 @@ class QuantizedMDPPlanner(Agent):
 
     def act(self) -> int:
         every = self.config.replan_every
-        if every is None and self.config.mode == "improved" and self._estimated_state():
-            every = TMA_REPLAN_EVERY
+        if every is None and self.config.mode == "improved":
+            every = TMA_REPLAN_EVERY if self._estimated_state() else KNOWN_STATE_REPLAN_EVERY
         if (
             self.plan is None
             or self._k >= self.plan.window.horizon

@@ -5,6 +5,7 @@
     python benchmarks/planner.py --part quality --episodes 50 --json out.json
     python benchmarks/planner.py --part window            # window length, known state
     python benchmarks/planner.py --part replan            # replanning period, scenario 3
+    python benchmarks/planner.py --part replan_known      # replanning period, scenarios 1-2
     python benchmarks/planner.py --part noise             # scenario 1 against sigma_eps
     python benchmarks/planner.py --part grid              # scenario 2 against M (and NR)
 
@@ -187,6 +188,54 @@ def replan_part(rows: list, episodes: int) -> None:
         print(f"{label:24s} " + "   ".join(text), flush=True)
 
 
+def replan_known_part(rows: list, episodes: int) -> None:
+    """Scenarios 1-2 (known state): the improved mode's 20-step windows replanned only when
+    used up, every 10 steps, or every 5 (the default), and more Monte Carlo draws in the
+    lookahead and the cell averages; paired against the first."""
+    print(f"\nImproved mode, known state: replanning period, regret vs oracle, {episodes} seeds")
+    for env_id in ("bot_env/Scenario1-v0", "bot_env/Scenario2-v0"):
+        env = gym.make(env_id)
+        variants = {
+            "every 20 (window end)": PlannerConfig(replan_every=20),
+            "every 10": PlannerConfig(replan_every=10),
+            "every 5 (default)": PlannerConfig(),
+            "every 20, 4x samples": PlannerConfig(
+                replan_every=20, lookahead_samples=1024, cell_samples=64
+            ),
+        }
+        seeds = range(episodes)
+        oracle = np.array(
+            [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds]
+        )
+        base = None
+        for name, cfg in variants.items():
+            t0 = time.perf_counter()
+            cost = np.array(
+                [run_episode(env, QuantizedMDPPlanner(env, s, cfg), s).mean_cost for s in seeds]
+            )
+            wall = time.perf_counter() - t0
+            g, g_ci = mean_ci(cost - oracle)
+            base = cost if base is None else base
+            d, d_ci = mean_ci(cost - base)
+            rows.append(
+                {
+                    "part": "replan_known",
+                    "env": env_id,
+                    "agent": name,
+                    "regret": g,
+                    "regret_ci": g_ci,
+                    "minus_every_20": d,
+                    "minus_every_20_ci": d_ci,
+                    "wall_s": wall,
+                }
+            )
+            print(
+                f"{env_id:22s} {name:24s} regret {g:6.3f} ± {g_ci:5.3f}   minus every 20 "
+                f"{d:+.3f} ± {d_ci:.3f}   ({wall:.0f} s for {episodes} episodes)",
+                flush=True,
+            )
+
+
 def _regret_rows(env, env_id: str, episodes: int, variants: dict, label: dict) -> list[dict]:
     """Paired regret against the oracle of each named agent factory on seeds 0..episodes-1."""
     oracle = np.array(
@@ -249,7 +298,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--part",
-        choices=["timing", "quality", "window", "replan", "noise", "grid", "all"],
+        choices=["timing", "quality", "window", "replan", "replan_known", "noise", "grid", "all"],
         default="all",
     )
     parser.add_argument("--episodes", type=int, default=20)
@@ -265,6 +314,8 @@ def main() -> None:
         window_part(rows, args.episodes)
     if args.part in ("replan", "all"):
         replan_part(rows, args.episodes)
+    if args.part in ("replan_known", "all"):
+        replan_known_part(rows, args.episodes)
     if args.part in ("noise", "all"):
         noise_part(rows, args.episodes)
     if args.part in ("grid", "all"):

@@ -11,6 +11,7 @@ import bot_env
 from bot_env.envs.bot_env import BOTEnv
 from bot_env.validation import ConfigError
 
+INFEASIBLE_WARNING = r"BOTEnv: action \d+ .* is infeasible"  # the env's replacement warning
 IDS = sorted(bot_env.SCENARIO_IDS)
 
 
@@ -46,6 +47,7 @@ def test_gymnasium_check_env_passes_without_warnings(env_id):
     env = gym.make(env_id)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        warnings.filterwarnings("ignore", message=INFEASIBLE_WARNING)  # see the SB3 test below
         gym_check_env(env.unwrapped, skip_render_check=True)
 
 
@@ -56,6 +58,9 @@ def test_sb3_check_env_passes_without_warnings(env_id):
     env = gym.make(env_id)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # the checker steps with unseeded random actions; an infeasible one gets the env's
+        # documented replacement warning, which is behaviour, not a checker complaint
+        warnings.filterwarnings("ignore", message=INFEASIBLE_WARNING)
         sb3_check_env(env.unwrapped, warn=True)
 
 

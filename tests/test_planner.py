@@ -52,6 +52,15 @@ def test_same_seed_same_decisions(mode):
     assert runs[0] == runs[1]
 
 
+@pytest.mark.parametrize("mode, replans", [("paper", 1), ("improved", 3)])
+def test_known_state_replanning_schedule(mode, replans):
+    # known state, 12 steps: paper = one tree over the mission; improved = every 5 steps
+    env = gym.make("bot_env/Scenario1-v0", horizon_steps=12)
+    agent = QuantizedMDPPlanner(env, seed=0, config=PlannerConfig(mode=mode, quantizer=SMALL))
+    episode_cost(env, agent, 0)
+    assert len(agent.replan_times) == replans
+
+
 def test_planner_never_reads_the_truth_when_the_state_is_estimated(monkeypatch):
     def forbidden(self):
         raise AssertionError("the planner read the privileged target trajectories")
