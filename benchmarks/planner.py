@@ -130,14 +130,19 @@ def quality_part(rows: list, episodes: int, envs: list[str]) -> None:
             )
 
 
+def oracle_costs(env, episodes: int) -> np.ndarray:
+    """The clairvoyant oracle's mean cost per step (dB) on seeds 0..episodes-1, (episodes,)."""
+    return np.array(
+        [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
+    )
+
+
 def window_part(rows: list, episodes: int) -> None:
     """Regret of the improved mode against its window length when the state is known."""
     print(f"\nImproved mode, known state: regret vs oracle (dB/step) by window H, {episodes} seeds")
     for env_id in ("bot_env/Scenario1-v0", "bot_env/Scenario2-v0"):
         env = gym.make(env_id)
-        oracle = np.array(
-            [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
-        )
+        oracle = oracle_costs(env, episodes)
         for h in (10, 15, 20, 30, 40):
             cfg = PlannerConfig(horizon=h)
             cost = np.array(
@@ -204,9 +209,7 @@ def replan_known_part(rows: list, episodes: int) -> None:
             ),
         }
         seeds = range(episodes)
-        oracle = np.array(
-            [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds]
-        )
+        oracle = oracle_costs(env, episodes)
         base = None
         for name, cfg in variants.items():
             t0 = time.perf_counter()
@@ -238,9 +241,7 @@ def replan_known_part(rows: list, episodes: int) -> None:
 
 def _regret_rows(env, env_id: str, episodes: int, variants: dict, label: dict) -> list[dict]:
     """Paired regret against the oracle of each named agent factory on seeds 0..episodes-1."""
-    oracle = np.array(
-        [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
-    )
+    oracle = oracle_costs(env, episodes)
     rows = []
     for name, factory in variants.items():
         cost = np.array([run_episode(env, factory(env, s), s).mean_cost for s in range(episodes)])
