@@ -63,6 +63,7 @@ class ExperimentConfig:
     animations: bool
     fps: int
     every: int
+    colors: int
     source: str
 
 
@@ -128,7 +129,7 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
     media = check_keys(
         d.get("media") or {},
         "experiment.media",
-        optional=["agent", "seed", "animations", "fps", "every"],
+        optional=["agent", "seed", "animations", "fps", "every", "colors"],
     )
     media_agent = media.get("agent", reference)
     if media_agent not in AGENT_FACTORIES:
@@ -151,6 +152,7 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
         animations=animations,
         fps=as_int(media.get("fps", 4), "experiment.media.fps", ge=1, le=50),
         every=as_int(media.get("every", 1), "experiment.media.every", ge=1),
+        colors=as_int(media.get("colors", 32), "experiment.media.colors", ge=2, le=255),
         source=str(p),
     )
 
@@ -277,7 +279,13 @@ def learning_curve(
 
 
 def episode_media(
-    env_id: str, agent: str, seed: int, animate: bool, fps: int, every: int = 1
+    env_id: str,
+    agent: str,
+    seed: int,
+    animate: bool,
+    fps: int,
+    every: int = 1,
+    colors: int = 32,
 ) -> dict[str, Any]:
     """Run one episode of ``agent``, draw it (PNG) and, if ``animate``, animate it (GIF).
 
@@ -302,7 +310,7 @@ def episode_media(
             from bot_env.render.animation import episode_frames, save_gif
 
             frames = episode_frames(env.unwrapped, every=every)
-            gif = save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=48)  # smaller
+            gif = save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=colors)
             files[Path(gif).name] = Path(gif).read_bytes()
     env.close()
     return {"files": files, "stem": stem, "mean_cost": result.mean_cost}
@@ -432,7 +440,15 @@ def run_compare(
             pairs_by_env, n_episodes, config.seed, progress=progress, **parallel
         )
         media_jobs = [
-            (e, config.media_agent, config.media_seed, animate, config.fps, config.every)
+            (
+                e,
+                config.media_agent,
+                config.media_seed,
+                animate,
+                config.fps,
+                config.every,
+                config.colors,
+            )
             for e in config.envs
         ]
         media_list = run_jobs(

@@ -7,6 +7,8 @@ import json
 import re
 from pathlib import Path
 
+import imageio.v3 as iio
+import numpy as np
 import pytest
 
 from agents.cli import main
@@ -102,10 +104,12 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     """A user experiment file (the shipped one with sparser animation frames) on one
     scenario, through the CLI."""
     text = (ROOT / "configs" / "experiments" / "paper.yaml").read_text()
-    text = text.replace("every: 1 ", "every: 8 ").replace(
-        "models: models", f"models: {ROOT}/models"
+    text = (
+        text.replace("every: 2 ", "every: 8 ")
+        .replace("colors: 32 ", "colors: 12 ")
+        .replace("models: models", f"models: {ROOT}/models")
     )
-    assert "every: 8" in text
+    assert "every: 8" in text and "colors: 12" in text
     out = tmp_path / "cmp"
     code = main(
         [
@@ -142,6 +146,9 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     for name in images:
         assert (out / name).stat().st_size > 1000, name
     assert any(i.startswith("learning_") for i in images)
+    gif = next(out / i for i in images if i.endswith(".gif"))
+    frames = iio.imread(gif, index=None)[..., :3]
+    assert len(np.unique(frames.reshape(-1, 3), axis=0)) <= 12  # media.colors
     rows = json.loads((out / "summary.json").read_text())
     agents = {r["agent"] for r in rows}
     assert agents == set(config.agents) | set(config.rl_algos)

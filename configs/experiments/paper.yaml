@@ -29,5 +29,6 @@ media:
   agent: mdp                # the agent drawn in the episode figures and animations
   seed: 5000
   animations: true          # one GIF per scenario (bot render)
-  fps: 4
-  every: 1                  # draw every n-th recorded time
+  fps: 2
+  every: 2                  # draw every n-th recorded time (and the last)
+  colors: 32                # GIF palette size (S1 at every 1, 48 colours: 780 KB; this: ~400 KB)
