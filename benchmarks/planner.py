@@ -8,6 +8,7 @@
     python benchmarks/planner.py --part replan_known      # replanning period, scenarios 1-2
     python benchmarks/planner.py --part noise             # scenario 1 against sigma_eps
     python benchmarks/planner.py --part grid              # scenario 2 against M (and NR)
+    python benchmarks/planner.py --part horizon_tma --episodes 10   # scenario 3 against H
 
 Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
 + Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -29,6 +31,8 @@ import bot_env
 from agents.evaluation import evaluate, make_agent, mean_ci, run_episode
 from agents.planner import PlannerConfig, QuantizedMDPPlanner
 from agents.quantization import QuantizerConfig
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def time_replan(env_id: str, config: PlannerConfig, repeats: int = 3) -> dict:
@@ -239,6 +243,57 @@ def replan_known_part(rows: list, episodes: int) -> None:
             )
 
 
+def horizon_tma_part(rows: list, episodes: int) -> None:
+    """Scenario 3 (TMA): does a longer receding window find what the learned policies found?
+
+    PPO and MaskablePPO beat the planner here by diving to the 600 m floor, 8 steps away from
+    the start (docs/results.md); the default 5-step window cannot see that far. The improved
+    mode with H = 5, 8 and 10 (re-planned every step), paired against H = 5 and against the
+    committed MaskablePPO models (mean over their training seeds, as in ``bot compare``).
+    """
+    env_id = "bot_env/Scenario3-v0"
+    env = gym.make(env_id)
+    seeds = range(episodes)
+    oracle = oracle_costs(env, episodes)
+    models = sorted((ROOT / "models" / "maskable_ppo").glob(f"{env_id.replace('/', '_')}/*.zip"))
+    refs = {}
+    if models:
+        refs["maskable_ppo"] = np.mean(
+            [
+                [
+                    run_episode(env, make_agent(f"maskable_ppo:{m}", env, s), s).mean_cost
+                    for s in seeds
+                ]
+                for m in models
+            ],
+            axis=0,
+        )
+    print(
+        f"\n{env_id}: improved planner against its window H (re-planned every step), "
+        f"{episodes} seeds; MaskablePPO = mean of {len(models)} committed models"
+    )
+    for name, ref in refs.items():
+        g, g_ci = mean_ci(ref - oracle)
+        print(f"{name:12s} regret {g:6.3f} ± {g_ci:5.3f}")
+    base = None
+    for h in (5, 8, 10):
+        cfg = PlannerConfig(horizon=h, replan_every=1)
+        results = [run_episode(env, QuantizedMDPPlanner(env, s, cfg), s) for s in seeds]
+        cost = np.array([r.mean_cost for r in results])
+        replan = float(np.median([r.replan_p50_s for r in results]))
+        base = cost if base is None else base
+        out = {"part": "horizon_tma", "env": env_id, "H": h, "replan_p50_s": replan}
+        out["regret"], out["regret_ci"] = mean_ci(cost - oracle)
+        out["minus_H5"], out["minus_H5_ci"] = mean_ci(cost - base)
+        text = [f"regret {out['regret']:6.3f} ± {out['regret_ci']:5.3f}"]
+        text.append(f"minus H=5 {out['minus_H5']:+.3f} ± {out['minus_H5_ci']:.3f}")
+        for name, ref in refs.items():
+            out[f"minus_{name}"], out[f"minus_{name}_ci"] = mean_ci(cost - ref)
+            text.append(f"minus {name} {out[f'minus_{name}']:+.3f} ± {out[f'minus_{name}_ci']:.3f}")
+        rows.append(out)
+        print(f"H={h:2d} (replan p50 {replan:.2f} s)  " + "   ".join(text), flush=True)
+
+
 def _regret_rows(env, env_id: str, episodes: int, variants: dict, label: dict) -> list[dict]:
     """Paired regret against the oracle of each named agent factory on seeds 0..episodes-1."""
     oracle = oracle_costs(env, episodes)
@@ -299,7 +354,17 @@ def main() -> None:
     )
     parser.add_argument(
         "--part",
-        choices=["timing", "quality", "window", "replan", "replan_known", "noise", "grid", "all"],
+        choices=[
+            "timing",
+            "quality",
+            "window",
+            "replan",
+            "replan_known",
+            "noise",
+            "grid",
+            "horizon_tma",
+            "all",
+        ],
         default="all",
     )
     parser.add_argument("--episodes", type=int, default=20)
@@ -321,6 +386,8 @@ def main() -> None:
         noise_part(rows, args.episodes)
     if args.part in ("grid", "all"):
         grid_part(rows, args.episodes)
+    if args.part == "horizon_tma":  # slow (about 2 s per replan at H = 10): not in "all"
+        horizon_tma_part(rows, args.episodes)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(rows, fh, indent=2)
