@@ -45,6 +45,10 @@ from agents.report import Block, to_markdown, write_report
 from bot_env.paths import config_dir
 from bot_env.validation import ConfigError, as_int, check_keys, fail
 
+# GIF palette of the report's animations (``media.colors``): smaller than ``bot render``'s
+# 64 (bot_env.render.animation.DEFAULT_COLORS) to keep the embedded GIFs a few hundred KB.
+REPORT_GIF_COLORS = 32
+
 
 @dataclass(frozen=True)
 class ExperimentConfig:
@@ -152,7 +156,9 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
         animations=animations,
         fps=as_int(media.get("fps", 4), "experiment.media.fps", ge=1, le=50),
         every=as_int(media.get("every", 1), "experiment.media.every", ge=1),
-        colors=as_int(media.get("colors", 32), "experiment.media.colors", ge=2, le=255),
+        colors=as_int(
+            media.get("colors", REPORT_GIF_COLORS), "experiment.media.colors", ge=2, le=255
+        ),
         source=str(p),
     )
 
@@ -285,7 +291,7 @@ def episode_media(
     animate: bool,
     fps: int,
     every: int = 1,
-    colors: int = 32,
+    colors: int = REPORT_GIF_COLORS,
 ) -> dict[str, Any]:
     """Run one episode of ``agent``, draw it (PNG) and, if ``animate``, animate it (GIF).
 

@@ -249,32 +249,33 @@ def horizon_tma_part(rows: list, episodes: int) -> None:
     PPO and MaskablePPO beat the planner here by diving to the 600 m floor, 8 steps away from
     the start (docs/results.md); the default 5-step window cannot see that far. The improved
     mode with H = 5, 8 and 10 (re-planned every step), paired against H = 5 and against the
-    committed MaskablePPO models (mean over their training seeds, as in ``bot compare``).
+    committed MaskablePPO models of ``models/manifest.json`` (mean over their training seeds,
+    as in ``bot compare``). Episodes use the comparison's seeds (``configs/experiments/
+    paper.yaml``: 5000, 5001, ...), disjoint from the models' training and evaluation seeds.
     """
+    from agents.compare import load_experiment, rl_specs
+
     env_id = "bot_env/Scenario3-v0"
     env = gym.make(env_id)
-    seeds = range(episodes)
-    oracle = oracle_costs(env, episodes)
-    models = sorted((ROOT / "models" / "maskable_ppo").glob(f"{env_id.replace('/', '_')}/*.zip"))
-    refs = {}
-    if models:
-        refs["maskable_ppo"] = np.mean(
-            [
-                [
-                    run_episode(env, make_agent(f"maskable_ppo:{m}", env, s), s).mean_cost
-                    for s in seeds
-                ]
-                for m in models
-            ],
-            axis=0,
-        )
-    print(
-        f"\n{env_id}: improved planner against its window H (re-planned every step), "
-        f"{episodes} seeds; MaskablePPO = mean of {len(models)} committed models"
+    first = load_experiment("paper").seed
+    seeds = range(first, first + episodes)
+    oracle = np.array([run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds])
+    models = rl_specs(ROOT / "models", ["maskable_ppo"], env_id)["maskable_ppo"]
+    masked = np.mean(
+        [
+            [run_episode(env, make_agent(m["spec"], env, s), s).mean_cost for s in seeds]
+            for m in models
+        ],
+        axis=0,
     )
-    for name, ref in refs.items():
-        g, g_ci = mean_ci(ref - oracle)
-        print(f"{name:12s} regret {g:6.3f} ± {g_ci:5.3f}")
+    label = {"part": "horizon_tma", "env": env_id, "episodes": episodes, "first_seed": first}
+    print(
+        f"\n{env_id}: improved planner against its window H (re-planned every step), seeds "
+        f"{first}-{first + episodes - 1}; MaskablePPO = mean of {len(models)} committed models"
+    )
+    g, g_ci = mean_ci(masked - oracle)
+    rows.append({**label, "agent": "maskable_ppo", "regret": g, "regret_ci": g_ci})
+    print(f"maskable_ppo regret {g:6.3f} ± {g_ci:5.3f}")
     base = None
     for h in (5, 8, 10):
         cfg = PlannerConfig(horizon=h, replan_every=1)
@@ -282,16 +283,18 @@ def horizon_tma_part(rows: list, episodes: int) -> None:
         cost = np.array([r.mean_cost for r in results])
         replan = float(np.median([r.replan_p50_s for r in results]))
         base = cost if base is None else base
-        out = {"part": "horizon_tma", "env": env_id, "H": h, "replan_p50_s": replan}
+        out = {**label, "agent": f"mdp_H{h}", "H": h, "replan_p50_s": replan}
         out["regret"], out["regret_ci"] = mean_ci(cost - oracle)
         out["minus_H5"], out["minus_H5_ci"] = mean_ci(cost - base)
-        text = [f"regret {out['regret']:6.3f} ± {out['regret_ci']:5.3f}"]
-        text.append(f"minus H=5 {out['minus_H5']:+.3f} ± {out['minus_H5_ci']:.3f}")
-        for name, ref in refs.items():
-            out[f"minus_{name}"], out[f"minus_{name}_ci"] = mean_ci(cost - ref)
-            text.append(f"minus {name} {out[f'minus_{name}']:+.3f} ± {out[f'minus_{name}_ci']:.3f}")
+        out["minus_maskable_ppo"], out["minus_maskable_ppo_ci"] = mean_ci(cost - masked)
         rows.append(out)
-        print(f"H={h:2d} (replan p50 {replan:.2f} s)  " + "   ".join(text), flush=True)
+        print(
+            f"H={h:2d} (replan p50 {replan:.2f} s)  regret {out['regret']:6.3f} ± "
+            f"{out['regret_ci']:5.3f}   minus H=5 {out['minus_H5']:+.3f} ± "
+            f"{out['minus_H5_ci']:.3f}   minus maskable_ppo {out['minus_maskable_ppo']:+.3f} ± "
+            f"{out['minus_maskable_ppo_ci']:.3f}",
+            flush=True,
+        )
 
 
 def _regret_rows(env, env_id: str, episodes: int, variants: dict, label: dict) -> list[dict]:
@@ -371,6 +374,8 @@ def main() -> None:
     parser.add_argument("--env", action="append", help="env ids for the quality part")
     parser.add_argument("--json")
     args = parser.parse_args()
+    if args.episodes < 2:
+        parser.error(f"--episodes: got {args.episodes}; allowed: >= 2 (a paired CI needs two)")
     rows: list = []
     if args.part in ("timing", "all"):
         timing_part(rows)

@@ -39,6 +39,13 @@ def test_shipped_experiment_loads_with_all_agents_and_rl():
         ("envs: [bot_env/Nope-v0]\nagents: [mdp]\nseed: 0\nepisodes: 3\n", "experiment.envs"),
         ("envs: all\nagents: [mdp, alphago]\nseed: 0\nepisodes: 3\n", "experiment.agents"),
         ("envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 0\n", "experiment.episodes"),
+        *(
+            (
+                f"envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nmedia: {{colors: {c}}}\n",
+                "experiment.media.colors",
+            )
+            for c in ("1", "256", "2.5", "true")
+        ),
         ("envs: all\nagents: [greedy, oracle]\nseed: 0\nepisodes: 3\n", "experiment.reference"),
         (
             "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [sac]}\n",

@@ -31,4 +31,4 @@ media:
   animations: true          # one GIF per scenario (bot render)
   fps: 2
   every: 2                  # draw every n-th recorded time (and the last)
-  colors: 32                # GIF palette size (S1 at every 1, 48 colours: 780 KB; this: ~400 KB)
+  colors: 32                # GIF palette size (S1 at every 1 with 48 colours: 790 KB; this: 400 KB)
