@@ -49,6 +49,12 @@ def add_render_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--every", type=int, default=1, help="draw every N-th recorded time (default: 1)"
     )
+    p.add_argument(
+        "--colors",
+        type=int,
+        default=None,
+        help="GIF palette size, 2-255 (default: 64; `bot compare` reports use 32)",
+    )
     p.set_defaults(func=_cmd_render)
 
 
@@ -67,6 +73,7 @@ def render_episode_gif(
     out: Path,
     fps: float = 4,
     every: int = 1,
+    colors: int | None = None,
 ) -> dict[str, Any]:
     """Run one episode of ``agent_name`` on ``env_id`` and write it as a GIF.
 
@@ -84,6 +91,8 @@ def render_episode_gif(
         Frames per second, in (0, 50].
     every : int
         Draw every ``every``-th recorded time (the last is always drawn).
+    colors : int, optional
+        GIF palette size in [2, 255]; default ``bot_env.render.animation.DEFAULT_COLORS``.
 
     Returns
     -------
@@ -94,7 +103,7 @@ def render_episode_gif(
     Raises
     ------
     ConfigError
-        For an unknown env or agent, or a bad ``out``, ``fps``, ``every`` or ``seed``
+        For an unknown env or agent, or a bad ``out``, ``fps``, ``every``, ``colors`` or ``seed``
         (checked before the episode is run).
     """
     import gymnasium as gym
@@ -102,6 +111,7 @@ def render_episode_gif(
     import bot_env
     from agents.evaluation import make_agent, run_episode
     from bot_env.render.animation import (
+        DEFAULT_COLORS,
         check_every,
         check_fps,
         check_gif_path,
@@ -116,6 +126,7 @@ def render_episode_gif(
     out = check_gif_path(out)
     fps = check_fps(fps)
     every = check_every(every)
+    colors = as_int(DEFAULT_COLORS if colors is None else colors, "colors", ge=2, le=255)
     _check_agent_name(agent_name)
     env = gym.make(env_id)
     try:
@@ -124,7 +135,7 @@ def render_episode_gif(
         frames = episode_frames(env.unwrapped, every=every)
     finally:
         env.close()
-    path = save_gif(frames, out, fps=fps)
+    path = save_gif(frames, out, fps=fps, colors=colors)
     return {
         "path": path,
         "frames": len(frames),
@@ -135,7 +146,9 @@ def render_episode_gif(
 
 def _cmd_render(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    info = render_episode_gif(args.env, args.agent, args.seed, args.out, args.fps, args.every)
+    info = render_episode_gif(
+        args.env, args.agent, args.seed, args.out, args.fps, args.every, args.colors
+    )
     elapsed = time.perf_counter() - t0
     print(
         f"wrote {info['path']}: {info['frames']} frames, {info['kb']:.0f} KB; "

@@ -206,6 +206,8 @@ def test_render_cli_writes_the_gif(tmp_path, capsys):
         (["--out", "episode.mp4"], "path: got 'episode.mp4'"),
         (["--fps", "0"], "fps: got 0.0"),
         (["--every", "0"], "every: got 0"),
+        (["--colors", "1"], "colors: got 1"),
+        (["--colors", "256"], "colors: got 256"),
         (["--seed", "-1"], "seed: got -1"),
     ],
 )
@@ -227,3 +229,35 @@ def test_render_episode_gif_returns_its_numbers(tmp_path):
     assert info["frames"] == 2  # times 0 and 40
     assert info["kb"] == pytest.approx(info["path"].stat().st_size / 1024)
     assert np.isfinite(info["mean_cost"])
+
+
+@pytest.mark.parametrize("colors", [12, 32])
+def test_small_palettes_keep_the_track_colours(frames, colors):
+    """The carrier (tab:blue) and target (tab:green) lines keep their exact colours at small
+    palette sizes, instead of being merged into the diagrams' colours."""
+    from matplotlib.colors import to_rgb
+
+    from bot_env.render.animation import quantize_frames
+
+    out = quantize_frames(frames, colors)
+    pixels = np.stack(frames).reshape(-1, 3)
+    for name in ("tab:blue", "tab:green"):
+        rgb = np.round(255 * np.array(to_rgb(name))).astype(np.uint8)
+        where = (pixels == rgb).all(axis=1)
+        assert where.any(), f"{name} is not drawn in the frames"  # the figure changed?
+        assert (out.reshape(-1, 3)[where] == rgb).all(axis=1).all(), name
+    assert len(np.unique(out.reshape(-1, 3), axis=0)) <= colors
+
+
+def test_the_palette_keeps_rare_line_colours():
+    """A few pixels of a kept colour survive a palette spent on a large colour ramp."""
+    from bot_env.render.animation import quantize_frames
+
+    ramp = np.linspace(0, 255, 400).astype(np.uint8)
+    frame = np.stack(
+        np.broadcast_arrays(ramp[None, :], ramp[:, None], 128 - ramp[None, :] // 2), -1
+    )
+    frame = np.ascontiguousarray(frame[:200])
+    frame[10, 10:13] = (31, 119, 180)  # tab:blue, 3 of 80 000 pixels
+    out = quantize_frames([frame], 8)[0]
+    assert (out[10, 10:13] == (31, 119, 180)).all()

@@ -34,6 +34,9 @@ DEFAULT_DPI = 72.0  # dots per inch: 10 pt text is 10 px high, the smallest easi
 DEFAULT_COLORS = 64  # GIF palette size (one more index is kept free for transparency)
 PALETTE_MISS = 40.0  # RGB distance beyond which a frequent colour gets its own palette entry
 PALETTE_MIN_SHARE = 5e-5  # ... if it covers at least this share of the sampled pixels
+# colours of draw_episode's tracks and markers (carrier, target, TMA, range-depth history):
+# each gets its own palette entry, so that small palettes do not merge the thin lines into grey
+PALETTE_KEEP = ("tab:blue", "tab:green", "black", "white")
 MAX_FPS = 50.0  # GIF delays are in 1/100 s; viewers slow down delays below 20 ms
 TOP_VIEW_XLABEL = "x east (km)"  # how the top-view axes of draw_episode are recognised
 
@@ -190,12 +193,14 @@ def _check_frames(frames: Any) -> list[np.ndarray]:
 def _palette(sample: np.ndarray, colors: int) -> np.ndarray:
     """An RGB palette (colors, 3) for the pixels of ``sample`` (N, 3), uint8.
 
-    Median cut on three quarters of the colours; the rest go, most frequent first, to colours
-    the median cut misses by more than ``PALETTE_MISS`` (RGB distance) and that cover at least
+    Median cut on three quarters of the colours; the rest go first to the line colours of
+    ``PALETTE_KEEP`` that occur in the sample, then, most frequent first, to colours the median
+    cut misses by more than ``PALETTE_MISS`` (RGB distance) and that cover at least
     ``PALETTE_MIN_SHARE`` of the sample: median cut spends its colours on the large
     colour-mapped diagrams and would merge the thin lines of the top view (carrier blue,
     target green) into one grey.
     """
+    from matplotlib.colors import to_rgb
     from PIL import Image
 
     n_cut = max(2, colors - colors // 4)
@@ -207,7 +212,13 @@ def _palette(sample: np.ndarray, colors: int) -> np.ndarray:
     order = np.argsort(-counts[keep], kind="stable")
     rgb = _unpack(uniq[keep][order])
     miss = np.linalg.norm(rgb - pal[_nearest(rgb, pal)], axis=1)
+    present = set(uniq.tolist())
     extra: list[np.ndarray] = []
+    for name in PALETTE_KEEP:
+        c = np.round(255 * np.array(to_rgb(name))).astype(np.int64)
+        if len(pal) + len(extra) < colors and int(_pack(c[None])[0]) in present:
+            if not (pal == c).all(axis=1).any():
+                extra.append(c)
     for c, d in zip(rgb, miss, strict=True):
         if len(pal) + len(extra) >= colors:
             break
