@@ -134,11 +134,11 @@ def quality_part(rows: list, episodes: int, envs: list[str]) -> None:
             )
 
 
-def oracle_costs(env, episodes: int) -> np.ndarray:
-    """The clairvoyant oracle's mean cost per step (dB) on seeds 0..episodes-1, (episodes,)."""
-    return np.array(
-        [run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in range(episodes)]
-    )
+def oracle_costs(env, episodes: int, first_seed: int = 0) -> np.ndarray:
+    """The clairvoyant oracle's mean cost per step (dB) on seeds ``first_seed``,
+    ``first_seed + 1``, ... (``episodes`` of them), shape (episodes,)."""
+    seeds = range(first_seed, first_seed + episodes)
+    return np.array([run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds])
 
 
 def window_part(rows: list, episodes: int) -> None:
@@ -259,7 +259,7 @@ def horizon_tma_part(rows: list, episodes: int) -> None:
     env = gym.make(env_id)
     first = load_experiment("paper").seed
     seeds = range(first, first + episodes)
-    oracle = np.array([run_episode(env, make_agent("oracle", env, s), s).mean_cost for s in seeds])
+    oracle = oracle_costs(env, episodes, first)
     models = rl_specs(ROOT / "models", ["maskable_ppo"], env_id)["maskable_ppo"]
     masked = np.mean(
         [
