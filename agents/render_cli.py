@@ -112,6 +112,7 @@ def render_episode_gif(
     from agents.evaluation import make_agent, run_episode
     from bot_env.render.animation import (
         DEFAULT_COLORS,
+        check_colors,
         check_every,
         check_fps,
         check_gif_path,
@@ -126,7 +127,7 @@ def render_episode_gif(
     out = check_gif_path(out)
     fps = check_fps(fps)
     every = check_every(every)
-    colors = as_int(DEFAULT_COLORS if colors is None else colors, "colors", ge=2, le=255)
+    colors = check_colors(DEFAULT_COLORS if colors is None else colors)
     _check_agent_name(agent_name)
     env = gym.make(env_id)
     try:

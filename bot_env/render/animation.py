@@ -47,6 +47,11 @@ def check_every(every: Any) -> int:
     return as_int(every, "every", ge=1)
 
 
+def check_colors(colors: Any) -> int:
+    """``colors`` (GIF palette size) as an int in [2, 255], or ``ConfigError``."""
+    return as_int(colors, "colors", ge=2, le=255)
+
+
 def check_fps(fps: Any) -> float:
     """``fps`` (frames per second) as a float in ``(0, MAX_FPS]``, or ``ConfigError``."""
     return as_float(fps, "fps", gt=0.0, le=MAX_FPS, unit="frames per second")
@@ -251,7 +256,7 @@ def quantize_frames(frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS) 
     """
 
     frames = _check_frames(frames)
-    colors = as_int(colors, "colors", ge=2, le=255)
+    colors = check_colors(colors)
     # palette from every pixel of up to 8 frames spread over the episode, first and last in
     pick = np.unique(np.linspace(0, len(frames) - 1, min(len(frames), 8)).round().astype(int))
     sample = np.concatenate([frames[i].reshape(-1, 3) for i in pick])
