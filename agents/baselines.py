@@ -1,6 +1,6 @@
 """Classical baselines: greedy, best fixed depth, certainty-equivalent MPC, clairvoyant oracle.
 
-All decide from the carrier-side state of the bound env and its world model; only the
+All decide from the step's decision view and the mission's model (``agents.base``); only the
 :class:`ClairvoyantOracle` reads the privileged future (and says so: ``privileged = True``).
 """
 
@@ -8,40 +8,48 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+from typing_extensions import override
 
-from agents.base import Agent
-from agents.dp import action_shifts, solve_lattice_dp
-from agents.lattice_mdp import cost_matrix, make_window, sample_trajectories
-
-
-def _mean_path(env, mean: np.ndarray, steps: int) -> np.ndarray:
-    """The belief mean pushed through the motion model: (steps + 1, 4 K)."""
-    path = np.empty((steps + 1, 4 * env.n_targets))
-    for k, target in enumerate(env.scenario.targets):
-        f = target.model.transition
-        w = mean[k].copy()
-        for t in range(steps + 1):
-            path[t, 4 * k : 4 * k + 4] = w
-            w = f @ w
-    return path
+from agents.base import Agent, Info, belief, unwrap
+from agents.planning.dp import action_shifts, solve_lattice_dp
+from agents.planning.lattice_mdp import cost_matrix, make_window, sample_trajectories
+from bot_env.mission import Mission
+from bot_env.validation import as_int
 
 
-def deterministic_plan(env, path: np.ndarray, horizon: int) -> list[int]:
+def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
+    """The belief mean pushed through each target's motion model: (steps + 1, 4 K)."""
+    return np.concatenate(
+        [model.mean_path(mean[k], steps) for k, model in enumerate(mission.target_models)],
+        axis=1,
+    )
+
+
+def deterministic_plan(
+    mission: Mission, position: np.ndarray, t0: int, path: np.ndarray, horizon: int
+) -> list[int]:
     """The exact DP's action sequence for a known target path (the carrier lattice is exact).
 
     Parameters
     ----------
+    mission : Mission
+    position : np.ndarray, shape (3,)
+        Carrier position now (m).
+    t0 : int
+        Time index now.
     path : np.ndarray, shape (horizon + 1, 4 K)
         Joint target states at window steps 0..horizon.
+    horizon : int
+        Steps H.
 
     Returns
     -------
     list of int
         The optimal action index of each step (-1 where no move is feasible).
     """
-    window = make_window(env, horizon)
+    window = make_window(mission, position, t0, horizon)
     costs = [
-        cost_matrix(env, window.positions[k + 1], path[k + 1 : k + 2]).reshape(
+        cost_matrix(mission, window.positions[k + 1], path[k + 1 : k + 2]).reshape(
             (*window.feasible[k + 1].shape, 1)
         )
         for k in range(horizon)
@@ -60,35 +68,46 @@ def deterministic_plan(env, path: np.ndarray, horizon: int) -> list[int]:
     return plan
 
 
-def nearest_feasible(agent: Agent, action: int) -> int:
-    """``action`` if feasible now, else the feasible move nearest to it."""
-    mask = agent.env.action_masks()
-    if action >= 0 and mask[action]:
-        return action
-    offsets = agent.env.lattice.offsets
-    ref = offsets[action] if action >= 0 else np.zeros(3)
-    d = np.linalg.norm(offsets - ref, axis=1)
-    d[~mask] = np.inf
-    return int(np.argmin(d))
+def next_positions(mission: Mission, info: Info, actions: np.ndarray) -> np.ndarray:
+    """Carrier positions (m, (A, 3)) after each of ``actions`` from the present step."""
+    d = mission.nominal_displacement(info["time_index"])
+    return info["carrier_position"] + d + mission.lattice.offsets[actions]
+
+
+def expected_next_costs(
+    mission: Mission, info: Info, actions: np.ndarray, n_samples: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Monte Carlo expected next-step cost of each action under the present belief.
+
+    Returns
+    -------
+    expected : np.ndarray, shape (A,)
+        Mean stage cost (dB) over ``n_samples`` draws of the next joint target state.
+    draws : np.ndarray, shape (n_samples, 4 K)
+        The draws (for a caller that adds a cost-to-go at them).
+    """
+    mean, cov, _ = belief(info)
+    nxt = sample_trajectories(mission, mean, cov, 1, n_samples, rng)[:, 1]
+    return cost_matrix(mission, next_positions(mission, info, actions), nxt).mean(axis=1), nxt
 
 
 class Greedy(Agent):
-    """One step ahead: the feasible move with the least expected next-step cost under the
-    current belief (Monte Carlo over ``n_samples`` draws of the next target state)."""
+    """One step ahead: the feasible move with the least expected next-step cost.
+
+    The expectation is under the current belief, by Monte Carlo over ``n_samples`` draws of
+    the next target state.
+    """
 
     name = "greedy"
 
-    def __init__(self, env: gym.Env, seed: int = 0, n_samples: int = 256) -> None:
+    def __init__(self, env: gym.Env | Mission, seed: int = 0, n_samples: int = 256) -> None:
         super().__init__(env, seed)
-        self.n_samples = int(n_samples)
+        self.n_samples = as_int(n_samples, "greedy.n_samples", ge=1)
 
-    def act(self) -> int:
-        env = self.env
-        mean, cov, _ = env.target_belief()
-        nxt = sample_trajectories(env, mean, cov, 1, self.n_samples, self.rng)[:, 1]
-        actions = self.feasible_actions()
-        pos = env.carrier_position + env.nominal_displacement() + env.lattice.offsets[actions]
-        expected = cost_matrix(env, pos, nxt).mean(axis=1)
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        actions = self.feasible_actions(info)
+        expected, _ = expected_next_costs(self.mission, info, actions, self.n_samples, self.rng)
         return int(actions[np.argmin(expected)])
 
 
@@ -103,93 +122,108 @@ class BestFixedDepth(Agent):
 
     name = "best_fixed_depth"
 
-    def __init__(self, env: gym.Env, seed: int = 0, n_samples: int = 64) -> None:
+    def __init__(self, env: gym.Env | Mission, seed: int = 0, n_samples: int = 64) -> None:
         super().__init__(env, seed)
-        self.n_samples = int(n_samples)
+        self.n_samples = as_int(n_samples, "best_fixed_depth.n_samples", ge=1)
         self.target_depth: float | None = None
 
-    def reset(self) -> None:
-        super().reset()
-        env = self.env
-        steps = env.steps_remaining
-        mean, cov, _ = env.target_belief()
-        traj = sample_trajectories(env, mean, cov, steps, self.n_samples, self.rng)
-        dz = env.lattice.step[2] or 25.0
-        lim = env.world.limits
-        z0 = env.carrier_position[2]
-        depths = z0 + dz * np.arange(-200, 201)
+    @override
+    def reset(self, observation: np.ndarray, info: Info) -> None:
+        super().reset(observation, info)
+        mission = self.mission
+        steps = int(info["steps_remaining"])
+        mean, cov, _ = belief(info)
+        traj = sample_trajectories(mission, mean, cov, steps, self.n_samples, self.rng)
+        dz = mission.lattice.step[2] or 25.0
+        lim = mission.limits
+        start = info["carrier_position"]
+        depths = start[2] + dz * np.arange(-200, 201)
         depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
-        start = env.carrier_position
-        track = (
-            np.cumsum(
-                [env.nominal_displacement(env.current_time_index + k) for k in range(steps)], axis=0
-            )
-            + start
-        )
+        track = start + mission.nominal_offsets(int(info["time_index"]), steps)[1:]
         scores = np.zeros(depths.size)
         for k in range(steps):
             pos = np.repeat(track[k][None, :], depths.size, axis=0)
             pos[:, 2] = depths
-            scores += cost_matrix(env, pos, traj[:, k + 1]).mean(axis=1)
+            scores += cost_matrix(mission, pos, traj[:, k + 1]).mean(axis=1)
         self.target_depth = float(depths[np.argmin(scores)])
 
-    def act(self) -> int:
-        env = self.env
-        offsets = env.lattice.offsets
-        actions = self.feasible_actions()
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        offsets = self.mission.lattice.offsets
+        actions = self.feasible_actions(info)
         horizontal = np.all(offsets[actions, :2] == 0.0, axis=1)
         candidates = actions[horizontal] if horizontal.any() else actions
-        z_next = env.carrier_position[2] + offsets[candidates, 2]
+        z_next = info["carrier_position"][2] + offsets[candidates, 2]
         return int(candidates[np.argmin(np.abs(z_next - self.target_depth))])
 
 
-def default_horizon(env, depth_only: int = 40, three_d: int = 10) -> int:
+def default_horizon(mission: Mission, depth_only: int = 40, three_d: int = 10) -> int:
     """A replanning horizon that stays cheap: the 3-D lattice box grows as k^3."""
-    hw = env.lattice.half_width
+    hw = mission.lattice.half_width
     return depth_only if hw[0] == 0 and hw[1] == 0 else three_d
 
 
 class CertaintyEquivalentMPC(Agent):
-    """Replan every step with the target on its mean path: the exact DP of a deterministic
-    problem over the next ``max_horizon`` steps (default 40 for depth-only control, 10 in 3-D,
-    never past the mission's end), applying its first move."""
+    """Certainty-equivalent MPC: replan every step with the target on its mean path.
+
+    The exact DP of the deterministic problem over the next ``max_horizon`` steps (default 40
+    for depth-only control, 10 in 3-D, never past the mission's end); its first move is applied.
+    """
 
     name = "ce_mpc"
 
-    def __init__(self, env: gym.Env, seed: int = 0, max_horizon: int | None = None) -> None:
+    def __init__(
+        self, env: gym.Env | Mission, seed: int = 0, max_horizon: int | None = None
+    ) -> None:
         super().__init__(env, seed)
-        self.max_horizon = int(max_horizon or default_horizon(self.env))
+        self.max_horizon = (
+            default_horizon(self.mission)
+            if max_horizon is None
+            else as_int(max_horizon, "ce_mpc.max_horizon", ge=1)
+        )
 
-    def act(self) -> int:
-        env = self.env
-        horizon = min(env.steps_remaining, self.max_horizon)
-        mean, _, _ = env.target_belief()
-        plan = deterministic_plan(env, _mean_path(env, mean, horizon), horizon)
-        return nearest_feasible(self, plan[0])
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        horizon = min(int(info["steps_remaining"]), self.max_horizon)
+        mean, _, _ = belief(info)
+        path = mean_path(self.mission, mean, horizon)
+        plan = deterministic_plan(
+            self.mission, info["carrier_position"], int(info["time_index"]), path, horizon
+        )
+        return self.nearest_feasible(plan[0], info)
 
 
 class ClairvoyantOracle(Agent):
     """PRIVILEGED: the exact DP given the episode's true future target path.
 
-    It reads ``env.privileged_target_trajectories()``, so it is not a causal policy: its cost
+    It reads ``env.privileged().target_trajectories()``, so it is not a causal policy: its cost
     is a lower bound for any agent with the same actions (the carrier's motion is
     deterministic, so the open-loop optimum is the optimum). It plans once per episode, over
-    the whole remaining mission, and follows the plan.
+    the whole remaining mission, and follows the plan. Unlike every other agent it must be
+    given the env itself (wrappers allowed), not a mission.
     """
 
     name = "oracle"
     privileged = True
 
-    def reset(self) -> None:
-        super().reset()
-        env = self.env
-        horizon = env.steps_remaining
-        t = env.current_time_index
-        future = env.privileged_target_trajectories()[t : t + horizon + 1]
-        self._plan = deterministic_plan(env, future.reshape(future.shape[0], -1), horizon)
+    def __init__(self, env: gym.Env, seed: int = 0) -> None:
+        super().__init__(env, seed)
+        self._env = unwrap(env)
+        self._plan: list[int] = []
         self._k = 0
 
-    def act(self) -> int:
+    @override
+    def reset(self, observation: np.ndarray, info: Info) -> None:
+        super().reset(observation, info)
+        horizon = int(info["steps_remaining"])
+        t = int(info["time_index"])
+        future = self._env.privileged().target_trajectories()[t : t + horizon + 1]
+        path = future.reshape(future.shape[0], -1)
+        self._plan = deterministic_plan(self.mission, info["carrier_position"], t, path, horizon)
+        self._k = 0
+
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
         a = self._plan[self._k] if self._k < len(self._plan) else -1
         self._k += 1
-        return nearest_feasible(self, a)
+        return self.nearest_feasible(a, info)

@@ -28,9 +28,12 @@ import gymnasium as gym
 import numpy as np
 
 import bot_env
-from agents.evaluation import evaluate, make_agent, mean_ci, run_episode
-from agents.planner import PlannerConfig, QuantizedMDPPlanner
-from agents.quantization import QuantizerConfig
+from agents.experiments.evaluation import evaluate, run_episode
+from agents.experiments.statistics import mean_ci
+from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
+from agents.planning.quantization import QuantizerConfig
+from agents.registry import make_agent
+from bot_env.envs.decision_info import decision_view
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,18 +43,18 @@ def time_replan(env_id: str, config: PlannerConfig, repeats: int = 3) -> dict:
     env = gym.make(env_id)
     best = None
     for _ in range(repeats):
-        env.reset(seed=0)
+        obs, info = env.reset(seed=0)
         agent = QuantizedMDPPlanner(env, 0, config)
-        agent.reset()
-        agent.decide()  # replans, then decides
+        agent.decide(obs, decision_view(info))  # replans, then decides
         t = agent.plan.timings
         if best is None or sum(t.values()) < sum(best.values()):
             best = dict(t)
     decisions = []
     for _ in range(min(4, agent.plan.window.horizon - 1)):
-        env.step(agent.env.lattice.zero_action)
+        obs, _, _, _, info = env.step(agent.mission.lattice.zero_action)
+        view = decision_view(info)
         t0 = time.perf_counter()
-        agent.act()
+        agent.act(obs, view)
         decisions.append(time.perf_counter() - t0)
     best["decision_ms"] = 1000 * float(np.median(decisions)) if decisions else float("nan")
     best["total"] = best["quantize"] + best["costs"] + best["dp"]
@@ -253,7 +256,8 @@ def horizon_tma_part(rows: list, episodes: int) -> None:
     as in ``bot compare``). Episodes use the comparison's seeds (``configs/experiments/
     paper.yaml``: 5000, 5001, ...), disjoint from the models' training and evaluation seeds.
     """
-    from agents.compare import load_experiment, rl_specs
+    from agents.experiments.experiment import load_experiment
+    from agents.experiments.manifest import rl_specs
 
     env_id = "bot_env/Scenario3-v0"
     env = gym.make(env_id)

@@ -28,8 +28,13 @@ from pathlib import Path
 import numpy as np
 from scipy.special import i0e, i1e
 
-from agents import quantization as q
-from agents.quantization import QuantizerConfig, quantize_chain, time_to_go_scales, whitened_scales
+from agents.planning import quantization as q
+from agents.planning.quantization import (
+    QuantizerConfig,
+    quantize_chain,
+    time_to_go_scales,
+    whitened_scales,
+)
 from bot_env.models.targets import NCVTargetModel
 
 DT = 60.0  # s

@@ -24,8 +24,10 @@ import gymnasium as gym
 import numpy as np
 
 import bot_env  # noqa: F401
-from agents.compare import learning_curve
-from agents.evaluation import make_agent, mean_ci, run_episode
+from agents.experiments.compare import learning_curve
+from agents.experiments.evaluation import run_episode
+from agents.experiments.statistics import mean_ci
+from agents.registry import make_agent
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -45,6 +45,7 @@ class HideFactor:
         return (self.epsilon - 1.0) / (self.high_db - self.low_db)
 
     def __call__(self, cs_db: np.ndarray | float) -> np.ndarray:
+        """``f(C^S)``: 1 below ``low_db``, ``epsilon`` above ``high_db``, linear between."""
         x = np.asarray(cs_db, dtype=float)
         return np.clip(1.0 + self.slope * (x - self.low_db), self.epsilon, 1.0)
 
@@ -69,6 +70,7 @@ class CostConfig:
 
     @classmethod
     def from_dict(cls, spec: Any, n_targets: int, field: str = "cost") -> CostConfig:
+        """Build from the scenario's ``cost:`` mapping for ``n_targets`` targets (validated)."""
         d = check_keys(
             spec, field, required=["kind"], optional=["weights", "epsilon", "low_db", "high_db"]
         )

@@ -29,8 +29,11 @@ def config_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """Root of the disk cache: ``$BOT_ENV_CACHE_DIR``, else ``$XDG_CACHE_HOME/bot_env``,
-    else ``~/.cache/bot_env``. Created on first use, never inside the repository."""
+    """Root of the disk cache.
+
+    ``$BOT_ENV_CACHE_DIR``, else ``$XDG_CACHE_HOME/bot_env``, else ``~/.cache/bot_env``.
+    Created on first use, never inside the repository.
+    """
     env = os.environ.get(CACHE_ENV_VAR)
     if env:
         return Path(env)

@@ -1,13 +1,20 @@
-"""Registration of the paper's four scenarios with Gymnasium.
+"""Registration of the paper's four scenarios with Gymnasium, and the one env-id check.
 
 ``bot_env/Scenario1-v0`` ... ``bot_env/Scenario4-v0``, each backed by
-``configs/scenarios/scenarioN.yaml``; ``max_episode_steps`` is the file's ``horizon_steps``.
-Importing :mod:`bot_env` registers them; nothing heavy (PyRAM, the env module) is imported.
+``configs/scenarios/scenarioN.yaml``. No ``TimeLimit`` is added: the env terminates itself
+after its scenario's ``horizon_steps`` (``terminated=True``), so an override such as
+``gym.make("bot_env/Scenario1-v0", horizon_steps=60)`` runs its 60 steps. (A fixed
+``max_episode_steps`` read from the file would silently truncate such an episode.) Importing
+:mod:`bot_env` registers them; nothing heavy (PyRAM, the env module) is imported.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import gymnasium as gym
+
+from bot_env.validation import fail
 
 SCENARIO_IDS = {f"bot_env/Scenario{i}-v0": f"scenario{i}" for i in range(1, 5)}
 ENTRY_POINT = "bot_env.envs.bot_env:BOTEnv"
@@ -15,15 +22,35 @@ ENTRY_POINT = "bot_env.envs.bot_env:BOTEnv"
 
 def register_envs() -> None:
     """Register the four scenario ids (idempotent)."""
-    from bot_env.scenario import read_scenario_dict
-
     for env_id, scenario in SCENARIO_IDS.items():
         if env_id in gym.registry:
             continue
-        horizon = read_scenario_dict(scenario)["horizon_steps"]
-        gym.register(
-            id=env_id,
-            entry_point=ENTRY_POINT,
-            kwargs={"scenario": scenario},
-            max_episode_steps=int(horizon),
-        )
+        gym.register(id=env_id, entry_point=ENTRY_POINT, kwargs={"scenario": scenario})
+
+
+def check_env_id(env_id: object, field: str = "env") -> str:
+    """``env_id`` if it is one of :data:`SCENARIO_IDS`, else a ConfigError naming ``field``."""
+    if not isinstance(env_id, str) or env_id not in SCENARIO_IDS:
+        raise fail(field, env_id, f"one of {sorted(SCENARIO_IDS)}")
+    return env_id
+
+
+def check_env_ids(env_ids: str | Sequence[str], field: str = "env") -> list[str]:
+    """A list of registered ids: ``"all"`` (alone or in the list) means all four.
+
+    Each id is checked with :func:`check_env_id`; an id given twice is an error (a repeated
+    env would double its episodes).
+    """
+    if not isinstance(env_ids, (str, list, tuple)):
+        raise fail(field, env_ids, f"'all' or a list from {sorted(SCENARIO_IDS)}")
+    ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
+    if not ids:
+        raise fail(field, ids, f"'all' or a list from {sorted(SCENARIO_IDS)}")
+    if "all" in ids:
+        return sorted(SCENARIO_IDS)
+    for e in ids:
+        check_env_id(e, field)
+    repeated = sorted({e for e in ids if ids.count(e) > 1})
+    if repeated:
+        raise fail(field, ids, f"each id once (repeated: {repeated})")
+    return ids

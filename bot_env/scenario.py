@@ -1,9 +1,10 @@
 """Scenario files: everything that defines an episode, loaded from YAML and validated.
 
 The four scenarios of the paper live in ``configs/scenarios/scenarioN.yaml``; a user's file
-with the same keys works the same way (``BOTEnv(scenario="path/to/mine.yaml")``). Overrides
-given to ``gym.make(id, **overrides)`` are deep-merged into the file before validation, so a
-typo in an override is reported like a typo in the file.
+with the same keys works the same way (``BOTEnv(scenario="path/to/mine.yaml")``). A file may
+inherit from another with ``base: NAME_OR_PATH`` and list only what differs (scenario 4 is
+scenario 3 with another cost). Overrides given to ``gym.make(id, **overrides)`` are deep-merged
+into the file before validation, so a typo in an override is reported like a typo in the file.
 """
 
 from __future__ import annotations
@@ -95,10 +96,13 @@ class Scenario:
     tma: Any  # bot_env.tma.TMAConfig or None
     grid: FieldGrid
     solver: SolverSettings
-    source: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    #: the merged mapping this scenario was parsed from (``base`` and overrides resolved), so
+    #: that a stored :class:`~bot_env.record.EpisodeRecord` can rebuild its scenario
+    spec: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def n_targets(self) -> int:
+        """Number of targets K."""
         return len(self.targets)
 
     @property
@@ -123,16 +127,25 @@ def shipped_scenarios() -> list[str]:
     return sorted(p.stem for p in (config_dir() / "scenarios").glob("*.yaml"))
 
 
-def read_scenario_dict(name_or_path: str | Path) -> dict[str, Any]:
-    """The raw mapping of a shipped scenario (by name) or of a YAML file."""
+MAX_BASE_DEPTH = 8  # scenario files may inherit through at most this many ``base`` links
+
+
+def _scenario_path(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
+    """The YAML file of a shipped scenario name or of a path (relative to ``relative_to``)."""
     text = str(name_or_path)
     path = Path(text)
+    if relative_to is not None and not path.is_absolute() and text.endswith((".yaml", ".yml")):
+        path = relative_to / path
     if not (text.endswith((".yaml", ".yml")) or path.exists()):
         path = config_dir() / "scenarios" / f"{text}.yaml"
         if not path.exists():
             raise fail("scenario", text, f"a shipped scenario {shipped_scenarios()} or a YAML path")
     if not path.exists():
         raise fail("scenario", text, "an existing YAML file")
+    return path
+
+
+def _read_yaml_mapping(path: Path) -> dict[str, Any]:
     try:
         spec = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
@@ -142,13 +155,42 @@ def read_scenario_dict(name_or_path: str | Path) -> dict[str, Any]:
     return spec
 
 
+def resolve_base(
+    spec: dict[str, Any], relative_to: Path | None = None, _chain: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """``spec`` with its ``base`` scenario deep-merged under it (recursively).
+
+    A scenario file may start from another: ``base: scenario3`` (a shipped name, or a YAML
+    path relative to the file) followed by the keys that differ. The base is read, its own
+    ``base`` resolved, and ``spec`` (without ``base``) merged into it with :func:`deep_merge`:
+    mappings merge key by key, everything else (lists included) is replaced.
+    """
+    if "base" not in spec:
+        return spec
+    base = spec["base"]
+    if not isinstance(base, str) or not base:
+        raise fail("base", base, "the name of a shipped scenario or a YAML path")
+    if base in _chain or len(_chain) >= MAX_BASE_DEPTH:
+        raise fail("base", " -> ".join((*_chain, base)), "a chain of bases without a cycle")
+    path = _scenario_path(base, relative_to)
+    parent = resolve_base(_read_yaml_mapping(path), path.parent, (*_chain, base))
+    return deep_merge(parent, {k: v for k, v in spec.items() if k != "base"})
+
+
+def read_scenario_dict(name_or_path: str | Path) -> dict[str, Any]:
+    """The raw mapping of a shipped scenario (by name) or of a YAML file, ``base`` resolved."""
+    path = _scenario_path(name_or_path)
+    return resolve_base(_read_yaml_mapping(path), path.parent, (path.stem,))
+
+
 def load_scenario(
     name_or_path: str | Path | dict[str, Any], overrides: dict[str, Any] | None = None
 ) -> Scenario:
     """Load, merge overrides into, and validate a scenario."""
-    spec = (
-        dict(name_or_path) if isinstance(name_or_path, dict) else read_scenario_dict(name_or_path)
-    )
+    if isinstance(name_or_path, dict):
+        spec = resolve_base(dict(name_or_path))
+    else:
+        spec = read_scenario_dict(name_or_path)
     if overrides:
         spec = deep_merge(spec, overrides)
     return parse_scenario(spec)
@@ -294,48 +336,41 @@ def _parse_sonar(spec: Any, field: str = "sonar") -> CarrierSonarConfig:
     )
 
 
-def parse_scenario(spec: dict[str, Any]) -> Scenario:
-    """Validate a scenario mapping (see the module docstring)."""
-    d = check_keys(
-        spec,
-        "scenario",
-        required=[
-            "name",
-            "ocean",
-            "time_step",
-            "horizon_steps",
-            "area",
-            "carrier",
-            "targets",
-            "sonar",
-            "target_sonar",
-            "cost",
-        ],
-        optional=[
-            "description",
-            "reference",
-            "prefix_steps",
-            "reward_scale",
-            "state_source",
-            "tma",
-            "fields",
-        ],
-    )
-    ocean_spec = d["ocean"]
-    ocean = (
-        Ocean.from_dict(ocean_spec, "ocean")
-        if isinstance(ocean_spec, dict)
-        else load_ocean(ocean_spec)
-    )
-    dt = as_float(d["time_step"], "time_step", gt=0, le=3600, unit="s")
-    area = check_keys(d["area"], "area", required=["x", "y"])
+SCENARIO_REQUIRED = (
+    "name",
+    "ocean",
+    "time_step",
+    "horizon_steps",
+    "area",
+    "carrier",
+    "targets",
+    "sonar",
+    "target_sonar",
+    "cost",
+)
+SCENARIO_OPTIONAL = (
+    "description",
+    "reference",
+    "prefix_steps",
+    "reward_scale",
+    "state_source",
+    "tma",
+    "fields",
+)
+
+
+def _parse_area(spec: Any) -> dict[str, tuple[float, float]]:
+    area = check_keys(spec, "area", required=["x", "y"])
     ranges = {}
     for axis in ("x", "y"):
         lim = _vector(area[axis], f"area.{axis}", 2)
         if lim[0] >= lim[1]:
             raise fail(f"area.{axis}", lim.tolist(), "[min, max] with min < max (m)")
         ranges[axis] = (float(lim[0]), float(lim[1]))
-    carrier = _parse_carrier(d["carrier"], ocean)
+    return ranges
+
+
+def _check_start_in_area(carrier: CarrierConfig, ranges: dict[str, tuple[float, float]]) -> None:
     for axis, i in (("x", 0), ("y", 1)):
         lo, hi = ranges[axis]
         if not lo <= carrier.position[i] <= hi:
@@ -344,6 +379,39 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
                 float(carrier.position[i]),
                 f"inside area.{axis} = [{lo:g}, {hi:g}] m",
             )
+
+
+def _parse_tma(spec: Any, sonar: CarrierSonarConfig) -> Any:
+    """The ``tma`` block (None if absent); measurement noise defaults to the sonar's."""
+    if spec is None:
+        return None
+    from bot_env.tma import TMAConfig
+
+    if not isinstance(spec, dict):
+        raise fail("tma", spec, "a mapping of TMA settings (see bot_env/tma/config.py)")
+    tma_spec = {
+        "bearing_std_deg": sonar.bearing_std_deg,
+        "frequency_std_hz": sonar.frequency_std_hz,
+        **spec,
+    }
+    return TMAConfig.from_dict(tma_spec, "tma")
+
+
+def parse_scenario(spec: dict[str, Any]) -> Scenario:
+    """Validate a scenario mapping (see the module docstring)."""
+    d = check_keys(
+        spec, "scenario", required=list(SCENARIO_REQUIRED), optional=list(SCENARIO_OPTIONAL)
+    )
+    ocean_spec = d["ocean"]
+    ocean = (
+        Ocean.from_dict(ocean_spec, "ocean")
+        if isinstance(ocean_spec, dict)
+        else load_ocean(ocean_spec)
+    )
+    dt = as_float(d["time_step"], "time_step", gt=0, le=3600, unit="s")
+    ranges = _parse_area(d["area"])
+    carrier = _parse_carrier(d["carrier"], ocean)
+    _check_start_in_area(carrier, ranges)
     targets_spec = d["targets"]
     if not isinstance(targets_spec, list) or not targets_spec:
         raise fail("targets", targets_spec, "a non-empty list of targets")
@@ -352,16 +420,7 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     )
     state_source = as_choice(d.get("state_source", "true"), "state_source", STATE_SOURCES)
     sonar = _parse_sonar(d["sonar"])
-    tma = None
-    if "tma" in d and d["tma"] is not None:
-        from bot_env.tma import TMAConfig
-
-        tma_spec = {
-            "bearing_std_deg": sonar.bearing_std_deg,
-            "frequency_std_hz": sonar.frequency_std_hz,
-            **d["tma"],
-        }
-        tma = TMAConfig.from_dict(tma_spec, "tma")
+    tma = _parse_tma(d.get("tma"), sonar)
     if state_source == "tma" and tma is None:
         raise ConfigError("state_source: got 'tma'; allowed: only with a 'tma' section")
     fields_spec = check_keys(d.get("fields", {}), "fields", optional=["grid", "solver"])
@@ -384,5 +443,44 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
         tma=tma,
         grid=FieldGrid.from_dict(fields_spec.get("grid", {}), "fields.grid"),
         solver=SolverSettings.from_dict(fields_spec.get("solver", {}), "fields.solver"),
-        source=copy.deepcopy(spec),
+        spec=copy.deepcopy(spec),
     )
+
+
+def tma_process_noise(scenario: Scenario) -> list[tuple[str, float, bool]]:
+    """Per target: (name, the filter's process noise in m/s^2, whether ``tma.sigma_eps`` set it).
+
+    The filter assumes each target's own ``sigma_eps`` unless the scenario overrides it with
+    ``tma.sigma_eps`` (a deliberately mismatched filter). Empty without TMA.
+    """
+    if scenario.tma is None:
+        return []
+    override = scenario.tma.sigma_eps
+    return [
+        (t.name, t.model.sigma_eps if override is None else float(override), override is not None)
+        for t in scenario.targets
+    ]
+
+
+def describe_scenario(scenario: Scenario) -> str:
+    """A one-paragraph summary of a scenario's key numbers (for reports and ``bot`` output)."""
+    sc = scenario
+    lat = sc.carrier.lattice
+    parts = [
+        f"{sc.name}: {sc.n_targets} target(s), {sc.horizon_steps} controlled steps of "
+        f"{sc.time_step:g} s after {sc.prefix_steps} filtering-only steps",
+        f"ocean {sc.ocean.name}",
+        f"{lat.n_actions} moves (steps {list(lat.step)} m, half-widths {list(lat.half_width)})",
+        f"cost {sc.cost.kind}",
+        f"target state: {'known' if sc.state_source == 'true' else 'TMA (UKF)'}",
+    ]
+    noise = tma_process_noise(sc)
+    if noise:
+        text = ", ".join(
+            f"{name} {value:g} m/s^2" + (" (override: tma.sigma_eps)" if set_ else "")
+            for name, value, set_ in noise
+        )
+        if not any(set_ for _, _, set_ in noise):
+            text += " (from the target models)"
+        parts.append(f"TMA process noise {text}")
+    return "; ".join(parts) + "."

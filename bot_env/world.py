@@ -42,6 +42,7 @@ class World:
 
     def __init__(self, scenario: Scenario, cache: FieldCache | bool | None = None) -> None:
         self.scenario = scenario
+        self._cache_arg = cache
         sc = scenario
         car = sc.carrier
         self.limits = OperatingLimits(
@@ -73,6 +74,18 @@ class World:
             if self.reciprocal
             else None
         )
+
+    # ------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict:
+        """Only the scenario and the cache setting.
+
+        A pickled world (or env) carries no TL field (5-11 MB each); unpickling reloads them
+        from the cache (or recomputes them).
+        """
+        return {"scenario": self.scenario, "cache": self._cache_arg}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["scenario"], cache=state["cache"])  # type: ignore[misc]
 
     # ------------------------------------------------------------- vectorized
     def losses(
@@ -140,7 +153,7 @@ class World:
 
     def _packed_fields(self) -> tuple | None:
         if "_packed" in self.__dict__:
-            return self._packed
+            return self.__dict__["_packed"]
         packed = None
         fields = self.cw_fields + (self.cs_fields or [])
         ref = fields[0]

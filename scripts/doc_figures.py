@@ -16,7 +16,8 @@ import gymnasium as gym
 
 import bot_env
 from agents.cli import main as bot
-from agents.evaluation import make_agent, run_episode
+from agents.experiments.evaluation import play_episode
+from agents.registry import make_agent
 from bot_env.render.episode import save_episode_png
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -45,11 +46,12 @@ def main() -> None:
         while not done:
             _, _, term, trunc, _ = env.step(zero)
             done = term or trunc
-        path = save_episode_png(env.unwrapped, OUT / f"{scenario}_no_control.png", dpi=60)
+        record = env.unwrapped.privileged().episode_record()
+        path = save_episode_png(record, OUT / f"{scenario}_no_control.png", dpi=60)
         print(f"wrote {path}")
     env = gym.make("bot_env/Scenario3-v0")
-    run_episode(env, make_agent("mdp", env, 0), 0)
-    path = save_episode_png(env.unwrapped, OUT / "scenario3_mdp.png", dpi=70)
+    _, record = play_episode(env, make_agent("mdp", env, 0), 0)
+    path = save_episode_png(record, OUT / "scenario3_mdp.png", dpi=70)
     print(f"wrote {path}")
 
 

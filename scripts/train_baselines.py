@@ -20,12 +20,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from agents.parallel import run_jobs  # noqa: E402
+from agents.experiments.parallel import run_jobs  # noqa: E402
 
 
 def _job(algo: str, env_id: str, seed: int, timesteps: int, runs: str, command: str) -> dict:
     import bot_env  # noqa: F401  (registers the ids in the worker)
-    from agents.rl import train
+    from agents.rl.train import train
 
     run_dir = train(algo, env_id, timesteps, seed, runs, progress=False, command=command)
     return {

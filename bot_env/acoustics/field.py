@@ -52,6 +52,8 @@ class TLField:
     frequency: float
     absorption_db_per_m: float = 0.0
     metadata: dict[str, Any] = field(default_factory=dict)
+    _dr: float = field(init=False, repr=False, compare=False)  # range step (m)
+    _dz: float = field(init=False, repr=False, compare=False)  # depth step (m)
 
     def __post_init__(self) -> None:
         z, r, v = self.depths, self.ranges, self.values

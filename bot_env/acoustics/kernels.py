@@ -1,5 +1,6 @@
-"""A numba kernel for the planner's bulk cost evaluation: every carrier position against every
-target state.
+"""A numba kernel for the planner's bulk cost evaluation.
+
+Every carrier position against every target state.
 
 Why a hand-written kernel: building a planning window needs the stage cost of 10^6-10^7
 (position, target) pairs; numpy's :meth:`TLField.tl` runs at 3-8 million points/s and

@@ -189,8 +189,11 @@ def _validate(values: np.ndarray, ocean: Ocean, frequency: float, source_depth: 
 def solver_steps(
     frequency: float, grid: FieldGrid, settings: SolverSettings
 ) -> tuple[float, float]:
-    """PyRAM's range and depth steps (m): the settings in wavelengths, never coarser than the
-    output grid (at low frequency the grid, not the wavelength, sets the step)."""
+    """PyRAM's range and depth steps (m).
+
+    The settings in wavelengths, never coarser than the output grid (at low frequency the
+    grid, not the wavelength, sets the step).
+    """
     wavelength = REFERENCE_SPEED / frequency
     dr = settings.dr_wavelengths * wavelength
     dz = settings.dz_wavelengths * wavelength
@@ -284,10 +287,10 @@ def _run(
                 acc[:, n] += np.bincount(depth_bin, weights=intensity, minlength=n_z) / depth_count
                 count[n] += 1
         else:
-            n = point_step.get(step + 1)
-            if n is not None:
-                acc[:, n] = intensity[point_rows]
-                count[n] = 1
+            m = point_step.get(step + 1)
+            if m is not None:
+                acc[:, m] = intensity[point_rows]
+                count[m] = 1
     filled = count > 0
     acc[:, filled] /= count[filled]
     with np.errstate(divide="ignore"):
@@ -304,8 +307,10 @@ def _patch_near_field(
     cone_deg: float,
     filled: np.ndarray,
 ) -> None:
-    """Replace cells outside the PE's angular validity (and unfilled columns) by spherical
-    spreading."""
+    """Replace cells outside the PE's angular validity (and unfilled columns).
+
+    They get spherical spreading.
+    """
     rr, zz = np.meshgrid(ranges, depths)
     dzs = np.abs(zz - source_depth)
     steep = np.degrees(np.arctan2(dzs, rr)) > cone_deg

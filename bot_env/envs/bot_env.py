@@ -5,31 +5,39 @@ from __future__ import annotations
 import math
 import warnings
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from typing_extensions import override
 
 from bot_env.acoustics.cache import FieldCache
-from bot_env.models.geometry import (
-    NOMINAL_SOUND_SPEED,
-    bearing,
-    doppler_frequency,
-    range_rate,
-    wrap_angle,
-)
+from bot_env.envs import decision_info
+from bot_env.envs.decision_info import decision_view
+from bot_env.mission import Mission
+from bot_env.models.sensor import PassiveSonarSensor
+from bot_env.record import EpisodeRecord, EpisodeRecorder
 from bot_env.scenario import Scenario, load_scenario
 from bot_env.world import World
 
-CARRIER_OBS = 4
-TARGET_OBS = 9
 # Observation bounds (see the class docstring): generous physical limits, so that a policy's
 # input is always inside its space. Positions in km, velocities in m/s, log10 std in log10(m).
 CARRIER_LOW = np.array([0.0, -1.0, -1.0, 0.0])
 CARRIER_HIGH = np.array([11.0, 1.0, 1.0, 1.0])
 TARGET_LOW = np.array([-1000.0, -1000.0, -200.0, -200.0, 0.0, 0.0, 0.0, -1.0, 0.0])
 TARGET_HIGH = np.array([1000.0, 1000.0, 200.0, 200.0, 11.0, 8.0, 8.0, 1.0, 1.0])
+
+
+def observation_space(n_targets: int) -> spaces.Box:
+    """The observation space of an env with ``n_targets`` targets (see :class:`BOTEnv`)."""
+    low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets)]).astype(np.float32)
+    high = np.concatenate([CARRIER_HIGH, np.tile(TARGET_HIGH, n_targets)]).astype(np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
+
+
+class NoFeasibleMove(RuntimeError):
+    """The carrier has no feasible move from where it is."""
 
 
 class BOTEnv(gym.Env):
@@ -56,7 +64,9 @@ class BOTEnv(gym.Env):
     above the sea floor less the bottom margin and the maximum operating depth, and inside the
     area: ``info["action_mask"]`` and :meth:`action_masks` give them for the next decision.
     An infeasible action is replaced by the nearest feasible move, flagged in
-    ``info["action_replaced"]`` and warned about once.
+    ``info["action_replaced"]`` and warned about once. An action must be an integer index (a
+    Python or NumPy integer, or an integer-valued number or one-element array): ``2.7`` or
+    ``True`` is an error, never truncated.
 
     ## Observation Space
 
@@ -77,8 +87,18 @@ class BOTEnv(gym.Env):
 
     With ``state_source: true`` (scenarios 1-2) the target entries are the true state (std
     1 m, correlation 0); with ``tma`` (scenarios 3-4) they are the TMA mean and covariance.
-    ``info`` holds the raw values for evaluation: true target states, TMA mean/covariance,
-    signal excess both ways, detection and counter-detection flags, cost terms.
+
+    ## Info
+
+    The *decision keys* (``bot_env.envs.decision_info.DECISION_KEYS``) are the carrier's own
+    knowledge: ``action_mask`` (a copy), ``carrier_position``, ``time_index``,
+    ``steps_remaining``, ``detected``, the belief ``belief_mean`` (K, 4), ``belief_cov``
+    (K, 4, 4), ``belief_known`` (K,) and, with TMA, ``tma_mean`` (K, 5: x, vx, y, vy and the
+    tonal's rest frequency f0 in Hz), ``tma_cov``, ``tma_initialized``. The scoring keys -
+    ``cost``, ``cost_terms``, ``signal_excess``, ``counter_signal_excess``,
+    ``counter_detected`` - come from the true state, as the reward does. The true target
+    states themselves are never in ``info``: ``env.privileged()`` gives them (the clairvoyant
+    oracle's bound and the evaluation's scores use it; no fair agent may).
 
     ## Rewards
 
@@ -98,10 +118,8 @@ class BOTEnv(gym.Env):
     ## Episode End
 
     The mission lasts ``horizon_steps`` controlled steps; after the last one ``terminated``
-    is True (the remaining-time observation reaches 0). The env never truncates; registered
-    ids add ``TimeLimit(max_episode_steps = horizon_steps)``, which also flags that last step
-    as truncated; terminated takes precedence (stable-baselines3 sets
-    ``TimeLimit.truncated = truncated and not terminated``), so no value is bootstrapped.
+    is True (the remaining-time observation reaches 0). The env never truncates, and the
+    registered ids add no ``TimeLimit``, so an overridden ``horizon_steps`` is honoured.
 
     ## Arguments
 
@@ -111,10 +129,11 @@ class BOTEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version (no ``TimeLimit`` since the house refactor: the env always
+      terminated itself; the true target states left ``info`` for ``env.privileged()``).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012
 
     def __init__(
         self,
@@ -136,31 +155,34 @@ class BOTEnv(gym.Env):
             self.scenario = load_scenario(scenario, overrides)
         self.render_mode = render_mode
         self.world = World(self.scenario, cache=field_cache)
+        self.mission = Mission(self.scenario, self.world)
         sc = self.scenario
         self.lattice = sc.carrier.lattice
         self.n_targets = sc.n_targets
         self.action_space = spaces.Discrete(self.lattice.n_actions)
-        low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, self.n_targets)]).astype(np.float32)
-        high = np.concatenate([CARRIER_HIGH, np.tile(TARGET_HIGH, self.n_targets)]).astype(
-            np.float32
+        self._obs_box = observation_space(self.n_targets)
+        self.observation_space = self._obs_box
+        self.sensor = PassiveSonarSensor(
+            sc.sonar.equation,
+            source_levels=np.array([t.source_level for t in sc.targets]),
+            tonal_frequencies=np.array([t.tonal_frequency for t in sc.targets]),
+            bearing_std_deg=sc.sonar.bearing_std_deg,
+            frequency_std_hz=sc.sonar.frequency_std_hz,
+            require_detection=sc.sonar.require_detection,
         )
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._cse_offset = float(sc.target_sonar.signal_excess(sc.carrier.source_level, 0.0))
         self._warned_clip = False
-        self._nominal = sc.carrier.course.displacements(sc.total_steps, sc.time_step)
-        self._headings = np.radians(sc.carrier.course.headings(sc.total_steps))
-        self._bearing_std = math.radians(sc.sonar.bearing_std_deg)
         self._warned_infeasible = False
-        # SE = SL - TL - (NL - DI) - DT: everything but TL is fixed per scenario
-        eq, teq = sc.sonar.equation, sc.target_sonar
-        self._se_offset = np.array(
-            [float(eq.signal_excess(t.source_level, 0.0)) for t in sc.targets]
-        )
-        self._cse_offset = float(teq.signal_excess(sc.carrier.source_level, 0.0))
         self._mask = np.ones(self.lattice.n_actions, dtype=bool)
         self._t = 0
+        self._controlled = 0
         self._trackers: list[Any] = []
+        self._recorder: EpisodeRecorder | None = None
+        self._latest: tuple[np.ndarray, Any] | None = None
+        decision_info.register(self)
 
     # ------------------------------------------------------------------ API
+    @override
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
@@ -185,23 +207,22 @@ class BOTEnv(gym.Env):
         self._t = 0
         self._controlled = 0
         self._trackers = self._make_trackers()
-        self.history: dict[str, list[Any]] = {key: [] for key in HISTORY_KEYS}
+        self._recorder = EpisodeRecorder(sc, seed)
         info = self._observe(requested=None, applied=None)
         for _ in range(sc.prefix_steps):
             self._advance(np.zeros(3))
             info = self._observe(requested=None, applied=None)
         self._mask = self._compute_mask()
-        info["action_mask"] = self._mask
-        return self._observation(), info
+        info["action_mask"] = self._mask.copy()
+        return self._publish(self._observation(), info)
 
+    @override
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._recorder is None:
+            raise RuntimeError("step() called before reset()")
         if self._controlled >= self.scenario.horizon_steps:
             raise RuntimeError("step() called after the episode terminated; call reset()")
-        requested = int(action)
-        if not 0 <= requested < self.lattice.n_actions:
-            raise ValueError(
-                f"action: got {action!r}; allowed: an integer in [0, {self.lattice.n_actions - 1}]"
-            )
+        requested = self._action_index(action)
         mask = self._mask
         applied = requested
         if not mask[requested]:
@@ -221,47 +242,84 @@ class BOTEnv(gym.Env):
         info = self._observe(requested=requested, applied=applied)
         terminated = self._controlled >= self.scenario.horizon_steps
         self._mask = self._compute_mask() if not terminated else np.ones_like(mask)
-        info["action_mask"] = self._mask
+        info["action_mask"] = self._mask.copy()
         reward = -self.scenario.reward_scale * info["cost"]
-        return self._observation(), float(reward), terminated, False, info
+        obs, info = self._publish(self._observation(), info)
+        return obs, float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions (bool, shape (n_actions,)) for the next decision (sb3-contrib's
-        MaskablePPO convention)."""
+        """Feasible actions (bool, shape (n_actions,)) for the next decision (a copy).
+
+        sb3-contrib's MaskablePPO convention.
+        """
         return self._mask.copy()
 
-    def _compute_mask(self) -> np.ndarray:
-        t = min(self._t, self.scenario.total_steps - 1)
-        return self.world.action_mask(self._carrier[self._t], self._nominal[t])
+    def privileged(self) -> PrivilegedAccess:
+        """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
 
-    def privileged_target_trajectories(self) -> np.ndarray:
-        """PRIVILEGED: the episode's true target states, past and future, shape (N+1, K, 4).
-
-        Row ``t`` is the state at time ``t * time_step`` from the start (prefix included);
-        ``self.current_time_index`` is the present. Only for the clairvoyant oracle baseline,
-        which bounds what any causal policy can achieve; no fair agent may call it.
+        The one way to the true target states: the clairvoyant oracle (which bounds what any
+        causal policy can achieve) plans on them, and the evaluation scores an episode with
+        its record after it ran. No other agent calls it (``tests/agents/test_seam.py``).
         """
-        return self._targets.copy()
+        return PrivilegedAccess(self)
 
-    def observation(self) -> np.ndarray:
-        """The present observation (the one the last ``reset``/``step`` returned)."""
-        return self._observation()
+    def latest_decision(self) -> tuple[np.ndarray, Any] | None:
+        """The latest observation and the decision view of its info (None before reset)."""
+        if self._latest is None:
+            return None
+        obs, info = self._latest
+        return obs, decision_view(info)
 
-    def target_belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """What the carrier knows of the targets now: mean, covariance, has-estimate.
+    @override
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        from bot_env.render.episode import render_frame
+
+        return render_frame(self.privileged().episode_record(), self.world)
+
+    # ------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_latest"] = None  # re-published by the next reset/step
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        decision_info.register(self)
+
+    # ------------------------------------------------------------ internals
+    def _publish(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict]:
+        self._latest = (obs, info)  # the decision view is built only when asked for
+        return obs, info
+
+    def _action_index(self, action: Any) -> int:
+        """``action`` as an index in [0, n_actions), or ValueError naming the allowed values."""
+        n = self.lattice.n_actions
+        allowed = f"an integer in [0, {n - 1}] (a Python/NumPy integer or a one-element array)"
+        a = np.asarray(action)
+        if a.size != 1 or a.dtype.kind not in "iuf":
+            raise ValueError(f"action: got {action!r}; allowed: {allowed}")
+        value = a.reshape(()).item()
+        if isinstance(value, float) and not value.is_integer():
+            raise ValueError(f"action: got {action!r}; allowed: {allowed}, not truncated")
+        index = int(value)
+        if not 0 <= index < n:
+            raise ValueError(f"action: got {action!r}; allowed: {allowed}")
+        return index
+
+    def _compute_mask(self) -> np.ndarray:
+        return self.mission.action_mask(self._carrier[self._t], self._t)
+
+    def _belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the carrier knows of the targets now.
+
+        Mean (K, 4), covariance (K, 4, 4) and has-estimate (K,).
 
         With ``state_source: true`` (scenarios 1-2) the true state with zero covariance; with
-        ``tma`` (scenarios 3-4) the onboard filter's posterior, never the truth. This is the
-        only target information a fair agent may use.
-
-        Returns
-        -------
-        mean : np.ndarray, shape (K, 4)
-            (x, vx, y, vy) in m and m/s (zeros where there is no estimate yet).
-        cov : np.ndarray, shape (K, 4, 4)
-            Covariance of that state (identity where there is no estimate yet).
-        known : np.ndarray of bool, shape (K,)
-            Whether each target has an estimate.
+        ``tma`` (scenarios 3-4) the onboard filter's posterior (zeros and the identity where
+        there is no estimate yet), never the truth.
         """
         k = self.n_targets
         if self.scenario.state_source == "true":
@@ -276,60 +334,30 @@ class BOTEnv(gym.Env):
                 known[i] = True
         return mean, cov, known
 
-    @property
-    def steps_remaining(self) -> int:
-        """Controlled steps left before the episode terminates."""
-        return self.scenario.horizon_steps - self._controlled
-
-    @property
-    def current_time_index(self) -> int:
-        """Index of the present time in the episode's time grid (prefix included)."""
-        return self._t
-
-    @property
-    def carrier_position(self) -> np.ndarray:
-        """The carrier's position now (m, shape (3,))."""
-        return self._carrier[self._t].copy()
-
-    def nominal_displacement(self, t: int | None = None) -> np.ndarray:
-        """The nominal course displacement ``d_t`` (m, (3,)) of the step starting at time ``t``."""
-        t = self._t if t is None else t
-        return self._nominal[min(t, self.scenario.total_steps - 1)].copy()
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
-        from bot_env.render.episode import render_frame
-
-        return render_frame(self)
-
-    # ------------------------------------------------------------ internals
     def _make_trackers(self) -> list[Any]:
         if self.scenario.tma is None:
             return []
         from bot_env.tma import TargetTracker
 
         return [
-            TargetTracker(self.scenario.tma, self.scenario.time_step) for _ in range(self.n_targets)
+            TargetTracker(self.scenario.tma, self.scenario.time_step, t.model.sigma_eps)
+            for t in self.scenario.targets
         ]
 
     def _nearest_feasible(self, requested: int, mask: np.ndarray) -> int:
-        offsets = self.lattice.offsets
-        d = np.linalg.norm(offsets - offsets[requested], axis=1)
-        d[~mask] = np.inf
-        if not np.isfinite(d).any():
-            raise RuntimeError("BOTEnv: no feasible action from the current position")
-        return int(np.argmin(d))
+        applied = self.lattice.nearest_feasible(requested, mask)
+        if applied is None:
+            raise NoFeasibleMove("BOTEnv: no feasible action from the current position")
+        return applied
 
     def _advance(self, move: np.ndarray) -> None:
         t = self._t
-        self._carrier[t + 1] = self._carrier[t] + self._nominal[t] + move
+        self._carrier[t + 1] = self._carrier[t] + self.mission.nominal[t] + move
         self._t = t + 1
 
     def _carrier_velocity(self, t: int) -> np.ndarray:
         if t == 0:
-            return self._nominal[0, :2] / self.scenario.time_step
+            return self.mission.nominal[0, :2] / self.scenario.time_step
         return (self._carrier[t, :2] - self._carrier[t - 1, :2]) / self.scenario.time_step
 
     def _observe(self, requested: int | None, applied: int | None) -> dict[str, Any]:
@@ -340,21 +368,32 @@ class BOTEnv(gym.Env):
         cw, cs = self.world.point_losses(carrier, states[:, [0, 2]])
         cost = self.world.point_cost(cw, cs)
         cw_a, cs_a = np.array(cw), np.array(cs)
-        se = self._se_offset - cw_a
+        c_xy, c_v = carrier[:2], self._carrier_velocity(t)
+        if self._trackers:  # what the carrier hears feeds its TMA
+            se, detected, measurements = self.sensor.observe(
+                c_xy, c_v, states, cw_a, self._meas_noise[t], self._detect_draws[t]
+            )
+        else:  # the state is known: only the detections are scored
+            se = self.sensor.signal_excess(cw_a)
+            detected, measurements = self.sensor.detect(se, self._detect_draws[t]), []
         cse = self._cse_offset - cs_a
-        detected = self._detected(sc.sonar.equation, se, t)
         counter = cse > 0.0
-        repaired = self._update_tma(detected, t)
+        repaired = self._update_tma(measurements, c_xy, c_v, t)
         terms: dict[str, Any] = {"C_W": cw_a, "C_S": cs_a}
         if sc.cost.kind == "detect_and_hide":
             terms["hide_factor"] = sc.cost.hide(cs_a)
+        mean, cov, known = self._belief()
         info = {
             "time_s": t * sc.time_step,
+            "time_index": t,
             "step": self._controlled,
+            "steps_remaining": sc.horizon_steps - self._controlled,
             "cost": cost,
             "cost_terms": terms,
             "carrier_position": carrier.copy(),
-            "true_target_states": states.copy(),
+            "belief_mean": mean,
+            "belief_cov": cov,
+            "belief_known": known,
             "signal_excess": se,
             "counter_signal_excess": cse,
             "detected": detected,
@@ -372,36 +411,15 @@ class BOTEnv(gym.Env):
             )
             info["tma_initialized"] = np.array([tr.initialized for tr in self._trackers])
             info["tma_repaired"] = repaired
-        self._record(info)
+        self._record(info, states)
         return info
 
-    def _detected(self, equation: Any, se: np.ndarray, t: int) -> np.ndarray:
-        if not self.scenario.sonar.require_detection:
-            return np.ones(self.n_targets, dtype=bool)
-        if equation.se_sigma_db == 0.0:
-            return se > 0.0
-        return self._detect_draws[t] < equation.detection_probability(se)
-
-    def _update_tma(self, detected: np.ndarray, t: int) -> bool:
-        if not self._trackers:
-            return False
-        sc = self.scenario
-        c_xy = self._carrier[t, :2]
-        c_v = self._carrier_velocity(t)
+    def _update_tma(self, measurements: list, c_xy: np.ndarray, c_v: np.ndarray, t: int) -> bool:
         repaired = False
-        for i, tracker in enumerate(self._trackers):
-            z = None
-            if detected[i]:
-                tgt = sc.targets[i]
-                w = self._targets[t, i]
-                b = float(bearing(c_xy, w[[0, 2]])) + self._bearing_std * self._meas_noise[t, i, 0]
-                rdot = float(range_rate(c_xy, c_v, w[[0, 2]], w[[1, 3]]))
-                f = float(doppler_frequency(tgt.tonal_frequency, rdot, NOMINAL_SOUND_SPEED))
-                f += sc.sonar.frequency_std_hz * self._meas_noise[t, i, 1]
-                z = (float(wrap_angle(b)), f)
+        for tracker, z in zip(self._trackers, measurements, strict=False):
             if not tracker.initialized:
                 if z is not None:
-                    tracker.initialize(c_xy, z[0], z[1])
+                    tracker.initialize(c_xy, z.bearing, z.frequency)
             elif t > 0:
                 tracker.step(z, c_xy, c_v)
                 repaired |= bool(tracker.last_step_repaired)
@@ -410,7 +428,7 @@ class BOTEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         sc, t = self.scenario, self._t
         carrier = self._carrier[t]
-        heading = self._headings[min(t, sc.total_steps - 1)]
+        heading = self.mission.nominal_heading(t)
         c_v = self._carrier_velocity(t)
         values = [
             carrier[2] / 1000.0,
@@ -446,7 +464,7 @@ class BOTEnv(gym.Env):
                 1.0,
             ]
         obs = np.array(values, dtype=np.float32)
-        low, high = self.observation_space.low, self.observation_space.high
+        low, high = self._obs_box.low, self._obs_box.high
         clipped = np.clip(obs, low, high)
         if not np.array_equal(clipped, obs):
             if not self._warned_clip:
@@ -461,31 +479,50 @@ class BOTEnv(gym.Env):
             obs = clipped
         return obs
 
-    def _record(self, info: dict[str, Any]) -> None:
-        h = self.history
-        h["time_s"].append(info["time_s"])
-        h["controlled"].append(info["requested_action"] is not None)
-        h["carrier"].append(info["carrier_position"])
-        h["targets"].append(info["true_target_states"])
-        h["cost"].append(info["cost"])
-        h["C_W"].append(info["cost_terms"]["C_W"])
-        h["C_S"].append(info["cost_terms"]["C_S"])
-        h["detected"].append(info["detected"])
-        h["counter_detected"].append(info["counter_detected"])
-        h["tma_mean"].append(info.get("tma_mean"))
-        h["tma_cov"].append(info.get("tma_cov"))
+    def _record(self, info: dict[str, Any], states: np.ndarray) -> None:
+        assert self._recorder is not None
+        self._recorder.append(
+            time_s=info["time_s"],
+            controlled=info["requested_action"] is not None,
+            carrier=info["carrier_position"],
+            targets=states.copy(),
+            cost=info["cost"],
+            cw=info["cost_terms"]["C_W"],
+            cs=info["cost_terms"]["C_S"],
+            detected=info["detected"],
+            counter_detected=info["counter_detected"],
+            tma_mean=info.get("tma_mean"),
+            tma_cov=info.get("tma_cov"),
+            requested_action=-1 if info["requested_action"] is None else info["requested_action"],
+            applied_action=-1 if info["applied_action"] is None else info["applied_action"],
+            tma_repaired=bool(info.get("tma_repaired", False)),
+        )
 
 
-HISTORY_KEYS = (
-    "time_s",
-    "controlled",
-    "carrier",
-    "targets",
-    "cost",
-    "C_W",
-    "C_S",
-    "detected",
-    "counter_detected",
-    "tma_mean",
-    "tma_cov",
-)
+class PrivilegedAccess:
+    """PRIVILEGED: an env's truth (see :meth:`BOTEnv.privileged`).
+
+    Parameters
+    ----------
+    env : BOTEnv
+        The env whose truth is read.
+    """
+
+    def __init__(self, env: BOTEnv) -> None:
+        self._env = env
+
+    def target_trajectories(self) -> np.ndarray:
+        """The episode's true target states, past and future, shape (N + 1, K, 4).
+
+        Row ``t`` is the state at time ``t * time_step`` from the start (prefix included); the
+        present is ``info["time_index"]``.
+        """
+        if self._env._recorder is None:
+            raise RuntimeError("privileged(): call reset() first")
+        return self._env._targets.copy()
+
+    def episode_record(self) -> EpisodeRecord:
+        """The episode so far (truth included), as an :class:`~bot_env.record.EpisodeRecord`."""
+        if self._env._recorder is None:
+            raise RuntimeError("privileged(): call reset() first")
+        return self._env._recorder.record()

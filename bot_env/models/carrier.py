@@ -8,7 +8,7 @@ heading (which scripted turns change), ``a_t`` is chosen from the lattice
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -29,6 +29,7 @@ class Manoeuvre:
 
     @classmethod
     def from_dict(cls, spec: Any, field: str) -> Manoeuvre:
+        """Build from one ``manoeuvres`` entry, validated."""
         d = check_keys(
             spec, field, required=["start_step", "duration_steps", "turn_rate_deg_per_step"]
         )
@@ -106,6 +107,7 @@ class ActionLattice:
 
     step: tuple[float, float, float]
     half_width: tuple[int, int, int]
+    _offsets: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         offsets = np.array(
@@ -122,6 +124,7 @@ class ActionLattice:
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "carrier.lattice") -> ActionLattice:
+        """Build from a ``lattice:`` mapping (``step``, ``half_width``), validated."""
         d = check_keys(spec, field, required=["step", "half_width"])
         step, hw = d["step"], d["half_width"]
         if not isinstance(step, (list, tuple)) or len(step) != 3:
@@ -152,6 +155,30 @@ class ActionLattice:
     def zero_action(self) -> int:
         """Index of the move (0, 0, 0)."""
         return self.n_actions // 2
+
+    def nearest_feasible(self, action: int | None, mask: np.ndarray) -> int | None:
+        """``action`` if ``mask`` allows it, else the allowed move nearest to it (Euclidean, m).
+
+        Parameters
+        ----------
+        action : int or None
+            An action index; None (or a negative index) stands for the zero move.
+        mask : np.ndarray of bool, shape (n_actions,)
+            Feasible moves.
+
+        Returns
+        -------
+        int or None
+            The action to apply (ties go to the lowest index); None if no move is feasible.
+        """
+        if action is not None and action >= 0 and mask[action]:
+            return int(action)
+        ref = self._offsets[action] if action is not None and action >= 0 else np.zeros(3)
+        d = np.linalg.norm(self._offsets - ref, axis=1)
+        d[~mask] = np.inf
+        if not np.isfinite(d).any():
+            return None
+        return int(np.argmin(d))
 
     def index_to_offset(self, index: int) -> np.ndarray:
         """The move (m, shape (3,)) of an action index."""

@@ -28,12 +28,6 @@ def bearing(observer_xy: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
     return wrap_angle(np.arctan2(d[..., 0], d[..., 1]))
 
 
-def horizontal_range(observer_xy: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
-    """Horizontal distance (m) between positions of shape (..., 2)."""
-    d = np.asarray(target_xy, dtype=float) - np.asarray(observer_xy, dtype=float)
-    return np.hypot(d[..., 0], d[..., 1])
-
-
 def range_rate(
     observer_xy: np.ndarray,
     observer_vxy: np.ndarray,

@@ -82,6 +82,16 @@ class NCVTargetModel:
             out[t + 1] = out[t] @ f.T + eps[t] @ k.T
         return out
 
+    def mean_path(self, mean0: np.ndarray, steps: int) -> np.ndarray:
+        """The mean ``F^t mean0`` at t = 0..steps, shape (steps + 1, 4) (as :meth:`moments`)."""
+        f = self.transition
+        out = np.empty((steps + 1, 4))
+        m = np.asarray(mean0, dtype=float)
+        for t in range(steps + 1):
+            out[t] = m
+            m = f @ m
+        return out
+
     def moments(
         self, mean0: np.ndarray, cov0: np.ndarray, steps: int
     ) -> tuple[np.ndarray, np.ndarray]:

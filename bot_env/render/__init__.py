@@ -1,0 +1,1 @@
+"""Drawing: propagation diagrams, episode figures from records, GIF animations."""

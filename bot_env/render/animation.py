@@ -1,9 +1,9 @@
 """Episode animations: one :func:`~bot_env.render.episode.draw_episode` frame per recorded time.
 
 The paper shows scenarios 3-4 as videos because the carrier's own propagation diagram (carrier
-as source) changes whenever its depth does. :func:`episode_frames` draws the env's recorded
-history one time at a time (the prefix that runs inside ``reset`` included) and
-:func:`save_gif` writes the frames as a small looping GIF.
+as source) changes whenever its depth does. :func:`episode_frames` draws an episode's record
+one time at a time (the prefix that runs inside ``reset`` included) and :func:`save_gif`
+writes the frames as a small looping GIF.
 
 Cost: a frame takes about 0.3-0.4 s to draw at the default size. The carrier-as-source diagram
 needs the field of a source at the carrier's depth; with reciprocity (range-independent
@@ -25,9 +25,8 @@ import numpy as np
 from bot_env.validation import as_float, as_int, fail
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-    from bot_env.envs.bot_env import BOTEnv
+    from bot_env.record import EpisodeRecord
+    from bot_env.world import World
 
 DEFAULT_FIGSIZE = (10.0, 4.0)  # inches; at DEFAULT_DPI a 720 x 288 px frame
 DEFAULT_DPI = 72.0  # dots per inch: 10 pt text is 10 px high, the smallest easily read
@@ -38,7 +37,6 @@ PALETTE_MIN_SHARE = 5e-5  # ... if it covers at least this share of the sampled 
 # each gets its own palette entry, so that small palettes do not merge the thin lines into grey
 PALETTE_KEEP = ("tab:blue", "tab:green", "black", "white")
 MAX_FPS = 50.0  # GIF delays are in 1/100 s; viewers slow down delays below 20 ms
-TOP_VIEW_XLABEL = "x east (km)"  # how the top-view axes of draw_episode are recognised
 
 
 # ---------------------------------------------------------------- validation
@@ -70,7 +68,7 @@ def frame_times(n_times: int, every: int = 1) -> list[int]:
     Parameters
     ----------
     n_times : int
-        Number of recorded times (``len(env.history["time_s"])``).
+        Number of recorded times (``record.n_times``).
     every : int
         Draw every ``every``-th time.
 
@@ -88,36 +86,28 @@ def frame_times(n_times: int, every: int = 1) -> list[int]:
 
 
 # ---------------------------------------------------------------- frames
-def _top_view(fig: Figure) -> Any:
-    for ax in fig.axes:
-        if ax.get_xlabel() == TOP_VIEW_XLABEL:
-            return ax
-    raise RuntimeError(
-        f"episode_frames: no axes labelled {TOP_VIEW_XLABEL!r} in draw_episode's figure "
-        "(was the top view renamed?)"
-    )
-
-
 def episode_frames(
-    env: BOTEnv,
+    record: EpisodeRecord,
+    world: World | None = None,
     *,
     every: int = 1,
     dpi: float = DEFAULT_DPI,
     figsize: tuple[float, float] = DEFAULT_FIGSIZE,
     fixed_view: bool = True,
 ) -> list[np.ndarray]:
-    """Draw the env's recorded episode, one frame per recorded time.
+    """Draw a recorded episode, one frame per recorded time.
 
-    Frame ``i`` is ``draw_episode(env, upto=t_i + 1)``: the top view (tracks so far, the TMA
-    2-sigma ellipse at time ``t_i``), the target-as-source diagram with the carrier's
+    Frame ``i`` is ``draw_episode(record, world, upto=t_i + 1)``: the top view (tracks so far,
+    the TMA 2-sigma ellipse at time ``t_i``), the target-as-source diagram with the carrier's
     (range, depth) history, and the carrier-as-source diagram at the carrier's depth at time
     ``t_i`` with the target marked.
 
     Parameters
     ----------
-    env : BOTEnv
-        An env after ``reset`` and any number of steps (a Gymnasium wrapper is unwrapped).
-        Its ``history`` holds every recorded time, the prefix of scenarios 3-4 included.
+    record : EpisodeRecord
+        The episode (every recorded time, the prefix of scenarios 3-4 included).
+    world : World, optional
+        The world of its scenario (TL fields); built from ``record.scenario`` when None.
     every : int
         Draw every ``every``-th recorded time (the last one is always drawn).
     dpi : float
@@ -132,34 +122,33 @@ def episode_frames(
     Returns
     -------
     list of np.ndarray
-        ``len(frame_times(n_times, every))`` RGB frames, each of shape (H, W, 3), uint8.
+        ``len(frame_times(record.n_times, every))`` RGB frames, each (H, W, 3) uint8.
 
     Raises
     ------
     ConfigError
-        If ``every`` or ``dpi`` is out of range or the env has no recorded history yet.
+        If ``every`` or ``dpi`` is out of range or ``record`` is not an EpisodeRecord.
     """
-    from bot_env.render.episode import draw_episode, figure_to_rgb
+    from bot_env.render.episode import check_record, draw_episode, figure_to_rgb
+    from bot_env.world import World
 
-    base = getattr(env, "unwrapped", env)
-    history = getattr(base, "history", None)
-    if not history or not history.get("time_s"):
-        raise fail("env", type(base).__name__, "an env after reset() (its history is empty)")
+    record = check_record(record)
+    world = World(record.scenario) if world is None else world
     dpi = as_float(dpi, "dpi", gt=0.0, le=600.0, unit="dots per inch")
-    n_times = len(history["time_s"])
-    times = frame_times(n_times, every)
+    times = frame_times(record.n_times, every)
     # fields of the carrier-as-source diagrams: PyRAM for depths never seen before
-    depths = {float(history["carrier"][t][2]) for t in times}
-    base.world.carrier_loss_model.prefetch(depths)
+    depths = {float(record.carrier[t, 2]) for t in times}
+    world.carrier_loss_model.prefetch(depths)
 
     # the last time first: with fixed_view, its top-view limits are every frame's
     limits = None
     frames: dict[int, np.ndarray] = {}
     for t in [times[-1], *times[:-1]]:
-        fig = draw_episode(base, upto=t + 1, figsize=figsize)
+        drawn = draw_episode(record, world, upto=t + 1, figsize=figsize)
+        fig = drawn.figure
         fig.set_dpi(dpi)
         if fixed_view:
-            ax = _top_view(fig)
+            ax = drawn.top_view
             if limits is None:
                 fig.canvas.draw()  # settles the limits (equal aspect, adjusted data limits)
                 limits = (ax.get_xlim(), ax.get_ylim())
@@ -211,7 +200,7 @@ def _palette(sample: np.ndarray, colors: int) -> np.ndarray:
     n_cut = max(2, colors - colors // 4)
     img = Image.fromarray(sample[None, :, :])
     cut = img.quantize(colors=n_cut, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-    pal = np.array(cut.getpalette()[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
+    pal = np.array((cut.getpalette() or [])[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
     uniq, counts = np.unique(_pack(sample), return_counts=True)
     keep = counts >= PALETTE_MIN_SHARE * len(sample)
     order = np.argsort(-counts[keep], kind="stable")
@@ -254,7 +243,6 @@ def quantize_frames(frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS) 
     np.ndarray, shape (n, H, W, 3), uint8
         The frames with at most ``colors`` distinct colours in all.
     """
-
     frames = _check_frames(frames)
     colors = check_colors(colors)
     # palette from every pixel of up to 8 frames spread over the episode, first and last in

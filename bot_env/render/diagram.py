@@ -56,7 +56,7 @@ def draw_tl_diagram(
 
         fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
     else:
-        fig = ax.figure
+        fig = ax.get_figure(root=True)  # type: ignore[assignment]
     lo, hi = tl_range_db
     mesh = ax.pcolormesh(
         field.ranges / 1000.0,

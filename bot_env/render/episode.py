@@ -1,4 +1,8 @@
-"""Drawing an episode like the paper's Figs. 9-10 and 12-13.
+"""Drawing an episode like the paper's Figs. 9-10 and 12-13, from its record.
+
+Everything is drawn from an :class:`~bot_env.record.EpisodeRecord` and the world's TL fields
+(:class:`~bot_env.world.World`, rebuilt from the record's scenario if not given): an episode
+can be drawn after it ran, in another process, or from a saved record.
 
 Left: the top view (x east, y north, km) with the carrier's track, the true target tracks and
 the TMA estimates with their 2-sigma position ellipses. Right, top: the first target's
@@ -12,18 +16,53 @@ Matplotlib is imported lazily (inside the functions).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bot_env.record import EpisodeRecord
 from bot_env.render.diagram import draw_tl_diagram
-from bot_env.validation import as_int
+from bot_env.validation import fail
+from bot_env.world import World
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from bot_env.envs.bot_env import BOTEnv
+
+@dataclass(frozen=True)
+class EpisodeFigure:
+    """The figure of :func:`draw_episode` and its named panels.
+
+    Attributes
+    ----------
+    figure : matplotlib.figure.Figure
+    top_view : matplotlib.axes.Axes
+        x east / y north (km): the tracks.
+    target_diagram : matplotlib.axes.Axes
+        The first target's propagation diagram with the carrier's (range, depth) history.
+    carrier_diagram : matplotlib.axes.Axes
+        The carrier's own diagram at its latest depth, the target marked.
+    """
+
+    figure: Figure
+    top_view: Axes
+    target_diagram: Axes
+    carrier_diagram: Axes
+
+
+def check_record(record: Any) -> EpisodeRecord:
+    """``record`` if it is an EpisodeRecord, else a ConfigError saying how to get one."""
+    if not isinstance(record, EpisodeRecord):
+        raise fail(
+            "record",
+            type(record).__name__,
+            "an EpisodeRecord (env.unwrapped.privileged().episode_record(), or "
+            "EpisodeRecord.load(path))",
+        )
+    return record
 
 
 def _ellipse_points(mean_xy: np.ndarray, cov_xy: np.ndarray, n_sigma: float = 2.0) -> np.ndarray:
@@ -34,98 +73,60 @@ def _ellipse_points(mean_xy: np.ndarray, cov_xy: np.ndarray, n_sigma: float = 2.
     return mean_xy + n_sigma * (circle * np.sqrt(np.clip(vals, 0.0, None))) @ vecs.T
 
 
-def draw_episode(env: BOTEnv, *, upto: int | None = None, figsize=(13.0, 5.2)) -> Figure:
-    """Draw the env's episode so far (or its first ``upto`` recorded times).
+def draw_episode(
+    record: EpisodeRecord,
+    world: World | None = None,
+    *,
+    upto: int | None = None,
+    figsize: tuple[float, float] = (13.0, 5.2),
+) -> EpisodeFigure:
+    """Draw an episode (or its first ``upto`` recorded times).
 
     Parameters
     ----------
-    env : BOTEnv
-        An env after ``reset`` (and any number of steps); its ``history`` is drawn.
+    record : EpisodeRecord
+        The episode.
+    world : World, optional
+        The world of the record's scenario (its TL fields); built from ``record.scenario``
+        (fields from the cache) when None.
     upto : int, optional
-        Number of recorded times to draw, in ``[1, len(env.history["time_s"])]`` (default:
-        all): the figure shows the episode at recorded time ``upto - 1``.
+        Number of recorded times to draw, in ``[1, record.n_times]`` (default: all): the
+        figure shows the episode at recorded time ``upto - 1``.
+    figsize : (float, float)
+        Figure size (inches).
 
     Returns
     -------
-    matplotlib.figure.Figure
+    EpisodeFigure
     """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    h = env.history
-    n_all = len(h["time_s"])
-    n = n_all if upto is None else as_int(upto, "upto", ge=1, le=n_all)
-    carrier = np.array(h["carrier"][:n])
-    targets = np.array(h["targets"][:n])
-    controlled = np.array(h["controlled"][:n], dtype=bool)
+    rec = check_record(record)
+    if upto is not None:
+        rec = rec.head(upto)
+    world = World(rec.scenario) if world is None else world
+    carrier, targets, controlled = rec.carrier, rec.targets, rec.controlled
     fig = plt.figure(figsize=figsize, layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.5])
     ax_top = fig.add_subplot(grid[:, 0])
     ax_w = fig.add_subplot(grid[0, 1])
     ax_s = fig.add_subplot(grid[1, 1])
-
-    # top view
-    ax_top.plot(carrier[:, 0] / 1e3, carrier[:, 1] / 1e3, "-", color="tab:blue", label="carrier")
-    ax_top.plot(
-        carrier[controlled, 0] / 1e3,
-        carrier[controlled, 1] / 1e3,
-        ".",
-        color="tab:blue",
-        markersize=4,
-    )
-    for k in range(targets.shape[1]):
-        ax_top.plot(
-            targets[:, k, 0] / 1e3,
-            targets[:, k, 2] / 1e3,
-            "-",
-            color="tab:green",
-            label="target (true)" if k == 0 else None,
-        )
-        ax_top.plot(targets[-1, k, 0] / 1e3, targets[-1, k, 2] / 1e3, "o", color="tab:green")
-    means = [m for m in h["tma_mean"][:n] if m is not None]
-    if means:
-        est = np.array(h["tma_mean"][:n], dtype=float)
-        for k in range(est.shape[1]):
-            ax_top.plot(
-                est[:, k, 0] / 1e3,
-                est[:, k, 2] / 1e3,
-                "-",
-                color="black",
-                linewidth=1,
-                label="TMA estimate" if k == 0 else None,
-            )
-            cov = h["tma_cov"][n - 1][k]
-            if np.isfinite(cov).all():
-                pos_cov = cov[np.ix_([0, 2], [0, 2])]
-                ring = _ellipse_points(est[-1, k, [0, 2]], pos_cov)
-                ax_top.plot(
-                    ring[:, 0] / 1e3,
-                    ring[:, 1] / 1e3,
-                    "--",
-                    color="black",
-                    linewidth=1,
-                    label="TMA 2-sigma" if k == 0 else None,
-                )
-    ax_top.plot(carrier[-1, 0] / 1e3, carrier[-1, 1] / 1e3, "o", color="tab:blue")
-    ax_top.set_xlabel("x east (km)")
-    ax_top.set_ylabel("y north (km)")
-    ax_top.set_aspect("equal", adjustable="datalim")
-    ax_top.legend(loc="best", fontsize=8)
-    t_min = h["time_s"][n - 1] / 60.0
-    cost = np.array(h["cost"][:n])[controlled]
+    _draw_top_view(ax_top, rec)
+    t_min = rec.time_s[-1] / 60.0
+    cost = rec.cost[controlled]
     mean_cost = f", mean cost {cost.mean():.1f} dB" if cost.size else ""
-    ax_top.set_title(f"{env.scenario.name}: t = {t_min:.0f} min{mean_cost}")
+    ax_top.set_title(f"{rec.scenario.name}: t = {t_min:.0f} min{mean_cost}")
 
     # target 0 as source: carrier's (range, depth) history
-    world = env.world
     rng_to_t0 = np.hypot(targets[:, 0, 0] - carrier[:, 0], targets[:, 0, 2] - carrier[:, 1])
     draw_tl_diagram(
         world.cw_fields[0],
         ax=ax_w,
         colorbar=True,
-        title=f"target {env.scenario.targets[0].name} as source "
+        title=f"target {rec.scenario.targets[0].name} as source "
         f"({world.cw_fields[0].frequency:g} Hz); white: carrier",
     )
     ax_w.plot(rng_to_t0 / 1e3, carrier[:, 2], ".", color="white", markersize=4)
@@ -142,12 +143,62 @@ def draw_episode(env: BOTEnv, *, upto: int | None = None, figsize=(13.0, 5.2)) -
     )
     ax_s.plot(
         rng_to_t0[-1] / 1e3,
-        env.scenario.targets[0].depth,
+        rec.scenario.targets[0].depth,
         "o",
         color="white",
         markeredgecolor="black",
     )
-    return fig
+    return EpisodeFigure(fig, ax_top, ax_w, ax_s)
+
+
+def _draw_top_view(ax: Axes, rec: EpisodeRecord) -> None:
+    """Tracks in the horizontal plane: carrier, true targets, TMA estimates and 2-sigma."""
+    carrier, targets, controlled = rec.carrier, rec.targets, rec.controlled
+    ax.plot(carrier[:, 0] / 1e3, carrier[:, 1] / 1e3, "-", color="tab:blue", label="carrier")
+    ax.plot(
+        carrier[controlled, 0] / 1e3,
+        carrier[controlled, 1] / 1e3,
+        ".",
+        color="tab:blue",
+        markersize=4,
+    )
+    for k in range(targets.shape[1]):
+        ax.plot(
+            targets[:, k, 0] / 1e3,
+            targets[:, k, 2] / 1e3,
+            "-",
+            color="tab:green",
+            label="target (true)" if k == 0 else None,
+        )
+        ax.plot(targets[-1, k, 0] / 1e3, targets[-1, k, 2] / 1e3, "o", color="tab:green")
+    if rec.tma_mean is not None and rec.tma_cov is not None:
+        est = rec.tma_mean
+        for k in range(est.shape[1]):
+            ax.plot(
+                est[:, k, 0] / 1e3,
+                est[:, k, 2] / 1e3,
+                "-",
+                color="black",
+                linewidth=1,
+                label="TMA estimate" if k == 0 else None,
+            )
+            cov = rec.tma_cov[-1, k]
+            if np.isfinite(cov).all():
+                pos_cov = cov[np.ix_([0, 2], [0, 2])]
+                ring = _ellipse_points(est[-1, k, [0, 2]], pos_cov)
+                ax.plot(
+                    ring[:, 0] / 1e3,
+                    ring[:, 1] / 1e3,
+                    "--",
+                    color="black",
+                    linewidth=1,
+                    label="TMA 2-sigma" if k == 0 else None,
+                )
+    ax.plot(carrier[-1, 0] / 1e3, carrier[-1, 1] / 1e3, "o", color="tab:blue")
+    ax.set_xlabel("x east (km)")
+    ax.set_ylabel("y north (km)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best", fontsize=8)
 
 
 def figure_to_rgb(fig: Figure) -> np.ndarray:
@@ -155,22 +206,29 @@ def figure_to_rgb(fig: Figure) -> np.ndarray:
     import matplotlib.pyplot as plt
 
     fig.canvas.draw()
-    rgba = np.asarray(fig.canvas.buffer_rgba())
+    # the Agg canvas (matplotlib.use("Agg") above) has buffer_rgba; the base class does not
+    rgba = np.asarray(fig.canvas.buffer_rgba())  # type: ignore[attr-defined]
     out = rgba[..., :3].copy()
     plt.close(fig)
     return out
 
 
-def render_frame(env: BOTEnv) -> np.ndarray:
-    """The env's present state as an RGB frame (H, W, 3) uint8 (``render_mode="rgb_array"``)."""
-    return figure_to_rgb(draw_episode(env, figsize=(12.0, 4.8)))
+def render_frame(record: EpisodeRecord, world: World | None = None) -> np.ndarray:
+    """An episode's latest state as an RGB frame (H, W, 3) uint8 (``render_mode="rgb_array"``)."""
+    return figure_to_rgb(draw_episode(record, world, figsize=(12.0, 4.8)).figure)
 
 
-def save_episode_png(env: BOTEnv, path: str | Path, dpi: int = 100, **kwargs: Any) -> Path:
-    """Draw the env's episode to a PNG for reports; returns the path."""
+def save_episode_png(
+    record: EpisodeRecord,
+    path: str | Path,
+    world: World | None = None,
+    dpi: int = 100,
+    **kwargs: Any,
+) -> Path:
+    """Draw an episode to a PNG for reports; returns the path."""
     import matplotlib.pyplot as plt
 
-    fig = draw_episode(env, **kwargs)
+    fig = draw_episode(record, world, **kwargs).figure
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)

@@ -25,9 +25,11 @@ class TMAConfig:
         spread of the prior.
     frequency_std_hz : float
         Standard deviation of a measured (received) frequency (Hz).
-    sigma_eps : float
-        Acceleration noise of the target's NCV motion model (m/s^2), as in
-        :class:`bot_env.models.targets.NCVTargetModel`.
+    sigma_eps : float or None
+        Acceleration noise of the filter's NCV motion model (m/s^2), as in
+        :class:`bot_env.models.targets.NCVTargetModel`. None (the default): the target's own
+        ``sigma_eps`` (one source for the parameter); a number overrides it, e.g. to study a
+        mismatched filter, and the scenario summary says so.
     f0_drift_std_hz : float
         Random-walk standard deviation of the rest frequency f0 per filter step (Hz).
     prior_range_m : float
@@ -60,7 +62,7 @@ class TMAConfig:
 
     bearing_std_deg: float = 1.0
     frequency_std_hz: float = 0.05
-    sigma_eps: float = 0.005
+    sigma_eps: float | None = None
     f0_drift_std_hz: float = 1e-4
     prior_range_m: float = 10_000.0
     prior_range_std_m: float = 5_000.0
@@ -120,6 +122,8 @@ def _validate(d: dict[str, Any], field: str) -> dict[str, Any]:
         name = f"{field}.{key}"
         if key == "kernel":
             out[key] = as_choice(value, name, KERNELS)
+        elif key == "sigma_eps" and value is None:
+            out[key] = None  # from the target's motion model
         elif key in _FLOAT_BOUNDS:
             out[key] = as_float(value, name, **_FLOAT_BOUNDS[key])
         else:  # pragma: no cover - check_keys has already rejected it

@@ -24,22 +24,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 from numpy.linalg import LinAlgError
 from scipy.linalg import block_diag, cholesky
 
-from bot_env.models.geometry import (
-    NOMINAL_SOUND_SPEED,
-    bearing,
-    doppler_frequency,
-    range_rate,
-    wrap_angle,
-)
+from bot_env.models.geometry import wrap_angle
+from bot_env.models.sensor import measurement_function
 from bot_env.models.targets import NCVTargetModel
 from bot_env.tma.config import TMAConfig
-from bot_env.validation import as_float
+from bot_env.validation import ConfigError, as_float
 
 STATE_DIM = 5
 MEAS_DIM = 2
@@ -59,38 +55,6 @@ KernelResult = tuple[Array, Array, int]
 # --------------------------------------------------------------------------------------------
 # the model
 # --------------------------------------------------------------------------------------------
-
-
-def measurement_function(
-    state: Array,
-    carrier_xy: Array,
-    carrier_vxy: Array,
-    sound_speed: float = NOMINAL_SOUND_SPEED,
-) -> Array:
-    """Bearing and received frequency of a target state seen from the carrier.
-
-    Parameters
-    ----------
-    state : array_like, shape (..., 5)
-        Target states (x, vx, y, vy, f0) in m, m/s and Hz.
-    carrier_xy, carrier_vxy : array_like, shape (2,)
-        Carrier position (m) and velocity (m/s) at the measurement time.
-    sound_speed : float
-        c (m/s) of the Doppler model.
-
-    Returns
-    -------
-    np.ndarray, shape (..., 2)
-        Bearing (rad, clockwise from north, in [-pi, pi)) and frequency ``f0 (1 - rdot / c)``
-        (Hz).
-    """
-    s = np.asarray(state, dtype=float)
-    target_xy = s[..., [0, 2]]
-    target_vxy = s[..., [1, 3]]
-    b = bearing(carrier_xy, target_xy)
-    rdot = range_rate(carrier_xy, carrier_vxy, target_xy, target_vxy)
-    f = doppler_frequency(s[..., 4], rdot, sound_speed)
-    return np.stack([b, f], axis=-1)
 
 
 def measurement_residual(a: Array, b: Array) -> Array:
@@ -120,13 +84,31 @@ def measurement_mean(sigmas: Array, weights: Array) -> Array:
     return np.array([float(wrap_angle(math.atan2(s, c))), np.dot(weights, sigmas[:, 1])])
 
 
-def process_model(config: TMAConfig, dt: float) -> tuple[Array, Array]:
+def filter_process_noise(config: TMAConfig, sigma_eps: float | None) -> float:
+    """The filter's acceleration noise (m/s^2): ``config.sigma_eps`` if set, else ``sigma_eps``.
+
+    Raises ConfigError when neither is given.
+    """
+    sigma = config.sigma_eps if config.sigma_eps is not None else sigma_eps
+    if sigma is None:
+        raise ConfigError(
+            "tma.sigma_eps: not set and no target model given; allowed: a process noise "
+            "(m/s^2) in the tma block, or a tracker built with the target's model"
+        )
+    return float(sigma)
+
+
+def process_model(
+    config: TMAConfig, dt: float, sigma_eps: float | None = None
+) -> tuple[Array, Array]:
     """Transition F (5, 5) and process covariance Q (5, 5) for one step of ``dt`` s.
 
     ``F = blockdiag(F_ncv, 1)`` and ``Q = blockdiag(sigma_eps^2 K K^T, f0_drift_std^2)`` with
-    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel`.
+    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel`. ``sigma_eps``
+    (m/s^2) is ``config.sigma_eps`` when that is set (an explicit override), else the argument
+    (the target model's); one of the two must be given.
     """
-    model = NCVTargetModel(dt=dt, sigma_eps=config.sigma_eps)
+    model = NCVTargetModel(dt=dt, sigma_eps=filter_process_noise(config, sigma_eps))
     transition = block_diag(model.transition, np.eye(1))
     q = block_diag(model.process_covariance, np.array([[config.f0_drift_std_hz**2]]))
     return transition, q
@@ -223,6 +205,16 @@ def _symmetrise_and_check(x: Array, p: Array, lam: float) -> KernelResult:
     return x, p, OK
 
 
+class _LinearTransition:
+    """``f(x, dt) = F x``: filterpy's process function, picklable (a lambda is not)."""
+
+    def __init__(self, transition: Array) -> None:
+        self.transition = transition
+
+    def __call__(self, s: Array, dt: float) -> Array:
+        return self.transition @ s
+
+
 class _FilterpyKernel:
     """filterpy's ``UnscentedKalmanFilter`` on the TMA state (the reference kernel).
 
@@ -244,7 +236,7 @@ class _FilterpyKernel:
             dim_z=MEAS_DIM,
             dt=dt,
             hx=self._hx,
-            fx=lambda s, dt: transition @ s,
+            fx=_LinearTransition(transition),
             points=points,
             z_mean_fn=measurement_mean,
             residual_z=measurement_residual,
@@ -285,9 +277,6 @@ class _NumbaKernel:
     """The numba port (:mod:`bot_env.tma.numba_kernel`); compiled on first use."""
 
     def __init__(self, config: TMAConfig, dt: float, transition: Array, q: Array, r: Array) -> None:
-        from bot_env.tma import numba_kernel  # imports numba; compiles lazily
-
-        self._nk = numba_kernel
         points = MerweScaledSigmaPoints(
             STATE_DIM, alpha=config.alpha, beta=config.beta, kappa=config.kappa
         )
@@ -300,18 +289,27 @@ class _NumbaKernel:
         self.r = np.ascontiguousarray(r, dtype=float)
 
     def predict(self, x: Array, p: Array) -> KernelResult:
-        return self._nk.ukf_predict(x, p, self.transition, self.q, self.wm, self.wc, self.lam)
+        from bot_env.tma import numba_kernel  # imports numba; compiles on first use
+
+        return numba_kernel.ukf_predict(x, p, self.transition, self.q, self.wm, self.wc, self.lam)
 
     def update(self, x: Array, p: Array, z: Array, carrier: Array) -> KernelResult:
+        from bot_env.tma import numba_kernel
+
         try:
-            return self._nk.ukf_update(
+            return numba_kernel.ukf_update(
                 x, p, z, self.r, carrier, self.sound_speed, self.wm, self.wc, self.lam
             )
         except LinAlgError:  # singular innovation covariance
             return x, p, OUTPUT_NOT_FINITE
 
 
-_KERNELS = {"filterpy": _FilterpyKernel, "numba": _NumbaKernel}
+class _Kernel(Protocol):
+    def predict(self, x: Array, p: Array) -> KernelResult: ...
+    def update(self, x: Array, p: Array, z: Array, carrier: Array) -> KernelResult: ...
+
+
+_KERNELS: dict[str, Callable[..., _Kernel]] = {"filterpy": _FilterpyKernel, "numba": _NumbaKernel}
 
 
 # --------------------------------------------------------------------------------------------
@@ -328,6 +326,10 @@ class TargetTracker:
         Noise levels, prior, sigma-point parameters and kernel (defaults if None).
     dt : float
         Time step of :meth:`predict` (s).
+    sigma_eps : float, optional
+        Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
+        is None (the default): the filter then assumes the target's own law. An explicit
+        ``config.sigma_eps`` overrides it (a mismatched filter, on purpose).
 
     Attributes
     ----------
@@ -344,12 +346,16 @@ class TargetTracker:
     once per process).
     """
 
-    def __init__(self, config: TMAConfig | None = None, dt: float = 60.0) -> None:
+    def __init__(
+        self, config: TMAConfig | None = None, dt: float = 60.0, sigma_eps: float | None = None
+    ) -> None:
         self.config = TMAConfig() if config is None else config
         self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
-        transition, q = process_model(self.config, self.dt)
-        self._transition = transition
-        self._q = q
+        if sigma_eps is not None:
+            sigma_eps = as_float(sigma_eps, "sigma_eps", ge=0, unit="m/s^2")
+        transition, q = process_model(self.config, self.dt, sigma_eps)
+        #: process noise of the filter's motion model (m/s^2): the config's, else the target's
+        self.sigma_eps = filter_process_noise(self.config, sigma_eps)
         self._r = measurement_covariance(self.config)
         self._lam = sigma_lambda(self.config)
         self._kernel = _KERNELS[self.config.kernel](self.config, self.dt, transition, q, self._r)
@@ -502,6 +508,7 @@ class TargetTracker:
             if np.all(np.isfinite(x)):
                 p = self._repaired(p)
             else:
+                assert self._good_x is not None  # set with the state
                 x, p = self._good_x.copy(), self._fallback_cov()
         elif status == OUTPUT_NOT_PD:
             repaired = True
@@ -521,7 +528,8 @@ class TargetTracker:
         return self._fallback_cov()
 
     def _fallback_cov(self) -> Array:
-        p = FALLBACK_INFLATION * self._good_p
+        assert self._good_p is not None  # set with the state
+        p: Array = FALLBACK_INFLATION * self._good_p
         if has_sigma_points(p, self._lam):
             return p
         return self._default_cov()

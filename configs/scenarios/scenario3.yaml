@@ -18,7 +18,7 @@ carrier:
     - {start_step: 10, duration_steps: 2, turn_rate_deg_per_step: 30.0}    # 60 deg to starboard
     - {start_step: 20, duration_steps: 2, turn_rate_deg_per_step: -30.0}   # and back
   lattice:
-    step: [100.0, 100.0, 25.0]   # m per step across/along track and in depth
+    step: [100.0, 100.0, 25.0]   # m per step east, north and in depth (paper: D1, D2, D3)
     half_width: [1, 1, 2]        # 3-D control (paper: L1, L2, L3 > 0): 3 x 3 x 5 = 45 moves
   surface_margin: 20.0           # m, keep below periscope depth
   bottom_margin: 100.0           # m above the sea floor
@@ -47,8 +47,8 @@ target_sonar:                    # the target's sonar, for counter-detection (lo
 cost: {kind: detection}          # c = C^W
 reward_scale: 0.01               # reward = -0.01 * cost (dB)
 state_source: tma                # the agent sees the TMA estimate, never the true state
-tma:                             # the onboard UKF (bot_env/tma); measurement noise from `sonar`
-  sigma_eps: 0.001               # m/s^2, consistent with the target model
+tma:                             # the onboard UKF (bot_env/tma); measurement noise from `sonar`,
+                                 # process noise from the target's sigma_eps (set tma.sigma_eps to override)
   prior_range_m: 12000.0         # m, initial range guess along the first bearing
   prior_range_std_m: 6000.0      # m
   prior_speed_std_mps: 5.0       # m/s per axis

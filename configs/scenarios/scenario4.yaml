@@ -2,57 +2,9 @@
 # c = C^W f(C^S): hear the target while staying hard to hear. f = 1 below 80 dB, epsilon above
 # 200 dB, linear between (paper eq. 9). The carrier's radiated tonal is at another frequency
 # than the target's, otherwise reciprocity would make C^S = C^W (see docs/scenarios.md).
+# Everything else is scenario 3's: `base` deep-merges this file into scenarios/scenario3.yaml.
+base: scenario3
 name: scenario4
 description: As scenario 3 with the detect-and-hide cost C^W f(C^S).
 reference: Zhang et al., section IV.D (Fig. 11-13).
-ocean: temperate                 # ducts and shadow zones: depth choice matters (configs/oceans)
-time_step: 60.0                  # s, decision step T (paper: 1 min)
-horizon_steps: 23                # controlled steps: 22 -> 45 min (paper: a 45 min scenario)
-prefix_steps: 22                 # filtering-only period 0-22 min, run inside reset (paper)
-area: {x: [-20000.0, 60000.0], y: [-40000.0, 40000.0]}   # m, operating area
-carrier:
-  position: [0.0, 0.0, 200.0]    # m (x east, y north, z down)
-  speed: 5.0                     # m/s (about 10 kn), nominal course
-  heading_deg: 90.0              # east; the target comes from the east (paper Fig. 8)
-  manoeuvres:                    # paper: right turn at 10 min, left turn at 20 min, 2 min each
-    - {start_step: 10, duration_steps: 2, turn_rate_deg_per_step: 30.0}    # 60 deg to starboard
-    - {start_step: 20, duration_steps: 2, turn_rate_deg_per_step: -30.0}   # and back
-  lattice:
-    step: [100.0, 100.0, 25.0]   # m per step across/along track and in depth
-    half_width: [1, 1, 2]        # 3-D control (paper: L1, L2, L3 > 0): 3 x 3 x 5 = 45 moves
-  surface_margin: 20.0           # m, keep below periscope depth
-  bottom_margin: 100.0           # m above the sea floor
-  max_operating_depth: 600.0     # m, a typical test depth
-  source_level: 130.0            # dB re 1 uPa^2 @ 1 m, the carrier's own radiated tonal
-  radiated_frequency: 100.0      # Hz, distinct from the target tonal (see docs/scenarios.md)
-targets:
-  - name: T1
-    depth: 300.0                 # m (paper)
-    initial_mean: [15000.0, -4.0, 6000.0, -1.0]   # 16 km east-north-east, heading west-south-west
-    initial_std: [1000.0, 1.0, 1000.0, 1.0]       # the episode's target is drawn from this law
-    sigma_eps: 0.001             # m/s^2: nearly rectilinear (paper)
-    tonal_frequency: 300.0       # Hz, a machinery tonal
-    source_level: 145.0          # dB re 1 uPa^2 @ 1 m in the tonal's band (FOM 85 dB)
-sonar:                           # the carrier's passive sonar
-  noise_level: 65.0              # dB re 1 uPa^2 in a 1 Hz band at 300 Hz (Wenz, sea state 3)
-  directivity_index: 15.0        # dB, hull/towed array at 300 Hz
-  detection_threshold: 10.0      # dB; figure of merit SL - (NL - DI) - DT = 85 dB
-  bearing_std_deg: 1.0           # deg, bearing noise
-  frequency_std_hz: 0.05         # Hz, frequency-line tracker noise
-  require_detection: true        # no detection (SE <= 0), no measurement
-target_sonar:                    # the target's sonar, for counter-detection (logged)
-  noise_level: 70.0              # dB at 100 Hz (shipping noise)
-  directivity_index: 10.0        # dB
-  detection_threshold: 10.0      # dB; figure of merit 130 - 60 - 10 = 60 dB
 cost: {kind: detect_and_hide, epsilon: 0.1, low_db: 80.0, high_db: 200.0}   # paper eq. 9
-reward_scale: 0.01               # reward = -0.01 * cost (dB)
-state_source: tma                # the agent sees the TMA estimate, never the true state
-tma:                             # the onboard UKF (bot_env/tma); measurement noise from `sonar`
-  sigma_eps: 0.001               # m/s^2, consistent with the target model
-  prior_range_m: 12000.0         # m, initial range guess along the first bearing
-  prior_range_std_m: 6000.0      # m
-  prior_speed_std_mps: 5.0       # m/s per axis
-  prior_f0_std_hz: 2.0           # Hz, rest frequency around the first measured frequency
-  kernel: filterpy               # reference implementation (numba: same filter, faster)
-fields:
-  grid: {max_range: 40000.0, range_step: 50.0, max_depth: 1000.0, depth_step: 5.0}

@@ -1,0 +1,77 @@
+"""``bot compare`` (and ``bot demo``): every agent on every scenario, into a report."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shlex
+from pathlib import Path
+
+from agents.cli.common import add_parallel_arguments
+from bot_env.registration import check_env_ids
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``bot compare`` and ``bot demo`` (= ``bot compare --quick``)."""
+    help_ = "all agents (classical, planner, RL, oracle) on all scenarios, with a report"
+    for name, quick in (("compare", False), ("demo", True)):
+        p = sub.add_parser(
+            name,
+            help=help_ if name == "compare" else "the main job: `bot compare --quick`",
+            description="Run an experiment (configs/experiments/*.yaml): every agent and the "
+            "committed RL models on common seeds of every scenario; write report.md/.html "
+            "with tables (mean cost, regret, paired tests, detection, TMA error, compute), "
+            "bar charts, learning curves, episode figures and animations.",
+        )
+        p.add_argument(
+            "--config", default="paper", help="experiment YAML or shipped name (default: paper)"
+        )
+        p.add_argument(
+            "--out",
+            type=Path,
+            default=Path(f"out/{name}"),
+            help=f"report folder (default: out/{name})",
+        )
+        p.add_argument(
+            "--quick",
+            action="store_true",
+            default=quick,
+            help="the experiment's quick_episodes instead of its episodes",
+        )
+        p.add_argument("--episodes", type=int, default=None, help="override the episode count")
+        p.add_argument("--env", action="append", help="only these env ids (repeatable)")
+        p.add_argument("--models", type=Path, default=None, help="override rl.models")
+        p.add_argument("--no-rl", action="store_true", help="leave the RL policies out")
+        p.add_argument("--no-animations", action="store_true", help="no GIFs")
+        p.add_argument("--no-progress", action="store_true")
+        add_parallel_arguments(p)
+        p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the experiment and print its summary table."""
+    from agents.experiments.compare import run_compare
+    from agents.experiments.experiment import load_experiment
+
+    config = load_experiment(args.config)
+    if args.env:
+        config = dataclasses.replace(config, envs=tuple(check_env_ids(args.env, "env")))
+    if args.models is not None:
+        config = dataclasses.replace(config, rl_models=args.models)
+    result = run_compare(
+        config,
+        args.out,
+        quick=args.quick,
+        episodes=args.episodes,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
+        use_rl=not args.no_rl,
+        animations=False if args.no_animations else None,
+        progress=not args.no_progress,
+        command="bot " + shlex.join(args.argv),
+    )
+    summary = args.out / "summary.md"
+    print(summary.read_text() if summary.exists() else "")
+    print(f"wrote {result['report']} and report.html ({result['elapsed_s']:.0f} s)")
+    return 0

@@ -1,0 +1,201 @@
+"""``bot render``: one episode of an agent (or a saved record) as an animated GIF.
+
+``bot render --env bot_env/Scenario3-v0 --agent mdp --seed 0 --out episode.gif`` runs one
+episode and draws every recorded time (the filtering-only prefix of scenarios 3-4 included):
+the top view with the TMA 2-sigma ellipse, the target-as-source diagram with the carrier's
+(range, depth) history, and the carrier-as-source diagram at the carrier's depth of the time
+(see :mod:`bot_env.render.animation`). ``--save-record ep.npz`` keeps the episode's record;
+``bot render --record ep.npz --out episode.gif`` draws a saved record without running anything.
+
+:func:`render_episode_gif` is the same thing as a function (for reports and scripts).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+from bot_env.registration import SCENARIO_IDS, check_env_id
+from bot_env.validation import fail
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``bot render``."""
+    p = sub.add_parser(
+        "render",
+        help="draw one episode of an agent as an animated GIF",
+        description="Run one episode of an agent (or read a saved record) and write it as a "
+        "looping GIF, one frame per recorded time (prefix included): top view with the TMA "
+        "2-sigma ellipse, the target-as-source diagram with the carrier's (range, depth) "
+        "history and the carrier-as-source diagram at the carrier's present depth.",
+    )
+    p.add_argument("--env", metavar="ID", help=f"one of {sorted(SCENARIO_IDS)}")
+    p.add_argument(
+        "--agent",
+        default="mdp",
+        metavar="NAME",
+        help="agent name (as in `bot eval`) or ALGO:PATH of a trained RL model (default: mdp)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    p.add_argument(
+        "--record", type=Path, default=None, help="draw this saved record (.npz) instead"
+    )
+    p.add_argument(
+        "--save-record", type=Path, default=None, help="also save the episode's record (.npz)"
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("episode.gif"), help="GIF to write (default: %(default)s)"
+    )
+    p.add_argument("--fps", type=float, default=4.0, help="frames per second (default: 4)")
+    p.add_argument(
+        "--every", type=int, default=1, help="draw every N-th recorded time (default: 1)"
+    )
+    p.add_argument(
+        "--colors",
+        type=int,
+        default=None,
+        help="GIF palette size, 2-255 (default: 64; `bot compare` reports use 32)",
+    )
+    p.set_defaults(func=run)
+
+
+def _check_agent_name(name: str) -> None:
+    """An RL model given as ``ALGO:PATH`` must exist (checked before running anything)."""
+    if ":" in name:
+        path = Path(name.split(":", 1)[1])
+        if not path.is_file():
+            raise fail("agent", name, "ALGO:PATH with PATH an existing model file (.zip)")
+
+
+def render_record_gif(
+    record: Any, out: Path, fps: float = 4, every: int = 1, colors: int | None = None
+) -> dict[str, Any]:
+    """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``."""
+    from bot_env.render.animation import (
+        DEFAULT_COLORS,
+        check_colors,
+        check_every,
+        check_fps,
+        check_gif_path,
+        episode_frames,
+        save_gif,
+    )
+    from bot_env.render.episode import check_record
+
+    record = check_record(record)
+    out = check_gif_path(out)
+    fps = check_fps(fps)
+    every = check_every(every)
+    colors = check_colors(DEFAULT_COLORS if colors is None else colors)
+    frames = episode_frames(record, every=every)
+    path = save_gif(frames, out, fps=fps, colors=colors)
+    return {
+        "path": path,
+        "frames": len(frames),
+        "kb": path.stat().st_size / 1024.0,
+        "mean_cost": float(record.controlled_costs().mean()),
+    }
+
+
+def render_episode_gif(
+    env_id: str,
+    agent_name: str,
+    seed: int,
+    out: Path,
+    fps: float = 4,
+    every: int = 1,
+    colors: int | None = None,
+    save_record: Path | None = None,
+) -> dict[str, Any]:
+    """Run one episode of ``agent_name`` on ``env_id`` and write it as a GIF.
+
+    Parameters
+    ----------
+    env_id : str
+        One of ``bot_env.SCENARIO_IDS``.
+    agent_name : str
+        Any spec accepted by :func:`agents.registry.make_agent` (``ALGO:PATH`` included).
+    seed : int
+        Seed of the episode (``env.reset(seed=seed)``) and of the agent.
+    out : Path
+        GIF to write (must end in ``.gif``).
+    fps : float
+        Frames per second, in (0, 50].
+    every : int
+        Draw every ``every``-th recorded time (the last is always drawn).
+    colors : int, optional
+        GIF palette size in [2, 255]; default ``bot_env.render.animation.DEFAULT_COLORS``.
+    save_record : Path, optional
+        Also save the episode's record there (``.npz``).
+
+    Returns
+    -------
+    dict
+        ``path`` (Path), ``frames`` (int), ``kb`` (float, file size in KiB) and
+        ``mean_cost`` (float, dB, the episode's mean stage cost).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown env or agent, or a bad ``out``, ``fps``, ``every``, ``colors`` or ``seed``
+        (checked before the episode is run).
+    """
+    import gymnasium as gym
+
+    from agents.experiments.evaluation import play_episode
+    from agents.registry import make_agent
+    from bot_env.render.animation import check_colors, check_every, check_fps, check_gif_path
+    from bot_env.validation import as_int
+
+    check_env_id(env_id)
+    seed = as_int(seed, "seed", ge=0)
+    check_gif_path(out)
+    check_fps(fps)
+    check_every(every)
+    if colors is not None:
+        check_colors(colors)
+    if save_record is not None and Path(save_record).suffix != ".npz":
+        raise fail("save_record", str(save_record), "a file name ending in .npz")
+    _check_agent_name(agent_name)
+    env = gym.make(env_id)
+    try:
+        _, record = play_episode(env, make_agent(agent_name, env, seed), seed, env_id)
+    finally:
+        env.close()
+    if save_record is not None:
+        record.save(save_record)
+    return render_record_gif(record, out, fps, every, colors)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render and print what was written."""
+    t0 = time.perf_counter()
+    if args.record is not None:
+        from bot_env.record import EpisodeRecord
+
+        info = render_record_gif(
+            EpisodeRecord.load(args.record), args.out, args.fps, args.every, args.colors
+        )
+        what = f"record {args.record}"
+    else:
+        if args.env is None:
+            raise fail("env", None, f"one of {sorted(SCENARIO_IDS)} (or --record FILE.npz)")
+        info = render_episode_gif(
+            args.env,
+            args.agent,
+            args.seed,
+            args.out,
+            args.fps,
+            args.every,
+            args.colors,
+            args.save_record,
+        )
+        what = f"{args.agent} on {args.env} seed {args.seed}"
+    elapsed = time.perf_counter() - t0
+    print(
+        f"wrote {info['path']}: {info['frames']} frames, {info['kb']:.0f} KB; "
+        f"{what}: mean cost {info['mean_cost']:.2f} dB ({elapsed:.0f} s)"
+    )
+    return 0

@@ -1,0 +1,47 @@
+"""``bot train``: train an RL baseline (stable-baselines3 / sb3-contrib)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from agents.rl.algorithms import ALGOS
+from bot_env.registration import check_env_id
+from bot_env.validation import as_int
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``bot train``."""
+    p = sub.add_parser(
+        "train",
+        help="train an RL baseline (stable-baselines3 / sb3-contrib)",
+        description="Train an RL baseline; writes runs/<algo>/<env>/<seed>/ with the model, "
+        "the resolved config, the learning curve (CSV) and the wall time.",
+    )
+    p.add_argument("--algo", required=True, choices=list(ALGOS))
+    p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
+    p.add_argument("--timesteps", type=int, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--config", type=Path, help="hyperparameter YAML (default configs/agents)")
+    p.add_argument("--out", type=Path, default=Path("runs"))
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Train one model and print its run folder."""
+    from agents.rl.train import train
+
+    check_env_id(args.env)
+    as_int(args.timesteps, "timesteps", ge=1)
+    run_dir = train(
+        args.algo,
+        args.env,
+        args.timesteps,
+        args.seed,
+        args.out,
+        args.config,
+        progress=not args.no_progress,
+    )
+    print(f"wrote {run_dir}")
+    return 0

@@ -1,0 +1,338 @@
+"""``bot compare``: every agent, classical and learned, on every scenario, on common seeds.
+
+One experiment file (``configs/experiments/paper.yaml``, :mod:`agents.experiments.experiment`)
+names the envs, the agents, the RL models and the seeds; :func:`run_compare` evaluates them
+(in parallel through :mod:`agents.experiments.parallel`), aggregates, draws and writes a
+report in Markdown and HTML (:mod:`agents.experiments.report_sections`):
+
+* per scenario, the table of mean cost ± 95% CI, regret against the oracle, the paired
+  difference against the planner with a t-test and a Wilcoxon signed-rank p-value,
+  detection and counter-detection %, TMA RMSE; a bar chart of the regrets; the RL learning
+  curves against the planner's level; one episode drawn like the paper's figures and its
+  animation, from the record the evaluation kept (the episode is not run again);
+* compute: the planner's replanning and decision times, the RL policies' training steps,
+  training wall time and inference time;
+* the fairness statement.
+
+An RL algorithm is evaluated with each of its trained models (one per training seed) on
+every episode; its cost on an episode is the mean over its models, so it stays paired with
+the other agents, and the spread between its models is reported beside it.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.experiments.evaluation import (
+    EpisodeResult,
+    Evaluation,
+    cached_env,
+    run_evaluation,
+    write_results,
+)
+from agents.experiments.experiment import ExperimentConfig
+from agents.experiments.manifest import rl_specs
+from agents.experiments.media import episode_media, media_stem
+from agents.experiments.parallel import check_backend, default_workers, run_jobs
+from agents.experiments.report import Block, to_markdown, write_report
+from agents.experiments.report_sections import (
+    ScenarioSection,
+    compute_blocks,
+    fairness_text,
+    header_blocks,
+    scenario_blocks,
+    summary_blocks,
+)
+from agents.experiments.statistics import summarize
+from agents.registry import ORACLE_AGENT, make_agent
+from bot_env.record import EpisodeRecord
+from bot_env.registration import check_env_ids
+from bot_env.validation import as_int
+
+
+@dataclass(frozen=True)
+class ParallelSettings:
+    """Where the jobs of a comparison run (see :func:`agents.experiments.parallel.run_jobs`)."""
+
+    workers: int
+    backend: str
+    ray_address: str | None
+    progress: bool
+
+    def kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :func:`~agents.experiments.parallel.run_jobs`."""
+        return {
+            "workers": self.workers,
+            "backend": self.backend,
+            "ray_address": self.ray_address,
+            "progress": self.progress,
+        }
+
+
+def run_compare(
+    config: ExperimentConfig,
+    out: Path,
+    *,
+    quick: bool = False,
+    episodes: int | None = None,
+    workers: int | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
+    use_rl: bool = True,
+    animations: bool | None = None,
+    progress: bool = True,
+    command: str = "bot compare",
+) -> dict[str, Any]:
+    """Run the experiment and write the report into ``out``.
+
+    Everything is checked before anything runs (agents, envs, models of every scenario);
+    then all (env, agent, seeds) jobs and the figure jobs go to one
+    :func:`~agents.experiments.parallel.run_jobs` call each, on one Ray session when
+    ``backend="ray"``.
+
+    Returns
+    -------
+    dict
+        ``rows`` (the summary rows), ``report`` (path of report.md), ``elapsed_s``.
+    """
+    t_start = time.perf_counter()
+    workers = default_workers() if workers is None else workers
+    check_backend(backend, workers)
+    n_episodes = config.quick_episodes if quick else config.episodes
+    n_episodes = as_int(n_episodes if episodes is None else episodes, "episodes", ge=1)
+    check_env_ids(list(config.envs), "envs")
+    animate = config.media.animations if animations is None else animations
+    out = Path(out)
+    use_rl = use_rl and bool(config.rl_algos) and config.rl_models is not None
+    rl_info = {
+        e: (rl_specs(config.rl_models, config.rl_algos, e) if use_rl else {})  # type: ignore[arg-type]
+        for e in config.envs
+    }
+    pairs_by_env = {
+        e: list(zip(config.labels, config.agents, strict=True))
+        + [(m["label"], m["spec"]) for models in rl_info[e].values() for m in models]
+        for e in config.envs
+    }
+    for e, pairs in pairs_by_env.items():  # fail fast: bad names, unreadable models
+        check_agents(e, [spec for _, spec in pairs])
+    out.mkdir(parents=True, exist_ok=True)
+    parallel = ParallelSettings(workers, backend, ray_address, progress)
+    with _ray_session(parallel):
+        evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel)
+        media = _draw_media(config, evaluation, animate, parallel, out)
+    rows, model_rows, all_results, model_results = _aggregate(config, evaluation, rl_info)
+    write_results(all_results, rows, out)
+    if model_results:
+        (out / "episodes_rl_models.json").write_text(
+            json.dumps([asdict(r) for r in model_results], indent=2)
+        )
+        (out / "summary_rl_models.json").write_text(json.dumps(model_rows, indent=2))
+    agent_order = list(config.labels) + [a for a in config.rl_algos if use_rl]
+    by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
+    elapsed = time.perf_counter() - t_start
+    blocks: list[Block] = header_blocks(config, command, n_episodes, workers, backend, elapsed)
+    summary = summary_blocks(config, by_env, agent_order)
+    blocks += summary
+    (out / "summary.md").write_text(to_markdown(summary))
+    for env_id in config.envs:
+        section = _section(env_id, by_env[env_id], model_rows, rl_info[env_id], media[env_id])
+        blocks += scenario_blocks(config, section, agent_order, n_episodes, out)
+    blocks += compute_blocks(config, by_env, rl_info, agent_order)
+    blocks += [("h2", "Fairness"), ("p", fairness_text(config, rl_info, n_episodes))]
+    report = write_report(blocks, out, "bot_env comparison")
+    return {"rows": rows, "report": report, "elapsed_s": time.perf_counter() - t_start}
+
+
+class _ray_session:
+    """Start Ray for the comparison if asked for and not running; shut it down after."""
+
+    def __init__(self, parallel: ParallelSettings) -> None:
+        self.parallel = parallel
+        self.started = False
+
+    def __enter__(self) -> _ray_session:
+        if self.parallel.backend == "ray":
+            import ray
+
+            if not ray.is_initialized():
+                address = self.parallel.ray_address
+                kwargs = {"address": address} if address else {"num_cpus": self.parallel.workers}
+                ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+                self.started = True
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        if self.started:
+            import ray
+
+            ray.shutdown()
+
+
+def _evaluate(
+    config: ExperimentConfig,
+    pairs_by_env: dict[str, list[tuple[str, Any]]],
+    n_episodes: int,
+    parallel: ParallelSettings,
+) -> Evaluation:
+    """Every (env, agent) on the common seeds; keeps the records the report draws."""
+    wanted = [(e, config.media.agent, config.media.seed) for e in config.envs]
+    evaluation = run_evaluation(
+        pairs_by_env,
+        n_episodes,
+        config.seed,
+        keep_records=wanted,
+        **parallel.kwargs(),
+    )
+    missing = [key for key in wanted if key not in evaluation.records]
+    if missing:  # the media seed lies outside the evaluated seeds: run just those episodes
+        spec = dict(zip(config.labels, config.agents, strict=True))[config.media.agent]
+        for env_id, label, seed in missing:
+            extra = run_evaluation(
+                {env_id: [(label, spec)]},
+                1,
+                seed,
+                keep_records=[(env_id, label, seed)],
+                **{**parallel.kwargs(), "progress": False},
+            )
+            evaluation.records.update(extra.records)
+    return evaluation
+
+
+def _draw_media(
+    config: ExperimentConfig,
+    evaluation: Evaluation,
+    animate: bool,
+    parallel: ParallelSettings,
+    out: Path,
+) -> dict[str, dict[str, Any]]:
+    """The episode figure (and GIF) of each scenario, drawn in parallel from the records."""
+    m = config.media
+    jobs = []
+    for env_id in config.envs:
+        record: EpisodeRecord = evaluation.records[(env_id, m.agent, m.seed)]
+        jobs.append(
+            (record, media_stem(env_id, m.agent, m.seed), animate, m.fps, m.every, m.colors)
+        )
+    drawn = run_jobs(episode_media, jobs, desc="figures", **parallel.kwargs())
+    media = {}
+    for env_id, d in zip(config.envs, drawn, strict=True):
+        for name, data in d["files"].items():
+            (out / name).write_bytes(data)
+        stem = d["stem"]
+        media[env_id] = {
+            "png": f"{stem}.png",
+            "gif": f"{stem}.gif" if f"{stem}.gif" in d["files"] else None,
+            "gif_kb": len(d["files"].get(f"{stem}.gif", b"")) / 1024,
+            "mean_cost": d["mean_cost"],
+        }
+    return media
+
+
+def _aggregate(
+    config: ExperimentConfig, evaluation: Evaluation, rl_info: dict[str, dict[str, list[dict]]]
+) -> tuple[list[dict], list[dict], list[EpisodeResult], list[EpisodeResult]]:
+    """Summary rows (RL algorithms as the mean of their models) and per-model rows."""
+    results = evaluation.results
+    labels = {m["label"]: algo for e in rl_info for algo, ms in rl_info[e].items() for m in ms}
+    model_results = [r for r in results if r.agent in labels]
+    all_results = [r for r in results if r.agent not in labels]
+    for e in config.envs:
+        for algo, models in rl_info[e].items():
+            env_results = [r for r in model_results if r.env_id == e]
+            all_results += aggregate_models(env_results, algo, [m["label"] for m in models])
+    rows = summarize(all_results, reference=config.reference)
+    model_rows = summarize(
+        model_results + [r for r in all_results if r.agent == ORACLE_AGENT],
+        reference=config.reference,
+    )
+    model_rows = [r for r in model_rows if r["agent"] in labels]
+    for row in rows:
+        trained = rl_info.get(row["env"], {}).get(row["agent"])
+        if trained:
+            row["model_spread"] = model_spread(
+                [r for r in model_results if r.env_id == row["env"]], [m["label"] for m in trained]
+            )
+    return rows, model_rows, all_results, model_results
+
+
+def _section(
+    env_id: str,
+    env_rows: dict[str, dict],
+    model_rows: list[dict],
+    specs: dict[str, list[dict]],
+    media: dict[str, Any],
+) -> ScenarioSection:
+    scenario = cached_env(env_id).unwrapped.scenario  # type: ignore[attr-defined]
+    curves = {
+        algo: [
+            learning_curve(m["curve"], scenario.reward_scale, scenario.horizon_steps)
+            for m in models
+            if Path(m["curve"]).exists()
+        ]
+        for algo, models in specs.items()
+    }
+    return ScenarioSection(env_id, scenario, env_rows, model_rows, specs, curves, media)
+
+
+def check_agents(env_id: str, specs: Sequence[Any]) -> None:
+    """Build every agent once on ``env_id`` (bad names and unreadable models fail here)."""
+    env = cached_env(env_id)
+    for spec in specs:
+        make_agent(spec, env)
+
+
+def aggregate_models(
+    results: Sequence[EpisodeResult], algo: str, labels: Sequence[str]
+) -> list[EpisodeResult]:
+    """One result per episode seed for ``algo``: the mean of its models' results."""
+    by_seed: dict[int, list[EpisodeResult]] = {}
+    for r in results:
+        if r.agent in labels:
+            by_seed.setdefault(r.seed, []).append(r)
+    out = []
+    for _, group in sorted(by_seed.items()):
+
+        def mean(key: str, group=group) -> float:
+            vals = [getattr(r, key) for r in group]
+            return float(np.mean(vals)) if all(np.isfinite(vals)) else float("nan")
+
+        out.append(
+            replace(
+                group[0],
+                agent=algo,
+                mean_cost=mean("mean_cost"),
+                detection_fraction=mean("detection_fraction"),
+                counter_detection_fraction=mean("counter_detection_fraction"),
+                replaced_fraction=mean("replaced_fraction"),
+                tma_rmse_m=mean("tma_rmse_m"),
+                decision_p50_s=mean("decision_p50_s"),
+                decision_p95_s=float(max(r.decision_p95_s for r in group)),
+            )
+        )
+    return out
+
+
+def learning_curve(
+    path: str | Path, reward_scale: float, steps_per_episode: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Training steps and mean cost per step (dB) of a run's ``learning_curve.csv``.
+
+    The CSV holds the mean evaluation episode return; the env's reward is
+    ``-reward_scale * cost`` per step, so cost = -return / (reward_scale * steps).
+    """
+    data = np.genfromtxt(path, delimiter=",", names=True)
+    data = np.atleast_1d(data)
+    return data["timesteps"], -data["mean_reward"] / (reward_scale * steps_per_episode)
+
+
+def model_spread(model_results: Sequence[EpisodeResult], labels: Sequence[str]) -> float:
+    """Standard deviation over models of each model's mean cost (dB)."""
+    means = [np.mean([r.mean_cost for r in model_results if r.agent == lab]) for lab in labels]
+    return float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")

@@ -1,0 +1,377 @@
+"""The sections of the comparison report, as :mod:`agents.experiments.report` blocks.
+
+Each function turns summary rows (:func:`agents.experiments.statistics.summarize`) and the
+experiment's settings into blocks: the header, the summary table, one section per scenario
+(table, per-model table, regret chart, learning curves, episode figure and animation),
+compute, and the fairness statement.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.experiments.experiment import ExperimentConfig
+from agents.experiments.manifest import training_seed_ranges
+from agents.experiments.report import Block
+from agents.registry import ORACLE_AGENT
+from agents.rl.algorithms import library_versions
+from bot_env.paths import config_dir
+from bot_env.scenario import Scenario, describe_scenario
+
+
+def _fmt(x: float | None, ci: float | None = None, digits: int = 2, sign: bool = False) -> str:
+    if x is None or not np.isfinite(x):
+        return "–"
+    text = f"{x:+.{digits}f}" if sign else f"{x:.{digits}f}"
+    return f"{text} ± {ci:.{digits}f}" if ci is not None and np.isfinite(ci) else text
+
+
+def _p(x: float | None) -> str:
+    return "–" if x is None or not np.isfinite(x) else f"{x:.2g}"
+
+
+def header_blocks(
+    config: ExperimentConfig,
+    command: str,
+    n_episodes: int,
+    workers: int,
+    backend: str,
+    elapsed: float,
+) -> list[Block]:
+    """The report's title, command, settings and how to read its numbers."""
+    versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
+    source = Path(config.source)
+    root = config_dir().parent.resolve()
+    if source.is_absolute() and source.is_relative_to(root):
+        source = source.relative_to(root)  # the report reads the same on any machine
+    return [
+        ("h1", "bot_env: planner against classical and learned baselines"),
+        (
+            "p",
+            f"Command: `{command}` (experiment `{source}`); {n_episodes} episodes per "
+            f"(scenario, agent), seeds {config.seed}–{config.seed + n_episodes - 1}; {workers} "
+            f"worker(s), backend {backend}; {elapsed:.0f} s on {os.cpu_count()} CPU(s), "
+            f"{platform.processor() or platform.machine()}. Versions: {versions}.",
+        ),
+        (
+            "p",
+            "Cost: the mean stage cost over the controlled steps, in dB (lower is better). "
+            "Mean ± 95% Student-t CI over episodes; regret and Δ are paired over the same "
+            "episodes; p-values from a paired t-test and a Wilcoxon signed-rank test against "
+            f"`{config.reference}`, uncorrected for the number of comparisons (the Wilcoxon test "
+            "cannot reach p < 0.05 with fewer than 6 episodes).",
+        ),
+    ]
+
+
+def summary_blocks(
+    config: ExperimentConfig, by_env: dict[str, dict[str, dict]], agent_order: Sequence[str]
+) -> list[Block]:
+    """The regret table of every agent in every scenario."""
+    header = ["agent"] + [e.split("/")[-1] for e in config.envs]
+    rows = []
+    for a in agent_order:
+        cells = [f"**{a}**" if a == config.reference else a]
+        for e in config.envs:
+            r = by_env[e].get(a)
+            if r is None:
+                cells.append("–")
+            elif a == ORACLE_AGENT:
+                cells.append(f"{r['cost']:.2f} dB")
+            else:
+                cells.append(_fmt(r.get("regret"), r.get("regret_ci"), 3, sign=True))
+        rows.append(cells)
+    return [
+        ("h2", "Summary: regret against the oracle (dB per step)"),
+        (
+            "p",
+            "The oracle row is its mean cost; the others are paired regrets (agent − oracle) "
+            "with 95% CIs.",
+        ),
+        ("table", header, rows),
+    ]
+
+
+def scenario_table(
+    env_rows: dict, agent_order: Sequence[str], reference: str
+) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of one scenario's full table."""
+    header = [
+        "agent",
+        "n",
+        "mean cost (dB)",
+        "regret vs oracle",
+        f"Δ vs {reference}",
+        "p (t)",
+        "p (Wilcoxon)",
+        "detect %",
+        "counter-det %",
+        "TMA RMSE (m)",
+        "infeasible %",
+    ]
+    rows = []
+    for a in agent_order:
+        r = env_rows.get(a)
+        if r is None:
+            continue
+        rmse = f"{r['tma_rmse_m']:.0f}" if np.isfinite(r["tma_rmse_m"]) else "–"
+        rows.append(
+            [
+                a,
+                str(r["episodes"]),
+                _fmt(r["cost"], r["cost_ci"]),
+                _fmt(r.get("regret"), r.get("regret_ci"), 3),
+                _fmt(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
+                _p(r.get("p_value")),
+                _p(r.get("p_wilcoxon")),
+                f"{r['detection_pct']:.0f}",
+                f"{r['counter_detection_pct']:.0f}",
+                rmse,
+                f"{r['infeasible_pct']:.1f}",
+            ]
+        )
+    return header, rows
+
+
+@dataclass(frozen=True)
+class ScenarioSection:
+    """What one scenario's section of the report draws from.
+
+    Attributes
+    ----------
+    env_id : str
+    scenario : Scenario
+    rows : dict
+        Summary row per agent label.
+    model_rows : list of dict
+        Summary rows of the RL models, one per training seed (``algo[seed]``).
+    specs : dict
+        For each RL algorithm, its models (:func:`agents.experiments.manifest.rl_specs`).
+    curves : dict
+        For each RL algorithm, its models' learning curves (training steps, cost).
+    media : dict
+        File names of the episode figure and animation and the episode's mean cost.
+    """
+
+    env_id: str
+    scenario: Scenario
+    rows: dict[str, dict]
+    model_rows: list[dict]
+    specs: dict[str, list[dict]]
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]]
+    media: dict[str, Any]
+
+
+def scenario_blocks(
+    config: ExperimentConfig,
+    section: ScenarioSection,
+    agent_order: Sequence[str],
+    n_episodes: int,
+    out: Path,
+) -> list[Block]:
+    """One scenario's section: tables, regret chart, learning curves, episode media."""
+    sc = section.scenario
+    title = f"{section.env_id}: {sc.description}" if sc.description else section.env_id
+    blocks: list[Block] = [
+        ("h2", title),
+        ("p", describe_scenario(sc)),
+        ("table", *scenario_table(section.rows, agent_order, config.reference)),
+    ]
+    blocks += _model_table_blocks(section)
+    blocks += _chart_blocks(config, section, agent_order, n_episodes, out)
+    blocks += _media_blocks(config, section)
+    return blocks
+
+
+def _model_table_blocks(section: ScenarioSection) -> list[Block]:
+    if not section.specs:
+        return []
+    steps = {m["label"]: m["timesteps"] for ms in section.specs.values() for m in ms}
+    header = ["model", "training steps", "mean cost (dB)", "regret vs oracle", "infeasible %"]
+    rows = [
+        [
+            r["agent"],
+            f"{steps[r['agent']]:,}",
+            _fmt(r["cost"], r["cost_ci"]),
+            _fmt(r.get("regret"), r.get("regret_ci"), 3),
+            f"{r['infeasible_pct']:.1f}",
+        ]
+        for r in section.model_rows
+        if r["env"] == section.env_id
+    ]
+    return [
+        ("p", "Each trained model separately (`algo[training seed]`), on the same episodes:"),
+        ("table", header, rows),
+    ]
+
+
+def _chart_blocks(
+    config: ExperimentConfig,
+    section: ScenarioSection,
+    agent_order: Sequence[str],
+    n_episodes: int,
+    out: Path,
+) -> list[Block]:
+    from agents.experiments.figures import learning_curve_chart, regret_chart
+
+    env_id, env_rows = section.env_id, section.rows
+    short = env_id.split("/")[-1]
+    chart = regret_chart(
+        env_rows, agent_order, env_id, out / f"regret_{short}.png", classical=config.labels
+    )
+    blocks: list[Block] = [
+        (
+            "img",
+            chart.name,
+            f"{env_id}: regret against the oracle (dB/step), mean ± "
+            f"95% CI over {n_episodes} paired episodes (red: the planner; blue: RL).",
+        )
+    ]
+    curves = section.curves
+    if not any(curves.values()):
+        return blocks
+    levels = {
+        a: env_rows[a]["cost"] for a in ("ce_mpc", config.reference, ORACLE_AGENT) if a in env_rows
+    }
+    finals = {
+        algo: (max(m["timesteps"] for m in section.specs[algo]), env_rows[algo]["cost"])
+        for algo in curves
+        if algo in env_rows
+    }
+    lc = learning_curve_chart(curves, levels, env_id, out / f"learning_{short}.png", finals=finals)
+    blocks.append(
+        (
+            "img",
+            lc.name,
+            f"{env_id}: RL learning curves — mean cost per step on "
+            "each training run's own held-out evaluation episodes (thin: one "
+            "training seed; thick: their mean) — against the mean cost of the "
+            "planner, CE-MPC and the oracle on this comparison's episodes; the "
+            "diamonds are the final policies on this comparison's episodes, so the "
+            "gap between a curve's end and its diamond is the difference between "
+            "the two sets of episodes.",
+        )
+    )
+    return blocks
+
+
+def _media_blocks(config: ExperimentConfig, section: ScenarioSection) -> list[Block]:
+    env_id, media = section.env_id, section.media
+    blocks: list[Block] = [
+        (
+            "img",
+            media["png"],
+            f"{env_id}: one episode of `{config.media.agent}` "
+            f"(seed {config.media.seed}), mean cost {media['mean_cost']:.2f} dB.",
+        )
+    ]
+    if media["gif"]:
+        blocks.append(
+            (
+                "img",
+                media["gif"],
+                f"{env_id}: the same episode, animated "
+                f"({media['gif_kb']:.0f} KB): the top view with the TMA 2σ ellipse; the "
+                "target's diagram with the carrier's (range, depth) history; the "
+                "carrier's own diagram at its present depth with the target marked.",
+            )
+        )
+    return blocks
+
+
+def compute_blocks(
+    config: ExperimentConfig,
+    by_env: dict[str, dict[str, dict]],
+    rl_info: dict,
+    agent_order: Sequence[str],
+) -> list[Block]:
+    """Compute per agent: decision and replanning times, training steps and wall time."""
+    header = [
+        "env",
+        "agent",
+        "compute / episode (s)",
+        "replan p50 (s)",
+        "decision p50 (ms)",
+        "decision max (ms)",
+        "training steps",
+        "training wall (s)",
+        "model spread (dB)",
+    ]
+    rows = []
+    for e in config.envs:
+        for a in agent_order:
+            r = by_env[e].get(a)
+            if r is None:
+                continue
+            models = rl_info.get(e, {}).get(a, [])
+            rows.append(
+                [
+                    e.split("/")[-1],
+                    a,
+                    f"{r['compute_per_episode_s']:.3f}",
+                    _fmt(r["replan_p50_s"], None, 3),
+                    f"{r['decision_p50_ms']:.2f}",
+                    f"{r['decision_max_ms']:.1f}",
+                    f"{models[0]['timesteps']:,}" if models else "–",
+                    f"{np.mean([m['wall_time_s'] for m in models]):.0f}" if models else "–",
+                    _fmt(r.get("model_spread"), None, 3) if models else "–",
+                ]
+            )
+    return [
+        ("h2", "Compute"),
+        (
+            "p",
+            "Wall times measured during the episodes, with the workers sharing the machine. "
+            "Compute / episode: all decision time of an episode, plans and replans included (the "
+            "oracle and the paper-mode planner plan the whole mission inside their first "
+            "decision, so their decision max is that plan). Replan p50: the median per-episode "
+            "median replanning time of the planners. Training steps and wall time (mean over "
+            "the training seeds) from the models' manifest; model spread: the standard "
+            "deviation over training seeds of each model's mean cost on these episodes.",
+        ),
+        ("table", header, rows),
+    ]
+
+
+def fairness_text(config: ExperimentConfig, rl_info: dict, n_episodes: int) -> str:
+    """The fairness statement of the report, with the seed check computed, not assumed."""
+    lo, hi = config.seed, config.seed + n_episodes - 1
+    overlap = [r for r in training_seed_ranges(rl_info) if r[0] <= hi and lo <= r[1]]
+    if not rl_info or not any(rl_info.values()):
+        seeds = ""
+    elif overlap:
+        seeds = (
+            f" **Warning:** the evaluation seeds {lo}–{hi} overlap seeds the RL runs were "
+            f"trained or selected on ({sorted(set(overlap))[:4]}...); choose `seed` elsewhere."
+        )
+    else:
+        seeds = (
+            f" The evaluation seeds {lo}–{hi} are disjoint from every integer seed the RL "
+            "runs reset their training and evaluation envs with (checked from the manifest "
+            "and the hyperparameter files)."
+        )
+    return (
+        "Every agent acts in the same env through the same action lattice and is scored by "
+        "the same cost on the same episodes: episode i of every agent uses env seed "
+        "`seed + i` (the same target motion, measurement noise and detection draws), and each "
+        "agent's own randomness is a separate stream derived from that seed. The env applies "
+        "the same feasibility rule to everyone: the planners, the baselines and MaskablePPO "
+        "choose among feasible moves (the action mask); PPO and DQN act unmasked and the env "
+        "replaces an infeasible move by the nearest feasible one (the `infeasible %` "
+        "column). Observation: in scenarios 1–2 every agent is given the true target state; "
+        "in scenarios 3–4 no causal agent sees it — the planner and the baselines use the "
+        "onboard TMA posterior (mean and full covariance), the RL policies its observation "
+        "vector (TMA mean, position standard deviations and correlation, clipped to the "
+        "observation bounds). An RL row is the mean over its models (one per training seed) "
+        "on each episode, so its CI is over episodes for these models; the per-model table "
+        "shows the spread between training seeds." + seeds + " The oracle is privileged — it "
+        "knows each episode's true future target path — and is only a lower bound on the "
+        "cost of any causal policy."
+    )

@@ -1,0 +1,306 @@
+"""The quantized-MDP receding-horizon planner of the paper (Algorithms 1-4).
+
+Each (re)plan:
+
+1. simulates ``n_runs`` trajectories of the joint target chain over the window from the
+   carrier's belief (the known state in scenarios 1-2, the TMA posterior N(w, Sigma) in 3-4);
+2. quantizes them with extended CLVQ (``agents.planning.quantization``, Algorithm 1) in the
+   time-to-go metric (velocity times the time left, i.e. metres of future displacement; the
+   metric chosen by ``benchmarks/quantization.py``);
+3. builds the stage costs ``c(m, j)`` on the carrier lattice of the window from the env's own
+   TL fields and cost (``agents.planning.lattice_mdp``) and solves the backward DP
+   (Algorithm 2, ``agents.planning.dp``).
+
+Online, two modes:
+
+``paper``
+    Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
+    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target state (true in scenarios
+    1-2, the TMA mean in 3-4).
+``improved`` (default)
+    (a) the DP's costs are averaged over each Voronoi cell's samples instead of taken at the
+    grid point; (b) online, a one-step lookahead: for each feasible move, the exact expected
+    cost of the next step from the present belief (Monte Carlo) plus the quantized
+    cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
+
+Long-horizon mode (scenarios 1-2, paper) quantizes once over the whole mission; horizon
+splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps. The improved mode
+uses 20-step windows when the state is known and, with TMA, re-plans its 5-step window every
+step from the latest posterior (a receding horizon). The planner never
+reads the true target state where the env gives a TMA estimate: its only target input is the
+belief in the step's decision view (``info["belief_mean"]``, ``info["belief_cov"]``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from typing_extensions import override
+
+from agents.base import Agent, Info, belief
+from agents.baselines import expected_next_costs
+from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
+from agents.planning.lattice_mdp import (
+    PlanningWindow,
+    cost_matrix,
+    make_window,
+    sample_trajectories,
+)
+from agents.planning.quantization import (
+    QuantizedChain,
+    QuantizerConfig,
+    quantize_chain,
+    time_to_go_scales,
+)
+from bot_env.mission import Mission
+from bot_env.validation import as_choice, as_int, check_keys
+
+MODES = ("improved", "paper")
+TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
+KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
+TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
+KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured, see replan_every)
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of :class:`QuantizedMDPPlanner`.
+
+    Attributes
+    ----------
+    mode : str
+        ``"improved"`` (default) or ``"paper"``.
+    horizon : int or None
+        Steps per planning window; None chooses by scenario and mode (see
+        :meth:`QuantizedMDPPlanner.window_horizon`).
+    quantizer : QuantizerConfig
+        M, NR, CLVQ step, Lloyd passes.
+    cell_samples : int
+        Samples per cell used to average the stage cost over a cell (improved mode).
+    lookahead_samples : int
+        Monte Carlo draws of the next target state for the one-step lookahead.
+    replan_every : int or None
+        Steps between replans. None: when the window is used up (the paper), except in
+        improved mode, which replans every step from the latest TMA posterior with an
+        estimated state (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
+        replan``) and every 5 steps from the true state with a known one
+        (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
+    """
+
+    mode: str = "improved"
+    horizon: int | None = None
+    quantizer: QuantizerConfig = field(default_factory=QuantizerConfig)
+    cell_samples: int = 16
+    lookahead_samples: int = 256
+    replan_every: int | None = None
+
+    @classmethod
+    def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
+        """Build from a mapping (``planner:`` options); unknown keys and bad values raise."""
+        d = check_keys(
+            spec,
+            field,
+            optional=[
+                "mode",
+                "horizon",
+                "quantizer",
+                "cell_samples",
+                "lookahead_samples",
+                "replan_every",
+            ],
+        )
+        return cls(
+            mode=as_choice(d.get("mode", "improved"), f"{field}.mode", MODES),
+            horizon=None
+            if d.get("horizon") is None
+            else as_int(d["horizon"], f"{field}.horizon", ge=1),
+            quantizer=QuantizerConfig.from_dict(d.get("quantizer", {}), f"{field}.quantizer"),
+            cell_samples=as_int(d.get("cell_samples", 16), f"{field}.cell_samples", ge=1),
+            lookahead_samples=as_int(
+                d.get("lookahead_samples", 256), f"{field}.lookahead_samples", ge=1
+            ),
+            replan_every=None
+            if d.get("replan_every") is None
+            else as_int(d["replan_every"], f"{field}.replan_every", ge=1),
+        )
+
+
+@dataclass
+class Plan:
+    """One window's MDP and its solution."""
+
+    window: PlanningWindow
+    chain: QuantizedChain
+    solution: DPSolution
+    forecast: float  # the DP's expected mean stage cost over the window, from the start state
+    timings: dict[str, float]  # wall time (s) of each phase: quantize, costs, dp
+
+
+class QuantizedMDPPlanner(Agent):
+    """The paper's planner (see the module docstring).
+
+    Parameters
+    ----------
+    env : gym.Env or Mission
+        The env it acts in, or its mission.
+    seed : int
+        Seed of the planner's simulations (same seed, same decisions).
+    config : PlannerConfig or dict, optional
+    """
+
+    name = "mdp"
+
+    def __init__(
+        self,
+        env: gym.Env | Mission,
+        seed: int = 0,
+        config: PlannerConfig | dict | None = None,
+    ) -> None:
+        super().__init__(env, seed)
+        if isinstance(config, dict):
+            config = PlannerConfig.from_dict(config)
+        self.config = config or PlannerConfig()
+        if self.config.mode == "paper":
+            self.name = "mdp_paper"
+        self.plan: Plan | None = None
+        self._k = 0
+        self.forecasts: list[float] = []
+
+    # ----------------------------------------------------------------- episode
+    @override
+    def reset(self, observation: np.ndarray, info: Info) -> None:
+        super().reset(observation, info)
+        self.plan = None
+        self._k = 0
+        self.forecasts = []
+
+    def window_horizon(self, steps_remaining: int) -> int:
+        """Steps of the next window (never past the mission's end).
+
+        By default: with TMA (scenarios 3-4) 5 steps, the paper's horizon splitting; with a
+        known state (scenarios 1-2) the whole mission in paper mode (the paper's long-horizon
+        mode) and ``KNOWN_STATE_WINDOW`` = 20 steps in improved mode, which measured a lower
+        regret than one 40-step window (``benchmarks/planner.py --part window``).
+        """
+        h = self.config.horizon
+        if h is None:
+            if self.mission.state_estimated:
+                h = TMA_WINDOW
+            elif self.config.mode == "paper":
+                h = steps_remaining
+            else:
+                h = KNOWN_STATE_WINDOW
+        return max(1, min(h, steps_remaining))
+
+    def replan_every(self) -> int | None:
+        """Steps between replans (None: when the window is used up); see PlannerConfig."""
+        every = self.config.replan_every
+        if every is None and self.config.mode == "improved":
+            every = TMA_REPLAN_EVERY if self.mission.state_estimated else KNOWN_STATE_REPLAN_EVERY
+        return every
+
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        every = self.replan_every()
+        if (
+            self.plan is None
+            or self._k >= self.plan.window.horizon
+            or (every is not None and self._k >= every)
+        ):
+            self.replan(info)
+        k = self._k
+        self._k += 1
+        if self.config.mode == "paper":
+            action = self._act_paper(k, info)
+        else:
+            action = self._act_lookahead(k, info)
+        return self.nearest_feasible(action, info)
+
+    # ------------------------------------------------------------------ planning
+    def replan(self, info: Info) -> Plan:
+        """Quantize the target chain over the next window and solve its DP."""
+        t0 = time.perf_counter()
+        mission, cfg = self.mission, self.config
+        horizon = self.window_horizon(int(info["steps_remaining"]))
+        window = make_window(mission, info["carrier_position"], int(info["time_index"]), horizon)
+        mean, cov, _ = belief(info)
+        samples = sample_trajectories(mission, mean, cov, horizon, cfg.quantizer.n_runs, self.rng)
+        scales = time_to_go_scales(horizon, mission.time_step, mission.n_targets)
+        chain = quantize_chain(
+            samples,
+            cfg.quantizer,
+            scales=scales,
+            transition_matrix=mission.joint_transition(),
+            seed=int(self.rng.integers(2**31)),
+        )
+        t1 = time.perf_counter()
+        costs = [self._stage_cost(window, chain, k + 1) for k in range(horizon)]
+        t2 = time.perf_counter()
+        solution = solve_lattice_dp(
+            costs, chain.transitions, window.half_width, feasible=window.feasible[1:], opt="min"
+        )
+        t3 = time.perf_counter()
+        i0 = int(chain.nearest(0, mean.reshape(-1)))
+        forecast = solution.value(0, (0, 0, 0), i0) / horizon
+        timings = {"quantize": t1 - t0, "costs": t2 - t1, "dp": t3 - t2}
+        self.plan = Plan(window, chain, solution, forecast, timings)
+        self.forecasts.append(forecast)
+        self._k = 0
+        self.replan_times.append(time.perf_counter() - t0)
+        return self.plan
+
+    def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
+        """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved)."""
+        mission = self.mission
+        shape = window.feasible[k].shape
+        positions = window.positions[k]
+        at_points = cost_matrix(mission, positions, chain.grids[k])
+        if self.config.mode == "paper":
+            return at_points.reshape((*shape, -1))
+        cells = chain.cell_of_sample[:, k]
+        m = chain.grids[k].shape[0]
+        # keep at most `cell_samples` samples of each cell (samples are i.i.d.: take the first)
+        order = np.argsort(cells, kind="stable")
+        sorted_cells = cells[order]
+        first = np.searchsorted(sorted_cells, np.arange(m))
+        rank = np.arange(order.size) - first[sorted_cells]
+        keep = order[rank < self.config.cell_samples]
+        per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
+        kept_cells = cells[keep]
+        counts = np.bincount(kept_cells, minlength=m).astype(float)
+        n_pos = positions.shape[0]
+        flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
+        sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m)
+        sums = sums.reshape(n_pos, m)
+        averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
+        return averaged.reshape((*shape, -1))
+
+    # ------------------------------------------------------------------ online
+    def _act_paper(self, k: int, info: Info) -> int:
+        plan = self.plan
+        assert plan is not None
+        mean, _, _ = belief(info)
+        i = int(plan.chain.nearest(k, mean.reshape(-1)))
+        n = plan.window.lattice_index(k, info["carrier_position"])
+        return plan.solution.action(k, n, i)
+
+    def _act_lookahead(self, k: int, info: Info) -> int:
+        plan = self.plan
+        assert plan is not None
+        actions = self.feasible_actions(info)
+        n_samples = self.config.lookahead_samples
+        total, nxt = expected_next_costs(self.mission, info, actions, n_samples, self.rng)
+        if k + 1 < plan.window.horizon:
+            j = np.asarray(plan.chain.nearest(k + 1, nxt))  # (S,)
+            n = np.array(plan.window.lattice_index(k, info["carrier_position"]))
+            m = n + action_shifts(plan.window.half_width)[actions]  # (A, 3) box k+1 indices
+            hw = np.array(plan.window.half_width)
+            idx = m + (k + 1) * hw  # non-negative array indices into box k+1
+            values = plan.solution.values[k + 1]
+            future = values[idx[:, 0][:, None], idx[:, 1][:, None], idx[:, 2][:, None], j[None, :]]
+            total = total + future.mean(axis=1)
+        return int(actions[np.argmin(total)])

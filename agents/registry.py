@@ -1,0 +1,176 @@
+"""Agents by name and options: the one table the CLI, experiment files and scripts use.
+
+An *agent spec* is one of
+
+* a name: ``"mdp"``, ``"greedy"``, ... (:data:`AGENTS`), or a preset (:data:`PRESETS`:
+  ``"mdp_paper"`` is ``{"name": "mdp", "mode": "paper"}``);
+* a trained RL model: ``"ALGO:PATH"`` (``"ppo:models/ppo/bot_env_Scenario1-v0/0.zip"``);
+* a mapping ``{"name": NAME, "label": LABEL, **options}``: the options go to the agent
+  (``{"name": "mdp", "mode": "paper", "horizon": 10}``; an RL model is
+  ``{"name": "ppo", "path": PATH}``), and ``label`` names its rows in tables (default: the name
+  and the options, ``mdp(horizon=10,mode=paper)``). Experiment YAML takes the same mappings.
+
+Unknown names and options are errors that name the field and list what is allowed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+
+from agents.base import Agent, NoControl, RandomFeasible
+from agents.baselines import BestFixedDepth, CertaintyEquivalentMPC, ClairvoyantOracle, Greedy
+from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
+from agents.rl.algorithms import ALGOS
+from bot_env.validation import ConfigError, fail
+
+ORACLE_AGENT = "oracle"
+REFERENCE_AGENT = "mdp"
+PLANNER_OPTIONS = tuple(PlannerConfig.__dataclass_fields__)
+
+
+@dataclass(frozen=True)
+class AgentEntry:
+    """How to build one named agent: its factory and the options it takes."""
+
+    build: Callable[..., Agent]
+    options: tuple[str, ...] = ()
+    summary: str = ""
+
+
+def _planner(env: gym.Env, seed: int, **options: Any) -> Agent:
+    return QuantizedMDPPlanner(env, seed, PlannerConfig.from_dict(options, "mdp"))
+
+
+AGENTS: dict[str, AgentEntry] = {
+    "no_control": AgentEntry(NoControl, (), "the nominal course (zero move)"),
+    "random": AgentEntry(RandomFeasible, (), "a random feasible move"),
+    "greedy": AgentEntry(Greedy, ("n_samples",), "least expected next-step cost"),
+    "best_fixed_depth": AgentEntry(
+        BestFixedDepth, ("n_samples",), "the mission's best depth, held"
+    ),
+    "ce_mpc": AgentEntry(
+        CertaintyEquivalentMPC, ("max_horizon",), "certainty-equivalent MPC (exact DP)"
+    ),
+    "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
+    ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
+}
+#: named option sets: a preset is written like an agent name
+PRESETS: dict[str, dict[str, Any]] = {"mdp_paper": {"name": "mdp", "mode": "paper"}}
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """A parsed agent spec: what to build and what to call it."""
+
+    name: str
+    label: str
+    options: dict[str, Any] = field(default_factory=dict)
+    path: str | None = None  # RL models
+
+    @property
+    def is_rl(self) -> bool:
+        """True for a trained RL model."""
+        return self.name in ALGOS
+
+
+def agent_names() -> list[str]:
+    """Every name :func:`make_agent` accepts (agents and presets; RL models are ALGO:PATH)."""
+    return sorted([*AGENTS, *PRESETS])
+
+
+def _allowed() -> str:
+    return f"one of {agent_names()}, ALGO:PATH with ALGO in {list(ALGOS)}, or a mapping with 'name'"
+
+
+def parse_agent_spec(spec: Any, field_name: str = "agent") -> AgentSpec:
+    """Parse and check an agent spec (see the module docstring); nothing is built."""
+    if isinstance(spec, AgentSpec):
+        return spec
+    if isinstance(spec, str):
+        if ":" in spec:
+            algo, path = spec.split(":", 1)
+            if algo not in ALGOS or not path:
+                raise fail(field_name, spec, f"ALGO:PATH with ALGO in {list(ALGOS)}")
+            return AgentSpec(algo, spec, path=path)
+        if spec in PRESETS:
+            return _from_mapping({**PRESETS[spec], "label": spec}, field_name)
+        if spec in AGENTS:
+            return AgentSpec(spec, spec)
+        raise fail(field_name, spec, _allowed())
+    if isinstance(spec, Mapping):
+        return _from_mapping(spec, field_name)
+    raise fail(field_name, spec, _allowed())
+
+
+def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
+    d = dict(spec)
+    name = d.pop("name", None)
+    label = d.pop("label", None)
+    if name in PRESETS:
+        preset = dict(PRESETS[name])
+        if label is None and not d:  # the preset as it is: its own name
+            label = name
+        name = preset.pop("name")
+        d = {**preset, **d}
+    if name in ALGOS:
+        path = d.pop("path", None)
+        if not isinstance(path, str) or not path or d:
+            raise fail(
+                f"{field_name}.{name}",
+                dict(spec),
+                "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'label')",
+            )
+        return AgentSpec(name, str(label or f"{name}:{path}"), path=path)
+    if name not in AGENTS:
+        raise fail(f"{field_name}.name", name, _allowed())
+    allowed = AGENTS[name].options
+    unknown = sorted(set(d) - set(allowed))
+    if unknown:
+        raise fail(
+            f"{field_name}.{name}",
+            unknown,
+            f"options from {list(allowed)}" if allowed else "no options",
+        )
+    if label is None:
+        label = name + ("(" + ",".join(f"{k}={d[k]}" for k in sorted(d)) + ")" if d else "")
+    if not isinstance(label, str) or not label:
+        raise fail(f"{field_name}.label", label, "a non-empty string")
+    return AgentSpec(name, label, d)
+
+
+def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
+    """Build an agent from its spec (see the module docstring) for ``env``.
+
+    Parameters
+    ----------
+    spec : str, mapping or AgentSpec
+        The agent.
+    env : gym.Env
+        The env it will act in (wrappers allowed); only the oracle keeps the env itself.
+    seed : int
+        Seed of the agent's own randomness.
+
+    Returns
+    -------
+    Agent
+        With ``agent.name`` set to the spec's label.
+    """
+    parsed = parse_agent_spec(spec)
+    if parsed.is_rl:
+        from agents.rl.policy import RLAgent
+
+        assert parsed.path is not None
+        agent: Agent = RLAgent(env, parsed.path, parsed.name, seed)
+    else:
+        entry = AGENTS[parsed.name]
+        try:
+            agent = entry.build(env, seed, **parsed.options)
+        except TypeError as err:  # an option of the wrong kind
+            raise ConfigError(f"agent {parsed.label}: {err}") from None
+    if not isinstance(spec, str) or ":" not in spec:
+        agent.name = parsed.label
+    return agent

@@ -1,0 +1,45 @@
+"""The RL algorithms ``bot train`` knows, and their stable-baselines3 / sb3-contrib classes."""
+
+from __future__ import annotations
+
+import platform
+from importlib import metadata
+from typing import Any
+
+from bot_env.validation import fail
+
+#: algorithm names (``--algo``), the one list every command and file refers to
+ALGOS = ("ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo")
+
+
+def check_algo(algo: Any, field: str = "algo") -> str:
+    """``algo`` if it is one of :data:`ALGOS`, else a ConfigError naming ``field``."""
+    if algo not in ALGOS:
+        raise fail(field, algo, f"one of {list(ALGOS)}")
+    return str(algo)
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 / sb3-contrib class of an algorithm name (imported on demand)."""
+    check_algo(algo)
+    if algo in ("ppo", "dqn", "a2c"):
+        import stable_baselines3 as sb3
+
+        return {"ppo": sb3.PPO, "dqn": sb3.DQN, "a2c": sb3.A2C}[algo]
+    import sb3_contrib
+
+    return {"maskable_ppo": sb3_contrib.MaskablePPO, "recurrent_ppo": sb3_contrib.RecurrentPPO}[
+        algo
+    ]
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries a run depends on."""
+    names = ["stable-baselines3", "sb3-contrib", "torch", "gymnasium", "numpy", "bot_env"]
+    out = {"python": platform.python_version()}
+    for name in names:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out

@@ -1,0 +1,132 @@
+"""The agent-env seam: what an agent may read of a step's ``info``, and where to find it.
+
+Every ``reset``/``step`` of a :class:`~bot_env.envs.bot_env.BOTEnv` returns ``info`` with two
+kinds of keys. The *decision keys* (:data:`DECISION_KEYS`) are what the carrier knows at that
+moment: its own position, the time, the feasible moves and its belief about the targets (the
+known state in scenarios 1-2, the TMA posterior in 3-4). The others score the step (the cost
+and its terms, the signal excess both ways, counter-detection): they are computed from the
+true target states, as the reward is, and an agent must not decide from them.
+:func:`decision_view` keeps only the decision keys, as read-only copies; the evaluation loop
+(``agents.experiments.evaluation``) gives agents nothing else.
+
+SB3's ``evaluate_policy`` calls ``predict(observation)`` without ``info``. So that any agent
+still decides from the same information there, every env keeps its latest (observation,
+decision view) and :func:`latest_decision_info` finds the env that returned a given
+observation, by value, among the live envs of this process.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Any, Protocol
+
+import numpy as np
+
+#: info keys an agent may decide from (the carrier's own knowledge at that time)
+DECISION_KEYS = (
+    "action_mask",  # (n_actions,) bool: feasible moves for the next step
+    "carrier_position",  # (3,) m
+    "time_index",  # int: index of the present time, prefix included
+    "steps_remaining",  # int: controlled steps left
+    "detected",  # (K,) bool: which targets the carrier detected at this time
+    "belief_mean",  # (K, 4) (x, vx, y, vy): the known state, or the TMA mean (0 if none yet)
+    "belief_cov",  # (K, 4, 4): 0 for a known state, the TMA covariance (identity if none)
+    "belief_known",  # (K,) bool: the target has an estimate
+    "tma_mean",  # (K, 5) with f0, NaN before the track starts (TMA scenarios only)
+    "tma_cov",  # (K, 5, 5)
+    "tma_initialized",  # (K,) bool
+)
+
+
+def decision_view(info: Mapping[str, Any]) -> Mapping[str, Any]:
+    """The decision keys of ``info`` as a read-only mapping of read-only copies.
+
+    Parameters
+    ----------
+    info : mapping
+        An ``info`` dict returned by ``BOTEnv.reset`` or ``BOTEnv.step``.
+
+    Returns
+    -------
+    Mapping
+        Only the keys of :data:`DECISION_KEYS` that ``info`` has; arrays are copies with
+        ``writeable=False``, so an agent can neither see the scoring keys nor alter the env.
+    """
+    out: dict[str, Any] = {}
+    for key in DECISION_KEYS:
+        if key not in info:
+            continue
+        value = info[key]
+        if isinstance(value, np.ndarray):
+            value = value.copy()
+            value.setflags(write=False)
+        out[key] = value
+    return MappingProxyType(out)
+
+
+class _PublishesDecisions(Protocol):
+    def latest_decision(self) -> tuple[np.ndarray, Mapping[str, Any]] | None: ...
+
+
+_LIVE_ENVS: weakref.WeakSet[Any] = weakref.WeakSet()
+
+
+def register(env: _PublishesDecisions) -> None:
+    """Let :func:`latest_decision_info` search ``env`` (held weakly)."""
+    _LIVE_ENVS.add(env)
+
+
+class DecisionInfoNotFound(LookupError):
+    """No live env of this process returned the given observation last."""
+
+
+def latest_decision_info(observation: np.ndarray) -> Mapping[str, Any]:
+    """The decision view of the env whose latest observation equals ``observation``.
+
+    Parameters
+    ----------
+    observation : np.ndarray, shape (obs_dim,)
+        One observation, exactly as an env returned it (not normalized).
+
+    Raises
+    ------
+    DecisionInfoNotFound
+        If no live env of this process returned it last (an env in a subprocess VecEnv, a
+        transformed observation), or if several did with different information.
+    """
+    obs = np.asarray(observation)
+    found: list[Mapping[str, Any]] = []
+    for env in list(_LIVE_ENVS):
+        latest = env.latest_decision()
+        if latest is None:
+            continue
+        last_obs, view = latest
+        if last_obs.shape == obs.shape and np.array_equal(last_obs, obs):
+            if not any(_same_view(view, other) for other in found):
+                found.append(view)
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        raise DecisionInfoNotFound(
+            "observation: no bot_env env of this process returned it last; a model-based agent "
+            "decides from the step's info, found through the env that produced the "
+            "observation: evaluate it in this process (DummyVecEnv, not SubprocVecEnv), on "
+            "raw observations (no VecNormalize), or call agent.act(observation, info)"
+        )
+    raise DecisionInfoNotFound(
+        "observation: several envs returned it last with different information; call "
+        "agent.act(observation, info) with the info of the step"
+    )
+
+
+def _same_view(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    if a.keys() != b.keys():
+        return False
+    return all(_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
+
+
+def _equal(x: np.ndarray, y: np.ndarray) -> bool:
+    nan_ok = x.dtype.kind in "fc" and y.dtype.kind in "fc"
+    return bool(np.array_equal(x, y, equal_nan=nan_ok))

@@ -1,0 +1,110 @@
+"""What the carrier knows before the episode starts: the :class:`Mission`.
+
+An agent is built from a mission, not from an env: the scenario (the motion law of the
+targets, the lattice, the limits, the cost), the world's TL fields, and the nominal course with
+its scripted turns. None of it changes during an episode and none of it is the truth of an
+episode: where the targets actually are is drawn at ``reset`` and reaches an agent only through
+what the carrier measures, in the observation and ``info`` each step returns
+(see :data:`bot_env.envs.decision_info.DECISION_KEYS`).
+
+The env holds one mission (``env.unwrapped.mission``) and uses it itself, so the nominal track,
+the feasible moves and the costs an agent computes are the env's own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bot_env.models.carrier import ActionLattice, OperatingLimits
+from bot_env.models.targets import NCVTargetModel
+from bot_env.scenario import Scenario
+from bot_env.world import World
+
+
+class Mission:
+    """The scenario's static model, shared by the env and the agents acting in it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    world : World
+        Its TL fields, limits and cost.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    world : World
+    lattice : ActionLattice
+    limits : OperatingLimits
+    n_targets : int
+    time_step : float
+        Decision step T (s).
+    horizon_steps, prefix_steps, total_steps : int
+        Controlled steps, filtering-only steps before them, and their sum.
+    state_estimated : bool
+        True when the target state is known only through TMA (scenarios 3-4).
+    """
+
+    def __init__(self, scenario: Scenario, world: World) -> None:
+        self.scenario = scenario
+        self.world = world
+        self.lattice: ActionLattice = scenario.carrier.lattice
+        self.limits: OperatingLimits = world.limits
+        self.n_targets = scenario.n_targets
+        self.time_step = scenario.time_step
+        self.horizon_steps = scenario.horizon_steps
+        self.prefix_steps = scenario.prefix_steps
+        self.total_steps = scenario.total_steps
+        self.state_estimated = scenario.state_source != "true"
+        course = scenario.carrier.course
+        self._nominal = course.displacements(self.total_steps, self.time_step)
+        self._nominal.setflags(write=False)
+        self._headings = np.radians(course.headings(self.total_steps))
+        self._headings.setflags(write=False)
+
+    @property
+    def target_models(self) -> tuple[NCVTargetModel, ...]:
+        """Each target's motion law."""
+        return tuple(t.model for t in self.scenario.targets)
+
+    @property
+    def nominal(self) -> np.ndarray:
+        """Nominal displacement ``d_t`` (m) of every step of the mission, (total_steps, 3)."""
+        return self._nominal
+
+    def nominal_displacement(self, t: int) -> np.ndarray:
+        """``d_t`` (m, shape (3,)) of the step starting at time index ``t`` (a copy).
+
+        Past the mission's last step the last displacement is repeated.
+        """
+        return self._nominal[min(int(t), self.total_steps - 1)].copy()
+
+    def nominal_heading(self, t: int) -> float:
+        """Nominal heading (rad, clockwise from north) at the start of step ``t``."""
+        return float(self._headings[min(int(t), self.total_steps - 1)])
+
+    def nominal_offsets(self, t0: int, steps: int) -> np.ndarray:
+        """Accumulated nominal displacement over ``steps`` steps from time ``t0``.
+
+        Returns
+        -------
+        np.ndarray, shape (steps + 1, 3)
+            Row k is ``d_{t0} + ... + d_{t0 + k - 1}`` (m); row 0 is zero.
+        """
+        out = np.zeros((steps + 1, 3))
+        for k in range(steps):
+            out[k + 1] = out[k] + self._nominal[min(t0 + k, self.total_steps - 1)]
+        return out
+
+    def action_mask(self, position: np.ndarray, t: int) -> np.ndarray:
+        """Feasible moves (bool, (n_actions,)) from ``position`` (3,) for the step at ``t``."""
+        return self.world.action_mask(position, self._nominal[min(t, self.total_steps - 1)])
+
+    def joint_transition(self) -> np.ndarray:
+        """Block-diagonal F of the joint target chain, shape (4 K, 4 K)."""
+        k = self.n_targets
+        f = np.zeros((4 * k, 4 * k))
+        for i, model in enumerate(self.target_models):
+            f[4 * i : 4 * i + 4, 4 * i : 4 * i + 4] = model.transition
+        return f

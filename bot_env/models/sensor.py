@@ -1,0 +1,207 @@
+"""The carrier's passive sonar as a sensor: detection, then a bearing and a frequency.
+
+One module for the role Stone Soup calls a *sensor* (a measurement model plus a detection
+model). The env draws the carrier's measurements with :meth:`PassiveSonarSensor.measure`, the
+onboard TMA filter uses :func:`measurement_function` as its UKF measurement model ``h(x)``, and a
+planner that simulates what the carrier will hear calls the same two.
+
+Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
+
+* detection: ``SE_k = SL_k - TL_k - (NL - DI) - DT > 0`` (deterministic) or, with
+  ``se_sigma_db > 0``, a uniform draw ``u < Pd(SE_k) = Phi(SE_k / sigma)``;
+* bearing ``atan2(dx, dy) + sigma_b n_b`` wrapped to [-pi, pi) (rad, clockwise from north);
+* frequency ``f0_k (1 - rdot / c_s) + sigma_f n_f`` (Hz), the Doppler-shifted tonal.
+
+``n_b``, ``n_f`` are standard normal and ``u`` uniform on [0, 1): the env draws all of them at
+``reset`` (so a seed fixes the episode whatever the actions) and passes them in.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from bot_env.acoustics.sonar import PassiveSonar
+from bot_env.models.geometry import (
+    NOMINAL_SOUND_SPEED,
+    bearing,
+    doppler_frequency,
+    range_rate,
+    wrap_angle,
+)
+
+
+class Measurement(NamedTuple):
+    """One detection's measurement: bearing (rad, clockwise from north) and frequency (Hz)."""
+
+    bearing: float
+    frequency: float
+
+
+def measurement_function(
+    state: np.ndarray,
+    carrier_xy: np.ndarray,
+    carrier_vxy: np.ndarray,
+    sound_speed: float = NOMINAL_SOUND_SPEED,
+) -> np.ndarray:
+    """Noise-free bearing and received frequency of target states seen from the carrier.
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 5)
+        Target states (x, vx, y, vy, f0) in m, m/s and Hz.
+    carrier_xy, carrier_vxy : array_like, shape (2,)
+        Carrier position (m) and velocity (m/s) at the measurement time.
+    sound_speed : float
+        c (m/s) of the Doppler model.
+
+    Returns
+    -------
+    np.ndarray, shape (..., 2)
+        Bearing (rad, clockwise from north, in [-pi, pi)) and frequency ``f0 (1 - rdot / c)``
+        (Hz).
+    """
+    s = np.asarray(state, dtype=float)
+    target_xy = s[..., [0, 2]]
+    target_vxy = s[..., [1, 3]]
+    b = bearing(carrier_xy, target_xy)
+    rdot = range_rate(carrier_xy, carrier_vxy, target_xy, target_vxy)
+    f = doppler_frequency(s[..., 4], rdot, sound_speed)
+    return np.stack([b, f], axis=-1)
+
+
+class PassiveSonarSensor:
+    """The carrier's sonar: which targets it detects and what it measures of them.
+
+    Parameters
+    ----------
+    equation : PassiveSonar
+        The receiving sonar's equation terms (NL, DI, DT, signal-excess spread).
+    source_levels : array_like, shape (K,)
+        Source level of each target's tonal (dB re 1 uPa^2 @ 1 m).
+    tonal_frequencies : array_like, shape (K,)
+        Rest frequency of each target's tonal (Hz).
+    bearing_std_deg : float
+        Bearing noise standard deviation (deg).
+    frequency_std_hz : float
+        Frequency noise standard deviation (Hz).
+    require_detection : bool
+        If False every target is detected at every step (no measurement is ever missing).
+    sound_speed : float
+        Sound speed of the true Doppler shift (m/s).
+    """
+
+    def __init__(
+        self,
+        equation: PassiveSonar,
+        source_levels: np.ndarray,
+        tonal_frequencies: np.ndarray,
+        bearing_std_deg: float,
+        frequency_std_hz: float,
+        require_detection: bool = True,
+        sound_speed: float = NOMINAL_SOUND_SPEED,
+    ) -> None:
+        self.equation = equation
+        self.tonal_frequencies = np.asarray(tonal_frequencies, dtype=float)
+        self.bearing_std = math.radians(bearing_std_deg)
+        self.frequency_std = float(frequency_std_hz)
+        self.require_detection = bool(require_detection)
+        self.sound_speed = float(sound_speed)
+        # SE = SL - TL - (NL - DI) - DT: everything but TL is fixed per target
+        self._se_offset = np.array(
+            [float(equation.signal_excess(sl, 0.0)) for sl in np.asarray(source_levels, float)]
+        )
+
+    @property
+    def n_targets(self) -> int:
+        """Number of targets K."""
+        return self._se_offset.size
+
+    def signal_excess(self, tl_db: np.ndarray) -> np.ndarray:
+        """Signal excess (dB, shape (K,)) of each target's tonal for its loss ``tl_db`` (K,)."""
+        return self._se_offset - np.asarray(tl_db, dtype=float)
+
+    def detect(self, signal_excess: np.ndarray, draws: np.ndarray) -> np.ndarray:
+        """Which targets are detected (bool, shape (K,)).
+
+        Parameters
+        ----------
+        signal_excess : np.ndarray, shape (K,)
+            From :meth:`signal_excess` (dB).
+        draws : np.ndarray, shape (K,)
+            Uniform [0, 1) draws, used only when ``se_sigma_db > 0``.
+        """
+        if not self.require_detection:
+            return np.ones(self.n_targets, dtype=bool)
+        if self.equation.se_sigma_db == 0.0:
+            return signal_excess > 0.0
+        return draws < self.equation.detection_probability(signal_excess)
+
+    def measure(
+        self,
+        carrier_xy: np.ndarray,
+        carrier_vxy: np.ndarray,
+        target: np.ndarray,
+        k: int,
+        noise: np.ndarray,
+    ) -> Measurement:
+        """The noisy measurement of target ``k`` (detected) from the carrier.
+
+        Parameters
+        ----------
+        carrier_xy, carrier_vxy : np.ndarray, shape (2,)
+            Carrier position (m) and velocity (m/s).
+        target : np.ndarray, shape (4,)
+            The target's true state (x, vx, y, vy) in m and m/s.
+        k : int
+            The target's index (its tonal frequency).
+        noise : np.ndarray, shape (2,)
+            Standard-normal draws of the bearing and frequency noise.
+        """
+        xy, vxy = target[[0, 2]], target[[1, 3]]
+        b = float(bearing(carrier_xy, xy)) + self.bearing_std * noise[0]
+        rdot = float(range_rate(carrier_xy, carrier_vxy, xy, vxy))
+        f = float(doppler_frequency(self.tonal_frequencies[k], rdot, self.sound_speed))
+        f += self.frequency_std * noise[1]
+        return Measurement(float(wrap_angle(b)), f)
+
+    def observe(
+        self,
+        carrier_xy: np.ndarray,
+        carrier_vxy: np.ndarray,
+        targets: np.ndarray,
+        tl_db: np.ndarray,
+        noise: np.ndarray,
+        draws: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, list[Measurement | None]]:
+        """One scan: signal excess, detections and the measurements of the detected targets.
+
+        Parameters
+        ----------
+        carrier_xy, carrier_vxy : np.ndarray, shape (2,)
+            Carrier position (m) and velocity (m/s).
+        targets : np.ndarray, shape (K, 4)
+            True target states.
+        tl_db : np.ndarray, shape (K,)
+            Loss from each target to the carrier (dB), ``C^W``.
+        noise : np.ndarray, shape (K, 2)
+            Standard-normal measurement noise draws.
+        draws : np.ndarray, shape (K,)
+            Uniform detection draws.
+
+        Returns
+        -------
+        signal_excess : np.ndarray, shape (K,)
+        detected : np.ndarray of bool, shape (K,)
+        measurements : list of Measurement or None
+            None where the target was not detected.
+        """
+        se = self.signal_excess(tl_db)
+        detected = self.detect(se, draws)
+        measurements: list[Measurement | None] = [
+            self.measure(carrier_xy, carrier_vxy, targets[k], k, noise[k]) if detected[k] else None
+            for k in range(self.n_targets)
+        ]
+        return se, detected, measurements

@@ -1,0 +1,190 @@
+"""What happened in an episode: the env's :class:`EpisodeRecord`, one row per recorded time.
+
+The env appends a row at every time it observes (the filtering-only prefix of scenarios 3-4
+included): the carrier, the true targets, the TMA estimate, the losses, the cost and the flags.
+Figures and animations (:mod:`bot_env.render`) draw from a record and the world's TL fields,
+so an episode can be drawn after it ran, in another process, or from a file
+(:meth:`EpisodeRecord.save` / :meth:`EpisodeRecord.load`: a NumPy ``.npz`` without pickles).
+
+A record holds the true target states: it is for scoring and drawing an episode, never for
+deciding in it (``BOTEnv.privileged().episode_record()``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bot_env.scenario import Scenario, parse_scenario
+from bot_env.validation import ConfigError, as_int, fail
+
+RECORD_FORMAT = 1  # version of the .npz layout written by EpisodeRecord.save
+
+#: the per-time arrays of a record, in the order of :class:`EpisodeRecord`'s fields
+ARRAY_FIELDS = (
+    "time_s",
+    "controlled",
+    "carrier",
+    "targets",
+    "cost",
+    "cw",
+    "cs",
+    "detected",
+    "counter_detected",
+    "tma_mean",
+    "tma_cov",
+    "requested_action",
+    "applied_action",
+    "tma_repaired",
+)
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One episode, T recorded times (prefix included) and K targets.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario the episode ran in (its TL fields come from it).
+    seed : int or None
+        The seed of the episode's ``reset``.
+    time_s : np.ndarray, shape (T,)
+        Time since the start (s).
+    controlled : np.ndarray of bool, shape (T,)
+        True for times reached by a controlled step (the agent chose the move).
+    carrier : np.ndarray, shape (T, 3)
+        Carrier position (x east, y north, z down), m.
+    targets : np.ndarray, shape (T, K, 4)
+        True target states (x, vx, y, vy), m and m/s.
+    cost : np.ndarray, shape (T,)
+        Stage cost (dB).
+    cw, cs : np.ndarray, shape (T, K)
+        Losses target -> carrier (``C^W``) and carrier -> target (``C^S``), dB.
+    detected, counter_detected : np.ndarray of bool, shape (T, K)
+        The carrier detects target k; target k detects the carrier.
+    tma_mean : np.ndarray, shape (T, K, 5), or None
+        TMA estimate (x, vx, y, vy, f0), NaN before the track starts; None without TMA.
+    tma_cov : np.ndarray, shape (T, K, 5, 5), or None
+        Its covariance, NaN before the track starts; None without TMA.
+    requested_action, applied_action : np.ndarray of int, shape (T,)
+        The action the agent sent and the one the env applied (-1 at uncontrolled times).
+    tma_repaired : np.ndarray of bool, shape (T,)
+        The filter's covariance had to be repaired at that time.
+    """
+
+    scenario: Scenario
+    seed: int | None
+    time_s: np.ndarray
+    controlled: np.ndarray
+    carrier: np.ndarray
+    targets: np.ndarray
+    cost: np.ndarray
+    cw: np.ndarray
+    cs: np.ndarray
+    detected: np.ndarray
+    counter_detected: np.ndarray
+    tma_mean: np.ndarray | None
+    tma_cov: np.ndarray | None
+    requested_action: np.ndarray
+    applied_action: np.ndarray
+    tma_repaired: np.ndarray
+
+    @property
+    def n_times(self) -> int:
+        """Number of recorded times T."""
+        return int(self.time_s.shape[0])
+
+    @property
+    def n_targets(self) -> int:
+        """Number of targets K."""
+        return int(self.targets.shape[1])
+
+    def controlled_costs(self) -> np.ndarray:
+        """Stage costs (dB) of the controlled steps, shape (horizon_steps,) at the end."""
+        return self.cost[self.controlled]
+
+    def head(self, n: int) -> EpisodeRecord:
+        """The record of the first ``n`` times (1 <= n <= T): the episode as it stood then."""
+        n = as_int(n, "upto", ge=1, le=self.n_times)
+        cut: dict[str, Any] = {
+            name: (None if getattr(self, name) is None else getattr(self, name)[:n])
+            for name in ARRAY_FIELDS
+        }
+        return EpisodeRecord(scenario=self.scenario, seed=self.seed, **cut)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Write the record to a ``.npz`` file (arrays, and the scenario as JSON); no pickles."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise fail("path", str(path), "a file name ending in .npz")
+        if not self.scenario.spec:
+            raise ConfigError(
+                "record: its scenario has no source mapping (built by hand?); allowed: a "
+                "scenario loaded with bot_env.scenario.load_scenario"
+            )
+        arrays = {
+            name: getattr(self, name) for name in ARRAY_FIELDS if getattr(self, name) is not None
+        }
+        meta = {"format": RECORD_FORMAT, "seed": self.seed, "scenario": self.scenario.spec}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, meta=np.array(json.dumps(meta)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> EpisodeRecord:
+        """Read a record written by :meth:`save` (the scenario is validated again)."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays: dict[str, Any] = {
+                    name: (data[name] if name in data.files else None) for name in ARRAY_FIELDS
+                }
+        except (OSError, ValueError, KeyError) as err:
+            raise ConfigError(f"record: {path} is not an episode record ({err})") from None
+        if meta.get("format") != RECORD_FORMAT:
+            raise fail("record format", meta.get("format"), f"{RECORD_FORMAT}")
+        return cls(scenario=parse_scenario(meta["scenario"]), seed=meta["seed"], **arrays)
+
+
+class EpisodeRecorder:
+    """Collects an episode's rows while it runs; :meth:`record` stacks them.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario of the episode.
+    seed : int or None
+        The seed of the ``reset`` that started it.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None) -> None:
+        self.scenario = scenario
+        self.seed = seed
+        self._rows: dict[str, list[Any]] = {name: [] for name in ARRAY_FIELDS}
+
+    def __len__(self) -> int:
+        return len(self._rows["time_s"])
+
+    def append(self, **row: Any) -> None:
+        """Add the row of one recorded time (every name of :data:`ARRAY_FIELDS`)."""
+        for name in ARRAY_FIELDS:
+            self._rows[name].append(row[name])
+
+    def record(self) -> EpisodeRecord:
+        """The episode so far as an :class:`EpisodeRecord` (new arrays; the recorder goes on)."""
+        if not len(self):
+            raise fail("env", "no recorded time", "an env after reset()")
+        stacked: dict[str, Any] = {}  # array or None per field
+        for f in fields(EpisodeRecord):
+            if f.name not in ARRAY_FIELDS:
+                continue
+            rows = self._rows[f.name]
+            stacked[f.name] = None if rows[0] is None else np.array(rows)
+        return EpisodeRecord(scenario=self.scenario, seed=self.seed, **stacked)

@@ -1,0 +1,188 @@
+"""``bot compare``: the experiment file, RL aggregation and a complete quick report."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from helpers import ROOT
+
+from agents.cli import main
+from agents.experiments.compare import aggregate_models, learning_curve
+from agents.experiments.evaluation import EpisodeResult
+from agents.experiments.experiment import load_experiment
+from agents.experiments.manifest import rl_specs
+from bot_env.validation import ConfigError
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "exp.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_shipped_experiment_loads_with_all_agents_and_rl():
+    config = load_experiment("paper")
+    assert len(config.envs) == 4 and "oracle" in config.agents and "mdp" in config.agents
+    assert set(config.rl_algos) == {"ppo", "dqn", "maskable_ppo"}
+    assert config.episodes >= 100 and config.quick_episodes < config.episodes
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("envs: all\nagents: [mdp]\nseed: 0\nepisodes: 3\nbogus: 1\n", "unknown key"),
+        ("envs: [bot_env/Nope-v0]\nagents: [mdp]\nseed: 0\nepisodes: 3\n", "experiment.envs"),
+        ("envs: all\nagents: [mdp, alphago]\nseed: 0\nepisodes: 3\n", "experiment.agents"),
+        ("envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 0\n", "experiment.episodes"),
+        *(
+            (
+                f"envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nmedia: {{colors: {c}}}\n",
+                "experiment.media.colors",
+            )
+            for c in ("1", "256", "2.5", "true")
+        ),
+        ("envs: all\nagents: [greedy, oracle]\nseed: 0\nepisodes: 3\n", "experiment.reference"),
+        (
+            "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [sac]}\n",
+            "experiment.rl.algos",
+        ),
+        (
+            "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [ppo]}\n",
+            "without `models`",
+        ),
+        ("envs: all\nagents: [mdp, greedy]\nseed: 0\nepisodes: 3\n", "includes 'oracle'"),
+        ("envs: all\nagents: [mdp, oracle, mdp]\nseed: 0\nepisodes: 3\n", "repeated"),
+        (
+            "envs: [bot_env/Scenario1-v0, bot_env/Scenario1-v0]\nagents: [mdp, oracle]\n"
+            "seed: 0\nepisodes: 3\n",
+            "repeated",
+        ),
+    ],
+)
+def test_bad_experiment_is_a_clear_error(tmp_path, text, field):
+    with pytest.raises(ConfigError, match=re.escape(field)):
+        load_experiment(_write(tmp_path, text))
+
+
+def test_missing_experiment_and_missing_models_are_clear_errors(tmp_path):
+    with pytest.raises(ConfigError, match="config: got"):
+        load_experiment(tmp_path / "nope.yaml")
+    with pytest.raises(ConfigError, match=r"rl\.models"):
+        rl_specs(tmp_path, ["ppo"], "bot_env/Scenario1-v0")
+
+
+def test_rl_specs_cover_the_committed_models():
+    specs = rl_specs(ROOT / "models", ["ppo", "maskable_ppo"], "bot_env/Scenario3-v0")
+    for algo, models in specs.items():
+        assert [m["train_seed"] for m in models] == [0, 1, 2]
+        for m in models:
+            assert Path(m["spec"].split(":", 1)[1]).exists()
+            assert Path(m["curve"]).exists()
+            assert m["spec"].startswith(f"{algo}:")
+
+
+def test_aggregate_models_averages_each_episode_over_the_models():
+    def result(agent, seed, cost):
+        return EpisodeResult(
+            "e", agent, seed, 10, cost, 1.0, 0.0, float("nan"), 0.001, 0.002, 0, 0, 0, 0, 0
+        )
+
+    results = [result("ppo[0]", 1, 70.0), result("ppo[1]", 1, 74.0), result("ppo[0]", 2, 60.0)]
+    results.append(result("mdp", 1, 1.0))
+    out = aggregate_models(results, "ppo", ["ppo[0]", "ppo[1]"])
+    assert [(r.agent, r.seed, r.mean_cost) for r in out] == [("ppo", 1, 72.0), ("ppo", 2, 60.0)]
+
+
+def test_learning_curve_converts_returns_to_cost_per_step(tmp_path):
+    path = tmp_path / "curve.csv"
+    path.write_text("timesteps,mean_reward,std_reward\n100,-30.0,1\n200,-20.0,1\n")
+    steps, cost = learning_curve(path, reward_scale=0.01, steps_per_episode=40)
+    assert list(steps) == [100, 200]
+    assert cost == pytest.approx([75.0, 50.0])
+
+
+@pytest.mark.filterwarnings("ignore:BOTEnv. action .* is infeasible")  # unmasked RL policies
+def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
+    """A user experiment file (the shipped one with sparser animation frames) on one
+    scenario, through the CLI."""
+    text = (ROOT / "configs" / "experiments" / "paper.yaml").read_text()
+    text = (
+        text.replace("every: 2 ", "every: 8 ")
+        .replace("colors: 32 ", "colors: 12 ")
+        .replace("models: models", f"models: {ROOT}/models")
+    )
+    assert "every: 8" in text and "colors: 12" in text
+    out = tmp_path / "cmp"
+    code = main(
+        [
+            "compare",
+            "--config",
+            str(_write(tmp_path, text)),
+            "--quick",
+            "--env",
+            "bot_env/Scenario1-v0",
+            "--episodes",
+            "2",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "regret against the oracle" in printed
+    report = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    config = load_experiment("paper")
+    assert f"experiment `{tmp_path / 'exp.yaml'}`" in report
+    for agent in list(config.agents) + list(config.rl_algos):
+        assert f"| {agent} |" in report, agent
+        assert f"<td>{agent}</td>" in html, agent
+    for section in ("Fairness", "Compute", "p (Wilcoxon)", "training steps"):
+        assert section in report
+    images = re.findall(r"\]\(([^)]+)\)", report)
+    kinds = {Path(i).suffix for i in images}
+    assert {".png", ".gif"} <= kinds
+    for name in images:
+        assert (out / name).stat().st_size > 1000, name
+    assert any(i.startswith("learning_") for i in images)
+    gif = next(out / i for i in images if i.endswith(".gif"))
+    frames = iio.imread(gif, index=None)[..., :3]
+    assert len(np.unique(frames.reshape(-1, 3), axis=0)) <= 12  # media.colors
+    rows = json.loads((out / "summary.json").read_text())
+    agents = {r["agent"] for r in rows}
+    assert agents == set(config.agents) | set(config.rl_algos)
+    oracle = next(r for r in rows if r["agent"] == "oracle")
+    assert all(r["cost"] >= oracle["cost"] - 1e-9 for r in rows)
+    episodes = json.loads((out / "episodes_rl_models.json").read_text())
+    assert len(episodes) == 2 * 3 * len(config.rl_algos)  # 2 episodes x 3 models x algos
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"), [("--workers", "0", "workers"), ("--episodes", "0", "episodes")]
+)
+def test_bot_compare_bad_counts_are_clear_errors(tmp_path, capsys, flag, value, message):
+    code = main(
+        ["compare", "--env", "bot_env/Scenario1-v0", "--no-rl", flag, value, "--out", str(tmp_path)]
+    )
+    assert code == 2
+    err = capsys.readouterr().err
+    assert f"{message}: got 0" in err and "allowed" in err
+
+
+def test_fairness_text_checks_the_seed_ranges():
+    from agents.experiments.report_sections import fairness_text
+
+    config = load_experiment("paper")
+    info = {"bot_env/Scenario1-v0": rl_specs(ROOT / "models", ["ppo"], "bot_env/Scenario1-v0")}
+    assert "disjoint" in fairness_text(config, info, 100)
+    clash = dataclasses.replace(config, seed=3)  # training envs of seed 0 reset with 0..7
+    assert "Warning" in fairness_text(clash, info, 10)

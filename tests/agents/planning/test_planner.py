@@ -1,0 +1,58 @@
+"""The quantized-MDP planner on seeded episodes (statistical facts, no wall-clock limits)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from helpers import episode_cost, run_actions
+
+import bot_env  # noqa: F401
+from agents.base import RandomFeasible
+from agents.baselines import ClairvoyantOracle
+from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
+from agents.planning.quantization import QuantizerConfig
+from bot_env.validation import ConfigError
+
+SMALL = QuantizerConfig(n_points=40, n_runs=4000)
+
+
+def test_planner_beats_random_and_is_bounded_by_the_oracle():
+    env = gym.make("bot_env/Scenario1-v0", horizon_steps=20)
+    seeds = range(20)
+    cfg = PlannerConfig(quantizer=SMALL)
+    mdp = np.array([episode_cost(env, QuantizedMDPPlanner(env, s, cfg), s) for s in seeds])
+    rnd = np.array([episode_cost(env, RandomFeasible(env, s), s) for s in seeds])
+    orc = np.array([episode_cost(env, ClairvoyantOracle(env), s) for s in seeds])
+    assert np.all(orc <= mdp + 1e-9)
+    diff = rnd - mdp
+    assert diff.mean() > 3 * diff.std(ddof=1) / np.sqrt(len(diff))
+
+
+@pytest.mark.parametrize("mode", ["paper", "improved"])
+def test_same_seed_same_decisions(mode):
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=6)
+    cfg = PlannerConfig(mode=mode, quantizer=SMALL, horizon=3)
+    runs = []
+    for _ in range(2):
+        agent = QuantizedMDPPlanner(env, seed=4, config=cfg)
+        runs.append(run_actions(env, agent, 2))
+        # paper: horizon splitting, windows of 3 steps; improved: receding, every step
+        assert len(agent.replan_times) == (2 if mode == "paper" else 6)
+    assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize("mode, replans", [("paper", 1), ("improved", 3)])
+def test_known_state_replanning_schedule(mode, replans):
+    # known state, 12 steps: paper = one tree over the mission; improved = every 5 steps
+    env = gym.make("bot_env/Scenario1-v0", horizon_steps=12)
+    agent = QuantizedMDPPlanner(env, seed=0, config=PlannerConfig(mode=mode, quantizer=SMALL))
+    episode_cost(env, agent, 0)
+    assert len(agent.replan_times) == replans
+
+
+def test_planner_config_validation():
+    with pytest.raises(ConfigError, match=r"planner\.mode"):
+        PlannerConfig.from_dict({"mode": "fast"})
+    with pytest.raises(ConfigError, match="unknown key"):
+        PlannerConfig.from_dict({"horizn": 5})
+    cfg = PlannerConfig.from_dict({"mode": "paper", "horizon": 5, "quantizer": {"n_points": 50}})
+    assert cfg.quantizer.n_points == 50 and cfg.horizon == 5

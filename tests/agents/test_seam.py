@@ -1,0 +1,143 @@
+"""The agent-env seam: agents decide from (observation, decision view) and never the truth.
+
+The truth-swap test runs every agent twice on the same seeds; in the second run the env's true
+target states (past and future, in the env and in its record) are replaced by garbage while the
+agent decides, and restored before the env steps. A fair agent decides the same; the oracle,
+which reads the truth through ``env.privileged()``, does not - so the test can fail.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from helpers import ROOT
+
+import bot_env  # noqa: F401
+from agents.experiments.evaluation import run_episode
+from agents.registry import make_agent
+from bot_env.envs.decision_info import (
+    DECISION_KEYS,
+    DecisionInfoNotFound,
+    decision_view,
+    latest_decision_info,
+)
+
+SMALL_MDP = {"quantizer": {"n_points": 30, "n_runs": 3000}}
+FAIR = [
+    "no_control",
+    "random",
+    "greedy",
+    "best_fixed_depth",
+    "ce_mpc",
+    {"name": "mdp", **SMALL_MDP},
+    {"name": "mdp_paper", **SMALL_MDP},
+]
+
+
+def _rl(env_id: str) -> list[str]:
+    short = env_id.replace("/", "_")
+    return [
+        f"{algo}:{ROOT / 'models' / algo / short / '0.zip'}"
+        for algo in ("ppo", "dqn", "maskable_ppo")
+    ]
+
+
+class TruthSwap:
+    """Replace an env's true target states by garbage (and put them back)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        self.base = env.unwrapped
+        self.rng = np.random.default_rng(12345)
+
+    def __enter__(self) -> None:
+        b = self.base
+        self.saved = b._targets.copy()
+        self.saved_rows = list(b._recorder._rows["targets"])
+        b._targets[:] = self.rng.normal(0.0, 3e4, b._targets.shape)
+        b._recorder._rows["targets"] = [self.rng.normal(0.0, 3e4, r.shape) for r in self.saved_rows]
+
+    def __exit__(self, *exc) -> None:
+        self.base._targets[:] = self.saved
+        self.base._recorder._rows["targets"] = self.saved_rows
+
+
+def decisions(env: gym.Env, spec, seed: int, swap: bool) -> list[int]:
+    agent = make_agent(spec, env, seed)
+    obs, info = env.reset(seed=seed)
+    actions, done = [], False
+    while not done:
+        view = decision_view(info)
+        if swap:
+            with TruthSwap(env):
+                a = agent.decide(obs, view)
+        else:
+            a = agent.decide(obs, view)
+        actions.append(a)
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+    return actions
+
+
+@pytest.mark.filterwarnings("ignore:BOTEnv.*infeasible")  # PPO and DQN act unmasked
+@pytest.mark.parametrize(
+    ("env_id", "horizon"), [("bot_env/Scenario1-v0", 12), ("bot_env/Scenario4-v0", 6)]
+)
+def test_swapping_the_truth_changes_no_fair_decision(env_id, horizon):
+    env = gym.make(env_id, horizon_steps=horizon)
+    for spec in FAIR + _rl(env_id):
+        for seed in (5, 6):
+            assert decisions(env, spec, seed, swap=False) == decisions(
+                env, spec, seed, swap=True
+            ), spec
+    # the test can fail: the oracle reads the truth, and its plan changes
+    changed = [
+        decisions(env, "oracle", s, swap=False) != decisions(env, "oracle", s, swap=True)
+        for s in (5, 6)
+    ]
+    assert any(changed)
+
+
+def test_the_decision_view_holds_only_decision_keys_read_only():
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=3)
+    _, info = env.reset(seed=0)
+    view = decision_view(info)
+    assert set(view) <= set(DECISION_KEYS)
+    assert {"cost", "cost_terms", "signal_excess", "counter_detected"}.isdisjoint(view)
+    with pytest.raises(TypeError):
+        view["action_mask"] = None  # a read-only mapping
+    with pytest.raises(ValueError, match="read-only"):
+        view["belief_mean"][0, 0] = 0.0
+    assert info["belief_mean"].flags.writeable  # the env's own info is untouched
+
+
+def test_sb3_evaluate_policy_scores_any_agent_on_any_env_instance():
+    """An agent built on one env is scored by SB3's evaluate_policy on another instance,
+    deciding from the observations it is given, exactly as in our own episode loop."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    built_on = gym.make("bot_env/Scenario3-v0", horizon_steps=5)
+    for spec in ["greedy", {"name": "mdp", **SMALL_MDP}, _rl("bot_env/Scenario3-v0")[2]]:
+        for seed in (3, 4):
+            other = gym.make("bot_env/Scenario3-v0", horizon_steps=5)
+            vec = DummyVecEnv([lambda other=other: Monitor(other)])
+            vec.seed(seed)
+            agent = make_agent(spec, built_on, seed)
+            rewards, _ = evaluate_policy(agent, vec, n_eval_episodes=1, return_episode_rewards=True)
+            ours = run_episode(
+                gym.make("bot_env/Scenario3-v0", horizon_steps=5),
+                make_agent(spec, built_on, seed),
+                seed,
+            )
+            assert rewards[0] == pytest.approx(-0.01 * ours.mean_cost * ours.steps, rel=1e-6)
+
+
+def test_an_unknown_observation_is_a_clear_error():
+    env = gym.make("bot_env/Scenario1-v0")
+    obs, _ = env.reset(seed=0)
+    agent = make_agent("greedy", env)
+    with pytest.raises(DecisionInfoNotFound, match="no bot_env env of this process"):
+        agent.predict(obs + 1.0)
+    assert latest_decision_info(obs)["time_index"] == 0

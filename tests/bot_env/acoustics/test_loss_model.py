@@ -1,0 +1,74 @@
+"""The loss model: fields per source depth, reciprocity and the cache."""
+
+import numpy as np
+import pytest
+from helpers import small_ocean_spec
+
+from bot_env.acoustics.loss_model import TransmissionLossModel
+from bot_env.acoustics.pyram_solver import compute_field
+from bot_env.acoustics.settings import SolverSettings
+from bot_env.ocean import Ocean
+
+
+def test_pyram_is_reciprocal_between_depths(small_ocean, small_grid):
+    """TL(z1 -> z2, r) = TL(z2 -> z1, r) in a range-independent ocean (PyRAM vs itself).
+
+    Point-sampled fields, so that source and receiver are both points (a cell-averaged field
+    smooths the receiver side only; docs/acoustics.md gives the size of that asymmetry).
+    """
+    # dr = 25 m and dz = 0.5 m at 100 Hz: every range and depth queried is a solver point
+    settings = SolverSettings(dr_wavelengths=5 / 3, dz_wavelengths=1 / 30, cell_average=False)
+    model = TransmissionLossModel(
+        small_ocean, 100.0, grid=small_grid, settings=settings, cache=False, use_reciprocity=False
+    )
+    r = np.arange(500.0, 3001.0, 50.0)
+    for z1, z2 in [(100.0, 400.0), (50.0, 250.0)]:
+        forward = model.loss(z1, z2, r)
+        backward = model.loss(z2, z1, r)
+        diff = np.abs(forward - backward)
+        assert diff.mean() < 0.05, diff.mean()
+        assert diff.max() < 0.5, diff.max()
+    # and the swap is not trivially true: other depth pairs differ by many dB
+    assert np.abs(model.loss(100.0, 400.0, r) - model.loss(100.0, 250.0, r)).mean() > 2.0
+
+
+class Counting:
+    def __init__(self):
+        self.depths = []
+
+    def __call__(self, ocean, f, zs, grid, settings):
+        self.depths.append(zs)
+        return compute_field(ocean, f, zs, grid, settings)
+
+
+def test_reciprocity_answers_varying_sources_from_one_field(small_ocean, small_grid):
+    counter = Counting()
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
+    assert model.use_reciprocity
+    carrier_depths = np.array([100.0, 150.0, 200.0, 250.0])
+    out = model.loss(carrier_depths, 300.0, 2000.0)
+    assert counter.depths == [300.0]
+    expected = model.field(300.0).tl(2000.0, carrier_depths)
+    np.testing.assert_allclose(out, expected)
+
+
+def test_sloping_floor_computes_one_field_per_source_depth(small_grid):
+    spec = small_ocean_spec()
+    del spec["water_depth"]
+    spec["bathymetry"] = [[0.0, 1000.0], [3000.0, 800.0]]
+    ocean = Ocean.from_dict(spec)
+    counter = Counting()
+    model = TransmissionLossModel(ocean, 100.0, grid=small_grid, cache=False, compute=counter)
+    assert not model.use_reciprocity
+    out = model.loss(np.array([100.0, 200.0, 100.0]), 300.0, np.array([1000.0, 1500.0, 2000.0]))
+    assert sorted(counter.depths) == [100.0, 200.0]
+    assert out[0] == pytest.approx(float(model.field(100.0).tl(1000.0, 300.0)))
+    with pytest.raises(ValueError, match=r"use_reciprocity.*sloping"):
+        TransmissionLossModel(ocean, 100.0, use_reciprocity=True)
+
+
+def test_prefetch_builds_a_depth_family(small_ocean, small_grid):
+    counter = Counting()
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
+    model.prefetch([100.0, 150.0, 100.000001])
+    assert counter.depths == [100.0, 150.0]

@@ -1,0 +1,57 @@
+"""The carrier's sonar as one sensor: detection and measurement, shared by env and filter."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+import bot_env  # noqa: F401
+from bot_env.acoustics.sonar import PassiveSonar
+from bot_env.models.geometry import wrap_angle
+from bot_env.models.sensor import PassiveSonarSensor, measurement_function
+from bot_env.tma import TargetTracker
+from bot_env.tma import measurement_function as tracker_measurement_function
+
+
+def sensor(**kwargs):
+    eq = PassiveSonar(noise_level=65.0, directivity_index=15.0, detection_threshold=10.0, **kwargs)
+    return PassiveSonarSensor(eq, np.array([145.0, 140.0]), np.array([300.0, 250.0]), 1.0, 0.05)
+
+
+def test_measure_is_the_noise_free_model_plus_scaled_noise():
+    s = sensor()
+    carrier_xy, carrier_v = np.array([100.0, -50.0]), np.array([5.0, 0.0])
+    target = np.array([12_000.0, -4.0, 5_000.0, 1.0])
+    noise = np.array([0.7, -1.3])
+    z = s.measure(carrier_xy, carrier_v, target, 1, noise)
+    b0, f0 = measurement_function(np.append(target, 250.0), carrier_xy, carrier_v)
+    assert z.bearing == float(wrap_angle(b0 + math.radians(1.0) * 0.7))
+    assert np.isclose(z.frequency, f0 - 1.3 * 0.05)
+
+
+def test_detection_by_the_sonar_equation_and_its_spread():
+    s = sensor()
+    se = s.signal_excess(np.array([84.0, 80.0]))  # FOM 85 dB and 80 dB
+    np.testing.assert_allclose(se, [1.0, 0.0])
+    np.testing.assert_array_equal(s.detect(se, np.zeros(2)), [True, False])
+    fuzzy = sensor(se_sigma_db=3.0)
+    assert fuzzy.detect(np.array([1.0, 1.0]), np.array([0.1, 0.99])).tolist() == [True, False]
+    se, detected, z = s.observe(
+        np.zeros(2),
+        np.zeros(2),
+        np.array([[1e4, 0, 0, 0], [0, 0, 1e4, 0]]),
+        np.array([84, 90]),
+        np.zeros((2, 2)),
+        np.zeros(2),
+    )
+    assert detected.tolist() == [True, False] and z[1] is None and z[0] is not None
+
+
+def test_one_measurement_model_for_env_and_filter():
+    # the filter's h(x) is the sensor's function, not a copy
+    assert tracker_measurement_function is measurement_function
+    env = gym.make("bot_env/Scenario3-v0").unwrapped
+    assert isinstance(env.sensor, PassiveSonarSensor)
+    assert TargetTracker.__module__ == "bot_env.tma.tracker"

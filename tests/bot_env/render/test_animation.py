@@ -1,0 +1,278 @@
+"""Episode animations: frames per recorded time, the GIF writer and ``bot render``."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import bot_env  # noqa: F401  (registers the envs)
+from bot_env.render.animation import episode_frames, save_gif
+from bot_env.validation import ConfigError
+
+ENV_ID = "bot_env/Scenario1-v0"  # no prefix, 40 controlled steps: 41 recorded times
+N_TIMES = 41
+EVERY = 15  # times 0, 15, 30 and the last one, 40
+N_FRAMES = 4
+DPI = 40.0
+FIGSIZE = (8.0, 3.5)  # inches: 320 x 140 pixels at 40 dpi
+SHAPE = (140, 320, 3)
+
+
+def _run(agent_name: str = "no_control", seed: int = 0, steps: int | None = None):
+    """The record of an episode (or of its first ``steps`` steps) of the agent."""
+    from agents.registry import make_agent
+    from bot_env.envs.decision_info import decision_view
+
+    env = gym.make(ENV_ID)
+    agent = make_agent(agent_name, env, seed)
+    obs, info = env.reset(seed=seed)
+    agent.end_episode()
+    done, n = False, 0
+    while not done and (steps is None or n < steps):
+        obs, _, term, trunc, info = env.step(agent.decide(obs, decision_view(info)))
+        done, n = term or trunc, n + 1
+    return env.unwrapped.privileged().episode_record()
+
+
+def _frames(record, **kwargs):
+    return episode_frames(record, every=EVERY, dpi=DPI, figsize=FIGSIZE, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def episode():
+    return _run()
+
+
+@pytest.fixture(scope="module")
+def frames(episode):
+    return _frames(episode)
+
+
+def test_one_frame_per_selected_time_with_the_last(episode, frames):
+    assert episode.n_times == N_TIMES
+    assert len(frames) == N_FRAMES
+    for f in frames:
+        assert f.shape == SHAPE and f.dtype == np.uint8
+
+
+def test_frames_change_as_the_carrier_moves(frames):
+    for a, b in itertools.pairwise(frames):
+        changed = np.any(a != b, axis=2)
+        assert changed.sum() > 200  # tracks, markers and title, not one pixel of noise
+
+
+def test_frame_shows_time_n_not_the_last_time():
+    # greedy changes depth, so the carrier-as-source diagram differs between times; the frame
+    # of time 15 drawn from the whole episode must equal the last frame of an env stopped at
+    # time 15 (same seed and actions, so the same first 16 records)
+    from bot_env.render.episode import draw_episode, figure_to_rgb
+
+    whole = _run("greedy")
+    short = _run("greedy", steps=15)
+    assert short.n_times == 16
+    depths = whole.carrier[:, 2]
+    assert depths[15] != depths[-1]
+    part = _frames(short, fixed_view=False)
+    assert len(part) == 2  # times 0 and 15
+    fig = draw_episode(whole, upto=16, figsize=FIGSIZE).figure
+    fig.set_dpi(DPI)
+    assert np.array_equal(figure_to_rgb(fig), part[1])
+    fig = draw_episode(whole, figsize=FIGSIZE).figure
+    fig.set_dpi(DPI)
+    assert not np.array_equal(figure_to_rgb(fig), part[1])
+
+
+def test_gif_decodes_to_the_frames(frames, tmp_path):
+    import imageio.v3 as iio
+
+    path = save_gif(frames, tmp_path / "sub" / "ep.gif", fps=4)
+    assert path.is_file() and path.read_bytes()[:6] == b"GIF89a"
+    decoded = iio.imread(path, index=None)
+    assert decoded.shape == (N_FRAMES, *SHAPE)
+    # palette quantization only: close to the input frames, each frame its own picture
+    err = np.abs(decoded.astype(int) - np.stack(frames).astype(int))
+    assert err.mean() < 4.0
+    for i in range(N_FRAMES - 1):
+        assert not np.array_equal(decoded[i], decoded[i + 1])
+    meta = iio.immeta(path)
+    assert meta["duration"] == 250 and meta["loop"] == 0
+
+
+def test_same_seed_same_frames_and_bytes(frames, tmp_path):
+    again = _frames(_run())
+    assert len(again) == len(frames)
+    for a, b in zip(frames, again, strict=True):
+        assert np.array_equal(a, b)
+    p1 = save_gif(frames, tmp_path / "a.gif")
+    p2 = save_gif(again, tmp_path / "b.gif")
+    assert p1.read_bytes() == p2.read_bytes()
+
+
+def test_bad_inputs_raise_config_error(episode, frames, tmp_path):
+    from bot_env.render.episode import draw_episode
+
+    gif = tmp_path / "x.gif"
+    f0 = frames[0]
+    with pytest.raises(ConfigError, match="frames: got '0 frames'"):
+        save_gif([], gif)
+    with pytest.raises(ConfigError, match=r"frames\[1\]\.shape: got \(140, 319, 3\)"):
+        save_gif([f0, f0[:, :-1]], gif)
+    with pytest.raises(ConfigError, match=r"frames\[0\]\.dtype"):
+        save_gif([f0.astype(float)], gif)
+    with pytest.raises(ConfigError, match=r"frames\[0\]: got \(140, 320\)"):
+        save_gif([f0[..., 0]], gif)
+    for fps in (0, -1, float("nan")):
+        with pytest.raises(ConfigError, match="fps: got"):
+            save_gif([f0], gif, fps=fps)
+    with pytest.raises(ConfigError, match=r"path: got .*x\.png'; allowed: .*\.gif"):
+        save_gif([f0], tmp_path / "x.png")
+    assert not any(tmp_path.iterdir())  # nothing written on bad input
+    with pytest.raises(ConfigError, match="every: got 0"):
+        episode_frames(episode, every=0)
+    with pytest.raises(ConfigError, match="dpi: got"):
+        episode_frames(episode, dpi=0)
+    with pytest.raises(ConfigError, match="record: got 'OrderEnforcing'"):
+        episode_frames(gym.make(ENV_ID))  # an env, not a record
+    for upto in (0, N_TIMES + 1):
+        with pytest.raises(ConfigError, match=f"upto: got {upto}"):
+            draw_episode(episode, upto=upto)
+
+
+# ---------------------------------------------------------------- bot render
+def _cli(argv: list[str]) -> tuple[int, argparse.Namespace]:
+    """Like ``agents.cli.main`` for the render subcommand only."""
+    from agents.cli.render import add_parser as add_render_parser
+
+    parser = argparse.ArgumentParser(prog="bot")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_render_parser(sub)
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args)), args
+    except ConfigError as err:
+        print(f"bot {args.command}: error: {err}")
+        return 2, args
+
+
+def test_render_defaults():
+    from pathlib import Path
+
+    from agents.cli.render import add_parser as add_render_parser
+
+    parser = argparse.ArgumentParser(prog="bot")
+    add_render_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["render", "--env", ENV_ID])
+    assert (args.agent, args.seed, args.out, args.fps, args.every) == (
+        "mdp",
+        0,
+        Path("episode.gif"),
+        4,
+        1,
+    )
+    assert _cli(["render"])[0] == 2  # neither --env nor --record
+
+
+def test_render_cli_writes_the_gif(tmp_path, capsys):
+    import imageio.v3 as iio
+    from helpers import episode_cost
+
+    from agents.registry import make_agent
+
+    out = tmp_path / "cli.gif"
+    argv = ["render", "--env", ENV_ID, "--agent", "no_control", "--every", "20"]
+    code, _ = _cli([*argv, "--seed", "1", "--out", str(out), "--fps", "5"])
+    assert code == 0
+    printed = capsys.readouterr().out
+    decoded = iio.imread(out, index=None)
+    assert decoded.shape[0] == 3  # times 0, 20, 40
+    assert iio.immeta(out)["duration"] == 200
+    kb = out.stat().st_size / 1024
+    assert str(out) in printed and "3 frames" in printed and f"{kb:.0f} KB" in printed
+    env = gym.make(ENV_ID)
+    expected = episode_cost(env, make_agent("no_control", env, 1), 1)
+    assert f"mean cost {expected:.2f} dB" in printed
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--env", "bot_env/Scenario9-v0"], "env: got 'bot_env/Scenario9-v0'"),
+        (["--agent", "genius"], "agent: got 'genius'"),
+        (["--agent", "ppo:/nonexistent/model.zip"], "agent: got 'ppo:/nonexistent"),
+        (["--out", "episode.mp4"], "path: got 'episode.mp4'"),
+        (["--fps", "0"], "fps: got 0.0"),
+        (["--every", "0"], "every: got 0"),
+        (["--colors", "1"], "colors: got 1"),
+        (["--colors", "256"], "colors: got 256"),
+        (["--seed", "-1"], "seed: got -1"),
+    ],
+)
+def test_render_cli_bad_input_exits_2(extra, message, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    argv = ["render", "--env", ENV_ID, "--agent", "no_control", *extra]
+    code, _ = _cli(argv)
+    assert code == 2
+    printed = capsys.readouterr().out
+    assert printed.startswith("bot render: error: ") and message in printed
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_saved_record_draws_the_same_gif(tmp_path, capsys):
+    """An episode drawn from its saved record (no episode run) gives the same GIF bytes."""
+    saved = tmp_path / "ep.npz"
+    argv = ["render", "--env", ENV_ID, "--agent", "greedy", "--every", "20"]
+    assert _cli([*argv, "--out", str(tmp_path / "a.gif"), "--save-record", str(saved)])[0] == 0
+    assert (
+        _cli(["render", "--record", str(saved), "--every", "20", "--out", str(tmp_path / "b.gif")])[
+            0
+        ]
+        == 0
+    )
+    assert (tmp_path / "a.gif").read_bytes() == (tmp_path / "b.gif").read_bytes()
+    assert f"record {saved}" in capsys.readouterr().out
+
+
+def test_render_episode_gif_returns_its_numbers(tmp_path):
+    from agents.cli.render import render_episode_gif
+
+    info = render_episode_gif(ENV_ID, "greedy", 0, tmp_path / "g.gif", every=40)
+    assert set(info) == {"path", "frames", "kb", "mean_cost"}
+    assert info["frames"] == 2  # times 0 and 40
+    assert info["kb"] == pytest.approx(info["path"].stat().st_size / 1024)
+    assert np.isfinite(info["mean_cost"])
+
+
+@pytest.mark.parametrize("colors", [12, 32])
+def test_small_palettes_keep_the_track_colours(frames, colors):
+    """The carrier (tab:blue) and target (tab:green) lines keep their exact colours at small
+    palette sizes, instead of being merged into the diagrams' colours."""
+    from matplotlib.colors import to_rgb
+
+    from bot_env.render.animation import quantize_frames
+
+    out = quantize_frames(frames, colors)
+    pixels = np.stack(frames).reshape(-1, 3)
+    for name in ("tab:blue", "tab:green"):
+        rgb = np.round(255 * np.array(to_rgb(name))).astype(np.uint8)
+        where = (pixels == rgb).all(axis=1)
+        assert where.any(), f"{name} is not drawn in the frames"  # the figure changed?
+        assert (out.reshape(-1, 3)[where] == rgb).all(axis=1).all(), name
+    assert len(np.unique(out.reshape(-1, 3), axis=0)) <= colors
+
+
+def test_the_palette_keeps_rare_line_colours():
+    """A few pixels of a kept colour survive a palette spent on a large colour ramp."""
+    from bot_env.render.animation import quantize_frames
+
+    ramp = np.linspace(0, 255, 400).astype(np.uint8)
+    frame = np.stack(
+        np.broadcast_arrays(ramp[None, :], ramp[:, None], 128 - ramp[None, :] // 2), -1
+    )
+    frame = np.ascontiguousarray(frame[:200])
+    frame[10, 10:13] = (31, 119, 180)  # tab:blue, 3 of 80 000 pixels
+    out = quantize_frames([frame], 8)[0]
+    assert (out[10, 10:13] == (31, 119, 180)).all()

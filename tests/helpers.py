@@ -1,0 +1,63 @@
+"""Helpers shared by the test modules (import with ``from helpers import ...``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def small_ocean_spec(**overrides) -> dict:
+    """A 1000 m deep ocean with a weak thermocline: cheap for PyRAM at 100 Hz."""
+    spec = {
+        "name": "test-small",
+        "water_depth": 1000.0,
+        "sound_speed": {
+            "kind": "thermocline",
+            "surface_speed": 1510.0,
+            "mixed_layer_depth": 50.0,
+            "mixed_layer_gradient": 0.016,
+            "thermocline_depth": 300.0,
+            "thermocline_bottom_speed": 1490.0,
+            "deep_gradient": 0.0165,
+        },
+        "seabed": {"sound_speed": 1600.0, "density": 1.8, "attenuation": 0.8},
+        "volume_absorption": "thorp",
+    }
+    spec.update(overrides)
+    return spec
+
+
+def episode_cost(env, agent, seed):
+    """Mean stage cost of one episode of ``agent``; fails if it ever sends an infeasible move."""
+    from agents.experiments.evaluation import play_episode
+
+    result, record = play_episode(env, agent, seed)
+    replaced = (
+        record.requested_action[record.controlled] != record.applied_action[record.controlled]
+    )
+    assert not replaced.any(), f"{agent.name} sent an infeasible action"
+    return float(result.mean_cost)
+
+
+def run_actions(env, agent, seed):
+    """The actions ``agent`` takes in one episode from ``env.reset(seed=seed)``."""
+    from bot_env.envs.decision_info import decision_view
+
+    obs, info = env.reset(seed=seed)
+    agent.end_episode()
+    actions, done = [], False
+    while not done:
+        a = agent.decide(obs, decision_view(info))
+        actions.append(a)
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+    return actions
+
+
+def finite(x) -> bool:
+    """True when every entry of ``x`` is finite."""
+    return bool(np.all(np.isfinite(x)))
+
+
+ROOT = Path(__file__).resolve().parent.parent  # the project's root (holds configs/, models/)
