@@ -11,7 +11,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo compare test lint bench clean-venv
+.PHONY: demo compare test lint bench clean-venv pre-commit
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,18 +28,23 @@ compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per ce
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
-
-test: $(STAMP)
-	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+
+pre-commit: $(STAMP)  # install the git hooks of .pre-commit-config.yaml
+	$(BIN)/pre-commit install
+
+test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
 
-bench: $(STAMP)
-	$(BIN)/python benchmarks/tl_fields.py --json $(OUT)/bench_tl_fields.json
-	$(BIN)/python benchmarks/env_step.py --json $(OUT)/bench_env_step.json
-	$(BIN)/python benchmarks/tma_filter.py --json $(OUT)/bench_tma_filter.json
-	$(BIN)/python benchmarks/planner.py --json $(OUT)/bench_planner.json
+BENCHMARKS := tl_fields tl_convergence reciprocity env_step tma_filter quantization planner rl_budget
+
+# every benchmark with its defaults, each writing out/bench/<name>.json ({"meta", "rows"});
+# hours in all on 2 CPUs (the planner's studies dominate): run one with `make bench-<name>`
+bench: $(addprefix bench-,$(BENCHMARKS))
+
+bench-%: $(STAMP)
+	$(BIN)/python benchmarks/$*.py --json $(OUT)/bench/$*.json
 
 clean-venv:
 	rm -rf $(VENV)

@@ -20,12 +20,12 @@ common seeds.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 import bot_env
 from agents.experiments.evaluation import evaluate, run_episode
@@ -397,9 +397,7 @@ def main() -> None:
         grid_part(rows, args.episodes)
     if args.part == "horizon_tma":  # slow (about 2 s per replan at H = 10): not in "all"
         horizon_tma_part(rows, args.episodes)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

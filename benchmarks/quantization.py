@@ -1,4 +1,4 @@
-"""Quality and cost of the target-chain quantizer (:mod:`agents.quantization`).
+"""Quality and cost of the target-chain quantizer (:mod:`agents.planning.quantization`).
 
     python benchmarks/quantization.py                  # all four tables
     python benchmarks/quantization.py --json out.json  # also write the rows
@@ -20,12 +20,12 @@ Values are means over a few seeds; everything is seeded.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 from pathlib import Path
 
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 from scipy.special import i0e, i1e
 
 from agents.planning import quantization as q
@@ -358,9 +358,7 @@ def main(argv: list[str] | None = None) -> int:
         "compile": compile_info,
     }
     print(f"\ntotal {time.perf_counter() - start:.0f} s")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(out, indent=2))
+    write_json(args.json, out)
     return 0
 
 

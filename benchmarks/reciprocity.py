@@ -11,9 +11,9 @@ side is averaged over a cell, the source is a point).
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 from bot_env.acoustics.loss_model import TransmissionLossModel
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
@@ -62,9 +62,7 @@ def main() -> None:
             )
             rows.append(row)
             print(f"{f:6.0f} {label:28s} {row['mean_abs_db']:10.2f} {row['p90_abs_db']:10.2f}")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

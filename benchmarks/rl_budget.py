@@ -22,6 +22,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 import bot_env  # noqa: F401
 from agents.experiments.compare import learning_curve
@@ -150,9 +151,7 @@ def main() -> None:
     rows = learning_curves(models, manifest, args.window)
     if args.episodes:
         rows += final_policies(models, manifest, args.episodes)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

@@ -14,10 +14,10 @@ comparison.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 from bot_env.acoustics.pyram_solver import compute_field
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
@@ -107,9 +107,7 @@ def main() -> None:
                     f"{name:9s} {f:5.0f} {label:36s} {mean_d:8.2f} {p95_d:7.2f} "
                     f"{mean_100:8.2f} {mean_c:8.2f} {cpu:6.1f}"
                 )
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

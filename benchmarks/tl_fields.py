@@ -10,11 +10,11 @@ default solver settings. Prints a table; ``--json`` writes the rows.
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 from bot_env.acoustics.cache import FieldCache
 from bot_env.acoustics.loss_model import TransmissionLossModel
@@ -76,9 +76,7 @@ def main() -> None:
                     f"{name:10s} {f:6.0f} {cold:8.2f} {cpu:7.2f} {row['cached_ms']:10.1f} "
                     f"{size_mb:6.2f} {rate:14.1f}"
                 )
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

@@ -11,11 +11,11 @@ separately. Prints a table; ``--json`` writes the rows.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import time
 
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 from bot_env.tma import TargetTracker, TMAConfig, measurement_function, process_model
 
@@ -96,9 +96,7 @@ def main() -> None:
             f"{row['speedup_vs_filterpy']:9.1f} {row['first_step_s']:13.3f}"
         )
     print("(first step of numba includes its compilation, once per process)")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    write_json(args.json, rows)
 
 
 if __name__ == "__main__":

@@ -4,9 +4,10 @@
 
 Each (algo, scenario, seed) is one independent ``agents.rl.train`` run, ``--workers`` at a
 time on local processes or on Ray (``--backend ray [--ray-address ADDR]``, see
-``agents/parallel.py``); the final models are copied to ``models/<algo>/<env>/<seed>.zip``
-(with their ``vecnormalize.pkl``) and ``models/manifest.json`` records, for each, the command,
-seed, steps, wall time and library versions.
+``agents/experiments/parallel.py``); the final models are copied to
+``models/<algo>/<env>/<seed>.zip`` (with their ``vecnormalize.pkl``) and
+``models/manifest.json`` records, for each, the command, seed, steps, wall time and library
+versions.
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from agents.experiments.parallel import run_jobs  # noqa: E402
+from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
+from agents.rl.algorithms import ALGOS  # noqa: E402
+from bot_env.registration import SCENARIO_IDS  # noqa: E402
 
 
 def _job(algo: str, env_id: str, seed: int, timesteps: int, runs: str, command: str) -> dict:
@@ -41,14 +44,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--algos", nargs="+", default=["ppo", "maskable_ppo", "dqn"])
     parser.add_argument(
-        "--envs", nargs="+", default=[f"bot_env/Scenario{i}-v0" for i in range(1, 5)]
+        "--algos", nargs="+", choices=list(ALGOS), default=["ppo", "maskable_ppo", "dqn"]
+    )
+    parser.add_argument(
+        "--envs", nargs="+", choices=sorted(SCENARIO_IDS), default=sorted(SCENARIO_IDS)
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument("--timesteps", type=int, default=100_000)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--backend", default="local", choices=["local", "ray"])
+    parser.add_argument("--backend", default="local", choices=list(BACKENDS))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
     parser.add_argument(
         "--runs", default=str(ROOT / "runs"), help="run folders (shared by all nodes on Ray)"

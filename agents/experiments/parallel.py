@@ -3,7 +3,8 @@
 Evaluation episodes and training runs are independent: each job is a picklable top-level
 function applied to one tuple of arguments, and its result depends only on those arguments
 (seeds included), never on the process that runs it. So the same jobs give the same results
-whichever backend runs them — ``tests/test_parallel.py`` checks it on a small sweep.
+whichever backend runs them — ``tests/agents/experiments/test_parallel.py`` checks it on a
+small sweep.
 
 Backends:
 

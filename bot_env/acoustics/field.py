@@ -127,7 +127,7 @@ class TLField:
 
         The env evaluates a handful of single points per step, where numpy's per-call overhead
         (about 20 us for :meth:`tl`) would dominate; this is the same bilinear rule in about
-        1 us. ``tests/test_field.py`` proves the two equal.
+        1 us. ``tests/bot_env/acoustics/test_field.py`` proves the two equal.
         """
         r = abs(float(range_m))
         z = float(depth_m)

@@ -7,7 +7,7 @@ Why a hand-written kernel: building a planning window needs the stage cost of 10
 allocates several temporaries per pair, while this fused loop (range, two bilinear lookups
 per target, the cost combination) runs at tens of millions of pairs/s. It implements exactly
 the lookup rule of :meth:`TLField.tl` and the costs of :class:`bot_env.costs.CostConfig`;
-``tests/test_world.py`` proves it equal to them.
+``tests/bot_env/test_world.py`` proves it equal to them.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ field per source depth (computed on first use, then cached on disk and in memory
 In a range-independent ocean at one frequency acoustic reciprocity holds,
 ``TL(z1 -> z2, r) = TL(z2 -> z1, r)`` (Jensen et al. 2011, section 2.3), so a query whose
 source depth varies but whose receiver depth is fixed is answered from the single field of the
-receiver depth. ``tests/test_loss_model.py`` checks that PyRAM agrees with itself on this.
+receiver depth. ``tests/bot_env/acoustics/test_loss_model.py`` checks that PyRAM agrees with
+itself on this.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ into a *planning* field:
   interference nulls land on coarse cells at random (measured: 3 dB mean, 10 dB p95 against
   cell averages). We drive PyRAM's own marching loop step by step and average the intensity
   ``|p|^2 / r`` over every output cell instead (``SolverSettings.cell_average``). The
-  point-sampled mode reproduces ``PyRAM.run()`` exactly; ``tests/test_pyram_solver.py``
-  proves it.
+  point-sampled mode reproduces ``PyRAM.run()`` exactly;
+  ``tests/bot_env/acoustics/test_pyram_solver.py`` proves it.
 * **Near-field cone.** The wide-angle PE is valid to about 65-70 deg from horizontal; steeper
   cells (and the range-0 column) are replaced by spherical spreading ``20 log10 R``.
 * **Volume absorption** (Thorp), which PyRAM does not model, is added as ``alpha * r``.

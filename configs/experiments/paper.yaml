@@ -1,11 +1,11 @@
 # The comparison of the reference paper's four scenarios: every agent on common seeds
 # (`bot compare --config configs/experiments/paper.yaml --out DIR`; `--quick` for a smoke run).
-# Parsed by agents/compare.py with yaml.safe_load; unknown keys are errors.
+# Parsed by agents/experiments/experiment.py with yaml.safe_load; unknown keys are errors.
 
 # Env ids ("all" = the four registered scenarios), each with its shipped config.
 envs: all
 
-# Agents by name (agents/evaluation.py: AGENT_FACTORIES). `oracle` is privileged: it knows the
+# Agents by name (agents/experiments/evaluation.py: AGENT_FACTORIES). `oracle` is privileged: it knows the
 # episode's true future target path and is only a lower bound on any causal policy's cost.
 agents: [no_control, random, greedy, best_fixed_depth, ce_mpc, mdp_paper, mdp, oracle]
 

@@ -1,4 +1,4 @@
-"""Tests of the lattice DP (agents/dp.py) against independent brute force."""
+"""Tests of the lattice DP (agents/planning/dp.py) against independent brute force."""
 
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ def _box(t: int, n: tuple[int, ...], hw: tuple[int, int, int]) -> tuple[int, ...
 
 
 def _moves(hw: tuple[int, int, int]) -> list[tuple[int, int, int]]:
-    """All shifts, enumerated independently of agents.dp, in C order."""
+    """All shifts, enumerated independently of agents.planning.dp, in C order."""
     return list(itertools.product(*(range(-h, h + 1) for h in hw)))
 
 

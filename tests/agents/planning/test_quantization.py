@@ -1,4 +1,4 @@
-"""Tests of the target-chain quantizer (:mod:`agents.quantization`).
+"""Tests of the target-chain quantizer (:mod:`agents.planning.quantization`).
 
 Every reference is computed here without the module's code: brute-force nearest neighbours,
 a converged Lloyd quantizer built on :func:`scipy.cluster.vq.vq`, a large fresh Monte Carlo.
