@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -25,7 +26,7 @@ import numpy as np
 from typing_extensions import override
 
 from bot_env.envs.bot_env import BOTEnv
-from bot_env.envs.decision_info import latest_decision_info
+from bot_env.envs.decision_info import decision_view, latest_decision_info
 from bot_env.mission import Mission
 from bot_env.validation import fail
 
@@ -103,8 +104,15 @@ class Agent:
         raise NotImplementedError
 
     def decide(self, observation: np.ndarray, info: Info) -> int:
-        """Time :meth:`act` (and the episode's :meth:`reset` before its first decision)."""
+        """Time :meth:`act` (and the episode's :meth:`reset` before its first decision).
+
+        ``info`` may be the raw ``info`` of a step: it is reduced to its decision view here
+        (:func:`~bot_env.envs.decision_info.decision_view`), so an agent never sees the
+        scoring keys whatever loop calls it.
+        """
         t0 = time.perf_counter()
+        if not isinstance(info, MappingProxyType):
+            info = decision_view(info)
         if not self._episode_started:
             self.reset(observation, info)
         action = int(self.act(observation, info))

@@ -157,7 +157,8 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
     Returns
     -------
     Agent
-        With ``agent.name`` set to the spec's label.
+        With ``agent.name`` set to the spec's label (for ``ALGO:PATH``, that string: two
+        models are never merged into one row because their paths end alike).
     """
     parsed = parse_agent_spec(spec)
     if parsed.is_rl:
@@ -171,6 +172,5 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
             agent = entry.build(env, seed, **parsed.options)
         except TypeError as err:  # an option of the wrong kind
             raise ConfigError(f"agent {parsed.label}: {err}") from None
-    if not isinstance(spec, str) or ":" not in spec:
-        agent.name = parsed.label
+    agent.name = parsed.label
     return agent

@@ -20,6 +20,7 @@ from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 from bot_env.tma import TargetTracker, TMAConfig, measurement_function, process_model
 
 DT = 60.0  # s
+SIGMA_EPS = 0.005  # m/s^2, the simulated target's acceleration noise (and the filter's model)
 
 
 def scenario(steps: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,7 +30,7 @@ def scenario(steps: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndar
     """
     rng = np.random.default_rng(seed)
     cfg = TMAConfig()
-    transition, _ = process_model(cfg, DT)
+    transition, _ = process_model(cfg, DT, SIGMA_EPS)
     target = np.array([6000.0, 2.0, 8000.0, -1.5, 200.0])
     sd = np.array([math.radians(cfg.bearing_std_deg), cfg.frequency_std_hz])
     z = np.empty((steps, 2))
@@ -50,7 +51,7 @@ def scenario(steps: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndar
 def time_kernel(kernel: str, steps: int, warmup: int) -> dict[str, float | str | int]:
     """Mean wall time (us) of predict + update after ``warmup`` steps."""
     z, cxy, cv = scenario(warmup + steps)
-    tracker = TargetTracker(TMAConfig(kernel=kernel), DT)
+    tracker = TargetTracker(TMAConfig(kernel=kernel), DT, SIGMA_EPS)
     tracker.initialize(cxy[0], z[0, 0], z[0, 1])
     t0 = time.perf_counter()
     tracker.predict()

@@ -41,6 +41,8 @@ ARRAY_FIELDS = (
     "applied_action",
     "tma_repaired",
 )
+#: arrays that are absent (None) in scenarios without TMA
+OPTIONAL_FIELDS = ("tma_mean", "tma_cov")
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,7 @@ class EpisodeRecord:
 
     def head(self, n: int) -> EpisodeRecord:
         """The record of the first ``n`` times (1 <= n <= T): the episode as it stood then."""
-        n = as_int(n, "upto", ge=1, le=self.n_times)
+        n = as_int(n, "n", ge=1, le=self.n_times)
         cut: dict[str, Any] = {
             name: (None if getattr(self, name) is None else getattr(self, name)[:n])
             for name in ARRAY_FIELDS
@@ -150,6 +152,9 @@ class EpisodeRecord:
             raise ConfigError(f"record: {path} is not an episode record ({err})") from None
         if meta.get("format") != RECORD_FORMAT:
             raise fail("record format", meta.get("format"), f"{RECORD_FORMAT}")
+        missing = [n for n in ARRAY_FIELDS if arrays[n] is None and n not in OPTIONAL_FIELDS]
+        if missing:
+            raise fail(f"record {path}", f"no arrays {missing}", "a file written by save()")
         return cls(scenario=parse_scenario(meta["scenario"]), seed=meta["seed"], **arrays)
 
 

@@ -47,6 +47,8 @@ def check_env_ids(env_ids: str | Sequence[str], field: str = "env") -> list[str]
     if not ids:
         raise fail(field, ids, f"'all' or a list from {sorted(SCENARIO_IDS)}")
     if "all" in ids:
+        if len(ids) > 1:
+            raise fail(field, ids, "'all' alone, or a list of ids without 'all'")
         return sorted(SCENARIO_IDS)
     for e in ids:
         check_env_id(e, field)

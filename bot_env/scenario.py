@@ -32,6 +32,7 @@ from bot_env.validation import (
     as_int,
     check_keys,
     fail,
+    to_plain,
 )
 
 STATE_SOURCES = ("true", "tma")
@@ -130,19 +131,30 @@ def shipped_scenarios() -> list[str]:
 MAX_BASE_DEPTH = 8  # scenario files may inherit through at most this many ``base`` links
 
 
+def _is_path(text: str) -> bool:
+    """A ``base``/scenario value is a path if it has a YAML suffix or a folder in it."""
+    return text.endswith((".yaml", ".yml")) or "/" in text or "\\" in text
+
+
 def _scenario_path(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
-    """The YAML file of a shipped scenario name or of a path (relative to ``relative_to``)."""
+    """The YAML file of a scenario, resolved.
+
+    A path (relative to ``relative_to`` if given, else to the current folder; ``.yaml`` may be
+    left out) or the name of a shipped scenario.
+    """
     text = str(name_or_path)
-    path = Path(text)
-    if relative_to is not None and not path.is_absolute() and text.endswith((".yaml", ".yml")):
-        path = relative_to / path
-    if not (text.endswith((".yaml", ".yml")) or path.exists()):
-        path = config_dir() / "scenarios" / f"{text}.yaml"
-        if not path.exists():
-            raise fail("scenario", text, f"a shipped scenario {shipped_scenarios()} or a YAML path")
-    if not path.exists():
-        raise fail("scenario", text, "an existing YAML file")
-    return path
+    if isinstance(name_or_path, Path) or _is_path(text):
+        path = Path(text)
+        if relative_to is not None and not path.is_absolute():
+            path = relative_to / path
+        for candidate in (path, path.with_name(path.name + ".yaml")):
+            if candidate.is_file():
+                return candidate.resolve()
+        raise fail("scenario", text, f"an existing YAML file (looked for {path})")
+    path = config_dir() / "scenarios" / f"{text}.yaml"
+    if not path.is_file():
+        raise fail("scenario", text, f"a shipped scenario {shipped_scenarios()} or a YAML path")
+    return path.resolve()
 
 
 def _read_yaml_mapping(path: Path) -> dict[str, Any]:
@@ -156,31 +168,33 @@ def _read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 def resolve_base(
-    spec: dict[str, Any], relative_to: Path | None = None, _chain: tuple[str, ...] = ()
+    spec: dict[str, Any], relative_to: Path | None = None, _chain: tuple[Path, ...] = ()
 ) -> dict[str, Any]:
     """``spec`` with its ``base`` scenario deep-merged under it (recursively).
 
-    A scenario file may start from another: ``base: scenario3`` (a shipped name, or a YAML
-    path relative to the file) followed by the keys that differ. The base is read, its own
-    ``base`` resolved, and ``spec`` (without ``base``) merged into it with :func:`deep_merge`:
-    mappings merge key by key, everything else (lists included) is replaced.
+    A scenario file may start from another: ``base: scenario3`` (a shipped name) or
+    ``base: ../mine.yaml`` (a path, relative to the file that names it) followed by the keys
+    that differ. The base is read, its own ``base`` resolved, and ``spec`` (without ``base``)
+    merged into it with :func:`deep_merge`: mappings merge key by key, everything else (lists
+    included) is replaced. A file that is its own ancestor is an error.
     """
     if "base" not in spec:
         return spec
     base = spec["base"]
     if not isinstance(base, str) or not base:
         raise fail("base", base, "the name of a shipped scenario or a YAML path")
-    if base in _chain or len(_chain) >= MAX_BASE_DEPTH:
-        raise fail("base", " -> ".join((*_chain, base)), "a chain of bases without a cycle")
     path = _scenario_path(base, relative_to)
-    parent = resolve_base(_read_yaml_mapping(path), path.parent, (*_chain, base))
+    if path in _chain or len(_chain) > MAX_BASE_DEPTH:
+        chain = " -> ".join(p.name for p in (*_chain, path))
+        raise fail("base", chain, f"a chain of at most {MAX_BASE_DEPTH} bases without a cycle")
+    parent = resolve_base(_read_yaml_mapping(path), path.parent, (*_chain, path))
     return deep_merge(parent, {k: v for k, v in spec.items() if k != "base"})
 
 
 def read_scenario_dict(name_or_path: str | Path) -> dict[str, Any]:
     """The raw mapping of a shipped scenario (by name) or of a YAML file, ``base`` resolved."""
     path = _scenario_path(name_or_path)
-    return resolve_base(_read_yaml_mapping(path), path.parent, (path.stem,))
+    return resolve_base(_read_yaml_mapping(path), path.parent, (path,))
 
 
 def load_scenario(
@@ -443,7 +457,7 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
         tma=tma,
         grid=FieldGrid.from_dict(fields_spec.get("grid", {}), "fields.grid"),
         solver=SolverSettings.from_dict(fields_spec.get("solver", {}), "fields.solver"),
-        spec=copy.deepcopy(spec),
+        spec=to_plain(spec),
     )
 
 

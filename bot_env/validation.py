@@ -142,3 +142,19 @@ def as_float_array(value: Any, field: str, *, ndim: int = 1, min_len: int = 1) -
     if not np.all(np.isfinite(arr)):
         raise fail(field, value, "finite numbers only (no NaN or inf)")
     return arr
+
+
+def to_plain(value: Any) -> Any:
+    """``value`` with NumPy scalars and arrays as Python numbers and lists.
+
+    Recursively through dicts, lists and tuples, so that it can be written as JSON or YAML.
+    """
+    if isinstance(value, dict):
+        return {str(k): to_plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

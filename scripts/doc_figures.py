@@ -1,6 +1,7 @@
 """Regenerate the figures of the README and docs/.
 
     python scripts/doc_figures.py            # writes docs/figures/*.png
+    python scripts/doc_figures.py --out DIR  # elsewhere
 
 * ``tl_temperate_300Hz_src100m.png``: the README's propagation diagram (``bot field``).
 * ``scenarioN_no_control.png``: one episode of each scenario (seed 0) on the nominal course
@@ -10,6 +11,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import gymnasium as gym
@@ -24,7 +26,12 @@ OUT = Path(__file__).resolve().parent.parent / "docs" / "figures"
 
 
 def main() -> None:
-    OUT.mkdir(parents=True, exist_ok=True)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--out", type=Path, default=OUT, help="folder (default: docs/figures)")
+    out = parser.parse_args().out
+    out.mkdir(parents=True, exist_ok=True)
     bot(
         [
             "field",
@@ -35,7 +42,7 @@ def main() -> None:
             "--frequency",
             "300",
             "--out",
-            str(OUT / "tl_temperate_300Hz_src100m.png"),
+            str(out / "tl_temperate_300Hz_src100m.png"),
         ]
     )
     for env_id, scenario in sorted(bot_env.SCENARIO_IDS.items()):
@@ -47,11 +54,11 @@ def main() -> None:
             _, _, term, trunc, _ = env.step(zero)
             done = term or trunc
         record = env.unwrapped.privileged().episode_record()
-        path = save_episode_png(record, OUT / f"{scenario}_no_control.png", dpi=60)
+        path = save_episode_png(record, out / f"{scenario}_no_control.png", dpi=60)
         print(f"wrote {path}")
     env = gym.make("bot_env/Scenario3-v0")
     _, record = play_episode(env, make_agent("mdp", env, 0), 0)
-    path = save_episode_png(record, OUT / "scenario3_mdp.png", dpi=70)
+    path = save_episode_png(record, out / "scenario3_mdp.png", dpi=70)
     print(f"wrote {path}")
 
 

@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table, write the results, one episode figure per env and a report."""
     from agents.experiments.evaluation import cached_env, run_evaluation, write_results
-    from agents.experiments.experiment import load_experiment
+    from agents.experiments.experiment import load_experiment, no_duplicates
     from agents.experiments.media import media_stem
     from agents.experiments.parallel import default_workers
     from agents.experiments.statistics import format_table, summarize
@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     agents = args.agent or list(load_experiment(DEFAULT_EXPERIMENT).agents)
     as_int(args.episodes, "episodes", ge=1)
     pairs = [(parse_agent_spec(a).label, a) for a in agents]
+    no_duplicates([label for label, _ in pairs], "agent")  # a repeat would double its rows
     for env_id in env_ids:  # fail fast: bad names, unreadable models
         for _, spec in pairs:
             make_agent(spec, cached_env(env_id))

@@ -122,6 +122,39 @@ class RLAgent(Agent):
         self._start = True
 
     @override
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray | int, Any]:
+        """SB3's interface, from the observation alone (MaskablePPO: plus the mask).
+
+        Only MaskablePPO needs more than the observation: its mask comes from
+        ``action_masks`` when given, else from the decision view of the env that returned the
+        observation. PPO, DQN, A2C and RecurrentPPO work on any VecEnv, subprocesses included.
+        """
+        obs = np.asarray(observation)
+        batched = obs.ndim == 2
+        if batched and obs.shape[0] != 1:
+            raise fail("observation", f"a batch of {obs.shape[0]}", "one observation per call")
+        row = obs[0] if batched else obs
+        if episode_start is not None and bool(np.any(episode_start)):
+            self._episode_started = False
+        info: dict[str, Any] = {}
+        if self.algo == "maskable_ppo":
+            mask = action_masks
+            if mask is None:
+                from bot_env.envs.decision_info import latest_decision_info
+
+                mask = latest_decision_info(row)["action_mask"]
+            info["action_mask"] = np.asarray(mask, dtype=bool).reshape(-1)
+        action = self.decide(row, info)
+        return (np.array([action]), state) if batched else (action, state)
+
+    @override
     def act(self, observation: np.ndarray, info: Info) -> int:
         obs = np.asarray(observation)
         if self.normalizer is not None:

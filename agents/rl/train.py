@@ -62,7 +62,7 @@ def _progress_callback(total: int) -> Any:
 def training_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
     """The env overrides of a training run: the user's, plus the numba UKF with TMA.
 
-    The numba UKF equals filterpy to ~1e-8 (tests/bot_env/test_tma.py) and makes the TMA
+    The numba UKF equals filterpy to ~1e-8 (tests/bot_env/tma/test_tma.py) and makes the TMA
     scenarios about 5x faster to simulate; evaluation keeps the configured kernel.
     """
     from bot_env.registration import SCENARIO_IDS

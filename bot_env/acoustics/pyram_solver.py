@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Iterator
 from importlib import metadata as importlib_metadata
+from typing import Any
 
 import numpy as np
 
@@ -203,25 +205,27 @@ def solver_steps(
     return dr, dz
 
 
-def _run(
-    ocean: Ocean,
-    frequency: float,
-    source_depth: float,
-    grid: FieldGrid,
-    settings: SolverSettings,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """March PyRAM over range and reduce its field to the output grid (no absorption)."""
-    from pyram.PyRAM import PyRAM  # lazy: numba compiles at import
-    from pyram.solve import solve
-
-    dr, dz = solver_steps(frequency, grid, settings)
+def _output_grid(ocean: Ocean, grid: FieldGrid) -> tuple[np.ndarray, np.ndarray, float]:
+    """Depths (m), ranges (m) of the output cells, and the deepest output depth (m)."""
     zmax_out = min(grid.max_depth, ocean.max_depth)
     n_z = int(np.floor(zmax_out / grid.depth_step + 1e-9)) + 1
     n_r = int(np.floor(grid.max_range / grid.range_step + 1e-9)) + 1
-    depths = np.arange(n_z) * grid.depth_step
-    ranges = np.arange(n_r) * grid.range_step
-    r_end = ranges[-1] + 0.5 * grid.range_step  # the last cell's far edge
+    return np.arange(n_z) * grid.depth_step, np.arange(n_r) * grid.range_step, zmax_out
 
+
+def _pyram_model(
+    ocean: Ocean,
+    frequency: float,
+    source_depth: float,
+    settings: SolverSettings,
+    steps: tuple[float, float],
+    r_end: float,
+    zmax_out: float,
+) -> Any:
+    """A set-up PyRAM model (self-starter at r = dr) whose marching we drive ourselves."""
+    from pyram.PyRAM import PyRAM  # lazy: numba compiles at import
+
+    dr, dz = steps
     env = _pyram_inputs(ocean)
     model = PyRAM(
         frequency,
@@ -249,18 +253,13 @@ def _run(
         ndz=10**9,
     )
     model.setup()  # self-starter: the field at r = dr
-    n_steps = int(np.round((r_end + dr) / dr)) - 1
+    return model
 
-    # Depth index j of the solver grid is the depth j * dz (PyRAM's outpt convention).
-    j_max = min(int(np.floor((zmax_out + 0.5 * grid.depth_step) / dz)), model.nz)
-    j = np.arange(j_max + 1)
-    depth_bin = np.clip(np.rint(j * dz / grid.depth_step).astype(np.intp), 0, n_z - 1)
-    depth_count = np.bincount(depth_bin, minlength=n_z).astype(float)
-    point_rows = np.rint(depths / dz).astype(np.intp).clip(0, j_max)
-    point_step = {int(np.rint(r / dr)): n for n, r in enumerate(ranges) if r > 0}
 
-    acc = np.zeros((n_z, n_r))
-    count = np.zeros(n_r)
+def _march(model: Any, n_steps: int, dr: float) -> Iterator[tuple[int, float]]:
+    """Step PyRAM's marching solution over range (step ``dr``, m): yields (step, range in m)."""
+    from pyram.solve import solve
+
     r = dr
     for step in range(n_steps + 1):
         if step > 0:
@@ -279,6 +278,35 @@ def _run(
                 model._np,
             )
             r = (step + 1) * dr
+        yield step, r
+
+
+def _run(
+    ocean: Ocean,
+    frequency: float,
+    source_depth: float,
+    grid: FieldGrid,
+    settings: SolverSettings,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """March PyRAM over range and reduce its field to the output grid (no absorption)."""
+    dr, dz = solver_steps(frequency, grid, settings)
+    depths, ranges, zmax_out = _output_grid(ocean, grid)
+    n_z, n_r = depths.size, ranges.size
+    r_end = ranges[-1] + 0.5 * grid.range_step  # the last cell's far edge
+    model = _pyram_model(ocean, frequency, source_depth, settings, (dr, dz), r_end, zmax_out)
+    n_steps = int(np.round((r_end + dr) / dr)) - 1
+
+    # Depth index j of the solver grid is the depth j * dz (PyRAM's outpt convention).
+    j_max = min(int(np.floor((zmax_out + 0.5 * grid.depth_step) / dz)), model.nz)
+    j = np.arange(j_max + 1)
+    depth_bin = np.clip(np.rint(j * dz / grid.depth_step).astype(np.intp), 0, n_z - 1)
+    depth_count = np.bincount(depth_bin, minlength=n_z).astype(float)
+    point_rows = np.rint(depths / dz).astype(np.intp).clip(0, j_max)
+    point_step = {int(np.rint(r / dr)): n for n, r in enumerate(ranges) if r > 0}
+
+    acc = np.zeros((n_z, n_r))
+    count = np.zeros(n_r)
+    for step, r in _march(model, n_steps, dr):
         pressure = model.u[: j_max + 1] * model.f3[: j_max + 1]  # without 1/sqrt(r)
         intensity = (pressure.real**2 + pressure.imag**2) / r
         if settings.cell_average:

@@ -14,7 +14,6 @@ from typing_extensions import override
 
 from bot_env.acoustics.cache import FieldCache
 from bot_env.envs import decision_info
-from bot_env.envs.decision_info import decision_view
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.record import EpisodeRecord, EpisodeRecorder
@@ -178,8 +177,7 @@ class BOTEnv(gym.Env):
         self._controlled = 0
         self._trackers: list[Any] = []
         self._recorder: EpisodeRecorder | None = None
-        self._latest: tuple[np.ndarray, Any] | None = None
-        decision_info.register(self)
+        self._publisher = decision_info.new_publisher()
 
     # ------------------------------------------------------------------ API
     @override
@@ -263,12 +261,10 @@ class BOTEnv(gym.Env):
         """
         return PrivilegedAccess(self)
 
-    def latest_decision(self) -> tuple[np.ndarray, Any] | None:
-        """The latest observation and the decision view of its info (None before reset)."""
-        if self._latest is None:
-            return None
-        obs, info = self._latest
-        return obs, decision_view(info)
+    def close(self) -> None:
+        """Stop publishing the latest observation (see :mod:`bot_env.envs.decision_info`)."""
+        self._publisher.clear()
+        super().close()
 
     @override
     def render(self) -> np.ndarray | None:
@@ -282,16 +278,17 @@ class BOTEnv(gym.Env):
     # ------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        state["_latest"] = None  # re-published by the next reset/step
+        state["_publisher"] = self._publisher.state()  # plain copies, re-registered on load
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        published = state.pop("_publisher")
         self.__dict__.update(state)
-        decision_info.register(self)
+        self._publisher = decision_info.new_publisher(published)
 
     # ------------------------------------------------------------ internals
     def _publish(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict]:
-        self._latest = (obs, info)  # the decision view is built only when asked for
+        self._publisher.publish(obs, info)
         return obs, info
 
     def _action_index(self, action: Any) -> int:
@@ -481,18 +478,20 @@ class BOTEnv(gym.Env):
 
     def _record(self, info: dict[str, Any], states: np.ndarray) -> None:
         assert self._recorder is not None
+        # copies: the caller owns the arrays of the info it is given (it may write into them)
+        tma_mean, tma_cov = info.get("tma_mean"), info.get("tma_cov")
         self._recorder.append(
             time_s=info["time_s"],
             controlled=info["requested_action"] is not None,
-            carrier=info["carrier_position"],
+            carrier=info["carrier_position"].copy(),
             targets=states.copy(),
             cost=info["cost"],
-            cw=info["cost_terms"]["C_W"],
-            cs=info["cost_terms"]["C_S"],
-            detected=info["detected"],
-            counter_detected=info["counter_detected"],
-            tma_mean=info.get("tma_mean"),
-            tma_cov=info.get("tma_cov"),
+            cw=info["cost_terms"]["C_W"].copy(),
+            cs=info["cost_terms"]["C_S"].copy(),
+            detected=info["detected"].copy(),
+            counter_detected=info["counter_detected"].copy(),
+            tma_mean=None if tma_mean is None else tma_mean.copy(),
+            tma_cov=None if tma_cov is None else tma_cov.copy(),
             requested_action=-1 if info["requested_action"] is None else info["requested_action"],
             applied_action=-1 if info["applied_action"] is None else info["applied_action"],
             tma_repaired=bool(info.get("tma_repaired", False)),

@@ -10,9 +10,11 @@ true target states, as the reward is, and an agent must not decide from them.
 (``agents.experiments.evaluation``) gives agents nothing else.
 
 SB3's ``evaluate_policy`` calls ``predict(observation)`` without ``info``. So that any agent
-still decides from the same information there, every env keeps its latest (observation,
-decision view) and :func:`latest_decision_info` finds the env that returned a given
-observation, by value, among the live envs of this process.
+still decides from the same information there, every env publishes a copy of its latest
+(observation, decision view) through a :class:`DecisionPublisher`, and
+:func:`latest_decision_info` finds the one whose observation equals a given observation, by
+value, among the live publishers of this process. Publishers hold only those copies, never
+the env.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from __future__ import annotations
 import weakref
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
@@ -66,16 +68,46 @@ def decision_view(info: Mapping[str, Any]) -> Mapping[str, Any]:
     return MappingProxyType(out)
 
 
-class _PublishesDecisions(Protocol):
-    def latest_decision(self) -> tuple[np.ndarray, Mapping[str, Any]] | None: ...
+class DecisionPublisher:
+    """What one env publishes for :func:`latest_decision_info`.
+
+    Its latest observation and the decision view of its info, as copies: never the env
+    itself, nor anything of its truth.
+    """
+
+    __slots__ = ("__weakref__", "obs", "view")
+
+    def __init__(self) -> None:
+        self.obs: np.ndarray | None = None
+        self.view: Mapping[str, Any] | None = None
+
+    def publish(self, obs: np.ndarray, info: Mapping[str, Any]) -> None:
+        """Keep a copy of ``obs`` and the decision view of ``info``."""
+        self.obs = np.array(obs, copy=True)
+        self.view = decision_view(info)
+
+    def clear(self) -> None:
+        """Forget the latest observation (the env was closed)."""
+        self.obs = None
+        self.view = None
+
+    def state(self) -> tuple[np.ndarray, dict[str, Any]] | None:
+        """A picklable copy of what is published (None if nothing is)."""
+        if self.obs is None or self.view is None:
+            return None
+        return self.obs, dict(self.view)
 
 
-_LIVE_ENVS: weakref.WeakSet[Any] = weakref.WeakSet()
+_PUBLISHERS: weakref.WeakSet[DecisionPublisher] = weakref.WeakSet()
 
 
-def register(env: _PublishesDecisions) -> None:
-    """Let :func:`latest_decision_info` search ``env`` (held weakly)."""
-    _LIVE_ENVS.add(env)
+def new_publisher(state: tuple[np.ndarray, Mapping[str, Any]] | None = None) -> DecisionPublisher:
+    """A registered publisher (held weakly here: it lives as long as its env holds it)."""
+    pub = DecisionPublisher()
+    if state is not None:
+        pub.publish(*state)
+    _PUBLISHERS.add(pub)
+    return pub
 
 
 class DecisionInfoNotFound(LookupError):
@@ -98,14 +130,12 @@ def latest_decision_info(observation: np.ndarray) -> Mapping[str, Any]:
     """
     obs = np.asarray(observation)
     found: list[Mapping[str, Any]] = []
-    for env in list(_LIVE_ENVS):
-        latest = env.latest_decision()
-        if latest is None:
+    for pub in list(_PUBLISHERS):
+        last_obs, view = pub.obs, pub.view
+        if last_obs is None or view is None or last_obs.shape != obs.shape:
             continue
-        last_obs, view = latest
-        if last_obs.shape == obs.shape and np.array_equal(last_obs, obs):
-            if not any(_same_view(view, other) for other in found):
-                found.append(view)
+        if np.array_equal(last_obs, obs) and not any(_same_view(view, v) for v in found):
+            found.append(view)
     if len(found) == 1:
         return found[0]
     if not found:

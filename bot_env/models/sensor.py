@@ -1,9 +1,12 @@
 """The carrier's passive sonar as a sensor: detection, then a bearing and a frequency.
 
 One module for the role Stone Soup calls a *sensor* (a measurement model plus a detection
-model). The env draws the carrier's measurements with :meth:`PassiveSonarSensor.measure`, the
-onboard TMA filter uses :func:`measurement_function` as its UKF measurement model ``h(x)``, and a
-planner that simulates what the carrier will hear calls the same two.
+model). The env draws the carrier's measurements with :meth:`PassiveSonarSensor.observe`
+(every target at once; :meth:`PassiveSonarSensor.measure` is one target: a
+:class:`Measurement`, or None when it is not detected), the onboard TMA filter uses
+:func:`measurement_function` as its UKF measurement model ``h(x)`` (the numba UKF's jitted
+copy is tested equal to it), and a planner that simulates what the carrier will hear calls
+the same ones.
 
 Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
 
@@ -145,9 +148,11 @@ class PassiveSonarSensor:
         carrier_vxy: np.ndarray,
         target: np.ndarray,
         k: int,
+        tl_db: float,
         noise: np.ndarray,
-    ) -> Measurement:
-        """The noisy measurement of target ``k`` (detected) from the carrier.
+        draw: float = 0.0,
+    ) -> Measurement | None:
+        """What the carrier hears of target ``k``: its measurement, or None if not detected.
 
         Parameters
         ----------
@@ -156,10 +161,35 @@ class PassiveSonarSensor:
         target : np.ndarray, shape (4,)
             The target's true state (x, vx, y, vy) in m and m/s.
         k : int
-            The target's index (its tonal frequency).
+            The target's index (its source level and tonal frequency).
+        tl_db : float
+            Loss from the target to the carrier (dB), ``C^W``.
         noise : np.ndarray, shape (2,)
             Standard-normal draws of the bearing and frequency noise.
+        draw : float
+            Uniform [0, 1) detection draw (used only when ``se_sigma_db > 0``).
         """
+        se = self._se_offset[k] - float(tl_db)
+        if not bool(self._detect_one(se, draw)):
+            return None
+        return self._measurement(carrier_xy, carrier_vxy, target, k, noise)
+
+    def _detect_one(self, se: float, draw: float) -> bool:
+        if not self.require_detection:
+            return True
+        if self.equation.se_sigma_db == 0.0:
+            return se > 0.0
+        return bool(draw < self.equation.detection_probability(se))
+
+    def _measurement(
+        self,
+        carrier_xy: np.ndarray,
+        carrier_vxy: np.ndarray,
+        target: np.ndarray,
+        k: int,
+        noise: np.ndarray,
+    ) -> Measurement:
+        """The noisy bearing and frequency of a detected target (see the module docstring)."""
         xy, vxy = target[[0, 2]], target[[1, 3]]
         b = float(bearing(carrier_xy, xy)) + self.bearing_std * noise[0]
         rdot = float(range_rate(carrier_xy, carrier_vxy, xy, vxy))
@@ -201,7 +231,9 @@ class PassiveSonarSensor:
         se = self.signal_excess(tl_db)
         detected = self.detect(se, draws)
         measurements: list[Measurement | None] = [
-            self.measure(carrier_xy, carrier_vxy, targets[k], k, noise[k]) if detected[k] else None
+            self._measurement(carrier_xy, carrier_vxy, targets[k], k, noise[k])
+            if detected[k]
+            else None
             for k in range(self.n_targets)
         ]
         return se, detected, measurements

@@ -115,6 +115,84 @@ def thermocline_profile(
     return SoundSpeedProfile(np.array(z), np.array(c), "thermocline")
 
 
+def _parse_munk(spec: dict, water_depth: float, field: str) -> SoundSpeedProfile:
+    d = check_keys(
+        spec,
+        field,
+        required=["kind"],
+        optional=["axis_depth", "scale_depth", "axis_speed", "epsilon"],
+    )
+    return munk_profile(
+        water_depth,
+        axis_depth=as_float(d.get("axis_depth", 1300.0), f"{field}.axis_depth", gt=0, unit="m"),
+        scale_depth=as_float(d.get("scale_depth", 1300.0), f"{field}.scale_depth", gt=0, unit="m"),
+        axis_speed=as_float(
+            d.get("axis_speed", 1500.0), f"{field}.axis_speed", ge=1300, le=1800, unit="m/s"
+        ),
+        epsilon=as_float(d.get("epsilon", 0.00737), f"{field}.epsilon", gt=0, lt=0.1),
+    )
+
+
+def _parse_thermocline(spec: dict, water_depth: float, field: str) -> SoundSpeedProfile:
+    keys = [
+        "surface_speed",
+        "mixed_layer_depth",
+        "mixed_layer_gradient",
+        "thermocline_depth",
+        "thermocline_bottom_speed",
+        "deep_gradient",
+    ]
+    d = check_keys(spec, field, required=["kind", *keys])
+    ml = as_float(d["mixed_layer_depth"], f"{field}.mixed_layer_depth", ge=0, unit="m")
+    tc = as_float(d["thermocline_depth"], f"{field}.thermocline_depth", gt=ml, unit="m")
+    if tc >= water_depth:
+        raise fail(f"{field}.thermocline_depth", tc, f"< the water depth {water_depth:g} m")
+    return thermocline_profile(
+        water_depth,
+        surface_speed=as_float(
+            d["surface_speed"], f"{field}.surface_speed", ge=1300, le=1800, unit="m/s"
+        ),
+        mixed_layer_depth=ml,
+        mixed_layer_gradient=as_float(
+            d["mixed_layer_gradient"], f"{field}.mixed_layer_gradient", ge=-1, le=1, unit="1/s"
+        ),
+        thermocline_depth=tc,
+        thermocline_bottom_speed=as_float(
+            d["thermocline_bottom_speed"],
+            f"{field}.thermocline_bottom_speed",
+            ge=1300,
+            le=1800,
+            unit="m/s",
+        ),
+        deep_gradient=as_float(
+            d["deep_gradient"], f"{field}.deep_gradient", ge=-1, le=1, unit="1/s"
+        ),
+    )
+
+
+def _parse_table(spec: dict, water_depth: float, field: str) -> SoundSpeedProfile:
+    d = check_keys(spec, field, required=["kind", "depths", "speeds"])
+    z = as_float_array(d["depths"], f"{field}.depths", min_len=2)
+    c = as_float_array(d["speeds"], f"{field}.speeds", min_len=2)
+    if z.shape != c.shape:
+        raise ConfigError(
+            f"{field}: 'depths' has {z.size} values but 'speeds' has {c.size}; "
+            "allowed: the same number of each"
+        )
+    if z[0] != 0.0:
+        raise fail(f"{field}.depths[0]", float(z[0]), "0 (the profile starts at the surface)")
+    if np.any(np.diff(z) <= 0):
+        raise fail(f"{field}.depths", z.tolist(), "strictly increasing depths")
+    profile = SoundSpeedProfile(z, c, "table")
+    if profile.max_depth < water_depth:
+        raise fail(
+            f"{field}.depths",
+            f"deepest {profile.max_depth:g} m",
+            f"a profile reaching the sea floor (>= {water_depth:g} m)",
+        )
+    return profile
+
+
 def parse_sound_speed(spec: Any, water_depth: float, field: str) -> SoundSpeedProfile:
     """Build a profile from its YAML description and check it covers ``water_depth``.
 
@@ -128,79 +206,8 @@ def parse_sound_speed(spec: Any, water_depth: float, field: str) -> SoundSpeedPr
     if not isinstance(spec, dict) or "kind" not in spec:
         raise fail(field, spec, f"a mapping with 'kind' in {list(SOUND_SPEED_KINDS)}")
     kind = as_choice(spec["kind"], f"{field}.kind", SOUND_SPEED_KINDS)
-    if kind == "munk":
-        d = check_keys(
-            spec,
-            field,
-            required=["kind"],
-            optional=["axis_depth", "scale_depth", "axis_speed", "epsilon"],
-        )
-        profile = munk_profile(
-            water_depth,
-            axis_depth=as_float(d.get("axis_depth", 1300.0), f"{field}.axis_depth", gt=0, unit="m"),
-            scale_depth=as_float(
-                d.get("scale_depth", 1300.0), f"{field}.scale_depth", gt=0, unit="m"
-            ),
-            axis_speed=as_float(
-                d.get("axis_speed", 1500.0), f"{field}.axis_speed", ge=1300, le=1800, unit="m/s"
-            ),
-            epsilon=as_float(d.get("epsilon", 0.00737), f"{field}.epsilon", gt=0, lt=0.1),
-        )
-    elif kind == "thermocline":
-        keys = [
-            "surface_speed",
-            "mixed_layer_depth",
-            "mixed_layer_gradient",
-            "thermocline_depth",
-            "thermocline_bottom_speed",
-            "deep_gradient",
-        ]
-        d = check_keys(spec, field, required=["kind", *keys])
-        ml = as_float(d["mixed_layer_depth"], f"{field}.mixed_layer_depth", ge=0, unit="m")
-        tc = as_float(d["thermocline_depth"], f"{field}.thermocline_depth", gt=ml, unit="m")
-        if tc >= water_depth:
-            raise fail(f"{field}.thermocline_depth", tc, f"< the water depth {water_depth:g} m")
-        profile = thermocline_profile(
-            water_depth,
-            surface_speed=as_float(
-                d["surface_speed"], f"{field}.surface_speed", ge=1300, le=1800, unit="m/s"
-            ),
-            mixed_layer_depth=ml,
-            mixed_layer_gradient=as_float(
-                d["mixed_layer_gradient"], f"{field}.mixed_layer_gradient", ge=-1, le=1, unit="1/s"
-            ),
-            thermocline_depth=tc,
-            thermocline_bottom_speed=as_float(
-                d["thermocline_bottom_speed"],
-                f"{field}.thermocline_bottom_speed",
-                ge=1300,
-                le=1800,
-                unit="m/s",
-            ),
-            deep_gradient=as_float(
-                d["deep_gradient"], f"{field}.deep_gradient", ge=-1, le=1, unit="1/s"
-            ),
-        )
-    else:
-        d = check_keys(spec, field, required=["kind", "depths", "speeds"])
-        z = as_float_array(d["depths"], f"{field}.depths", min_len=2)
-        c = as_float_array(d["speeds"], f"{field}.speeds", min_len=2)
-        if z.shape != c.shape:
-            raise ConfigError(
-                f"{field}: 'depths' has {z.size} values but 'speeds' has {c.size}; "
-                "allowed: the same number of each"
-            )
-        if z[0] != 0.0:
-            raise fail(f"{field}.depths[0]", float(z[0]), "0 (the profile starts at the surface)")
-        if np.any(np.diff(z) <= 0):
-            raise fail(f"{field}.depths", z.tolist(), "strictly increasing depths")
-        profile = SoundSpeedProfile(z, c, "table")
-        if profile.max_depth < water_depth:
-            raise fail(
-                f"{field}.depths",
-                f"deepest {profile.max_depth:g} m",
-                f"a profile reaching the sea floor (>= {water_depth:g} m)",
-            )
+    parse = {"munk": _parse_munk, "thermocline": _parse_thermocline}.get(kind, _parse_table)
+    profile = parse(spec, water_depth, field)
     bad = (profile.speeds < 1300) | (profile.speeds > 1800)
     if np.any(bad):
         raise fail(

@@ -24,7 +24,7 @@ import numpy as np
 
 from bot_env.record import EpisodeRecord
 from bot_env.render.diagram import draw_tl_diagram
-from bot_env.validation import fail
+from bot_env.validation import as_int, fail
 from bot_env.world import World
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def draw_episode(
 
     rec = check_record(record)
     if upto is not None:
-        rec = rec.head(upto)
+        rec = rec.head(as_int(upto, "upto", ge=1, le=rec.n_times))
     world = World(rec.scenario) if world is None else world
     carrier, targets, controlled = rec.carrier, rec.targets, rec.controlled
     fig = plt.figure(figsize=figsize, layout="constrained")

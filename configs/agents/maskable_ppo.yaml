@@ -2,11 +2,10 @@
 # (rl-zoo style), parsed by yaml.safe_load. Run keys (not passed to the algorithm): n_envs,
 # normalize, eval_freq, eval_episodes, policy. Measured on 2 cores (issue #5): DummyVecEnv with
 # 8 envs and one torch thread; VecNormalize on observations and rewards.
+# Run settings (n_envs 8, VecNormalize on, an evaluation every 10 000 steps on 10 held-out
+# episodes, the MLP policy) default to agents/rl/hyperparameters.py RUN_DEFAULTS; set any of
+# n_envs, normalize, eval_freq, eval_episodes, policy here to override it.
 default:
-  n_envs: 8
-  normalize: true
-  eval_freq: 10000          # steps between evaluations on held-out seeds
-  eval_episodes: 10
   learning_rate: 0.0003
   n_steps: 256              # per env: 2048 steps per update
   batch_size: 256

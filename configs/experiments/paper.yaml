@@ -5,8 +5,9 @@
 # Env ids ("all" = the four registered scenarios), each with its shipped config.
 envs: all
 
-# Agents by name (agents/experiments/evaluation.py: AGENT_FACTORIES). `oracle` is privileged: it knows the
-# episode's true future target path and is only a lower bound on any causal policy's cost.
+# Agents by name or as {name: ..., option: value, label: ...} (agents/registry.py: AGENTS and
+# PRESETS). `oracle` is privileged: it knows the episode's true future target path and is only
+# a lower bound on any causal policy's cost.
 agents: [no_control, random, greedy, best_fixed_depth, ce_mpc, mdp_paper, mdp, oracle]
 
 # Trained RL policies: every model of these algorithms for the env in <models>/manifest.json

@@ -8,6 +8,8 @@ which reads the truth through ``env.privileged()``, does not - so the test can f
 
 from __future__ import annotations
 
+import contextlib
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -44,7 +46,15 @@ def _rl(env_id: str) -> list[str]:
 
 
 class TruthSwap:
-    """Replace an env's true target states by garbage (and put them back)."""
+    """Replace everything an env holds of the truth by garbage while an agent decides.
+
+    The true target states (past and future), the episode's future measurement noise and
+    detection draws, and the record's truth-derived rows (targets, losses, costs, detections)
+    are garbled on entry and restored on exit, before the env steps.
+    """
+
+    TRUTH = ("_targets", "_meas_noise", "_detect_draws")
+    ROWS = ("targets", "cw", "cs", "cost", "detected", "counter_detected")
 
     def __init__(self, env: gym.Env) -> None:
         self.base = env.unwrapped
@@ -52,27 +62,34 @@ class TruthSwap:
 
     def __enter__(self) -> None:
         b = self.base
-        self.saved = b._targets.copy()
-        self.saved_rows = list(b._recorder._rows["targets"])
-        b._targets[:] = self.rng.normal(0.0, 3e4, b._targets.shape)
-        b._recorder._rows["targets"] = [self.rng.normal(0.0, 3e4, r.shape) for r in self.saved_rows]
+        self.saved = {k: getattr(b, k).copy() for k in self.TRUTH}
+        for k in self.TRUTH:
+            garbage = self.rng.normal(0.0, 3e4, getattr(b, k).shape)
+            getattr(b, k)[:] = garbage.astype(getattr(b, k).dtype)
+        rows = b._recorder._rows
+        self.saved_rows = {k: list(rows[k]) for k in self.ROWS}
+        for k in self.ROWS:
+            rows[k] = [self.rng.normal(0.0, 3e4, np.shape(r)) for r in rows[k]]
 
     def __exit__(self, *exc) -> None:
-        self.base._targets[:] = self.saved
-        self.base._recorder._rows["targets"] = self.saved_rows
+        for k, v in self.saved.items():
+            getattr(self.base, k)[:] = v
+        self.base._recorder._rows.update(self.saved_rows)
 
 
-def decisions(env: gym.Env, spec, seed: int, swap: bool) -> list[int]:
+def decisions(env: gym.Env, spec, seed: int, swap: bool, via_predict: bool = False) -> list[int]:
+    """The actions of one episode; with ``swap``, the truth is garbage while the agent decides;
+    with ``via_predict``, the agent is called through SB3's ``predict(observation)``."""
     agent = make_agent(spec, env, seed)
     obs, info = env.reset(seed=seed)
-    actions, done = [], False
+    actions, done, start = [], False, True
     while not done:
-        view = decision_view(info)
-        if swap:
-            with TruthSwap(env):
-                a = agent.decide(obs, view)
-        else:
-            a = agent.decide(obs, view)
+        with TruthSwap(env) if swap else contextlib.nullcontext():
+            if via_predict:
+                a = int(agent.predict(obs, episode_start=np.array([start]))[0])
+            else:
+                a = agent.decide(obs, info)  # the raw info: decide keeps its decision view
+        start = False
         actions.append(a)
         obs, _, term, trunc, info = env.step(a)
         done = term or trunc
@@ -81,15 +98,22 @@ def decisions(env: gym.Env, spec, seed: int, swap: bool) -> list[int]:
 
 @pytest.mark.filterwarnings("ignore:BOTEnv.*infeasible")  # PPO and DQN act unmasked
 @pytest.mark.parametrize(
-    ("env_id", "horizon"), [("bot_env/Scenario1-v0", 12), ("bot_env/Scenario4-v0", 6)]
+    ("env_id", "horizon"),
+    [
+        ("bot_env/Scenario1-v0", 12),
+        ("bot_env/Scenario2-v0", 8),
+        ("bot_env/Scenario3-v0", 6),
+        ("bot_env/Scenario4-v0", 6),
+    ],
 )
 def test_swapping_the_truth_changes_no_fair_decision(env_id, horizon):
     env = gym.make(env_id, horizon_steps=horizon)
-    for spec in FAIR + _rl(env_id):
-        for seed in (5, 6):
-            assert decisions(env, spec, seed, swap=False) == decisions(
-                env, spec, seed, swap=True
-            ), spec
+    for k, spec in enumerate(FAIR + _rl(env_id)):
+        seed = 5 + k % 2
+        reference = decisions(env, spec, seed, swap=False)
+        assert reference == decisions(env, spec, seed, swap=True), spec
+        if k % 3 == 0:  # SB3's predict path, with the truth garbled too
+            assert reference == decisions(env, spec, seed, swap=True, via_predict=True), spec
     # the test can fail: the oracle reads the truth, and its plan changes
     changed = [
         decisions(env, "oracle", s, swap=False) != decisions(env, "oracle", s, swap=True)
@@ -141,3 +165,19 @@ def test_an_unknown_observation_is_a_clear_error():
     with pytest.raises(DecisionInfoNotFound, match="no bot_env env of this process"):
         agent.predict(obs + 1.0)
     assert latest_decision_info(obs)["time_index"] == 0
+
+
+def test_publishers_hold_no_env():
+    """What the lookup searches holds copies of an observation and a view, not the env."""
+    from bot_env.envs import decision_info
+
+    env = gym.make("bot_env/Scenario1-v0")
+    obs, _ = env.reset(seed=123)
+    assert latest_decision_info(obs)["time_index"] == 0
+    for pub in list(decision_info._PUBLISHERS):
+        assert set(pub.__slots__) == {"__weakref__", "obs", "view"}
+        assert pub.obs is None or isinstance(pub.obs, np.ndarray)
+        assert pub.view is None or set(pub.view) <= set(DECISION_KEYS)
+    env.close()  # a closed env is no longer found
+    with pytest.raises(DecisionInfoNotFound):
+        latest_decision_info(obs)

@@ -33,7 +33,7 @@ def test_head_is_the_episode_as_it_stood(record):
     head = record.head(10)
     assert head.n_times == 10
     np.testing.assert_array_equal(head.carrier, record.carrier[:10])
-    with pytest.raises(ConfigError, match="upto: got 0"):
+    with pytest.raises(ConfigError, match="n: got 0"):
         record.head(0)
 
 

@@ -41,7 +41,7 @@ def test_a_user_file_inherits_deep_merged(tmp_path):
 def test_bad_bases_are_clear_errors(tmp_path):
     (tmp_path / "a.yaml").write_text(yaml.safe_dump({"base": "b.yaml", "name": "a"}))
     (tmp_path / "b.yaml").write_text(yaml.safe_dump({"base": "a.yaml", "name": "b"}))
-    with pytest.raises(ConfigError, match=r"base: got .*a -> b.yaml -> a.yaml"):
+    with pytest.raises(ConfigError, match=r"base: got .*a.yaml -> b.yaml -> a.yaml"):
         load_scenario(str(tmp_path / "a.yaml"))
     (tmp_path / "c.yaml").write_text(yaml.safe_dump({"base": "nowhere", "name": "c"}))
     with pytest.raises(ConfigError, match=r"scenario: got 'nowhere'"):
@@ -54,3 +54,36 @@ def test_summary_names_the_key_numbers():
     text = describe_scenario(load_scenario("scenario3"))
     assert "45 moves" in text and "TMA (UKF)" in text and "from the target models" in text
     assert "known" in describe_scenario(load_scenario("scenario1"))
+
+
+def test_a_file_named_like_its_shipped_base_is_not_a_cycle(tmp_path):
+    (tmp_path / "scenario3.yaml").write_text(
+        yaml.safe_dump({"base": "scenario3", "name": "my3", "horizon_steps": 4})
+    )
+    sc = load_scenario(str(tmp_path / "scenario3.yaml"))
+    assert sc.name == "my3" and sc.horizon_steps == 4
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "c.yaml").write_text(yaml.safe_dump({"base": "../scenario3", "name": "c"}))
+    assert load_scenario(str(tmp_path / "sub" / "c.yaml")).horizon_steps == 4  # .yaml optional
+
+
+def test_env_id_lists():
+    from bot_env.registration import SCENARIO_IDS, check_env_ids
+
+    assert check_env_ids("all") == sorted(SCENARIO_IDS)
+    assert check_env_ids(["bot_env/Scenario2-v0"]) == ["bot_env/Scenario2-v0"]
+    with pytest.raises(ConfigError, match="'all' alone"):
+        check_env_ids(["all", "bot_env/Scenario9-v0"])
+    with pytest.raises(ConfigError, match="repeated"):
+        check_env_ids(["bot_env/Scenario2-v0", "bot_env/Scenario2-v0"])
+    with pytest.raises(ConfigError, match="Scenario9"):
+        check_env_ids(["bot_env/Scenario9-v0"])
+
+
+def test_numpy_overrides_are_stored_as_plain_values(tmp_path):
+    import numpy as np
+
+    from bot_env.scenario import load_scenario as load
+
+    sc = load("scenario1", {"horizon_steps": np.int64(5), "carrier": {"speed": np.float64(4.0)}})
+    assert type(sc.spec["horizon_steps"]) is int and type(sc.spec["carrier"]["speed"]) is float

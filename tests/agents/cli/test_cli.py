@@ -96,3 +96,23 @@ def test_bot_eval_rejects_unknown_agents_and_envs(tmp_path, capsys):
     )
     err = capsys.readouterr().err
     assert "genius" in err and "mdp" in err
+
+
+def test_bot_eval_refuses_a_repeated_agent(tmp_path, capsys):
+    argv = ["eval", "--env", "bot_env/Scenario1-v0", "--agent", "greedy", "--agent", "greedy"]
+    assert main([*argv, "--out", str(tmp_path / "x"), "--episodes", "1"]) == 2
+    assert "repeated" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_every_benchmark_and_script_starts(tmp_path):
+    """Each benchmark and script parses its arguments (imports and CLI, no long run)."""
+    from helpers import ROOT
+
+    for path in sorted([*(ROOT / "benchmarks").glob("*.py"), *(ROOT / "scripts").glob("*.py")]):
+        if path.name == "common.py":
+            continue
+        out = subprocess.run(
+            [sys.executable, str(path), "--help"], capture_output=True, text=True, cwd=tmp_path
+        )
+        assert out.returncode == 0, (path.name, out.stderr[-1500:])

@@ -286,3 +286,16 @@ def test_true_target_states_are_not_in_info():
     for i in (info, step_info):
         assert "true_target_states" not in i
         assert {"belief_mean", "belief_cov", "belief_known", "time_index"} <= set(i)
+
+
+def test_the_record_does_not_alias_the_info_given_to_the_caller():
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=3)
+    _, info = env.reset(seed=0)
+    _, _, _, _, info = env.step(22)
+    before = env.unwrapped.privileged().episode_record()
+    for key in ("carrier_position", "detected", "counter_detected", "tma_mean", "tma_cov"):
+        info[key][...] = 0  # the caller scribbles on its info
+    info["cost_terms"]["C_W"][...] = 0
+    after = env.unwrapped.privileged().episode_record()
+    for name in ("carrier", "detected", "counter_detected", "tma_mean", "tma_cov", "cw"):
+        np.testing.assert_array_equal(getattr(after, name), getattr(before, name), err_msg=name)

@@ -25,10 +25,33 @@ def test_measure_is_the_noise_free_model_plus_scaled_noise():
     carrier_xy, carrier_v = np.array([100.0, -50.0]), np.array([5.0, 0.0])
     target = np.array([12_000.0, -4.0, 5_000.0, 1.0])
     noise = np.array([0.7, -1.3])
-    z = s.measure(carrier_xy, carrier_v, target, 1, noise)
+    z = s.measure(carrier_xy, carrier_v, target, 1, 70.0, noise)  # SE = 140 - 70 - 60 > 0
     b0, f0 = measurement_function(np.append(target, 250.0), carrier_xy, carrier_v)
     assert z.bearing == float(wrap_angle(b0 + math.radians(1.0) * 0.7))
     assert np.isclose(z.frequency, f0 - 1.3 * 0.05)
+
+
+def test_measure_returns_none_when_not_detected():
+    s = sensor()
+    args = (np.zeros(2), np.zeros(2), np.array([1e4, 0.0, 0.0, 0.0]), 0)
+    assert s.measure(*args, 90.0, np.zeros(2)) is None  # SE = 145 - 90 - 60 < 0
+    assert s.measure(*args, 80.0, np.zeros(2)) is not None
+    fuzzy = sensor(se_sigma_db=3.0)
+    assert fuzzy.measure(*args, 84.0, np.zeros(2), draw=0.99) is None  # Pd(1 dB) < 0.99
+    assert fuzzy.measure(*args, 84.0, np.zeros(2), draw=0.1) is not None
+
+
+def test_the_numba_ukf_measurement_equals_the_sensor_function():
+    from bot_env.tma import numba_kernel
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        state = rng.normal([0, 0, 0, 0, 300], [2e4, 5, 2e4, 5, 1])
+        cxy, cv = rng.normal(0, 1e3, 2), rng.normal(0, 5, 2)
+        ref = measurement_function(state, cxy, cv, 1500.0)
+        got = np.empty(2)
+        numba_kernel.measurement(state, np.concatenate([cxy, cv]), 1500.0, got)
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
 
 
 def test_detection_by_the_sonar_equation_and_its_spread():
