@@ -1,26 +1,37 @@
-"""Env speed: steps/s per scenario with random feasible actions, and where the time goes.
+"""Env speed: steps/s per scenario with random feasible actions, single env and vector env.
 
     python benchmarks/env_step.py                   # all four scenarios
-    python benchmarks/env_step.py --steps 20000 --json out.json
+    python benchmarks/env_step.py --steps 2000 --num-envs 1 64 1024 --json out.json
 
-For each registered scenario: raw env steps/s (``env.unwrapped``) and through ``gym.make``'s
+Single env (:class:`BOTEnv`): raw env steps/s (``env.unwrapped``) and through ``gym.make``'s
 wrappers, with the TMA kernel as configured (filterpy) and, for scenarios with TMA, with the
-numba kernel and without TMA. The share of time spent in the filter and in TL lookups comes
-from cProfile over the raw env. Fields are taken from the cache (computed on first use).
+numba kernel and without TMA; the share of time spent in the filter and in TL lookups comes
+from cProfile over the raw env.
+
+Vector env (:class:`BOTVectorEnv`, the batched numba UKF with TMA): env steps/s for each
+``--num-envs`` N, as a ratio to the single raw env measured in the same run (to the filterpy
+and to the numba single env in scenarios 3-4). An env step is one decision of one env: the
+NEXT_STEP autoreset steps (an env restarting) are timed but not counted, as a single env's
+resets are timed but not counted. Fields are taken from the cache (computed on first use).
+``--json`` writes ``{"meta": {...}, "rows": [...]}`` (``benchmarks/common.py``).
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
-import json
 import pstats
 import time
+import warnings
 
 import gymnasium as gym
 import numpy as np
+from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 import bot_env
+from bot_env.envs.vector_env import BOTVectorEnv
+
+NUM_ENVS = (1, 16, 64, 256, 1024)
 
 
 def run(env, steps: int, seed: int = 0) -> float:
@@ -39,6 +50,32 @@ def run(env, steps: int, seed: int = 0) -> float:
             ep += 1
             obs, info = env.reset(seed=seed + ep)
     return steps / (time.perf_counter() - t0)
+
+
+def feasible_choice(mask: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One random feasible action per row of ``mask`` (bool (N, A)) from uniforms ``u`` (N,)."""
+    k = (u * mask.sum(axis=1)).astype(np.int64)
+    return np.argmax(np.cumsum(mask, axis=1) > k[:, None], axis=1)
+
+
+def run_vector(venv: BOTVectorEnv, seconds: float, seed: int = 0) -> tuple[float, int]:
+    """Env steps per second of the vector env over at least ``seconds`` (and 5 steps).
+
+    Returns (steps/s, vector steps run). Autoreset steps are timed, not counted.
+    """
+    n = venv.num_envs
+    rng = np.random.default_rng(seed)
+    obs, info = venv.reset(seed=seed)
+    restarting = np.zeros(n, dtype=bool)
+    counted = calls = 0
+    t0 = time.perf_counter()
+    while calls < 5 or time.perf_counter() - t0 < seconds:
+        actions = feasible_choice(venv.action_masks(), rng.random(n))
+        obs, r, term, trunc, info = venv.step(actions)
+        counted += n - int(restarting.sum())
+        restarting = term | trunc
+        calls += 1
+    return counted / (time.perf_counter() - t0), calls
 
 
 def profile_shares(env, steps: int) -> dict[str, float]:
@@ -60,21 +97,16 @@ def profile_shares(env, steps: int) -> dict[str, float]:
     return {"tma_share": tma / total if total else 0.0, "tl_share": tl / total if total else 0.0}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--steps", type=int, default=10_000)
-    parser.add_argument("--json")
-    args = parser.parse_args()
+def single_rows(env_ids: list[str], steps: int) -> list[dict]:
+    """The single-env table (raw, gym.make, profile shares) for each scenario and variant."""
     rows = []
     print(
         f"{'env':22s} {'variant':16s} {'raw steps/s':>12s} {'gym.make steps/s':>17s} "
         f"{'TMA %':>6s} {'TL %':>5s}"
     )
-    for env_id in sorted(bot_env.SCENARIO_IDS):
+    for env_id in env_ids:
         has_tma = gym.make(env_id).unwrapped.scenario.tma is not None
-        variants = {"default": {}}
+        variants: dict[str, dict] = {"default": {}}
         if has_tma:
             variants["numba TMA"] = {"tma": {"kernel": "numba"}}
             variants["no TMA"] = {"tma": None, "state_source": "true"}
@@ -82,24 +114,82 @@ def main() -> None:
             made = gym.make(env_id, **overrides)
             raw = made.unwrapped
             run(raw, 200)  # warm-up (numba compile, caches)
-            sps_raw = run(raw, args.steps)
-            sps_made = run(made, args.steps)
-            shares = profile_shares(raw, min(args.steps, 3000))
-            row = dict(
-                env=env_id,
-                variant=name,
-                raw_steps_per_s=sps_raw,
-                made_steps_per_s=sps_made,
-                **shares,
+            sps_raw = run(raw, steps)
+            sps_made = run(made, steps)
+            shares = profile_shares(raw, min(steps, 3000))
+            rows.append(
+                dict(
+                    kind="single",
+                    env=env_id,
+                    variant=name,
+                    raw_steps_per_s=sps_raw,
+                    made_steps_per_s=sps_made,
+                    **shares,
+                )
             )
-            rows.append(row)
             print(
                 f"{env_id:22s} {name:16s} {sps_raw:12.0f} {sps_made:17.0f} "
                 f"{100 * shares['tma_share']:6.1f} {100 * shares['tl_share']:5.1f}"
             )
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=2)
+    return rows
+
+
+def vector_rows(
+    env_ids: list[str], num_envs: list[int], seconds: float, single: list[dict]
+) -> list[dict]:
+    """The vector-env table: steps/s per N and the ratios to the single envs of this run."""
+    base = {(r["env"], r["variant"]): r["raw_steps_per_s"] for r in single}
+    rows = []
+    print(
+        f"\n{'env':22s} {'N':>5s} {'vector steps/s':>15s} {'x single':>9s} "
+        f"{'x single numba':>15s} {'steps':>6s}"
+    )
+    for env_id in env_ids:
+        for n in num_envs:
+            venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+            run_vector(venv, 0.0)  # warm-up: numba compile, first resets
+            sps, calls = run_vector(venv, seconds)
+            venv.close()
+            ratio = sps / base[(env_id, "default")]
+            numba = base.get((env_id, "numba TMA"))
+            ratio_numba = sps / numba if numba else None
+            rows.append(
+                dict(
+                    kind="vector",
+                    env=env_id,
+                    num_envs=n,
+                    steps_per_s=sps,
+                    vector_steps=calls,
+                    ratio_to_single=ratio,
+                    ratio_to_single_numba=ratio_numba,
+                )
+            )
+            numba_text = f"{ratio_numba:15.1f}" if ratio_numba else f"{'-':>15s}"
+            print(f"{env_id:22s} {n:5d} {sps:15.0f} {ratio:9.1f} {numba_text} {calls:6d}")
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--steps", type=int, default=10_000, help="single-env steps per run")
+    parser.add_argument(
+        "--num-envs", type=int, nargs="+", default=list(NUM_ENVS), help="vector env sizes N"
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=2.0, help="wall time per vector-env measurement (s)"
+    )
+    parser.add_argument("--env", nargs="+", default=sorted(bot_env.SCENARIO_IDS))
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    env_ids = [bot_env.registration.check_env_id(e, "--env") for e in args.env]
+    with warnings.catch_warnings():
+        # a random action is always feasible here; a diverged TMA estimate may be clipped
+        warnings.simplefilter("ignore", RuntimeWarning)
+        single = single_rows(env_ids, args.steps)
+        vector = vector_rows(env_ids, args.num_envs, args.seconds, single)
+    write_json(args.json, single + vector)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,12 @@ def register_envs() -> None:
     for env_id, scenario in SCENARIO_IDS.items():
         if env_id in gym.registry:
             continue
-        gym.register(id=env_id, entry_point=ENTRY_POINT, kwargs={"scenario": scenario})
+        gym.register(
+            id=env_id,
+            entry_point=ENTRY_POINT,
+            vector_entry_point="bot_env.envs.vector_env:BOTVectorEnv",
+            kwargs={"scenario": scenario},
+        )
 
 
 def check_env_id(env_id: object, field: str = "env") -> str:

@@ -1,0 +1,142 @@
+"""SB3VecEnv: a BOTVectorEnv as an SB3 VecEnv, equal to DummyVecEnv over BOTEnvs; RL on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("sb3_contrib")
+
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+
+from agents.rl.vec_adapter import SB3VecEnv
+from bot_env.envs.bot_env import BOTEnv
+from bot_env.envs.vector_env import BOTVectorEnv
+from bot_env.validation import ConfigError
+
+
+def assert_same(expected, got, path="info"):
+    """Same keys, values and types (numpy arrays compared exactly, with their dtype)."""
+    if isinstance(expected, dict):
+        assert isinstance(got, dict) and set(got) == set(expected), (path, set(got) ^ set(expected))
+        for key in expected:
+            assert_same(expected[key], got[key], f"{path}[{key!r}]")
+    elif isinstance(expected, np.ndarray):
+        assert isinstance(got, np.ndarray) and got.dtype == expected.dtype, path
+        np.testing.assert_array_equal(got, expected, err_msg=path)
+    else:
+        assert type(got) is type(expected) and got == expected, (path, got, expected)
+
+
+def pair(scenario, n, **overrides):
+    """(DummyVecEnv over n BOTEnvs, SB3VecEnv over a BOTVectorEnv) of the same scenario."""
+    single = dict(overrides)
+    if scenario in ("scenario3", "scenario4"):
+        single["tma"] = {"kernel": "numba"}
+    dummy = DummyVecEnv([lambda: BOTEnv(scenario, **single) for _ in range(n)])
+    ours = SB3VecEnv(BOTVectorEnv(scenario, num_envs=n, **overrides))
+    return dummy, ours
+
+
+@pytest.mark.parametrize("scenario", ["scenario1", "scenario4"])
+def test_streams_equal_dummy_vec_env(scenario):
+    """Observations, rewards, dones and infos (terminal_observation and TimeLimit.truncated
+    included) equal DummyVecEnv's, through two episode ends; reset_infos too."""
+    n = 3
+    dummy, ours = pair(scenario, n, horizon_steps=4)
+    dummy.seed(11)
+    ours.seed(11)
+    np.testing.assert_array_equal(ours.reset(), dummy.reset())
+    for a, b in zip(dummy.reset_infos, ours.reset_infos, strict=True):
+        assert_same(a, b)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(10):
+        masks = ours.env_method("action_masks")
+        actions = np.array([rng.choice(np.flatnonzero(m)) for m in masks])
+        exp, got = dummy.step(actions), ours.step(actions)
+        for e, g, name in zip(exp[:3], got[:3], ("obs", "rewards", "dones"), strict=True):
+            assert g.dtype == e.dtype, name
+            np.testing.assert_array_equal(g, e, err_msg=name)
+        assert len(got[3]) == n
+        for a, b in zip(exp[3], got[3], strict=True):
+            assert_same(a, b)
+        if got[2].any():
+            ends += 1
+            assert all("terminal_observation" in got[3][i] for i in np.flatnonzero(got[2]))
+            for a, b in zip(dummy.reset_infos, ours.reset_infos, strict=True):
+                assert_same(a, b)
+        else:
+            assert not any("terminal_observation" in info for info in got[3])
+    assert ends == 2
+
+
+def test_vec_env_sanity_and_masks():
+    """check_env-like sanity (SB3's check_env is for single envs): spaces, dtypes, the
+    MaskablePPO hooks, attributes, VecNormalize on top, info_keys, clear errors."""
+    from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
+
+    venv = BOTVectorEnv("scenario1", num_envs=4, horizon_steps=3)
+    env = SB3VecEnv(venv, info_keys=())
+    assert isinstance(env, VecEnv) and env.num_envs == 4
+    assert env.observation_space == venv.single_observation_space
+    assert env.action_space == venv.single_action_space
+    assert env.render_mode is None and env.get_attr("render_mode") == [None] * 4
+    obs = env.reset()
+    assert obs.shape == (4, *env.observation_space.shape) and obs.dtype == np.float32
+    assert all(env.observation_space.contains(o) for o in obs)
+    assert is_masking_supported(env)
+    masks = get_action_masks(env)
+    assert masks.shape == (4, env.action_space.n) and masks.dtype == np.bool_
+    np.testing.assert_array_equal(masks, venv.action_masks())
+    assert len(env.env_method("action_masks", indices=[1, 3])) == 2
+    assert env.get_attr("scenario", indices=0)[0] is venv.scenario
+    assert env.has_attr("lattice") and not env.has_attr("no_such_attribute")
+    assert env.env_is_wrapped(VecNormalize) == [False] * 4
+    for _ in range(3):
+        obs, rewards, dones, infos = env.step(np.full(4, 2))
+    assert rewards.dtype == np.float32 and dones.dtype == np.bool_ and dones.all()
+    assert [sorted(i) for i in infos] == [["TimeLimit.truncated", "terminal_observation"]] * 4
+    assert (obs[:, 3] == 1.0).all()  # the new episodes' first observation
+    assert all(i["terminal_observation"][3] == 0.0 for i in infos)
+    norm = VecNormalize(env, gamma=0.9)
+    norm.reset()
+    out = norm.step(np.full(4, 2))
+    assert out[0].shape == obs.shape and np.isfinite(out[0]).all()
+    assert get_action_masks(norm).shape == masks.shape
+    with pytest.raises(ConfigError, match="venv"):
+        SB3VecEnv(BOTEnv("scenario1"))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="actions"):
+        env.step(np.full(3, 2))
+    with pytest.raises(NotImplementedError):
+        env.get_images()
+    env.close()
+
+
+@pytest.mark.filterwarnings("ignore:BOTVectorEnv.*infeasible:RuntimeWarning")  # unmasked PPO, DQN
+def test_ppo_dqn_and_maskable_ppo_learn_on_it():
+    """PPO (with VecNormalize), DQN and MaskablePPO run ~2000 steps without error."""
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import DQN, PPO
+
+    torch.set_num_threads(1)
+    small = {"net_arch": [16]}
+    env = VecNormalize(SB3VecEnv(BOTVectorEnv("scenario1", num_envs=8, horizon_steps=10)))
+    ppo = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, policy_kwargs=small, seed=0)
+    ppo.learn(2048)
+    assert ppo.num_timesteps >= 2000
+    env = SB3VecEnv(BOTVectorEnv("scenario3", num_envs=8, horizon_steps=5), info_keys=())
+    mppo = MaskablePPO(
+        "MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=2, policy_kwargs=small, seed=0
+    )
+    mppo.learn(2048)
+    assert mppo.num_timesteps >= 2000
+    obs = env.reset()
+    actions, _ = mppo.predict(obs, action_masks=env.action_masks(), deterministic=True)
+    assert env.action_masks()[np.arange(8), actions].all()
+    env = SB3VecEnv(BOTVectorEnv("scenario1", num_envs=4, horizon_steps=10), info_keys=())
+    dqn = DQN("MlpPolicy", env, learning_starts=100, buffer_size=1000, policy_kwargs=small, seed=0)
+    dqn.learn(600)
+    assert dqn.num_timesteps >= 600

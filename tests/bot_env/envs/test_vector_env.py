@@ -1,0 +1,733 @@
+"""BOTVectorEnv: N episodes as arrays, bit-identical to N BOTEnvs; its kernels; its surface.
+
+The central test (``test_equals_independent_botenvs``) runs N BOTEnvs by hand with Gymnasium's
+NEXT_STEP autoreset (an env that terminated is reset, without a seed, at the next step, with
+reward 0) and collects their infos with ``VectorEnv._add_info``, exactly as ``SyncVectorEnv``
+does; the vector env's observations, rewards, flags and infos (every key, dtype, shape, the
+``_key`` masks and the key order) must be equal to them, ``np.testing.assert_array_equal``,
+no tolerance. With TMA the BOTEnvs use ``tma={"kernel": "numba"}``, the kernel the vector env
+batches. Nothing is compared to a tolerance except the batched UKF against filterpy (the
+reference implementation, a different float computation: 1e-8, as for the numba kernel).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import data_equivalence
+from gymnasium.utils.passive_env_checker import check_obs
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+import bot_env
+from bot_env.envs.bot_env import BOTEnv
+from bot_env.envs.vector_env import (
+    PY_HYPOT_PORTED,
+    BOTVectorEnv,
+    losses_kernel,
+    ranges_kernel,
+)
+from bot_env.scenario import read_scenario_dict
+from bot_env.tma import TargetTracker, TMAConfig
+from bot_env.tma.batched_kernel import RAISED, BatchedTracker, update_batch
+from bot_env.validation import ConfigError
+
+IDS = sorted(bot_env.SCENARIO_IDS)
+SCENARIOS = [bot_env.SCENARIO_IDS[i] for i in IDS]
+TMA_SCENARIOS = ("scenario3", "scenario4")
+INFEASIBLE = r"(BOTEnv|BOTVectorEnv): action \d+ .* is infeasible"
+
+
+# --------------------------------------------------------------------------------------------
+# the reference: N BOTEnvs with NEXT_STEP autoreset, infos vectorized as SyncVectorEnv does
+# --------------------------------------------------------------------------------------------
+
+
+class _Infos(VectorEnv):
+    """Only for ``VectorEnv._add_info``: Gymnasium's own vectorization of per-env infos."""
+
+    def __init__(self, n: int) -> None:
+        self.num_envs = n
+
+
+class Reference:
+    """N independent BOTEnvs stepped as SyncVectorEnv (NEXT_STEP autoreset) steps them."""
+
+    def __init__(self, scenario, n, **overrides):
+        tma = overrides.get("tma", {} if scenario in TMA_SCENARIOS else None)
+        if tma is not None:  # the kernel the vector env batches
+            overrides = {**overrides, "tma": {**tma, "kernel": "numba"}}
+        self.envs = [BOTEnv(scenario, **overrides) for _ in range(n)]
+        self.n = n
+        self.autoreset = np.zeros(n, dtype=bool)
+        self.obs = [None] * n
+
+    def reset(self, seed=None, mask=None):
+        seeds = [seed + i for i in range(self.n)] if isinstance(seed, int) else seed
+        seeds = seeds or [None] * self.n
+        infos: dict = {}
+        agg = _Infos(self.n)
+        for i, env in enumerate(self.envs):
+            if mask is None or mask[i]:
+                self.obs[i], info = env.reset(seed=seeds[i])
+                self.autoreset[i] = False
+                infos = agg._add_info(infos, info, i)
+        return np.stack(self.obs), infos
+
+    def step(self, actions):
+        agg = _Infos(self.n)
+        infos: dict = {}
+        rewards = np.zeros(self.n)
+        term = np.zeros(self.n, dtype=bool)
+        trunc = np.zeros(self.n, dtype=bool)
+        # SyncVectorEnv adds the infos in env order; when a reset env (requested_action None)
+        # follows a stepped one (an int) it raises. The vector env documents object arrays
+        # then: adding the reset envs' infos first gives exactly that, and is SyncVectorEnv's
+        # result whenever all envs step or all reset.
+        order = sorted(range(self.n), key=lambda i: not self.autoreset[i])
+        for i in order:
+            env = self.envs[i]
+            if self.autoreset[i]:
+                self.obs[i], info = env.reset()
+            else:
+                self.obs[i], rewards[i], term[i], trunc[i], info = env.step(actions[i])
+            infos = agg._add_info(infos, info, i)
+        self.autoreset = term | trunc
+        return np.stack(self.obs), rewards, term, trunc, infos
+
+
+def assert_same(expected, got, path="info"):
+    """Equal structure (keys in order), dtypes, shapes and values, bit for bit."""
+    if isinstance(expected, dict):
+        assert isinstance(got, dict), path
+        assert list(got) == list(expected), f"{path}: keys {list(got)} != {list(expected)}"
+        for key in expected:
+            assert_same(expected[key], got[key], f"{path}[{key!r}]")
+        return
+    assert isinstance(got, np.ndarray), f"{path}: {type(got)}"
+    assert got.dtype == expected.dtype, f"{path}: dtype {got.dtype} != {expected.dtype}"
+    assert got.shape == expected.shape, f"{path}: shape {got.shape} != {expected.shape}"
+    np.testing.assert_array_equal(got, expected, err_msg=path)
+
+
+def assert_step_equal(expected, got):
+    names = ("obs", "reward", "terminated", "truncated")
+    for e, g, name in zip(expected[:4], got[:4], names, strict=True):
+        assert g.dtype == e.dtype, name
+        np.testing.assert_array_equal(g, e, err_msg=name)
+    assert_same(expected[4], got[4])
+
+
+def random_actions(rng, mask, p_any=0.15):
+    """A feasible action per env, except with probability ``p_any`` any action."""
+    n, a = mask.shape
+    out = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if rng.random() < p_any:
+            out[i] = rng.integers(a)
+        else:
+            out[i] = rng.choice(np.flatnonzero(mask[i]))
+    return out
+
+
+def run_both(scenario, n, seed, episodes=2, actions_seed=0, **overrides):
+    """Step the vector env and the reference through ``episodes`` episode ends, then the
+    autoreset step and one step of the next episode; compare every step. Returns the
+    vector env and the number of steps."""
+    venv = BOTVectorEnv(scenario, num_envs=n, **overrides)
+    ref = Reference(scenario, n, **overrides)
+    obs_r, info_r = ref.reset(seed=seed)
+    obs_v, info_v = venv.reset(seed=seed)
+    np.testing.assert_array_equal(obs_v, obs_r)
+    assert_same(info_r, info_v)
+    rng = np.random.default_rng(actions_seed)
+    ends = steps = after = 0
+    mask = info_v["action_mask"]
+    while after < 2:
+        actions = random_actions(rng, mask)
+        expected = ref.step(actions)
+        got = venv.step(actions)
+        assert_step_equal(expected, got)
+        mask = got[4]["action_mask"]
+        ends += int(got[2].any())
+        after += int(ends >= episodes and not got[2].any())
+        steps += 1
+    return venv, steps
+
+
+# --------------------------------------------------------------------------------------------
+# the central requirement: equality with N BOTEnvs
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_equals_independent_botenvs(scenario):
+    """N = 4, random feasible (and some infeasible) actions, through two episode ends and into
+    the third episode, so that autoresets (which continue each env's generator) are covered."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=INFEASIBLE)
+        venv, steps = run_both(scenario, 4, seed=100, episodes=2)
+    horizon = venv.scenario.horizon_steps
+    assert steps > 2 * horizon + 1  # two full episodes, the autoreset step, then more
+
+
+def test_equals_independent_botenvs_many_envs_correlated_prior():
+    """N = 16 in scenario 3, with a target prior whose covariance is not diagonal (the initial
+    draw goes through a full eigenvector matrix) and a shorter horizon."""
+    spec = read_scenario_dict("scenario3")
+    target = dict(spec["targets"][0])
+    target.pop("initial_std")
+    target["initial_cov"] = [
+        [1.0e6, 300.0, 4.0e5, 20.0],
+        [300.0, 1.0, 150.0, 0.2],
+        [4.0e5, 150.0, 9.0e5, 80.0],
+        [20.0, 0.2, 80.0, 1.5],
+    ]
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=INFEASIBLE)
+        run_both("scenario3", 16, seed=7, episodes=2, targets=[target], horizon_steps=6)
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"state_source": "true", "horizon_steps": 3},  # the TMA runs, the agent sees the truth
+        {"tma": None, "state_source": "true", "horizon_steps": 3},  # scenario 3 without TMA
+        {"sonar": {"require_detection": False}, "horizon_steps": 3},  # always measured
+        {"sonar": {"se_sigma_db": 6.0}, "horizon_steps": 3},  # random detections (the draws)
+    ],
+)
+def test_equals_independent_botenvs_other_configurations(overrides):
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=INFEASIBLE)
+        run_both("scenario3", 3, seed=5, episodes=1, **overrides)
+
+
+def test_equals_sync_vector_env_through_make_vec():
+    """The registered vector entry point against Gymnasium's own SyncVectorEnv of BOTEnvs."""
+    kw = {"horizon_steps": 4, "tma": {"kernel": "numba"}}
+    sync = gym.make_vec("bot_env/Scenario4-v0", num_envs=3, vectorization_mode="sync", **kw)
+    vec = gym.make_vec(
+        "bot_env/Scenario4-v0", num_envs=3, vectorization_mode="vector_entry_point", **kw
+    )
+    assert isinstance(vec, BOTVectorEnv) and vec.spec.id == "bot_env/Scenario4-v0"
+    o1, i1 = sync.reset(seed=3)
+    o2, i2 = vec.reset(seed=3)
+    np.testing.assert_array_equal(o2, o1)
+    assert_same(i1, i2)
+    rng = np.random.default_rng(1)
+    for _ in range(11):  # two episodes of 4 steps, their autoresets, and one more
+        actions = random_actions(rng, i2["action_mask"], p_any=0.0)
+        a, b = sync.step(actions), vec.step(actions)
+        assert_step_equal(a, b)
+        i2 = b[4]
+    sync.close()
+    vec.close()
+
+
+def test_seed_lists_partial_resets_and_mixed_autoresets():
+    """``reset(seed=[s, None, ...])``, ``reset(options={"reset_mask": m})`` (only those envs,
+    their generators continued) and then steps where some envs autoreset while the others
+    step: the reset envs' ``requested_action`` is None among the others' ints (object array)."""
+    n = 3
+    venv = BOTVectorEnv("scenario1", num_envs=n, horizon_steps=3)
+    ref = Reference("scenario1", n, horizon_steps=3)
+    for seeds in ([5, 6, 7], [8, None, 9]):
+        exp, got = ref.reset(seed=seeds), venv.reset(seed=seeds)
+        np.testing.assert_array_equal(got[0], exp[0])
+        assert_same(exp[1], got[1])
+    rng = np.random.default_rng(4)
+    mask = got[1]["action_mask"]
+    mixed = False
+    for step in range(12):
+        if step == 1:  # env 1 restarts: from now on it is one step behind the others
+            m = np.array([False, True, False])
+            exp, got = ref.reset(mask=m), venv.reset(options={"reset_mask": m})
+            np.testing.assert_array_equal(got[0], exp[0])
+            assert_same(exp[1], got[1])
+            assert got[1]["_time_index"].tolist() == [False, True, False]
+            mask = venv.action_masks()
+        actions = random_actions(rng, mask, p_any=0.0)
+        exp, got = ref.step(actions), venv.step(actions)
+        assert_step_equal(exp, got)
+        mask = got[4]["action_mask"]
+        requested = got[4]["requested_action"].tolist()
+        mixed |= None in requested and any(r is not None for r in requested)
+    assert mixed
+
+
+# --------------------------------------------------------------------------------------------
+# the vectorized pieces, each against the scalar code it replaces
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(not PY_HYPOT_PORTED, reason="the port is used on Python 3.10/3.11 only")
+def test_python_hypot_port_equals_math_hypot():
+    rng = np.random.default_rng(0)
+    n = 400_000
+    blocks = []
+    for scale in (1.0, 4.0e4, 1.0e-300, 1.0e300, 1.0e-310):
+        x = rng.uniform(-1, 1, n) * scale
+        y = rng.uniform(-1, 1, n) * scale * rng.choice([1.0, 1e-3, 1e-9, 0.0], n)
+        blocks.append(np.stack([x, y], axis=1))
+    pairs = np.concatenate(blocks)
+    edge = [(0.0, 0.0), (-0.0, 5.0), (3.0, -4.0), (2.0, 2.0), (5e-324, 0.0), (1e308, 1e308)]
+    pairs = np.concatenate([pairs, np.array(edge)])
+    carrier = np.zeros((pairs.shape[0], 3))
+    got = ranges_kernel(carrier, pairs[:, None, :])[:, 0]
+    expected = np.array(list(map(math.hypot, pairs[:, 0].tolist(), pairs[:, 1].tolist())))
+    np.testing.assert_array_equal(got, expected)
+    assert (np.hypot(pairs[:, 0], pairs[:, 1]) != expected).any()  # why the port exists
+
+
+@pytest.mark.parametrize("scenario", ["scenario2", "scenario4"])
+def test_losses_kernel_equals_point_losses_and_point_cost(scenario):
+    """Random states, some beyond the field's range or outside its depths (clamped)."""
+    venv = BOTVectorEnv(scenario, num_envs=1)
+    world = venv.world
+    rng = np.random.default_rng(1)
+    n, k = 3000, venv.n_targets
+    carrier = np.column_stack(
+        [rng.uniform(-5e3, 5e3, n), rng.uniform(-5e3, 5e3, n), rng.uniform(-50.0, 1200.0, n)]
+    )
+    targets = rng.uniform(-45e3, 45e3, (n, k, 2))
+    ranges = ranges_kernel(carrier, targets)
+    cw, cs, cost, finite = losses_kernel(ranges, carrier[:, 2].copy(), *world._packed_fields())
+    assert finite
+    assert (ranges > world.cw_fields[0].max_range).any()
+    for i in range(n):
+        w, s = world.point_losses(carrier[i], targets[i])
+        assert cw[i].tolist() == w and cs[i].tolist() == s
+        assert cost[i] == world.point_cost(w, s)
+    _, _, _, finite = losses_kernel(np.full((1, k), np.nan), np.zeros(1), *world._packed_fields())
+    assert not finite
+
+
+def test_measurements_equal_the_sensor():
+    """The vectorized bearing and frequency against PassiveSonarSensor.observe (one scan of
+    one carrier, the single env's call), every target detected (TL 0 dB)."""
+    venv = BOTVectorEnv("scenario3", num_envs=1)
+    rng = np.random.default_rng(2)
+    n = 2000
+    c_xy, c_v = rng.uniform(-5e3, 5e3, (n, 2)), rng.normal(0.0, 5.0, (n, 2))
+    states = np.column_stack(
+        [
+            rng.uniform(-3e4, 3e4, n),
+            rng.normal(0, 5, n),
+            rng.uniform(-3e4, 3e4, n),
+            rng.normal(0, 5, n),
+        ]
+    )[:, None, :]
+    noise = rng.standard_normal((n, 1, 2))
+    b, f = venv._measurements(c_xy, c_v, states, noise)
+    for i in range(n):
+        _, detected, (z,) = venv.sensor.observe(
+            c_xy[i], c_v[i], states[i], np.zeros(1), noise[i], np.zeros(1)
+        )
+        assert detected.all() and z is not None
+        assert (z.bearing, z.frequency) == (b[i, 0], f[i, 0])
+
+
+# --------------------------------------------------------------------------------------------
+# the batched UKF
+# --------------------------------------------------------------------------------------------
+
+
+def _filter_run(seed, m, steps=60):
+    """Carrier legs (m, steps + 1, 2: positions and velocities, four turns) and targets
+    (m, 5: x, vx, y, vy, f0) at 5-15 km, for m filters."""
+    rng = np.random.default_rng(seed)
+    legs = rng.uniform(-math.pi, math.pi, (m, 5))
+    heading = np.repeat(legs, steps // 5 + 1, axis=1)[:, : steps + 1]
+    v = 5.0 * np.stack([np.sin(heading), np.cos(heading)], axis=-1)
+    xy = np.cumsum(v * 60.0, axis=1)
+    r0, b0 = rng.uniform(5e3, 15e3, m), rng.uniform(-math.pi, math.pi, m)
+    target = np.column_stack(
+        [
+            r0 * np.sin(b0),
+            rng.normal(0, 3, m),
+            r0 * np.cos(b0),
+            rng.normal(0, 3, m),
+            rng.uniform(100, 300, m),
+        ]
+    )
+    return rng, xy, v, target
+
+
+def _random_filters(rng, m):
+    """Means (m, 5) and covariances (m, 5, 5): mostly plausible TMA states, some broken."""
+    x = np.column_stack(
+        [
+            rng.uniform(-2e4, 2e4, m),
+            rng.normal(0, 5, m),
+            rng.uniform(-2e4, 2e4, m),
+            rng.normal(0, 5, m),
+            rng.uniform(100, 300, m),
+        ]
+    )
+    scale = np.array([3e3, 3.0, 3e3, 3.0, 1.0])
+    a = rng.normal(size=(m, 5, 5)) * scale[None, :, None]
+    p = a @ a.transpose(0, 2, 1) + np.diag(scale**2 * 1e-3)
+    p[::7] = -p[::7]  # not positive definite: no sigma points
+    x[3::11, 0] = np.nan  # a non-finite mean: a non-finite result
+    p[5::13] *= 1e12  # huge: the update may lose positive definiteness
+    return x, p
+
+
+def test_batched_kernels_equal_the_per_filter_kernels():
+    """predict_batch / update_batch against numba_kernel.ukf_predict / ukf_update, filter by
+    filter, bit for bit, statuses included (OK, no sigma points, non-finite, not PD, raised)."""
+    from numpy.linalg import LinAlgError
+
+    from bot_env.tma import numba_kernel as nk
+    from bot_env.tma.batched_kernel import predict_batch
+
+    rng = np.random.default_rng(8)
+    m = 600
+    kern = TargetTracker(TMAConfig(kernel="numba"), 60.0, 0.003)._kernel
+    x, p = _random_filters(rng, m)
+    rows = rng.permutation(m)[: m - 50]  # some filters are not stepped
+    z = np.column_stack(
+        [rng.uniform(-math.pi, math.pi, rows.size), rng.uniform(100, 300, rows.size)]
+    )
+    car = np.column_stack(
+        [rng.uniform(-5e3, 5e3, (rows.size, 2)), rng.normal(0, 5, (rows.size, 2))]
+    )
+    for kind in ("predict", "update"):
+        bx, bp, gx, gp = x.copy(), p.copy(), x.copy(), p.copy()
+        if kind == "predict":
+            args = (rows, np.zeros(m, dtype=np.int64), kern.transition, kern.q[None], kern.wm)
+            status = predict_batch(bx, bp, gx, gp, *args, kern.wc, kern.lam)
+        else:
+            args = (rows, z, car, kern.r, kern.sound_speed, kern.wm)
+            status = update_batch(bx, bp, gx, gp, *args, kern.wc, kern.lam)
+        seen = set()
+        for j, f in enumerate(rows):
+            if kind == "predict":
+                ex, ep, est = nk.ukf_predict(
+                    x[f], p[f], kern.transition, kern.q, kern.wm, kern.wc, kern.lam
+                )
+            else:
+                try:
+                    ex, ep, est = nk.ukf_update(
+                        x[f],
+                        p[f],
+                        z[j],
+                        kern.r,
+                        car[j],
+                        kern.sound_speed,
+                        kern.wm,
+                        kern.wc,
+                        kern.lam,
+                    )
+                except LinAlgError:
+                    ex, ep, est = x[f], p[f], RAISED
+            assert status[j] == est, (kind, f)
+            seen.add(int(est))
+            if est == nk.OK:
+                np.testing.assert_array_equal(bx[f], ex)
+                np.testing.assert_array_equal(bp[f], ep)
+                np.testing.assert_array_equal(gx[f], ex)
+            else:  # left for the host's repair
+                np.testing.assert_array_equal(bx[f], x[f])
+                np.testing.assert_array_equal(bp[f], p[f])
+        untouched = np.setdiff1d(np.arange(m), rows)
+        np.testing.assert_array_equal(bx[untouched], x[untouched])
+        # NaN means: a non-finite prediction, and an update whose inv() raises (NaN in S)
+        last = nk.OUTPUT_NOT_FINITE if kind == "predict" else RAISED
+        assert {nk.OK, nk.INPUT_NOT_PD, last} <= seen, (kind, seen)
+        assert kind == "predict" or nk.OUTPUT_NOT_PD in seen
+
+
+def test_batched_tracker_equals_filterpy_per_episode():
+    """The batched UKF against filterpy's UnscentedKalmanFilter (the reference), filter by
+    filter over 60 steps with measurement gaps: to 1e-8 as the numba kernel (a different
+    float computation than filterpy's numpy, so rounding-equal, not bit-equal)."""
+    m = 4
+    cfg = TMAConfig(sigma_eps=0.004)
+    rng, xy, v, truth = _filter_run(0, m)
+    batch = BatchedTracker(cfg, 60.0, [None], m)
+    refs = [TargetTracker(cfg, 60.0, None) for _ in range(m)]
+    from bot_env.tma.tracker import process_model
+
+    f, _ = process_model(cfg, 60.0)
+    rows = np.arange(m)
+    for t in range(xy.shape[1]):
+        z = np.empty((m, 2))
+        for i in range(m):
+            car = np.array([*xy[i, t], *v[i, t]])
+            dx, dy = truth[i, 0] - car[0], truth[i, 2] - car[1]
+            rr = math.hypot(dx, dy)
+            rdot = (dx * (truth[i, 1] - car[2]) + dy * (truth[i, 3] - car[3])) / rr
+            z[i] = [math.atan2(dx, dy) + 0.017 * rng.normal(), truth[i, 4] * (1 - rdot / 1500)]
+        measured = (rng.random(m) > 0.15) | (t == 0)
+        for i in range(m):
+            refs[i].step((z[i, 0], z[i, 1]) if measured[i] else None, xy[i, t], v[i, t])
+        if t == 0:
+            batch.initialize(rows, xy[:, t], z[:, 0], z[:, 1])
+        else:
+            car = np.concatenate([xy[:, t], v[:, t]], axis=1)
+            batch.step(rows, measured, z, car)
+        for i in range(m):
+            std = np.sqrt(np.diag(refs[i].cov))
+            np.testing.assert_allclose(
+                batch.mean[i, 0], refs[i].mean, rtol=1e-8, atol=1e-8 * std.max()
+            )
+            np.testing.assert_allclose(
+                batch.cov[i, 0] / np.outer(std, std), refs[i].cov / np.outer(std, std), atol=1e-8
+            )
+        truth = truth @ f.T
+    assert all(r.repairs == 0 for r in refs) and not batch.repairs.any()
+
+
+def test_batched_tracker_repairs_as_target_tracker():
+    """A covariance repair (a non-positive-definite covariance put in with set_state) goes
+    through the tracker's own repair code: bit-identical to TargetTracker(kernel="numba"),
+    and only that filter is flagged."""
+    cfg = TMAConfig(kernel="numba")
+    m = 3
+    batch = BatchedTracker(cfg, 60.0, [0.002], m)
+    refs = [TargetTracker(cfg, 60.0, 0.002) for _ in range(m)]
+    rows = np.arange(m)
+    xy0 = np.array([[0.0, 0.0], [100.0, 0.0], [0.0, 200.0]])
+    b0, f0 = np.array([0.4, 1.2, -2.0]), np.array([200.0, 210.0, 190.0])
+    batch.initialize(rows, xy0, b0, f0)
+    for i in range(m):
+        refs[i].initialize(xy0[i], b0[i], f0[i])
+    w, vecs = np.linalg.eigh(refs[0].cov)
+    w[0] = -abs(w[-1]) * 1e-3
+    bad = (vecs * w) @ vecs.T
+    batch.set_state(0, 0, refs[0].mean, bad)
+    refs[0].set_state(refs[0].mean, bad)
+    z = np.array([[0.41, 200.1], [1.21, 210.0], [-2.01, 190.1]])
+    car = np.array([[0.0, 300.0, 0.0, 5.0], [100.0, 300.0, 0.0, 5.0], [0.0, 500.0, 0.0, 5.0]])
+    repaired = batch.step(rows, np.ones(m, dtype=bool), z, car)
+    for i in range(m):
+        refs[i].step(tuple(z[i]), car[i, :2], car[i, 2:])
+        np.testing.assert_array_equal(batch.mean[i, 0], refs[i].mean)
+        np.testing.assert_array_equal(batch.cov[i, 0], refs[i].cov)
+        assert batch.repairs[i, 0] == refs[i].repairs
+        assert repaired[i] == refs[i].last_step_repaired
+    assert repaired.tolist() == [True, False, False]
+
+
+def test_batched_tracker_singular_innovation_goes_through_the_tracker():
+    """A singular innovation covariance S makes the kernel's inv() raise: the batch marks the
+    update RAISED and reruns it through a TargetTracker, which turns the LinAlgError into a
+    repaired step; the result is bit-identical to TargetTracker(kernel="numba").
+
+    The set-up: R = 0, no process noise, a target due north of the carrier (bearing exactly
+    0) and a covariance so small that every sigma point has the same position: all bearing
+    residuals are 0, so the first row and column of S are 0."""
+    cfg = TMAConfig(kernel="numba", f0_drift_std_hz=0.0)
+    batch = BatchedTracker(cfg, 60.0, [0.0], 1)
+    ref = TargetTracker(cfg, 60.0, 0.0)
+    batch._r[:] = 0.0  # the same array as its scratch tracker's kernel R
+    ref._kernel.r = np.zeros((2, 2))
+    mean, cov = np.array([5000.0, 0.0, 15000.0, 0.0, 200.0]), np.eye(5) * 1e-30
+    batch.set_state(0, 0, mean, cov)
+    ref.set_state(mean, cov)
+    z, car = np.array([[0.0, 200.0]]), np.array([[5000.0, 0.0, 0.0, 0.0]])
+    status = update_batch(
+        batch._x.copy(),
+        batch._p.copy(),
+        batch._good_x.copy(),
+        batch._good_p.copy(),
+        np.array([0]),
+        z,
+        car,
+        batch._r,
+        batch._sound_speed,
+        batch._wm,
+        batch._wc,
+        batch._lam,
+    )
+    assert status.tolist() == [RAISED]
+    repaired = batch.step(np.array([0]), np.array([True]), z, car)
+    ref.step((0.0, 200.0), car[0, :2], car[0, 2:])
+    assert repaired.tolist() == [True] and ref.last_step_repaired
+    np.testing.assert_array_equal(batch.mean[0, 0], ref.mean)
+    np.testing.assert_array_equal(batch.cov[0, 0], ref.cov)
+    assert batch.repairs[0, 0] == ref.repairs == 1
+
+
+# --------------------------------------------------------------------------------------------
+# determinism, autoreset, the Gymnasium surface
+# --------------------------------------------------------------------------------------------
+
+
+def _rollout(venv, seed, steps):
+    out = [venv.reset(seed=seed)]
+    rng = np.random.default_rng(9)
+    for _ in range(steps):
+        out.append(venv.step(random_actions(rng, venv.action_masks(), p_any=0.0)))
+    return out
+
+
+def test_same_seeds_same_arrays():
+    a = BOTVectorEnv("scenario3", num_envs=3, horizon_steps=4)
+    b = BOTVectorEnv("scenario3", num_envs=3, horizon_steps=4)
+    ra, rb = _rollout(a, 21, 10), _rollout(b, 21, 10)
+    assert data_equivalence(ra, rb, exact=True)
+    assert data_equivalence(_rollout(a, 21, 10), ra, exact=True)  # the same env, reset again
+    assert not np.array_equal(_rollout(a, 22, 0)[0][0], ra[0][0])
+
+
+def test_autoreset_is_next_step():
+    venv = BOTVectorEnv("scenario1", num_envs=2, horizon_steps=2)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert venv.autoreset_mode == AutoresetMode.NEXT_STEP
+    single = BOTEnv("scenario1", horizon_steps=2)
+    obs, info = venv.reset(seed=[4, 5])
+    single.reset(seed=4)
+    zero = single.lattice.zero_action
+    for _ in range(2):
+        obs, r, term, trunc, info = venv.step(np.array([zero, zero]))
+        single.step(zero)
+    assert term.all() and not trunc.any()
+    assert (info["steps_remaining"] == 0).all() and info["action_mask"].all()
+    obs, r, term, trunc, info = venv.step(np.array([0, 4]))  # the actions are ignored
+    first, first_info = single.reset()  # no seed: the generator goes on
+    np.testing.assert_array_equal(obs[0], first)
+    assert (r == 0).all() and not term.any() and not trunc.any()
+    assert info["requested_action"].tolist() == [None, None]
+    assert (info["time_index"] == 0).all() and (info["steps_remaining"] == 2).all()
+    np.testing.assert_array_equal(info["carrier_position"][0], first_info["carrier_position"])
+    obs, r, term, trunc, info = venv.step(np.array([0, 4]))  # now they are applied
+    assert info["requested_action"].tolist() == [0, 4] and (r < 0).all()
+
+
+def test_gymnasium_surface():
+    """env_checker-style sanity for a vector env (Gymnasium has no vector env checker)."""
+    venv = gym.make_vec("bot_env/Scenario2-v0", num_envs=5, vectorization_mode="vector_entry_point")
+    assert isinstance(venv, BOTVectorEnv) and isinstance(venv, VectorEnv)
+    ref = BOTEnv("scenario2")
+    assert venv.single_observation_space == ref.observation_space
+    assert venv.single_action_space == ref.action_space
+    assert venv.observation_space.shape == (5, *ref.observation_space.shape)
+    assert venv.action_space == gym.spaces.MultiDiscrete([ref.action_space.n] * 5)
+    obs, info = venv.reset(seed=0)
+    assert isinstance(info, dict) and obs.dtype == np.float32
+    assert venv.observation_space.contains(obs)
+    for row in obs:
+        check_obs(row, venv.single_observation_space, "reset")
+    venv.action_space.seed(0)
+    first = venv.step(venv.action_space.sample())
+    kept = first[0].copy()
+    second = venv.step(venv.action_space.sample())
+    np.testing.assert_array_equal(first[0], kept)  # returned data is not reused
+    obs, rewards, term, trunc, info = second
+    assert venv.observation_space.contains(obs)
+    assert rewards.dtype == np.float64 and rewards.shape == (5,)
+    assert term.dtype == trunc.dtype == np.bool_ and term.shape == trunc.shape == (5,)
+    assert info["action_mask"].shape == (5, ref.action_space.n)
+    np.testing.assert_array_equal(venv.action_masks(), info["action_mask"])
+    assert [m.tolist() for m in venv.call("action_masks")] == info["action_mask"].tolist()
+    assert venv.get_attr("action_space") == (ref.action_space,) * 5
+    assert venv.get_attr("scenario")[4] is venv.scenario
+    seeds = venv.np_random_seed
+    assert len(seeds) == 5 and len(set(seeds)) == 5
+    with pytest.raises(AttributeError):
+        venv.get_attr("no_such_attribute")
+    with pytest.raises(AttributeError):
+        venv.call("reset")
+    venv.close()
+    assert venv.closed
+
+
+def test_infeasible_actions_are_replaced_and_warned_once():
+    n = 3
+    venv = BOTVectorEnv("scenario1", num_envs=n)
+    ref = Reference("scenario1", n)
+    ref.reset(seed=0)
+    venv.reset(seed=0)
+    deepest = np.full(n, venv.lattice.n_actions - 1)  # +50 m every step: soon infeasible
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(9):
+            exp = ref.step(deepest)
+            got = venv.step(deepest)
+            assert_step_equal(exp, got)
+    ours = [w for w in caught if "BOTVectorEnv" in str(w.message)]
+    assert len(ours) == 1 and "nearest feasible move" in str(ours[0].message)
+    assert got[4]["action_replaced"].all()
+    assert (got[4]["applied_action"] != got[4]["requested_action"]).all()
+
+
+def test_diverged_estimates_are_clipped_as_in_botenv():
+    """An estimate 2000 km away (put in with set_state, in both) gives an observation outside
+    its bounds: clipped exactly as BOTEnv clips it, warned once per vector env."""
+    venv = BOTVectorEnv("scenario3", num_envs=2, horizon_steps=3)
+    ref = Reference("scenario3", 2, horizon_steps=3)
+    ref.reset(seed=1)
+    venv.reset(seed=1)
+    far, cov = np.array([2.0e6, 0.0, 1.0e4, 0.0, 300.0]), np.diag([1e6, 1.0, 1e6, 1.0, 4.0])
+    ref.envs[0]._trackers[0].set_state(far, cov)
+    venv._tracker.set_state(0, 0, far, cov)
+    zero = np.full(2, venv.lattice.zero_action)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(2):
+            got = venv.step(zero)
+            assert_step_equal(ref.step(zero), got)
+    assert got[0][0, 4] == venv.single_observation_space.high[4]  # clipped to +1000 km
+    assert got[4]["tma_mean"][0, 0, 0] > 1.9e6  # info keeps the raw value
+    ours = [w for w in caught if str(w.message).startswith("BOTVectorEnv: observation")]
+    assert len(ours) == 1
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"num_envs": 0}, ["num_envs", "0", ">= 1"]),
+        ({"num_envs": 2.5}, ["num_envs", "2.5", "integer"]),
+        ({"num_envs": "4"}, ["num_envs", "'4'"]),
+        ({"render_mode": "rgb_array"}, ["render_mode", "rgb_array"]),
+        ({"horizon_steps": 0}, ["horizon_steps", "0"]),
+    ],
+)
+def test_bad_construction_is_a_clear_error(kwargs, words):
+    with pytest.raises(ConfigError) as err:
+        BOTVectorEnv("scenario1", **kwargs)
+    for word in words:
+        assert word in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("actions", "words"),
+    [
+        (np.array([1, 2]), ["actions", "shape (2,)", "shape (3,)"]),
+        (np.array([[1, 2, 3]]), ["actions", "(1, 3)"]),
+        (np.array([1.0, 2.7, 3.0]), ["actions[1]", "2.7", "never truncated"]),
+        (np.array([True, False, True]), ["actions", "bool"]),
+        (np.array(["a", "b", "c"]), ["actions", "<U1"]),
+        (np.array([0, 5, 1]), ["actions[1]", "5", "[0, 4]"]),
+        (np.array([0, 1, -1]), ["actions[2]", "-1", "[0, 4]"]),
+        (np.array([0, np.nan, 1]), ["actions[1]", "nan"]),
+    ],
+)
+def test_bad_actions_are_a_clear_error(actions, words):
+    venv = BOTVectorEnv("scenario1", num_envs=3)
+    venv.reset(seed=0)
+    with pytest.raises(ConfigError) as err:
+        venv.step(actions)
+    for word in words:
+        assert word in str(err.value)
+    venv.step(np.array([2.0, 2, 2]))  # integer-valued floats are fine
+
+
+def test_bad_seeds_and_options_are_clear_errors():
+    venv = BOTVectorEnv("scenario1", num_envs=2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.step(np.array([2, 2]))
+    for seed in (-1, [1], [1, 2, 3], [1, -2], 1.5, True, "0"):
+        with pytest.raises(ConfigError, match="seed"):
+            venv.reset(seed=seed)
+    for mask in ([True, False], np.array([1, 0]), np.zeros(2, dtype=bool), np.ones(3, bool)):
+        with pytest.raises(ConfigError, match="reset_mask"):
+            venv.reset(options={"reset_mask": mask})
+    obs, _ = venv.reset(seed=np.int64(3))
+    np.testing.assert_array_equal(obs[1], BOTEnv("scenario1").reset(seed=4)[0])
