@@ -6,13 +6,15 @@ All decide from the step's decision view and the mission's model (``agents.base`
 
 from __future__ import annotations
 
+import time
+
 import gymnasium as gym
 import numpy as np
 from typing_extensions import override
 
 from agents.base import Agent, Info, belief, unwrap
-from agents.planning.dp import action_shifts, solve_lattice_dp
-from agents.planning.lattice_mdp import cost_matrix, make_window, sample_trajectories
+from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
+from agents.planning.open_loop import solve_open_loop
 from bot_env.mission import Mission
 from bot_env.validation import as_int
 
@@ -47,25 +49,7 @@ def deterministic_plan(
     list of int
         The optimal action index of each step (-1 where no move is feasible).
     """
-    window = make_window(mission, position, t0, horizon)
-    costs = [
-        cost_matrix(mission, window.positions[k + 1], path[k + 1 : k + 2]).reshape(
-            (*window.feasible[k + 1].shape, 1)
-        )
-        for k in range(horizon)
-    ]
-    one = [np.ones((1, 1))] * horizon
-    sol = solve_lattice_dp(costs, one, window.half_width, feasible=window.feasible[1:])
-    shifts = action_shifts(window.half_width)
-    n = np.zeros(3, dtype=int)
-    plan = []
-    for k in range(horizon):
-        a = sol.action(k, tuple(int(v) for v in n), 0)
-        plan.append(a)
-        if a < 0:
-            break
-        n = n + shifts[a]
-    return plan
+    return solve_open_loop(mission, position, t0, path[None, : horizon + 1]).plan()
 
 
 def next_positions(mission: Mission, info: Info, actions: np.ndarray) -> np.ndarray:
@@ -191,6 +175,48 @@ class CertaintyEquivalentMPC(Agent):
             self.mission, info["carrier_position"], int(info["time_index"]), path, horizon
         )
         return self.nearest_feasible(plan[0], info)
+
+
+class BestOpenLoop(Agent):
+    """The best open-loop plan, committed at the first decision and never revised.
+
+    At the episode's first decision, ``n_samples`` joint target trajectories over the rest of
+    the mission are drawn from the belief and the move sequence that minimises their mean
+    total cost is solved exactly on the carrier lattice
+    (:func:`agents.planning.open_loop.solve_open_loop`); then the plan is followed whatever the
+    carrier hears. The strongest agent that ignores every measurement: an agent that beats it
+    shows a positive value of feedback.
+    """
+
+    name = "open_loop"
+
+    def __init__(self, env: gym.Env | Mission, seed: int = 0, n_samples: int = 64) -> None:
+        super().__init__(env, seed)
+        self.n_samples = as_int(n_samples, "open_loop.n_samples", ge=1)
+        self._plan: list[int] = []
+        self._k = 0
+        self.forecasts: list[float] = []
+
+    @override
+    def reset(self, observation: np.ndarray, info: Info) -> None:
+        super().reset(observation, info)
+        t0 = time.perf_counter()
+        steps = int(info["steps_remaining"])
+        mean, cov, _ = belief(info)
+        samples = sample_trajectories(self.mission, mean, cov, steps, self.n_samples, self.rng)
+        sol = solve_open_loop(
+            self.mission, info["carrier_position"], int(info["time_index"]), samples
+        )
+        self._plan = sol.plan()
+        self._k = 0
+        self.forecasts = [sol.expected_cost / steps]
+        self.replan_times.append(time.perf_counter() - t0)
+
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        a = self._plan[self._k] if self._k < len(self._plan) else -1
+        self._k += 1
+        return self.nearest_feasible(a, info)
 
 
 class ClairvoyantOracle(Agent):

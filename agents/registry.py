@@ -22,7 +22,13 @@ from typing import Any
 import gymnasium as gym
 
 from agents.base import Agent, NoControl, RandomFeasible
-from agents.baselines import BestFixedDepth, CertaintyEquivalentMPC, ClairvoyantOracle, Greedy
+from agents.baselines import (
+    BestFixedDepth,
+    BestOpenLoop,
+    CertaintyEquivalentMPC,
+    ClairvoyantOracle,
+    Greedy,
+)
 from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
 from agents.rl.algorithms import ALGOS
 from bot_env.validation import ConfigError, fail
@@ -54,6 +60,9 @@ AGENTS: dict[str, AgentEntry] = {
     ),
     "ce_mpc": AgentEntry(
         CertaintyEquivalentMPC, ("max_horizon",), "certainty-equivalent MPC (exact DP)"
+    ),
+    "open_loop": AgentEntry(
+        BestOpenLoop, ("n_samples",), "the best open-loop plan, committed once (no feedback)"
     ),
     "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
     ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),

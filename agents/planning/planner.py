@@ -50,6 +50,7 @@ from agents.planning.lattice_mdp import (
     make_window,
     sample_trajectories,
 )
+from agents.planning.open_loop import solve_open_loop
 from agents.planning.quantization import (
     QuantizedChain,
     QuantizerConfig,
@@ -57,9 +58,11 @@ from agents.planning.quantization import (
     time_to_go_scales,
 )
 from bot_env.mission import Mission
-from bot_env.validation import as_choice, as_int, check_keys
+from bot_env.validation import as_choice, as_int, check_keys, fail
 
-MODES = ("improved", "paper")
+MODES = ("improved", "paper", "olfc")
+TERMINALS = ("none", "open_loop")
+DEAD_END_COST = 1e9  # dB: the terminal cost of a window point from which no plan goes on
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
 KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
 TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
@@ -73,7 +76,9 @@ class PlannerConfig:
     Attributes
     ----------
     mode : str
-        ``"improved"`` (default) or ``"paper"``.
+        ``"improved"`` (default), ``"paper"`` (Algorithms 3-4 as written) or ``"olfc"``
+        (open-loop feedback: no quantization; every step, the best open-loop plan over the
+        rest of the mission against ``terminal_samples`` sampled futures, its first move).
     horizon : int or None
         Steps per planning window; None chooses by scenario and mode (see
         :meth:`QuantizedMDPPlanner.window_horizon`).
@@ -89,6 +94,12 @@ class PlannerConfig:
         estimated state (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
         replan``) and every 5 steps from the true state with a known one
         (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
+    terminal : str
+        The window DP's terminal cost ``C_N``: ``"none"`` (zero, the paper) or
+        ``"open_loop"`` (improved mode: the expected cost-to-go of the best open-loop plan from
+        the window's end to the mission's end, :mod:`agents.planning.open_loop`).
+    terminal_samples : int
+        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     """
 
     mode: str = "improved"
@@ -97,6 +108,8 @@ class PlannerConfig:
     cell_samples: int = 16
     lookahead_samples: int = 256
     replan_every: int | None = None
+    terminal: str = "none"
+    terminal_samples: int = 64
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
@@ -111,10 +124,16 @@ class PlannerConfig:
                 "cell_samples",
                 "lookahead_samples",
                 "replan_every",
+                "terminal",
+                "terminal_samples",
             ],
         )
+        mode = as_choice(d.get("mode", "improved"), f"{field}.mode", MODES)
+        terminal = as_choice(d.get("terminal", "none"), f"{field}.terminal", TERMINALS)
+        if terminal != "none" and mode != "improved":
+            raise fail(f"{field}.terminal", terminal, "'none' unless mode is 'improved'")
         return cls(
-            mode=as_choice(d.get("mode", "improved"), f"{field}.mode", MODES),
+            mode=mode,
             horizon=None
             if d.get("horizon") is None
             else as_int(d["horizon"], f"{field}.horizon", ge=1),
@@ -126,6 +145,10 @@ class PlannerConfig:
             replan_every=None
             if d.get("replan_every") is None
             else as_int(d["replan_every"], f"{field}.replan_every", ge=1),
+            terminal=terminal,
+            terminal_samples=as_int(
+                d.get("terminal_samples", 64), f"{field}.terminal_samples", ge=1
+            ),
         )
 
 
@@ -164,8 +187,8 @@ class QuantizedMDPPlanner(Agent):
         if isinstance(config, dict):
             config = PlannerConfig.from_dict(config)
         self.config = config or PlannerConfig()
-        if self.config.mode == "paper":
-            self.name = "mdp_paper"
+        if self.config.mode in ("paper", "olfc"):
+            self.name = f"mdp_{self.config.mode}"
         self.plan: Plan | None = None
         self._k = 0
         self.forecasts: list[float] = []
@@ -205,6 +228,8 @@ class QuantizedMDPPlanner(Agent):
 
     @override
     def act(self, observation: np.ndarray, info: Info) -> int:
+        if self.config.mode == "olfc":
+            return self.nearest_feasible(self._act_olfc(info), info)
         every = self.replan_every()
         if (
             self.plan is None
@@ -239,19 +264,67 @@ class QuantizedMDPPlanner(Agent):
         )
         t1 = time.perf_counter()
         costs = [self._stage_cost(window, chain, k + 1) for k in range(horizon)]
+        terminal = self._terminal_cost(info, window, chain)
         t2 = time.perf_counter()
         solution = solve_lattice_dp(
-            costs, chain.transitions, window.half_width, feasible=window.feasible[1:], opt="min"
+            costs,
+            chain.transitions,
+            window.half_width,
+            feasible=window.feasible[1:],
+            opt="min",
+            terminal_cost=terminal,
         )
         t3 = time.perf_counter()
         i0 = int(chain.nearest(0, mean.reshape(-1)))
-        forecast = solution.value(0, (0, 0, 0), i0) / horizon
+        steps = horizon if terminal is None else int(info["steps_remaining"])
+        forecast = solution.value(0, (0, 0, 0), i0) / steps
         timings = {"quantize": t1 - t0, "costs": t2 - t1, "dp": t3 - t2}
         self.plan = Plan(window, chain, solution, forecast, timings)
         self.forecasts.append(forecast)
         self._k = 0
         self.replan_times.append(time.perf_counter() - t0)
         return self.plan
+
+    def _terminal_cost(
+        self, info: Info, window: PlanningWindow, chain: QuantizedChain
+    ) -> np.ndarray | None:
+        """``C_N`` on the window's last box (B_N + (M_N,)), or None (zero).
+
+        With ``terminal: open_loop`` and a window that ends before the mission: the expected
+        cost-to-go of the best open-loop plan from each point of the last box to the mission's
+        end, against ``terminal_samples`` futures sampled from the present belief (the same
+        for every grid point of the target: it ignores what the carrier will learn).
+        """
+        steps = int(info["steps_remaining"])
+        if self.config.terminal == "none" or window.horizon >= steps:
+            return None
+        mean, cov, _ = belief(info)
+        futures = sample_trajectories(
+            self.mission, mean, cov, steps, self.config.terminal_samples, self.rng
+        )
+        ol = solve_open_loop(
+            self.mission, info["carrier_position"], int(info["time_index"]), futures
+        )
+        value = ol.values(window.horizon)
+        # points of the last box with no feasible continuation: a cost no plan takes
+        value = np.where(np.isfinite(value), value, DEAD_END_COST)
+        m = chain.grids[window.horizon].shape[0]
+        return np.repeat(value[..., None], m, axis=-1)
+
+    def _act_olfc(self, info: Info) -> int:
+        """Open-loop feedback: the first move of the best open-loop plan to the mission's end."""
+        t0 = time.perf_counter()
+        steps = int(info["steps_remaining"])
+        mean, cov, _ = belief(info)
+        futures = sample_trajectories(
+            self.mission, mean, cov, steps, self.config.terminal_samples, self.rng
+        )
+        ol = solve_open_loop(
+            self.mission, info["carrier_position"], int(info["time_index"]), futures
+        )
+        self.forecasts.append(ol.expected_cost / steps)
+        self.replan_times.append(time.perf_counter() - t0)
+        return ol.plan()[0]
 
     def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
         """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved)."""
@@ -294,7 +367,9 @@ class QuantizedMDPPlanner(Agent):
         actions = self.feasible_actions(info)
         n_samples = self.config.lookahead_samples
         total, nxt = expected_next_costs(self.mission, info, actions, n_samples, self.rng)
-        if k + 1 < plan.window.horizon:
+        # J_{k+1} inside the window; at its last step, the terminal cost (zero without one)
+        last = plan.window.horizon if self.config.terminal != "none" else plan.window.horizon - 1
+        if k + 1 <= last:
             j = np.asarray(plan.chain.nearest(k + 1, nxt))  # (S,)
             n = np.array(plan.window.lattice_index(k, info["carrier_position"]))
             m = n + action_shifts(plan.window.half_width)[actions]  # (A, 3) box k+1 indices

@@ -1,0 +1,137 @@
+"""The best open-loop plan against sampled target futures: a lattice DP of expected costs.
+
+For a carrier at ``position`` at time index ``t0`` and S joint target trajectories sampled from
+the carrier's belief, the open-loop problem
+
+    min over a_0 .. a_{H-1} of (1/S) sum_s sum_{k=1..H} c(p_k, w^s_k)
+
+(``p_k`` the carrier's position after k moves) is a *deterministic* DP on the carrier lattice,
+because the carrier's motion is deterministic and the expectation of a sum is the sum of the
+expectations: the stage cost of lattice point ``m`` at step k is the sample mean
+``(1/S) sum_s c(m, w^s_k)``, and the DP of :mod:`agents.planning.dp` runs with one "grid point"
+of probability 1. Its value function ``V_k(m)`` is the expected cost-to-go of the best plan that
+ignores every future measurement (open loop) from lattice point ``m`` at step k.
+
+It serves three agents:
+
+* the best open-loop baseline (``open_loop``, :class:`~agents.baselines.BestOpenLoop`): plan
+  once at the first decision, never revise - the strongest agent that ignores every
+  measurement, and the reference that measures the value of feedback;
+* open-loop feedback control (the planner's ``olfc`` mode): the same plan re-solved from the
+  latest belief every step, its first move applied (Bertsekas, *Dynamic Programming and
+  Optimal Control*, vol. 1, sec. 6.2: never worse in expectation than the open-loop plan);
+* the window planner's terminal cost ``C_N(m) = V_N(m)`` (the whole-mission value beyond the
+  window, ``terminal: open_loop``).
+
+With S = 1 and the target's mean (or true) path it is the exact DP of CE-MPC (and the oracle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
+from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, make_window
+from bot_env.mission import Mission
+
+
+@dataclass(frozen=True)
+class OpenLoopSolution:
+    """The open-loop DP of a window: its lattice and its solution (one grid point).
+
+    Attributes
+    ----------
+    window : PlanningWindow
+        The lattice of the H steps from the start.
+    solution : DPSolution
+        ``values[k]`` of shape ``B_k + (1,)``: the expected cost-to-go (dB, summed over the
+        remaining steps) of the best open-loop plan from each point of box k.
+    """
+
+    window: PlanningWindow
+    solution: DPSolution
+
+    @property
+    def horizon(self) -> int:
+        """Steps H of the plan."""
+        return self.window.horizon
+
+    def plan(self) -> list[int]:
+        """The best action sequence from the start (ends early, with -1, at a dead end)."""
+        shifts = action_shifts(self.window.half_width)
+        n = np.zeros(3, dtype=int)
+        out = []
+        for k in range(self.horizon):
+            a = self.solution.action(k, (int(n[0]), int(n[1]), int(n[2])), 0)
+            out.append(a)
+            if a < 0:
+                break
+            n = n + shifts[a]
+        return out
+
+    def values(self, k: int) -> np.ndarray:
+        """``V_k`` over box k, shape ``B_k`` (inf where no feasible plan goes on)."""
+        return self.solution.values[k][..., 0]
+
+    @property
+    def expected_cost(self) -> float:
+        """Expected total cost (dB summed over the H steps) of the best plan from the start."""
+        return float(self.solution.value(0, (0, 0, 0), 0))
+
+
+def expected_stage_costs(
+    mission: Mission, window: PlanningWindow, samples: np.ndarray
+) -> list[np.ndarray]:
+    """Sample-mean stage costs on boxes 1..H, each of shape ``B_k + (1,)``.
+
+    Costs are evaluated only at feasible lattice points (the DP ignores the others, which are
+    set to 0): in 3-D control most of a box lies above the surface or below the deepest
+    allowed depth.
+
+    Parameters
+    ----------
+    samples : np.ndarray, shape (S, H + 1, 4 K)
+        Joint target trajectories; column k is the state at window step k.
+    """
+    out = []
+    for k in range(1, window.horizon + 1):
+        feasible = window.feasible[k]
+        costs = np.zeros(feasible.size)
+        flat = feasible.reshape(-1)
+        if flat.any():
+            costs[flat] = cost_matrix(mission, window.positions[k][flat], samples[:, k]).mean(
+                axis=1
+            )
+        out.append(costs.reshape((*feasible.shape, 1)))
+    return out
+
+
+def solve_open_loop(
+    mission: Mission, position: np.ndarray, t0: int, samples: np.ndarray
+) -> OpenLoopSolution:
+    """The best open-loop plan from ``position`` (m, (3,)) at time index ``t0``.
+
+    Parameters
+    ----------
+    mission : Mission
+        The scenario's model (lattice, limits, nominal course, TL fields, cost).
+    position : np.ndarray, shape (3,)
+        Carrier position now (m).
+    t0 : int
+        Time index now.
+    samples : np.ndarray, shape (S, H + 1, 4 K)
+        Joint target trajectories over the H steps from now (column 0 is now); S = 1 with a
+        single known path gives the exact deterministic DP.
+
+    Returns
+    -------
+    OpenLoopSolution
+    """
+    horizon = samples.shape[1] - 1
+    window = make_window(mission, position, t0, horizon)
+    costs = expected_stage_costs(mission, window, samples)
+    one = [np.ones((1, 1))] * horizon
+    solution = solve_lattice_dp(costs, one, window.half_width, feasible=window.feasible[1:])
+    return OpenLoopSolution(window, solution)
