@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from agents.rl.algorithms import ALGOS
+from agents.rl.hyperparameters import VEC_KINDS
 from bot_env.registration import check_env_id
 from bot_env.validation import as_int
 
@@ -24,6 +25,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--config", type=Path, help="hyperparameter YAML (default configs/agents)")
     p.add_argument("--out", type=Path, default=Path("runs"))
+    p.add_argument(
+        "--vec",
+        choices=list(VEC_KINDS),
+        default=None,
+        help="training envs: SB3's DummyVecEnv of BOTEnvs, or the native vector env "
+        "(bot_env.envs.vector_env; many times faster) (default: the hyperparameter file's)",
+    )
+    p.add_argument("--n-envs", type=int, default=None, help="parallel training episodes")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=run)
 
@@ -34,6 +43,11 @@ def run(args: argparse.Namespace) -> int:
 
     check_env_id(args.env)
     as_int(args.timesteps, "timesteps", ge=1)
+    overrides = {}
+    if args.vec is not None:
+        overrides["vec"] = args.vec
+    if args.n_envs is not None:
+        overrides["n_envs"] = as_int(args.n_envs, "n-envs", ge=1)
     run_dir = train(
         args.algo,
         args.env,
@@ -42,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         args.config,
         progress=not args.no_progress,
+        overrides=overrides,
     )
     print(f"wrote {run_dir}")
     return 0

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from bot_env.paths import config_dir
-from bot_env.validation import ConfigError, fail
+from bot_env.validation import ConfigError, as_choice, as_int, fail
 
 #: run settings (not algorithm arguments) and their defaults, defined once
 RUN_DEFAULTS: dict[str, Any] = {
@@ -25,7 +25,9 @@ RUN_DEFAULTS: dict[str, Any] = {
     "eval_freq": 10_000,
     "eval_episodes": 10,
     "policy": None,  # MlpPolicy, or MlpLstmPolicy for recurrent_ppo
+    "vec": "dummy",  # training envs: SB3's DummyVecEnv of BOTEnvs, or the native vector env
 }
+VEC_KINDS = ("dummy", "native")
 #: evaluation envs of a run reset with seed EVAL_SEED_OFFSET + training seed
 EVAL_SEED_OFFSET = 1_000_000
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
@@ -40,6 +42,7 @@ class RunSettings:
     eval_freq: int
     eval_episodes: int
     policy: str
+    vec: str = "dummy"
 
 
 def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict:
@@ -76,11 +79,12 @@ def split_run_settings(algo: str, params: dict[str, Any]) -> tuple[RunSettings, 
     run = {k: rest.pop(k, default) for k, default in RUN_DEFAULTS.items()}
     policy = run["policy"] or ("MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy")
     settings = RunSettings(
-        n_envs=int(run["n_envs"]),
+        n_envs=as_int(run["n_envs"], "n_envs", ge=1),
         normalize=bool(run["normalize"]),
-        eval_freq=int(run["eval_freq"]),
-        eval_episodes=int(run["eval_episodes"]),
+        eval_freq=as_int(run["eval_freq"], "eval_freq", ge=1),
+        eval_episodes=as_int(run["eval_episodes"], "eval_episodes", ge=1),
         policy=str(policy),
+        vec=as_choice(run["vec"], "vec", VEC_KINDS),
     )
     return settings, rest
 

@@ -75,17 +75,51 @@ def training_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None) -> dict[
     return kwargs
 
 
+def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
+    """The training VecEnv: ``n_envs`` BOTEnvs in SB3's DummyVecEnv, or the native vector env.
+
+    Either way env ``i`` starts from seed ``seed + i`` (SB3's convention) and continues its
+    own generator at later resets. The native one (:class:`~bot_env.envs.vector_env.
+    BOTVectorEnv` through :class:`~agents.rl.vec_adapter.SB3VecEnv`, with SB3's VecMonitor for
+    the episode statistics) steps the episodes as arrays: the same episodes, many times faster.
+    """
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+    if settings.vec == "dummy":
+        return make_vec_env(
+            env_id, n_envs=settings.n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=kwargs
+        )
+    from agents.rl.vec_adapter import SB3VecEnv
+    from bot_env.envs.vector_env import BOTVectorEnv
+    from bot_env.registration import SCENARIO_IDS
+
+    native = BOTVectorEnv(SCENARIO_IDS[env_id], num_envs=settings.n_envs, **kwargs)
+    venv = VecMonitor(SB3VecEnv(native, info_keys=()))
+    venv.seed(seed)
+    return venv
+
+
 def _make_envs(env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float):
     """Training and held-out evaluation VecEnvs (normalized when ``settings.normalize``)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    venv = make_vec_env(
-        env_id, n_envs=settings.n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=kwargs
-    )
-    eval_env = make_vec_env(
-        env_id, n_envs=1, seed=seed + EVAL_SEED_OFFSET, vec_env_cls=DummyVecEnv, env_kwargs=kwargs
-    )
+    venv = training_vec_env(env_id, seed, settings, kwargs)
+    if settings.vec == "dummy":
+        eval_env = make_vec_env(
+            env_id,
+            n_envs=1,
+            seed=seed + EVAL_SEED_OFFSET,
+            vec_env_cls=DummyVecEnv,
+            env_kwargs=kwargs,
+        )
+    else:  # wrapped like the native training env (VecMonitor), as SB3's normalization sync needs
+        import gymnasium as gym
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(env_id, **kwargs)]))
+        eval_env.seed(seed + EVAL_SEED_OFFSET)
     if settings.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=gamma)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
@@ -121,17 +155,21 @@ def train(
     progress: bool = True,
     env_kwargs: dict[str, Any] | None = None,
     command: str | None = None,
+    overrides: dict[str, Any] | None = None,
 ) -> Path:
     """Train one RL baseline; returns its run folder (see the module docstring).
 
     ``command`` is recorded in ``run.json`` (default: this process's command line; pass it
-    when the run executes in a worker, whose own command line means nothing).
+    when the run executes in a worker, whose own command line means nothing). ``overrides``
+    update the hyperparameter file's entry (run settings such as ``vec`` and ``n_envs``
+    included) before anything is built.
     """
     import torch
 
     torch.set_num_threads(1)
     cls = algo_class(algo)
-    settings, params = split_run_settings(algo, load_hyperparameters(algo, env_id, config_path))
+    loaded = {**load_hyperparameters(algo, env_id, config_path), **(overrides or {})}
+    settings, params = split_run_settings(algo, loaded)
     run_dir = Path(out_root) / algo / env_id.replace("/", "_") / str(seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     kwargs = training_env_kwargs(env_id, env_kwargs)
@@ -186,6 +224,7 @@ def _write_run_files(
         "normalize": settings.normalize,
         "eval_freq": settings.eval_freq,
         "eval_episodes": settings.eval_episodes,
+        "vec": settings.vec,
         "hyperparameters": {**params, "policy_kwargs": plain_policy_kwargs(pk)},
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(resolved, sort_keys=False))

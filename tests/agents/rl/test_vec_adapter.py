@@ -140,3 +140,32 @@ def test_ppo_dqn_and_maskable_ppo_learn_on_it():
     dqn = DQN("MlpPolicy", env, learning_starts=100, buffer_size=1000, policy_kwargs=small, seed=0)
     dqn.learn(600)
     assert dqn.num_timesteps >= 600
+
+
+def test_bot_train_on_the_native_vector_env_gives_the_dummy_vec_env_model(tmp_path):
+    """Same seed, same settings: training on the native vector env (the fast path) gives the
+    very model SB3's DummyVecEnv of BOTEnvs gives - the same episodes, in the same order."""
+    import pickle
+
+    import torch
+
+    from agents.rl.train import train
+
+    torch.set_num_threads(1)
+    runs = {}
+    for vec in ("dummy", "native"):
+        over = {"vec": vec, "n_envs": 4, "n_steps": 128, "eval_freq": 1024, "eval_episodes": 2}
+        runs[vec] = train(
+            "ppo", "bot_env/Scenario1-v0", 1024, 3, tmp_path / vec, progress=False, overrides=over
+        )
+    from stable_baselines3 import PPO
+
+    params = [
+        torch.cat(
+            [p.flatten() for p in PPO.load(str(d / "model.zip"), device="cpu").policy.parameters()]
+        )
+        for d in runs.values()
+    ]
+    assert torch.equal(params[0], params[1])
+    stats = [pickle.loads((d / "vecnormalize.pkl").read_bytes()) for d in runs.values()]
+    np.testing.assert_array_equal(stats[0].obs_rms.mean, stats[1].obs_rms.mean)
