@@ -51,6 +51,12 @@ def _planner(env: gym.Env, seed: int, **options: Any) -> Agent:
     return QuantizedMDPPlanner(env, seed, PlannerConfig.from_dict(options, "mdp"))
 
 
+def _rollout(env: gym.Env, seed: int, **options: Any) -> Agent:
+    from agents.planning.rollout import RolloutPlanner
+
+    return RolloutPlanner(env, seed, **options)
+
+
 AGENTS: dict[str, AgentEntry] = {
     "no_control": AgentEntry(NoControl, (), "the nominal course (zero move)"),
     "random": AgentEntry(RandomFeasible, (), "a random feasible move"),
@@ -65,6 +71,9 @@ AGENTS: dict[str, AgentEntry] = {
         BestOpenLoop, ("n_samples",), "the best open-loop plan, committed once (no feedback)"
     ),
     "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
+    "rollout": AgentEntry(
+        _rollout, ("base", "n_samples"), "one-step lookahead over a base policy's cost-to-go"
+    ),
     ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
 }
 #: named option sets: a preset is written like an agent name

@@ -151,6 +151,42 @@ class World:
 
         return pair_costs_kernel(positions, target_xy, *packed)
 
+    def pair_cost_group_sums(
+        self, positions: np.ndarray, target_xy: np.ndarray, groups: np.ndarray, n_groups: int
+    ) -> np.ndarray:
+        """Per carrier position, the summed stage cost (dB) of each group of target states.
+
+        Parameters
+        ----------
+        positions : np.ndarray, shape (P, 3)
+            Carrier positions (m).
+        target_xy : np.ndarray, shape (S, K, 2)
+            Target horizontal positions (m).
+        groups : np.ndarray of int, shape (S,)
+            Group of each state (e.g. its quantization cell), in ``[0, n_groups)``.
+        n_groups : int
+            Number of groups G.
+
+        Returns
+        -------
+        np.ndarray, shape (P, G)
+            ``np.bincount`` over :meth:`pair_costs` per position, to the last bit (the same
+            sums in the same order), without the (P, S) matrix when the numba kernel applies.
+        """
+        positions = np.ascontiguousarray(positions, dtype=float)
+        target_xy = np.ascontiguousarray(target_xy, dtype=float)
+        groups = np.ascontiguousarray(groups, dtype=np.int64)
+        packed = self._packed_fields()
+        if packed is None:
+            costs = self.pair_costs(positions, target_xy)
+            n_p = positions.shape[0]
+            flat = (np.arange(n_p)[:, None] * n_groups + groups[None, :]).ravel()
+            sums = np.bincount(flat, weights=costs.ravel(), minlength=n_p * n_groups)
+            return sums.reshape(n_p, n_groups)
+        from bot_env.acoustics.kernels import pair_cost_group_sums_kernel
+
+        return pair_cost_group_sums_kernel(positions, target_xy, groups, int(n_groups), *packed)
+
     def _packed_fields(self) -> tuple | None:
         if "_packed" in self.__dict__:
             return self.__dict__["_packed"]

@@ -49,6 +49,7 @@ from agents.planning.lattice_mdp import (
     cost_matrix,
     make_window,
     sample_trajectories,
+    target_positions,
 )
 from agents.planning.open_loop import solve_open_loop
 from agents.planning.quantization import (
@@ -264,6 +265,7 @@ class QuantizedMDPPlanner(Agent):
         )
         t1 = time.perf_counter()
         costs = [self._stage_cost(window, chain, k + 1) for k in range(horizon)]
+        t_costs = time.perf_counter()
         terminal = self._terminal_cost(info, window, chain)
         t2 = time.perf_counter()
         solution = solve_lattice_dp(
@@ -278,7 +280,12 @@ class QuantizedMDPPlanner(Agent):
         i0 = int(chain.nearest(0, mean.reshape(-1)))
         steps = horizon if terminal is None else int(info["steps_remaining"])
         forecast = solution.value(0, (0, 0, 0), i0) / steps
-        timings = {"quantize": t1 - t0, "costs": t2 - t1, "dp": t3 - t2}
+        timings = {
+            "quantize": t1 - t0,
+            "costs": t_costs - t1,
+            "terminal": t2 - t_costs,
+            "dp": t3 - t2,
+        }
         self.plan = Plan(window, chain, solution, forecast, timings)
         self.forecasts.append(forecast)
         self._k = 0
@@ -327,30 +334,33 @@ class QuantizedMDPPlanner(Agent):
         return ol.plan()[0]
 
     def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
-        """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved)."""
+        """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved).
+
+        Only feasible lattice points are evaluated (the DP ignores the others, left at 0). In
+        improved mode the average over (up to ``cell_samples`` of) each cell's samples is summed
+        by a fused numba kernel (:meth:`World.pair_cost_group_sums`), and the cost at the grid
+        point is computed only for cells without samples: the same values as
+        :func:`reference_stage_cost` (tested), in a fraction of the time.
+        """
         mission = self.mission
-        shape = window.feasible[k].shape
-        positions = window.positions[k]
-        at_points = cost_matrix(mission, positions, chain.grids[k])
+        feasible = window.feasible[k].reshape(-1)
+        positions = window.positions[k][feasible]
+        grid = chain.grids[k]
+        m = grid.shape[0]
+        out = np.zeros((feasible.size, m))
         if self.config.mode == "paper":
-            return at_points.reshape((*shape, -1))
-        cells = chain.cell_of_sample[:, k]
-        m = chain.grids[k].shape[0]
-        # keep at most `cell_samples` samples of each cell (samples are i.i.d.: take the first)
-        order = np.argsort(cells, kind="stable")
-        sorted_cells = cells[order]
-        first = np.searchsorted(sorted_cells, np.arange(m))
-        rank = np.arange(order.size) - first[sorted_cells]
-        keep = order[rank < self.config.cell_samples]
-        per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
-        kept_cells = cells[keep]
+            out[feasible] = cost_matrix(mission, positions, grid)
+            return out.reshape((*window.feasible[k].shape, m))
+        keep, kept_cells = _kept_samples(chain.cell_of_sample[:, k], m, self.config.cell_samples)
+        xy = target_positions(chain.samples[keep, k], mission.n_targets)
+        sums = mission.world.pair_cost_group_sums(positions, xy, kept_cells, m)
         counts = np.bincount(kept_cells, minlength=m).astype(float)
-        n_pos = positions.shape[0]
-        flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
-        sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m)
-        sums = sums.reshape(n_pos, m)
-        averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
-        return averaged.reshape((*shape, -1))
+        averaged = sums / np.maximum(counts, 1.0)
+        empty = counts == 0
+        if empty.any():  # no sample fell in these cells: the cost at their grid point
+            averaged[:, empty] = cost_matrix(mission, positions, grid[empty])
+        out[feasible] = averaged
+        return out.reshape((*window.feasible[k].shape, m))
 
     # ------------------------------------------------------------------ online
     def _act_paper(self, k: int, info: Info) -> int:
@@ -379,3 +389,46 @@ class QuantizedMDPPlanner(Agent):
             future = values[idx[:, 0][:, None], idx[:, 1][:, None], idx[:, 2][:, None], j[None, :]]
             total = total + future.mean(axis=1)
         return int(actions[np.argmin(total)])
+
+
+def _kept_samples(cells: np.ndarray, m: int, per_cell: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``per_cell`` samples of each of the ``m`` cells (samples are i.i.d.).
+
+    Returns the kept sample indices (in the order of a stable sort by cell) and their cells.
+    """
+    order = np.argsort(cells, kind="stable")
+    sorted_cells = cells[order]
+    first = np.searchsorted(sorted_cells, np.arange(m))
+    rank = np.arange(order.size) - first[sorted_cells]
+    keep = order[rank < per_cell]
+    return keep, cells[keep]
+
+
+def reference_stage_cost(
+    mission: Mission,
+    window: PlanningWindow,
+    chain: QuantizedChain,
+    k: int,
+    mode: str,
+    cell_samples: int,
+) -> np.ndarray:
+    """The stage costs of box k computed the plain way.
+
+    Every point, the (P, S) matrix and a bincount: the reference that
+    :meth:`QuantizedMDPPlanner._stage_cost` is tested against.
+    """
+    shape = window.feasible[k].shape
+    positions = window.positions[k]
+    at_points = cost_matrix(mission, positions, chain.grids[k])
+    if mode == "paper":
+        return at_points.reshape((*shape, -1))
+    cells = chain.cell_of_sample[:, k]
+    m = chain.grids[k].shape[0]
+    keep, kept_cells = _kept_samples(cells, m, cell_samples)
+    per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
+    counts = np.bincount(kept_cells, minlength=m).astype(float)
+    n_pos = positions.shape[0]
+    flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
+    sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m).reshape(n_pos, m)
+    averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
+    return averaged.reshape((*shape, -1))

@@ -41,6 +41,25 @@ def _bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
     return out
 
 
+@njit(cache=True, inline="always")
+def _pair_cost(
+    cx, cy, cz, target_xy, s, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
+):
+    """The stage cost of carrier (cx, cy, cz) against target state ``s`` of ``target_xy``."""
+    dr, dz, max_range, max_depth = grid[0], grid[1], grid[2], grid[3]
+    total = 0.0
+    for k in range(target_xy.shape[1]):
+        r = math.hypot(target_xy[s, k, 0] - cx, target_xy[s, k, 1] - cy)
+        cw = _bilinear(cw_values, k, r, cz, dr, dz, max_range, max_depth, cw_alpha)
+        if hide[0] > 0.0:
+            cs = _bilinear(cs_values, k, r, cz, dr, dz, max_range, max_depth, cs_alpha)
+            f = min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
+            total += weights[k] * cw * f
+        else:
+            total += weights[k] * cw
+    return total
+
+
 @njit(cache=True)
 def pair_costs_kernel(
     positions, target_xy, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
@@ -70,23 +89,76 @@ def pair_costs_kernel(
     """
     n_p = positions.shape[0]
     n_s = target_xy.shape[0]
-    n_k = target_xy.shape[1]
-    dr, dz, max_range, max_depth = grid[0], grid[1], grid[2], grid[3]
     out = np.empty((n_p, n_s))
     for p in range(n_p):
-        cx = positions[p, 0]
-        cy = positions[p, 1]
-        cz = positions[p, 2]
+        cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
         for s in range(n_s):
-            total = 0.0
-            for k in range(n_k):
-                r = math.hypot(target_xy[s, k, 0] - cx, target_xy[s, k, 1] - cy)
-                cw = _bilinear(cw_values, k, r, cz, dr, dz, max_range, max_depth, cw_alpha)
-                if hide[0] > 0.0:
-                    cs = _bilinear(cs_values, k, r, cz, dr, dz, max_range, max_depth, cs_alpha)
-                    f = min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
-                    total += weights[k] * cw * f
-                else:
-                    total += weights[k] * cw
-            out[p, s] = total
+            out[p, s] = _pair_cost(
+                cx,
+                cy,
+                cz,
+                target_xy,
+                s,
+                cw_values,
+                cs_values,
+                grid,
+                cw_alpha,
+                cs_alpha,
+                weights,
+                hide,
+            )
+    return out
+
+
+@njit(cache=True)
+def pair_cost_group_sums_kernel(
+    positions,
+    target_xy,
+    groups,
+    n_groups,
+    cw_values,
+    cs_values,
+    grid,
+    cw_alpha,
+    cs_alpha,
+    weights,
+    hide,
+):
+    """Per position, the sum of the stage costs of the target states of each group.
+
+    ``out[p, g] = sum over s with groups[s] == g of cost(p, s)``, summed in the order of
+    ``s``: the same floats as ``np.bincount`` over :func:`pair_costs_kernel`'s matrix, without
+    building that (P, S) matrix.
+
+    Parameters
+    ----------
+    groups : int64 (S,)
+        Group (e.g. quantization cell) of each target state, in [0, n_groups).
+    n_groups : int
+        Number of groups G.
+
+    Returns
+    -------
+    float64 (P, G)
+    """
+    n_p = positions.shape[0]
+    n_s = target_xy.shape[0]
+    out = np.zeros((n_p, n_groups))
+    for p in range(n_p):
+        cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
+        for s in range(n_s):
+            out[p, groups[s]] += _pair_cost(
+                cx,
+                cy,
+                cz,
+                target_xy,
+                s,
+                cw_values,
+                cs_values,
+                grid,
+                cw_alpha,
+                cs_alpha,
+                weights,
+                hide,
+            )
     return out

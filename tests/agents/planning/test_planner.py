@@ -56,3 +56,36 @@ def test_planner_config_validation():
         PlannerConfig.from_dict({"horizn": 5})
     cfg = PlannerConfig.from_dict({"mode": "paper", "horizon": 5, "quantizer": {"n_points": 50}})
     assert cfg.quantizer.n_points == 50 and cfg.horizon == 5
+
+
+@pytest.mark.parametrize("mode", ["paper", "improved"])
+@pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
+def test_fast_stage_costs_equal_the_reference_at_every_feasible_point(mode, env_id):
+    """The fused, feasible-only stage costs are the plain computation's values, to the bit."""
+    from agents.planning.lattice_mdp import make_window, sample_trajectories
+    from agents.planning.planner import reference_stage_cost
+    from agents.planning.quantization import quantize_chain, time_to_go_scales
+
+    env = gym.make(env_id)
+    _, info = env.reset(seed=3)
+    agent = QuantizedMDPPlanner(env, 3, PlannerConfig(mode=mode, quantizer=SMALL))
+    m = agent.mission
+    position = info["carrier_position"].copy()
+    position[2] = 60.0  # near the surface: part of each box is infeasible
+    window = make_window(m, position, int(info["time_index"]), 4)
+    cov = np.broadcast_to(np.diag([4e5, 1.0, 4e5, 1.0]), (m.n_targets, 4, 4))
+    rng = np.random.default_rng(0)
+    samples = sample_trajectories(m, info["belief_mean"], cov, 4, 4000, rng)
+    chain = quantize_chain(
+        samples,
+        SMALL,
+        scales=time_to_go_scales(4, m.time_step, m.n_targets),
+        transition_matrix=m.joint_transition(),
+        seed=1,
+    )
+    for k in range(1, 5):
+        fast = agent._stage_cost(window, chain, k)
+        ref = reference_stage_cost(m, window, chain, k, mode, agent.config.cell_samples)
+        feasible = window.feasible[k]
+        assert not feasible.all()  # the test covers skipped points
+        np.testing.assert_array_equal(fast[feasible], ref[feasible])
