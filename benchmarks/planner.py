@@ -9,6 +9,9 @@
     python benchmarks/planner.py --part noise             # scenario 1 against sigma_eps
     python benchmarks/planner.py --part grid              # scenario 2 against M (and NR)
     python benchmarks/planner.py --part horizon_tma --episodes 10   # scenario 3 against H
+    python benchmarks/planner.py --part terminal --env bot_env/Scenario3-v0 --workers 2
+                                  # the whole-mission planners: terminal value, olfc, rollout,
+                                  # the best open-loop plan (tuning seeds 1000+)
 
 Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
 + Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
@@ -355,6 +358,91 @@ def grid_part(rows: list, episodes: int) -> None:
     rows += _regret_rows(env, env_id, episodes, variants, {"part": "grid"})
 
 
+#: the whole-mission variants of the ``terminal`` part (agent specs of agents.registry)
+TERMINAL_VARIANTS: dict[str, object] = {
+    "oracle": "oracle",
+    "open_loop": "open_loop",
+    "best_fixed_depth": "best_fixed_depth",
+    "ce_mpc": "ce_mpc",
+    "mdp": "mdp",
+    "mdp+terminal": {"name": "mdp", "terminal": "open_loop"},
+    "mdp_olfc": {"name": "mdp", "mode": "olfc"},
+    "rollout(bfd)": {"name": "rollout", "base": "best_fixed_depth"},
+    "rollout(ce)": {"name": "rollout", "base": "ce"},
+}
+
+
+def _tail(costs: np.ndarray) -> tuple[float, float]:
+    """p95 and maximum of per-episode values."""
+    return float(np.percentile(costs, 95)), float(np.max(costs))
+
+
+def terminal_part(
+    rows: list,
+    episodes: int,
+    envs: list[str],
+    first_seed: int,
+    workers: int,
+    variants: dict[str, object] | None = None,
+) -> None:
+    """The planners that see the whole mission, on common tuning seeds (issue 11).
+
+    For each env: mean cost, regret against the oracle, the paired difference against the
+    best open-loop plan (the value of feedback when negative), the tail (p95 and worst
+    episode of the per-episode regret) and the replanning time, for the variants of
+    ``TERMINAL_VARIANTS``. Seeds ``first_seed ..`` (default 1000: disjoint from the RL
+    training seeds 0-15 and from the comparison's 5000-5099).
+    """
+    variants = TERMINAL_VARIANTS if variants is None else variants
+    from agents.experiments.evaluation import run_evaluation
+
+    for env_id in envs:
+        pairs = {env_id: list(variants.items())}
+        results = run_evaluation(pairs, episodes, first_seed, workers=workers, progress=False)
+        by_agent: dict[str, list] = {}
+        for r in results.results:
+            by_agent.setdefault(r.agent, []).append(r)
+        cost = {a: np.array([r.mean_cost for r in rs]) for a, rs in by_agent.items()}
+        oracle, ol = cost["oracle"], cost.get("open_loop")
+        print(f"\n{env_id}: {episodes} seeds from {first_seed}; regret vs oracle, dB/step")
+        print(
+            f"{'agent':18s} {'cost':>14s} {'regret':>14s} {'vs open loop':>15s} "
+            f"{'p95 regret':>10s} {'worst':>7s} {'replan p50 s':>12s}"
+        )
+        for name in variants:
+            c = cost[name]
+            g, g_ci = mean_ci(c - oracle)
+            d, d_ci = mean_ci(c - ol) if ol is not None and name != "open_loop" else (np.nan,) * 2
+            p95, worst = _tail(c - oracle)
+            rep = [r.replan_p50_s for r in by_agent[name] if np.isfinite(r.replan_p50_s)]
+            rep50 = float(np.median(rep)) if rep else float("nan")
+            rows.append(
+                {
+                    "part": "terminal",
+                    "env": env_id,
+                    "agent": name,
+                    "spec": variants[name],
+                    "episodes": episodes,
+                    "first_seed": first_seed,
+                    "cost": float(c.mean()),
+                    "regret": g,
+                    "regret_ci": g_ci,
+                    "vs_open_loop": d,
+                    "vs_open_loop_ci": d_ci,
+                    "regret_p95": p95,
+                    "regret_worst": worst,
+                    "cost_p95": float(np.percentile(c, 95)),
+                    "cost_worst": float(c.max()),
+                    "replan_p50_s": rep50,
+                }
+            )
+            print(
+                f"{name:18s} {c.mean():14.3f} {g:7.3f} ± {g_ci:4.2f} {d:8.3f} ± {d_ci:4.2f} "
+                f"{p95:10.2f} {worst:7.2f} {rep50:12.3f}",
+                flush=True,
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -370,12 +458,17 @@ def main() -> None:
             "noise",
             "grid",
             "horizon_tma",
+            "terminal",
             "all",
         ],
         default="all",
     )
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--env", action="append", help="env ids for the quality part")
+    parser.add_argument("--env", action="append", help="env ids for the quality and terminal parts")
+    parser.add_argument(
+        "--first-seed", type=int, default=1000, help="first seed of the terminal part"
+    )
+    parser.add_argument("--workers", type=int, default=1, help="parallel jobs (terminal part)")
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.episodes < 2:
@@ -397,6 +490,9 @@ def main() -> None:
         grid_part(rows, args.episodes)
     if args.part == "horizon_tma":  # slow (about 2 s per replan at H = 10): not in "all"
         horizon_tma_part(rows, args.episodes)
+    if args.part == "terminal":  # the whole-mission planners: hours over 4 scenarios
+        envs = args.env or ["bot_env/Scenario3-v0", "bot_env/Scenario4-v0"]
+        terminal_part(rows, args.episodes, envs, args.first_seed, args.workers)
     write_json(args.json, rows)
 
 

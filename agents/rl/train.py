@@ -100,12 +100,49 @@ def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict
     return venv
 
 
+def normalized_training_env(
+    env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float
+) -> Any:
+    """The training VecEnv of a run (see :func:`training_vec_env`), normalized if asked.
+
+    In ``VecNormalize`` (observations and rewards, discounted with ``gamma``) when
+    ``settings.normalize``.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = training_vec_env(env_id, seed, settings, kwargs)
+    if settings.normalize:
+        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=gamma)
+    return venv
+
+
+def make_model(
+    algo: str,
+    venv: Any,
+    seed: int,
+    settings: RunSettings,
+    params: dict[str, Any],
+    pk: dict[str, Any],
+    tensorboard_log: str | None = None,
+) -> Any:
+    """The SB3 / sb3-contrib model of a run on ``venv`` (``params`` without policy_kwargs)."""
+    return algo_class(algo)(
+        settings.policy,
+        venv,
+        seed=seed,
+        verbose=0,
+        policy_kwargs=pk,
+        tensorboard_log=tensorboard_log,
+        **params,
+    )
+
+
 def _make_envs(env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float):
     """Training and held-out evaluation VecEnvs (normalized when ``settings.normalize``)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    venv = training_vec_env(env_id, seed, settings, kwargs)
+    venv = normalized_training_env(env_id, seed, settings, kwargs, gamma)
     if settings.vec == "dummy":
         eval_env = make_vec_env(
             env_id,
@@ -121,7 +158,6 @@ def _make_envs(env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamm
         eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(env_id, **kwargs)]))
         eval_env.seed(seed + EVAL_SEED_OFFSET)
     if settings.normalize:
-        venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=gamma)
         eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
     return venv, eval_env
 
@@ -167,7 +203,7 @@ def train(
     import torch
 
     torch.set_num_threads(1)
-    cls = algo_class(algo)
+    algo_class(algo)  # an unknown algorithm fails before anything is written
     loaded = {**load_hyperparameters(algo, env_id, config_path), **(overrides or {})}
     settings, params = split_run_settings(algo, loaded)
     run_dir = Path(out_root) / algo / env_id.replace("/", "_") / str(seed)
@@ -177,15 +213,7 @@ def train(
     pk = policy_kwargs(params.pop("policy_kwargs", None))
     # TensorBoard logs (runs/<algo>/<env>/<seed>/tb) only when tensorboard is installed.
     tb_log = str(run_dir / "tb") if importlib.util.find_spec("tensorboard") else None
-    model = cls(
-        settings.policy,
-        venv,
-        seed=seed,
-        verbose=0,
-        policy_kwargs=pk,
-        tensorboard_log=tb_log,
-        **params,
-    )
+    model = make_model(algo, venv, seed, settings, params, pk, tb_log)
     eval_cb = _eval_callback(algo, eval_env, settings, run_dir)
     callbacks = [eval_cb] + ([_progress_callback(timesteps)] if progress else [])
     # SB3's EvalCallback copies the training env's VecNormalize statistics to the
