@@ -31,6 +31,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+import bot_env
 from agents.cli import compare, evaluate, field, oceans, render, train
 from bot_env.validation import ConfigError
 
@@ -42,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="bot", description="bot_env: bearings-only tracking with trajectory control"
     )
+    parser.add_argument("--version", action="version", version=f"bot_env {bot_env.__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for module in COMMANDS:
         module.add_parser(sub)

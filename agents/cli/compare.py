@@ -32,12 +32,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             default=Path(f"out/{name}"),
             help=f"report folder (default: out/{name})",
         )
-        p.add_argument(
-            "--quick",
-            action="store_true",
-            default=quick,
-            help="the experiment's quick_episodes instead of its episodes",
-        )
+        if quick:  # bot demo is always quick
+            p.set_defaults(quick=True)
+        else:
+            p.add_argument(
+                "--quick",
+                action="store_true",
+                help="the experiment's quick_episodes instead of its episodes",
+            )
         p.add_argument("--episodes", type=int, default=None, help="override the episode count")
         p.add_argument("--env", action="append", help="only these env ids (repeatable)")
         p.add_argument("--models", type=Path, default=None, help="override rl.models")

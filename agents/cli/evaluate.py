@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from pathlib import Path
 
 from agents.cli.common import add_parallel_arguments
+from agents.registry import agent_names
 from bot_env.registration import check_env_ids
 from bot_env.validation import as_int
 
@@ -19,15 +21,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "eval",
         help="evaluate agents on common seeds",
         description="Run each agent on the same seeds of each env (common random numbers) and "
-        "report mean cost with 95%% CI, regret against the oracle, paired differences against "
+        "report mean cost with 95% CI, regret against the oracle, paired differences against "
         "the planner, detection and counter-detection, TMA error and compute.",
     )
-    p.add_argument("--env", action="append", help="env id (repeatable; 'all' for the four)")
-    p.add_argument("--agent", action="append", help="agent name (repeatable)")
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=Path("out/eval"))
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--env", action="append", help="env id (repeatable; 'all' for the four; default: all)"
+    )
+    p.add_argument(
+        "--agent",
+        action="append",
+        metavar="AGENT",
+        help=f"repeatable: one of {agent_names()}, or ALGO:PATH of a trained model "
+        "(default: the agents of configs/experiments/paper.yaml)",
+    )
+    p.add_argument(
+        "--episodes", type=int, default=20, help="episodes per agent and env (default: 20)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i (default: 0)")
+    p.add_argument(
+        "--out", type=Path, default=Path("out/eval"), help="output folder (default: out/eval)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_parallel_arguments(p)
     p.set_defaults(func=run)
 
@@ -84,8 +98,9 @@ def _write_report(out, table, figures, env_ids, labels, args, elapsed) -> None:
     lines = [
         "# bot_env evaluation",
         "",
-        f"Command: `bot {args.command} --episodes {args.episodes} --seed {args.seed}` "
-        f"(envs: {', '.join(env_ids)}; agents: {', '.join(labels)}); {elapsed:.0f} s.",
+        f"Command: `bot {shlex.join(args.argv)}` "
+        f"(envs: {', '.join(env_ids)}; agents: {', '.join(labels)}; {args.episodes} episodes "
+        f"from seed {args.seed}); {elapsed:.0f} s.",
         "",
         "Mean stage cost in dB over the controlled steps (lower is better), mean ± 95% CI over "
         "episodes; regret and the difference against the planner (`mdp`) are paired over the "

@@ -19,12 +19,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Train an RL baseline; writes runs/<algo>/<env>/<seed>/ with the model, "
         "the resolved config, the learning curve (CSV) and the wall time.",
     )
-    p.add_argument("--algo", required=True, choices=list(ALGOS))
+    p.add_argument("--algo", required=True, choices=list(ALGOS), help="the algorithm")
     p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
-    p.add_argument("--timesteps", type=int, required=True)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--config", type=Path, help="hyperparameter YAML (default configs/agents)")
-    p.add_argument("--out", type=Path, default=Path("runs"))
+    p.add_argument("--timesteps", type=int, required=True, help="training steps")
+    p.add_argument(
+        "--seed", type=int, default=0, help="training envs use seeds SEED.. (default: 0)"
+    )
+    p.add_argument(
+        "--config", type=Path, help="hyperparameter YAML (default: configs/agents/ALGO.yaml)"
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("runs"), help="run folders root (default: runs)"
+    )
     p.add_argument(
         "--vec",
         choices=list(VEC_KINDS),
@@ -33,7 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(bot_env.envs.vector_env; many times faster) (default: the hyperparameter file's)",
     )
     p.add_argument("--n-envs", type=int, default=None, help="parallel training episodes")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
