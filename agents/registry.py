@@ -10,6 +10,12 @@ An *agent spec* is one of
   ``{"name": "ppo", "path": PATH}``), and ``label`` names its rows in tables (default: the name
   and the options, ``mdp(horizon=10,mode=paper)``). Experiment YAML takes the same mappings.
 
+An RL model is checked when it is built (:mod:`agents.rl.policy`): its run record's scenario
+and its spaces must be the env's, and its VecNormalize statistics must be beside it. The option
+``"normalize": false`` (``{"name": "ppo", "path": PATH, "normalize": false}``, what
+``bot eval --no-normalize`` gives) evaluates it on raw observations instead, without its
+statistics; its default label is then ``ppo:PATH(normalize=False)``.
+
 Unknown names and options are errors that name the field and list what is allowed.
 """
 
@@ -77,7 +83,12 @@ AGENTS: dict[str, AgentEntry] = {
     ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
 }
 #: named option sets: a preset is written like an agent name
-PRESETS: dict[str, dict[str, Any]] = {"mdp_paper": {"name": "mdp", "mode": "paper"}}
+PRESETS: dict[str, dict[str, Any]] = {
+    "mdp_paper": {"name": "mdp", "mode": "paper"},  # Algorithms 3-4 as written
+    "mdp_window": {"name": "mdp", "mode": "improved", "terminal": "none"},  # no terminal value
+    "mdp_terminal": {"name": "mdp", "mode": "improved", "terminal": "open_loop"},
+    "mdp_olfc": {"name": "mdp", "mode": "olfc"},  # open-loop feedback
+}
 
 
 @dataclass(frozen=True)
@@ -136,13 +147,18 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
         d = {**preset, **d}
     if name in ALGOS:
         path = d.pop("path", None)
+        normalize = d.pop("normalize", True)
         if not isinstance(path, str) or not path or d:
             raise fail(
                 f"{field_name}.{name}",
                 dict(spec),
-                "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'label')",
+                "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'normalize', 'label')",
             )
-        return AgentSpec(name, str(label or f"{name}:{path}"), path=path)
+        if not isinstance(normalize, bool):
+            raise fail(f"{field_name}.{name}.normalize", normalize, "true or false")
+        options = {} if normalize else {"normalize": False}
+        default = f"{name}:{path}" + ("" if normalize else "(normalize=False)")
+        return AgentSpec(name, str(label or default), options, path=path)
     if name not in AGENTS:
         raise fail(f"{field_name}.name", name, _allowed())
     allowed = AGENTS[name].options
@@ -183,7 +199,7 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
         from agents.rl.policy import RLAgent
 
         assert parsed.path is not None
-        agent: Agent = RLAgent(env, parsed.path, parsed.name, seed)
+        agent: Agent = RLAgent(env, parsed.path, parsed.name, seed, **parsed.options)
     else:
         entry = AGENTS[parsed.name]
         try:

@@ -15,7 +15,7 @@ every ``--eval-every`` steps feed the median pruner. The study lives in
 ``--trials`` is the study's budget of finished trials: running the same command again resumes
 the study and runs only the missing trials (raise ``--trials`` to extend it). A resumed study
 must keep every other setting. One worker is deterministic given the seed; ``--workers 2``
-runs two trials at a time (not deterministic). See ``agents/rl/tune.py`` and docs/rl.md.
+runs two trials at a time (not deterministic). See ``agents/experiments/tuning.py`` and docs/rl.md.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 
 from bot_env.validation import ConfigError  # noqa: E402
 
-ALGOS = ("maskable_ppo", "ppo", "dqn")  # agents.rl.tune.TUNABLE_ALGOS (checked there)
+ALGOS = ("maskable_ppo", "ppo", "dqn")  # agents.experiments.tuning.TUNABLE_ALGOS (checked there)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         import bot_env  # noqa: F401  (registers the env ids)
-        from agents.rl.tune import StudyConfig, run_study
+        from agents.experiments.tuning import StudyConfig, run_study
 
         cfg = StudyConfig(
             algo=args.algo,
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    from agents.rl.tune import best_trial
+    from agents.experiments.tuning import best_trial
 
     best = best_trial(study)
     folder = cfg.study_dir

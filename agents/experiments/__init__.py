@@ -6,6 +6,7 @@
 * :mod:`~agents.experiments.experiment` - experiment files (``configs/experiments``);
 * :mod:`~agents.experiments.manifest` - the committed RL models and their seeds;
 * :mod:`~agents.experiments.compare` - ``bot compare``;
+* :mod:`~agents.experiments.tuning` - Optuna studies of the RL baselines' hyperparameters;
 * :mod:`~agents.experiments.report`, :mod:`~agents.experiments.report_sections`,
   :mod:`~agents.experiments.figures`, :mod:`~agents.experiments.media` - the report.
 """

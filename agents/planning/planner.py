@@ -1,6 +1,21 @@
-"""The quantized-MDP receding-horizon planner of the paper (Algorithms 1-4).
+"""The planner: the paper's quantized-MDP planner (Algorithms 1-4) and its whole-mission modes.
 
-Each (re)plan:
+Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets):
+
+``olfc`` (the default) [``mdp``, ``mdp_olfc``]
+    Open-loop feedback over the whole mission: every step, the best open-loop plan to the
+    mission's end against ``terminal_samples`` (64) futures sampled from the present belief
+    (an exact lattice DP of expected costs, :mod:`agents.planning.open_loop`), its first move.
+    Measured the best (or tied best) mode in all four scenarios on tuning seeds, and the
+    cheapest (``benchmarks/planner.py --part terminal``); no quantization is needed.
+``improved`` with ``terminal: open_loop`` [``mdp_terminal``]
+    The quantized window DP below with the whole-mission open-loop value as its terminal cost.
+``improved`` [``mdp_window``]
+    The quantized window DP with the paper's zero terminal cost (the previous default).
+``paper`` [``mdp_paper``]
+    Algorithms 3-4 as written.
+
+Each (re)plan of the quantized modes:
 
 1. simulates ``n_runs`` trajectories of the joint target chain over the window from the
    carrier's belief (the known state in scenarios 1-2, the TMA posterior N(w, Sigma) in 3-4);
@@ -11,13 +26,13 @@ Each (re)plan:
    TL fields and cost (``agents.planning.lattice_mdp``) and solves the backward DP
    (Algorithm 2, ``agents.planning.dp``).
 
-Online, two modes:
+Online, the two quantized modes:
 
 ``paper``
     Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
     ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target state (true in scenarios
     1-2, the TMA mean in 3-4).
-``improved`` (default)
+``improved``
     (a) the DP's costs are averaged over each Voronoi cell's samples instead of taken at the
     grid point; (b) online, a one-step lookahead: for each feasible move, the exact expected
     cost of the next step from the present belief (Monte Carlo) plus the quantized
@@ -77,9 +92,10 @@ class PlannerConfig:
     Attributes
     ----------
     mode : str
-        ``"improved"`` (default), ``"paper"`` (Algorithms 3-4 as written) or ``"olfc"``
-        (open-loop feedback: no quantization; every step, the best open-loop plan over the
-        rest of the mission against ``terminal_samples`` sampled futures, its first move).
+        ``"olfc"`` (default: open-loop feedback, no quantization; every step, the best
+        open-loop plan over the rest of the mission against ``terminal_samples`` sampled
+        futures, its first move), ``"improved"`` (the quantized window DP, with ``terminal``)
+        or ``"paper"`` (Algorithms 3-4 as written).
     horizon : int or None
         Steps per planning window; None chooses by scenario and mode (see
         :meth:`QuantizedMDPPlanner.window_horizon`).
@@ -103,7 +119,7 @@ class PlannerConfig:
         Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     """
 
-    mode: str = "improved"
+    mode: str = "olfc"
     horizon: int | None = None
     quantizer: QuantizerConfig = field(default_factory=QuantizerConfig)
     cell_samples: int = 16
@@ -111,6 +127,12 @@ class PlannerConfig:
     replan_every: int | None = None
     terminal: str = "none"
     terminal_samples: int = 64
+
+    def __post_init__(self) -> None:
+        as_choice(self.mode, "planner.mode", MODES)
+        as_choice(self.terminal, "planner.terminal", TERMINALS)
+        if self.terminal != "none" and self.mode != "improved":
+            raise fail("planner.terminal", self.terminal, "'none' unless mode is 'improved'")
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
@@ -129,7 +151,7 @@ class PlannerConfig:
                 "terminal_samples",
             ],
         )
-        mode = as_choice(d.get("mode", "improved"), f"{field}.mode", MODES)
+        mode = as_choice(d.get("mode", "olfc"), f"{field}.mode", MODES)
         terminal = as_choice(d.get("terminal", "none"), f"{field}.terminal", TERMINALS)
         if terminal != "none" and mode != "improved":
             raise fail(f"{field}.terminal", terminal, "'none' unless mode is 'improved'")
@@ -188,8 +210,8 @@ class QuantizedMDPPlanner(Agent):
         if isinstance(config, dict):
             config = PlannerConfig.from_dict(config)
         self.config = config or PlannerConfig()
-        if self.config.mode in ("paper", "olfc"):
-            self.name = f"mdp_{self.config.mode}"
+        if self.config.mode == "paper":
+            self.name = "mdp_paper"
         self.plan: Plan | None = None
         self._k = 0
         self.forecasts: list[float] = []

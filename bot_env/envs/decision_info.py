@@ -19,6 +19,7 @@ the env.
 
 from __future__ import annotations
 
+import itertools
 import weakref
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -75,16 +76,18 @@ class DecisionPublisher:
     itself, nor anything of its truth.
     """
 
-    __slots__ = ("__weakref__", "obs", "view")
+    __slots__ = ("__weakref__", "obs", "order", "view")
 
     def __init__(self) -> None:
         self.obs: np.ndarray | None = None
         self.view: Mapping[str, Any] | None = None
+        self.order = 0  # when it was published (a process-wide counter)
 
     def publish(self, obs: np.ndarray, info: Mapping[str, Any]) -> None:
         """Keep a copy of ``obs`` and the decision view of ``info``."""
         self.obs = np.array(obs, copy=True)
         self.view = decision_view(info)
+        self.order = next(_PUBLICATIONS)
 
     def clear(self) -> None:
         """Forget the latest observation (the env was closed)."""
@@ -99,6 +102,7 @@ class DecisionPublisher:
 
 
 _PUBLISHERS: weakref.WeakSet[DecisionPublisher] = weakref.WeakSet()
+_PUBLICATIONS = itertools.count(1)
 
 
 def new_publisher(state: tuple[np.ndarray, Mapping[str, Any]] | None = None) -> DecisionPublisher:
@@ -122,41 +126,30 @@ def latest_decision_info(observation: np.ndarray) -> Mapping[str, Any]:
     observation : np.ndarray, shape (obs_dim,)
         One observation, exactly as an env returned it (not normalized).
 
+    Several envs may have returned the same observation last with different information
+    (the first observation of scenario 1 is the same in every episode, whatever its length):
+    the most recently published one is taken, which in a sequential loop (SB3's
+    ``evaluate_policy``: reset or step, then predict) is the env just reset or stepped.
+
     Raises
     ------
     DecisionInfoNotFound
         If no live env of this process returned it last (an env in a subprocess VecEnv, a
-        transformed observation), or if several did with different information.
+        transformed observation).
     """
     obs = np.asarray(observation)
-    found: list[Mapping[str, Any]] = []
+    latest: tuple[int, Mapping[str, Any]] | None = None
     for pub in list(_PUBLISHERS):
         last_obs, view = pub.obs, pub.view
         if last_obs is None or view is None or last_obs.shape != obs.shape:
             continue
-        if np.array_equal(last_obs, obs) and not any(_same_view(view, v) for v in found):
-            found.append(view)
-    if len(found) == 1:
-        return found[0]
-    if not found:
+        if np.array_equal(last_obs, obs) and (latest is None or pub.order > latest[0]):
+            latest = (pub.order, view)
+    if latest is None:
         raise DecisionInfoNotFound(
             "observation: no bot_env env of this process returned it last; a model-based agent "
             "decides from the step's info, found through the env that produced the "
             "observation: evaluate it in this process (DummyVecEnv, not SubprocVecEnv), on "
             "raw observations (no VecNormalize), or call agent.act(observation, info)"
         )
-    raise DecisionInfoNotFound(
-        "observation: several envs returned it last with different information; call "
-        "agent.act(observation, info) with the info of the step"
-    )
-
-
-def _same_view(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
-    if a.keys() != b.keys():
-        return False
-    return all(_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
-
-
-def _equal(x: np.ndarray, y: np.ndarray) -> bool:
-    nan_ok = x.dtype.kind in "fc" and y.dtype.kind in "fc"
-    return bool(np.array_equal(x, y, equal_nan=nan_ok))
+    return latest[1]

@@ -8,7 +8,22 @@ envs: all
 # Agents by name or as {name: ..., option: value, label: ...} (agents/registry.py: AGENTS and
 # PRESETS). `oracle` is privileged: it knows the episode's true future target path and is only
 # a lower bound on any causal policy's cost.
-agents: [no_control, random, greedy, best_fixed_depth, ce_mpc, mdp_paper, mdp, oracle]
+# mdp is the planner's default (open-loop feedback over the whole mission); mdp_paper is the
+# paper's Algorithms 3-4 as written, mdp_window the quantized window DP without a terminal
+# value (the default until the planner saw the whole mission); open_loop the best open-loop
+# plan, committed once (no feedback); rollout_bfd one-step lookahead over best fixed depth.
+agents:
+  - no_control
+  - random
+  - greedy
+  - best_fixed_depth
+  - ce_mpc
+  - open_loop
+  - {name: rollout, base: best_fixed_depth, label: rollout_bfd}
+  - mdp_paper
+  - mdp_window
+  - mdp
+  - oracle
 
 # Trained RL policies: every model of these algorithms for the env in <models>/manifest.json
 # (3 training seeds each, scripts/train_baselines.py). An algorithm's cost on an episode is

@@ -32,8 +32,12 @@ FAIR = [
     "greedy",
     "best_fixed_depth",
     "ce_mpc",
-    {"name": "mdp", **SMALL_MDP},
+    {"name": "mdp", "terminal_samples": 16},  # the default: open-loop feedback
+    {"name": "mdp_window", **SMALL_MDP},
+    {"name": "mdp_terminal", **SMALL_MDP, "terminal_samples": 16},
     {"name": "mdp_paper", **SMALL_MDP},
+    {"name": "open_loop", "n_samples": 16},
+    {"name": "rollout", "base": "ce", "n_samples": 8},
 ]
 
 
@@ -171,13 +175,26 @@ def test_publishers_hold_no_env():
     """What the lookup searches holds copies of an observation and a view, not the env."""
     from bot_env.envs import decision_info
 
-    env = gym.make("bot_env/Scenario1-v0")
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=2)  # a random start: a unique obs
     obs, _ = env.reset(seed=123)
-    assert latest_decision_info(obs)["time_index"] == 0
+    assert latest_decision_info(obs)["time_index"] == 22
     for pub in list(decision_info._PUBLISHERS):
-        assert set(pub.__slots__) == {"__weakref__", "obs", "view"}
+        assert set(pub.__slots__) == {"__weakref__", "obs", "order", "view"}
         assert pub.obs is None or isinstance(pub.obs, np.ndarray)
         assert pub.view is None or set(pub.view) <= set(DECISION_KEYS)
     env.close()  # a closed env is no longer found
     with pytest.raises(DecisionInfoNotFound):
         latest_decision_info(obs)
+
+
+def test_equal_observations_resolve_to_the_env_stepped_last():
+    """Scenario 1 starts every episode with the same observation; envs of different lengths
+    then differ only in their info: predict decides with the env that was reset last."""
+    short = gym.make("bot_env/Scenario1-v0", horizon_steps=5)
+    long = gym.make("bot_env/Scenario1-v0", horizon_steps=30)
+    obs_short, _ = short.reset(seed=0)
+    obs_long, _ = long.reset(seed=0)
+    np.testing.assert_array_equal(obs_short, obs_long)
+    assert latest_decision_info(obs_long)["steps_remaining"] == 30
+    short.reset(seed=1)
+    assert latest_decision_info(obs_short)["steps_remaining"] == 5

@@ -28,7 +28,7 @@ def _write(tmp_path: Path, text: str) -> Path:
 
 def test_shipped_experiment_loads_with_all_agents_and_rl():
     config = load_experiment("paper")
-    assert len(config.envs) == 4 and "oracle" in config.agents and "mdp" in config.agents
+    assert len(config.envs) == 4 and "oracle" in config.labels and "mdp" in config.labels
     assert set(config.rl_algos) == {"ppo", "dqn", "maskable_ppo"}
     assert config.episodes >= 100 and config.quick_episodes < config.episodes
 
@@ -143,7 +143,7 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     html = (out / "report.html").read_text()
     config = load_experiment("paper")
     assert f"experiment `{tmp_path / 'exp.yaml'}`" in report
-    for agent in list(config.agents) + list(config.rl_algos):
+    for agent in list(config.labels) + list(config.rl_algos):
         assert f"| {agent} |" in report, agent
         assert f"<td>{agent}</td>" in html, agent
     for section in ("Fairness", "Compute", "p (Wilcoxon)", "training steps"):
@@ -159,7 +159,7 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     assert len(np.unique(frames.reshape(-1, 3), axis=0)) <= 12  # media.colors
     rows = json.loads((out / "summary.json").read_text())
     agents = {r["agent"] for r in rows}
-    assert agents == set(config.agents) | set(config.rl_algos)
+    assert agents == set(config.labels) | set(config.rl_algos)
     oracle = next(r for r in rows if r["agent"] == "oracle")
     assert all(r["cost"] >= oracle["cost"] - 1e-9 for r in rows)
     episodes = json.loads((out / "episodes_rl_models.json").read_text())

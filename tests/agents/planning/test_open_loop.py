@@ -69,6 +69,7 @@ def test_the_terminal_cost_is_the_open_loop_value_at_the_window_end():
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=8)
     obs, info = env.reset(seed=4)
     cfg = PlannerConfig(
+        mode="improved",
         quantizer=QuantizerConfig(n_points=20, n_runs=2000),
         horizon=3,
         terminal="open_loop",
@@ -95,10 +96,9 @@ def test_a_window_to_the_mission_end_has_no_terminal_cost():
     from agents.planning.quantization import QuantizerConfig
 
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=3)
-    cfg = PlannerConfig(
-        quantizer=QuantizerConfig(n_points=20, n_runs=2000), horizon=5, terminal="open_loop"
-    )
-    off = PlannerConfig(quantizer=QuantizerConfig(n_points=20, n_runs=2000), horizon=5)
+    q = QuantizerConfig(n_points=20, n_runs=2000)
+    cfg = PlannerConfig(mode="improved", quantizer=q, horizon=5, terminal="open_loop")
+    off = PlannerConfig(mode="improved", quantizer=q, horizon=5)
     a = run_actions(env, QuantizedMDPPlanner(env, 1, cfg), 1)
     b = run_actions(env, QuantizedMDPPlanner(env, 1, off), 1)
     assert a == b  # the window covers the mission: the terminal option changes nothing

@@ -56,6 +56,11 @@ def test_planner_config_validation():
         PlannerConfig.from_dict({"horizn": 5})
     cfg = PlannerConfig.from_dict({"mode": "paper", "horizon": 5, "quantizer": {"n_points": 50}})
     assert cfg.quantizer.n_points == 50 and cfg.horizon == 5
+    with pytest.raises(ConfigError, match=r"planner\.terminal.*unless mode is 'improved'"):
+        PlannerConfig(mode="olfc", terminal="open_loop")
+    with pytest.raises(ConfigError, match=r"planner\.terminal"):
+        PlannerConfig.from_dict({"mode": "improved", "terminal": "magic"})
+    assert PlannerConfig().mode == "olfc"  # the default: open-loop feedback (measured best)
 
 
 @pytest.mark.parametrize("mode", ["paper", "improved"])

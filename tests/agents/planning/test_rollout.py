@@ -16,7 +16,8 @@ SEEDS = range(1000, 1020)  # tuning seeds: below the comparison's 5000-5099
 
 @pytest.mark.slow
 def test_rollout_is_no_worse_than_best_fixed_depth_on_20_paired_seeds():
-    env = gym.make("bot_env/Scenario3-v0", horizon_steps=8)
+    # 15 controlled steps: long enough for the deep water (8 moves down) to pay
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=15)
     rollout = {"name": "rollout", "base": "best_fixed_depth", "n_samples": 16}
     diff = np.array(
         [

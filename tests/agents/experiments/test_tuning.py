@@ -1,6 +1,8 @@
-"""Hyperparameter tuning (agents/rl/tune.py, scripts/tune_rl.py): a tiny study and its record,
-resuming, pruning, bad options, the validity of the sampled hyperparameters and the held-out
-evaluation against plain BOTEnv episodes."""
+"""Hyperparameter tuning (agents/experiments/tuning.py, scripts/tune_rl.py).
+
+A tiny study and its record, resuming, pruning, bad options, the validity of the sampled
+hyperparameters and the held-out evaluation against plain BOTEnv episodes.
+"""
 
 import csv
 import importlib.util
@@ -15,9 +17,7 @@ import pytest
 from helpers import ROOT
 
 import bot_env  # noqa: F401
-from agents.rl.algorithms import algo_class
-from agents.rl.hyperparameters import load_hyperparameters, policy_kwargs, split_run_settings
-from agents.rl.tune import (
+from agents.experiments.tuning import (
     TUNABLE_ALGOS,
     HeldOutEvaluation,
     StudyConfig,
@@ -27,6 +27,8 @@ from agents.rl.tune import (
     sample,
     search_space,
 )
+from agents.rl.algorithms import algo_class
+from agents.rl.hyperparameters import load_hyperparameters, policy_kwargs, split_run_settings
 from bot_env.validation import ConfigError
 
 ENV = "bot_env/Scenario1-v0"
