@@ -9,6 +9,7 @@ from pathlib import Path
 
 from agents.cli.common import add_parallel_arguments
 from bot_env.registration import check_env_ids
+from bot_env.validation import fail
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -59,6 +60,15 @@ def run(args: argparse.Namespace) -> int:
     if args.env:
         config = dataclasses.replace(config, envs=tuple(check_env_ids(args.env, "env")))
     if args.models is not None:
+        if args.no_rl:
+            raise fail("models", str(args.models), "no --models with --no-rl (it would be unused)")
+        if not config.rl_algos:
+            raise fail(
+                "models",
+                str(args.models),
+                f"--models only with an experiment that evaluates RL models; {args.config} has "
+                "no `rl` section (rl.algos): add one, or leave --models out",
+            )
         config = dataclasses.replace(config, rl_models=args.models)
     result = run_compare(
         config,

@@ -6,11 +6,12 @@ import argparse
 import shlex
 import time
 from pathlib import Path
+from typing import Any
 
 from agents.cli.common import add_parallel_arguments
 from agents.registry import agent_names
 from bot_env.registration import check_env_ids
-from bot_env.validation import as_int
+from bot_env.validation import ConfigError, as_int, fail
 
 DEFAULT_EXPERIMENT = "paper"  # `bot eval` without --agent runs this experiment's agents
 
@@ -37,7 +38,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--episodes", type=int, default=20, help="episodes per agent and env (default: 20)"
     )
-    p.add_argument("--seed", type=int, default=0, help="episode i uses seed SEED + i (default: 0)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="episode i uses seed SEED + i (default: the `seed` of "
+        f"configs/experiments/{DEFAULT_EXPERIMENT}.yaml, the comparison's evaluation range; "
+        "seeds an RL model was trained or selected on are refused)",
+    )
+    p.add_argument(
+        "--no-normalize",
+        action="store_true",
+        help="evaluate the ALGO:PATH models on raw observations, without their VecNormalize "
+        "statistics (a model without them is refused otherwise)",
+    )
     p.add_argument(
         "--out", type=Path, default=Path("out/eval"), help="output folder (default: out/eval)"
     )
@@ -57,10 +71,17 @@ def run(args: argparse.Namespace) -> int:
     from bot_env.render.episode import save_episode_png
 
     env_ids = check_env_ids(args.env or ["all"], "env")
-    agents = args.agent or list(load_experiment(DEFAULT_EXPERIMENT).agents)
+    experiment = load_experiment(DEFAULT_EXPERIMENT)
+    seed = experiment.seed if args.seed is None else as_int(args.seed, "seed", ge=0)
+    args.seed = seed  # the report's seed
+    agents: list[Any] = args.agent or list(experiment.agents)
     as_int(args.episodes, "episodes", ge=1)
+    if args.no_normalize:
+        agents = _unnormalized(agents)
     pairs = [(parse_agent_spec(a).label, a) for a in agents]
     no_duplicates([label for label, _ in pairs], "agent")  # a repeat would double its rows
+    # before any env is built: every model's scenario, spaces, statistics and seeds
+    _check_models(pairs, env_ids, seed, args.episodes, experiment.seed)
     for env_id in env_ids:  # fail fast: bad names, unreadable models
         for _, spec in pairs:
             make_agent(spec, cached_env(env_id))
@@ -69,12 +90,12 @@ def run(args: argparse.Namespace) -> int:
     evaluation = run_evaluation(
         {env_id: pairs for env_id in env_ids},
         args.episodes,
-        args.seed,
+        seed,
         progress=not args.no_progress,
         workers=default_workers() if args.workers is None else args.workers,
         backend=args.backend,
         ray_address=args.ray_address,
-        keep_records=[(env_id, drawn, args.seed) for env_id in env_ids],
+        keep_records=[(env_id, drawn, seed) for env_id in env_ids],
     )
     rows = summarize(evaluation.results)
     table = format_table(rows)
@@ -83,8 +104,8 @@ def run(args: argparse.Namespace) -> int:
     write_results(evaluation.results, rows, out)
     figures = {}
     for env_id in env_ids:
-        name = f"{media_stem(env_id, drawn, args.seed)}.png"
-        record = evaluation.records[(env_id, drawn, args.seed)]
+        name = f"{media_stem(env_id, drawn, seed)}.png"
+        record = evaluation.records[(env_id, drawn, seed)]
         world = cached_env(env_id).unwrapped.world  # type: ignore[attr-defined]
         save_episode_png(record, out / name, world, dpi=70)
         figures[env_id] = name
@@ -92,6 +113,59 @@ def run(args: argparse.Namespace) -> int:
     _write_report(out, table, figures, env_ids, [label for label, _ in pairs], args, elapsed)
     print(f"wrote {out / 'report.md'} ({elapsed:.0f} s)")
     return 0
+
+
+def _unnormalized(agents: list[Any]) -> list[Any]:
+    """``--no-normalize``: each ALGO:PATH model as ``{"name", "path", "normalize": False}``."""
+    from agents.registry import parse_agent_spec
+
+    parsed = [parse_agent_spec(a) for a in agents]
+    if not any(p.is_rl for p in parsed):
+        raise fail(
+            "no-normalize", True, "only with an RL model among the agents (--agent ALGO:PATH)"
+        )
+    return [
+        {"name": p.name, "path": p.path, "normalize": False} if p.is_rl else a
+        for p, a in zip(parsed, agents, strict=True)
+    ]
+
+
+def _check_models(
+    pairs: list[tuple[str, Any]], env_ids: list[str], seed: int, episodes: int, default: int
+) -> None:
+    """Each RL model against each env (from its scenario file) and the evaluated seeds.
+
+    A model must fit the env (run record, spaces, statistics:
+    :func:`agents.rl.policy.check_model`), and the seeds ``seed .. seed + episodes - 1`` must
+    avoid every integer seed its run reset its training and evaluation envs with
+    (:func:`agents.experiments.manifest.seed_overlaps`, the check ``bot compare`` reports).
+    """
+    from agents.experiments.manifest import seed_overlaps, seed_ranges
+    from agents.registry import parse_agent_spec
+    from agents.rl.hyperparameters import EVAL_SEED_OFFSET
+    from agents.rl.policy import check_model
+
+    lo, hi = seed, seed + episodes - 1
+    for label, spec in pairs:
+        parsed = parse_agent_spec(spec)
+        if not parsed.is_rl:
+            continue
+        assert parsed.path is not None
+        for env_id in env_ids:
+            normalize = parsed.options.get("normalize", True)
+            record = check_model(parsed.name, parsed.path, env_id, normalize)
+            if record is None:
+                continue
+            overlap = seed_overlaps(seed_ranges(record.seed, record.n_envs), lo, hi)
+            if overlap:
+                raise ConfigError(
+                    f"seed: got {seed}; episodes use seeds {lo}..{hi}, which overlap {overlap}, "
+                    f"the seeds {label} was trained or selected on (training seed "
+                    f"{record.seed} with {record.n_envs} envs, evaluation env "
+                    f"{EVAL_SEED_OFFSET} + seed; {record.source}); allowed: a --seed whose "
+                    f"episodes avoid them, e.g. the default {default} (the comparison's "
+                    "evaluation range)"
+                )
 
 
 def _write_report(out, table, figures, env_ids, labels, args, elapsed) -> None:

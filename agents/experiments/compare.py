@@ -164,7 +164,18 @@ class _ray_session:
             if not ray.is_initialized():
                 address = self.parallel.ray_address
                 kwargs = {"address": address} if address else {"num_cpus": self.parallel.workers}
-                ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+                try:
+                    ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+                except ConnectionError as err:  # no cluster at that address
+                    from bot_env.validation import fail
+
+                    raise fail(
+                        "ray-address",
+                        address,
+                        "the address of a running Ray cluster (start one with `ray start "
+                        "--head`), or leave --ray-address out for a local Ray "
+                        f"(Ray: {' '.join(str(err).split())})",
+                    ) from None
                 self.started = True
         return self
 

@@ -3,18 +3,43 @@
 ``scripts/train_baselines.py`` writes one record per model (algorithm, env, training seed,
 steps, wall time, the model's path relative to the folder). :func:`rl_specs` turns the records
 of an env into agent specs; :func:`training_seed_ranges` gives the integer env seeds the runs
-reset with, so that a comparison can check its evaluation seeds are disjoint from them.
+reset with, so that a comparison can check its evaluation seeds are disjoint from them
+(:func:`seed_overlaps`, the one check of ``bot compare`` and ``bot eval``).
+
+Every record is checked when the manifest is read (the required keys and their types,
+:func:`agents.rl.policy.read_manifest_records`), and its model must lie inside the models
+folder (a relative path, no ``..``, no link out of it): loading a model runs the pickles in
+its files, so a manifest may only point at files the folder itself holds.
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET, run_settings
+from agents.rl.policy import read_manifest_records, record_n_envs
 from bot_env.paths import config_dir
-from bot_env.validation import ConfigError, fail
+from bot_env.validation import fail
+
+
+def seed_ranges(train_seed: int, n_envs: int) -> list[tuple[int, int]]:
+    """Integer env seeds one RL run resets with, as inclusive ranges.
+
+    ``[s, s + n_envs - 1]`` for its training envs and ``EVAL_SEED_OFFSET + s`` for its
+    evaluation env (later resets continue the generators and use no integer seed).
+    """
+    s = int(train_seed)
+    return [(s, s + int(n_envs) - 1), (EVAL_SEED_OFFSET + s, EVAL_SEED_OFFSET + s)]
+
+
+def seed_overlaps(ranges: Sequence[tuple[int, int]], lo: int, hi: int) -> list[tuple[int, int]]:
+    """The ranges of ``ranges`` that meet the seeds ``lo .. hi`` (inclusive), sorted, unique.
+
+    The one test of ``bot compare`` (its fairness statement warns) and ``bot eval`` (which
+    refuses) for "were these episodes seen in training or in model selection".
+    """
+    return sorted({(a, b) for a, b in ranges if a <= hi and lo <= b})
 
 
 def resolve_models(models: Path) -> Path:
@@ -37,30 +62,27 @@ def resolve_models(models: Path) -> Path:
 
 
 def read_manifest(models: Path) -> list[dict]:
-    """The records of ``models/manifest.json`` (written by ``scripts/train_baselines.py``)."""
-    path = resolve_models(models) / "manifest.json"
-    try:
-        records = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise ConfigError(f"rl.models: {path} is not valid JSON ({err})") from None
-    if not isinstance(records, list):
-        raise fail("rl.models manifest", type(records).__name__, "a JSON list of records")
-    return records
+    """The checked records of ``models/manifest.json`` (``scripts/train_baselines.py``).
+
+    See :func:`agents.rl.policy.read_manifest_records`: required keys and types, and each
+    record's model inside the folder.
+    """
+    return read_manifest_records(resolve_models(models) / "manifest.json")
 
 
 def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[dict]]:
     """For each algorithm, its trained models for ``env_id``.
 
     Each is a record with ``label``, ``spec`` (``ALGO:PATH`` for
-    :func:`agents.registry.make_agent`), ``train_seed``, ``timesteps``, ``wall_time_s`` and
-    ``curve`` (its learning-curve CSV).
+    :func:`agents.registry.make_agent`), ``train_seed``, ``n_envs``, ``timesteps``,
+    ``wall_time_s`` and ``curve`` (its learning-curve CSV).
     """
     models = resolve_models(models)
     manifest = read_manifest(models)
     out: dict[str, list[dict]] = {}
     for algo in algos:
         recs = sorted(
-            (r for r in manifest if r.get("algo") == algo and r.get("env") == env_id),
+            (r for r in manifest if r["algo"] == algo and r["env"] == env_id),
             key=lambda r: r["seed"],
         )
         if not recs:
@@ -74,6 +96,7 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
                 "label": f"{algo}[{r['seed']}]",
                 "spec": f"{algo}:{Path(models) / r['model']}",
                 "train_seed": int(r["seed"]),
+                "n_envs": record_n_envs(r),
                 "timesteps": int(r["timesteps"]),
                 "wall_time_s": float(r["wall_time_s"]),
                 "curve": str(Path(models) / Path(r["model"]).with_suffix(""))
@@ -85,16 +108,15 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
 
 
 def training_seed_ranges(rl_info: dict[str, dict[str, list[dict]]]) -> list[tuple[int, int]]:
-    """Integer env seeds the RL runs reset with, as inclusive ranges.
+    """Integer env seeds the RL runs of ``rl_info`` reset with, as inclusive ranges.
 
-    ``[s, s + n_envs)`` for the training envs and ``EVAL_SEED_OFFSET + s`` for their evaluation
-    env (later resets continue the generators and use no integer seed).
+    :func:`seed_ranges` of each model (:func:`rl_specs` records; ``n_envs`` from the record,
+    else the hyperparameter file).
     """
     ranges = []
     for env_id, by_algo in rl_info.items():
         for algo, models in by_algo.items():
-            n_envs = run_settings(algo, env_id).n_envs
             for m in models:
-                s = m["train_seed"]
-                ranges += [(s, s + n_envs - 1), (EVAL_SEED_OFFSET + s, EVAL_SEED_OFFSET + s)]
+                n_envs = m.get("n_envs") or run_settings(algo, env_id).n_envs
+                ranges += seed_ranges(m["train_seed"], n_envs)
     return ranges

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from agents.experiments.experiment import ExperimentConfig
-from agents.experiments.manifest import training_seed_ranges
+from agents.experiments.manifest import seed_overlaps, training_seed_ranges
 from agents.experiments.report import Block
 from agents.registry import ORACLE_AGENT
 from agents.rl.algorithms import library_versions
@@ -343,7 +343,7 @@ def compute_blocks(
 def fairness_text(config: ExperimentConfig, rl_info: dict, n_episodes: int) -> str:
     """The fairness statement of the report, with the seed check computed, not assumed."""
     lo, hi = config.seed, config.seed + n_episodes - 1
-    overlap = [r for r in training_seed_ranges(rl_info) if r[0] <= hi and lo <= r[1]]
+    overlap = seed_overlaps(training_seed_ranges(rl_info), lo, hi)
     if not rl_info or not any(rl_info.values()):
         seeds = ""
     elif overlap:

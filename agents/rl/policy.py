@@ -2,25 +2,53 @@
 
 The model decides from the observation it is given, normalized with its run's saved
 ``VecNormalize`` statistics through SB3's own API (``VecNormalize.load`` and
-``normalize_obs``); MaskablePPO also gets the step's feasible moves. Loading a model runs the
-pickles in its ``.zip`` and ``vecnormalize.pkl``: load only models you trust.
+``normalize_obs``); MaskablePPO also gets the step's feasible moves.
+
+Before a model acts it is checked (:func:`load_model`), each failure one line naming the file:
+
+* its run record (``run.json`` beside a ``bot train`` model, or its record in
+  the ``manifest.json`` of its models folder, :func:`model_run_record`) must name
+  the same algorithm and the env's scenario; a model without one is loaded with an
+  :class:`UncheckedModelWarning` (its scenario and seeds cannot be checked);
+* its observation and action spaces must be the env's;
+* its VecNormalize statistics (``<seed>.vecnormalize.pkl`` or ``vecnormalize.pkl``) must be
+  beside it, unless its run was trained without them or the user asks for raw observations
+  (``bot eval --no-normalize``, the agent option ``{"name": ALGO, "path": PATH,
+  "normalize": false}``); an unreadable model or statistics file is a ConfigError.
+
+**Loading a model runs code.** The ``.zip`` of an SB3 model and its ``vecnormalize.pkl`` are
+pickles, and unpickling a file can execute anything its author put in it: load only models
+you trust (yours, or the committed ones). ``bot compare`` loads the models of
+``models/manifest.json``, and only from inside that folder.
 """
 
 from __future__ import annotations
 
 import functools
-from pathlib import Path
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path, PurePath
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import yaml
 from typing_extensions import override
 
 from agents.base import Agent, Info
 from agents.rl.algorithms import algo_class, check_algo
+from agents.rl.hyperparameters import run_settings
 from bot_env.envs.bot_env import observation_space
 from bot_env.mission import Mission
-from bot_env.validation import ConfigError, fail
+from bot_env.validation import ConfigError, as_float, as_int, fail
+
+#: the keys every ``models/manifest.json`` record has (``scripts/train_baselines.py``)
+MANIFEST_KEYS = ("algo", "env", "seed", "model", "timesteps", "wall_time_s")
+
+
+class UncheckedModelWarning(UserWarning):
+    """A model without a run record: the scenario and seeds it was trained on are unknown."""
 
 
 def stats_paths(model_path: Path) -> tuple[Path, Path]:
@@ -43,36 +71,394 @@ class _SpacesOnly(gym.Env):
         self.action_space = action_space
 
 
-@functools.lru_cache(maxsize=64)
-def _load_policy(
-    algo: str, path_str: str, stamps: tuple, n_targets: int, n_actions: int
-) -> tuple[Any, Any]:
-    """The SB3 model at ``path_str`` and its VecNormalize (or None).
+# ---------------------------------------------------------------- run records
+@dataclass(frozen=True)
+class RunRecord:
+    """What a model's run record says about its training.
 
-    Loaded once per process, file version (``stamps``: mtime and size of the model and of its
-    statistics files) and env shape (targets, actions): a deterministic policy holds no
-    per-episode state, so every :class:`RLAgent` on the same files can share it.
+    Attributes
+    ----------
+    algo : str
+        The algorithm it was trained with.
+    env : str
+        The env id it was trained on.
+    seed : int
+        Its training seed: its training envs reset with ``seed .. seed + n_envs - 1`` and its
+        evaluation env with ``EVAL_SEED_OFFSET + seed``.
+    n_envs : int
+        Its number of training envs.
+    normalize : bool or None
+        Whether it was trained on VecNormalize-d observations (None: not recorded).
+    source : Path
+        The file the record comes from (``run.json`` or ``manifest.json``).
+    """
+
+    algo: str
+    env: str
+    seed: int
+    n_envs: int
+    normalize: bool | None
+    source: Path
+
+
+def model_inside(models: Path, model: str, field: str) -> Path:
+    """The file a manifest record's ``model`` names, which must lie inside ``models``.
+
+    Raises
+    ------
+    ConfigError
+        For an absolute path, a ``..`` part, or a path that resolves (through links) outside.
+    """
+    allowed = (
+        f"a path inside {models} (relative, without '..'): loading a model runs the pickles "
+        "in its files, so a manifest may only name files of its own folder"
+    )
+    pure = PurePath(model)
+    if pure.is_absolute() or ".." in pure.parts or not pure.parts:
+        raise fail(field, model, allowed)
+    root = Path(models).resolve()
+    path = (root / pure).resolve()
+    if not path.is_relative_to(root):
+        raise fail(field, model, f"{allowed} (it resolves to {path})")
+    return path
+
+
+def _strict_int(value: Any, field: str, ge: int) -> int:
+    """An int as JSON stores it (not ``"0"``, ``0.0`` or ``true``), ``>= ge``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise fail(field, value, f"an integer >= {ge}")
+    return as_int(value, field, ge=ge)
+
+
+def _check_record(rec: Any, i: int, path: Path) -> dict[str, Any]:
+    """A manifest record with its required keys, of the right types, its model inside."""
+    field = f"rl.models: {path}, record {i}"
+    if not isinstance(rec, dict):
+        raise fail(field, rec, f"a mapping with keys {list(MANIFEST_KEYS)}")
+    missing = [k for k in MANIFEST_KEYS if k not in rec]
+    if missing:
+        raise ConfigError(
+            f"{field} has no {', '.join(map(repr, missing))}; required keys: "
+            f"{list(MANIFEST_KEYS)} (scripts/train_baselines.py writes them)"
+        )
+    for key in ("algo", "env", "model"):
+        if not isinstance(rec[key], str) or not rec[key]:
+            raise fail(f"{field}.{key}", rec[key], "a non-empty string")
+    _strict_int(rec["seed"], f"{field}.seed", 0)
+    _strict_int(rec["timesteps"], f"{field}.timesteps", 1)
+    as_float(rec["wall_time_s"], f"{field}.wall_time_s", ge=0)
+    if "n_envs" in rec:
+        _strict_int(rec["n_envs"], f"{field}.n_envs", 1)
+    model_inside(path.parent, rec["model"], f"{field}.model")
+    return rec
+
+
+def read_manifest_records(path: Path) -> list[dict]:
+    """The records of the manifest file ``path``, each checked.
+
+    Each must have the keys of :data:`MANIFEST_KEYS` with their types, and its ``model`` must
+    lie inside the manifest's folder (:func:`model_inside`). Raises ConfigError naming the
+    file and the record.
+    """
+    try:
+        records = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as err:
+        raise ConfigError(f"rl.models: {path} is not valid JSON ({err})") from None
+    except OSError as err:
+        raise ConfigError(f"rl.models: {path} could not be read ({err})") from None
+    if not isinstance(records, list):
+        raise fail("rl.models manifest", type(records).__name__, "a JSON list of records")
+    return [_check_record(rec, i, Path(path)) for i, rec in enumerate(records)]
+
+
+def record_n_envs(rec: dict[str, Any]) -> int:
+    """A manifest record's number of training envs: its own, else its hyperparameter file's."""
+    if "n_envs" in rec:
+        return int(rec["n_envs"])
+    return run_settings(rec["algo"], rec["env"]).n_envs
+
+
+def _read_run_files(run_json: Path) -> tuple[Any, Any]:
+    """``run.json`` and the ``config.yaml`` beside it (``{}`` if absent), parsed."""
+    try:
+        info = json.loads(run_json.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ConfigError(
+            f"model: its run record {run_json} could not be read ({err}); allowed: the "
+            "run.json `bot train` wrote"
+        ) from None
+    config_path = run_json.with_name("config.yaml")
+    config: Any = {}
+    if config_path.exists():
+        try:
+            config = yaml.safe_load(config_path.read_text()) or {}
+        except (OSError, yaml.YAMLError) as err:
+            msg = " ".join(str(err).split())
+            raise ConfigError(f"model: {config_path} could not be read ({msg})") from None
+    return info, config
+
+
+def _bot_train_record(run_json: Path) -> RunRecord:
+    """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``."""
+    info, config = _read_run_files(run_json)
+    if not isinstance(info, dict) or not all(k in info for k in ("algo", "env", "seed")):
+        raise fail(f"model: run record {run_json}", info, "a mapping with algo, env and seed")
+    if not isinstance(config, dict):
+        raise fail(f"model: {run_json.with_name('config.yaml')}", config, "a mapping")
+    seed = _strict_int(info["seed"], f"model: {run_json}: seed", 0)
+    if "n_envs" in config:
+        n_envs = _strict_int(config["n_envs"], f"model: {run_json.parent}/config.yaml: n_envs", 1)
+    else:
+        n_envs = run_settings(str(info["algo"]), str(info["env"])).n_envs
+    normalize = config.get("normalize")
+    return RunRecord(
+        algo=str(info["algo"]),
+        env=str(info["env"]),
+        seed=seed,
+        n_envs=n_envs,
+        normalize=normalize if isinstance(normalize, bool) else None,
+        source=run_json,
+    )
+
+
+def model_run_record(model_path: str | Path) -> RunRecord | None:
+    """What a model file was trained on, from its run record; None if it has none.
+
+    ``run.json`` beside it (a ``bot train`` run folder, with the run's ``config.yaml`` for
+    ``n_envs`` and ``normalize``), else its record in the ``manifest.json`` of the models
+    folder of ``<models>/<algo>/<env>/<seed>.zip`` (``n_envs`` from the record, else the
+    hyperparameter file). Raises ConfigError for an unreadable record.
+    """
+    path = Path(model_path).resolve()
+    run_json = path.parent / "run.json"
+    if run_json.exists():
+        return _bot_train_record(run_json)
+    if len(path.parents) < 3 or not (path.parents[2] / "manifest.json").exists():
+        return None
+    manifest = path.parents[2] / "manifest.json"
+    for rec in read_manifest_records(manifest):
+        if (manifest.parent / rec["model"]).resolve() == path:
+            normalize = rec.get("normalize")
+            return RunRecord(
+                algo=rec["algo"],
+                env=rec["env"],
+                seed=int(rec["seed"]),
+                n_envs=record_n_envs(rec),
+                normalize=normalize if isinstance(normalize, bool) else None,
+                source=manifest,
+            )
+    return None
+
+
+# ---------------------------------------------------------------- loading
+
+
+def _stamp(path: Path) -> tuple[int, int]:
+    """A file's version for the load caches: mtime (ns) and size."""
+    st = path.stat()
+    return st.st_mtime_ns, st.st_size
+
+
+def _one_line(err: BaseException) -> str:
+    return f"{type(err).__name__}: {' '.join(str(err).split())}"
+
+
+@functools.lru_cache(maxsize=64)
+def _load_model(algo: str, path_str: str, stamp: tuple[int, int]) -> Any:
+    """The SB3 model at ``path_str``, loaded once per process and file version (``stamp``).
+
+    A deterministic policy holds no per-episode state, so every :class:`RLAgent` on the same
+    file can share it.
     """
     import torch
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)
-    path = Path(path_str)
-    cls = algo_class(algo)
     try:
-        model = cls.load(str(path), device="cpu")
+        return algo_class(algo).load(path_str, device="cpu")
     except Exception as err:  # zip/pickle/torch errors all mean "not a model"
         raise ConfigError(
-            f"model: {path} could not be loaded as a {algo} model ({type(err).__name__}: {err})"
+            f"model: {path_str} could not be loaded as a {algo} model ({_one_line(err)}); "
+            f"allowed: a model.zip saved by `bot train --algo {algo}`"
         ) from None
-    stats_path = next((q for q in stats_paths(path) if q.exists()), None)
-    if stats_path is None:
-        return model, None
-    spaces = (observation_space(n_targets), gym.spaces.Discrete(n_actions))
-    venv = DummyVecEnv([lambda: _SpacesOnly(*spaces)])
-    normalizer = VecNormalize.load(str(stats_path), venv)
+
+
+@functools.lru_cache(maxsize=64)
+def _load_normalizer(
+    algo: str, path_str: str, stamp: tuple[int, int], stats_str: str, stats_stamp: tuple[int, int]
+) -> Any:
+    """The VecNormalize statistics ``stats_str`` of the model ``path_str`` (not training)."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    model = _load_model(algo, path_str, stamp)
+    allowed = (
+        "the vecnormalize.pkl saved with this model, or --no-normalize on `bot eval` "
+        "(agent option 'normalize': false) to evaluate it on raw observations"
+    )
+    venv = DummyVecEnv([lambda: _SpacesOnly(model.observation_space, model.action_space)])
+    try:
+        normalizer = VecNormalize.load(stats_str, venv)
+    except Exception as err:  # pickle errors, another object, statistics of another shape
+        raise ConfigError(
+            f"model: its VecNormalize statistics {stats_str} could not be loaded "
+            f"({_one_line(err)}); allowed: {allowed}"
+        ) from None
+    mean: Any = getattr(getattr(normalizer, "obs_rms", None), "mean", None)
+    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != tuple(
+        model.observation_space.shape
+    ):
+        raise ConfigError(
+            f"model: its VecNormalize statistics {stats_str} do not fit the model (observation "
+            f"shape {model.observation_space.shape}); allowed: {allowed}"
+        )
     normalizer.training = False
-    return model, normalizer
+    return normalizer
+
+
+def _describe(space: gym.Space, other: gym.Space) -> str:
+    """A short name of ``space`` (Box shape and dtype; bounds only when they tell it apart)."""
+    if isinstance(space, gym.spaces.Box):
+        text = f"Box{space.shape} {space.dtype}"
+        if isinstance(other, gym.spaces.Box) and (space.shape, space.dtype) == (
+            other.shape,
+            other.dtype,
+        ):
+            text += f" with bounds [{np.min(space.low):g}, {np.max(space.high):g}] (other bounds)"
+        return text
+    return str(space)
+
+
+def scenario_spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Discrete, str]:
+    """The observation and action spaces and the scenario name of a registered env id.
+
+    From its scenario file alone (no TL field is built): what ``bot eval`` checks a model
+    against before it builds any env.
+    """
+    from bot_env.registration import SCENARIO_IDS, check_env_id
+    from bot_env.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO_IDS[check_env_id(env_id)])
+    return (
+        observation_space(scenario.n_targets),
+        gym.spaces.Discrete(scenario.carrier.lattice.n_actions),
+        scenario.name,
+    )
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """A checked model: the SB3 model, its VecNormalize (or None) and its run record."""
+
+    model: Any
+    normalizer: Any
+    record: RunRecord | None
+
+
+def load_model(
+    algo: str,
+    path: str | Path,
+    obs_space: gym.Space,
+    action_space: gym.Space,
+    scenario: str,
+    env_label: str,
+    normalize: bool = True,
+) -> LoadedModel:
+    """Load a model for an env and check it fits (see the module docstring).
+
+    Parameters
+    ----------
+    algo : str
+        The algorithm (``ppo``, ``dqn``, ...).
+    path : str or Path
+        The model file.
+    obs_space, action_space : gym.Space
+        The env's spaces.
+    scenario : str
+        The env's scenario name (``scenario3``), compared with the run record's env.
+    env_label : str
+        How messages name the env (its id).
+    normalize : bool
+        Normalize observations with the model's statistics (required to exist unless its run
+        was recorded as trained without them); False: raw observations.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the file, for a missing, unreadable or mismatched model, run record or
+        statistics file.
+    """
+    from bot_env.registration import SCENARIO_IDS
+
+    algo = check_algo(algo)
+    path = Path(path)
+    if not path.is_file():
+        raise fail("model", str(path), "an existing model.zip from `bot train`")
+    record = model_run_record(path)
+    if record is None:
+        warnings.warn(
+            f"model: {path} has no run record (no run.json beside it, no record in a "
+            "models/manifest.json): the scenario and the seeds it was trained on are not checked",
+            UncheckedModelWarning,
+            stacklevel=3,
+        )
+    else:
+        if record.algo != algo:
+            raise ConfigError(
+                f"model: {path} was trained with {record.algo} (run record {record.source}), "
+                f"not {algo}; allowed: {record.algo}:{path}"
+            )
+        if SCENARIO_IDS.get(record.env, record.env) != scenario:
+            raise ConfigError(
+                f"model: {path} was trained on {record.env} (run record {record.source}), "
+                f"not on {env_label}; allowed: a model trained on {env_label}"
+            )
+    resolved = str(path.resolve())
+    stamp = _stamp(path)
+    model = _load_model(algo, resolved, stamp)
+    for kind, theirs, ours in (
+        ("observation", model.observation_space, obs_space),
+        ("action", model.action_space, action_space),
+    ):
+        if theirs != ours:
+            raise ConfigError(
+                f"model: {path} does not fit {env_label}: its {kind} space is "
+                f"{_describe(theirs, ours)}, the env's {_describe(ours, theirs)}; allowed: a "
+                f"model trained on {env_label}"
+            )
+    normalizer = None
+    if normalize:
+        stats = next((q for q in stats_paths(path) if q.exists()), None)
+        if stats is not None:
+            normalizer = _load_normalizer(algo, resolved, stamp, str(stats), _stamp(stats))
+        elif record is None or record.normalize is not False:
+            names = " or ".join(q.name for q in stats_paths(path))
+            raise ConfigError(
+                f"model: {path} has no VecNormalize statistics beside it ({names}); allowed: "
+                "the model with the vecnormalize.pkl it was trained with, or --no-normalize on "
+                "`bot eval` (agent option 'normalize': false) to evaluate it on raw observations"
+            )
+    return LoadedModel(model, normalizer, record)
+
+
+def check_model(
+    algo: str, path: str | Path, env_id: str, normalize: bool = True
+) -> RunRecord | None:
+    """:func:`load_model` against a registered env id, from its scenario file (no env built).
+
+    Returns the model's run record (None if it has none).
+    """
+    obs_space, action_space, scenario = scenario_spaces(env_id)
+    return load_model(algo, path, obs_space, action_space, scenario, env_id, normalize).record
+
+
+def _env_label(env: gym.Env | Mission, mission: Mission) -> str:
+    """The env's id for messages (its spec's id, else its scenario's registered id or name)."""
+    from bot_env.registration import SCENARIO_IDS
+
+    spec = getattr(env, "spec", None)
+    if spec is not None and getattr(spec, "id", None):
+        return str(spec.id)
+    name = mission.scenario.name
+    return next((i for i, n in SCENARIO_IDS.items() if n == name), f"scenario {name!r}")
 
 
 class RLAgent(Agent):
@@ -90,27 +476,44 @@ class RLAgent(Agent):
         The algorithm (``ppo``, ``dqn``, ...).
     seed : int
         Unused by a deterministic policy; kept for the common agent signature.
+    normalize : bool
+        Normalize observations with the model's VecNormalize statistics (default; refused
+        when they are missing, unless its run was trained without them); False: raw
+        observations (``bot eval --no-normalize``).
+
+    Attributes
+    ----------
+    run_record : RunRecord or None
+        What the model was trained on (None: no run record, see :func:`model_run_record`).
     """
 
-    def __init__(self, env: gym.Env | Mission, path: str | Path, algo: str, seed: int = 0) -> None:
+    def __init__(
+        self,
+        env: gym.Env | Mission,
+        path: str | Path,
+        algo: str,
+        seed: int = 0,
+        normalize: bool = True,
+    ) -> None:
         super().__init__(env, seed)
-        algo = check_algo(algo)
-        path = Path(path)
-        if not path.exists():
-            raise fail("model", str(path), "an existing model.zip from `bot train`")
-        # cache key: the model's and its statistics' file versions
-        stamps = tuple(
-            (q.stat().st_mtime_ns, q.stat().st_size) if q.exists() else None
-            for q in (path, *stats_paths(path))
-        )
-        self.model, self.normalizer = _load_policy(
+        if isinstance(env, gym.Env):
+            obs_space, action_space = env.observation_space, env.action_space
+        else:
+            obs_space = observation_space(self.mission.n_targets)
+            action_space = gym.spaces.Discrete(self.mission.lattice.n_actions)
+        loaded = load_model(
             algo,
-            str(path.resolve()),
-            stamps,
-            self.mission.n_targets,
-            self.mission.lattice.n_actions,
+            path,
+            obs_space,
+            action_space,
+            self.mission.scenario.name,
+            _env_label(env, self.mission),
+            normalize,
         )
-        self.algo = algo
+        self.model, self.normalizer = loaded.model, loaded.normalizer
+        self.run_record = loaded.record
+        self.algo = check_algo(algo)
+        path = Path(path)
         self.name = f"{algo}:{path.parent.name}/{path.stem}"
         self._lstm_state: Any = None
         self._start = True

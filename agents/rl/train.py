@@ -32,6 +32,8 @@ from agents.rl.algorithms import algo_class, library_versions
 from agents.rl.hyperparameters import (
     EVAL_SEED_OFFSET,
     RunSettings,
+    check_hyperparameters,
+    hyperparameter_file,
     load_hyperparameters,
     plain_policy_kwargs,
     policy_kwargs,
@@ -206,6 +208,8 @@ def train(
     algo_class(algo)  # an unknown algorithm fails before anything is written
     loaded = {**load_hyperparameters(algo, env_id, config_path), **(overrides or {})}
     settings, params = split_run_settings(algo, loaded)
+    # names and types against the constructors, before any env is built or file written
+    check_hyperparameters(algo, settings, params, hyperparameter_file(algo, config_path))
     run_dir = Path(out_root) / algo / env_id.replace("/", "_") / str(seed)
     run_dir.mkdir(parents=True, exist_ok=True)
     kwargs = training_env_kwargs(env_id, env_kwargs)

@@ -7,36 +7,103 @@ same folder, then ``os.replace``), so two processes computing the same field at 
 a complete file; a truncated or corrupted entry is detected by its checksum, reported with a
 warning and recomputed.
 
+The edges, each handled rather than fatal or silent:
+
+* **One computation per key across processes.** A miss takes a lock file beside the entry
+  (``<key>.lock``, :mod:`filelock`) before computing; a process that waited for it finds the
+  entry written and loads it, so N processes that need the same new field run PyRAM once.
+* **An unwritable cache** (a read-only folder or HOME, a full disk): the computed field is
+  kept in memory by its user and a :class:`CacheWriteWarning` says it was not saved.
+* **Orphan temporaries** of a killed writer: removed when a cache folder is first opened in a
+  process, once older than :data:`STALE_TEMP_SECONDS`.
+* **An entry under the wrong key** (a file copied by hand): its stored metadata (frequency,
+  source depth, grid, solver settings, ocean, versions) is compared with the request on load;
+  a mismatch is a :class:`MismatchedCacheWarning` and the field is recomputed.
+
 The location is ``$BOT_ENV_CACHE_DIR/tl`` (default ``~/.cache/bot_env/tl``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import math
 import os
 import tempfile
+import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+from filelock import FileLock, Timeout
+
 from bot_env.acoustics.field import TLField
-from bot_env.paths import cache_dir
+from bot_env.paths import CACHE_ENV_VAR, cache_dir
+
+#: a temporary file older than this (s) belongs to a writer that died: removed on open
+STALE_TEMP_SECONDS = 3600.0
+#: how long (s) a process waits for another one computing the same field before computing it
+#: itself (a PyRAM field takes seconds to minutes)
+LOCK_TIMEOUT_SECONDS = 3600.0
+#: the part of a request each stored metadata entry answers (``TLField.metadata`` keys)
+_STORED_PARTS = {
+    "ocean": "ocean_key",
+    "grid": "grid",
+    "settings": "settings_requested",
+    "pyram": "pyram_version",
+    "algorithm": "algorithm_version",
+}
+#: cache folders already swept for stale temporaries in this process
+_swept: set[Path] = set()
 
 
 class CorruptCacheWarning(RuntimeWarning):
     """A cache entry could not be read and is being recomputed."""
 
 
+class MismatchedCacheWarning(CorruptCacheWarning):
+    """A cache entry holds another field than its key's (its metadata differ from the request)."""
+
+
+class CacheWriteWarning(RuntimeWarning):
+    """A computed field could not be written to the cache: it is kept in memory only."""
+
+
 def field_key(parts: dict[str, Any]) -> str:
     """Hex SHA-256 of a canonical JSON encoding of ``parts`` (sorted keys, no spaces)."""
-    text = json.dumps(parts, sort_keys=True, separators=(",", ":"), default=float)
-    return hashlib.sha256(text.encode()).hexdigest()
+    return hashlib.sha256(_canonical(parts).encode()).hexdigest()
+
+
+def _canonical(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=float)
+
+
+def _mismatches(fld: TLField, request: Mapping[str, Any]) -> list[str]:
+    """How a loaded field differs from the request it should answer (empty: it matches).
+
+    Only what the field stores is compared (a field without metadata is checked on frequency
+    and source depth alone).
+    """
+    out = []
+    for name in ("frequency", "source_depth"):
+        if name in request:
+            got, want = float(getattr(fld, name)), float(request[name])
+            if not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-6):
+                out.append(f"{name} {got:g} (requested {want:g})")
+    for part, stored in _STORED_PARTS.items():
+        if part in request and stored in fld.metadata:
+            if _canonical(fld.metadata[stored]) != _canonical(request[part]):
+                out.append(f"another {part}")
+    return out
 
 
 class FieldCache:
     """Fields on disk under ``root``, one ``.npz`` file per key.
+
+    Opening a cache removes the stale temporary files of dead writers (once per folder and
+    process; see :data:`STALE_TEMP_SECONDS`).
 
     Parameters
     ----------
@@ -48,28 +115,75 @@ class FieldCache:
         self.root = Path(root) if root is not None else cache_dir() / "tl"
         self.hits = 0
         self.misses = 0
+        self._sweep_stale_temporaries()
 
     def path_for(self, key: str) -> Path:
         """File that holds (or will hold) the entry ``key``."""
         return self.root / key[:2] / f"{key}.npz"
 
-    def load(self, key: str) -> TLField | None:
-        """The cached field, or None if absent or unreadable (then warns and removes it)."""
+    def _sweep_stale_temporaries(self) -> None:
+        """Remove the temporaries (``.<key8>-*.tmp``) older than :data:`STALE_TEMP_SECONDS`."""
+        try:
+            root = self.root.resolve()
+        except OSError:
+            return
+        if root in _swept:
+            return
+        _swept.add(root)
+        cutoff = time.time() - STALE_TEMP_SECONDS
+        try:
+            candidates = list(root.glob("*/.*.tmp"))
+        except OSError:  # not a folder, unreadable: nothing to sweep
+            return
+        for tmp in candidates:
+            try:
+                if tmp.stat().st_mtime < cutoff:
+                    tmp.unlink()
+            except OSError:  # gone already, or not ours to remove
+                pass
+
+    def load(self, key: str, request: Mapping[str, Any] | None = None) -> TLField | None:
+        """The cached field, or None if absent, unreadable or not the requested one.
+
+        Parameters
+        ----------
+        key : str
+            The entry.
+        request : mapping, optional
+            What the field must be (the parts its key hashes: ``frequency``, ``source_depth``,
+            ``grid``, ``settings``, ``ocean``, ``pyram``, ``algorithm``); compared with what
+            the field stores. An unreadable or mismatched entry warns and is removed.
+        """
         path = self.path_for(key)
         if not path.exists():
             return None
         try:
-            return TLField.load(path)
+            fld = TLField.load(path)
         except ValueError as err:
             warnings.warn(f"TL cache: {err}; recomputing", CorruptCacheWarning, stacklevel=3)
-            try:
-                path.unlink()
-            except OSError:
-                pass
+            self._remove(path)
             return None
+        wrong = _mismatches(fld, request) if request else []
+        if wrong:
+            warnings.warn(
+                f"TL cache: {path} holds another field than its key's ({', '.join(wrong)}); "
+                "recomputing",
+                MismatchedCacheWarning,
+                stacklevel=3,
+            )
+            self._remove(path)
+            return None
+        return fld
+
+    @staticmethod
+    def _remove(path: Path) -> None:
+        try:
+            path.unlink()
+        except OSError:
+            pass
 
     def store(self, key: str, field: TLField) -> Path:
-        """Write ``field`` atomically; returns its path."""
+        """Write ``field`` atomically; returns its path (raises OSError if it cannot)."""
         path = self.path_for(key)
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{key[:8]}-", suffix=".tmp")
@@ -84,13 +198,70 @@ class FieldCache:
                 os.unlink(tmp)
         return path
 
-    def get_or_compute(self, key: str, compute: Callable[[], TLField]) -> TLField:
-        """Return the cached field for ``key``, computing and storing it on a miss."""
-        field = self.load(key)
+    @contextlib.contextmanager
+    def _lock(self, key: str) -> Iterator[None]:
+        """Hold the lock file of ``key`` (across processes); without it if it cannot be made.
+
+        An unwritable cache has no lock file: the field is then computed unlocked (and kept in
+        memory, see :meth:`get_or_compute`). A holder that does not finish within
+        :data:`LOCK_TIMEOUT_SECONDS` is not waited for any longer.
+        """
+        lock_path = self.path_for(key).with_suffix(".lock")
+        lock: FileLock | None = None
+        try:
+            lock_path.parent.mkdir(parents=True, exist_ok=True)
+            writable = os.access(lock_path.parent, os.W_OK) and (
+                not lock_path.exists() or os.access(lock_path, os.W_OK)
+            )
+            if writable:  # else a read-only folder or file system: no lock to take
+                lock = FileLock(str(lock_path), timeout=LOCK_TIMEOUT_SECONDS)
+                lock.acquire()
+        except Timeout:  # (a TimeoutError, so an OSError: caught first)
+            lock = None
+            warnings.warn(
+                f"TL cache: {lock_path} still held after {LOCK_TIMEOUT_SECONDS:g} s; "
+                "computing the field here too",
+                CacheWriteWarning,
+                stacklevel=4,
+            )
+        except OSError:  # the folder cannot be made or written
+            lock = None
+        try:
+            yield
+        finally:
+            if lock is not None:
+                lock.release()
+
+    def get_or_compute(
+        self,
+        key: str,
+        compute: Callable[[], TLField],
+        request: Mapping[str, Any] | None = None,
+    ) -> TLField:
+        """Return the cached field for ``key``, computing and storing it on a miss.
+
+        A miss holds the key's lock while it computes, so that concurrent processes compute
+        a field once; an entry that cannot be written warns (:class:`CacheWriteWarning`) and
+        the field is returned all the same. ``request``: see :meth:`load`.
+        """
+        field = self.load(key, request)
         if field is not None:
             self.hits += 1
             return field
-        self.misses += 1
-        field = compute()
-        self.store(key, field)
+        with self._lock(key):
+            field = self.load(key, request)  # written by the process we waited for
+            if field is not None:
+                self.hits += 1
+                return field
+            self.misses += 1
+            field = compute()
+            try:
+                self.store(key, field)
+            except OSError as err:
+                warnings.warn(
+                    f"TL cache: could not write {self.path_for(key)} ({err}); the field is "
+                    f"kept in memory only (set ${CACHE_ENV_VAR} to a writable folder)",
+                    CacheWriteWarning,
+                    stacklevel=3,
+                )
         return field

@@ -15,6 +15,7 @@ itself on this.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -81,19 +82,24 @@ class TransmissionLossModel:
         self._fields: dict[float, TLField] = {}
 
     # ------------------------------------------------------------------ fields
+    def key_parts(self, source_depth: float) -> dict[str, Any]:
+        """Everything that determines the field for ``source_depth`` (what its key hashes).
+
+        Also the request a cached entry's stored metadata is checked against on load.
+        """
+        return {
+            "ocean": self.ocean.key(),
+            "frequency": self.frequency,
+            "source_depth": round(float(source_depth), DEPTH_KEY_DECIMALS),
+            "grid": self.grid.to_dict(),
+            "settings": self.settings.to_dict(),
+            "pyram": pyram_version(),
+            "algorithm": FIELD_ALGORITHM_VERSION,
+        }
+
     def key(self, source_depth: float) -> str:
         """Cache key of the field for ``source_depth``."""
-        return field_key(
-            {
-                "ocean": self.ocean.key(),
-                "frequency": self.frequency,
-                "source_depth": round(float(source_depth), DEPTH_KEY_DECIMALS),
-                "grid": self.grid.to_dict(),
-                "settings": self.settings.to_dict(),
-                "pyram": pyram_version(),
-                "algorithm": FIELD_ALGORITHM_VERSION,
-            }
-        )
+        return field_key(self.key_parts(source_depth))
 
     def field(self, source_depth: float) -> TLField:
         """The field of a source at ``source_depth`` (m): from memory, disk, or PyRAM."""
@@ -108,7 +114,8 @@ class TransmissionLossModel:
             if self.cache is None:
                 fld = compute()
             else:
-                fld = self.cache.get_or_compute(self.key(zs), compute)
+                parts = self.key_parts(zs)
+                fld = self.cache.get_or_compute(field_key(parts), compute, request=parts)
             self._fields[zs] = fld
         return fld
 

@@ -1,11 +1,22 @@
 """The disk cache of TL fields: keys, atomic writes, corruption detection, concurrency."""
 
 import multiprocessing as mp
+import os
+import shutil
+import time
+import warnings
 
 import numpy as np
 import pytest
 
-from bot_env.acoustics.cache import CorruptCacheWarning, FieldCache, field_key
+from bot_env.acoustics.cache import (
+    STALE_TEMP_SECONDS,
+    CacheWriteWarning,
+    CorruptCacheWarning,
+    FieldCache,
+    MismatchedCacheWarning,
+    field_key,
+)
 from bot_env.acoustics.field import TLField
 from bot_env.acoustics.loss_model import TransmissionLossModel
 from bot_env.paths import cache_dir
@@ -109,3 +120,118 @@ def test_concurrent_writers_never_leave_a_broken_entry(tmp_path):
         assert p.exitcode == 0
     assert cache.load("cd" * 32).checksum() in valid
     assert not list(tmp_path.rglob("*.tmp")), "temporary files left behind"
+
+
+# ---------------------------------------------------------------- the cache's edges (issue 6)
+def test_an_unwritable_cache_keeps_the_field_in_memory(
+    small_ocean, small_grid, tmp_path, monkeypatch
+):
+    """A cache folder that cannot be written (here: a file where the folder should be, which
+    even root cannot write into) costs the disk copy, not the computed field."""
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    monkeypatch.setenv("BOT_ENV_CACHE_DIR", str(blocker))
+    calls = []
+
+    def counting_compute(*args):
+        from bot_env.acoustics.pyram_solver import compute_field
+
+        calls.append(args[2])
+        return compute_field(*args)
+
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, compute=counting_compute)
+    with pytest.warns(CacheWriteWarning, match="in memory"):
+        fld = model.field(100.0)
+    assert fld.frequency == 100.0 and len(calls) == 1
+    assert model.field(100.0) is fld and len(calls) == 1  # kept in memory
+    assert np.isfinite(model.loss(100.0, 200.0, 1000.0))
+
+
+def test_a_read_only_cache_folder_is_not_fatal(tmp_path, monkeypatch):
+    cache = FieldCache(tmp_path)
+    sub = tmp_path / "ef"
+    sub.mkdir()
+    sub.chmod(0o555)
+    if os.access(sub, os.W_OK):  # root ignores the mode: fail writes as a read-only mount does
+
+        def read_only(*args, **kwargs):
+            raise PermissionError(30, "Read-only file system")
+
+        monkeypatch.setattr("bot_env.acoustics.cache.tempfile.mkstemp", read_only)
+        monkeypatch.setattr("bot_env.acoustics.cache.os.access", lambda *args, **kw: False)
+    try:
+        with pytest.warns(CacheWriteWarning, match="in memory"):
+            got = cache.get_or_compute("ef" * 32, lambda: synthetic_field(3))
+        assert got.checksum() == synthetic_field(3).checksum()
+        assert not list(sub.iterdir())  # no lock file, no entry, no temporary
+    finally:
+        sub.chmod(0o755)
+
+
+def _slow_compute_once(root: str, log: str, start) -> None:
+    def compute() -> TLField:
+        with open(log, "a") as fh:
+            fh.write("computed\n")
+        time.sleep(0.5)
+        return synthetic_field(7)
+
+    start.wait()
+    got = FieldCache(root).get_or_compute("12" * 32, compute)
+    assert got.checksum() == synthetic_field(7).checksum()
+
+
+def test_concurrent_processes_compute_a_new_field_once(tmp_path):
+    ctx = mp.get_context("fork")
+    start = ctx.Event()
+    log = tmp_path / "calls.log"
+    procs = [
+        ctx.Process(target=_slow_compute_once, args=(str(tmp_path / "c"), str(log), start))
+        for _ in range(3)
+    ]
+    for p in procs:
+        p.start()
+    start.set()
+    for p in procs:
+        p.join(30)
+        assert p.exitcode == 0
+    assert log.read_text().count("computed") == 1
+    assert FieldCache(tmp_path / "c").load("12" * 32) is not None
+
+
+def test_stale_temporaries_are_cleaned_when_the_cache_opens(tmp_path):
+    folder = tmp_path / "ab"
+    folder.mkdir()
+    stale = folder / ".abababab-x1.tmp"
+    fresh = folder / ".abababab-x2.tmp"
+    entry = folder / f"{'ab' * 32}.npz"
+    for p in (stale, fresh, entry):
+        p.write_bytes(b"x")
+    old = time.time() - 2 * STALE_TEMP_SECONDS
+    os.utime(stale, (old, old))
+    os.utime(entry, (old, old))  # an old entry is not a temporary
+    FieldCache(tmp_path)
+    assert not stale.exists()
+    assert fresh.exists() and entry.exists()
+
+
+def test_an_entry_under_another_key_is_recomputed(small_ocean, small_grid, tmp_path):
+    """A 120 Hz field copied under the 100 Hz key is caught by its stored metadata."""
+    cache = FieldCache(tmp_path)
+    m100 = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache)
+    m120 = TransmissionLossModel(small_ocean, 120.0, grid=small_grid, cache=cache)
+    m120.field(100.0)
+    wrong = cache.path_for(m120.key(100.0))
+    target = cache.path_for(m100.key(100.0))
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy(wrong, target)
+    with pytest.warns(MismatchedCacheWarning, match=r"frequency.*120.*100.*recomputing"):
+        got = m100.field(100.0)
+    assert got.frequency == 100.0
+    assert cache.misses == 2
+    assert TLField.load(target).frequency == 100.0  # the entry is repaired
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fresh = TransmissionLossModel(
+            small_ocean, 100.0, grid=small_grid, cache=FieldCache(tmp_path)
+        )
+        assert fresh.field(100.0).frequency == 100.0
