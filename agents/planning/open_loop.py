@@ -24,6 +24,11 @@ It serves three agents:
   window, ``terminal: open_loop``).
 
 With S = 1 and the target's mean (or true) path it is the exact DP of CE-MPC (and the oracle).
+
+:func:`solve_per_sample` is the other extreme: one deterministic DP per sampled future (each
+as if that future were known), whose values averaged over the futures are the fully observed,
+QMDP-like value of the window planner's ``terminal: qmdp`` (optimistic: it assumes the target's
+future will be known from the window's end on).
 """
 
 from __future__ import annotations
@@ -134,4 +139,37 @@ def solve_open_loop(
     costs = expected_stage_costs(mission, window, samples)
     one = [np.ones((1, 1))] * horizon
     solution = solve_lattice_dp(costs, one, window.half_width, feasible=window.feasible[1:])
+    return OpenLoopSolution(window, solution)
+
+
+def per_sample_stage_costs(
+    mission: Mission, window: PlanningWindow, samples: np.ndarray
+) -> list[np.ndarray]:
+    """Stage costs of boxes 1..H for every sampled future: each ``B_k + (S,)``, 0 if infeasible."""
+    n = samples.shape[0]
+    out = []
+    for k in range(1, window.horizon + 1):
+        feasible = window.feasible[k]
+        costs = np.zeros((feasible.size, n))
+        flat = feasible.reshape(-1)
+        if flat.any():
+            costs[flat] = cost_matrix(mission, window.positions[k][flat], samples[:, k])
+        out.append(costs.reshape((*feasible.shape, n)))
+    return out
+
+
+def solve_per_sample(
+    mission: Mission, position: np.ndarray, t0: int, samples: np.ndarray
+) -> OpenLoopSolution:
+    """One deterministic DP per sampled future, solved at once (S columns, no transitions).
+
+    ``solution.values[k][..., s]`` is the clairvoyant cost-to-go from each point of box k if
+    future ``s`` were the truth. Costs S times the work of :func:`solve_open_loop`.
+    """
+    horizon = samples.shape[1] - 1
+    n = samples.shape[0]
+    window = make_window(mission, position, t0, horizon)
+    costs = per_sample_stage_costs(mission, window, samples)
+    identity = [np.eye(n)] * horizon
+    solution = solve_lattice_dp(costs, identity, window.half_width, feasible=window.feasible[1:])
     return OpenLoopSolution(window, solution)

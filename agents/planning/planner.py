@@ -66,7 +66,7 @@ from agents.planning.lattice_mdp import (
     sample_trajectories,
     target_positions,
 )
-from agents.planning.open_loop import solve_open_loop
+from agents.planning.open_loop import solve_open_loop, solve_per_sample
 from agents.planning.quantization import (
     QuantizedChain,
     QuantizerConfig,
@@ -77,7 +77,7 @@ from bot_env.mission import Mission
 from bot_env.validation import as_choice, as_int, check_keys, fail
 
 MODES = ("improved", "paper", "olfc")
-TERMINALS = ("none", "open_loop")
+TERMINALS = ("none", "open_loop", "qmdp")
 DEAD_END_COST = 1e9  # dB: the terminal cost of a window point from which no plan goes on
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
 KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
@@ -112,9 +112,11 @@ class PlannerConfig:
         replan``) and every 5 steps from the true state with a known one
         (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
     terminal : str
-        The window DP's terminal cost ``C_N``: ``"none"`` (zero, the paper) or
-        ``"open_loop"`` (improved mode: the expected cost-to-go of the best open-loop plan from
-        the window's end to the mission's end, :mod:`agents.planning.open_loop`).
+        The window DP's terminal cost ``C_N``: ``"none"`` (zero, the paper), ``"open_loop"``
+        (improved mode: the expected cost-to-go of the best open-loop plan from the window's
+        end to the mission's end, :mod:`agents.planning.open_loop`) or ``"qmdp"`` (the
+        clairvoyant cost-to-go of each of ``terminal_samples`` sampled futures, averaged over
+        the futures that fall in each grid cell at the window's end: QMDP-like, optimistic).
     terminal_samples : int
         Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     """
@@ -331,14 +333,21 @@ class QuantizedMDPPlanner(Agent):
         futures = sample_trajectories(
             self.mission, mean, cov, steps, self.config.terminal_samples, self.rng
         )
-        ol = solve_open_loop(
-            self.mission, info["carrier_position"], int(info["time_index"]), futures
-        )
-        value = ol.values(window.horizon)
-        # points of the last box with no feasible continuation: a cost no plan takes
-        value = np.where(np.isfinite(value), value, DEAD_END_COST)
-        m = chain.grids[window.horizon].shape[0]
-        return np.repeat(value[..., None], m, axis=-1)
+        position, t0, h = info["carrier_position"], int(info["time_index"]), window.horizon
+        m = chain.grids[h].shape[0]
+        if self.config.terminal == "open_loop":
+            value = solve_open_loop(self.mission, position, t0, futures).values(h)
+            # points of the last box with no feasible continuation: a cost no plan takes
+            value = np.where(np.isfinite(value), value, DEAD_END_COST)
+            return np.repeat(value[..., None], m, axis=-1)
+        # qmdp: each future's clairvoyant value, averaged over the futures of each cell
+        per = solve_per_sample(self.mission, position, t0, futures).solution.values[h]
+        per = np.where(np.isfinite(per), per, DEAD_END_COST)  # B_N + (S,)
+        cells = np.asarray(chain.nearest(h, futures[:, h]))  # (S,)
+        counts = np.bincount(cells, minlength=m)
+        sums = per @ (cells[:, None] == np.arange(m)[None, :]).astype(float)  # B_N + (M,)
+        overall = per.mean(axis=-1, keepdims=True)
+        return np.where(counts > 0, sums / np.maximum(counts, 1), overall)
 
     def _act_olfc(self, info: Info) -> int:
         """Open-loop feedback: the first move of the best open-loop plan to the mission's end."""

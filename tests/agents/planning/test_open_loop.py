@@ -102,3 +102,37 @@ def test_a_window_to_the_mission_end_has_no_terminal_cost():
     a = run_actions(env, QuantizedMDPPlanner(env, 1, cfg), 1)
     b = run_actions(env, QuantizedMDPPlanner(env, 1, off), 1)
     assert a == b  # the window covers the mission: the terminal option changes nothing
+
+
+def test_per_sample_values_are_each_futures_deterministic_dp():
+    env = gym.make("bot_env/Scenario3-v0")
+    _, info = env.reset(seed=5)
+    mission = as_mission(env)
+    rng = np.random.default_rng(1)
+    futures = sample_trajectories(mission, info["belief_mean"], info["belief_cov"], 3, 4, rng)
+    from agents.planning.open_loop import solve_per_sample
+
+    per = solve_per_sample(mission, info["carrier_position"], int(info["time_index"]), futures)
+    for s in range(4):
+        one = solve_open_loop(
+            mission, info["carrier_position"], int(info["time_index"]), futures[s : s + 1]
+        )
+        for k in range(4):
+            np.testing.assert_allclose(per.solution.values[k][..., s], one.values(k))
+
+
+def test_the_qmdp_terminal_is_finite_and_no_larger_than_the_open_loop_one():
+    """Knowing the future can only help: the clairvoyant value averaged over the futures is
+    at most the open-loop value on the same futures (QMDP is optimistic)."""
+    from agents.planning.open_loop import solve_per_sample
+
+    env = gym.make("bot_env/Scenario3-v0")
+    _, info = env.reset(seed=6)
+    mission = as_mission(env)
+    rng = np.random.default_rng(2)
+    futures = sample_trajectories(mission, info["belief_mean"], info["belief_cov"], 4, 8, rng)
+    pos, t0 = info["carrier_position"], int(info["time_index"])
+    qmdp = solve_per_sample(mission, pos, t0, futures).solution.values[2].mean(axis=-1)
+    ol = solve_open_loop(mission, pos, t0, futures).values(2)
+    feasible = np.isfinite(ol)
+    assert (qmdp[feasible] <= ol[feasible] + 1e-9).all()
