@@ -74,7 +74,7 @@ from agents.planning.quantization import (
     time_to_go_scales,
 )
 from bot_env.mission import Mission
-from bot_env.validation import as_choice, as_int, check_keys, fail
+from bot_env.validation import as_choice, as_float, as_int, check_keys, fail
 
 MODES = ("improved", "paper", "olfc")
 TERMINALS = ("none", "open_loop", "qmdp")
@@ -119,6 +119,12 @@ class PlannerConfig:
         the futures that fall in each grid cell at the window's end: QMDP-like, optimistic).
     terminal_samples : int
         Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
+    info_weight : float
+        ``olfc`` only, the belief-aware option (dB per nat, default 0 = off): each first move's
+        expected total cost is charged ``info_weight`` times the mean log-determinant of the
+        TMA position covariance predicted along its plan (:mod:`agents.planning.information`),
+        so that, other things equal, the planner prefers paths that will know the target
+        better (the dual effect).
     """
 
     mode: str = "olfc"
@@ -129,12 +135,16 @@ class PlannerConfig:
     replan_every: int | None = None
     terminal: str = "none"
     terminal_samples: int = 64
+    info_weight: float = 0.0
 
     def __post_init__(self) -> None:
         as_choice(self.mode, "planner.mode", MODES)
         as_choice(self.terminal, "planner.terminal", TERMINALS)
         if self.terminal != "none" and self.mode != "improved":
             raise fail("planner.terminal", self.terminal, "'none' unless mode is 'improved'")
+        as_float(self.info_weight, "planner.info_weight", ge=0, le=1e3, unit="dB per nat")
+        if self.info_weight > 0 and self.mode != "olfc":
+            raise fail("planner.info_weight", self.info_weight, "0 unless mode is 'olfc'")
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
@@ -151,6 +161,7 @@ class PlannerConfig:
                 "replan_every",
                 "terminal",
                 "terminal_samples",
+                "info_weight",
             ],
         )
         mode = as_choice(d.get("mode", "olfc"), f"{field}.mode", MODES)
@@ -173,6 +184,9 @@ class PlannerConfig:
             terminal=terminal,
             terminal_samples=as_int(
                 d.get("terminal_samples", 64), f"{field}.terminal_samples", ge=1
+            ),
+            info_weight=as_float(
+                d.get("info_weight", 0.0), f"{field}.info_weight", ge=0, le=1e3, unit="dB per nat"
             ),
         )
 
@@ -361,6 +375,15 @@ class QuantizedMDPPlanner(Agent):
             self.mission, info["carrier_position"], int(info["time_index"]), futures
         )
         self.forecasts.append(ol.expected_cost / steps)
+        if self.config.info_weight > 0:  # the belief-aware option: charge each plan its doubt
+            from agents.planning.information import predicted_uncertainty
+            from agents.planning.rollout import follow_policy
+
+            actions = self.feasible_actions(info)
+            q = ol.solution.q_values(0, (0, 0, 0), 0)[actions]
+            doubt = predicted_uncertainty(self.mission, info, follow_policy(ol, actions))
+            self.replan_times.append(time.perf_counter() - t0)
+            return int(actions[np.argmin(q + self.config.info_weight * doubt)])
         self.replan_times.append(time.perf_counter() - t0)
         return ol.plan()[0]
 

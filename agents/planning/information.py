@@ -1,0 +1,111 @@
+"""What a carrier path will teach the TMA: its predicted uncertainty (the dual effect).
+
+The carrier's moves change how well the filter can localise the target: bearings from a path
+that turns and closes carry more range information than bearings from a straight run. This
+module predicts, for candidate carrier paths, the filter's covariance along each path with the
+recursion of an extended information filter on the target's mean path:
+
+    P_{k+1|k} = F P_k F^T + Q,   P_{k+1}^{-1} = P_{k+1|k}^{-1} + P_d,k H_k^T R^{-1} H_k
+
+with ``F``, ``Q`` and ``R`` the TMA's own models (:mod:`bot_env.tma.tracker`), ``H_k`` the
+Jacobian of the sensor's measurement function (:func:`bot_env.models.sensor.
+measurement_function`, bearing and Doppler frequency) at the predicted target state seen from
+the carrier's position and velocity on the path, and ``P_d,k`` the detection probability of the
+sonar equation at the loss the path meets. It is what the posterior Cramér-Rao bound recursion
+does along the mean path; a planner can use it to prefer paths that will know the target
+better (``PlannerConfig.info_weight``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Info
+from bot_env.mission import Mission
+from bot_env.models.sensor import measurement_function
+
+
+def measurement_jacobian(
+    state: np.ndarray, carrier_xy: np.ndarray, carrier_vxy: np.ndarray, sound_speed: float
+) -> np.ndarray:
+    """``dh/dx`` (2, 5) of bearing and frequency at a target state (5,), by central differences.
+
+    The step is relative (1e-6 of each component's scale, at least 1e-3 m, m/s or Hz); the
+    bearing difference is wrapped so that a step across north does not jump by 2 pi.
+    """
+    out = np.empty((2, 5))
+    for i in range(5):
+        h = max(1e-3, 1e-6 * abs(float(state[i])))
+        up, down = state.copy(), state.copy()
+        up[i] += h
+        down[i] -= h
+        d = measurement_function(up, carrier_xy, carrier_vxy, sound_speed) - measurement_function(
+            down, carrier_xy, carrier_vxy, sound_speed
+        )
+        d[0] = (d[0] + np.pi) % (2 * np.pi) - np.pi
+        out[:, i] = d / (2 * h)
+    return out
+
+
+def predicted_uncertainty(
+    mission: Mission, info: Info, paths: np.ndarray, target: int = 0
+) -> np.ndarray:
+    """Mean over the steps of each path of ``log det`` of the predicted position covariance.
+
+    Parameters
+    ----------
+    mission : Mission
+        The scenario (TMA models, sonar, fields, lattice).
+    info : Mapping
+        The present decision view (its ``tma_mean`` and ``tma_cov``).
+    paths : np.ndarray, shape (A, T, 3)
+        Carrier positions (m) after each of the next T steps, for A candidate paths.
+    target : int
+        Which target's track.
+
+    Returns
+    -------
+    np.ndarray, shape (A,)
+        In log(m^4): lower is better known. Zeros without TMA or before the track starts.
+    """
+    sc = mission.scenario
+    if sc.tma is None or "tma_mean" not in info or not bool(info["tma_initialized"][target]):
+        return np.zeros(paths.shape[0])
+    from bot_env.tma.tracker import measurement_covariance, process_model
+
+    f, q = process_model(sc.tma, sc.time_step, sc.targets[target].model.sigma_eps)
+    r_inv = np.linalg.inv(measurement_covariance(sc.tma))
+    mean0 = np.asarray(info["tma_mean"][target], dtype=float)
+    cov0 = np.asarray(info["tma_cov"][target], dtype=float)
+    equation = sc.sonar.equation
+    se_offset = float(equation.signal_excess(sc.targets[target].source_level, 0.0))
+    start = np.asarray(info["carrier_position"], dtype=float)
+    a, steps = paths.shape[0], paths.shape[1]
+    means = [mean0]
+    for _ in range(steps):
+        means.append(f @ means[-1])
+    out = np.zeros(a)
+    for i in range(a):
+        p = cov0.copy()
+        prev = start
+        total = 0.0
+        for k in range(steps):
+            pos = paths[i, k]
+            vel = (pos[:2] - prev[:2]) / sc.time_step
+            prev = pos
+            x = means[k + 1]
+            p = f @ p @ f.T + q
+            rng = float(np.hypot(x[0] - pos[0], x[2] - pos[1]))
+            cw = mission.world.cw_fields[target].tl_point(rng, float(pos[2]))
+            if sc.sonar.require_detection:
+                pd = float(equation.detection_probability(se_offset - cw))
+            else:
+                pd = 1.0
+            if pd > 0.0:
+                h = measurement_jacobian(x, pos[:2], vel, sc.tma.sound_speed)
+                p = np.linalg.inv(np.linalg.inv(p) + pd * (h.T @ r_inv @ h))
+                p = 0.5 * (p + p.T)
+            pos_cov = p[np.ix_([0, 2], [0, 2])]
+            total += float(np.log(max(np.linalg.det(pos_cov), 1e-300)))
+        out[i] = total / steps
+    return out
