@@ -40,9 +40,12 @@ ARRAY_FIELDS = (
     "requested_action",
     "applied_action",
     "tma_repaired",
+    "tma_reinitialized",
 )
 #: arrays that are absent (None) in scenarios without TMA
 OPTIONAL_FIELDS = ("tma_mean", "tma_cov")
+#: arrays added after RECORD_FORMAT 1 was first written: all False when a file lacks them
+ADDED_FIELDS = ("tma_reinitialized",)
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,9 @@ class EpisodeRecord:
         The action the agent sent and the one the env applied (-1 at uncontrolled times).
     tma_repaired : np.ndarray of bool, shape (T,)
         The filter's covariance had to be repaired at that time.
+    tma_reinitialized : np.ndarray of bool, shape (T, K)
+        Target k's track was restarted at that time by the filter's divergence test
+        (``info["tma_reinitialized"]``); all False without TMA.
     """
 
     scenario: Scenario
@@ -95,6 +101,7 @@ class EpisodeRecord:
     requested_action: np.ndarray
     applied_action: np.ndarray
     tma_repaired: np.ndarray
+    tma_reinitialized: np.ndarray
 
     @property
     def n_times(self) -> int:
@@ -152,6 +159,9 @@ class EpisodeRecord:
             raise ConfigError(f"record: {path} is not an episode record ({err})") from None
         if meta.get("format") != RECORD_FORMAT:
             raise fail("record format", meta.get("format"), f"{RECORD_FORMAT}")
+        for name in ADDED_FIELDS:  # a file written before the field existed
+            if arrays[name] is None and arrays["targets"] is not None:
+                arrays[name] = np.zeros(arrays["targets"].shape[:2], dtype=bool)
         missing = [n for n in ARRAY_FIELDS if arrays[n] is None and n not in OPTIONAL_FIELDS]
         if missing:
             raise fail(f"record {path}", f"no arrays {missing}", "a file written by save()")

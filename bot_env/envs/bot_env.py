@@ -334,10 +334,15 @@ class BOTEnv(gym.Env):
     def _make_trackers(self) -> list[Any]:
         if self.scenario.tma is None:
             return []
-        from bot_env.tma import TargetTracker
+        from bot_env.tma import TargetLaw, TargetTracker
 
         return [
-            TargetTracker(self.scenario.tma, self.scenario.time_step, t.model.sigma_eps)
+            TargetTracker(
+                self.scenario.tma,
+                self.scenario.time_step,
+                t.model.sigma_eps,
+                TargetLaw.from_target(t),
+            )
             for t in self.scenario.targets
         ]
 
@@ -375,7 +380,7 @@ class BOTEnv(gym.Env):
             detected, measurements = self.sensor.detect(se, self._detect_draws[t]), []
         cse = self._cse_offset - cs_a
         counter = cse > 0.0
-        repaired = self._update_tma(measurements, c_xy, c_v, t)
+        repaired, reinitialized = self._update_tma(measurements, c_xy, c_v, t)
         terms: dict[str, Any] = {"C_W": cw_a, "C_S": cs_a}
         if sc.cost.kind == "detect_and_hide":
             terms["hide_factor"] = sc.cost.hide(cs_a)
@@ -408,19 +413,28 @@ class BOTEnv(gym.Env):
             )
             info["tma_initialized"] = np.array([tr.initialized for tr in self._trackers])
             info["tma_repaired"] = repaired
-        self._record(info, states)
+            info["tma_reinitialized"] = bool(reinitialized.any())
+            info["tma_reinitializations"] = np.array(
+                [tr.reinitializations for tr in self._trackers], dtype=np.int64
+            )
+        self._record(info, states, reinitialized)
         return info
 
-    def _update_tma(self, measurements: list, c_xy: np.ndarray, c_v: np.ndarray, t: int) -> bool:
+    def _update_tma(
+        self, measurements: list, c_xy: np.ndarray, c_v: np.ndarray, t: int
+    ) -> tuple[bool, np.ndarray]:
+        """Step the trackers; (any covariance repaired, per target: track re-initialised)."""
         repaired = False
-        for tracker, z in zip(self._trackers, measurements, strict=False):
+        reinitialized = np.zeros(self.n_targets, dtype=bool)
+        for k, (tracker, z) in enumerate(zip(self._trackers, measurements, strict=False)):
             if not tracker.initialized:
                 if z is not None:
-                    tracker.initialize(c_xy, z.bearing, z.frequency)
+                    tracker.initialize(c_xy, z.bearing, z.frequency, step=t, carrier_vxy=c_v)
             elif t > 0:
                 tracker.step(z, c_xy, c_v)
                 repaired |= bool(tracker.last_step_repaired)
-        return repaired
+                reinitialized[k] = tracker.last_step_reinitialized
+        return repaired, reinitialized
 
     def _observation(self) -> np.ndarray:
         sc, t = self.scenario, self._t
@@ -476,7 +490,7 @@ class BOTEnv(gym.Env):
             obs = clipped
         return obs
 
-    def _record(self, info: dict[str, Any], states: np.ndarray) -> None:
+    def _record(self, info: dict[str, Any], states: np.ndarray, reinitialized: np.ndarray) -> None:
         assert self._recorder is not None
         # copies: the caller owns the arrays of the info it is given (it may write into them)
         tma_mean, tma_cov = info.get("tma_mean"), info.get("tma_cov")
@@ -495,6 +509,7 @@ class BOTEnv(gym.Env):
             requested_action=-1 if info["requested_action"] is None else info["requested_action"],
             applied_action=-1 if info["applied_action"] is None else info["applied_action"],
             tma_repaired=bool(info.get("tma_repaired", False)),
+            tma_reinitialized=reinitialized.copy(),
         )
 
 

@@ -357,10 +357,15 @@ class BOTVectorEnv(VectorEnv):
         self._kernel_cost = PLAIN_SUM or k <= 2 or sc.cost.kind != "detection"
         self._tracker = None
         if sc.tma is not None:
+            from bot_env.tma import TargetLaw
             from bot_env.tma.batched_kernel import BatchedTracker
 
             self._tracker = BatchedTracker(
-                sc.tma, sc.time_step, [t.model.sigma_eps for t in sc.targets], n
+                sc.tma,
+                sc.time_step,
+                [t.model.sigma_eps for t in sc.targets],
+                n,
+                [TargetLaw.from_target(t) for t in sc.targets],
             )
 
     # ------------------------------------------------------------------ API
@@ -728,9 +733,9 @@ class BOTVectorEnv(VectorEnv):
         detected = np.broadcast_to(
             self.sensor.detect(se, self._detect_draws[rows, t]), (n, k)
         ).copy()
-        repaired = np.zeros(n, dtype=bool)
+        repaired = reinitialized = np.zeros(n, dtype=bool)
         if self._tracker is not None:
-            repaired = self._update_tma(rows, t, states, c_xy, c_v, detected)
+            repaired, reinitialized = self._update_tma(rows, t, states, c_xy, c_v, detected)
         if not want_info:
             return None
         cse = self._cse_offset - cs
@@ -770,6 +775,8 @@ class BOTVectorEnv(VectorEnv):
             info["tma_cov"] = np.where(init[..., None, None], tr.cov[rows], np.nan)
             info["tma_initialized"] = init.copy()
             info["tma_repaired"] = repaired
+            info["tma_reinitialized"] = reinitialized
+            info["tma_reinitializations"] = tr.reinitializations[rows].copy()
         return info
 
     def _update_tma(
@@ -780,8 +787,11 @@ class BOTVectorEnv(VectorEnv):
         c_xy: np.ndarray,
         c_v: np.ndarray,
         detected: np.ndarray,
-    ) -> np.ndarray:
-        """BOTEnv._update_tma for envs ``rows``: new tracks, then predict/update the others."""
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """BOTEnv._update_tma for envs ``rows``: new tracks, then predict/update the others.
+
+        Returns (n,) bools: a covariance was repaired, a track was re-initialised.
+        """
         tr = self._tracker
         assert tr is not None
         n = rows.size
@@ -789,19 +799,23 @@ class BOTVectorEnv(VectorEnv):
         new = ~was & detected
         stepped = was & (t > 0)[:, None]
         repaired = np.zeros(n, dtype=bool)
+        reinitialized = np.zeros(n, dtype=bool)
         if not (new.any() or stepped.any()):
-            return repaired
+            return repaired, reinitialized
         bearing_, freq = self._measurements(c_xy, c_v, states, self._meas_noise[rows, t])
         if new.any():
             ii, kk = np.nonzero(new)
-            tr.initialize(tr.filter_index(rows[ii], kk), c_xy[ii], bearing_[ii, kk], freq[ii, kk])
+            rows_new = tr.filter_index(rows[ii], kk)
+            tr.initialize(rows_new, c_xy[ii], bearing_[ii, kk], freq[ii, kk], t[ii], c_v[ii])
         if stepped.any():
             ii, kk = np.nonzero(stepped)
             z = np.stack([bearing_[ii, kk], freq[ii, kk]], axis=1)
             car = np.concatenate([c_xy[ii], c_v[ii]], axis=1)
+            before = tr.reinitializations[rows].copy()
             rep = tr.step(tr.filter_index(rows[ii], kk), detected[ii, kk], z, car)
             repaired[ii[rep]] = True
-        return repaired
+            reinitialized = (tr.reinitializations[rows] > before).any(axis=1)
+        return repaired, reinitialized
 
     def _belief(
         self, rows: np.ndarray, states: np.ndarray

@@ -6,6 +6,7 @@
 
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.tracker import (
+    TargetLaw,
     TargetTracker,
     initial_state,
     measurement_function,
@@ -15,6 +16,7 @@ from bot_env.tma.tracker import (
 
 __all__ = [
     "TMAConfig",
+    "TargetLaw",
     "TargetTracker",
     "initial_state",
     "measurement_function",

@@ -18,6 +18,13 @@ random states (every status included) and on whole episodes, and compares the ba
 filterpy's ``UnscentedKalmanFilter`` (the reference, still the single env's default) to
 rounding, as ``tests/bot_env/tma/test_tma.py`` does for the numba kernel.
 
+Divergence. Each update's normalised innovation squared comes out of the kernel
+(:func:`bot_env.tma.numba_kernel.nis_of`, the per-filter kernel's number); the batch keeps
+each filter's NIS window and measurement window as arrays and runs the tracker's test
+(:meth:`TargetTracker.test_divergence`: the same shift, the same sum in the same order, the
+same threshold) on all filters at once. A filter whose test fires is re-initialised by its
+``TargetTracker`` (:meth:`TargetTracker.reinitialize`), as a repair is.
+
 Repairs. A predict or update whose status is not OK (a covariance without a Cholesky factor,
 a non-finite result, a singular innovation covariance) is rare; for such a filter the
 :class:`BatchedTracker` hands the pre-step state to a ``TargetTracker`` of the same target and
@@ -44,9 +51,10 @@ from bot_env.tma.numba_kernel import (
     OUTPUT_NOT_PD,
     cholesky_upper,
     measurement,
+    nis_of,
     wrap,
 )
-from bot_env.tma.tracker import STATE_DIM, TargetTracker, initial_state
+from bot_env.tma.tracker import STATE_DIM, TargetLaw, TargetTracker, initial_state, range_prior
 
 #: status of an update whose kernel raised (``np.linalg.inv`` of a singular innovation
 #: covariance): the host reruns it through a ``TargetTracker``, which maps a ``LinAlgError``
@@ -192,7 +200,6 @@ def predict_batch(
     return status
 
 
-@numba.njit(cache=False)
 def update_batch(
     x: np.ndarray,
     p: np.ndarray,
@@ -206,6 +213,35 @@ def update_batch(
     wm: np.ndarray,
     wc: np.ndarray,
     lam: float,
+    nis: np.ndarray | None = None,
+) -> np.ndarray:
+    """UKF updates of the filters ``filters``, one measurement each, in place (``ukf_update``).
+
+    Parameters and result as :func:`_update_batch`; ``nis`` (float, shape (m,)), if given,
+    receives each update's normalised innovation squared (``ukf_update_nis``'s, NaN where
+    the status is :data:`~bot_env.tma.numba_kernel.INPUT_NOT_PD` or :data:`RAISED`).
+    """
+    out = np.empty(filters.size) if nis is None else nis
+    return _update_batch(
+        x, p, good_x, good_p, filters, z, carrier, r_cov, sound_speed, wm, wc, lam, out
+    )
+
+
+@numba.njit(cache=False)
+def _update_batch(
+    x: np.ndarray,
+    p: np.ndarray,
+    good_x: np.ndarray,
+    good_p: np.ndarray,
+    filters: np.ndarray,
+    z: np.ndarray,
+    carrier: np.ndarray,
+    r_cov: np.ndarray,
+    sound_speed: float,
+    wm: np.ndarray,
+    wc: np.ndarray,
+    lam: float,
+    nis: np.ndarray,
 ) -> np.ndarray:
     """UKF updates of the filters ``filters``, one measurement each, in place (``ukf_update``).
 
@@ -227,6 +263,8 @@ def update_batch(
         Sigma-point weights.
     lam : float
         Sigma-point lambda.
+    nis : np.ndarray, shape (m,)
+        Output: the NIS of each update (``numba_kernel.nis_of``), NaN where not computed.
 
     Returns
     -------
@@ -253,6 +291,7 @@ def update_batch(
         f = filters[j]
         xf = x[f]
         pf = p[f]
+        nis[j] = math.nan
         if not _sigma_points(xf, pf, lam, sig, scaled, u):
             status[j] = INPUT_NOT_PD
             continue
@@ -294,6 +333,7 @@ def update_batch(
             continue
         y0 = wrap(z[j, 0] - zp0)
         y1 = z[j, 1] - zp1
+        nis[j] = nis_of(y0, y1, si)
         for a in range(n):
             for b in range(2):
                 gain[a, b] = pxz[a, 0] * si[0, b] + pxz[a, 1] * si[1, b]
@@ -338,6 +378,9 @@ class BatchedTracker:
         Each target's acceleration noise (m/s^2), as given to ``TargetTracker``.
     n_envs : int
         Number of episodes N.
+    laws : sequence of TargetLaw or None, length K, optional
+        Each target's initial law, as given to ``TargetTracker`` (required with
+        ``prior_range_m: auto``).
 
     Attributes
     ----------
@@ -349,6 +392,8 @@ class BatchedTracker:
         The track exists (a first measurement was received).
     repairs : np.ndarray of int64, shape (N, K)
         Repaired predicts and updates since construction, per filter.
+    reinitializations : np.ndarray of int64, shape (N, K)
+        Tracks restarted by the divergence test since the episode's :meth:`reset`.
     """
 
     def __init__(
@@ -357,14 +402,23 @@ class BatchedTracker:
         dt: float,
         sigma_eps: Sequence[float | None],
         n_envs: int,
+        laws: Sequence[TargetLaw | None] | None = None,
     ) -> None:
         self.config = dataclasses.replace(config, kernel="numba")
         self.dt = float(dt)
         self.n_envs = int(n_envs)
         self.n_targets = len(sigma_eps)
+        if laws is None:
+            laws = [None] * self.n_targets
+        if len(laws) != self.n_targets:
+            raise ValueError(f"laws: expected {self.n_targets} (one per target), got {len(laws)}")
+        self._laws = list(laws)
         #: one TargetTracker per target: its kernel's matrices are the batch's, and it runs the
         #: rare repairs (so that the repair logic is TargetTracker's own)
-        self._scratch = [TargetTracker(self.config, self.dt, s) for s in sigma_eps]
+        self._scratch = [
+            TargetTracker(self.config, self.dt, s, law)
+            for s, law in zip(sigma_eps, self._laws, strict=True)
+        ]
         kernel: Any = self._scratch[0]._kernel  # tracker._NumbaKernel: F, R, weights, lambda
         self._transition = kernel.transition
         self._r = kernel.r
@@ -379,6 +433,19 @@ class BatchedTracker:
         self._good_p = np.zeros((m, STATE_DIM, STATE_DIM))
         self._init = np.zeros(m, dtype=bool)
         self._repairs = np.zeros(m, dtype=np.int64)
+        #: TargetTracker.step_index and the range spread of each track's prior
+        self._step_index = np.zeros(m, dtype=np.int64)
+        self._prior_range_std = np.zeros(m)
+        # the divergence test's state, as TargetTracker's, by rows
+        w, b = self.config.nis_window, self.config.reinit_window
+        self._nis_threshold = self._scratch[0].nis_threshold
+        self._nis = np.zeros((m, w))
+        self._n_nis = np.zeros(m, dtype=np.int64)
+        self._buf_z = np.zeros((m, b, 2))
+        self._buf_c = np.zeros((m, b, 4))
+        self._buf_k = np.zeros((m, b), dtype=np.int64)
+        self._n_buf = np.zeros(m, dtype=np.int64)
+        self._reinits = np.zeros(m, dtype=np.int64)
         self._q_index = np.tile(np.arange(k, dtype=np.int64), self.n_envs)
 
     # ---- views ----------------------------------------------------------------------------
@@ -403,6 +470,11 @@ class BatchedTracker:
         """Repair counts, shape (N, K) (a view: do not write)."""
         return self._repairs.reshape(self.n_envs, self.n_targets)
 
+    @property
+    def reinitializations(self) -> np.ndarray:
+        """Re-initialisations since each episode's reset, shape (N, K) (a view: do not write)."""
+        return self._reinits.reshape(self.n_envs, self.n_targets)
+
     def filter_index(self, envs: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Flat filter rows ``env K + target`` (int64, the broadcast shape)."""
         return np.asarray(envs, dtype=np.int64) * self.n_targets + np.asarray(
@@ -415,6 +487,7 @@ class BatchedTracker:
         """Forget the tracks of episodes ``envs`` (int, shape (n,)): a new episode starts."""
         rows = self.filter_index(np.asarray(envs)[:, None], np.arange(self.n_targets)[None, :])
         self._init[rows.ravel()] = False
+        self._reinits[rows.ravel()] = 0  # a new episode's trackers
 
     def initialize(
         self,
@@ -422,6 +495,8 @@ class BatchedTracker:
         carrier_xy: np.ndarray,
         bearing: np.ndarray,
         frequency: np.ndarray,
+        steps: np.ndarray | None = None,
+        carrier_vxy: np.ndarray | None = None,
     ) -> None:
         """Start tracks from first measurements, as :meth:`TargetTracker.initialize`.
 
@@ -433,13 +508,35 @@ class BatchedTracker:
             Carrier position (m) at the measurement.
         bearing, frequency : np.ndarray, shape (m,)
             The measurements (rad, Hz).
+        steps : np.ndarray of int, shape (m,), optional
+            Time steps since the target law's time 0 (default 0), as ``TargetTracker``'s
+            ``step``.
+        carrier_vxy : np.ndarray, shape (m, 2), optional
+            Carrier velocity (m/s): with it the measurements join the re-initialisation
+            window, as in ``TargetTracker.initialize``.
         """
-        for j, f in enumerate(np.asarray(filters).tolist()):
-            # the tracker's own prior (initial_state), one call per new track (rare)
-            x, p = initial_state(self.config, carrier_xy[j], float(bearing[j]), float(frequency[j]))
+        rows = np.asarray(filters).tolist()
+        when = [0] * len(rows) if steps is None else np.asarray(steps).tolist()
+        for j, f in enumerate(rows):
+            # the tracker's own prior (range_prior, initial_state), one call per new track
+            k = int(when[j])
+            law = self._laws[f % self.n_targets]
+            r0, sr = range_prior(self.config, law, k, carrier_xy[j])
+            x, p = initial_state(
+                self.config, carrier_xy[j], float(bearing[j]), float(frequency[j]), r0, sr
+            )
+            self._step_index[f] = k
+            self._prior_range_std[f] = sr
+            self._n_nis[f] = 0
+            self._n_buf[f] = 0
             self._x[f], self._p[f] = x, p
             self._good_x[f], self._good_p[f] = x, p
             self._init[f] = True
+        if carrier_vxy is not None and rows:
+            idx = np.asarray(rows, dtype=np.int64)
+            z = np.column_stack([np.asarray(bearing, float), np.asarray(frequency, float)])
+            car = np.concatenate([np.asarray(carrier_xy, float), np.asarray(carrier_vxy, float)], 1)
+            self._remember(idx, z, car)
 
     def set_state(self, env: int, target: int, mean: Sequence[float], cov: np.ndarray) -> None:
         """Overwrite one estimate, as :meth:`TargetTracker.set_state` (checkpoints, tests)."""
@@ -492,11 +589,13 @@ class BatchedTracker:
             self._lam,
         )
         for j in np.flatnonzero(status != OK).tolist():
-            repaired[j] = self._host_step(int(filters[j]), None, None)
+            repaired[j] = self._host_step(int(filters[j]), None, None)  # counts its step
+        self._step_index[filters[status == OK]] += 1  # as TargetTracker.predict
         sel = np.flatnonzero(measured)
         if sel.size:
             zs = np.ascontiguousarray(z[sel], dtype=float)
             cs = np.ascontiguousarray(carrier[sel], dtype=float)
+            nis = np.empty(sel.size)
             status = update_batch(
                 self._x,
                 self._p,
@@ -510,11 +609,49 @@ class BatchedTracker:
                 self._wm,
                 self._wc,
                 self._lam,
+                nis,
             )
-            for j in np.flatnonzero(status != OK).tolist():
+            for j in np.flatnonzero(status != OK).tolist():  # the whole update on the host
                 i = int(sel[j])
                 repaired[i] |= self._host_step(int(filters[i]), zs[j], cs[j])
+            ok = np.flatnonzero(status == OK)
+            self._after_update(filters[sel[ok]], zs[ok], cs[ok], nis[ok])
         return repaired
+
+    def _remember(self, rows: np.ndarray, z: np.ndarray, carrier: np.ndarray) -> None:
+        """``TargetTracker._remember`` for filters ``rows`` (distinct), arrays by rows."""
+        for buf in (self._buf_z, self._buf_c, self._buf_k):
+            buf[rows, :-1] = buf[rows, 1:]
+        self._buf_z[rows, -1] = z
+        self._buf_c[rows, -1] = carrier
+        self._buf_k[rows, -1] = self._step_index[rows]
+        self._n_buf[rows] = np.minimum(self._n_buf[rows] + 1, self._buf_k.shape[1])
+
+    def _after_update(
+        self, rows: np.ndarray, z: np.ndarray, carrier: np.ndarray, nis: np.ndarray
+    ) -> None:
+        """What ``TargetTracker.update`` does after the kernel: remember, test, re-initialise."""
+        if rows.size == 0:
+            return
+        self._remember(rows, z, carrier)
+        w = self.config.nis_window
+        if w == 0:
+            return
+        finite = np.isfinite(nis)
+        rows, nis = rows[finite], nis[finite]
+        self._nis[rows, :-1] = self._nis[rows, 1:]
+        self._nis[rows, -1] = nis
+        self._n_nis[rows] += 1
+        total = np.zeros(rows.size)
+        for j in range(w):  # TargetTracker.test_divergence's sum, oldest first
+            total += self._nis[rows, j]
+        fired = (self._n_nis[rows] >= w) & (total > self._nis_threshold)
+        for f in rows[fired].tolist():
+            tracker = self._load(f)
+            before = tracker.reinitializations
+            tracker.reinitialize()
+            self._store(f, tracker)
+            self._reinits[f] += tracker.reinitializations - before
 
     # ---- the rare host path --------------------------------------------------------------
 
@@ -528,6 +665,11 @@ class BatchedTracker:
             tracker._good_x, tracker._good_p = self._good_x[f].copy(), self._good_p[f].copy()
         else:
             tracker._x = tracker._p = tracker._good_x = tracker._good_p = None
+        tracker.step_index = int(self._step_index[f])
+        tracker._prior_range_std = float(self._prior_range_std[f])
+        tracker._nis, tracker._n_nis = self._nis[f].copy(), int(self._n_nis[f])
+        tracker._buf_z, tracker._buf_c = self._buf_z[f].copy(), self._buf_c[f].copy()
+        tracker._buf_k, tracker._n_buf = self._buf_k[f].copy(), int(self._n_buf[f])
         return tracker
 
     def _store(self, f: int, tracker: TargetTracker) -> None:
@@ -535,15 +677,21 @@ class BatchedTracker:
         assert tracker._good_x is not None and tracker._good_p is not None
         self._x[f], self._p[f] = tracker._x, tracker._p
         self._good_x[f], self._good_p[f] = tracker._good_x, tracker._good_p
+        self._step_index[f] = tracker.step_index
+        self._prior_range_std[f] = tracker._prior_range_std
+        self._nis[f], self._n_nis[f] = tracker._nis, tracker._n_nis
+        self._buf_z[f], self._buf_c[f] = tracker._buf_z, tracker._buf_c
+        self._buf_k[f], self._n_buf[f] = tracker._buf_k, tracker._n_buf
 
     def _host_step(self, f: int, z: np.ndarray | None, carrier: np.ndarray | None) -> bool:
         """Rerun filter ``f``'s predict (``z`` None) or update through a ``TargetTracker``.
 
         The tracker recomputes the step with the same numba kernel (so the same result the
-        batch got) and repairs it with its own logic. Returns True when it was repaired.
+        batch got) and repairs it with its own logic; an update then also runs its divergence
+        test (and re-initialisation) there. Returns True when it was repaired.
         """
         tracker = self._load(f)
-        before = tracker.repairs
+        before, reinits = tracker.repairs, tracker.reinitializations
         if z is None:
             tracker.predict()
         else:
@@ -552,6 +700,7 @@ class BatchedTracker:
         self._store(f, tracker)
         repaired = tracker.repairs > before
         self._repairs[f] += tracker.repairs - before
+        self._reinits[f] += tracker.reinitializations - reinits
         return bool(repaired)
 
 

@@ -9,9 +9,13 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from bot_env.models.geometry import NOMINAL_SOUND_SPEED
-from bot_env.validation import ConfigError, as_choice, as_float, check_keys
+from bot_env.validation import ConfigError, as_choice, as_float, as_int, check_keys, fail
 
 KERNELS = ("filterpy", "numba")
+#: the value of ``prior_range_m`` / ``prior_range_std_m`` that takes them from the target law
+AUTO = "auto"
+#: the fields that accept :data:`AUTO`
+AUTO_FIELDS = ("prior_range_m", "prior_range_std_m")
 
 
 @dataclass(frozen=True)
@@ -32,10 +36,18 @@ class TMAConfig:
         mismatched filter, and the scenario summary says so.
     f0_drift_std_hz : float
         Random-walk standard deviation of the rest frequency f0 per filter step (Hz).
-    prior_range_m : float
-        Range (m) at which the target is placed along the first bearing.
-    prior_range_std_m : float
-        Standard deviation of that range (m), i.e. the along-bearing position spread.
+    prior_range_m : float or "auto"
+        Range (m) at which the target is placed along the first bearing, or ``"auto"``: the
+        range from the carrier, at the time the track starts, to the mean position of the
+        target's initial law (the scenario's ``initial_mean`` / ``initial_std``: the mission
+        brief, not the draw) propagated to that time by the target's motion model. ``"auto"``
+        needs the law: the env passes it (:class:`bot_env.tma.tracker.TargetLaw`).
+    prior_range_std_m : float or "auto"
+        Standard deviation of that range (m), or ``"auto"`` (only with ``prior_range_m:
+        auto``): the law's position spread along the line of sight, ``sqrt(u^T S u)`` with
+        ``S`` the propagated position covariance and ``u`` the unit vector from the carrier to
+        the law's mean. The prior's position covariance is that of the polar-to-Cartesian
+        transform of (range, first bearing) (:func:`bot_env.tma.tracker.initial_state`).
     prior_speed_std_mps : float
         Standard deviation of each velocity component of the prior (m/s); the mean is 0.
     prior_f0_std_hz : float
@@ -58,14 +70,29 @@ class TMAConfig:
     kernel : {"filterpy", "numba"}
         Implementation of the filter: filterpy's ``UnscentedKalmanFilter`` (reference) or the
         numba port of the same mathematics (faster, compiled on first use).
+    nis_window : int
+        Divergence test: the number W of latest updates whose normalised innovations squared
+        (NIS, chi-square with 2 degrees of freedom each for a consistent filter) are summed;
+        the track is declared diverged when the sum exceeds the ``1 - nis_false_alarm``
+        quantile of chi-square(2 W). Tested once W updates have been made since the track
+        (re)started; 0 turns the test off.
+    nis_false_alarm : float
+        Tail probability of that quantile (dimensionless, 0 < p < 1), i.e. the chance that a
+        consistent filter trips the test at one update.
+    reinit_window : int
+        Number of latest measurements (at least 3) that a re-initialisation fits
+        (:mod:`bot_env.tma.recovery`).
+    reinit_inflation : float
+        Factor (>= 1) by which that fit's covariance discounts the measurements' information
+        (the prior's is kept), for its constant-velocity window and linearisation.
     """
 
     bearing_std_deg: float = 1.0
     frequency_std_hz: float = 0.05
     sigma_eps: float | None = None
     f0_drift_std_hz: float = 1e-4
-    prior_range_m: float = 10_000.0
-    prior_range_std_m: float = 5_000.0
+    prior_range_m: float | str = 10_000.0
+    prior_range_std_m: float | str = 5_000.0
     prior_speed_std_mps: float = 5.0
     prior_f0_std_hz: float = 2.0
     sound_speed: float = NOMINAL_SOUND_SPEED
@@ -73,9 +100,13 @@ class TMAConfig:
     beta: float = 2.0
     kappa: float = 0.0
     kernel: str = "filterpy"
+    nis_window: int = 4
+    nis_false_alarm: float = 1e-8
+    reinit_window: int = 8
+    reinit_inflation: float = 4.0
 
     def __post_init__(self) -> None:
-        _validate(asdict(self), "tma")
+        _check_combination(_validate(asdict(self), "tma"), "tma")
 
     @classmethod
     def from_dict(cls, spec: Any, field: str = "tma") -> TMAConfig:
@@ -90,12 +121,18 @@ class TMAConfig:
         """
         if spec is None:
             return cls()
-        d = check_keys(spec, field, optional=list(cls.__dataclass_fields__))
-        return cls(**_validate(d, field))
+        d = _validate(check_keys(spec, field, optional=list(cls.__dataclass_fields__)), field)
+        _check_combination({**asdict(cls()), **d}, field)
+        return cls(**d)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (for metadata and logs)."""
         return asdict(self)
+
+    @property
+    def auto_range(self) -> bool:
+        """True when the prior range comes from the target's initial law (``"auto"``)."""
+        return self.prior_range_m == AUTO
 
 
 # keyword bounds and unit passed to as_float for each numeric field
@@ -112,6 +149,13 @@ _FLOAT_BOUNDS: dict[str, dict[str, Any]] = {
     "alpha": {"gt": 0, "le": 1},
     "beta": {"ge": 0},
     "kappa": {"gt": -5},  # n + kappa > 0 for the 5-D state
+    "nis_false_alarm": {"gt": 0, "lt": 1},
+    "reinit_inflation": {"ge": 1},
+}
+# keyword bounds passed to as_int for each integer field
+_INT_BOUNDS: dict[str, dict[str, Any]] = {
+    "nis_window": {"ge": 0, "le": 100},
+    "reinit_window": {"ge": 3, "le": 100},
 }
 
 
@@ -124,8 +168,26 @@ def _validate(d: dict[str, Any], field: str) -> dict[str, Any]:
             out[key] = as_choice(value, name, KERNELS)
         elif key == "sigma_eps" and value is None:
             out[key] = None  # from the target's motion model
+        elif key in AUTO_FIELDS and isinstance(value, str):
+            if value != AUTO:
+                bounds = _FLOAT_BOUNDS[key]
+                raise fail(name, value, f"{AUTO!r} or a finite number > 0 ({bounds['unit']})")
+            out[key] = AUTO
         elif key in _FLOAT_BOUNDS:
             out[key] = as_float(value, name, **_FLOAT_BOUNDS[key])
+        elif key in _INT_BOUNDS:
+            out[key] = as_int(value, name, **_INT_BOUNDS[key])
         else:  # pragma: no cover - check_keys has already rejected it
             raise ConfigError(f"{field}: unknown key {key!r}")
     return out
+
+
+def _check_combination(d: dict[str, Any], field: str) -> None:
+    """Rules across fields of a complete, converted mapping (every field present)."""
+    if d["prior_range_std_m"] == AUTO and d["prior_range_m"] != AUTO:
+        raise fail(
+            f"{field}.prior_range_std_m",
+            AUTO,
+            f"{AUTO!r} only with prior_range_m: {AUTO} (the spread of the law's range); "
+            f"with prior_range_m: {d['prior_range_m']:g}, a finite number > 0 (m)",
+        )

@@ -205,7 +205,24 @@ def ukf_predict(
 
 
 @numba.njit(cache=False)
-def ukf_update(
+def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
+    """Normalised innovation squared ``y^T S^-1 y`` of a 2-D innovation (dimensionless).
+
+    The one expression every kernel uses (the batched kernel and the filterpy kernel write
+    the same products in the same order), so that their divergence tests see the same number.
+
+    Parameters
+    ----------
+    y0, y1 : float
+        Innovation: bearing residual (rad, wrapped) and frequency residual (Hz).
+    si : np.ndarray, shape (2, 2)
+        Inverse of the innovation covariance S.
+    """
+    return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
+
+
+@numba.njit(cache=False)
+def ukf_update_nis(
     x: np.ndarray,
     p: np.ndarray,
     z: np.ndarray,
@@ -215,8 +232,8 @@ def ukf_update(
     wm: np.ndarray,
     wc: np.ndarray,
     lam: float,
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """UKF update with one (bearing, frequency) measurement.
+) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """UKF update with one (bearing, frequency) measurement, and its innovation's NIS.
 
     Parameters
     ----------
@@ -239,14 +256,15 @@ def ukf_update(
 
     Returns
     -------
-    x, P, status
-        Posterior mean (5,), symmetrised covariance (5, 5) and a status code.
+    x, P, status, nis
+        Posterior mean (5,), symmetrised covariance (5, 5), a status code, and the normalised
+        innovation squared ``y^T S^-1 y`` (:func:`nis_of`; NaN without sigma points).
     """
     n = x.shape[0]
     m = 2 * n + 1
     sig = np.empty((m, n))
     if not sigma_points(x, p, lam, sig):
-        return x.copy(), p.copy(), INPUT_NOT_PD
+        return x.copy(), p.copy(), INPUT_NOT_PD, math.nan
     sh = np.empty((m, 2))
     h = np.empty(2)
     for i in range(m):
@@ -292,4 +310,28 @@ def ukf_update(
         xn[a] += gain[a, 0] * y[0] + gain[a, 1] * y[1]
         for b in range(n):
             pn[a, b] -= gain[a, 0] * skt[0, b] + gain[a, 1] * skt[1, b]
-    return _symmetrise_and_check(xn, pn, lam)
+    xo, po, status = _symmetrise_and_check(xn, pn, lam)
+    return xo, po, status, nis_of(y[0], y[1], si)
+
+
+@numba.njit(cache=False)
+def ukf_update(
+    x: np.ndarray,
+    p: np.ndarray,
+    z: np.ndarray,
+    r_cov: np.ndarray,
+    carrier: np.ndarray,
+    sound_speed: float,
+    wm: np.ndarray,
+    wc: np.ndarray,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """UKF update with one (bearing, frequency) measurement (:func:`ukf_update_nis`).
+
+    Returns
+    -------
+    x, P, status
+        Posterior mean (5,), symmetrised covariance (5, 5) and a status code.
+    """
+    xo, po, status, _ = ukf_update_nis(x, p, z, r_cov, carrier, sound_speed, wm, wc, lam)
+    return xo, po, status

@@ -11,6 +11,16 @@ The reference implementation is filterpy's ``UnscentedKalmanFilter`` with
 ``MerweScaledSigmaPoints``; ``TMAConfig(kernel="numba")`` runs a numba port of the same
 mathematics (:mod:`bot_env.tma.numba_kernel`), equal to rounding.
 
+Prior: the first bearing and a range ``r ~ N(r0, sr^2)`` through the exact moments of the
+polar-to-Cartesian transform (:func:`polar_position_moments`); with ``prior_range_m: auto``
+(scenarios 3-4) ``r0`` and ``sr`` come from the target's initial law as the carrier sees it
+when the track starts (:func:`range_prior`).
+
+Divergence: a sliding-window test of the normalised innovations squared restarts a track
+whose estimate no longer explains the measurements (a close pass can throw the UKF tens of
+kilometres off while its covariance stays small) from a fit of its latest measurements
+(:mod:`bot_env.tma.recovery`); see :class:`TargetTracker`.
+
 Robustness: after every predict and update the covariance is symmetrised and tested with the
 Cholesky factorisation the next sigma-point draw needs. A covariance that is not positive
 definite (or not finite) is repaired - eigenvalues of its correlation matrix clipped to a small
@@ -24,7 +34,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from typing import Protocol
+from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
@@ -34,8 +45,8 @@ from scipy.linalg import block_diag, cholesky
 from bot_env.models.geometry import wrap_angle
 from bot_env.models.sensor import measurement_function
 from bot_env.models.targets import NCVTargetModel
-from bot_env.tma.config import TMAConfig
-from bot_env.validation import ConfigError, as_float
+from bot_env.tma.config import AUTO, TMAConfig
+from bot_env.validation import ConfigError, as_float, as_int
 
 STATE_DIM = 5
 MEAS_DIM = 2
@@ -119,29 +130,195 @@ def measurement_covariance(config: TMAConfig) -> Array:
     return np.diag([math.radians(config.bearing_std_deg) ** 2, config.frequency_std_hz**2])
 
 
-def initial_state(
-    config: TMAConfig, carrier_xy: Array, bearing_rad: float, frequency_hz: float
-) -> tuple[Array, Array]:
-    """Prior mean (5,) and covariance (5, 5) from a first bearing and frequency.
+@dataclass(frozen=True)
+class TargetLaw:
+    """What the mission brief says of one target: the law of its state at time 0.
 
-    The position is put at ``prior_range_m`` along the bearing, with standard deviation
-    ``prior_range_std_m`` along it and ``prior_range_m * bearing_std`` (rad) across it; the
-    velocity is 0 with ``prior_speed_std_mps`` on each component; ``f0`` is the measured
-    frequency with ``prior_f0_std_hz``.
+    Attributes
+    ----------
+    mean : np.ndarray, shape (4,)
+        Mean of (x, vx, y, vy) at the env's time 0 (m, m/s): the scenario's ``initial_mean``.
+    cov : np.ndarray, shape (4, 4)
+        Its covariance (m^2, m^2/s^2): the scenario's ``initial_cov`` (or ``initial_std``^2).
+    model : NCVTargetModel
+        The target's motion model (its time step is the env's), which carries the law forward.
+    name : str
+        The target's name, for error messages.
+    """
+
+    mean: Array
+    cov: Array
+    model: NCVTargetModel
+    name: str = "target"
+
+    @classmethod
+    def from_target(cls, target: Any) -> TargetLaw:
+        """The law of a scenario target (:class:`bot_env.scenario.TargetConfig`)."""
+        return cls(
+            mean=np.asarray(target.initial_mean, dtype=float),
+            cov=np.asarray(target.initial_cov, dtype=float),
+            model=target.model,
+            name=str(target.name),
+        )
+
+    def position_at(self, step: int) -> tuple[Array, Array]:
+        """Mean (2,) and covariance (2, 2) of the position (x, y) after ``step`` steps (m, m^2).
+
+        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`).
+        """
+        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        return mean[[0, 2]], cov[np.ix_([0, 2], [0, 2])]
+
+
+def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
+    """Raise ConfigError when ``config`` asks for ``"auto"`` and ``law`` cannot provide it."""
+    if not config.auto_range:
+        return
+    if law is None:
+        raise ConfigError(
+            "tma.prior_range_m: got 'auto' but the tracker has no target law; allowed: a "
+            "tracker built with law=TargetLaw.from_target(...) (the env does), or a number (m)"
+        )
+    pos_cov = law.cov[np.ix_([0, 2], [0, 2])]
+    if config.prior_range_std_m == AUTO and not np.linalg.eigvalsh(pos_cov).min() > 0.0:
+        raise ConfigError(
+            f"tma.prior_range_std_m: got 'auto' but target {law.name}'s initial law has no "
+            f"spread in some direction (position covariance {pos_cov.tolist()} m^2); allowed: "
+            "initial_std > 0 in x and y, or a number (m)"
+        )
+
+
+def range_prior(
+    config: TMAConfig, law: TargetLaw | None, step: int, carrier_xy: Array
+) -> tuple[float, float]:
+    """Prior range r0 (m) and its standard deviation (m) for a track starting at ``step``.
+
+    With numbers in the config, those. With ``prior_range_m: auto``, the law is carried to
+    ``step`` (:meth:`TargetLaw.position_at`: mean ``m``, covariance ``S``) and seen from the
+    carrier: ``r0 = |m - c|``; with ``prior_range_std_m: auto`` the spread is
+    ``sqrt(u^T S u)``, ``u = (m - c) / r0``: the range of the law to first order (the
+    second-order bias, ``u_perp^T S u_perp / (2 r0)``, is 30 m at 16 km with a 1 km law, and
+    is left out).
+
+    Parameters
+    ----------
+    config : TMAConfig
+    law : TargetLaw or None
+        Required with ``"auto"`` (:func:`check_law`).
+    step : int
+        Time steps since the law's time 0.
+    carrier_xy : np.ndarray, shape (2,)
+        Carrier position (m) when the track starts.
+    """
+    if not config.auto_range:
+        return float(config.prior_range_m), float(config.prior_range_std_m)
+    check_law(config, law)
+    assert law is not None
+    mean, cov = law.position_at(step)
+    d = mean - np.asarray(carrier_xy, dtype=float)
+    r0 = math.hypot(float(d[0]), float(d[1]))
+    if not r0 > 0.0:
+        raise ValueError(
+            f"tma.prior_range_m: 'auto' at step {step}: target {law.name}'s mean position is "
+            "the carrier's; no range along the bearing"
+        )
+    if config.prior_range_std_m != AUTO:
+        return r0, float(config.prior_range_std_m)
+    u = d / r0
+    return r0, math.sqrt(float(u @ cov @ u))
+
+
+def polar_position_moments(
+    carrier_xy: Array, bearing_rad: float, bearing_std_rad: float, r0: float, range_std: float
+) -> tuple[Array, Array]:
+    """Mean (2,) and covariance (2, 2) of ``c + r (sin b, cos b)``, r and b independent normals.
+
+    ``r ~ N(r0, sr^2)`` and ``b ~ N(b0, sb^2)``. With ``u`` the unit vector along ``b0`` and
+    ``w`` across it, ``b = b0 + d``: ``E cos d = l``, ``E sin d = 0``,
+    ``E cos^2 d = (1 + l^4) / 2``, ``E sin^2 d = (1 - l^4) / 2``, ``E sin d cos d = 0`` with
+    ``l = exp(-sb^2 / 2)``, and ``E r^2 = r0^2 + sr^2``. Hence, exactly:
+
+    * mean ``c + l r0 u``;
+    * along the bearing ``(r0^2 + sr^2) (1 + l^4) / 2 - l^2 r0^2`` (to first order ``sr^2``);
+    * across it ``(r0^2 + sr^2) (1 - l^4) / 2`` (to first order ``(r0^2 + sr^2) sb^2``: the
+      range spread widens the cross-bearing spread, ``r0 sb`` alone ignores it);
+    * no along-across covariance.
+
+    Parameters
+    ----------
+    carrier_xy : np.ndarray, shape (2,)
+        c (m).
+    bearing_rad, bearing_std_rad : float
+        b0 and sb (rad, clockwise from north).
+    r0, range_std : float
+        r0 and sr (m).
     """
     along = np.array([math.sin(bearing_rad), math.cos(bearing_rad)])
     across = np.array([along[1], -along[0]])
-    r0 = config.prior_range_m
-    pos = np.asarray(carrier_xy, dtype=float) + r0 * along
-    cross_std = r0 * math.radians(config.bearing_std_deg)
-    pos_cov = config.prior_range_std_m**2 * np.outer(along, along)
-    pos_cov += cross_std**2 * np.outer(across, across)
+    lam = math.exp(-0.5 * bearing_std_rad**2)
+    second = r0**2 + range_std**2
+    var_along = 0.5 * second * (1.0 + lam**4) - (lam * r0) ** 2
+    var_across = 0.5 * second * (1.0 - lam**4)
+    mean = np.asarray(carrier_xy, dtype=float) + lam * r0 * along
+    cov = var_along * np.outer(along, along) + var_across * np.outer(across, across)
+    return mean, cov
+
+
+def initial_state(
+    config: TMAConfig,
+    carrier_xy: Array,
+    bearing_rad: float,
+    frequency_hz: float,
+    range_m: float | None = None,
+    range_std_m: float | None = None,
+) -> tuple[Array, Array]:
+    """Prior mean (5,) and covariance (5, 5) from a first bearing and frequency.
+
+    The position is the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` and the
+    bearing ``b ~ N(bearing, bearing_std^2)`` (:func:`polar_position_moments`, exact first two
+    moments); the velocity is 0 with ``prior_speed_std_mps`` on each component; ``f0`` is the
+    measured frequency with ``prior_f0_std_hz``.
+
+    Parameters
+    ----------
+    config : TMAConfig
+    carrier_xy : np.ndarray, shape (2,)
+        Carrier position (m).
+    bearing_rad, frequency_hz : float
+        The first measurement (rad clockwise from north, Hz).
+    range_m, range_std_m : float, optional
+        r0 and sr (m): by default the config's numbers (:func:`range_prior` resolves
+        ``"auto"``; with ``"auto"`` they must be given).
+    """
+    if range_m is None or range_std_m is None:
+        if config.auto_range or config.prior_range_std_m == AUTO:
+            raise ConfigError(
+                "initial_state: tma.prior_range_m is 'auto'; allowed: pass range_m and "
+                "range_std_m (from range_prior)"
+            )
+        range_m, range_std_m = float(config.prior_range_m), float(config.prior_range_std_m)
+    pos, pos_cov = polar_position_moments(
+        carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
+    )
     x = np.array([pos[0], 0.0, pos[1], 0.0, float(frequency_hz)])
     p = np.zeros((STATE_DIM, STATE_DIM))
     p[np.ix_([0, 2], [0, 2])] = pos_cov
     p[1, 1] = p[3, 3] = config.prior_speed_std_mps**2
     p[4, 4] = config.prior_f0_std_hz**2
     return x, p
+
+
+def nis_threshold(config: TMAConfig) -> float:
+    """The divergence test's threshold on a window sum of NIS (inf with ``nis_window: 0``).
+
+    ``chi2.ppf(1 - nis_false_alarm, 2 nis_window)``: each NIS of a consistent filter is
+    chi-square with 2 degrees of freedom (bearing and frequency).
+    """
+    if config.nis_window == 0:
+        return math.inf
+    from scipy.stats import chi2
+
+    return float(chi2.isf(config.nis_false_alarm, 2 * config.nis_window))
 
 
 def sigma_lambda(config: TMAConfig, n: int = STATE_DIM) -> float:
@@ -243,6 +420,8 @@ class _FilterpyKernel:
         )
         self.ukf.Q = q.copy()
         self.ukf.R = r.copy()
+        #: NIS of the last update (NaN when it was not computed)
+        self.last_nis = math.nan
 
     def _hx(self, s: Array, carrier_xy: Array, carrier_vxy: Array) -> Array:
         return measurement_function(s, carrier_xy, carrier_vxy, self.sound_speed)
@@ -262,6 +441,7 @@ class _FilterpyKernel:
     def update(self, x: Array, p: Array, z: Array, carrier: Array) -> KernelResult:
         ukf = self.ukf
         ukf.x, ukf.P = x.copy(), p.copy()
+        self.last_nis = math.nan
         try:
             ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
         except LinAlgError:
@@ -270,6 +450,11 @@ class _FilterpyKernel:
             ukf.update(z, carrier_xy=carrier[:2], carrier_vxy=carrier[2:])
         except LinAlgError:  # singular innovation covariance
             return x, p, OUTPUT_NOT_FINITE
+        y0, y1, si = float(ukf.y[0]), float(ukf.y[1]), ukf.SI
+        # numba_kernel.nis_of's expression, in its order
+        self.last_nis = float(
+            y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
+        )
         return _symmetrise_and_check(ukf.x, ukf.P, self.lam)
 
 
@@ -287,6 +472,8 @@ class _NumbaKernel:
         self.transition = np.ascontiguousarray(transition, dtype=float)
         self.q = np.ascontiguousarray(q, dtype=float)
         self.r = np.ascontiguousarray(r, dtype=float)
+        #: NIS of the last update (NaN when it was not computed)
+        self.last_nis = math.nan
 
     def predict(self, x: Array, p: Array) -> KernelResult:
         from bot_env.tma import numba_kernel  # imports numba; compiles on first use
@@ -296,15 +483,20 @@ class _NumbaKernel:
     def update(self, x: Array, p: Array, z: Array, carrier: Array) -> KernelResult:
         from bot_env.tma import numba_kernel
 
+        self.last_nis = math.nan
         try:
-            return numba_kernel.ukf_update(
+            xo, po, status, nis = numba_kernel.ukf_update_nis(
                 x, p, z, self.r, carrier, self.sound_speed, self.wm, self.wc, self.lam
             )
         except LinAlgError:  # singular innovation covariance
             return x, p, OUTPUT_NOT_FINITE
+        self.last_nis = float(nis)
+        return xo, po, status
 
 
 class _Kernel(Protocol):
+    last_nis: float
+
     def predict(self, x: Array, p: Array) -> KernelResult: ...
     def update(self, x: Array, p: Array, z: Array, carrier: Array) -> KernelResult: ...
 
@@ -330,6 +522,9 @@ class TargetTracker:
         Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
         is None (the default): the filter then assumes the target's own law. An explicit
         ``config.sigma_eps`` overrides it (a mismatched filter, on purpose).
+    law : TargetLaw, optional
+        The target's initial law (the mission brief); required when ``config.prior_range_m``
+        is ``"auto"`` (ConfigError otherwise).
 
     Attributes
     ----------
@@ -339,18 +534,40 @@ class TargetTracker:
         Number of predicts and updates whose result had to be repaired since construction.
     last_step_repaired : bool
         True when the last step (a :meth:`predict` and the updates after it) was repaired.
+    reinitializations : int
+        Number of times the divergence test restarted the track since construction.
+    last_step_reinitialized : bool
+        True when the last step's update restarted the track.
+    last_nis : float
+        Normalised innovation squared of the last update (NaN before the first).
+    step_index : int
+        Time steps since the target law's time 0 (the env's time index).
 
     Notes
     -----
     With ``kernel="numba"`` the first predict and update compile the kernel (a few seconds,
     once per process).
+
+    Divergence. After each update the NIS ``y^T S^-1 y`` of its innovation joins a window of
+    the last ``nis_window`` W updates; once W updates have been made since the track
+    (re)started, a window sum above ``chi2.ppf(1 - nis_false_alarm, 2 W)`` declares the track
+    diverged: it is restarted from a fit of the last ``reinit_window`` measurements
+    (:func:`bot_env.tma.recovery.fit_window`), or, if that fit fails, from the prior of
+    :func:`initial_state` at the latest bearing. Covariance repairs and re-initialisations
+    are counted apart (:attr:`repairs`, :attr:`reinitializations`).
     """
 
     def __init__(
-        self, config: TMAConfig | None = None, dt: float = 60.0, sigma_eps: float | None = None
+        self,
+        config: TMAConfig | None = None,
+        dt: float = 60.0,
+        sigma_eps: float | None = None,
+        law: TargetLaw | None = None,
     ) -> None:
         self.config = TMAConfig() if config is None else config
         self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
+        check_law(self.config, law)
+        self.law = law
         if sigma_eps is not None:
             sigma_eps = as_float(sigma_eps, "sigma_eps", ge=0, unit="m/s^2")
         transition, q = process_model(self.config, self.dt, sigma_eps)
@@ -365,6 +582,23 @@ class TargetTracker:
         self._good_p: Array | None = None
         self.repairs = 0
         self.last_step_repaired = False
+        #: time steps since the law's time 0 (the env's time index), counted by predict()
+        self.step_index = 0
+        #: range spread (m) of the track's prior (the last resort covariance's scale)
+        self._prior_range_std = 0.0
+        self.reinitializations = 0
+        self.last_step_reinitialized = False
+        self.last_nis = math.nan
+        #: threshold of the window sum of NIS (inf when the test is off)
+        self.nis_threshold = nis_threshold(self.config)
+        # the divergence test's window (oldest first) and the measurements a re-init fits
+        w, b = self.config.nis_window, self.config.reinit_window
+        self._nis = np.zeros(w)
+        self._n_nis = 0
+        self._buf_z = np.zeros((b, MEAS_DIM))
+        self._buf_c = np.zeros((b, 4))
+        self._buf_k = np.zeros(b, dtype=np.int64)
+        self._n_buf = 0
 
     # ---- state --------------------------------------------------------------------------
 
@@ -388,7 +622,14 @@ class TargetTracker:
         """Covariance of the position (x, y), shape (2, 2), m^2 (a copy)."""
         return self._state()[1][np.ix_([0, 2], [0, 2])].copy()
 
-    def initialize(self, carrier_xy: Sequence[float], bearing: float, frequency: float) -> None:
+    def initialize(
+        self,
+        carrier_xy: Sequence[float],
+        bearing: float,
+        frequency: float,
+        step: int = 0,
+        carrier_vxy: Sequence[float] | None = None,
+    ) -> None:
         """Start the track from a first bearing (rad) and frequency (Hz).
 
         Parameters
@@ -399,13 +640,27 @@ class TargetTracker:
             Measured bearing (rad, clockwise from north).
         frequency : float
             Measured frequency (Hz); the prior mean of f0.
+        step : int
+            Time steps since the target law's time 0 (the env's time index): where
+            ``prior_range_m: auto`` takes the law (:func:`range_prior`).
+        carrier_vxy : array_like, shape (2,), optional
+            Carrier velocity (m/s); with it the measurement also joins the window that a
+            re-initialisation fits.
         """
         cxy = self._finite_vector(carrier_xy, 2, "carrier_xy")
         b, f = self._finite_measurement(bearing, frequency)
-        x, p = initial_state(self.config, cxy, b, f)
+        self.step_index = as_int(step, "step", ge=0)
+        r0, sr = range_prior(self.config, self.law, self.step_index, cxy)
+        x, p = initial_state(self.config, cxy, b, f, r0, sr)
+        self._prior_range_std = sr
         self._x, self._p = x, p
         self._good_x, self._good_p = x.copy(), p.copy()
         self.last_step_repaired = False
+        self.last_step_reinitialized = False
+        self._n_nis = 0
+        self._n_buf = 0
+        if carrier_vxy is not None:
+            self._remember(np.array([b, f]), self._carrier_state(cxy.tolist(), carrier_vxy))
 
     def set_state(self, mean: Sequence[float], cov: Array) -> None:
         """Overwrite the estimate (for checkpoints and tests).
@@ -423,6 +678,7 @@ class TargetTracker:
         if p.shape != (STATE_DIM, STATE_DIM) or not np.all(np.isfinite(p)):
             raise ValueError(f"cov: expected a finite (5, 5) array, got {cov!r}")
         self._x, self._p = x, p
+        self._n_nis = 0  # the divergence test restarts with the new estimate
         if has_sigma_points(0.5 * (p + p.T), self._lam):
             self._good_x, self._good_p = x.copy(), 0.5 * (p + p.T)
         elif self._good_x is None:
@@ -434,6 +690,8 @@ class TargetTracker:
         """Advance the estimate by ``dt`` (NCV kinematics, f0 random walk)."""
         self._state()
         self.last_step_repaired = False
+        self.last_step_reinitialized = False
+        self.step_index += 1
         self._advance(self._kernel.predict)
 
     def update(
@@ -458,6 +716,50 @@ class TargetTracker:
         z = np.array(self._finite_measurement(bearing, frequency))
         carrier = self._carrier_state(carrier_xy, carrier_vxy)
         self._advance(lambda x, p: self._kernel.update(x, p, z, carrier))
+        self.last_nis = float(self._kernel.last_nis)
+        self._remember(z, carrier)
+        if self.test_divergence(self.last_nis):
+            self.reinitialize()
+
+    def test_divergence(self, nis: float) -> bool:
+        """Add an update's NIS to the window; True when the window sum exceeds the threshold.
+
+        A non-finite NIS (an update that could not compute it) is left out; the test is off
+        (always False) with ``nis_window: 0``, and waits for W updates after a (re)start.
+        """
+        w = self.config.nis_window
+        if w == 0 or not math.isfinite(nis):
+            return False
+        self._nis[:-1] = self._nis[1:]
+        self._nis[-1] = nis
+        self._n_nis += 1
+        if self._n_nis < w:
+            return False
+        total = 0.0
+        for value in self._nis.tolist():  # oldest first (the batched tracker's order)
+            total += value
+        return total > self.nis_threshold
+
+    def reinitialize(self) -> None:
+        """Restart the track from its latest measurements (see the class notes)."""
+        from bot_env.tma.recovery import fit_window
+
+        n = self._n_buf
+        if n == 0:  # no measurement to restart from (cannot happen after an update)
+            return
+        z, c, k = self._buf_z[-n:], self._buf_c[-n:], self._buf_k[-n:]
+        r0, sr = range_prior(self.config, self.law, self.step_index, c[-1, :2])
+        fit = fit_window(self.config, self.dt, z, c, k, (r0, sr), guess=self._x)
+        if fit is not None and has_sigma_points(fit.cov, self._lam):
+            x, p = fit.mean, fit.cov
+        else:  # the prior at the latest bearing
+            x, p = initial_state(self.config, c[-1, :2], z[-1, 0], z[-1, 1], r0, sr)
+        self._prior_range_std = sr
+        self._x, self._p = x, p
+        self._good_x, self._good_p = x.copy(), p.copy()
+        self._n_nis = 0
+        self.reinitializations += 1
+        self.last_step_reinitialized = True
 
     def step(
         self,
@@ -479,13 +781,23 @@ class TargetTracker:
         """
         if not self.initialized:
             if measurement is not None:
-                self.initialize(carrier_xy, *measurement)
+                self.initialize(carrier_xy, *measurement, self.step_index, carrier_vxy)
+            else:  # a step passes before the track exists
+                self.step_index += 1
             return
         self.predict()
         if measurement is not None:
             self.update(measurement[0], measurement[1], carrier_xy, carrier_vxy)
 
     # ---- internals ----------------------------------------------------------------------
+
+    def _remember(self, z: Array, carrier: Array) -> None:
+        """Push a measurement (2,) and the carrier (4,) into the re-initialisation window."""
+        self._buf_z[:-1] = self._buf_z[1:]
+        self._buf_c[:-1] = self._buf_c[1:]
+        self._buf_k[:-1] = self._buf_k[1:]
+        self._buf_z[-1], self._buf_c[-1], self._buf_k[-1] = z, carrier, self.step_index
+        self._n_buf = min(self._n_buf + 1, self._buf_k.size)
 
     def _state(self) -> tuple[Array, Array]:
         if self._x is None or self._p is None:
@@ -537,14 +849,15 @@ class TargetTracker:
     def _default_cov(self) -> Array:
         """Diagonal covariance from the prior standard deviations (last resort)."""
         c = self.config
+        if c.prior_range_std_m != AUTO:
+            sr = float(c.prior_range_std_m)
+        elif self._prior_range_std > 0.0:  # the track's own prior
+            sr = self._prior_range_std
+        else:  # a set_state() track that never had one: the law's widest position spread
+            assert self.law is not None  # check_law
+            sr = math.sqrt(float(np.linalg.eigvalsh(self.law.position_at(self.step_index)[1])[-1]))
         return np.diag(
-            [
-                c.prior_range_std_m**2,
-                c.prior_speed_std_mps**2,
-                c.prior_range_std_m**2,
-                c.prior_speed_std_mps**2,
-                c.prior_f0_std_hz**2,
-            ]
+            [sr**2, c.prior_speed_std_mps**2, sr**2, c.prior_speed_std_mps**2, c.prior_f0_std_hz**2]
         )
 
     @staticmethod

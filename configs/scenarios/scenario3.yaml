@@ -49,10 +49,13 @@ reward_scale: 0.01               # reward = -0.01 * cost (dB)
 state_source: tma                # the agent sees the TMA estimate, never the true state
 tma:                             # the onboard UKF (bot_env/tma); measurement noise from `sonar`,
                                  # process noise from the target's sigma_eps (set tma.sigma_eps to override)
-  prior_range_m: 12000.0         # m, initial range guess along the first bearing
-  prior_range_std_m: 6000.0      # m
+  prior_range_m: auto            # range along the first bearing: the target law (initial_mean,
+                                 # initial_std, carried to the track's start) seen from the carrier
+  prior_range_std_m: auto        # m: that law's spread along the line of sight (about 1 km here)
   prior_speed_std_mps: 5.0       # m/s per axis
   prior_f0_std_hz: 2.0           # Hz, rest frequency around the first measured frequency
   kernel: filterpy               # reference implementation (numba: same filter, faster)
+  nis_window: 4                  # divergence test on the NIS of the last 4 updates (0: off)
+  nis_false_alarm: 1.0e-8        # its tail probability: threshold chi2.isf(1e-8, 8) = 53.2
 fields:
   grid: {max_range: 40000.0, range_step: 50.0, max_depth: 1000.0, depth_step: 5.0}

@@ -51,3 +51,18 @@ def test_save_and_load_round_trip(record, tmp_path):
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(ConfigError, match="not an episode record"):
         EpisodeRecord.load(tmp_path / "bad.npz")
+
+
+def test_reinitialization_flags_and_files_without_them(record, tmp_path):
+    """``tma_reinitialized`` (T, K): the filter's divergence restarts; a file written before
+    the field existed loads with all False."""
+    assert record.tma_reinitialized.shape == (record.n_times, 1)
+    assert record.tma_reinitialized.dtype == bool and not record.tma_reinitialized.any()
+    assert record.head(5).tma_reinitialized.shape == (5, 1)
+    path = record.save(tmp_path / "ep.npz")
+    with np.load(path, allow_pickle=False) as data:
+        old = {name: data[name] for name in data.files if name != "tma_reinitialized"}
+    np.savez_compressed(tmp_path / "old.npz", **old)
+    back = EpisodeRecord.load(tmp_path / "old.npz")
+    np.testing.assert_array_equal(back.tma_reinitialized, np.zeros((record.n_times, 1), bool))
+    np.testing.assert_array_equal(back.tma_mean, record.tma_mean)

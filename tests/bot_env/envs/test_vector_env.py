@@ -731,3 +731,30 @@ def test_bad_seeds_and_options_are_clear_errors():
             venv.reset(options={"reset_mask": mask})
     obs, _ = venv.reset(seed=np.int64(3))
     np.testing.assert_array_equal(obs[1], BOTEnv("scenario1").reset(seed=4)[0])
+
+
+def test_track_reinitializations_equal_botenvs():
+    """Two episodes whose divergence test fires (close passes: seed 6114 of the issue's
+    reproducer and seed 31016, with random feasible moves drawn from
+    ``default_rng(10000 + seed)``): the vector env restarts the same tracks at the same steps
+    through TargetTracker's own code, and its ``tma_reinitialized`` /
+    ``tma_reinitializations`` infos equal the BOTEnvs', bit for bit."""
+    seeds = [6114, 31016]
+    venv = BOTVectorEnv("scenario3", num_envs=2)
+    ref = Reference("scenario3", 2)
+    _, info_r = ref.reset(seed=seeds)
+    _, info_v = venv.reset(seed=seeds)
+    assert_same(info_r, info_v)
+    rngs = [np.random.default_rng(10_000 + s) for s in seeds]
+    mask = info_v["action_mask"]
+    fired = np.zeros(2, dtype=bool)
+    for _ in range(venv.scenario.horizon_steps):
+        actions = np.array([rng.choice(np.flatnonzero(mask[i])) for i, rng in enumerate(rngs)])
+        expected = ref.step(actions)
+        got = venv.step(actions)
+        assert_step_equal(expected, got)
+        mask = got[4]["action_mask"]
+        fired |= got[4]["tma_reinitialized"]
+    assert fired.all()
+    assert got[4]["tma_reinitializations"].dtype == np.int64
+    assert (got[4]["tma_reinitializations"][:, 0] >= 1).all()

@@ -9,8 +9,15 @@ import pytest
 from scipy.stats import chi2
 
 from bot_env.models.targets import NCVTargetModel
-from bot_env.tma import TargetTracker, TMAConfig, measurement_function, process_model
-from bot_env.tma.tracker import OUTPUT_NOT_FINITE
+from bot_env.tma import (
+    TargetLaw,
+    TargetTracker,
+    TMAConfig,
+    initial_state,
+    measurement_function,
+    process_model,
+)
+from bot_env.tma.tracker import OUTPUT_NOT_FINITE, range_prior
 from bot_env.validation import ConfigError
 
 DT = 60.0  # s
@@ -105,17 +112,134 @@ def test_initialisation_geometry():
     assert tracker.initialized
     m, p = tracker.mean, tracker.cov
     along = np.array([math.sin(b), math.cos(b)])
-    np.testing.assert_allclose(m[[0, 2]], carrier + 10_000.0 * along, atol=1e-9)
+    sb, r0, sr = math.radians(1.0), 10_000.0, 5_000.0
+    lam = math.exp(-0.5 * sb**2)
+    np.testing.assert_allclose(m[[0, 2]], carrier + lam * r0 * along, atol=1e-9)
     np.testing.assert_array_equal(m[[1, 3, 4]], [0.0, 0.0, 212.5])
     w, v = np.linalg.eigh(tracker.position_cov)  # ascending: across, then along
-    cross_std = 10_000.0 * math.radians(1.0)
-    np.testing.assert_allclose(w, [cross_std**2, 5_000.0**2], rtol=1e-10)
+    # to first order: across (r0^2 + sr^2) sb^2 (the range spread widens it), along sr^2
+    np.testing.assert_allclose(w, [(r0**2 + sr**2) * sb**2, sr**2], rtol=1e-3)  # sb^2 = 3e-4
+    assert w[0] > (r0 * sb) ** 2 * 1.2  # r0 sb alone (the old prior) was too narrow
     assert abs(v[:, 1] @ along) == pytest.approx(1.0, abs=1e-12)
     assert abs(v[:, 0] @ along) == pytest.approx(0.0, abs=1e-12)
     np.testing.assert_allclose(np.diag(p)[[1, 3, 4]], [25.0, 25.0, 4.0])
     p_off = p.copy()
     p_off[np.ix_([0, 2], [0, 2])] = 0.0
     np.testing.assert_array_equal(p_off, np.diag(np.diag(p_off)))
+
+
+@pytest.mark.parametrize(
+    ("r0", "sr", "sb_deg"), [(16_000.0, 1_000.0, 1.0), (10_000.0, 5_000.0, 3.0)]
+)
+def test_prior_is_the_polar_to_cartesian_moments(r0, sr, sb_deg):
+    """The prior's position mean and covariance against a Monte Carlo of c + r (sin b, cos b)
+    with r ~ N(r0, sr^2) and b ~ N(b0, sb^2): equal to the sampling error (the formulas are
+    exact, not first order)."""
+    rng = np.random.default_rng(11)
+    n = 2_000_000
+    c, b0, sb = np.array([300.0, -200.0]), math.radians(68.0), math.radians(sb_deg)
+    r = r0 + sr * rng.standard_normal(n)
+    b = b0 + sb * rng.standard_normal(n)
+    pts = c + r[:, None] * np.column_stack([np.sin(b), np.cos(b)])
+    cfg = TMAConfig(bearing_std_deg=sb_deg)
+    x, p = initial_state(cfg, c, b0, 300.0, r0, sr)
+    mc_mean, mc_cov = pts.mean(axis=0), np.cov(pts.T)
+    cov = p[np.ix_([0, 2], [0, 2])]
+    # standard errors: sqrt(diag / n) for the mean, about sqrt(2 / n) relative for variances
+    np.testing.assert_allclose(x[[0, 2]], mc_mean, atol=4 * math.sqrt(cov.max() / n))
+    np.testing.assert_allclose(np.linalg.eigvalsh(cov), np.linalg.eigvalsh(mc_cov), rtol=5e-3)
+    np.testing.assert_allclose(cov, mc_cov, atol=5e-3 * math.sqrt(cov[0, 0] * cov[1, 1]))
+
+
+def test_auto_prior_takes_the_target_law_at_the_track_start():
+    """prior_range_m: auto: the range from the carrier to the law's mean, carried to the
+    step the track starts, and the law's spread along the line of sight."""
+    target = NCVTargetModel(DT, 0.001)
+    law = TargetLaw(
+        mean=np.array([15_000.0, -4.0, 6_000.0, -1.0]),
+        cov=np.diag([1e6, 1.0, 1e6, 1.0]),
+        model=target,
+    )
+    cfg = TMAConfig(prior_range_m="auto", prior_range_std_m="auto")
+    r0, sr = range_prior(cfg, law, 0, np.zeros(2))
+    assert r0 == pytest.approx(math.hypot(15_000.0, 6_000.0), rel=1e-12)
+    assert sr == pytest.approx(1_000.0, rel=1e-12)  # isotropic 1 km law
+    # five minutes later, from a carrier that moved east: the law moved west-south-west and
+    # spread (1 m/s of velocity spread for 300 s)
+    carrier = np.array([1_500.0, 0.0])
+    r5, s5 = range_prior(cfg, law, 5, carrier)
+    mean5 = np.array([15_000.0 - 4.0 * 300.0, 6_000.0 - 1.0 * 300.0])
+    assert r5 == pytest.approx(float(np.hypot(*(mean5 - carrier))), rel=1e-12)
+    assert s5 == pytest.approx(math.sqrt(1e6 + 300.0**2), rel=1e-3)
+    # a number for the spread is an override
+    cfg_std = TMAConfig(prior_range_m="auto", prior_range_std_m=3_000.0)
+    assert range_prior(cfg_std, law, 0, np.zeros(2)) == (pytest.approx(r0), 3_000.0)
+    # the tracker resolves it at initialize(step=...)
+    tracker = TargetTracker(cfg, DT, SIGMA, law)
+    tracker.initialize(carrier, math.atan2(*(mean5 - carrier)), 300.0, step=5)
+    expected = initial_state(cfg, carrier, math.atan2(*(mean5 - carrier)), 300.0, r5, s5)
+    np.testing.assert_array_equal(tracker.mean, expected[0])
+    np.testing.assert_array_equal(tracker.cov, expected[1])
+    assert tracker.step_index == 5
+
+
+def test_scenario3_uses_the_auto_prior():
+    import gymnasium as gym
+
+    import bot_env  # noqa: F401
+
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=2).unwrapped
+    assert env.scenario.tma.prior_range_m == "auto" == env.scenario.tma.prior_range_std_m
+    _, info = env.reset(seed=0)
+    tracker = env._trackers[0]
+    assert tracker.law is not None and tracker.law.name == "T1"
+    assert 900.0 < tracker._prior_range_std < 1_200.0  # about the law's 1 km
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        ({"prior_range_m": "far"}, ["scenario.tma.prior_range_m", "'far'", "'auto'"]),
+        ({"prior_range_std_m": "Auto"}, ["scenario.tma.prior_range_std_m", "'Auto'", "'auto'"]),
+        (
+            {"prior_range_std_m": "auto"},
+            ["scenario.tma.prior_range_std_m", "'auto'", "only with prior_range_m: auto"],
+        ),
+        (
+            {"prior_range_m": 9000.0, "prior_range_std_m": "auto"},
+            ["scenario.tma.prior_range_std_m", "prior_range_m: 9000"],
+        ),
+        ({"prior_range_m": -5.0}, ["scenario.tma.prior_range_m", "-5.0", "> 0"]),
+        ({"nis_window": 2.5}, ["scenario.tma.nis_window", "2.5", "integer"]),
+        ({"nis_false_alarm": 1.0}, ["scenario.tma.nis_false_alarm", "1.0", "< 1"]),
+        ({"reinit_window": 2}, ["scenario.tma.reinit_window", "2", ">= 3"]),
+        ({"reinit_inflation": 0.5}, ["scenario.tma.reinit_inflation", "0.5", ">= 1"]),
+    ],
+)
+def test_auto_prior_and_divergence_config_errors(spec, words):
+    with pytest.raises(ConfigError) as info:
+        TMAConfig.from_dict(spec, field="scenario.tma")
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_auto_prior_needs_a_law_with_a_spread():
+    cfg = TMAConfig(prior_range_m="auto", prior_range_std_m="auto")
+    with pytest.raises(ConfigError, match=r"tma\.prior_range_m: got 'auto' but the tracker has no"):
+        TargetTracker(cfg, DT, SIGMA)
+    flat = TargetLaw(
+        np.array([1e4, 0.0, 0.0, 0.0]), np.zeros((4, 4)), NCVTargetModel(DT, 0.0), "T9"
+    )
+    with pytest.raises(ConfigError, match=r"prior_range_std_m: got 'auto' but target T9"):
+        TargetTracker(cfg, DT, SIGMA, flat)
+    # a number for the spread needs no spread in the law
+    TargetTracker(TMAConfig(prior_range_m="auto"), DT, SIGMA, flat)
+    with pytest.raises(ConfigError, match="range_m"):
+        initial_state(cfg, np.zeros(2), 0.3, 300.0)
+    with pytest.raises(ConfigError, match=r"tma\.prior_range_m: got '12 km'"):
+        from bot_env.envs.bot_env import BOTEnv
+
+        BOTEnv("scenario3", tma={"prior_range_m": "12 km"})
 
 
 def test_process_model_matches_target_model_and_predict_is_exact():
@@ -343,3 +467,166 @@ def test_env_trackers_follow_the_scenario_targets_and_overrides():
     over.reset(seed=0)
     assert [tr.sigma_eps for tr in over._trackers] == [0.01]
     assert "override: tma.sigma_eps" in describe_scenario(over.scenario)
+
+
+# --------------------------------------------------------------------------------------------
+# divergence: the NIS window test and the re-initialisation
+# --------------------------------------------------------------------------------------------
+
+
+def _run(tracker, rng, cfg, truth, cxy, cv, steps):
+    for k in steps:
+        z = noisy_measurement(rng, cfg, truth[k], cxy[k], cv[k])
+        tracker.step((z[0], z[1]), cxy[k], cv[k])
+
+
+@pytest.mark.parametrize("kernel", ["filterpy", "numba"])
+def test_diverged_track_is_detected_and_restarted(kernel):
+    """A consistent track put 15 km off with a 100 m covariance (set_state): the NIS window
+    fires once its W updates are in, the track restarts from a fit of the latest measurements
+    close to the truth; with nis_window 0 nothing fires and the error stays."""
+    rng = np.random.default_rng(5)
+    cfg = TMAConfig(sigma_eps=SIGMA, kernel=kernel)
+    truth, cxy, cv = scenario(rng, SIGMA, 30)
+    runs = {}
+    for window in (4, 0):
+        tracker = TargetTracker(TMAConfig(**{**cfg.to_dict(), "nis_window": window}), DT, SIGMA)
+        rng = np.random.default_rng(6)
+        _run(tracker, rng, cfg, truth, cxy, cv, range(40))
+        assert tracker.reinitializations == 0  # ordinary filtering: no alarm
+        wrong = tracker.mean + np.array([15_000.0, 0.0, -5_000.0, 0.0, 0.0])
+        tracker.set_state(wrong, np.diag([1e4, 0.01, 1e4, 0.01, 1e-4]))
+        fired_at = []
+        for k in range(40, len(truth)):
+            _run(tracker, rng, cfg, truth, cxy, cv, [k])
+            if tracker.last_step_reinitialized:
+                fired_at.append(k)
+        runs[window] = tracker, fired_at
+    tracker, fired_at = runs[4]
+    assert fired_at == [43]  # the fourth update after set_state fills the window
+    assert tracker.reinitializations == 1 and tracker.repairs == 0
+    e = tracker.mean - truth[-1]
+    assert math.hypot(e[0], e[2]) < 1_000.0
+    assert e[:4] @ np.linalg.solve(tracker.cov[:4, :4], e[:4]) < chi2.ppf(0.999, 4)
+    off, fired_off = runs[0]
+    assert fired_off == [] and off.reinitializations == 0
+    e_off = off.mean - truth[-1]
+    assert math.hypot(e_off[0], e_off[2]) > 5_000.0
+    assert math.isinf(off.nis_threshold)
+    assert tracker.nis_threshold == pytest.approx(chi2.isf(1e-8, 8))
+
+
+def test_kernels_report_the_same_nis():
+    """The NIS each kernel reports: filterpy's and numba's to rounding, the batched kernel's
+    equal to the per-filter numba kernel's bit for bit (the divergence tests see one number)."""
+    from bot_env.tma import numba_kernel as nk
+    from bot_env.tma.batched_kernel import update_batch
+
+    rng = np.random.default_rng(9)
+    cfg = TMAConfig(sigma_eps=SIGMA)
+    truth, cxy, cv = scenario(rng, SIGMA, 20)
+    ref = TargetTracker(cfg, DT, SIGMA)
+    fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA)
+    assert math.isnan(ref.last_nis) and math.isnan(fast.last_nis)
+    seen = []
+    for k in range(len(truth)):
+        z = noisy_measurement(rng, cfg, truth[k], cxy[k], cv[k])
+        ref.step((z[0], z[1]), cxy[k], cv[k])
+        fast.step((z[0], z[1]), cxy[k], cv[k])
+        if k:
+            assert fast.last_nis == pytest.approx(ref.last_nis, rel=1e-7, abs=1e-9)
+            seen.append(fast.last_nis)
+    assert 1.0 < np.mean(seen) < 3.5  # about 2 (two measurements) for a consistent filter
+    kern = fast._kernel
+    m = 40
+    x = np.tile(fast.mean, (m, 1)) + rng.normal(0, 300, (m, 5)) * [1, 0.01, 1, 0.01, 0.001]
+    p = np.tile(fast.cov, (m, 1, 1))
+    z = np.column_stack([rng.uniform(-3, 3, m), rng.uniform(290, 310, m)])
+    car = np.column_stack([rng.uniform(-5e3, 5e3, (m, 2)), rng.normal(0, 5, (m, 2))])
+    nis = np.empty(m)
+    rows = np.arange(m)
+    args = (rows, z, car, kern.r, kern.sound_speed, kern.wm, kern.wc, kern.lam)
+    update_batch(x.copy(), p.copy(), x.copy(), p.copy(), *args, nis=nis)
+    for j in range(m):
+        *_, expected = nk.ukf_update_nis(
+            x[j], p[j], z[j], kern.r, car[j], kern.sound_speed, kern.wm, kern.wc, kern.lam
+        )
+        assert nis[j] == expected
+
+
+def test_batched_tracker_restarts_tracks_as_target_tracker():
+    """The batch's vectorised NIS window and its re-initialisation (through TargetTracker):
+    bit-identical to TargetTracker(kernel="numba") per filter, counts included."""
+    from bot_env.tma.batched_kernel import BatchedTracker
+
+    cfg = TMAConfig(sigma_eps=SIGMA, kernel="numba")
+    rng = np.random.default_rng(12)
+    runs = [scenario(rng, SIGMA, 25) for _ in range(3)]
+    batch = BatchedTracker(cfg, DT, [SIGMA], 3)
+    refs = [TargetTracker(cfg, DT, SIGMA) for _ in range(3)]
+    rows = np.arange(3)
+    for k in range(50):
+        zs, car = np.empty((3, 2)), np.empty((3, 4))
+        for i, (truth, cxy, cv) in enumerate(runs):
+            zs[i] = noisy_measurement(rng, cfg, truth[k], cxy[k], cv[k])
+            car[i] = [*cxy[k], *cv[k]]
+        measured = rng.random(3) > 0.1
+        if k == 0:
+            batch.initialize(rows, car[:, :2], zs[:, 0], zs[:, 1], np.zeros(3), car[:, 2:])
+            for i in range(3):
+                refs[i].initialize(car[i, :2], zs[i, 0], zs[i, 1], 0, car[i, 2:])
+        else:
+            batch.step(rows, measured, zs, car)
+            for i in range(3):
+                refs[i].step(tuple(zs[i]) if measured[i] else None, car[i, :2], car[i, 2:])
+        if k == 30:  # filters 0 and 2 thrown off
+            for i in (0, 2):
+                wrong = refs[i].mean + np.array([12_000.0, 0.0, 8_000.0, 0.0, 0.0])
+                cov = np.diag([1e4, 0.01, 1e4, 0.01, 1e-4])
+                refs[i].set_state(wrong, cov)
+                batch.set_state(i, 0, wrong, cov)
+        for i in range(3):
+            np.testing.assert_array_equal(batch.mean[i, 0], refs[i].mean)
+            np.testing.assert_array_equal(batch.cov[i, 0], refs[i].cov)
+            assert batch.reinitializations[i, 0] == refs[i].reinitializations
+    assert batch.reinitializations[:, 0].tolist() == [1, 0, 1]
+    batch.reset(np.array([0, 1, 2]))
+    assert not batch.reinitializations.any()
+
+
+def test_window_fit_recovers_the_state():
+    """Noise-free bearings and frequencies over 8 steps of a turning carrier near the target:
+    the fit finds its state to well within its (inflated) standard deviation, from starts
+    along the latest bearing and a wrong prior range (10 +- 5 km for a target at 2-5 km); far
+    away on a straight leg, where the window holds little range information, the prior range
+    wins (a fresh track at the latest bearing)."""
+    from bot_env.tma.recovery import fit_window
+
+    cfg = TMAConfig()
+    truth0 = np.array([3_000.0, -3.0, 4_000.0, 1.0, 300.0])
+    f, _ = process_model(cfg, DT, 0.0)
+    cxy, cv = carrier_legs([math.radians(90.0), math.radians(0.0)], 4)
+    states = [truth0]
+    for _ in range(8):
+        states.append(f @ states[-1])
+    z = np.array([measurement_function(s, c, v) for s, c, v in zip(states, cxy, cv, strict=True)])
+    car = np.column_stack([cxy, cv])
+    fit = fit_window(cfg, DT, z, car, np.arange(9), (10_000.0, 5_000.0))
+    assert fit is not None and fit.dof == 2 * 9 + 4 - 5
+    err = fit.mean - states[-1]
+    std = np.sqrt(np.diag(fit.cov))
+    assert np.all(np.abs(err) < std), (err, std)
+    assert math.hypot(err[0], err[2]) < 200.0  # the wrong prior range pulls ~100 m
+    assert fit.chi2 < 0.1  # the measurements are met (the priors pull a little)
+    assert fit_window(cfg, DT, z[:2], car[:2], np.arange(2), (1e4, 5e3)) is None  # too few
+    # 60 km away, a straight leg of 3 min: the range is the prior's
+    far = np.array([0.0, -2.0, 60_000.0, 0.0, 300.0])
+    cxy, cv = carrier_legs([math.radians(90.0)], 3)
+    states = [far]
+    for _ in range(3):
+        states.append(f @ states[-1])
+    z = np.array([measurement_function(s, c, v) for s, c, v in zip(states, cxy, cv, strict=True)])
+    fit = fit_window(cfg, DT, z, np.column_stack([cxy, cv]), np.arange(4), (20_000.0, 5_000.0))
+    assert fit is not None
+    rng = math.hypot(fit.mean[0] - cxy[-1, 0], fit.mean[2] - cxy[-1, 1])
+    assert abs(rng - 20_000.0) < 5_000.0  # nearer the prior's 20 km than the true 60 km

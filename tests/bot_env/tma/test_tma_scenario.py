@@ -1,7 +1,8 @@
-"""TMA inside scenario 3's filtering-only prefix (0-22 min, two turns), over seeded episodes."""
+"""TMA in scenario 3: the filtering-only prefix (0-22 min, two turns), and close passes."""
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from scipy.stats import chi2
 
 import bot_env  # noqa: F401  (registers the ids)
@@ -43,3 +44,46 @@ def test_manoeuvres_shrink_the_error_and_the_filter_is_consistent():
     # average NEES of the 5-D state inside its two-sided 95% chi-square interval
     lo, hi = chi2.ppf([0.025, 0.975], 5 * RUNS) / RUNS
     assert lo < nees.mean() < hi, (nees.mean(), lo, hi)
+
+
+def random_feasible_episode(seed, **tma):
+    """Scenario 3 with uniform feasible moves from ``default_rng(10000 + seed)``: the record,
+    the last info and the final position error (m)."""
+    env = gym.make("bot_env/Scenario3-v0", tma=tma).unwrapped
+    _, info = env.reset(seed=seed)
+    rng = np.random.default_rng(10_000 + seed)
+    done = False
+    while not done:
+        _, _, done, _, info = env.step(rng.choice(np.flatnonzero(info["action_mask"])))
+    record = env.privileged().episode_record()
+    return record, info, position_error(record, record.n_times - 1)
+
+
+@pytest.mark.parametrize(
+    ("seed", "tma", "fired_at"),
+    [
+        # the issue's reproducer, with the prior the scenario had then (12 +- 6 km)
+        (6114, {"prior_range_m": 12_000.0, "prior_range_std_m": 6_000.0}, 37),
+        # one of the 5 in 10^4 random-move episodes that still diverged with the auto prior
+        (31016, {}, 42),
+    ],
+)
+def test_close_pass_divergence_is_detected_and_recovered(seed, tma, fired_at):
+    """The carrier passes within a few hundred metres of the target and the UKF, its sigma
+    points spread over a kilometre around a target that the bearings sweep past, jumps tens
+    of kilometres away while reporting ~1 km of standard deviation. Without the divergence
+    test the error stays above 5 km to the end; with it the track is restarted at the close
+    pass and ends within a few hundred metres, flagged in the info and the record."""
+    _, _, lost = random_feasible_episode(seed, **{**tma, "nis_window": 0})
+    assert lost > 5_000.0
+    record, info, err = random_feasible_episode(seed, **tma)
+    assert err < 500.0, err
+    assert info["tma_reinitializations"].tolist() == [1]
+    assert record.tma_reinitialized[:, 0].sum() == 1
+    t = int(np.flatnonzero(record.tma_reinitialized[:, 0])[0])
+    assert t == fired_at  # at the close pass
+    assert record.controlled[t] and not record.tma_repaired[t]  # a restart, not a repair
+    # consistent afterwards: the 4-D NEES of the last estimate is ordinary
+    m, p, w = record.tma_mean[-1, 0], record.tma_cov[-1, 0], record.targets[-1, 0]
+    e = m[:4] - w
+    assert e @ np.linalg.solve(p[:4, :4], e) < chi2.ppf(0.999, 4)
