@@ -9,6 +9,8 @@
     python benchmarks/planner.py --part noise             # scenario 1 against sigma_eps
     python benchmarks/planner.py --part grid              # scenario 2 against M (and NR)
     python benchmarks/planner.py --part horizon_tma --episodes 10   # scenario 3 against H
+    python benchmarks/planner.py --part defaults          # the default planner's replan and
+                                  # decision times, every scenario (run on a quiet machine)
     python benchmarks/planner.py --part terminal --env bot_env/Scenario3-v0 --workers 2
                                   # the whole-mission planners: terminal value, olfc, rollout,
                                   # the best open-loop plan (tuning seeds 1000+)
@@ -85,6 +87,51 @@ def timing_part(rows: list) -> None:
         print(
             f"{env_id:22s} {mode:9s} {h:3d} {m:4d} {nr:6d} {t['quantize']:9.3f} "
             f"{t['costs']:7.3f} {t['dp']:7.3f} {t['total']:7.3f} {t['decision_ms']:12.2f}"
+        )
+
+
+def defaults_part(rows: list, episodes: int, envs: list[str], first_seed: int) -> None:
+    """Replanning and decision times of the default planner (``mdp``) over whole episodes.
+
+    One process, no workers: measure on a quiet machine. The first episode of each env is a
+    warm-up (numba compilation) and is not counted. Decision times include the replans (the
+    default replans at every step).
+    """
+    print(f"\nDefault planner (mdp), {episodes} episodes from seed {first_seed}; times in s")
+    print(
+        f"{'env':22s} {'replans':>7s} {'replan p50':>10s} {'p95':>7s} {'max':>7s} "
+        f"{'decision p50':>12s} {'p95':>7s} {'s/episode':>9s}"
+    )
+    for env_id in envs:
+        env = gym.make(env_id)
+        run_episode(env, make_agent("mdp", env, first_seed - 1), first_seed - 1, env_id)
+        rep, dec, totals = [], [], []
+        for seed in range(first_seed, first_seed + episodes):
+            agent = make_agent("mdp", env, seed)
+            run_episode(env, agent, seed, env_id)
+            rep += agent.replan_times
+            dec += agent.decision_times
+            totals.append(sum(agent.decision_times))
+        r, d = np.array(rep), np.array(dec)
+        row = {
+            "part": "defaults",
+            "env": env_id,
+            "episodes": episodes,
+            "first_seed": first_seed,
+            "replans": int(r.size),
+            "replan_p50_s": float(np.median(r)),
+            "replan_p95_s": float(np.percentile(r, 95)),
+            "replan_max_s": float(r.max()),
+            "decision_p50_s": float(np.median(d)),
+            "decision_p95_s": float(np.percentile(d, 95)),
+            "decision_s_per_episode": float(np.mean(totals)),
+        }
+        rows.append(row)
+        print(
+            f"{env_id:22s} {r.size:7d} {row['replan_p50_s']:10.3f} {row['replan_p95_s']:7.3f} "
+            f"{row['replan_max_s']:7.3f} {row['decision_p50_s']:12.3f} "
+            f"{row['decision_p95_s']:7.3f} {row['decision_s_per_episode']:9.2f}",
+            flush=True,
         )
 
 
@@ -364,9 +411,13 @@ TERMINAL_VARIANTS: dict[str, object] = {
     "open_loop": "open_loop",
     "best_fixed_depth": "best_fixed_depth",
     "ce_mpc": "ce_mpc",
-    "mdp": "mdp",
-    "mdp+terminal": {"name": "mdp", "terminal": "open_loop"},
-    "mdp_olfc": {"name": "mdp", "mode": "olfc"},
+    "mdp_paper": "mdp_paper",
+    "mdp_window": "mdp_window",
+    "mdp_terminal": "mdp_terminal",
+    "mdp_qmdp": {"name": "mdp", "mode": "improved", "terminal": "qmdp", "terminal_samples": 16},
+    "mdp (olfc)": "mdp",
+    "mdp_olfc256": {"name": "mdp", "terminal_samples": 256},
+    "mdp_info": {"name": "mdp", "info_weight": 2.0},
     "rollout(bfd)": {"name": "rollout", "base": "best_fixed_depth"},
     "rollout(ce)": {"name": "rollout", "base": "ce"},
 }
@@ -459,6 +510,7 @@ def main() -> None:
             "grid",
             "horizon_tma",
             "terminal",
+            "defaults",
             "all",
         ],
         default="all",
@@ -466,9 +518,15 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--env", action="append", help="env ids for the quality and terminal parts")
     parser.add_argument(
-        "--first-seed", type=int, default=1000, help="first seed of the terminal part"
+        "--first-seed", type=int, default=1000, help="first seed of the terminal and defaults parts"
     )
     parser.add_argument("--workers", type=int, default=1, help="parallel jobs (terminal part)")
+    parser.add_argument(
+        "--agents",
+        nargs="+",
+        choices=sorted(TERMINAL_VARIANTS),
+        help="variants of the terminal part (default: all; oracle is always run)",
+    )
     parser.add_argument("--json")
     args = parser.parse_args()
     if args.episodes < 2:
@@ -492,7 +550,14 @@ def main() -> None:
         horizon_tma_part(rows, args.episodes)
     if args.part == "terminal":  # the whole-mission planners: hours over 4 scenarios
         envs = args.env or ["bot_env/Scenario3-v0", "bot_env/Scenario4-v0"]
-        terminal_part(rows, args.episodes, envs, args.first_seed, args.workers)
+        variants = None
+        if args.agents:
+            keep = {"oracle", "open_loop", *args.agents}
+            variants = {k: v for k, v in TERMINAL_VARIANTS.items() if k in keep}
+        terminal_part(rows, args.episodes, envs, args.first_seed, args.workers, variants)
+    if args.part == "defaults":  # whole episodes of the default planner: timing only
+        envs = args.env or sorted(bot_env.SCENARIO_IDS)
+        defaults_part(rows, args.episodes, envs, args.first_seed)
     write_json(args.json, rows)
 
 
