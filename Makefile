@@ -20,11 +20,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[rl,dev]"
 	touch $(STAMP)
 
-demo: $(STAMP)
-	$(BIN)/bot compare --quick --out $(OUT)/demo
+demo: $(STAMP)  # a re-run replaces the previous demo's files (--overwrite)
+	$(BIN)/bot compare --quick --out $(OUT)/demo --overwrite
 
 compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell)
-	$(BIN)/bot compare --out $(OUT)/compare_full
+	$(BIN)/bot compare --out $(OUT)/compare_full --overwrite  # interrupted? --resume instead
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -21,6 +21,11 @@
 ``bot oceans``
     List the shipped oceans.
 
+``bot eval`` and ``bot compare`` write into a run folder checked before any work: a used
+folder is refused unless ``--overwrite`` (replace the previous run's files) or ``--resume``
+(finish an interrupted run of the same settings from its ``episodes.jsonl``) is given
+(:mod:`agents.experiments.outputs`).
+
 A bad option or config ends in one line naming the field, the value and what is allowed, with
 exit code 2.
 """

@@ -1,8 +1,9 @@
-"""What the ``bot`` subcommands share: the parallel-job options."""
+"""What the ``bot`` subcommands share: the parallel-job options and the run-folder options."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from agents.experiments.parallel import BACKENDS
 
@@ -22,4 +23,34 @@ def add_parallel_arguments(p: argparse.ArgumentParser) -> None:
         "--ray-address",
         default=None,
         help="join this Ray cluster ('auto', 'ray://host:10001'); default: a local Ray",
+    )
+
+
+def add_out_arguments(p: argparse.ArgumentParser, default: Path) -> None:
+    """``--out`` (a run folder: :mod:`agents.experiments.outputs`), ``--overwrite``, ``--resume``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    default : Path
+        The default folder.
+    """
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=default,
+        help=f"output folder, new or empty unless --overwrite or --resume (default: {default})",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="the folder is not empty: delete the files a previous run wrote there (only those) "
+        "and start afresh",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the interrupted run in --out (same settings): episodes of its "
+        "episodes.jsonl are not run again",
     )

@@ -7,7 +7,7 @@ import dataclasses
 import shlex
 from pathlib import Path
 
-from agents.cli.common import add_parallel_arguments
+from agents.cli.common import add_out_arguments, add_parallel_arguments
 from bot_env.registration import check_env_ids
 from bot_env.validation import fail
 
@@ -27,12 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--config", default="paper", help="experiment YAML or shipped name (default: paper)"
         )
-        p.add_argument(
-            "--out",
-            type=Path,
-            default=Path(f"out/{name}"),
-            help=f"report folder (default: out/{name})",
-        )
+        add_out_arguments(p, Path(f"out/{name}"))
         if quick:  # bot demo is always quick
             p.set_defaults(quick=True)
         else:
@@ -82,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         animations=False if args.no_animations else None,
         progress=not args.no_progress,
         command="bot " + shlex.join(args.argv),
+        overwrite=args.overwrite,
+        resume=args.resume,
     )
     summary = args.out / "summary.md"
     print(summary.read_text() if summary.exists() else "")

@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.cli.common import add_parallel_arguments
+import bot_env
+from agents.cli.common import add_out_arguments, add_parallel_arguments
 from agents.registry import agent_names
 from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, fail
@@ -52,9 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="evaluate the ALGO:PATH models on raw observations, without their VecNormalize "
         "statistics (a model without them is refused otherwise)",
     )
-    p.add_argument(
-        "--out", type=Path, default=Path("out/eval"), help="output folder (default: out/eval)"
-    )
+    add_out_arguments(p, Path("out/eval"))
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_parallel_arguments(p)
     p.set_defaults(func=run)
@@ -65,11 +64,13 @@ def run(args: argparse.Namespace) -> int:
     from agents.experiments.evaluation import cached_env, run_evaluation, write_results
     from agents.experiments.experiment import load_experiment, no_duplicates
     from agents.experiments.media import media_stem
+    from agents.experiments.outputs import model_digests, open_run_folder
     from agents.experiments.parallel import default_workers
     from agents.experiments.statistics import format_table, summarize
     from agents.registry import REFERENCE_AGENT, make_agent, parse_agent_spec
     from bot_env.render.episode import save_episode_png
 
+    folder = open_run_folder(args.out, overwrite=args.overwrite, resume=args.resume)
     env_ids = check_env_ids(args.env or ["all"], "env")
     experiment = load_experiment(DEFAULT_EXPERIMENT)
     seed = experiment.seed if args.seed is None else as_int(args.seed, "seed", ge=0)
@@ -86,6 +87,17 @@ def run(args: argparse.Namespace) -> int:
         for _, spec in pairs:
             make_agent(spec, cached_env(env_id))
     drawn = REFERENCE_AGENT if REFERENCE_AGENT in dict(pairs) else pairs[0][0]
+    done = folder.start(
+        {
+            "command": "bot eval",
+            "version": bot_env.__version__,
+            "envs": env_ids,
+            "agents": pairs,
+            "models": model_digests(spec for _, spec in pairs),
+            "episodes": args.episodes,
+            "seed": seed,
+        }
+    )
     t0 = time.perf_counter()
     evaluation = run_evaluation(
         {env_id: pairs for env_id in env_ids},
@@ -96,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
         backend=args.backend,
         ray_address=args.ray_address,
         keep_records=[(env_id, drawn, seed) for env_id in env_ids],
+        done=done,
+        on_results=folder.record,
     )
     rows = summarize(evaluation.results)
     table = format_table(rows)

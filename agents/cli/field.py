@@ -20,16 +20,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frequency", type=float, default=300.0, help="frequency (Hz)")
     p.add_argument("--max-range", type=float, default=40_000.0, help="last range (m)")
     p.add_argument("--max-depth", type=float, default=1_000.0, help="deepest receiver (m)")
-    p.add_argument("--out", type=Path, default=Path("diagram.png"), help="PNG to write")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("diagram.png"),
+        help="figure to write, PNG or another format matplotlib writes (.pdf, .svg, ...)",
+    )
     p.add_argument("--no-cache", action="store_true", help="do not read or write the disk cache")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Compute the field, print its summary and write the diagram."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    from agents.experiments.outputs import check_out_file
     from bot_env.acoustics.loss_model import TransmissionLossModel
     from bot_env.acoustics.settings import FieldGrid
     from bot_env.render.diagram import draw_tl_diagram
+
+    # before the field is computed (minutes with PyRAM): a format matplotlib writes, a folder
+    # that can be written
+    formats = FigureCanvasBase.get_supported_filetypes()
+    check_out_file(args.out, [f".{f}" for f in formats], "out")
 
     grid = FieldGrid(max_range=args.max_range, max_depth=args.max_depth)
     model = TransmissionLossModel(

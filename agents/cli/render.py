@@ -69,6 +69,19 @@ def _check_agent_name(name: str) -> None:
             raise fail("agent", name, "ALGO:PATH with PATH an existing model file (.zip)")
 
 
+def check_gif_out(out: Any) -> Path:
+    """``out`` ends in ``.gif`` and can be written (its folder created); nothing is created.
+
+    The suffix error is :func:`bot_env.render.animation.check_gif_path`'s; a folder that
+    cannot be written (under a file, read-only) is :func:`agents.experiments.outputs.
+    check_out_file`'s, naming ``out``.
+    """
+    from agents.experiments.outputs import check_out_file
+    from bot_env.render.animation import check_gif_path
+
+    return check_out_file(check_gif_path(out), [".gif"], "out")
+
+
 def render_record_gif(
     record: Any, out: Path, fps: float = 4, every: int = 1, colors: int | None = None
 ) -> dict[str, Any]:
@@ -78,14 +91,13 @@ def render_record_gif(
         check_colors,
         check_every,
         check_fps,
-        check_gif_path,
         episode_frames,
         save_gif,
     )
     from bot_env.render.episode import check_record
 
     record = check_record(record)
-    out = check_gif_path(out)
+    out = check_gif_out(out)
     fps = check_fps(fps)
     every = check_every(every)
     colors = check_colors(DEFAULT_COLORS if colors is None else colors)
@@ -139,25 +151,29 @@ def render_episode_gif(
     Raises
     ------
     ConfigError
-        For an unknown env or agent, or a bad ``out``, ``fps``, ``every``, ``colors`` or ``seed``
-        (checked before the episode is run).
+        For an unknown env or agent, or a bad ``out``, ``fps``, ``every``, ``colors`` or ``seed``,
+        or an ``out`` or ``save_record`` that cannot be written (checked before the episode is
+        run).
     """
     import gymnasium as gym
 
     from agents.experiments.evaluation import play_episode
+    from agents.experiments.outputs import check_out_file
     from agents.registry import make_agent
-    from bot_env.render.animation import check_colors, check_every, check_fps, check_gif_path
+    from bot_env.render.animation import check_colors, check_every, check_fps
     from bot_env.validation import as_int
 
     check_env_id(env_id)
     seed = as_int(seed, "seed", ge=0)
-    check_gif_path(out)
+    check_gif_out(out)
     check_fps(fps)
     check_every(every)
     if colors is not None:
         check_colors(colors)
-    if save_record is not None and Path(save_record).suffix != ".npz":
-        raise fail("save_record", str(save_record), "a file name ending in .npz")
+    if save_record is not None:
+        if Path(save_record).suffix != ".npz":
+            raise fail("save_record", str(save_record), "a file name ending in .npz")
+        check_out_file(save_record, [".npz"], "save_record")
     _check_agent_name(agent_name)
     env = gym.make(env_id)
     try:
@@ -172,6 +188,7 @@ def render_episode_gif(
 def run(args: argparse.Namespace) -> int:
     """Render and print what was written."""
     t0 = time.perf_counter()
+    check_gif_out(args.out)  # before anything is read or run
     if args.record is not None:
         from bot_env.record import EpisodeRecord
 

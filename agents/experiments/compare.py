@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+import bot_env
 from agents.experiments.evaluation import (
     EpisodeResult,
     Evaluation,
@@ -40,6 +41,7 @@ from agents.experiments.evaluation import (
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import rl_specs
 from agents.experiments.media import episode_media, media_stem
+from agents.experiments.outputs import EpisodeKey, RunFolder, model_digests, open_run_folder
 from agents.experiments.parallel import check_backend, default_workers, run_jobs
 from agents.experiments.report import Block, to_markdown, write_report
 from agents.experiments.report_sections import (
@@ -89,13 +91,19 @@ def run_compare(
     animations: bool | None = None,
     progress: bool = True,
     command: str = "bot compare",
+    overwrite: bool = False,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Run the experiment and write the report into ``out``.
 
-    Everything is checked before anything runs (agents, envs, models of every scenario);
-    then all (env, agent, seeds) jobs and the figure jobs go to one
+    Everything is checked before anything runs (the ``out`` folder, agents, envs, models of
+    every scenario); then all (env, agent, seeds) jobs and the figure jobs go to one
     :func:`~agents.experiments.parallel.run_jobs` call each, on one Ray session when
-    ``backend="ray"``.
+    ``backend="ray"``. ``out`` is a run folder (:mod:`agents.experiments.outputs`): new or
+    empty unless ``overwrite`` (delete a previous run's files first) or ``resume`` (finish
+    an interrupted run of the same settings: the episodes of its ``episodes.jsonl`` are not
+    run again; the figure episodes are, for their records); each finished episode is
+    appended to ``episodes.jsonl``.
 
     Returns
     -------
@@ -103,6 +111,7 @@ def run_compare(
         ``rows`` (the summary rows), ``report`` (path of report.md), ``elapsed_s``.
     """
     t_start = time.perf_counter()
+    folder = open_run_folder(out, overwrite=overwrite, resume=resume)
     workers = default_workers() if workers is None else workers
     check_backend(backend, workers)
     n_episodes = config.quick_episodes if quick else config.episodes
@@ -122,10 +131,20 @@ def run_compare(
     }
     for e, pairs in pairs_by_env.items():  # fail fast: bad names, unreadable models
         check_agents(e, [spec for _, spec in pairs])
-    out.mkdir(parents=True, exist_ok=True)
+    done = folder.start(
+        {
+            "command": "bot compare",
+            "version": bot_env.__version__,
+            "experiment": {k: v for k, v in asdict(config).items() if k != "source"},
+            "episodes": n_episodes,
+            "agents": pairs_by_env,
+            "models": model_digests(s for pairs in pairs_by_env.values() for _, s in pairs),
+            "animations": animate,
+        }
+    )
     parallel = ParallelSettings(workers, backend, ray_address, progress)
     with _ray_session(parallel):
-        evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel)
+        evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel, folder, done)
         media = _draw_media(config, evaluation, animate, parallel, out)
     rows, model_rows, all_results, model_results = _aggregate(config, evaluation, rl_info)
     write_results(all_results, rows, out)
@@ -191,14 +210,22 @@ def _evaluate(
     pairs_by_env: dict[str, list[tuple[str, Any]]],
     n_episodes: int,
     parallel: ParallelSettings,
+    folder: RunFolder,
+    done: dict[EpisodeKey, EpisodeResult],
 ) -> Evaluation:
-    """Every (env, agent) on the common seeds; keeps the records the report draws."""
+    """Every (env, agent) on the common seeds; keeps the records the report draws.
+
+    Each finished episode goes to ``folder``'s ``episodes.jsonl``; those of ``done`` (a
+    resumed run's) are not run again, except the drawn ones (for their records).
+    """
     wanted = [(e, config.media.agent, config.media.seed) for e in config.envs]
     evaluation = run_evaluation(
         pairs_by_env,
         n_episodes,
         config.seed,
         keep_records=wanted,
+        done=done,
+        on_results=folder.record,
         **parallel.kwargs(),
     )
     missing = [key for key in wanted if key not in evaluation.records]

@@ -15,7 +15,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -179,8 +179,10 @@ def run_evaluation(
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
-    chunk: int = 5,
+    chunk: int = 1,
     keep_records: Sequence[tuple[str, str, int]] = (),
+    done: Mapping[tuple[str, str, int], EpisodeResult] | None = None,
+    on_results: Callable[[list[EpisodeResult]], None] | None = None,
 ) -> Evaluation:
     """Several envs' ``(label, spec)`` agents on the same seeds, as one list of jobs.
 
@@ -194,30 +196,48 @@ def run_evaluation(
         Where the jobs run (:func:`agents.experiments.parallel.run_jobs`); the results do
         not depend on it (only the measured times do).
     chunk : int
-        Episodes per job.
+        Episodes per job (default 1: ``on_results`` hears of each episode as it finishes).
     keep_records : sequence of (env id, label, seed)
         Episodes whose records to return.
+    done : dict, optional
+        Results already known, by ``(env id, label, seed)`` (a resumed run's): those
+        episodes are not run again, except the ones in ``keep_records`` (for their record;
+        the known result is kept).
+    on_results : callable, optional
+        Called in this process with the new results of each job as it finishes (in the order
+        jobs finish), e.g. to save them; never with a result from ``done``.
 
     Returns
     -------
     Evaluation
-        Results ordered by env, agent, then seed (whatever order the jobs finish in).
+        Results ordered by env, agent, then seed (whatever order the jobs finish in), the
+        same whether episodes come from ``done`` or are run.
     """
     from agents.experiments.parallel import run_jobs
 
     episodes = as_int(episodes, "episodes", ge=1)
     chunk = as_int(chunk, "chunk", ge=1)
+    done = dict(done or {})
     seeds = [seed + i for i in range(episodes)]
-    chunks = [seeds[i : i + chunk] for i in range(0, len(seeds), chunk)]
     wanted = set(keep_records)
     jobs, keys = [], []
     for env_id, pairs in pairs_by_env.items():
         for label, spec in pairs:
-            for part in chunks:
+            todo = [
+                s for s in seeds if (env_id, label, s) not in done or (env_id, label, s) in wanted
+            ]
+            own = parse_agent_spec(spec).label
+            for part in (todo[i : i + chunk] for i in range(0, len(todo), chunk)):
                 keep = tuple(s for s in part if (env_id, label, s) in wanted)
-                own = parse_agent_spec(spec).label
                 jobs.append((env_id, spec, part, env_kwargs, None if label == own else label, keep))
                 keys.append((env_id, label))
+
+    def finished(i: int, part: JobOutput) -> None:
+        env_id, label = keys[i]
+        new = [r for r in part.results if (env_id, label, r.seed) not in done]
+        if on_results is not None and new:
+            on_results(new)
+
     parts = run_jobs(
         run_episodes,
         jobs,
@@ -226,13 +246,26 @@ def run_evaluation(
         ray_address=ray_address,
         progress=progress,
         desc=" ".join(e.split("/")[-1] for e in pairs_by_env),
+        on_result=finished,
     )
     records = {
         (env_id, label, s): rec
         for (env_id, label), part in zip(keys, parts, strict=True)
         for s, rec in part.records.items()
     }
-    return Evaluation([r for part in parts for r in part.results], records)
+    ran = {
+        (env_id, label, r.seed): r
+        for (env_id, label), part in zip(keys, parts, strict=True)
+        for r in part.results
+    }
+    known = {**ran, **done}  # a known result stays as it was (an episode re-run for its record)
+    results = [
+        known[(env_id, label, s)]
+        for env_id, pairs in pairs_by_env.items()
+        for label, _ in pairs
+        for s in seeds
+    ]
+    return Evaluation(results, records)
 
 
 def evaluate_jobs(
@@ -256,7 +289,7 @@ def evaluate(
     workers: int = 1,
     backend: str = "local",
     ray_address: str | None = None,
-    chunk: int = 5,
+    chunk: int = 1,
 ) -> list[EpisodeResult]:
     """Every agent on the same ``episodes`` seeds ``seed .. seed + episodes - 1``.
 

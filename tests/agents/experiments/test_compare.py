@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 import json
 import re
 from pathlib import Path
@@ -17,6 +18,7 @@ from agents.experiments.compare import aggregate_models, learning_curve
 from agents.experiments.evaluation import EpisodeResult
 from agents.experiments.experiment import load_experiment
 from agents.experiments.manifest import rl_specs
+from agents.experiments.outputs import EPISODES_FILE, OUTPUT_PATTERNS
 from bot_env.validation import ConfigError
 
 
@@ -164,6 +166,17 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     assert all(r["cost"] >= oracle["cost"] - 1e-9 for r in rows)
     episodes = json.loads((out / "episodes_rl_models.json").read_text())
     assert len(episodes) == 2 * 3 * len(config.rl_algos)  # 2 episodes x 3 models x algos
+    journal = (out / EPISODES_FILE).read_text().splitlines()
+    assert len(journal) == len(json.loads((out / "episodes.json").read_text())) - 2 * len(
+        config.rl_algos
+    ) + len(episodes)  # every episode run, RL models one by one (episodes.json: their mean)
+    # --overwrite deletes what a run wrote: it must know every file (else it would stay stale)
+    unknown = [
+        p.name
+        for p in out.iterdir()
+        if not any(fnmatch.fnmatchcase(p.name, pattern) for pattern in OUTPUT_PATTERNS)
+    ]
+    assert unknown == []
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,373 @@
+"""Where the ``bot`` commands write: paths checked before any work, run folders kept whole.
+
+Every command that writes checks its output path before it runs anything
+(:func:`check_out_dir` for a folder, :func:`check_out_file` for a file): a path under an
+existing regular file, or in a folder that cannot be written, is a one-line
+:class:`~bot_env.validation.ConfigError` naming the option, the path and why — never an
+``OSError`` after minutes of work. The checks create nothing (a probe directory is made and
+removed at once).
+
+The folder of ``bot eval`` and ``bot compare`` is a *run folder* (:class:`RunFolder`):
+
+``run.json``
+    The resolved settings of the run (command, envs, agents with their model files' SHA-256,
+    episodes, seeds, version), written before the first episode.
+``episodes.jsonl``
+    One line per finished episode, the :class:`~agents.experiments.evaluation.EpisodeResult`
+    as a dict (its ``env_id``, ``agent`` label and ``seed`` identify it), appended, flushed and
+    synced as each episode finishes; an interrupted run keeps what it finished.
+
+A folder that is not empty is refused unless the command is given
+
+``--overwrite``
+    start afresh: the files this module knows the commands write (:data:`OUTPUT_PATTERNS`,
+    top level only) are deleted first and anything else is left where it is, so no stale
+    figure or table of an older run is mixed with the new ones, and no file of the user's is
+    lost;
+``--resume``
+    finish an interrupted run: ``run.json`` must hold the same settings (else a one-line error
+    saying which differ); the episodes of ``episodes.jsonl`` are not run again (a line cut by a
+    crash is dropped), the others are, and the final outputs are the ones an uninterrupted run
+    writes (the stored episodes keep their measured times).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+from agents.experiments.evaluation import EpisodeResult
+from bot_env.validation import ConfigError, fail
+
+RUN_FILE = "run.json"
+EPISODES_FILE = "episodes.jsonl"
+
+# every file `bot eval` and `bot compare` write in their folder (tested against real runs);
+# `--overwrite` deletes these and only these
+OUTPUT_PATTERNS = (
+    RUN_FILE,
+    EPISODES_FILE,
+    "episodes.csv",
+    "episodes.json",
+    "summary.json",
+    "summary.md",
+    "report.md",
+    "report.html",
+    "episodes_rl_models.json",
+    "summary_rl_models.json",
+    "episode_*.png",
+    "episode_*.gif",
+    "regret_*.png",
+    "learning_*.png",
+)
+
+EpisodeKey = tuple[str, str, int]  # (env id, agent label, seed)
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or its closest ancestor that exists."""
+    for p in (path, *path.parents):
+        if p.exists():
+            return p
+    return Path(".")  # pragma: no cover - a relative path's last parent "." exists
+
+
+def _probe(folder: Path, shown: Path, field: str, allowed: str) -> None:
+    """Make and remove a directory in ``folder``: the one sure test that it can be written."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".bot-probe-", dir=folder))
+    except OSError as err:
+        why = err.strerror or type(err).__name__
+        raise ConfigError(
+            f"{field}: got {str(shown)!r}, which cannot be written: {folder} is not writable "
+            f"({why}); allowed: {allowed}"
+        ) from None
+
+
+def _check_folder(folder: Path, shown: Path, field: str, allowed: str) -> None:
+    """``folder`` is a writable directory, or can be created as one."""
+    existing = _nearest_existing(folder)
+    if not existing.is_dir():
+        raise ConfigError(
+            f"{field}: got {str(shown)!r}, but {existing} is a file, not a folder; "
+            f"allowed: {allowed}"
+        )
+    _probe(existing, shown, field, allowed)
+
+
+def check_out_dir(path: str | Path, field: str = "out") -> Path:
+    """Check that the folder ``path`` exists and is writable, or can be created; creates nothing.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output folder.
+    field : str
+        The option named in the error (``out`` for ``--out``).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ConfigError
+        If ``path`` is a file, lies under a file, or its nearest existing folder cannot be
+        written (the message says which and why).
+    """
+    path = Path(path)
+    _check_folder(path, path, field, "a folder path that can be created and written")
+    return path
+
+
+def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out") -> Path:
+    """Check that the file ``path`` can be written (its folder may be created); creates nothing.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    suffixes : iterable of str
+        The allowed suffixes, lower case with the dot (``".png"``); compared case-blind.
+    field : str
+        The option named in the error.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ConfigError
+        For another suffix, a path that is a folder or a read-only file, or a folder that
+        cannot be created or written.
+    """
+    path = Path(path)
+    allowed = sorted({s.lower() for s in suffixes})
+    if path.suffix.lower() not in allowed:
+        raise fail(field, str(path), f"a file name ending in one of {allowed}")
+    if path.is_dir():
+        raise ConfigError(
+            f"{field}: got {str(path)!r}, an existing folder; allowed: a file name in a folder"
+        )
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ConfigError(
+            f"{field}: got {str(path)!r}, an existing file that is not writable; allowed: a "
+            "file that can be written"
+        )
+    _check_folder(path.parent, path, field, "a file in a folder that can be created and written")
+    return path
+
+
+def model_digests(specs: Iterable[Any]) -> dict[str, str]:
+    """SHA-256 of the model file of each RL agent spec (``ALGO:PATH`` or mapping with a path)."""
+    from agents.registry import parse_agent_spec
+
+    out = {}
+    for spec in specs:
+        parsed = parse_agent_spec(spec)
+        if parsed.is_rl and parsed.path is not None and Path(parsed.path).is_file():
+            out[parsed.path] = hashlib.sha256(Path(parsed.path).read_bytes()).hexdigest()
+    return out
+
+
+def result_key(result: EpisodeResult) -> EpisodeKey:
+    """``(env id, agent label, seed)``: what identifies an episode of a run."""
+    return (result.env_id, result.agent, int(result.seed))
+
+
+def read_episodes(path: Path) -> dict[EpisodeKey, EpisodeResult]:
+    """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped (from the file).
+
+    Raises
+    ------
+    ConfigError
+        For a complete line that is not an episode result (file and line named).
+    """
+    if not path.exists():
+        return {}
+    data = path.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if end < len(data):  # the run stopped while writing this line: forget it
+        with open(path, "r+b") as fh:
+            fh.truncate(end)
+    names = {f.name for f in fields(EpisodeResult)}
+    done: dict[EpisodeKey, EpisodeResult] = {}
+    for i, line in enumerate(data[:end].decode().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            d = json.loads(line)
+            if not isinstance(d, dict) or set(d) != names:
+                raise ValueError(f"the keys of an episode result, {sorted(names)}")
+            result = EpisodeResult(**d)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(
+                f"resume: {path} line {i} is not an episode result ({err}); allowed: the file "
+                "as the run wrote it, or --overwrite to start afresh"
+            ) from None
+        done[result_key(result)] = result
+    return done
+
+
+def _normal(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings as JSON reads them back (tuples as lists, paths as strings)."""
+    return dict(json.loads(json.dumps(dict(settings), sort_keys=True, default=str)))
+
+
+def _short(value: Any, n: int = 80) -> str:
+    text = json.dumps(value, sort_keys=True, default=str)
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
+@dataclass
+class RunFolder:
+    """The output folder of one ``bot eval`` / ``bot compare`` run (see the module docstring).
+
+    Made by :func:`open_run_folder` (checks only); :meth:`start` prepares the folder and
+    returns the episodes a resumed run already has; :meth:`record` appends finished episodes.
+    """
+
+    path: Path
+    overwrite: bool = False
+    resume: bool = False
+    field: str = "out"
+
+    @property
+    def episodes_file(self) -> Path:
+        """``episodes.jsonl`` of the folder."""
+        return self.path / EPISODES_FILE
+
+    def start(self, settings: Mapping[str, Any]) -> dict[EpisodeKey, EpisodeResult]:
+        """Prepare the folder for a run of ``settings``; the episodes already finished.
+
+        A fresh run (new or empty folder, or ``overwrite``: this command's previous outputs
+        deleted first) writes ``run.json`` and an empty ``episodes.jsonl``. A resumed run checks
+        that ``run.json`` holds the same settings and reads ``episodes.jsonl``. Prints what it
+        removed or resumed.
+
+        Raises
+        ------
+        ConfigError
+            If the settings differ from the resumed run's, a line of ``episodes.jsonl`` is not
+            an episode, or the folder cannot be written.
+        """
+        settings = _normal(settings)
+        run_file = self.path / RUN_FILE
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            if self.resume and run_file.exists():
+                self._check_same(run_file, settings)
+                done = read_episodes(self.episodes_file)
+                print(f"resuming {self.path}: {len(done)} finished episodes in {EPISODES_FILE}")
+                return done
+            if self.overwrite:
+                removed = remove_outputs(self.path)
+                kept = sorted(p.name for p in self.path.iterdir())
+                print(
+                    f"--overwrite: removed {len(removed)} files of a previous run from "
+                    f"{self.path}" + (f" (left alone: {', '.join(kept)})" if kept else "")
+                )
+            run_file.write_text(json.dumps({"settings": settings}, indent=2, sort_keys=True))
+            self.episodes_file.write_text("")
+        except OSError as err:
+            raise ConfigError(
+                f"{self.field}: got {str(self.path)!r}, which cannot be written "
+                f"({err.strerror or err}); allowed: a folder that can be created and written"
+            ) from None
+        return {}
+
+    def _check_same(self, run_file: Path, settings: dict[str, Any]) -> None:
+        try:
+            stored = json.loads(run_file.read_text())["settings"]
+        except (ValueError, KeyError, TypeError):
+            raise ConfigError(
+                f"resume: {run_file} is not the settings file of a run; allowed: the folder of "
+                "an interrupted run, or --overwrite to start afresh"
+            ) from None
+        if stored == settings:
+            return
+        keys = sorted(set(stored) | set(settings))
+        diff = "; ".join(
+            f"{k} was {_short(stored.get(k))}, now {_short(settings.get(k))}"
+            for k in keys
+            if stored.get(k) != settings.get(k)
+        )
+        raise ConfigError(
+            f"resume: {self.path} holds another run ({diff}); allowed: the same command and "
+            "settings as that run, --overwrite to start afresh, or another --out"
+        )
+
+    def record(self, results: Sequence[EpisodeResult]) -> None:
+        """Append finished episodes to ``episodes.jsonl``, flushed and synced to disk."""
+        if not results:
+            return
+        with open(self.episodes_file, "a") as fh:
+            for r in results:
+                fh.write(json.dumps(asdict(r)) + "\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def remove_outputs(folder: Path) -> list[str]:
+    """Delete the files of ``folder`` (top level) matching :data:`OUTPUT_PATTERNS`; their names."""
+    removed = []
+    for p in sorted(folder.iterdir()):
+        if p.is_file() and any(fnmatch.fnmatchcase(p.name, pat) for pat in OUTPUT_PATTERNS):
+            p.unlink()
+            removed.append(p.name)
+    return removed
+
+
+def open_run_folder(
+    path: str | Path, *, overwrite: bool = False, resume: bool = False, field: str = "out"
+) -> RunFolder:
+    """Check an output folder before any work; creates nothing (see :meth:`RunFolder.start`).
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder (``--out``).
+    overwrite, resume : bool
+        ``--overwrite`` and ``--resume`` (not both).
+    field : str
+        The option named in the errors.
+
+    Returns
+    -------
+    RunFolder
+
+    Raises
+    ------
+    ConfigError
+        For both flags; a path that cannot be written (:func:`check_out_dir`); a folder that is
+        not empty without either flag; ``resume`` of a non-empty folder without ``run.json``.
+    """
+    if overwrite and resume:
+        raise ConfigError(
+            "overwrite: got --overwrite with --resume; allowed: one of them (--overwrite starts "
+            "afresh, --resume finishes an interrupted run)"
+        )
+    path = check_out_dir(path, field)
+    entries = sorted(p.name for p in path.iterdir()) if path.is_dir() else []
+    if entries and not (overwrite or resume):
+        listed = ", ".join(entries[:5]) + (", ..." if len(entries) > 5 else "")
+        raise ConfigError(
+            f"{field}: got {str(path)!r}, a folder that is not empty ({len(entries)} entries: "
+            f"{listed}); allowed: a new or empty folder, --overwrite (delete the files a "
+            "previous run wrote there, then run) or --resume (finish an interrupted run)"
+        )
+    if entries and resume and not (path / RUN_FILE).is_file():
+        raise ConfigError(
+            f"resume: {path} has no {RUN_FILE}, so it is not the folder of an interrupted run "
+            "(runs record their settings there); allowed: such a folder, or --overwrite to "
+            "start afresh"
+        )
+    return RunFolder(path, overwrite=overwrite, resume=resume, field=field)
