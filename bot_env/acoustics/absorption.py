@@ -10,10 +10,13 @@ import numpy as np
 
 
 def thorp_db_per_km(frequency_hz: float | np.ndarray) -> np.ndarray:
-    """Thorp's sea-water absorption coefficient.
+    """Thorp's sea-water absorption coefficient, in its per-kilometre form.
 
-    ``alpha = 0.11 f^2/(1+f^2) + 44 f^2/(4100+f^2) + 2.75e-4 f^2 + 0.003`` dB/km with ``f`` in kHz
-    (Thorp 1967, JASA 42, 270, with the low-frequency term of Jensen et al. 2011, eq. 1.47).
+    ``alpha = 3.3e-3 + 0.11 f^2/(1+f^2) + 44 f^2/(4100+f^2) + 3.0e-4 f^2`` dB/km with ``f`` in
+    kHz (Jensen, Kuperman, Porter & Schmidt, *Computational Ocean Acoustics*, 2nd ed., 2011,
+    eq. 1.47, after Thorp 1967, JASA 42, 270). Thorp's original per-kiloyard constants
+    (``0.1``, ``40``, ``2.75e-4``, ``0.003``) must not be mixed with the per-km ones: until field
+    algorithm version 2 the last two were, about 3e-4 dB/km too little (0.01 dB at 40 km).
 
     Parameters
     ----------
@@ -27,7 +30,7 @@ def thorp_db_per_km(frequency_hz: float | np.ndarray) -> np.ndarray:
     """
     f = np.asarray(frequency_hz, dtype=float) / 1000.0
     f2 = f * f
-    return 0.11 * f2 / (1.0 + f2) + 44.0 * f2 / (4100.0 + f2) + 2.75e-4 * f2 + 0.003
+    return 3.3e-3 + 0.11 * f2 / (1.0 + f2) + 44.0 * f2 / (4100.0 + f2) + 3.0e-4 * f2
 
 
 def absorption_db_per_m(model: str, frequency_hz: float) -> float:

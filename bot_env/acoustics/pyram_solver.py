@@ -36,7 +36,8 @@ from bot_env.ocean import Ocean
 from bot_env.validation import ConfigError, as_float, fail
 
 REFERENCE_SPEED = 1500.0  # m/s, defines the wavelength used for dr/dz (as PyRAM does)
-FIELD_ALGORITHM_VERSION = 1  # bump when the post-processing changes (invalidates the cache)
+# bump when the post-processing changes (invalidates the cache); 2: Thorp's per-km constants
+FIELD_ALGORITHM_VERSION = 2
 MIN_PLAUSIBLE_TL = -1.0  # dB; below this a field is rejected (PyRAM once returned -1000 dB)
 
 
