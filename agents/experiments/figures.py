@@ -1,13 +1,38 @@
-"""Figures of the comparison report: regret bars and RL learning curves (matplotlib, Agg)."""
+"""Figures of the comparison report: regret bars and RL learning curves (matplotlib, Agg).
+
+Both charts carry their own legend. In the learning curves the reference levels (planner,
+CE-MPC, oracle) often coincide within a line width (scenarios 1-2): each has its own colour,
+line style and marker (the markers of coincident levels alternate along the line rather than
+cover each other), and its value is written at the right edge, the labels spread apart when
+the levels are close. The final policies' markers at a shared training budget are spread
+sideways for the same reason.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from agents.registry import ORACLE_AGENT
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+CHART_DPI = 90
+
+#: style of a reference level: (colour, line style, marker) per agent; others get LEVEL_OTHER
+LEVEL_STYLES: dict[str, tuple[str, Any, str]] = {
+    ORACLE_AGENT: ("black", "--", "x"),
+    "mdp": ("tab:red", "-", "o"),
+    "ce_mpc": ("tab:purple", ":", "^"),
+}
+LEVEL_OTHER: tuple[str, Any, str] = ("tab:gray", "-.", "s")
+FINAL_MARKERS = ("D", "s", "^", "v", "P", "X", "h")  # final policy of algorithm i: [i % 7]
+LEVEL_MARKS = 24  # marker positions along a level line (each level uses every 3rd, offset)
+LABEL_GAP = 0.06  # minimal vertical gap between level labels, as a share of the y axis
 
 
 def _pyplot():
@@ -19,6 +44,30 @@ def _pyplot():
     return plt
 
 
+def _save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG at 90 dpi (its folder created), close it, return ``path``."""
+    plt = _pyplot()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=CHART_DPI)
+    plt.close(fig)
+    return path
+
+
+def _category(agent: str, classical: Sequence[str]) -> str:
+    if agent.startswith("mdp"):
+        return "planner"
+    return "classical" if agent in classical else "RL"
+
+
+CATEGORY_COLORS = {"planner": "tab:red", "classical": "tab:gray", "RL": "tab:blue"}
+CATEGORY_LABELS = {
+    "planner": "the planner (mdp*)",
+    "classical": "classical baselines",
+    "RL": "RL policies",
+}
+
+
 def regret_chart(
     rows: Mapping[str, dict],
     order: Sequence[str],
@@ -26,6 +75,16 @@ def regret_chart(
     path: Path,
     classical: Sequence[str] = (),
 ) -> Path:
+    """Write :func:`regret_figure` to the PNG ``path`` (its folder created); returns it."""
+    return _save(regret_figure(rows, order, env_id, classical), path)
+
+
+def regret_figure(
+    rows: Mapping[str, dict],
+    order: Sequence[str],
+    env_id: str,
+    classical: Sequence[str] = (),
+) -> Figure:
     """Horizontal bars of each agent's paired regret against the oracle with its 95% CI.
 
     Parameters
@@ -34,36 +93,94 @@ def regret_chart(
         Rows of :func:`agents.experiments.statistics.summarize` for one env (``regret``,
         ``regret_ci``).
     order : sequence of str
-        Agents in display order (missing ones and the oracle are skipped).
+        Agents in display order, top to bottom (missing ones and the oracle are skipped).
     env_id : str
         Title.
-    path : Path
-        PNG to write.
     classical : sequence of str
         Agents drawn grey (the planner ``mdp*`` is red, the rest — the RL policies — blue).
+        The legend under the chart names the colours present, the error bar and the zero
+        line (the oracle).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     plt = _pyplot()
     names = [a for a in order if a in rows and a != ORACLE_AGENT and "regret" in rows[a]]
-    vals = np.array([rows[a]["regret"] for a in names])
-    errs = np.array([rows[a].get("regret_ci", 0.0) for a in names])
-    fig, ax = plt.subplots(figsize=(6.4, 0.35 * len(names) + 1.2), layout="constrained")
+    vals = np.array([rows[a]["regret"] for a in names], dtype=float)
+    errs = np.array([rows[a].get("regret_ci", 0.0) for a in names], dtype=float)
+    errs = np.where(np.isfinite(errs), errs, 0.0)
+    fig, ax = plt.subplots(figsize=(6.4, 0.35 * len(names) + 1.6), layout="constrained")
     y = np.arange(len(names))[::-1]
-    colors = [
-        "tab:red" if a.startswith("mdp") else "tab:gray" if a in classical else "tab:blue"
-        for a in names
-    ]
-    ax.barh(y, vals, xerr=errs, color=colors, alpha=0.85, capsize=3)
+    cats = [_category(a, classical) for a in names]
+    ax.barh(y, vals, xerr=errs, color=[CATEGORY_COLORS[c] for c in cats], alpha=0.85, capsize=3)
     for yi, v, e in zip(y, vals, errs, strict=True):
         ax.text(v + e, yi, f" {v:.2f}", va="center", fontsize=8)
+    ax.axvline(0.0, color="black", linewidth=0.8)
     ax.set_yticks(y, names)
     ax.set_xlabel("regret against the oracle (dB per step)")
-    ax.set_xlim(left=min(0.0, float(np.min(vals - errs)) if vals.size else 0.0))
+    lo = min(0.0, float(np.min(vals - errs))) if vals.size else 0.0
+    hi = max(0.0, float(np.max(vals + errs))) if vals.size else 1.0
+    ax.set_xlim(lo, hi + 0.12 * (hi - lo) + 1e-9)  # room for the value labels
     ax.set_title(env_id, fontsize=10)
     ax.grid(axis="x", alpha=0.3)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    handles: list = [
+        Patch(color=CATEGORY_COLORS[c], alpha=0.85, label=CATEGORY_LABELS[c])
+        for c in CATEGORY_COLORS
+        if c in cats
+    ]
+    handles.append(
+        Line2D([], [], color="black", marker="|", markersize=8, linewidth=1, label="95% CI")
+    )
+    handles.append(Line2D([], [], color="black", linewidth=0.8, label="0: the oracle"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+    return fig
+
+
+def spread_labels(values: Sequence[float], gap: float) -> np.ndarray:
+    """Label positions near ``values`` and at least ``gap`` apart (same order and units).
+
+    The values are sorted, pushed apart upward where closer than ``gap``, and the groups
+    re-centred on their values' mean, so an isolated value keeps its own position.
+
+    Parameters
+    ----------
+    values : sequence of float
+        Where the labels would go (e.g. levels in dB).
+    gap : float
+        Minimal distance between two labels (same unit), >= 0.
+
+    Returns
+    -------
+    np.ndarray, shape (len(values),)
+        The positions, in the order of ``values``.
+    """
+    v = np.asarray(values, dtype=float)
+    order = np.argsort(v, kind="stable")
+    s = v[order]
+
+    def centre(g: list[int]) -> float:
+        return float(np.mean(s[g]))
+
+    groups: list[list[int]] = []
+    for i in range(len(s)):
+        groups.append([i])
+        while len(groups) > 1:  # merge the last two groups while they overlap
+            a, b = groups[-2], groups[-1]
+            top_a = centre(a) + gap * (len(a) - 1) / 2
+            bottom_b = centre(b) - gap * (len(b) - 1) / 2
+            if bottom_b - top_a >= gap:
+                break
+            groups[-2:] = [a + b]
+    out = np.empty_like(s)
+    for g in groups:
+        out[g] = centre(g) + gap * (np.arange(len(g)) - (len(g) - 1) / 2)
+    result = np.empty_like(v)
+    result[order] = out
+    return result
 
 
 def learning_curve_chart(
@@ -73,6 +190,16 @@ def learning_curve_chart(
     path: Path,
     finals: Mapping[str, tuple[int, float]] | None = None,
 ) -> Path:
+    """Write :func:`learning_curve_figure` to the PNG ``path`` (folder created); returns it."""
+    return _save(learning_curve_figure(curves, levels, env_id, finals), path)
+
+
+def learning_curve_figure(
+    curves: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]],
+    levels: Mapping[str, float],
+    env_id: str,
+    finals: Mapping[str, tuple[int, float]] | None = None,
+) -> Figure:
     """RL learning curves (mean cost per step vs training steps) against reference levels.
 
     Parameters
@@ -80,49 +207,122 @@ def learning_curve_chart(
     curves : mapping algo -> list of (steps, cost)
         One curve per training seed; drawn thin, with their mean drawn thick.
     levels : mapping agent -> float
-        Horizontal lines (dB), e.g. the planner, CE-MPC and the oracle.
+        Horizontal lines (dB), e.g. the planner, CE-MPC and the oracle: each with its own
+        colour, line style and marker (``LEVEL_STYLES``), its name and value written at the
+        right edge (labels spread apart where the levels are close).
     env_id : str
         Title.
-    path : Path
-        PNG to write.
     finals : mapping algo -> (training steps, cost in dB), optional
-        The final policies' mean cost on the comparison's episodes, drawn as a diamond in the
-        algorithm's colour at its training budget (the curves are on each run's own
-        held-out episodes, so the two can differ).
+        The final policies' mean cost on the comparison's episodes, drawn in the algorithm's
+        colour at its training budget, one marker shape per algorithm (``FINAL_MARKERS``);
+        markers at the same budget are spread sideways so that none hides another (the
+        curves are on each run's own held-out episodes, so the two can differ).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
+    from matplotlib.lines import Line2D
+    from matplotlib.transforms import blended_transform_factory
+
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 3.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
     finals = finals or {}
-    for i, (algo, runs) in enumerate(curves.items()):
-        if not runs:
-            continue
+    drawn = [(i, algo, runs) for i, (algo, runs) in enumerate(curves.items()) if runs]
+    handles: list = []
+    x_max = 1.0
+    for i, algo, runs in drawn:
         color = f"C{i}"
         for steps, cost in runs:
             ax.plot(steps, cost, color=color, alpha=0.3, linewidth=0.8)
+            if len(steps):
+                x_max = max(x_max, float(np.max(steps)))
         n = min(len(c) for _, c in runs)
         mean = np.mean([c[:n] for _, c in runs], axis=0)
-        ax.plot(runs[0][0][:n], mean, color=color, linewidth=2, label=f"{algo} ({len(runs)} seeds)")
-        if algo in finals:
-            steps_final, cost_final = finals[algo]
-            ax.plot(
-                steps_final,
-                cost_final,
-                marker="D",
+        (line,) = ax.plot(runs[0][0][:n], mean, color=color, linewidth=2)
+        handles.append(
+            Line2D(
+                [],
+                [],
                 color=color,
+                linewidth=2,
+                marker=FINAL_MARKERS[i % len(FINAL_MARKERS)] if algo in finals else None,
+                markeredgecolor="black",
+                label=f"{algo} ({len(runs)} seeds)" + ("; marker: final" if algo in finals else ""),
+            )
+        )
+    x_max = max([x_max] + [float(s) for s, _ in finals.values()])
+    # final policies: spread the markers of a shared budget sideways
+    by_budget: dict[float, list[tuple[int, str]]] = {}
+    for i, algo, _ in drawn:
+        if algo in finals:
+            by_budget.setdefault(float(finals[algo][0]), []).append((i, algo))
+    dodge = 0.018 * x_max
+    for budget, group in by_budget.items():
+        for j, (i, algo) in enumerate(group):
+            x = budget + dodge * (j - (len(group) - 1) / 2)
+            ax.plot(
+                x,
+                finals[algo][1],
+                marker=FINAL_MARKERS[i % len(FINAL_MARKERS)],
+                color=f"C{i}",
                 markersize=7,
                 markeredgecolor="black",
                 linestyle="none",
+                zorder=5,
             )
-    styles = {"mdp": ("tab:red", "-"), "ce_mpc": ("black", ":"), ORACLE_AGENT: ("black", "--")}
-    for name, level in levels.items():
-        color, ls = styles.get(name, ("gray", "-."))
-        ax.axhline(level, color=color, linestyle=ls, linewidth=1.2, label=f"{name} {level:.2f} dB")
+    # reference levels: alternate markers along coincident lines, labels at the right edge
+    xs = np.linspace(0.0, x_max, LEVEL_MARKS)
+    names = list(levels)
+    for j, name in enumerate(names):
+        color, ls, marker = LEVEL_STYLES.get(name, LEVEL_OTHER)
+        ax.plot(
+            xs,
+            np.full_like(xs, levels[name]),
+            color=color,
+            linestyle=ls,
+            linewidth=1.3,
+            marker=marker,
+            markersize=5,
+            markevery=(j % 3, 3),
+            markerfacecolor="none" if marker not in ("x", "+") else color,
+            zorder=4,
+        )
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=color,
+                linestyle=ls,
+                marker=marker,
+                markerfacecolor="none" if marker not in ("x", "+") else color,
+                label=f"{name} {levels[name]:.2f} dB",
+            )
+        )
+    ax.set_xlim(-0.02 * x_max, 1.04 * x_max)
     ax.set_xlabel("training steps")
     ax.set_ylabel("mean cost per step (dB)")
     ax.set_title(env_id, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    if names:
+        fig.canvas.draw()  # settle the y limits before placing the labels
+        y0, y1 = ax.get_ylim()
+        values = [levels[n] for n in names]
+        spots = spread_labels(values, LABEL_GAP * (y1 - y0))
+        trans = blended_transform_factory(ax.transAxes, ax.transData)
+        for name, value, spot in zip(names, values, spots, strict=True):
+            color = LEVEL_STYLES.get(name, LEVEL_OTHER)[0]
+            ax.annotate(
+                f"{name} {value:.2f}",
+                xy=(1.0, value),
+                xycoords=trans,
+                xytext=(1.02, spot),
+                textcoords=trans,
+                fontsize=7,
+                color=color,
+                va="center",
+                annotation_clip=False,
+                arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.6},
+            )
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
+    return fig

@@ -13,9 +13,10 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from agents.registry import ORACLE_AGENT
 from bot_env.record import EpisodeRecord
 
-REPORT_FIGURE_DPI = 70
+REPORT_FIGURE_DPI = 80  # the 13 x 5.4 in figure at 1040 x 432 px: its smallest text ~8 px
 
 
 def media_stem(env_id: str, label: str, seed: int) -> str:
@@ -30,7 +31,11 @@ def episode_media(
     animate: bool,
     fps: float,
     every: int = 1,
-    colors: int = 32,
+    colors: int | None = None,
+    *,
+    label: str | None = None,
+    reference: EpisodeRecord | None = None,
+    reference_label: str = ORACLE_AGENT,
 ) -> dict[str, Any]:
     """Draw a recorded episode (PNG) and, if ``animate``, animate it (GIF).
 
@@ -44,7 +49,15 @@ def episode_media(
         Also write the GIF.
     fps, every, colors
         GIF frames per second, drawn time stride and palette size
-        (:func:`bot_env.render.animation.save_gif`).
+        (:func:`bot_env.render.animation.save_gif`; ``colors`` None:
+        ``bot_env.render.animation.DEFAULT_COLORS``).
+    label : str, optional
+        The drawn agent's name in the figure's legends (default: ``"episode"``).
+    reference : EpisodeRecord, optional
+        Another agent's record of the same episode (the oracle's on the same seed), drawn
+        dashed beside it: track, depth and cost (:func:`bot_env.render.episode.draw_episode`).
+    reference_label : str
+        Its name in the legends.
 
     Returns
     -------
@@ -52,19 +65,30 @@ def episode_media(
         ``files`` (name -> bytes), ``stem`` and ``mean_cost`` (dB, the episode's mean stage
         cost over its controlled steps).
     """
+    from bot_env.render.animation import DEFAULT_COLORS
     from bot_env.render.episode import save_episode_png
     from bot_env.world import World
 
     world = World(record.scenario)
+    names: dict[str, Any] = {"reference": reference, "reference_label": reference_label}
+    if label is not None:
+        names["label"] = label
     files: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        png = save_episode_png(record, Path(tmp) / f"{stem}.png", world, dpi=REPORT_FIGURE_DPI)
+        png = save_episode_png(
+            record, Path(tmp) / f"{stem}.png", world, dpi=REPORT_FIGURE_DPI, **names
+        )
         files[png.name] = png.read_bytes()
         if animate:
             from bot_env.render.animation import episode_frames, save_gif
 
-            frames = episode_frames(record, world, every=every)
-            gif = save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=colors)
+            frames = episode_frames(record, world, every=every, **names)
+            gif = save_gif(
+                frames,
+                Path(tmp) / f"{stem}.gif",
+                fps=fps,
+                colors=DEFAULT_COLORS if colors is None else colors,
+            )
             files[Path(gif).name] = Path(gif).read_bytes()
     return {
         "files": files,

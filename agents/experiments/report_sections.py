@@ -37,6 +37,40 @@ def _p(x: float | None) -> str:
     return "–" if x is None or not np.isfinite(x) else f"{x:.2g}"
 
 
+def report_order(agent_order: Sequence[str], reference: str) -> list[str]:
+    """The fixed order of the report's rows (and of the regret chart's bars, top to bottom).
+
+    1. the oracle (the lower bound every row's regret is measured from);
+    2. ``reference`` (the agent the paired tests are against, the planner ``mdp``);
+    3. every other agent in ``agent_order``, the experiment file's order: its classical
+       agents as listed, then its RL algorithms.
+
+    Parameters
+    ----------
+    agent_order : sequence of str
+        The experiment's agent labels, classical then RL.
+    reference : str
+        The experiment's reference agent.
+
+    Returns
+    -------
+    list of str
+        The labels of ``agent_order``, each once, reordered; the oracle and the reference
+        first only if they are in ``agent_order``.
+    """
+    seen: list[str] = []
+    for a in (ORACLE_AGENT, reference, *agent_order):
+        if a in agent_order and a not in seen:
+            seen.append(a)
+    return seen
+
+
+ROW_ORDER_TEXT = (
+    "Rows: the oracle first (the bound), then the reference `{reference}`, then the other "
+    "agents in the experiment file's order (classical, then RL)."
+)
+
+
 def header_blocks(
     config: ExperimentConfig,
     command: str,
@@ -77,7 +111,7 @@ def summary_blocks(
     """The regret table of every agent in every scenario."""
     header = ["agent"] + [e.split("/")[-1] for e in config.envs]
     rows = []
-    for a in agent_order:
+    for a in report_order(agent_order, config.reference):
         cells = [f"**{a}**" if a == config.reference else a]
         for e in config.envs:
             r = by_env[e].get(a)
@@ -93,7 +127,7 @@ def summary_blocks(
         (
             "p",
             "The oracle row is its mean cost; the others are paired regrets (agent − oracle) "
-            "with 95% CIs.",
+            "with 95% CIs. " + ROW_ORDER_TEXT.format(reference=config.reference),
         ),
         ("table", header, rows),
     ]
@@ -102,7 +136,7 @@ def summary_blocks(
 def scenario_table(
     env_rows: dict, agent_order: Sequence[str], reference: str
 ) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of one scenario's full table."""
+    """Header and rows of one scenario's full table, in :func:`report_order`."""
     header = [
         "agent",
         "n",
@@ -117,7 +151,7 @@ def scenario_table(
         "infeasible %",
     ]
     rows = []
-    for a in agent_order:
+    for a in report_order(agent_order, reference):
         r = env_rows.get(a)
         if r is None:
             continue
@@ -224,7 +258,11 @@ def _chart_blocks(
     env_id, env_rows = section.env_id, section.rows
     short = env_id.split("/")[-1]
     chart = regret_chart(
-        env_rows, agent_order, env_id, out / f"regret_{short}.png", classical=config.labels
+        env_rows,
+        report_order(agent_order, config.reference),
+        env_id,
+        out / f"regret_{short}.png",
+        classical=config.labels,
     )
     blocks: list[Block] = [
         (
@@ -278,9 +316,9 @@ def _media_blocks(config: ExperimentConfig, section: ScenarioSection) -> list[Bl
                 "img",
                 media["gif"],
                 f"{env_id}: the same episode, animated "
-                f"({media['gif_kb']:.0f} KB): the top view with the TMA 2σ ellipse; the "
-                "target's diagram with the carrier's (range, depth) history; the "
-                "carrier's own diagram at its present depth with the target marked.",
+                f"({media['gif_kb']:.0f} KB): every panel of the figure above as the "
+                "episode stood at each drawn time (tracks and TMA 2σ ellipses, depth over "
+                "the cost at every depth, received cost, the carrier on every target's field).",
             )
         )
     return blocks
@@ -306,7 +344,7 @@ def compute_blocks(
     ]
     rows = []
     for e in config.envs:
-        for a in agent_order:
+        for a in report_order(agent_order, config.reference):
             r = by_env[e].get(a)
             if r is None:
                 continue

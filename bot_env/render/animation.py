@@ -1,15 +1,19 @@
 """Episode animations: one :func:`~bot_env.render.episode.draw_episode` frame per recorded time.
 
-The paper shows scenarios 3-4 as videos because the carrier's own propagation diagram (carrier
-as source) changes whenever its depth does. :func:`episode_frames` draws an episode's record
-one time at a time (the prefix that runs inside ``reset`` included) and :func:`save_gif`
-writes the frames as a small looping GIF.
+:func:`episode_frames` draws an episode's record one time at a time (the filtering-only prefix
+that runs inside ``reset`` included), every frame on the axes of the whole episode, and
+:func:`save_gif` writes the frames as a small looping GIF.
 
-Cost: a frame takes about 0.3-0.4 s to draw at the default size. The carrier-as-source diagram
-needs the field of a source at the carrier's depth; with reciprocity (range-independent
-oceans) the env itself only holds the carrier-frequency fields at the *target* depths, so every
-other depth the carrier visits costs one PyRAM run (about 1 s at 100 Hz on the default grid)
-the first time, then comes from the disk cache.
+A GIF holds at most 256 colours. The palette (:func:`quantize_frames`) is shared by all
+frames and built to keep what the figure means: an entry for each flat colour of the figure
+(``bot_env.render.style.FIGURE_COLORS``: the tracks, the markers, the text), samples of the TL
+colour map spread evenly along its ramp (so its loud dark reds stay red, rather than becoming
+the orange a median cut of the frames' pixels gives them), and a median cut for the rest
+(anti-aliased edges).
+
+Cost: a frame takes about 0.5-1 s to draw at the default size (the figure of
+:func:`~bot_env.render.episode.draw_episode`: six panels, the fields cropped to the episode's
+ranges). Frames need only the fields the env itself holds.
 
 Matplotlib, Pillow and imageio are imported lazily (inside the functions).
 """
@@ -22,20 +26,28 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bot_env.render.style import FIGURE_COLORS, LINE_COLORS, TL_CMAP
 from bot_env.validation import as_float, as_int, fail
 
 if TYPE_CHECKING:
     from bot_env.record import EpisodeRecord
     from bot_env.world import World
 
-DEFAULT_FIGSIZE = (10.0, 4.0)  # inches; at DEFAULT_DPI a 720 x 288 px frame
+DEFAULT_FIGSIZE = (12.0, 5.0)  # inches; at DEFAULT_DPI an 864 x 360 px frame
 DEFAULT_DPI = 72.0  # dots per inch: 10 pt text is 10 px high, the smallest easily read
 DEFAULT_COLORS = 64  # GIF palette size (one more index is kept free for transparency)
 PALETTE_MISS = 40.0  # RGB distance beyond which a frequent colour gets its own palette entry
 PALETTE_MIN_SHARE = 5e-5  # ... if it covers at least this share of the sampled pixels
-# colours of draw_episode's tracks and markers (carrier, target, TMA, range-depth history):
-# each gets its own palette entry, so that small palettes do not merge the thin lines into grey
-PALETTE_KEEP = ("tab:blue", "tab:green", "black", "white")
+# the figure's flat colours (tracks, markers, text): each gets its own palette entry when it
+# occurs, so that small palettes do not merge the thin lines into grey
+PALETTE_KEEP = FIGURE_COLORS
+PALETTE_TINTED = LINE_COLORS  # ... and these their half tint towards white, if it occurs
+TINT_TOLERANCE = 30.0  # RGB distance: pixels within it of a half tint are that tint
+PALETTE_RAMP = TL_CMAP  # the colour map whose ramp the palette samples
+PALETTE_RAMP_SHARE = 0.5
+PALETTE_RAMP_MAX = 48  # ... at most this many (the ramp is then within about 12 RGB units)
+RAMP_TOLERANCE = 10.0  # RGB distance within which a pixel counts as one of the ramp's colours
+RAMP_MIN_SHARE = 0.01  # the ramp is sampled if at least this share of the pixels is on it
 MAX_FPS = 50.0  # GIF delays are in 1/100 s; viewers slow down delays below 20 ms
 
 
@@ -94,13 +106,15 @@ def episode_frames(
     dpi: float = DEFAULT_DPI,
     figsize: tuple[float, float] = DEFAULT_FIGSIZE,
     fixed_view: bool = True,
+    reference: EpisodeRecord | np.ndarray | None = None,
+    **draw_kwargs: Any,
 ) -> list[np.ndarray]:
     """Draw a recorded episode, one frame per recorded time.
 
-    Frame ``i`` is ``draw_episode(record, world, upto=t_i + 1)``: the top view (tracks so far,
-    the TMA 2-sigma ellipse at time ``t_i``), the target-as-source diagram with the carrier's
-    (range, depth) history, and the carrier-as-source diagram at the carrier's depth at time
-    ``t_i`` with the target marked.
+    Frame ``i`` is ``draw_episode(record, world, upto=t_i + 1)``: every panel of
+    :func:`~bot_env.render.episode.draw_episode` as the episode stood at recorded time
+    ``t_i`` (tracks, TMA ellipses, depth and cost so far, the carrier's (range, depth) on every
+    target's field).
 
     Parameters
     ----------
@@ -116,8 +130,16 @@ def episode_frames(
         Figure (width, height) in inches; a frame is ``round(height * dpi)`` x
         ``round(width * dpi)`` pixels.
     fixed_view : bool
-        Keep the top view's limits those of the whole episode (the last frame's), so that the
-        picture does not jump from frame to frame (and the GIF's frame deltas stay small).
+        Draw every frame on the axes of the whole episode (the default), so that the picture
+        does not jump from frame to frame (and the GIF's frame deltas stay small). False: each
+        frame on the axes of the episode so far (``draw_episode(record.head(t_i + 1))``, what
+        an env stopped at ``t_i`` would draw).
+    reference : EpisodeRecord or array_like, optional
+        Another agent's run of the same episode, drawn beside it
+        (:func:`~bot_env.render.episode.check_reference`).
+    **draw_kwargs
+        Passed to :func:`~bot_env.render.episode.draw_episode` (``label``,
+        ``reference_label``, ``ellipse_every``).
 
     Returns
     -------
@@ -127,36 +149,42 @@ def episode_frames(
     Raises
     ------
     ConfigError
-        If ``every`` or ``dpi`` is out of range or ``record`` is not an EpisodeRecord.
+        If ``every`` or ``dpi`` is out of range, ``record`` is not an EpisodeRecord or
+        ``reference`` not one of the same episode (or its costs).
     """
-    from bot_env.render.episode import check_record, draw_episode, figure_to_rgb
+    from bot_env.render.episode import (
+        check_record,
+        check_reference,
+        draw_episode,
+        figure_to_rgb,
+    )
     from bot_env.world import World
 
     record = check_record(record)
     world = World(record.scenario) if world is None else world
     dpi = as_float(dpi, "dpi", gt=0.0, le=600.0, unit="dots per inch")
     times = frame_times(record.n_times, every)
-    # fields of the carrier-as-source diagrams: PyRAM for depths never seen before
-    depths = {float(record.carrier[t, 2]) for t in times}
-    world.carrier_loss_model.prefetch(depths)
-
-    # the last time first: with fixed_view, its top-view limits are every frame's
-    limits = None
-    frames: dict[int, np.ndarray] = {}
-    for t in [times[-1], *times[:-1]]:
-        drawn = draw_episode(record, world, upto=t + 1, figsize=figsize)
-        fig = drawn.figure
-        fig.set_dpi(dpi)
+    ref = None if reference is None else check_reference(reference, record)
+    frames = []
+    for t in times:
         if fixed_view:
-            ax = drawn.top_view
-            if limits is None:
-                fig.canvas.draw()  # settles the limits (equal aspect, adjusted data limits)
-                limits = (ax.get_xlim(), ax.get_ylim())
-            ax.set_xlim(*limits[0])
-            ax.set_ylim(*limits[1])
-            ax.set_aspect("equal", adjustable="box")
-        frames[t] = figure_to_rgb(fig)
-    return [frames[t] for t in times]
+            drawn = draw_episode(
+                record, world, upto=t + 1, reference=ref, figsize=figsize, **draw_kwargs
+            )
+        else:
+            cut = (
+                None
+                if ref is None
+                else ref.head(t + 1)
+                if not isinstance(ref, np.ndarray)
+                else ref[: t + 1]
+            )
+            drawn = draw_episode(
+                record.head(t + 1), world, reference=cut, figsize=figsize, **draw_kwargs
+            )
+        drawn.figure.set_dpi(dpi)
+        frames.append(figure_to_rgb(drawn.figure))
+    return frames
 
 
 # ---------------------------------------------------------------- GIF
@@ -184,35 +212,100 @@ def _check_frames(frames: Any) -> list[np.ndarray]:
     return out
 
 
-def _palette(sample: np.ndarray, colors: int) -> np.ndarray:
+def ramp_samples(cmap: str, n: int) -> np.ndarray:
+    """``n`` colours of the colour map ``cmap`` evenly spaced along its ramp, (n, 3) int64.
+
+    Evenly in RGB arc length (not in the map's parameter): where the map's colour changes
+    fast (jet's cyan to yellow) the samples are denser, so that no colour of the map is
+    farther than about half a step from one of them. Both ends are included.
+    """
+    import matplotlib
+
+    fine = np.round(255 * matplotlib.colormaps[cmap](np.linspace(0.0, 1.0, 256))[:, :3])
+    fine = fine.astype(np.int64)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(fine, axis=0), axis=1))])
+    pick = np.searchsorted(arc, np.linspace(0.0, arc[-1], max(2, n)) - 1e-9)
+    return fine[np.clip(pick, 0, len(fine) - 1)]
+
+
+def _on_ramp(rgb: np.ndarray, cmap: str) -> np.ndarray:
+    """For each colour (N, 3), whether it is within ``RAMP_TOLERANCE`` of the map's ramp."""
+    fine = ramp_samples(cmap, 256)
+    nearest = fine[_nearest(rgb, fine)]
+    return np.linalg.norm(rgb - nearest, axis=1) <= RAMP_TOLERANCE
+
+
+def _palette(sample: np.ndarray, colors: int, cmap: str | None = PALETTE_RAMP) -> np.ndarray:
     """An RGB palette (colors, 3) for the pixels of ``sample`` (N, 3), uint8.
 
-    Median cut on three quarters of the colours; the rest go first to the line colours of
-    ``PALETTE_KEEP`` that occur in the sample, then, most frequent first, to colours the median
-    cut misses by more than ``PALETTE_MISS`` (RGB distance) and that cover at least
-    ``PALETTE_MIN_SHARE`` of the sample: median cut spends its colours on the large
-    colour-mapped diagrams and would merge the thin lines of the top view (carrier blue,
-    target green) into one grey.
+    In this order, up to ``colors`` entries:
+
+    1. the figure's flat colours (``PALETTE_KEEP``) that occur in the sample exactly, and for
+       the line colours among them (``PALETTE_TINTED``) their half tint towards white if
+       pixels near it occur (anti-aliased line edges keep the line's hue);
+    2. if at least ``RAMP_MIN_SHARE`` of the pixels lie on the colour map ``cmap``'s ramp
+       (the TL fields, the depth strip, the colour bar), ``PALETTE_RAMP_SHARE`` of the
+       palette (at most ``PALETTE_RAMP_MAX``) as samples evenly spaced along the ramp
+       (:func:`ramp_samples`): every colour of the scale keeps its hue;
+    3. a median cut, on three quarters of what is left, of the pixels not of a flat colour
+       (the ramp's included: more entries where its colours cover more pixels);
+    4. most frequent first, colours the palette misses by more than ``PALETTE_MISS`` (RGB
+       distance) that cover at least ``PALETTE_MIN_SHARE`` of the sample.
+
+    A median cut of all pixels alone spends its colours on the large colour-mapped areas by
+    pixel count, merging the thin track lines into grey and the scale's narrow dark-red end
+    into orange.
     """
     from matplotlib.colors import to_rgb
     from PIL import Image
 
-    n_cut = max(2, colors - colors // 4)
-    img = Image.fromarray(sample[None, :, :])
-    cut = img.quantize(colors=n_cut, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-    pal = np.array((cut.getpalette() or [])[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
     uniq, counts = np.unique(_pack(sample), return_counts=True)
-    keep = counts >= PALETTE_MIN_SHARE * len(sample)
-    order = np.argsort(-counts[keep], kind="stable")
-    rgb = _unpack(uniq[keep][order])
-    miss = np.linalg.norm(rgb - pal[_nearest(rgb, pal)], axis=1)
+    rgb_all = _unpack(uniq)
+    entries: list[np.ndarray] = []
     present = set(uniq.tolist())
-    extra: list[np.ndarray] = []
     for name in PALETTE_KEEP:
         c = np.round(255 * np.array(to_rgb(name))).astype(np.int64)
-        if len(pal) + len(extra) < colors and int(_pack(c[None])[0]) in present:
-            if not (pal == c).all(axis=1).any():
-                extra.append(c)
+        if len(entries) < colors and int(_pack(c[None])[0]) in present:
+            if not any((e == c).all() for e in entries):
+                entries.append(c)
+    for name in PALETTE_TINTED:
+        c = np.round(255 * np.array(to_rgb(name))).astype(np.int64)
+        if len(entries) >= colors or int(_pack(c[None])[0]) not in present:
+            continue
+        tint = np.round((c + 255) / 2).astype(np.int64)
+        near = np.linalg.norm(rgb_all - tint, axis=1) <= TINT_TOLERANCE
+        if counts[near].sum() >= PALETTE_MIN_SHARE * len(sample):
+            entries.append(tint)
+    kept = np.isin(uniq, _pack(np.array(entries))) if entries else np.zeros(len(uniq), bool)
+    rest = ~kept
+    if cmap is not None:
+        on_ramp = _on_ramp(rgb_all, cmap) & rest
+        if counts[on_ramp].sum() >= RAMP_MIN_SHARE * len(sample):
+            n_ramp = min(PALETTE_RAMP_MAX, int(PALETTE_RAMP_SHARE * colors), colors - len(entries))
+            if n_ramp >= 2:
+                entries += list(ramp_samples(cmap, n_ramp))
+    budget = colors - len(entries)
+    n_cut = budget - budget // 4
+    if n_cut >= 1 and rest.any():
+        # the other pixels, each colour repeated by its count (a 1-row image for Pillow)
+        pixels = np.repeat(rgb_all[rest], counts[rest], axis=0).astype(np.uint8)
+        img = Image.fromarray(pixels[None, :, :])
+        cut = img.quantize(
+            colors=min(n_cut, 256), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+        )
+        pal = np.array((cut.getpalette() or [])[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
+        used = np.unique(np.asarray(cut).ravel())  # Pillow pads small palettes with black
+        entries += [c for c in pal[used[used < len(pal)]]]
+    pal = np.array(entries, dtype=np.int64).reshape(-1, 3)
+    keep = counts >= PALETTE_MIN_SHARE * len(sample)
+    order = np.argsort(-counts[keep], kind="stable")
+    rgb = rgb_all[keep][order]
+    miss = (
+        np.linalg.norm(rgb - pal[_nearest(rgb, pal)], axis=1)
+        if len(pal)
+        else np.full(len(rgb), np.inf)
+    )
+    extra: list[np.ndarray] = []
     for c, d in zip(rgb, miss, strict=True):
         if len(pal) + len(extra) >= colors:
             break
@@ -220,16 +313,19 @@ def _palette(sample: np.ndarray, colors: int) -> np.ndarray:
             extra.append(c)
     if extra:
         pal = np.concatenate([pal, np.array(extra)])
+    pal = np.unique(pal, axis=0) if len(pal) else pal
     return pal.astype(np.uint8)
 
 
-def quantize_frames(frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS) -> np.ndarray:
-    """Map every frame to one shared adaptive palette (no dithering).
+def quantize_frames(
+    frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS, cmap: str | None = PALETTE_RAMP
+) -> np.ndarray:
+    """Map every frame to one shared palette (no dithering).
 
     A shared palette keeps the pixels that do not change between frames identical, so the GIF
     stores only what changed; no dithering keeps flat regions flat (LZW compresses them well).
-    The palette is a median cut of a sample of the frames, completed by the frequent colours
-    it misses (see ``_palette``).
+    The palette keeps the figure's flat colours and samples of the colour map ``cmap`` and
+    spends the rest on a median cut (see ``_palette``).
 
     Parameters
     ----------
@@ -237,6 +333,9 @@ def quantize_frames(frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS) 
         The frames.
     colors : int
         Palette size, in [2, 255].
+    cmap : str or None
+        Matplotlib colour map whose ramp the palette samples when the frames show it
+        (default: the TL scale's); None: no samples reserved.
 
     Returns
     -------
@@ -248,7 +347,7 @@ def quantize_frames(frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS) 
     # palette from every pixel of up to 8 frames spread over the episode, first and last in
     pick = np.unique(np.linspace(0, len(frames) - 1, min(len(frames), 8)).round().astype(int))
     sample = np.concatenate([frames[i].reshape(-1, 3) for i in pick])
-    pal = _palette(sample, colors)
+    pal = _palette(sample, colors, cmap)
     out = np.empty((len(frames), *frames[0].shape), dtype=np.uint8)
     for i, frame in enumerate(frames):
         # exact nearest palette colour (Pillow's own lookup is approximate for big palettes)

@@ -7,12 +7,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bot_env.acoustics.field import TLField
+from bot_env.render.style import DEFAULT_TL_RANGE_DB, TL_CMAP
+from bot_env.validation import as_float, fail
 
 if TYPE_CHECKING:  # matplotlib is imported lazily, only when a figure is drawn
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-DEFAULT_TL_RANGE_DB = (40.0, 120.0)  # colour scale; saturated at 120 dB as in the paper
+__all__ = ["DEFAULT_TL_RANGE_DB", "TL_CMAP", "check_window", "draw_tl_diagram"]
 
 
 def draw_tl_diagram(
@@ -23,6 +25,8 @@ def draw_tl_diagram(
     title: str | None = None,
     colorbar: bool = True,
     floor_depth: float | None = None,
+    range_window_km: tuple[float, float] | None = None,
+    max_depth: float | None = None,
 ) -> Figure:
     """Draw TL (dB) against range (km) and receiver depth (m), depth increasing downward.
 
@@ -43,10 +47,21 @@ def draw_tl_diagram(
         Add a colour bar labelled in dB.
     floor_depth : float, optional
         Draw the sea floor at this depth (m) if it is inside the plotted depths.
+    range_window_km : (float, float), optional
+        Draw only these ranges (km; default: the whole field). The field is cropped before it
+        is drawn, so a zoomed diagram also draws faster.
+    max_depth : float, optional
+        Draw depths down to this one (m; default: the deepest of the field).
 
     Returns
     -------
     matplotlib.figure.Figure
+
+    Raises
+    ------
+    ConfigError
+        If ``range_window_km`` is not ``(r0, r1)`` with ``0 <= r0 < r1`` inside the field's
+        ranges, or ``max_depth`` is not a positive depth.
     """
     import matplotlib
 
@@ -58,11 +73,16 @@ def draw_tl_diagram(
     else:
         fig = ax.get_figure(root=True)  # type: ignore[assignment]
     lo, hi = tl_range_db
+    r0, r1, z1 = check_window(field, range_window_km, max_depth)
+    # the cells of the window and one more on each side (no blank edge)
+    dr, dz = field.ranges[1] - field.ranges[0], field.depths[1] - field.depths[0]
+    ir = np.flatnonzero((field.ranges >= 1000.0 * r0 - dr) & (field.ranges <= 1000.0 * r1 + dr))
+    iz = np.flatnonzero(field.depths <= z1 + dz)
     mesh = ax.pcolormesh(
-        field.ranges / 1000.0,
-        field.depths,
-        np.clip(field.values, lo, hi),
-        cmap="jet_r",
+        field.ranges[ir] / 1000.0,
+        field.depths[iz],
+        np.clip(field.values[np.ix_(iz, ir)], lo, hi),
+        cmap=TL_CMAP,
         vmin=lo,
         vmax=hi,
         shading="nearest",
@@ -77,10 +97,10 @@ def draw_tl_diagram(
         markeredgecolor="black",
         label="source",
     )
-    if floor_depth is not None and floor_depth <= field.max_depth:
+    if floor_depth is not None and floor_depth <= z1:
         ax.axhline(floor_depth, color="saddlebrown", linewidth=2)
-    ax.set_xlim(0.0, field.max_range / 1000.0)
-    ax.set_ylim(field.max_depth, 0.0)
+    ax.set_xlim(r0, r1)
+    ax.set_ylim(z1, 0.0)
     ax.set_xlabel("range (km)")
     ax.set_ylabel("depth (m)")
     if title is None:
@@ -91,3 +111,47 @@ def draw_tl_diagram(
         cb = fig.colorbar(mesh, ax=ax)
         cb.set_label("TL (dB)")
     return fig
+
+
+def check_window(
+    field: TLField, range_window_km: object = None, max_depth: object = None
+) -> tuple[float, float, float]:
+    """The drawn part of ``field``: ``(r0, r1)`` in km and the deepest depth in m.
+
+    Parameters
+    ----------
+    field : TLField
+        The field.
+    range_window_km : (float, float), optional
+        Ranges (km) to draw, ``0 <= r0 < r1 <= field.max_range / 1000``; default: all.
+    max_depth : float, optional
+        Deepest depth (m) to draw, > 0; clipped to the field's deepest. Default: all.
+
+    Returns
+    -------
+    (float, float, float)
+        ``r0`` (km), ``r1`` (km) and the deepest drawn depth (m).
+
+    Raises
+    ------
+    ConfigError
+        For a window that is not two increasing ranges inside the field, or a depth <= 0.
+    """
+    r_end = field.max_range / 1000.0
+    if range_window_km is None:
+        r0, r1 = 0.0, r_end
+    else:
+        allowed = f"(r0, r1) in km with 0 <= r0 < r1 <= {r_end:g} (the field's last range)"
+        if not isinstance(range_window_km, (tuple, list, np.ndarray)) or len(range_window_km) != 2:
+            raise fail("range_window_km", range_window_km, allowed)
+        try:
+            r0, r1 = (float(v) for v in range_window_km)
+        except (TypeError, ValueError):
+            raise fail("range_window_km", range_window_km, allowed) from None
+        if not (0.0 <= r0 < r1 <= r_end * (1 + 1e-9)):
+            raise fail("range_window_km", (r0, r1), allowed)
+    if max_depth is None:
+        z1 = field.max_depth
+    else:
+        z1 = min(as_float(max_depth, "max_depth", gt=0.0, unit="m"), field.max_depth)
+    return r0, r1, z1

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import bot_env  # noqa: F401  (registers the envs)
-from bot_env.render.animation import episode_frames, save_gif
+from bot_env.render.animation import DEFAULT_COLORS, episode_frames, save_gif
 from bot_env.validation import ConfigError
 
 ENV_ID = "bot_env/Scenario1-v0"  # no prefix, 40 controlled steps: 41 recorded times
@@ -66,9 +66,9 @@ def test_frames_change_as_the_carrier_moves(frames):
 
 
 def test_frame_shows_time_n_not_the_last_time():
-    # greedy changes depth, so the carrier-as-source diagram differs between times; the frame
-    # of time 15 drawn from the whole episode must equal the last frame of an env stopped at
-    # time 15 (same seed and actions, so the same first 16 records)
+    # the frame of time 15 drawn from the whole episode (on the whole episode's axes) is
+    # draw_episode(whole, upto=16); drawn without the fixed view it is the last frame of an
+    # env stopped at time 15 (same seed and actions, so the same first 16 records)
     from bot_env.render.episode import draw_episode, figure_to_rgb
 
     whole = _run("greedy")
@@ -76,14 +76,36 @@ def test_frame_shows_time_n_not_the_last_time():
     assert short.n_times == 16
     depths = whole.carrier[:, 2]
     assert depths[15] != depths[-1]
-    part = _frames(short, fixed_view=False)
-    assert len(part) == 2  # times 0 and 15
+    fixed = _frames(whole)
     fig = draw_episode(whole, upto=16, figsize=FIGSIZE).figure
     fig.set_dpi(DPI)
-    assert np.array_equal(figure_to_rgb(fig), part[1])
-    fig = draw_episode(whole, figsize=FIGSIZE).figure
+    assert np.array_equal(figure_to_rgb(fig), fixed[1])  # times 0, 15, 30, 40
+    part = _frames(short, fixed_view=False)
+    assert len(part) == 2  # times 0 and 15
+    fig = draw_episode(short, figsize=FIGSIZE).figure
     fig.set_dpi(DPI)
-    assert not np.array_equal(figure_to_rgb(fig), part[1])
+    assert np.array_equal(figure_to_rgb(fig), part[1])
+    assert not np.array_equal(fixed[1], fixed[-1])
+
+
+def test_frames_keep_the_whole_episodes_axes():
+    """With the fixed view only what was drawn changes between frames, not the axes."""
+    from bot_env.render.episode import draw_episode
+
+    record = _run("greedy")
+    first, last = draw_episode(record, upto=1), draw_episode(record)
+    for a, b in zip(first.figure.axes, last.figure.axes, strict=True):
+        assert a.get_xlim() == b.get_xlim() and a.get_ylim() == b.get_ylim()
+
+
+def test_frames_with_a_reference(episode):
+    """The reference (here the same episode's costs) is drawn in every frame."""
+    plain = _frames(episode)
+    with_ref = _frames(episode, reference=episode.cost + 3.0, reference_label="shifted")
+    assert len(with_ref) == len(plain)
+    assert any(not np.array_equal(a, b) for a, b in zip(plain, with_ref, strict=True))
+    with pytest.raises(ConfigError, match="reference: got"):
+        _frames(episode, reference=np.zeros(3))
 
 
 def test_gif_decodes_to_the_frames(frames, tmp_path):
@@ -276,3 +298,95 @@ def test_the_palette_keeps_rare_line_colours():
     frame[10, 10:13] = (31, 119, 180)  # tab:blue, 3 of 80 000 pixels
     out = quantize_frames([frame], 8)[0]
     assert (out[10, 10:13] == (31, 119, 180)).all()
+
+
+def _tl_like_frame() -> np.ndarray:
+    """A frame like the episode figure's: white, a big TL field (mostly mid-scale greens and
+    cyans, as in the fields of the shipped scenarios), a thin band of the loud reds, a colour
+    bar with the whole ramp, and black text."""
+    import matplotlib
+
+    from bot_env.render.style import TL_CMAP
+
+    cmap = matplotlib.colormaps[TL_CMAP]
+    rng = np.random.default_rng(0)
+    frame = np.full((300, 600, 3), 255, dtype=np.uint8)
+    u = np.clip(rng.normal(0.45, 0.08, size=(260, 420)), 0.0, 1.0)  # the field's body
+    u[:, :12] = np.linspace(0.0, 0.12, 12)[None, :]  # loud reds near the source
+    frame[20:280, 20:440] = np.round(255 * cmap(u)[..., :3]).astype(np.uint8)
+    bar = np.linspace(0.0, 1.0, 260)[:, None].repeat(16, axis=1)
+    frame[20:280, 480:496] = np.round(255 * cmap(bar)[..., :3]).astype(np.uint8)
+    frame[5:8, 100:300] = 0  # a line of text
+    return frame
+
+
+@pytest.fixture(scope="module")
+def figure_frame(episode):
+    """An episode figure at the animation's size, and the pixel box of its colour bar."""
+    from bot_env.render.animation import DEFAULT_DPI, DEFAULT_FIGSIZE
+    from bot_env.render.episode import draw_episode, figure_to_rgb
+
+    drawn = draw_episode(episode, figsize=DEFAULT_FIGSIZE)
+    drawn.figure.set_dpi(DEFAULT_DPI)
+    drawn.figure.canvas.draw()
+    box = drawn.colorbar.ax.get_window_extent().frozen()
+    height = drawn.figure.canvas.get_width_height()[1]
+    frame = figure_to_rgb(drawn.figure)
+    rows = (height - int(box.y1) + 2, height - int(box.y0) - 2)  # image rows, top to bottom
+    cols = (int(box.x0) + 2, int(box.x1) - 2)
+    return frame, rows, cols
+
+
+@pytest.mark.parametrize("colors", [DEFAULT_COLORS, 32])
+def test_the_palette_keeps_the_colour_maps_red_end(figure_frame, colors):
+    """The TL scale's loud reds stay red at the default palette size and at the report's 32
+    colours (a plain median cut of the figure's pixels turns them orange: (255, 115, 0) for
+    (255, 26, 0) at 32 colours)."""
+    from bot_env.render.animation import quantize_frames
+
+    frame, (top, bottom), (left, right) = figure_frame
+    out = quantize_frames([frame], colors)[0]
+    red_end = slice(bottom - (bottom - top) // 8, bottom)  # 40-50 dB: dark red to red
+    src = frame[red_end, left:right].reshape(-1, 3).astype(int)
+    got = out[red_end, left:right].reshape(-1, 3).astype(int)
+    assert (src[:, 0] > 100).all() and (src[:, 2] < 30).all()  # the colour bar's red end
+    assert (got[:, 1] < 45).all(), got[got[:, 1].argmax()]  # no orange
+    assert (np.linalg.norm(got - src, axis=1) < 45).all()
+    # the whole bar stays within half a ramp step of the drawn colours
+    bar = out[top:bottom, left:right].astype(int) - frame[top:bottom, left:right].astype(int)
+    assert np.linalg.norm(bar, axis=2).max() < 45
+
+
+def test_the_palette_samples_a_ramp_it_has_few_pixels_of():
+    """A colour bar beside a large field of mid-scale colours keeps its whole ramp."""
+    from bot_env.render.animation import quantize_frames
+
+    frame = _tl_like_frame()
+    src = frame.astype(int)
+    for colors in (DEFAULT_COLORS, 32):
+        out = quantize_frames([frame], colors)[0].astype(int)
+        bar = np.linalg.norm(out[20:280, 480:496] - src[20:280, 480:496], axis=2)
+        assert bar.max() < 45, colors
+        assert len(np.unique(out.reshape(-1, 3), axis=0)) <= colors
+
+
+def test_ramp_samples_span_the_map_evenly():
+    from bot_env.render.animation import ramp_samples
+
+    s = ramp_samples("jet_r", 16)
+    assert s.shape == (16, 3)
+    steps = np.linalg.norm(np.diff(s, axis=0), axis=1)
+    assert steps.max() < 1.5 * steps.mean()  # evenly along the ramp, not in its parameter
+    np.testing.assert_array_equal(s[0], [128, 0, 0])  # jet_r starts dark red
+    np.testing.assert_array_equal(s[-1], [0, 0, 128])  # and ends dark blue
+
+
+def test_a_frame_without_the_colour_map_keeps_its_palette_for_its_own_colours():
+    """No ramp samples are reserved when the frames do not show the colour map."""
+    from bot_env.render.animation import quantize_frames
+
+    frame = np.full((50, 80, 3), 255, dtype=np.uint8)
+    frame[10:20, 10:70] = (31, 119, 180)  # tab:blue
+    frame[30:40, 10:70] = (200, 200, 200)
+    out = quantize_frames([frame], 8)[0]
+    assert np.array_equal(out, frame)

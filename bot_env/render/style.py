@@ -1,0 +1,33 @@
+"""The colours of the drawings, in one place.
+
+:mod:`bot_env.render.episode` draws with these colours and :mod:`bot_env.render.animation`
+keeps each of them (and samples of the TL colour map) in a GIF's palette, so that a small
+palette neither merges the thin track lines into grey nor flattens the colour scale.
+
+Colours are matplotlib colour specifications (names or grey levels as strings).
+"""
+
+from __future__ import annotations
+
+TL_CMAP = "jet_r"  # TL and cost in dB: low loss dark red, high loss dark blue, as in the paper
+DEFAULT_TL_RANGE_DB = (40.0, 120.0)  # its scale; saturated at 120 dB as in the paper
+
+CARRIER_COLOR = "tab:blue"
+TARGET_COLORS = ("tab:green", "tab:purple", "tab:brown", "tab:pink")  # target k: [k % 4]
+REFERENCE_COLOR = "tab:gray"  # the reference agent's (e.g. the oracle's) track and cost
+PREFIX_COLOR = "0.88"  # the shaded filtering-only prefix
+LEGEND_EDGE_COLOR = "0.8"  # matplotlib's legend frame
+
+#: the thin lines' colours: the GIF palette also keeps each one's half tint towards white
+#: (the anti-aliased edge of a line over a white background)
+LINE_COLORS = (CARRIER_COLOR, *TARGET_COLORS, REFERENCE_COLOR)
+#: every flat colour of the episode figure; the GIF palette gives each its own entry
+FIGURE_COLORS = (
+    "white",
+    "black",
+    CARRIER_COLOR,
+    *TARGET_COLORS,
+    REFERENCE_COLOR,
+    PREFIX_COLOR,
+    LEGEND_EDGE_COLOR,
+)

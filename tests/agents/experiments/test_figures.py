@@ -1,0 +1,129 @@
+"""The report's charts: regret bars with a legend, learning curves whose marks stay apart."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from agents.experiments.figures import (
+    LABEL_GAP,
+    learning_curve_chart,
+    learning_curve_figure,
+    regret_chart,
+    regret_figure,
+    spread_labels,
+)
+
+CLASSICAL = ["no_control", "greedy", "ce_mpc", "mdp", "oracle"]
+ROWS = {
+    "oracle": {"cost": 68.09},
+    "mdp": {"regret": 0.026, "regret_ci": 0.006},
+    "no_control": {"regret": 9.69, "regret_ci": 0.13},
+    "greedy": {"regret": 0.50, "regret_ci": 0.05},
+    "ce_mpc": {"regret": 0.025, "regret_ci": 0.007},
+    "ppo": {"regret": 3.63, "regret_ci": 0.06},
+}
+
+
+def _close(fig):
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def test_regret_chart_has_a_legend_and_follows_the_order(tmp_path):
+    order = ["oracle", "mdp", "no_control", "greedy", "ce_mpc", "ppo", "absent"]
+    fig = regret_figure(ROWS, order, "bot_env/Scenario1-v0", classical=CLASSICAL)
+    ax = fig.axes[0]
+    ticks = sorted(ax.get_yticklabels(), key=lambda t: -t.get_position()[1])
+    assert [t.get_text() for t in ticks] == ["mdp", "no_control", "greedy", "ce_mpc", "ppo"]
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend == [
+        "the planner (mdp*)",
+        "classical baselines",
+        "RL policies",
+        "95% CI",
+        "0: the oracle",
+    ]
+    _close(fig)
+    path = regret_chart(ROWS, order, "x", tmp_path / "sub" / "regret.png", classical=CLASSICAL)
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_regret_legend_names_only_the_colours_drawn():
+    rows = {a: ROWS[a] for a in ("oracle", "greedy", "ce_mpc")}
+    fig = regret_figure(rows, list(rows), "x", classical=CLASSICAL)
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "RL policies" not in legend and "the planner (mdp*)" not in legend
+    assert "classical baselines" in legend
+    _close(fig)
+
+
+def _curves():
+    rng = np.random.default_rng(0)
+    steps = np.linspace(1e4, 3e5, 30)
+    return {
+        algo: [
+            (steps, 75 - np.log1p(steps / 1e5) + rng.normal(0, 0.2, steps.size)) for _ in range(3)
+        ]
+        for algo in ("ppo", "dqn", "maskable_ppo")
+    }
+
+
+def test_learning_curve_levels_that_coincide_stay_distinguishable(tmp_path):
+    levels = {"ce_mpc": 68.12, "mdp": 68.12, "oracle": 68.09}  # scenario 1: within 0.03 dB
+    finals = {"ppo": (300000, 71.7), "dqn": (300000, 72.3), "maskable_ppo": (300000, 71.0)}
+    fig = learning_curve_figure(_curves(), levels, "bot_env/Scenario1-v0", finals)
+    ax = fig.axes[0]
+    level_lines = [
+        line
+        for line in ax.get_lines()
+        if len(set(np.asarray(line.get_ydata()).tolist())) == 1 and len(line.get_ydata()) > 2
+    ]
+    assert len(level_lines) == 3
+    styles = {(line.get_color(), line.get_linestyle(), line.get_marker()) for line in level_lines}
+    assert len(styles) == 3  # colour, line style and marker all differ
+    for a, b in itertools.combinations(level_lines, 2):
+        assert len({c for c in (a.get_color(), b.get_color())}) == 2
+        assert a.get_linestyle() != b.get_linestyle() and a.get_marker() != b.get_marker()
+        assert a.get_markevery() != b.get_markevery()  # markers alternate, never on each other
+    # value labels at the right edge, spread apart although the levels coincide
+    labels = [t for t in ax.texts if any(t.get_text().startswith(n) for n in levels)]
+    assert len(labels) == 3
+    y0, y1 = ax.get_ylim()
+    spots = sorted(t.xyann[1] for t in labels)
+    assert min(np.diff(spots)) >= LABEL_GAP * (y1 - y0) * 0.999
+    # final policies at the same budget: markers side by side, each its own shape
+    finals_drawn = [
+        line
+        for line in ax.get_lines()
+        if line.get_linestyle() == "None" and len(line.get_xdata()) == 1
+    ]
+    assert len(finals_drawn) == 3
+    xs = [float(line.get_xdata()[0]) for line in finals_drawn]
+    assert len(set(xs)) == 3 and max(xs) - min(xs) < 0.1 * 3e5
+    assert len({line.get_marker() for line in finals_drawn}) == 3
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "mdp 68.12 dB" in legend and "oracle 68.09 dB" in legend
+    _close(fig)
+    path = learning_curve_chart(_curves(), levels, "x", tmp_path / "lc.png", finals=finals)
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize(
+    ("values", "gap", "expected"),
+    [
+        ([1.0, 5.0, 9.0], 1.0, [1.0, 5.0, 9.0]),  # far apart: unchanged
+        ([2.0, 2.0], 1.0, [1.5, 2.5]),  # equal: spread about their mean
+        ([3.0, 1.0, 3.05], 1.0, [2.525, 1.0, 3.525]),  # order of the input kept
+        ([0.0, 0.1, 0.2], 1.0, [-0.9, 0.1, 1.1]),
+        ([], 1.0, []),
+    ],
+)
+def test_spread_labels(values, gap, expected):
+    got = spread_labels(values, gap)
+    np.testing.assert_allclose(got, expected)
+    s = np.sort(got)
+    assert (np.diff(s) >= gap - 1e-9).all()
