@@ -14,7 +14,7 @@ from typing_extensions import override
 
 from agents.base import Agent, Info, belief, unwrap
 from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
-from agents.planning.open_loop import solve_open_loop
+from agents.planning.open_loop import TERMINAL_SAMPLES, solve_open_loop
 from bot_env.mission import Mission
 from bot_env.validation import as_int
 
@@ -190,7 +190,9 @@ class BestOpenLoop(Agent):
 
     name = "open_loop"
 
-    def __init__(self, env: gym.Env | Mission, seed: int = 0, n_samples: int = 64) -> None:
+    def __init__(
+        self, env: gym.Env | Mission, seed: int = 0, n_samples: int = TERMINAL_SAMPLES
+    ) -> None:
         super().__init__(env, seed)
         self.n_samples = as_int(n_samples, "open_loop.n_samples", ge=1)
         self._plan: list[int] = []

@@ -416,7 +416,7 @@ TERMINAL_VARIANTS: dict[str, object] = {
     "mdp_terminal": "mdp_terminal",
     "mdp_qmdp": {"name": "mdp", "mode": "improved", "terminal": "qmdp", "terminal_samples": 16},
     "mdp (olfc)": "mdp",
-    "mdp_olfc256": {"name": "mdp", "terminal_samples": 256},
+    "mdp_olfc64": {"name": "mdp", "terminal_samples": 64},
     "mdp_info": {"name": "mdp", "info_weight": 2.0},
     "rollout(bfd)": {"name": "rollout", "base": "best_fixed_depth"},
     "rollout(ce)": {"name": "rollout", "base": "ce"},

@@ -41,6 +41,12 @@ from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, make_window
 from bot_env.mission import Mission
 
+# sampled futures of olfc, of the open-loop terminal value and of the open_loop baseline:
+# 256 measured closer to the oracle than 64 in scenarios 3-4 (olfc regret 1.94 vs 1.97 and
+# 2.98 vs 3.12 dB/step, tuning seeds 1000-1019, `benchmarks/planner.py --part terminal`) at
+# about 4x the replan time
+TERMINAL_SAMPLES = 256
+
 
 @dataclass(frozen=True)
 class OpenLoopSolution:

@@ -4,7 +4,7 @@ Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets):
 
 ``olfc`` (the default) [``mdp``, ``mdp_olfc``]
     Open-loop feedback over the whole mission: every step, the best open-loop plan to the
-    mission's end against ``terminal_samples`` (64) futures sampled from the present belief
+    mission's end against ``terminal_samples`` (256) futures sampled from the present belief
     (an exact lattice DP of expected costs, :mod:`agents.planning.open_loop`), its first move.
     Measured the best (or tied best) mode in all four scenarios on tuning seeds, and the
     cheapest (``benchmarks/planner.py --part terminal``); no quantization is needed.
@@ -66,7 +66,7 @@ from agents.planning.lattice_mdp import (
     sample_trajectories,
     target_positions,
 )
-from agents.planning.open_loop import solve_open_loop, solve_per_sample
+from agents.planning.open_loop import TERMINAL_SAMPLES, solve_open_loop, solve_per_sample
 from agents.planning.quantization import (
     QuantizedChain,
     QuantizerConfig,
@@ -118,7 +118,8 @@ class PlannerConfig:
         clairvoyant cost-to-go of each of ``terminal_samples`` sampled futures, averaged over
         the futures that fall in each grid cell at the window's end: QMDP-like, optimistic).
     terminal_samples : int
-        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
+        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``
+        (``TERMINAL_SAMPLES``, 256).
     info_weight : float
         ``olfc`` only, the belief-aware option (dB per nat, default 0 = off): each first move's
         expected total cost is charged ``info_weight`` times the mean log-determinant of the
@@ -134,7 +135,7 @@ class PlannerConfig:
     lookahead_samples: int = 256
     replan_every: int | None = None
     terminal: str = "none"
-    terminal_samples: int = 64
+    terminal_samples: int = TERMINAL_SAMPLES
     info_weight: float = 0.0
 
     def __post_init__(self) -> None:
@@ -183,7 +184,7 @@ class PlannerConfig:
             else as_int(d["replan_every"], f"{field}.replan_every", ge=1),
             terminal=terminal,
             terminal_samples=as_int(
-                d.get("terminal_samples", 64), f"{field}.terminal_samples", ge=1
+                d.get("terminal_samples", TERMINAL_SAMPLES), f"{field}.terminal_samples", ge=1
             ),
             info_weight=as_float(
                 d.get("info_weight", 0.0), f"{field}.info_weight", ge=0, le=1e3, unit="dB per nat"
