@@ -101,6 +101,53 @@ class Mission:
         """Feasible moves (bool, (n_actions,)) from ``position`` (3,) for the step at ``t``."""
         return self.world.action_mask(position, self._nominal[min(t, self.total_steps - 1)])
 
+    def holding_moves(self, position: np.ndarray, t: int) -> np.ndarray:
+        """The moves that end the step at ``t`` closest to the operating limits (bool mask).
+
+        The fallback when no move is feasible (the nominal course pushes the carrier out of
+        the area faster than the lattice can hold it back, e.g. after the carrier's own
+        moves took it to the edge the course turns towards): the carrier holds its nominal
+        course and applies, of all lattice moves, those whose end point
+        ``position + d_t + a`` has the smallest Euclidean distance to the limits' box (area x
+        depth band). Exact ties are all kept, so the agent still chooses among them (with a
+        depth-only lattice, every depth that stays in the depth band, while the nominal
+        course runs on out of the area).
+
+        Parameters
+        ----------
+        position : np.ndarray, shape (3,)
+            Carrier position (m) at the start of the step.
+        t : int
+            Time index of the step.
+
+        Returns
+        -------
+        np.ndarray of bool, shape (n_actions,)
+            At least one True.
+        """
+        lim = self.limits
+        ends = position + self._nominal[min(t, self.total_steps - 1)] + self.lattice.offsets
+        lo = np.array([lim.x_range[0], lim.y_range[0], lim.min_depth])
+        hi = np.array([lim.x_range[1], lim.y_range[1], lim.max_depth])
+        excess = np.maximum(lo - ends, 0.0) + np.maximum(ends - hi, 0.0)
+        dist2 = (excess**2).sum(axis=1)
+        return dist2 == dist2.min()
+
+    def decision_mask(self, position: np.ndarray, t: int) -> tuple[np.ndarray, bool]:
+        """The moves the env accepts for the step at ``t``, and whether none was feasible.
+
+        Returns
+        -------
+        mask : np.ndarray of bool, shape (n_actions,)
+            :meth:`action_mask`, or :meth:`holding_moves` when that has no True entry.
+        no_feasible_move : bool
+            True when the mask is the fallback of :meth:`holding_moves`.
+        """
+        mask = self.action_mask(position, t)
+        if mask.any():
+            return mask, False
+        return self.holding_moves(position, t), True
+
     def joint_transition(self) -> np.ndarray:
         """Block-diagonal F of the joint target chain, shape (4 K, 4 K)."""
         k = self.n_targets

@@ -10,6 +10,8 @@ into the file before validation, so a typo in an override is reported like a typ
 from __future__ import annotations
 
 import copy
+import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,12 +19,13 @@ from typing import Any
 import numpy as np
 import yaml
 
+from bot_env.acoustics.pyram_solver import solver_steps
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.acoustics.sonar import PassiveSonar
 from bot_env.costs import CostConfig
-from bot_env.models.carrier import ActionLattice, Manoeuvre, NominalCourse
+from bot_env.models.carrier import ActionLattice, Manoeuvre, NominalCourse, OperatingLimits
 from bot_env.models.targets import NCVTargetModel
-from bot_env.ocean import Ocean, load_ocean
+from bot_env.ocean import Ocean, load_ocean, shipped_oceans
 from bot_env.paths import config_dir
 from bot_env.validation import (
     ConfigError,
@@ -30,12 +33,61 @@ from bot_env.validation import (
     as_float,
     as_float_array,
     as_int,
+    as_str,
     check_keys,
     fail,
     to_plain,
 )
 
 STATE_SOURCES = ("true", "tma")
+
+# ---- physical bounds (docs/validation.md): what the physics or the cost forbid ---------------
+#: largest |coordinate| (m) of the area and of a target's initial mean position: 10,000 km,
+#: beyond any ocean basin. With the speed and standard-deviation bounds below, every range, TL,
+#: cost and reward of a mission stays a finite float
+MAX_COORDINATE_M = 1e7
+#: largest |vx|, |vy| (m/s) of a target's initial mean velocity (about 200 kn)
+MAX_TARGET_SPEED_MPS = 100.0
+#: largest standard deviation (m) of a target's initial position, per axis (1000 km)
+MAX_POSITION_STD_M = 1e6
+#: largest standard deviation (m/s) of a target's initial velocity, per axis
+MAX_VELOCITY_STD_MPS = 50.0
+#: largest ``reward_scale``: a step's reward stays within float32 range (SB3 stores rewards as
+#: float32) for any cost below 1e35 dB
+MAX_REWARD_SCALE = 1e3
+#: tonal and radiated frequencies (Hz): the passive-sonar band PyRAM is run in here
+MIN_FREQUENCY_HZ = 10.0
+MAX_FREQUENCY_HZ = 20_000.0
+#: a TL field whose PyRAM run would need more memory than this (bytes) is refused at load
+MAX_FIELD_MEMORY_BYTES = 2 * 1024**3
+#: ... or more time than this (s, estimated by :func:`field_cost`): a day per field is a mistake
+MAX_FIELD_SECONDS = 86_400.0
+#: above this estimated time (s) per field, loading warns (:class:`SlowFieldWarning`)
+SLOW_FIELD_SECONDS = 60.0
+#: PyRAM's cost per range step, depth cell and Pade term (s): measured from the wall times the
+#: TL cache records (temperate ocean, default solver: 100 Hz 1.0 s, 300 Hz 9-11 s per field on
+#: one quiet core); a busy machine takes two to three times as long
+PYRAM_SECONDS_PER_UNIT = 3e-8
+#: bounds the scenario adds to the ``tma`` block (on top of ``TMAConfig``'s own): each keeps
+#: the filter's arithmetic finite. filterpy's sigma points divide by alpha^2 (5 + kappa)
+TMA_BOUNDS: dict[str, dict[str, Any]] = {
+    "alpha": {"ge": 1e-3, "le": 1},
+    "beta": {"ge": 0, "le": 100},
+    "kappa": {"gt": -5, "le": 100},
+    "frequency_std_hz": {"gt": 0, "le": 100, "unit": "Hz"},
+    "sigma_eps": {"ge": 0, "le": 1, "unit": "m/s^2"},
+    "f0_drift_std_hz": {"ge": 0, "le": 10, "unit": "Hz per step"},
+    "prior_range_m": {"gt": 0, "le": MAX_COORDINATE_M, "unit": "m"},
+    "prior_range_std_m": {"gt": 0, "le": MAX_COORDINATE_M, "unit": "m"},
+    "prior_speed_std_mps": {"gt": 0, "le": 100, "unit": "m/s"},
+    "prior_f0_std_hz": {"gt": 0, "le": 1000, "unit": "Hz"},
+    "sound_speed": {"ge": 1000, "le": 2000, "unit": "m/s"},
+    "reinit_inflation": {"ge": 1, "le": 1000},
+}
+
+
+class SlowFieldWarning(UserWarning):
+    """A scenario's TL fields will take long to compute with PyRAM (unless they are cached)."""
 
 
 @dataclass(frozen=True)
@@ -210,11 +262,23 @@ def load_scenario(
     return parse_scenario(spec)
 
 
-def _vector(value: Any, field: str, n: int) -> np.ndarray:
+def _vector(value: Any, field: str, n: int, max_abs: float | None = None) -> np.ndarray:
     arr = as_float_array(value, field)
     if arr.shape != (n,):
         raise fail(field, value, f"a list of {n} numbers")
+    if max_abs is not None:
+        for i, x in enumerate(arr.tolist()):
+            as_float(x, f"{field}[{i}]", ge=-max_abs, le=max_abs)
     return arr
+
+
+#: per (x, vx, y, vy) component: the bound on |initial_mean| and on the initial std
+_STATE_BOUNDS = (
+    (MAX_COORDINATE_M, MAX_POSITION_STD_M, "m"),
+    (MAX_TARGET_SPEED_MPS, MAX_VELOCITY_STD_MPS, "m/s"),
+    (MAX_COORDINATE_M, MAX_POSITION_STD_M, "m"),
+    (MAX_TARGET_SPEED_MPS, MAX_VELOCITY_STD_MPS, "m/s"),
+)
 
 
 def _parse_carrier(spec: Any, ocean: Ocean, field: str = "carrier") -> CarrierConfig:
@@ -231,7 +295,7 @@ def _parse_carrier(spec: Any, ocean: Ocean, field: str = "carrier") -> CarrierCo
         ],
         optional=["manoeuvres", "surface_margin", "bottom_margin", "max_operating_depth"],
     )
-    position = _vector(d["position"], f"{field}.position", 3)
+    position = _vector(d["position"], f"{field}.position", 3, max_abs=MAX_COORDINATE_M)
     mans = d.get("manoeuvres") or []
     if not isinstance(mans, list):
         raise fail(f"{field}.manoeuvres", mans, "a list of turns")
@@ -271,7 +335,11 @@ def _parse_carrier(spec: Any, ocean: Ocean, field: str = "carrier") -> CarrierCo
             d["source_level"], f"{field}.source_level", ge=0, le=250, unit="dB re 1 uPa^2 @ 1 m"
         ),
         radiated_frequency=as_float(
-            d["radiated_frequency"], f"{field}.radiated_frequency", gt=0, le=20_000, unit="Hz"
+            d["radiated_frequency"],
+            f"{field}.radiated_frequency",
+            ge=MIN_FREQUENCY_HZ,
+            le=MAX_FREQUENCY_HZ,
+            unit="Hz",
         ),
     )
 
@@ -287,22 +355,26 @@ def _parse_target(spec: Any, ocean: Ocean, dt: float, field: str) -> TargetConfi
     if depth >= ocean.min_depth:
         raise fail(f"{field}.depth", depth, f"< the sea floor ({ocean.min_depth:g} m)")
     mean = _vector(d["initial_mean"], f"{field}.initial_mean", 4)
+    for i, (x, (bound, _, unit)) in enumerate(zip(mean.tolist(), _STATE_BOUNDS, strict=True)):
+        as_float(x, f"{field}.initial_mean[{i}]", ge=-bound, le=bound, unit=unit)
     if "initial_std" in d and "initial_cov" in d:
         raise ConfigError(f"{field}: give at most one of 'initial_std' and 'initial_cov'")
     if "initial_cov" in d:
         cov = as_float_array(d["initial_cov"], f"{field}.initial_cov", ndim=2)
         if cov.shape != (4, 4) or not np.allclose(cov, cov.T):
             raise fail(f"{field}.initial_cov", d["initial_cov"], "a symmetric 4x4 matrix")
+        for i, (_, bound, unit) in enumerate(_STATE_BOUNDS):
+            as_float(
+                float(cov[i, i]), f"{field}.initial_cov[{i}][{i}]", ge=0, le=bound**2, unit=unit
+            )
         if np.linalg.eigvalsh(cov).min() < -1e-9:
             raise fail(f"{field}.initial_cov", d["initial_cov"], "a positive semi-definite matrix")
     else:
         std = _vector(d.get("initial_std", [0.0] * 4), f"{field}.initial_std", 4)
-        if np.any(std < 0):
-            raise fail(f"{field}.initial_std", std.tolist(), "standard deviations >= 0")
+        for i, (x, (_, bound, unit)) in enumerate(zip(std.tolist(), _STATE_BOUNDS, strict=True)):
+            as_float(x, f"{field}.initial_std[{i}]", ge=0, le=bound, unit=unit)
         cov = np.diag(std**2)
-    name = d.get("name", field)
-    if not isinstance(name, str):
-        raise fail(f"{field}.name", name, "a string")
+    name = as_str(d.get("name", field), f"{field}.name")
     return TargetConfig(
         name=name,
         depth=depth,
@@ -312,7 +384,11 @@ def _parse_target(spec: Any, ocean: Ocean, dt: float, field: str) -> TargetConfi
             dt, as_float(d["sigma_eps"], f"{field}.sigma_eps", ge=0, le=1, unit="m/s^2")
         ),
         tonal_frequency=as_float(
-            d["tonal_frequency"], f"{field}.tonal_frequency", gt=0, le=20_000, unit="Hz"
+            d["tonal_frequency"],
+            f"{field}.tonal_frequency",
+            ge=MIN_FREQUENCY_HZ,
+            le=MAX_FREQUENCY_HZ,
+            unit="Hz",
         ),
         source_level=as_float(
             d["source_level"], f"{field}.source_level", ge=0, le=250, unit="dB re 1 uPa^2 @ 1 m"
@@ -377,7 +453,7 @@ def _parse_area(spec: Any) -> dict[str, tuple[float, float]]:
     area = check_keys(spec, "area", required=["x", "y"])
     ranges = {}
     for axis in ("x", "y"):
-        lim = _vector(area[axis], f"area.{axis}", 2)
+        lim = _vector(area[axis], f"area.{axis}", 2, max_abs=MAX_COORDINATE_M)
         if lim[0] >= lim[1]:
             raise fail(f"area.{axis}", lim.tolist(), "[min, max] with min < max (m)")
         ranges[axis] = (float(lim[0]), float(lim[1]))
@@ -396,10 +472,17 @@ def _check_start_in_area(carrier: CarrierConfig, ranges: dict[str, tuple[float, 
 
 
 def _parse_tma(spec: Any, sonar: CarrierSonarConfig) -> Any:
-    """The ``tma`` block (None if absent); measurement noise defaults to the sonar's."""
+    """The ``tma`` block (None if absent); measurement noise defaults to the sonar's.
+
+    On top of :class:`~bot_env.tma.TMAConfig`'s own checks, the bounds of :data:`TMA_BOUNDS`
+    keep the filter's arithmetic finite (the prior squares its range), and
+    :func:`~bot_env.tma.tracker.check_sigma_spread` bounds ``alpha^2 (5 + kappa)`` away from 0
+    (filterpy's sigma-point weights divide by it).
+    """
     if spec is None:
         return None
     from bot_env.tma import TMAConfig
+    from bot_env.tma.tracker import check_sigma_spread
 
     if not isinstance(spec, dict):
         raise fail("tma", spec, "a mapping of TMA settings (see bot_env/tma/config.py)")
@@ -408,24 +491,324 @@ def _parse_tma(spec: Any, sonar: CarrierSonarConfig) -> Any:
         "frequency_std_hz": sonar.frequency_std_hz,
         **spec,
     }
-    return TMAConfig.from_dict(tma_spec, "tma")
+    config = TMAConfig.from_dict(tma_spec, "tma")
+    for key, bounds in TMA_BOUNDS.items():
+        value = getattr(config, key)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            as_float(value, f"tma.{key}", **bounds)
+    check_sigma_spread(config)
+    return config
+
+
+def _parse_ocean(spec: Any) -> Ocean:
+    """``ocean``: a mapping, the name of a shipped ocean or the path of an ocean YAML file."""
+    if isinstance(spec, Ocean):
+        return spec
+    if isinstance(spec, dict):
+        return Ocean.from_dict(spec, "ocean")
+    allowed = f"a shipped ocean {shipped_oceans()}, the path of an ocean YAML file, or a mapping"
+    text = as_str(spec, "ocean", allowed=allowed)
+    path = Path(text)
+    if text.endswith((".yaml", ".yml")) or path.is_file():
+        if not path.is_file():
+            raise fail("ocean", text, f"an existing ocean YAML file; or {allowed}")
+        return load_ocean(path)
+    if text not in shipped_oceans():
+        raise fail("ocean", text, allowed)
+    return load_ocean(text)
+
+
+#: the float settings of ``fields.solver`` and the bounds checked at load
+_SOLVER_FLOATS: dict[str, dict[str, Any]] = {
+    "dr_wavelengths": {"gt": 0, "le": 50},
+    "dz_wavelengths": {"gt": 0, "le": 1},
+    "absorbing_layer_wavelengths": {"gt": 0, "le": 1000},
+    "near_field_cone_deg": {"gt": 0, "le": 90, "unit": "deg"},
+}
+#: ``fields.grid``: each value's upper bound (a number, or the key it may not exceed) and unit
+_GRID_BOUNDS: dict[str, tuple[Any, str]] = {
+    "max_range": (500_000.0, "m"),
+    "range_step": ("max_range", "m"),
+    "max_depth": (11_000.0, "m"),
+    "depth_step": ("max_depth", "m"),
+}
+#: the integer settings of ``fields.solver``: (smallest, largest)
+_SOLVER_INTS = {"pade_terms": (1, 12), "stability_terms": (0, 2)}
+
+
+def _parse_fields(spec: Any) -> tuple[FieldGrid, SolverSettings]:
+    """``fields``: the TL grid and the PyRAM solver settings, each value checked by name.
+
+    The integer settings go through :func:`~bot_env.validation.as_int` (``pade_terms: 8.0`` is
+    the int 8; ``8.5``, ``"8"`` and ``true`` are errors), so PyRAM never sees a float there.
+    """
+    d = check_keys(spec, "fields", optional=["grid", "solver"])
+    grid_spec = check_keys(d.get("grid", {}), "fields.grid", optional=list(_GRID_BOUNDS))
+    values = {**FieldGrid().to_dict(), **grid_spec}
+    for key, (limit, unit) in _GRID_BOUNDS.items():  # named in full (FieldGrid says "grid.")
+        upper = float(values[limit]) if isinstance(limit, str) else float(limit)
+        values[key] = as_float(values[key], f"fields.grid.{key}", gt=0, le=upper, unit=unit)
+        if key in grid_spec:
+            grid_spec[key] = values[key]
+    grid = FieldGrid.from_dict(grid_spec, "fields.grid")
+    solver = check_keys(
+        d.get("solver", {}), "fields.solver", optional=list(SolverSettings.__dataclass_fields__)
+    )
+    for key, (lo, hi) in _SOLVER_INTS.items():
+        if key in solver:
+            solver[key] = as_int(solver[key], f"fields.solver.{key}", ge=lo, le=hi)
+    for key, bounds in _SOLVER_FLOATS.items():
+        if key in solver:
+            solver[key] = as_float(solver[key], f"fields.solver.{key}", **bounds)
+    if "cell_average" in solver and not isinstance(solver["cell_average"], bool):
+        raise fail("fields.solver.cell_average", solver["cell_average"], "true or false")
+    return grid, SolverSettings(**solver)
+
+
+@dataclass(frozen=True)
+class FieldCost:
+    """What one PyRAM run for a TL field costs (:func:`field_cost`).
+
+    Attributes
+    ----------
+    frequency : float
+        Hz.
+    range_step, depth_step : float
+        PyRAM's steps (m), from the solver settings in wavelengths and the output grid.
+    range_steps : int
+        Marching steps over the grid's range.
+    depth_cells : int
+        Depth points of PyRAM's grid: the water and the absorbing layer below the floor.
+    output_cells : int
+        Cells of the output grid (depths x ranges).
+    memory_bytes : float
+        Estimated peak memory: PyRAM's ``(depth_cells, pade_terms)`` complex matrices and
+        vectors plus the output grid's float arrays.
+    seconds : float
+        Estimated run time on one core: ``range_steps x depth_cells x pade_terms x``
+        :data:`PYRAM_SECONDS_PER_UNIT`.
+    """
+
+    frequency: float
+    range_step: float
+    depth_step: float
+    range_steps: int
+    depth_cells: int
+    output_cells: int
+    memory_bytes: float
+    seconds: float
+
+
+def field_cost(
+    ocean: Ocean, frequency: float, grid: FieldGrid, solver: SolverSettings
+) -> FieldCost:
+    """The size, memory and time of the PyRAM run of one field, without running it.
+
+    The same steps as :func:`bot_env.acoustics.pyram_solver.compute_field`
+    (:func:`~bot_env.acoustics.pyram_solver.solver_steps`) and PyRAM's own depth grid: down to
+    the deepest sound-speed point plus ``absorbing_layer_wavelengths`` wavelengths of PyRAM's
+    reference speed (the profile's mean).
+    """
+    dr, dz = solver_steps(frequency, grid, solver)
+    speeds = np.asarray(ocean.sound_speed.speeds, dtype=float)
+    wavelength = float(speeds.mean()) / frequency
+    z_bottom = max(float(np.max(ocean.sound_speed.depths)), float(ocean.max_depth))
+    depth_cells = math.floor((z_bottom + solver.absorbing_layer_wavelengths * wavelength) / dz) + 1
+    n_z = math.floor(min(grid.max_depth, ocean.max_depth) / grid.depth_step + 1e-9) + 1
+    n_r = math.floor(grid.max_range / grid.range_step + 1e-9) + 1
+    r_end = (n_r - 1) * grid.range_step + 0.5 * grid.range_step
+    range_steps = max(round((r_end + dr) / dr) - 1, 1)
+    pade = int(solver.pade_terms)
+    # PyRAM: 6 (nz, np) complex matrices, 4 complex and 6 real vectors; the marching loop's
+    # pressure, intensity and bins; the output: about 8 float arrays of the grid's size
+    per_depth = 16 * (6 * pade + 4) + 8 * 6 + 48
+    memory = float(depth_cells) * per_depth + 64.0 * n_z * n_r
+    seconds = float(range_steps) * depth_cells * pade * PYRAM_SECONDS_PER_UNIT
+    return FieldCost(
+        frequency=float(frequency),
+        range_step=dr,
+        depth_step=dz,
+        range_steps=int(range_steps),
+        depth_cells=int(depth_cells),
+        output_cells=int(n_z * n_r),
+        memory_bytes=memory,
+        seconds=seconds,
+    )
+
+
+def _human_seconds(s: float) -> str:
+    if s < 120:
+        return f"{s:.0f} s"
+    if s < 7200:
+        return f"{s / 60:.0f} min"
+    return f"{s / 3600:.1f} h"
+
+
+def _check_field_costs(
+    ocean: Ocean,
+    carrier: CarrierConfig,
+    targets: tuple[TargetConfig, ...],
+    grid: FieldGrid,
+    solver: SolverSettings,
+) -> None:
+    """Refuse fields PyRAM cannot compute here; warn about slow ones (see the constants)."""
+    sources: dict[float, list[str]] = {}
+    depths: dict[float, set[float]] = {}
+    for i, t in enumerate(targets):
+        sources.setdefault(t.tonal_frequency, []).append(f"targets[{i}].tonal_frequency")
+        depths.setdefault(t.tonal_frequency, set()).add(t.depth)
+    f_c = carrier.radiated_frequency
+    sources.setdefault(f_c, []).append("carrier.radiated_frequency")
+    depths.setdefault(f_c, set()).update(t.depth for t in targets)
+    settings = (
+        "fields.solver.dz_wavelengths, fields.solver.dr_wavelengths, "
+        "fields.solver.absorbing_layer_wavelengths, fields.solver.pade_terms, "
+        "fields.grid.range_step, fields.grid.depth_step, fields.grid.max_range"
+    )
+    for freq, names in sources.items():
+        cost = field_cost(ocean, freq, grid, solver)
+        what = (
+            f"a PyRAM field at {freq:g} Hz ({', '.join(names)}) on {cost.depth_cells} depth "
+            f"cells of {cost.depth_step:.3g} m x {cost.range_steps} range steps of "
+            f"{cost.range_step:.3g} m x {solver.pade_terms} Pade terms, output "
+            f"{cost.output_cells} cells"
+        )
+        if cost.memory_bytes > MAX_FIELD_MEMORY_BYTES:
+            raise ConfigError(
+                f"fields: {what} needs about {cost.memory_bytes / 2**30:.3g} GiB; allowed: at "
+                f"most {MAX_FIELD_MEMORY_BYTES / 2**30:g} GiB per field (change the frequency "
+                f"or {settings})"
+            )
+        if cost.seconds > MAX_FIELD_SECONDS:
+            raise ConfigError(
+                f"fields: {what} would take about {_human_seconds(cost.seconds)} per field; "
+                f"allowed: at most {_human_seconds(MAX_FIELD_SECONDS)} (change the frequency "
+                f"or {settings})"
+            )
+        if cost.seconds > SLOW_FIELD_SECONDS:
+            n = f"{len(depths[freq])} field(s)"
+            if not ocean.is_range_independent and freq == f_c:  # no reciprocity for C^S
+                n = "at least one field per carrier depth visited"
+            warnings.warn(
+                f"fields: {what}: an estimated {_human_seconds(cost.seconds)} per field on one "
+                f"core, {n} at this frequency, unless already in the TL cache "
+                f"(about {cost.memory_bytes / 2**20:.0f} MiB each)",
+                SlowFieldWarning,
+                stacklevel=4,
+            )
+
+
+def _check_depth_coverage(
+    ocean: Ocean, limits: OperatingLimits, targets: tuple[TargetConfig, ...], grid: FieldGrid
+) -> None:
+    """The TL grid must reach every depth it is read at (a lookup below it would clip)."""
+    covered = min(grid.max_depth, ocean.max_depth)
+    if limits.max_depth > covered:
+        raise ConfigError(
+            f"fields.grid.max_depth: got {grid.max_depth:g} m but the carrier may go down to "
+            f"{limits.max_depth:g} m (carrier.max_operating_depth, bottom_margin); allowed: a "
+            "grid at least as deep as the carrier's deepest allowed depth"
+        )
+    if not ocean.is_range_independent:  # C^S then reads fields at the targets' depths
+        for i, t in enumerate(targets):
+            if t.depth > covered:
+                raise fail(
+                    f"targets[{i}].depth",
+                    t.depth,
+                    f"<= fields.grid.max_depth ({covered:g} m) in a range-dependent ocean",
+                )
+
+
+def _check_nominal_course(
+    carrier: CarrierConfig,
+    limits: OperatingLimits,
+    time_step: float,
+    prefix_steps: int,
+    horizon_steps: int,
+) -> None:
+    """The nominal course, every move zero, stays inside the limits for the whole mission.
+
+    The carrier's position after step ``t`` is ``s_t + d_t + a_t``; with ``a_t = 0`` this is
+    the nominal track the env itself follows (the same displacements as
+    :class:`~bot_env.mission.Mission`, summed in the env's order), so every step of a mission
+    that passes has at least one feasible move: the zero move, on the nominal track.
+    """
+    total = prefix_steps + horizon_steps
+    d = carrier.course.displacements(total, time_step)
+    track = np.add.accumulate(np.vstack([carrier.position[None, :], d]), axis=0)
+    inside = limits.feasible(track[1:])
+    if inside.all():
+        return
+    k = int(np.argmin(inside))  # the first step that ends outside
+    x, y, _ = track[k + 1].tolist()
+    edges = []
+    for name, v, (lo, hi) in (("x", x, limits.x_range), ("y", y, limits.y_range)):
+        if v < lo:
+            edges.append(f"{name} = {v:.6g} m < area.{name}[0] = {lo:g} m")
+        elif v > hi:
+            edges.append(f"{name} = {v:.6g} m > area.{name}[1] = {hi:g} m")
+    if k < prefix_steps:
+        when = f"step {k} of the filtering-only prefix (prefix_steps {prefix_steps})"
+    else:
+        when = f"controlled step {k - prefix_steps} of horizon_steps {horizon_steps}"
+    course = carrier.course
+    turns = f", {len(course.manoeuvres)} scripted turn(s)" if course.manoeuvres else ""
+    raise ConfigError(
+        f"carrier: the nominal course (speed {course.speed:g} m/s, heading_deg "
+        f"{course.heading_deg:g}{turns}) leaves the area at {when}, t = "
+        f"{(k + 1) * time_step:g} s ({'; '.join(edges)}), so no move would be feasible there; "
+        "allowed: a course that stays inside the area for the whole mission (fewer "
+        "horizon_steps or prefix_steps, a shorter time_step, a lower carrier.speed, another "
+        "carrier.heading_deg or carrier.manoeuvres, or a wider area)"
+    )
+
+
+def _parse_cost(spec: Any, n_targets: int) -> CostConfig:
+    """``cost`` (:meth:`CostConfig.from_dict`) with the hide factor's thresholds bounded."""
+    if isinstance(spec, dict):
+        for key in ("low_db", "high_db"):
+            if key in spec:
+                as_float(spec[key], f"cost.{key}", ge=0, le=1000, unit="dB")
+    cost = CostConfig.from_dict(spec, n_targets)
+    if cost.hide.high_db - cost.hide.low_db < 0.1:
+        raise fail(
+            "cost.high_db",
+            cost.hide.high_db,
+            f">= cost.low_db + 0.1 dB (low_db {cost.hide.low_db:g} dB)",
+        )
+    return cost
 
 
 def parse_scenario(spec: dict[str, Any]) -> Scenario:
-    """Validate a scenario mapping (see the module docstring)."""
+    """Validate a scenario mapping (see the module docstring and ``docs/validation.md``).
+
+    Each value is checked where it is read; then the rules across fields: the carrier starts
+    inside the area and its nominal course stays there for the whole mission
+    (:func:`_check_nominal_course`), the TL grid covers the depths it is read at, and every
+    TL field can be computed within :data:`MAX_FIELD_MEMORY_BYTES` and
+    :data:`MAX_FIELD_SECONDS` (a :class:`SlowFieldWarning` above :data:`SLOW_FIELD_SECONDS`).
+    """
     d = check_keys(
         spec, "scenario", required=list(SCENARIO_REQUIRED), optional=list(SCENARIO_OPTIONAL)
     )
-    ocean_spec = d["ocean"]
-    ocean = (
-        Ocean.from_dict(ocean_spec, "ocean")
-        if isinstance(ocean_spec, dict)
-        else load_ocean(ocean_spec)
-    )
+    name = as_str(d["name"], "name")
+    description = d.get("description", "")
+    if not isinstance(description, str):
+        raise fail("description", description, "a string")
+    ocean = _parse_ocean(d["ocean"])
     dt = as_float(d["time_step"], "time_step", gt=0, le=3600, unit="s")
+    horizon = as_int(d["horizon_steps"], "horizon_steps", ge=1, le=10_000)
+    prefix = as_int(d.get("prefix_steps", 0), "prefix_steps", ge=0, le=10_000)
     ranges = _parse_area(d["area"])
     carrier = _parse_carrier(d["carrier"], ocean)
     _check_start_in_area(carrier, ranges)
+    limits = OperatingLimits(
+        min_depth=carrier.surface_margin,
+        max_depth=min(carrier.max_operating_depth, ocean.min_depth - carrier.bottom_margin),
+        x_range=ranges["x"],
+        y_range=ranges["y"],
+    )
+    _check_nominal_course(carrier, limits, dt, prefix, horizon)
     targets_spec = d["targets"]
     if not isinstance(targets_spec, list) or not targets_spec:
         raise fail("targets", targets_spec, "a non-empty list of targets")
@@ -437,26 +820,35 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     tma = _parse_tma(d.get("tma"), sonar)
     if state_source == "tma" and tma is None:
         raise ConfigError("state_source: got 'tma'; allowed: only with a 'tma' section")
-    fields_spec = check_keys(d.get("fields", {}), "fields", optional=["grid", "solver"])
+    if tma is not None:  # "auto" priors need a spread in each target's law: checked now
+        from bot_env.tma.tracker import TargetLaw, check_law
+
+        for t in targets:
+            check_law(tma, TargetLaw.from_target(t))
+    grid, solver = _parse_fields(d.get("fields", {}))
+    _check_depth_coverage(ocean, limits, targets, grid)
+    _check_field_costs(ocean, carrier, targets, grid, solver)
     return Scenario(
-        name=str(d["name"]),
-        description=str(d.get("description", "")),
+        name=name,
+        description=description,
         ocean=ocean,
         time_step=dt,
-        horizon_steps=as_int(d["horizon_steps"], "horizon_steps", ge=1, le=10_000),
-        prefix_steps=as_int(d.get("prefix_steps", 0), "prefix_steps", ge=0, le=10_000),
+        horizon_steps=horizon,
+        prefix_steps=prefix,
         x_range=ranges["x"],
         y_range=ranges["y"],
         carrier=carrier,
         targets=targets,
         sonar=sonar,
         target_sonar=PassiveSonar.from_dict(d["target_sonar"], "target_sonar"),
-        cost=CostConfig.from_dict(d["cost"], len(targets)),
-        reward_scale=as_float(d.get("reward_scale", 0.01), "reward_scale", gt=0),
+        cost=_parse_cost(d["cost"], len(targets)),
+        reward_scale=as_float(
+            d.get("reward_scale", 0.01), "reward_scale", gt=0, le=MAX_REWARD_SCALE
+        ),
         state_source=state_source,
         tma=tma,
-        grid=FieldGrid.from_dict(fields_spec.get("grid", {}), "fields.grid"),
-        solver=SolverSettings.from_dict(fields_spec.get("solver", {}), "fields.solver"),
+        grid=grid,
+        solver=solver,
         spec=to_plain(spec),
     )
 

@@ -104,16 +104,25 @@ def as_float(
 
 
 def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = None) -> int:
-    """Convert ``value`` to an int (no silent truncation of 2.5) and check its bounds."""
+    """Convert ``value`` to a Python int and check its bounds.
+
+    The rule for every integer field: an ``int`` (or NumPy integer) is accepted, and so is an
+    *integral* float (``8.0``, as YAML writes a number with a decimal point), which is returned
+    as the int ``8`` so that nothing downstream ever sees a float. A non-integral float
+    (``2.5``: never truncated), a non-finite one, a boolean (``True`` is not 1) and a string
+    (``"8"``) are errors.
+    """
     bounds = []
     if ge is not None:
         bounds.append(f">= {ge}")
     if le is not None:
         bounds.append(f"<= {le}")
     allowed = "an integer" + (" " + " and ".join(bounds) if bounds else "")
-    if isinstance(value, bool):
+    if isinstance(value, (bool, np.bool_)):
         raise fail(field, value, allowed)
-    if isinstance(value, (float, np.floating)) and float(value).is_integer():
+    if isinstance(value, (float, np.floating)):
+        if not float(value).is_integer():  # also False for NaN and inf
+            raise fail(field, value, allowed + " (an integral number; never truncated)")
         value = int(value)
     if not isinstance(value, (int, np.integer)):
         raise fail(field, value, allowed)
@@ -121,6 +130,13 @@ def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = No
     if (ge is not None and x < ge) or (le is not None and x > le):
         raise fail(field, value, allowed)
     return x
+
+
+def as_str(value: Any, field: str, *, allowed: str = "a non-empty string") -> str:
+    """Check that ``value`` is a non-empty string (after stripping blanks) and return it."""
+    if not isinstance(value, str) or not value.strip():
+        raise fail(field, value, allowed)
+    return value
 
 
 def as_choice(value: Any, field: str, choices: Iterable[str]) -> str:
@@ -131,16 +147,54 @@ def as_choice(value: Any, field: str, choices: Iterable[str]) -> str:
     return value
 
 
-def as_float_array(value: Any, field: str, *, ndim: int = 1, min_len: int = 1) -> np.ndarray:
-    """Convert a list (or array) to a finite float64 array of the given dimension."""
+def _check_numbers(value: Any, field: str, ndim: int) -> None:
+    """Raise unless ``value`` is a (nested) list of real numbers: no string, boolean or None.
+
+    ``np.asarray(..., dtype=float)`` alone would turn ``"0.0"`` into 0.0 and ``True`` into 1.0.
+    """
+    allowed = f"a {ndim}-D list of numbers (not strings or booleans)"
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "iuf":
+            raise fail(field, value.tolist(), allowed)
+        return
+    if isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            _check_numbers(item, f"{field}[{i}]", ndim)
+        return
+    if isinstance(value, (bool, np.bool_)) or not isinstance(
+        value, (int, float, np.integer, np.floating)
+    ):
+        raise fail(field, value, "a number (not a string or a boolean)")
+
+
+def as_float_array(
+    value: Any,
+    field: str,
+    *,
+    ndim: int = 1,
+    min_len: int = 1,
+    max_abs: float | None = None,
+    unit: str = "",
+) -> np.ndarray:
+    """Convert a list (or array) of numbers to a finite float64 array of the given dimension.
+
+    Every entry must be a real number: a string (``"0.0"``), a boolean (``True``) or None is
+    an error naming its index, never converted. ``max_abs`` bounds every entry's magnitude.
+    """
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        raise fail(field, value, f"a {ndim}-D list of numbers")
+    _check_numbers(value, field, ndim)
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError):  # ragged nesting
         raise fail(field, value, f"a {ndim}-D list of numbers") from None
     if arr.ndim != ndim or (arr.shape[0] if arr.ndim else 0) < min_len:
         raise fail(field, value, f"a {ndim}-D list of numbers with at least {min_len} rows")
     if not np.all(np.isfinite(arr)):
         raise fail(field, value, "finite numbers only (no NaN or inf)")
+    if max_abs is not None and np.any(np.abs(arr) > max_abs):
+        suffix = f" ({unit})" if unit else ""
+        raise fail(field, value, f"numbers of magnitude <= {max_abs:g}{suffix}")
     return arr
 
 

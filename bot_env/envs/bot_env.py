@@ -36,7 +36,7 @@ def observation_space(n_targets: int) -> spaces.Box:
 
 
 class NoFeasibleMove(RuntimeError):
-    """The carrier has no feasible move from where it is."""
+    """An action mask without any move (never raised: the env holds course instead)."""
 
 
 class BOTEnv(gym.Env):
@@ -63,9 +63,23 @@ class BOTEnv(gym.Env):
     above the sea floor less the bottom margin and the maximum operating depth, and inside the
     area: ``info["action_mask"]`` and :meth:`action_masks` give them for the next decision.
     An infeasible action is replaced by the nearest feasible move, flagged in
-    ``info["action_replaced"]`` and warned about once. An action must be an integer index (a
-    Python or NumPy integer, or an integer-valued number or one-element array): ``2.7`` or
-    ``True`` is an error, never truncated.
+    ``info["action_replaced"]`` and warned about once.
+
+    No feasible move. Loading checks that the nominal course (every move zero) stays inside
+    the area for the whole mission, so on the nominal track the zero move is always
+    feasible. The carrier's own moves may still take it where the nominal course pushes it
+    out faster than the lattice can hold it back (moves east along the area's east edge, then
+    a scripted turn to the east), or a hand-built :class:`~bot_env.scenario.Scenario` may skip
+    the check. The env then never raises: it holds course. The mask in
+    ``info["action_mask"]`` (and :meth:`action_masks`) holds the moves that end the step
+    closest to the operating limits (:meth:`bot_env.mission.Mission.holding_moves`; all exact
+    ties, so with a depth-only lattice every depth in the depth band),
+    ``info["no_feasible_move"]`` is True, and a ``RuntimeWarning``
+    is shown once per episode. A move outside that mask is replaced by the nearest one in it,
+    as any infeasible action is. ``info["no_feasible_move"]`` is False otherwise.
+
+    An action must be an integer index (a Python or NumPy integer, or an integer-valued
+    number or one-element array): ``2.7`` or ``True`` is an error, never truncated.
 
     ## Observation Space
 
@@ -172,6 +186,8 @@ class BOTEnv(gym.Env):
         self._cse_offset = float(sc.target_sonar.signal_excess(sc.carrier.source_level, 0.0))
         self._warned_clip = False
         self._warned_infeasible = False
+        self._warned_no_move = False  # per episode
+        self._no_feasible_move = False  # the present mask is the holding-course fallback
         self._mask = np.ones(self.lattice.n_actions, dtype=bool)
         self._t = 0
         self._controlled = 0
@@ -206,12 +222,14 @@ class BOTEnv(gym.Env):
         self._controlled = 0
         self._trackers = self._make_trackers()
         self._recorder = EpisodeRecorder(sc, seed)
+        self._warned_no_move = False
         info = self._observe(requested=None, applied=None)
         for _ in range(sc.prefix_steps):
             self._advance(np.zeros(3))
             info = self._observe(requested=None, applied=None)
         self._mask = self._compute_mask()
         info["action_mask"] = self._mask.copy()
+        info["no_feasible_move"] = self._no_feasible_move
         return self._publish(self._observation(), info)
 
     @override
@@ -239,8 +257,12 @@ class BOTEnv(gym.Env):
         self._controlled += 1
         info = self._observe(requested=requested, applied=applied)
         terminated = self._controlled >= self.scenario.horizon_steps
-        self._mask = self._compute_mask() if not terminated else np.ones_like(mask)
+        if terminated:
+            self._mask, self._no_feasible_move = np.ones_like(mask), False
+        else:
+            self._mask = self._compute_mask()
         info["action_mask"] = self._mask.copy()
+        info["no_feasible_move"] = self._no_feasible_move
         reward = -self.scenario.reward_scale * info["cost"]
         obs, info = self._publish(self._observation(), info)
         return obs, float(reward), terminated, False, info
@@ -307,7 +329,20 @@ class BOTEnv(gym.Env):
         return index
 
     def _compute_mask(self) -> np.ndarray:
-        return self.mission.action_mask(self._carrier[self._t], self._t)
+        """The next decision's mask: the feasible moves, or the holding-course fallback."""
+        position = self._carrier[self._t]
+        mask, self._no_feasible_move = self.mission.decision_mask(position, self._t)
+        if self._no_feasible_move and not self._warned_no_move:
+            warnings.warn(
+                f"BOTEnv: no feasible move at time index {self._t} (carrier at "
+                f"{position.tolist()} m): the nominal course leaves the operating limits; "
+                "holding course with the moves that stay closest to them (info['action_mask'], "
+                "info['no_feasible_move']; warned once per episode)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            self._warned_no_move = True
+        return mask
 
     def _belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What the carrier knows of the targets now.
@@ -348,8 +383,8 @@ class BOTEnv(gym.Env):
 
     def _nearest_feasible(self, requested: int, mask: np.ndarray) -> int:
         applied = self.lattice.nearest_feasible(requested, mask)
-        if applied is None:
-            raise NoFeasibleMove("BOTEnv: no feasible action from the current position")
+        if applied is None:  # pragma: no cover - the mask always has a move (holding_moves)
+            raise NoFeasibleMove("BOTEnv: no move in the action mask")
         return applied
 
     def _advance(self, move: np.ndarray) -> None:

@@ -252,7 +252,9 @@ class BOTVectorEnv(VectorEnv):
     Actions: an integer array of shape (N,) (integer-valued floats are accepted, never
     truncated; bools are not); an infeasible action is replaced by the nearest feasible move
     (``ActionLattice.nearest_feasible``), flagged in ``info["action_replaced"]``, and warned
-    about once per vector env.
+    about once per vector env. When an env has no feasible move it holds course as
+    BOTEnv does (its mask row holds :meth:`bot_env.mission.Mission.holding_moves`,
+    ``info["no_feasible_move"]`` is True for it, and a warning names it once per episode).
 
     Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value an array with a
     leading N axis (``info["action_mask"]`` is bool (N, n_actions), ``info["cost"]`` float64
@@ -335,6 +337,8 @@ class BOTVectorEnv(VectorEnv):
         self._all = np.arange(n)
         self._warned_clip = False
         self._warned_infeasible = False
+        self._warned_no_move = np.zeros(n, dtype=bool)  # per env, per episode
+        self._no_feasible_move = np.zeros(n, dtype=bool)
 
         # static tables: the nominal course (mission), headings through math.sin/cos as in
         # BOTEnv._observation, each target's initial law (BOTEnv takes eigh at every reset:
@@ -582,10 +586,8 @@ class BOTVectorEnv(VectorEnv):
         infeasible = np.flatnonzero(~mask[np.arange(rows.size), requested])
         for j in infeasible.tolist():
             choice = self.lattice.nearest_feasible(int(requested[j]), mask[j])
-            if choice is None:
-                raise NoFeasibleMove(
-                    f"BOTVectorEnv: env {int(rows[j])} has no feasible action from its position"
-                )
+            if choice is None:  # pragma: no cover - a mask always has a move (holding_moves)
+                raise NoFeasibleMove(f"BOTVectorEnv: env {int(rows[j])}: no move in its mask")
             applied[j] = choice
             if not self._warned_infeasible:
                 r = int(requested[j])
@@ -604,11 +606,13 @@ class BOTVectorEnv(VectorEnv):
         assert info is not None
         ended = self._controlled[rows] >= self.scenario.horizon_steps
         new_mask = np.ones((rows.size, self._n_actions), dtype=bool)
+        self._no_feasible_move[rows[ended]] = False
         live = np.flatnonzero(~ended)
         if live.size:
             new_mask[live] = self._compute_mask(rows[live])
         self._mask[rows] = new_mask
         info["action_mask"] = new_mask.copy()
+        info["no_feasible_move"] = self._no_feasible_move[rows].copy()
         self._obs[rows] = self._observation(rows)
         return info
 
@@ -639,6 +643,7 @@ class BOTVectorEnv(VectorEnv):
         self._t[rows] = 0
         self._controlled[rows] = 0
         self._started[rows] = True
+        self._warned_no_move[rows] = False
         if self._tracker is not None:
             self._tracker.reset(rows)
         info = self._observe(rows, None, None, want_info=sc.prefix_steps == 0)
@@ -649,6 +654,7 @@ class BOTVectorEnv(VectorEnv):
         assert info is not None
         self._mask[rows] = self._compute_mask(rows)
         info["action_mask"] = self._mask[rows].copy()
+        info["no_feasible_move"] = self._no_feasible_move[rows].copy()
         self._obs[rows] = self._observation(rows)
         return info
 
@@ -667,9 +673,33 @@ class BOTVectorEnv(VectorEnv):
         return v
 
     def _compute_mask(self, rows: np.ndarray) -> np.ndarray:
-        """``Mission.action_mask`` of envs ``rows`` (World.action_mask, broadcast)."""
+        """``Mission.decision_mask`` of envs ``rows`` (World.action_mask, broadcast).
+
+        Rows without a feasible move get ``Mission.holding_moves`` (BOTEnv's own call) and
+        are flagged in ``_no_feasible_move``; each env warns once per episode.
+        """
         t = np.minimum(self._t[rows], self.scenario.total_steps - 1)
-        return self.world.action_mask(self._carrier[rows][:, None, :], self._nominal[t][:, None, :])
+        masks = self.world.action_mask(
+            self._carrier[rows][:, None, :], self._nominal[t][:, None, :]
+        )
+        none = ~masks.any(axis=1)
+        self._no_feasible_move[rows] = none
+        for j in np.flatnonzero(none).tolist():
+            i = int(rows[j])
+            position = self._carrier[i]
+            masks[j] = self.mission.holding_moves(position, int(self._t[i]))
+            if not self._warned_no_move[i]:
+                warnings.warn(
+                    f"BOTVectorEnv: env {i}: no feasible move at time index {int(self._t[i])} "
+                    f"(carrier at {position.tolist()} m): the nominal course leaves the "
+                    "operating limits; holding course with the moves that stay closest to them "
+                    "(info['action_mask'], info['no_feasible_move']; warned once per episode "
+                    "of each env)",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
+                self._warned_no_move[i] = True
+        return masks
 
     def _losses(self, carrier: np.ndarray, states: np.ndarray) -> tuple[np.ndarray, ...]:
         """``C^W``, ``C^S`` (n, K) and the cost (n,), as World.point_losses / point_cost."""

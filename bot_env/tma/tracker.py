@@ -198,7 +198,8 @@ def range_prior(
     carrier: ``r0 = |m - c|``; with ``prior_range_std_m: auto`` the spread is
     ``sqrt(u^T S u)``, ``u = (m - c) / r0``: the range of the law to first order (the
     second-order bias, ``u_perp^T S u_perp / (2 r0)``, is 30 m at 16 km with a 1 km law, and
-    is left out).
+    is left out). Should the law's mean be exactly at the carrier, ``r0 = 0`` and the spread
+    is ``sqrt(trace(S) / 2)`` (no direction to project on).
 
     Parameters
     ----------
@@ -217,13 +218,13 @@ def range_prior(
     mean, cov = law.position_at(step)
     d = mean - np.asarray(carrier_xy, dtype=float)
     r0 = math.hypot(float(d[0]), float(d[1]))
-    if not r0 > 0.0:
-        raise ValueError(
-            f"tma.prior_range_m: 'auto' at step {step}: target {law.name}'s mean position is "
-            "the carrier's; no range along the bearing"
-        )
     if config.prior_range_std_m != AUTO:
         return r0, float(config.prior_range_std_m)
+    if not r0 > 0.0:
+        # division guard: the law's mean is exactly at the carrier (u = d / r0 undefined);
+        # the law's mean spread over directions, sqrt(trace(S) / 2), instead of raising
+        # mid-episode. The prior is then centred on the carrier (polar moments at r0 = 0)
+        return 0.0, math.sqrt(0.5 * float(np.trace(cov)))
     u = d / r0
     return r0, math.sqrt(float(u @ cov @ u))
 
@@ -297,14 +298,25 @@ def initial_state(
                 "range_std_m (from range_prior)"
             )
         range_m, range_std_m = float(config.prior_range_m), float(config.prior_range_std_m)
-    pos, pos_cov = polar_position_moments(
-        carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
-    )
-    x = np.array([pos[0], 0.0, pos[1], 0.0, float(frequency_hz)])
-    p = np.zeros((STATE_DIM, STATE_DIM))
-    p[np.ix_([0, 2], [0, 2])] = pos_cov
-    p[1, 1] = p[3, 3] = config.prior_speed_std_mps**2
-    p[4, 4] = config.prior_f0_std_hz**2
+    try:
+        pos, pos_cov = polar_position_moments(
+            carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
+        )
+        x = np.array([pos[0], 0.0, pos[1], 0.0, float(frequency_hz)])
+        p = np.zeros((STATE_DIM, STATE_DIM))
+        p[np.ix_([0, 2], [0, 2])] = pos_cov
+        p[1, 1] = p[3, 3] = config.prior_speed_std_mps**2
+        p[4, 4] = config.prior_f0_std_hz**2
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(p)))
+    except OverflowError:  # a Python float squared past 1.8e308
+        finite = False
+    if not finite:  # overflow guard: one line naming the settings, not a numpy traceback
+        raise ConfigError(
+            f"tma: the prior (range {range_m:g} m, range std {range_std_m:g} m, speed std "
+            f"{config.prior_speed_std_mps:g} m/s, f0 std {config.prior_f0_std_hz:g} Hz) "
+            "overflows; allowed: tma.prior_range_m, prior_range_std_m, prior_speed_std_mps "
+            "and prior_f0_std_hz whose squares are finite (see docs/validation.md)"
+        )
     return x, p
 
 
@@ -324,6 +336,25 @@ def nis_threshold(config: TMAConfig) -> float:
 def sigma_lambda(config: TMAConfig, n: int = STATE_DIM) -> float:
     """``lambda = alpha^2 (n + kappa) - n`` of the Merwe scaled sigma points."""
     return config.alpha**2 * (n + config.kappa) - n
+
+
+#: smallest ``n + lambda = alpha^2 (n + kappa)`` a tracker accepts: the sigma-point weights
+#: are ``1 / (2 (n + lambda))`` (filterpy divides by it; 5e-6 at alpha = 1e-3, kappa = 0)
+MIN_SIGMA_SPREAD = 1e-6
+
+
+def check_sigma_spread(config: TMAConfig, n: int = STATE_DIM) -> None:
+    """Division guard: raise ConfigError when ``alpha^2 (n + kappa)`` is below the floor.
+
+    filterpy's ``MerweScaledSigmaPoints`` divides by it; ``alpha = 1e-200`` makes it 0.
+    """
+    spread = config.alpha**2 * (n + config.kappa)
+    if not spread >= MIN_SIGMA_SPREAD:
+        raise ConfigError(
+            f"tma.alpha, tma.kappa: got alpha {config.alpha:g}, kappa {config.kappa:g} "
+            f"(alpha^2 ({n} + kappa) = {spread:.3g}); allowed: alpha^2 ({n} + kappa) >= "
+            f"{MIN_SIGMA_SPREAD:g} (the UKF's sigma-point weights divide by it)"
+        )
 
 
 def has_sigma_points(p: Array, lam: float) -> bool:
@@ -575,6 +606,7 @@ class TargetTracker:
         self.sigma_eps = filter_process_noise(self.config, sigma_eps)
         self._r = measurement_covariance(self.config)
         self._lam = sigma_lambda(self.config)
+        check_sigma_spread(self.config)
         self._kernel = _KERNELS[self.config.kernel](self.config, self.dt, transition, q, self._r)
         self._x: Array | None = None
         self._p: Array | None = None

@@ -657,6 +657,60 @@ def test_infeasible_actions_are_replaced_and_warned_once():
     assert (got[4]["applied_action"] != got[4]["requested_action"]).all()
 
 
+#: scenario 3 heading north 2 km west of the area's east edge, turning east at time index 40
+#: (coarse acoustics, no TMA): a carrier that went east reaches the edge before the turn and then
+#: has no feasible move (tests/bot_env/envs/test_no_feasible_move.py)
+EDGE = {
+    "fields": {
+        "grid": {"range_step": 1000.0, "depth_step": 50.0},
+        "solver": {"dr_wavelengths": 30.0, "dz_wavelengths": 0.25},
+    },
+    "area": {"x": [-20000.0, 2000.0], "y": [-40000.0, 40000.0]},
+    "carrier": {
+        "heading_deg": 0.0,
+        "manoeuvres": [{"start_step": 40, "duration_steps": 1, "turn_rate_deg_per_step": 90.0}],
+    },
+    "tma": None,
+    "state_source": "true",
+}
+
+
+def test_no_feasible_move_holds_course_as_in_botenv():
+    """Issue 13: envs that run out of feasible moves hold course (the mask holds the moves
+    closest to the limits, info["no_feasible_move"]), as BOTEnv does, bit for bit, through
+    the episode ends and the autoresets; each env warns once per episode."""
+    n = 4
+    venv = BOTVectorEnv("scenario3", num_envs=n, **EDGE)
+    ref = Reference("scenario3", n, **EDGE)
+    obs_r, info_r = ref.reset(seed=11)
+    obs_v, info_v = venv.reset(seed=11)
+    np.testing.assert_array_equal(obs_v, obs_r)
+    assert_same(info_r, info_v)
+    east = venv.lattice.offset_to_index(np.array([100.0, 0.0, 0.0]))
+    rng = np.random.default_rng(0)
+    flagged = np.zeros(n, dtype=int)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for _ in range(2 * 23 + 2):  # two episodes, their autoresets, one more step
+            # envs 0 and 2 always ask east (1 random moves, 3 east or anything in the mask)
+            actions = random_actions(rng, info_v["action_mask"], p_any=0.3)
+            actions[[0, 2]] = east
+            if rng.random() < 0.5:
+                actions[3] = east
+            expected = ref.step(actions)
+            got = venv.step(actions)
+            assert_step_equal(expected, got)
+            info_v = got[4]
+            flagged += info_v["no_feasible_move"]
+            assert info_v["action_mask"].any(axis=1).all()
+            assert np.isfinite(got[1]).all()
+    assert flagged[0] > 0 and flagged[2] > 0
+    ours = [str(w.message) for w in caught if "BOTVectorEnv: env" in str(w.message)]
+    theirs = [str(w.message) for w in caught if str(w.message).startswith("BOTEnv: no feasible")]
+    assert len(ours) == len(theirs) >= 4  # envs 0 and 2, once in each of their two episodes
+    assert sum("env 0:" in m for m in ours) == 2
+
+
 def test_diverged_estimates_are_clipped_as_in_botenv():
     """An estimate 2000 km away (put in with set_state, in both) gives an observation outside
     its bounds: clipped exactly as BOTEnv clips it, warned once per vector env."""
