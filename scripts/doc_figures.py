@@ -6,7 +6,8 @@
 * ``tl_temperate_300Hz_src100m.png``: the README's propagation diagram (``bot field``).
 * ``scenarioN_no_control.png``: one episode of each scenario (seed 0) on the nominal course
   (the zero move every step), drawn by ``bot_env.render.episode.save_episode_png``.
-* ``scenario3_mdp.png``: scenario 3, seed 0, with the planner (the README's figure).
+* ``scenario3_mdp.png``: scenario 3, seed 0, with the planner and, dashed, the clairvoyant
+  oracle on the same episode (the README's figure).
 """
 
 from __future__ import annotations
@@ -58,7 +59,15 @@ def main() -> None:
         print(f"wrote {path}")
     env = gym.make("bot_env/Scenario3-v0")
     _, record = play_episode(env, make_agent("mdp", env, 0), 0)
-    path = save_episode_png(record, out / "scenario3_mdp.png", dpi=70)
+    _, oracle = play_episode(env, make_agent("oracle", env, 0), 0)
+    path = save_episode_png(
+        record,
+        out / "scenario3_mdp.png",
+        dpi=70,
+        label="planner (mdp)",
+        reference=oracle,
+        reference_label="oracle",
+    )
     print(f"wrote {path}")
 
 
