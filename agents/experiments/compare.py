@@ -218,7 +218,9 @@ def _evaluate(
     Each finished episode goes to ``folder``'s ``episodes.jsonl``; those of ``done`` (a
     resumed run's) are not run again, except the drawn ones (for their records).
     """
-    wanted = [(e, config.media.agent, config.media.seed) for e in config.envs]
+    m = config.media
+    drawn = [m.agent] + ([ORACLE_AGENT] if _draws_oracle(config) else [])
+    wanted = [(e, agent, m.seed) for e in config.envs for agent in drawn]
     evaluation = run_evaluation(
         pairs_by_env,
         n_episodes,
@@ -230,10 +232,10 @@ def _evaluate(
     )
     missing = [key for key in wanted if key not in evaluation.records]
     if missing:  # the media seed lies outside the evaluated seeds: run just those episodes
-        spec = dict(zip(config.labels, config.agents, strict=True))[config.media.agent]
+        specs = dict(zip(config.labels, config.agents, strict=True))
         for env_id, label, seed in missing:
             extra = run_evaluation(
-                {env_id: [(label, spec)]},
+                {env_id: [(label, specs[label])]},
                 1,
                 seed,
                 keep_records=[(env_id, label, seed)],
@@ -255,10 +257,10 @@ def _draw_media(
     jobs = []
     for env_id in config.envs:
         record: EpisodeRecord = evaluation.records[(env_id, m.agent, m.seed)]
-        jobs.append(
-            (record, media_stem(env_id, m.agent, m.seed), animate, m.fps, m.every, m.colors)
-        )
-    drawn = run_jobs(episode_media, jobs, desc="figures", **parallel.kwargs())
+        reference = evaluation.records.get((env_id, ORACLE_AGENT, m.seed))
+        stem = media_stem(env_id, m.agent, m.seed)
+        jobs.append((record, stem, animate, m.fps, m.every, m.colors, m.agent, reference))
+    drawn = run_jobs(_media_job, jobs, desc="figures", **parallel.kwargs())
     media = {}
     for env_id, d in zip(config.envs, drawn, strict=True):
         for name, data in d["files"].items():
@@ -271,6 +273,27 @@ def _draw_media(
             "mean_cost": d["mean_cost"],
         }
     return media
+
+
+def _draws_oracle(config: ExperimentConfig) -> bool:
+    """Whether the episode figures show the oracle beside the drawn agent (when it is run)."""
+    return ORACLE_AGENT in config.labels and config.media.agent != ORACLE_AGENT
+
+
+def _media_job(
+    record: EpisodeRecord,
+    stem: str,
+    animate: bool,
+    fps: float,
+    every: int,
+    colors: int | None,
+    label: str,
+    reference: EpisodeRecord | None,
+) -> dict[str, Any]:
+    """One figure job (positional, for :func:`run_jobs`): the drawn agent, the oracle dashed."""
+    return episode_media(
+        record, stem, animate, fps, every, colors, label=label, reference=reference
+    )
 
 
 def _aggregate(

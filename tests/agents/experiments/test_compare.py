@@ -199,3 +199,45 @@ def test_fairness_text_checks_the_seed_ranges():
     assert "disjoint" in fairness_text(config, info, 100)
     clash = dataclasses.replace(config, seed=3)  # training envs of seed 0 reset with 0..7
     assert "Warning" in fairness_text(clash, info, 10)
+
+
+def test_episode_figures_draw_the_oracle_beside_the_media_agent(tmp_path, monkeypatch):
+    """The report's figure jobs get the oracle's record of the same episode as reference."""
+    from agents.experiments import compare as compare_module
+
+    path = _write(
+        tmp_path,
+        "envs: [bot_env/Scenario1-v0]\nagents: [greedy, oracle]\nseed: 0\nepisodes: 2\n"
+        "reference: greedy\nmedia: {agent: greedy, seed: 1, animations: false}\n",
+    )
+    config = load_experiment(path)
+    folder = compare_module.open_run_folder(tmp_path / "out")
+    folder.start({"test": "figure references"})
+    evaluation = compare_module._evaluate(
+        config,
+        {"bot_env/Scenario1-v0": list(zip(config.labels, config.agents, strict=True))},
+        2,
+        compare_module.ParallelSettings(1, "local", None, False),
+        folder,
+        {},
+    )
+    records = evaluation.records
+    assert set(records) == {("bot_env/Scenario1-v0", a, 1) for a in ("greedy", "oracle")}
+    jobs: list = []
+
+    def fake_run_jobs(fn, js, **_):
+        jobs.extend(js)
+        return [{"files": {}, "stem": "x", "mean_cost": 0.0} for _ in js]
+
+    monkeypatch.setattr(compare_module, "run_jobs", fake_run_jobs)
+    compare_module._draw_media(
+        config,
+        evaluation,
+        False,
+        compare_module.ParallelSettings(1, "local", None, False),
+        tmp_path,
+    )
+    ((record, _, _, _, _, _, label, reference),) = jobs
+    assert label == "greedy" and reference is records[("bot_env/Scenario1-v0", "oracle", 1)]
+    assert record is records[("bot_env/Scenario1-v0", "greedy", 1)]
+    assert not np.array_equal(record.cost, reference.cost)  # two different agents' episodes
