@@ -14,6 +14,7 @@ from typing_extensions import override
 
 from bot_env.acoustics.cache import FieldCache
 from bot_env.envs import decision_info
+from bot_env.envs.features import check_observation_features, feature_bounds, make_features
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.record import EpisodeRecord, EpisodeRecorder
@@ -28,11 +29,18 @@ TARGET_LOW = np.array([-1000.0, -1000.0, -200.0, -200.0, 0.0, 0.0, 0.0, -1.0, 0.
 TARGET_HIGH = np.array([1000.0, 1000.0, 200.0, 200.0, 11.0, 8.0, 8.0, 1.0, 1.0])
 
 
-def observation_space(n_targets: int) -> spaces.Box:
-    """The observation space of an env with ``n_targets`` targets (see :class:`BOTEnv`)."""
-    low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets)]).astype(np.float32)
-    high = np.concatenate([CARRIER_HIGH, np.tile(TARGET_HIGH, n_targets)]).astype(np.float32)
-    return spaces.Box(low, high, dtype=np.float32)
+def observation_space(
+    n_targets: int, observation_features: str | None = None, n_actions: int = 0
+) -> spaces.Box:
+    """The observation space of an env with ``n_targets`` targets (see :class:`BOTEnv`).
+
+    With ``observation_features="planner"`` the ``n_actions`` planner features follow
+    (:mod:`bot_env.envs.features`), each in ``[PLANNER_LOW, PLANNER_HIGH]``.
+    """
+    f_low, f_high = feature_bounds(observation_features, n_actions)
+    low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets), f_low])
+    high = np.concatenate([CARRIER_HIGH, np.tile(TARGET_HIGH, n_targets), f_high])
+    return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 class NoFeasibleMove(RuntimeError):
@@ -101,6 +109,13 @@ class BOTEnv(gym.Env):
     With ``state_source: true`` (scenarios 1-2) the target entries are the true state (std
     1 m, correlation 0); with ``tma`` (scenarios 3-4) they are the TMA mean and covariance.
 
+    With ``observation_features="planner"`` the observation has ``n_actions`` more entries,
+    ``4 + 9 K + a`` for action ``a``: the expected stage cost (dB / 100, bounds [0, 5]) of the
+    next step after sending ``a`` (the nearest feasible move if ``a`` is masked), under the
+    present belief, averaged over 16 fixed draws of the next target state
+    (:mod:`bot_env.envs.features`). The first ``4 + 9 K`` entries, the rewards and the
+    episode's random stream are those of the default observation, bit for bit.
+
     ## Info
 
     The *decision keys* (``bot_env.envs.decision_info.DECISION_KEYS``) are the carrier's own
@@ -136,9 +151,12 @@ class BOTEnv(gym.Env):
 
     ## Arguments
 
-    ``BOTEnv(scenario="scenario1", render_mode=None, field_cache=None, **overrides)``:
-    ``scenario`` is a shipped name or a YAML path; ``overrides`` are deep-merged into it
-    (``gym.make("bot_env/Scenario3-v0", horizon_steps=10, cost={"kind": "detect_and_hide"})``).
+    ``BOTEnv(scenario="scenario1", render_mode=None, field_cache=None,
+    observation_features=None, **overrides)``: ``scenario`` is a shipped name or a YAML path;
+    ``overrides`` are deep-merged into it
+    (``gym.make("bot_env/Scenario3-v0", horizon_steps=10, cost={"kind": "detect_and_hide"})``);
+    ``observation_features`` is None (the observation above) or ``"planner"`` (the planner
+    features appended: ``gym.make(id, observation_features="planner")``).
 
     ## Version History
 
@@ -153,8 +171,10 @@ class BOTEnv(gym.Env):
         scenario: str | Path | dict[str, Any] | Scenario = "scenario1",
         render_mode: str | None = None,
         field_cache: FieldCache | bool | None = None,
+        observation_features: str | None = None,
         **overrides: Any,
     ) -> None:
+        self.observation_features = check_observation_features(observation_features)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode: got {render_mode!r}; allowed: "
@@ -173,7 +193,10 @@ class BOTEnv(gym.Env):
         self.lattice = sc.carrier.lattice
         self.n_targets = sc.n_targets
         self.action_space = spaces.Discrete(self.lattice.n_actions)
-        self._obs_box = observation_space(self.n_targets)
+        self._obs_box = observation_space(
+            self.n_targets, self.observation_features, self.lattice.n_actions
+        )
+        self._features = make_features(self.observation_features, self.mission)
         self.observation_space = self._obs_box
         self.sensor = PassiveSonarSensor(
             sc.sonar.equation,
@@ -509,6 +532,12 @@ class BOTEnv(gym.Env):
                 rho,
                 1.0,
             ]
+        if self._features is not None:  # after the mask of this decision is set
+            mean, cov, known = self._belief()
+            feats = self._features.features(
+                carrier[None], np.array([t]), self._mask[None], mean[None], cov[None], known[None]
+            )
+            values += feats[0].tolist()
         obs = np.array(values, dtype=np.float32)
         low, high = self._obs_box.low, self._obs_box.high
         clipped = np.clip(obs, low, high)

@@ -233,7 +233,12 @@ class BOTVectorEnv(VectorEnv):
 
     Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's;
     ``observation_space`` is ``Box`` of shape (N, 4 + 9 K) (float32) and ``action_space``
-    ``MultiDiscrete([n_actions] * N)``.
+    ``MultiDiscrete([n_actions] * N)``. With ``observation_features="planner"`` (as for BOTEnv:
+    ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
+    observation_features="planner")``) each row has BOTEnv's ``n_actions`` planner features
+    appended, computed by BOTEnv's own batch function for all envs at once (a numba loop over
+    the envs, each row independent of the others: BOTEnv's floats; see
+    :mod:`bot_env.envs.features`).
 
     Autoreset: ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``), the default of
     Gymnasium's ``SyncVectorEnv``: the step that ends an episode returns its last observation
@@ -277,6 +282,8 @@ class BOTVectorEnv(VectorEnv):
         A vector env does not render (render a BOTEnv of the same seed instead).
     field_cache : FieldCache, bool or None
         TL field cache, as for BOTEnv.
+    observation_features : None or "planner"
+        Extra observation entries, as for BOTEnv.
     **overrides
         Deep-merged into the scenario, as for BOTEnv.
     """
@@ -293,6 +300,7 @@ class BOTVectorEnv(VectorEnv):
         num_envs: int = 1,
         render_mode: str | None = None,
         field_cache: FieldCache | bool | None = None,
+        observation_features: str | None = None,
         **overrides: Any,
     ) -> None:
         n = as_int(num_envs, "num_envs", ge=1)
@@ -300,7 +308,14 @@ class BOTVectorEnv(VectorEnv):
             raise fail("render_mode", render_mode, "None (render a BOTEnv of the same seed)")
         # one BOTEnv supplies the model objects (scenario, world, mission, sensor, spaces), so
         # that the vector env is built exactly as the single env is
-        ref = BOTEnv(scenario, field_cache=field_cache, **overrides)
+        ref = BOTEnv(
+            scenario,
+            field_cache=field_cache,
+            observation_features=observation_features,
+            **overrides,
+        )
+        self.observation_features = ref.observation_features
+        self._features = ref._features  # stateless: shared with the reference env
         self._ref = ref
         self.scenario = sc = ref.scenario
         self.world = ref.world
@@ -863,7 +878,7 @@ class BOTVectorEnv(VectorEnv):
         return mean, cov, init.copy()
 
     def _observation(self, rows: np.ndarray) -> np.ndarray:
-        """BOTEnv._observation for envs ``rows``, float32 (n, 4 + 9 K), clipped to the box."""
+        """BOTEnv._observation for envs ``rows``, float32 (n, obs_dim), clipped to the box."""
         sc = self.scenario
         n = rows.size
         t = self._t[rows]
@@ -898,6 +913,13 @@ class BOTVectorEnv(VectorEnv):
             obs[:, col + 2] = np.where(known, s[:, 1] - c_v[:, 0], 0.0)
             obs[:, col + 3] = np.where(known, s[:, 3] - c_v[:, 1], 0.0)
             obs[:, col + 8] = known
+        if self._features is not None:
+            # BOTEnv's own function, for all rows in one batch (each row computed apart from
+            # the others, so as BOTEnv's batch of one); the belief is BOTEnv._belief's
+            mean, cov, known_k = self._belief(rows, self._targets[rows, t])
+            obs[:, 4 + 9 * self.n_targets :] = self._features.features(
+                carrier, t, self._mask[rows], mean, cov, known_k
+            )
         out = obs.astype(np.float32)
         clipped = np.clip(out, self._obs_box.low, self._obs_box.high)
         if not np.array_equal(clipped, out):

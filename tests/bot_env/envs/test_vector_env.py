@@ -174,6 +174,17 @@ def test_equals_independent_botenvs(scenario):
     assert steps > 2 * horizon + 1  # two full episodes, the autoreset step, then more
 
 
+@pytest.mark.parametrize("scenario", ["scenario1", "scenario3", "scenario4"])
+def test_equals_independent_botenvs_with_planner_features(scenario):
+    """The same comparison with ``observation_features="planner"`` (bot_env/envs/features.py):
+    the vector env's features, computed for all envs in one batch, are BOTEnv's."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=INFEASIBLE)
+        venv, steps = run_both(scenario, 4, seed=100, episodes=2, observation_features="planner")
+    assert venv.single_observation_space.shape == (4 + 9 * venv.n_targets + venv.lattice.n_actions,)
+    assert steps > 2 * venv.scenario.horizon_steps + 1
+
+
 def test_equals_independent_botenvs_many_envs_correlated_prior():
     """N = 16 in scenario 3, with a target prior whose covariance is not diagonal (the initial
     draw goes through a full eigenvector matrix) and a shorter horizon."""
@@ -228,13 +239,16 @@ def test_equals_sync_vector_env_through_make_vec():
     vec.close()
 
 
-def test_seed_lists_partial_resets_and_mixed_autoresets():
+@pytest.mark.parametrize("features", [None, "planner"])
+def test_seed_lists_partial_resets_and_mixed_autoresets(features):
     """``reset(seed=[s, None, ...])``, ``reset(options={"reset_mask": m})`` (only those envs,
     their generators continued) and then steps where some envs autoreset while the others
-    step: the reset envs' ``requested_action`` is None among the others' ints (object array)."""
+    step: the reset envs' ``requested_action`` is None among the others' ints (object array).
+    With the planner features too (features of a subset of the envs' rows)."""
     n = 3
-    venv = BOTVectorEnv("scenario1", num_envs=n, horizon_steps=3)
-    ref = Reference("scenario1", n, horizon_steps=3)
+    kw = {"horizon_steps": 3, "observation_features": features}
+    venv = BOTVectorEnv("scenario1", num_envs=n, **kw)
+    ref = Reference("scenario1", n, **kw)
     for seeds in ([5, 6, 7], [8, None, 9]):
         exp, got = ref.reset(seed=seeds), venv.reset(seed=seeds)
         np.testing.assert_array_equal(got[0], exp[0])
@@ -675,13 +689,15 @@ EDGE = {
 }
 
 
-def test_no_feasible_move_holds_course_as_in_botenv():
+@pytest.mark.parametrize("features", [None, "planner"])
+def test_no_feasible_move_holds_course_as_in_botenv(features):
     """Issue 13: envs that run out of feasible moves hold course (the mask holds the moves
     closest to the limits, info["no_feasible_move"]), as BOTEnv does, bit for bit, through
-    the episode ends and the autoresets; each env warns once per episode."""
+    the episode ends and the autoresets; each env warns once per episode. With the planner
+    features too (a masked move takes the cost of the holding move applied)."""
     n = 4
-    venv = BOTVectorEnv("scenario3", num_envs=n, **EDGE)
-    ref = Reference("scenario3", n, **EDGE)
+    venv = BOTVectorEnv("scenario3", num_envs=n, observation_features=features, **EDGE)
+    ref = Reference("scenario3", n, observation_features=features, **EDGE)
     obs_r, info_r = ref.reset(seed=11)
     obs_v, info_v = venv.reset(seed=11)
     np.testing.assert_array_equal(obs_v, obs_r)
