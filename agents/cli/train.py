@@ -1,4 +1,14 @@
-"""``bot train``: train an RL baseline (stable-baselines3 / sb3-contrib)."""
+"""``bot train``: train an RL baseline (stable-baselines3 / sb3-contrib), with rl-zoo3's options.
+
+The options are rl-zoo3's (``python -m rl_zoo3.train``), with its short forms where it has
+them: ``-n/--n-timesteps``, ``--eval-freq``, ``--eval-episodes``, ``--save-freq``,
+``-tb/--tensorboard-log``, ``--env-kwargs`` and ``-params/--hyperparams`` (``KEY:VALUE``
+pairs), ``--vec-env``, ``--verbose``, ``-i/--trained-agent``, ``-conf/--conf-file``,
+``-f/--log-folder``, ``--log-interval``. Where ``bot train`` differs: TensorBoard is on by
+default (into the run folder), the progress bar too (``--no-progress``), torch has one thread,
+``--vec-env native`` is the native vector env, and ``KEY:VALUE`` values are parsed as Python
+literals or YAML, never evaluated. See ``docs/rl_researchers.md``.
+"""
 
 from __future__ import annotations
 
@@ -16,29 +26,126 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
         help="train an RL baseline (stable-baselines3 / sb3-contrib)",
-        description="Train an RL baseline; writes runs/<algo>/<env>/<seed>/ with the model, "
-        "the resolved config, the learning curve (CSV) and the wall time.",
+        description="Train an RL baseline into a new run folder runs/<algo>/<env>/<seed>/ "
+        "(<seed>_2, <seed>_3, ... when the seed has runs: never overwritten) with the final "
+        "and the best model, each with its VecNormalize statistics, the resolved config "
+        "(an rl-zoo3 entry), the learning curve (reward and cost per evaluation, CSV), "
+        "TensorBoard logs and run.json. Options as rl-zoo3's train.py names them.",
     )
     p.add_argument("--algo", required=True, choices=list(ALGOS), help="the algorithm")
     p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
-    p.add_argument("--timesteps", type=int, required=True, help="training steps")
     p.add_argument(
-        "--seed", type=int, default=0, help="training envs use seeds SEED.. (default: 0)"
+        "-n",
+        "--n-timesteps",
+        "--timesteps",
+        dest="timesteps",
+        type=int,
+        default=None,
+        help="training steps, rounded up to whole rollouts (default: n_timesteps of the "
+        "hyperparameter entry)",
     )
     p.add_argument(
-        "--config", type=Path, help="hyperparameter YAML (default: configs/agents/ALGO.yaml)"
+        "--seed",
+        type=int,
+        default=None,
+        help="training envs use seeds SEED.., the evaluation env 1000000+SEED (default: 0, or "
+        "the seed of the run continued with -i)",
     )
     p.add_argument(
-        "--out", type=Path, default=Path("runs"), help="run folders root (default: runs)"
+        "-conf",
+        "--conf-file",
+        "--config",
+        dest="config",
+        type=Path,
+        help="hyperparameter YAML in rl-zoo3's format, or a run's config.yaml (default: the "
+        "config.yaml of the run continued with -i, else configs/agents/ALGO.yaml)",
     )
     p.add_argument(
+        "-f",
+        "--log-folder",
+        "--out",
+        dest="out",
+        type=Path,
+        default=Path("runs"),
+        help="root of the run folders (default: runs)",
+    )
+    p.add_argument(
+        "--vec-env",
         "--vec",
+        dest="vec",
         choices=list(VEC_KINDS),
         default=None,
-        help="training envs: SB3's DummyVecEnv of BOTEnvs, or the native vector env "
-        "(bot_env.envs.vector_env; many times faster) (default: the hyperparameter file's)",
+        help="training envs: SB3's DummyVecEnv or SubprocVecEnv of BOTEnvs, or the native "
+        "vector env (bot_env.envs.vector_env; the same episodes, many times faster) "
+        "(default: the entry's vec, else dummy)",
     )
-    p.add_argument("--n-envs", type=int, default=None, help="parallel training episodes")
+    p.add_argument(
+        "--n-envs", type=int, default=None, help="parallel training episodes (default: entry's)"
+    )
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=None,
+        help="evaluate on held-out episodes every N steps; <= 0: never, and no best model "
+        "(default: 10000)",
+    )
+    p.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="held-out episodes per evaluation (default: 10)",
+    )
+    p.add_argument(
+        "--save-freq",
+        type=int,
+        default=-1,
+        help="a checkpoint (model and statistics) every N steps; <= 0: none (default: -1)",
+    )
+    p.add_argument(
+        "-tb",
+        "--tensorboard-log",
+        default=None,
+        help="TensorBoard log folder; '' for none (default: tb/ in the run folder)",
+    )
+    p.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        metavar="KEY:VALUE",
+        default=None,
+        help="scenario overrides, e.g. horizon_steps:20 (values: Python literals or YAML)",
+    )
+    p.add_argument(
+        "-params",
+        "--hyperparams",
+        nargs="+",
+        metavar="KEY:VALUE",
+        default=None,
+        help="override hyperparameters, e.g. learning_rate:1e-4 n_steps:128 "
+        "policy_kwargs:'dict(net_arch=[32])'; checked against the algorithm before training",
+    )
+    p.add_argument(
+        "--verbose",
+        type=int,
+        choices=[0, 1, 2],
+        default=1,
+        help="0: quiet; 1: SB3's logger (reward, loss, fps) and a line per evaluation; "
+        "2: SB3's debug output (default: 1)",
+    )
+    p.add_argument(
+        "-i",
+        "--trained-agent",
+        type=Path,
+        default=None,
+        help="continue training this model (with its own VecNormalize statistics) into a new "
+        "run folder",
+    )
+    p.add_argument(
+        "--log-interval",
+        type=int,
+        default=None,
+        help="SB3's log_interval: rollouts (PPO, A2C) or episodes (DQN) between two logger "
+        "tables (default: SB3's; DQN 100)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -46,14 +153,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Train one model and print its run folder."""
     from agents.rl.train import train
+    from agents.rl.zoo import parse_pairs
 
     check_env_id(args.env)
-    as_int(args.timesteps, "timesteps", ge=1)
-    overrides = {}
+    if args.timesteps is not None:
+        as_int(args.timesteps, "n-timesteps", ge=1)
+    if args.seed is not None:
+        as_int(args.seed, "seed", ge=0)
+    overrides: dict = {}
     if args.vec is not None:
         overrides["vec"] = args.vec
     if args.n_envs is not None:
         overrides["n_envs"] = as_int(args.n_envs, "n-envs", ge=1)
+    if args.eval_freq is not None:
+        overrides["eval_freq"] = args.eval_freq
+    if args.eval_episodes is not None:
+        overrides["eval_episodes"] = as_int(args.eval_episodes, "eval-episodes", ge=1)
+    if args.log_interval is not None:
+        as_int(args.log_interval, "log-interval", ge=1)
+    tb = args.tensorboard_log
     run_dir = train(
         args.algo,
         args.env,
@@ -62,7 +180,14 @@ def run(args: argparse.Namespace) -> int:
         args.out,
         args.config,
         progress=not args.no_progress,
+        env_kwargs=parse_pairs(args.env_kwargs, "--env-kwargs"),
         overrides=overrides,
+        hyperparams=parse_pairs(args.hyperparams, "--hyperparams"),
+        verbose=args.verbose,
+        save_freq=args.save_freq,
+        tensorboard_log=True if tb is None else (tb or None),
+        trained_agent=args.trained_agent,
+        log_interval=args.log_interval,
     )
     print(f"wrote {run_dir}")
     return 0

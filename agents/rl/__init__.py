@@ -1,7 +1,10 @@
 """RL baselines with stable-baselines3 and sb3-contrib (a policy layer).
 
 * :mod:`~agents.rl.algorithms` - the algorithm names and their SB3 classes;
-* :mod:`~agents.rl.hyperparameters` - zoo-style YAML files and the run settings;
-* :mod:`~agents.rl.train` - ``bot train``: one training run into a run folder;
+* :mod:`~agents.rl.hyperparameters` - hyperparameter files in rl-zoo3's format, run settings;
+* :mod:`~agents.rl.zoo` - rl-zoo3's strings, ``KEY:VALUE`` pairs and run folders, parsed
+  without running code;
+* :mod:`~agents.rl.train` - ``bot train``: one training run into a new run folder;
+* :mod:`~agents.rl.vec_adapter` - the native vector env as an SB3 ``VecEnv``;
 * :mod:`~agents.rl.policy` - a trained model as an agent (``ALGO:PATH``).
 """

@@ -1,21 +1,39 @@
-"""Zoo-style hyperparameter files and the settings of a training run.
+"""Hyperparameter files in rl-zoo3's format, and the settings of a training run.
 
-``configs/agents/<algo>.yaml`` is keyed by env id with a ``default:`` entry (rl-zoo3's layout),
-parsed with ``yaml.safe_load`` (no ``eval``): ``policy_kwargs`` is a plain mapping
-(``net_arch``, ``activation_fn`` by name). Besides the algorithm's own arguments a file may set
-the run settings of :data:`RUN_DEFAULTS` (number of envs, normalization, evaluation schedule,
-policy class). :func:`check_hyperparameters` checks a file's entry against the algorithm's
-constructor and its policy's before anything is trained (unknown or reserved names, and the
-basic type of each value from the constructor's annotations).
+``configs/agents/<algo>.yaml`` is a file rl-zoo3 reads (``python -m rl_zoo3.train --algo ppo
+--env bot_env/Scenario3-v0 --gym-packages bot_env -conf configs/agents/ppo.yaml``): one entry
+per env id at the top level, each with ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``,
+the algorithm's arguments, and ``policy_kwargs`` as rl-zoo3's string
+``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``. The entries of one file share their
+values through a YAML anchor (``bot_env/Scenario2-v0: *ppo``).
+
+Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters``: the env id's
+entry, else the ``default`` entry (entries do not merge: use ``<<: *anchor`` for that), with
+``yaml.safe_load``; zoo strings are parsed, never evaluated (:mod:`agents.rl.zoo`):
+``policy_kwargs`` and ``normalize`` strings, ``lin_<x>`` schedules of ``learning_rate`` /
+``clip_range`` / ``clip_range_vf``, ``env_kwargs``, a ``train_freq`` list. ``policy_kwargs``
+may also be a mapping with ``activation_fn`` by name (``tanh``, as Optuna's ``best.yaml``
+writes it), and a file may set ``bot train``'s own options ``eval_freq``, ``eval_episodes``
+and ``vec`` (rl-zoo3 has them on its command line, and would pass them to the algorithm: the
+shipped files leave them out). A run's own ``config.yaml`` is such a file; the
+``config.yaml`` of a run of ``bot train`` before this format (``algo``, ``env``,
+``hyperparameters`` at the top) is read too.
+
+:func:`check_hyperparameters` checks an entry against the algorithm's constructor and its
+policy's before anything is built or trained (unknown or reserved names with the closest
+allowed one, and the basic type of each value from the constructor's annotations).
 """
 
 from __future__ import annotations
 
+import copy
 import difflib
 import inspect
+import re
 import types
 import typing
-from dataclasses import dataclass
+from collections.abc import Collection
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,22 +45,42 @@ from bot_env.validation import ConfigError, as_choice, as_int, fail
 
 #: run settings (not algorithm arguments) and their defaults, defined once
 RUN_DEFAULTS: dict[str, Any] = {
+    "n_timesteps": None,  # training steps (bot train -n overrides)
     "n_envs": 8,
-    "normalize": True,
-    "eval_freq": 10_000,
-    "eval_episodes": 10,
+    "normalize": True,  # VecNormalize of observations and rewards (or a mapping of its options)
     "policy": None,  # MlpPolicy, or MlpLstmPolicy for recurrent_ppo
-    "vec": "dummy",  # training envs: SB3's DummyVecEnv of BOTEnvs, or the native vector env
+    "env_kwargs": None,  # scenario overrides (bot train --env-kwargs updates them)
+    "eval_freq": 10_000,  # bot train only (rl-zoo3: --eval-freq); <= 0: no evaluation
+    "eval_episodes": 10,  # bot train only (rl-zoo3: --eval-episodes)
+    "vec": "dummy",  # bot train only: training envs (rl-zoo3: --vec-env)
 }
-VEC_KINDS = ("dummy", "native")
+#: the run settings rl-zoo3 reads from an entry; the others are options of ``bot train``
+ZOO_RUN_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs")
+BOT_TRAIN_KEYS = ("eval_freq", "eval_episodes", "vec")
+#: training envs: SB3's DummyVecEnv or SubprocVecEnv of BOTEnvs, or the native vector env
+VEC_KINDS = ("dummy", "subproc", "native")
 #: evaluation envs of a run reset with seed EVAL_SEED_OFFSET + training seed
 EVAL_SEED_OFFSET = 1_000_000
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+#: arguments rl-zoo3 reads ``lin_<x>`` (a linear schedule from x to 0) in
+SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+#: rl-zoo3 keys ``bot train`` does not support, and why
+UNSUPPORTED_ZOO_KEYS = {
+    "env_wrapper": "the scenarios need no gym wrapper",
+    "vec_env_wrapper": "the scenarios need no VecEnv wrapper",
+    "frame_stack": "no frame stacking (the observation holds the TMA estimate)",
+    "callback": "bot train sets its own callbacks",
+    "monitor_kwargs": "bot train sets its own Monitor",
+    "noise_type": "the action space is discrete",
+    "noise_std": "the action space is discrete",
+    "replay_buffer_class": "DQN's own replay buffer",
+}
+_RUN_FILE_KEYS = ("algo", "env", "hyperparameters")  # a pre-zoo-format run's config.yaml
 
 
 @dataclass(frozen=True)
 class RunSettings:
-    """How a training run is set up (from a hyperparameter file's run keys)."""
+    """How a training run is set up (from a hyperparameter entry's run keys)."""
 
     n_envs: int
     normalize: bool
@@ -50,14 +88,20 @@ class RunSettings:
     eval_episodes: int
     policy: str
     vec: str = "dummy"
+    n_timesteps: int | None = None
+    #: VecNormalize options beyond SB3's defaults (``normalize: "dict(norm_reward=False)"``)
+    normalize_kwargs: dict[str, Any] = field(default_factory=dict, hash=False)
+    #: scenario overrides of the entry
+    env_kwargs: dict[str, Any] = field(default_factory=dict, hash=False)
 
 
 #: constructor arguments ``bot train`` sets itself, and where they come from
 SET_BY_TRAIN = {
     "env": "--env",
     "seed": "--seed",
-    "verbose": "bot train",
-    "tensorboard_log": "bot train (runs/<algo>/<env>/<seed>/tb)",
+    "verbose": "--verbose",
+    "tensorboard_log": "--tensorboard-log",
+    "device": "bot train (cpu)",
     "_init_setup_model": "stable-baselines3",
 }
 #: policy constructor arguments SB3 sets itself
@@ -70,6 +114,7 @@ _KINDS: dict[Any, str] = {
     str: "a string",
     type(None): "null",
 }
+_SCHEDULE = re.compile(r"lin_([-+0-9.eE]+)")
 
 
 def hyperparameter_file(algo: str, path: str | Path | None = None) -> Path:
@@ -77,24 +122,105 @@ def hyperparameter_file(algo: str, path: str | Path | None = None) -> Path:
     return Path(path) if path else config_dir() / "agents" / f"{algo}.yaml"
 
 
-def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict:
-    """The hyperparameters of ``algo`` for ``env_id`` (zoo style).
-
-    The file's ``default`` entry updated by the entry of ``env_id``. Raises ConfigError for a
-    missing file or bad YAML.
-    """
-    path = hyperparameter_file(algo, path)
-    if not path.exists():
+def _read_yaml(path: Path) -> Any:
+    if not path.is_file():
         raise fail("config", str(path), "an existing hyperparameter YAML file")
     try:
-        spec = yaml.safe_load(path.read_text()) or {}
+        return yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
-        raise ConfigError(f"config: {path} is not valid YAML: {err}") from None
+        msg = " ".join(str(err).split())
+        raise ConfigError(f"config: {path} is not valid YAML: {msg}") from None
+
+
+def _old_run_config(spec: dict[str, Any], env_id: str, path: Path) -> dict[str, Any]:
+    """The entry of a pre-zoo-format run ``config.yaml`` (``hyperparameters`` nested)."""
+    if spec.get("env") != env_id:
+        raise fail(
+            f"config: {path}: env", spec.get("env"), f"{env_id} (this run's config is for its env)"
+        )
+    hyper = spec.get("hyperparameters") or {}
+    if not isinstance(hyper, dict):
+        raise fail(f"config: {path}: hyperparameters", hyper, "a mapping")
+    entry = {k: spec[k] for k in RUN_DEFAULTS if k in spec}
+    entry.update(hyper)
+    return entry
+
+
+def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict:
+    """The hyperparameter entry of ``algo`` for ``env_id``, as the file holds it.
+
+    The entry of ``env_id``, else the ``default`` entry (rl-zoo3's rule); a run's own
+    ``config.yaml`` of either format. A copy: YAML anchors share one mapping between entries.
+
+    Raises
+    ------
+    ConfigError
+        For a missing file, bad YAML, or a file without an entry for ``env_id`` or
+        ``default`` (naming the entries it has).
+    """
+    path = hyperparameter_file(algo, path)
+    spec = _read_yaml(path)
+    if spec is None:
+        spec = {}
     if not isinstance(spec, dict):
-        raise fail("config", path.name, "a mapping keyed by env id, with a 'default' entry")
-    params = dict(spec.get("default", {}) or {})
-    params.update(spec.get(env_id, {}) or {})
-    return params
+        raise fail("config", path.name, "a mapping keyed by env id (rl-zoo3's format)")
+    if all(k in spec for k in _RUN_FILE_KEYS):
+        return _old_run_config(spec, env_id, path)
+    key = env_id if env_id in spec else "default" if "default" in spec else None
+    if key is None:
+        raise ConfigError(
+            f"config: {path} has no entry for {env_id} and no 'default' entry (its top-level "
+            f"keys: {sorted(map(str, spec))}); allowed: a mapping keyed by env id, as rl-zoo3's "
+            f"hyperparams/{algo}.yml"
+        )
+    entry = spec[key]
+    if entry is None:
+        return {}
+    if not isinstance(entry, dict):
+        raise fail(f"config: {path}: {key}", entry, "a mapping of hyperparameters")
+    return copy.deepcopy(entry)
+
+
+def _normalize(value: Any) -> tuple[bool, dict[str, Any]]:
+    """``normalize`` as rl-zoo3 reads it: true/false, or VecNormalize options (mapping, string)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value), {}
+    allowed_forms = (
+        "true or false, or VecNormalize options as a mapping or as rl-zoo3's string, e.g. "
+        '"dict(norm_obs=True, norm_reward=False)"'
+    )
+    given = value
+    if isinstance(value, str):
+        from agents.rl.zoo import parse_expression
+
+        try:
+            value = parse_expression(value, "normalize")
+        except ConfigError:
+            raise fail("normalize", given, allowed_forms) from None
+    if not isinstance(value, dict):
+        raise fail("normalize", given, allowed_forms)
+    allowed = [
+        n for n in inspect.signature(VecNormalize.__init__).parameters if n not in ("self", "venv")
+    ]
+    allowed = [n for n in allowed if n not in ("training", "gamma")]  # set by bot train
+    for k in value:
+        if k not in allowed:
+            raise fail(f"normalize: {k}", value[k], f"a VecNormalize option from {allowed}")
+    return True, dict(value)
+
+
+def _env_kwargs(value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if isinstance(value, str):
+        from agents.rl.zoo import parse_expression
+
+        value = parse_expression(value, "env_kwargs")
+    if not isinstance(value, dict):
+        raise fail("env_kwargs", value, "a mapping of scenario overrides")
+    return dict(value)
 
 
 def split_run_settings(algo: str, params: dict[str, Any]) -> tuple[RunSettings, dict[str, Any]]:
@@ -103,24 +229,36 @@ def split_run_settings(algo: str, params: dict[str, Any]) -> tuple[RunSettings, 
     Returns
     -------
     settings : RunSettings
-        With :data:`RUN_DEFAULTS` where the file is silent.
+        With :data:`RUN_DEFAULTS` where the entry is silent.
     algo_params : dict
-        The remaining keys, for the algorithm's constructor.
+        The remaining keys, for the algorithm's constructor (as the file holds them: see
+        :func:`algorithm_arguments` and :func:`policy_kwargs`).
+
+    Raises
+    ------
+    ConfigError
+        For a bad run setting, or an rl-zoo3 key ``bot train`` does not support.
     """
     rest = dict(params)
+    for key, why in UNSUPPORTED_ZOO_KEYS.items():
+        if key in rest:
+            raise fail(key, rest[key], f"not in a bot train hyperparameter entry ({why})")
     run = {k: rest.pop(k, default) for k, default in RUN_DEFAULTS.items()}
     policy = run["policy"] or ("MlpLstmPolicy" if algo == "recurrent_ppo" else "MlpPolicy")
     if not isinstance(policy, str):
         raise fail("policy", policy, "the name of a policy class, e.g. 'MlpPolicy'")
-    if not isinstance(run["normalize"], (bool, np.bool_)):
-        raise fail("normalize", run["normalize"], "true or false")
+    normalize, normalize_kwargs = _normalize(run["normalize"])
+    n_timesteps = run["n_timesteps"]
     settings = RunSettings(
         n_envs=as_int(run["n_envs"], "n_envs", ge=1),
-        normalize=bool(run["normalize"]),
-        eval_freq=as_int(run["eval_freq"], "eval_freq", ge=1),
+        normalize=normalize,
+        eval_freq=as_int(run["eval_freq"], "eval_freq"),
         eval_episodes=as_int(run["eval_episodes"], "eval_episodes", ge=1),
         policy=str(policy),
         vec=as_choice(run["vec"], "vec", VEC_KINDS),
+        n_timesteps=None if n_timesteps is None else as_int(n_timesteps, "n_timesteps", ge=1),
+        normalize_kwargs=normalize_kwargs,
+        env_kwargs=_env_kwargs(run["env_kwargs"]),
     )
     return settings, rest
 
@@ -130,14 +268,25 @@ def run_settings(algo: str, env_id: str, path: str | Path | None = None) -> RunS
     return split_run_settings(algo, load_hyperparameters(algo, env_id, path))[0]
 
 
-def policy_kwargs(spec: dict | None) -> dict:
-    """``policy_kwargs`` from YAML: activation functions by name, never evaluated."""
+def policy_kwargs(spec: dict | str | None) -> dict:
+    """``policy_kwargs`` for SB3, from rl-zoo3's string or a mapping (activations by name).
+
+    ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"`` is parsed, never evaluated
+    (:func:`agents.rl.zoo.parse_expression`); in a mapping, ``activation_fn`` may name one
+    of :data:`ACTIVATIONS`.
+    """
     if not spec:
         return {}
     import torch.nn as nn
 
+    if isinstance(spec, str):
+        from agents.rl.zoo import parse_expression
+
+        spec = parse_expression(spec, "policy_kwargs")
+    if not isinstance(spec, dict):
+        raise fail("policy_kwargs", spec, "a mapping of policy arguments, or rl-zoo3's dict(...)")
     out = dict(spec)
-    if "activation_fn" in out:
+    if isinstance(out.get("activation_fn"), str):
         name = out["activation_fn"]
         if name not in ACTIVATIONS:
             raise fail("policy_kwargs.activation_fn", name, f"one of {list(ACTIVATIONS)}")
@@ -153,6 +302,42 @@ def policy_kwargs(spec: dict | None) -> dict:
 def plain_policy_kwargs(kwargs: dict) -> dict:
     """``policy_kwargs`` as YAML can hold them (classes by name)."""
     return {k: (v.__name__ if isinstance(v, type) else v) for k, v in kwargs.items()}
+
+
+def zoo_policy_kwargs(spec: dict | str | None) -> str:
+    """``policy_kwargs`` as rl-zoo3's string (``"dict(net_arch=[64], activation_fn=nn.Tanh)"``)."""
+    from agents.rl.zoo import render_expression
+
+    return render_expression(policy_kwargs(spec), "policy_kwargs")
+
+
+def _schedule_start(value: Any) -> float | None:
+    """The start of a ``lin_<x>`` schedule string; None for anything that is not a string."""
+    if not isinstance(value, str):
+        return None
+    match = _SCHEDULE.fullmatch(value.strip())
+    try:
+        return float(match.group(1)) if match else float("nan")
+    except ValueError:
+        return float("nan")
+
+
+def algorithm_arguments(params: dict[str, Any]) -> dict[str, Any]:
+    """An entry's algorithm arguments as SB3 takes them (``policy_kwargs`` left out).
+
+    ``lin_<x>`` becomes SB3's ``LinearSchedule(x, 0, 1)`` (rl-zoo3's ``SimpleLinearSchedule``:
+    ``x`` times the remaining progress), a ``train_freq`` list a tuple.
+    """
+    from stable_baselines3.common.utils import LinearSchedule
+
+    out = {k: v for k, v in params.items() if k != "policy_kwargs"}
+    for key in SCHEDULE_KEYS:
+        start = _schedule_start(out.get(key))
+        if start is not None:
+            out[key] = LinearSchedule(start, 0.0, 1.0)
+    if isinstance(out.get("train_freq"), list):
+        out["train_freq"] = tuple(out["train_freq"])
+    return out
 
 
 def _kinds(annotation: Any) -> tuple[list[Any], bool] | None:
@@ -233,13 +418,23 @@ def _check_arguments(
                 f"{where}: unknown hyperparameter {key!r} for {owner}{hint}; allowed: "
                 f"{allowed}{settings}"
             )
+        start = _schedule_start(value) if key in SCHEDULE_KEYS else None
+        if start is not None:
+            if not np.isfinite(start) or start < 0:
+                raise fail(f"{where}: {key}", value, "a number, or lin_<number> (rl-zoo3's form)")
+            continue
         problem = _type_problem(value, named[key].annotation)
         if problem is not None:
             raise fail(f"{where}: {key}", value, problem)
 
 
 def check_hyperparameters(
-    algo: str, settings: RunSettings, params: dict[str, Any], source: str | Path
+    algo: str,
+    settings: RunSettings,
+    params: dict[str, Any],
+    source: str | Path,
+    overrides: Collection[str] = (),
+    override_source: str = "--hyperparams",
 ) -> None:
     """Check a run's algorithm arguments before anything is built or trained.
 
@@ -247,7 +442,7 @@ def check_hyperparameters(
     (``inspect.signature(cls.__init__)``) that ``bot train`` does not set itself
     (:data:`SET_BY_TRAIN`), each ``policy_kwargs`` name an argument of the policy class of
     ``settings.policy``, and each value of the basic type its annotation names (a number, an
-    integer, true/false, a string, null) where it names one.
+    integer, true/false, a string, null) where it names one (``lin_<x>`` for a schedule).
 
     Parameters
     ----------
@@ -256,36 +451,90 @@ def check_hyperparameters(
     settings : RunSettings
         The run settings (for the policy class).
     params : dict
-        The algorithm's arguments, ``policy_kwargs`` as in YAML (``activation_fn`` by name).
+        The algorithm's arguments, ``policy_kwargs`` as the file holds them.
     source : str or Path
         The hyperparameter file, for messages.
+    overrides : collection of str
+        The keys of ``params`` that come from the command line, named ``override_source`` in
+        messages.
+    override_source : str
+        How messages name where ``overrides`` come from.
 
     Raises
     ------
     ConfigError
-        One line naming the file, the key, the value and what is allowed (with the closest
-        allowed name for a typo).
+        One line naming the file (or ``--hyperparams``), the key, the value and what is allowed
+        (with the closest allowed name for a typo).
     """
     from agents.rl.algorithms import algo_class
 
     cls = algo_class(algo)
-    where = str(source)
     aliases: dict[str, Any] = dict(getattr(cls, "policy_aliases", {}))
     if settings.policy not in aliases:
+        where = override_source if "policy" in overrides else str(source)
         raise fail(f"{where}: policy", settings.policy, f"one of {sorted(aliases)} for {algo}")
-    rest = {k: v for k, v in params.items() if k != "policy_kwargs"}
-    _check_arguments(
-        rest, inspect.signature(cls.__init__), where, algo, SET_BY_TRAIN, tuple(RUN_DEFAULTS)
-    )
-    spec = params.get("policy_kwargs")
-    if spec is None:
-        return
-    if not isinstance(spec, dict):
-        raise fail(f"{where}: policy_kwargs", spec, "a mapping of policy arguments")
-    _check_arguments(
-        policy_kwargs(spec),
-        inspect.signature(aliases[settings.policy].__init__),
-        f"{where}: policy_kwargs",
-        f"{settings.policy} of {algo}",
-        dict.fromkeys(SET_BY_SB3, "stable-baselines3"),
-    )
+    signature = inspect.signature(cls.__init__)
+    for keys, where in (
+        ([k for k in params if k not in overrides], str(source)),
+        ([k for k in params if k in overrides], override_source),
+    ):
+        rest = {k: params[k] for k in keys if k != "policy_kwargs"}
+        _check_arguments(rest, signature, where, algo, SET_BY_TRAIN, tuple(RUN_DEFAULTS))
+        if "policy_kwargs" not in keys or params["policy_kwargs"] is None:
+            continue
+        spec = params["policy_kwargs"]
+        if not isinstance(spec, (dict, str)):
+            raise fail(f"{where}: policy_kwargs", spec, "a mapping of policy arguments")
+        try:
+            parsed = policy_kwargs(spec)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: {err}") from None
+        _check_arguments(
+            parsed,
+            inspect.signature(aliases[settings.policy].__init__),
+            f"{where}: policy_kwargs",
+            f"{settings.policy} of {algo}",
+            dict.fromkeys(SET_BY_SB3, "stable-baselines3"),
+        )
+
+
+def zoo_entry(
+    settings: RunSettings, params: dict[str, Any], n_timesteps: int, normalize: Any = None
+) -> dict[str, Any]:
+    """A run's entry as rl-zoo3 reads it: run keys first, ``policy_kwargs`` as its string.
+
+    Parameters
+    ----------
+    settings : RunSettings
+        The run's settings (``bot train``'s own options are not written: rl-zoo3 would pass
+        them to the algorithm).
+    params : dict
+        The algorithm's arguments, as the file holds them.
+    n_timesteps : int
+        The run's training steps.
+    normalize : bool, str, dict or None
+        ``normalize`` as the file gave it (None: ``settings.normalize``).
+    """
+    entry: dict[str, Any] = {
+        "n_timesteps": int(n_timesteps),
+        "policy": settings.policy,
+        "n_envs": settings.n_envs,
+        "normalize": settings.normalize if normalize is None else normalize,
+    }
+    if settings.env_kwargs:
+        entry["env_kwargs"] = settings.env_kwargs
+    entry.update({k: _plain(v) for k, v in params.items() if k != "policy_kwargs"})
+    if params.get("policy_kwargs"):
+        entry["policy_kwargs"] = zoo_policy_kwargs(params["policy_kwargs"])
+    return entry
+
+
+def _plain(value: Any) -> Any:
+    """A YAML-safe copy of a value (numpy scalars as Python, tuples as lists)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

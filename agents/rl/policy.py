@@ -11,10 +11,17 @@ Before a model acts it is checked (:func:`load_model`), each failure one line na
   the same algorithm and the env's scenario; a model without one is loaded with an
   :class:`UncheckedModelWarning` (its scenario and seeds cannot be checked);
 * its observation and action spaces must be the env's;
-* its VecNormalize statistics (``<seed>.vecnormalize.pkl`` or ``vecnormalize.pkl``) must be
-  beside it, unless its run was trained without them or the user asks for raw observations
-  (``bot eval --no-normalize``, the agent option ``{"name": ALGO, "path": PATH,
-  "normalize": false}``); an unreadable model or statistics file is a ConfigError.
+* its VecNormalize statistics must be beside it (:func:`statistics_file`: its own,
+  ``<stem>.vecnormalize.pkl`` - ``models/<algo>/<env>/<seed>.vecnormalize.pkl``, a run's
+  ``best_model.vecnormalize.pkl``, a checkpoint's ``rl_model_vecnormalize_<N>_steps.pkl`` -
+  or a run's ``vecnormalize.pkl``, rl-zoo3's ``<env>/vecnormalize.pkl``), unless its run was
+  trained without them or the user asks for raw observations (``bot eval --no-normalize``,
+  the agent option ``{"name": ALGO, "path": PATH, "normalize": false}``); an unreadable
+  model or statistics file is a ConfigError.
+
+Run folders of ``bot train`` (``runs/<algo>/<env>/<seed>[_<k>]/``, any earlier layout too),
+``models/`` with its manifest, and rl-zoo3's logs (``<algo>/<env>_<k>/<env>.zip``,
+``best_model.zip``, with ``<env>/vecnormalize.pkl`` and ``<env>/args.yml``) all load.
 
 **Loading a model runs code.** The ``.zip`` of an SB3 model and its ``vecnormalize.pkl`` are
 pickles, and unpickling a file can execute anything its author put in it: load only models
@@ -26,6 +33,7 @@ from __future__ import annotations
 
 import functools
 import json
+import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path, PurePath
@@ -51,16 +59,70 @@ class UncheckedModelWarning(UserWarning):
     """A model without a run record: the scenario and seeds it was trained on are unknown."""
 
 
-def stats_paths(model_path: Path) -> tuple[Path, Path]:
-    """Where a model's VecNormalize statistics may be, in order.
+class StaleStatisticsWarning(UserWarning):
+    """A best model loaded with its run's final statistics (it has none of its own)."""
 
-    ``models/<algo>/<env>/<seed>.vecnormalize.pkl`` beside ``<seed>.zip``, or a ``bot train``
-    run's ``vecnormalize.pkl``.
+
+_CHECKPOINT = re.compile(r"(.+)_(\d+)_steps")
+
+
+def stats_paths(model_path: Path) -> tuple[Path, ...]:
+    """Where a model's own VecNormalize statistics may be, in order.
+
+    ``<stem>.vecnormalize.pkl`` beside it (``models/<algo>/<env>/<seed>.vecnormalize.pkl``, a
+    run's ``best_model.vecnormalize.pkl``); for a checkpoint ``<prefix>_<N>_steps.zip``,
+    SB3's ``<prefix>_vecnormalize_<N>_steps.pkl``; for a final model, a ``bot train`` run's
+    ``vecnormalize.pkl`` and rl-zoo3's ``<stem>/vecnormalize.pkl`` (beside ``<env>.zip``).
     """
-    return (
-        model_path.parent / f"{model_path.stem}.vecnormalize.pkl",
-        model_path.parent / "vecnormalize.pkl",
-    )
+    path = Path(model_path)
+    folder, stem = path.parent, path.stem
+    out = [folder / f"{stem}.vecnormalize.pkl"]
+    checkpoint = _CHECKPOINT.fullmatch(stem)
+    if checkpoint:
+        out.append(folder / f"{checkpoint[1]}_vecnormalize_{checkpoint[2]}_steps.pkl")
+    elif stem != "best_model":
+        out += [folder / "vecnormalize.pkl", folder / stem / "vecnormalize.pkl"]
+    return tuple(out)
+
+
+def _final_stats(model_path: Path) -> Path | None:
+    """The final statistics of the run of a ``best_model.zip`` that has none of its own.
+
+    ``vecnormalize.pkl`` of a ``bot train`` run from before best models kept their own, or
+    rl-zoo3's ``<env>/vecnormalize.pkl`` (rl-zoo3 saves the best model's statistics there,
+    then overwrites them with the final ones).
+    """
+    from agents.rl.zoo import zoo_run_files
+
+    folder = model_path.parent
+    if (folder / "vecnormalize.pkl").is_file():
+        return folder / "vecnormalize.pkl"
+    files = zoo_run_files(model_path)
+    if files is not None and (files[0].parent / "vecnormalize.pkl").is_file():
+        return files[0].parent / "vecnormalize.pkl"
+    return None
+
+
+def statistics_file(model_path: str | Path) -> Path | None:
+    """The VecNormalize statistics to load with a model, or None if there are none.
+
+    Its own (:func:`stats_paths`); for a ``best_model.zip`` without its own, its run's final
+    statistics with a :class:`StaleStatisticsWarning` (runs of ``bot train`` before
+    ``best_model.vecnormalize.pkl``, and rl-zoo3's runs).
+    """
+    path = Path(model_path)
+    own = next((q for q in stats_paths(path) if q.is_file()), None)
+    if own is not None or path.stem != "best_model":
+        return own
+    final = _final_stats(path)
+    if final is not None:
+        warnings.warn(
+            f"model: {path} has no {path.stem}.vecnormalize.pkl of its own: normalizing with "
+            f"its run's final statistics {final}, not those it was selected with",
+            StaleStatisticsWarning,
+            stacklevel=3,
+        )
+    return final
 
 
 class _SpacesOnly(gym.Env):
@@ -199,18 +261,29 @@ def _read_run_files(run_json: Path) -> tuple[Any, Any]:
 
 
 def _bot_train_record(run_json: Path) -> RunRecord:
-    """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``."""
+    """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``.
+
+    ``n_envs`` and ``normalize`` from ``run.json``, else from ``config.yaml`` (an rl-zoo3
+    entry keyed by the env id, or the top-level keys of runs before that format), else the
+    hyperparameter file's.
+    """
     info, config = _read_run_files(run_json)
     if not isinstance(info, dict) or not all(k in info for k in ("algo", "env", "seed")):
         raise fail(f"model: run record {run_json}", info, "a mapping with algo, env and seed")
     if not isinstance(config, dict):
         raise fail(f"model: {run_json.with_name('config.yaml')}", config, "a mapping")
+    nested = config.get(info["env"])
+    entry: dict[str, Any] = nested if isinstance(nested, dict) else config
     seed = _strict_int(info["seed"], f"model: {run_json}: seed", 0)
-    if "n_envs" in config:
-        n_envs = _strict_int(config["n_envs"], f"model: {run_json.parent}/config.yaml: n_envs", 1)
+    if "n_envs" in info:
+        n_envs = _strict_int(info["n_envs"], f"model: {run_json}: n_envs", 1)
+    elif "n_envs" in entry:
+        n_envs = _strict_int(entry["n_envs"], f"model: {run_json.parent}/config.yaml: n_envs", 1)
     else:
         n_envs = run_settings(str(info["algo"]), str(info["env"])).n_envs
-    normalize = config.get("normalize")
+    normalize = info.get("normalize", entry.get("normalize"))
+    if isinstance(normalize, (str, dict)):  # VecNormalize options (rl-zoo3's form)
+        normalize = True
     return RunRecord(
         algo=str(info["algo"]),
         env=str(info["env"]),
@@ -221,18 +294,49 @@ def _bot_train_record(run_json: Path) -> RunRecord:
     )
 
 
+def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
+    """The record of an rl-zoo3 run: ``<env>/args.yml`` (algo, env, seed) and ``config.yml``.
+
+    rl-zoo3 trains ``n_envs`` envs (1 where its entry is silent) seeded ``seed ..`` and
+    evaluates on envs seeded ``seed`` too; ``ppo_lstm`` is our ``recurrent_ppo``.
+    """
+    from agents.rl.zoo import ZOO_ALGOS, load_zoo_yaml
+
+    args = load_zoo_yaml(args_yml)
+    if not isinstance(args, dict) or not all(k in args for k in ("algo", "env", "seed")):
+        raise fail(f"model: rl-zoo3 run record {args_yml}", args, "rl-zoo3's args.yml")
+    config = load_zoo_yaml(config_yml) if config_yml.is_file() else {}
+    config = config if isinstance(config, dict) else {}
+    ours = {zoo: algo for algo, zoo in ZOO_ALGOS.items()}
+    normalize = config.get("normalize", False)
+    return RunRecord(
+        algo=ours.get(str(args["algo"]), str(args["algo"])),
+        env=str(args["env"]),
+        seed=_strict_int(args["seed"], f"model: {args_yml}: seed", 0),
+        n_envs=_strict_int(config.get("n_envs", 1), f"model: {config_yml}: n_envs", 1),
+        normalize=True if isinstance(normalize, (str, dict)) else bool(normalize),
+        source=args_yml,
+    )
+
+
 def model_run_record(model_path: str | Path) -> RunRecord | None:
     """What a model file was trained on, from its run record; None if it has none.
 
     ``run.json`` beside it (a ``bot train`` run folder, with the run's ``config.yaml`` for
-    ``n_envs`` and ``normalize``), else its record in the ``manifest.json`` of the models
+    ``n_envs`` and ``normalize``), else rl-zoo3's ``<env>/args.yml`` and ``config.yml``
+    (:func:`agents.rl.zoo.zoo_run_files`), else its record in the ``manifest.json`` of the models
     folder of ``<models>/<algo>/<env>/<seed>.zip`` (``n_envs`` from the record, else the
     hyperparameter file). Raises ConfigError for an unreadable record.
     """
+    from agents.rl.zoo import zoo_run_files
+
     path = Path(model_path).resolve()
     run_json = path.parent / "run.json"
     if run_json.exists():
         return _bot_train_record(run_json)
+    zoo = zoo_run_files(path)
+    if zoo is not None:
+        return _zoo_record(*zoo)
     if len(path.parents) < 3 or not (path.parents[2] / "manifest.json").exists():
         return None
     manifest = path.parents[2] / "manifest.json"
@@ -426,11 +530,11 @@ def load_model(
             )
     normalizer = None
     if normalize:
-        stats = next((q for q in stats_paths(path) if q.exists()), None)
+        stats = statistics_file(path)
         if stats is not None:
             normalizer = _load_normalizer(algo, resolved, stamp, str(stats), _stamp(stats))
         elif record is None or record.normalize is not False:
-            names = " or ".join(q.name for q in stats_paths(path))
+            names = " or ".join(str(q.relative_to(path.parent)) for q in stats_paths(path))
             raise ConfigError(
                 f"model: {path} has no VecNormalize statistics beside it ({names}); allowed: "
                 "the model with the vecnormalize.pkl it was trained with, or --no-normalize on "
@@ -469,9 +573,9 @@ class RLAgent(Agent):
     env : gym.Env or Mission
         The env to act in (its spaces must be the model's), or its mission.
     path : str or Path
-        ``model.zip`` (or ``best_model.zip``) of a run, whose ``vecnormalize.pkl`` is read
-        from the same folder, or ``models/<algo>/<env>/<seed>.zip`` with its
-        ``<seed>.vecnormalize.pkl``.
+        ``model.zip`` of a run with its ``vecnormalize.pkl``, ``best_model.zip`` with its
+        ``best_model.vecnormalize.pkl``, ``models/<algo>/<env>/<seed>.zip`` with its
+        ``<seed>.vecnormalize.pkl``, or an rl-zoo3 model (:func:`statistics_file`).
     algo : str
         The algorithm (``ppo``, ``dqn``, ...).
     seed : int

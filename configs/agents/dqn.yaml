@@ -1,8 +1,12 @@
-# DQN (stable-baselines3), zoo style (see ppo.yaml for the run keys).
-# Run settings (n_envs 8, VecNormalize on, an evaluation every 10 000 steps on 10 held-out
-# episodes, the MLP policy) default to agents/rl/hyperparameters.py RUN_DEFAULTS; set any of
-# n_envs, normalize, eval_freq, eval_episodes, policy here to override it.
-default:
+# DQN (stable-baselines3) for the four scenarios, in rl-zoo3's format (one entry per env id
+# sharing the anchor &dqn; see ppo.yaml): `bot train --algo dqn` and `python -m rl_zoo3.train
+# --algo dqn --env bot_env/Scenario1-v0 --gym-packages bot_env -conf configs/agents/dqn.yaml`.
+# n_timesteps: the budget of docs/rl.md, "Training budget and learning curves".
+bot_env/Scenario1-v0: &dqn
+  n_timesteps: 1000000
+  policy: MlpPolicy
+  n_envs: 8
+  normalize: true
   learning_rate: 0.0005
   buffer_size: 100000
   learning_starts: 2000
@@ -13,4 +17,8 @@ default:
   exploration_fraction: 0.2
   exploration_final_eps: 0.05
   gamma: 0.99
-  policy_kwargs: {net_arch: [64, 64]}
+  policy_kwargs: "dict(net_arch=[64, 64])"
+bot_env/Scenario2-v0: *dqn
+bot_env/Scenario3-v0: *dqn
+bot_env/Scenario4-v0: *dqn
+default: *dqn               # any other env id

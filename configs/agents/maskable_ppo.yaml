@@ -1,11 +1,14 @@
-# MaskablePPO (sb3-contrib), which uses the env's action_masks(); keyed by env id with a `default:`
-# (rl-zoo style), parsed by yaml.safe_load. Run keys (not passed to the algorithm): n_envs,
-# normalize, eval_freq, eval_episodes, policy. Measured on 2 cores (issue #5): DummyVecEnv with
-# 8 envs and one torch thread; VecNormalize on observations and rewards.
-# Run settings (n_envs 8, VecNormalize on, an evaluation every 10 000 steps on 10 held-out
-# episodes, the MLP policy) default to agents/rl/hyperparameters.py RUN_DEFAULTS; set any of
-# n_envs, normalize, eval_freq, eval_episodes, policy here to override it.
-default:
+# MaskablePPO (sb3-contrib), which takes the env's action_masks(), for the four scenarios, in
+# rl-zoo3's format (one entry per env id sharing the anchor &maskable_ppo; see ppo.yaml).
+# rl-zoo3 has no MaskablePPO: `bot train --algo maskable_ppo` reads this file, rl-zoo3 does not
+# (docs/rl_researchers.md). Measured on 2 cores (issue #5): DummyVecEnv with 8 envs and one
+# torch thread; VecNormalize on observations and rewards. n_timesteps: the budget of
+# docs/rl.md, "Training budget and learning curves".
+bot_env/Scenario1-v0: &maskable_ppo
+  n_timesteps: 300000
+  policy: MlpPolicy
+  n_envs: 8
+  normalize: true
   learning_rate: 0.0003
   n_steps: 256              # per env: 2048 steps per update
   batch_size: 256
@@ -13,4 +16,8 @@ default:
   gamma: 0.99
   gae_lambda: 0.95
   ent_coef: 0.0
-  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+bot_env/Scenario2-v0: *maskable_ppo
+bot_env/Scenario3-v0: *maskable_ppo
+bot_env/Scenario4-v0: *maskable_ppo
+default: *maskable_ppo      # any other env id

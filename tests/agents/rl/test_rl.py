@@ -50,8 +50,9 @@ def test_training_run_writes_everything(ppo_run):
     run = json.loads((ppo_run / "run.json").read_text())
     assert run["timesteps"] == STEPS and run["seed"] == 3 and run["wall_time_s"] > 0
     assert run["versions"]["stable-baselines3"] != "not installed"
-    config = yaml.safe_load((ppo_run / "config.yaml").read_text())
-    assert config["n_envs"] == 8 and config["hyperparameters"]["n_steps"] == 256
+    entry = yaml.safe_load((ppo_run / "config.yaml").read_text())["bot_env/Scenario1-v0"]
+    assert entry["n_envs"] == 8 and entry["n_steps"] == 256 and entry["n_timesteps"] == STEPS
+    assert run["n_envs"] == 8 and run["normalize"] is True and run["finished"] is True
 
 
 def test_trained_policy_plugs_into_evaluation(ppo_run):
@@ -83,12 +84,62 @@ def test_missing_or_corrupt_model_is_a_clear_error(tmp_path):
         make_agent(f"sac:{bad}", env)
 
 
-def test_hyperparameters_are_zoo_style(tmp_path):
+def test_hyperparameters_are_read_as_rl_zoo3_reads_them(tmp_path):
+    """The env id's entry, else ``default``; entries do not merge (a YAML merge key does)."""
     path = tmp_path / "ppo.yaml"
-    path.write_text("default: {n_steps: 128, gamma: 0.9}\nbot_env/Scenario2-v0: {gamma: 0.95}\n")
+    path.write_text(
+        "default: &base {n_steps: 128, gamma: 0.9}\n"
+        "bot_env/Scenario2-v0: {gamma: 0.95}\n"
+        "bot_env/Scenario3-v0: {<<: *base, gamma: 0.97}\n"
+    )
+    assert load_hyperparameters("ppo", "bot_env/Scenario1-v0", path) == {
+        "n_steps": 128,
+        "gamma": 0.9,
+    }
+    assert load_hyperparameters("ppo", "bot_env/Scenario2-v0", path) == {"gamma": 0.95}
+    p3 = load_hyperparameters("ppo", "bot_env/Scenario3-v0", path)
+    assert p3 == {"n_steps": 128, "gamma": 0.97}
+    p3["gamma"] = 0.5  # a copy: the anchor's mapping is not changed for the next reader
     assert load_hyperparameters("ppo", "bot_env/Scenario1-v0", path)["gamma"] == 0.9
-    p2 = load_hyperparameters("ppo", "bot_env/Scenario2-v0", path)
-    assert p2 == {"n_steps": 128, "gamma": 0.95}
     path.write_text("default: [1, 2\n")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_hyperparameters("ppo", "bot_env/Scenario1-v0", path)
+
+
+def test_a_file_without_the_env_entry_is_an_error_not_sb3_defaults(tmp_path):
+    path = tmp_path / "ppo.yaml"
+    path.write_text("bot_env/Scenario2-v0: {gamma: 0.95}\n")
+    with pytest.raises(ConfigError) as err:
+        load_hyperparameters("ppo", "bot_env/Scenario1-v0", path)
+    text = str(err.value)
+    assert "\n" not in text and "bot_env/Scenario1-v0" in text and "bot_env/Scenario2-v0" in text
+
+
+def test_the_config_yaml_of_an_earlier_run_still_reads(tmp_path):
+    """``config.yaml`` of ``bot train`` before the rl-zoo3 format: its hyperparameters."""
+    path = tmp_path / "config.yaml"
+    old = {
+        "algo": "ppo",
+        "env": "bot_env/Scenario1-v0",
+        "policy": "MlpPolicy",
+        "n_envs": 4,
+        "normalize": True,
+        "eval_freq": 5000,
+        "eval_episodes": 5,
+        "vec": "native",
+        "hyperparameters": {"n_steps": 64, "policy_kwargs": {"net_arch": [8]}},
+    }
+    path.write_text(yaml.safe_dump(old))
+    entry = load_hyperparameters("ppo", "bot_env/Scenario1-v0", path)
+    assert entry == {
+        "n_envs": 4,
+        "normalize": True,
+        "policy": "MlpPolicy",
+        "eval_freq": 5000,
+        "eval_episodes": 5,
+        "vec": "native",
+        "n_steps": 64,
+        "policy_kwargs": {"net_arch": [8]},
+    }
+    with pytest.raises(ConfigError, match="Scenario2"):
+        load_hyperparameters("ppo", "bot_env/Scenario2-v0", path)

@@ -1,0 +1,240 @@
+"""``bot train`` as an SB3 / rl-zoo3 user expects it (issue 14).
+
+Runs never overwrite one another, a run's ``config.yaml`` trains the same model again, the
+best model keeps the statistics it was selected with, a run continues from a saved model with
+its statistics, an rl-zoo3 file trains, and a bad option fails in one line before any env is
+built. Every run is tiny: PPO on scenario 1, 2 envs, rollouts of 256 steps.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+import yaml
+
+import bot_env  # noqa: F401
+from agents.cli import main
+from agents.registry import make_agent
+from agents.rl.train import CURVE_FIELDS
+
+S1 = "bot_env/Scenario1-v0"
+RUNS = Path("ppo") / "bot_env_Scenario1-v0"
+#: options of every run: 2 envs, evaluations at 384 and 768 steps (so the best model is never
+#: the final one of a 1024-step run), 2 held-out episodes, quiet
+TINY = [
+    "--n-envs",
+    "2",
+    "--eval-freq",
+    "384",
+    "--eval-episodes",
+    "2",
+    "--no-progress",
+    "--verbose",
+    "0",
+]
+SMALL = ["--hyperparams", "n_steps:128", "batch_size:64", "policy_kwargs:dict(net_arch=[16])"]
+
+
+def bot_train(out: Path, *argv: str) -> int:
+    return main(["train", "--algo", "ppo", "--env", S1, "--out", str(out), *TINY, *argv])
+
+
+def stats(path: Path):
+    return pickle.loads(path.read_bytes())
+
+
+def parameters(model_zip: Path) -> list[np.ndarray]:
+    from stable_baselines3 import PPO
+
+    return [p.detach().numpy() for p in PPO.load(str(model_zip), device="cpu").policy.parameters()]
+
+
+def error_line(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    return err
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> dict[str, Path]:
+    """Three runs with seed 5: a first run, its config.yaml trained again, and its model
+    continued for 512 steps."""
+    out = tmp_path_factory.mktemp("runs")
+    assert bot_train(out, "-n", "1000", "--seed", "5", "--save-freq", "512", *SMALL) == 0
+    first = out / RUNS / "5"
+    assert bot_train(out, "-n", "1000", "--seed", "5", "--config", str(first / "config.yaml")) == 0
+    assert bot_train(out, "-i", str(first / "model.zip"), "-n", "512") == 0
+    return {"first": first, "again": out / RUNS / "5_2", "continued": out / RUNS / "5_3"}
+
+
+def test_a_run_writes_what_sb3_and_rl_zoo3_users_expect(runs):
+    run = runs["first"]
+    for name in (
+        "model.zip",
+        "vecnormalize.pkl",
+        "best_model.zip",
+        "best_model.vecnormalize.pkl",
+        "rl_model_512_steps.zip",
+        "rl_model_vecnormalize_512_steps.pkl",
+        "evaluations.npz",
+        "learning_curve.csv",
+        "config.yaml",
+        "run.json",
+    ):
+        assert (run / name).is_file(), name
+    assert list((run / "tb").glob("PPO_1/events.out.tfevents.*"))  # TensorBoard: on by default
+    info = json.loads((run / "run.json").read_text())
+    assert info["finished"] and info["seed"] == 5 and info["n_envs"] == 2
+    # 1000 steps asked, whole rollouts of 2 x 128 trained: the progress bar's total too
+    assert (info["timesteps_requested"], info["timesteps"]) == (1000, 1024)
+
+
+def test_the_learning_curve_has_the_cost_per_step(runs):
+    with open(runs["first"] / "learning_curve.csv") as fh:
+        header = fh.readline().strip().split(",")
+    assert header == CURVE_FIELDS
+    curve = np.genfromtxt(runs["first"] / "learning_curve.csv", delimiter=",", names=True)
+    assert list(curve["timesteps"]) == [384, 768]
+    # scenario 1: reward = -0.01 x cost per step, 40 steps per episode (SB3's Monitor rounds
+    # an episode's reward to 6 decimals; the cost is the env's own)
+    expected = -curve["mean_reward"] / (0.01 * 40)
+    np.testing.assert_allclose(curve["mean_cost"], expected, rtol=1e-7)
+    assert np.all(curve["std_cost"] >= 0)
+
+
+def test_two_runs_with_the_same_seed_get_two_folders(runs):
+    assert runs["again"].name == "5_2" and runs["continued"].name == "5_3"
+    assert (runs["first"] / "model.zip").is_file()  # the first run is intact
+
+
+def test_a_runs_config_yaml_trains_the_same_hyperparameters_again(runs):
+    entries = [
+        yaml.safe_load((runs[k] / "config.yaml").read_text())[S1] for k in ("first", "again")
+    ]
+    assert entries[0] == entries[1]
+    assert entries[0]["n_steps"] == 128 and entries[0]["n_envs"] == 2
+    assert entries[0]["policy_kwargs"] == "dict(net_arch=[16])"
+    a, b = (parameters(runs[k] / "model.zip") for k in ("first", "again"))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))  # the same model
+
+
+def test_the_best_model_has_the_statistics_it_was_selected_with(runs):
+    """Saved when best_model.zip is saved: they have seen the observations up to its step
+    (VecNormalize counts 2 initial observations, then 2 per step of 2 envs)."""
+    from stable_baselines3 import PPO
+
+    run = runs["first"]
+    curve = np.genfromtxt(run / "learning_curve.csv", delimiter=",", names=True)
+    best_step = int(curve["timesteps"][int(np.argmax(curve["mean_reward"]))])
+    assert PPO.load(str(run / "best_model.zip"), device="cpu").num_timesteps == best_step
+    best = stats(run / "best_model.vecnormalize.pkl").obs_rms
+    final = stats(run / "vecnormalize.pkl").obs_rms
+    assert best.count == pytest.approx(1e-4 + 2 + best_step)
+    assert final.count == pytest.approx(1e-4 + 2 + 1024)
+    env = gym.make(S1)
+    agent = make_agent(f"ppo:{run / 'best_model.zip'}", env)  # bot eval's loading
+    np.testing.assert_array_equal(agent.normalizer.obs_rms.mean, best.mean)
+    checkpoint = make_agent(f"ppo:{run / 'rl_model_512_steps.zip'}", env)
+    assert checkpoint.normalizer.obs_rms.count == pytest.approx(1e-4 + 2 + 512)
+
+
+def test_continuing_a_run_starts_from_its_model_and_statistics(runs):
+    first, cont = runs["first"], runs["continued"]
+    info = json.loads((cont / "run.json").read_text())
+    assert info["trained_agent"] == str(first / "model.zip") and info["seed"] == 5
+    assert (info["timesteps"], info["total_timesteps"]) == (512, 1536)
+    before = stats(first / "vecnormalize.pkl").obs_rms.count
+    assert stats(cont / "vecnormalize.pkl").obs_rms.count == pytest.approx(before + 2 + 512)
+    entry = yaml.safe_load((cont / "config.yaml").read_text())[S1]
+    assert entry["n_steps"] == 128  # the continued run's own hyperparameters
+    curve = np.genfromtxt(cont / "learning_curve.csv", delimiter=",", names=True)
+    assert np.all(np.atleast_1d(curve["timesteps"]) > 1024)  # its steps continue the count
+
+
+ZOO_FILE = """\
+default:
+  n_timesteps: !!float 1e6
+  policy: 'MlpPolicy'
+bot_env/Scenario1-v0:
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  n_envs: 2
+  n_timesteps: !!float 256
+  policy: 'MlpPolicy'
+  n_steps: 64
+  batch_size: 64
+  learning_rate: lin_0.001
+  policy_kwargs: "dict(activation_fn=nn.ReLU, net_arch=dict(pi=[16], vf=[16]))"
+"""
+
+
+def test_an_rl_zoo3_file_trains(tmp_path):
+    config = tmp_path / "ppo.yml"
+    config.write_text(ZOO_FILE)
+    out = tmp_path / "runs"
+    assert bot_train(out, "--config", str(config), "--tensorboard-log", "") == 0
+    run = out / RUNS / "0"
+    info = json.loads((run / "run.json").read_text())
+    assert info["timesteps"] == 256  # its n_timesteps
+    assert stats(run / "vecnormalize.pkl").norm_reward is False
+    entry = yaml.safe_load((run / "config.yaml").read_text())[S1]
+    assert entry["learning_rate"] == "lin_0.001"
+    assert entry["normalize"] == "{'norm_obs': True, 'norm_reward': False}"
+    assert not (run / "tb").exists()
+    from stable_baselines3 import PPO
+
+    model = PPO.load(str(run / "model.zip"), device="cpu")
+    assert model.policy.activation_fn is torch.nn.ReLU
+
+
+@pytest.fixture
+def no_env(monkeypatch):
+    """Building a BOTEnv fails the test: errors must come before any env is built."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("an env was built")
+
+    monkeypatch.setattr("bot_env.envs.bot_env.BOTEnv.__init__", refuse)
+    monkeypatch.setattr("bot_env.envs.vector_env.BOTVectorEnv.__init__", refuse)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--hyperparams", "n_step:128"], ["--hyperparams", "n_step", "n_steps", "ppo"]),
+        (["--hyperparams", "learning_rate:fast"], ["--hyperparams", "learning_rate", "number"]),
+        (["--hyperparams", "seed:3"], ["seed", "--seed"]),
+        (["--hyperparams", "n_steps=128"], ["--hyperparams", "KEY:VALUE"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=os.getcwd())"], ["policy_kwargs"]),
+        (["--env-kwargs", "horizon_stepz:5"], ["horizon_stepz"]),
+        (["--tensorboard-log", "tb", "--vec-env", "gpu"], []),  # argparse: exit 2 too
+        (["-i", "nowhere/model.zip"], ["trained-agent", "nowhere"]),
+        (["--eval-episodes", "0"], ["eval-episodes", ">= 1"]),
+    ],
+)
+def test_a_bad_option_is_one_line_exit_2_before_any_env(tmp_path, capsys, no_env, argv, words):
+    out = tmp_path / "runs"
+    try:
+        code = bot_train(out, "-n", "64", *argv)
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    if words:
+        assert err.count("\n") == 0, err
+    for w in words:
+        assert w in err, (w, err)
+    assert not out.exists()  # nothing written
+
+
+def test_no_n_timesteps_anywhere_is_an_error(tmp_path, capsys, no_env):
+    config = tmp_path / "ppo.yaml"
+    config.write_text(f"{S1}: {{n_steps: 64}}\n")
+    assert bot_train(tmp_path / "runs", "--config", str(config)) == 2
+    err = error_line(capsys)
+    assert "n-timesteps" in err and "n_timesteps" in err and str(config) in err
