@@ -99,8 +99,10 @@ def header_blocks(
             "Cost: the mean stage cost over the controlled steps, in dB (lower is better). "
             "Mean ± 95% Student-t CI over episodes; regret and Δ are paired over the same "
             "episodes; p-values from a paired t-test and a Wilcoxon signed-rank test against "
-            f"`{config.reference}`, uncorrected for the number of comparisons (the Wilcoxon test "
-            "cannot reach p < 0.05 with fewer than 6 episodes).",
+            f"`{config.reference}`, uncorrected, and the t-test's p-values adjusted for the "
+            "number of comparisons in each scenario (Benjamini-Hochberg, `p (t, BH)`; the "
+            "Wilcoxon test cannot reach p < 0.05 with fewer than 6 episodes). The tail: p95 and "
+            "worst of the per-episode regret against the oracle.",
         ),
     ]
 
@@ -144,7 +146,10 @@ def scenario_table(
         "regret vs oracle",
         f"Δ vs {reference}",
         "p (t)",
+        "p (t, BH)",
         "p (Wilcoxon)",
+        "p95 regret",
+        "worst regret",
         "detect %",
         "counter-det %",
         "TMA RMSE (m)",
@@ -164,7 +169,10 @@ def scenario_table(
                 _fmt(r.get("regret"), r.get("regret_ci"), 3),
                 _fmt(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
                 _p(r.get("p_value")),
+                _p(r.get("p_bh")),
                 _p(r.get("p_wilcoxon")),
+                _fmt(r.get("regret_p95"), None, 2),
+                _fmt(r.get("regret_worst"), None, 2),
                 f"{r['detection_pct']:.0f}",
                 f"{r['counter_detection_pct']:.0f}",
                 rmse,

@@ -51,6 +51,15 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
                     row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
                     if np.count_nonzero(paired) > 0:
                         row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
+        # the tail, not only the mean: p95 and worst episode of the cost and of the regret
+        row["cost_p95"] = float(np.percentile(cost, 95))
+        worst = int(np.argmax(cost))
+        row["cost_worst"], row["cost_worst_seed"] = float(cost[worst]), int(group[worst].seed)
+        oracle = {r.seed: r.mean_cost for r in by_key.get((env_id, ORACLE_AGENT), [])}
+        regrets = np.array([r.mean_cost - oracle[r.seed] for r in group if r.seed in oracle])
+        if regrets.size and agent != ORACLE_AGENT:
+            row["regret_p95"] = float(np.percentile(regrets, 95))
+            row["regret_worst"] = float(regrets.max())
         row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
         row["counter_detection_pct"] = 100 * float(
             np.mean([r.counter_detection_fraction for r in group])
@@ -68,7 +77,24 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
         if forecasts:
             row["forecast_cost"] = float(np.mean([f for f, _ in forecasts]))
         rows.append(row)
+    _adjust_p_values(rows)
     return rows
+
+
+def _adjust_p_values(rows: list[dict]) -> None:
+    """Benjamini-Hochberg adjusted t-test p-values (``p_bh``), per env over its agents.
+
+    Each scenario's table tests every agent against the reference: a family of comparisons,
+    so a small p-value among many is expected by chance. :func:`scipy.stats.false_discovery_control`
+    controls the false discovery rate over each env's family (scipy has no Holm step-down;
+    BH is the common choice in RL reporting).
+    """
+    for env_id in {r["env"] for r in rows}:
+        family = [r for r in rows if r["env"] == env_id and np.isfinite(r.get("p_value", np.nan))]
+        if family:
+            adjusted = stats.false_discovery_control([r["p_value"] for r in family])
+            for r, q in zip(family, adjusted, strict=True):
+                r["p_bh"] = float(q)
 
 
 def _fmt(row: dict, key: str, digits: int = 2) -> str:

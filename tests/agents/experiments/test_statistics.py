@@ -1,0 +1,49 @@
+"""Summary statistics: the tail columns and the multiple-comparison adjustment."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from agents.experiments.evaluation import EpisodeResult
+from agents.experiments.statistics import summarize
+
+
+def _result(agent: str, seed: int, cost: float, env: str = "e") -> EpisodeResult:
+    nan = float("nan")
+    return EpisodeResult(env, agent, seed, 10, cost, 0.5, 0.0, nan, 0.0, 0.0, nan, nan, 0, nan)
+
+
+def _rows(costs: dict[str, list[float]]) -> dict[str, dict]:
+    results = [_result(a, s, c) for a, cs in costs.items() for s, c in enumerate(cs)]
+    return {r["agent"]: r for r in summarize(results, reference="mdp")}
+
+
+def test_tail_columns_are_the_per_episode_p95_and_worst():
+    rng = np.random.default_rng(0)
+    oracle = rng.normal(70, 1, 40)
+    greedy = oracle + rng.gamma(2.0, 1.0, 40)
+    rows = _rows({"oracle": list(oracle), "mdp": list(oracle + 0.1), "greedy": list(greedy)})
+    g = rows["greedy"]
+    assert g["regret_p95"] == pytest.approx(np.percentile(greedy - oracle, 95))
+    assert g["regret_worst"] == pytest.approx(np.max(greedy - oracle))
+    assert g["cost_worst"] == pytest.approx(greedy.max())
+    assert g["cost_worst_seed"] == int(np.argmax(greedy))
+    assert g["cost_p95"] == pytest.approx(np.percentile(greedy, 95))
+    assert "regret_p95" not in rows["oracle"]
+
+
+def test_p_values_are_adjusted_within_each_env_by_benjamini_hochberg():
+    rng = np.random.default_rng(1)
+    base = rng.normal(70, 1, 30)
+    costs = {"oracle": list(base - 1 + rng.normal(0, 0.1, 30)), "mdp": list(base)}
+    for i, shift in enumerate((0.02, 0.3, 1.0)):
+        costs[f"a{i}"] = list(base + shift + rng.normal(0, 1, 30))
+    rows = _rows(costs)
+    raw = [rows[a]["p_value"] for a in ("oracle", "a0", "a1", "a2")]
+    expected = stats.false_discovery_control(raw)
+    got = [rows[a]["p_bh"] for a in ("oracle", "a0", "a1", "a2")]
+    np.testing.assert_allclose(got, expected)
+    assert all(q >= p for q, p in zip(got, raw, strict=True))  # never smaller than raw
+    assert "p_bh" not in rows["mdp"]  # the reference is not tested against itself
