@@ -1,0 +1,82 @@
+"""Print the README's and docs/results.md's tables from a `bot compare` summary.
+
+    python scripts/results_tables.py docs/results/summary.json          # regret table
+    python scripts/results_tables.py docs/results/summary.json --paired # agent - mdp
+    python scripts/results_tables.py docs/results/summary.json --tail   # p95 / worst regret
+
+Rows in the report's order (oracle, the reference, the rest as in the experiment); the
+oracle's row gives its absolute mean cost.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+ENVS = [f"bot_env/Scenario{i}-v0" for i in range(1, 5)]
+LABELS = {
+    "oracle": "oracle (privileged bound)",
+    "mdp": "**quantized MDP planner, default (`mdp`: open-loop feedback)**",
+    "no_control": "no control",
+    "random": "random feasible",
+    "greedy": "greedy",
+    "best_fixed_depth": "best fixed depth",
+    "ce_mpc": "certainty-equivalent MPC",
+    "open_loop": "best open-loop plan (no feedback)",
+    "rollout_bfd": "rollout over best fixed depth",
+    "mdp_paper": "quantized MDP, paper mode (`mdp_paper`)",
+    "mdp_window": "quantized MDP, 5-step window (`mdp_window`)",
+    "ppo": "PPO",
+    "dqn": "DQN",
+    "maskable_ppo": "MaskablePPO",
+}
+
+
+def _cell(row: dict | None, key: str, sign: bool = True) -> str:
+    if row is None or key not in row or not math.isfinite(row[key]):
+        return "–"
+    ci = row.get(f"{key}_ci", float("nan"))
+    value = f"{row[key]:+.3f}" if sign else f"{row[key]:.3f}"
+    return f"{value} ± {ci:.3f}" if math.isfinite(ci) else value
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("summary", type=Path, help="summary.json of bot compare")
+    parser.add_argument("--paired", action="store_true", help="agent - reference instead")
+    parser.add_argument("--tail", action="store_true", help="p95 / worst per-episode regret")
+    args = parser.parse_args()
+    rows = json.loads(args.summary.read_text())
+    by = {(r["env"], r["agent"]): r for r in rows}
+    agents = list(dict.fromkeys(r["agent"] for r in rows))
+    order = ["oracle", "mdp"] + [a for a in agents if a not in ("oracle", "mdp")]
+    envs = [e for e in ENVS if any(r["env"] == e for r in rows)]
+    print("| agent | " + " | ".join(f"Scenario {e[-4]}" for e in envs) + " |")
+    print("|---" * (len(envs) + 1) + "|")
+    for a in order:
+        if args.paired and a in ("oracle", "mdp"):
+            continue
+        cells = []
+        for e in envs:
+            r = by.get((e, a))
+            if args.tail:
+                cells.append(
+                    "–"
+                    if r is None or "regret_p95" not in r
+                    else f"{r['regret_p95']:.2f} / {r['regret_worst']:.2f}"
+                )
+            elif args.paired:
+                cells.append(_cell(r, "vs_reference"))
+            elif a == "oracle":
+                cells.append(f"{r['cost']:.2f} dB" if r else "–")
+            else:
+                cells.append(_cell(r, "regret"))
+        print(f"| {LABELS.get(a, a)} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
