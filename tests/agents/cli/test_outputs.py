@@ -230,7 +230,8 @@ def test_an_interrupted_compare_resumes_to_the_outputs_of_an_uninterrupted_one(
     played.clear()
     played.stop_after = None
     assert main([*argv, "--out", str(cut), "--resume"]) == 0
-    assert sorted(played) == [("greedy", 5000), ("oracle", 5001)]  # the figure's, the missing
+    # the figure's episodes (the drawn agent's and the oracle's beside it), and the missing one
+    assert sorted(played) == [("greedy", 5000), ("oracle", 5000), ("oracle", 5001)]
     for name in ("episodes.json", "summary.json"):
         assert _comparable(cut / name) == _comparable(fresh / name), name
     assert sorted(p.name for p in cut.iterdir()) == sorted(p.name for p in fresh.iterdir())
