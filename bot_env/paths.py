@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import platformdirs
+
 CACHE_ENV_VAR = "BOT_ENV_CACHE_DIR"
 CONFIG_ENV_VAR = "BOT_ENV_CONFIG_DIR"
 
@@ -31,12 +33,12 @@ def config_dir() -> Path:
 def cache_dir() -> Path:
     """Root of the disk cache.
 
-    ``$BOT_ENV_CACHE_DIR``, else ``$XDG_CACHE_HOME/bot_env``, else ``~/.cache/bot_env``.
-    Created on first use, never inside the repository.
+    ``$BOT_ENV_CACHE_DIR``, else the platform's user cache folder from :mod:`platformdirs`
+    (on Linux ``$XDG_CACHE_HOME/bot_env``, else ``~/.cache/bot_env``; on macOS
+    ``~/Library/Caches/bot_env``; on Windows the local app data folder). Created on first use,
+    never inside the repository.
     """
     env = os.environ.get(CACHE_ENV_VAR)
     if env:
         return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg else Path.home() / ".cache"
-    return base / "bot_env"
+    return Path(platformdirs.user_cache_dir("bot_env", appauthor=False))

@@ -3,6 +3,7 @@
 import multiprocessing as mp
 import os
 import shutil
+import sys
 import time
 import warnings
 
@@ -33,6 +34,16 @@ def test_cache_location_follows_the_environment(tmp_path, monkeypatch):
     monkeypatch.setenv("BOT_ENV_CACHE_DIR", str(tmp_path / "here"))
     assert cache_dir() == tmp_path / "here"
     assert FieldCache().root == tmp_path / "here" / "tl"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the XDG rule is Linux's")
+def test_default_cache_location_is_the_platform_user_cache(tmp_path, monkeypatch):
+    monkeypatch.delenv("BOT_ENV_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "bot_env"  # platformdirs follows XDG on Linux
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_dir() == tmp_path / "home" / ".cache" / "bot_env"
 
 
 def test_key_depends_on_every_part():
