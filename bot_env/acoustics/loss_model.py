@@ -14,6 +14,8 @@ itself on this.
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -29,6 +31,8 @@ from bot_env.acoustics.pyram_solver import (
 )
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.ocean import Ocean, load_ocean
+
+LOG = logging.getLogger("bot_env")
 
 DEPTH_KEY_DECIMALS = 2  # source depths equal to 1 cm share a field
 
@@ -109,7 +113,7 @@ class TransmissionLossModel:
         if fld is None:
 
             def compute() -> TLField:
-                return self._compute(self.ocean, self.frequency, zs, self.grid, self.settings)
+                return self._logged_compute(zs)
 
             if self.cache is None:
                 fld = compute()
@@ -117,6 +121,27 @@ class TransmissionLossModel:
                 parts = self.key_parts(zs)
                 fld = self.cache.get_or_compute(field_key(parts), compute, request=parts)
             self._fields[zs] = fld
+        return fld
+
+    def _logged_compute(self, source_depth: float) -> TLField:
+        """Compute one field, saying so on the ``bot_env`` logger (with PyRAM's estimated time).
+
+        A cold cache spends most of a first run here (seconds to minutes per field), so the
+        user is told what is being computed and how long it should take, before and after
+        (the ``bot`` command line shows the logger's INFO lines on stderr).
+        """
+        from bot_env.scenario import field_cost  # lazy: scenario imports this module
+
+        where = f"ocean {self.ocean.name!r}, {self.frequency:g} Hz, source at {source_depth:g} m"
+        try:
+            cost = field_cost(self.ocean, self.frequency, self.grid, self.settings)
+            estimate = f"; estimated {cost.seconds:.0f} s on a quiet core"
+        except Exception:  # an estimate must never stop a computation
+            estimate = ""
+        LOG.info("bot_env: computing the TL field (%s) with PyRAM%s", where, estimate)
+        t0 = time.perf_counter()
+        fld = self._compute(self.ocean, self.frequency, source_depth, self.grid, self.settings)
+        LOG.info("bot_env: TL field (%s) done in %.1f s", where, time.perf_counter() - t0)
         return fld
 
     def prefetch(self, source_depths: Iterable[float], progress: bool = False) -> None:

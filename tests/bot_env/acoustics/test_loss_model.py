@@ -72,3 +72,38 @@ def test_prefetch_builds_a_depth_family(small_ocean, small_grid):
     model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
     model.prefetch([100.0, 150.0, 100.000001])
     assert counter.depths == [100.0, 150.0]
+
+
+def test_computing_a_field_is_said_on_the_logger_with_its_estimate(small_ocean, small_grid, caplog):
+    counter = Counting()
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
+    with caplog.at_level("INFO", logger="bot_env"):
+        model.field(100.0)
+        model.field(100.0)  # from memory: nothing computed, nothing said
+    lines = [r.getMessage() for r in caplog.records if r.name == "bot_env"]
+    assert len(lines) == 2, lines
+    assert "computing the TL field" in lines[0] and "100 Hz" in lines[0]
+    assert "estimated" in lines[0] and " s on a quiet core" in lines[0]
+    assert "done in" in lines[1]
+
+
+def test_bot_cli_shows_the_progress_lines_on_a_terminal_only(capsys, monkeypatch):
+    import logging
+    import sys
+
+    from agents.cli import _show_progress_lines
+
+    log = logging.getLogger("bot_env")
+    before = list(log.handlers), log.level
+    try:
+        _show_progress_lines()  # captured stderr is not a terminal: nothing added
+        assert not any(getattr(h, "_bot_cli", False) for h in log.handlers)
+        monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+        _show_progress_lines()
+        _show_progress_lines()  # once only
+        assert sum(getattr(h, "_bot_cli", False) for h in log.handlers) == 1
+        log.info("bot_env: hello")
+        assert "bot_env: hello" in capsys.readouterr().err
+    finally:
+        log.handlers[:] = before[0]
+        log.setLevel(before[1])
