@@ -16,6 +16,21 @@ all estimated from ``NR`` simulated trajectories. The grids are learnt by extend
 Lloyd (k-means) passes then refine them. Weights and transitions are counted over the same
 trajectories.
 
+Methods
+-------
+``QuantizerConfig(method="clvq")`` (the default, above) learns the grids on the ``NR``
+trajectories themselves, so its grids are limited by them: on ``N(0, I_d)`` with
+``NR = 20,000`` and ``M = 50 .. 500`` they are 1.2-6.9% (``d = 4, 8``), up to 26% (``d = 2``)
+and x1.9-x13 (``d = 1``) above the best known distortion, and the distortion it reports
+(in-sample) is 2-35% below the out-of-sample one. ``method="gaussian"``
+(:mod:`agents.planning.gaussian_grids`) uses the fact that each time's law of the target chain
+is Gaussian: the grid quantizes the Gaussian with the samples' mean and covariance, from a
+cached optimal grid of ``N(0, I_r)`` (isotropic law; exact in 1-D; within 0.4% of the best
+known distortion above) or from CLVQ + Lloyd on fresh draws of the law (anisotropic law, as
+the planner's in its time-to-go metric: 0.4-0.8% above, at ~17x the time); weights and
+transitions are still counted on the trajectories. ``benchmarks/quantization.py --part
+optimality``, ``--part planner_law`` and ``--part planner_decisions`` measure both.
+
 Metric
 ------
 Position (m) and velocity (m/s) are not commensurate, so every ``t`` has a diagonal metric
@@ -33,6 +48,9 @@ The cells are the Voronoi cells of the *centres* (scaled space, :attr:`Quantized
 are the means of the training samples in each cell, the conditional expectation the paper's
 stationary quantizer carries. After the Lloyd passes ``grids[t] * scales[t]`` and ``centers[t]``
 agree closely (exactly at a Lloyd fixed point); they may differ slightly when ``lloyd_iters`` is 0.
+With ``method="gaussian"`` the grid points are instead the cells' conditional expectations under
+the fitted Gaussian law (the centres unscaled, and the regression on the metric's coordinates
+for a coordinate of zero scale): the sample cell means would add the training sample's noise.
 
 Compilation
 -----------
@@ -52,9 +70,10 @@ from typing import Any
 import numba
 import numpy as np
 
-from bot_env.validation import as_float, as_int, check_keys
+from bot_env.validation import as_choice, as_float, as_int, check_keys
 
 __all__ = [
+    "METHODS",
     "QuantizedChain",
     "QuantizerConfig",
     "quantize_chain",
@@ -83,13 +102,33 @@ class QuantizerConfig:
     gamma_scale : float
         ``A = gamma_scale * M`` in the CLVQ step ``gamma_n = A / (A + n)``, > 0.
     lloyd_iters : int
-        Lloyd (k-means) passes after CLVQ, >= 0 (0 = none).
+        Lloyd (k-means) passes after CLVQ, >= 0 (0 = none). ``"gaussian"``: passes on fresh
+        batches of ``fresh_batch`` draws (anisotropic laws only).
+    method : str
+        How the grids are learnt. ``"clvq"`` (default, the paper's Algorithm 1): CLVQ and Lloyd
+        on the ``NR`` given samples. ``"gaussian"``: each time's law is taken as the Gaussian
+        with the samples' mean and covariance (exact for the planner's linear-Gaussian target
+        chain) and quantized from the law itself
+        (:func:`agents.planning.gaussian_grids.gaussian_centers`): a cached optimal grid of
+        ``N(0, I_r)`` mapped onto an isotropic law, CLVQ + Lloyd on fresh draws of the law
+        for an anisotropic one. Weights and transitions are counted on the samples in both.
+    fresh_samples : int
+        ``"gaussian"``, anisotropic laws: length of the CLVQ stream of fresh draws, >= 0.
+    fresh_batch : int
+        ``"gaussian"``, anisotropic laws: fresh draws per Lloyd pass, >= 1.
+    isotropy_tol : float
+        ``"gaussian"``: a law whose covariance eigenvalues satisfy ``max <= (1 + tol) min``
+        (over its non-degenerate axes) is isotropic and gets the mapped standard grid, >= 0.
     """
 
     n_points: int = 100
     n_runs: int = 20_000
     gamma_scale: float = 10.0
     lloyd_iters: int = 3
+    method: str = "clvq"
+    fresh_samples: int = 1_000_000
+    fresh_batch: int = 200_000
+    isotropy_tol: float = 0.25
 
     def __post_init__(self) -> None:
         for name, value in _validated(vars(self), "quantizer").items():
@@ -108,17 +147,31 @@ class QuantizerConfig:
         return cls(**_validated({**_DEFAULTS, **values}, field))
 
 
-_FIELDS = ("n_points", "n_runs", "gamma_scale", "lloyd_iters")
-_DEFAULTS = {"n_points": 100, "n_runs": 20_000, "gamma_scale": 10.0, "lloyd_iters": 3}
+METHODS = ("clvq", "gaussian")
+_DEFAULTS: dict[str, Any] = {
+    "n_points": 100,
+    "n_runs": 20_000,
+    "gamma_scale": 10.0,
+    "lloyd_iters": 3,
+    "method": "clvq",
+    "fresh_samples": 1_000_000,
+    "fresh_batch": 200_000,
+    "isotropy_tol": 0.25,
+}
+_FIELDS = tuple(_DEFAULTS)
 
 
 def _validated(values: Mapping[str, Any], field: str) -> dict[str, Any]:
-    """Check and convert the four settings; ``field`` is the dotted prefix used in messages."""
+    """Check and convert the settings; ``field`` is the dotted prefix used in messages."""
     return {
         "n_points": as_int(values["n_points"], f"{field}.n_points", ge=1),
         "n_runs": as_int(values["n_runs"], f"{field}.n_runs", ge=1),
         "gamma_scale": as_float(values["gamma_scale"], f"{field}.gamma_scale", gt=0),
         "lloyd_iters": as_int(values["lloyd_iters"], f"{field}.lloyd_iters", ge=0),
+        "method": as_choice(values["method"], f"{field}.method", METHODS),
+        "fresh_samples": as_int(values["fresh_samples"], f"{field}.fresh_samples", ge=0),
+        "fresh_batch": as_int(values["fresh_batch"], f"{field}.fresh_batch", ge=1),
+        "isotropy_tol": as_float(values["isotropy_tol"], f"{field}.isotropy_tol", ge=0),
     }
 
 
@@ -274,6 +327,7 @@ class QuantizedChain:
         ``N + 1`` arrays of shape (M, d), original units (m, m/s): grid point ``i`` at ``t`` is
         the mean of the training samples in cell ``i``. For an empty cell it is the centre
         unscaled where ``scales[t] > 0`` and the mean of all samples at ``t`` elsewhere.
+        ``method="gaussian"``: ``E[w_t | w_t in C_i]`` under the fitted Gaussian law instead.
     weights : np.ndarray, shape (N + 1, M)
         Cell probabilities ``P(w_t in C_i)`` (training-sample frequencies); rows sum to 1.
     transitions : list of np.ndarray
@@ -282,7 +336,10 @@ class QuantizedChain:
         the point of grid ``t + 1`` nearest to ``F grids[t][i]`` (``F`` the transition matrix
         if one was given, else the identity).
     distortion : np.ndarray, shape (N + 1,)
-        Mean squared distance of a training sample to its centre, in the scaled metric.
+        Mean squared distance of a training sample to its centre, in the scaled metric. With
+        ``method="clvq"`` the centres were fitted to these samples, so this under-estimates
+        the distortion on fresh draws (by 2-35% for ``NR = 20,000``); with ``"gaussian"`` they
+        were not (only the mean and covariance come from the samples).
     scales : np.ndarray, shape (N + 1, d)
         The metric: cells are Voronoi cells of ``centers[t]`` for ``w * scales[t]``.
     cell_of_sample : np.ndarray, shape (NR, N + 1), int32
@@ -434,6 +491,11 @@ def quantize_chain(
 ) -> QuantizedChain:
     """Quantize a simulated chain: grids by CLVQ + Lloyd, weights and transitions by counting.
 
+    With ``config.method == "gaussian"`` the grid of each ``t`` quantizes the Gaussian law with
+    the mean and covariance of ``samples[:, t] * scales[t]`` (see
+    :func:`agents.planning.gaussian_grids.gaussian_centers`); ``transition_matrix`` then only
+    serves the empty rows.
+
     Parameters
     ----------
     samples : np.ndarray, shape (NR, N + 1, d)
@@ -450,7 +512,8 @@ def quantize_chain(
         nearest to ``F`` times its grid point. Without it, grid ``t + 1`` starts from random
         samples at ``t + 1`` and empty rows point at the next point nearest to the same point.
     seed : int
-        Seed of the initial draws; same inputs and seed give identical results.
+        Seed of the initial draws (and of the fresh draws of ``method="gaussian"``); same
+        inputs and seed give identical results.
 
     Returns
     -------
@@ -475,6 +538,15 @@ def quantize_chain(
     distortion = np.empty(n_times)
     for t in range(n_times):
         x = np.ascontiguousarray(x_all[:, t] * scales[t])
+        if config.method == "gaussian":
+            c, grid = _gaussian_grid(x_all[:, t], x, scales[t], config, rng)
+            idx = np.empty(n_runs, dtype=np.int64)
+            d2 = _assign(x, np.ascontiguousarray(c.T), idx)
+            centers[t] = c
+            cells[:, t] = idx
+            distortion[t] = d2.mean()
+            grids.append(grid)
+            continue
         if t == 0 or f is None:
             c = _distinct_draw(x, m, rng)
         else:
@@ -506,6 +578,41 @@ def quantize_chain(
     )
     chain.transitions = [_count_transitions(chain, t, t + 1) for t in range(n_times - 1)]
     return chain
+
+
+def _gaussian_grid(
+    w: np.ndarray,
+    x: np.ndarray,
+    scale: np.ndarray,
+    config: QuantizerConfig,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (M, d, scaled) and grid points (M, d, original units) of ``method="gaussian"``.
+
+    ``x = w * scale`` (NR, d). The centres quantize ``N(mean(x), cov(x))``; grid point ``i``
+    is the conditional mean ``E[w | x in C_i]`` under the fitted joint Gaussian law of
+    ``(w, x)``, ``mean(w) + cov(w, x) cov(x)^+ (c_i - mean(x))`` with ``c_i`` the centre (the
+    cell's centroid at a Lloyd fixed point): ``c_i / scale`` where ``scale > 0`` and the
+    cov(x) has full rank, the regression on the metric's coordinates where ``scale = 0``.
+    """
+    from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
+
+    mu_w = w.mean(axis=0)
+    mu_x = mu_w * scale
+    d = w.shape[1]
+    cov_w = np.cov(w, rowvar=False).reshape(d, d) if w.shape[0] > 1 else np.zeros((d, d))
+    cov_x = cov_w * np.outer(scale, scale)
+    effort = LearnEffort(
+        clvq_samples=config.fresh_samples,
+        gamma_scale=config.gamma_scale,
+        lloyd_iters=config.lloyd_iters,
+        lloyd_samples=config.fresh_batch,
+    )
+    c = gaussian_centers(
+        mu_x, cov_x, config.n_points, rng, isotropy_tol=config.isotropy_tol, effort=effort
+    )
+    gain = (cov_w * scale) @ np.linalg.pinv(cov_x, rcond=1e-9, hermitian=True)
+    return np.ascontiguousarray(c), mu_w + (c - mu_x) @ gain.T
 
 
 def _check_inputs(

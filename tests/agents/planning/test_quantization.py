@@ -337,3 +337,90 @@ def test_ncv_tree_expectation_converges_to_monte_carlo():
     assert errors[10] > 0.02
     assert errors[100] < 0.01
     assert errors[160] < 0.006
+
+
+# ---------------------------------------------------------------------------------------------
+# the default path (method="clvq") is today's Algorithm 1, unchanged by the other options
+# ---------------------------------------------------------------------------------------------
+
+
+def reference_default_chain(
+    samples: np.ndarray, cfg: QuantizerConfig, scales: np.ndarray, f: np.ndarray | None, seed: int
+) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
+    """Algorithm 1 as documented, in plain numpy (samples all distinct): (centres, grids, cells).
+
+    Start: ``M`` samples of a random permutation (``t = 0`` or no ``F``), else ``F grid_{t-1}``
+    scaled; CLVQ over the samples in order with ``gamma_n = A / (A + n)``; Lloyd passes; cells
+    by nearest centre; grids = cell means. Distances are accumulated coordinate by coordinate
+    and sums sample by sample, the kernels' order, so the results agree to the last bit.
+    """
+    rng = np.random.default_rng(seed)
+    n, n_times, d = samples.shape
+    m, a = cfg.n_points, cfg.gamma_scale * cfg.n_points
+    centres, grids, cells = [], [], np.empty((n, n_times), dtype=np.int64)
+
+    def nearest(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+        acc = np.zeros((x.shape[0], m))
+        for k in range(d):
+            acc += (x[:, k, None] - c[None, :, k]) ** 2
+        return acc.argmin(axis=1)
+
+    for t in range(n_times):
+        x = samples[:, t] * scales[t]
+        if t == 0 or f is None:
+            c = x[rng.permutation(n)[:m]].copy()
+        else:
+            c = (grids[-1] @ f.T) * scales[t]
+        for i in range(n):
+            acc = np.zeros(m)
+            for k in range(d):
+                acc += (x[i, k] - c[:, k]) ** 2
+            j = int(np.argmin(acc))
+            c[j] -= a / (a + i + 1.0) * (c[j] - x[i])
+        for _ in range(cfg.lloyd_iters):
+            lab = nearest(x, c)
+            counts = np.bincount(lab, minlength=m)
+            for k in range(d):
+                sums = np.bincount(lab, x[:, k], minlength=m)
+                c[counts > 0, k] = sums[counts > 0] / counts[counts > 0]
+        cells[:, t] = nearest(x, c)
+        counts = np.bincount(cells[:, t], minlength=m)
+        assert np.all(counts > 0)
+        means = np.stack(
+            [np.bincount(cells[:, t], samples[:, t, k], minlength=m) for k in range(d)], axis=1
+        )
+        centres.append(c)
+        grids.append(means / counts[:, None])
+    return np.stack(centres), grids, cells
+
+
+@pytest.mark.parametrize("with_f", [False, True])
+def test_default_path_is_algorithm_1_unchanged(with_f):
+    sd0 = np.array([300.0, 1.0, 300.0, 1.0])  # spread initial law: every sample distinct
+    w0 = np.random.default_rng(12).standard_normal((1200, 4)) * sd0
+    samples = ncv_samples(1200, seed=13, w0=np.zeros(4))[:, :3] + w0[:, None, :]
+    scales = time_to_go_scales(2, DT)
+    f = NCVTargetModel(DT, SIGMA).transition if with_f else None
+    cfg = QuantizerConfig(n_points=12, lloyd_iters=2, gamma_scale=5.0)
+    chain = quantize_chain(samples, cfg, scales=scales, transition_matrix=f, seed=4)
+    centres, grids, cells = reference_default_chain(samples, cfg, scales, f, seed=4)
+    np.testing.assert_array_equal(chain.centers, centres)
+    np.testing.assert_array_equal(chain.cell_of_sample, cells)
+    for t in range(3):
+        np.testing.assert_allclose(chain.grids[t], grids[t], rtol=1e-13, atol=1e-10)
+    # the options of method="gaussian" do not reach the default path
+    other = QuantizerConfig(
+        n_points=12,
+        lloyd_iters=2,
+        gamma_scale=5.0,
+        method="clvq",
+        fresh_samples=7,
+        fresh_batch=3,
+        isotropy_tol=9.0,
+    )
+    again = quantize_chain(samples, other, scales=scales, transition_matrix=f, seed=4)
+    np.testing.assert_array_equal(again.centers, chain.centers)
+    for t in range(2):
+        np.testing.assert_array_equal(again.transitions[t], chain.transitions[t])
+    np.testing.assert_array_equal(again.distortion, chain.distortion)
+    assert QuantizerConfig().method == "clvq"

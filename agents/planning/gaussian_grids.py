@@ -1,0 +1,580 @@
+"""Optimal quadratic quantizers of Gaussian laws: exact in 1-D, learnt on fresh draws in d >= 2.
+
+The grids of ``QuantizerConfig(method="gaussian")`` (:mod:`agents.planning.quantization`).
+The law of each time of the planner's target chain is Gaussian (a linear model driven by
+Gaussian noise from a Gaussian belief), so its quantizer can be built from the law itself
+instead of from the ``NR`` simulated trajectories: no sampling noise, no over-fitting of the
+training sample, and, for an isotropic law, no optimisation at all.
+
+* :func:`normal_quantizer_1d`: the optimal ``M``-point quantizer of ``N(0, 1)`` to machine
+  precision, by Newton's method on the centroid (Lloyd-Max) conditions, whose cell moments
+  are closed-form in the normal CDF and PDF (tridiagonal Jacobian). The optimum is unique
+  (log-concave density), so any fixed point is it.
+* :func:`standard_normal_grid`: an optimised ``M``-point grid of ``N(0, I_d)``: exact for
+  ``d = 1``; for ``d >= 2`` learnt with :data:`STANDARD_EFFORT` (restarts of k-means++, CLVQ
+  on a stream of fresh draws and Lloyd passes on fresh batches; the best on a validation
+  sample polished by more Lloyd passes, the last ones averaged), then kept in memory and on
+  disk (``$BOT_ENV_CACHE_DIR/quantization``) so that it is computed once per machine (seconds
+  for ``M = 100``, about 2 min for ``M = 500``). Seeded by ``(d, M)``: the same grid on
+  every run.
+* :func:`gaussian_centers`: a grid for ``N(mu, Sigma)`` in the Euclidean metric. The metric is
+  invariant under rotations only, so in the eigenbasis ``Sigma = U diag(lam) U^T`` the law is
+  ``N(0, diag(lam))`` on its ``r`` non-degenerate axes. An isotropic law (all ``lam`` within
+  ``isotropy_tol``) is quantized by the mapped standard grid ``mu + U_r sqrt(lam) g`` (optimal
+  for ``lam`` equal; ``r = 1``: the exact 1-D optimum, whatever the other axes); an
+  anisotropic one by :func:`learn_gaussian_grid` on fresh draws of ``N(0, diag(lam))``
+  (the mapped grid is far from optimal there: +39% for the standard deviations
+  (860, 860, 165, 165) of a law of the planner's chain in its time-to-go metric,
+  ``benchmarks/quantization.py --part planner_law``).
+
+Distortion here is ``E |X - q(X)|^2`` (summed over coordinates, not per coordinate).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+from scipy.linalg import solve_banded
+from scipy.special import ndtr, ndtri
+
+from agents.planning.quantization import _assign, _nearest_row
+from bot_env.paths import cache_dir
+from bot_env.validation import as_float, as_int
+
+__all__ = [
+    "STANDARD_EFFORT",
+    "GridCacheWarning",
+    "LearnEffort",
+    "NormalQuantizer1D",
+    "StandardEffort",
+    "gaussian_centers",
+    "learn_gaussian_grid",
+    "normal_distortion_1d",
+    "normal_quantizer_1d",
+    "standard_normal_grid",
+]
+
+#: bump when :data:`STANDARD_EFFORT` or the learning changes: old disk entries are then ignored
+GRID_VERSION = 1
+_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+
+
+class GridCacheWarning(UserWarning):
+    """A standard grid could not be written to (or read from) the disk cache."""
+
+
+# --------------------------------------------------------------------------------------------
+# exact 1-D
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NormalQuantizer1D:
+    """The optimal ``M``-point quantizer of ``N(0, 1)``.
+
+    Attributes
+    ----------
+    points : np.ndarray, shape (M,)
+        Increasing, symmetric about 0.
+    weights : np.ndarray, shape (M,)
+        ``P(X in cell i)`` of the Voronoi cells (midpoint boundaries).
+    distortion : float
+        ``E (X - q(X))^2``.
+    residual : float
+        ``max_i |x_i - E[X | X in cell i]|`` at the returned points.
+    iterations : int
+        Newton iterations taken.
+    """
+
+    points: np.ndarray
+    weights: np.ndarray
+    distortion: float
+    residual: float
+    iterations: int
+
+
+def _pdf(x: np.ndarray) -> np.ndarray:
+    """Standard normal density; 0 at +-inf."""
+    with np.errstate(over="ignore"):
+        return _INV_SQRT_2PI * np.exp(-0.5 * x * x)
+
+
+def _cell_moments(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Voronoi cells of sorted ``points`` (M,) under N(0, 1): edges (M + 1,), P, E[X; C], E[X^2; C].
+
+    The cell probabilities are differences of the CDF taken on the side of 0 where they do not
+    cancel (upper tail by ``ndtr(-a) - ndtr(-b)``).
+    """
+    edges = np.concatenate([[-np.inf], 0.5 * (points[1:] + points[:-1]), [np.inf]])
+    a, b = edges[:-1], edges[1:]
+    upper = a > 0
+    prob = np.where(upper, ndtr(-a) - ndtr(-b), ndtr(b) - ndtr(a))
+    pa, pb = _pdf(a), _pdf(b)
+    first = pa - pb
+    # b phi(b) -> 0 at the infinite edges
+    apa = np.where(np.isfinite(a), a, 0.0) * pa
+    bpb = np.where(np.isfinite(b), b, 0.0) * pb
+    second = prob + apa - bpb
+    return edges, prob, first, second
+
+
+def normal_distortion_1d(points: np.ndarray) -> float:
+    """Exact distortion ``E (X - q(X))^2`` of a grid for ``X ~ N(0, 1)`` (closed form).
+
+    Parameters
+    ----------
+    points : np.ndarray, shape (M,)
+        Any distinct points (sorted here); each quantizes its Voronoi cell.
+    """
+    x = np.sort(np.asarray(points, dtype=float).ravel())
+    _, prob, first, second = _cell_moments(x)
+    return float(np.sum(second - 2.0 * x * first + x * x * prob))
+
+
+def normal_quantizer_1d(m: int, *, tol: float = 1e-13, max_iter: int = 100) -> NormalQuantizer1D:
+    """The optimal ``m``-point quantizer of ``N(0, 1)`` by Newton on the centroid conditions.
+
+    Solves ``x_i = E[X | X in C_i(x)]`` (the Lloyd-Max fixed point, unique for the normal law)
+    from the asymptotically optimal start ``sqrt(3) Phi^{-1}((i - 1/2) / m)`` (point density
+    proportional to ``phi^{1/3}``). With ``c_i = (phi(a_i) - phi(b_i)) / P_i`` on the cell
+    ``[a_i, b_i]``, ``dc_i / db_i = phi(b_i) (b_i - c_i) / P_i`` and
+    ``dc_i / da_i = phi(a_i) (c_i - a_i) / P_i``; the edges are midpoints, so the Jacobian is
+    tridiagonal. Steps are halved until the points stay ordered and the residual decreases;
+    the iteration stops at ``tol`` or when no step decreases the residual any more (rounding:
+    about ``1e-13`` for ``m = 500``). About 5 iterations, under 10 ms for ``m <= 2000``.
+
+    Parameters
+    ----------
+    m : int
+        Number of points, >= 1.
+    tol : float
+        Stop when ``max |x - c(x)| < tol`` (absolute, in units of the standard deviation).
+    max_iter : int
+        Newton iterations at most.
+
+    Returns
+    -------
+    NormalQuantizer1D
+
+    Raises
+    ------
+    RuntimeError
+        If the residual ends above ``1e-9``.
+    """
+    m = as_int(m, "m", ge=1)
+    if m == 1:
+        return NormalQuantizer1D(np.zeros(1), np.ones(1), 1.0, 0.0, 0)
+    x = math.sqrt(3.0) * ndtri((np.arange(m) + 0.5) / m)
+
+    def residual(pts: np.ndarray) -> tuple[np.ndarray, tuple]:
+        edges, prob, first, second = _cell_moments(pts)
+        return pts - first / prob, (edges, prob, first)
+
+    f, (edges, prob, first) = residual(x)
+    norm = float(np.max(np.abs(f)))
+    it = 0
+    while norm >= tol and it < max_iter:
+        it += 1
+        c = first / prob
+        a = np.where(np.isfinite(edges[:-1]), edges[:-1], 0.0)
+        b = np.where(np.isfinite(edges[1:]), edges[1:], 0.0)
+        alpha = _pdf(edges[:-1]) * (c - a) / prob  # d c_i / d a_i (0 at a = -inf)
+        beta = _pdf(edges[1:]) * (b - c) / prob  # d c_i / d b_i (0 at b = +inf)
+        banded = np.zeros((3, m))
+        banded[0, 1:] = -0.5 * beta[:-1]  # super-diagonal: d F_i / d x_{i+1}
+        banded[1] = 1.0 - 0.5 * (alpha + beta)
+        banded[2, :-1] = -0.5 * alpha[1:]  # sub-diagonal: d F_i / d x_{i-1}
+        step = solve_banded((1, 1), banded, -f)
+        t, accepted = 1.0, False
+        while t >= 1e-6:
+            trial = x + t * step
+            if np.all(np.diff(trial) > 0):
+                f_trial, aux = residual(trial)
+                norm_trial = float(np.max(np.abs(f_trial)))
+                if norm_trial < norm:
+                    accepted = True
+                    break
+            t *= 0.5
+        if not accepted:  # rounding floor reached
+            break
+        x, f, norm, (edges, prob, first) = trial, f_trial, norm_trial, aux
+    x = 0.5 * (x - x[::-1])  # exact symmetry (the optimum is symmetric)
+    f, (edges, prob, first) = residual(x)
+    res = float(np.max(np.abs(f)))
+    if res > 1e-9:
+        raise RuntimeError(f"normal_quantizer_1d(m={m}): residual {res:.3g} after {it} iterations")
+    return NormalQuantizer1D(x, prob, normal_distortion_1d(x), res, it)
+
+
+# --------------------------------------------------------------------------------------------
+# learning on fresh draws (d >= 1)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LearnEffort:
+    """How hard :func:`learn_gaussian_grid` works.
+
+    Attributes
+    ----------
+    clvq_samples : int
+        Length of the CLVQ stream of fresh draws, >= 0.
+    gamma_scale : float
+        ``A = gamma_scale * M`` in the CLVQ step ``gamma_n = A / (A + n)``, > 0.
+    lloyd_iters : int
+        Lloyd passes after CLVQ, each on a fresh batch, >= 0.
+    lloyd_samples : int
+        Size of each fresh Lloyd batch, >= 1.
+    average_last : int
+        The returned grid is the mean of the grids after the last ``average_last`` passes
+        (Polyak averaging: the batch noise of the centroids averages out), 0..lloyd_iters.
+    """
+
+    clvq_samples: int
+    gamma_scale: float = 10.0
+    lloyd_iters: int = 3
+    lloyd_samples: int = 200_000
+    average_last: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "clvq_samples", as_int(self.clvq_samples, "clvq_samples", ge=0))
+        object.__setattr__(self, "gamma_scale", as_float(self.gamma_scale, "gamma_scale", gt=0))
+        object.__setattr__(self, "lloyd_iters", as_int(self.lloyd_iters, "lloyd_iters", ge=0))
+        object.__setattr__(self, "lloyd_samples", as_int(self.lloyd_samples, "lloyd_samples", ge=1))
+        object.__setattr__(
+            self,
+            "average_last",
+            as_int(self.average_last, "average_last", ge=0, le=self.lloyd_iters),
+        )
+
+
+_CHUNK = 250_000  # fresh draws are generated and consumed in chunks of this many rows
+
+
+@numba.njit(cache=True)
+def _clvq_stream(x: np.ndarray, ct: np.ndarray, a: float, n0: float) -> None:
+    """CLVQ over the rows of ``x`` (n, d), continuing a stream at sample number ``n0``.
+
+    Sample ``n0 + 1, n0 + 2, ...`` moves its nearest centre (column of ``ct``, (d, M)) by
+    ``gamma = a / (a + n)`` toward it, in place.
+    """
+    d = x.shape[1]
+    buf = np.empty(ct.shape[1])
+    for i in range(x.shape[0]):
+        j, _ = _nearest_row(x, i, ct, buf)
+        g = a / (a + n0 + i + 1.0)
+        for k in range(d):
+            ct[k, j] -= g * (ct[k, j] - x[i, k])
+
+
+@numba.njit(cache=True)
+def _lloyd_step(x: np.ndarray, ct: np.ndarray) -> float:
+    """One Lloyd pass on the batch ``x`` (n, d): each non-empty centre moves to its cell mean.
+
+    Returns the batch distortion before the move. Empty cells keep their centre.
+    """
+    d, m = ct.shape
+    idx = np.empty(x.shape[0], dtype=np.int64)
+    d2 = _assign(x, ct, idx)
+    sums = np.zeros((d, m))
+    counts = np.zeros(m)
+    for i in range(x.shape[0]):
+        j = idx[i]
+        counts[j] += 1.0
+        for k in range(d):
+            sums[k, j] += x[i, k]
+    for j in range(m):
+        if counts[j] > 0:
+            for k in range(d):
+                ct[k, j] = sums[k, j] / counts[j]
+    return d2.mean()
+
+
+def _kmeans_pp(x: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    """k-means++ seeding: ``m`` rows of ``x`` (n, d), each drawn with probability ∝ D^2."""
+    n = x.shape[0]
+    picked = np.empty(m, dtype=np.int64)
+    picked[0] = rng.integers(n)
+    d2 = ((x - x[picked[0]]) ** 2).sum(axis=1)
+    for j in range(1, m):
+        total = d2.sum()
+        if total <= 0:  # fewer distinct rows than m: repeat
+            picked[j:] = picked[rng.integers(0, j, m - j)]
+            break
+        picked[j] = min(int(np.searchsorted(np.cumsum(d2), rng.random() * total)), n - 1)
+        d2 = np.minimum(d2, ((x - x[picked[j]]) ** 2).sum(axis=1))
+    return x[picked].copy()
+
+
+def learn_gaussian_grid(
+    std: np.ndarray,
+    m: int,
+    effort: LearnEffort,
+    rng: np.random.Generator,
+    *,
+    start: np.ndarray | None = None,
+) -> np.ndarray:
+    """An ``m``-point quantizer of ``N(0, diag(std^2))`` learnt on fresh draws.
+
+    k-means++ on ``20 m`` draws, then CLVQ over a stream of ``effort.clvq_samples`` fresh
+    draws (``gamma_n = A / (A + n)``, ``A = gamma_scale * m``), then ``effort.lloyd_iters``
+    Lloyd passes, each on a new batch of ``effort.lloyd_samples`` draws, the grids of the last
+    ``effort.average_last`` passes averaged. No sample is used twice, so the grid does not
+    over-fit a sample: its distortion on fresh draws is the distortion it was trained for.
+
+    Parameters
+    ----------
+    std : np.ndarray, shape (r,)
+        Standard deviations of the axes (same unit as the returned grid), > 0.
+    m : int
+        Grid size.
+    effort : LearnEffort
+    rng : np.random.Generator
+        Source of every draw.
+    start : np.ndarray, shape (m, r), optional
+        Start from this grid instead of k-means++ (e.g. to polish it with Lloyd passes only).
+
+    Returns
+    -------
+    np.ndarray, shape (m, r)
+    """
+    std = np.asarray(std, dtype=float)
+    r = std.size
+
+    def draw(n: int) -> np.ndarray:
+        return rng.standard_normal((n, r)) * std
+
+    first = _kmeans_pp(draw(20 * m), m, rng) if start is None else np.asarray(start, dtype=float)
+    ct = np.ascontiguousarray(first.T)
+    a = effort.gamma_scale * m
+    done = 0
+    while done < effort.clvq_samples:
+        n = min(_CHUNK, effort.clvq_samples - done)
+        _clvq_stream(draw(n), ct, a, float(done))
+        done += n
+    avg = np.zeros_like(ct)
+    for it in range(effort.lloyd_iters):
+        _lloyd_step(draw(effort.lloyd_samples), ct)
+        if it >= effort.lloyd_iters - effort.average_last:
+            avg += ct
+    if effort.average_last:
+        ct = avg / effort.average_last
+    return np.ascontiguousarray(ct.T)
+
+
+# --------------------------------------------------------------------------------------------
+# the standard grids N(0, I_d), cached
+# --------------------------------------------------------------------------------------------
+
+
+_memory: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _cache_path(d: int, m: int) -> Path:
+    return cache_dir() / "quantization" / f"normal_d{d}_m{m}_v{GRID_VERSION}.npy"
+
+
+@dataclass(frozen=True)
+class StandardEffort:
+    """How the cached standard grids of ``N(0, I_d)``, ``d >= 2``, are learnt.
+
+    ``restarts`` independent runs of :func:`learn_gaussian_grid` (k-means++,
+    ``clvq_per_point * M`` CLVQ draws, ``explore_iters`` fresh Lloyd passes), the best on a
+    common fresh validation sample of ``validation`` draws is kept (in low dimension Lloyd's
+    local optima differ by up to ~1%: ring arrangements in 2-D), then ``polish_iters`` more
+    Lloyd passes with the last ``average_last`` averaged. Every Lloyd batch has
+    ``max(batch_per_point * M, min_batch)`` fresh draws.
+    """
+
+    restarts: int = 4
+    clvq_per_point: int = 5_000
+    explore_iters: int = 30
+    polish_iters: int = 300
+    average_last: int = 50
+    batch_per_point: int = 400
+    min_batch: int = 20_000
+    validation: int = 200_000
+
+
+#: the effort of the cached standard grids (:class:`StandardEffort` defaults)
+STANDARD_EFFORT = StandardEffort()
+
+
+def _compute_standard(d: int, m: int, effort: StandardEffort | None = None) -> np.ndarray:
+    """Build the standard grid (see :class:`StandardEffort`); seeded by ``(d, m)``."""
+    if d == 1:
+        return normal_quantizer_1d(m).points[:, None]
+    effort = STANDARD_EFFORT if effort is None else effort
+    batch = max(effort.batch_per_point * m, effort.min_batch)
+    explore = LearnEffort(
+        clvq_samples=effort.clvq_per_point * m,
+        lloyd_iters=effort.explore_iters,
+        lloyd_samples=batch,
+    )
+    polish = LearnEffort(
+        clvq_samples=0,
+        lloyd_iters=effort.polish_iters,
+        lloyd_samples=batch,
+        average_last=min(effort.average_last, effort.polish_iters),
+    )
+    rng = np.random.default_rng([GRID_VERSION, d, m])
+    valid = rng.standard_normal((effort.validation, d))
+    best, best_d = None, np.inf
+    for _ in range(max(effort.restarts, 1)):
+        grid = learn_gaussian_grid(np.ones(d), m, explore, rng)
+        dist = _distortion(grid, valid)
+        if dist < best_d:
+            best, best_d = grid, dist
+    return learn_gaussian_grid(np.ones(d), m, polish, rng, start=best)
+
+
+def _distortion(grid: np.ndarray, x: np.ndarray) -> float:
+    """Mean squared distance of the rows of ``x`` (n, d) to the nearest point of ``grid``."""
+    idx = np.empty(x.shape[0], dtype=np.int64)
+    return float(_assign(x, np.ascontiguousarray(grid.T), idx).mean())
+
+
+def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarray:
+    """An optimised ``m``-point quantization grid of ``N(0, I_d)``.
+
+    ``d = 1``: the exact optimum (:func:`normal_quantizer_1d`). ``d >= 2``: learnt once with
+    :data:`STANDARD_EFFORT` (seeded by ``(d, m)``), then kept in memory and in
+    ``$BOT_ENV_CACHE_DIR/quantization/normal_d{d}_m{m}_v{GRID_VERSION}.npy`` (``8 M d``
+    bytes). The first computation costs about ``5e-4 M^2`` s of one core, nearly independent
+    of ``d`` (6-7 s for ``M = 100``, about 2 min for ``M = 500`` on a busy machine;
+    ``benchmarks/quantization.py --part optimality``).
+
+    Parameters
+    ----------
+    d : int
+        Dimension, >= 1.
+    m : int
+        Grid size, >= 1.
+    disk_cache : bool
+        Read and write the disk cache (False: memory only).
+
+    Returns
+    -------
+    np.ndarray, shape (m, d)
+        A read-only array (shared).
+
+    Warns
+    -----
+    GridCacheWarning
+        When the cache cannot be written, or holds an unreadable or malformed entry (which is
+        then recomputed).
+    """
+    d, m = as_int(d, "d", ge=1), as_int(m, "m", ge=1)
+    key = (d, m)
+    if key in _memory:
+        return _memory[key]
+    grid = None
+    path = _cache_path(d, m)
+    if disk_cache and d > 1 and path.is_file():
+        try:
+            loaded = np.load(path, allow_pickle=False)
+            if loaded.shape == (m, d) and np.all(np.isfinite(loaded)):
+                grid = np.asarray(loaded, dtype=float)
+            else:
+                warnings.warn(f"{path}: malformed grid, recomputed", GridCacheWarning, stacklevel=2)
+        except (OSError, ValueError) as err:
+            warnings.warn(f"{path}: unreadable ({err}), recomputed", GridCacheWarning, stacklevel=2)
+    if grid is None:
+        grid = _compute_standard(d, m)
+        if disk_cache and d > 1:
+            _write_atomic(path, grid)
+    grid.setflags(write=False)
+    _memory[key] = grid
+    return grid
+
+
+def _write_atomic(path: Path, grid: np.ndarray) -> None:
+    """Write ``grid`` to ``path`` through a temporary file and ``os.replace`` (warn on failure)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.save(fh, grid, allow_pickle=False)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as err:
+        warnings.warn(
+            f"could not cache the grid in {path} ({err}); kept in memory",
+            GridCacheWarning,
+            stacklevel=3,
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# a Gaussian law N(mu, Sigma)
+# --------------------------------------------------------------------------------------------
+
+
+def gaussian_centers(
+    mean: np.ndarray,
+    cov: np.ndarray,
+    m: int,
+    rng: np.random.Generator,
+    *,
+    isotropy_tol: float,
+    effort: LearnEffort,
+    rank_tol: float = 1e-9,
+) -> np.ndarray:
+    """An ``m``-point quantizer of ``N(mean, cov)`` in the Euclidean metric.
+
+    In the eigenbasis ``cov = U diag(lam) U^T`` (``lam`` decreasing), the axes with
+    ``lam <= rank_tol * lam_max`` carry no mass and are dropped (``r`` axes remain); the grid
+    ``y`` of ``N(0, diag(lam_r))`` is then
+
+    * ``r = 0``: all points at the mean;
+    * ``r = 1``, or ``lam_max / lam_min <= 1 + isotropy_tol``: the standard grid mapped,
+      ``sqrt(lam) * g`` with ``g = standard_normal_grid(r, m)`` (no draws);
+    * otherwise: :func:`learn_gaussian_grid` ``(sqrt(lam_r), m, effort, rng)``;
+
+    and the centres are ``mean + y U_r^T``.
+
+    Parameters
+    ----------
+    mean : np.ndarray, shape (d,)
+    cov : np.ndarray, shape (d, d)
+        Symmetric positive semi-definite.
+    m : int
+        Grid size.
+    rng : np.random.Generator
+        Draws of the learnt case (not used otherwise).
+    isotropy_tol : float
+        Relative eigenvalue spread treated as isotropic, >= 0.
+    effort : LearnEffort
+        The learnt case's effort.
+    rank_tol : float
+        Relative eigenvalue below which an axis is degenerate.
+
+    Returns
+    -------
+    np.ndarray, shape (m, d)
+    """
+    mean = np.asarray(mean, dtype=float)
+    lam, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
+    lam, vecs = lam[::-1], vecs[:, ::-1]
+    top = lam[0] if lam.size else 0.0
+    keep = lam > rank_tol * top if top > 0 else np.zeros(lam.size, dtype=bool)
+    r = int(keep.sum())
+    if r == 0:
+        return np.tile(mean, (m, 1))
+    lam_r, u_r = lam[:r], vecs[:, :r]
+    std = np.sqrt(lam_r)
+    if r == 1 or lam_r[0] <= (1.0 + isotropy_tol) * lam_r[-1]:
+        y = standard_normal_grid(r, m) * std
+    else:
+        y = learn_gaussian_grid(std, m, effort, rng)
+    return mean + y @ u_r.T
