@@ -44,7 +44,7 @@ import numpy as np
 from scipy.linalg import solve_banded
 from scipy.special import ndtr, ndtri
 
-from agents.planning.quantization import _assign, _nearest_row
+from agents.planning.quantization import _assign, _clvq_pass, _lloyd_pass
 from bot_env.paths import cache_dir
 from bot_env.validation import as_float, as_int
 
@@ -259,42 +259,9 @@ _CHUNK = 250_000  # fresh draws are generated and consumed in chunks of this man
 
 
 @numba.njit(cache=True)
-def _clvq_stream(x: np.ndarray, ct: np.ndarray, a: float, n0: float) -> None:
-    """CLVQ over the rows of ``x`` (n, d), continuing a stream at sample number ``n0``.
-
-    Sample ``n0 + 1, n0 + 2, ...`` moves its nearest centre (column of ``ct``, (d, M)) by
-    ``gamma = a / (a + n)`` toward it, in place.
-    """
-    d = x.shape[1]
-    buf = np.empty(ct.shape[1])
-    for i in range(x.shape[0]):
-        j, _ = _nearest_row(x, i, ct, buf)
-        g = a / (a + n0 + i + 1.0)
-        for k in range(d):
-            ct[k, j] -= g * (ct[k, j] - x[i, k])
-
-
-@numba.njit(cache=True)
 def _lloyd_step(x: np.ndarray, ct: np.ndarray) -> float:
-    """One Lloyd pass on the batch ``x`` (n, d): each non-empty centre moves to its cell mean.
-
-    Returns the batch distortion before the move. Empty cells keep their centre.
-    """
-    d, m = ct.shape
-    idx = np.empty(x.shape[0], dtype=np.int64)
-    d2 = _assign(x, ct, idx)
-    sums = np.zeros((d, m))
-    counts = np.zeros(m)
-    for i in range(x.shape[0]):
-        j = idx[i]
-        counts[j] += 1.0
-        for k in range(d):
-            sums[k, j] += x[i, k]
-    for j in range(m):
-        if counts[j] > 0:
-            for k in range(d):
-                ct[k, j] = sums[k, j] / counts[j]
-    return d2.mean()
+    """One Lloyd pass on the batch ``x`` (n, d); the batch distortion before the move."""
+    return _lloyd_pass(x, ct, np.empty(x.shape[0], dtype=np.int64)).mean()
 
 
 def _kmeans_pp(x: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
@@ -357,7 +324,7 @@ def learn_gaussian_grid(
     done = 0
     while done < effort.clvq_samples:
         n = min(_CHUNK, effort.clvq_samples - done)
-        _clvq_stream(draw(n), ct, a, float(done))
+        _clvq_pass(draw(n), ct, a, float(done))
         done += n
     avg = np.zeros_like(ct)
     for it in range(effort.lloyd_iters):

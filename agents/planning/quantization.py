@@ -275,41 +275,53 @@ def _assign(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _clvq_pass(x: np.ndarray, ct: np.ndarray, a: float) -> None:
+def _clvq_pass(x: np.ndarray, ct: np.ndarray, a: float, n0: float = 0.0) -> None:
     """One CLVQ pass over the rows of ``x`` (NR, d), updating the centres ``ct`` (d, M) in place.
 
-    Sample ``n = 1, 2, ...`` moves its nearest centre by ``gamma_n = a / (a + n)`` toward it.
+    Sample ``n = n0 + 1, n0 + 2, ...`` moves its nearest centre by ``gamma_n = a / (a + n)``
+    toward it; ``n0 > 0`` continues a stream of fresh draws
+    (:mod:`agents.planning.gaussian_grids`; ``a + 0.0`` is ``a``, so ``n0 = 0`` gives the
+    same floats as without it).
     """
     d = x.shape[1]
     buf = np.empty(ct.shape[1])
     for i in range(x.shape[0]):
         j, _ = _nearest_row(x, i, ct, buf)
-        g = a / (a + i + 1.0)
+        g = a / (a + n0 + i + 1.0)
         for k in range(d):
             ct[k, j] -= g * (ct[k, j] - x[i, k])
 
 
 @numba.njit(cache=True)
-def _lloyd(x: np.ndarray, ct: np.ndarray, iters: int) -> None:
-    """``iters`` Lloyd passes in place: assign, then move each non-empty centre to its mean.
+def _lloyd_pass(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """One Lloyd pass in place: assign, then move each non-empty centre to its cell mean.
 
-    Empty cells keep their centre.
+    Writes the assignment into ``idx``; returns its squared distances (before the move). Empty
+    cells keep their centre. Shared by :func:`_lloyd` and
+    :mod:`agents.planning.gaussian_grids`.
     """
     d, m = ct.shape
+    d2 = _assign(x, ct, idx)
+    sums = np.zeros((d, m))
+    counts = np.zeros(m)
+    for i in range(x.shape[0]):
+        j = idx[i]
+        counts[j] += 1.0
+        for k in range(d):
+            sums[k, j] += x[i, k]
+    for j in range(m):
+        if counts[j] > 0:
+            for k in range(d):
+                ct[k, j] = sums[k, j] / counts[j]
+    return d2
+
+
+@numba.njit(cache=True)
+def _lloyd(x: np.ndarray, ct: np.ndarray, iters: int) -> None:
+    """``iters`` Lloyd passes in place (:func:`_lloyd_pass`)."""
     idx = np.empty(x.shape[0], dtype=np.int64)
     for _ in range(iters):
-        _assign(x, ct, idx)
-        sums = np.zeros((d, m))
-        counts = np.zeros(m)
-        for i in range(x.shape[0]):
-            j = idx[i]
-            counts[j] += 1.0
-            for k in range(d):
-                sums[k, j] += x[i, k]
-        for j in range(m):
-            if counts[j] > 0:
-                for k in range(d):
-                    ct[k, j] = sums[k, j] / counts[j]
+        _lloyd_pass(x, ct, idx)
 
 
 # --------------------------------------------------------------------------------------------

@@ -25,7 +25,12 @@ from agents.planning.gaussian_grids import (
     normal_quantizer_1d,
     standard_normal_grid,
 )
-from agents.planning.quantization import QuantizerConfig, quantize_chain, time_to_go_scales
+from agents.planning.quantization import (
+    QuantizerConfig,
+    _clvq_pass,
+    quantize_chain,
+    time_to_go_scales,
+)
 from bot_env.models.targets import NCVTargetModel
 from bot_env.validation import ConfigError
 
@@ -274,7 +279,7 @@ def test_anisotropic_learning_beats_the_mapped_grid():
 # ---------------------------------------------------------------------------------------------
 
 
-def test_clvq_stream_and_lloyd_step_kernels_match_numpy():
+def test_clvq_continued_stream_and_lloyd_step_kernels_match_numpy():
     rng = np.random.default_rng(8)
     x = rng.standard_normal((400, 3))
     ct = np.ascontiguousarray(rng.standard_normal((3, 9)))
@@ -284,7 +289,7 @@ def test_clvq_stream_and_lloyd_step_kernels_match_numpy():
         j = int(np.argmin(((x[i][:, None] - expected) ** 2).sum(axis=0)))
         expected[:, j] -= a / (a + n0 + i + 1.0) * (expected[:, j] - x[i])
     got = ct.copy()
-    gg._clvq_stream(x, got, a, n0)
+    _clvq_pass(x, got, a, n0)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
     lab = ((x[:, :, None] - got[None]) ** 2).sum(axis=1).argmin(axis=1)
