@@ -1,6 +1,8 @@
 """Train the RL baselines of every scenario and write ``models/`` with a manifest.
 
     python scripts/train_baselines.py --timesteps 100000 --seeds 0 1 2 --workers 2
+    python scripts/train_baselines.py --config-dir configs/agents/converged \
+        --algos ppo maskable_ppo maskable_ppo_planner --skip-done --workers 2   # issue 12
 
 Each (algo, scenario, seed) is one independent ``agents.rl.train`` run, ``--workers`` at a
 time on local processes or on Ray (``--backend ray [--ray-address ADDR]``, see
@@ -8,6 +10,13 @@ time on local processes or on Ray (``--backend ray [--ray-address ADDR]``, see
 ``models/<algo>/<env>/<seed>.zip`` (with their ``vecnormalize.pkl``) and
 ``models/manifest.json`` records, for each, the command, seed, steps, wall time and library
 versions.
+
+``--algos`` takes algorithm names and variants (``agents.rl.algorithms.RL_VARIANTS``: e.g.
+``maskable_ppo_planner``, MaskablePPO with the planner's observation features, trained with
+MaskablePPO's hyperparameters); a variant's models go to ``models/<variant>/`` and its records
+carry ``name``. Jobs run seed by seed (every algorithm and scenario of seed 0 first), so a
+campaign cut short has whole seeds; ``--skip-done`` skips those whose model the manifest
+already has with at least the requested steps (a campaign resumed in a later session).
 """
 
 from __future__ import annotations
@@ -22,22 +31,52 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
-from agents.rl.algorithms import ALGOS  # noqa: E402
+from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo  # noqa: E402
 from bot_env.registration import SCENARIO_IDS  # noqa: E402
 
 
-def _job(algo: str, env_id: str, seed: int, timesteps: int, runs: str, command: str) -> dict:
+def _job(
+    name: str,
+    env_id: str,
+    seed: int,
+    timesteps: int | None,
+    runs: str,
+    command: str,
+    config_dir: str | None,
+) -> dict:
     import bot_env  # noqa: F401  (registers the ids in the worker)
     from agents.rl.train import train
 
-    run_dir = train(algo, env_id, timesteps, seed, runs, progress=False, command=command)
+    algo, env_kwargs = variant_algo(name)
+    config = str(Path(config_dir) / f"{algo}.yaml") if config_dir else None
+    run_dir = train(
+        algo,
+        env_id,
+        timesteps,
+        seed,
+        str(Path(runs) / name) if name != algo else runs,
+        config_path=config,
+        env_kwargs=env_kwargs or None,
+        progress=False,
+        command=command,
+    )
+    info = json.loads((run_dir / "run.json").read_text())
     return {
+        "name": name,
+        **info,
         "algo": algo,
         "env": env_id,
         "seed": seed,
         "run_dir": str(run_dir),
-        **json.loads((run_dir / "run.json").read_text()),
     }
+
+
+def _done(manifest: list[dict], name: str, env_id: str, seed: int, steps: int | None) -> bool:
+    """Whether ``manifest`` has the model of (name, env, seed) with ``steps`` or more."""
+    for rec in manifest:
+        if (rec.get("name", rec["algo"]), rec["env"], rec["seed"]) == (name, env_id, seed):
+            return steps is None or int(rec["timesteps"]) >= steps
+    return False
 
 
 def main() -> None:
@@ -45,13 +84,32 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument(
-        "--algos", nargs="+", choices=list(ALGOS), default=["ppo", "maskable_ppo", "dqn"]
+        "--algos",
+        nargs="+",
+        choices=list(ALGOS) + list(RL_VARIANTS),
+        default=["ppo", "maskable_ppo", "dqn"],
     )
     parser.add_argument(
         "--envs", nargs="+", choices=sorted(SCENARIO_IDS), default=sorted(SCENARIO_IDS)
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--timesteps", type=int, default=100_000)
+    parser.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="training steps per run (default: n_timesteps of each hyperparameter entry)",
+    )
+    parser.add_argument(
+        "--config-dir",
+        default=None,
+        help="hyperparameters <DIR>/<algo>.yaml (a variant: its algorithm's; "
+        "default: configs/agents/)",
+    )
+    parser.add_argument(
+        "--skip-done",
+        action="store_true",
+        help="skip runs whose model the manifest has with at least the requested steps",
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", default="local", choices=list(BACKENDS))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
@@ -61,19 +119,21 @@ def main() -> None:
     parser.add_argument("--models", default=str(ROOT / "models"))
     args = parser.parse_args()
     command = " ".join(["scripts/train_baselines.py", *sys.argv[1:]])
-    jobs = [
-        (a, e, s, args.timesteps, args.runs, command)
-        for e in args.envs
-        for a in args.algos
-        for s in args.seeds
-    ]
     models = Path(args.models)
     manifest_path = models / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else []
+    jobs = [
+        (a, e, s, args.timesteps, args.runs, command, args.config_dir)
+        for s in args.seeds
+        for e in args.envs
+        for a in args.algos
+        if not (args.skip_done and _done(manifest, a, e, s, args.timesteps))
+    ]
+    print(f"{len(jobs)} runs to train", file=sys.stderr, flush=True)
 
     def save(_: int, rec: dict) -> None:  # as each run finishes, so a crash loses nothing
         nonlocal manifest
-        dest = models / rec["algo"] / rec["env"].replace("/", "_")
+        dest = models / rec["name"] / rec["env"].replace("/", "_")
         dest.mkdir(parents=True, exist_ok=True)
         run_dir = Path(rec.pop("run_dir"))
         shutil.copy(run_dir / "model.zip", dest / f"{rec['seed']}.zip")
@@ -84,12 +144,15 @@ def main() -> None:
         manifest = [
             m
             for m in manifest
-            if (m["algo"], m["env"], m["seed"]) != (rec["algo"], rec["env"], rec["seed"])
+            if (m.get("name", m["algo"]), m["env"], m["seed"])
+            != (rec["name"], rec["env"], rec["seed"])
         ]
+        if rec["name"] == rec["algo"]:
+            del rec["name"]  # the records of the plain algorithms keep their old keys
         manifest.append(rec)
         manifest_path.write_text(json.dumps(manifest, indent=2))
         print(
-            f"{rec['algo']:13s} {rec['env']:22s} seed {rec['seed']}: "
+            f"{rec.get('name', rec['algo']):21s} {rec['env']:22s} seed {rec['seed']}: "
             f"{rec['timesteps']} steps in {rec['wall_time_s']:.0f} s",
             flush=True,
         )

@@ -11,6 +11,34 @@ from bot_env.validation import fail
 #: algorithm names (``--algo``), the one list every command and file refers to
 ALGOS = ("ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo")
 
+#: named variants of an algorithm: a row of its own in a comparison, trained with the base
+#: algorithm's hyperparameters on a changed observation (``env_kwargs``), so that the row
+#: measures the observation alone. ``maskable_ppo_planner``: MaskablePPO given, per action,
+#: the expected next-step cost under the present belief (``bot_env.envs.features``).
+RL_VARIANTS: dict[str, dict[str, Any]] = {
+    "maskable_ppo_planner": {
+        "algo": "maskable_ppo",
+        "env_kwargs": {"observation_features": "planner"},
+    },
+}
+
+
+def variant_algo(name: str, field: str = "algo") -> tuple[str, dict[str, Any]]:
+    """The algorithm and env overrides of an algorithm or variant name.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``field`` for a name that is neither in :data:`ALGOS` nor in
+        :data:`RL_VARIANTS`.
+    """
+    if name in RL_VARIANTS:
+        spec = RL_VARIANTS[name]
+        return str(spec["algo"]), dict(spec["env_kwargs"])
+    if name not in ALGOS:
+        raise fail(field, name, f"one of {list(ALGOS) + list(RL_VARIANTS)}")
+    return name, {}
+
 
 def check_algo(algo: Any, field: str = "algo") -> str:
     """``algo`` if it is one of :data:`ALGOS`, else a ConfigError naming ``field``."""

@@ -1,0 +1,35 @@
+# The converged-campaign hyperparameters of ppo (issue 12), in rl-zoo3's format: one entry
+# per env id sharing the anchor &ppo. Read by
+#   python scripts/train_baselines.py --config-dir configs/agents/converged --timesteps 3000000
+# (and by bot train --config). learning_rate, gamma, gae_lambda, ent_coef, clip_range and
+# max_grad_norm are the best trial of the MaskablePPO Optuna study on scenario 1
+# (docs/tuning/maskable_ppo/bot_env_Scenario1-v0/best.yaml, trial 30: 69.55 dB/step after
+# 3e5 steps); PPO takes the same values (it was not tuned on its own). The study's
+# batch_size 128 x n_epochs 20 over rollouts of 64 x 128 is replaced by 64 envs x 256 steps,
+# batch 1024, 10 epochs: 16x fewer gradient steps per sample, which makes 3e6 steps affordable
+# on 2 cores (scenario 1: 12k steps/s end to end, evaluations included). On scenario 1, seed 0,
+# 5e5 steps: 70.2 dB/step with these values against 72.7 with SB3's defaults at the same batch
+# (docs/rl.md, "The converged campaign"). Held-out evaluation: 50 episodes (seeds
+# 1 000 000 + seed, disjoint from training and from the comparison's 5000-5099) every 1e5 steps.
+bot_env/Scenario1-v0: &ppo
+  n_timesteps: 3000000
+  policy: MlpPolicy
+  n_envs: 64
+  vec: native
+  normalize: true
+  eval_freq: 100000
+  eval_episodes: 50
+  learning_rate: 0.0009243021996033619
+  n_steps: 256              # per env: 16384 steps per update
+  batch_size: 1024
+  n_epochs: 10
+  gamma: 0.9643577415812616
+  gae_lambda: 0.9971306093284004
+  ent_coef: 0.0015195239751829843
+  clip_range: 0.4
+  max_grad_norm: 0.7123497692378754
+  policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"
+bot_env/Scenario2-v0: *ppo
+bot_env/Scenario3-v0: *ppo
+bot_env/Scenario4-v0: *ppo
+default: *ppo
