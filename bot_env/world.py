@@ -24,7 +24,7 @@ import numpy as np
 
 from bot_env.acoustics.cache import FieldCache
 from bot_env.acoustics.field import TLField
-from bot_env.acoustics.loss_model import TransmissionLossModel
+from bot_env.acoustics.loss_model import TransmissionLossModel, build_fields
 from bot_env.models.carrier import OperatingLimits
 from bot_env.scenario import Scenario
 
@@ -38,9 +38,18 @@ class World:
         The validated scenario.
     cache : FieldCache, None or False
         TL field cache (default: the user's disk cache; False: none).
+    progress : bool or None
+        A bar over the fields to compute when the cache lacks some: None (default) only on a
+        terminal, True always, False never
+        (:func:`~bot_env.acoustics.loss_model.build_fields`).
     """
 
-    def __init__(self, scenario: Scenario, cache: FieldCache | bool | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        cache: FieldCache | bool | None = None,
+        progress: bool | None = None,
+    ) -> None:
         self.scenario = scenario
         self._cache_arg = cache
         sc = scenario
@@ -64,16 +73,16 @@ class World:
         self.target_loss_models = [model_for(t.tonal_frequency) for t in sc.targets]
         self.carrier_loss_model = model_for(car.radiated_frequency)
         self.target_depths = np.array([t.depth for t in sc.targets])
-        # C^W fields (source at the target) and, with reciprocity, C^S fields too
-        self.cw_fields: list[TLField] = [
-            m.field(t.depth) for m, t in zip(self.target_loss_models, sc.targets, strict=True)
-        ]
+        # C^W fields (source at the target) and, with reciprocity, C^S fields too, built
+        # together so that a cold cache shows one bar over all of them (build_fields)
         self.reciprocal = self.carrier_loss_model.use_reciprocity
-        self.cs_fields: list[TLField] | None = (
-            [self.carrier_loss_model.field(t.depth) for t in sc.targets]
-            if self.reciprocal
-            else None
-        )
+        requests = [(m, t.depth) for m, t in zip(self.target_loss_models, sc.targets, strict=True)]
+        if self.reciprocal:
+            requests += [(self.carrier_loss_model, t.depth) for t in sc.targets]
+        fields = build_fields(requests, progress=progress)
+        n_targets = len(sc.targets)
+        self.cw_fields: list[TLField] = fields[:n_targets]
+        self.cs_fields: list[TLField] | None = fields[n_targets:] if self.reciprocal else None
 
     # ------------------------------------------------------------- pickling
     def __getstate__(self) -> dict:

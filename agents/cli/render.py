@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from bot_env.registration import SCENARIO_IDS, check_env_id
+from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
 from bot_env.validation import fail
 
 
@@ -31,7 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "2-sigma ellipse, the target-as-source diagram with the carrier's (range, depth) "
         "history and the carrier-as-source diagram at the carrier's present depth.",
     )
-    p.add_argument("--env", metavar="ID", help=f"one of {sorted(SCENARIO_IDS)}")
+    p.add_argument("--env", metavar="ID", help=f"one of {sorted(ALL_SCENARIO_IDS)}")
     p.add_argument(
         "--agent",
         default="mdp",
@@ -83,9 +83,17 @@ def check_gif_out(out: Any) -> Path:
 
 
 def render_record_gif(
-    record: Any, out: Path, fps: float = 4, every: int = 1, colors: int | None = None
+    record: Any,
+    out: Path,
+    fps: float = 4,
+    every: int = 1,
+    colors: int | None = None,
+    progress: bool | None = None,
 ) -> dict[str, Any]:
-    """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``."""
+    """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``.
+
+    ``progress``: bars over the TL fields to compute and the frames (None: on a terminal).
+    """
     from bot_env.render.animation import (
         DEFAULT_COLORS,
         check_colors,
@@ -101,7 +109,10 @@ def render_record_gif(
     fps = check_fps(fps)
     every = check_every(every)
     colors = check_colors(DEFAULT_COLORS if colors is None else colors)
-    frames = episode_frames(record, every=every)
+    from bot_env.world import World
+
+    world = World(record.scenario, progress=progress)
+    frames = episode_frames(record, world, every=every, progress=progress)
     path = save_gif(frames, out, fps=fps, colors=colors)
     return {
         "path": path,
@@ -120,13 +131,14 @@ def render_episode_gif(
     every: int = 1,
     colors: int | None = None,
     save_record: Path | None = None,
+    progress: bool | None = None,
 ) -> dict[str, Any]:
     """Run one episode of ``agent_name`` on ``env_id`` and write it as a GIF.
 
     Parameters
     ----------
     env_id : str
-        One of ``bot_env.SCENARIO_IDS``.
+        One of ``bot_env.registration.ALL_SCENARIO_IDS``.
     agent_name : str
         Any spec accepted by :func:`agents.registry.make_agent` (``ALGO:PATH`` included).
     seed : int
@@ -141,6 +153,9 @@ def render_episode_gif(
         GIF palette size in [2, 255]; default ``bot_env.render.animation.DEFAULT_COLORS``.
     save_record : Path, optional
         Also save the episode's record there (``.npz``).
+    progress : bool or None
+        Bars over the TL fields to compute, the episode's steps and the frames: True always,
+        None (default) only on a terminal, False never.
 
     Returns
     -------
@@ -175,14 +190,16 @@ def render_episode_gif(
             raise fail("save_record", str(save_record), "a file name ending in .npz")
         check_out_file(save_record, [".npz"], "save_record")
     _check_agent_name(agent_name)
-    env = gym.make(env_id)
+    env = gym.make(env_id)  # its World shows a bar over missing TL fields on a terminal
     try:
-        _, record = play_episode(env, make_agent(agent_name, env, seed), seed, env_id)
+        _, record = play_episode(
+            env, make_agent(agent_name, env, seed), seed, env_id, progress=progress
+        )
     finally:
         env.close()
     if save_record is not None:
         record.save(save_record)
-    return render_record_gif(record, out, fps, every, colors)
+    return render_record_gif(record, out, fps, every, colors, progress)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -194,11 +211,11 @@ def run(args: argparse.Namespace) -> int:
 
         info = render_record_gif(
             EpisodeRecord.load(args.record), args.out, args.fps, args.every, args.colors
-        )
+        )  # progress bars on a terminal (the default)
         what = f"record {args.record}"
     else:
         if args.env is None:
-            raise fail("env", None, f"one of {sorted(SCENARIO_IDS)} (or --record FILE.npz)")
+            raise fail("env", None, f"one of {sorted(ALL_SCENARIO_IDS)} (or --record FILE.npz)")
         info = render_episode_gif(
             args.env,
             args.agent,

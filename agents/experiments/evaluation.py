@@ -71,19 +71,37 @@ def tma_rmse(record: EpisodeRecord) -> float:
 
 
 def play_episode(
-    env: gym.Env, agent: Agent, seed: int, env_id: str = ""
+    env: gym.Env, agent: Agent, seed: int, env_id: str = "", progress: bool | None = False
 ) -> tuple[EpisodeResult, EpisodeRecord]:
-    """Run one episode of ``agent`` from ``env.reset(seed=seed)``; its result and record."""
+    """Run one episode of ``agent`` from ``env.reset(seed=seed)``; its result and record.
+
+    ``progress``: a tqdm bar over the episode's steps (True always, None only on a terminal,
+    False never: the default, as evaluations run many episodes).
+    """
     base = unwrap(env)
     obs, info = env.reset(seed=seed)
     agent.end_episode()
     n_dec, n_rep = len(agent.decision_times), len(agent.replan_times)
     replaced = []
     done = False
+    bar = None
+    if progress is not False:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(
+            total=int(base.scenario.horizon_steps),
+            desc=f"episode of {agent.name}, seed {seed}",
+            unit="step",
+            disable=None if progress is None else False,
+        )
     while not done:
         obs, _, term, trunc, info = env.step(agent.decide(obs, decision_view(info)))
         done = term or trunc
         replaced.append(bool(info["action_replaced"]))
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
     record = base.privileged().episode_record()
     controlled = record.controlled
     dec = np.array(agent.decision_times[n_dec:])

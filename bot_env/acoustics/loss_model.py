@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -144,15 +144,26 @@ class TransmissionLossModel:
         LOG.info("bot_env: TL field (%s) done in %.1f s", where, time.perf_counter() - t0)
         return fld
 
-    def prefetch(self, source_depths: Iterable[float], progress: bool = False) -> None:
-        """Build the fields of all ``source_depths`` now (with a tqdm bar if ``progress``)."""
-        depths = sorted({round(float(z), DEPTH_KEY_DECIMALS) for z in source_depths})
-        if progress:
-            from tqdm.auto import tqdm
+    def has_field(self, source_depth: float) -> bool:
+        """Whether the field of ``source_depth`` is in memory or in the disk cache already."""
+        zs = round(float(source_depth), DEPTH_KEY_DECIMALS)
+        if zs in self._fields:
+            return True
+        return self.cache is not None and self.cache.path_for(self.key(zs)).exists()
 
-            depths = tqdm(depths, desc=f"TL fields {self.ocean.name} {self.frequency:g} Hz")
-        for z in depths:
-            self.field(z)
+    def estimated_seconds(self) -> float:
+        """PyRAM's estimated time for one field of this model on a quiet core (0 if unknown)."""
+        from bot_env.scenario import field_cost  # lazy: scenario imports this module
+
+        try:
+            return float(field_cost(self.ocean, self.frequency, self.grid, self.settings).seconds)
+        except Exception:  # an estimate must never stop a computation
+            return 0.0
+
+    def prefetch(self, source_depths: Iterable[float], progress: bool | None = False) -> None:
+        """Build the fields of all ``source_depths`` now (see :func:`build_fields`)."""
+        depths = sorted({round(float(z), DEPTH_KEY_DECIMALS) for z in source_depths})
+        build_fields([(self, z) for z in depths], progress=progress)
 
     # ------------------------------------------------------------------ queries
     def loss(
@@ -193,3 +204,49 @@ class TransmissionLossModel:
             sel = rounded == z
             out[sel] = self.field(float(z)).tl(r[sel], zr[sel])
         return out
+
+
+def build_fields(
+    requests: Sequence[tuple[TransmissionLossModel, float]], progress: bool | None = None
+) -> list[TLField]:
+    """The fields of ``(model, source_depth)`` requests, computing the missing ones first.
+
+    The fields neither in memory nor in the disk cache are computed in order under one tqdm
+    bar whose title gives their number and PyRAM's estimated total time on a quiet core (a
+    cold cache spends most of a first run here); the ``bot_env`` logger's lines are routed
+    through the bar (``tqdm.contrib.logging``) so they do not break it.
+
+    Parameters
+    ----------
+    requests : sequence of (TransmissionLossModel, float)
+        Models and source depths (m).
+    progress : bool or None
+        Show the bar: True always, False never, None only on a terminal (tqdm's
+        ``disable=None``), so that logs and tests keep their output.
+
+    Returns
+    -------
+    list of TLField
+        One field per request, in order.
+    """
+    missing: list[tuple[TransmissionLossModel, float]] = []
+    seen: set[tuple[int, float]] = set()
+    for model, z in requests:
+        key = (id(model), round(float(z), DEPTH_KEY_DECIMALS))
+        if key not in seen and not model.has_field(z):
+            seen.add(key)
+            missing.append((model, float(z)))
+    if missing and progress is not False:
+        from tqdm.auto import tqdm
+        from tqdm.contrib.logging import logging_redirect_tqdm
+
+        seconds = sum(m.estimated_seconds() for m, _ in missing)
+        desc = f"TL fields to compute: {len(missing)}, about {seconds:.0f} s on a quiet core"
+        with logging_redirect_tqdm(loggers=[LOG]):
+            bar = tqdm(
+                missing, desc=desc, unit="field", disable=None if progress is None else False
+            )
+            for model, z in bar:
+                bar.set_postfix_str(f"{model.ocean.name} {model.frequency:g} Hz, source {z:g} m")
+                model.field(z)
+    return [model.field(z) for model, z in requests]

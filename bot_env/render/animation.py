@@ -107,6 +107,7 @@ def episode_frames(
     figsize: tuple[float, float] = DEFAULT_FIGSIZE,
     fixed_view: bool = True,
     reference: EpisodeRecord | np.ndarray | None = None,
+    progress: bool | None = False,
     **draw_kwargs: Any,
 ) -> list[np.ndarray]:
     """Draw a recorded episode, one frame per recorded time.
@@ -137,6 +138,9 @@ def episode_frames(
     reference : EpisodeRecord or array_like, optional
         Another agent's run of the same episode, drawn beside it
         (:func:`~bot_env.render.episode.check_reference`).
+    progress : bool or None
+        A tqdm bar over the frames: True always, None only on a terminal, False never (the
+        default).
     **draw_kwargs
         Passed to :func:`~bot_env.render.episode.draw_episode` (``label``,
         ``reference_label``, ``ellipse_every``).
@@ -166,6 +170,12 @@ def episode_frames(
     times = frame_times(record.n_times, every)
     ref = None if reference is None else check_reference(reference, record)
     frames = []
+    if progress is not False:
+        from tqdm.auto import tqdm
+
+        times = tqdm(
+            times, desc="frames", unit="frame", disable=None if progress is None else False
+        )
     for t in times:
         if fixed_view:
             drawn = draw_episode(

@@ -42,11 +42,11 @@ def played(monkeypatch):
     calls = Played()
     real = evaluation.play_episode
 
-    def counting(env, agent, seed, env_id=""):
+    def counting(env, agent, seed, env_id="", **kwargs):
         if calls.stop_after is not None and len(calls) >= calls.stop_after:
             raise Interrupted
         calls.append((agent.name, int(seed)))
-        return real(env, agent, seed, env_id)
+        return real(env, agent, seed, env_id, **kwargs)
 
     monkeypatch.setattr(evaluation, "play_episode", counting)
     return calls

@@ -19,9 +19,9 @@ def played(monkeypatch):
     calls: list[tuple[str, int]] = []
     real = evaluation.play_episode
 
-    def counting(env, agent, seed, env_id=""):
+    def counting(env, agent, seed, env_id="", **kwargs):
         calls.append((agent.name, int(seed)))
-        return real(env, agent, seed, env_id)
+        return real(env, agent, seed, env_id, **kwargs)
 
     monkeypatch.setattr(evaluation, "play_episode", counting)
     return calls

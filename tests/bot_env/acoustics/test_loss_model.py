@@ -107,3 +107,36 @@ def test_bot_cli_shows_the_progress_lines_on_a_terminal_only(capsys, monkeypatch
     finally:
         log.handlers[:] = before[0]
         log.setLevel(before[1])
+
+
+def test_build_fields_computes_the_missing_fields_once_under_one_bar(
+    small_ocean, small_grid, tmp_path, capsys
+):
+    from bot_env.acoustics.cache import FieldCache
+    from bot_env.acoustics.loss_model import build_fields
+
+    counter = Counting()
+    cache = FieldCache(tmp_path / "tl")
+    a = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache, compute=counter)
+    b = TransmissionLossModel(small_ocean, 150.0, grid=small_grid, cache=cache, compute=counter)
+    assert not a.has_field(100.0)
+    fields = build_fields([(a, 100.0), (b, 100.0), (a, 100.004), (a, 200.0)], progress=True)
+    assert counter.depths == [100.0, 100.0, 200.0]  # the duplicate depth (to 1 cm) once
+    assert fields[0] is a.field(100.0) and fields[1] is b.field(100.0)
+    assert fields[2] is fields[0] and fields[3] is a.field(200.0)
+    err = capsys.readouterr().err
+    assert "TL fields to compute: 3" in err and "on a quiet core" in err, err
+    # all cached now, on disk too: a fresh model computes nothing and shows no bar
+    fresh = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache, compute=counter)
+    assert fresh.has_field(200.0)
+    build_fields([(fresh, 100.0), (fresh, 200.0)], progress=True)
+    assert counter.depths == [100.0, 100.0, 200.0]
+    assert "TL fields" not in capsys.readouterr().err
+
+
+def test_build_fields_shows_no_bar_off_a_terminal_by_default(small_ocean, small_grid, capsys):
+    from bot_env.acoustics.loss_model import build_fields
+
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False)
+    build_fields([(model, 100.0)])  # progress=None: captured stderr is not a terminal
+    assert "TL fields" not in capsys.readouterr().err
