@@ -7,6 +7,9 @@
 1. Learning curves: mean cost per step (dB) of each (algo, scenario), averaged over seeds, at
    each evaluation of training (held-out seeds, ``models/*/*/<seed>.learning_curve.csv``;
    cost = -reward / (reward_scale * horizon)), to see where the curve flattens.
+   Then the convergence criterion (``agents.experiments.convergence``): per model, the
+   least-squares improvement of the held-out cost over the last 30% of its budget, flat when
+   below 0.1 dB, and the same on the mean over its training seeds.
 2. Final policies: every model of ``models/manifest.json`` evaluated on the common seeds
    0..episodes-1 (the planner benchmark's seeds), with regret against the oracle and the
    paired difference against the improved planner (each policy's cost averaged over its
@@ -26,6 +29,7 @@ from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 import bot_env  # noqa: F401
 from agents.experiments.compare import learning_curve
+from agents.experiments.convergence import FLAT_THRESHOLD_DB, TAIL_SHARE, tail_trend
 from agents.experiments.evaluation import run_episode
 from agents.experiments.statistics import mean_ci
 from agents.registry import make_agent
@@ -41,6 +45,7 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
     """
     rows = []
     curves: dict[tuple[str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+    per_model: list[tuple[str, str, int, np.ndarray, np.ndarray]] = []
     for rec in manifest:
         scen = gym.make(rec["env"]).unwrapped.scenario
         path = models / Path(rec["model"]).with_suffix("").as_posix()
@@ -48,8 +53,10 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
         if not path.exists():
             continue
         steps, cost = learning_curve(path, scen.reward_scale, scen.horizon_steps)
+        name = rec.get("name", rec["algo"])
+        per_model.append((name, rec["env"], int(rec["seed"]), steps, cost))
         for step, c in zip(steps, cost, strict=True):
-            curves[(rec["algo"], rec["env"])][int(step)].append(float(c))
+            curves[(name, rec["env"])][int(step)].append(float(c))
     print(
         "\nLearning curves: mean cost per step (dB) on held-out seeds, mean over training seeds "
         f"and over windows of {window // 1000}k steps (label: the window's end)"
@@ -62,7 +69,7 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
             f"{np.mean([np.mean(by_step[s]) for s in steps if end - window < s <= end]):.1f}"
             for end in ends
         )
-        print(f"{algo:13s} {env_id:22s} {text}")
+        print(f"{algo:21s} {env_id:22s} {text}")
         rows.append(
             {
                 "part": "curve",
@@ -71,6 +78,42 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
                 "timesteps": steps,
                 "cost": [float(np.mean(by_step[s])) for s in steps],
             }
+        )
+    rows += flatness(per_model, curves)
+    return rows
+
+
+def flatness(
+    per_model: list[tuple[str, str, int, np.ndarray, np.ndarray]],
+    curves: dict[tuple[str, str], dict[int, list[float]]],
+) -> list[dict]:
+    """The convergence criterion per model and on each (algo, env)'s mean over seeds."""
+    print(
+        f"\nConvergence: least-squares improvement of the held-out cost over the last "
+        f"{TAIL_SHARE:.0%} of the budget (dB; flat: < {FLAT_THRESHOLD_DB} dB), 95% interval, "
+        "evaluations in the tail, fitted cost at the tail's start and end"
+    )
+    rows = []
+    items = [(n, e, str(s), t, c) for n, e, s, t, c in sorted(per_model, key=lambda m: m[:3])]
+    for (name, env_id), by_step in sorted(curves.items()):
+        steps = sorted(by_step)
+        if len({len(by_step[s]) for s in steps}) == 1:  # every seed at every point
+            mean = np.array([np.mean(by_step[s]) for s in steps])
+            items.append((name, env_id, "mean", np.array(steps, dtype=float), mean))
+    for name, env_id, seed, steps, cost in items:
+        try:
+            trend = tail_trend(steps, cost)
+        except Exception as err:  # too short a curve: say so, keep the others
+            print(f"  {name:21s} {env_id:22s} {seed:>4s}  -- ({err})")
+            continue
+        print(
+            f"  {name:21s} {env_id:22s} {seed:>4s}  {trend.improvement_db:+6.2f} "
+            f"[{trend.ci_low_db:+6.2f}, {trend.ci_high_db:+6.2f}]  n={trend.n_points:2d}  "
+            f"{trend.first_db:6.2f} -> {trend.last_db:6.2f}  "
+            f"{'flat' if trend.flat else 'NOT FLAT'}"
+        )
+        rows.append(
+            {"part": "flatness", "algo": name, "env": env_id, "seed": seed, **trend.to_dict()}
         )
     return rows
 
