@@ -1,9 +1,14 @@
-"""What every benchmark shares: the JSON layout ``{"meta": {...}, "rows": [...]}``.
+"""What every benchmark shares: the JSON layout ``{"meta": {...}, "rows": [...]}``, a table printer.
 
 ``meta`` says where and with what the rows were measured: library versions, the CPU, the
 number of CPUs, the git commit (with ``+dirty`` for uncommitted changes), the command line and
 the time. Compare numbers as ratios within one file (one run, one machine), never across
 machines.
+
+:func:`print_table` prints a finished table with :mod:`tabulate` (columns right-aligned, cells
+as written). The scripts that print each row as soon as it is measured (minutes apart, so the
+run shows progress) keep their fixed-width f-string lines: a table library needs every row
+before it can size the columns.
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import time
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from tabulate import tabulate
 
 ROOT = Path(__file__).resolve().parent.parent
 LIBRARIES = (
@@ -67,6 +74,12 @@ def meta() -> dict[str, Any]:
         "command": " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]),
         "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+
+
+def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
+    """Print ``title`` after a blank line, then the table (cells as given, right-aligned)."""
+    print(f"\n{title}")
+    print(tabulate(rows, header, "simple", disable_numparse=True, stralign="right"))
 
 
 def write_json(path: str | Path | None, rows: Any, **extra: Any) -> None:

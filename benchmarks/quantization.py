@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
+from common import print_table, write_json  # benchmarks/common.py: JSON, tables
 from scipy.special import i0e, i1e
 
 from agents.planning import gaussian_grids as gg
@@ -100,14 +100,6 @@ def metric_scales(name: str, samples: np.ndarray) -> np.ndarray:
     if name == "whitened":
         return whitened_scales(samples)
     return time_to_go_scales(samples.shape[1] - 1, DT, samples.shape[2] // 4)
-
-
-def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
-    widths = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(header)]
-    print(f"\n{title}")
-    print("  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True)))
-    for r in rows:
-        print("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)))
 
 
 # --------------------------------------------------------------------------------------------

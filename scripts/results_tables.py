@@ -3,9 +3,11 @@
     python scripts/results_tables.py docs/results/summary.json          # regret table
     python scripts/results_tables.py docs/results/summary.json --paired # agent - mdp
     python scripts/results_tables.py docs/results/summary.json --tail   # p95 / worst regret
+    python scripts/results_tables.py docs/results/summary.json --iqm    # regret IQM [95% CI]
 
 Rows in the report's order (oracle, the reference, the rest as in the experiment); the
-oracle's row gives its absolute mean cost.
+oracle's row gives its absolute mean cost (with ``--iqm``: the IQM of its cost). Tables are
+:mod:`tabulate`'s GitHub Markdown, cells as written (no number reformatted).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import argparse
 import json
 import math
 from pathlib import Path
+
+from tabulate import tabulate
 
 ENVS = [f"bot_env/Scenario{i}-v0" for i in range(1, 5)]
 LABELS = {
@@ -42,6 +46,14 @@ def _cell(row: dict | None, key: str, sign: bool = True) -> str:
     return f"{value} ± {ci:.3f}" if math.isfinite(ci) else value
 
 
+def _iqm(row: dict | None, key: str, digits: int) -> str:
+    if row is None or not math.isfinite(row.get(f"{key}_iqm", math.nan)):
+        return "–"
+    lo, hi = row.get(f"{key}_iqm_lo", math.nan), row.get(f"{key}_iqm_hi", math.nan)
+    m = f"{row[f'{key}_iqm']:.{digits}f}"
+    return f"{m} [{lo:.{digits}f}, {hi:.{digits}f}]" if math.isfinite(lo + hi) else m
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -49,14 +61,16 @@ def main() -> None:
     parser.add_argument("summary", type=Path, help="summary.json of bot compare")
     parser.add_argument("--paired", action="store_true", help="agent - reference instead")
     parser.add_argument("--tail", action="store_true", help="p95 / worst per-episode regret")
+    parser.add_argument(
+        "--iqm", action="store_true", help="interquartile mean of the regret [95%% bootstrap CI]"
+    )
     args = parser.parse_args()
     rows = json.loads(args.summary.read_text())
     by = {(r["env"], r["agent"]): r for r in rows}
     agents = list(dict.fromkeys(r["agent"] for r in rows))
     order = ["oracle", "mdp"] + [a for a in agents if a not in ("oracle", "mdp")]
     envs = [e for e in ENVS if any(r["env"] == e for r in rows)]
-    print("| agent | " + " | ".join(f"Scenario {e[-4]}" for e in envs) + " |")
-    print("|---" * (len(envs) + 1) + "|")
+    table = []
     for a in order:
         if args.paired and a in ("oracle", "mdp"):
             continue
@@ -71,11 +85,16 @@ def main() -> None:
                 )
             elif args.paired:
                 cells.append(_cell(r, "vs_reference"))
+            elif args.iqm:
+                iqm = _iqm(r, "cost", 2) if a == "oracle" else _iqm(r, "regret", 3)
+                cells.append(iqm + " dB" if a == "oracle" and iqm != "–" else iqm)
             elif a == "oracle":
                 cells.append(f"{r['cost']:.2f} dB" if r else "–")
             else:
                 cells.append(_cell(r, "regret"))
-        print(f"| {LABELS.get(a, a)} | " + " | ".join(cells) + " |")
+        table.append([LABELS.get(a, a), *cells])
+    header = ["agent"] + [f"Scenario {e[-4]}" for e in envs]
+    print(tabulate(table, header, tablefmt="github", disable_numparse=True))
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import numpy as np
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import seed_overlaps, training_seed_ranges
 from agents.experiments.report import Block
+from agents.experiments.statistics import iqm_text
 from agents.registry import ORACLE_AGENT
 from agents.rl.algorithms import library_versions
 from bot_env.paths import config_dir
@@ -101,8 +102,13 @@ def header_blocks(
             "episodes; p-values from a paired t-test and a Wilcoxon signed-rank test against "
             f"`{config.reference}`, uncorrected, and the t-test's p-values adjusted for the "
             "number of comparisons in each scenario (Benjamini-Hochberg, `p (t, BH)`; the "
-            "Wilcoxon test cannot reach p < 0.05 with fewer than 6 episodes). The tail: p95 and "
-            "worst of the per-episode regret against the oracle.",
+            "Wilcoxon test cannot reach p < 0.05 with fewer than 6 episodes). IQM [95% CI]: the "
+            "interquartile mean (the mean of the middle 50% of the episodes) of the per-episode "
+            "cost and regret with a 95% percentile interval from a stratified bootstrap over "
+            "the episodes (Agarwal et al., NeurIPS 2021, as the `rliable` library computes "
+            "them), per scenario: no aggregate over scenarios, whose regrets differ in scale "
+            "and meaning. The tail: p95 and worst of the per-episode regret against the "
+            "oracle.",
         ),
     ]
 
@@ -143,7 +149,9 @@ def scenario_table(
         "agent",
         "n",
         "mean cost (dB)",
+        "cost IQM [95% CI]",
         "regret vs oracle",
+        "regret IQM [95% CI]",
         f"Δ vs {reference}",
         "p (t)",
         "p (t, BH)",
@@ -166,7 +174,9 @@ def scenario_table(
                 a,
                 str(r["episodes"]),
                 _fmt(r["cost"], r["cost_ci"]),
+                iqm_text(r, "cost", 2),
                 _fmt(r.get("regret"), r.get("regret_ci"), 3),
+                iqm_text(r, "regret", 3),
                 _fmt(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
                 _p(r.get("p_value")),
                 _p(r.get("p_bh")),

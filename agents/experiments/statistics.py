@@ -3,11 +3,31 @@
 Means are reported with the half-width of a 95% Student-t interval over episodes; regret and
 differences against a reference agent are paired over the episodes both ran (the same seeds,
 so the same target motion and noise).
+
+Beside the means, the aggregate RL papers report after Agarwal et al. (*Deep Reinforcement
+Learning at the Edge of the Statistical Precipice*, NeurIPS 2021, the ``rliable`` library):
+the interquartile mean (IQM: the mean of the middle 50% of the per-episode scores, robust to
+a few outlying episodes yet using half of them, where the median uses one) with a 95%
+percentile confidence interval from a stratified bootstrap (episodes resampled with
+replacement within each stratum, here one (scenario, agent) cell). :func:`iqm` is rliable's
+``metrics.aggregate_iqm`` (:func:`scipy.stats.trim_mean` with 0.25 cut from each end) and
+:func:`stratified_bootstrap_ci` its ``get_interval_estimates(..., method="percentile")``.
+
+Why not rliable itself (1.2.0, checked on 2026-12-16 against numpy 2.4 / scipy 1.17): pip
+resolves it to arch 7.2 with pandas 3, with which ``import rliable.library`` fails (arch 7.2
+calls pandas' changed ``deprecate_kwarg``; rliable pins ``arch < 8``); with pandas 2 it
+imports, but its ``StratifiedBootstrap`` draws the resampling indices from numpy's global
+``np.random.choice``, so ``random_state=`` does not make a CI reproducible (two calls with the
+same ``RandomState(1)`` gave different bounds) short of seeding the process-wide generator;
+and it loops in Python over the replicates (2 000 replicates of one 100-episode cell: 0.28 s,
+against 0.04 s for the vectorized version below, both on a machine busy with training). It
+would also bring pandas, statsmodels, seaborn and arch for two dozen lines of numpy.
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Sequence
 from typing import Any
 
@@ -15,6 +35,7 @@ import numpy as np
 from scipy import stats
 
 from agents.experiments.evaluation import EpisodeResult
+from agents.experiments.report import markdown_table
 from agents.registry import ORACLE_AGENT, REFERENCE_AGENT
 
 
@@ -27,11 +48,115 @@ def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
     return float(x.mean()), float(half)
 
 
-def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT) -> list[dict]:
+BOOTSTRAP_REPS = 10_000  # bootstrap replicates: the 2.5% and 97.5% points to about 1%
+BOOTSTRAP_SEED = 0  # the summary's bootstrap seed (each cell its own stream of it)
+IQM_CUT = 0.25  # the share trimmed from each end: the interquartile mean
+
+
+def iqm(x: np.ndarray) -> float:
+    """Interquartile mean of all values of ``x`` pooled (rliable's ``aggregate_iqm``).
+
+    Parameters
+    ----------
+    x : array_like
+        Scores of any shape (e.g. per-episode regrets, dB/step); flattened.
+
+    Returns
+    -------
+    float
+        The mean of the values left after removing ``floor(0.25 n)`` of the smallest and as
+        many of the largest (:func:`scipy.stats.trim_mean`); NaN for no values.
+    """
+    x = np.asarray(x, dtype=float).ravel()
+    return float(stats.trim_mean(x, IQM_CUT)) if x.size else float("nan")
+
+
+def bootstrap_iqms(strata: Sequence[np.ndarray], reps: int, rng: np.random.Generator) -> np.ndarray:
+    """IQMs of ``reps`` stratified bootstrap resamples of ``strata``.
+
+    Parameters
+    ----------
+    strata : sequence of array_like
+        One 1-D array of scores per stratum (a task, or a (scenario, agent) cell), sizes
+        ``n_k``.
+    reps : int
+        Number of replicates.
+    rng : numpy.random.Generator
+        The source of the resampling indices.
+
+    Returns
+    -------
+    numpy.ndarray, shape (reps,)
+        For each replicate: ``n_k`` values drawn with replacement from each stratum ``k``,
+        pooled, and their :func:`iqm`.
+    """
+    arrays = [np.asarray(x, dtype=float).ravel() for x in strata]
+    out = np.empty(reps)
+    chunk = max(1, 2_000_000 // max(1, sum(x.size for x in arrays)))  # <= 16 MB of resamples
+    for start in range(0, reps, chunk):
+        n = min(chunk, reps - start)
+        pooled = np.concatenate([x[rng.integers(0, x.size, size=(n, x.size))] for x in arrays], 1)
+        out[start : start + n] = stats.trim_mean(pooled, IQM_CUT, axis=1)
+    return out
+
+
+def stratified_bootstrap_ci(
+    strata: Sequence[np.ndarray],
+    level: float = 0.95,
+    reps: int = BOOTSTRAP_REPS,
+    seed: int | Sequence[int] = BOOTSTRAP_SEED,
+) -> tuple[float, float]:
+    """Percentile confidence interval of the IQM by stratified bootstrap (as rliable's).
+
+    Parameters
+    ----------
+    strata : sequence of array_like
+        One 1-D array of scores per stratum; the IQM is of all of them pooled.
+    level : float
+        Coverage of the interval, in (0, 1).
+    reps : int
+        Bootstrap replicates.
+    seed : int or sequence of int
+        Seed of :func:`numpy.random.default_rng`: the same seed and scores give the same
+        interval.
+
+    Returns
+    -------
+    (float, float)
+        The ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of the replicates' IQMs;
+        NaN for fewer than two scores in all.
+    """
+    if sum(np.size(x) for x in strata) < 2:
+        return float("nan"), float("nan")
+    boot = bootstrap_iqms(strata, reps, np.random.default_rng(seed))
+    lo, hi = np.percentile(boot, [50 * (1 - level), 50 * (1 + level)])
+    return float(lo), float(hi)
+
+
+def _iqm_ci(row: dict[str, Any], key: str, x: np.ndarray, seed: int) -> None:
+    """Set ``row[key + "_iqm"]`` and its CI bounds (``_iqm_lo``, ``_iqm_hi``) from scores ``x``.
+
+    The bootstrap stream is derived from ``seed`` and the cell's name, so each cell's interval
+    is reproducible whatever the order or the other cells of the summary.
+    """
+    cell = zlib.crc32(f"{row['env']}|{row['agent']}|{key}".encode())
+    row[f"{key}_iqm"] = iqm(x)
+    row[f"{key}_iqm_lo"], row[f"{key}_iqm_hi"] = stratified_bootstrap_ci([x], seed=[seed, cell])
+
+
+def summarize(
+    results: Sequence[EpisodeResult],
+    reference: str = REFERENCE_AGENT,
+    bootstrap_seed: int = BOOTSTRAP_SEED,
+) -> list[dict]:
     """One summary row per (env, agent).
 
     Means with 95% CIs, regret against the oracle, and paired differences against
-    ``reference`` (t-test and Wilcoxon p-values).
+    ``reference`` (t-test and Wilcoxon p-values); the interquartile means of the per-episode
+    cost and regret with 95% stratified-bootstrap CIs (``cost_iqm``, ``cost_iqm_lo``,
+    ``cost_iqm_hi``; ``regret_iqm``...), from ``bootstrap_seed``. The IQMs are per cell: no
+    aggregate over scenarios, whose regrets differ in scale by two orders of magnitude and, in
+    scenario 4, in meaning (a pooled IQM would trim whole scenarios, docs/results.md).
     """
     rows = []
     by_key: dict[tuple[str, str], list[EpisodeResult]] = {}
@@ -42,6 +167,7 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
         cost = np.array([r.mean_cost for r in group])
         row: dict[str, Any] = {"env": env_id, "agent": agent, "episodes": len(group)}
         row["cost"], row["cost_ci"] = mean_ci(cost)
+        _iqm_ci(row, "cost", cost, bootstrap_seed)
         for other, key in ((ORACLE_AGENT, "regret"), (reference, "vs_reference")):
             ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
             paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])
@@ -60,6 +186,7 @@ def summarize(results: Sequence[EpisodeResult], reference: str = REFERENCE_AGENT
         if regrets.size and agent != ORACLE_AGENT:
             row["regret_p95"] = float(np.percentile(regrets, 95))
             row["regret_worst"] = float(regrets.max())
+            _iqm_ci(row, "regret", regrets, bootstrap_seed)
         row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
         row["counter_detection_pct"] = 100 * float(
             np.mean([r.counter_detection_fraction for r in group])
@@ -106,22 +233,28 @@ def _fmt(row: dict, key: str, digits: int = 2) -> str:
     return f"{row[key]:.{digits}f} ± {ci:.{digits}f}"
 
 
+def iqm_text(row: dict, key: str, digits: int = 2) -> str:
+    """``row``'s IQM of ``key`` with its 95% CI, ``"m [lo, hi]"``; ``–`` if absent."""
+    m = row.get(f"{key}_iqm")
+    if m is None or not np.isfinite(m):
+        return "–"
+    lo, hi = row.get(f"{key}_iqm_lo", np.nan), row.get(f"{key}_iqm_hi", np.nan)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return f"{m:.{digits}f}"
+    return f"{m:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
 def format_table(rows: Sequence[dict], reference: str = REFERENCE_AGENT) -> str:
     """A Markdown table of :func:`summarize`'s rows (``reference`` as in :func:`summarize`)."""
-    head = (
-        f"| env | agent | n | mean cost (dB) | regret vs oracle | vs {reference} (p) | "
-        "detect % | counter-det % | TMA RMSE (m) | decision p50 (ms) | replan p50 (s) |"
-    )
-    lines = [head, "|" + "---|" * 11]
+    header = ["env", "agent", "n", "mean cost (dB)", "regret vs oracle", "regret IQM [95% CI]"]
+    header += [f"vs {reference} (p)", "detect %", "counter-det %", "TMA RMSE (m)"]
+    header += ["decision p50 (ms)", "replan p50 (s)"]
+    cells = []
     for r in rows:
-        vs = _fmt(r, "vs_reference")
-        if "p_value" in r:
-            vs += f" ({r['p_value']:.2g})"
+        vs = _fmt(r, "vs_reference") + (f" ({r['p_value']:.2g})" if "p_value" in r else "")
         rmse = f"{r['tma_rmse_m']:.0f}" if np.isfinite(r["tma_rmse_m"]) else "–"
         rep = f"{r['replan_p50_s']:.3f}" if np.isfinite(r["replan_p50_s"]) else "–"
-        lines.append(
-            f"| {r['env']} | {r['agent']} | {r['episodes']} | {_fmt(r, 'cost')} | "
-            f"{_fmt(r, 'regret')} | {vs} | {r['detection_pct']:.0f} | "
-            f"{r['counter_detection_pct']:.0f} | {rmse} | {r['decision_p50_ms']:.2f} | {rep} |"
-        )
-    return "\n".join(lines)
+        cost = [str(r["episodes"]), _fmt(r, "cost"), _fmt(r, "regret"), iqm_text(r, "regret", 3)]
+        counts = [f"{r['detection_pct']:.0f}", f"{r['counter_detection_pct']:.0f}", rmse]
+        cells.append([r["env"], r["agent"], *cost, vs, *counts, f"{r['decision_p50_ms']:.2f}", rep])
+    return markdown_table(header, cells)

@@ -1,6 +1,7 @@
 """The ``bot`` command line: field, eval and clear errors for misuse."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -87,7 +88,7 @@ def test_bot_eval_writes_a_report(tmp_path, capsys):
     )
     assert code == 0
     table = capsys.readouterr().out
-    assert "| bot_env/Scenario1-v0 | greedy | 2 |" in table
+    assert re.search(r"\| bot_env/Scenario1-v0 +\| greedy +\| 2 +\|", table)  # tabulate pads
     for name in ("episodes.csv", "episodes.json", "summary.json", "report.md"):
         assert (out / name).exists()
     # the default first seed is the comparison's evaluation range (disjoint from RL training)

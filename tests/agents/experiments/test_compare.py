@@ -146,7 +146,7 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     config = load_experiment("paper")
     assert f"experiment `{tmp_path / 'exp.yaml'}`" in report
     for agent in list(config.labels) + list(config.rl_algos):
-        assert f"| {agent} |" in report, agent
+        assert re.search(rf"\| {re.escape(agent)} +\|", report), agent  # tabulate pads
         assert f"<td>{agent}</td>" in html, agent
     for section in ("Fairness", "Compute", "p (Wilcoxon)", "training steps"):
         assert section in report
