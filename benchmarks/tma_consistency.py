@@ -23,7 +23,21 @@ From each episode's record:
   position and velocity, the detection probability of each step (0 or 1 with the scenario's
   deterministic detection), the filter's initial covariance as the prior information; then
   the position RMSE over episodes and ``sqrt`` of the episodes' mean position bound (trace of
-  the (x, y) block), and their ratio, the filter's efficiency (1 is the bound).
+  the (x, y) block), and their ratio, the filter's efficiency (1 is the bound);
+* where the NEES comes from, per step (``--per-step``): the error and covariance rotated to the
+  line of sight from the carrier to the target, the normalised squared errors ``e_i^2 / P_ii``
+  of the position along and across it and of the velocity along and across it (each 1 for a
+  consistent filter), and the mean signed along-line error ``e_along / sqrt(P_along)`` (0 for
+  an unbiased one; positive: the estimate too far);
+* the controlled-phase NEES of consecutive blocks of 200 episodes (when there are two or more):
+  how far the 200-episode figure moves from one set of seeds to the next.
+
+``--velocity-prior law`` is an experiment, not a setting of the tracker: it replaces the
+prior velocity (0 +- ``prior_speed_std_mps`` per axis) by the target's law (the scenario's
+``initial_mean`` and ``initial_std`` of vx, vy), uncorrelated with the position, in every
+process of the run (a wrapper of :func:`bot_env.tma.tracker.initial_state`; the numba and
+filterpy single-env kernels alike), to compare the filter with one whose prior is the law the
+truths are drawn from.
 
 Part ``alarms``: the divergence detector of the tracker (``tma.nis_window``). Each episode
 runs twice, with the detector and without it (``nis_window: 0``); neither agent looks at the
@@ -57,6 +71,10 @@ KERNELS = ("filterpy", "numba")
 SCENARIOS = ("scenario3", "scenario4")
 #: seeds of the comparison (docs/results.md): not to be used here
 RESERVED_SEEDS = range(5000, 5100)
+#: episodes per block of the block NEES
+BLOCK = 200
+#: keys of the line-of-sight parts of the NEES (:func:`line_of_sight_parts`)
+PART_NAMES = ("pos_along", "pos_across", "vel_along", "vel_across", "z_along")
 
 _ENVS: dict[tuple[str, str, str], Any] = {}
 
@@ -93,7 +111,8 @@ def episode_statistics(env: Any, record: Any) -> dict[str, np.ndarray]:
     """Per-time NEES, squared position error and position PCRLB of one single-target record.
 
     Returns arrays of shape (T,) (NaN before the track starts): ``nees`` (4-D), ``err2``
-    (m^2), ``bound`` (trace of the PCRLB's position block, m^2), and ``controlled`` (bool).
+    (m^2), ``bound`` (trace of the PCRLB's position block, m^2), and ``controlled`` (bool);
+    and ``parts``, shape (T, 5): the NEES's line-of-sight parts (:func:`line_of_sight_parts`).
     """
     from bot_env.tma.pcrlb import tma_pcrlb
     from bot_env.tma.tracker import measurement_covariance, process_model
@@ -104,15 +123,18 @@ def episode_statistics(env: Any, record: Any) -> dict[str, np.ndarray]:
     nees = np.full(times, np.nan)
     err2 = np.full(times, np.nan)
     bound = np.full(times, np.nan)
+    parts = np.full((times, 5), np.nan)
     mean, cov, truth = record.tma_mean[:, 0], record.tma_cov[:, 0], record.targets[:, 0]
     started = np.isfinite(mean).all(axis=1)
+    out = {"nees": nees, "err2": err2, "bound": bound, "parts": parts}
     if not started.any():
-        return {"nees": nees, "err2": err2, "bound": bound, "controlled": record.controlled}
+        return {**out, "controlled": record.controlled}
     t0 = int(np.argmax(started))
     for t in range(t0, times):
         e = mean[t, :4] - truth[t]
         nees[t] = float(e @ np.linalg.solve(cov[t, :4, :4], e))
         err2[t] = e[0] ** 2 + e[2] ** 2
+        parts[t] = line_of_sight_parts(e, cov[t, :4, :4], truth[t], record.carrier[t, :2])
     # the bound: the true process, measurements at the true state, the filter's prior
     cfg = dataclasses.replace(sc.tma, sigma_eps=target.model.sigma_eps, f0_drift_std_hz=0.0)
     transition, q = process_model(cfg, sc.time_step)
@@ -129,7 +151,39 @@ def episode_statistics(env: Any, record: Any) -> dict[str, np.ndarray]:
         pd = np.ones(times)
     b = tma_pcrlb(truth5[t0:], carrier[t0:], cov[t0], pd[t0:], transition, q, r, cfg.sound_speed)
     bound[t0:] = b[:, 0, 0] + b[:, 2, 2]
-    return {"nees": nees, "err2": err2, "bound": bound, "controlled": record.controlled}
+    return {**out, "controlled": record.controlled}
+
+
+def line_of_sight_parts(
+    e: np.ndarray, cov: np.ndarray, truth: np.ndarray, carrier_xy: np.ndarray
+) -> np.ndarray:
+    """Where one NEES comes from: the error in the line-of-sight frame.
+
+    Parameters
+    ----------
+    e : np.ndarray, shape (4,)
+        Estimate minus truth of (x, vx, y, vy) (m, m/s).
+    cov : np.ndarray, shape (4, 4)
+        The filter's covariance of it.
+    truth : np.ndarray, shape (4,)
+        The true state; the line of sight is from ``carrier_xy`` (m, shape (2,)) to it.
+
+    Returns
+    -------
+    np.ndarray, shape (5,)
+        ``e_i^2 / P_ii`` (dimensionless) of the position along and across the line of sight
+        and of the velocity along and across it, then the signed ``e_along / sqrt(P_along)``
+        of the position (positive: the estimate beyond the target).
+    """
+    d = truth[[0, 2]] - carrier_xy
+    u = d / max(math.hypot(float(d[0]), float(d[1])), 1e-9)
+    rot = np.zeros((4, 4))
+    rot[0, [0, 2]] = u
+    rot[1, [0, 2]] = (u[1], -u[0])
+    rot[2, [1, 3]] = u
+    rot[3, [1, 3]] = (u[1], -u[0])
+    er, var = rot @ e, np.diag(rot @ cov @ rot.T)
+    return np.append(er**2 / var, er[0] / math.sqrt(var[0]))
 
 
 def run_nees_cell(
@@ -137,7 +191,13 @@ def run_nees_cell(
 ) -> dict[str, np.ndarray]:
     """Stacked per-time statistics of ``seeds`` (arrays of shape (episodes, T))."""
     env = _env(scenario, kernel, tma)
-    rows: dict[str, list[np.ndarray]] = {"nees": [], "err2": [], "bound": [], "controlled": []}
+    rows: dict[str, list[np.ndarray]] = {
+        "nees": [],
+        "err2": [],
+        "bound": [],
+        "parts": [],
+        "controlled": [],
+    }
     for seed in seeds:
         record, _ = play(env, agent, seed)
         for key, value in episode_statistics(env, record).items():
@@ -285,6 +345,11 @@ def summarise(stats: dict[str, np.ndarray]) -> tuple[dict[str, Any], list[dict[s
             {"seed": int(seeds[i]), "nees": float(per_episode[i])} for i in worst.tolist()
         ],
         "inside": bool(lo <= nees[sel].mean() <= hi),
+        "block_episodes": BLOCK,
+        "block_nees": [
+            float(per_episode[i : i + BLOCK].mean())
+            for i in range(0, per_episode.size - BLOCK + 1, BLOCK)
+        ],
         "rmse_m": rmse,
         "sqrt_pcrlb_m": crlb,
         "efficiency": rmse / crlb,
@@ -298,6 +363,7 @@ def summarise(stats: dict[str, np.ndarray]) -> tuple[dict[str, Any], list[dict[s
         lo_t, hi_t = chi2_bounds(m)
         rm = math.sqrt(float(err2[ok, t].mean()))
         cb = math.sqrt(float(bound[ok, t].mean()))
+        part = stats["parts"][ok, t].mean(axis=0)
         steps.append(
             {
                 "t": t,
@@ -309,8 +375,11 @@ def summarise(stats: dict[str, np.ndarray]) -> tuple[dict[str, Any], list[dict[s
                 "rmse_m": rm,
                 "sqrt_pcrlb_m": cb,
                 "efficiency": rm / cb,
+                **{name: float(v) for name, v in zip(PART_NAMES, part, strict=True)},
             }
         )
+    ctrl_parts = stats["parts"][sel].mean(axis=0)
+    phase.update({name: float(v) for name, v in zip(PART_NAMES, ctrl_parts, strict=True)})
     return phase, steps
 
 
@@ -355,20 +424,54 @@ def part_nees(args: argparse.Namespace, seeds: list[int], tma: dict[str, Any]) -
             f"{row['efficiency']:5.2f}  "
             + ", ".join(f"{w['seed']}: {w['nees']:.1f}" for w in row["worst_episodes"])
         )
+    for row in rows:
+        shares = " ".join(f"{name} {row[name]:.3f}" for name in PART_NAMES)
+        blocks = " ".join(f"{b:.2f}" for b in row["block_nees"])
+        print(f"  {row['scenario']} {row['agent']} {row['kernel']}: {shares}", end="")
+        print(f"; {BLOCK}-episode blocks: {blocks}" if len(row["block_nees"]) > 1 else "")
     if args.per_step:
         for row in rows:
             print(f"\nper step: {row['scenario']} {row['agent']} {row['kernel']}")
             print(
                 f"{'t':>3s} {'ctrl':>4s} {'n':>4s} {'NEES':>6s} {'chi2 95%':>11s} "
-                f"{'RMSE m':>7s} {'sqrtCRLB':>8s} {'eff':>5s}"
+                f"{'RMSE m':>7s} {'sqrtCRLB':>8s} {'eff':>5s} {'posAl':>5s} {'posAc':>5s} "
+                f"{'velAl':>5s} {'velAc':>5s} {'zAl':>5s}"
             )
             for s in row["steps"]:
                 print(
                     f"{s['t']:3d} {'yes' if s['controlled'] else '':>4s} {s['episodes']:4d} "
                     f"{s['nees']:6.2f} {s['chi2_lo']:5.2f}-{s['chi2_hi']:<5.2f} "
-                    f"{s['rmse_m']:7.0f} {s['sqrt_pcrlb_m']:8.0f} {s['efficiency']:5.2f}"
+                    f"{s['rmse_m']:7.0f} {s['sqrt_pcrlb_m']:8.0f} {s['efficiency']:5.2f} "
+                    + " ".join(f"{s[name]:5.2f}" for name in PART_NAMES)
                 )
     return rows
+
+
+def use_law_velocity_prior() -> None:
+    """Experiment: every new track's prior velocity from the target's law (this process on).
+
+    Wraps :func:`bot_env.tma.tracker.initial_state` (the single env's trackers, both kernels;
+    the pool's forked workers inherit it): the velocity mean and variances become the
+    scenario's ``initial_mean`` and ``initial_std`` of vx, vy (the first target of scenario
+    3), uncorrelated with the position. Not a tracker setting.
+    """
+    import bot_env.tma.tracker as tracker
+    from bot_env.scenario import load_scenario
+
+    target = load_scenario("scenario3").targets[0]
+    v_mean = np.asarray(target.initial_mean, dtype=float)[[1, 3]]
+    v_var = np.diag(np.asarray(target.initial_cov, dtype=float))[[1, 3]]
+    original = tracker.initial_state
+
+    def initial_state(*args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
+        x, p = original(*args, **kwargs)
+        x[[1, 3]] = v_mean
+        p[[1, 3], :] = 0.0
+        p[:, [1, 3]] = 0.0
+        p[1, 1], p[3, 3] = v_var
+        return x, p
+
+    tracker.initial_state = initial_state
 
 
 def main() -> None:
@@ -386,6 +489,12 @@ def main() -> None:
         "--tma", default="{}", help="JSON overrides of the tma block, e.g. '{\"nis_window\": 0}'"
     )
     parser.add_argument("--per-step", action="store_true", help="also print per-step tables")
+    parser.add_argument(
+        "--velocity-prior",
+        choices=("filter", "law"),
+        default="filter",
+        help="experiment: the tracker's prior velocity (filter) or the target law's (law)",
+    )
     parser.add_argument("--json", help="write the rows to this JSON file")
     args = parser.parse_args()
     if args.episodes < 1 or args.workers < 1:
@@ -394,6 +503,8 @@ def main() -> None:
     clash = sorted(set(seeds) & set(RESERVED_SEEDS))
     if clash:
         parser.error(f"seeds {clash[0]}..{clash[-1]} are the comparison's (5000-5099)")
+    if args.velocity_prior == "law":
+        use_law_velocity_prior()
     tma = json.loads(args.tma)
     if not isinstance(tma, dict):
         parser.error(f"--tma: expected a JSON object, got {args.tma!r}")
