@@ -1,8 +1,11 @@
-"""Registration of the paper's four scenarios with Gymnasium, and the one env-id check.
+"""Registration of the scenarios with Gymnasium, and the one env-id check.
 
-``bot_env/Scenario1-v0`` ... ``bot_env/Scenario4-v0``, each backed by
-``configs/scenarios/scenarioN.yaml``. No ``TimeLimit`` is added: the env terminates itself
-after its scenario's ``horizon_steps`` (``terminated=True``), so an override such as
+``bot_env/Scenario1-v0`` ... ``bot_env/Scenario4-v0`` (the paper's four, :data:`SCENARIO_IDS`)
+and ``bot_env/Scenario5-v0`` (scenario 4 where hiding matters, :data:`EXTRA_SCENARIO_IDS`),
+each backed by ``configs/scenarios/scenarioN.yaml``. ``"all"`` means the paper's four (the
+comparison, RL training and the registry tests iterate them); every registered id is accepted
+where an id is named. No ``TimeLimit`` is added: the env terminates itself after its
+scenario's ``horizon_steps`` (``terminated=True``), so an override such as
 ``gym.make("bot_env/Scenario1-v0", horizon_steps=60)`` runs its 60 steps. (A fixed
 ``max_episode_steps`` read from the file would silently truncate such an episode.) Importing
 :mod:`bot_env` registers them; nothing heavy (PyRAM, the env module) is imported.
@@ -16,13 +19,18 @@ import gymnasium as gym
 
 from bot_env.validation import fail
 
+#: the paper's four scenarios: what ``"all"`` means (the comparison, RL training, the tests)
 SCENARIO_IDS = {f"bot_env/Scenario{i}-v0": f"scenario{i}" for i in range(1, 5)}
+#: registered scenarios outside the paper, accepted wherever an id is given by name
+EXTRA_SCENARIO_IDS = {"bot_env/Scenario5-v0": "scenario5"}
+#: every registered id and its scenario file
+ALL_SCENARIO_IDS = {**SCENARIO_IDS, **EXTRA_SCENARIO_IDS}
 ENTRY_POINT = "bot_env.envs.bot_env:BOTEnv"
 
 
 def register_envs() -> None:
-    """Register the four scenario ids (idempotent)."""
-    for env_id, scenario in SCENARIO_IDS.items():
+    """Register every scenario id of :data:`ALL_SCENARIO_IDS` (idempotent)."""
+    for env_id, scenario in ALL_SCENARIO_IDS.items():
         if env_id in gym.registry:
             continue
         gym.register(
@@ -34,23 +42,23 @@ def register_envs() -> None:
 
 
 def check_env_id(env_id: object, field: str = "env") -> str:
-    """``env_id`` if it is one of :data:`SCENARIO_IDS`, else a ConfigError naming ``field``."""
-    if not isinstance(env_id, str) or env_id not in SCENARIO_IDS:
-        raise fail(field, env_id, f"one of {sorted(SCENARIO_IDS)}")
+    """``env_id`` if it is one of :data:`ALL_SCENARIO_IDS`, else a ConfigError naming ``field``."""
+    if not isinstance(env_id, str) or env_id not in ALL_SCENARIO_IDS:
+        raise fail(field, env_id, f"one of {sorted(ALL_SCENARIO_IDS)}")
     return env_id
 
 
 def check_env_ids(env_ids: str | Sequence[str], field: str = "env") -> list[str]:
-    """A list of registered ids: ``"all"`` (alone or in the list) means all four.
+    """A list of registered ids: ``"all"`` (alone or in the list) means the paper's four.
 
     Each id is checked with :func:`check_env_id`; an id given twice is an error (a repeated
     env would double its episodes).
     """
     if not isinstance(env_ids, (str, list, tuple)):
-        raise fail(field, env_ids, f"'all' or a list from {sorted(SCENARIO_IDS)}")
+        raise fail(field, env_ids, f"'all' or a list from {sorted(ALL_SCENARIO_IDS)}")
     ids = [env_ids] if isinstance(env_ids, str) else list(env_ids)
     if not ids:
-        raise fail(field, ids, f"'all' or a list from {sorted(SCENARIO_IDS)}")
+        raise fail(field, ids, f"'all' or a list from {sorted(ALL_SCENARIO_IDS)}")
     if "all" in ids:
         if len(ids) > 1:
             raise fail(field, ids, "'all' alone, or a list of ids without 'all'")

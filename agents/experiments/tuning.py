@@ -81,7 +81,7 @@ from agents.rl.hyperparameters import (
     load_hyperparameters,
     split_run_settings,
 )
-from bot_env.registration import SCENARIO_IDS, check_env_id
+from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
 from bot_env.validation import ConfigError, as_int, fail
 
 #: the algorithms with a search space
@@ -422,7 +422,7 @@ class HeldOutEvaluation:
     ) -> None:
         from bot_env.envs.vector_env import BOTVectorEnv
 
-        self.env = BOTVectorEnv(SCENARIO_IDS[env_id], num_envs=len(seeds), **env_kwargs)
+        self.env = BOTVectorEnv(ALL_SCENARIO_IDS[env_id], num_envs=len(seeds), **env_kwargs)
         self.seeds = list(seeds)
         self.masked = masked
 

@@ -77,11 +77,11 @@ def training_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None) -> dict[
     The numba UKF equals filterpy to ~1e-8 (tests/bot_env/tma/test_tma.py) and makes the TMA
     scenarios about 5x faster to simulate; evaluation keeps the configured kernel.
     """
-    from bot_env.registration import SCENARIO_IDS
+    from bot_env.registration import ALL_SCENARIO_IDS
     from bot_env.scenario import read_scenario_dict
 
     kwargs = dict(env_kwargs or {})
-    name = SCENARIO_IDS.get(env_id)
+    name = ALL_SCENARIO_IDS.get(env_id)
     if name and read_scenario_dict(name).get("tma") and "tma" not in kwargs:
         kwargs["tma"] = {"kernel": "numba"}
     return kwargs
@@ -97,7 +97,7 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
     import inspect
 
     from bot_env.envs.bot_env import BOTEnv
-    from bot_env.registration import SCENARIO_IDS
+    from bot_env.registration import ALL_SCENARIO_IDS
     from bot_env.scenario import load_scenario
 
     params = inspect.signature(BOTEnv.__init__).parameters
@@ -105,9 +105,9 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
     if env_kwargs.get("render_mode") is not None:
         raise fail("env_kwargs: render_mode", env_kwargs["render_mode"], "None for training")
     overrides = {k: v for k, v in env_kwargs.items() if k not in own}
-    if env_id in SCENARIO_IDS:
+    if env_id in ALL_SCENARIO_IDS:
         try:
-            load_scenario(SCENARIO_IDS[env_id], overrides or None)
+            load_scenario(ALL_SCENARIO_IDS[env_id], overrides or None)
         except ConfigError as err:
             raise ConfigError(f"env_kwargs: {err}") from None
 
@@ -154,9 +154,9 @@ def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict
         )
     from agents.rl.vec_adapter import SB3VecEnv
     from bot_env.envs.vector_env import BOTVectorEnv
-    from bot_env.registration import SCENARIO_IDS
+    from bot_env.registration import ALL_SCENARIO_IDS
 
-    native = BOTVectorEnv(SCENARIO_IDS[env_id], num_envs=settings.n_envs, **kwargs)
+    native = BOTVectorEnv(ALL_SCENARIO_IDS[env_id], num_envs=settings.n_envs, **kwargs)
     venv = VecMonitor(SB3VecEnv(native, info_keys=()))
     venv.seed(seed)
     return venv
