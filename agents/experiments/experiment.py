@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from agents.registry import ORACLE_AGENT, parse_agent_spec
-from agents.rl.algorithms import ALGOS
+from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo
 from bot_env.paths import config_dir
 from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, check_keys, fail
@@ -97,10 +97,11 @@ def _parse_rl(spec: Any) -> tuple[Path | None, tuple[str, ...]]:
     rl = check_keys(spec or {}, "experiment.rl", optional=["models", "algos"])
     algos = rl.get("algos", [])
     if not isinstance(algos, list):
-        raise fail("experiment.rl.algos", algos, f"a list from {list(ALGOS)}")
-    for a in algos:
-        if a not in ALGOS:
-            raise fail("experiment.rl.algos", a, f"one of {list(ALGOS)}")
+        raise fail("experiment.rl.algos", algos, f"a list from {list(ALGOS) + list(RL_VARIANTS)}")
+    for a in algos:  # an algorithm, or a variant (a row of its own: maskable_ppo_planner)
+        if not isinstance(a, str):
+            raise fail("experiment.rl.algos", a, f"one of {list(ALGOS) + list(RL_VARIANTS)}")
+        variant_algo(a, "experiment.rl.algos")
     no_duplicates(algos, "experiment.rl.algos")
     if algos and "models" not in rl:
         raise ConfigError(

@@ -1,10 +1,12 @@
 """The trained RL models of a comparison: ``models/manifest.json`` and the seeds they used.
 
 ``scripts/train_baselines.py`` writes one record per model (algorithm, env, training seed,
-steps, wall time, the model's path relative to the folder). :func:`rl_specs` turns the records
-of an env into agent specs; :func:`training_seed_ranges` gives the integer env seeds the runs
-reset with, so that a comparison can check its evaluation seeds are disjoint from them
-(:func:`seed_overlaps`, the one check of ``bot compare`` and ``bot eval``).
+steps, wall time, the model's path relative to the folder; a variant's records, such as
+``maskable_ppo_planner``'s, also carry ``name`` and their ``env_kwargs``). :func:`rl_specs`
+turns the records of an env into agent specs, one row per algorithm or variant name;
+:func:`training_seed_ranges` gives the integer env seeds the runs reset with, so that a
+comparison can check its evaluation seeds are disjoint from them (:func:`seed_overlaps`, the
+one check of ``bot compare`` and ``bot eval``).
 
 Every record is checked when the manifest is read (the required keys and their types,
 :func:`agents.rl.policy.read_manifest_records`), and its model must lie inside the models
@@ -17,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from agents.rl.algorithms import variant_algo
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET, run_settings
 from agents.rl.policy import read_manifest_records, record_n_envs
 from bot_env.paths import config_dir
@@ -71,30 +74,42 @@ def read_manifest(models: Path) -> list[dict]:
 
 
 def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[dict]]:
-    """For each algorithm, its trained models for ``env_id``.
+    """For each algorithm or variant name, its trained models for ``env_id``.
 
-    Each is a record with ``label``, ``spec`` (``ALGO:PATH`` for
-    :func:`agents.registry.make_agent`), ``train_seed``, ``n_envs``, ``timesteps``,
+    A record belongs to the name its ``name`` key gives (a variant of
+    :data:`~agents.rl.algorithms.RL_VARIANTS`, e.g. ``maskable_ppo_planner``), else to its
+    ``algo``: the rows of ``maskable_ppo`` and ``maskable_ppo_planner`` never mix. Each is a
+    record with ``label`` (``NAME[seed]``), ``spec`` (``ALGO:PATH`` with the real algorithm,
+    for :func:`agents.registry.make_agent`; a variant's model computes its own observation
+    features, :class:`agents.rl.policy.RLAgent`), ``train_seed``, ``n_envs``, ``timesteps``,
     ``wall_time_s`` and ``curve`` (its learning-curve CSV).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``rl.algos`` for a name that is neither an algorithm nor a variant, or that
+        has no models for ``env_id`` in the manifest.
     """
+    for name in algos:
+        variant_algo(name, "rl.algos")
     models = resolve_models(models)
     manifest = read_manifest(models)
     out: dict[str, list[dict]] = {}
-    for algo in algos:
+    for name in algos:
         recs = sorted(
-            (r for r in manifest if r["algo"] == algo and r["env"] == env_id),
+            (r for r in manifest if r.get("name", r["algo"]) == name and r["env"] == env_id),
             key=lambda r: r["seed"],
         )
         if not recs:
             raise fail(
                 "rl.algos",
-                algo,
+                name,
                 f"an algorithm with models for {env_id} in {Path(models) / 'manifest.json'}",
             )
-        out[algo] = [
+        out[name] = [
             {
-                "label": f"{algo}[{r['seed']}]",
-                "spec": f"{algo}:{Path(models) / r['model']}",
+                "label": f"{name}[{r['seed']}]",
+                "spec": f"{r['algo']}:{Path(models) / r['model']}",
                 "train_seed": int(r["seed"]),
                 "n_envs": record_n_envs(r),
                 "timesteps": int(r["timesteps"]),
@@ -117,6 +132,6 @@ def training_seed_ranges(rl_info: dict[str, dict[str, list[dict]]]) -> list[tupl
     for env_id, by_algo in rl_info.items():
         for algo, models in by_algo.items():
             for m in models:
-                n_envs = m.get("n_envs") or run_settings(algo, env_id).n_envs
+                n_envs = m.get("n_envs") or run_settings(variant_algo(algo)[0], env_id).n_envs
                 ranges += seed_ranges(m["train_seed"], n_envs)
     return ranges

@@ -10,7 +10,13 @@ Before a model acts it is checked (:func:`load_model`), each failure one line na
   the ``manifest.json`` of its models folder, :func:`model_run_record`) must name
   the same algorithm and the env's scenario; a model without one is loaded with an
   :class:`UncheckedModelWarning` (its scenario and seeds cannot be checked);
-* its observation and action spaces must be the env's;
+* its observation and action spaces must be the env's - or, for a model trained on the
+  planner's observation features (``env_kwargs: {observation_features: planner}`` in its run
+  record, the ``maskable_ppo_planner`` models of ``scripts/train_baselines.py``), the env's
+  with those features appended: the agent then computes them itself from the mission and the
+  step's decision view (:meth:`RLAgent.model_observation`, equal bit for bit to the env's
+  ``observation_features="planner"``), so such a model acts in the default envs of
+  ``bot eval --agent maskable_ppo:PATH`` and ``bot compare`` like any other;
 * its VecNormalize statistics must be beside it (:func:`statistics_file`: its own,
   ``<stem>.vecnormalize.pkl`` - ``models/<algo>/<env>/<seed>.vecnormalize.pkl``, a run's
   ``best_model.vecnormalize.pkl``, a checkpoint's ``rl_model_vecnormalize_<N>_steps.pkl`` -
@@ -45,9 +51,16 @@ import yaml
 from typing_extensions import override
 
 from agents.base import Agent, Info
-from agents.rl.algorithms import algo_class, check_algo
+from agents.rl.algorithms import RL_VARIANTS, algo_class, check_algo
 from agents.rl.hyperparameters import run_settings
 from bot_env.envs.bot_env import observation_space
+from bot_env.envs.decision_info import DecisionInfoNotFound, latest_decision_info
+from bot_env.envs.features import (
+    OBSERVATION_FEATURES,
+    PlannerFeatures,
+    feature_bounds,
+    make_features,
+)
 from bot_env.mission import Mission
 from bot_env.validation import ConfigError, as_float, as_int, fail
 
@@ -153,6 +166,11 @@ class RunRecord:
         Whether it was trained on VecNormalize-d observations (None: not recorded).
     source : Path
         The file the record comes from (``run.json`` or ``manifest.json``).
+    observation_features : str or None
+        The observation it was trained on: ``env_kwargs["observation_features"]`` of its run
+        (``"planner"``: the planner features appended, :mod:`bot_env.envs.features`), else
+        that of its record's variant ``name`` (:data:`~agents.rl.algorithms.RL_VARIANTS`);
+        None: the default observation.
     """
 
     algo: str
@@ -161,6 +179,31 @@ class RunRecord:
     n_envs: int
     normalize: bool | None
     source: Path
+    observation_features: str | None = None
+
+
+def record_features(env_kwargs: Any, name: Any, field: str) -> str | None:
+    """The observation features a run record names, checked (None: the default observation).
+
+    ``env_kwargs["observation_features"]`` when the record has it, else that of the variant
+    ``name`` (a manifest record's ``name``, :data:`~agents.rl.algorithms.RL_VARIANTS`), else
+    None. Raises ConfigError naming ``field`` for an ``env_kwargs`` that is not a mapping or
+    an unknown value.
+    """
+    if env_kwargs is None:
+        env_kwargs = {}
+    if not isinstance(env_kwargs, dict):
+        raise fail(f"{field}.env_kwargs", env_kwargs, "a mapping of env overrides")
+    if "observation_features" in env_kwargs:
+        value = env_kwargs["observation_features"]
+    elif isinstance(name, str) and name in RL_VARIANTS:
+        value = RL_VARIANTS[name]["env_kwargs"].get("observation_features")
+    else:
+        value = None
+    if value is not None and value not in OBSERVATION_FEATURES:
+        allowed = "None or " + " or ".join(repr(v) for v in OBSERVATION_FEATURES)
+        raise fail(f"{field}.env_kwargs.observation_features", value, allowed)
+    return None if value is None else str(value)
 
 
 def model_inside(models: Path, model: str, field: str) -> Path:
@@ -211,6 +254,9 @@ def _check_record(rec: Any, i: int, path: Path) -> dict[str, Any]:
     as_float(rec["wall_time_s"], f"{field}.wall_time_s", ge=0)
     if "n_envs" in rec:
         _strict_int(rec["n_envs"], f"{field}.n_envs", 1)
+    if "name" in rec and (not isinstance(rec["name"], str) or not rec["name"]):
+        raise fail(f"{field}.name", rec["name"], "a non-empty string (an algorithm variant)")
+    record_features(rec.get("env_kwargs"), rec.get("name"), field)
     model_inside(path.parent, rec["model"], f"{field}.model")
     return rec
 
@@ -260,6 +306,11 @@ def _read_run_files(run_json: Path) -> tuple[Any, Any]:
     return info, config
 
 
+def _mapping_or_none(value: Any) -> dict[str, Any] | None:
+    """``value`` if it is a mapping (the ``env_kwargs`` of a hyperparameter entry), else None."""
+    return value if isinstance(value, dict) else None
+
+
 def _bot_train_record(run_json: Path) -> RunRecord:
     """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``.
 
@@ -291,6 +342,11 @@ def _bot_train_record(run_json: Path) -> RunRecord:
         n_envs=n_envs,
         normalize=normalize if isinstance(normalize, bool) else None,
         source=run_json,
+        observation_features=record_features(
+            info.get("env_kwargs", _mapping_or_none(entry.get("env_kwargs"))),
+            None,
+            f"model: {run_json}",
+        ),
     )
 
 
@@ -316,6 +372,11 @@ def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
         n_envs=_strict_int(config.get("n_envs", 1), f"model: {config_yml}: n_envs", 1),
         normalize=True if isinstance(normalize, (str, dict)) else bool(normalize),
         source=args_yml,
+        observation_features=record_features(
+            _mapping_or_none(config.get("env_kwargs", args.get("env_kwargs"))),
+            None,
+            f"model: {config_yml}",
+        ),
     )
 
 
@@ -350,6 +411,9 @@ def model_run_record(model_path: str | Path) -> RunRecord | None:
                 n_envs=record_n_envs(rec),
                 normalize=normalize if isinstance(normalize, bool) else None,
                 source=manifest,
+                observation_features=record_features(
+                    rec.get("env_kwargs"), rec.get("name"), f"model: {manifest}"
+                ),
             )
     return None
 
@@ -437,10 +501,10 @@ def scenario_spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Discrete, s
     From its scenario file alone (no TL field is built): what ``bot eval`` checks a model
     against before it builds any env.
     """
-    from bot_env.registration import SCENARIO_IDS, check_env_id
+    from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
     from bot_env.scenario import load_scenario
 
-    scenario = load_scenario(SCENARIO_IDS[check_env_id(env_id)])
+    scenario = load_scenario(ALL_SCENARIO_IDS[check_env_id(env_id)])
     return (
         observation_space(scenario.n_targets),
         gym.spaces.Discrete(scenario.carrier.lattice.n_actions),
@@ -448,13 +512,76 @@ def scenario_spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Discrete, s
     )
 
 
+def with_features(
+    obs_space: gym.Space, observation_features: str | None, action_space: gym.Space
+) -> gym.Space:
+    """``obs_space`` with the bounds of ``observation_features`` appended (float32 Box).
+
+    What an env of those spaces returns with ``observation_features`` (equal to
+    :func:`bot_env.envs.bot_env.observation_space` with the option, tested); ``obs_space``
+    itself for None or a space that is not a Box.
+    """
+    if observation_features is None or not isinstance(obs_space, gym.spaces.Box):
+        return obs_space
+    n_actions = int(getattr(action_space, "n", 0))
+    f_low, f_high = feature_bounds(observation_features, n_actions)
+    low = np.concatenate([obs_space.low, f_low]).astype(np.float32)
+    high = np.concatenate([obs_space.high, f_high]).astype(np.float32)
+    return gym.spaces.Box(low, high, dtype=np.float32)
+
+
+def _agent_features(
+    model_space: gym.Space,
+    obs_space: gym.Space,
+    action_space: gym.Space,
+    record: RunRecord | None,
+    env_features: str | None,
+) -> tuple[str | None, str | None, gym.Space]:
+    """What the model's observation must be, against the env's.
+
+    Returns ``(appended, expected, space)``: the features the agent must append itself, the
+    features the model is checked against beyond the env's (None: none) and the space it must
+    have. With a run record: the features it names, appended unless the env (built with
+    ``env_features``) gives them itself; without one: the env's space, or, in an env of the
+    default observation, the env's with any of
+    :data:`~bot_env.envs.features.OBSERVATION_FEATURES` appended, whichever the model has.
+    """
+    if record is not None:
+        theirs = record.observation_features
+        if theirs is None or theirs == env_features:
+            return None, None, obs_space
+        return theirs, theirs, with_features(obs_space, theirs, action_space)
+    if env_features is None and model_space != obs_space:
+        for features in OBSERVATION_FEATURES:
+            space = with_features(obs_space, features, action_space)
+            if model_space == space:
+                return features, None, space
+    return None, None, obs_space
+
+
 @dataclass(frozen=True)
 class LoadedModel:
-    """A checked model: the SB3 model, its VecNormalize (or None) and its run record."""
+    """A checked model.
+
+    Attributes
+    ----------
+    model : Any
+        The SB3 model.
+    normalizer : VecNormalize or None
+        Its statistics (None: raw observations).
+    record : RunRecord or None
+        Its run record.
+    features : str or None
+        The observation features the agent computes itself and appends to the env's
+        observation (``"planner"``: a model trained with ``observation_features="planner"``
+        acting in an env of the default observation); None: the env's observation is the
+        model's.
+    """
 
     model: Any
     normalizer: Any
     record: RunRecord | None
+    features: str | None = None
 
 
 def load_model(
@@ -465,6 +592,7 @@ def load_model(
     scenario: str,
     env_label: str,
     normalize: bool = True,
+    env_features: str | None = None,
 ) -> LoadedModel:
     """Load a model for an env and check it fits (see the module docstring).
 
@@ -483,6 +611,11 @@ def load_model(
     normalize : bool
         Normalize observations with the model's statistics (required to exist unless its run
         was recorded as trained without them); False: raw observations.
+    env_features : str or None
+        The env's ``observation_features`` (None: the default observation). A model trained
+        on other features than the env gives (its run record's ``env_kwargs``; without a
+        record, whichever of them its space has) is checked against the env's space with
+        them appended, and :attr:`LoadedModel.features` says the agent must compute them.
 
     Raises
     ------
@@ -490,7 +623,7 @@ def load_model(
         One line naming the file, for a missing, unreadable or mismatched model, run record or
         statistics file.
     """
-    from bot_env.registration import SCENARIO_IDS
+    from bot_env.registration import ALL_SCENARIO_IDS
 
     algo = check_algo(algo)
     path = Path(path)
@@ -510,7 +643,7 @@ def load_model(
                 f"model: {path} was trained with {record.algo} (run record {record.source}), "
                 f"not {algo}; allowed: {record.algo}:{path}"
             )
-        if SCENARIO_IDS.get(record.env, record.env) != scenario:
+        if ALL_SCENARIO_IDS.get(record.env, record.env) != scenario:
             raise ConfigError(
                 f"model: {path} was trained on {record.env} (run record {record.source}), "
                 f"not on {env_label}; allowed: a model trained on {env_label}"
@@ -518,14 +651,20 @@ def load_model(
     resolved = str(path.resolve())
     stamp = _stamp(path)
     model = _load_model(algo, resolved, stamp)
+    features, expected, space = _agent_features(
+        model.observation_space, obs_space, action_space, record, env_features
+    )
     for kind, theirs, ours in (
-        ("observation", model.observation_space, obs_space),
+        ("observation", model.observation_space, space),
         ("action", model.action_space, action_space),
     ):
         if theirs != ours:
+            env_text = "the env's"
+            if kind == "observation" and expected is not None:
+                env_text += f" with the {expected} features of its run record appended"
             raise ConfigError(
                 f"model: {path} does not fit {env_label}: its {kind} space is "
-                f"{_describe(theirs, ours)}, the env's {_describe(ours, theirs)}; allowed: a "
+                f"{_describe(theirs, ours)}, {env_text} {_describe(ours, theirs)}; allowed: a "
                 f"model trained on {env_label}"
             )
     normalizer = None
@@ -540,7 +679,7 @@ def load_model(
                 "the model with the vecnormalize.pkl it was trained with, or --no-normalize on "
                 "`bot eval` (agent option 'normalize': false) to evaluate it on raw observations"
             )
-    return LoadedModel(model, normalizer, record)
+    return LoadedModel(model, normalizer, record, features)
 
 
 def check_model(
@@ -556,13 +695,13 @@ def check_model(
 
 def _env_label(env: gym.Env | Mission, mission: Mission) -> str:
     """The env's id for messages (its spec's id, else its scenario's registered id or name)."""
-    from bot_env.registration import SCENARIO_IDS
+    from bot_env.registration import ALL_SCENARIO_IDS
 
     spec = getattr(env, "spec", None)
     if spec is not None and getattr(spec, "id", None):
         return str(spec.id)
     name = mission.scenario.name
-    return next((i for i, n in SCENARIO_IDS.items() if n == name), f"scenario {name!r}")
+    return next((i for i, n in ALL_SCENARIO_IDS.items() if n == name), f"scenario {name!r}")
 
 
 class RLAgent(Agent):
@@ -589,6 +728,23 @@ class RLAgent(Agent):
     ----------
     run_record : RunRecord or None
         What the model was trained on (None: no run record, see :func:`model_run_record`).
+    observation_features : str or None
+        The features the agent appends to the env's observation (None: none).
+    features : PlannerFeatures or None
+        For a model trained on the planner's observation features
+        (``observation_features="planner"`` in its run record's ``env_kwargs``: the
+        ``maskable_ppo_planner`` models) acting in an env of the default observation, what
+        computes them from the mission and the step's decision view
+        (:meth:`model_observation`); None when the env's observation is the model's.
+
+    Notes
+    -----
+    A planner-features model evaluates on the default envs of ``bot eval``, ``bot compare``
+    and :func:`agents.experiments.evaluation.run_episode`, as ``maskable_ppo:PATH`` like any
+    MaskablePPO model: the agent rebuilds, bit for bit, the observation
+    ``gym.make(env_id, observation_features="planner")`` would have returned, from what an
+    agent may see (the mission, and the carrier position, time index, action mask and belief
+    of the decision view; ``tests/agents/rl/test_planner_features_policy.py``).
     """
 
     def __init__(
@@ -600,8 +756,10 @@ class RLAgent(Agent):
         normalize: bool = True,
     ) -> None:
         super().__init__(env, seed)
+        env_features = None
         if isinstance(env, gym.Env):
             obs_space, action_space = env.observation_space, env.action_space
+            env_features = getattr(env.unwrapped, "observation_features", None)
         else:
             obs_space = observation_space(self.mission.n_targets)
             action_space = gym.spaces.Discrete(self.mission.lattice.n_actions)
@@ -613,9 +771,13 @@ class RLAgent(Agent):
             self.mission.scenario.name,
             _env_label(env, self.mission),
             normalize,
+            env_features,
         )
         self.model, self.normalizer = loaded.model, loaded.normalizer
         self.run_record = loaded.record
+        self.observation_features = loaded.features
+        self.features: PlannerFeatures | None = make_features(loaded.features, self.mission)
+        self._model_dim = int(np.prod(self.model.observation_space.shape))
         self.algo = check_algo(algo)
         path = Path(path)
         self.name = f"{algo}:{path.parent.name}/{path.stem}"
@@ -642,6 +804,10 @@ class RLAgent(Agent):
         Only MaskablePPO needs more than the observation: its mask comes from
         ``action_masks`` when given, else from the decision view of the env that returned the
         observation. PPO, DQN, A2C and RecurrentPPO work on any VecEnv, subprocesses included.
+        A planner-features model (:attr:`features`) given a default observation needs the
+        whole decision view to compute its features: the env that returned the observation
+        must live in this process (``DummyVecEnv``, raw observations), else
+        :class:`~bot_env.envs.decision_info.DecisionInfoNotFound` says so.
         """
         obs = np.asarray(observation)
         batched = obs.ndim == 2
@@ -651,19 +817,53 @@ class RLAgent(Agent):
         if episode_start is not None and bool(np.any(episode_start)):
             self._episode_started = False
         info: dict[str, Any] = {}
+        if self.features is not None and row.size != self._model_dim:
+            try:
+                info = dict(latest_decision_info(row))
+            except DecisionInfoNotFound as err:
+                raise DecisionInfoNotFound(
+                    f"{err} (this model was trained on the planner's observation features: "
+                    "the agent computes them from the step's decision view)"
+                ) from None
         if self.algo == "maskable_ppo":
             mask = action_masks
             if mask is None:
-                from bot_env.envs.decision_info import latest_decision_info
-
-                mask = latest_decision_info(row)["action_mask"]
+                mask = info["action_mask"] if info else latest_decision_info(row)["action_mask"]
             info["action_mask"] = np.asarray(mask, dtype=bool).reshape(-1)
         action = self.decide(row, info)
         return (np.array([action]), state) if batched else (action, state)
 
+    def model_observation(self, observation: np.ndarray, info: Info) -> np.ndarray:
+        """The observation the model was trained on, for the env's ``observation``.
+
+        For a planner-features model (:attr:`features`) acting on a default observation
+        (float32 (obs_dim,)): that observation with the planner features of the decision
+        appended (float32 (obs_dim + n_actions,)), computed as ``BOTEnv`` computes them
+        (:meth:`PlannerFeatures.features` on ``info``'s ``carrier_position``, ``time_index``,
+        ``action_mask``, ``belief_mean``, ``belief_cov`` and ``belief_known``, cast to float32
+        and clipped to their bounds), so equal bit for bit to the observation of
+        ``gym.make(env_id, observation_features="planner")`` at the same step. Any other
+        observation (already the model's: a default model, or an env built with the
+        features) is returned as it is.
+        """
+        obs = np.asarray(observation)
+        if self.features is None or obs.size == self._model_dim:
+            return obs
+        feats = self.features.features(
+            np.array(info["carrier_position"], dtype=float)[None],
+            np.array([int(info["time_index"])]),
+            np.array(info["action_mask"], dtype=bool)[None],
+            np.array(info["belief_mean"], dtype=float)[None],
+            np.array(info["belief_cov"], dtype=float)[None],
+            np.array(info["belief_known"], dtype=bool)[None],
+        )[0]
+        low, high = feature_bounds(self.observation_features, feats.shape[0])
+        extra = np.clip(feats.astype(np.float32), low.astype(np.float32), high.astype(np.float32))
+        return np.concatenate([obs.astype(np.float32, copy=False), extra])
+
     @override
     def act(self, observation: np.ndarray, info: Info) -> int:
-        obs = np.asarray(observation)
+        obs = self.model_observation(observation, info)
         if self.normalizer is not None:
             obs = self.normalizer.normalize_obs(obs)
         kwargs: dict[str, Any] = {"deterministic": True}
