@@ -1,4 +1,9 @@
 # Munk's canonical deep-water profile: a sound channel with its axis at 1300 m.
+# PyRAM settings for this ocean: at the default solver settings (dr = 3 wavelengths, 8 Pade
+# terms) the fields miss the steep bottom bounce and are 7-13 dB too lossy in the upper 300 m at
+# 1-10 km. A scenario using it should set `fields: {solver: {dr_wavelengths: 2.0,
+# pade_terms: 12}}` (within 0.35 dB of a full-wave reference, about 3x the cost): see
+# docs/acoustics.md, "The PE against a full-wave reference".
 name: munk
 description: >-
   5000 m deep ocean with Munk's canonical profile (axis 1300 m, 1500 m/s); convergence zones
