@@ -32,12 +32,10 @@ From each episode's record:
 * the controlled-phase NEES of consecutive blocks of 200 episodes (when there are two or more):
   how far the 200-episode figure moves from one set of seeds to the next.
 
-``--velocity-prior law`` is an experiment, not a setting of the tracker: it replaces the
-prior velocity (0 +- ``prior_speed_std_mps`` per axis) by the target's law (the scenario's
-``initial_mean`` and ``initial_std`` of vx, vy), uncorrelated with the position, in every
-process of the run (a wrapper of :func:`bot_env.tma.tracker.initial_state`; the numba and
-filterpy single-env kernels alike), to compare the filter with one whose prior is the law the
-truths are drawn from.
+The prior velocity is the scenario's ``tma.prior_velocity`` (scenarios 3-4: ``auto``, the
+target law's); ``--tma '{"prior_velocity": "zero"}'`` runs the filter with the former
+0 +- ``prior_speed_std_mps`` per axis for a before/after comparison (any ``tma`` key may be
+overridden that way).
 
 Part ``alarms``: the divergence detector of the tracker (``tma.nis_window``). Each episode
 runs twice, with the detector and without it (``nis_window: 0``); neither agent looks at the
@@ -447,33 +445,6 @@ def part_nees(args: argparse.Namespace, seeds: list[int], tma: dict[str, Any]) -
     return rows
 
 
-def use_law_velocity_prior() -> None:
-    """Experiment: every new track's prior velocity from the target's law (this process on).
-
-    Wraps :func:`bot_env.tma.tracker.initial_state` (the single env's trackers, both kernels;
-    the pool's forked workers inherit it): the velocity mean and variances become the
-    scenario's ``initial_mean`` and ``initial_std`` of vx, vy (the first target of scenario
-    3), uncorrelated with the position. Not a tracker setting.
-    """
-    import bot_env.tma.tracker as tracker
-    from bot_env.scenario import load_scenario
-
-    target = load_scenario("scenario3").targets[0]
-    v_mean = np.asarray(target.initial_mean, dtype=float)[[1, 3]]
-    v_var = np.diag(np.asarray(target.initial_cov, dtype=float))[[1, 3]]
-    original = tracker.initial_state
-
-    def initial_state(*args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
-        x, p = original(*args, **kwargs)
-        x[[1, 3]] = v_mean
-        p[[1, 3], :] = 0.0
-        p[:, [1, 3]] = 0.0
-        p[1, 1], p[3, 3] = v_var
-        return x, p
-
-    tracker.initial_state = initial_state
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -489,12 +460,6 @@ def main() -> None:
         "--tma", default="{}", help="JSON overrides of the tma block, e.g. '{\"nis_window\": 0}'"
     )
     parser.add_argument("--per-step", action="store_true", help="also print per-step tables")
-    parser.add_argument(
-        "--velocity-prior",
-        choices=("filter", "law"),
-        default="filter",
-        help="experiment: the tracker's prior velocity (filter) or the target law's (law)",
-    )
     parser.add_argument("--json", help="write the rows to this JSON file")
     args = parser.parse_args()
     if args.episodes < 1 or args.workers < 1:
@@ -503,8 +468,6 @@ def main() -> None:
     clash = sorted(set(seeds) & set(RESERVED_SEEDS))
     if clash:
         parser.error(f"seeds {clash[0]}..{clash[-1]} are the comparison's (5000-5099)")
-    if args.velocity_prior == "law":
-        use_law_velocity_prior()
     tma = json.loads(args.tma)
     if not isinstance(tma, dict):
         parser.error(f"--tma: expected a JSON object, got {args.tma!r}")

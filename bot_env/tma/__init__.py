@@ -12,6 +12,7 @@ from bot_env.tma.tracker import (
     measurement_function,
     process_model,
     repair_covariance,
+    velocity_prior,
 )
 
 __all__ = [
@@ -22,4 +23,5 @@ __all__ = [
     "measurement_function",
     "process_model",
     "repair_covariance",
+    "velocity_prior",
 ]

@@ -54,7 +54,14 @@ from bot_env.tma.numba_kernel import (
     nis_of,
     wrap,
 )
-from bot_env.tma.tracker import STATE_DIM, TargetLaw, TargetTracker, initial_state, range_prior
+from bot_env.tma.tracker import (
+    STATE_DIM,
+    TargetLaw,
+    TargetTracker,
+    initial_state,
+    range_prior,
+    velocity_prior,
+)
 
 #: status of an update whose kernel raised (``np.linalg.inv`` of a singular innovation
 #: covariance): the host reruns it through a ``TargetTracker``, which maps a ``LinAlgError``
@@ -380,7 +387,7 @@ class BatchedTracker:
         Number of episodes N.
     laws : sequence of TargetLaw or None, length K, optional
         Each target's initial law, as given to ``TargetTracker`` (required with
-        ``prior_range_m: auto``).
+        ``prior_range_m: auto`` or ``prior_velocity: auto``).
 
     Attributes
     ----------
@@ -518,12 +525,14 @@ class BatchedTracker:
         rows = np.asarray(filters).tolist()
         when = [0] * len(rows) if steps is None else np.asarray(steps).tolist()
         for j, f in enumerate(rows):
-            # the tracker's own prior (range_prior, initial_state), one call per new track
+            # the tracker's own prior (range_prior, velocity_prior, initial_state), one call
+            # per new track
             k = int(when[j])
             law = self._laws[f % self.n_targets]
             r0, sr = range_prior(self.config, law, k, carrier_xy[j])
+            v = velocity_prior(self.config, law, k)
             x, p = initial_state(
-                self.config, carrier_xy[j], float(bearing[j]), float(frequency[j]), r0, sr
+                self.config, carrier_xy[j], float(bearing[j]), float(frequency[j]), r0, sr, v
             )
             self._step_index[f] = k
             self._prior_range_std[f] = sr

@@ -12,10 +12,15 @@ from bot_env.models.geometry import NOMINAL_SOUND_SPEED
 from bot_env.validation import ConfigError, as_choice, as_float, as_int, check_keys, fail
 
 KERNELS = ("filterpy", "numba")
-#: the value of ``prior_range_m`` / ``prior_range_std_m`` that takes them from the target law
+#: the value of ``prior_range_m`` / ``prior_range_std_m`` / ``prior_velocity`` that takes them
+#: from the target law
 AUTO = "auto"
-#: the fields that accept :data:`AUTO`
+#: the fields that accept :data:`AUTO` or a number
 AUTO_FIELDS = ("prior_range_m", "prior_range_std_m")
+#: the value of ``prior_velocity`` for a velocity prior of 0 +- ``prior_speed_std_mps``
+ZERO = "zero"
+#: the allowed values of ``prior_velocity``
+PRIOR_VELOCITIES = (ZERO, AUTO)
 
 
 @dataclass(frozen=True)
@@ -48,8 +53,23 @@ class TMAConfig:
         ``S`` the propagated position covariance and ``u`` the unit vector from the carrier to
         the law's mean. The prior's position covariance is that of the polar-to-Cartesian
         transform of (range, first bearing) (:func:`bot_env.tma.tracker.initial_state`).
+    prior_velocity : {"zero", "auto"}
+        Where the prior velocity (vx, vy) of a new track comes from. ``"zero"`` (the default):
+        mean 0, ``prior_speed_std_mps`` on each component, uncorrelated. ``"auto"``: the
+        target's initial law (the mission brief: the velocity part of ``initial_mean`` /
+        ``initial_cov``) carried by its NCV motion model to the time the track starts - the
+        law's exact velocity mean (2,) and covariance (2, 2) at that step
+        (:meth:`bot_env.tma.tracker.TargetLaw.velocity_at`). The law's position-velocity
+        cross-covariance is *not* carried into the prior: the prior's position block is the
+        first bearing's polar moments, not the law's, and next to its narrow cross-bearing
+        spread the law's cross terms can make the covariance indefinite (scenario 3 at step
+        10: cross 611 m^2/s against 7.8e4 m^2 across the bearing and 1.04 m^2/s^2). The velocity
+        is therefore uncorrelated with the position, its marginal exact. Needs a law whose
+        velocity covariance is positive definite (:func:`bot_env.tma.tracker.check_law`).
+        Also the re-initialisation's prior (:mod:`bot_env.tma.recovery`).
     prior_speed_std_mps : float
-        Standard deviation of each velocity component of the prior (m/s); the mean is 0.
+        Standard deviation of each velocity component of the prior (m/s) with
+        ``prior_velocity: zero`` (unused with ``"auto"``).
     prior_f0_std_hz : float
         Standard deviation of the prior rest frequency (Hz); its mean is the first measured
         frequency.
@@ -93,6 +113,7 @@ class TMAConfig:
     f0_drift_std_hz: float = 1e-4
     prior_range_m: float | str = 10_000.0
     prior_range_std_m: float | str = 5_000.0
+    prior_velocity: str = ZERO
     prior_speed_std_mps: float = 5.0
     prior_f0_std_hz: float = 2.0
     sound_speed: float = NOMINAL_SOUND_SPEED
@@ -134,6 +155,11 @@ class TMAConfig:
         """True when the prior range comes from the target's initial law (``"auto"``)."""
         return self.prior_range_m == AUTO
 
+    @property
+    def auto_velocity(self) -> bool:
+        """True when the prior velocity comes from the target's initial law (``"auto"``)."""
+        return self.prior_velocity == AUTO
+
 
 # keyword bounds and unit passed to as_float for each numeric field
 _FLOAT_BOUNDS: dict[str, dict[str, Any]] = {
@@ -166,6 +192,8 @@ def _validate(d: dict[str, Any], field: str) -> dict[str, Any]:
         name = f"{field}.{key}"
         if key == "kernel":
             out[key] = as_choice(value, name, KERNELS)
+        elif key == "prior_velocity":
+            out[key] = as_choice(value, name, PRIOR_VELOCITIES)
         elif key == "sigma_eps" and value is None:
             out[key] = None  # from the target's motion model
         elif key in AUTO_FIELDS and isinstance(value, str):

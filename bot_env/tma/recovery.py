@@ -15,8 +15,10 @@ measurements barely move it. The track is restarted from the measurements instea
 * the filter's own prior (as :func:`bot_env.tma.tracker.initial_state` starts a track): the
   range from the latest carrier position ``(|p - c| - r0) / sr`` with ``(r0, sr)`` from
   :func:`bot_env.tma.tracker.range_prior` (the target law carried to now with
-  ``prior_range_m: auto``), ``vx / prior_speed_std``, ``vy / prior_speed_std`` and
-  ``(f0 - f_latest) / prior_f0_std``.
+  ``prior_range_m: auto``), the velocity's ``vx / prior_speed_std``, ``vy / prior_speed_std``
+  (``prior_velocity: zero``) or ``L^-1 (v - m_v)`` with ``(m_v, L L^T)`` the target law's
+  velocity moments now (``prior_velocity: auto``, :func:`bot_env.tma.tracker.velocity_prior`),
+  and ``(f0 - f_latest) / prior_f0_std``.
 
 So the fit is the maximum a posteriori state of the window under the prior a new track would
 get: where the window holds little range information (a straight leg far away), the result is
@@ -25,13 +27,14 @@ Doppler flips, the measurements fix the state to tens of metres.
 
 The problem is solved by Levenberg-Marquardt (:func:`scipy.optimize.least_squares`,
 analytic Jacobian from :func:`bot_env.tma.pcrlb.measurement_jacobian`) from several starts
-along the latest bearing (the prior range, and 250 m to 64 km by factors of 2) with zero
-velocity and with the diverged estimate's velocity, and from the diverged estimate itself; the
-smallest cost wins. Its covariance is the Gauss-Newton ``(J^T J)^-1`` with the measurements'
-information divided by ``reinit_inflation`` and by the reduced chi-square of their residuals
-when that exceeds 1 (the constant-velocity window and the linearisation are approximations;
-the prior's information is not inflated). Everything is deterministic (fixed starts, no random
-draw): the vector env reruns the same function on the same numbers.
+along the latest bearing (the prior range, and 250 m to 64 km by factors of 2) with the
+prior's velocity (zero, or the law's mean) and with the diverged estimate's velocity, and from
+the diverged estimate itself; the smallest cost wins. Its covariance is the Gauss-Newton
+``(J^T J)^-1`` with the measurements' information divided by ``reinit_inflation`` and by the
+reduced chi-square of their residuals when that exceeds 1 (the constant-velocity window and
+the linearisation are approximations; the prior's information is not inflated). Everything is
+deterministic (fixed starts, no random draw): the vector env reruns the same function on the
+same numbers.
 """
 
 from __future__ import annotations
@@ -91,6 +94,7 @@ def fit_window(
     steps: Array,
     range_prior: tuple[float, float],
     guess: Array | None = None,
+    velocity_prior: tuple[Array, Array] | None = None,
 ) -> WindowFit | None:
     """The state at the latest of ``n`` measurements that best explains them all.
 
@@ -110,6 +114,10 @@ def fit_window(
         Prior range r0 and its standard deviation sr (m) from the latest carrier position.
     guess : np.ndarray, shape (5,), optional
         An extra starting point (the diverged estimate).
+    velocity_prior : (np.ndarray (2,), np.ndarray (2, 2)), optional
+        Prior mean (m/s) and positive definite covariance (m^2/s^2) of the velocity
+        (``prior_velocity: auto``); None: 0 +- ``config.prior_speed_std_mps`` per axis
+        (``prior_velocity: zero``).
 
     Returns
     -------
@@ -128,6 +136,13 @@ def fit_window(
     sv, s0 = config.prior_speed_std_mps, config.prior_f0_std_hz
     r0, sr = float(range_prior[0]), float(range_prior[1])
     f_last = float(z[-1, 1])
+    if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
+        v_mean = np.zeros(2)
+        v_white = None
+    else:  # whitening L^-1, C = L L^T
+        v_mean = np.asarray(velocity_prior[0], dtype=float).reshape(2)
+        chol = np.linalg.cholesky(np.asarray(velocity_prior[1], dtype=float).reshape(2, 2))
+        v_white = np.linalg.inv(chol)
     cxy, cv = carrier[:, :2], carrier[:, 2:]
     c_last = cxy[-1]
     scale = np.array([sb, sf])
@@ -137,7 +152,11 @@ def fit_window(
         rb = wrap_angle(z[:, 0] - h[:, 0]) / sb
         rf = (z[:, 1] - h[:, 1]) / sf
         r = math.hypot(s[0] - c_last[0], s[2] - c_last[1])
-        prior = np.array([(r - r0) / sr, s[1] / sv, s[3] / sv, (s[4] - f_last) / s0])
+        if v_white is None:
+            prior = np.array([(r - r0) / sr, s[1] / sv, s[3] / sv, (s[4] - f_last) / s0])
+        else:
+            wv = v_white @ (s[[1, 3]] - v_mean)
+            prior = np.array([(r - r0) / sr, wv[0], wv[1], (s[4] - f_last) / s0])
         return np.concatenate([np.column_stack([rb, rf]).ravel(), prior])
 
     def jacobian(s: Array) -> Array:
@@ -150,12 +169,16 @@ def fit_window(
         r = max(math.hypot(dx, dy), 1e-9)
         prior = np.zeros((4, 5))
         prior[0, 0], prior[0, 2] = dx / (r * sr), dy / (r * sr)
-        prior[1, 1], prior[2, 3], prior[3, 4] = 1.0 / sv, 1.0 / sv, 1.0 / s0
+        if v_white is None:
+            prior[1, 1], prior[2, 3] = 1.0 / sv, 1.0 / sv
+        else:
+            prior[np.ix_([1, 2], [1, 3])] = v_white
+        prior[3, 4] = 1.0 / s0
         return np.vstack([jac, prior])
 
     starts = []
     along = np.array([math.sin(z[-1, 0]), math.cos(z[-1, 0])])
-    velocities = [np.zeros(2)]
+    velocities = [v_mean]
     if guess is not None and np.all(np.isfinite(guess)):
         velocities.append(np.asarray(guess, dtype=float)[[1, 3]])
     for r in (r0, *START_RANGES):

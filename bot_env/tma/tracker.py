@@ -14,7 +14,9 @@ mathematics (:mod:`bot_env.tma.numba_kernel`), equal to rounding.
 Prior: the first bearing and a range ``r ~ N(r0, sr^2)`` through the exact moments of the
 polar-to-Cartesian transform (:func:`polar_position_moments`); with ``prior_range_m: auto``
 (scenarios 3-4) ``r0`` and ``sr`` come from the target's initial law as the carrier sees it
-when the track starts (:func:`range_prior`).
+when the track starts (:func:`range_prior`); with ``prior_velocity: auto`` the velocity's mean
+and covariance are that law's at that time (:func:`velocity_prior`), else 0 +-
+``prior_speed_std_mps``.
 
 Divergence: a sliding-window test of the normalised innovations squared restarts a track
 whose estimate no longer explains the measurements (a close pass can throw the UKF tens of
@@ -169,16 +171,47 @@ class TargetLaw:
         mean, cov = self.model.moments(self.mean, self.cov, int(step))
         return mean[[0, 2]], cov[np.ix_([0, 2], [0, 2])]
 
+    def velocity_at(self, step: int) -> tuple[Array, Array]:
+        """Mean (2,) and covariance (2, 2) of the velocity (vx, vy) after ``step`` steps.
+
+        In m/s and m^2/s^2: the exact moments of the NCV law (:meth:`NCVTargetModel.moments`),
+        the initial velocity covariance plus the accumulated acceleration noise.
+        """
+        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        return mean[[1, 3]], cov[np.ix_([1, 3], [1, 3])]
+
 
 def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
-    """Raise ConfigError when ``config`` asks for ``"auto"`` and ``law`` cannot provide it."""
-    if not config.auto_range:
+    """Raise ConfigError when ``config`` asks for ``"auto"`` and ``law`` cannot provide it.
+
+    ``prior_range_m: auto`` needs a law (and ``prior_range_std_m: auto`` a position spread in
+    every direction); ``prior_velocity: auto`` needs a law whose velocity covariance is
+    positive definite.
+    """
+    if not (config.auto_range or config.auto_velocity):
         return
     if law is None:
+        if config.auto_range:
+            raise ConfigError(
+                "tma.prior_range_m: got 'auto' but the tracker has no target law; allowed: a "
+                "tracker built with law=TargetLaw.from_target(...) (the env does), or a "
+                "number (m)"
+            )
         raise ConfigError(
-            "tma.prior_range_m: got 'auto' but the tracker has no target law; allowed: a "
-            "tracker built with law=TargetLaw.from_target(...) (the env does), or a number (m)"
+            "tma.prior_velocity: got 'auto' but the tracker has no target law; allowed: a "
+            "tracker built with law=TargetLaw.from_target(...) (the env does), or 'zero' "
+            "(0 +- prior_speed_std_mps)"
         )
+    vel_cov = law.cov[np.ix_([1, 3], [1, 3])]
+    if config.auto_velocity and not np.linalg.eigvalsh(vel_cov).min() > 0.0:
+        raise ConfigError(
+            f"tma.prior_velocity: got 'auto' but target {law.name}'s initial law has no "
+            f"velocity spread in some direction (velocity covariance {vel_cov.tolist()} "
+            "m^2/s^2); allowed: initial_std > 0 in vx and vy, or 'zero' (0 +- "
+            "prior_speed_std_mps)"
+        )
+    if not config.auto_range:
+        return
     pos_cov = law.cov[np.ix_([0, 2], [0, 2])]
     if config.prior_range_std_m == AUTO and not np.linalg.eigvalsh(pos_cov).min() > 0.0:
         raise ConfigError(
@@ -229,6 +262,32 @@ def range_prior(
     return r0, math.sqrt(float(u @ cov @ u))
 
 
+def velocity_prior(config: TMAConfig, law: TargetLaw | None, step: int) -> tuple[Array, Array]:
+    """Prior mean (2,) and covariance (2, 2) of the velocity (vx, vy) of a track at ``step``.
+
+    ``prior_velocity: zero``: 0 and ``prior_speed_std_mps^2`` on the diagonal (m/s, m^2/s^2).
+    ``prior_velocity: auto``: the target law carried to ``step`` (:meth:`TargetLaw.velocity_at`);
+    its position-velocity cross-covariance is left out (see ``TMAConfig.prior_velocity``).
+
+    Parameters
+    ----------
+    config : TMAConfig
+    law : TargetLaw or None
+        Required with ``"auto"`` (:func:`check_law`).
+    step : int
+        Time steps since the law's time 0.
+    """
+    if not config.auto_velocity:
+        try:
+            var = config.prior_speed_std_mps**2
+        except OverflowError:  # a Python float squared past 1.8e308: initial_state refuses it
+            var = math.inf
+        return np.zeros(2), np.array([[var, 0.0], [0.0, var]])
+    check_law(config, law)
+    assert law is not None
+    return law.velocity_at(step)
+
+
 def polar_position_moments(
     carrier_xy: Array, bearing_rad: float, bearing_std_rad: float, r0: float, range_std: float
 ) -> tuple[Array, Array]:
@@ -272,13 +331,15 @@ def initial_state(
     frequency_hz: float,
     range_m: float | None = None,
     range_std_m: float | None = None,
+    velocity: tuple[Array, Array] | None = None,
 ) -> tuple[Array, Array]:
     """Prior mean (5,) and covariance (5, 5) from a first bearing and frequency.
 
     The position is the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` and the
     bearing ``b ~ N(bearing, bearing_std^2)`` (:func:`polar_position_moments`, exact first two
-    moments); the velocity is 0 with ``prior_speed_std_mps`` on each component; ``f0`` is the
-    measured frequency with ``prior_f0_std_hz``.
+    moments); the velocity is :func:`velocity_prior`'s (0 with ``prior_speed_std_mps`` on each
+    component, or the target law's), uncorrelated with the position; ``f0`` is the measured
+    frequency with ``prior_f0_std_hz``.
 
     Parameters
     ----------
@@ -290,7 +351,17 @@ def initial_state(
     range_m, range_std_m : float, optional
         r0 and sr (m): by default the config's numbers (:func:`range_prior` resolves
         ``"auto"``; with ``"auto"`` they must be given).
+    velocity : (np.ndarray (2,), np.ndarray (2, 2)), optional
+        Velocity mean (m/s) and covariance (m^2/s^2): by default 0 +- ``prior_speed_std_mps``
+        (:func:`velocity_prior` resolves ``prior_velocity: auto``; with it they must be given).
     """
+    if velocity is None:
+        if config.auto_velocity:
+            raise ConfigError(
+                "initial_state: tma.prior_velocity is 'auto'; allowed: pass velocity (from "
+                "velocity_prior)"
+            )
+        velocity = velocity_prior(config, None, 0)
     if range_m is None or range_std_m is None:
         if config.auto_range or config.prior_range_std_m == AUTO:
             raise ConfigError(
@@ -302,18 +373,20 @@ def initial_state(
         pos, pos_cov = polar_position_moments(
             carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
         )
-        x = np.array([pos[0], 0.0, pos[1], 0.0, float(frequency_hz)])
+        v_mean, v_cov = velocity
+        x = np.array([pos[0], float(v_mean[0]), pos[1], float(v_mean[1]), float(frequency_hz)])
         p = np.zeros((STATE_DIM, STATE_DIM))
         p[np.ix_([0, 2], [0, 2])] = pos_cov
-        p[1, 1] = p[3, 3] = config.prior_speed_std_mps**2
+        p[np.ix_([1, 3], [1, 3])] = v_cov
         p[4, 4] = config.prior_f0_std_hz**2
         finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(p)))
     except OverflowError:  # a Python float squared past 1.8e308
         finite = False
     if not finite:  # overflow guard: one line naming the settings, not a numpy traceback
         raise ConfigError(
-            f"tma: the prior (range {range_m:g} m, range std {range_std_m:g} m, speed std "
-            f"{config.prior_speed_std_mps:g} m/s, f0 std {config.prior_f0_std_hz:g} Hz) "
+            f"tma: the prior (range {range_m:g} m, range std {range_std_m:g} m, velocity "
+            f"{np.asarray(velocity[0]).tolist()} m/s with covariance "
+            f"{np.asarray(velocity[1]).tolist()} m^2/s^2, f0 std {config.prior_f0_std_hz:g} Hz) "
             "overflows; allowed: tma.prior_range_m, prior_range_std_m, prior_speed_std_mps "
             "and prior_f0_std_hz whose squares are finite (see docs/validation.md)"
         )
@@ -555,7 +628,7 @@ class TargetTracker:
         ``config.sigma_eps`` overrides it (a mismatched filter, on purpose).
     law : TargetLaw, optional
         The target's initial law (the mission brief); required when ``config.prior_range_m``
-        is ``"auto"`` (ConfigError otherwise).
+        or ``config.prior_velocity`` is ``"auto"`` (ConfigError otherwise).
 
     Attributes
     ----------
@@ -674,7 +747,8 @@ class TargetTracker:
             Measured frequency (Hz); the prior mean of f0.
         step : int
             Time steps since the target law's time 0 (the env's time index): where
-            ``prior_range_m: auto`` takes the law (:func:`range_prior`).
+            ``prior_range_m: auto`` and ``prior_velocity: auto`` take the law
+            (:func:`range_prior`, :func:`velocity_prior`).
         carrier_vxy : array_like, shape (2,), optional
             Carrier velocity (m/s); with it the measurement also joins the window that a
             re-initialisation fits.
@@ -683,7 +757,8 @@ class TargetTracker:
         b, f = self._finite_measurement(bearing, frequency)
         self.step_index = as_int(step, "step", ge=0)
         r0, sr = range_prior(self.config, self.law, self.step_index, cxy)
-        x, p = initial_state(self.config, cxy, b, f, r0, sr)
+        v = velocity_prior(self.config, self.law, self.step_index)
+        x, p = initial_state(self.config, cxy, b, f, r0, sr, v)
         self._prior_range_std = sr
         self._x, self._p = x, p
         self._good_x, self._good_p = x.copy(), p.copy()
@@ -781,11 +856,21 @@ class TargetTracker:
             return
         z, c, k = self._buf_z[-n:], self._buf_c[-n:], self._buf_k[-n:]
         r0, sr = range_prior(self.config, self.law, self.step_index, c[-1, :2])
-        fit = fit_window(self.config, self.dt, z, c, k, (r0, sr), guess=self._x)
+        v = velocity_prior(self.config, self.law, self.step_index)
+        fit = fit_window(
+            self.config,
+            self.dt,
+            z,
+            c,
+            k,
+            (r0, sr),
+            guess=self._x,
+            velocity_prior=v if self.config.auto_velocity else None,
+        )
         if fit is not None and has_sigma_points(fit.cov, self._lam):
             x, p = fit.mean, fit.cov
         else:  # the prior at the latest bearing
-            x, p = initial_state(self.config, c[-1, :2], z[-1, 0], z[-1, 1], r0, sr)
+            x, p = initial_state(self.config, c[-1, :2], z[-1, 0], z[-1, 1], r0, sr, v)
         self._prior_range_std = sr
         self._x, self._p = x, p
         self._good_x, self._good_p = x.copy(), p.copy()
@@ -888,9 +973,11 @@ class TargetTracker:
         else:  # a set_state() track that never had one: the law's widest position spread
             assert self.law is not None  # check_law
             sr = math.sqrt(float(np.linalg.eigvalsh(self.law.position_at(self.step_index)[1])[-1]))
-        return np.diag(
-            [sr**2, c.prior_speed_std_mps**2, sr**2, c.prior_speed_std_mps**2, c.prior_f0_std_hz**2]
-        )
+        if c.auto_velocity:  # the law's velocity variances now
+            vx2, vy2 = np.diag(velocity_prior(c, self.law, self.step_index)[1]).tolist()
+        else:
+            vx2 = vy2 = c.prior_speed_std_mps**2
+        return np.diag([sr**2, vx2, sr**2, vy2, c.prior_f0_std_hz**2])
 
     @staticmethod
     def _finite_measurement(bearing: float, frequency: float) -> tuple[float, float]:

@@ -52,7 +52,9 @@ tma:                             # the onboard UKF (bot_env/tma); measurement no
   prior_range_m: auto            # range along the first bearing: the target law (initial_mean,
                                  # initial_std, carried to the track's start) seen from the carrier
   prior_range_std_m: auto        # m: that law's spread along the line of sight (about 1 km here)
-  prior_speed_std_mps: 5.0       # m/s per axis
+  prior_velocity: auto           # the target law's velocity (-4, -1) +- 1 m/s per axis, carried to
+                                 # the track's start (zero: 0 +- prior_speed_std_mps)
+  prior_speed_std_mps: 5.0       # m/s per axis, with prior_velocity: zero only
   prior_f0_std_hz: 2.0           # Hz, rest frequency around the first measured frequency
   kernel: filterpy               # reference implementation (numba: same filter, faster)
   nis_window: 4                  # divergence test on the NIS of the last 4 updates (0: off)

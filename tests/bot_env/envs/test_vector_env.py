@@ -810,8 +810,9 @@ def test_track_reinitializations_equal_botenvs():
     through TargetTracker's own code, and its ``tma_reinitialized`` /
     ``tma_reinitializations`` infos equal the BOTEnvs', bit for bit."""
     seeds = [6114, 31016]
-    venv = BOTVectorEnv("scenario3", num_envs=2)
-    ref = Reference("scenario3", 2)
+    zero = {"prior_velocity": "zero"}  # the velocity prior these close passes diverged with
+    venv = BOTVectorEnv("scenario3", num_envs=2, tma=zero)
+    ref = Reference("scenario3", 2, tma=zero)
     _, info_r = ref.reset(seed=seeds)
     _, info_v = venv.reset(seed=seeds)
     assert_same(info_r, info_v)

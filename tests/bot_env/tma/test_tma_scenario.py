@@ -15,8 +15,8 @@ def position_error(record, t):
     return float(np.hypot(m[0] - w[0], m[2] - w[2]))
 
 
-def prefix_statistics():
-    env = gym.make("bot_env/Scenario3-v0").unwrapped
+def prefix_statistics(**tma):
+    env = gym.make("bot_env/Scenario3-v0", tma=tma).unwrapped
     f0 = env.scenario.targets[0].tonal_frequency
     before, after, nees = [], [], []
     for seed in range(RUNS):
@@ -37,10 +37,20 @@ def prefix_statistics():
     return np.array(before), np.array(after), np.array(nees)
 
 
-def test_manoeuvres_shrink_the_error_and_the_filter_is_consistent():
-    before, after, nees = prefix_statistics()
+@pytest.mark.parametrize(
+    ("tma", "ratio"),
+    [
+        # the prior velocity 0 +- 5 m/s: the error at the first turn is large
+        ({"prior_velocity": "zero"}, 0.4),
+        # the scenario's: the law's velocity (-4, -1) +- 1 m/s, a smaller error before the
+        # turns (median 850 m on these seeds) that they still more than halve (370 m)
+        ({}, 0.5),
+    ],
+)
+def test_manoeuvres_shrink_the_error_and_the_filter_is_consistent(tma, ratio):
+    before, after, nees = prefix_statistics(**tma)
     # the two turns make range observable: the error falls several-fold
-    assert np.median(after) < 0.4 * np.median(before), (np.median(before), np.median(after))
+    assert np.median(after) < ratio * np.median(before), (np.median(before), np.median(after))
     # average NEES of the 5-D state inside its two-sided 95% chi-square interval
     lo, hi = chi2.ppf([0.025, 0.975], 5 * RUNS) / RUNS
     assert lo < nees.mean() < hi, (nees.mean(), lo, hi)
@@ -62,10 +72,15 @@ def random_feasible_episode(seed, **tma):
 @pytest.mark.parametrize(
     ("seed", "tma", "fired_at"),
     [
-        # the reproducer, with the prior the scenario had then (12 +- 6 km)
-        (6114, {"prior_range_m": 12_000.0, "prior_range_std_m": 6_000.0}, 37),
-        # one of the 5 in 10^4 random-move episodes that still diverged with the auto prior
-        (31016, {}, 42),
+        # the reproducer, with the prior the scenario had then (12 +- 6 km, 0 +- 5 m/s)
+        (
+            6114,
+            {"prior_range_m": 12_000.0, "prior_range_std_m": 6_000.0, "prior_velocity": "zero"},
+            37,
+        ),
+        # one of the 5 in 10^4 random-move episodes that still diverged with the auto range
+        # prior (and the velocity prior 0 +- 5 m/s the scenario had then)
+        (31016, {"prior_velocity": "zero"}, 42),
     ],
 )
 def test_close_pass_divergence_is_detected_and_recovered(seed, tma, fired_at):
