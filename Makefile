@@ -37,7 +37,7 @@ pre-commit: $(STAMP)  # install the git hooks of .pre-commit-config.yaml
 test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
 
-BENCHMARKS := tl_fields tl_convergence reciprocity env_step tma_filter tma_consistency quantization planner rl_budget
+BENCHMARKS := tl_fields tl_convergence pe_reference reciprocity env_step tma_filter tma_consistency quantization planner rl_budget
 
 # every benchmark with its defaults, each writing out/bench/<name>.json ({"meta", "rows"});
 # hours in all on 2 CPUs (the planner's studies dominate): run one with `make bench-<name>`
