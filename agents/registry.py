@@ -78,7 +78,9 @@ AGENTS: dict[str, AgentEntry] = {
     ),
     "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
     "rollout": AgentEntry(
-        _rollout, ("base", "n_samples"), "one-step lookahead over a base policy's cost-to-go"
+        _rollout,
+        ("base", "n_samples", "model", "margin"),
+        "one-step lookahead over a base policy's cost-to-go (base rl: model ALGO:PATH)",
     ),
     ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
 }

@@ -14,6 +14,9 @@
     python benchmarks/planner.py --part terminal --env bot_env/Scenario3-v0 --workers 2
                                   # the whole-mission planners: terminal value, olfc, rollout,
                                   # the best open-loop plan (tuning seeds 1000+)
+    python benchmarks/planner.py --part rollout_rl --episodes 20 --workers 2
+                                  # rollout over a committed RL policy against that policy
+                                  # (scenarios 3-4, tuning seeds 1000+)
 
 Timing: one replan at the first decision of seed 0, split into quantization (sampling + CLVQ
 + Lloyd + counting), stage costs and DP, against M, NR, the window H and the lattice; plus the
@@ -494,6 +497,117 @@ def terminal_part(
             )
 
 
+def rl_model(env_id: str, algo: str = "maskable_ppo", seed: int = 0) -> str:
+    """The committed model ``ALGO:models/<algo>/<env>/<seed>.zip`` of ``env_id``."""
+    return f"{algo}:{ROOT / 'models' / algo / env_id.replace('/', '_') / f'{seed}.zip'}"
+
+
+def rollout_rl_part(
+    rows: list,
+    episodes: int,
+    envs: list[str],
+    first_seed: int,
+    workers: int,
+    n_samples: tuple[int, ...] = (16, 32),
+    algo: str = "maskable_ppo",
+    block: int = 2,
+) -> None:
+    """Rollout over a committed RL policy against that policy alone (issue 11).
+
+    For each env: the model ``models/<algo>/<env>/0.zip``, rollout over it with S sampled
+    futures (``{"name": "rollout", "base": ALGO:PATH, "n_samples": S}``) and with a margin of
+    two standard errors (``margin: 2``, about the largest of 44 t statistics under no
+    difference), and the oracle, on common tuning seeds ``first_seed ..``. Reported: regret
+    against the oracle, the paired difference rollout - base (negative: rollout improves its
+    base) with its 95% CI, the seeds where it is better / worse, and the decision time per
+    step (the median over the episodes of their p50 and p95). The seeds run in blocks of
+    ``block``, every variant on each block, and the table so far is printed after each block
+    (a run stopped early has a complete table of its first seeds).
+    """
+    from agents.experiments.evaluation import run_evaluation
+
+    for env_id in envs:
+        base = rl_model(env_id, algo)
+        variants: dict[str, object] = {"oracle": "oracle", algo: base}
+        for s in n_samples:
+            variants[f"rollout({algo}) S={s}"] = {"name": "rollout", "base": base, "n_samples": s}
+        s_max = max(n_samples)
+        variants[f"rollout({algo}) S={s_max} margin=2"] = {
+            "name": "rollout",
+            "base": base,
+            "n_samples": s_max,
+            "margin": 2.0,
+        }
+        pairs = {env_id: list(variants.items())}
+        by_agent: dict[str, list] = {}
+        table: list[dict] = []
+        for b0 in range(0, episodes, block):
+            n = min(block, episodes - b0)
+            results = run_evaluation(
+                pairs, n, first_seed + b0, workers=min(workers, n), progress=False
+            )
+            for r in results.results:
+                by_agent.setdefault(r.agent, []).append(r)
+            table = _rollout_rl_table(env_id, base, algo, variants, by_agent, first_seed)
+        rows += table
+
+
+def _rollout_rl_table(
+    env_id: str,
+    base: str,
+    algo: str,
+    variants: dict[str, object],
+    by_agent: dict[str, list],
+    first_seed: int,
+) -> list[dict]:
+    """Print the ``rollout_rl`` table of the episodes so far; its rows."""
+    for rs in by_agent.values():
+        rs.sort(key=lambda r: r.seed)
+    cost = {a: np.array([r.mean_cost for r in rs]) for a, rs in by_agent.items()}
+    oracle, c_base = cost["oracle"], cost[algo]
+    episodes = oracle.size
+    print(f"\n{env_id}: {episodes} seeds from {first_seed}; dB/step; base {base}")
+    print(
+        f"{'agent':32s} {'regret':>14s} {'vs base':>15s} {'better/worse':>12s} "
+        f"{'decision p50 s':>14s} {'p95 s':>7s}"
+    )
+    out = []
+    for name in variants:
+        if name == "oracle":
+            continue
+        c = cost[name]
+        g, g_ci = mean_ci(c - oracle)
+        d, d_ci = mean_ci(c - c_base) if name != algo else (0.0, 0.0)
+        dec50 = float(np.median([r.decision_p50_s for r in by_agent[name]]))
+        dec95 = float(np.median([r.decision_p95_s for r in by_agent[name]]))
+        wins = f"{int((c < c_base).sum())}/{int((c > c_base).sum())}"
+        out.append(
+            {
+                "part": "rollout_rl",
+                "env": env_id,
+                "agent": name,
+                "spec": variants[name],
+                "episodes": episodes,
+                "first_seed": first_seed,
+                "cost": float(c.mean()),
+                "regret": g,
+                "regret_ci": g_ci,
+                "vs_base": d,
+                "vs_base_ci": d_ci,
+                "better_worse": wins,
+                "decision_p50_s": dec50,
+                "decision_p95_s": dec95,
+                "per_seed_vs_base": (c - c_base).tolist(),
+            }
+        )
+        print(
+            f"{name:32s} {g:7.3f} ± {g_ci:4.2f} {d:8.3f} ± {d_ci:4.2f} {wins:>12s} "
+            f"{dec50:14.3f} {dec95:7.3f}",
+            flush=True,
+        )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -510,6 +624,7 @@ def main() -> None:
             "grid",
             "horizon_tma",
             "terminal",
+            "rollout_rl",
             "defaults",
             "all",
         ],
@@ -526,6 +641,13 @@ def main() -> None:
         nargs="+",
         choices=sorted(TERMINAL_VARIANTS),
         help="variants of the terminal part (default: all; oracle is always run)",
+    )
+    parser.add_argument(
+        "--samples",
+        type=int,
+        nargs="+",
+        default=[16, 32],
+        help="sampled futures S of the rollout_rl part (the largest also with margin 2)",
     )
     parser.add_argument("--json")
     args = parser.parse_args()
@@ -555,6 +677,10 @@ def main() -> None:
             keep = {"oracle", "open_loop", *args.agents}
             variants = {k: v for k, v in TERMINAL_VARIANTS.items() if k in keep}
         terminal_part(rows, args.episodes, envs, args.first_seed, args.workers, variants)
+    if args.part == "rollout_rl":  # rollout over a committed RL policy: about an hour
+        envs = args.env or ["bot_env/Scenario3-v0", "bot_env/Scenario4-v0"]
+        samples = tuple(args.samples)
+        rollout_rl_part(rows, args.episodes, envs, args.first_seed, args.workers, samples)
     if args.part == "defaults":  # whole episodes of the default planner: timing only
         envs = args.env or sorted(bot_env.SCENARIO_IDS)
         defaults_part(rows, args.episodes, envs, args.first_seed)

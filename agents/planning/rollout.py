@@ -43,10 +43,18 @@ from agents.baselines import mean_path
 from agents.planning.dp import action_shifts
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, sample_trajectories
 from agents.planning.open_loop import OpenLoopSolution, solve_open_loop
+from agents.planning.policy_rollout import (
+    ROLLOUT_ALGOS,
+    LearnedPolicy,
+    PolicyBranches,
+    parse_model_spec,
+    sample_futures,
+)
+from bot_env.envs.branching import BranchState, prefix_positions
 from bot_env.mission import Mission
-from bot_env.validation import as_choice, as_int
+from bot_env.validation import as_choice, as_float, as_int, fail
 
-BASES = ("best_fixed_depth", "ce", "open_loop")
+BASES = ("best_fixed_depth", "ce", "open_loop", "rl")
 
 
 def follow_policy(sol: OpenLoopSolution, first: np.ndarray) -> np.ndarray:
@@ -128,10 +136,19 @@ class RolloutPlanner(Agent):
     seed : int
         Seed of its sampled futures.
     base : str
-        ``"best_fixed_depth"``, ``"ce"`` or ``"open_loop"``.
+        ``"best_fixed_depth"``, ``"ce"``, ``"open_loop"``, ``"rl"`` (with ``model``) or
+        ``"ALGO:PATH"`` (the same as ``base="rl", model="ALGO:PATH"``).
     n_samples : int
         Sampled futures S that score the moves (and, for ``open_loop``, as many again that
         make the plans).
+    model : str or None
+        The base policy of ``base="rl"``: ``"ALGO:PATH"`` of a trained model (ALGO in
+        :data:`~agents.planning.policy_rollout.ROLLOUT_ALGOS`), checked as ``bot eval`` checks
+        it (run record, spaces, VecNormalize statistics beside it).
+    margin : float
+        Base ``rl`` only: leave the base policy's own move only when the best move's paired
+        advantage on the S futures exceeds ``margin`` standard errors (0: plain rollout, the
+        least mean cost). A guard against choosing a move for its Monte Carlo luck.
     """
 
     name = "rollout"
@@ -142,12 +159,35 @@ class RolloutPlanner(Agent):
         seed: int = 0,
         base: str = "ce",
         n_samples: int = 32,
+        model: str | None = None,
+        margin: float = 0.0,
     ) -> None:
         super().__init__(env, seed)
+        if isinstance(base, str) and ":" in base:  # base: ALGO:PATH
+            if model is not None:
+                raise fail("rollout.model", model, "no model when base is ALGO:PATH")
+            base, model = "rl", base
         self.base = as_choice(base, "rollout.base", BASES)
         self.n_samples = as_int(n_samples, "rollout.n_samples", ge=1)
+        self.margin = as_float(margin, "rollout.margin", ge=0.0)
+        self.deviations = 0  # decisions (base rl) that left the base policy's own move
         self.name = f"rollout({self.base})"
         self.forecasts: list[float] = []
+        self.branches: PolicyBranches | None = None
+        if self.base == "rl":
+            if model is None:
+                raise fail(
+                    "rollout.model",
+                    None,
+                    f"'ALGO:PATH' of a trained model (ALGO in {list(ROLLOUT_ALGOS)}) with base rl",
+                )
+            parse_model_spec(model, "rollout.model")
+            self.branches = PolicyBranches(self.mission, LearnedPolicy(self.mission, model))
+        elif model is not None:
+            raise fail("rollout.model", model, f"no model with base {self.base!r} (only with rl)")
+        if self.margin > 0.0 and self.base != "rl":
+            raise fail("rollout.margin", margin, f"0 with base {self.base!r} (a margin needs rl)")
+        self._last: tuple[int, np.ndarray] | None = None  # (time index, carrier position)
 
     @override
     def act(self, observation: np.ndarray, info: Info) -> int:
@@ -155,14 +195,68 @@ class RolloutPlanner(Agent):
         mission = self.mission
         actions = self.feasible_actions(info)
         steps = int(info["steps_remaining"])
-        mean, cov, _ = belief(info)
-        futures = sample_trajectories(mission, mean, cov, steps, self.n_samples, self.rng)
-        paths = self._base_paths(info, actions, futures, mean, cov)
-        q = path_costs(mission, paths, futures)
-        best = int(np.argmin(q))
+        if self.branches is not None:
+            q, best = self._policy_choice(info, actions)
+        else:
+            mean, cov, _ = belief(info)
+            futures = sample_trajectories(mission, mean, cov, steps, self.n_samples, self.rng)
+            paths = self._base_paths(info, actions, futures, mean, cov)
+            q = path_costs(mission, paths, futures)
+            best = int(np.argmin(q))
         self.forecasts.append(float(q[best]) / steps)
         self.replan_times.append(time.perf_counter() - t_start)
         return int(actions[best])
+
+    @override
+    def reset(self, observation: np.ndarray, info: Info) -> None:
+        super().reset(observation, info)
+        self._last = None
+
+    def previous_position(self, info: Info) -> np.ndarray:
+        """The carrier's position one step before the present (m, (3,)): its own memory.
+
+        The position of its previous decision; at the first decision, the nominal course's
+        through the filtering-only prefix (:func:`~bot_env.envs.branching.prefix_positions`,
+        the env's own float operations); for an agent started later in a mission without that
+        memory, the present position less the nominal displacement.
+        """
+        t0, here = int(info["time_index"]), np.asarray(info["carrier_position"], dtype=float)
+        if t0 == 0:
+            return here.copy()
+        if self._last is not None and self._last[0] == t0 - 1:
+            return self._last[1].copy()
+        prefix = prefix_positions(self.mission, t0)
+        if np.array_equal(prefix[t0], here):
+            return prefix[t0 - 1]
+        return here - self.mission.nominal[t0 - 1]
+
+    def _policy_choice(self, info: Info, actions: np.ndarray) -> tuple[np.ndarray, int]:
+        """Mean total costs (A,) of the moves followed by the learned base, and the choice.
+
+        The choice is the least mean cost, unless ``margin`` > 0 and its paired advantage
+        over the base policy's own move (the same futures) is less than ``margin`` standard
+        errors: then the base's move (``deviations`` counts the decisions that leave it).
+        """
+        assert self.branches is not None
+        k, s = self.mission.n_targets, self.n_samples
+        state = BranchState.from_decision(info, self.previous_position(info))
+        self._last = (state.time_index, state.carrier_position.copy())
+        targets = sample_futures(self.mission, info, s, self.rng)
+        h = targets.shape[1] - 1
+        noise = self.rng.standard_normal((s, h, k, 2))
+        draws = self.rng.random((s, h, k))
+        costs, base = self.branches.costs(state, actions, targets, noise, draws)
+        q = costs.mean(axis=1)
+        best = int(np.argmin(q))
+        own = self.nearest_feasible(base, info)  # the move the env would apply for the base
+        j = int(np.searchsorted(actions, own))
+        if self.margin > 0.0 and best != j:
+            d = costs[best] - costs[j]
+            se = float(d.std(ddof=1)) / np.sqrt(s) if s > 1 else np.inf
+            if not float(d.mean()) < -self.margin * se:
+                best = j
+        self.deviations += int(best != j)
+        return q, best
 
     def _base_paths(
         self,

@@ -49,6 +49,11 @@ def _rl(env_id: str) -> list[str]:
     ]
 
 
+def _rollout_rl(env_id: str) -> dict:
+    """Rollout over the committed MaskablePPO model: its branches start from the belief."""
+    return {"name": "rollout", "base": _rl(env_id)[2], "n_samples": 4}
+
+
 class TruthSwap:
     """Replace everything an env holds of the truth by garbage while an agent decides.
 
@@ -112,7 +117,7 @@ def decisions(env: gym.Env, spec, seed: int, swap: bool, via_predict: bool = Fal
 )
 def test_swapping_the_truth_changes_no_fair_decision(env_id, horizon):
     env = gym.make(env_id, horizon_steps=horizon)
-    for k, spec in enumerate(FAIR + _rl(env_id)):
+    for k, spec in enumerate(FAIR + _rl(env_id) + [_rollout_rl(env_id)]):
         seed = 5 + k % 2
         reference = decisions(env, spec, seed, swap=False)
         assert reference == decisions(env, spec, seed, swap=True), spec

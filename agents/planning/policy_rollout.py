@@ -1,0 +1,238 @@
+"""A learned policy's cost-to-go on sampled futures: the ``rl`` base of rollout.
+
+A committed RL policy (``models/manifest.json``) decides from its observations, which depend on
+what the carrier hears, so its cost-to-go needs the measurements simulated too. For every
+candidate first move ``a`` and every sampled future ``s`` one branch of a
+:class:`~bot_env.envs.branching.BranchSimulator` starts from the carrier's present state (its
+position and previous position, its TMA's mean and covariance: :class:`BranchState`), with the
+target trajectory ``w^s`` drawn from the present belief and measurement noise and detection draws
+of its own; it applies ``a``, then lets the policy choose every later move from the branch's own
+observations (built as the env builds them, the onboard UKF updated on the branch's simulated
+bearings and frequencies) to the mission's end. The A x S branches step in lockstep, as one
+vector env, and the policy decides for all of them in one batched call. Futures and noise are
+common to all moves (common random numbers): the moves' totals differ by the moves alone.
+
+Recurrent policies are refused: their cost-to-go would need the hidden state of the real
+episode's history, which a branch does not have.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.rl.algorithms import ALGOS
+from bot_env.envs.bot_env import observation_space
+from bot_env.envs.branching import BranchSimulator, BranchState
+from bot_env.mission import Mission
+from bot_env.validation import ConfigError, fail
+
+#: algorithms whose policies rollout can simulate (stateless given the observation)
+ROLLOUT_ALGOS = tuple(a for a in ALGOS if a != "recurrent_ppo")
+#: observation variants a base model may have been trained on (``BOTEnv(observation_features)``)
+FEATURE_CHOICES = (None, "planner")
+
+
+def sample_futures(
+    mission: Mission, info: Mapping[str, Any], n: int, rng: np.random.Generator
+) -> np.ndarray:
+    """Target futures (n, R + 1, K, 4) from the present belief, for simulated measurements.
+
+    With TMA, each target's initial state is drawn from its UKF posterior ``N(tma_mean,
+    tma_cov)`` (5-D: x, vx, y, vy, f0) *conditioned on f0 = the target's tonal frequency* of
+    the scenario (the frequency the simulated sonar hears, as the real one does): the
+    posterior correlates f0 with the velocity through the Doppler shift, and a velocity drawn
+    from its marginal with the scenario's f0 would give Doppler shifts the filter finds
+    implausible (its divergence test fires). A target without a track yet is drawn from its
+    prior law carried to the present (:meth:`NCVTargetModel.moments`). Without TMA, from the
+    belief (the known state). Then each path follows the target's motion model, R steps.
+
+    Parameters
+    ----------
+    info : mapping
+        The decision view (``steps_remaining``, the belief, the TMA keys).
+    n : int
+        Number of futures S.
+    """
+    sc = mission.scenario
+    steps, t0 = int(info["steps_remaining"]), int(info["time_index"])
+    mean4, cov4, _ = info["belief_mean"], info["belief_cov"], info["belief_known"]
+    out = np.empty((n, steps + 1, mission.n_targets, 4))
+    for k, model in enumerate(mission.target_models):
+        m, c = np.asarray(mean4[k], dtype=float), np.asarray(cov4[k], dtype=float)
+        if "tma_mean" in info:
+            if bool(info["tma_initialized"][k]):
+                mu, p = np.asarray(info["tma_mean"][k]), np.asarray(info["tma_cov"][k])
+                p = 0.5 * (p + p.T)
+                gain = p[:4, 4] / p[4, 4] if p[4, 4] > 0.0 else np.zeros(4)
+                m = mu[:4] + gain * (sc.targets[k].tonal_frequency - mu[4])
+                c = p[:4, :4] - np.outer(gain, p[4, :4])
+            else:  # no track yet: the prior law, carried to the present
+                tgt = sc.targets[k]
+                m, c = model.moments(np.asarray(tgt.initial_mean), np.asarray(tgt.initial_cov), t0)
+        vals, vecs = np.linalg.eigh(0.5 * (c + c.T))
+        root = vecs * np.sqrt(np.clip(vals, 0.0, None))
+        w0 = m + rng.standard_normal((n, 4)) @ root.T
+        eps = rng.standard_normal((steps, n, 2))
+        out[:, :, k, :] = model.simulate(w0, eps).transpose(1, 0, 2)
+    return out
+
+
+def parse_model_spec(spec: Any, field: str) -> tuple[str, str]:
+    """``"ALGO:PATH"`` as (algo, path), or a ConfigError naming ``field``."""
+    allowed = f"'ALGO:PATH' of a committed model, ALGO in {list(ROLLOUT_ALGOS)}"
+    if not isinstance(spec, str) or ":" not in spec:
+        raise fail(field, spec, allowed)
+    algo, path = spec.split(":", 1)
+    if algo == "recurrent_ppo":
+        raise fail(field, spec, f"{allowed} (a recurrent policy needs its episode's history)")
+    if algo not in ROLLOUT_ALGOS or not path:
+        raise fail(field, spec, allowed)
+    return algo, path
+
+
+class LearnedPolicy:
+    """A committed SB3 model deciding for a batch of simulated observations.
+
+    Parameters
+    ----------
+    mission : Mission
+        The mission it acts in (its scenario must be the model's).
+    spec : str
+        ``"ALGO:PATH"``, checked by :func:`agents.rl.policy.load_model` (run record, spaces,
+        VecNormalize statistics). A model trained on the planner features
+        (``observation_features="planner"``) is recognised by its observation space.
+
+    Attributes
+    ----------
+    algo : str
+    path : Path
+    observation_features : None or "planner"
+        The observation its branches build.
+    """
+
+    def __init__(self, mission: Mission, spec: str, field: str = "rollout.model") -> None:
+        from agents.rl.policy import load_model
+
+        self.algo, path = parse_model_spec(spec, field)
+        self.path = Path(path)
+        n_actions = mission.lattice.n_actions
+        action_space = gym.spaces.Discrete(n_actions)
+        name = mission.scenario.name
+        first: ConfigError | None = None
+        for features in FEATURE_CHOICES:
+            obs_space = observation_space(mission.n_targets, features, n_actions)
+            try:
+                loaded = load_model(self.algo, self.path, obs_space, action_space, name, name)
+            except ConfigError as err:
+                first = first or err
+                if "observation space" not in str(err):
+                    raise
+                continue
+            self.model, self.normalizer = loaded.model, loaded.normalizer
+            # a loader that accepts a planner-feature model on the default observation says so
+            # (``LoadedModel.features``): the branches then build those features themselves
+            self.observation_features = getattr(loaded, "features", None) or features
+            break
+        else:
+            assert first is not None
+            raise first
+
+    def actions(self, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        """The policy's deterministic moves (int64 (N,)) for observations (N, d), masks (N, A).
+
+        As :class:`agents.rl.policy.RLAgent` decides for one: normalized with the model's
+        statistics, MaskablePPO given the masks.
+        """
+        x = obs if self.normalizer is None else self.normalizer.normalize_obs(obs)
+        kwargs: dict[str, Any] = {"deterministic": True}
+        if self.algo == "maskable_ppo":
+            kwargs["action_masks"] = masks
+        action, _ = self.model.predict(x, **kwargs)
+        return np.asarray(action, dtype=np.int64).reshape(-1)
+
+
+class PolicyBranches:
+    """The cost-to-go of a learned policy after each first move, on sampled futures.
+
+    Parameters
+    ----------
+    mission : Mission
+    policy : LearnedPolicy
+        The base policy.
+
+    Notes
+    -----
+    One :class:`BranchSimulator` per number of branches is built on first use and kept (the
+    number of feasible first moves changes along a mission).
+    """
+
+    def __init__(self, mission: Mission, policy: LearnedPolicy) -> None:
+        self.mission = mission
+        self.policy = policy
+        self._sims: dict[int, BranchSimulator] = {}
+
+    def simulator(self, n: int) -> BranchSimulator:
+        """The simulator of ``n`` branches (built once)."""
+        sim = self._sims.get(n)
+        if sim is None:
+            sim = BranchSimulator(
+                self.mission.scenario,
+                num_envs=n,
+                observation_features=self.policy.observation_features,
+            )
+            self._sims[n] = sim
+        return sim
+
+    def costs(
+        self,
+        state: BranchState,
+        first: np.ndarray,
+        targets: np.ndarray,
+        meas_noise: np.ndarray,
+        detect_draws: np.ndarray,
+    ) -> tuple[np.ndarray, int]:
+        """Total cost (dB, (A, S)) of each first move followed by the policy, on each future.
+
+        Parameters
+        ----------
+        state : BranchState
+            The present.
+        first : np.ndarray of int, shape (A,)
+            Candidate first moves (feasible now).
+        targets : np.ndarray, shape (S, R + 1, K, 4)
+            Sampled target futures from the present (row 0 the present state).
+        meas_noise : np.ndarray, shape (S, R, K, 2)
+        detect_draws : np.ndarray, shape (S, R, K)
+            The futures' noise streams (standard normal, uniform), shared by all moves.
+
+        Returns
+        -------
+        costs : np.ndarray, shape (A, S)
+            Sum of the stage costs of the R steps (dB).
+        base_action : int
+            The policy's own move now, from the present observation (rebuilt from the state as
+            the env builds it; with TMA it does not depend on the sampled future).
+        """
+        a, s = len(first), targets.shape[0]
+        sim = self.simulator(a * s)
+        rep = (a, *([1] * (targets.ndim - 1)))
+        obs, info = sim.start(
+            state, np.tile(targets, rep), np.tile(meas_noise, rep), np.tile(detect_draws, rep[:-1])
+        )
+        base_action = int(self.policy.actions(obs[:1], info["action_mask"][:1])[0])
+        acts = np.repeat(np.asarray(first, dtype=np.int64), s)
+        total = np.zeros(a * s)
+        with warnings.catch_warnings():  # an unmasked policy's infeasible moves are replaced
+            warnings.simplefilter("ignore", RuntimeWarning)
+            for k in range(state.steps_remaining):
+                obs, _, _, _, info = sim.step(acts)
+                total += info["cost"]
+                if k + 1 < state.steps_remaining:
+                    acts = self.policy.actions(obs, info["action_mask"])
+        return total.reshape(a, s), base_action
