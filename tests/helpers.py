@@ -61,3 +61,26 @@ def finite(x) -> bool:
 
 
 ROOT = Path(__file__).resolve().parent.parent  # the project's root (holds configs/, models/)
+
+
+def reference_lloyd(
+    x: np.ndarray, m: int, seed: int, max_iter: int = 200, rel_tol: float = 1e-7
+) -> np.ndarray:
+    """A Lloyd quantizer (scipy ``vq``) from ``m`` random samples of ``x`` (n, d) to a fixed
+    point (relative distortion change < ``rel_tol``): an independent reference for the
+    quantizers' tests. Returns the (m, d) centres."""
+    from scipy.cluster.vq import vq
+
+    rng = np.random.default_rng(seed)
+    c = x[rng.choice(x.shape[0], m, replace=False)].copy()
+    last = np.inf
+    for _ in range(max_iter):
+        lab, dist = vq(x, c, check_finite=False)
+        d = float(np.mean(dist**2))
+        counts = np.bincount(lab, minlength=m)
+        sums = np.stack([np.bincount(lab, x[:, k], minlength=m) for k in range(x.shape[1])], 1)
+        c = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], c)
+        if last - d < rel_tol * d:
+            break
+        last = d
+    return c

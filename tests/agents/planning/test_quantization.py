@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import reference_lloyd
 from scipy.cluster.vq import vq
 
 from agents.planning.quantization import (
@@ -262,23 +263,6 @@ def test_whitened_scales():
 # ---------------------------------------------------------------------------------------------
 # quality: Gaussian against Lloyd, Zador rate
 # ---------------------------------------------------------------------------------------------
-
-
-def reference_lloyd(x: np.ndarray, m: int, seed: int, max_iter: int = 200) -> np.ndarray:
-    """A Lloyd quantizer iterated to a fixed point (relative distortion change < 1e-7)."""
-    rng = np.random.default_rng(seed)
-    c = x[rng.choice(x.shape[0], m, replace=False)].copy()
-    last = np.inf
-    for _ in range(max_iter):
-        lab, dist = vq(x, c, check_finite=False)
-        d = float(np.mean(dist**2))
-        counts = np.bincount(lab, minlength=m)
-        sums = np.stack([np.bincount(lab, x[:, k], minlength=m) for k in range(x.shape[1])], 1)
-        c = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], c)
-        if last - d < 1e-7 * d:
-            break
-        last = d
-    return c
 
 
 def test_distortion_follows_zador_and_matches_converged_lloyd():

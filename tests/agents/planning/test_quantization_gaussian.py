@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import reference_lloyd
 from scipy import integrate, optimize, stats
 from scipy.cluster.vq import vq
 
@@ -133,29 +134,14 @@ def test_gaussian_method_is_within_one_percent_of_the_exact_optimum_in_1d(m):
     assert ratios["clvq"] > 1.05, ratios  # the default is far from it (x1.8 at M = 50)
 
 
-def reference_lloyd(x: np.ndarray, m: int, seed: int, max_iter: int = 200) -> np.ndarray:
-    """Lloyd (scipy ``vq``) from random samples to a fixed point (relative change < 1e-8)."""
-    rng = np.random.default_rng(seed)
-    c = x[rng.choice(x.shape[0], m, replace=False)].copy()
-    last = np.inf
-    for _ in range(max_iter):
-        lab, dist = vq(x, c, check_finite=False)
-        d = float(np.mean(dist**2))
-        counts = np.bincount(lab, minlength=m)
-        sums = np.stack([np.bincount(lab, x[:, k], minlength=m) for k in range(x.shape[1])], 1)
-        c = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], c)
-        if last - d < 1e-8 * d:
-            break
-        last = d
-    return c
-
-
 def test_gaussian_method_in_2d_matches_a_strong_reference():
     m = 30
     rng = np.random.default_rng(21)
     test = rng.standard_normal((300_000, 2))
     big = rng.standard_normal((150_000, 2))
-    reference = min(mc_distortion(reference_lloyd(big, m, seed), test) for seed in range(3))
+    reference = min(
+        mc_distortion(reference_lloyd(big, m, seed, rel_tol=1e-8), test) for seed in range(3)
+    )
     samples = rng.standard_normal((20_000, 1, 2))
     ours = {
         method: mc_distortion(
