@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
 from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo  # noqa: E402
-from bot_env.registration import SCENARIO_IDS  # noqa: E402
+from bot_env.registration import ALL_SCENARIO_IDS, SCENARIO_IDS  # noqa: E402
 
 
 def _job(
@@ -90,7 +90,7 @@ def main() -> None:
         default=["ppo", "maskable_ppo", "dqn"],
     )
     parser.add_argument(
-        "--envs", nargs="+", choices=sorted(SCENARIO_IDS), default=sorted(SCENARIO_IDS)
+        "--envs", nargs="+", choices=sorted(ALL_SCENARIO_IDS), default=sorted(SCENARIO_IDS)
     )
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     parser.add_argument(
