@@ -4,6 +4,8 @@
     python scripts/results_tables.py docs/results/summary.json --paired # agent - mdp
     python scripts/results_tables.py docs/results/summary.json --tail   # p95 / worst regret
     python scripts/results_tables.py docs/results/summary.json --iqm    # regret IQM [95% CI]
+    python scripts/results_tables.py docs/results/summary.json --against open_loop  # agent - it
+    python scripts/results_tables.py docs/results/summary.json --counter  # counter-detected %
 
 Rows in the report's order (oracle, the reference, the rest as in the experiment); the
 oracle's row gives its absolute mean cost (with ``--iqm``: the IQM of its cost). Tables are
@@ -19,7 +21,7 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-ENVS = [f"bot_env/Scenario{i}-v0" for i in range(1, 5)]
+ENVS = [f"bot_env/Scenario{i}-v0" for i in range(1, 6)]
 LABELS = {
     "oracle": "oracle (privileged bound)",
     "mdp": "**quantized MDP planner, default (`mdp`: open-loop feedback)**",
@@ -35,6 +37,7 @@ LABELS = {
     "ppo": "PPO",
     "dqn": "DQN",
     "maskable_ppo": "MaskablePPO",
+    "maskable_ppo_planner": "MaskablePPO + the planner's features",
 }
 
 
@@ -64,6 +67,17 @@ def main() -> None:
     parser.add_argument(
         "--iqm", action="store_true", help="interquartile mean of the regret [95%% bootstrap CI]"
     )
+    parser.add_argument(
+        "--against",
+        metavar="AGENT",
+        default=None,
+        help="agent - AGENT, paired (an agent of the experiment's also_against)",
+    )
+    parser.add_argument(
+        "--counter",
+        action="store_true",
+        help="the share of controlled steps on which the target's sonar hears the carrier",
+    )
     args = parser.parse_args()
     rows = json.loads(args.summary.read_text())
     by = {(r["env"], r["agent"]): r for r in rows}
@@ -71,8 +85,15 @@ def main() -> None:
     order = ["oracle", "mdp"] + [a for a in agents if a not in ("oracle", "mdp")]
     envs = [e for e in ENVS if any(r["env"] == e for r in rows)]
     table = []
+    paired = {k[3:] for r in rows for k in r if k.startswith("vs_") and not k.endswith("_ci")}
+    paired.discard("reference")  # that is --paired
+    if args.against is not None and args.against not in paired:
+        done = sorted(paired)
+        raise SystemExit(f"against: got {args.against!r}; allowed: one of {done}")
     for a in order:
         if args.paired and a in ("oracle", "mdp"):
+            continue
+        if args.against is not None and a in ("oracle", args.against):
             continue
         cells = []
         for e in envs:
@@ -85,6 +106,10 @@ def main() -> None:
                 )
             elif args.paired:
                 cells.append(_cell(r, "vs_reference"))
+            elif args.against is not None:
+                cells.append(_cell(r, f"vs_{args.against}"))
+            elif args.counter:
+                cells.append(f"{r['counter_detection_pct']:.0f}%" if r else "–")
             elif args.iqm:
                 iqm = _iqm(r, "cost", 2) if a == "oracle" else _iqm(r, "regret", 3)
                 cells.append(iqm + " dB" if a == "oracle" and iqm != "–" else iqm)

@@ -52,7 +52,7 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
-from agents.experiments.statistics import summarize
+from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
 from bot_env.registration import check_env_ids
@@ -308,12 +308,15 @@ def _aggregate(
         for algo, models in rl_info[e].items():
             env_results = [r for r in model_results if r.env_id == e]
             all_results += aggregate_models(env_results, algo, [m["label"] for m in models])
-    rows = summarize(all_results, reference=config.reference)
+    rows = summarize(all_results, reference=config.reference, also_against=config.also_against)
     model_rows = summarize(
-        model_results + [r for r in all_results if r.agent == ORACLE_AGENT],
+        model_results + [r for r in all_results if r.agent in (ORACLE_AGENT, *config.also_against)],
         reference=config.reference,
+        also_against=config.also_against,
     )
     model_rows = [r for r in model_rows if r["agent"] in labels]
+    for b in config.also_against:  # the models' family: the models alone
+        adjust_p_values(model_rows, f"p_{b}", f"p_bh_{b}")
     for row in rows:
         trained = rl_info.get(row["env"], {}).get(row["agent"])
         if trained:

@@ -57,6 +57,7 @@ class ExperimentConfig:
     reference: str
     media: MediaConfig
     source: str
+    also_against: tuple[str, ...] = ()  # more agents every agent is paired against
 
 
 def experiment_path(path: str | Path | None) -> Path:
@@ -146,7 +147,7 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
         raw,
         "experiment",
         required=["envs", "agents", "seed", "episodes"],
-        optional=["rl", "quick_episodes", "reference", "media"],
+        optional=["rl", "quick_episodes", "reference", "also_against", "media"],
     )
     envs = check_env_ids(d["envs"], "experiment.envs")
     agents, labels = _parse_agents(d["agents"])
@@ -154,6 +155,14 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
     reference = d.get("reference", "mdp")
     if reference not in labels:
         raise fail("experiment.reference", reference, f"one of the agents {list(labels)}")
+    also_against = d.get("also_against", [])
+    others = [a for a in labels if a != reference]
+    if not isinstance(also_against, list) or not all(a in others for a in also_against):
+        raise fail(
+            "experiment.also_against",
+            also_against,
+            f"a list of agents other than the reference {reference!r}, each one of {others}",
+        )
     seed = as_int(d["seed"], "experiment.seed", ge=0)
     return ExperimentConfig(
         envs=tuple(envs),
@@ -167,4 +176,5 @@ def load_experiment(path: str | Path | None = None) -> ExperimentConfig:
         reference=reference,
         media=_parse_media(d.get("media"), labels, reference, seed),
         source=str(p),
+        also_against=tuple(also_against),
     )

@@ -236,10 +236,41 @@ def scenario_blocks(
         ("p", describe_scenario(sc)),
         ("table", *scenario_table(section.rows, agent_order, config.reference)),
     ]
+    for baseline in config.also_against:
+        blocks += _against_blocks(section, agent_order, config.reference, baseline)
     blocks += _model_table_blocks(section)
     blocks += _chart_blocks(config, section, agent_order, n_episodes, out)
     blocks += _media_blocks(config, section)
     return blocks
+
+
+def _against_blocks(
+    section: ScenarioSection, agent_order: Sequence[str], reference: str, baseline: str
+) -> list[Block]:
+    """Every agent (and RL model) paired against ``baseline`` (an ``also_against`` agent)."""
+    header = ["agent", f"Δ vs {baseline}", "p (t)", "p (t, BH)"]
+    models = [r for r in section.model_rows if r["env"] == section.env_id]
+    ordered = [section.rows[a] for a in report_order(agent_order, reference) if a in section.rows]
+    rows = [
+        [
+            r["agent"],
+            _fmt(r.get(f"vs_{baseline}"), r.get(f"vs_{baseline}_ci"), 3, sign=True),
+            _p(r.get(f"p_{baseline}")),
+            _p(r.get(f"p_bh_{baseline}")),
+        ]
+        for r in ordered + models
+        if r["agent"] not in (baseline, ORACLE_AGENT)
+    ]
+    return [
+        (
+            "p",
+            f"Paired against `{baseline}` (agent − {baseline}, dB/step, 95% CI; negative: "
+            f"better than {baseline}; the RL models one by one below their algorithm's row; "
+            "Benjamini-Hochberg over the scenario's agents, and for the models over the "
+            "models):",
+        ),
+        ("table", header, rows),
+    ]
 
 
 def _model_table_blocks(section: ScenarioSection) -> list[Block]:

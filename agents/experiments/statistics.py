@@ -148,11 +148,16 @@ def summarize(
     results: Sequence[EpisodeResult],
     reference: str = REFERENCE_AGENT,
     bootstrap_seed: int = BOOTSTRAP_SEED,
+    also_against: Sequence[str] = (),
 ) -> list[dict]:
     """One summary row per (env, agent).
 
     Means with 95% CIs, regret against the oracle, and paired differences against
-    ``reference`` (t-test and Wilcoxon p-values); the interquartile means of the per-episode
+    ``reference`` (t-test and Wilcoxon p-values); for each agent ``b`` of ``also_against``
+    (e.g. ``open_loop``: the value of feedback), the paired difference ``vs_<b>`` with its CI
+    ``vs_<b>_ci``, its t-test p-value ``p_<b>`` and that adjusted by Benjamini-Hochberg over
+    the scenario's agents ``p_bh_<b>`` (absent in ``b``'s own row and where ``b`` did not
+    run); the interquartile means of the per-episode
     cost and regret with 95% stratified-bootstrap CIs (``cost_iqm``, ``cost_iqm_lo``,
     ``cost_iqm_hi``; ``regret_iqm``...), from ``bootstrap_seed``. The IQMs are per cell: no
     aggregate over scenarios, whose regrets differ in scale by two orders of magnitude and, in
@@ -168,15 +173,20 @@ def summarize(
         row: dict[str, Any] = {"env": env_id, "agent": agent, "episodes": len(group)}
         row["cost"], row["cost_ci"] = mean_ci(cost)
         _iqm_ci(row, "cost", cost, bootstrap_seed)
-        for other, key in ((ORACLE_AGENT, "regret"), (reference, "vs_reference")):
+        against = [(ORACLE_AGENT, "regret"), (reference, "vs_reference")]
+        against += [(b, f"vs_{b}") for b in also_against]
+        for other, key in against:
             ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
             paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])
             if paired.size and other != agent:
                 row[key], row[f"{key}_ci"] = mean_ci(paired)
-                if key == "vs_reference" and paired.size > 1 and np.std(paired) > 0:
+                testable = paired.size > 1 and np.std(paired) > 0
+                if key == "vs_reference" and testable:
                     row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
                     if np.count_nonzero(paired) > 0:
                         row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
+                elif key != "regret" and testable:
+                    row[f"p_{other}"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
         # the tail, not only the mean: p95 and worst episode of the cost and of the regret
         row["cost_p95"] = float(np.percentile(cost, 95))
         worst = int(np.argmax(cost))
@@ -204,12 +214,14 @@ def summarize(
         if forecasts:
             row["forecast_cost"] = float(np.mean([f for f, _ in forecasts]))
         rows.append(row)
-    _adjust_p_values(rows)
+    adjust_p_values(rows)
+    for b in also_against:
+        adjust_p_values(rows, f"p_{b}", f"p_bh_{b}")
     return rows
 
 
-def _adjust_p_values(rows: list[dict]) -> None:
-    """Benjamini-Hochberg adjusted t-test p-values (``p_bh``), per env over its agents.
+def adjust_p_values(rows: list[dict], key: str = "p_value", out: str = "p_bh") -> None:
+    """Benjamini-Hochberg adjusted t-test p-values ``key`` (into ``out``), per env over its agents.
 
     Each scenario's table tests every agent against the reference: a family of comparisons,
     so a small p-value among many is expected by chance. :func:`scipy.stats.false_discovery_control`
@@ -217,11 +229,11 @@ def _adjust_p_values(rows: list[dict]) -> None:
     BH is the common choice in RL reporting).
     """
     for env_id in {r["env"] for r in rows}:
-        family = [r for r in rows if r["env"] == env_id and np.isfinite(r.get("p_value", np.nan))]
+        family = [r for r in rows if r["env"] == env_id and np.isfinite(r.get(key, np.nan))]
         if family:
-            adjusted = stats.false_discovery_control([r["p_value"] for r in family])
+            adjusted = stats.false_discovery_control([r[key] for r in family])
             for r, q in zip(family, adjusted, strict=True):
-                r["p_bh"] = float(q)
+                r[out] = float(q)
 
 
 def _fmt(row: dict, key: str, digits: int = 2) -> str:

@@ -40,6 +40,7 @@ episodes: 100               # per (scenario, agent)
 quick_episodes: 5           # with --quick
 
 reference: mdp              # paired differences and tests against this agent
+also_against: [open_loop]   # and every agent paired against these (open_loop: the value of feedback)
 
 media:
   agent: mdp                # the agent drawn in the episode figures and animations

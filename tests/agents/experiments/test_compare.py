@@ -33,6 +33,7 @@ def test_shipped_experiment_loads_with_all_agents_and_rl():
     assert len(config.envs) == 4 and "oracle" in config.labels and "mdp" in config.labels
     assert set(config.rl_algos) == {"ppo", "dqn", "maskable_ppo"}
     assert config.episodes >= 100 and config.quick_episodes < config.episodes
+    assert config.also_against == ("open_loop",)
 
 
 @pytest.mark.parametrize(
@@ -50,6 +51,14 @@ def test_shipped_experiment_loads_with_all_agents_and_rl():
             for c in ("1", "256", "2.5", "true")
         ),
         ("envs: all\nagents: [greedy, oracle]\nseed: 0\nepisodes: 3\n", "experiment.reference"),
+        *(
+            (
+                f"envs: all\nagents: [mdp, greedy, oracle]\nseed: 0\nepisodes: 3\n"
+                f"also_against: {a}\n",
+                "experiment.also_against",
+            )
+            for a in ("[ce_mpc]", "[mdp]", "greedy")
+        ),
         (
             "envs: all\nagents: [mdp, oracle]\nseed: 0\nepisodes: 3\nrl: {algos: [sac]}\n",
             "experiment.rl.algos",
@@ -164,6 +173,9 @@ def test_bot_compare_quick_writes_a_complete_report(tmp_path, capsys):
     assert agents == set(config.labels) | set(config.rl_algos)
     oracle = next(r for r in rows if r["agent"] == "oracle")
     assert all(r["cost"] >= oracle["cost"] - 1e-9 for r in rows)
+    for baseline in config.also_against:  # every other agent paired against it, in a table
+        assert f"Paired against `{baseline}`" in report
+        assert all(f"vs_{baseline}" in r for r in rows if r["agent"] not in (baseline, "oracle"))
     episodes = json.loads((out / "episodes_rl_models.json").read_text())
     assert len(episodes) == 2 * 3 * len(config.rl_algos)  # 2 episodes x 3 models x algos
     journal = (out / EPISODES_FILE).read_text().splitlines()

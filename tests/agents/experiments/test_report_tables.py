@@ -102,6 +102,7 @@ def _run_script(tmp_path: Path, *flags: str) -> list[list[str]]:
         {"env": "bot_env/Scenario3-v0", **_summary_row("mdp")},
     ]
     rows[1] |= {"vs_reference": 0.0, "regret_p95": 2.0, "regret_worst": 3.0}
+    rows[1] |= {"vs_open_loop": -0.5, "vs_open_loop_ci": 0.1, "counter_detection_pct": 16.4}
     path = tmp_path / "summary.json"
     path.write_text(json.dumps(rows))
     script = ROOT / "scripts" / "results_tables.py"
@@ -126,6 +127,17 @@ def test_results_tables_prints_the_regret_and_the_iqm_tables(tmp_path):
         [mdp, "1.234 [1.100, 1.400]", "1.234 [1.100, 1.400]"],
     ]
     assert _run_script(tmp_path, "--tail")[2] == [mdp, "2.00 / 3.00", "–"]
+    assert _run_script(tmp_path, "--against", "open_loop")[1:] == [[mdp, "-0.500 ± 0.100", "–"]]
+    assert _run_script(tmp_path, "--counter")[1:] == [
+        ["oracle (privileged bound)", "0%", "–"],
+        [mdp, "16%", "0%"],
+    ]
+
+
+def test_results_tables_names_the_baselines_it_can_pair_against(tmp_path):
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        _run_script(tmp_path, "--against", "greedy")
+    assert "against: got 'greedy'; allowed: one of ['open_loop']" in err.value.stderr
 
 
 def test_bot_eval_table_cells():

@@ -47,3 +47,28 @@ def test_p_values_are_adjusted_within_each_env_by_benjamini_hochberg():
     np.testing.assert_allclose(got, expected)
     assert all(q >= p for q, p in zip(got, raw, strict=True))  # never smaller than raw
     assert "p_bh" not in rows["mdp"]  # the reference is not tested against itself
+
+
+def test_also_against_gives_paired_differences_and_adjusted_p_values_per_baseline():
+    rng = np.random.default_rng(2)
+    base = rng.normal(70, 1, 30)
+    costs = {
+        "oracle": list(base - 1),
+        "mdp": list(base),
+        "open_loop": list(base + 0.5 + rng.normal(0, 0.2, 30)),
+        "ppo": list(base + 0.7 + rng.normal(0, 0.3, 30)),
+    }
+    results = [_result(a, s, c) for a, cs in costs.items() for s, c in enumerate(cs)]
+    rows = {r["agent"]: r for r in summarize(results, reference="mdp", also_against=["open_loop"])}
+    diff = np.array(costs["ppo"]) - np.array(costs["open_loop"])
+    assert rows["ppo"]["vs_open_loop"] == pytest.approx(diff.mean())
+    half = stats.t.ppf(0.975, 29) * diff.std(ddof=1) / np.sqrt(30)
+    assert rows["ppo"]["vs_open_loop_ci"] == pytest.approx(half)
+    assert rows["ppo"]["p_open_loop"] == pytest.approx(stats.ttest_1samp(diff, 0).pvalue)
+    family = ["oracle", "mdp", "ppo"]
+    expected = stats.false_discovery_control([rows[a]["p_open_loop"] for a in family])
+    np.testing.assert_allclose([rows[a]["p_bh_open_loop"] for a in family], expected)
+    assert "vs_open_loop" not in rows["open_loop"]  # not against itself
+    # the reference's own tests are unchanged by the extra baseline
+    plain = {r["agent"]: r for r in summarize(results, reference="mdp")}
+    assert rows["ppo"]["p_bh"] == plain["ppo"]["p_bh"] and "vs_open_loop" not in plain["ppo"]
