@@ -17,6 +17,11 @@ MaskablePPO's hyperparameters); a variant's models go to ``models/<variant>/`` a
 carry ``name``. Jobs run seed by seed (every algorithm and scenario of seed 0 first), so a
 campaign cut short has whole seeds; ``--skip-done`` skips those whose model the manifest
 already has with at least the requested steps (a campaign resumed in a later session).
+``--extend`` continues instead each run the manifest has with fewer steps than
+``--timesteps`` (from its final model and VecNormalize statistics, as ``bot train -i``, for
+the steps it lacks): its record then counts the steps and wall time of both parts
+(``extended_from`` keeps the first part's), and its learning curve is the two parts' joined
+(the continued run keeps counting steps, so the curve reads as one run's).
 """
 
 from __future__ import annotations
@@ -43,6 +48,7 @@ def _job(
     runs: str,
     command: str,
     config_dir: str | None,
+    trained_agent: str | None = None,
 ) -> dict:
     import bot_env  # noqa: F401  (registers the ids in the worker)
     from agents.rl.train import train
@@ -59,6 +65,7 @@ def _job(
         env_kwargs=env_kwargs or None,
         progress=False,
         command=command,
+        trained_agent=trained_agent,
     )
     info = json.loads((run_dir / "run.json").read_text())
     return {
@@ -71,12 +78,35 @@ def _job(
     }
 
 
-def _done(manifest: list[dict], name: str, env_id: str, seed: int, steps: int | None) -> bool:
-    """Whether ``manifest`` has the model of (name, env, seed) with ``steps`` or more."""
+def _record(manifest: list[dict], name: str, env_id: str, seed: int) -> dict | None:
+    """The manifest's record of (name, env, seed), or None."""
     for rec in manifest:
         if (rec.get("name", rec["algo"]), rec["env"], rec["seed"]) == (name, env_id, seed):
-            return steps is None or int(rec["timesteps"]) >= steps
-    return False
+            return rec
+    return None
+
+
+def _done(manifest: list[dict], name: str, env_id: str, seed: int, steps: int | None) -> bool:
+    """Whether ``manifest`` has the model of (name, env, seed) with ``steps`` or more."""
+    rec = _record(manifest, name, env_id, seed)
+    return rec is not None and (steps is None or int(rec["timesteps"]) >= steps)
+
+
+def _extended(earlier: dict, rec: dict, curve: Path, dest_curve: Path) -> dict:
+    """``rec`` (a continued run's record) as one run's: steps, wall time and curve summed.
+
+    Writes the joined learning curve to ``dest_curve`` (``earlier``'s part is read there).
+    """
+    first = dest_curve.read_text().splitlines()
+    second = curve.read_text().splitlines()
+    if first[0] != second[0]:
+        raise SystemExit(f"extend: the curves {dest_curve} and {curve} have other columns")
+    dest_curve.write_text("\n".join(first + second[1:]) + "\n")
+    rec = dict(rec)
+    rec["extended_from"] = {k: v for k, v in earlier.items() if k != "extended_from"}
+    rec["timesteps"] = int(rec["total_timesteps"])
+    rec["wall_time_s"] = float(earlier["wall_time_s"]) + float(rec["wall_time_s"])
+    return rec
 
 
 def main() -> None:
@@ -110,6 +140,12 @@ def main() -> None:
         action="store_true",
         help="skip runs whose model the manifest has with at least the requested steps",
     )
+    parser.add_argument(
+        "--extend",
+        action="store_true",
+        help="continue the manifest's runs with fewer than --timesteps steps to that many "
+        "(as bot train -i), instead of training them again",
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", default="local", choices=list(BACKENDS))
     parser.add_argument("--ray-address", default=None, help="an existing Ray cluster")
@@ -122,13 +158,21 @@ def main() -> None:
     models = Path(args.models)
     manifest_path = models / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else []
-    jobs = [
-        (a, e, s, args.timesteps, args.runs, command, args.config_dir)
-        for s in args.seeds
-        for e in args.envs
-        for a in args.algos
-        if not (args.skip_done and _done(manifest, a, e, s, args.timesteps))
-    ]
+    if args.extend and args.timesteps is None:
+        parser.error("--extend needs --timesteps (the steps each run is continued to)")
+    jobs = []
+    for s in args.seeds:
+        for e in args.envs:
+            for a in args.algos:
+                if (args.skip_done or args.extend) and _done(manifest, a, e, s, args.timesteps):
+                    continue
+                earlier = _record(manifest, a, e, s) if args.extend else None
+                if earlier is None:
+                    jobs.append((a, e, s, args.timesteps, args.runs, command, args.config_dir))
+                else:
+                    more = args.timesteps - int(earlier["timesteps"])
+                    path = str(models / earlier["model"])
+                    jobs.append((a, e, s, more, args.runs, command, args.config_dir, path))
     print(f"{len(jobs)} runs to train", file=sys.stderr, flush=True)
 
     def save(_: int, rec: dict) -> None:  # as each run finishes, so a crash loses nothing
@@ -136,10 +180,15 @@ def main() -> None:
         dest = models / rec["name"] / rec["env"].replace("/", "_")
         dest.mkdir(parents=True, exist_ok=True)
         run_dir = Path(rec.pop("run_dir"))
+        earlier = _record(manifest, rec["name"], rec["env"], rec["seed"])
+        curve = dest / f"{rec['seed']}.learning_curve.csv"
+        if rec.get("trained_agent") and earlier is not None:
+            rec = _extended(earlier, rec, run_dir / "learning_curve.csv", curve)
+        else:
+            shutil.copy(run_dir / "learning_curve.csv", curve)
         shutil.copy(run_dir / "model.zip", dest / f"{rec['seed']}.zip")
         if (run_dir / "vecnormalize.pkl").exists():
             shutil.copy(run_dir / "vecnormalize.pkl", dest / f"{rec['seed']}.vecnormalize.pkl")
-        shutil.copy(run_dir / "learning_curve.csv", dest / f"{rec['seed']}.learning_curve.csv")
         rec["model"] = str((dest / f"{rec['seed']}.zip").relative_to(models))
         manifest = [
             m

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -27,3 +28,70 @@ def test_an_unknown_env_id_is_refused_with_the_allowed_ones():
     done = _parse("--envs", "bot_env/Scenario9-v0")
     assert done.returncode == 2
     assert "bot_env/Scenario9-v0" in done.stderr and "bot_env/Scenario5-v0" in done.stderr
+
+
+TINY_PPO = """\
+bot_env/Scenario1-v0:
+  policy: MlpPolicy
+  n_envs: 2
+  vec: native
+  normalize: true
+  n_steps: 32
+  batch_size: 32
+  n_epochs: 1
+  eval_freq: 64
+  eval_episodes: 2
+  policy_kwargs: "dict(net_arch=[8])"
+"""
+
+
+def _train(tmp_path: Path, steps: int, *flags: str) -> list[dict]:
+    subprocess.run(
+        [
+            sys.executable,
+            str(SCRIPT),
+            "--config-dir",
+            str(tmp_path / "conf"),
+            "--algos",
+            "ppo",
+            "--envs",
+            "bot_env/Scenario1-v0",
+            "--seeds",
+            "3",
+            "--timesteps",
+            str(steps),
+            "--workers",
+            "1",
+            "--runs",
+            str(tmp_path / "runs"),
+            "--models",
+            str(tmp_path / "models"),
+            *flags,
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return json.loads((tmp_path / "models" / "manifest.json").read_text())
+
+
+def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
+    from stable_baselines3 import PPO
+
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "ppo.yaml").write_text(TINY_PPO)
+    (first,) = _train(tmp_path, 128)
+    curve = tmp_path / "models" / "ppo" / "bot_env_Scenario1-v0" / "3.learning_curve.csv"
+    first_rows = curve.read_text().splitlines()
+    (again,) = _train(tmp_path, 128, "--extend")  # enough steps already: nothing to do
+    assert again == first
+    (rec,) = _train(tmp_path, 256, "--extend")
+    assert first["timesteps"] == 128 and rec["timesteps"] == 256
+    assert rec["extended_from"] == first
+    assert rec["wall_time_s"] > first["wall_time_s"]
+    model = PPO.load(tmp_path / "models" / rec["model"], device="cpu")
+    assert model.num_timesteps == 256  # the continued model, not a new one
+    rows = curve.read_text().splitlines()
+    assert rows[: len(first_rows)] == first_rows and rows.count(rows[0]) == 1
+    steps = [int(r.split(",")[0]) for r in rows[1:]]
+    assert steps == sorted(steps) and steps[-1] == 256 and len(steps) > len(first_rows) - 1
