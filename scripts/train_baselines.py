@@ -17,9 +17,10 @@ MaskablePPO's hyperparameters); a variant's models go to ``models/<variant>/`` a
 carry ``name``. Jobs run seed by seed (every algorithm and scenario of seed 0 first), so a
 campaign cut short has whole seeds; ``--skip-done`` skips those whose model the manifest
 already has with at least the requested steps (a campaign resumed in a later session).
-``--extend`` continues instead each run the manifest has with fewer steps than
-``--timesteps`` (from its final model and VecNormalize statistics, as ``bot train -i``, for
-the steps it lacks): its record then counts the steps and wall time of both parts
+Campaigns may share a models folder: each finished run is merged into the manifest as it is
+on disk, under a lock. ``--extend`` continues instead each run the manifest has with fewer
+steps than ``--timesteps`` (from its final model and VecNormalize statistics, as ``bot train
+-i``, for the steps it lacks): its record then counts the steps and wall time of both parts
 (``extended_from`` keeps the first part's), and its learning curve is the two parts' joined
 (the continued run keeps counting steps, so the curve reads as one run's).
 """
@@ -27,9 +28,12 @@ the steps it lacks): its record then counts the steps and wall time of both part
 from __future__ import annotations
 
 import argparse
+import contextlib
+import fcntl
 import json
 import shutil
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -90,6 +94,18 @@ def _done(manifest: list[dict], name: str, env_id: str, seed: int, steps: int | 
     """Whether ``manifest`` has the model of (name, env, seed) with ``steps`` or more."""
     rec = _record(manifest, name, env_id, seed)
     return rec is not None and (steps is None or int(rec["timesteps"]) >= steps)
+
+
+@contextlib.contextmanager
+def _locked(manifest_path: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``<manifest>.lock`` (campaigns sharing a models folder)."""
+    manifest_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(manifest_path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def _extended(earlier: dict, rec: dict, curve: Path, dest_curve: Path) -> dict:
@@ -176,7 +192,13 @@ def main() -> None:
     print(f"{len(jobs)} runs to train", file=sys.stderr, flush=True)
 
     def save(_: int, rec: dict) -> None:  # as each run finishes, so a crash loses nothing
+        with _locked(manifest_path):
+            _save(rec)
+
+    def _save(rec: dict) -> None:
         nonlocal manifest
+        if manifest_path.exists():  # another campaign on the same folder may have written
+            manifest = json.loads(manifest_path.read_text())
         dest = models / rec["name"] / rec["env"].replace("/", "_")
         dest.mkdir(parents=True, exist_ok=True)
         run_dir = Path(rec.pop("run_dir"))

@@ -45,34 +45,44 @@ bot_env/Scenario1-v0:
 """
 
 
+def _command(tmp_path: Path, steps: int, *flags: str, seed: int = 3) -> list[str]:
+    return [
+        sys.executable,
+        str(SCRIPT),
+        "--config-dir",
+        str(tmp_path / "conf"),
+        "--algos",
+        "ppo",
+        "--envs",
+        "bot_env/Scenario1-v0",
+        "--seeds",
+        str(seed),
+        "--timesteps",
+        str(steps),
+        "--workers",
+        "1",
+        "--runs",
+        str(tmp_path / "runs"),
+        "--models",
+        str(tmp_path / "models"),
+        *flags,
+    ]
+
+
 def _train(tmp_path: Path, steps: int, *flags: str) -> list[dict]:
-    subprocess.run(
-        [
-            sys.executable,
-            str(SCRIPT),
-            "--config-dir",
-            str(tmp_path / "conf"),
-            "--algos",
-            "ppo",
-            "--envs",
-            "bot_env/Scenario1-v0",
-            "--seeds",
-            "3",
-            "--timesteps",
-            str(steps),
-            "--workers",
-            "1",
-            "--runs",
-            str(tmp_path / "runs"),
-            "--models",
-            str(tmp_path / "models"),
-            *flags,
-        ],
-        check=True,
-        capture_output=True,
-        text=True,
-    )
+    subprocess.run(_command(tmp_path, steps, *flags), check=True, capture_output=True, text=True)
     return json.loads((tmp_path / "models" / "manifest.json").read_text())
+
+
+def test_two_campaigns_on_one_models_folder_keep_each_others_records(tmp_path):
+    (tmp_path / "conf").mkdir()
+    (tmp_path / "conf" / "ppo.yaml").write_text(TINY_PPO)
+    procs = [
+        subprocess.Popen(_command(tmp_path, 64, seed=s), stderr=subprocess.DEVNULL) for s in (5, 6)
+    ]
+    assert [p.wait() for p in procs] == [0, 0]
+    manifest = json.loads((tmp_path / "models" / "manifest.json").read_text())
+    assert sorted(r["seed"] for r in manifest) == [5, 6]
 
 
 def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
