@@ -337,11 +337,27 @@ class _CostMixin:
     rate); extending that hook reads ``info["cost"]`` without copying the evaluation loop.
     ``episode_costs`` holds the last evaluation's episodes; ``eval/mean_cost`` is recorded in
     SB3's logger before EvalCallback dumps its ``eval/`` values.
+
+    With ``replay_seed`` set, the evaluation env is re-seeded with it before every evaluation,
+    so each evaluation plays the same held-out episodes (same target paths and noise; SB3
+    otherwise carries the env's random stream on, and each point of the curve sees new
+    episodes): the differences between points of the learning curve are paired, and its
+    tail's slope is measured without the episodes' spread (in scenarios 3-5 that spread made
+    a 50-episode curve's 30%-tail slope uncertain by about ±1 dB).
     """
 
     n_calls: int
     logger: Any
     episode_costs: list[float]
+    eval_freq: int
+    eval_env: Any
+    replay_seed: int | None = None
+
+    def _on_step(self) -> bool:
+        evaluates = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+        if evaluates and self.replay_seed is not None:
+            self.eval_env.seed(self.replay_seed)
+        return bool(super()._on_step())  # type: ignore[misc]
 
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         super()._log_success_callback(locals_, globals_)  # type: ignore[misc]
@@ -436,27 +452,36 @@ class LearningCurve(BaseCallback):
 
 
 def _callbacks(
-    algo: str, eval_env: Any, settings: RunSettings, run_dir: Path, save_freq: int, verbose: int
+    algo: str,
+    eval_env: Any,
+    settings: RunSettings,
+    run_dir: Path,
+    save_freq: int,
+    verbose: int,
+    eval_seed: int | None = None,
 ) -> list[Any]:
-    """The evaluation callback (with its best-model statistics and curve) and checkpoints."""
+    """The evaluation callback (with its best-model statistics and curve) and checkpoints.
+
+    ``eval_seed``: every evaluation replays the episodes of this seed (:class:`_CostMixin`).
+    """
     from stable_baselines3.common.callbacks import CheckpointCallback
 
     out: list[Any] = []
     if settings.eval_freq > 0:
         best_stats = SaveStatistics(run_dir / "best_model.vecnormalize.pkl")
-        out.append(
-            eval_callback_class(algo)(
-                eval_env,
-                callback_on_new_best=best_stats if settings.normalize else None,
-                callback_after_eval=LearningCurve(run_dir / "learning_curve.csv", verbose),
-                n_eval_episodes=settings.eval_episodes,
-                eval_freq=max(settings.eval_freq // settings.n_envs, 1),
-                best_model_save_path=str(run_dir),
-                log_path=str(run_dir),
-                deterministic=True,
-                verbose=0,
-            )
+        evaluation = eval_callback_class(algo)(
+            eval_env,
+            callback_on_new_best=best_stats if settings.normalize else None,
+            callback_after_eval=LearningCurve(run_dir / "learning_curve.csv", verbose),
+            n_eval_episodes=settings.eval_episodes,
+            eval_freq=max(settings.eval_freq // settings.n_envs, 1),
+            best_model_save_path=str(run_dir),
+            log_path=str(run_dir),
+            deterministic=True,
+            verbose=0,
         )
+        evaluation.replay_seed = eval_seed
+        out.append(evaluation)
     if save_freq > 0:
         out.append(
             CheckpointCallback(
@@ -695,7 +720,9 @@ def train(
         raw = training_vec_env(env_id, seed, settings, kwargs)
         model, venv = _continued_model(algo, parent, raw, settings, params, seed, tb, verbose)
     eval_env = evaluation_env(env_id, seed, settings, kwargs)
-    callbacks = _callbacks(algo, eval_env, settings, run_dir, save_freq, verbose)
+    callbacks = _callbacks(
+        algo, eval_env, settings, run_dir, save_freq, verbose, seed + EVAL_SEED_OFFSET
+    )
     start = int(model.num_timesteps)
     total = training_steps(model, steps)
     if verbose >= 1 and total != steps:

@@ -143,3 +143,35 @@ def test_the_config_yaml_of_an_earlier_run_still_reads(tmp_path):
     }
     with pytest.raises(ConfigError, match="Scenario2"):
         load_hyperparameters("ppo", "bot_env/Scenario2-v0", path)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "maskable_ppo"])
+def test_every_evaluation_replays_the_same_held_out_episodes(tmp_path, algo):
+    """A policy that does not learn (learning rate 0, no normalization) scores the same at
+    every evaluation point: the points are paired, not new episodes each time."""
+    from agents.rl.train import train
+
+    run = train(
+        algo,
+        "bot_env/Scenario3-v0",
+        256,
+        0,
+        tmp_path,
+        overrides={
+            "learning_rate": 0.0,
+            "normalize": False,
+            "n_envs": 2,
+            "n_steps": 32,
+            "batch_size": 32,
+            "n_epochs": 1,
+            "eval_freq": 64,
+            "eval_episodes": 2,
+            "policy_kwargs": "dict(net_arch=[8])",
+        },
+        progress=False,
+        tensorboard_log=False,
+    )
+    costs = np.loadtxt(run / "learning_curve.csv", delimiter=",", skiprows=1)[:, 3]
+    assert costs.size == 4 and np.all(costs == costs[0])
+    episodes = np.load(run / "evaluations.npz")["results"]
+    assert (episodes[1:] == episodes[0]).all() and episodes[0, 0] != episodes[0, 1]
