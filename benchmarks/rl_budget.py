@@ -46,6 +46,7 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
     rows = []
     curves: dict[tuple[str, str], dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
     per_model: list[tuple[str, str, int, np.ndarray, np.ndarray]] = []
+    after: dict[tuple[str, str, str], float] = {}  # continued runs: judged on their own points
     for rec in manifest:
         scen = gym.make(rec["env"]).unwrapped.scenario
         path = models / Path(rec["model"]).with_suffix("").as_posix()
@@ -55,6 +56,8 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
         steps, cost = learning_curve(path, scen.reward_scale, scen.horizon_steps)
         name = rec.get("name", rec["algo"])
         per_model.append((name, rec["env"], int(rec["seed"]), steps, cost))
+        if "extended_from" in rec:
+            after[(name, rec["env"], str(rec["seed"]))] = float(rec["extended_from"]["timesteps"])
         for step, c in zip(steps, cost, strict=True):
             curves[(name, rec["env"])][int(step)].append(float(c))
     print(
@@ -79,19 +82,27 @@ def learning_curves(models: Path, manifest: list[dict], window: int = 50_000) ->
                 "cost": [float(np.mean(by_step[s])) for s in steps],
             }
         )
-    rows += flatness(per_model, curves)
+    rows += flatness(per_model, curves, after)
     return rows
 
 
 def flatness(
     per_model: list[tuple[str, str, int, np.ndarray, np.ndarray]],
     curves: dict[tuple[str, str], dict[int, list[float]]],
+    after: dict[tuple[str, str, str], float] | None = None,
 ) -> list[dict]:
-    """The convergence criterion per model and on each (algo, env)'s mean over seeds."""
+    """The convergence criterion per model and on each (algo, env)'s mean over seeds.
+
+    ``after``: for (name, env, seed) of a continued run, the step it was continued from; its
+    trend is over its own evaluations only (``tail_trend(after=...)``; ``*`` in the table),
+    and the seed mean's too when every seed was continued.
+    """
+    after = after or {}
     print(
         f"\nConvergence: least-squares improvement of the held-out cost over the last "
         f"{TAIL_SHARE:.0%} of the budget (dB; flat: < {FLAT_THRESHOLD_DB} dB), 95% interval, "
-        "evaluations in the tail, fitted cost at the tail's start and end"
+        "evaluations in the tail, fitted cost at the tail's start and end (*: a continued "
+        "run, over the continuation's own evaluations)"
     )
     rows = []
     items = [(n, e, str(s), t, c) for n, e, s, t, c in sorted(per_model, key=lambda m: m[:3])]
@@ -100,20 +111,33 @@ def flatness(
         if len({len(by_step[s]) for s in steps}) == 1:  # every seed at every point
             mean = np.array([np.mean(by_step[s]) for s in steps])
             items.append((name, env_id, "mean", np.array(steps, dtype=float), mean))
+            starts = [a for (n, e, _), a in after.items() if (n, e) == (name, env_id)]
+            n_seeds = len({s for n, e, s, _, _ in per_model if (n, e) == (name, env_id)})
+            if starts and len(starts) == n_seeds:
+                after[(name, env_id, "mean")] = max(starts)
     for name, env_id, seed, steps, cost in items:
+        since = after.get((name, env_id, seed))
         try:
-            trend = tail_trend(steps, cost)
+            trend = tail_trend(steps, cost, after=since)
         except Exception as err:  # too short a curve: say so, keep the others
             print(f"  {name:21s} {env_id:22s} {seed:>4s}  -- ({err})")
             continue
+        mark = "*" if since is not None else " "
         print(
-            f"  {name:21s} {env_id:22s} {seed:>4s}  {trend.improvement_db:+6.2f} "
+            f"  {name:21s} {env_id:22s} {seed:>4s}{mark} {trend.improvement_db:+6.2f} "
             f"[{trend.ci_low_db:+6.2f}, {trend.ci_high_db:+6.2f}]  n={trend.n_points:2d}  "
             f"{trend.first_db:6.2f} -> {trend.last_db:6.2f}  "
             f"{'flat' if trend.flat else 'NOT FLAT'}"
         )
         rows.append(
-            {"part": "flatness", "algo": name, "env": env_id, "seed": seed, **trend.to_dict()}
+            {
+                "part": "flatness",
+                "algo": name,
+                "env": env_id,
+                "seed": seed,
+                "continued_from": since,
+                **trend.to_dict(),
+            }
         )
     return rows
 

@@ -3,8 +3,10 @@
 A run is *converged* when the last ``tail`` share of its training budget (30% by default)
 improves its held-out mean cost by less than ``threshold`` dB (0.1 by default). The held-out
 cost is measured at evaluation points (``learning_curve.csv``: the deterministic policy on the
-same held-out episodes at every point, so the points are paired over episodes and their
-scatter is the policy's own change, not the episodes'). One evaluation is noisy, so the
+same held-out episodes at every point since commit 8547a8e, so the points are paired over
+episodes and their scatter is the policy's own change, not the episodes'; before it, each
+point saw new episodes, whose spread then entered the trend's interval — about ±1 dB for a
+50-episode tail in scenarios 3-5, ±0.1-0.5 in 1-2). One evaluation is noisy, so the
 improvement over the tail is read off the least-squares line through every point of the tail,
 not off its two ends::
 
@@ -71,6 +73,7 @@ def tail_trend(
     cost: Any,
     tail: float = TAIL_SHARE,
     threshold: float = FLAT_THRESHOLD_DB,
+    after: float | None = None,
 ) -> TailTrend:
     """The least-squares trend of ``cost`` over the last ``tail`` share of ``steps``.
 
@@ -84,6 +87,11 @@ def tail_trend(
         Share of the budget, in (0, 1].
     threshold : float
         Allowed improvement (dB), >= 0.
+    after : float or None
+        Only the evaluations after this training step count, and the tail starts there if
+        that is later than ``(1 - tail) * end``: for a run continued from an earlier one
+        (``train_baselines.py --extend``), whose own evaluations replay one set of held-out
+        episodes that the earlier run's points may not share.
 
     Returns
     -------
@@ -110,6 +118,9 @@ def tail_trend(
     end = float(t[-1])
     start = (1.0 - tail) * end
     sel = t >= start - 1e-9
+    if after is not None and float(after) >= start:
+        start = float(after)
+        sel = t > start
     n = int(sel.sum())
     if n < 2:
         raise fail(

@@ -44,6 +44,20 @@ def test_the_threshold_and_tail_are_honoured():
     assert tail_trend(STEPS, cost, tail=0.5).improvement_db == pytest.approx(0.15)
 
 
+def test_a_continued_run_is_judged_on_its_own_points():
+    steps = np.arange(1, 41) * 100_000.0  # 3e6 from a first run, then 1e6 continued
+    cost = 72.0 - 1e-6 * np.minimum(steps, 3e6)  # flat from 3e6 on
+    cost[:30] += 0.8  # the first run's points saw other episodes: an offset
+    mixed = tail_trend(steps, cost)  # the last 30% (2.8e6..) straddles the two: a false drop
+    assert mixed.n_points == 13 and not mixed.flat
+    own = tail_trend(steps, cost, after=3e6)
+    assert own.start_step == 3_000_000 and own.n_points == 10
+    assert own.improvement_db == pytest.approx(0.0, abs=1e-9) and own.flat
+    # a continuation earlier than the tail's start changes nothing
+    early = tail_trend(steps, cost, after=1e6)
+    assert early.n_points == mixed.n_points and early.improvement_db == mixed.improvement_db
+
+
 @pytest.mark.parametrize(
     ("steps", "cost", "match"),
     [
