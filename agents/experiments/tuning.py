@@ -160,6 +160,10 @@ class StudyConfig:
         The hyperparameter file the sampled values override (default ``configs/agents``).
     env_kwargs : dict or None
         Scenario overrides for training and evaluation (e.g. ``{"horizon_steps": 5}``).
+    enqueue_best_of : str, Path or None
+        Another study's folder (same algorithm and search space): its best trial's values are
+        the next trial of this study (once; Optuna's ``enqueue_trial``), so the study scores
+        them on its own scenario and budget — e.g. scenario 1's optimum tried on scenario 3.
     """
 
     algo: str
@@ -178,6 +182,7 @@ class StudyConfig:
     pruner_warmup_steps: int | None = None
     config_path: str | Path | None = None
     env_kwargs: dict[str, Any] | None = None
+    enqueue_best_of: str | Path | None = None
 
     def checked(self) -> StudyConfig:
         """The config validated, with ``pruner_warmup_steps`` resolved.
@@ -679,6 +684,8 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)  # trials of a killed session, after GRACE_S
     _check_resume(study, cfg, base)
+    if cfg.enqueue_best_of is not None:
+        enqueue_best_of(study, cfg, Path(cfg.enqueue_best_of))
     before = len(study.trials)
     missing = max(0, cfg.trials - len(_finished(study)))
     workers = min(cfg.workers, missing) if missing else 1
@@ -710,6 +717,48 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
         study.set_user_attr("sessions", sessions)
         write_record(study, cfg)
     return study
+
+
+def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> FrozenTrial:
+    """Enqueue the best trial of the study in folder ``other`` as ``study``'s next trial.
+
+    Its values are checked against ``cfg``'s search space (the same algorithm, n_envs and
+    budget give the same space); enqueued once (Optuna's ``skip_if_exists``), with the
+    source in the trial's ``enqueued_from`` attribute. Returns the other study's best trial.
+
+    Raises
+    ------
+    ConfigError
+        ``other`` holds no study record, no complete trial, or values outside the space.
+    """
+    record = other / "study.json"
+    if not record.is_file() or not (other / "study.db").is_file():
+        raise fail("--enqueue-best-of", str(other), "a study folder (study.json, study.db)")
+    name = json.loads(record.read_text())["study_name"]
+    url = f"sqlite:///{(other / 'study.db').resolve()}"
+    source = optuna.load_study(study_name=name, storage=url)
+    best = best_trial(source)
+    if best is None:
+        raise fail("--enqueue-best-of", str(other), "a study with a complete trial")
+    space = search_space(cfg.algo, cfg.n_envs, cfg.timesteps)
+    for key, value in best.params.items():
+        dist = space.get(key)
+        try:  # Optuna's own check that a value lies in a distribution
+            inside = dist is not None and dist._contains(dist.to_internal_repr(value))
+        except ValueError:  # a categorical value not among the choices
+            inside = False
+        if not inside:
+            raise fail(
+                "--enqueue-best-of",
+                f"{other} trial {best.number}: {key}={value!r}",
+                f"a study of {cfg.algo} with this search space ({sorted(space)})",
+            )
+    study.enqueue_trial(
+        best.params,
+        user_attrs={"enqueued_from": f"{name} trial {best.number} ({best.value:.3f} dB/step)"},
+        skip_if_exists=True,
+    )
+    return best
 
 
 def _check_resume(study: optuna.Study, cfg: StudyConfig, base: dict[str, Any]) -> None:
@@ -786,6 +835,7 @@ def trial_rows(study: optuna.Study) -> list[dict[str, Any]]:
             "net_arch": "x".join(str(n) for n in pk.get("net_arch", [])),
             "activation_fn": pk.get("activation_fn", ""),
             "error": t.user_attrs.get("error", ""),
+            "enqueued_from": t.user_attrs.get("enqueued_from", ""),
             "params": json.dumps(t.params, sort_keys=True),
         }
         for s in points:
