@@ -22,7 +22,6 @@ import json
 import re
 from dataclasses import fields, replace
 from pathlib import Path
-from types import SimpleNamespace
 
 from agents.experiments import compare
 from agents.experiments.evaluation import EpisodeResult
@@ -71,8 +70,7 @@ def main() -> None:
         results.append(EpisodeResult(**d))
     n_episodes = settings["episodes"]
     rl_info = {e: rl_specs(config.rl_models, config.rl_algos, e) for e in config.envs}
-    evaluation = SimpleNamespace(results=results)  # what compare._aggregate reads of it
-    rows, model_rows, _, _ = compare._aggregate(config, evaluation, rl_info)  # type: ignore[arg-type]
+    rows, model_rows, _, _ = compare.aggregate_results(config, results, rl_info)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps(rows, indent=2))
@@ -96,7 +94,7 @@ def main() -> None:
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))
     for e in config.envs:
-        section = compare._section(e, by_env[e], model_rows, rl_info[e], media[e])
+        section = compare.scenario_section(e, by_env[e], model_rows, rl_info[e], media[e])
         blocks += scenario_blocks(config, section, agent_order, n_episodes, out)
     blocks += compute_blocks(config, by_env, rl_info, agent_order)
     blocks += [("h2", "Fairness"), ("p", fairness_text(config, rl_info, n_episodes))]

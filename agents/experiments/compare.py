@@ -146,7 +146,9 @@ def run_compare(
     with _ray_session(parallel):
         evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel, folder, done)
         media = _draw_media(config, evaluation, animate, parallel, out)
-    rows, model_rows, all_results, model_results = _aggregate(config, evaluation, rl_info)
+    rows, model_rows, all_results, model_results = aggregate_results(
+        config, evaluation.results, rl_info
+    )
     write_results(all_results, rows, out)
     if model_results:
         (out / "episodes_rl_models.json").write_text(
@@ -161,7 +163,8 @@ def run_compare(
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))
     for env_id in config.envs:
-        section = _section(env_id, by_env[env_id], model_rows, rl_info[env_id], media[env_id])
+        env_rows, specs = by_env[env_id], rl_info[env_id]
+        section = scenario_section(env_id, env_rows, model_rows, specs, media[env_id])
         blocks += scenario_blocks(config, section, agent_order, n_episodes, out)
     blocks += compute_blocks(config, by_env, rl_info, agent_order)
     blocks += [("h2", "Fairness"), ("p", fairness_text(config, rl_info, n_episodes))]
@@ -296,11 +299,29 @@ def _media_job(
     )
 
 
-def _aggregate(
-    config: ExperimentConfig, evaluation: Evaluation, rl_info: dict[str, dict[str, list[dict]]]
+def aggregate_results(
+    config: ExperimentConfig,
+    results: Sequence[EpisodeResult],
+    rl_info: dict[str, dict[str, list[dict]]],
 ) -> tuple[list[dict], list[dict], list[EpisodeResult], list[EpisodeResult]]:
-    """Summary rows (RL algorithms as the mean of their models) and per-model rows."""
-    results = evaluation.results
+    """Summary rows (RL algorithms as the mean of their models) and per-model rows.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment (envs, reference, ``also_against``).
+    results : sequence of EpisodeResult
+        Every episode of the run, the RL models one by one (``algo[seed]`` labels).
+    rl_info : dict
+        Per env, per RL algorithm, its models (:func:`agents.experiments.manifest.rl_specs`).
+
+    Returns
+    -------
+    rows, model_rows, all_results, model_results
+        The summary rows (one per env and agent, RL algorithms as their models' mean), the
+        per-model rows, the episode results with the RL algorithms averaged, and the RL
+        models' own results.
+    """
     labels = {m["label"]: algo for e in rl_info for algo, ms in rl_info[e].items() for m in ms}
     model_results = [r for r in results if r.agent in labels]
     all_results = [r for r in results if r.agent not in labels]
@@ -326,13 +347,14 @@ def _aggregate(
     return rows, model_rows, all_results, model_results
 
 
-def _section(
+def scenario_section(
     env_id: str,
     env_rows: dict[str, dict],
     model_rows: list[dict],
     specs: dict[str, list[dict]],
     media: dict[str, Any],
 ) -> ScenarioSection:
+    """What one scenario's report section draws: its rows, the RL models' rows and curves."""
     scenario = cached_env(env_id).unwrapped.scenario  # type: ignore[attr-defined]
     curves = {
         algo: [
