@@ -192,8 +192,13 @@ def _write_report(out, table, figures, env_ids, labels, args, elapsed) -> None:
         "",
         "Mean stage cost in dB over the controlled steps (lower is better), mean ± 95% CI over "
         "episodes; regret and the difference against the planner (`mdp`) are paired over the "
-        "same seeds (common random numbers), with a t-test p-value. The oracle is privileged "
-        "(it knows the true future) and is only a bound.",
+        "same seeds (common random numbers), with a t-test p-value. Regret IQM [95% CI]: the "
+        "interquartile mean of the per-episode regret (the mean of its middle 50%, robust to a "
+        "few outlying episodes) with a 95% stratified-bootstrap interval (Agarwal et al., "
+        "NeurIPS 2021). Detect % and counter-det %: over the controlled steps and the targets, "
+        "the share of (step, target) pairs where the carrier detects the target, and where "
+        "the target's sonar detects the carrier. The "
+        "oracle is privileged (it knows the true future) and is only a bound.",
         "",
         table,
         "",
