@@ -63,9 +63,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--enqueue-best-of",
         type=Path,
-        default=None,
+        nargs="+",
+        default=[],
         metavar="STUDY_DIR",
-        help="first try another study's best trial (e.g. scenario 1's on scenario 3)",
+        help="first try these studies' best trials, in order (e.g. scenario 1's on scenario 3)",
     )
     return p
 
@@ -94,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             pruner_startup_trials=args.pruner_startup_trials,
             pruner_warmup_steps=args.warmup_steps,
             config_path=args.config,
-            enqueue_best_of=args.enqueue_best_of,
+            enqueue_best_of=tuple(args.enqueue_best_of),
         ).checked()
         if cfg.eval_episodes < 50:
             print(

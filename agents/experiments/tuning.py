@@ -160,10 +160,11 @@ class StudyConfig:
         The hyperparameter file the sampled values override (default ``configs/agents``).
     env_kwargs : dict or None
         Scenario overrides for training and evaluation (e.g. ``{"horizon_steps": 5}``).
-    enqueue_best_of : str, Path or None
-        Another study's folder (same algorithm and search space): its best trial's values are
-        the next trial of this study (once; Optuna's ``enqueue_trial``), so the study scores
-        them on its own scenario and budget — e.g. scenario 1's optimum tried on scenario 3.
+    enqueue_best_of : sequence of str or Path
+        Other studies' folders (same algorithm and search space): their best trials' values
+        are the next trials of this study, in order (each once; Optuna's ``enqueue_trial``),
+        so the study scores them on its own scenario, seeds and budget — e.g. scenario 1's
+        optimum tried on scenario 3, or two studies' optima side by side on fresh seeds.
     """
 
     algo: str
@@ -182,7 +183,7 @@ class StudyConfig:
     pruner_warmup_steps: int | None = None
     config_path: str | Path | None = None
     env_kwargs: dict[str, Any] | None = None
-    enqueue_best_of: str | Path | None = None
+    enqueue_best_of: tuple[str | Path, ...] = ()
 
     def checked(self) -> StudyConfig:
         """The config validated, with ``pruner_warmup_steps`` resolved.
@@ -684,8 +685,8 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)  # trials of a killed session, after GRACE_S
     _check_resume(study, cfg, base)
-    if cfg.enqueue_best_of is not None:
-        enqueue_best_of(study, cfg, Path(cfg.enqueue_best_of))
+    for other in cfg.enqueue_best_of:
+        enqueue_best_of(study, cfg, Path(other))
     before = len(study.trials)
     missing = max(0, cfg.trials - len(_finished(study)))
     workers = min(cfg.workers, missing) if missing else 1

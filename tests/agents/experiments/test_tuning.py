@@ -135,7 +135,7 @@ def test_another_studys_best_trial_is_tried_first(study, tmp_path):
     cfg, _ = study
     source = read_csv(cfg.study_dir / "trials.csv")
     best = min((r for r in source if r["state"] == "COMPLETE"), key=lambda r: float(r["value"]))
-    other = replace(cfg, out=tmp_path, seed=1, trials=1, enqueue_best_of=cfg.study_dir)
+    other = replace(cfg, out=tmp_path, seed=1, trials=1, enqueue_best_of=(cfg.study_dir,))
     run_study(other)
     run_study(replace(other, trials=2))  # resumed with the same option: not enqueued again
     rows = read_csv(other.study_dir / "trials.csv")
@@ -145,8 +145,8 @@ def test_another_studys_best_trial_is_tried_first(study, tmp_path):
     )
     assert rows[1]["params"] != best["params"] and rows[1]["enqueued_from"] == ""
     with pytest.raises(ConfigError, match="--enqueue-best-of: got"):
-        run_study(replace(other, out=tmp_path / "x", enqueue_best_of=tmp_path / "none"))
-    ppo = replace(cfg, algo="ppo", out=tmp_path / "p", trials=1, enqueue_best_of=cfg.study_dir)
+        run_study(replace(other, out=tmp_path / "x", enqueue_best_of=(tmp_path / "none",)))
+    ppo = replace(cfg, algo="ppo", out=tmp_path / "p", trials=1, enqueue_best_of=(cfg.study_dir,))
     run_study(ppo)  # PPO's space has MaskablePPO's names: the values fit, so they are tried
     wider = replace(ppo, algo="dqn", out=tmp_path / "d")
     with pytest.raises(ConfigError, match="a study of dqn with this search space"):
