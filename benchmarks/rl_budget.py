@@ -97,7 +97,7 @@ def flatness(
     trend is over its own evaluations only (``tail_trend(after=...)``; ``*`` in the table),
     and the seed mean's too when every seed was continued.
     """
-    after = after or {}
+    after = dict(after or {})  # the seed means are added: the caller's dict stays as given
     print(
         f"\nConvergence: least-squares improvement of the held-out cost over the last "
         f"{TAIL_SHARE:.0%} of the budget (dB; flat: < {FLAT_THRESHOLD_DB} dB), 95% interval, "

@@ -3,10 +3,11 @@
 A run is *converged* when the last ``tail`` share of its training budget (30% by default)
 improves its held-out mean cost by less than ``threshold`` dB (0.1 by default). The held-out
 cost is measured at evaluation points (``learning_curve.csv``: the deterministic policy on the
-same held-out episodes at every point since commit 8547a8e, so the points are paired over
-episodes and their scatter is the policy's own change, not the episodes'; before it, each
-point saw new episodes, whose spread then entered the trend's interval — about ±1 dB for a
-50-episode tail in scenarios 3-5, ±0.1-0.5 in 1-2). One evaluation is noisy, so the
+same held-out episodes at every point, as the training's evaluation callback re-seeds its env
+before each evaluation (``agents.rl.train._CostMixin``), so the points are paired over
+episodes and their scatter is the policy's own change, not the episodes'; runs trained before
+that re-seeding saw new episodes at every point, and the episodes' spread widened their
+trend's interval: docs/rl.md). One evaluation is noisy, so the
 improvement over the tail is read off the least-squares line through every point of the tail,
 not off its two ends::
 
@@ -88,10 +89,12 @@ def tail_trend(
     threshold : float
         Allowed improvement (dB), >= 0.
     after : float or None
-        Only the evaluations after this training step count, and the tail starts there if
-        that is later than ``(1 - tail) * end``: for a run continued from an earlier one
-        (``train_baselines.py --extend``), whose own evaluations replay one set of held-out
-        episodes that the earlier run's points may not share.
+        Only the evaluations after this training step are fitted, when that is later than
+        the tail's start: for a run continued from an earlier one (``train_baselines.py
+        --extend``), whose own evaluations replay one set of held-out episodes that the
+        earlier run's points may not share. The improvement is still the fitted slope over
+        the whole tail, ``(1 - tail) * end`` to ``end`` (so the criterion is not loosened
+        by a shorter span), and ``n_points`` counts the fitted points.
 
     Returns
     -------
@@ -119,8 +122,7 @@ def tail_trend(
     start = (1.0 - tail) * end
     sel = t >= start - 1e-9
     if after is not None and float(after) >= start:
-        start = float(after)
-        sel = t > start
+        sel = t > float(after)
     n = int(sel.sum())
     if n < 2:
         raise fail(

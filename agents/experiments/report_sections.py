@@ -249,6 +249,8 @@ def _against_blocks(
 ) -> list[Block]:
     """Every agent (and RL model) paired against ``baseline`` (an ``also_against`` agent)."""
     header = ["agent", f"Δ vs {baseline}", "p (t)", "p (t, BH)"]
+    if not any(f"vs_{baseline}" in r for r in section.rows.values()):
+        return []  # the baseline did not run in this scenario
     models = [r for r in section.model_rows if r["env"] == section.env_id]
     ordered = [section.rows[a] for a in report_order(agent_order, reference) if a in section.rows]
     rows = [

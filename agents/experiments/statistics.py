@@ -156,8 +156,8 @@ def summarize(
     ``reference`` (t-test and Wilcoxon p-values); for each agent ``b`` of ``also_against``
     (e.g. ``open_loop``: the value of feedback), the paired difference ``vs_<b>`` with its CI
     ``vs_<b>_ci``, its t-test p-value ``p_<b>`` and that adjusted by Benjamini-Hochberg over
-    the scenario's agents ``p_bh_<b>`` (absent in ``b``'s own row and where ``b`` did not
-    run); the interquartile means of the per-episode
+    the scenario's agents ``p_bh_<b>`` (absent in ``b``'s own row, the oracle's and where
+    ``b`` did not run); the interquartile means of the per-episode
     cost and regret with 95% stratified-bootstrap CIs (``cost_iqm``, ``cost_iqm_lo``,
     ``cost_iqm_hi``; ``regret_iqm``...), from ``bootstrap_seed``. The IQMs are per cell: no
     aggregate over scenarios, whose regrets differ in scale by two orders of magnitude and, in
@@ -174,7 +174,8 @@ def summarize(
         row["cost"], row["cost_ci"] = mean_ci(cost)
         _iqm_ci(row, "cost", cost, bootstrap_seed)
         against = [(ORACLE_AGENT, "regret"), (reference, "vs_reference")]
-        against += [(b, f"vs_{b}") for b in also_against]
+        if agent != ORACLE_AGENT:  # the privileged bound is not a candidate against them
+            against += [(b, f"vs_{b}") for b in also_against]
         for other, key in against:
             ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
             paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])

@@ -685,9 +685,9 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)  # trials of a killed session, after GRACE_S
     _check_resume(study, cfg, base)
+    before = len([t for t in study.trials if t.state != TrialState.WAITING])
     for other in cfg.enqueue_best_of:
         enqueue_best_of(study, cfg, Path(other))
-    before = len(study.trials)
     missing = max(0, cfg.trials - len(_finished(study)))
     workers = min(cfg.workers, missing) if missing else 1
     shares = [missing // workers + (i < missing % workers) for i in range(workers)]
@@ -754,11 +754,15 @@ def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> Froze
                 f"{other} trial {best.number}: {key}={value!r}",
                 f"a study of {cfg.algo} with this search space ({sorted(space)})",
             )
-    study.enqueue_trial(
-        best.params,
-        user_attrs={"enqueued_from": f"{name} trial {best.number} ({best.value:.3f} dB/step)"},
-        skip_if_exists=True,
-    )
+    # once: unless a trial of these values finished, runs or waits (Optuna's skip_if_exists
+    # would also count a FAIL trial — one killed with its session — and never retry it)
+    alive = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING, TrialState.WAITING)
+    tried = study.get_trials(deepcopy=False, states=alive)  # a waiting trial's: fixed_params
+    if not any(t.system_attrs.get("fixed_params", t.params) == best.params for t in tried):
+        study.enqueue_trial(
+            best.params,
+            user_attrs={"enqueued_from": f"{name} trial {best.number} ({best.value:.3f} dB/step)"},
+        )
     return best
 
 

@@ -302,6 +302,11 @@ def _continued_model(
             f"({type(err).__name__}: {msg}); allowed: a model.zip of `bot train --algo {algo}` "
             "on the same env"
         ) from None
+    if hasattr(model, "learning_starts"):  # off-policy: SB3 saves no replay buffer in the zip
+        # The loaded model's buffer is empty and it is past learning_starts, so it would
+        # update from its first few transitions; warm the buffer up again first, as a new run
+        # does (rl-zoo3 saves and reloads the buffer instead: it is 100k transitions here).
+        model.learning_starts = int(model.num_timesteps) + int(model.learning_starts)
     model.set_random_seed(seed)
     return model, venv
 
@@ -342,8 +347,8 @@ class _CostMixin:
     so each evaluation plays the same held-out episodes (same target paths and noise; SB3
     otherwise carries the env's random stream on, and each point of the curve sees new
     episodes): the differences between points of the learning curve are paired, and its
-    tail's slope is measured without the episodes' spread (in scenarios 3-5 that spread made
-    a 50-episode curve's 30%-tail slope uncertain by about ±1 dB).
+    tail's slope is measured without the episodes' spread (docs/rl.md: how wide the trend's
+    interval was without it).
     """
 
     n_calls: int

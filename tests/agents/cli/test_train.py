@@ -238,3 +238,32 @@ def test_no_n_timesteps_anywhere_is_an_error(tmp_path, capsys, no_env):
     assert bot_train(tmp_path / "runs", "--config", str(config)) == 2
     err = error_line(capsys)
     assert "n-timesteps" in err and "n_timesteps" in err and str(config) in err
+
+
+def test_a_continued_dqn_refills_its_replay_buffer_before_updating(tmp_path):
+    """SB3 saves no replay buffer: the continuation waits ``learning_starts`` new steps."""
+    from stable_baselines3 import DQN
+
+    from agents.rl.train import train
+
+    small = {
+        "n_envs": 2,
+        "vec": "native",
+        "learning_starts": 200,
+        "buffer_size": 2000,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "eval_freq": -1,
+        "policy_kwargs": "dict(net_arch=[8])",
+    }
+    first = train(
+        "dqn", S1, 400, 0, tmp_path, progress=False, overrides=small, tensorboard_log=False
+    )
+    updates = DQN.load(first / "model.zip", device="cpu")._n_updates
+    assert updates > 0
+    kwargs = {"progress": False, "tensorboard_log": False, "trained_agent": first / "model.zip"}
+    cont = train("dqn", S1, 100, 0, tmp_path, overrides=small, **kwargs)
+    again = DQN.load(cont / "model.zip", device="cpu")
+    assert again.num_timesteps == 500 and again._n_updates == updates  # still warming up
+    longer = train("dqn", S1, 300, 0, tmp_path, overrides=small, **kwargs)
+    assert DQN.load(longer / "model.zip", device="cpu")._n_updates > updates

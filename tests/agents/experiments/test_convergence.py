@@ -51,8 +51,11 @@ def test_a_continued_run_is_judged_on_its_own_points():
     mixed = tail_trend(steps, cost)  # the last 30% (2.8e6..) straddles the two: a false drop
     assert mixed.n_points == 13 and not mixed.flat
     own = tail_trend(steps, cost, after=3e6)
-    assert own.start_step == 3_000_000 and own.n_points == 10
+    assert own.start_step == 2_800_000 and own.n_points == 10  # the span is still 30%
     assert own.improvement_db == pytest.approx(0.0, abs=1e-9) and own.flat
+    falling = cost - 1e-7 * np.maximum(steps - 3e6, 0)  # 0.1 dB per 1e6 in the continuation
+    # the slope of the continuation over the criterion's whole span (1.2e6), not its own 1e6
+    assert tail_trend(steps, falling, after=3e6).improvement_db == pytest.approx(0.12)
     # a continuation earlier than the tail's start changes nothing
     early = tail_trend(steps, cost, after=1e6)
     assert early.n_points == mixed.n_points and early.improvement_db == mixed.improvement_db

@@ -65,10 +65,14 @@ def test_also_against_gives_paired_differences_and_adjusted_p_values_per_baselin
     half = stats.t.ppf(0.975, 29) * diff.std(ddof=1) / np.sqrt(30)
     assert rows["ppo"]["vs_open_loop_ci"] == pytest.approx(half)
     assert rows["ppo"]["p_open_loop"] == pytest.approx(stats.ttest_1samp(diff, 0).pvalue)
-    family = ["oracle", "mdp", "ppo"]
+    family = ["mdp", "ppo"]  # not the oracle: a bound, not a candidate
     expected = stats.false_discovery_control([rows[a]["p_open_loop"] for a in family])
     np.testing.assert_allclose([rows[a]["p_bh_open_loop"] for a in family], expected)
     assert "vs_open_loop" not in rows["open_loop"]  # not against itself
+    assert "vs_open_loop" not in rows["oracle"] and "p_bh_open_loop" not in rows["oracle"]
+    elsewhere = [_result(a, s, c, env="f") for a in ("oracle", "mdp") for s, c in enumerate(base)]
+    other_env = summarize(results + elsewhere, reference="mdp", also_against=["open_loop"])
+    assert not any("vs_open_loop" in r for r in other_env if r["env"] == "f")  # it did not run
     # the reference's own tests are unchanged by the extra baseline
     plain = {r["agent"]: r for r in summarize(results, reference="mdp")}
     assert rows["ppo"]["p_bh"] == plain["ppo"]["p_bh"] and "vs_open_loop" not in plain["ppo"]

@@ -153,6 +153,23 @@ def test_another_studys_best_trial_is_tried_first(study, tmp_path):
         run_study(wider)
 
 
+def test_an_enqueued_trial_that_failed_is_enqueued_again(study):
+    from agents.experiments.tuning import enqueue_best_of
+
+    cfg, _ = study
+    target = optuna.create_study(direction="minimize")  # in memory
+    waiting = optuna.trial.TrialState.WAITING
+    enqueue_best_of(target, cfg, cfg.study_dir)
+    enqueue_best_of(target, cfg, cfg.study_dir)  # waiting already: not twice
+    assert [t.state for t in target.trials] == [waiting]
+    trial = target.ask()  # the enqueued values; then its session dies
+    target.tell(trial, state=optuna.trial.TrialState.FAIL)
+    enqueue_best_of(target, cfg, cfg.study_dir)
+    states = [t.state for t in target.trials]
+    assert states == [optuna.trial.TrialState.FAIL, waiting]
+    assert target.trials[1].params == target.trials[0].params
+
+
 def test_pruning_stops_a_trial_early(tmp_path):
     cfg = tiny(tmp_path).checked()
     pruned = optuna.create_study(pruner=optuna.pruners.ThresholdPruner(upper=0.0))
