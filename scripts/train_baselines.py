@@ -20,9 +20,16 @@ already has with at least the requested steps (a campaign resumed in a later ses
 Campaigns may share a models folder: each finished run is merged into the manifest as it is
 on disk, under a lock. ``--extend`` continues instead each run the manifest has with fewer
 steps than ``--timesteps`` (from its final model and VecNormalize statistics, as ``bot train
--i``, for the steps it lacks): its record then counts the steps and wall time of both parts
-(``extended_from`` keeps the first part's), and its learning curve is the two parts' joined
-(the continued run keeps counting steps, so the curve reads as one run's).
+-i``, for the steps it lacks; runs the manifest does not have are trained from scratch): its
+record then counts the steps and wall time of both parts (``timesteps``: the total;
+``timesteps_requested``: the continuation's share; ``extended_from``: the earlier record,
+itself with its ``extended_from`` after a second extension), and its learning curve is the
+parts' joined (the continued run keeps counting steps). Before anything trains, each
+continuation is checked: its model, statistics and curve are there, and the hyperparameter
+entry it would use (``--config-dir``), its env options and its ``n_envs`` are the earlier
+part's. The continuation's training envs restart from the run's seed, so they replay the
+first part's first episodes (with another policy); its evaluations replay its own held-out
+episodes (``agents.rl.train``), whose points the flatness check reads on their own.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ import argparse
 import contextlib
 import fcntl
 import json
+import os
 import shutil
 import sys
 from collections.abc import Iterator
@@ -96,6 +104,13 @@ def _done(manifest: list[dict], name: str, env_id: str, seed: int, steps: int | 
     return rec is not None and (steps is None or int(rec["timesteps"]) >= steps)
 
 
+def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file: a reader never sees half of it."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 @contextlib.contextmanager
 def _locked(manifest_path: Path) -> Iterator[None]:
     """Hold an exclusive lock on ``<manifest>.lock`` (campaigns sharing a models folder)."""
@@ -108,6 +123,46 @@ def _locked(manifest_path: Path) -> Iterator[None]:
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
+def _check_extension(earlier: dict, name: str, models: Path, config_dir: str | None) -> None:
+    """Refuse, before training, a continuation that could not be joined to ``earlier``."""
+    from agents.rl.hyperparameters import hyperparameter_file, load_hyperparameters
+    from agents.rl.train import CURVE_FIELDS
+
+    algo, env_kwargs = variant_algo(name)
+    what = f"{name} {earlier['env']} seed {earlier['seed']}"
+    model = models / earlier["model"]
+    curve = model.with_name(f"{model.stem}.learning_curve.csv")
+    needed = [model, curve] + (
+        [model.with_name(f"{model.stem}.vecnormalize.pkl")] * bool(earlier["normalize"])
+    )
+    missing = [str(p) for p in needed if not p.is_file()]
+    if missing:
+        raise SystemExit(
+            f"extend: {what}: got no {missing}; allowed: a models folder as "
+            "train_baselines wrote it"
+        )
+    if curve.read_text().splitlines()[0] != ",".join(CURVE_FIELDS):
+        raise SystemExit(f"extend: {what}: {curve} has other columns than {CURVE_FIELDS}")
+    config = Path(config_dir) / f"{algo}.yaml" if config_dir else None
+    source = Path(earlier["options"]["hyperparameters"])
+    if not source.is_absolute():
+        source = ROOT / source
+    if not source.is_file():
+        raise SystemExit(f"extend: {what}: its hyperparameter file {source} is not here")
+    now = load_hyperparameters(algo, earlier["env"], config)
+    if now != load_hyperparameters(algo, earlier["env"], source):
+        raise SystemExit(
+            f"extend: {what}: --config-dir gives {hyperparameter_file(algo, config)}, whose "
+            f"entry differs from that of the first part ({source}); allowed: --config-dir "
+            f"{source.parent}"
+        )
+    if int(now.get("n_envs", earlier["n_envs"])) != int(earlier["n_envs"]):
+        raise SystemExit(f"extend: {what}: n_envs {now.get('n_envs')} != {earlier['n_envs']}")
+    changed = {k: v for k, v in env_kwargs.items() if earlier["env_kwargs"].get(k) != v}
+    if changed:
+        raise SystemExit(f"extend: {what}: env options {changed} differ from the first part's")
+
+
 def _extended(earlier: dict, rec: dict, curve: Path, dest_curve: Path) -> dict:
     """``rec`` (a continued run's record) as one run's: steps, wall time and curve summed.
 
@@ -117,9 +172,9 @@ def _extended(earlier: dict, rec: dict, curve: Path, dest_curve: Path) -> dict:
     second = curve.read_text().splitlines()
     if first[0] != second[0]:
         raise SystemExit(f"extend: the curves {dest_curve} and {curve} have other columns")
-    dest_curve.write_text("\n".join(first + second[1:]) + "\n")
+    _write_atomic(dest_curve, "\n".join(first + second[1:]) + "\n")
     rec = dict(rec)
-    rec["extended_from"] = {k: v for k, v in earlier.items() if k != "extended_from"}
+    rec["extended_from"] = earlier
     rec["timesteps"] = int(rec["total_timesteps"])
     rec["wall_time_s"] = float(earlier["wall_time_s"]) + float(rec["wall_time_s"])
     return rec
@@ -160,7 +215,8 @@ def main() -> None:
         "--extend",
         action="store_true",
         help="continue the manifest's runs with fewer than --timesteps steps to that many "
-        "(as bot train -i), instead of training them again",
+        "(as bot train -i), instead of training them again; runs it does not have are "
+        "trained from scratch",
     )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--backend", default="local", choices=list(BACKENDS))
@@ -186,6 +242,7 @@ def main() -> None:
                 if earlier is None:
                     jobs.append((a, e, s, args.timesteps, args.runs, command, args.config_dir))
                 else:
+                    _check_extension(earlier, a, models, args.config_dir)
                     more = args.timesteps - int(earlier["timesteps"])
                     path = str(models / earlier["model"])
                     jobs.append((a, e, s, more, args.runs, command, args.config_dir, path))
@@ -221,7 +278,7 @@ def main() -> None:
         if rec["name"] == rec["algo"]:
             del rec["name"]  # the records of the plain algorithms keep their old keys
         manifest.append(rec)
-        manifest_path.write_text(json.dumps(manifest, indent=2))
+        _write_atomic(manifest_path, json.dumps(manifest, indent=2))
         print(
             f"{rec.get('name', rec['algo']):21s} {rec['env']:22s} seed {rec['seed']}: "
             f"{rec['timesteps']} steps in {rec['wall_time_s']:.0f} s",

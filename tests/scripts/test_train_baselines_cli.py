@@ -69,8 +69,10 @@ def _command(tmp_path: Path, steps: int, *flags: str, seed: int = 3) -> list[str
     ]
 
 
-def _train(tmp_path: Path, steps: int, *flags: str) -> list[dict]:
-    subprocess.run(_command(tmp_path, steps, *flags), check=True, capture_output=True, text=True)
+def _train(tmp_path: Path, steps: int, *flags: str, conf: str = "conf") -> list[dict]:
+    command = _command(tmp_path, steps, *flags)
+    command[command.index("--config-dir") + 1] = str(tmp_path / conf)
+    subprocess.run(command, check=True, capture_output=True, text=True)
     return json.loads((tmp_path / "models" / "manifest.json").read_text())
 
 
@@ -105,3 +107,13 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     assert rows[: len(first_rows)] == first_rows and rows.count(rows[0]) == 1
     steps = [int(r.split(",")[0]) for r in rows[1:]]
     assert steps == sorted(steps) and steps[-1] == 256 and len(steps) > len(first_rows) - 1
+    # other hyperparameters than the first part's: refused before anything trains
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "ppo.yaml").write_text(TINY_PPO.replace("n_steps: 32", "n_steps: 64"))
+    with pytest.raises(subprocess.CalledProcessError) as err:
+        _train(tmp_path, 384, "--extend", conf="other")
+    assert "extend: ppo bot_env/Scenario1-v0 seed 3: --config-dir gives" in err.value.stderr
+    assert not list((tmp_path / "runs" / "ppo" / "bot_env_Scenario1-v0").glob("3_3"))
+    (twice,) = _train(tmp_path, 384, "--extend")  # a second extension keeps the chain
+    assert twice["timesteps"] == 384 and twice["extended_from"] == rec
+    assert twice["extended_from"]["extended_from"] == first
