@@ -12,6 +12,7 @@ from agents.cli import main
 from agents.experiments.evaluation import run_episode
 from agents.registry import make_agent
 from agents.rl.hyperparameters import load_hyperparameters
+from agents.rl.policy import UncheckedModelWarning
 from bot_env.validation import ConfigError
 
 STEPS = 2048
@@ -78,7 +79,10 @@ def test_missing_or_corrupt_model_is_a_clear_error(tmp_path):
         make_agent(f"ppo:{tmp_path / 'nothing.zip'}", env)
     bad = tmp_path / "model.zip"
     bad.write_bytes(b"this is not a zip file")
-    with pytest.raises(ConfigError, match="could not be loaded as a ppo model"):
+    with (
+        pytest.warns(UncheckedModelWarning, match="no run record"),  # and it says so first
+        pytest.raises(ConfigError, match="could not be loaded as a ppo model"),
+    ):
         make_agent(f"ppo:{bad}", env)
     with pytest.raises(ConfigError, match="ALGO:PATH"):
         make_agent(f"sac:{bad}", env)
