@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 import bot_env
+from agents.experiments.convergence import TailTrend, tail_trend
 from agents.experiments.evaluation import (
     EpisodeResult,
     Evaluation,
@@ -56,7 +57,7 @@ from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
 from bot_env.registration import check_env_ids
-from bot_env.validation import as_int
+from bot_env.validation import ConfigError, as_int
 
 
 @dataclass(frozen=True)
@@ -356,15 +357,20 @@ def scenario_section(
 ) -> ScenarioSection:
     """What one scenario's report section draws: its rows, the RL models' rows and curves."""
     scenario = cached_env(env_id).unwrapped.scenario  # type: ignore[attr-defined]
-    curves = {
-        algo: [
-            learning_curve(m["curve"], scenario.reward_scale, scenario.horizon_steps)
-            for m in models
-            if Path(m["curve"]).exists()
-        ]
-        for algo, models in specs.items()
-    }
-    return ScenarioSection(env_id, scenario, env_rows, model_rows, specs, curves, media)
+    curves: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    trends: dict[str, list[TailTrend | None]] = {}
+    for algo, models in specs.items():
+        curves[algo], trends[algo] = [], []
+        for m in models:
+            if not Path(m["curve"]).exists():
+                continue
+            steps, cost = learning_curve(m["curve"], scenario.reward_scale, scenario.horizon_steps)
+            curves[algo].append((steps, cost))
+            try:  # the convergence criterion, as benchmarks/rl_budget.py reads it
+                trends[algo].append(tail_trend(steps, cost, after=m.get("continued_from")))
+            except ConfigError:  # too short a curve for a trend
+                trends[algo].append(None)
+    return ScenarioSection(env_id, scenario, env_rows, model_rows, specs, curves, media, trends)
 
 
 def check_agents(env_id: str, specs: Sequence[Any]) -> None:

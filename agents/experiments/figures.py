@@ -21,7 +21,13 @@ from agents.registry import ORACLE_AGENT
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from agents.experiments.convergence import TailTrend
+
 CHART_DPI = 90
+
+#: the RL algorithms' colours in the learning-curve chart: matplotlib's cycle without its red
+#: and purple, which are the planner's and CE-MPC's levels (LEVEL_STYLES)
+RL_COLORS = ("C0", "C1", "C2", "C5", "C6", "C8", "C9")
 
 #: style of a reference level: (colour, line style, marker) per agent; others get LEVEL_OTHER
 LEVEL_STYLES: dict[str, tuple[str, Any, str]] = {
@@ -189,9 +195,10 @@ def learning_curve_chart(
     env_id: str,
     path: Path,
     finals: Mapping[str, tuple[int, float]] | None = None,
+    trends: Mapping[str, Sequence[TailTrend | None]] | None = None,
 ) -> Path:
     """Write :func:`learning_curve_figure` to the PNG ``path`` (folder created); returns it."""
-    return _save(learning_curve_figure(curves, levels, env_id, finals), path)
+    return _save(learning_curve_figure(curves, levels, env_id, finals, trends), path)
 
 
 def learning_curve_figure(
@@ -199,6 +206,7 @@ def learning_curve_figure(
     levels: Mapping[str, float],
     env_id: str,
     finals: Mapping[str, tuple[int, float]] | None = None,
+    trends: Mapping[str, Sequence[TailTrend | None]] | None = None,
 ) -> Figure:
     """RL learning curves (mean cost per step vs training steps) against reference levels.
 
@@ -217,6 +225,10 @@ def learning_curve_figure(
         colour at its training budget, one marker shape per algorithm (``FINAL_MARKERS``);
         markers at the same budget are spread sideways so that none hides another (the
         curves are on each run's own held-out episodes, so the two can differ).
+    trends : mapping algo -> list of TailTrend or None, optional
+        Each run's convergence trend (:func:`agents.experiments.convergence.tail_trend`, in
+        the order of ``curves[algo]``): its fitted line drawn dashed over the tail, and the
+        legend entry counts the flat runs ("flat k/n").
 
     Returns
     -------
@@ -228,11 +240,12 @@ def learning_curve_figure(
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
     finals = finals or {}
+    trends = trends or {}
     drawn = [(i, algo, runs) for i, (algo, runs) in enumerate(curves.items()) if runs]
     handles: list = []
     x_max = 1.0
     for i, algo, runs in drawn:
-        color = f"C{i}"
+        color = RL_COLORS[i % len(RL_COLORS)]
         for steps, cost in runs:
             ax.plot(steps, cost, color=color, alpha=0.3, linewidth=0.8)
             if len(steps):
@@ -240,6 +253,17 @@ def learning_curve_figure(
         n = min(len(c) for _, c in runs)
         mean = np.mean([c[:n] for _, c in runs], axis=0)
         (line,) = ax.plot(runs[0][0][:n], mean, color=color, linewidth=2)
+        fitted = [t for t in trends.get(algo, []) if t is not None]
+        for t in fitted:
+            ax.plot(
+                [t.start_step, t.end_step],
+                [t.first_db, t.last_db],
+                color=color,
+                linestyle="--",
+                linewidth=1.4,
+                zorder=3,
+            )
+        flat = f"; flat {sum(t.flat for t in fitted)}/{len(fitted)}" if fitted else ""
         handles.append(
             Line2D(
                 [],
@@ -248,7 +272,8 @@ def learning_curve_figure(
                 linewidth=2,
                 marker=FINAL_MARKERS[i % len(FINAL_MARKERS)] if algo in finals else None,
                 markeredgecolor="black",
-                label=f"{algo} ({len(runs)} seeds)" + ("; marker: final" if algo in finals else ""),
+                label=f"{algo} ({len(runs)} seeds{flat})"
+                + ("; marker: final" if algo in finals else ""),
             )
         )
     x_max = max([x_max] + [float(s) for s, _ in finals.values()])
@@ -265,7 +290,7 @@ def learning_curve_figure(
                 x,
                 finals[algo][1],
                 marker=FINAL_MARKERS[i % len(FINAL_MARKERS)],
-                color=f"C{i}",
+                color=RL_COLORS[i % len(RL_COLORS)],
                 markersize=7,
                 markeredgecolor="black",
                 linestyle="none",

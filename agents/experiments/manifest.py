@@ -82,7 +82,8 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
     record with ``label`` (``NAME[seed]``), ``spec`` (``ALGO:PATH`` with the real algorithm,
     for :func:`agents.registry.make_agent`; a variant's model computes its own observation
     features, :class:`agents.rl.policy.RLAgent`), ``train_seed``, ``n_envs``, ``timesteps``,
-    ``wall_time_s`` and ``curve`` (its learning-curve CSV).
+    ``wall_time_s``, ``curve`` (its learning-curve CSV) and ``continued_from`` (the training
+    step a continued run was continued from, ``train_baselines.py --extend``; else None).
 
     Raises
     ------
@@ -116,6 +117,7 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
                 "wall_time_s": float(r["wall_time_s"]),
                 "curve": str(Path(models) / Path(r["model"]).with_suffix(""))
                 + ".learning_curve.csv",
+                "continued_from": (r.get("extended_from") or {}).get("timesteps"),
             }
             for r in recs
         ]

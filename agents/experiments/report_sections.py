@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.experiments.convergence import TailTrend
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import seed_overlaps, training_seed_ranges
 from agents.experiments.report import Block
@@ -210,6 +211,9 @@ class ScenarioSection:
         For each RL algorithm, its models' learning curves (training steps, cost).
     media : dict
         File names of the episode figure and animation and the episode's mean cost.
+    trends : dict or None
+        For each RL algorithm, each curve's convergence trend
+        (:func:`agents.experiments.convergence.tail_trend`; None for a curve too short).
     """
 
     env_id: str
@@ -219,6 +223,7 @@ class ScenarioSection:
     specs: dict[str, list[dict]]
     curves: dict[str, list[tuple[np.ndarray, np.ndarray]]]
     media: dict[str, Any]
+    trends: dict[str, list[TailTrend | None]] | None = None
 
 
 def scenario_blocks(
@@ -334,7 +339,9 @@ def _chart_blocks(
         for algo in curves
         if algo in env_rows
     }
-    lc = learning_curve_chart(curves, levels, env_id, out / f"learning_{short}.png", finals=finals)
+    lc = learning_curve_chart(
+        curves, levels, env_id, out / f"learning_{short}.png", finals=finals, trends=section.trends
+    )
     blocks.append(
         (
             "img",
@@ -345,7 +352,10 @@ def _chart_blocks(
             "planner, CE-MPC and the oracle on this comparison's episodes; the "
             "diamonds are the final policies on this comparison's episodes, so the "
             "gap between a curve's end and its diamond is the difference between "
-            "the two sets of episodes.",
+            "the two sets of episodes. Dashed: each run's least-squares trend over the "
+            "last 30% of its training (over its own points for a continued run); the "
+            "legend counts the runs that are flat by the convergence criterion (it "
+            "improves by less than 0.1 dB there; docs/rl.md).",
         )
     )
     return blocks

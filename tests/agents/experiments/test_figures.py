@@ -112,6 +112,30 @@ def test_learning_curve_levels_that_coincide_stay_distinguishable(tmp_path):
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
+def test_learning_curves_draw_each_runs_trend_and_count_the_flat_ones():
+    from agents.experiments.convergence import tail_trend
+
+    curves = _curves()
+    falling = (curves["dqn"][0][0], 80 - 1e-5 * curves["dqn"][0][0])  # 0.9 dB over the tail
+    curves["dqn"] = [falling, *curves["dqn"][1:]]
+    trends = {a: [tail_trend(t, c) for t, c in runs] for a, runs in curves.items()}
+    trends["ppo"][2] = None  # a curve too short for a trend: no line, not counted
+    fig = learning_curve_figure(curves, {}, "x", trends=trends)
+    ax = fig.axes[0]
+    dashed = [line for line in ax.get_lines() if line.get_linestyle() == "--"]
+    assert len(dashed) == 8
+    slopes = {tuple(np.round(line.get_ydata(), 6)) for line in dashed}
+    t = trends["dqn"][0]
+    assert tuple(np.round([t.first_db, t.last_db], 6)) in slopes
+    assert not t.flat and t.start_step == pytest.approx(0.7 * 3e5, abs=1)
+    legend = [x.get_text() for x in fig.legends[0].get_texts()]
+    n_flat = {a: sum(x.flat for x in ts if x is not None) for a, ts in trends.items()}
+    assert f"dqn (3 seeds; flat {n_flat['dqn']}/3)" in legend
+    assert f"ppo (3 seeds; flat {n_flat['ppo']}/2)" in legend
+    assert n_flat["dqn"] <= 2
+    _close(fig)
+
+
 @pytest.mark.parametrize(
     ("values", "gap", "expected"),
     [
