@@ -27,7 +27,8 @@ itself with its ``extended_from`` after a second extension), and its learning cu
 parts' joined (the continued run keeps counting steps). Before anything trains, each
 continuation is checked: its model, statistics and curve are there, and the hyperparameter
 entry it would use (``--config-dir``), its env options and its ``n_envs`` are the earlier
-part's. The continuation's training envs restart from the run's seed, so they replay the
+part's (the budget and the evaluation settings may differ: they do not change the
+training). The continuation's training envs restart from the run's seed, so they replay the
 first part's first episodes (with another policy); its evaluations replay its own held-out
 episodes (``agents.rl.train``), whose points the flatness check reads on their own.
 """
@@ -150,7 +151,8 @@ def _check_extension(earlier: dict, name: str, models: Path, config_dir: str | N
     if not source.is_file():
         raise SystemExit(f"extend: {what}: its hyperparameter file {source} is not here")
     now = load_hyperparameters(algo, earlier["env"], config)
-    if now != load_hyperparameters(algo, earlier["env"], source):
+    before = load_hyperparameters(algo, earlier["env"], source)
+    if _training_part(now) != _training_part(before):
         raise SystemExit(
             f"extend: {what}: --config-dir gives {hyperparameter_file(algo, config)}, whose "
             f"entry differs from that of the first part ({source}); allowed: --config-dir "
@@ -161,6 +163,15 @@ def _check_extension(earlier: dict, name: str, models: Path, config_dir: str | N
     changed = {k: v for k, v in env_kwargs.items() if earlier["env_kwargs"].get(k) != v}
     if changed:
         raise SystemExit(f"extend: {what}: env options {changed} differ from the first part's")
+
+
+#: entry keys that do not change what is trained: the budget and the held-out evaluation
+NOT_TRAINING = ("n_timesteps", "eval_freq", "eval_episodes")
+
+
+def _training_part(entry: dict) -> dict:
+    """A hyperparameter entry without :data:`NOT_TRAINING` (what a continuation must keep)."""
+    return {k: v for k, v in entry.items() if k not in NOT_TRAINING}
 
 
 def _extended(earlier: dict, rec: dict, curve: Path, dest_curve: Path) -> dict:

@@ -114,6 +114,10 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
         _train(tmp_path, 384, "--extend", conf="other")
     assert "extend: ppo bot_env/Scenario1-v0 seed 3: --config-dir gives" in err.value.stderr
     assert not list((tmp_path / "runs" / "ppo" / "bot_env_Scenario1-v0").glob("3_3"))
-    (twice,) = _train(tmp_path, 384, "--extend")  # a second extension keeps the chain
+    (tmp_path / "more").mkdir()  # more evaluation episodes: the same training, allowed
+    (tmp_path / "more" / "ppo.yaml").write_text(
+        TINY_PPO.replace("eval_episodes: 2", "eval_episodes: 3")
+    )
+    (twice,) = _train(tmp_path, 384, "--extend", conf="more")  # it keeps the chain
     assert twice["timesteps"] == 384 and twice["extended_from"] == rec
     assert twice["extended_from"]["extended_from"] == first

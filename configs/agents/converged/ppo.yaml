@@ -32,4 +32,9 @@ bot_env/Scenario1-v0: &ppo
 bot_env/Scenario2-v0: *ppo
 bot_env/Scenario3-v0: *ppo
 bot_env/Scenario4-v0: *ppo
+# scenario 5: its costs spread far more between episodes (being heard costs up to 90 dB), so
+# each evaluation point plays 200 held-out episodes (the training is the same)
+bot_env/Scenario5-v0:
+  <<: *ppo
+  eval_episodes: 200
 default: *ppo
