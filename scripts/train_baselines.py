@@ -23,7 +23,9 @@ steps than ``--timesteps`` (from its final model and VecNormalize statistics, as
 -i``, for the steps it lacks; runs the manifest does not have are trained from scratch): its
 record then counts the steps and wall time of both parts (``timesteps``: the total;
 ``timesteps_requested``: the continuation's share; ``extended_from``: the earlier record,
-itself with its ``extended_from`` after a second extension), and its learning curve is the
+itself with its ``extended_from`` after a second extension; its ``model`` and the new
+record's ``trained_agent`` name the file that now holds the continued model — the earlier
+one is in the earlier run's folder under ``--runs``), and its learning curve is the
 parts' joined (the continued run keeps counting steps). Before anything trains, each
 continuation is checked: its model, statistics and curve are there, and the hyperparameter
 entry it would use (``--config-dir``), its env options and its ``n_envs`` are the earlier
