@@ -472,15 +472,7 @@ def terminal_part(
             rep50 = float(np.median(rep)) if rep else float("nan")
             rows.append(
                 {
-                    "part": "terminal",
-                    "env": env_id,
-                    "agent": name,
-                    "spec": variants[name],
-                    "episodes": episodes,
-                    "first_seed": first_seed,
-                    "cost": float(c.mean()),
-                    "regret": g,
-                    "regret_ci": g_ci,
+                    **_agent_row("terminal", env_id, name, variants[name], first_seed, c, oracle),
                     "vs_open_loop": d,
                     "vs_open_loop_ci": d_ci,
                     "regret_p95": p95,
@@ -552,6 +544,33 @@ def rollout_rl_part(
         rows += table
 
 
+def _agent_row(
+    part: str,
+    env_id: str,
+    name: str,
+    spec: object,
+    first_seed: int,
+    c: np.ndarray,
+    oracle: np.ndarray,
+) -> dict:
+    """The head of one agent's JSON row: where it ran, its mean cost and its regret (dB/step).
+
+    ``c`` and ``oracle``: the agent's and the oracle's per-episode costs, shape (episodes,).
+    """
+    g, g_ci = mean_ci(c - oracle)
+    return {
+        "part": part,
+        "env": env_id,
+        "agent": name,
+        "spec": spec,
+        "episodes": int(c.size),
+        "first_seed": first_seed,
+        "cost": float(c.mean()),
+        "regret": g,
+        "regret_ci": g_ci,
+    }
+
+
 def _rollout_rl_table(
     env_id: str,
     base: str,
@@ -583,15 +602,7 @@ def _rollout_rl_table(
         wins = f"{int((c < c_base).sum())}/{int((c > c_base).sum())}"
         out.append(
             {
-                "part": "rollout_rl",
-                "env": env_id,
-                "agent": name,
-                "spec": variants[name],
-                "episodes": episodes,
-                "first_seed": first_seed,
-                "cost": float(c.mean()),
-                "regret": g,
-                "regret_ci": g_ci,
+                **_agent_row("rollout_rl", env_id, name, variants[name], first_seed, c, oracle),
                 "vs_base": d,
                 "vs_base_ci": d_ci,
                 "better_worse": wins,
