@@ -41,6 +41,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--models", type=Path, default=None, help="override rl.models")
         p.add_argument("--no-rl", action="store_true", help="leave the RL policies out")
         p.add_argument("--no-animations", action="store_true", help="no GIFs")
+        p.add_argument(
+            "--reuse",
+            type=Path,
+            default=None,
+            metavar="DIR",
+            help="take the episodes of every (scenario, agent) that the run folder DIR ran "
+            "with the same spec, model file and bot_env version instead of running them "
+            "(e.g. after retraining one RL algorithm); the others run",
+        )
         p.add_argument("--no-progress", action="store_true")
         add_parallel_arguments(p)
         p.set_defaults(func=run)
@@ -79,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
         command="bot " + shlex.join(args.argv),
         overwrite=args.overwrite,
         resume=args.resume,
+        reuse=args.reuse,
     )
     summary = args.out / "summary.md"
     print(summary.read_text() if summary.exists() else "")

@@ -42,7 +42,13 @@ from agents.experiments.evaluation import (
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import rl_specs
 from agents.experiments.media import episode_media, media_stem
-from agents.experiments.outputs import EpisodeKey, RunFolder, model_digests, open_run_folder
+from agents.experiments.outputs import (
+    EpisodeKey,
+    RunFolder,
+    model_digests,
+    open_run_folder,
+    reusable_episodes,
+)
 from agents.experiments.parallel import check_backend, default_workers, run_jobs
 from agents.experiments.report import Block, to_markdown, write_report
 from agents.experiments.report_sections import (
@@ -94,6 +100,7 @@ def run_compare(
     command: str = "bot compare",
     overwrite: bool = False,
     resume: bool = False,
+    reuse: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run the experiment and write the report into ``out``.
 
@@ -104,7 +111,11 @@ def run_compare(
     empty unless ``overwrite`` (delete a previous run's files first) or ``resume`` (finish
     an interrupted run of the same settings: the episodes of its ``episodes.jsonl`` are not
     run again; the figure episodes are, for their records); each finished episode is
-    appended to ``episodes.jsonl``.
+    appended to ``episodes.jsonl``. ``reuse``: a run folder whose episodes of the (env,
+    agent) pairs this run would compute the same are taken instead of run
+    (:func:`~agents.experiments.outputs.reusable_episodes`: the same spec, model file and
+    version; e.g. after retraining one RL algorithm); they are copied into ``out``'s
+    ``episodes.jsonl`` and the report says so.
 
     Returns
     -------
@@ -132,17 +143,33 @@ def run_compare(
     }
     for e, pairs in pairs_by_env.items():  # fail fast: bad names, unreadable models
         check_agents(e, [spec for _, spec in pairs])
-    done = folder.start(
-        {
-            "command": "bot compare",
-            "version": bot_env.__version__,
-            "experiment": {k: v for k, v in asdict(config).items() if k != "source"},
-            "episodes": n_episodes,
-            "agents": pairs_by_env,
-            "models": model_digests(s for pairs in pairs_by_env.values() for _, s in pairs),
-            "animations": animate,
-        }
-    )
+    digests = model_digests(s for pairs in pairs_by_env.values() for _, s in pairs)
+    seeds = range(config.seed, config.seed + n_episodes)
+    reused = (
+        None
+        if reuse is None
+        else reusable_episodes(reuse, pairs_by_env, digests, bot_env.__version__)
+    )  # read before `folder.start`, which may clear the folder (--overwrite)
+    settings = {
+        "command": "bot compare",
+        "version": bot_env.__version__,
+        "experiment": {k: v for k, v in asdict(config).items() if k != "source"},
+        "episodes": n_episodes,
+        "agents": pairs_by_env,
+        "models": digests,
+        "animations": animate,
+    }
+    if reused is not None:
+        settings["reuse"] = reused.settings()
+    done = folder.start(settings)
+    if reused is not None:
+        taken = {k: r for k, r in reused.episodes.items() if k[2] in seeds and k not in done}
+        folder.record(list(taken.values()))  # the folder keeps every episode of its report
+        done = {**taken, **done}
+        print(
+            f"--reuse: {len(taken)} episodes copied into {folder.episodes_file}. "
+            + reused.text(seeds, pairs_by_env)
+        )
     parallel = ParallelSettings(workers, backend, ray_address, progress)
     with _ray_session(parallel):
         evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel, folder, done)
@@ -160,6 +187,8 @@ def run_compare(
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
     elapsed = time.perf_counter() - t_start
     blocks: list[Block] = header_blocks(config, command, n_episodes, workers, backend, elapsed)
+    if reused is not None:
+        blocks.insert(2, ("p", reused.text(seeds, pairs_by_env)))
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))

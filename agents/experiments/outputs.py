@@ -183,8 +183,14 @@ def result_key(result: EpisodeResult) -> EpisodeKey:
     return (result.env_id, result.agent, int(result.seed))
 
 
-def read_episodes(path: Path) -> dict[EpisodeKey, EpisodeResult]:
-    """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped (from the file).
+def read_episodes(
+    path: Path, *, repair: bool = True, field: str = "resume"
+) -> dict[EpisodeKey, EpisodeResult]:
+    """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped.
+
+    ``repair`` also cuts that line from the file (a resumed run appends after it); without it
+    the file is only read (another run's, which may still be writing). ``field`` is the option
+    named in errors.
 
     Raises
     ------
@@ -195,7 +201,7 @@ def read_episodes(path: Path) -> dict[EpisodeKey, EpisodeResult]:
         return {}
     data = path.read_bytes()
     end = data.rfind(b"\n") + 1
-    if end < len(data):  # the run stopped while writing this line: forget it
+    if end < len(data) and repair:  # the run stopped while writing this line: forget it
         with open(path, "r+b") as fh:
             fh.truncate(end)
     names = {f.name for f in fields(EpisodeResult)}
@@ -210,8 +216,8 @@ def read_episodes(path: Path) -> dict[EpisodeKey, EpisodeResult]:
             result = EpisodeResult(**d)
         except (ValueError, TypeError) as err:
             raise ConfigError(
-                f"resume: {path} line {i} is not an episode result ({err}); allowed: the file "
-                "as the run wrote it, or --overwrite to start afresh"
+                f"{field}: {path} line {i} is not an episode result ({err}); allowed: the file "
+                "as the run wrote it" + (", or --overwrite to start afresh" if repair else "")
             ) from None
         done[result_key(result)] = result
     return done
@@ -225,6 +231,114 @@ def _normal(settings: Mapping[str, Any]) -> dict[str, Any]:
 def _short(value: Any, n: int = 80) -> str:
     text = json.dumps(value, sort_keys=True, default=str)
     return text if len(text) <= n else text[: n - 3] + "..."
+
+
+@dataclass(frozen=True)
+class Reused:
+    """Episodes taken from an earlier run folder by ``--reuse`` (:func:`reusable_episodes`).
+
+    ``episodes``: by ``(env id, label, seed)``; ``pairs``: for each env id, the labels whose
+    episodes were taken; ``source``: the folder.
+    """
+
+    source: str
+    episodes: dict[EpisodeKey, EpisodeResult]
+    pairs: dict[str, list[str]]
+
+    def settings(self) -> dict[str, Any]:
+        """What ``run.json`` records of the reuse (a resumed run must reuse the same)."""
+        return {"from": self.source, "pairs": self.pairs, "episodes": len(self.episodes)}
+
+    def text(self, seeds: range, pairs_by_env: Mapping[str, Sequence[Any]]) -> str:
+        """One sentence for the console and the report: what was taken from where."""
+        n = sum(1 for key in self.episodes if key[2] in seeds)
+        total = sum(len(p) for p in pairs_by_env.values())
+        taken = sum(len(labels) for labels in self.pairs.values())
+        which = "; ".join(
+            f"{env.split('/')[-1]}: {', '.join(labels)}" for env, labels in self.pairs.items()
+        )
+        return (
+            f"Reused (`--reuse {self.source}`): {n} episodes of {taken} of the {total} "
+            "(scenario, agent) pairs come from that earlier run, which ran the same agent spec "
+            "(and model file) under the same bot_env version; they were not run again and keep "
+            f"their measured times{' (' + which + ')' if which else ''}."
+        )
+
+
+def reusable_episodes(
+    source: str | Path,
+    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
+    digests: Mapping[str, str],
+    version: str,
+    field: str = "reuse",
+) -> Reused:
+    """The episodes of the run folder ``source`` that this run would compute the same.
+
+    An ``(env id, label)`` of this run takes ``source``'s episodes of that pair when ``source``
+    ran the same agent spec under that label on that env, with the same model file (SHA-256)
+    for an RL spec, under the same bot_env version; every other pair is run afresh. Only the
+    seeds this run evaluates are used later (the key holds the seed: episode seeds are
+    absolute). The version is the only check of the code: a run folder made by other planner
+    or env code must not be reused (the same holds for ``--resume``).
+
+    Parameters
+    ----------
+    source : str or Path
+        A ``bot compare`` / ``bot eval`` run folder (``run.json`` and ``episodes.jsonl``).
+    pairs_by_env : mapping
+        This run's ``(label, spec)`` pairs per env id.
+    digests : mapping
+        This run's model digests (:func:`model_digests`).
+    version : str
+        This run's ``bot_env.__version__``.
+    field : str
+        The option named in errors.
+
+    Raises
+    ------
+    ConfigError
+        If ``source`` is not a run folder, or was made by another bot_env version.
+    """
+    from agents.registry import parse_agent_spec
+
+    folder = Path(source)
+    try:
+        stored = json.loads((folder / RUN_FILE).read_text())["settings"]
+        stored_agents = stored["agents"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise fail(
+            field,
+            str(source),
+            f"the folder of a `bot compare` or `bot eval` run (with {RUN_FILE} and "
+            f"{EPISODES_FILE})",
+        ) from None
+    if stored.get("version") != version:
+        raise fail(
+            field,
+            str(source),
+            f"a run of this bot_env version ({version}); that folder's run used "
+            f"{stored.get('version')!r}",
+        )
+    if not isinstance(stored_agents, dict):  # `bot eval` stores one env's list
+        stored_agents = {e: stored_agents for e in stored.get("envs", [stored.get("env")])}
+    stored_digests = stored.get("models", {})
+    pairs: dict[str, list[str]] = {}
+    for env_id, env_pairs in pairs_by_env.items():
+        theirs = {label: spec for label, spec in stored_agents.get(env_id, [])}
+        for label, spec in _normal({"p": list(env_pairs)})["p"]:
+            if label not in theirs or theirs[label] != spec:
+                continue
+            parsed = parse_agent_spec(spec)
+            path = parsed.path if parsed.is_rl else None
+            if path is not None and stored_digests.get(path) != digests.get(path):
+                continue  # the same file name, another model
+            pairs.setdefault(env_id, []).append(label)
+    episodes = {
+        key: r
+        for key, r in read_episodes(folder / EPISODES_FILE, repair=False, field=field).items()
+        if key[1] in pairs.get(key[0], ())
+    }
+    return Reused(str(source), episodes, pairs)
 
 
 @dataclass

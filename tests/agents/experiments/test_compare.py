@@ -18,7 +18,7 @@ from agents.experiments.compare import aggregate_models, learning_curve
 from agents.experiments.evaluation import EpisodeResult
 from agents.experiments.experiment import load_experiment
 from agents.experiments.manifest import rl_specs
-from agents.experiments.outputs import EPISODES_FILE, OUTPUT_PATTERNS
+from agents.experiments.outputs import EPISODES_FILE, OUTPUT_PATTERNS, RUN_FILE, read_episodes
 from bot_env.validation import ConfigError
 
 
@@ -253,3 +253,32 @@ def test_episode_figures_draw_the_oracle_beside_the_media_agent(tmp_path, monkey
     assert label == "greedy" and reference is records[("bot_env/Scenario1-v0", "oracle", 1)]
     assert record is records[("bot_env/Scenario1-v0", "greedy", 1)]
     assert not np.array_equal(record.cost, reference.cost)  # two different agents' episodes
+
+
+def test_bot_compare_reuse_runs_only_the_pairs_that_changed(tmp_path, capsys):
+    """``--reuse``: a pair with the same spec comes from the earlier run as it was (its
+    measured times too); one whose spec changed under its label, and a new one, run."""
+    base = (
+        "envs: [bot_env/Scenario1-v0]\nseed: 0\nepisodes: 2\nreference: greedy\n"
+        "media: {agent: greedy, seed: 0, animations: false}\nagents: [greedy, oracle, "
+    )
+    first = _write(tmp_path, base + "{name: rollout, base: best_fixed_depth, label: la}]\n")
+    argv = ["compare", "--no-rl", "--no-progress", "--workers", "1", "--config"]
+    assert main([*argv, str(first), "--out", str(tmp_path / "a")]) == 0
+    second = _write(tmp_path, base + "{name: rollout, base: open_loop, label: la}, no_control]\n")
+    out = tmp_path / "b"
+    assert main([*argv, str(second), "--out", str(out), "--reuse", str(tmp_path / "a")]) == 0
+    a, b = (read_episodes(p / EPISODES_FILE) for p in (tmp_path / "a", out))
+    assert len(b) == 8 and {k[1] for k in b} == {"greedy", "oracle", "la", "no_control"}
+    for key in b:
+        same = key in a and json.dumps(dataclasses.asdict(b[key])) == json.dumps(
+            dataclasses.asdict(a[key])
+        )
+        assert same == (key[1] in ("greedy", "oracle")), key  # reused bit for bit, or run
+    s1_la = ("bot_env/Scenario1-v0", "la", 1)
+    assert b[s1_la].mean_cost != a[s1_la].mean_cost  # another base policy under that label
+    reuse = json.loads((out / RUN_FILE).read_text())["settings"]["reuse"]
+    assert reuse["pairs"] == {"bot_env/Scenario1-v0": ["greedy", "oracle"]}
+    report = (out / "report.md").read_text()
+    assert "4 episodes of 2 of the 4 (scenario, agent) pairs" in report
+    assert "--reuse: 4 episodes copied" in capsys.readouterr().out
