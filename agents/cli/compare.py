@@ -46,9 +46,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             type=Path,
             default=None,
             metavar="DIR",
-            help="take the episodes of every (scenario, agent) that the run folder DIR ran "
-            "with the same spec, model file and bot_env version instead of running them "
-            "(e.g. after retraining one RL algorithm); the others run",
+            help="take the episodes of every (scenario, agent) that the earlier run folder "
+            "DIR ran with the same spec under the same label, the same model file and "
+            "bot_env version, instead of running them (e.g. after retraining one RL "
+            "algorithm); the first of each is run again and must come out the same",
         )
         p.add_argument("--no-progress", action="store_true")
         add_parallel_arguments(p)

@@ -36,6 +36,7 @@ from agents.experiments.evaluation import (
     EpisodeResult,
     Evaluation,
     cached_env,
+    evaluate_jobs,
     run_evaluation,
     write_results,
 )
@@ -47,7 +48,6 @@ from agents.experiments.outputs import (
     RunFolder,
     model_digests,
     open_run_folder,
-    reusable_episodes,
 )
 from agents.experiments.parallel import check_backend, default_workers, run_jobs
 from agents.experiments.report import Block, to_markdown, write_report
@@ -59,6 +59,7 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
+from agents.experiments.reuse import record_of, reusable_episodes, reuse_sentence, spot_check
 from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
@@ -111,11 +112,11 @@ def run_compare(
     empty unless ``overwrite`` (delete a previous run's files first) or ``resume`` (finish
     an interrupted run of the same settings: the episodes of its ``episodes.jsonl`` are not
     run again; the figure episodes are, for their records); each finished episode is
-    appended to ``episodes.jsonl``. ``reuse``: a run folder whose episodes of the (env,
-    agent) pairs this run would compute the same are taken instead of run
-    (:func:`~agents.experiments.outputs.reusable_episodes`: the same spec, model file and
-    version; e.g. after retraining one RL algorithm); they are copied into ``out``'s
-    ``episodes.jsonl`` and the report says so.
+    appended to ``episodes.jsonl``. ``reuse``: another run folder whose episodes of the
+    (env, agent) pairs it ran with the same spec, model file and version are taken instead
+    of run, once the first episode of each such pair, run again, came out the same
+    (:mod:`agents.experiments.reuse`; e.g. after retraining one RL algorithm); they are
+    copied into ``out``'s ``episodes.jsonl``, and ``run.json`` and the report say so.
 
     Returns
     -------
@@ -145,11 +146,6 @@ def run_compare(
         check_agents(e, [spec for _, spec in pairs])
     digests = model_digests(s for pairs in pairs_by_env.values() for _, s in pairs)
     seeds = range(config.seed, config.seed + n_episodes)
-    reused = (
-        None
-        if reuse is None
-        else reusable_episodes(reuse, pairs_by_env, digests, bot_env.__version__)
-    )  # read before `folder.start`, which may clear the folder (--overwrite)
     settings = {
         "command": "bot compare",
         "version": bot_env.__version__,
@@ -159,19 +155,28 @@ def run_compare(
         "models": digests,
         "animations": animate,
     }
-    if reused is not None:
-        settings["reuse"] = reused.settings()
-    done = folder.start(settings)
-    if reused is not None:
-        taken = {k: r for k, r in reused.episodes.items() if k[2] in seeds and k not in done}
-        folder.record(list(taken.values()))  # the folder keeps every episode of its report
-        done = {**taken, **done}
-        print(
-            f"--reuse: {len(taken)} episodes copied into {folder.episodes_file}. "
-            + reused.text(seeds, pairs_by_env)
-        )
     parallel = ParallelSettings(workers, backend, ray_address, progress)
     with _ray_session(parallel):
+        reused = None
+        if reuse is not None:  # checked (one episode per pair re-run) before anything is written
+            reused = reusable_episodes(
+                reuse, out, pairs_by_env, digests, bot_env.__version__, seeds
+            )
+            checked = spot_check(
+                reused,
+                pairs_by_env,
+                lambda pairs, seed: evaluate_jobs(pairs, 1, seed, **parallel.kwargs()),
+            )
+        done = folder.start(settings)
+        if reused is not None:
+            taken = {k: r for k, r in reused.episodes.items() if k not in done}
+            folder.record(list(taken.values()))  # the folder keeps every episode of its report
+            folder.add_reuse_record(record_of(reused, len(taken), checked))
+            done = {**taken, **done}
+            print(
+                f"--reuse: {len(taken)} episodes of {reused.source} copied into "
+                f"{folder.episodes_file} ({len(checked)} re-run first: equal)"
+            )
         evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel, folder, done)
         media = _draw_media(config, evaluation, animate, parallel, out)
     rows, model_rows, all_results, model_results = aggregate_results(
@@ -187,8 +192,9 @@ def run_compare(
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
     elapsed = time.perf_counter() - t_start
     blocks: list[Block] = header_blocks(config, command, n_episodes, workers, backend, elapsed)
-    if reused is not None:
-        blocks.insert(2, ("p", reused.text(seeds, pairs_by_env)))
+    n_pairs = sum(len(pairs) for pairs in pairs_by_env.values())
+    if sentence := reuse_sentence(folder.reuse_records(), n_pairs):
+        blocks.insert(2, ("p", sentence))
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))

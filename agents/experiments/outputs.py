@@ -11,7 +11,8 @@ The folder of ``bot eval`` and ``bot compare`` is a *run folder* (:class:`RunFol
 
 ``run.json``
     The resolved settings of the run (command, envs, agents with their model files' SHA-256,
-    episodes, seeds, version), written before the first episode.
+    episodes, seeds, version), written before the first episode; with ``--reuse``, also the
+    ``reused`` list (:mod:`agents.experiments.reuse`: what came from which earlier run).
 ``episodes.jsonl``
     One line per finished episode, the :class:`~agents.experiments.evaluation.EpisodeResult`
     as a dict (its ``env_id``, ``agent`` label and ``seed`` identify it), appended, flushed and
@@ -223,7 +224,7 @@ def read_episodes(
     return done
 
 
-def _normal(settings: Mapping[str, Any]) -> dict[str, Any]:
+def normal_json(settings: Mapping[str, Any]) -> dict[str, Any]:
     """The settings as JSON reads them back (tuples as lists, paths as strings)."""
     return dict(json.loads(json.dumps(dict(settings), sort_keys=True, default=str)))
 
@@ -231,114 +232,6 @@ def _normal(settings: Mapping[str, Any]) -> dict[str, Any]:
 def _short(value: Any, n: int = 80) -> str:
     text = json.dumps(value, sort_keys=True, default=str)
     return text if len(text) <= n else text[: n - 3] + "..."
-
-
-@dataclass(frozen=True)
-class Reused:
-    """Episodes taken from an earlier run folder by ``--reuse`` (:func:`reusable_episodes`).
-
-    ``episodes``: by ``(env id, label, seed)``; ``pairs``: for each env id, the labels whose
-    episodes were taken; ``source``: the folder.
-    """
-
-    source: str
-    episodes: dict[EpisodeKey, EpisodeResult]
-    pairs: dict[str, list[str]]
-
-    def settings(self) -> dict[str, Any]:
-        """What ``run.json`` records of the reuse (a resumed run must reuse the same)."""
-        return {"from": self.source, "pairs": self.pairs, "episodes": len(self.episodes)}
-
-    def text(self, seeds: range, pairs_by_env: Mapping[str, Sequence[Any]]) -> str:
-        """One sentence for the console and the report: what was taken from where."""
-        n = sum(1 for key in self.episodes if key[2] in seeds)
-        total = sum(len(p) for p in pairs_by_env.values())
-        taken = sum(len(labels) for labels in self.pairs.values())
-        which = "; ".join(
-            f"{env.split('/')[-1]}: {', '.join(labels)}" for env, labels in self.pairs.items()
-        )
-        return (
-            f"Reused (`--reuse {self.source}`): {n} episodes of {taken} of the {total} "
-            "(scenario, agent) pairs come from that earlier run, which ran the same agent spec "
-            "(and model file) under the same bot_env version; they were not run again and keep "
-            f"their measured times{' (' + which + ')' if which else ''}."
-        )
-
-
-def reusable_episodes(
-    source: str | Path,
-    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
-    digests: Mapping[str, str],
-    version: str,
-    field: str = "reuse",
-) -> Reused:
-    """The episodes of the run folder ``source`` that this run would compute the same.
-
-    An ``(env id, label)`` of this run takes ``source``'s episodes of that pair when ``source``
-    ran the same agent spec under that label on that env, with the same model file (SHA-256)
-    for an RL spec, under the same bot_env version; every other pair is run afresh. Only the
-    seeds this run evaluates are used later (the key holds the seed: episode seeds are
-    absolute). The version is the only check of the code: a run folder made by other planner
-    or env code must not be reused (the same holds for ``--resume``).
-
-    Parameters
-    ----------
-    source : str or Path
-        A ``bot compare`` / ``bot eval`` run folder (``run.json`` and ``episodes.jsonl``).
-    pairs_by_env : mapping
-        This run's ``(label, spec)`` pairs per env id.
-    digests : mapping
-        This run's model digests (:func:`model_digests`).
-    version : str
-        This run's ``bot_env.__version__``.
-    field : str
-        The option named in errors.
-
-    Raises
-    ------
-    ConfigError
-        If ``source`` is not a run folder, or was made by another bot_env version.
-    """
-    from agents.registry import parse_agent_spec
-
-    folder = Path(source)
-    try:
-        stored = json.loads((folder / RUN_FILE).read_text())["settings"]
-        stored_agents = stored["agents"]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise fail(
-            field,
-            str(source),
-            f"the folder of a `bot compare` or `bot eval` run (with {RUN_FILE} and "
-            f"{EPISODES_FILE})",
-        ) from None
-    if stored.get("version") != version:
-        raise fail(
-            field,
-            str(source),
-            f"a run of this bot_env version ({version}); that folder's run used "
-            f"{stored.get('version')!r}",
-        )
-    if not isinstance(stored_agents, dict):  # `bot eval` stores one env's list
-        stored_agents = {e: stored_agents for e in stored.get("envs", [stored.get("env")])}
-    stored_digests = stored.get("models", {})
-    pairs: dict[str, list[str]] = {}
-    for env_id, env_pairs in pairs_by_env.items():
-        theirs = {label: spec for label, spec in stored_agents.get(env_id, [])}
-        for label, spec in _normal({"p": list(env_pairs)})["p"]:
-            if label not in theirs or theirs[label] != spec:
-                continue
-            parsed = parse_agent_spec(spec)
-            path = parsed.path if parsed.is_rl else None
-            if path is not None and stored_digests.get(path) != digests.get(path):
-                continue  # the same file name, another model
-            pairs.setdefault(env_id, []).append(label)
-    episodes = {
-        key: r
-        for key, r in read_episodes(folder / EPISODES_FILE, repair=False, field=field).items()
-        if key[1] in pairs.get(key[0], ())
-    }
-    return Reused(str(source), episodes, pairs)
 
 
 @dataclass
@@ -373,7 +266,7 @@ class RunFolder:
             If the settings differ from the resumed run's, a line of ``episodes.jsonl`` is not
             an episode, or the folder cannot be written.
         """
-        settings = _normal(settings)
+        settings = normal_json(settings)
         run_file = self.path / RUN_FILE
         try:
             self.path.mkdir(parents=True, exist_ok=True)
@@ -418,6 +311,23 @@ class RunFolder:
             f"resume: {self.path} holds another run ({diff}); allowed: the same command and "
             "settings as that run, --overwrite to start afresh, or another --out"
         )
+
+    def reuse_records(self) -> list[dict[str, Any]]:
+        """What earlier runs' episodes this folder took (``run.json``'s ``reused`` list)."""
+        run_file = self.path / RUN_FILE
+        if not run_file.exists():
+            return []
+        return list(json.loads(run_file.read_text()).get("reused", []))
+
+    def add_reuse_record(self, record: Mapping[str, Any]) -> None:
+        """Append ``record`` to ``run.json``'s ``reused`` list.
+
+        The settings stay as they are, so a resumed run is checked against the settings alone.
+        """
+        run_file = self.path / RUN_FILE
+        data = json.loads(run_file.read_text())
+        data["reused"] = [*data.get("reused", []), normal_json(record)]
+        run_file.write_text(json.dumps(data, indent=2, sort_keys=True))
 
     def record(self, results: Sequence[EpisodeResult]) -> None:
         """Append finished episodes to ``episodes.jsonl``, flushed and synced to disk."""

@@ -277,8 +277,29 @@ def test_bot_compare_reuse_runs_only_the_pairs_that_changed(tmp_path, capsys):
         assert same == (key[1] in ("greedy", "oracle")), key  # reused bit for bit, or run
     s1_la = ("bot_env/Scenario1-v0", "la", 1)
     assert b[s1_la].mean_cost != a[s1_la].mean_cost  # another base policy under that label
-    reuse = json.loads((out / RUN_FILE).read_text())["settings"]["reuse"]
-    assert reuse["pairs"] == {"bot_env/Scenario1-v0": ["greedy", "oracle"]}
+    (record,) = json.loads((out / RUN_FILE).read_text())["reused"]
+    assert record["pairs"] == {"bot_env/Scenario1-v0": ["greedy", "oracle"]}
+    assert record["episodes"] == 4 and len(record["checked"]) == 2  # the first of each pair
     report = (out / "report.md").read_text()
     assert "4 episodes of 2 of the 4 (scenario, agent) pairs" in report
-    assert "--reuse: 4 episodes copied" in capsys.readouterr().out
+    assert "copied into" in capsys.readouterr().out
+    # resumed without --reuse: nothing to run, and the account stays in the report
+    assert main([*argv, str(second), "--out", str(out), "--resume"]) == 0
+    assert read_episodes(out / EPISODES_FILE).keys() == b.keys()
+    assert "4 episodes of 2 of the 4" in (out / "report.md").read_text()
+    # an earlier run that this code would not reproduce (here: an edited result) is refused
+    journal = tmp_path / "a" / EPISODES_FILE
+    lines = journal.read_text().splitlines()
+    first_greedy = next(i for i, line in enumerate(lines) if '"agent": "greedy"' in line)
+    edited = json.loads(lines[first_greedy])
+    edited["mean_cost"] += 0.5
+    lines[first_greedy] = json.dumps(edited)
+    journal.write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    assert (
+        main([*argv, str(second), "--out", str(tmp_path / "c"), "--reuse", str(tmp_path / "a")])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "reuse:" in err and "greedy on bot_env/Scenario1-v0" in err and "mean_cost" in err
+    assert not (tmp_path / "c").exists()  # refused before anything was written

@@ -18,7 +18,6 @@ from agents.experiments.outputs import (
     check_out_file,
     open_run_folder,
     read_episodes,
-    reusable_episodes,
 )
 from bot_env.validation import ConfigError
 
@@ -174,56 +173,3 @@ def test_resume_refuses_another_run_and_reads_the_finished_episodes(tmp_path, ca
 def test_output_patterns_are_plain_file_names():
     assert all("/" not in p for p in OUTPUT_PATTERNS)
     assert RUN_FILE in OUTPUT_PATTERNS and EPISODES_FILE in OUTPUT_PATTERNS
-
-
-def _source_run(path, version: str = "9.9") -> dict:
-    """A finished run folder: greedy on env e (seeds 1-2) and a PPO model (seed 1)."""
-    settings = {
-        "command": "bot compare",
-        "version": version,
-        "agents": {"e": [("greedy", "greedy"), ("ppo", "ppo:/m/0.zip")]},
-        "models": {"/m/0.zip": "aaa"},
-    }
-    folder = open_run_folder(path)
-    folder.start(settings)
-    folder.record([_result("greedy", 1), _result("greedy", 2), _result("ppo", 1)])
-    return settings
-
-
-def test_reuse_takes_only_pairs_with_the_same_spec_and_model_file(tmp_path):
-    _source_run(tmp_path / "a")
-    same = {"e": [("greedy", "greedy"), ("ppo", "ppo:/m/0.zip")], "f": [("greedy", "greedy")]}
-    reused = reusable_episodes(tmp_path / "a", same, {"/m/0.zip": "aaa"}, "9.9")
-    assert reused.pairs == {"e": ["greedy", "ppo"]}  # env f: that run did not have it
-    assert sorted(reused.episodes) == [("e", "greedy", 1), ("e", "greedy", 2), ("e", "ppo", 1)]
-    retrained = reusable_episodes(tmp_path / "a", same, {"/m/0.zip": "bbb"}, "9.9")
-    assert retrained.pairs == {"e": ["greedy"]}  # the same path, another model: run again
-    relabelled = {"e": [("greedy", "random"), ("ppo", "ppo:/m/1.zip")]}
-    assert reusable_episodes(tmp_path / "a", relabelled, {"/m/1.zip": "aaa"}, "9.9").pairs == {}
-    settings = reused.settings()
-    assert settings == {"from": str(tmp_path / "a"), "pairs": reused.pairs, "episodes": 3}
-    text = reused.text(range(1, 2), same)
-    assert "2 episodes of 2 of the 3 (scenario, agent) pairs" in text and "e: greedy, ppo" in text
-
-
-def test_reuse_refuses_another_version_and_a_folder_that_is_no_run(tmp_path):
-    _source_run(tmp_path / "a", version="0.0")
-    pairs = {"e": [("greedy", "greedy")]}
-    with pytest.raises(ConfigError) as err:
-        reusable_episodes(tmp_path / "a", pairs, {}, "9.9")
-    message = _one_line(err)
-    assert message.startswith("reuse:") and "9.9" in message and "'0.0'" in message
-    (tmp_path / "b").mkdir()
-    with pytest.raises(ConfigError) as err:
-        reusable_episodes(tmp_path / "b", pairs, {}, "9.9")
-    assert "run.json" in _one_line(err)
-
-
-def test_reuse_reads_a_run_that_is_still_writing_without_touching_it(tmp_path):
-    _source_run(tmp_path / "a")
-    journal = tmp_path / "a" / EPISODES_FILE
-    data = journal.read_bytes()
-    journal.write_bytes(data + data[:40])  # that run is writing its fourth line
-    reused = reusable_episodes(tmp_path / "a", {"e": [("greedy", "greedy")]}, {}, "9.9")
-    assert len(reused.episodes) == 2
-    assert journal.read_bytes() == data + data[:40]  # not cut: it is the other run's file
