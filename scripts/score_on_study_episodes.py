@@ -1,7 +1,7 @@
 r"""Score agents on a tuning study's own held-out episodes, beside the study's trials.
 
     python scripts/score_on_study_episodes.py docs/tuning/maskable_ppo/bot_env_Scenario3-v0 \
-        --agent maskable_ppo:models/converged/maskable_ppo/bot_env_Scenario3-v0/0.zip \
+        --agent maskable_ppo:models/maskable_ppo/bot_env_Scenario3-v0/0.zip \
         --agent open_loop --agent oracle [--workers 2]
 
 A study scores every trial's final policy on the same held-out episodes (``study.json``:

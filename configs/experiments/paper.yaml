@@ -2,8 +2,14 @@
 # (`bot compare --config configs/experiments/paper.yaml --out DIR`; `--quick` for a smoke run).
 # Parsed by agents/experiments/experiment.py with yaml.safe_load; unknown keys are errors.
 
-# Env ids ("all" = the four registered scenarios), each with its shipped config.
-envs: all
+# Env ids ("all" = the paper's four scenarios), each with its shipped config; scenario 5 is
+# scenario 4 where the target's sonar can hear the carrier (docs/scenarios.md).
+envs:
+  - bot_env/Scenario1-v0
+  - bot_env/Scenario2-v0
+  - bot_env/Scenario3-v0
+  - bot_env/Scenario4-v0
+  - bot_env/Scenario5-v0
 
 # Agents by name or as {name: ..., option: value, label: ...} (agents/registry.py: AGENTS and
 # PRESETS). `oracle` is privileged: it knows the episode's true future target path and is only
@@ -29,8 +35,8 @@ agents:
 # (3 training seeds each, scripts/train_baselines.py). An algorithm's cost on an episode is
 # the mean over its models, so it stays paired with the other agents' episodes.
 rl:
-  models: models            # relative to the current directory
-  algos: [ppo, dqn, maskable_ppo]
+  models: models            # relative to the current directory (docs/rl.md: the campaign)
+  algos: [ppo, dqn, maskable_ppo, maskable_ppo_planner]
 
 # Episode i uses env seed and agent seed `seed + i` for every agent (common random numbers).
 # 5000+ is disjoint from the RL training seeds (0..15 at the first reset) and from their

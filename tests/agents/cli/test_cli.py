@@ -155,7 +155,7 @@ def test_bot_eval_refuses_seeds_the_model_was_trained_on(tmp_path, capsys):
     argv = ["--env", "bot_env/Scenario1-v0", "--agent", f"ppo:{PPO_S1}", "--seed", "3"]
     assert _eval(tmp_path, *argv) == 2
     err = _error_line(capsys)
-    assert "seed" in err and "overlap" in err and "(0, 7)" in err
+    assert "seed" in err and "overlap" in err and "(0, 63)" in err
     assert str(load_experiment("paper").seed) in err  # the fix: the evaluation range
 
 

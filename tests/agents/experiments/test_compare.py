@@ -30,8 +30,10 @@ def _write(tmp_path: Path, text: str) -> Path:
 
 def test_shipped_experiment_loads_with_all_agents_and_rl():
     config = load_experiment("paper")
-    assert len(config.envs) == 4 and "oracle" in config.labels and "mdp" in config.labels
-    assert set(config.rl_algos) == {"ppo", "dqn", "maskable_ppo"}
+    assert len(config.envs) == 5 and "oracle" in config.labels and "mdp" in config.labels
+    assert config.envs[-1] == "bot_env/Scenario5-v0"
+    assert set(config.rl_algos) == {"ppo", "dqn", "maskable_ppo", "maskable_ppo_planner"}
+    assert config.rl_models == Path("models")
     assert config.episodes >= 100 and config.quick_episodes < config.episodes
     assert config.also_against == ("open_loop",)
 

@@ -98,12 +98,12 @@ def test_seed_ranges_of_a_run():
 def test_training_seed_ranges_use_the_shared_helper():
     info = {S1: rl_specs(ROOT / "models", ["ppo"], S1)}
     ranges = training_seed_ranges(info)
-    assert sorted(ranges) == sorted(r for s in (0, 1, 2) for r in seed_ranges(s, 8))
+    assert sorted(ranges) == sorted(r for s in (0, 1, 2) for r in seed_ranges(s, 64))
 
 
 def test_run_record_of_a_committed_model():
     rec = model_run_record(ROOT / "models" / "dqn" / "bot_env_Scenario3-v0" / "2.zip")
     assert rec is not None
-    assert (rec.algo, rec.env, rec.seed, rec.n_envs) == ("dqn", "bot_env/Scenario3-v0", 2, 8)
+    assert (rec.algo, rec.env, rec.seed, rec.n_envs) == ("dqn", "bot_env/Scenario3-v0", 2, 64)
     assert rec.source == (ROOT / "models" / "manifest.json").resolve()
     assert model_run_record(ROOT / "README.md") is None

@@ -81,7 +81,7 @@ def test_committed_models_load_on_their_scenario(envs):
         agent = make_agent(f"{algo}:{committed(algo, S1)}", envs[S1])
         assert agent.normalizer is not None
         assert agent.run_record is not None
-        assert (agent.run_record.env, agent.run_record.seed, agent.run_record.n_envs) == (S1, 0, 8)
+        assert (agent.run_record.env, agent.run_record.seed, agent.run_record.n_envs) == (S1, 0, 64)
 
 
 def test_a_model_of_another_scenario_is_refused_naming_both(envs):
