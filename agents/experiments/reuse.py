@@ -152,10 +152,11 @@ def reusable_episodes(
         for key, r in read_episodes(folder / EPISODES_FILE, repair=False, field=FIELD).items()
         if key[:2] in wanted and key[2] in seeds
     }
+    with_episodes = {key[:2] for key in episodes}
     pairs: dict[str, list[str]] = {}
     for env_id, env_pairs in pairs_by_env.items():  # this run's order
         for label, _ in env_pairs:
-            if any(k[:2] == (env_id, label) for k in episodes):
+            if (env_id, label) in with_episodes:
                 pairs.setdefault(env_id, []).append(label)
     return Reused(str(folder), episodes, pairs)
 
