@@ -39,6 +39,7 @@ LEVEL_OTHER: tuple[str, Any, str] = ("tab:gray", "-.", "s")
 FINAL_MARKERS = ("D", "s", "^", "v", "P", "X", "h")  # final policy of algorithm i: [i % 7]
 LEVEL_MARKS = 24  # marker positions along a level line (each level uses every 3rd, offset)
 LABEL_GAP = 0.06  # minimal vertical gap between level labels, as a share of the y axis
+LOG_STEPS_RATIO = 5.0  # a log step axis when the longest run is this many times the shortest
 
 
 def _pyplot():
@@ -230,6 +231,12 @@ def learning_curve_figure(
         the order of ``curves[algo]``): its fitted line drawn dashed over the tail, and the
         legend entry counts the flat runs ("flat k/n").
 
+    Notes
+    -----
+    When the longest run is at least ``LOG_STEPS_RATIO`` times as long as the shortest (DQN at
+    3·10⁷ steps beside MaskablePPO at 3·10⁶ in scenario 1), the step axis is logarithmic, so
+    that the shorter runs' tails stay readable; otherwise it is linear from 0.
+
     Returns
     -------
     matplotlib.figure.Figure
@@ -277,15 +284,24 @@ def learning_curve_figure(
             )
         )
     x_max = max([x_max] + [float(s) for s, _ in finals.values()])
+    run_steps = [np.asarray(s, dtype=float) for _, _, runs in drawn for s, _ in runs if len(s)]
+    run_ends = [float(s.max()) for s in run_steps]
+    positive = [float(s[s > 0].min()) for s in run_steps if np.any(s > 0)]
+    log_x = bool(run_ends) and bool(positive) and x_max >= LOG_STEPS_RATIO * min(run_ends)
+    x_min = min(positive) if log_x else 0.0
+
+    def dodged(budget: float, offset: float) -> float:
+        """``budget`` moved sideways by ``offset`` (a share of the axis' width)."""
+        return budget * (x_max / x_min) ** offset if log_x else budget + offset * x_max
+
     # final policies: spread the markers of a shared budget sideways
     by_budget: dict[float, list[tuple[int, str]]] = {}
     for i, algo, _ in drawn:
         if algo in finals:
             by_budget.setdefault(float(finals[algo][0]), []).append((i, algo))
-    dodge = 0.018 * x_max
     for budget, group in by_budget.items():
         for j, (i, algo) in enumerate(group):
-            x = budget + dodge * (j - (len(group) - 1) / 2)
+            x = dodged(budget, 0.018 * (j - (len(group) - 1) / 2))
             ax.plot(
                 x,
                 finals[algo][1],
@@ -297,7 +313,7 @@ def learning_curve_figure(
                 zorder=5,
             )
     # reference levels: alternate markers along coincident lines, labels at the right edge
-    xs = np.linspace(0.0, x_max, LEVEL_MARKS)
+    xs = np.geomspace(x_min, x_max, LEVEL_MARKS) if log_x else np.linspace(0.0, x_max, LEVEL_MARKS)
     names = list(levels)
     for j, name in enumerate(names):
         color, ls, marker = LEVEL_STYLES.get(name, LEVEL_OTHER)
@@ -324,8 +340,12 @@ def learning_curve_figure(
                 label=f"{name} {levels[name]:.2f} dB",
             )
         )
-    ax.set_xlim(-0.02 * x_max, 1.04 * x_max)
-    ax.set_xlabel("training steps")
+    if log_x:
+        ax.set_xscale("log")
+        ax.set_xlim(dodged(x_min, -0.02), dodged(x_max, 0.04))
+    else:
+        ax.set_xlim(-0.02 * x_max, 1.04 * x_max)
+    ax.set_xlabel("training steps" + (" (log scale)" if log_x else ""))
     ax.set_ylabel("mean cost per step (dB)")
     ax.set_title(env_id, fontsize=10)
     ax.grid(alpha=0.3)
@@ -349,5 +369,7 @@ def learning_curve_figure(
                 annotation_clip=False,
                 arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.6},
             )
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=7, frameon=False)
+    # two columns: the entries ("maskable_ppo_planner (3 seeds; flat 3/3); marker: final")
+    # are too long for three in the figure's width
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=7, frameon=False)
     return fig

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from agents.experiments.figures import (
+    CHART_DPI,
     LABEL_GAP,
     learning_curve_chart,
     learning_curve_figure,
@@ -151,3 +152,45 @@ def test_spread_labels(values, gap, expected):
     np.testing.assert_allclose(got, expected)
     s = np.sort(got)
     assert (np.diff(s) >= gap - 1e-9).all()
+
+
+def _inside_figure(fig, artist) -> bool:
+    """Whether ``artist`` lies inside ``fig`` as :func:`learning_curve_chart` saves it."""
+    fig.set_dpi(CHART_DPI)
+    fig.canvas.draw()
+    box = artist.get_window_extent(fig.canvas.get_renderer())
+    width, height = fig.canvas.get_width_height()
+    return box.x0 >= 0 and box.y0 >= 0 and box.x1 <= width and box.y1 <= height
+
+
+def test_learning_curve_legend_fits_the_figure_with_long_names():
+    curves = _curves()
+    from agents.experiments.convergence import tail_trend
+
+    curves["maskable_ppo_planner"] = curves["maskable_ppo"]
+    trends = {a: [tail_trend(t, c) for t, c in runs] for a, runs in curves.items()}
+    finals = {a: (300000, 70.0) for a in curves}
+    levels = {"ce_mpc": 68.12, "mdp": 68.12, "oracle": 68.09}
+    fig = learning_curve_figure(curves, levels, "x", finals, trends)
+    assert _inside_figure(fig, fig.legends[0])
+    _close(fig)
+
+
+def test_learning_curve_steps_go_logarithmic_when_budgets_differ_tenfold():
+    curves = _curves()
+    fig = learning_curve_figure(curves, {"mdp": 68.1}, "x")
+    assert fig.axes[0].get_xscale() == "linear"  # every run 3e5 steps
+    _close(fig)
+    long_steps = np.linspace(1e4, 3e6, 300)
+    curves["dqn"] = [(long_steps, 75 - np.log1p(long_steps / 1e5)) for _ in range(3)]
+    finals = {"dqn": (3e6, 71.0), "ppo": (3e5, 72.0)}
+    fig = learning_curve_figure(curves, {"mdp": 68.1}, "x", finals)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "log"
+    x0, x1 = ax.get_xlim()
+    assert 0 < x0 <= 1e4 and x1 >= 3e6  # every curve and marker inside
+    markers = [ln for ln in ax.get_lines() if ln.get_linestyle() == "None"]
+    assert sorted(float(ln.get_xdata()[0]) for ln in markers) == pytest.approx([3e5, 3e6])
+    level = next(ln for ln in ax.get_lines() if set(np.asarray(ln.get_ydata())) == {68.1})
+    assert np.min(level.get_xdata()) > 0  # drawable on the log axis
+    _close(fig)
