@@ -1,4 +1,4 @@
-# The comparison of the reference paper's four scenarios: every agent on common seeds
+# The comparison of the reference paper's four scenarios and scenario 5: every agent on common seeds
 # (`bot compare --config configs/experiments/paper.yaml --out DIR`; `--quick` for a smoke run).
 # Parsed by agents/experiments/experiment.py with yaml.safe_load; unknown keys are errors.
 
@@ -39,8 +39,8 @@ rl:
   algos: [ppo, dqn, maskable_ppo, maskable_ppo_planner]
 
 # Episode i uses env seed and agent seed `seed + i` for every agent (common random numbers).
-# 5000+ is disjoint from the RL training seeds (0..15 at the first reset) and from their
-# evaluation seeds (1_000_000 + seed).
+# 5000+ is disjoint from the RL training seeds (0..63 at the first reset: 64 envs) and from
+# their evaluation seeds (1_000_000 + seed).
 seed: 5000
 episodes: 100               # per (scenario, agent)
 quick_episodes: 5           # with --quick
