@@ -84,3 +84,19 @@ def reference_lloyd(
             break
         last = d
     return c
+
+
+def load_benchmark(name: str):
+    """The module ``benchmarks/<name>.py`` (it imports ``benchmarks/common.py``)."""
+    import importlib.util
+    import sys
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    return module

@@ -2,26 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import load_benchmark
 
 
 def _rl_budget():
-    sys.path.insert(0, str(ROOT / "benchmarks"))  # it imports benchmarks/common.py
-    try:
-        spec = importlib.util.spec_from_file_location(
-            "rl_budget", ROOT / "benchmarks" / "rl_budget.py"
-        )
-        assert spec is not None and spec.loader is not None
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(ROOT / "benchmarks"))
-    return module
+    return load_benchmark("rl_budget")
 
 
 def test_continued_runs_and_their_seed_mean_are_judged_after_the_continuation(capsys):
