@@ -11,8 +11,9 @@ models one by one) with this checkout's code: the summary rows
 charts, written into ``--out``. Unlike ``bot compare --resume`` it runs no episode: the episode
 figures and animations are not redrawn (the report names ``RUN``'s, and its GIF sizes are read
 there). The header keeps the run's command, workers, backend and wall time (read from
-``RUN/report.md``). The experiment is ``configs/experiments/paper.yaml`` with ``--models``; its
-envs, agents, reference and seeds must be the run's (checked against ``RUN/run.json``).
+``RUN/report.md``) and the account of the episodes it took with ``--reuse`` (``RUN/run.json``).
+The experiment is ``configs/experiments/paper.yaml`` with ``--models``; its envs, agents,
+reference and seeds must be the run's (checked against ``RUN/run.json``).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
+from agents.experiments.reuse import reuse_sentence
 
 HEADER = re.compile(r"Command: `([^`]*)`.*?; (\d+) worker\(s\), backend (\w+); (\d+) s on")
 
@@ -50,7 +52,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.out.resolve() == args.run.resolve():
         raise SystemExit(f"out: got {args.out}, the run folder; allowed: another folder")
-    settings = json.loads((args.run / "run.json").read_text())["settings"]
+    run_record = json.loads((args.run / "run.json").read_text())
+    settings = run_record["settings"]
     match = HEADER.search((args.run / "report.md").read_text())
     if match is None:
         raise SystemExit(f"run: {args.run / 'report.md'} has no Command/worker(s) header line")
@@ -69,7 +72,7 @@ def main() -> None:
             raise SystemExit(f"episodes.jsonl line {i}: fields {sorted(set(d) ^ names)} differ")
         results.append(EpisodeResult(**d))
     n_episodes = settings["episodes"]
-    rl_info = {e: rl_specs(config.rl_models, config.rl_algos, e) for e in config.envs}
+    rl_info = {e: rl_specs(Path(args.models), config.rl_algos, e) for e in config.envs}
     rows, model_rows, _, _ = compare.aggregate_results(config, results, rl_info)
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -90,6 +93,9 @@ def main() -> None:
     agent_order = list(config.labels) + list(config.rl_algos)
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
     blocks = header_blocks(config, command, n_episodes, workers, backend, elapsed)
+    n_pairs = sum(len(config.labels) + sum(map(len, rl_info[e].values())) for e in config.envs)
+    if sentence := reuse_sentence(run_record.get("reused", []), n_pairs):
+        blocks.insert(2, ("p", sentence))  # as bot compare puts it: after the command line
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))
