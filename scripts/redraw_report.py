@@ -37,7 +37,6 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
-from agents.experiments.reuse import reuse_sentence
 
 HEADER = re.compile(r"Command: `([^`]*)`.*?; (\d+) worker\(s\), backend (\w+); (\d+) s on")
 
@@ -92,10 +91,9 @@ def main() -> None:
         }
     agent_order = list(config.labels) + list(config.rl_algos)
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
-    blocks = header_blocks(config, command, n_episodes, workers, backend, elapsed)
     n_pairs = sum(len(config.labels) + sum(map(len, rl_info[e].values())) for e in config.envs)
-    if sentence := reuse_sentence(run_record.get("reused", []), n_pairs):
-        blocks.insert(2, ("p", sentence))  # as bot compare puts it: after the command line
+    reused = run_record.get("reused", [])
+    blocks = header_blocks(config, command, n_episodes, workers, backend, elapsed, reused, n_pairs)
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))

@@ -59,7 +59,7 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
-from agents.experiments.reuse import record_of, reusable_episodes, reuse_sentence, spot_check
+from agents.experiments.reuse import record_of, reusable_episodes, spot_check
 from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
@@ -191,10 +191,10 @@ def run_compare(
     agent_order = list(config.labels) + [a for a in config.rl_algos if use_rl]
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
     elapsed = time.perf_counter() - t_start
-    blocks: list[Block] = header_blocks(config, command, n_episodes, workers, backend, elapsed)
     n_pairs = sum(len(pairs) for pairs in pairs_by_env.values())
-    if sentence := reuse_sentence(folder.reuse_records(), n_pairs):
-        blocks.insert(2, ("p", sentence))
+    blocks: list[Block] = header_blocks(
+        config, command, n_episodes, workers, backend, elapsed, folder.reuse_records(), n_pairs
+    )
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))

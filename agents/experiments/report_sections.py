@@ -21,6 +21,7 @@ from agents.experiments.convergence import TailTrend
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import seed_overlaps, training_seed_ranges
 from agents.experiments.report import Block
+from agents.experiments.reuse import reuse_sentence
 from agents.experiments.statistics import iqm_text
 from agents.registry import ORACLE_AGENT
 from agents.rl.algorithms import library_versions
@@ -80,13 +81,21 @@ def header_blocks(
     workers: int,
     backend: str,
     elapsed: float,
+    reused: Sequence[dict[str, Any]] = (),
+    n_pairs: int = 0,
 ) -> list[Block]:
-    """The report's title, command, settings and how to read its numbers."""
+    """The report's title, command, settings and how to read its numbers.
+
+    ``reused``: ``run.json``'s account of the episodes taken from earlier runs (``--reuse``),
+    said after the command line (:func:`agents.experiments.reuse.reuse_sentence`, of the
+    run's ``n_pairs`` (scenario, agent) pairs); nothing when empty.
+    """
     versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
     source = Path(config.source)
     root = config_dir().parent.resolve()
     if source.is_absolute() and source.is_relative_to(root):
         source = source.relative_to(root)  # the report reads the same on any machine
+    sentence = reuse_sentence(reused, n_pairs)
     return [
         ("h1", "bot_env: planner against classical and learned baselines"),
         (
@@ -96,6 +105,7 @@ def header_blocks(
             f"worker(s), backend {backend}; {elapsed:.0f} s on {os.cpu_count()} CPU(s), "
             f"{platform.processor() or platform.machine()}. Versions: {versions}.",
         ),
+        *([("p", sentence)] if sentence else []),
         (
             "p",
             "Cost: the mean stage cost over the controlled steps, in dB (lower is better). "
