@@ -14,6 +14,6 @@ parallel runner, experiment files, RL manifest, comparison, report and figures.
 Presentation: :mod:`agents.cli`, the ``bot`` command, one module per subcommand.
 
 An agent decides from the observation and the decision view of ``info`` that each step
-returns (:mod:`bot_env.envs.decision_info`), with the scenario's static model
+returns (:mod:`bot_env.envs.decision_view`), with the scenario's static model
 (:class:`bot_env.mission.Mission`); only the clairvoyant oracle reads the truth.
 """

@@ -3,30 +3,33 @@
 An agent is built from the :class:`~bot_env.mission.Mission` (the scenario's static model: TL
 fields, lattice, limits, cost, nominal course, the targets' motion law) and decides from what
 each step returns: ``act(observation, info)``, where ``info`` is the step's *decision view*
-(:func:`bot_env.envs.decision_info.decision_view`: the carrier's position, the time, the
+(:func:`bot_env.envs.decision_view.decision_view`: the carrier's position, the time, the
 feasible moves, its belief about the targets; nothing computed from the truth). Only agents
 marked ``privileged`` (the clairvoyant oracle) are given the env itself, for
 ``env.privileged()``.
 
 ``predict`` follows stable-baselines3's policy signature, so SB3's ``evaluate_policy`` scores
-any agent on any in-process env of its scenario: it decides from the observation it is given,
-with the decision view of the env that returned that observation
-(:func:`bot_env.envs.decision_info.latest_decision_info`).
+any agent: built with the env it acts in (``Agent(env)``, or ``agent.bind(env)``), it reads
+each decision's view from that env (:func:`decision_views`: ``decision_view()`` through
+gymnasium wrappers, ``call`` of a gymnasium vector env, ``env_method`` of SB3's ``DummyVecEnv``,
+``SubprocVecEnv`` and ``VecNormalize``), and decides from the raw observation of that view, so
+that a normalizing wrapper changes nothing. :class:`PerEnvAgents` runs one agent per env of a
+vector env.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from types import MappingProxyType
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import VectorEnv
 from typing_extensions import override
 
 from bot_env.envs.bot_env import BOTEnv
-from bot_env.envs.decision_info import decision_view, latest_decision_info
+from bot_env.envs.decision_view import OBSERVATION_KEY, DecisionView, decision_view
 from bot_env.mission import Mission
 from bot_env.validation import fail
 
@@ -43,13 +46,61 @@ def unwrap(env: gym.Env) -> BOTEnv:
     return base
 
 
-def as_mission(env_or_mission: gym.Env | Mission) -> Mission:
-    """The mission of an env (wrappers allowed), or the mission itself."""
+ENV_KINDS = (
+    "a bot_env env (wrappers allowed), a gymnasium vector env of them (BOTVectorEnv, "
+    "SyncVectorEnv), an SB3 VecEnv of them (DummyVecEnv, SubprocVecEnv, VecNormalize), or a "
+    "bot_env Mission"
+)
+
+
+def _is_sb3_vec_env(env: Any) -> bool:
+    """Duck-typed: SB3's VecEnv and its wrappers (SB3 is an optional dependency)."""
+    return callable(getattr(env, "env_method", None)) and callable(getattr(env, "get_attr", None))
+
+
+def as_mission(env_or_mission: Any) -> Mission:
+    """The mission of an env (wrappers allowed), of a vector env, or the mission itself."""
     if isinstance(env_or_mission, Mission):
         return env_or_mission
     if isinstance(env_or_mission, gym.Env):
         return unwrap(env_or_mission).mission
-    raise fail("env", type(env_or_mission).__name__, "a bot_env env or a bot_env Mission")
+    if isinstance(env_or_mission, VectorEnv):  # BOTVectorEnv, SyncVectorEnv, AsyncVectorEnv
+        vector: Any = env_or_mission
+        return vector.get_attr("mission")[0]
+    if _is_sb3_vec_env(env_or_mission):
+        return env_or_mission.get_attr("mission", indices=[0])[0]
+    raise fail("env", type(env_or_mission).__name__, ENV_KINDS)
+
+
+def decision_views(env: Any) -> list[DecisionView]:
+    """The present decision view of every env of ``env``, one per env (the agent-env seam).
+
+    Parameters
+    ----------
+    env : gym.Env, gymnasium VectorEnv or SB3 VecEnv
+        A BOTEnv under any wrappers (``get_wrapper_attr("decision_view")``), a gymnasium vector
+        env (``call("decision_view")``: BOTVectorEnv, SyncVectorEnv, AsyncVectorEnv of BOTEnvs)
+        or an SB3 VecEnv (``env_method("decision_view")``: DummyVecEnv, SubprocVecEnv,
+        VecNormalize and other wrappers, the native adapter ``SB3VecEnv``).
+
+    Returns
+    -------
+    list of DecisionView
+        Env i's view of its latest reset or step, with its raw observation.
+    """
+    if isinstance(env, gym.Env):
+        return [env.get_wrapper_attr("decision_view")()]
+    if isinstance(env, VectorEnv):  # BOTVectorEnv, SyncVectorEnv, AsyncVectorEnv
+        vector: Any = env
+        return list(vector.call("decision_view"))
+    if _is_sb3_vec_env(env):
+        return list(env.env_method("decision_view"))
+    raise fail("env", type(env).__name__, ENV_KINDS.replace(", or a bot_env Mission", ""))
+
+
+def view_source(env_or_mission: Any) -> Any:
+    """The env an agent built from ``env_or_mission`` reads its views from (None: a mission)."""
+    return None if isinstance(env_or_mission, Mission) else env_or_mission
 
 
 def belief(info: Info) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -66,9 +117,11 @@ class Agent:
 
     Parameters
     ----------
-    env : gym.Env or Mission
-        The env the agent will act in (wrappers allowed), or its mission; only the mission
-        (the scenario's static model) is kept.
+    env : env or Mission
+        The env the agent will act in (wrappers allowed; a vector env of one env for
+        :meth:`predict`), or its mission. The agent keeps the mission (the scenario's static
+        model) and, for :meth:`predict`, the env to read each decision's view from (see
+        :meth:`bind`); it never reads anything else of the env.
     seed : int
         Seed of the agent's own randomness (sampling, random actions).
 
@@ -84,8 +137,9 @@ class Agent:
     name = "agent"
     privileged = False
 
-    def __init__(self, env: gym.Env | Mission, seed: int = 0) -> None:
+    def __init__(self, env: Any, seed: int = 0) -> None:
         self.mission = as_mission(env)
+        self._views_from = view_source(env)
         self.seed = int(seed)
         # The agent's stream is derived from, not equal to, the episode seed: the env seeds
         # its own generator with the same integer, and equal streams would correlate the
@@ -107,11 +161,11 @@ class Agent:
         """Time :meth:`act` (and the episode's :meth:`reset` before its first decision).
 
         ``info`` may be the raw ``info`` of a step: it is reduced to its decision view here
-        (:func:`~bot_env.envs.decision_info.decision_view`), so an agent never sees the
+        (:func:`~bot_env.envs.decision_view.decision_view`), so an agent never sees the
         scoring keys whatever loop calls it.
         """
         t0 = time.perf_counter()
-        if not isinstance(info, MappingProxyType):
+        if not isinstance(info, DecisionView):
             info = decision_view(info)
         if not self._episode_started:
             self.reset(observation, info)
@@ -123,6 +177,41 @@ class Agent:
         """Mark the episode as over: the next decision starts a new one."""
         self._episode_started = False
 
+    def bind(self, env: Any) -> Agent:
+        """Read each decision's view from ``env`` in :meth:`predict` (returns the agent).
+
+        ``env`` is the env the agent acts in: a BOTEnv under any wrappers, a vector env of one
+        env, or an SB3 VecEnv of one env (see :func:`decision_views`). An agent built with
+        an env is bound to it already.
+        """
+        name = as_mission(env).scenario.name
+        if name != self.mission.scenario.name:
+            raise fail(
+                "env",
+                f"an env of scenario {name!r}",
+                f"an env of the agent's scenario {self.mission.scenario.name!r}",
+            )
+        self._views_from = env
+        return self
+
+    def present_view(self) -> DecisionView:
+        """The decision view of the (one) env the agent is bound to (see :meth:`bind`)."""
+        if self._views_from is None:
+            raise fail(
+                "predict",
+                "an agent built from a Mission, with no env to read its decision view from",
+                "an agent built with the env it acts in (make_agent(spec, env)), or "
+                "agent.bind(env) first; or call agent.decide(observation, info)",
+            )
+        views = decision_views(self._views_from)
+        if len(views) != 1:
+            raise fail(
+                "predict",
+                f"an agent bound to {len(views)} envs",
+                "one env per agent: PerEnvAgents(agents, env) runs one agent per env",
+            )
+        return views[0]
+
     def predict(
         self,
         observation: np.ndarray,
@@ -130,20 +219,26 @@ class Agent:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray | int, Any]:
-        """stable-baselines3's policy interface.
+        """stable-baselines3's policy interface, for the env the agent is bound to.
 
-        ``observation`` is one observation or a batch of one (from a one-env VecEnv); the
-        agent decides from it and from the decision view of the env that returned it. An
-        ``episode_start`` of True starts a new episode.
+        ``observation`` is one observation or a batch of one (from a one-env VecEnv). The
+        agent decides from the env's present decision view (:meth:`present_view`) and the
+        raw observation in it, so the ``observation`` given (perhaps normalized by
+        ``VecNormalize``) only fixes the batch shape. An ``episode_start`` of True starts a new
+        episode.
         """
         obs = np.asarray(observation)
         batched = obs.ndim == 2
         if batched and obs.shape[0] != 1:
-            raise fail("observation", f"a batch of {obs.shape[0]}", "one observation per call")
-        row = obs[0] if batched else obs
+            raise fail(
+                "observation",
+                f"a batch of {obs.shape[0]}",
+                "one observation per call (PerEnvAgents runs one agent per env)",
+            )
         if episode_start is not None and bool(np.any(episode_start)):
             self._episode_started = False
-        action = self.decide(row, latest_decision_info(row))
+        view = self.present_view()
+        action = self.decide(view[OBSERVATION_KEY], view)
         return (np.array([action]), state) if batched else (action, state)
 
     # ------------------------------------------------------------ helpers
@@ -157,6 +252,46 @@ class Agent:
         if applied is None:  # no feasible move at all: the env will say so
             return self.mission.lattice.zero_action
         return applied
+
+
+class PerEnvAgents:
+    """One agent per env of a vector env, behind stable-baselines3's ``predict``.
+
+    ``evaluate_policy(PerEnvAgents([make_agent(spec, venv, seed + i) for i in range(n)],
+    venv), venv)``: agent i decides for env i from env i's decision view
+    (:func:`decision_views`), so each episode is played as the single env would play it.
+
+    Parameters
+    ----------
+    agents : sequence of Agent
+        One per env of ``env``, in env order.
+    env : vector env
+        A gymnasium vector env or an SB3 VecEnv of ``len(agents)`` bot_env envs.
+    """
+
+    def __init__(self, agents: Sequence[Agent], env: Any) -> None:
+        self.agents = list(agents)
+        self.env = env
+        n = 1 if isinstance(env, gym.Env) else int(env.num_envs)
+        if n != len(self.agents):
+            raise fail("agents", f"{len(self.agents)} agents", f"one per env: {n}")
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """Each agent's action (int64 (n,)) from its env's present decision view."""
+        views = decision_views(self.env)
+        starts = np.zeros(len(views), dtype=bool) if episode_start is None else episode_start
+        actions = np.empty(len(views), dtype=np.int64)
+        for i, (agent, view) in enumerate(zip(self.agents, views, strict=True)):
+            if bool(starts[i]):
+                agent.end_episode()
+            actions[i] = agent.decide(view[OBSERVATION_KEY], view)
+        return actions, state
 
 
 class NoControl(Agent):

@@ -41,7 +41,7 @@ from agents.experiments.statistics import mean_ci
 from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
 from agents.planning.quantization import QuantizerConfig
 from agents.registry import make_agent
-from bot_env.envs.decision_info import decision_view
+from bot_env.envs.decision_view import decision_view
 
 ROOT = Path(__file__).resolve().parent.parent
 

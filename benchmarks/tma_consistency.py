@@ -112,8 +112,8 @@ def episode_statistics(env: Any, record: Any) -> dict[str, np.ndarray]:
     (m^2), ``bound`` (trace of the PCRLB's position block, m^2), and ``controlled`` (bool);
     and ``parts``, shape (T, 5): the NEES's line-of-sight parts (:func:`line_of_sight_parts`).
     """
+    from bot_env.tma.model import measurement_covariance, process_model
     from bot_env.tma.pcrlb import tma_pcrlb
-    from bot_env.tma.tracker import measurement_covariance, process_model
 
     sc = env.scenario
     target = sc.targets[0]

@@ -5,7 +5,7 @@ targets, the lattice, the limits, the cost), the world's TL fields, and the nomi
 its scripted turns. None of it changes during an episode and none of it is the truth of an
 episode: where the targets actually are is drawn at ``reset`` and reaches an agent only through
 what the carrier measures, in the observation and ``info`` each step returns
-(see :data:`bot_env.envs.decision_info.DECISION_KEYS`).
+(see :data:`bot_env.envs.decision_view.DECISION_KEYS`).
 
 The env holds one mission (``env.unwrapped.mission``) and uses it itself, so the nominal track,
 the feasible moves and the costs an agent computes are the env's own.

@@ -476,13 +476,13 @@ def _parse_tma(spec: Any, sonar: CarrierSonarConfig) -> Any:
 
     On top of :class:`~bot_env.tma.TMAConfig`'s own checks, the bounds of :data:`TMA_BOUNDS`
     keep the filter's arithmetic finite (the prior squares its range), and
-    :func:`~bot_env.tma.tracker.check_sigma_spread` bounds ``alpha^2 (5 + kappa)`` away from 0
+    :func:`~bot_env.tma.model.check_sigma_spread` bounds ``alpha^2 (5 + kappa)`` away from 0
     (filterpy's sigma-point weights divide by it).
     """
     if spec is None:
         return None
     from bot_env.tma import TMAConfig
-    from bot_env.tma.tracker import check_sigma_spread
+    from bot_env.tma.model import check_sigma_spread
 
     if not isinstance(spec, dict):
         raise fail("tma", spec, "a mapping of TMA settings (see bot_env/tma/config.py)")
@@ -821,7 +821,7 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     if state_source == "tma" and tma is None:
         raise ConfigError("state_source: got 'tma'; allowed: only with a 'tma' section")
     if tma is not None:  # "auto" priors need a spread in each target's law: checked now
-        from bot_env.tma.tracker import TargetLaw, check_law
+        from bot_env.tma.priors import TargetLaw, check_law
 
         for t in targets:
             check_law(tma, TargetLaw.from_target(t))

@@ -42,7 +42,7 @@ def episode_cost(env, agent, seed):
 
 def run_actions(env, agent, seed):
     """The actions ``agent`` takes in one episode from ``env.reset(seed=seed)``."""
-    from bot_env.envs.decision_info import decision_view
+    from bot_env.envs.decision_view import decision_view
 
     obs, info = env.reset(seed=seed)
     agent.end_episode()

@@ -5,7 +5,7 @@ targets' motion, the measurement noise and the detection draws are identical acr
 (the env draws them all at ``reset``) and paired differences are meaningful.
 
 The loop is the agent-env seam: an agent gets each step's observation and its *decision view*
-(:func:`bot_env.envs.decision_info.decision_view`) and nothing else; the episode is scored
+(:func:`bot_env.envs.decision_view.decision_view`) and nothing else; the episode is scored
 afterwards from the env's privileged record (costs, detections, the TMA error against the
 truth).
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from agents.base import Agent, unwrap
 from agents.registry import make_agent, parse_agent_spec
-from bot_env.envs.decision_info import decision_view
+from bot_env.envs.decision_view import decision_view
 from bot_env.record import EpisodeRecord
 from bot_env.validation import as_int
 

@@ -7,7 +7,7 @@ recursion of an extended information filter on the target's mean path:
 
     P_{k+1|k} = F P_k F^T + Q,   P_{k+1}^{-1} = P_{k+1|k}^{-1} + P_d,k H_k^T R^{-1} H_k
 
-with ``F``, ``Q`` and ``R`` the TMA's own models (:mod:`bot_env.tma.tracker`), ``H_k`` the
+with ``F``, ``Q`` and ``R`` the TMA's own models (:mod:`bot_env.tma.model`), ``H_k`` the
 Jacobian of the sensor's measurement function (:func:`bot_env.models.sensor.
 measurement_function`, bearing and Doppler frequency) at the predicted target state seen from
 the carrier's position and velocity on the path, and ``P_d,k`` the detection probability of the
@@ -22,7 +22,7 @@ import numpy as np
 
 from agents.base import Info
 from bot_env.mission import Mission
-from bot_env.models.sensor import measurement_function
+from bot_env.models.measurement import measurement_function
 
 
 def measurement_jacobian(
@@ -71,7 +71,7 @@ def predicted_uncertainty(
     sc = mission.scenario
     if sc.tma is None or "tma_mean" not in info or not bool(info["tma_initialized"][target]):
         return np.zeros(paths.shape[0])
-    from bot_env.tma.tracker import measurement_covariance, process_model
+    from bot_env.tma.model import measurement_covariance, process_model
 
     f, q = process_model(sc.tma, sc.time_step, sc.targets[target].model.sigma_eps)
     r_inv = np.linalg.inv(measurement_covariance(sc.tma))

@@ -54,7 +54,7 @@ from agents.base import Agent, Info
 from agents.rl.algorithms import RL_VARIANTS, algo_class, check_algo
 from agents.rl.hyperparameters import run_settings
 from bot_env.envs.bot_env import observation_space
-from bot_env.envs.decision_info import DecisionInfoNotFound, latest_decision_info
+from bot_env.envs.decision_view import OBSERVATION_KEY
 from bot_env.envs.features import (
     OBSERVATION_FEATURES,
     PlannerFeatures,
@@ -799,37 +799,42 @@ class RLAgent(Agent):
         deterministic: bool = True,
         action_masks: np.ndarray | None = None,
     ) -> tuple[np.ndarray | int, Any]:
-        """SB3's interface, from the observation alone (MaskablePPO: plus the mask).
+        """SB3's interface (MaskablePPO: plus the mask).
 
-        Only MaskablePPO needs more than the observation: its mask comes from
-        ``action_masks`` when given, else from the decision view of the env that returned the
-        observation. PPO, DQN, A2C and RecurrentPPO work on any VecEnv, subprocesses included.
-        A planner-features model (:attr:`features`) given a default observation needs the
-        whole decision view to compute its features: the env that returned the observation
-        must live in this process (``DummyVecEnv``, raw observations), else
-        :class:`~bot_env.envs.decision_info.DecisionInfoNotFound` says so.
+        Bound to the env it acts in (built with it, or :meth:`bind`), the agent decides from
+        that env's present decision view and raw observation, as every agent does (so a
+        ``VecNormalize`` around the env changes nothing). Unbound (built from a Mission), a
+        PPO, DQN, A2C or RecurrentPPO model decides from the ``observation`` given, and
+        MaskablePPO needs ``action_masks``; a planner-features model (:attr:`features`) given
+        a default observation needs the decision view to compute its features, so it must be
+        bound.
         """
         obs = np.asarray(observation)
         batched = obs.ndim == 2
         if batched and obs.shape[0] != 1:
-            raise fail("observation", f"a batch of {obs.shape[0]}", "one observation per call")
+            raise fail(
+                "observation",
+                f"a batch of {obs.shape[0]}",
+                "one observation per call (PerEnvAgents runs one agent per env)",
+            )
         row = obs[0] if batched else obs
         if episode_start is not None and bool(np.any(episode_start)):
             self._episode_started = False
         info: dict[str, Any] = {}
-        if self.features is not None and row.size != self._model_dim:
-            try:
-                info = dict(latest_decision_info(row))
-            except DecisionInfoNotFound as err:
-                raise DecisionInfoNotFound(
-                    f"{err} (this model was trained on the planner's observation features: "
-                    "the agent computes them from the step's decision view)"
-                ) from None
+        if self._views_from is not None:
+            view = self.present_view()
+            row, info = view[OBSERVATION_KEY], dict(view)
+        elif self.features is not None and row.size != self._model_dim:
+            self.present_view()  # raises: the features need the env's decision view
         if self.algo == "maskable_ppo":
-            mask = action_masks
-            if mask is None:
-                mask = info["action_mask"] if info else latest_decision_info(row)["action_mask"]
-            info["action_mask"] = np.asarray(mask, dtype=bool).reshape(-1)
+            if action_masks is not None:
+                info["action_mask"] = np.asarray(action_masks, dtype=bool).reshape(-1)
+            elif "action_mask" not in info:
+                raise fail(
+                    "predict",
+                    "a MaskablePPO agent with no env and no action_masks",
+                    "action_masks=..., or an agent bound to its env (make_agent(spec, env))",
+                )
         action = self.decide(row, info)
         return (np.array([action]), state) if batched else (action, state)
 

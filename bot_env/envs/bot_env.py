@@ -13,7 +13,7 @@ from gymnasium import spaces
 from typing_extensions import override
 
 from bot_env.acoustics.cache import FieldCache
-from bot_env.envs import decision_info
+from bot_env.envs.decision_view import DecisionView, decision_view
 from bot_env.envs.features import check_observation_features, feature_bounds, make_features
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
@@ -118,7 +118,7 @@ class BOTEnv(gym.Env):
 
     ## Info
 
-    The *decision keys* (``bot_env.envs.decision_info.DECISION_KEYS``) are the carrier's own
+    The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``) are the carrier's own
     knowledge: ``action_mask`` (a copy), ``carrier_position``, ``time_index``,
     ``steps_remaining``, ``detected``, the belief ``belief_mean`` (K, 4), ``belief_cov``
     (K, 4, 4), ``belief_known`` (K,) and, with TMA, ``tma_mean`` (K, 5: x, vx, y, vy and the
@@ -214,9 +214,9 @@ class BOTEnv(gym.Env):
         self._mask = np.ones(self.lattice.n_actions, dtype=bool)
         self._t = 0
         self._controlled = 0
-        self._trackers: list[Any] = []
+        self._bank = self._make_bank()
         self._recorder: EpisodeRecorder | None = None
-        self._publisher = decision_info.new_publisher()
+        self._view: DecisionView | None = None
 
     # ------------------------------------------------------------------ API
     @override
@@ -243,7 +243,8 @@ class BOTEnv(gym.Env):
         self._carrier[0] = sc.carrier.position
         self._t = 0
         self._controlled = 0
-        self._trackers = self._make_trackers()
+        if self._bank is not None:
+            self._bank.reset([0])
         self._recorder = EpisodeRecorder(sc, seed)
         self._warned_no_move = False
         info = self._observe(requested=None, applied=None)
@@ -253,7 +254,7 @@ class BOTEnv(gym.Env):
         self._mask = self._compute_mask()
         info["action_mask"] = self._mask.copy()
         info["no_feasible_move"] = self._no_feasible_move
-        return self._publish(self._observation(), info)
+        return self._viewed(self._observation(), info)
 
     @override
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -287,7 +288,7 @@ class BOTEnv(gym.Env):
         info["action_mask"] = self._mask.copy()
         info["no_feasible_move"] = self._no_feasible_move
         reward = -self.scenario.reward_scale * info["cost"]
-        obs, info = self._publish(self._observation(), info)
+        obs, info = self._viewed(self._observation(), info)
         return obs, float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
@@ -296,6 +297,14 @@ class BOTEnv(gym.Env):
         sb3-contrib's MaskablePPO convention.
         """
         return self._mask.copy()
+
+    @property
+    def tma(self) -> Any:
+        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None).
+
+        None without TMA. The carrier's own estimate, not the truth.
+        """
+        return self._bank
 
     def privileged(self) -> PrivilegedAccess:
         """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
@@ -306,10 +315,17 @@ class BOTEnv(gym.Env):
         """
         return PrivilegedAccess(self)
 
-    def close(self) -> None:
-        """Stop publishing the latest observation (see :mod:`bot_env.envs.decision_info`)."""
-        self._publisher.clear()
-        super().close()
+    def decision_view(self) -> DecisionView:
+        """What the carrier knows now: the decision keys of the latest ``info`` and its observation.
+
+        The agent-env seam for loops that pass no ``info`` (SB3's ``evaluate_policy``): a
+        model-based agent reaches it through wrappers (``env.get_wrapper_attr``) and SB3's
+        vector envs (``env_method("decision_view")``); see :mod:`bot_env.envs.decision_view`.
+        Read-only copies, the raw observation under ``"observation"``.
+        """
+        if self._view is None:
+            raise RuntimeError("decision_view() called before reset()")
+        return self._view
 
     @override
     def render(self) -> np.ndarray | None:
@@ -320,20 +336,10 @@ class BOTEnv(gym.Env):
 
         return render_frame(self.privileged().episode_record(), self.world)
 
-    # ------------------------------------------------------------- pickling
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_publisher"] = self._publisher.state()  # plain copies, re-registered on load
-        return state
-
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        published = state.pop("_publisher")
-        self.__dict__.update(state)
-        self._publisher = decision_info.new_publisher(published)
-
     # ------------------------------------------------------------ internals
-    def _publish(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict]:
-        self._publisher.publish(obs, info)
+    def _viewed(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict]:
+        """Keep the decision view of this step (:meth:`decision_view`), return obs and info."""
+        self._view = decision_view(info, obs)
         return obs, info
 
     def _action_index(self, action: Any) -> int:
@@ -379,30 +385,27 @@ class BOTEnv(gym.Env):
         k = self.n_targets
         if self.scenario.state_source == "true":
             return self._targets[self._t].copy(), np.zeros((k, 4, 4)), np.ones(k, dtype=bool)
-        mean = np.zeros((k, 4))
-        cov = np.broadcast_to(np.eye(4), (k, 4, 4)).copy()
-        known = np.zeros(k, dtype=bool)
-        for i, tracker in enumerate(self._trackers):
-            if tracker.initialized:
-                mean[i] = tracker.mean[:4]
-                cov[i] = tracker.cov[:4, :4]
-                known[i] = True
+        assert self._bank is not None  # state_source "tma" requires a tma section
+        known = self._bank.initialized[0].copy()
+        mean = np.where(known[:, None], self._bank.mean[0, :, :4], 0.0)
+        eye = np.broadcast_to(np.eye(4), (k, 4, 4))
+        cov = np.where(known[:, None, None], self._bank.cov[0, :, :4, :4], eye)
         return mean, cov, known
 
-    def _make_trackers(self) -> list[Any]:
-        if self.scenario.tma is None:
-            return []
-        from bot_env.tma import TargetLaw, TargetTracker
+    def _make_bank(self) -> Any:
+        """The onboard TMA (a filter bank of one episode), or None without TMA."""
+        sc = self.scenario
+        if sc.tma is None:
+            return None
+        from bot_env.tma import FilterBank, TargetLaw
 
-        return [
-            TargetTracker(
-                self.scenario.tma,
-                self.scenario.time_step,
-                t.model.sigma_eps,
-                TargetLaw.from_target(t),
-            )
-            for t in self.scenario.targets
-        ]
+        return FilterBank(
+            sc.tma,
+            sc.time_step,
+            [t.model.sigma_eps for t in sc.targets],
+            1,
+            [TargetLaw.from_target(t) for t in sc.targets],
+        )
 
     def _nearest_feasible(self, requested: int, mask: np.ndarray) -> int:
         applied = self.lattice.nearest_feasible(requested, mask)
@@ -429,7 +432,7 @@ class BOTEnv(gym.Env):
         cost = self.world.point_cost(cw, cs)
         cw_a, cs_a = np.array(cw), np.array(cs)
         c_xy, c_v = carrier[:2], self._carrier_velocity(t)
-        if self._trackers:  # what the carrier hears feeds its TMA
+        if self._bank is not None:  # what the carrier hears feeds its TMA
             se, detected, measurements = self.sensor.observe(
                 c_xy, c_v, states, cw_a, self._meas_noise[t], self._detect_draws[t]
             )
@@ -462,19 +465,15 @@ class BOTEnv(gym.Env):
             "requested_action": requested,
             "applied_action": applied,
         }
-        if self._trackers:
-            info["tma_mean"] = np.array(
-                [tr.mean if tr.initialized else np.full(5, np.nan) for tr in self._trackers]
-            )
-            info["tma_cov"] = np.array(
-                [tr.cov if tr.initialized else np.full((5, 5), np.nan) for tr in self._trackers]
-            )
-            info["tma_initialized"] = np.array([tr.initialized for tr in self._trackers])
+        if self._bank is not None:
+            bank = self._bank
+            init = bank.initialized[0].copy()
+            info["tma_mean"] = np.where(init[:, None], bank.mean[0], np.nan)
+            info["tma_cov"] = np.where(init[:, None, None], bank.cov[0], np.nan)
+            info["tma_initialized"] = init
             info["tma_repaired"] = repaired
             info["tma_reinitialized"] = bool(reinitialized.any())
-            info["tma_reinitializations"] = np.array(
-                [tr.reinitializations for tr in self._trackers], dtype=np.int64
-            )
+            info["tma_reinitializations"] = bank.reinitializations[0].copy()
         self._record(info, states, reinitialized)
         return info
 
@@ -482,17 +481,30 @@ class BOTEnv(gym.Env):
         self, measurements: list, c_xy: np.ndarray, c_v: np.ndarray, t: int
     ) -> tuple[bool, np.ndarray]:
         """Step the trackers; (any covariance repaired, per target: track re-initialised)."""
-        repaired = False
+        bank = self._bank
         reinitialized = np.zeros(self.n_targets, dtype=bool)
-        for k, (tracker, z) in enumerate(zip(self._trackers, measurements, strict=False)):
-            if not tracker.initialized:
-                if z is not None:
-                    tracker.initialize(c_xy, z.bearing, z.frequency, step=t, carrier_vxy=c_v)
-            elif t > 0:
-                tracker.step(z, c_xy, c_v)
-                repaired |= bool(tracker.last_step_repaired)
-                reinitialized[k] = tracker.last_step_reinitialized
-        return repaired, reinitialized
+        if bank is None:
+            return False, reinitialized
+        detected = np.array([z is not None for z in measurements])
+        z = np.array([(m.bearing, m.frequency) if m else (0.0, 0.0) for m in measurements])
+        was = bank.initialized[0].copy()
+        new = np.flatnonzero(~was & detected)
+        if new.size:
+            n = new.size
+            bank.initialize(
+                new,
+                np.tile(c_xy, (n, 1)),
+                z[new, 0],
+                z[new, 1],
+                np.full(n, t),
+                np.tile(c_v, (n, 1)),
+            )
+        stepped = np.flatnonzero(was) if t > 0 else np.zeros(0, dtype=np.int64)
+        if not stepped.size:
+            return False, reinitialized
+        carrier = np.tile(np.concatenate([c_xy, c_v]), (stepped.size, 1))
+        rep, reinitialized[stepped] = bank.step(stepped, detected[stepped], z[stepped], carrier)
+        return bool(rep.any()), reinitialized
 
     def _observation(self) -> np.ndarray:
         sc, t = self.scenario, self._t
@@ -513,14 +525,14 @@ class BOTEnv(gym.Env):
                 sx = sy = 1.0
                 rho = 0.0
             else:
-                tracker = self._trackers[i]
-                if not tracker.initialized:
+                assert self._bank is not None
+                if not self._bank.initialized[0, i]:
                     values += [0.0, 0.0, 0.0, 0.0, depth_km, 0.0, 0.0, 0.0, 0.0]
                     continue
-                s = tracker.mean
-                cov = tracker.position_cov
-                sx, sy = math.sqrt(max(cov[0, 0], 1.0)), math.sqrt(max(cov[1, 1], 1.0))
-                rho = min(1.0, max(-1.0, cov[0, 1] / (sx * sy)))
+                s = self._bank.mean[0, i]
+                cov = self._bank.cov[0, i]
+                sx, sy = math.sqrt(max(cov[0, 0], 1.0)), math.sqrt(max(cov[2, 2], 1.0))
+                rho = min(1.0, max(-1.0, cov[0, 2] / (sx * sy)))
             values += [
                 (s[0] - carrier[0]) / 1000.0,
                 (s[2] - carrier[1]) / 1000.0,

@@ -33,7 +33,6 @@ import numpy as np
 
 from bot_env.envs.vector_env import BOTVectorEnv
 from bot_env.mission import Mission
-from bot_env.tma.tracker import has_sigma_points
 from bot_env.validation import fail
 
 
@@ -176,7 +175,7 @@ class BranchSimulator(BOTVectorEnv):
         self._started[:] = True
         self._autoreset[:] = False
         self._warned_no_move[:] = False
-        if self._tracker is not None:
+        if self.tma is not None:
             self._set_tracks(state)
         self._mask[:] = self._compute_mask(rows)
         self._obs[:] = self._observation(rows)
@@ -190,30 +189,20 @@ class BranchSimulator(BOTVectorEnv):
         law's time 0); the divergence test and re-initialisation buffer start empty; the last
         good state (for repairs) is the estimate when it has sigma points.
         """
-        tr = self._tracker
+        tr = self.tma
         assert tr is not None
         if state.tma_mean is None or state.tma_cov is None or state.tma_initialized is None:
             raise fail("BranchState.tma_mean", None, "the TMA estimates of a TMA scenario")
         envs = self._all
         tr.reset(envs)
+        n, t0 = envs.size, int(state.time_index)
         for q in np.flatnonzero(state.tma_initialized).tolist():
             x = np.asarray(state.tma_mean[q], dtype=float)
             p = np.asarray(state.tma_cov[q], dtype=float)
             if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
                 raise fail(f"BranchState.tma_mean[{q}]", x.tolist(), "a finite estimate")
-            f = tr.filter_index(envs, np.full(envs.size, q))
-            tr._step_index[f] = state.time_index
-            tr._prior_range_std[f] = 0.0  # a set_state() track: no prior of its own
-            tr._n_nis[f] = 0
-            tr._n_buf[f] = 0
-            sym = 0.5 * (p + p.T)
-            if has_sigma_points(sym, tr._lam):  # TargetTracker.set_state, all rows at once
-                tr._x[f], tr._p[f] = x, p
-                tr._good_x[f], tr._good_p[f] = x, sym
-                tr._init[f] = True
-            else:  # rare: its own logic (the last good state from its default covariance)
-                for i in envs.tolist():
-                    tr.set_state(i, q, x.tolist(), p)
+            filters = tr.filter_index(envs, np.full(n, q))
+            tr.start_from(filters, np.tile(x, (n, 1)), np.tile(p, (n, 1, 1)), np.full(n, t0))
 
 
 __all__ = ["BranchSimulator", "BranchState", "prefix_positions"]

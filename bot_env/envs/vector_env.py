@@ -4,7 +4,7 @@
 (or ``BOTVectorEnv("scenario3", num_envs=256)``) steps 256 episodes with one call per quantity
 instead of 256 :class:`~bot_env.envs.bot_env.BOTEnv` calls: carrier moves, target trajectories,
 detections, TL lookups, costs, masks and observations are arrays over the episodes, and the
-TMA of every episode is one batched UKF (:mod:`bot_env.tma.batched_kernel`).
+TMA of every episode is one batched UKF (:mod:`bot_env.tma.bank`).
 
 Exactness. Episode ``i`` is the episode ``BOTEnv.reset(seed=seed_i)`` would produce, bit for
 bit (``tests/bot_env/envs/test_vector_env.py`` compares observations, rewards, flags and every
@@ -51,7 +51,7 @@ from bot_env.acoustics.cache import FieldCache
 from bot_env.acoustics.field import FieldLookupError
 from bot_env.acoustics.kernels import _bilinear
 from bot_env.envs.bot_env import BOTEnv, NoFeasibleMove
-from bot_env.models.geometry import bearing, doppler_frequency, range_rate, wrap_angle
+from bot_env.envs.decision_view import DECISION_KEYS, OBSERVATION_KEY, DecisionView
 from bot_env.scenario import Scenario
 from bot_env.validation import as_int, fail
 
@@ -269,7 +269,7 @@ class BOTVectorEnv(VectorEnv):
     some envs reset while others step (only after a partial reset) they are object arrays of
     ints and None (``SyncVectorEnv`` raises there when a stepped env precedes a reset one).
 
-    TMA (scenarios 3-4): the batched numba UKF of :mod:`bot_env.tma.batched_kernel`, whatever
+    TMA (scenarios 3-4): the batched numba UKF of :mod:`bot_env.tma.bank`, whatever
     ``tma.kernel`` says (see the module docstring).
 
     Parameters
@@ -354,6 +354,7 @@ class BOTVectorEnv(VectorEnv):
         self._warned_infeasible = False
         self._warned_no_move = np.zeros(n, dtype=bool)  # per env, per episode
         self._no_feasible_move = np.zeros(n, dtype=bool)
+        self._view: dict[str, np.ndarray] = {}  # each env's latest decision keys (N leading)
 
         # static tables: the nominal course (mission), headings through math.sin/cos as in
         # BOTEnv._observation, each target's initial law (BOTEnv takes eigh at every reset:
@@ -374,13 +375,15 @@ class BOTVectorEnv(VectorEnv):
         #: the belief and observation are the true state (scenarios 1-2; a TMA, if any, runs)
         self._true_state = sc.state_source == "true"
         self._kernel_cost = PLAIN_SUM or k <= 2 or sc.cost.kind != "detection"
-        self._tracker = None
+        #: the onboard TMA of every episode (a FilterBank of N episodes; None without TMA)
+        self.tma: Any = None
         if sc.tma is not None:
-            from bot_env.tma import TargetLaw
-            from bot_env.tma.batched_kernel import BatchedTracker
+            import dataclasses
 
-            self._tracker = BatchedTracker(
-                sc.tma,
+            from bot_env.tma import FilterBank, TargetLaw
+
+            self.tma = FilterBank(
+                dataclasses.replace(sc.tma, kernel="numba"),
                 sc.time_step,
                 [t.model.sigma_eps for t in sc.targets],
                 n,
@@ -408,9 +411,10 @@ class BOTVectorEnv(VectorEnv):
         for i in idx.tolist():
             if seeds[i] is not None:
                 self._rngs[i], self._rng_seeds[i] = seeding.np_random(seeds[i])
-        info = self._start(idx)
+        info = self._vectorize(idx, self._start(idx))
         self._autoreset[idx] = False
-        return self._obs.copy(), self._vectorize(idx, info)
+        self._remember_view(idx, info)
+        return self._obs.copy(), info
 
     def step(
         self, actions: Any
@@ -452,6 +456,7 @@ class BOTVectorEnv(VectorEnv):
             info = reset_info if info is None else _merge(info, reset_info, again)
         assert info is not None
         self._autoreset = terminated | truncated
+        self._remember_view(self._all, info)
         return self._obs.copy(), rewards, terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
@@ -461,21 +466,36 @@ class BOTVectorEnv(VectorEnv):
         """
         return self._mask.copy()
 
+    def decision_view(self) -> DecisionView:
+        """Every env's decision view, batched: each value with a leading N axis (read-only).
+
+        Row ``i`` (``view.row(i)``, or ``call("decision_view")[i]``) is what
+        ``BOTEnv.decision_view()`` gives for env i's latest reset or step: the decision keys
+        of its info and its raw observation (see :mod:`bot_env.envs.decision_view`).
+        """
+        if not self._started.all():
+            raise RuntimeError("decision_view() called before reset()")
+        return DecisionView({**self._view, OBSERVATION_KEY: self._obs})
+
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
         """A sub-env method or attribute per env, as ``SyncVectorEnv.call``.
 
-        Per-env methods: ``action_masks`` (row i of :meth:`action_masks`). An attribute that is
-        not callable is returned as :meth:`get_attr` does.
+        Per-env methods: ``action_masks`` (row i of :meth:`action_masks`) and
+        ``decision_view`` (row i of :meth:`decision_view`). An attribute that is not callable
+        is returned as :meth:`get_attr` does.
         """
-        if name == "action_masks":
+        if name in ("action_masks", "decision_view"):
             if args or kwargs:
-                raise fail("call('action_masks')", (args, kwargs), "no arguments")
-            return tuple(self.action_masks())
+                raise fail(f"call({name!r})", (args, kwargs), "no arguments")
+            if name == "action_masks":
+                return tuple(self.action_masks())
+            view = self.decision_view()
+            return tuple(view.row(i) for i in range(self.num_envs))
         values = self.get_attr(name)
         if values and callable(values[0]):
             raise AttributeError(
                 f"BOTVectorEnv.call: {name!r} is not a per-env method of the vector env; "
-                "allowed: 'action_masks', or an attribute (see get_attr)"
+                "allowed: 'action_masks', 'decision_view', or an attribute (see get_attr)"
             )
         return values
 
@@ -513,6 +533,16 @@ class BOTVectorEnv(VectorEnv):
         return tuple(self._rng_seeds)
 
     # ------------------------------------------------------------ internals
+    def _remember_view(self, rows: np.ndarray, info: dict[str, Any]) -> None:
+        """Keep the decision keys of the vectorized ``info`` for envs ``rows`` (copies)."""
+        for key in DECISION_KEYS:
+            if key not in info:
+                continue
+            value = np.asarray(info[key])
+            if key not in self._view:
+                self._view[key] = np.zeros_like(value)
+            self._view[key][rows] = value[rows]
+
     def _rng(self, i: int) -> np.random.Generator:
         rng = self._rngs[i]
         if rng is None:  # as Env.np_random: a random seed on first use
@@ -659,8 +689,8 @@ class BOTVectorEnv(VectorEnv):
         self._controlled[rows] = 0
         self._started[rows] = True
         self._warned_no_move[rows] = False
-        if self._tracker is not None:
-            self._tracker.reset(rows)
+        if self.tma is not None:
+            self.tma.reset(rows)
         info = self._observe(rows, None, None, want_info=sc.prefix_steps == 0)
         zero = np.zeros((m, 3))
         for p in range(sc.prefix_steps):
@@ -745,19 +775,8 @@ class BOTVectorEnv(VectorEnv):
     def _measurements(
         self, c_xy: np.ndarray, c_v: np.ndarray, states: np.ndarray, noise: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Bearing and frequency of every target (n, K), as ``PassiveSonarSensor.measure``.
-
-        ``measure`` for one target is ``wrap(bearing + sigma_b n_b)`` and ``doppler(f0,
-        range_rate) + sigma_f n_f`` with the geometry functions; this applies the same
-        functions to (n, K) arrays (the env computes all, and uses the detected ones).
-        """
-        s = self.sensor
-        xy, vxy = states[..., [0, 2]], states[..., [1, 3]]
-        b = bearing(c_xy[:, None, :], xy) + s.bearing_std * noise[..., 0]
-        rdot = range_rate(c_xy[:, None, :], c_v[:, None, :], xy, vxy)
-        f = doppler_frequency(s.tonal_frequencies, rdot, s.sound_speed)
-        f = f + s.frequency_std * noise[..., 1]
-        return wrap_angle(b), f
+        """Bearings and frequencies (n, K) of every target (the env uses the detected ones)."""
+        return self.sensor.measure_rows(c_xy, c_v, states, noise)
 
     def _observe(
         self,
@@ -779,7 +798,7 @@ class BOTVectorEnv(VectorEnv):
             self.sensor.detect(se, self._detect_draws[rows, t]), (n, k)
         ).copy()
         repaired = reinitialized = np.zeros(n, dtype=bool)
-        if self._tracker is not None:
+        if self.tma is not None:
             repaired, reinitialized = self._update_tma(rows, t, states, c_xy, c_v, detected)
         if not want_info:
             return None
@@ -813,8 +832,8 @@ class BOTVectorEnv(VectorEnv):
             "requested_action": req,
             "applied_action": app,
         }
-        if self._tracker is not None:
-            tr = self._tracker
+        if self.tma is not None:
+            tr = self.tma
             init = tr.initialized[rows]
             info["tma_mean"] = np.where(init[..., None], tr.mean[rows], np.nan)
             info["tma_cov"] = np.where(init[..., None, None], tr.cov[rows], np.nan)
@@ -837,7 +856,7 @@ class BOTVectorEnv(VectorEnv):
 
         Returns (n,) bools: a covariance was repaired, a track was re-initialised.
         """
-        tr = self._tracker
+        tr = self.tma
         assert tr is not None
         n = rows.size
         was = tr.initialized[rows].copy()
@@ -856,10 +875,9 @@ class BOTVectorEnv(VectorEnv):
             ii, kk = np.nonzero(stepped)
             z = np.stack([bearing_[ii, kk], freq[ii, kk]], axis=1)
             car = np.concatenate([c_xy[ii], c_v[ii]], axis=1)
-            before = tr.reinitializations[rows].copy()
-            rep = tr.step(tr.filter_index(rows[ii], kk), detected[ii, kk], z, car)
+            rep, fired = tr.step(tr.filter_index(rows[ii], kk), detected[ii, kk], z, car)
             repaired[ii[rep]] = True
-            reinitialized = (tr.reinitializations[rows] > before).any(axis=1)
+            reinitialized[ii[fired]] = True
         return repaired, reinitialized
 
     def _belief(
@@ -869,7 +887,7 @@ class BOTVectorEnv(VectorEnv):
         n, k = rows.size, self.n_targets
         if self._true_state:
             return states.copy(), np.zeros((n, k, 4, 4)), np.ones((n, k), dtype=bool)
-        tr = self._tracker
+        tr = self.tma
         assert tr is not None  # state_source "tma" requires a tma section
         init = tr.initialized[rows]
         mean = np.where(init[..., None], tr.mean[rows, :, :4], 0.0)
@@ -889,7 +907,7 @@ class BOTVectorEnv(VectorEnv):
         obs[:, 1] = self._sin_h[t]
         obs[:, 2] = self._cos_h[t]
         obs[:, 3] = (sc.horizon_steps - self._controlled[rows]) / sc.horizon_steps
-        tr = self._tracker
+        tr = self.tma
         for q in range(self.n_targets):
             col = 4 + 9 * q
             obs[:, col + 4] = self._depth_km[q]

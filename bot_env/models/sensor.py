@@ -3,10 +3,10 @@
 One module for the role Stone Soup calls a *sensor* (a measurement model plus a detection
 model). The env draws the carrier's measurements with :meth:`PassiveSonarSensor.observe`
 (every target at once; :meth:`PassiveSonarSensor.measure` is one target: a
-:class:`Measurement`, or None when it is not detected), the onboard TMA filter uses
-:func:`measurement_function` as its UKF measurement model ``h(x)`` (the numba UKF's jitted
-copy is tested equal to it), and a planner that simulates what the carrier will hear calls
-the same ones.
+:class:`Measurement`, or None when it is not detected) and
+:meth:`PassiveSonarSensor.measure_rows` (the states of many episodes at once). The noise-free
+part is the measurement model ``h(x)`` of :mod:`bot_env.models.measurement`, the one the
+onboard UKF updates with.
 
 Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
 
@@ -27,13 +27,8 @@ from typing import NamedTuple
 import numpy as np
 
 from bot_env.acoustics.sonar import PassiveSonar
-from bot_env.models.geometry import (
-    NOMINAL_SOUND_SPEED,
-    bearing,
-    doppler_frequency,
-    range_rate,
-    wrap_angle,
-)
+from bot_env.models.geometry import NOMINAL_SOUND_SPEED, wrap_angle
+from bot_env.models.measurement import measure_rows
 
 
 class Measurement(NamedTuple):
@@ -41,38 +36,6 @@ class Measurement(NamedTuple):
 
     bearing: float
     frequency: float
-
-
-def measurement_function(
-    state: np.ndarray,
-    carrier_xy: np.ndarray,
-    carrier_vxy: np.ndarray,
-    sound_speed: float = NOMINAL_SOUND_SPEED,
-) -> np.ndarray:
-    """Noise-free bearing and received frequency of target states seen from the carrier.
-
-    Parameters
-    ----------
-    state : array_like, shape (..., 5)
-        Target states (x, vx, y, vy, f0) in m, m/s and Hz.
-    carrier_xy, carrier_vxy : array_like, shape (2,)
-        Carrier position (m) and velocity (m/s) at the measurement time.
-    sound_speed : float
-        c (m/s) of the Doppler model.
-
-    Returns
-    -------
-    np.ndarray, shape (..., 2)
-        Bearing (rad, clockwise from north, in [-pi, pi)) and frequency ``f0 (1 - rdot / c)``
-        (Hz).
-    """
-    s = np.asarray(state, dtype=float)
-    target_xy = s[..., [0, 2]]
-    target_vxy = s[..., [1, 3]]
-    b = bearing(carrier_xy, target_xy)
-    rdot = range_rate(carrier_xy, carrier_vxy, target_xy, target_vxy)
-    f = doppler_frequency(s[..., 4], rdot, sound_speed)
-    return np.stack([b, f], axis=-1)
 
 
 class PassiveSonarSensor:
@@ -190,12 +153,57 @@ class PassiveSonarSensor:
         noise: np.ndarray,
     ) -> Measurement:
         """The noisy bearing and frequency of a detected target (see the module docstring)."""
-        xy, vxy = target[[0, 2]], target[[1, 3]]
-        b = float(bearing(carrier_xy, xy)) + self.bearing_std * noise[0]
-        rdot = float(range_rate(carrier_xy, carrier_vxy, xy, vxy))
-        f = float(doppler_frequency(self.tonal_frequencies[k], rdot, self.sound_speed))
-        f += self.frequency_std * noise[1]
-        return Measurement(float(wrap_angle(b)), f)
+        b, f = self.measure_rows(
+            np.asarray(carrier_xy, dtype=float)[None],
+            np.asarray(carrier_vxy, dtype=float)[None],
+            np.asarray(target, dtype=float)[None, None],
+            np.asarray(noise, dtype=float)[None, None],
+            tonal_frequencies=self.tonal_frequencies[[k]],
+        )
+        return Measurement(float(b[0, 0]), float(f[0, 0]))
+
+    def measure_rows(
+        self,
+        carrier_xy: np.ndarray,
+        carrier_vxy: np.ndarray,
+        targets: np.ndarray,
+        noise: np.ndarray,
+        tonal_frequencies: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Noisy bearings and frequencies of every target of n episodes (detected or not).
+
+        ``wrap(h_b + sigma_b n_b)`` and ``h_f + sigma_f n_f`` with ``h`` the measurement model
+        (:func:`bot_env.models.measurement.bearing_frequency`) of each true state.
+
+        Parameters
+        ----------
+        carrier_xy, carrier_vxy : np.ndarray, shape (n, 2)
+            Carrier positions (m) and velocities (m/s).
+        targets : np.ndarray, shape (n, K, 4)
+            True target states (x, vx, y, vy).
+        noise : np.ndarray, shape (n, K, 2)
+            Standard-normal bearing and frequency noise.
+        tonal_frequencies : np.ndarray, shape (K,), optional
+            Rest frequencies of the K targets' tonals (default: the sensor's targets').
+
+        Returns
+        -------
+        bearing, frequency : np.ndarray, shape (n, K)
+            rad (clockwise from north, in [-pi, pi)) and Hz.
+        """
+        n, k = targets.shape[0], targets.shape[1]
+        f0 = self.tonal_frequencies if tonal_frequencies is None else tonal_frequencies
+        states = np.empty((n, k, 5))
+        states[..., :4] = targets
+        states[..., 4] = f0
+        car = np.empty((n, k, 4))
+        car[..., :2] = carrier_xy[:, None, :]
+        car[..., 2:] = carrier_vxy[:, None, :]
+        h = measure_rows(states.reshape(-1, 5), car.reshape(-1, 4), self.sound_speed)
+        h = h.reshape(n, k, 2)
+        b = wrap_angle(h[..., 0] + self.bearing_std * noise[..., 0])
+        f = h[..., 1] + self.frequency_std * noise[..., 1]
+        return b, f
 
     def observe(
         self,

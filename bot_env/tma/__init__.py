@@ -1,21 +1,21 @@
-"""Onboard target-motion analysis: an Unscented Kalman filter on bearings and Doppler.
+"""Onboard target-motion analysis: Unscented Kalman filters on bearings and Doppler.
 
-``TargetTracker`` tracks one target's (x, vx, y, vy, f0) from the carrier's measurements;
-``TMAConfig`` holds its settings (the ``tma:`` block of a scenario).
+``FilterBank`` runs the TMA of many episodes at once (the envs' filter); ``TargetTracker`` is
+one target's filter as an object; ``TMAConfig`` holds their settings (the ``tma:`` block of a
+scenario). The run-time kernel is numba's (:mod:`bot_env.tma.ukf_kernel`); filterpy's UKF is
+the reference (:mod:`bot_env.tma.ukf_filterpy`, ``tma.kernel: filterpy``).
 """
 
+from bot_env.models.measurement import measurement_function
+from bot_env.tma.bank import FilterBank
 from bot_env.tma.config import TMAConfig
-from bot_env.tma.tracker import (
-    TargetLaw,
-    TargetTracker,
-    initial_state,
-    measurement_function,
-    process_model,
-    repair_covariance,
-    velocity_prior,
-)
+from bot_env.tma.model import process_model
+from bot_env.tma.priors import TargetLaw, initial_state, velocity_prior
+from bot_env.tma.repair import repair_covariance
+from bot_env.tma.tracker import TargetTracker
 
 __all__ = [
+    "FilterBank",
     "TMAConfig",
     "TargetLaw",
     "TargetTracker",

@@ -46,26 +46,26 @@ class TMAConfig:
         range from the carrier, at the time the track starts, to the mean position of the
         target's initial law (the scenario's ``initial_mean`` / ``initial_std``: the mission
         brief, not the draw) propagated to that time by the target's motion model. ``"auto"``
-        needs the law: the env passes it (:class:`bot_env.tma.tracker.TargetLaw`).
+        needs the law: the env passes it (:class:`bot_env.tma.priors.TargetLaw`).
     prior_range_std_m : float or "auto"
         Standard deviation of that range (m), or ``"auto"`` (only with ``prior_range_m:
         auto``): the law's position spread along the line of sight, ``sqrt(u^T S u)`` with
         ``S`` the propagated position covariance and ``u`` the unit vector from the carrier to
         the law's mean. The prior's position covariance is that of the polar-to-Cartesian
-        transform of (range, first bearing) (:func:`bot_env.tma.tracker.initial_state`).
+        transform of (range, first bearing) (:func:`bot_env.tma.priors.initial_state`).
     prior_velocity : {"zero", "auto"}
         Where the prior velocity (vx, vy) of a new track comes from. ``"zero"`` (the default):
         mean 0, ``prior_speed_std_mps`` on each component, uncorrelated. ``"auto"``: the
         target's initial law (the mission brief: the velocity part of ``initial_mean`` /
         ``initial_cov``) carried by its NCV motion model to the time the track starts - the
         law's exact velocity mean (2,) and covariance (2, 2) at that step
-        (:meth:`bot_env.tma.tracker.TargetLaw.velocity_at`). The law's position-velocity
+        (:meth:`bot_env.tma.priors.TargetLaw.velocity_at`). The law's position-velocity
         cross-covariance is *not* carried into the prior: the prior's position block is the
         first bearing's polar moments, not the law's, and next to its narrow cross-bearing
         spread the law's cross terms can make the covariance indefinite (scenario 3 at step
         10: cross 611 m^2/s against 7.8e4 m^2 across the bearing and 1.04 m^2/s^2). The velocity
         is therefore uncorrelated with the position, its marginal exact. Needs a law whose
-        velocity covariance is positive definite (:func:`bot_env.tma.tracker.check_law`).
+        velocity covariance is positive definite (:func:`bot_env.tma.priors.check_law`).
         Also the re-initialisation's prior (:mod:`bot_env.tma.recovery`).
     prior_speed_std_mps : float
         Standard deviation of each velocity component of the prior (m/s) with

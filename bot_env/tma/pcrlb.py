@@ -42,7 +42,7 @@ def measurement_jacobian(
 ) -> Array:
     """Jacobian of the bearing and Doppler frequency with respect to ``(x, vx, y, vy, f0)``.
 
-    The measurement is :func:`bot_env.models.sensor.measurement_function`: bearing
+    The measurement is :func:`bot_env.models.measurement.measurement_function`: bearing
     ``b = atan2(dx, dy)`` and frequency ``f = f0 (1 - rdot / c)`` with ``d = target - carrier``,
     ``u = target velocity - carrier velocity``, ``r = |d|``, ``rdot = d . u / r``:
 

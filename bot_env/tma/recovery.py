@@ -1,6 +1,6 @@
 """Re-initialising a diverged track: a batch fit of its latest measurements.
 
-When the tracker's divergence test fires (:class:`bot_env.tma.tracker.TargetTracker`, a
+When the filter bank's divergence test fires (:class:`bot_env.tma.bank.FilterBank`, a
 sliding-window test of the normalised innovations), its estimate no longer explains what the
 sonar hears. The recursive filter cannot recover by itself: its covariance is small, so new
 measurements barely move it. The track is restarted from the measurements instead: the state
@@ -11,13 +11,13 @@ measurements barely move it. The track is restarted from the measurements instea
   effect is absorbed by the variance factor below), ``s_j = (x - vx d_j, vx, y - vy d_j, vy,
   f0)`` at a measurement ``d_j`` seconds before the latest;
 * residuals ``wrap(b_j - h_b(s_j)) / sigma_b`` and ``(f_j - h_f(s_j)) / sigma_f``
-  (:func:`bot_env.models.sensor.measurement_function`, R of the filter);
-* the filter's own prior (as :func:`bot_env.tma.tracker.initial_state` starts a track): the
+  (:func:`bot_env.models.measurement.measurement_function`, R of the filter);
+* the filter's own prior (as :func:`bot_env.tma.priors.initial_state` starts a track): the
   range from the latest carrier position ``(|p - c| - r0) / sr`` with ``(r0, sr)`` from
-  :func:`bot_env.tma.tracker.range_prior` (the target law carried to now with
+  :func:`bot_env.tma.priors.range_prior` (the target law carried to now with
   ``prior_range_m: auto``), the velocity's ``vx / prior_speed_std``, ``vy / prior_speed_std``
   (``prior_velocity: zero``) or ``L^-1 (v - m_v)`` with ``(m_v, L L^T)`` the target law's
-  velocity moments now (``prior_velocity: auto``, :func:`bot_env.tma.tracker.velocity_prior`),
+  velocity moments now (``prior_velocity: auto``, :func:`bot_env.tma.priors.velocity_prior`),
   and ``(f0 - f_latest) / prior_f0_std``.
 
 So the fit is the maximum a posteriori state of the window under the prior a new track would
@@ -46,7 +46,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from bot_env.models.geometry import wrap_angle
-from bot_env.models.sensor import measurement_function
+from bot_env.models.measurement import measurement_function
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.pcrlb import measurement_jacobian
 

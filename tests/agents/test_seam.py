@@ -16,14 +16,12 @@ import pytest
 from helpers import ROOT
 
 import bot_env  # noqa: F401
+from agents.base import PerEnvAgents, decision_views
 from agents.experiments.evaluation import run_episode
 from agents.registry import make_agent
-from bot_env.envs.decision_info import (
-    DECISION_KEYS,
-    DecisionInfoNotFound,
-    decision_view,
-    latest_decision_info,
-)
+from bot_env.envs.decision_view import DECISION_KEYS, OBSERVATION_KEY, decision_view
+from bot_env.envs.vector_env import BOTVectorEnv
+from bot_env.validation import ConfigError
 
 SMALL_MDP = {"quantizer": {"n_points": 30, "n_runs": 3000}}
 FAIR = [
@@ -144,62 +142,135 @@ def test_the_decision_view_holds_only_decision_keys_read_only():
     assert info["belief_mean"].flags.writeable  # the env's own info is untouched
 
 
-def test_sb3_evaluate_policy_scores_any_agent_on_any_env_instance():
-    """An agent built on one env is scored by SB3's evaluate_policy on another instance,
-    deciding from the observations it is given, exactly as in our own episode loop."""
-    from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
+def test_a_view_pickles_read_only():
+    import pickle
 
-    built_on = gym.make("bot_env/Scenario3-v0", horizon_steps=5)
-    for spec in ["greedy", {"name": "mdp", **SMALL_MDP}, _rl("bot_env/Scenario3-v0")[2]]:
-        for seed in (3, 4):
-            other = gym.make("bot_env/Scenario3-v0", horizon_steps=5)
-            vec = DummyVecEnv([lambda other=other: Monitor(other)])
-            vec.seed(seed)
-            agent = make_agent(spec, built_on, seed)
-            rewards, _ = evaluate_policy(agent, vec, n_eval_episodes=1, return_episode_rewards=True)
-            ours = run_episode(
-                gym.make("bot_env/Scenario3-v0", horizon_steps=5),
-                make_agent(spec, built_on, seed),
-                seed,
-            )
-            assert rewards[0] == pytest.approx(-0.01 * ours.mean_cost * ours.steps, rel=1e-6)
-
-
-def test_an_unknown_observation_is_a_clear_error():
-    env = gym.make("bot_env/Scenario1-v0")
+    env = gym.make("bot_env/Scenario3-v0", horizon_steps=3)
     obs, _ = env.reset(seed=0)
-    agent = make_agent("greedy", env)
-    with pytest.raises(DecisionInfoNotFound, match="no bot_env env of this process"):
-        agent.predict(obs + 1.0)
-    assert latest_decision_info(obs)["time_index"] == 0
+    view = env.unwrapped.decision_view()
+    np.testing.assert_array_equal(view[OBSERVATION_KEY], obs)
+    again = pickle.loads(pickle.dumps(view))
+    assert set(again) == set(view)
+    with pytest.raises(ValueError, match="read-only"):
+        again["belief_cov"][0, 0, 0] = 1.0
 
 
-def test_publishers_hold_no_env():
-    """What the lookup searches holds copies of an observation and a view, not the env."""
-    from bot_env.envs import decision_info
-
-    env = gym.make("bot_env/Scenario3-v0", horizon_steps=2)  # a random start: a unique obs
-    obs, _ = env.reset(seed=123)
-    assert latest_decision_info(obs)["time_index"] == 22
-    for pub in list(decision_info._PUBLISHERS):
-        assert set(pub.__slots__) == {"__weakref__", "obs", "order", "view"}
-        assert pub.obs is None or isinstance(pub.obs, np.ndarray)
-        assert pub.view is None or set(pub.view) <= set(DECISION_KEYS)
-    env.close()  # a closed env is no longer found
-    with pytest.raises(DecisionInfoNotFound):
-        latest_decision_info(obs)
+S3_PLANNER = {"name": "mdp", "terminal_samples": 16}
 
 
-def test_equal_observations_resolve_to_the_env_stepped_last():
-    """Scenario 1 starts every episode with the same observation; envs of different lengths
-    then differ only in their info: predict decides with the env that was reset last."""
+def _make_s3(horizon: int = 5):
+    # "module:id": a SubprocVecEnv's worker imports bot_env (which registers the ids) first
+    return lambda: gym.make("bot_env:bot_env/Scenario3-v0", horizon_steps=horizon)
+
+
+def _sb3_actions(venv, spec, seed: int) -> list[int]:
+    """One episode through SB3's VecEnv API, the agent deciding through ``predict``."""
+    agent = make_agent(spec, venv, seed)
+    venv.seed(seed)
+    obs = venv.reset()
+    actions, done, start = [], False, np.array([True])
+    while not done:
+        action, _ = agent.predict(obs, episode_start=start)
+        actions.append(int(action[0]))
+        obs, _, dones, _ = venv.step(action)
+        done, start = bool(dones[0]), np.array([False])
+    return actions
+
+
+def _native_actions(spec, seed: int) -> list[int]:
+    """One episode of a BOTVectorEnv of one env (gymnasium's VectorEnv API)."""
+    venv = BOTVectorEnv("scenario3", num_envs=1, horizon_steps=5)
+    agent = make_agent(spec, venv, seed)
+    obs, _ = venv.reset(seed=seed)
+    actions, done = [], False
+    while not done:
+        action, _ = agent.predict(obs)
+        actions.append(int(action[0]))
+        obs, _, term, trunc, _ = venv.step(action)
+        done = bool(term[0] or trunc[0])
+    return actions
+
+
+@pytest.mark.filterwarnings("ignore:BOTEnv.*infeasible")
+def test_model_based_agents_decide_the_same_in_every_setup():
+    """The planner, the greedy agent and a committed MaskablePPO model play the same episode
+    in a plain env, DummyVecEnv, SubprocVecEnv, behind VecNormalize and in BOTVectorEnv: each
+    reads its decision view from the env it acts in, and the raw observation in it."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    seed = 7
+    specs = [S3_PLANNER, "greedy", _rl("bot_env/Scenario3-v0")[2]]
+    subproc = SubprocVecEnv([_make_s3()])
+    try:
+        for spec in specs:
+            plain = decisions(_make_s3()(), spec, seed, swap=False, via_predict=True)
+            assert len(plain) == 5
+            assert plain == decisions(_make_s3()(), spec, seed, swap=False), spec
+            assert plain == _sb3_actions(DummyVecEnv([_make_s3()]), spec, seed), spec
+            assert plain == _sb3_actions(subproc, spec, seed), spec
+            normalized = VecNormalize(DummyVecEnv([_make_s3()]), norm_obs=True, norm_reward=True)
+            assert plain == _sb3_actions(normalized, spec, seed), spec
+            assert plain == _native_actions(spec, seed), spec
+    finally:
+        subproc.close()
+
+
+def test_sb3_evaluate_policy_runs_the_planner_in_a_subprocess_env():
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.vec_env import SubprocVecEnv, VecMonitor
+
+    seed = 4
+    venv = VecMonitor(SubprocVecEnv([_make_s3()]))
+    try:
+        venv.seed(seed)
+        agent = make_agent(S3_PLANNER, venv, seed)
+        rewards, _ = evaluate_policy(agent, venv, n_eval_episodes=1, return_episode_rewards=True)
+    finally:
+        venv.close()
+    env = _make_s3()()
+    ours = run_episode(env, make_agent(S3_PLANNER, env, seed), seed)
+    assert rewards[0] == pytest.approx(-0.01 * ours.mean_cost * ours.steps, rel=1e-6)
+
+
+def test_per_env_agents_play_each_env_as_the_single_env_does():
+    seed, n = 11, 3
+    venv = BOTVectorEnv("scenario3", num_envs=n, horizon_steps=4)
+    policy = PerEnvAgents([make_agent("greedy", venv, seed + i) for i in range(n)], venv)
+    obs, _ = venv.reset(seed=seed)
+    actions = []
+    for _ in range(4):
+        action, _ = policy.predict(obs, episode_start=None)
+        actions.append(action.tolist())
+        obs, *_ = venv.step(action)
+    for i in range(n):
+        single = decisions(_make_s3(4)(), "greedy", seed + i, swap=False)
+        assert [row[i] for row in actions] == single
+    with pytest.raises(ConfigError, match="one per env"):
+        PerEnvAgents([make_agent("greedy", venv, 0)], venv)
+
+
+def test_an_agent_reads_the_env_it_acts_in():
+    """Two envs that return the same observation with different information: each agent reads
+    its own env (the registry this replaced took the env stepped last)."""
     short = gym.make("bot_env/Scenario1-v0", horizon_steps=5)
     long = gym.make("bot_env/Scenario1-v0", horizon_steps=30)
     obs_short, _ = short.reset(seed=0)
     obs_long, _ = long.reset(seed=0)
     np.testing.assert_array_equal(obs_short, obs_long)
-    assert latest_decision_info(obs_long)["steps_remaining"] == 30
+    on_short, on_long = make_agent("greedy", short), make_agent("greedy", long)
     short.reset(seed=1)
-    assert latest_decision_info(obs_short)["steps_remaining"] == 5
+    assert on_long.present_view()["steps_remaining"] == 30
+    assert on_short.present_view()["steps_remaining"] == 5
+    assert decision_views(long)[0]["steps_remaining"] == 30
+
+
+def test_an_unbound_agent_says_how_to_bind():
+    env = gym.make("bot_env/Scenario1-v0")
+    obs, _ = env.reset(seed=0)
+    agent = make_agent("greedy", env.unwrapped.mission)
+    with pytest.raises(ConfigError, match=r"agent\.bind\(env\)"):
+        agent.predict(obs)
+    assert agent.bind(env).predict(obs)[0] == make_agent("greedy", env).predict(obs)[0]
+    other = gym.make("bot_env/Scenario2-v0")
+    with pytest.raises(ConfigError, match="scenario"):
+        agent.bind(other)

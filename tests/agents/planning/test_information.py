@@ -8,7 +8,7 @@ import numpy as np
 import bot_env  # noqa: F401
 from agents.base import as_mission
 from agents.planning.information import measurement_jacobian, predicted_uncertainty
-from bot_env.envs.decision_info import decision_view
+from bot_env.envs.decision_view import decision_view
 
 
 def test_the_bearing_jacobian_is_the_analytic_one():

@@ -76,7 +76,7 @@ def test_the_terminal_cost_is_the_open_loop_value_at_the_window_end():
         terminal_samples=16,
     )
     agent = QuantizedMDPPlanner(env, 4, cfg)
-    from bot_env.envs.decision_info import decision_view
+    from bot_env.envs.decision_view import decision_view
 
     agent.decide(obs, decision_view(info))
     plan = agent.plan

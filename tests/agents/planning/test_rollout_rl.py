@@ -11,7 +11,7 @@ import bot_env  # noqa: F401
 from agents.planning.policy_rollout import LearnedPolicy, PolicyBranches, sample_futures
 from agents.registry import make_agent
 from bot_env.envs.branching import BranchSimulator, BranchState, prefix_positions
-from bot_env.envs.decision_info import decision_view
+from bot_env.envs.decision_view import decision_view
 from bot_env.validation import ConfigError
 
 SEEDS = range(1000, 1020)  # tuning seeds: below the comparison's 5000-5099
@@ -195,5 +195,5 @@ def test_branch_start_checks_its_input_and_repairs_a_bad_covariance():
         state.tma_initialized,
     )
     sim.start(broken, targets, noise, draws)
-    assert sim._tracker.initialized.all()
-    np.testing.assert_array_equal(sim._tracker.mean[:, 0], np.stack([state.tma_mean[0]] * 2))
+    assert sim.tma.initialized.all()
+    np.testing.assert_array_equal(sim.tma.mean[:, 0], np.stack([state.tma_mean[0]] * 2))

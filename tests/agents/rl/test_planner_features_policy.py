@@ -34,7 +34,6 @@ from agents.rl.policy import (
     with_features,
 )
 from bot_env.envs.bot_env import observation_space
-from bot_env.envs.decision_info import DecisionInfoNotFound
 from bot_env.validation import ConfigError
 
 S1, S3 = "bot_env/Scenario1-v0", "bot_env/Scenario3-v0"
@@ -206,8 +205,11 @@ def test_predict_finds_the_decision_view_or_says_why(planner_run):
         obs, _, _, _, info = env.step(action)
     batch, _ = agent.predict(obs[None], episode_start=np.array([False]))
     assert batch.tolist() == [agent.decide(obs, info)]
-    with pytest.raises(DecisionInfoNotFound, match="planner's observation features"):
-        agent.predict(obs + 7.0)
+    # bound to its env, it decides from the env's raw observation (a normalized one is ignored)
+    assert agent.predict(obs + 7.0)[0] == agent.decide(obs, info)
+    unbound = RLAgent(env.unwrapped.mission, planner_run, "maskable_ppo")
+    with pytest.raises(ConfigError, match="bind"):
+        unbound.predict(obs)
     # an env that gives the features itself: its observation is used as it is
     planner_env = gym.make(S1, observation_features="planner")
     full, full_info = planner_env.reset(seed=5)
@@ -225,8 +227,8 @@ def test_sb3_evaluate_policy_scores_it_on_the_default_env(planner_run):
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
     env = gym.make(S1)
-    agent = make_agent(f"maskable_ppo:{planner_run}", env, 6)
     venv = VecMonitor(DummyVecEnv([lambda: gym.make(S1)]))
+    agent = make_agent(f"maskable_ppo:{planner_run}", venv, 6)
     venv.seed(6)
     rewards, lengths = evaluate_policy(agent, venv, n_eval_episodes=1, return_episode_rewards=True)
     _, rec = play_episode(env, make_agent(f"maskable_ppo:{planner_run}", env, 6), 6)

@@ -10,7 +10,8 @@ import numpy as np
 import bot_env  # noqa: F401
 from bot_env.acoustics.sonar import PassiveSonar
 from bot_env.models.geometry import wrap_angle
-from bot_env.models.sensor import PassiveSonarSensor, measurement_function
+from bot_env.models.measurement import measurement_function
+from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.tma import TargetTracker
 from bot_env.tma import measurement_function as tracker_measurement_function
 
@@ -41,17 +42,19 @@ def test_measure_returns_none_when_not_detected():
     assert fuzzy.measure(*args, 84.0, np.zeros(2), draw=0.1) is not None
 
 
-def test_the_numba_ukf_measurement_equals_the_sensor_function():
-    from bot_env.tma import numba_kernel
-
+def test_the_sensor_draws_h_of_the_truth_plus_noise():
+    """The sensor's measurement is the measurement model's h(x) of the true state (with the
+    tonal's rest frequency) plus its noise, the bearing wrapped: one h for sensor and filter."""
     rng = np.random.default_rng(0)
+    s = sensor()
     for _ in range(50):
-        state = rng.normal([0, 0, 0, 0, 300], [2e4, 5, 2e4, 5, 1])
-        cxy, cv = rng.normal(0, 1e3, 2), rng.normal(0, 5, 2)
-        ref = measurement_function(state, cxy, cv, 1500.0)
-        got = np.empty(2)
-        numba_kernel.measurement(state, np.concatenate([cxy, cv]), 1500.0, got)
-        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+        target = rng.normal([0, 0, 0, 0], [2e4, 5, 2e4, 5])
+        cxy, cv, noise = rng.normal(0, 1e3, 2), rng.normal(0, 5, 2), rng.standard_normal(2)
+        z = s.measure(cxy, cv, target, 0, 0.0, noise)
+        assert z is not None
+        h = measurement_function(np.append(target, s.tonal_frequencies[0]), cxy, cv, 1500.0)
+        b = (h[0] + s.bearing_std * noise[0] + math.pi) % (2 * math.pi) - math.pi
+        assert (z.bearing, z.frequency) == (b, h[1] + s.frequency_std * noise[1])
 
 
 def test_detection_by_the_sonar_equation_and_its_spread():
@@ -73,7 +76,7 @@ def test_detection_by_the_sonar_equation_and_its_spread():
 
 
 def test_one_measurement_model_for_env_and_filter():
-    # the filter's h(x) is the sensor's function, not a copy
+    # the filter's h(x) is the measurement model's function, not a copy
     assert tracker_measurement_function is measurement_function
     env = gym.make("bot_env/Scenario3-v0").unwrapped
     assert isinstance(env.sensor, PassiveSonarSensor)

@@ -25,7 +25,7 @@ SHAPE = (140, 320, 3)
 def _run(agent_name: str = "no_control", seed: int = 0, steps: int | None = None):
     """The record of an episode (or of its first ``steps`` steps) of the agent."""
     from agents.registry import make_agent
-    from bot_env.envs.decision_info import decision_view
+    from bot_env.envs.decision_view import decision_view
 
     env = gym.make(ENV_ID)
     agent = make_agent(agent_name, env, seed)

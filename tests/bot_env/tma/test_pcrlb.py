@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
-from bot_env.models.sensor import measurement_function
+from bot_env.models.measurement import measurement_function
 from bot_env.tma import TMAConfig
+from bot_env.tma.model import process_model
 from bot_env.tma.pcrlb import measurement_jacobian, pcrlb_recursion, tma_pcrlb
-from bot_env.tma.tracker import process_model
 
 
 def test_jacobian_equals_finite_differences():

@@ -17,7 +17,8 @@ from bot_env.tma import (
     measurement_function,
     process_model,
 )
-from bot_env.tma.tracker import OUTPUT_NOT_FINITE, range_prior
+from bot_env.tma.priors import range_prior
+from bot_env.tma.ukf_kernel import OUTPUT_NOT_FINITE
 from bot_env.validation import ConfigError
 
 DT = 60.0  # s
@@ -191,9 +192,9 @@ def test_scenario3_uses_the_auto_prior():
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=2).unwrapped
     assert env.scenario.tma.prior_range_m == "auto" == env.scenario.tma.prior_range_std_m
     _, info = env.reset(seed=0)
-    tracker = env._trackers[0]
-    assert tracker.law is not None and tracker.law.name == "T1"
-    assert 900.0 < tracker._prior_range_std < 1_200.0  # about the law's 1 km
+    bank = env.tma
+    assert bank.laws[0] is not None and bank.laws[0].name == "T1"
+    assert 900.0 < bank.prior_range_std[0] < 1_200.0  # about the law's 1 km
 
 
 @pytest.mark.parametrize(
@@ -347,7 +348,11 @@ def test_non_finite_result_restores_the_last_good_state():
     tracker = TargetTracker(TMAConfig(), DT, SIGMA)
     tracker.initialize([0.0, 0.0], 0.4, 200.0)
     good_mean = tracker.mean
-    tracker._kernel.predict = lambda x, p: (x * np.nan, p * np.nan, OUTPUT_NOT_FINITE)
+    tracker.bank.kernel.predict_rows = lambda x, p, q: (  # type: ignore[method-assign]
+        x * np.nan,
+        p * np.nan,
+        np.array([OUTPUT_NOT_FINITE]),
+    )
     tracker.predict()
     assert tracker.repairs == 1 and tracker.last_step_repaired
     np.testing.assert_array_equal(tracker.mean, good_mean)
@@ -460,12 +465,12 @@ def test_env_trackers_follow_the_scenario_targets_and_overrides():
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=2).unwrapped
     env.reset(seed=0)
     sigma = env.scenario.targets[0].model.sigma_eps
-    assert [tr.sigma_eps for tr in env._trackers] == [sigma]
+    assert env.tma.sigma_eps == [sigma]
     assert tma_process_noise(env.scenario) == [("T1", sigma, False)]
     assert "from the target models" in describe_scenario(env.scenario)
     over = gym.make("bot_env/Scenario3-v0", horizon_steps=2, tma={"sigma_eps": 0.01}).unwrapped
     over.reset(seed=0)
-    assert [tr.sigma_eps for tr in over._trackers] == [0.01]
+    assert over.tma.sigma_eps == [0.01]
     assert "override: tma.sigma_eps" in describe_scenario(over.scenario)
 
 
@@ -517,11 +522,8 @@ def test_diverged_track_is_detected_and_restarted(kernel):
 
 
 def test_kernels_report_the_same_nis():
-    """The NIS each kernel reports: filterpy's and numba's to rounding, the batched kernel's
-    equal to the per-filter numba kernel's bit for bit (the divergence tests see one number)."""
-    from bot_env.tma import numba_kernel as nk
-    from bot_env.tma.batched_kernel import update_batch
-
+    """The NIS each kernel reports: filterpy's and numba's to rounding (the divergence test
+    of the bank sees one number, whichever kernel computed it)."""
     rng = np.random.default_rng(9)
     cfg = TMAConfig(sigma_eps=SIGMA)
     truth, cxy, cv = scenario(rng, SIGMA, 20)
@@ -537,32 +539,17 @@ def test_kernels_report_the_same_nis():
             assert fast.last_nis == pytest.approx(ref.last_nis, rel=1e-7, abs=1e-9)
             seen.append(fast.last_nis)
     assert 1.0 < np.mean(seen) < 3.5  # about 2 (two measurements) for a consistent filter
-    kern = fast._kernel
-    m = 40
-    x = np.tile(fast.mean, (m, 1)) + rng.normal(0, 300, (m, 5)) * [1, 0.01, 1, 0.01, 0.001]
-    p = np.tile(fast.cov, (m, 1, 1))
-    z = np.column_stack([rng.uniform(-3, 3, m), rng.uniform(290, 310, m)])
-    car = np.column_stack([rng.uniform(-5e3, 5e3, (m, 2)), rng.normal(0, 5, (m, 2))])
-    nis = np.empty(m)
-    rows = np.arange(m)
-    args = (rows, z, car, kern.r, kern.sound_speed, kern.wm, kern.wc, kern.lam)
-    update_batch(x.copy(), p.copy(), x.copy(), p.copy(), *args, nis=nis)
-    for j in range(m):
-        *_, expected = nk.ukf_update_nis(
-            x[j], p[j], z[j], kern.r, car[j], kern.sound_speed, kern.wm, kern.wc, kern.lam
-        )
-        assert nis[j] == expected
 
 
-def test_batched_tracker_restarts_tracks_as_target_tracker():
-    """The batch's vectorised NIS window and its re-initialisation (through TargetTracker):
-    bit-identical to TargetTracker(kernel="numba") per filter, counts included."""
-    from bot_env.tma.batched_kernel import BatchedTracker
+def test_a_bank_restarts_tracks_as_one_filter_banks_do():
+    """The bank's vectorised NIS window and re-initialisation for 3 filters at once:
+    bit-identical to 3 one-filter banks (TargetTracker), counts included."""
+    from bot_env.tma import FilterBank
 
     cfg = TMAConfig(sigma_eps=SIGMA, kernel="numba")
     rng = np.random.default_rng(12)
     runs = [scenario(rng, SIGMA, 25) for _ in range(3)]
-    batch = BatchedTracker(cfg, DT, [SIGMA], 3)
+    batch = FilterBank(cfg, DT, [SIGMA], 3)
     refs = [TargetTracker(cfg, DT, SIGMA) for _ in range(3)]
     rows = np.arange(3)
     for k in range(50):
@@ -584,7 +571,7 @@ def test_batched_tracker_restarts_tracks_as_target_tracker():
                 wrong = refs[i].mean + np.array([12_000.0, 0.0, 8_000.0, 0.0, 0.0])
                 cov = np.diag([1e4, 0.01, 1e4, 0.01, 1e-4])
                 refs[i].set_state(wrong, cov)
-                batch.set_state(i, 0, wrong, cov)
+                batch.set_state([i], wrong[None], cov[None])
         for i in range(3):
             np.testing.assert_array_equal(batch.mean[i, 0], refs[i].mean)
             np.testing.assert_array_equal(batch.cov[i, 0], refs[i].cov)

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from bot_env.tma import TargetTracker, TMAConfig
-from bot_env.tma.tracker import MIN_SIGMA_SPREAD, check_sigma_spread, initial_state
+from bot_env.tma.model import MIN_SIGMA_SPREAD, check_sigma_spread
+from bot_env.tma.priors import initial_state
 from bot_env.validation import ConfigError
 
 

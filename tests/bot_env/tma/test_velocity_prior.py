@@ -9,9 +9,15 @@ import numpy as np
 import pytest
 
 from bot_env.models.targets import NCVTargetModel
-from bot_env.tma import TargetLaw, TargetTracker, TMAConfig, initial_state, velocity_prior
-from bot_env.tma.batched_kernel import BatchedTracker
-from bot_env.tma.tracker import range_prior
+from bot_env.tma import (
+    FilterBank,
+    TargetLaw,
+    TargetTracker,
+    TMAConfig,
+    initial_state,
+    velocity_prior,
+)
+from bot_env.tma.priors import range_prior
 from bot_env.validation import ConfigError
 
 DT = 60.0  # s
@@ -70,10 +76,10 @@ def test_auto_prior_velocity_is_the_law_at_the_track_start(step):
     x, pp = initial_state(cfg, carrier, bearing, freq, r0, sr, (vm, vc))
     np.testing.assert_array_equal(x, m)
     np.testing.assert_array_equal(pp, p)
-    # numba and the batched tracker build the same prior, bit for bit
+    # numba and a bank of two build the same prior, bit for bit
     fast = TargetTracker(TMAConfig(**{**AUTO, "kernel": "numba"}), DT, SIGMA, law())
     fast.initialize(carrier, bearing, freq, step=step)
-    batch = BatchedTracker(cfg, DT, [SIGMA], 2, [law()])
+    batch = FilterBank(fast.config, DT, [SIGMA], 2, [law()])
     batch.initialize(
         np.array([1]), carrier[None], np.array([bearing]), np.array([freq]), np.array([step])
     )
@@ -165,8 +171,8 @@ def test_window_fit_takes_the_velocity_prior(setting):
     """Three bearings far away on a straight leg hold little velocity information: the fit's
     velocity is the prior's mean (the law's with auto, 0 with zero) to well within the prior's
     spread, and the filterpy and numba trackers restart a thrown-off track identically."""
+    from bot_env.tma import measurement_function
     from bot_env.tma.recovery import fit_window
-    from bot_env.tma.tracker import measurement_function
 
     cfg = TMAConfig(prior_velocity=setting, prior_speed_std_mps=0.5)
     truth = np.array([20_000.0, -4.0, 5_000.0, -1.0, 300.0])
@@ -187,7 +193,7 @@ def test_restart_prior_uses_the_setting():
     """A track thrown off (set_state) restarts through the window fit with the configured
     velocity prior: filterpy, numba and the batch agree (to rounding, bit for bit)."""
     rng = np.random.default_rng(4)
-    from bot_env.tma.tracker import measurement_function
+    from bot_env.tma import measurement_function
 
     cxy = np.cumsum(np.tile([300.0, 0.0], (30, 1)), axis=0)
     cxy[15:, 1] = np.cumsum(np.full(15, 300.0))
@@ -200,7 +206,7 @@ def test_restart_prior_uses_the_setting():
         cfg = TMAConfig(**{**AUTO, "prior_velocity": setting})
         ref = TargetTracker(cfg, DT, SIGMA, law())
         fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA, law())
-        batch = BatchedTracker(cfg, DT, [SIGMA], 1, [law()])
+        batch = FilterBank(fast.config, DT, [SIGMA], 1, [law()])
         s = state.copy()
         for k in range(30):
             zk = measurement_function(s, cxy[k], cv[k])
@@ -221,7 +227,7 @@ def test_restart_prior_uses_the_setting():
                 cov = np.diag([1e4, 0.01, 1e4, 0.01, 1e-4])
                 for tr in (ref, fast):
                     tr.set_state(wrong, cov)
-                batch.set_state(0, 0, wrong, cov)
+                batch.set_state([0], wrong[None], cov[None])
             np.testing.assert_array_equal(batch.mean[0, 0], fast.mean)
             np.testing.assert_array_equal(batch.cov[0, 0], fast.cov)
             std = np.sqrt(np.diag(ref.cov))
@@ -261,4 +267,4 @@ def test_vector_env_equals_botenvs_for_both_settings(setting):
             obs_s = slow.step(int(actions[0]))[0]
     for i in range(2):
         np.testing.assert_array_equal(obs_v[i], outs[i][0])
-    assert refs[0]._trackers[0].config.auto_velocity == (setting == "auto")
+    assert refs[0].tma.config.auto_velocity == (setting == "auto")

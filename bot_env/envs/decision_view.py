@@ -1,0 +1,121 @@
+"""The agent-env seam: what an agent may read of a step, as a :class:`DecisionView`.
+
+Every ``reset``/``step`` of a :class:`~bot_env.envs.bot_env.BOTEnv` returns ``info`` with two
+kinds of keys. The *decision keys* (:data:`DECISION_KEYS`) are what the carrier knows at that
+moment: its own position, the time, the feasible moves and its belief about the targets (the
+known state in scenarios 1-2, the TMA posterior in 3-5). The others score the step (the cost
+and its terms, the signal excess both ways, counter-detection): they are computed from the
+true target states, as the reward is, and an agent must not decide from them.
+:func:`decision_view` keeps only the decision keys, as read-only copies; the evaluation loop
+(``agents.experiments.evaluation``) gives agents nothing else.
+
+Where a loop does not pass ``info`` (SB3's ``evaluate_policy`` calls ``predict(observation)``
+only), a model-based agent asks the env it acts in: ``env.decision_view()`` of a
+:class:`~bot_env.envs.bot_env.BOTEnv` (reached through wrappers with ``get_wrapper_attr``, and
+in SB3's ``DummyVecEnv``, ``SubprocVecEnv`` and ``VecNormalize`` with
+``env_method("decision_view")``, as sb3-contrib reaches ``action_masks``), and
+``decision_view()`` of a :class:`~bot_env.envs.vector_env.BOTVectorEnv` (batched; per env
+through ``call("decision_view")``). The env's view also carries the raw ``observation`` it
+belongs to, so an agent behind ``VecNormalize`` decides from the observation the env made, not
+the normalized one. A view is picklable (it crosses ``SubprocVecEnv``'s pipes) and stays
+read-only after unpickling.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import numpy as np
+
+#: info keys an agent may decide from (the carrier's own knowledge at that time)
+DECISION_KEYS = (
+    "action_mask",  # (n_actions,) bool: feasible moves for the next step
+    "carrier_position",  # (3,) m
+    "time_index",  # int: index of the present time, prefix included
+    "steps_remaining",  # int: controlled steps left
+    "detected",  # (K,) bool: which targets the carrier detected at this time
+    "belief_mean",  # (K, 4) (x, vx, y, vy): the known state, or the TMA mean (0 if none yet)
+    "belief_cov",  # (K, 4, 4): 0 for a known state, the TMA covariance (identity if none)
+    "belief_known",  # (K,) bool: the target has an estimate
+    "tma_mean",  # (K, 5) with f0, NaN before the track starts (TMA scenarios only)
+    "tma_cov",  # (K, 5, 5)
+    "tma_initialized",  # (K,) bool
+)
+#: the key of the raw observation in an env's view (``env.decision_view()``)
+OBSERVATION_KEY = "observation"
+
+
+def _frozen(value: Any) -> Any:
+    """A read-only copy of an array (other values as they are: ints, bools)."""
+    if isinstance(value, np.ndarray):
+        value = value.copy()
+        value.setflags(write=False)
+    return value
+
+
+class DecisionView(Mapping[str, Any]):
+    """A read-only mapping of read-only copies: what an agent may decide from.
+
+    Parameters
+    ----------
+    values : mapping
+        Key -> value; arrays are copied and made read-only.
+
+    Notes
+    -----
+    Picklable: it is rebuilt (and frozen again) from a plain dict on unpickling, so a view
+    sent through ``SubprocVecEnv`` is as read-only as the env's own.
+    """
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self._values = {k: _frozen(v) for k, v in values.items()}
+
+    def __getitem__(self, key: str) -> Any:
+        return self._values[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"DecisionView({sorted(self._values)})"
+
+    def __reduce__(self) -> tuple[type[DecisionView], tuple[dict[str, Any]]]:
+        return (DecisionView, (dict(self._values),))
+
+    def row(self, i: int) -> DecisionView:
+        """Env ``i``'s view of a batched view (every value with a leading env axis)."""
+        return DecisionView({k: v[i] for k, v in self._values.items()})
+
+
+def decision_view(info: Mapping[str, Any], observation: np.ndarray | None = None) -> DecisionView:
+    """The decision keys of ``info`` (and ``observation``, if given) as a :class:`DecisionView`.
+
+    Parameters
+    ----------
+    info : mapping
+        An ``info`` dict returned by ``BOTEnv.reset`` or ``BOTEnv.step`` (or a view).
+    observation : np.ndarray, optional
+        The observation returned with it, kept under :data:`OBSERVATION_KEY`.
+
+    Returns
+    -------
+    DecisionView
+        Only the keys of :data:`DECISION_KEYS` that ``info`` has (and the observation); arrays
+        are copies with ``writeable=False``, so an agent can neither see the scoring keys nor
+        alter the env.
+    """
+    out = {key: info[key] for key in DECISION_KEYS if key in info}
+    if observation is not None:
+        out[OBSERVATION_KEY] = np.asarray(observation)
+    elif OBSERVATION_KEY in info:
+        out[OBSERVATION_KEY] = info[OBSERVATION_KEY]
+    return DecisionView(out)
+
+
+__all__ = ["DECISION_KEYS", "OBSERVATION_KEY", "DecisionView", "decision_view"]

@@ -1,0 +1,533 @@
+"""The onboard TMA of many episodes: :class:`FilterBank`, M Unscented Kalman filters as arrays.
+
+Filter ``i K + k`` tracks target ``k`` of episode ``i`` (``N`` episodes, ``K`` targets); the
+single env is a bank of ``K`` filters, the vector env one of ``N K``. Each filter's state is a
+row of the bank's arrays: its mean ``(x, vx, y, vy, f0)`` and covariance, its last good state
+(for repairs), its step count, the divergence test's window and the measurements a
+re-initialisation fits.
+
+The filter's life, written once here for every filter count:
+
+* **start** (:meth:`FilterBank.initialize`): the first bearing and frequency and the mission
+  brief's prior (:func:`bot_env.tma.priors.initial_state`);
+* **predict / update** (:meth:`FilterBank.predict`, :meth:`FilterBank.update`): one call of the
+  kernel for all the filters that need it - the numba kernel (:mod:`bot_env.tma.ukf_kernel`,
+  the default) or filterpy's UKF (:mod:`bot_env.tma.ukf_filterpy`, ``tma.kernel: filterpy``,
+  the reference) - then the results that fail the acceptance test are repaired
+  (:mod:`bot_env.tma.repair`), so no NaN ever leaves the bank;
+* **divergence** (:meth:`FilterBank.update`): after each update the normalised innovation
+  squared joins a window of the last ``nis_window`` W updates; once W updates have been made
+  since the track (re)started, a window sum above ``chi2.ppf(1 - nis_false_alarm, 2 W)``
+  declares the track diverged and it is restarted from a fit of its latest measurements
+  (:func:`bot_env.tma.recovery.fit_window`), or, if that fit fails, from the prior at the latest
+  bearing (a close pass can throw the UKF tens of kilometres off while its covariance stays
+  small; the recursive filter cannot recover by itself);
+* **start from an estimate** (:meth:`FilterBank.set_state`, :meth:`FilterBank.start_from`):
+  checkpoints, tests, and the planner's branches, which start from the carrier's present
+  estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from bot_env.tma.config import TMAConfig
+from bot_env.tma.model import (
+    STATE_DIM,
+    check_sigma_spread,
+    filter_process_noise,
+    measurement_covariance,
+    nis_threshold,
+    process_model,
+    sigma_lambda,
+    sigma_weights,
+)
+from bot_env.tma.priors import TargetLaw, check_law, initial_state, range_prior, velocity_prior
+from bot_env.tma.repair import default_covariance, fallback_covariance, repaired_covariance
+from bot_env.tma.ukf_filterpy import FilterpyUKF
+from bot_env.tma.ukf_kernel import (
+    INPUT_NOT_PD,
+    OK,
+    OUTPUT_NOT_FINITE,
+    OUTPUT_NOT_PD,
+    RAISED,
+    NumbaUKF,
+    has_sigma_points,
+)
+from bot_env.validation import as_float, fail
+
+Array = np.ndarray
+
+
+def _process_noise(sigma_eps: float | None) -> float | None:
+    return None if sigma_eps is None else as_float(sigma_eps, "sigma_eps", ge=0, unit="m/s^2")
+
+
+def _rows(filters: Any) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(filters, dtype=np.int64).reshape(-1))
+
+
+class FilterBank:
+    """M = N K TMA filters of N episodes with K targets (see the module docstring).
+
+    Parameters
+    ----------
+    config : TMAConfig
+        Noise levels, prior, sigma-point parameters, divergence test and ``kernel``.
+    dt : float
+        Time step of a predict (s).
+    sigma_eps : sequence of float or None, length K
+        Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None (the
+        filter then assumes the target's own law).
+    n_envs : int
+        Number of episodes N.
+    laws : sequence of TargetLaw or None, length K, optional
+        Each target's initial law (the mission brief); required with ``prior_range_m: auto``
+        or ``prior_velocity: auto`` (ConfigError otherwise).
+
+    Attributes
+    ----------
+    mean : np.ndarray, shape (N, K, 5)
+        Estimates (x, vx, y, vy, f0) in m, m/s, Hz (meaningful where :attr:`initialized`).
+    cov : np.ndarray, shape (N, K, 5, 5)
+        Their covariances.
+    initialized : np.ndarray of bool, shape (N, K)
+        The track exists (a first measurement was received, or a state was set).
+    repairs : np.ndarray of int64, shape (N, K)
+        Repaired predicts and updates since construction, per filter.
+    reinitializations : np.ndarray of int64, shape (N, K)
+        Tracks restarted by the divergence test since the episode's :meth:`reset`.
+    step_index : np.ndarray of int64, shape (M,)
+        Time steps since the target law's time 0 (the env's time index), per filter.
+    last_nis : np.ndarray, shape (M,)
+        Each filter's last update's normalised innovation squared (NaN if not computed).
+
+    Notes
+    -----
+    The numba kernel compiles on first use (a few seconds, once per process).
+    """
+
+    def __init__(
+        self,
+        config: TMAConfig,
+        dt: float,
+        sigma_eps: Sequence[float | None],
+        n_envs: int,
+        laws: Sequence[TargetLaw | None] | None = None,
+    ) -> None:
+        self.config = config
+        self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
+        self.n_envs = int(n_envs)
+        self.n_targets = k = len(sigma_eps)
+        self.laws = [None] * k if laws is None else list(laws)
+        if len(self.laws) != k:
+            raise fail("laws", f"{len(self.laws)} laws", f"one per target: {k}")
+        for law in self.laws:
+            check_law(config, law)
+        check_sigma_spread(config)
+        noise = [_process_noise(s) for s in sigma_eps]
+        #: process noise of each target's filter (m/s^2): the config's, else the target's
+        self.sigma_eps = [filter_process_noise(config, s) for s in noise]
+        models = [process_model(config, self.dt, s) for s in noise]
+        transition = models[0][0]
+        q = np.stack([m[1] for m in models])
+        self.lam = sigma_lambda(config)
+        r_cov = measurement_covariance(config)
+        self.kernel: NumbaUKF | FilterpyUKF
+        if config.kernel == "filterpy":
+            self.kernel = FilterpyUKF(config, self.dt, transition, q, r_cov, self.lam)
+        else:
+            wm, wc = sigma_weights(config)
+            self.kernel = NumbaUKF(transition, q, r_cov, config.sound_speed, wm, wc, self.lam)
+        #: the divergence test's threshold on a window sum of NIS (inf when the test is off)
+        self.nis_threshold = nis_threshold(config)
+        m = self.n_envs * k
+        self._x = np.zeros((m, STATE_DIM))
+        self._p = np.zeros((m, STATE_DIM, STATE_DIM))
+        self._good_x = np.zeros((m, STATE_DIM))
+        self._good_p = np.zeros((m, STATE_DIM, STATE_DIM))
+        self._init = np.zeros(m, dtype=bool)
+        self._repairs = np.zeros(m, dtype=np.int64)
+        self._reinits = np.zeros(m, dtype=np.int64)
+        self.step_index = np.zeros(m, dtype=np.int64)
+        self.last_nis = np.full(m, math.nan)
+        self._prior_range_std = np.zeros(m)  # range spread (m) of each track's prior
+        w, b = config.nis_window, config.reinit_window
+        self._nis = np.zeros((m, w))
+        self._n_nis = np.zeros(m, dtype=np.int64)
+        self._buf_z = np.zeros((m, b, 2))
+        self._buf_c = np.zeros((m, b, 4))
+        self._buf_k = np.zeros((m, b), dtype=np.int64)
+        self._n_buf = np.zeros(m, dtype=np.int64)
+        self._q_index = np.tile(np.arange(k, dtype=np.int64), self.n_envs)
+
+    # ---- views ----------------------------------------------------------------------------
+
+    @property
+    def mean(self) -> Array:
+        """Estimates, shape (N, K, 5) (a view: do not write)."""
+        return self._x.reshape(self.n_envs, self.n_targets, STATE_DIM)
+
+    @property
+    def cov(self) -> Array:
+        """Covariances, shape (N, K, 5, 5) (a view: do not write)."""
+        return self._p.reshape(self.n_envs, self.n_targets, STATE_DIM, STATE_DIM)
+
+    @property
+    def initialized(self) -> Array:
+        """Which tracks exist, shape (N, K) (a view: do not write)."""
+        return self._init.reshape(self.n_envs, self.n_targets)
+
+    @property
+    def repairs(self) -> Array:
+        """Repair counts, shape (N, K) (a view: do not write)."""
+        return self._repairs.reshape(self.n_envs, self.n_targets)
+
+    @property
+    def reinitializations(self) -> Array:
+        """Re-initialisations since each episode's reset, shape (N, K) (a view: do not write)."""
+        return self._reinits.reshape(self.n_envs, self.n_targets)
+
+    @property
+    def prior_range_std(self) -> Array:
+        """Range spread (m) of each track's prior, shape (M,) (0: none; a view: do not write)."""
+        return self._prior_range_std
+
+    def filter_index(self, envs: Any, targets: Any) -> Array:
+        """Flat filter rows ``env K + target`` (int64, the broadcast shape)."""
+        return np.asarray(envs, dtype=np.int64) * self.n_targets + np.asarray(
+            targets, dtype=np.int64
+        )
+
+    # ---- life cycle -----------------------------------------------------------------------
+
+    def reset(self, envs: Any) -> None:
+        """Forget the tracks of episodes ``envs`` (int, shape (n,)): new episodes start."""
+        envs = np.asarray(envs, dtype=np.int64).reshape(-1)
+        rows = self.filter_index(envs[:, None], np.arange(self.n_targets)[None, :]).ravel()
+        self._init[rows] = False
+        self._reinits[rows] = 0
+
+    def initialize(
+        self,
+        filters: Any,
+        carrier_xy: Array,
+        bearing: Array,
+        frequency: Array,
+        steps: Array | None = None,
+        carrier_vxy: Array | None = None,
+    ) -> None:
+        """Start tracks from first measurements and the prior (:func:`initial_state`).
+
+        Parameters
+        ----------
+        filters : array_like of int, shape (m,)
+            Flat filter rows (see :meth:`filter_index`).
+        carrier_xy : np.ndarray, shape (m, 2)
+            Carrier position (m) at the measurement.
+        bearing, frequency : np.ndarray, shape (m,)
+            The measurements (rad clockwise from north, Hz).
+        steps : np.ndarray of int, shape (m,), optional
+            Time steps since the target law's time 0 (default 0): where ``prior_range_m:
+            auto`` and ``prior_velocity: auto`` take the law.
+        carrier_vxy : np.ndarray, shape (m, 2), optional
+            Carrier velocity (m/s): with it the measurements join the re-initialisation
+            window.
+        """
+        rows = _rows(filters)
+        cxy = np.asarray(carrier_xy, dtype=float).reshape(rows.size, 2)
+        b = np.asarray(bearing, dtype=float).reshape(rows.size)
+        f = np.asarray(frequency, dtype=float).reshape(rows.size)
+        self._check_finite("initialize: measurement", np.column_stack([b, f]), rows)
+        self._check_finite("initialize: carrier_xy", cxy, rows)
+        when = np.zeros(rows.size, dtype=np.int64) if steps is None else np.asarray(steps)
+        for j, g in enumerate(rows.tolist()):
+            k, law = int(when[j]), self.laws[g % self.n_targets]
+            r0, sr = range_prior(self.config, law, k, cxy[j])
+            v = velocity_prior(self.config, law, k)
+            x, p = initial_state(self.config, cxy[j], float(b[j]), float(f[j]), r0, sr, v)
+            self.step_index[g] = k
+            self._prior_range_std[g] = sr
+            self._x[g], self._p[g] = x, p
+            self._good_x[g], self._good_p[g] = x, p
+            self._init[g] = True
+        self._n_nis[rows] = 0
+        self._n_buf[rows] = 0
+        if carrier_vxy is not None and rows.size:
+            car = np.concatenate([cxy, np.asarray(carrier_vxy, dtype=float).reshape(-1, 2)], 1)
+            self._check_finite("initialize: carrier_vxy", car, rows)
+            self._remember(rows, np.column_stack([b, f]), car)
+
+    def set_state(self, filters: Any, mean: Array, cov: Array, steps: Array | None = None) -> None:
+        """Overwrite estimates (checkpoints, tests): the divergence test restarts with them.
+
+        A covariance is not checked for positive definiteness here: one that is not is
+        repaired (and counted) by the next predict or update. The last good state (the
+        repairs' fallback) becomes the new one when it has sigma points; otherwise it is kept,
+        or, for a filter that never had a state, set from the prior's spreads.
+
+        Parameters
+        ----------
+        filters : array_like of int, shape (m,)
+        mean : np.ndarray, shape (m, 5)
+            Finite states.
+        cov : np.ndarray, shape (m, 5, 5)
+            Finite covariances.
+        steps : np.ndarray of int, shape (m,), optional
+            The filters' step counts (time index); by default they are kept.
+        """
+        rows = _rows(filters)
+        x = np.array(mean, dtype=float).reshape(rows.size, STATE_DIM)
+        p = np.array(cov, dtype=float).reshape(rows.size, STATE_DIM, STATE_DIM)
+        self._check_finite("set_state: mean", x, rows)
+        self._check_finite("set_state: cov", p.reshape(rows.size, -1), rows)
+        if steps is not None:
+            self.step_index[rows] = np.asarray(steps, dtype=np.int64)
+        for j, g in enumerate(rows.tolist()):
+            sym = 0.5 * (p[j] + p[j].T)
+            if has_sigma_points(sym, self.lam):
+                self._good_x[g], self._good_p[g] = x[j], sym
+            elif not self._init[g]:
+                self._good_x[g], self._good_p[g] = x[j], self._default_cov(g)
+        self._x[rows], self._p[rows] = x, p
+        self._n_nis[rows] = 0
+        self._init[rows] = True
+
+    def start_from(self, filters: Any, mean: Array, cov: Array, steps: Array) -> None:
+        """Tracks that start from an estimate with no history (the planner's branches).
+
+        As :meth:`set_state` of a filter that never had a track: no prior of its own, an
+        empty re-initialisation window and divergence-test window, no re-initialisation
+        counted; ``steps`` (int, (m,)) is the present time index.
+        """
+        rows = _rows(filters)
+        self._init[rows] = False
+        self._reinits[rows] = 0
+        self._prior_range_std[rows] = 0.0
+        self._n_buf[rows] = 0
+        self.set_state(rows, mean, cov, steps)
+
+    # ---- filtering ------------------------------------------------------------------------
+
+    def predict(self, filters: Any) -> Array:
+        """Advance the estimates of ``filters`` by ``dt``; returns which were repaired (m,)."""
+        rows = _rows(filters)
+        self.step_index[rows] += 1
+        x, p, status = self.kernel.predict_rows(self._x[rows], self._p[rows], self._q_index[rows])
+        repaired = status != OK
+        for j in np.flatnonzero(repaired).tolist():
+            g = int(rows[j])
+
+            def again(x0: Array, p0: Array, g: int = g) -> tuple[Array, Array, int, float]:
+                xo, po, st = self.kernel.predict_rows(x0[None], p0[None], self._q_index[[g]])
+                return xo[0], po[0], int(st[0]), math.nan
+
+            x[j], p[j], _ = self._repair(g, x[j], p[j], int(status[j]), math.nan, again)
+        self._accept(rows, x, p, repaired)
+        return repaired
+
+    def update(self, filters: Any, z: Array, carrier: Array) -> tuple[Array, Array]:
+        """Correct the estimates of ``filters`` with one measurement each.
+
+        Parameters
+        ----------
+        filters : array_like of int, shape (m,)
+        z : np.ndarray, shape (m, 2)
+            Measured bearing (rad) and frequency (Hz).
+        carrier : np.ndarray, shape (m, 4)
+            Carrier (x, y, vx, vy) at the measurement time (m, m/s).
+
+        Returns
+        -------
+        repaired, reinitialized : np.ndarray of bool, shape (m,)
+            The update was repaired; the divergence test restarted the track.
+        """
+        rows = _rows(filters)
+        z = np.ascontiguousarray(z, dtype=float).reshape(rows.size, 2)
+        carrier = np.ascontiguousarray(carrier, dtype=float).reshape(rows.size, 4)
+        self._check_finite("update: measurement", z, rows)
+        self._check_finite("update: carrier", carrier, rows)
+        x, p, status, nis = self.kernel.update_rows(
+            self._x[rows], self._p[rows], z, carrier, self._q_index[rows]
+        )
+        repaired = status != OK
+        for j in np.flatnonzero(repaired).tolist():
+            g = int(rows[j])
+
+            def again(
+                x0: Array, p0: Array, g: int = g, j: int = j
+            ) -> tuple[Array, Array, int, float]:
+                xo, po, st, n = self.kernel.update_rows(
+                    x0[None], p0[None], z[[j]], carrier[[j]], self._q_index[[g]]
+                )
+                return xo[0], po[0], int(st[0]), float(n[0])
+
+            x[j], p[j], nis[j] = self._repair(g, x[j], p[j], int(status[j]), nis[j], again)
+        self._accept(rows, x, p, repaired)
+        self.last_nis[rows] = nis
+        self._remember(rows, z, carrier)
+        fired = self._test_divergence(rows, nis)
+        for g in rows[fired].tolist():
+            self._reinitialize_one(g)
+        return repaired, fired
+
+    def step(self, filters: Any, measured: Array, z: Array, carrier: Array) -> tuple[Array, Array]:
+        """One time step of existing tracks: predict all, then update those with a measurement.
+
+        Parameters
+        ----------
+        filters : array_like of int, shape (m,)
+            Rows of initialised filters.
+        measured : np.ndarray of bool, shape (m,)
+            Which of them have a measurement at the end of the step.
+        z : np.ndarray, shape (m, 2)
+            Bearing (rad) and frequency (Hz) (read where ``measured``).
+        carrier : np.ndarray, shape (m, 4)
+            Carrier (x, y, vx, vy) at the end of the step (m, m/s).
+
+        Returns
+        -------
+        repaired, reinitialized : np.ndarray of bool, shape (m,)
+            The step's predict or update was repaired; its update restarted the track.
+        """
+        rows = _rows(filters)
+        repaired = self.predict(rows)
+        reinitialized = np.zeros(rows.size, dtype=bool)
+        sel = np.flatnonzero(np.asarray(measured, dtype=bool))
+        if sel.size:
+            rep, fired = self.update(rows[sel], np.asarray(z)[sel], np.asarray(carrier)[sel])
+            repaired[sel] |= rep
+            reinitialized[sel] = fired
+        return repaired, reinitialized
+
+    def reinitialize(self, filters: Any) -> None:
+        """Restart tracks from their latest measurements (see the module docstring)."""
+        for g in _rows(filters).tolist():
+            self._reinitialize_one(g)
+
+    # ---- internals ------------------------------------------------------------------------
+
+    def _repair(
+        self,
+        g: int,
+        x: Array,
+        p: Array,
+        status: int,
+        nis: float,
+        again: Callable[[Array, Array], tuple[Array, Array, int, float]],
+    ) -> tuple[Array, Array, float]:
+        """Filter ``g``'s result ``(x, p)`` with status ``status``, repaired.
+
+        An input without sigma points (only after :meth:`set_state` with a bad covariance) is
+        repaired first and the step computed again (``again``); a non-finite mean falls back
+        to the last good state; a covariance without sigma points is repaired.
+        """
+        if status == INPUT_NOT_PD:
+            p0 = self._repaired(g, self._p[g])
+            self._p[g] = p0
+            x, p, status, nis = again(self._x[g], p0)
+            if status == INPUT_NOT_PD:  # cannot happen after a repair; keep the state
+                x, p, status = self._x[g].copy(), p0, OK
+        if status in (OUTPUT_NOT_FINITE, RAISED):
+            if np.all(np.isfinite(x)):
+                p = self._repaired(g, p)
+            else:
+                x, p = self._good_x[g].copy(), self._fallback_cov(g)
+        elif status == OUTPUT_NOT_PD:
+            p = self._repaired(g, p)
+        return x, p, nis
+
+    def _accept(self, rows: Array, x: Array, p: Array, repaired: Array) -> None:
+        self._x[rows], self._p[rows] = x, p
+        self._good_x[rows], self._good_p[rows] = x, p
+        self._repairs[rows[repaired]] += 1
+
+    def _repaired(self, g: int, p: Array) -> Array:
+        return repaired_covariance(p, self._good_p[g], self.lam, lambda: self._default_cov(g))
+
+    def _fallback_cov(self, g: int) -> Array:
+        return fallback_covariance(self._good_p[g], self.lam, lambda: self._default_cov(g))
+
+    def _default_cov(self, g: int) -> Array:
+        law = self.laws[g % self.n_targets]
+        return default_covariance(
+            self.config, law, float(self._prior_range_std[g]), int(self.step_index[g])
+        )
+
+    def _remember(self, rows: Array, z: Array, carrier: Array) -> None:
+        """Push measurements (m, 2) and carriers (m, 4) into the re-initialisation windows."""
+        for buf in (self._buf_z, self._buf_c, self._buf_k):
+            buf[rows, :-1] = buf[rows, 1:]
+        self._buf_z[rows, -1] = z
+        self._buf_c[rows, -1] = carrier
+        self._buf_k[rows, -1] = self.step_index[rows]
+        self._n_buf[rows] = np.minimum(self._n_buf[rows] + 1, self._buf_k.shape[1])
+
+    def _test_divergence(self, rows: Array, nis: Array) -> Array:
+        """Add each update's NIS to its window; True where the window sum exceeds the threshold.
+
+        A non-finite NIS (an update that could not compute it) is left out; the test is off
+        (always False) with ``nis_window: 0`` and waits for W updates after a (re)start.
+        """
+        fired = np.zeros(rows.size, dtype=bool)
+        w = self.config.nis_window
+        if w == 0:
+            return fired
+        sel = np.flatnonzero(np.isfinite(nis))
+        tested = rows[sel]
+        self._nis[tested, :-1] = self._nis[tested, 1:]
+        self._nis[tested, -1] = nis[sel]
+        self._n_nis[tested] += 1
+        total = np.zeros(sel.size)
+        for j in range(w):  # oldest first
+            total += self._nis[tested, j]
+        fired[sel] = (self._n_nis[tested] >= w) & (total > self.nis_threshold)
+        return fired
+
+    def _reinitialize_one(self, g: int) -> None:
+        """Restart filter ``g`` from its re-initialisation window (no-op when it is empty)."""
+        from bot_env.tma.recovery import fit_window
+
+        n = int(self._n_buf[g])
+        if n == 0:
+            return
+        cfg, law, step = self.config, self.laws[g % self.n_targets], int(self.step_index[g])
+        z, c, k = self._buf_z[g, -n:].copy(), self._buf_c[g, -n:].copy(), self._buf_k[g, -n:].copy()
+        r0, sr = range_prior(cfg, law, step, c[-1, :2])
+        v = velocity_prior(cfg, law, step)
+        fit = fit_window(
+            cfg,
+            self.dt,
+            z,
+            c,
+            k,
+            (r0, sr),
+            guess=self._x[g].copy(),
+            velocity_prior=v if cfg.auto_velocity else None,
+        )
+        if fit is not None and has_sigma_points(fit.cov, self.lam):
+            x, p = fit.mean, fit.cov
+        else:  # the prior at the latest bearing
+            x, p = initial_state(cfg, c[-1, :2], float(z[-1, 0]), float(z[-1, 1]), r0, sr, v)
+        self._prior_range_std[g] = sr
+        self._x[g], self._p[g] = x, p
+        self._good_x[g], self._good_p[g] = x, p
+        self._n_nis[g] = 0
+        self._reinits[g] += 1
+
+    @staticmethod
+    def _check_finite(name: str, values: Array, rows: Array) -> None:
+        bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+        if bad.size:
+            j = int(bad[0])
+            raise ValueError(
+                f"FilterBank.{name}: filter {int(rows[j])} got {values[j].tolist()}; "
+                "allowed: finite numbers"
+            )
+
+
+__all__ = ["FilterBank"]

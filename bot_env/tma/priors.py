@@ -1,0 +1,296 @@
+"""The prior of a new track: what the mission brief and a first bearing say of the target.
+
+A track starts from its first bearing and frequency (:func:`initial_state`): the position is
+the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` along the bearing, with the
+exact first two moments (:func:`polar_position_moments`); with ``prior_range_m: auto`` (scenarios
+3-5) ``r0`` and ``sr`` come from the target's initial law as the carrier sees it when the track
+starts (:func:`range_prior`, :class:`TargetLaw`); with ``prior_velocity: auto`` the velocity's
+mean and covariance are that law's at that time (:func:`velocity_prior`), else 0 +-
+``prior_speed_std_mps``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bot_env.models.targets import NCVTargetModel
+from bot_env.tma.config import AUTO, TMAConfig
+from bot_env.tma.model import STATE_DIM
+from bot_env.validation import ConfigError
+
+Array = np.ndarray
+
+
+@dataclass(frozen=True)
+class TargetLaw:
+    """What the mission brief says of one target: the law of its state at time 0.
+
+    Attributes
+    ----------
+    mean : np.ndarray, shape (4,)
+        Mean of (x, vx, y, vy) at the env's time 0 (m, m/s): the scenario's ``initial_mean``.
+    cov : np.ndarray, shape (4, 4)
+        Its covariance (m^2, m^2/s^2): the scenario's ``initial_cov`` (or ``initial_std``^2).
+    model : NCVTargetModel
+        The target's motion model (its time step is the env's), which carries the law forward.
+    name : str
+        The target's name, for error messages.
+    """
+
+    mean: Array
+    cov: Array
+    model: NCVTargetModel
+    name: str = "target"
+
+    @classmethod
+    def from_target(cls, target: Any) -> TargetLaw:
+        """The law of a scenario target (:class:`bot_env.scenario.TargetConfig`)."""
+        return cls(
+            mean=np.asarray(target.initial_mean, dtype=float),
+            cov=np.asarray(target.initial_cov, dtype=float),
+            model=target.model,
+            name=str(target.name),
+        )
+
+    def position_at(self, step: int) -> tuple[Array, Array]:
+        """Mean (2,) and covariance (2, 2) of the position (x, y) after ``step`` steps (m, m^2).
+
+        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`).
+        """
+        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        return mean[[0, 2]], cov[np.ix_([0, 2], [0, 2])]
+
+    def velocity_at(self, step: int) -> tuple[Array, Array]:
+        """Mean (2,) and covariance (2, 2) of the velocity (vx, vy) after ``step`` steps.
+
+        In m/s and m^2/s^2: the exact moments of the NCV law (:meth:`NCVTargetModel.moments`),
+        the initial velocity covariance plus the accumulated acceleration noise.
+        """
+        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        return mean[[1, 3]], cov[np.ix_([1, 3], [1, 3])]
+
+
+def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
+    """Raise ConfigError when ``config`` asks for ``"auto"`` and ``law`` cannot provide it.
+
+    ``prior_range_m: auto`` needs a law (and ``prior_range_std_m: auto`` a position spread in
+    every direction); ``prior_velocity: auto`` needs a law whose velocity covariance is
+    positive definite.
+    """
+    if not (config.auto_range or config.auto_velocity):
+        return
+    if law is None:
+        if config.auto_range:
+            raise ConfigError(
+                "tma.prior_range_m: got 'auto' but the tracker has no target law; allowed: a "
+                "tracker built with law=TargetLaw.from_target(...) (the env does), or a "
+                "number (m)"
+            )
+        raise ConfigError(
+            "tma.prior_velocity: got 'auto' but the tracker has no target law; allowed: a "
+            "tracker built with law=TargetLaw.from_target(...) (the env does), or 'zero' "
+            "(0 +- prior_speed_std_mps)"
+        )
+    vel_cov = law.cov[np.ix_([1, 3], [1, 3])]
+    if config.auto_velocity and not np.linalg.eigvalsh(vel_cov).min() > 0.0:
+        raise ConfigError(
+            f"tma.prior_velocity: got 'auto' but target {law.name}'s initial law has no "
+            f"velocity spread in some direction (velocity covariance {vel_cov.tolist()} "
+            "m^2/s^2); allowed: initial_std > 0 in vx and vy, or 'zero' (0 +- "
+            "prior_speed_std_mps)"
+        )
+    if not config.auto_range:
+        return
+    pos_cov = law.cov[np.ix_([0, 2], [0, 2])]
+    if config.prior_range_std_m == AUTO and not np.linalg.eigvalsh(pos_cov).min() > 0.0:
+        raise ConfigError(
+            f"tma.prior_range_std_m: got 'auto' but target {law.name}'s initial law has no "
+            f"spread in some direction (position covariance {pos_cov.tolist()} m^2); allowed: "
+            "initial_std > 0 in x and y, or a number (m)"
+        )
+
+
+def range_prior(
+    config: TMAConfig, law: TargetLaw | None, step: int, carrier_xy: Array
+) -> tuple[float, float]:
+    """Prior range r0 (m) and its standard deviation (m) for a track starting at ``step``.
+
+    With numbers in the config, those. With ``prior_range_m: auto``, the law is carried to
+    ``step`` (:meth:`TargetLaw.position_at`: mean ``m``, covariance ``S``) and seen from the
+    carrier: ``r0 = |m - c|``; with ``prior_range_std_m: auto`` the spread is
+    ``sqrt(u^T S u)``, ``u = (m - c) / r0``: the range of the law to first order (the
+    second-order bias, ``u_perp^T S u_perp / (2 r0)``, is 30 m at 16 km with a 1 km law, and
+    is left out). Should the law's mean be exactly at the carrier, ``r0 = 0`` and the spread
+    is ``sqrt(trace(S) / 2)`` (no direction to project on).
+
+    Parameters
+    ----------
+    config : TMAConfig
+    law : TargetLaw or None
+        Required with ``"auto"`` (:func:`check_law`).
+    step : int
+        Time steps since the law's time 0.
+    carrier_xy : np.ndarray, shape (2,)
+        Carrier position (m) when the track starts.
+    """
+    if not config.auto_range:
+        return float(config.prior_range_m), float(config.prior_range_std_m)
+    check_law(config, law)
+    assert law is not None
+    mean, cov = law.position_at(step)
+    d = mean - np.asarray(carrier_xy, dtype=float)
+    r0 = math.hypot(float(d[0]), float(d[1]))
+    if config.prior_range_std_m != AUTO:
+        return r0, float(config.prior_range_std_m)
+    if not r0 > 0.0:
+        # division guard: the law's mean is exactly at the carrier (u = d / r0 undefined);
+        # the law's mean spread over directions, sqrt(trace(S) / 2), instead of raising
+        # mid-episode. The prior is then centred on the carrier (polar moments at r0 = 0)
+        return 0.0, math.sqrt(0.5 * float(np.trace(cov)))
+    u = d / r0
+    return r0, math.sqrt(float(u @ cov @ u))
+
+
+def velocity_prior(config: TMAConfig, law: TargetLaw | None, step: int) -> tuple[Array, Array]:
+    """Prior mean (2,) and covariance (2, 2) of the velocity (vx, vy) of a track at ``step``.
+
+    ``prior_velocity: zero``: 0 and ``prior_speed_std_mps^2`` on the diagonal (m/s, m^2/s^2).
+    ``prior_velocity: auto``: the target law carried to ``step`` (:meth:`TargetLaw.velocity_at`);
+    its position-velocity cross-covariance is left out (see ``TMAConfig.prior_velocity``).
+
+    Parameters
+    ----------
+    config : TMAConfig
+    law : TargetLaw or None
+        Required with ``"auto"`` (:func:`check_law`).
+    step : int
+        Time steps since the law's time 0.
+    """
+    if not config.auto_velocity:
+        try:
+            var = config.prior_speed_std_mps**2
+        except OverflowError:  # a Python float squared past 1.8e308: initial_state refuses it
+            var = math.inf
+        return np.zeros(2), np.array([[var, 0.0], [0.0, var]])
+    check_law(config, law)
+    assert law is not None
+    return law.velocity_at(step)
+
+
+def polar_position_moments(
+    carrier_xy: Array, bearing_rad: float, bearing_std_rad: float, r0: float, range_std: float
+) -> tuple[Array, Array]:
+    """Mean (2,) and covariance (2, 2) of ``c + r (sin b, cos b)``, r and b independent normals.
+
+    ``r ~ N(r0, sr^2)`` and ``b ~ N(b0, sb^2)``. With ``u`` the unit vector along ``b0`` and
+    ``w`` across it, ``b = b0 + d``: ``E cos d = l``, ``E sin d = 0``,
+    ``E cos^2 d = (1 + l^4) / 2``, ``E sin^2 d = (1 - l^4) / 2``, ``E sin d cos d = 0`` with
+    ``l = exp(-sb^2 / 2)``, and ``E r^2 = r0^2 + sr^2``. Hence, exactly:
+
+    * mean ``c + l r0 u``;
+    * along the bearing ``(r0^2 + sr^2) (1 + l^4) / 2 - l^2 r0^2`` (to first order ``sr^2``);
+    * across it ``(r0^2 + sr^2) (1 - l^4) / 2`` (to first order ``(r0^2 + sr^2) sb^2``: the
+      range spread widens the cross-bearing spread, ``r0 sb`` alone ignores it);
+    * no along-across covariance.
+
+    Parameters
+    ----------
+    carrier_xy : np.ndarray, shape (2,)
+        c (m).
+    bearing_rad, bearing_std_rad : float
+        b0 and sb (rad, clockwise from north).
+    r0, range_std : float
+        r0 and sr (m).
+    """
+    along = np.array([math.sin(bearing_rad), math.cos(bearing_rad)])
+    across = np.array([along[1], -along[0]])
+    lam = math.exp(-0.5 * bearing_std_rad**2)
+    second = r0**2 + range_std**2
+    var_along = 0.5 * second * (1.0 + lam**4) - (lam * r0) ** 2
+    var_across = 0.5 * second * (1.0 - lam**4)
+    mean = np.asarray(carrier_xy, dtype=float) + lam * r0 * along
+    cov = var_along * np.outer(along, along) + var_across * np.outer(across, across)
+    return mean, cov
+
+
+def initial_state(
+    config: TMAConfig,
+    carrier_xy: Array,
+    bearing_rad: float,
+    frequency_hz: float,
+    range_m: float | None = None,
+    range_std_m: float | None = None,
+    velocity: tuple[Array, Array] | None = None,
+) -> tuple[Array, Array]:
+    """Prior mean (5,) and covariance (5, 5) from a first bearing and frequency.
+
+    The position is the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` and the
+    bearing ``b ~ N(bearing, bearing_std^2)`` (:func:`polar_position_moments`, exact first two
+    moments); the velocity is :func:`velocity_prior`'s (0 with ``prior_speed_std_mps`` on each
+    component, or the target law's), uncorrelated with the position; ``f0`` is the measured
+    frequency with ``prior_f0_std_hz``.
+
+    Parameters
+    ----------
+    config : TMAConfig
+    carrier_xy : np.ndarray, shape (2,)
+        Carrier position (m).
+    bearing_rad, frequency_hz : float
+        The first measurement (rad clockwise from north, Hz).
+    range_m, range_std_m : float, optional
+        r0 and sr (m): by default the config's numbers (:func:`range_prior` resolves
+        ``"auto"``; with ``"auto"`` they must be given).
+    velocity : (np.ndarray (2,), np.ndarray (2, 2)), optional
+        Velocity mean (m/s) and covariance (m^2/s^2): by default 0 +- ``prior_speed_std_mps``
+        (:func:`velocity_prior` resolves ``prior_velocity: auto``; with it they must be given).
+    """
+    if velocity is None:
+        if config.auto_velocity:
+            raise ConfigError(
+                "initial_state: tma.prior_velocity is 'auto'; allowed: pass velocity (from "
+                "velocity_prior)"
+            )
+        velocity = velocity_prior(config, None, 0)
+    if range_m is None or range_std_m is None:
+        if config.auto_range or config.prior_range_std_m == AUTO:
+            raise ConfigError(
+                "initial_state: tma.prior_range_m is 'auto'; allowed: pass range_m and "
+                "range_std_m (from range_prior)"
+            )
+        range_m, range_std_m = float(config.prior_range_m), float(config.prior_range_std_m)
+    try:
+        pos, pos_cov = polar_position_moments(
+            carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
+        )
+        v_mean, v_cov = velocity
+        x = np.array([pos[0], float(v_mean[0]), pos[1], float(v_mean[1]), float(frequency_hz)])
+        p = np.zeros((STATE_DIM, STATE_DIM))
+        p[np.ix_([0, 2], [0, 2])] = pos_cov
+        p[np.ix_([1, 3], [1, 3])] = v_cov
+        p[4, 4] = config.prior_f0_std_hz**2
+        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(p)))
+    except OverflowError:  # a Python float squared past 1.8e308
+        finite = False
+    if not finite:  # overflow guard: one line naming the settings, not a numpy traceback
+        raise ConfigError(
+            f"tma: the prior (range {range_m:g} m, range std {range_std_m:g} m, velocity "
+            f"{np.asarray(velocity[0]).tolist()} m/s with covariance "
+            f"{np.asarray(velocity[1]).tolist()} m^2/s^2, f0 std {config.prior_f0_std_hz:g} Hz) "
+            "overflows; allowed: tma.prior_range_m, prior_range_std_m, prior_speed_std_mps "
+            "and prior_f0_std_hz whose squares are finite (see docs/validation.md)"
+        )
+    return x, p
+
+
+__all__ = [
+    "TargetLaw",
+    "check_law",
+    "initial_state",
+    "polar_position_moments",
+    "range_prior",
+    "velocity_prior",
+]

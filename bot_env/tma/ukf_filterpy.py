@@ -1,0 +1,182 @@
+"""filterpy's ``UnscentedKalmanFilter`` as the TMA's reference filter (``tma.kernel: filterpy``).
+
+The run-time filter is the numba kernel of :mod:`bot_env.tma.ukf_kernel`; this module runs the
+same predict and update through filterpy itself, one filter at a time, with the same model
+(``F``, ``Q``, ``R``, the Merwe weights, ``h(x)`` of :mod:`bot_env.models.measurement`, the
+circular bearing mean and wrapped residual), and hands each result to the same acceptance
+test (:func:`bot_env.tma.ukf_kernel.check_rows`) and the same NIS expression
+(:func:`bot_env.tma.ukf_kernel.nis_of`). ``tests/bot_env/tma/test_ukf_kernel.py`` proves the
+two kernels equal to rounding on every shipped scenario and on random geometries.
+
+filterpy's ``predict()`` is ``compute_process_sigmas`` + ``unscented_transform`` + a new draw
+of sigma points from the prior. Only the first two are called here: the prior's sigma points
+are drawn in :meth:`FilterpyUKF.update_rows`, after the prior covariance has been symmetrised
+and checked, so that filterpy's Cholesky never sees an unchecked matrix.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
+from numpy.linalg import LinAlgError
+
+from bot_env.models.measurement import measurement_function, wrap_angle
+from bot_env.tma.config import TMAConfig
+from bot_env.tma.model import MEAS_DIM, STATE_DIM
+from bot_env.tma.ukf_kernel import INPUT_NOT_PD, RAISED, check_rows, nis_of
+
+Array = np.ndarray
+
+
+def measurement_residual(a: Array, b: Array) -> Array:
+    """``a - b`` for measurements, with the bearing difference wrapped to [-pi, pi)."""
+    y = np.subtract(a, b)
+    y[0] = wrap_angle(float(y[0]))
+    return y
+
+
+def measurement_mean(sigmas: Array, weights: Array) -> Array:
+    """Weighted mean of measurement sigma points: circular for the bearing.
+
+    Parameters
+    ----------
+    sigmas : np.ndarray, shape (2n + 1, 2)
+        Bearing (rad) and frequency (Hz) of each sigma point.
+    weights : np.ndarray, shape (2n + 1,)
+        Mean weights ``Wm`` (they sum to 1 and may be negative).
+
+    Returns
+    -------
+    np.ndarray, shape (2,)
+        ``atan2(sum W sin b, sum W cos b)`` wrapped to [-pi, pi), and ``sum W f``.
+    """
+    s = np.dot(weights, np.sin(sigmas[:, 0]))
+    c = np.dot(weights, np.cos(sigmas[:, 0]))
+    return np.array([wrap_angle(math.atan2(s, c)), np.dot(weights, sigmas[:, 1])])
+
+
+class _LinearTransition:
+    """``f(x, dt) = F x``: filterpy's process function, picklable (a lambda is not)."""
+
+    def __init__(self, transition: Array) -> None:
+        self.transition = transition
+
+    def __call__(self, s: Array, dt: float) -> Array:
+        return self.transition @ s
+
+
+class _Measurement:
+    """filterpy's ``hx(x, carrier)``: :func:`~bot_env.models.measurement.measurement_function`."""
+
+    def __init__(self, sound_speed: float) -> None:
+        self.sound_speed = sound_speed
+
+    def __call__(self, s: Array, carrier: Array) -> Array:
+        return measurement_function(s, carrier[:2], carrier[2:], self.sound_speed)
+
+
+class FilterpyUKF:
+    """filterpy's UKF on the TMA state, row by row (the reference kernel).
+
+    Parameters
+    ----------
+    config : TMAConfig
+        Sigma-point parameters and sound speed.
+    dt : float
+        Time step of a predict (s).
+    transition : np.ndarray, shape (5, 5)
+        ``F``.
+    q : np.ndarray, shape (K, 5, 5)
+        Process noise of each target's filter.
+    r_cov : np.ndarray, shape (2, 2)
+        ``R``.
+    lam : float
+        Sigma-point lambda.
+    """
+
+    def __init__(
+        self,
+        config: TMAConfig,
+        dt: float,
+        transition: Array,
+        q: Array,
+        r_cov: Array,
+        lam: float,
+    ) -> None:
+        self.dt = dt
+        self.lam = lam
+        #: filterpy's filter of each target (its ``Q``), in target order
+        self.ukfs: list[UnscentedKalmanFilter] = []
+        for qk in q:
+            points = MerweScaledSigmaPoints(
+                STATE_DIM, alpha=config.alpha, beta=config.beta, kappa=config.kappa
+            )
+            ukf = UnscentedKalmanFilter(
+                dim_x=STATE_DIM,
+                dim_z=MEAS_DIM,
+                dt=dt,
+                hx=_Measurement(float(config.sound_speed)),
+                fx=_LinearTransition(transition),
+                points=points,
+                z_mean_fn=measurement_mean,
+                residual_z=measurement_residual,
+            )
+            ukf.Q = qk.copy()
+            ukf.R = r_cov.copy()
+            self.ukfs.append(ukf)
+
+    def predict_rows(self, x: Array, p: Array, q_index: Array) -> tuple[Array, Array, np.ndarray]:
+        """As :func:`bot_env.tma.ukf_kernel.predict_rows`, through filterpy."""
+        xo, po = x.copy(), p.copy()
+        raw = np.zeros(len(x), dtype=bool)
+        for j in range(len(x)):
+            ukf = self.ukfs[int(q_index[j])]
+            ukf.x, ukf.P = x[j].copy(), p[j].copy()
+            try:
+                ukf.compute_process_sigmas(self.dt)
+            except LinAlgError:
+                continue
+            xo[j], po[j] = unscented_transform(
+                ukf.sigmas_f, ukf.Wm, ukf.Wc, ukf.Q, ukf.x_mean, ukf.residual_x
+            )
+            raw[j] = True
+        return self._checked(xo, po, raw)
+
+    def update_rows(
+        self, x: Array, p: Array, z: Array, carrier: Array, q_index: Array
+    ) -> tuple[Array, Array, np.ndarray, Array]:
+        """As :func:`bot_env.tma.ukf_kernel.update_rows`, through filterpy."""
+        xo, po = x.copy(), p.copy()
+        raw = np.zeros(len(x), dtype=bool)
+        raised = np.zeros(len(x), dtype=bool)
+        nis = np.full(len(x), math.nan)
+        for j in range(len(x)):
+            ukf = self.ukfs[int(q_index[j])]
+            ukf.x, ukf.P = x[j].copy(), p[j].copy()
+            try:
+                ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
+            except LinAlgError:
+                continue
+            try:
+                ukf.update(z[j], carrier=carrier[j])
+            except LinAlgError:  # singular innovation covariance
+                raised[j] = True
+                continue
+            nis[j] = nis_of(float(ukf.y[0]), float(ukf.y[1]), ukf.SI)
+            xo[j], po[j] = ukf.x, ukf.P
+            raw[j] = True
+        xo, po, status = self._checked(xo, po, raw)
+        status[raised] = RAISED
+        return xo, po, status, nis
+
+    def _checked(self, x: Array, p: Array, raw: np.ndarray) -> tuple[Array, Array, np.ndarray]:
+        """The acceptance test of every computed row; :data:`INPUT_NOT_PD` for the others."""
+        ps, status = check_rows(np.ascontiguousarray(x), np.ascontiguousarray(p), self.lam)
+        status[~raw] = INPUT_NOT_PD
+        ps[~raw] = p[~raw]
+        return x, ps, status
+
+
+__all__ = ["FilterpyUKF", "measurement_mean", "measurement_residual"]

@@ -1,0 +1,474 @@
+"""The TMA's run-time filter: one numba UKF predict or update for many filters at once.
+
+The mathematics is that of filterpy's ``UnscentedKalmanFilter`` with
+``MerweScaledSigmaPoints`` (:mod:`bot_env.tma.ukf_filterpy` runs filterpy itself, the
+reference):
+
+* sigma points ``x``, ``x + U[k]``, ``x - U[k]`` (rows ``k`` of the *upper* Cholesky factor
+  ``U`` of ``(n + lambda) P``, ``U^T U = (n + lambda) P``, as ``scipy.linalg.cholesky`` returns
+  it), ``lambda = alpha^2 (n + kappa) - n``, weights :func:`bot_env.tma.model.sigma_weights`;
+* predict: points through the linear NCV transition, weighted mean, weighted outer products of
+  the residuals plus ``Q``;
+* update: points of the prior through ``h(x)`` (:func:`bot_env.models.measurement.
+  bearing_frequency`), circular weighted mean of the bearing, bearing residuals wrapped to
+  [-pi, pi), ``S`` plus ``R``, cross-covariance ``Pxz``, gain ``K = Pxz inv(S)``, ``x + K y``
+  and ``P - K S K^T`` in filterpy's order of products.
+
+Each result is then symmetrised and given a status (:func:`symmetrise_and_check`: finite, and
+``(n + lambda) P`` with a Cholesky factor, which the next sigma-point draw needs); the filter
+bank (:class:`bot_env.tma.bank.FilterBank`) accepts it or repairs it. The results agree with
+filterpy to rounding (about 1e-11 of a standard deviation after 60 steps;
+``tests/bot_env/tma/test_ukf_kernel.py`` demands 1e-8).
+
+One kernel serves every filter count: a batch of one is the single env's filter, a batch of
+``N K`` the vector env's. Rows are computed independently, so a filter's result does not
+depend on the batch it is in. Compiled on first use (a few seconds per process; ``cache=False``
+because ``h(x)`` lives in another module, whose changes numba's cache would not see).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from bot_env.models.measurement import bearing_frequency, wrap_angle
+
+#: status of a predict or update: accepted as it is
+OK = 0
+#: the input covariance has no Cholesky factor: no sigma points
+INPUT_NOT_PD = 1
+#: the new mean or covariance holds NaN or inf
+OUTPUT_NOT_FINITE = 2
+#: the new covariance has no Cholesky factor
+OUTPUT_NOT_PD = 3
+#: the innovation covariance ``S`` could not be inverted (the result is the prior)
+RAISED = 4
+
+
+@numba.njit(cache=True)
+def cholesky_upper(a: np.ndarray, u: np.ndarray) -> bool:
+    """Upper Cholesky factor ``u`` (``u^T u = a``) from the upper triangle of ``a``.
+
+    Parameters
+    ----------
+    a : np.ndarray, shape (n, n)
+        Symmetric matrix (only its upper triangle is read, as LAPACK ``potrf('U')``).
+    u : np.ndarray, shape (n, n)
+        Output, overwritten.
+
+    Returns
+    -------
+    bool
+        False when a pivot is not positive (or NaN): ``a`` is not positive definite.
+    """
+    n = a.shape[0]
+    u[:, :] = 0.0
+    for j in range(n):
+        s = a[j, j]
+        for k in range(j):
+            s -= u[k, j] * u[k, j]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        u[j, j] = d
+        for i in range(j + 1, n):
+            t = a[j, i]
+            for k in range(j):
+                t -= u[k, j] * u[k, i]
+            u[j, i] = t / d
+    return True
+
+
+@numba.njit(cache=True)
+def _scaled_factor(p: np.ndarray, lam: float, scaled: np.ndarray, u: np.ndarray) -> bool:
+    """``u`` = upper Cholesky factor of ``(n + lam) p`` (``scaled``: scratch); False if none."""
+    n = p.shape[0]
+    c = n + lam
+    for a in range(n):
+        for b in range(n):
+            scaled[a, b] = c * p[a, b]
+    return cholesky_upper(scaled, u)
+
+
+@numba.njit(cache=True)
+def has_sigma_points(p: np.ndarray, lam: float) -> bool:
+    """True when ``(n + lam) P`` is finite and has a Cholesky factor (the points can be drawn).
+
+    Parameters
+    ----------
+    p : np.ndarray, shape (n, n)
+        A covariance (its upper triangle is read).
+    lam : float
+        Sigma-point lambda.
+    """
+    n = p.shape[0]
+    for a in range(n):
+        for b in range(n):
+            if not math.isfinite(p[a, b]):
+                return False
+    return _scaled_factor(p, lam, np.empty((n, n)), np.empty((n, n)))
+
+
+@numba.njit(cache=True)
+def _sigma_points(
+    x: np.ndarray, p: np.ndarray, lam: float, sig: np.ndarray, scaled: np.ndarray, u: np.ndarray
+) -> bool:
+    """Merwe scaled sigma points of N(x, p) into ``sig`` (2n + 1, n), in filterpy's order."""
+    n = x.shape[0]
+    if not _scaled_factor(p, lam, scaled, u):
+        return False
+    for j in range(n):
+        sig[0, j] = x[j]
+    for k in range(n):
+        for j in range(n):
+            sig[k + 1, j] = x[j] + u[k, j]
+            sig[n + k + 1, j] = x[j] - u[k, j]
+    return True
+
+
+@numba.njit(cache=True)
+def symmetrise_and_check(
+    x: np.ndarray, p: np.ndarray, lam: float, ps: np.ndarray, scaled: np.ndarray, u: np.ndarray
+) -> int:
+    """``ps = 0.5 (p + p^T)`` and the status of ``(x, ps)``: the one acceptance test.
+
+    :data:`OUTPUT_NOT_FINITE` when ``x`` or ``ps`` holds NaN or inf, :data:`OUTPUT_NOT_PD` when
+    ``(n + lam) ps`` has no Cholesky factor, else :data:`OK` (``scaled``, ``u``: (n, n) scratch).
+    """
+    n = x.shape[0]
+    for a in range(n):
+        for b in range(n):
+            ps[a, b] = 0.5 * (p[a, b] + p[b, a])
+    for a in range(n):
+        if not math.isfinite(x[a]):
+            return OUTPUT_NOT_FINITE
+        for b in range(n):
+            if not math.isfinite(ps[a, b]):
+                return OUTPUT_NOT_FINITE
+    if not _scaled_factor(ps, lam, scaled, u):
+        return OUTPUT_NOT_PD
+    return OK
+
+
+@numba.njit(cache=True)
+def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`symmetrise_and_check` of each row: symmetrised ``p`` (m, n, n) and status (m,).
+
+    For a filter computed elsewhere (filterpy's reference kernel), so that every result passes
+    the same acceptance test.
+    """
+    m, n = x.shape[0], x.shape[1]
+    out = np.empty((m, n, n))
+    status = np.empty(m, dtype=np.int64)
+    scaled = np.empty((n, n))
+    u = np.empty((n, n))
+    for j in range(m):
+        status[j] = symmetrise_and_check(x[j], p[j], lam, out[j], scaled, u)
+    return out, status
+
+
+@numba.njit(cache=True)
+def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
+    """Normalised innovation squared ``y^T S^-1 y`` of a 2-D innovation (dimensionless).
+
+    The one expression of the divergence test's statistic (filterpy's reference kernel calls it
+    too). ``y0``, ``y1``: bearing residual (rad, wrapped) and frequency residual (Hz); ``si``
+    (2, 2): the inverse of the innovation covariance ``S``.
+    """
+    return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
+
+
+@numba.njit(cache=False)
+def predict_rows(
+    x: np.ndarray,
+    p: np.ndarray,
+    q_index: np.ndarray,
+    transition: np.ndarray,
+    q: np.ndarray,
+    wm: np.ndarray,
+    wc: np.ndarray,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """UKF predictions of m filters through the linear NCV transition.
+
+    Parameters
+    ----------
+    x : np.ndarray, shape (m, 5)
+        Means (x, vx, y, vy, f0) (m, m/s, Hz).
+    p : np.ndarray, shape (m, 5, 5)
+        Covariances.
+    q_index : np.ndarray of int64, shape (m,)
+        Row of ``q`` (the filter's target) for each filter.
+    transition : np.ndarray, shape (5, 5)
+        F of the TMA process model.
+    q : np.ndarray, shape (K, 5, 5)
+        Process noise covariance of each target's filter.
+    wm, wc : np.ndarray, shape (11,)
+        Sigma-point mean and covariance weights.
+    lam : float
+        Sigma-point lambda.
+
+    Returns
+    -------
+    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
+        Predicted means and symmetrised covariances (the input where the status is
+        :data:`INPUT_NOT_PD`).
+    status : np.ndarray of int64, shape (m,)
+        :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or :data:`OUTPUT_NOT_PD`.
+    """
+    rows, n = x.shape[0], x.shape[1]
+    m = 2 * n + 1
+    x_out = np.empty((rows, n))
+    p_out = np.empty((rows, n, n))
+    status = np.empty(rows, dtype=np.int64)
+    sig = np.empty((m, n))
+    sf = np.empty((m, n))
+    pn = np.empty((n, n))
+    scaled = np.empty((n, n))
+    u = np.empty((n, n))
+    for j in range(rows):
+        xf = x[j]
+        if not _sigma_points(xf, p[j], lam, sig, scaled, u):
+            x_out[j] = xf
+            p_out[j] = p[j]
+            status[j] = INPUT_NOT_PD
+            continue
+        for i in range(m):
+            for r in range(n):
+                acc = 0.0
+                for c in range(n):
+                    acc += transition[r, c] * sig[i, c]
+                sf[i, r] = acc
+        xm = x_out[j]
+        for r in range(n):
+            xm[r] = 0.0
+        for i in range(m):
+            for r in range(n):
+                xm[r] += wm[i] * sf[i, r]
+        qf = q[q_index[j]]
+        for r in range(n):
+            for c in range(n):
+                pn[r, c] = qf[r, c]
+        for i in range(m):
+            for r in range(n):
+                dr = sf[i, r] - xm[r]
+                for c in range(n):
+                    pn[r, c] += wc[i] * dr * (sf[i, c] - xm[c])
+        status[j] = symmetrise_and_check(xm, pn, lam, p_out[j], scaled, u)
+    return x_out, p_out, status
+
+
+@numba.njit(cache=False)
+def update_rows(
+    x: np.ndarray,
+    p: np.ndarray,
+    z: np.ndarray,
+    carrier: np.ndarray,
+    r_cov: np.ndarray,
+    sound_speed: float,
+    wm: np.ndarray,
+    wc: np.ndarray,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """UKF updates of m filters, one (bearing, frequency) measurement each.
+
+    Parameters
+    ----------
+    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
+        Prior means and covariances.
+    z : np.ndarray, shape (m, 2)
+        Measured bearing (rad) and frequency (Hz) for each of them.
+    carrier : np.ndarray, shape (m, 4)
+        Carrier (x, y, vx, vy) at the measurement time (m, m/s).
+    r_cov : np.ndarray, shape (2, 2)
+        Measurement noise covariance R.
+    sound_speed : float
+        c (m/s).
+    wm, wc : np.ndarray, shape (11,)
+        Sigma-point weights.
+    lam : float
+        Sigma-point lambda.
+
+    Returns
+    -------
+    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
+        Posterior means and symmetrised covariances (the prior where the status is
+        :data:`INPUT_NOT_PD` or :data:`RAISED`).
+    status : np.ndarray of int64, shape (m,)
+        As :func:`predict_rows`'s, and :data:`RAISED` where ``S`` could not be inverted.
+    nis : np.ndarray, shape (m,)
+        Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed
+        (:data:`INPUT_NOT_PD`, :data:`RAISED`).
+    """
+    rows, n = x.shape[0], x.shape[1]
+    m = 2 * n + 1
+    x_out = np.empty((rows, n))
+    p_out = np.empty((rows, n, n))
+    status = np.empty(rows, dtype=np.int64)
+    nis = np.full(rows, math.nan)
+    sig = np.empty((m, n))
+    sh = np.empty((m, 2))
+    h = np.empty(2)
+    s_cov = np.empty((2, 2))
+    pxz = np.empty((n, 2))
+    dz = np.empty(2)
+    gain = np.empty((n, 2))
+    skt = np.empty((2, n))
+    pn = np.empty((n, n))
+    scaled = np.empty((n, n))
+    u = np.empty((n, n))
+    for j in range(rows):
+        xf = x[j]
+        pf = p[j]
+        if not _sigma_points(xf, pf, lam, sig, scaled, u):
+            x_out[j] = xf
+            p_out[j] = pf
+            status[j] = INPUT_NOT_PD
+            continue
+        car = carrier[j]
+        for i in range(m):
+            bearing_frequency(sig[i], car, sound_speed, h)
+            sh[i, 0] = h[0]
+            sh[i, 1] = h[1]
+        # circular mean of the bearing, plain mean of the frequency
+        s_sin = 0.0
+        s_cos = 0.0
+        f_mean = 0.0
+        for i in range(m):
+            s_sin += wm[i] * math.sin(sh[i, 0])
+            s_cos += wm[i] * math.cos(sh[i, 0])
+            f_mean += wm[i] * sh[i, 1]
+        zp0 = wrap_angle(math.atan2(s_sin, s_cos))
+        zp1 = f_mean
+        for a in range(2):
+            for b in range(2):
+                s_cov[a, b] = r_cov[a, b]
+        for a in range(n):
+            pxz[a, 0] = 0.0
+            pxz[a, 1] = 0.0
+        for i in range(m):
+            dz[0] = wrap_angle(sh[i, 0] - zp0)
+            dz[1] = sh[i, 1] - zp1
+            for a in range(2):
+                for b in range(2):
+                    s_cov[a, b] += wc[i] * dz[a] * dz[b]
+            for a in range(n):
+                dx = sig[i, a] - xf[a]
+                for b in range(2):
+                    pxz[a, b] += wc[i] * dx * dz[b]
+        try:
+            si = np.linalg.inv(s_cov)
+        except Exception:  # numba catches no exception class; inv() raises LinAlgError here
+            x_out[j] = xf
+            p_out[j] = pf
+            status[j] = RAISED
+            continue
+        y0 = wrap_angle(z[j, 0] - zp0)
+        y1 = z[j, 1] - zp1
+        nis[j] = nis_of(y0, y1, si)
+        for a in range(n):
+            for b in range(2):
+                gain[a, b] = pxz[a, 0] * si[0, b] + pxz[a, 1] * si[1, b]
+        # P - K (S K^T), in filterpy's order of products
+        for a in range(2):
+            for b in range(n):
+                skt[a, b] = s_cov[a, 0] * gain[b, 0] + s_cov[a, 1] * gain[b, 1]
+        xn = x_out[j]
+        for a in range(n):
+            xn[a] = xf[a]
+            for b in range(n):
+                pn[a, b] = pf[a, b]
+        for a in range(n):
+            xn[a] += gain[a, 0] * y0 + gain[a, 1] * y1
+            for b in range(n):
+                pn[a, b] -= gain[a, 0] * skt[0, b] + gain[a, 1] * skt[1, b]
+        status[j] = symmetrise_and_check(xn, pn, lam, p_out[j], scaled, u)
+    return x_out, p_out, status, nis
+
+
+class NumbaUKF:
+    """The numba kernels bound to one filter model (the bank's run-time kernel).
+
+    Parameters
+    ----------
+    transition : np.ndarray, shape (5, 5)
+        ``F``.
+    q : np.ndarray, shape (K, 5, 5)
+        Process noise of each target's filter.
+    r_cov : np.ndarray, shape (2, 2)
+        ``R``.
+    sound_speed : float
+        c (m/s) of ``h(x)``.
+    wm, wc : np.ndarray, shape (11,)
+        Sigma-point weights.
+    lam : float
+        Sigma-point lambda.
+    """
+
+    def __init__(
+        self,
+        transition: np.ndarray,
+        q: np.ndarray,
+        r_cov: np.ndarray,
+        sound_speed: float,
+        wm: np.ndarray,
+        wc: np.ndarray,
+        lam: float,
+    ) -> None:
+        self.transition = np.ascontiguousarray(transition, dtype=float)
+        self.q = np.ascontiguousarray(q, dtype=float)
+        self.r_cov = np.ascontiguousarray(r_cov, dtype=float)
+        self.sound_speed = float(sound_speed)
+        self.wm = np.ascontiguousarray(wm, dtype=float)
+        self.wc = np.ascontiguousarray(wc, dtype=float)
+        self.lam = float(lam)
+
+    def predict_rows(
+        self, x: np.ndarray, p: np.ndarray, q_index: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`predict_rows` of filters with means ``x`` (m, 5) and covariances ``p``."""
+        return predict_rows(
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(p, dtype=float),
+            np.ascontiguousarray(q_index, dtype=np.int64),
+            self.transition,
+            self.q,
+            self.wm,
+            self.wc,
+            self.lam,
+        )
+
+    def update_rows(
+        self, x: np.ndarray, p: np.ndarray, z: np.ndarray, carrier: np.ndarray, q_index: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`update_rows` of filters with measurements ``z`` (m, 2), carriers (m, 4)."""
+        return update_rows(
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(p, dtype=float),
+            np.ascontiguousarray(z, dtype=float),
+            np.ascontiguousarray(carrier, dtype=float),
+            self.r_cov,
+            self.sound_speed,
+            self.wm,
+            self.wc,
+            self.lam,
+        )
+
+
+__all__ = [
+    "INPUT_NOT_PD",
+    "OK",
+    "OUTPUT_NOT_FINITE",
+    "OUTPUT_NOT_PD",
+    "RAISED",
+    "NumbaUKF",
+    "check_rows",
+    "cholesky_upper",
+    "has_sigma_points",
+    "nis_of",
+    "predict_rows",
+    "symmetrise_and_check",
+    "update_rows",
+]
