@@ -1,16 +1,16 @@
 """Env speed: steps/s per scenario with random feasible actions, single env and vector env.
 
-    python benchmarks/env_step.py                   # all four scenarios
+    python benchmarks/env_step.py                   # all five scenarios
     python benchmarks/env_step.py --steps 2000 --num-envs 1 64 1024 --json out.json
 
 Single env (:class:`BOTEnv`): raw env steps/s (``env.unwrapped``) and through ``gym.make``'s
-wrappers, with the TMA kernel as configured (filterpy) and, for scenarios with TMA, with the
-numba kernel and without TMA; the share of time spent in the filter and in TL lookups comes
+wrappers, with the TMA kernel as configured (numba) and, for scenarios with TMA, with filterpy's
+reference UKF and without TMA; the share of time spent in the filter and in TL lookups comes
 from cProfile over the raw env.
 
-Vector env (:class:`BOTVectorEnv`, the batched numba UKF with TMA): env steps/s for each
-``--num-envs`` N, as a ratio to the single raw env measured in the same run (to the filterpy
-and to the numba single env in scenarios 3-4). An env step is one decision of one env: the
+Vector env (:class:`BOTVectorEnv`): env steps/s for each ``--num-envs`` N, as a ratio to the
+single raw env measured in the same run (and, in scenarios 3-5, to the single env with the
+filterpy reference). An env step is one decision of one env: the
 NEXT_STEP autoreset steps (an env restarting) are timed but not counted, as a single env's
 resets are timed but not counted. Fields are taken from the cache (computed on first use).
 ``--json`` writes ``{"meta": {...}, "rows": [...]}`` (``benchmarks/common.py``).
@@ -93,7 +93,7 @@ def profile_shares(env, steps: int) -> dict[str, float]:
         return sum(v[3] for k, v in stats.stats.items() if pred(k))
 
     tma = cum(lambda k: "tma" in k[0] and k[2] in ("step", "initialize"))
-    tl = cum(lambda k: k[2] in ("point_losses",))
+    tl = cum(lambda k: k[2] in ("state_losses",))
     return {"tma_share": tma / total if total else 0.0, "tl_share": tl / total if total else 0.0}
 
 
@@ -108,7 +108,7 @@ def single_rows(env_ids: list[str], steps: int) -> list[dict]:
         has_tma = gym.make(env_id).unwrapped.scenario.tma is not None
         variants: dict[str, dict] = {"default": {}}
         if has_tma:
-            variants["numba TMA"] = {"tma": {"kernel": "numba"}}
+            variants["filterpy TMA"] = {"tma": {"kernel": "filterpy"}}
             variants["no TMA"] = {"tma": None, "state_source": "true"}
         for name, overrides in variants.items():
             made = gym.make(env_id, **overrides)
@@ -142,7 +142,7 @@ def vector_rows(
     rows = []
     print(
         f"\n{'env':22s} {'N':>5s} {'vector steps/s':>15s} {'x single':>9s} "
-        f"{'x single numba':>15s} {'steps':>6s}"
+        f"{'x filterpy':>11s} {'steps':>6s}"
     )
     for env_id in env_ids:
         for n in num_envs:
@@ -151,8 +151,8 @@ def vector_rows(
             sps, calls = run_vector(venv, seconds)
             venv.close()
             ratio = sps / base[(env_id, "default")]
-            numba = base.get((env_id, "numba TMA"))
-            ratio_numba = sps / numba if numba else None
+            reference = base.get((env_id, "filterpy TMA"))
+            ratio_ref = sps / reference if reference else None
             rows.append(
                 dict(
                     kind="vector",
@@ -161,11 +161,11 @@ def vector_rows(
                     steps_per_s=sps,
                     vector_steps=calls,
                     ratio_to_single=ratio,
-                    ratio_to_single_numba=ratio_numba,
+                    ratio_to_single_filterpy=ratio_ref,
                 )
             )
-            numba_text = f"{ratio_numba:15.1f}" if ratio_numba else f"{'-':>15s}"
-            print(f"{env_id:22s} {n:5d} {sps:15.0f} {ratio:9.1f} {numba_text} {calls:6d}")
+            ref_text = f"{ratio_ref:11.1f}" if ratio_ref else f"{'-':>11s}"
+            print(f"{env_id:22s} {n:5d} {sps:15.0f} {ratio:9.1f} {ref_text} {calls:6d}")
     return rows
 
 

@@ -44,10 +44,20 @@ class HideFactor:
         """``a`` (1/dB)."""
         return (self.epsilon - 1.0) / (self.high_db - self.low_db)
 
+    def parameters(self, active: bool = True) -> np.ndarray:
+        """``(use_hide, epsilon, low_db, slope)`` (4,): the kernels' form of the factor."""
+        return np.array([1.0 if active else 0.0, self.epsilon, self.low_db, self.slope])
+
     def __call__(self, cs_db: np.ndarray | float) -> np.ndarray:
-        """``f(C^S)``: 1 below ``low_db``, ``epsilon`` above ``high_db``, linear between."""
+        """``f(C^S)``: 1 below ``low_db``, ``epsilon`` above ``high_db``, linear between.
+
+        :func:`bot_env.acoustics.kernels.hide_factors_kernel` (the cost kernels' own rule).
+        """
+        from bot_env.acoustics.kernels import hide_factors_kernel
+
         x = np.asarray(cs_db, dtype=float)
-        return np.clip(1.0 + self.slope * (x - self.low_db), self.epsilon, 1.0)
+        flat = np.ascontiguousarray(x).reshape(-1)
+        return hide_factors_kernel(flat, self.parameters()).reshape(x.shape)
 
 
 @dataclass(frozen=True)
@@ -92,8 +102,15 @@ class CostConfig:
         hide = HideFactor(**{k: as_float(v, f"{field}.{k}") for k, v in hide_keys.items()})
         return cls(kind=kind, weights=w, hide=hide)
 
+    def hide_parameters(self) -> np.ndarray:
+        """The hide factor's ``(use_hide, epsilon, low_db, slope)`` (4,) for this cost's kind."""
+        return self.hide.parameters(active=self.kind == "detect_and_hide")
+
     def stage_cost(self, cw_db: np.ndarray, cs_db: np.ndarray) -> np.ndarray:
         """Stage cost (dB) from per-target losses.
+
+        :func:`bot_env.acoustics.kernels.stage_costs_kernel`: the cost the env's and the
+        planner's kernels compute (``0 + term_1 + term_2 ...`` in target order).
 
         Parameters
         ----------
@@ -104,8 +121,14 @@ class CostConfig:
         -------
         np.ndarray, shape (...)
         """
-        w = np.asarray(self.weights)
-        cw = np.asarray(cw_db, dtype=float)
-        if self.kind == "detection":
-            return cw @ w
-        return (cw * self.hide(cs_db)) @ w
+        from bot_env.acoustics.kernels import stage_costs_kernel
+
+        cw, cs = np.broadcast_arrays(np.asarray(cw_db, dtype=float), np.asarray(cs_db, dtype=float))
+        k = cw.shape[-1]
+        out = stage_costs_kernel(
+            np.ascontiguousarray(cw).reshape(-1, k),
+            np.ascontiguousarray(cs).reshape(-1, k),
+            np.asarray(self.weights, dtype=float),
+            self.hide_parameters(),
+        )
+        return out.reshape(cw.shape[:-1])

@@ -1,9 +1,10 @@
 """The scenario's world model: acoustics between the platforms, limits, costs.
 
-One :class:`World` is built from a :class:`~bot_env.scenario.Scenario`. The env steps it one
-state at a time; the planner (``agents``) evaluates it for many (carrier position, target
-state) pairs at once. Both go through the same loss models and cost, so the planner's MDP is
-the env's model.
+One :class:`World` is built from a :class:`~bot_env.scenario.Scenario`. The simulator
+evaluates it for the states of its episodes (:meth:`World.state_losses`); the planner
+(``agents``) for many (carrier position, target state) pairs at once (:meth:`World.pair_costs`).
+Both go through the same numba lookup and cost (:mod:`bot_env.acoustics.kernels`), so the
+planner's MDP is the env's model, to the last bit.
 
 Loss terms for target k at horizontal range r, carrier depth z_c and target depth z_k:
 
@@ -18,12 +19,10 @@ direction), and the carrier's floor limit uses the shallowest floor depth.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from bot_env.acoustics.cache import FieldCache
-from bot_env.acoustics.field import TLField
+from bot_env.acoustics.field import FieldLookupError, TLField
 from bot_env.acoustics.loss_model import TransmissionLossModel, build_fields
 from bot_env.models.carrier import OperatingLimits
 from bot_env.scenario import Scenario
@@ -153,7 +152,7 @@ class World:
         """
         positions = np.ascontiguousarray(positions, dtype=float)
         target_xy = np.ascontiguousarray(target_xy, dtype=float)
-        packed = self._packed_fields()
+        packed = self.packed_fields()
         if packed is None:
             return self.stage_cost(positions[:, None, :], target_xy[None, :, :, :])
         from bot_env.acoustics.kernels import pair_costs_kernel
@@ -185,7 +184,7 @@ class World:
         positions = np.ascontiguousarray(positions, dtype=float)
         target_xy = np.ascontiguousarray(target_xy, dtype=float)
         groups = np.ascontiguousarray(groups, dtype=np.int64)
-        packed = self._packed_fields()
+        packed = self.packed_fields()
         if packed is None:
             costs = self.pair_costs(positions, target_xy)
             n_p = positions.shape[0]
@@ -196,7 +195,50 @@ class World:
 
         return pair_cost_group_sums_kernel(positions, target_xy, groups, int(n_groups), *packed)
 
-    def _packed_fields(self) -> tuple | None:
+    def state_losses(
+        self, carrier_xyz: np.ndarray, target_xy: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``C^W``, ``C^S`` (dB, (n, K)) and the stage cost (dB, (n,)) of n states.
+
+        Parameters
+        ----------
+        carrier_xyz : np.ndarray, shape (n, 3)
+            Carrier positions (m).
+        target_xy : np.ndarray, shape (n, K, 2)
+            The K targets' horizontal positions (m) in each state.
+
+        Raises
+        ------
+        FieldLookupError
+            If a position is not finite.
+
+        Notes
+        -----
+        :func:`bot_env.acoustics.kernels.state_losses_kernel` when the fields pack (one grid,
+        reciprocity), else :meth:`losses` and the cost's :meth:`CostConfig.stage_cost`: the
+        same lookup rule and cost either way.
+        """
+        carrier = np.ascontiguousarray(carrier_xyz, dtype=float)
+        xy = np.ascontiguousarray(target_xy, dtype=float)
+        packed = self.packed_fields()
+        if packed is None:
+            cw, cs = self.losses(carrier, xy)
+            return cw, cs, self.scenario.cost.stage_cost(cw, cs)
+        from bot_env.acoustics.kernels import state_losses_kernel
+
+        cw, cs, cost, finite = state_losses_kernel(carrier, xy, *packed)
+        if not finite:
+            raise FieldLookupError("World.state_losses: positions must be finite; got NaN or inf")
+        return cw, cs, cost
+
+    def packed_fields(self) -> tuple | None:
+        """The kernels' packed fields and cost, or None when the fields do not pack.
+
+        ``(cw_values (K, Z, R), cs_values (K, Z, R), grid (4,), cw_alpha (K,), cs_alpha (K,),
+        weights (K,), hide (4,))`` (:mod:`bot_env.acoustics.kernels`); None when the fields
+        are not on one grid or reciprocity does not hold (``C^S`` then needs a field per
+        carrier depth). Built once and kept (never pickled).
+        """
         if "_packed" in self.__dict__:
             return self.__dict__["_packed"]
         packed = None
@@ -210,54 +252,17 @@ class World:
         )
         if self.cs_fields is not None and same_grid:
             cost = self.scenario.cost
-            hide = cost.hide
             packed = (
                 np.stack([f.values for f in self.cw_fields]).astype(float),
                 np.stack([f.values for f in self.cs_fields]).astype(float),
-                np.array([ref._dr, ref._dz, ref.max_range, ref.max_depth]),
+                np.array([ref.range_step, ref.depth_step, ref.max_range, ref.max_depth]),
                 np.array([f.absorption_db_per_m for f in self.cw_fields]),
                 np.array([f.absorption_db_per_m for f in self.cs_fields]),
                 np.array(cost.weights, dtype=float),
-                np.array(
-                    [
-                        1.0 if cost.kind == "detect_and_hide" else 0.0,
-                        hide.epsilon,
-                        hide.low_db,
-                        hide.slope,
-                    ]
-                ),
+                cost.hide_parameters(),
             )
         self._packed = packed
         return packed
-
-    # ------------------------------------------------------------- one state
-    def point_losses(self, carrier_xyz: np.ndarray, target_xy: np.ndarray) -> tuple[list, list]:
-        """:meth:`losses` for one carrier position (3,) and targets (K, 2), as lists of floats.
-
-        The env's hot path (see :meth:`TLField.tl_point`); equal to :meth:`losses` (tested).
-        """
-        cx, cy, cz = (float(v) for v in carrier_xyz)
-        cw, cs = [], []
-        for k, (tx, ty) in enumerate(np.asarray(target_xy, dtype=float).tolist()):
-            r = math.hypot(tx - cx, ty - cy)
-            cw.append(self.cw_fields[k].tl_point(r, cz))
-            if self.cs_fields is not None:
-                cs.append(self.cs_fields[k].tl_point(r, cz))
-            else:
-                cs.append(float(self.carrier_loss_model.loss(cz, self.target_depths[k], r)))
-        return cw, cs
-
-    def point_cost(self, cw: list[float], cs: list[float]) -> float:
-        """Stage cost (dB) of one state from its per-target losses."""
-        cost = self.scenario.cost
-        if cost.kind == "detection":
-            return sum(a * x for a, x in zip(cost.weights, cw, strict=True))
-        hide = cost.hide
-        total = 0.0
-        for a, w, s in zip(cost.weights, cw, cs, strict=True):
-            f = min(1.0, max(hide.epsilon, 1.0 + hide.slope * (s - hide.low_db)))
-            total += a * w * f
-        return total
 
     def action_mask(self, position: np.ndarray, displacement: np.ndarray) -> np.ndarray:
         """Feasible moves from ``position`` (3,) after the nominal ``displacement`` (3,).

@@ -96,7 +96,7 @@ def predicted_uncertainty(
             x = means[k + 1]
             p = f @ p @ f.T + q
             rng = float(np.hypot(x[0] - pos[0], x[2] - pos[1]))
-            cw = mission.world.cw_fields[target].tl_point(rng, float(pos[2]))
+            cw = float(mission.world.cw_fields[target].tl(rng, float(pos[2])))
             if sc.sonar.require_detection:
                 pd = float(equation.detection_probability(se_offset - cw))
             else:

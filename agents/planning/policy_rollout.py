@@ -3,7 +3,7 @@
 A committed RL policy (``models/manifest.json``) decides from its observations, which depend on
 what the carrier hears, so its cost-to-go needs the measurements simulated too. For every
 candidate first move ``a`` and every sampled future ``s`` one branch of a
-:class:`~bot_env.envs.branching.BranchSimulator` starts from the carrier's present state (its
+:class:`~bot_env.sim.core.Simulator` starts from the carrier's present state (its
 position and previous position, its TMA's mean and covariance: :class:`BranchState`), with the
 target trajectory ``w^s`` drawn from the present belief and measurement noise and detection draws
 of its own; it applies ``a``, then lets the policy choose every later move from the branch's own
@@ -18,7 +18,6 @@ episode's history, which a branch does not have.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -27,9 +26,9 @@ import gymnasium as gym
 import numpy as np
 
 from agents.rl.algorithms import ALGOS
-from bot_env.envs.bot_env import observation_space
-from bot_env.envs.branching import BranchSimulator, BranchState
 from bot_env.mission import Mission
+from bot_env.sim import BranchState, Simulator
+from bot_env.sim.observation import observation_space
 from bot_env.validation import ConfigError, fail
 
 #: algorithms whose policies rollout can simulate (stateless given the observation)
@@ -168,24 +167,21 @@ class PolicyBranches:
 
     Notes
     -----
-    One :class:`BranchSimulator` per number of branches is built on first use and kept (the
-    number of feasible first moves changes along a mission).
+    One :class:`~bot_env.sim.core.Simulator` per number of branches is built on first use
+    and kept (the number of feasible first moves changes along a mission); it runs on the
+    mission's own world (no field is loaded again).
     """
 
     def __init__(self, mission: Mission, policy: LearnedPolicy) -> None:
         self.mission = mission
         self.policy = policy
-        self._sims: dict[int, BranchSimulator] = {}
+        self._sims: dict[int, Simulator] = {}
 
-    def simulator(self, n: int) -> BranchSimulator:
+    def simulator(self, n: int) -> Simulator:
         """The simulator of ``n`` branches (built once)."""
         sim = self._sims.get(n)
         if sim is None:
-            sim = BranchSimulator(
-                self.mission.scenario,
-                num_envs=n,
-                observation_features=self.policy.observation_features,
-            )
+            sim = Simulator(self.mission, n, self.policy.observation_features)
             self._sims[n] = sim
         return sim
 
@@ -221,18 +217,18 @@ class PolicyBranches:
         """
         a, s = len(first), targets.shape[0]
         sim = self.simulator(a * s)
+        rows = np.arange(a * s)
         rep = (a, *([1] * (targets.ndim - 1)))
-        obs, info = sim.start(
+        sim.start_branches(
             state, np.tile(targets, rep), np.tile(meas_noise, rep), np.tile(detect_draws, rep[:-1])
         )
-        base_action = int(self.policy.actions(obs[:1], info["action_mask"][:1])[0])
+        obs, _ = sim.observation(rows)
+        base_action = int(self.policy.actions(obs[:1], sim.state.mask[:1])[0])
         acts = np.repeat(np.asarray(first, dtype=np.int64), s)
         total = np.zeros(a * s)
-        with warnings.catch_warnings():  # an unmasked policy's infeasible moves are replaced
-            warnings.simplefilter("ignore", RuntimeWarning)
-            for k in range(state.steps_remaining):
-                obs, _, _, _, info = sim.step(acts)
-                total += info["cost"]
-                if k + 1 < state.steps_remaining:
-                    acts = self.policy.actions(obs, info["action_mask"])
+        for k in range(state.steps_remaining):  # an unmasked policy's moves are replaced
+            total += sim.step(rows, acts).cost
+            if k + 1 < state.steps_remaining:
+                obs, _ = sim.observation(rows)
+                acts = self.policy.actions(obs, sim.state.mask)
         return total.reshape(a, s), base_action

@@ -50,8 +50,8 @@ from agents.planning.policy_rollout import (
     parse_model_spec,
     sample_futures,
 )
-from bot_env.envs.branching import BranchState, prefix_positions
 from bot_env.mission import Mission
+from bot_env.sim import BranchState, prefix_positions
 from bot_env.validation import as_choice, as_float, as_int, fail
 
 BASES = ("best_fixed_depth", "ce", "open_loop", "rl")
@@ -216,7 +216,7 @@ class RolloutPlanner(Agent):
         """The carrier's position one step before the present (m, (3,)): its own memory.
 
         The position of its previous decision; at the first decision, the nominal course's
-        through the filtering-only prefix (:func:`~bot_env.envs.branching.prefix_positions`,
+        through the filtering-only prefix (:func:`~bot_env.sim.branches.prefix_positions`,
         the env's own float operations); for an agent started later in a mission without that
         memory, the present position less the nominal displacement.
         """

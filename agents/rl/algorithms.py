@@ -14,7 +14,7 @@ ALGOS = ("ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo")
 #: named variants of an algorithm: a row of its own in a comparison, trained with the base
 #: algorithm's hyperparameters on a changed observation (``env_kwargs``), so that the row
 #: measures the observation alone. ``maskable_ppo_planner``: MaskablePPO given, per action,
-#: the expected next-step cost under the present belief (``bot_env.envs.features``).
+#: the expected next-step cost under the present belief (``bot_env.sim.features``).
 RL_VARIANTS: dict[str, dict[str, Any]] = {
     "maskable_ppo_planner": {
         "algo": "maskable_ppo",

@@ -53,15 +53,15 @@ from typing_extensions import override
 from agents.base import Agent, Info
 from agents.rl.algorithms import RL_VARIANTS, algo_class, check_algo
 from agents.rl.hyperparameters import run_settings
-from bot_env.envs.bot_env import observation_space
 from bot_env.envs.decision_view import OBSERVATION_KEY
-from bot_env.envs.features import (
+from bot_env.mission import Mission
+from bot_env.sim.features import (
     OBSERVATION_FEATURES,
     PlannerFeatures,
     feature_bounds,
     make_features,
 )
-from bot_env.mission import Mission
+from bot_env.sim.observation import observation_space
 from bot_env.validation import ConfigError, as_float, as_int, fail
 
 #: the keys every ``models/manifest.json`` record has (``scripts/train_baselines.py``)
@@ -168,7 +168,7 @@ class RunRecord:
         The file the record comes from (``run.json`` or ``manifest.json``).
     observation_features : str or None
         The observation it was trained on: ``env_kwargs["observation_features"]`` of its run
-        (``"planner"``: the planner features appended, :mod:`bot_env.envs.features`), else
+        (``"planner"``: the planner features appended, :mod:`bot_env.sim.features`), else
         that of its record's variant ``name`` (:data:`~agents.rl.algorithms.RL_VARIANTS`);
         None: the default observation.
     """
@@ -544,7 +544,7 @@ def _agent_features(
     have. With a run record: the features it names, appended unless the env (built with
     ``env_features``) gives them itself; without one: the env's space, or, in an env of the
     default observation, the env's with any of
-    :data:`~bot_env.envs.features.OBSERVATION_FEATURES` appended, whichever the model has.
+    :data:`~bot_env.sim.features.OBSERVATION_FEATURES` appended, whichever the model has.
     """
     if record is not None:
         theirs = record.observation_features

@@ -1,10 +1,9 @@
-"""The transmission-loss field type and its fast vectorized lookup."""
+"""The transmission-loss field type: a PyRAM field on a regular grid, its lookup, its file."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -77,8 +76,21 @@ class TLField:
         """Deepest receiver depth (m) of the grid."""
         return float(self.depths[-1])
 
+    @property
+    def range_step(self) -> float:
+        """Range step (m) of the grid."""
+        return self._dr
+
+    @property
+    def depth_step(self) -> float:
+        """Depth step (m) of the grid."""
+        return self._dz
+
     def tl(self, range_m: np.ndarray | float, depth_m: np.ndarray | float) -> np.ndarray:
         """Bilinear lookup of the loss (dB) at ranges and receiver depths.
+
+        The one lookup rule of the project (:func:`bot_env.acoustics.kernels.bilinear`, the
+        kernel the env and the planner use).
 
         Parameters
         ----------
@@ -98,66 +110,33 @@ class TLField:
         FieldLookupError
             If any range or depth is NaN or infinite.
         """
-        r = np.abs(np.asarray(range_m, dtype=float))
-        z = np.asarray(depth_m, dtype=float)
-        if not (np.isfinite(r).all() and np.isfinite(z).all()):
+        from bot_env.acoustics.kernels import tl_lookup
+
+        r, z = np.broadcast_arrays(
+            np.asarray(range_m, dtype=float), np.asarray(depth_m, dtype=float)
+        )
+        out, finite = tl_lookup(
+            self._grid_values,
+            np.ascontiguousarray(r).reshape(-1),
+            np.ascontiguousarray(z).reshape(-1),
+            self._dr,
+            self._dz,
+            self.max_range,
+            self.max_depth,
+            float(self.absorption_db_per_m),
+        )
+        if not finite:
             raise FieldLookupError("TLField.tl: range_m and depth_m must be finite; got NaN or inf")
-        r, z = np.broadcast_arrays(r, z)
-        nz, nr = self.values.shape
-        fr = np.minimum(r, self.max_range) / self._dr
-        fz = np.clip(z, 0.0, self.max_depth) / self._dz
-        ir = np.minimum(fr.astype(np.intp), nr - 2)
-        iz = np.minimum(fz.astype(np.intp), nz - 2)
-        tr = fr - ir
-        tz = fz - iz
-        v = self.values
-        top = v[iz, ir] + tr * (v[iz, ir + 1] - v[iz, ir])
-        bottom = v[iz + 1, ir] + tr * (v[iz + 1, ir + 1] - v[iz + 1, ir])
-        out = top + tz * (bottom - top)
-        beyond = r > self.max_range
-        if beyond.any():
-            rb = np.maximum(r, self.max_range)
-            extra = 10.0 * np.log10(rb / self.max_range)
-            extra += self.absorption_db_per_m * (rb - self.max_range)
-            out = np.where(beyond, out + extra, out)
-        return np.asarray(out, dtype=float)
-
-    def tl_point(self, range_m: float, depth_m: float) -> float:
-        """:meth:`tl` for one (range, depth) pair, in plain Python floats.
-
-        The env evaluates a handful of single points per step, where numpy's per-call overhead
-        (about 20 us for :meth:`tl`) would dominate; this is the same bilinear rule in about
-        1 us. ``tests/bot_env/acoustics/test_field.py`` proves the two equal.
-        """
-        r = abs(float(range_m))
-        z = float(depth_m)
-        if not (math.isfinite(r) and math.isfinite(z)):
-            raise FieldLookupError("TLField.tl_point: range_m and depth_m must be finite")
-        nz, nr = self.values.shape
-        fr = min(r, self.max_range) / self._dr
-        fz = min(max(z, 0.0), self.max_depth) / self._dz
-        ir = min(int(fr), nr - 2)
-        iz = min(int(fz), nz - 2)
-        tr = fr - ir
-        tz = fz - iz
-        rows = self._rows
-        a, b = rows[iz][ir], rows[iz][ir + 1]
-        c, d = rows[iz + 1][ir], rows[iz + 1][ir + 1]
-        top = a + tr * (b - a)
-        out = top + tz * (c + tr * (d - c) - top)
-        if r > self.max_range:
-            out += 10.0 * math.log10(r / self.max_range) + self.absorption_db_per_m * (
-                r - self.max_range
-            )
-        return out
+        return out.reshape(r.shape)
 
     @property
-    def _rows(self) -> list[list[float]]:
-        rows = self.__dict__.get("_rows_cache")
-        if rows is None:
-            rows = self.values.tolist()
-            object.__setattr__(self, "_rows_cache", rows)
-        return rows
+    def _grid_values(self) -> np.ndarray:
+        """``values`` as contiguous float64 (the kernel's input), made once."""
+        values = self.__dict__.get("_values_f64")
+        if values is None:
+            values = np.ascontiguousarray(self.values, dtype=np.float64)
+            object.__setattr__(self, "_values_f64", values)
+        return values
 
     # ---------------------------------------------------------------- persistence
     def checksum(self) -> str:

@@ -1,14 +1,26 @@
-"""A numba kernel for the planner's bulk cost evaluation.
+"""The TL lookup and the stage cost, written once as numba kernels, and their bulk forms.
 
-Every carrier position against every target state.
+One bilinear rule (:func:`bilinear`: the field's grid cell, clamped depth, cylindrical
+spreading and absorption beyond the last range) and one cost combination (:func:`cost_term`:
+``alpha_k C^W_k``, times the hide factor ``f(C^S_k)`` for detect-and-hide) serve everyone:
 
-Why a hand-written kernel: building a planning window needs the stage cost of 10^6-10^7
-(position, target) pairs; numpy's :meth:`TLField.tl` runs at 3-8 million points/s and
-allocates several temporaries per pair, while this fused loop (range, two bilinear lookups
-per target, the cost combination; the ranges computed once per horizontal point of a box)
-runs at over 10^8 pairs/s on a planning box. It implements exactly
-the lookup rule of :meth:`TLField.tl` and the costs of :class:`bot_env.costs.CostConfig`;
-``tests/bot_env/test_world.py`` proves it equal to them.
+* :meth:`bot_env.acoustics.field.TLField.tl` (:func:`tl_lookup`), the loss models and the
+  figures;
+* :func:`state_losses_kernel`: the losses and cost of n (carrier, targets) states, the
+  simulator's every step;
+* :func:`pair_costs_kernel` / :func:`pair_cost_group_sums_kernel`: every carrier position
+  against every target state, the planner's bulk costs (10^6-10^7 pairs per planning window;
+  the ranges computed once per horizontal point of a box, over 10^8 pairs/s);
+* :func:`stage_costs_kernel` and :func:`hide_factors_kernel`: the cost of given losses
+  (:class:`bot_env.costs.CostConfig`).
+
+Why numba: these are the hot loops of the env and the planner; a Python or numpy version would
+be a second copy of the rule at a tenth of the speed. ``tests/bot_env/acoustics/test_kernels.py``
+checks them against the rule and the cost written out.
+
+The packed arguments (``cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide``) are
+:meth:`bot_env.world.World.packed_fields`'s: the fields of all targets on one grid, and the
+cost's weights and hide factor ``(use_hide, epsilon, low_db, slope)``.
 """
 
 from __future__ import annotations
@@ -20,7 +32,12 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def _bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
+def bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
+    """Loss (dB) of field ``k`` of ``values`` (K, Z, R) at range ``r`` >= 0 and depth ``z`` (m).
+
+    Bilinear in the grid cell (depth clamped to ``[0, max_depth]``); beyond ``max_range``,
+    the edge value plus ``10 log10(r / max_range) + alpha_k (r - max_range)``.
+    """
     nz = values.shape[1]
     nr = values.shape[2]
     rr = min(r, max_range)
@@ -43,8 +60,109 @@ def _bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
 
 
 @njit(cache=True, inline="always")
+def cost_term(weight, cw, cs, hide):
+    """One target's term of the stage cost: ``alpha C^W``, times ``f(C^S)`` with the hide factor.
+
+    ``f(x) = clip(1 + slope (x - low_db), epsilon, 1)`` (``hide = (use_hide, epsilon, low_db,
+    slope)``): 1 below ``low_db``, ``epsilon`` from ``high_db`` on, linear between.
+    """
+    if hide[0] > 0.0:
+        f = min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
+        return weight * cw * f
+    return weight * cw
+
+
+@njit(cache=True)
+def tl_lookup(values, r, z, dr, dz, max_range, max_depth, alpha):
+    """:func:`bilinear` of one field (Z, R) at m points: ranges ``r`` (m,), depths ``z`` (m,).
+
+    Returns the losses (m,) and False when a range or depth is not finite.
+    """
+    out = np.empty(r.shape[0])
+    stacked = values.reshape(1, values.shape[0], values.shape[1])
+    a = np.array([alpha])
+    finite = True
+    for i in range(r.shape[0]):
+        ri, zi = abs(r[i]), z[i]
+        if not (math.isfinite(ri) and math.isfinite(zi)):
+            finite = False
+            ri, zi = 0.0, 0.0
+        out[i] = bilinear(stacked, 0, ri, zi, dr, dz, max_range, max_depth, a)
+    return out, finite
+
+
+@njit(cache=True)
+def state_losses_kernel(
+    carrier, target_xy, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
+):
+    """``C^W``, ``C^S`` (n, K) and the stage cost (n,) of n states, and whether all were finite.
+
+    Parameters
+    ----------
+    carrier : float64 (n, 3)
+        Carrier positions (m).
+    target_xy : float64 (n, K, 2)
+        Target horizontal positions (m).
+    cw_values, ..., hide
+        The packed fields and cost (see the module docstring).
+
+    Returns
+    -------
+    cw, cs : float64 (n, K)
+        Losses (dB) at the horizontal range and the carrier's depth.
+    cost : float64 (n,)
+        ``0 + term_1 + term_2 ...`` (:func:`cost_term`), summed in target order.
+    finite : bool
+        False when a position is not finite (the row's values are then meaningless).
+    """
+    n, k_n = target_xy.shape[0], target_xy.shape[1]
+    dr, dz, max_range, max_depth = grid[0], grid[1], grid[2], grid[3]
+    cw = np.empty((n, k_n))
+    cs = np.empty((n, k_n))
+    cost = np.empty(n)
+    finite = True
+    for i in range(n):
+        cx, cy, z = carrier[i, 0], carrier[i, 1], carrier[i, 2]
+        total = 0.0
+        for k in range(k_n):
+            r = math.hypot(target_xy[i, k, 0] - cx, target_xy[i, k, 1] - cy)
+            if not (math.isfinite(r) and math.isfinite(z)):
+                finite = False
+                r, z = 0.0, 0.0
+            w = bilinear(cw_values, k, r, z, dr, dz, max_range, max_depth, cw_alpha)
+            s = bilinear(cs_values, k, r, z, dr, dz, max_range, max_depth, cs_alpha)
+            cw[i, k] = w
+            cs[i, k] = s
+            total += cost_term(weights[k], w, s, hide)
+        cost[i] = total
+    return cw, cs, cost, finite
+
+
+@njit(cache=True)
+def stage_costs_kernel(cw, cs, weights, hide):
+    """Stage costs (n,) of given losses ``cw``, ``cs`` (n, K) (:func:`cost_term`, summed)."""
+    n, k_n = cw.shape[0], cw.shape[1]
+    out = np.empty(n)
+    for i in range(n):
+        total = 0.0
+        for k in range(k_n):
+            total += cost_term(weights[k], cw[i, k], cs[i, k], hide)
+        out[i] = total
+    return out
+
+
+@njit(cache=True)
+def hide_factors_kernel(cs, hide):
+    """The hide factor ``f(C^S)`` of each loss of ``cs`` (m,) (:func:`cost_term`'s ``f``)."""
+    out = np.empty(cs.shape[0])
+    for i in range(cs.shape[0]):
+        out[i] = min(1.0, max(hide[1], 1.0 + hide[3] * (cs[i] - hide[2])))
+    return out
+
+
+@njit(cache=True, inline="always")
 def _corner_lerp(values, k, iz, tz, ir, tr):
-    """The bilinear step of :func:`_bilinear` from its cell indices and fractions."""
+    """The bilinear step of :func:`bilinear` from its cell indices and fractions."""
     a = values[k, iz, ir]
     b = values[k, iz, ir + 1]
     c = values[k, iz + 1, ir]
@@ -55,12 +173,12 @@ def _corner_lerp(values, k, iz, tz, ir, tr):
 
 @njit(cache=True)
 def _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, beyond, cw_x, cs_x):
-    """Fill, per (target state s, target k), the range part of :func:`_bilinear`.
+    """Fill, per (target state s, target k), the range part of :func:`bilinear`.
 
     For a carrier at horizontal (cx, cy): the range cell ``ir[s, k]``, its fraction
     ``tr[s, k]``, whether the range is beyond the field (``beyond``) and then the spreading +
-    absorption terms ``cw_x``/``cs_x`` that :func:`_bilinear` adds. The same operations in the
-    same order as :func:`_bilinear`, so the lookups built from them are the same floats.
+    absorption terms ``cw_x``/``cs_x`` that :func:`bilinear` adds. The same operations in the
+    same order as :func:`bilinear`, so the lookups built from them are the same floats.
     """
     dr, max_range = grid[0], grid[2]
     for s in range(target_xy.shape[0]):
@@ -89,14 +207,12 @@ def _cached_pair_cost(s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_value
         cw = _corner_lerp(cw_values, k, iz, tz, ir[s, k], tr[s, k])
         if beyond[s, k]:
             cw += cw_x[s, k]
+        cs = 0.0
         if hide[0] > 0.0:
             cs = _corner_lerp(cs_values, k, iz, tz, ir[s, k], tr[s, k])
             if beyond[s, k]:
                 cs += cs_x[s, k]
-            f = min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
-            total += weights[k] * cw * f
-        else:
-            total += weights[k] * cw
+        total += cost_term(weights[k], cw, cs, hide)
     return total
 
 
@@ -117,7 +233,7 @@ def _pair_cost_rows(
 ):
     """The loop behind both kernels: the cost of every (position, target state) pair.
 
-    Why not :func:`_bilinear` per pair: a planning window's positions come as boxes whose
+    Why not :func:`bilinear` per pair: a planning window's positions come as boxes whose
     depth axis is the fastest (consecutive positions share their horizontal point), and the
     range to every target state - a hypot, a division and the cell search - depends only on
     the horizontal point. It is computed once per run of equal (x, y) and reused for every

@@ -1,50 +1,44 @@
-"""The bearings-only tracking environment."""
+"""The bearings-only tracking environment: one episode of the simulation core behind ``Env``."""
 
 from __future__ import annotations
 
-import math
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from typing_extensions import override
 
 from bot_env.acoustics.cache import FieldCache
 from bot_env.envs.decision_view import DecisionView, decision_view
-from bot_env.envs.features import check_observation_features, feature_bounds, make_features
+from bot_env.envs.info import batched_info, single_info
 from bot_env.mission import Mission
-from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.record import EpisodeRecord, EpisodeRecorder
 from bot_env.scenario import Scenario, load_scenario
+from bot_env.sim.core import Simulator
+from bot_env.sim.features import check_observation_features
+from bot_env.sim.observation import observation_space
+from bot_env.sim.outcome import Outcome
 from bot_env.world import World
 
-# Observation bounds (see the class docstring): generous physical limits, so that a policy's
-# input is always inside its space. Positions in km, velocities in m/s, log10 std in log10(m).
-CARRIER_LOW = np.array([0.0, -1.0, -1.0, 0.0])
-CARRIER_HIGH = np.array([11.0, 1.0, 1.0, 1.0])
-TARGET_LOW = np.array([-1000.0, -1000.0, -200.0, -200.0, 0.0, 0.0, 0.0, -1.0, 0.0])
-TARGET_HIGH = np.array([1000.0, 1000.0, 200.0, 200.0, 11.0, 8.0, 8.0, 1.0, 1.0])
+ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its simulator
 
 
-def observation_space(
-    n_targets: int, observation_features: str | None = None, n_actions: int = 0
-) -> spaces.Box:
-    """The observation space of an env with ``n_targets`` targets (see :class:`BOTEnv`).
-
-    With ``observation_features="planner"`` the ``n_actions`` planner features follow
-    (:mod:`bot_env.envs.features`), each in ``[PLANNER_LOW, PLANNER_HIGH]``.
-    """
-    f_low, f_high = feature_bounds(observation_features, n_actions)
-    low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets), f_low])
-    high = np.concatenate([CARRIER_HIGH, np.tile(TARGET_HIGH, n_targets), f_high])
-    return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-
-
-class NoFeasibleMove(RuntimeError):
-    """An action mask without any move (never raised: the env holds course instead)."""
+def load_mission(
+    scenario: str | Path | dict[str, Any] | Scenario,
+    overrides: dict[str, Any],
+    field_cache: FieldCache | bool | None = None,
+) -> Mission:
+    """The mission of a scenario name, YAML path, mapping or built Scenario (with overrides)."""
+    if isinstance(scenario, Scenario):
+        if overrides:
+            raise ValueError("overrides: not allowed with an already-built Scenario")
+        sc = scenario
+    else:
+        sc = load_scenario(scenario, overrides)
+    return Mission(sc, World(sc, cache=field_cache))
 
 
 class BOTEnv(gym.Env):
@@ -113,7 +107,7 @@ class BOTEnv(gym.Env):
     ``4 + 9 K + a`` for action ``a``: the expected stage cost (dB / 100, bounds [0, 5]) of the
     next step after sending ``a`` (the nearest feasible move if ``a`` is masked), under the
     present belief, averaged over 16 fixed draws of the next target state
-    (:mod:`bot_env.envs.features`). The first ``4 + 9 K`` entries, the rewards and the
+    (:mod:`bot_env.sim.features`). The first ``4 + 9 K`` entries, the rewards and the
     episode's random stream are those of the default observation, bit for bit.
 
     ## Info
@@ -180,41 +174,20 @@ class BOTEnv(gym.Env):
                 f"render_mode: got {render_mode!r}; allowed: "
                 f"{self.metadata['render_modes']} or None"
             )
-        if isinstance(scenario, Scenario):
-            if overrides:
-                raise ValueError("overrides: not allowed with an already-built Scenario")
-            self.scenario = scenario
-        else:
-            self.scenario = load_scenario(scenario, overrides)
+        self.mission = load_mission(scenario, overrides, field_cache)
+        self.scenario = self.mission.scenario
+        self.world = self.mission.world
         self.render_mode = render_mode
-        self.world = World(self.scenario, cache=field_cache)
-        self.mission = Mission(self.scenario, self.world)
-        sc = self.scenario
-        self.lattice = sc.carrier.lattice
-        self.n_targets = sc.n_targets
-        self.action_space = spaces.Discrete(self.lattice.n_actions)
-        self._obs_box = observation_space(
-            self.n_targets, self.observation_features, self.lattice.n_actions
-        )
-        self._features = make_features(self.observation_features, self.mission)
-        self.observation_space = self._obs_box
-        self.sensor = PassiveSonarSensor(
-            sc.sonar.equation,
-            source_levels=np.array([t.source_level for t in sc.targets]),
-            tonal_frequencies=np.array([t.tonal_frequency for t in sc.targets]),
-            bearing_std_deg=sc.sonar.bearing_std_deg,
-            frequency_std_hz=sc.sonar.frequency_std_hz,
-            require_detection=sc.sonar.require_detection,
-        )
-        self._cse_offset = float(sc.target_sonar.signal_excess(sc.carrier.source_level, 0.0))
+        self.lattice = self.scenario.carrier.lattice
+        self.n_targets = self.scenario.n_targets
+        self.sim = Simulator(self.mission, 1, self.observation_features)
+        self.sensor = self.sim.sensor
+        self.action_space = gym.spaces.Discrete(self.lattice.n_actions)
+        self.observation_space = self.sim.observation_space
         self._warned_clip = False
         self._warned_infeasible = False
         self._warned_no_move = False  # per episode
-        self._no_feasible_move = False  # the present mask is the holding-course fallback
-        self._mask = np.ones(self.lattice.n_actions, dtype=bool)
-        self._t = 0
-        self._controlled = 0
-        self._bank = self._make_bank()
+        self._started = False
         self._recorder: EpisodeRecorder | None = None
         self._view: DecisionView | None = None
 
@@ -224,71 +197,35 @@ class BOTEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        sc = self.scenario
-        rng = self.np_random
-        k, n = self.n_targets, sc.total_steps
-        w0 = np.empty((k, 4))
-        for i, tgt in enumerate(sc.targets):
-            vals, vecs = np.linalg.eigh(tgt.initial_cov)
-            w0[i] = tgt.initial_mean + vecs @ (
-                np.sqrt(np.clip(vals, 0, None)) * rng.standard_normal(4)
-            )
-        eps = rng.standard_normal((n, k, 2))
-        self._meas_noise = rng.standard_normal((n + 1, k, 2))
-        self._detect_draws = rng.random((n + 1, k))
-        self._targets = np.empty((n + 1, k, 4))
-        for i, tgt in enumerate(sc.targets):
-            self._targets[:, i, :] = tgt.model.simulate(w0[i], eps[:, i, :])
-        self._carrier = np.empty((n + 1, 3))
-        self._carrier[0] = sc.carrier.position
-        self._t = 0
-        self._controlled = 0
-        if self._bank is not None:
-            self._bank.reset([0])
-        self._recorder = EpisodeRecorder(sc, seed)
+        self._recorder = EpisodeRecorder(self.scenario, seed)
         self._warned_no_move = False
-        info = self._observe(requested=None, applied=None)
-        for _ in range(sc.prefix_steps):
-            self._advance(np.zeros(3))
-            info = self._observe(requested=None, applied=None)
-        self._mask = self._compute_mask()
-        info["action_mask"] = self._mask.copy()
-        info["no_feasible_move"] = self._no_feasible_move
-        return self._viewed(self._observation(), info)
+        out = self.sim.reset(ROW, [self.np_random], each=self._record)
+        self._started = True
+        return self._reply(out)
 
     @override
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._recorder is None:
+        if not self._started:
             raise RuntimeError("step() called before reset()")
-        if self._controlled >= self.scenario.horizon_steps:
+        sim = self.sim
+        if sim.state.controlled[0] >= self.scenario.horizon_steps:
             raise RuntimeError("step() called after the episode terminated; call reset()")
-        requested = self._action_index(action)
-        mask = self._mask
-        applied = requested
-        if not mask[requested]:
-            applied = self._nearest_feasible(requested, mask)
-            if not self._warned_infeasible:
-                warnings.warn(
-                    f"BOTEnv: action {requested} "
-                    f"(move {self.lattice.offsets[requested].tolist()} m) "
-                    f"is infeasible; applying the nearest feasible move {applied} instead "
-                    "(flagged in info['action_replaced']; this warning is shown once per env)",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
-                self._warned_infeasible = True
-        self._advance(self.lattice.offsets[applied])
-        self._controlled += 1
-        info = self._observe(requested=requested, applied=applied)
-        terminated = self._controlled >= self.scenario.horizon_steps
-        if terminated:
-            self._mask, self._no_feasible_move = np.ones_like(mask), False
-        else:
-            self._mask = self._compute_mask()
-        info["action_mask"] = self._mask.copy()
-        info["no_feasible_move"] = self._no_feasible_move
+        out = sim.step(ROW, np.array([self._action_index(action)]))
+        self._record(out)
+        if out.replaced[0] and not self._warned_infeasible:
+            requested, applied = int(out.requested[0]), int(out.applied[0])  # type: ignore[index]
+            warnings.warn(
+                f"BOTEnv: action {requested} "
+                f"(move {self.lattice.offsets[requested].tolist()} m) "
+                f"is infeasible; applying the nearest feasible move {applied} instead "
+                "(flagged in info['action_replaced']; this warning is shown once per env)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+            self._warned_infeasible = True
+        terminated = bool(sim.state.controlled[0] >= self.scenario.horizon_steps)
+        obs, info = self._reply(out)
         reward = -self.scenario.reward_scale * info["cost"]
-        obs, info = self._viewed(self._observation(), info)
         return obs, float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
@@ -296,24 +233,7 @@ class BOTEnv(gym.Env):
 
         sb3-contrib's MaskablePPO convention.
         """
-        return self._mask.copy()
-
-    @property
-    def tma(self) -> Any:
-        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None).
-
-        None without TMA. The carrier's own estimate, not the truth.
-        """
-        return self._bank
-
-    def privileged(self) -> PrivilegedAccess:
-        """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
-
-        The one way to the true target states: the clairvoyant oracle (which bounds what any
-        causal policy can achieve) plans on them, and the evaluation scores an episode with
-        its record after it ran. No other agent calls it (``tests/agents/test_seam.py``).
-        """
-        return PrivilegedAccess(self)
+        return self.sim.state.mask[0].copy()
 
     def decision_view(self) -> DecisionView:
         """What the carrier knows now: the decision keys of the latest ``info`` and its observation.
@@ -327,6 +247,23 @@ class BOTEnv(gym.Env):
             raise RuntimeError("decision_view() called before reset()")
         return self._view
 
+    @property
+    def tma(self) -> Any:
+        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None).
+
+        None without TMA. The carrier's own estimate, not the truth.
+        """
+        return self.sim.tma
+
+    def privileged(self) -> PrivilegedAccess:
+        """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
+
+        The one way to the true target states: the clairvoyant oracle (which bounds what any
+        causal policy can achieve) plans on them, and the evaluation scores an episode with
+        its record after it ran. No other agent calls it (``tests/agents/test_seam.py``).
+        """
+        return PrivilegedAccess(self._truth)
+
     @override
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -337,10 +274,38 @@ class BOTEnv(gym.Env):
         return render_frame(self.privileged().episode_record(), self.world)
 
     # ------------------------------------------------------------ internals
-    def _viewed(self, obs: np.ndarray, info: dict[str, Any]) -> tuple[np.ndarray, dict]:
-        """Keep the decision view of this step (:meth:`decision_view`), return obs and info."""
-        self._view = decision_view(info, obs)
-        return obs, info
+    def _truth(self) -> tuple[np.ndarray, EpisodeRecorder]:
+        """The true target states (N + 1, K, 4) (a view) and the record (privileged)."""
+        if self._recorder is None:
+            raise RuntimeError("privileged(): call reset() first")
+        return self.sim.state.targets[0], self._recorder
+
+    def _reply(self, out: Outcome) -> tuple[np.ndarray, dict[str, Any]]:
+        """The observation and info after ``out``; warns once per episode without a move."""
+        info = single_info(batched_info(self.sim, out))
+        if info["no_feasible_move"] and not self._warned_no_move:
+            position = self.sim.state.carrier[0]
+            warnings.warn(
+                f"BOTEnv: no feasible move at time index {info['time_index']} (carrier at "
+                f"{position.tolist()} m): the nominal course leaves the operating limits; "
+                "holding course with the moves that stay closest to them (info['action_mask'], "
+                "info['no_feasible_move']; warned once per episode)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            self._warned_no_move = True
+        obs, bad = self.sim.observation(ROW)
+        if bad and not self._warned_clip:
+            warnings.warn(
+                "BOTEnv: observation outside its documented bounds (a diverged estimate?) "
+                f"at indices {bad}; clipped to the bounds (info keeps the raw values; warned "
+                "once per env)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            self._warned_clip = True
+        self._view = decision_view(info, obs[0])
+        return obs[0], info
 
     def _action_index(self, action: Any) -> int:
         """``action`` as an index in [0, n_actions), or ValueError naming the allowed values."""
@@ -357,235 +322,32 @@ class BOTEnv(gym.Env):
             raise ValueError(f"action: got {action!r}; allowed: {allowed}")
         return index
 
-    def _compute_mask(self) -> np.ndarray:
-        """The next decision's mask: the feasible moves, or the holding-course fallback."""
-        position = self._carrier[self._t]
-        mask, self._no_feasible_move = self.mission.decision_mask(position, self._t)
-        if self._no_feasible_move and not self._warned_no_move:
-            warnings.warn(
-                f"BOTEnv: no feasible move at time index {self._t} (carrier at "
-                f"{position.tolist()} m): the nominal course leaves the operating limits; "
-                "holding course with the moves that stay closest to them (info['action_mask'], "
-                "info['no_feasible_move']; warned once per episode)",
-                RuntimeWarning,
-                stacklevel=3,
-            )
-            self._warned_no_move = True
-        return mask
-
-    def _belief(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """What the carrier knows of the targets now.
-
-        Mean (K, 4), covariance (K, 4, 4) and has-estimate (K,).
-
-        With ``state_source: true`` (scenarios 1-2) the true state with zero covariance; with
-        ``tma`` (scenarios 3-4) the onboard filter's posterior (zeros and the identity where
-        there is no estimate yet), never the truth.
-        """
-        k = self.n_targets
-        if self.scenario.state_source == "true":
-            return self._targets[self._t].copy(), np.zeros((k, 4, 4)), np.ones(k, dtype=bool)
-        assert self._bank is not None  # state_source "tma" requires a tma section
-        known = self._bank.initialized[0].copy()
-        mean = np.where(known[:, None], self._bank.mean[0, :, :4], 0.0)
-        eye = np.broadcast_to(np.eye(4), (k, 4, 4))
-        cov = np.where(known[:, None, None], self._bank.cov[0, :, :4, :4], eye)
-        return mean, cov, known
-
-    def _make_bank(self) -> Any:
-        """The onboard TMA (a filter bank of one episode), or None without TMA."""
-        sc = self.scenario
-        if sc.tma is None:
-            return None
-        from bot_env.tma import FilterBank, TargetLaw
-
-        return FilterBank(
-            sc.tma,
-            sc.time_step,
-            [t.model.sigma_eps for t in sc.targets],
-            1,
-            [TargetLaw.from_target(t) for t in sc.targets],
-        )
-
-    def _nearest_feasible(self, requested: int, mask: np.ndarray) -> int:
-        applied = self.lattice.nearest_feasible(requested, mask)
-        if applied is None:  # pragma: no cover - the mask always has a move (holding_moves)
-            raise NoFeasibleMove("BOTEnv: no move in the action mask")
-        return applied
-
-    def _advance(self, move: np.ndarray) -> None:
-        t = self._t
-        self._carrier[t + 1] = self._carrier[t] + self.mission.nominal[t] + move
-        self._t = t + 1
-
-    def _carrier_velocity(self, t: int) -> np.ndarray:
-        if t == 0:
-            return self.mission.nominal[0, :2] / self.scenario.time_step
-        return (self._carrier[t, :2] - self._carrier[t - 1, :2]) / self.scenario.time_step
-
-    def _observe(self, requested: int | None, applied: int | None) -> dict[str, Any]:
-        """Losses, costs, detections and measurements at the present time; updates the TMA."""
-        sc, t = self.scenario, self._t
-        carrier = self._carrier[t]
-        states = self._targets[t]
-        cw, cs = self.world.point_losses(carrier, states[:, [0, 2]])
-        cost = self.world.point_cost(cw, cs)
-        cw_a, cs_a = np.array(cw), np.array(cs)
-        c_xy, c_v = carrier[:2], self._carrier_velocity(t)
-        if self._bank is not None:  # what the carrier hears feeds its TMA
-            se, detected, measurements = self.sensor.observe(
-                c_xy, c_v, states, cw_a, self._meas_noise[t], self._detect_draws[t]
-            )
-        else:  # the state is known: only the detections are scored
-            se = self.sensor.signal_excess(cw_a)
-            detected, measurements = self.sensor.detect(se, self._detect_draws[t]), []
-        cse = self._cse_offset - cs_a
-        counter = cse > 0.0
-        repaired, reinitialized = self._update_tma(measurements, c_xy, c_v, t)
-        terms: dict[str, Any] = {"C_W": cw_a, "C_S": cs_a}
-        if sc.cost.kind == "detect_and_hide":
-            terms["hide_factor"] = sc.cost.hide(cs_a)
-        mean, cov, known = self._belief()
-        info = {
-            "time_s": t * sc.time_step,
-            "time_index": t,
-            "step": self._controlled,
-            "steps_remaining": sc.horizon_steps - self._controlled,
-            "cost": cost,
-            "cost_terms": terms,
-            "carrier_position": carrier.copy(),
-            "belief_mean": mean,
-            "belief_cov": cov,
-            "belief_known": known,
-            "signal_excess": se,
-            "counter_signal_excess": cse,
-            "detected": detected,
-            "counter_detected": counter,
-            "action_replaced": requested is not None and requested != applied,
-            "requested_action": requested,
-            "applied_action": applied,
-        }
-        if self._bank is not None:
-            bank = self._bank
-            init = bank.initialized[0].copy()
-            info["tma_mean"] = np.where(init[:, None], bank.mean[0], np.nan)
-            info["tma_cov"] = np.where(init[:, None, None], bank.cov[0], np.nan)
-            info["tma_initialized"] = init
-            info["tma_repaired"] = repaired
-            info["tma_reinitialized"] = bool(reinitialized.any())
-            info["tma_reinitializations"] = bank.reinitializations[0].copy()
-        self._record(info, states, reinitialized)
-        return info
-
-    def _update_tma(
-        self, measurements: list, c_xy: np.ndarray, c_v: np.ndarray, t: int
-    ) -> tuple[bool, np.ndarray]:
-        """Step the trackers; (any covariance repaired, per target: track re-initialised)."""
-        bank = self._bank
-        reinitialized = np.zeros(self.n_targets, dtype=bool)
-        if bank is None:
-            return False, reinitialized
-        detected = np.array([z is not None for z in measurements])
-        z = np.array([(m.bearing, m.frequency) if m else (0.0, 0.0) for m in measurements])
-        was = bank.initialized[0].copy()
-        new = np.flatnonzero(~was & detected)
-        if new.size:
-            n = new.size
-            bank.initialize(
-                new,
-                np.tile(c_xy, (n, 1)),
-                z[new, 0],
-                z[new, 1],
-                np.full(n, t),
-                np.tile(c_v, (n, 1)),
-            )
-        stepped = np.flatnonzero(was) if t > 0 else np.zeros(0, dtype=np.int64)
-        if not stepped.size:
-            return False, reinitialized
-        carrier = np.tile(np.concatenate([c_xy, c_v]), (stepped.size, 1))
-        rep, reinitialized[stepped] = bank.step(stepped, detected[stepped], z[stepped], carrier)
-        return bool(rep.any()), reinitialized
-
-    def _observation(self) -> np.ndarray:
-        sc, t = self.scenario, self._t
-        carrier = self._carrier[t]
-        heading = self.mission.nominal_heading(t)
-        c_v = self._carrier_velocity(t)
-        values = [
-            carrier[2] / 1000.0,
-            math.sin(heading),
-            math.cos(heading),
-            (sc.horizon_steps - self._controlled) / sc.horizon_steps,
-        ]
-        true_state = sc.state_source == "true"
-        for i, target in enumerate(sc.targets):
-            depth_km = target.depth / 1000.0
-            if true_state:
-                s = self._targets[t, i]
-                sx = sy = 1.0
-                rho = 0.0
-            else:
-                assert self._bank is not None
-                if not self._bank.initialized[0, i]:
-                    values += [0.0, 0.0, 0.0, 0.0, depth_km, 0.0, 0.0, 0.0, 0.0]
-                    continue
-                s = self._bank.mean[0, i]
-                cov = self._bank.cov[0, i]
-                sx, sy = math.sqrt(max(cov[0, 0], 1.0)), math.sqrt(max(cov[2, 2], 1.0))
-                rho = min(1.0, max(-1.0, cov[0, 2] / (sx * sy)))
-            values += [
-                (s[0] - carrier[0]) / 1000.0,
-                (s[2] - carrier[1]) / 1000.0,
-                s[1] - c_v[0],
-                s[3] - c_v[1],
-                depth_km,
-                math.log10(sx),
-                math.log10(sy),
-                rho,
-                1.0,
-            ]
-        if self._features is not None:  # after the mask of this decision is set
-            mean, cov, known = self._belief()
-            feats = self._features.features(
-                carrier[None], np.array([t]), self._mask[None], mean[None], cov[None], known[None]
-            )
-            values += feats[0].tolist()
-        obs = np.array(values, dtype=np.float32)
-        low, high = self._obs_box.low, self._obs_box.high
-        clipped = np.clip(obs, low, high)
-        if not np.array_equal(clipped, obs):
-            if not self._warned_clip:
-                warnings.warn(
-                    "BOTEnv: observation outside its documented bounds (a diverged estimate?) "
-                    f"at indices {np.flatnonzero(clipped != obs).tolist()}; clipped to the "
-                    "bounds (info keeps the raw values; warned once per env)",
-                    RuntimeWarning,
-                    stacklevel=3,
-                )
-                self._warned_clip = True
-            obs = clipped
-        return obs
-
-    def _record(self, info: dict[str, Any], states: np.ndarray, reinitialized: np.ndarray) -> None:
+    def _record(self, out: Outcome) -> None:
+        """Append the episode's present time to its record (copies: the caller owns ``info``)."""
         assert self._recorder is not None
-        # copies: the caller owns the arrays of the info it is given (it may write into them)
-        tma_mean, tma_cov = info.get("tma_mean"), info.get("tma_cov")
+        sim, s = self.sim, self.sim.state
+        tma = sim.tma
+        tma_mean = tma_cov = None
+        if tma is not None:
+            init = tma.initialized[0]
+            tma_mean = np.where(init[:, None], tma.mean[0], np.nan)
+            tma_cov = np.where(init[:, None, None], tma.cov[0], np.nan)
         self._recorder.append(
-            time_s=info["time_s"],
-            controlled=info["requested_action"] is not None,
-            carrier=info["carrier_position"].copy(),
-            targets=states.copy(),
-            cost=info["cost"],
-            cw=info["cost_terms"]["C_W"].copy(),
-            cs=info["cost_terms"]["C_S"].copy(),
-            detected=info["detected"].copy(),
-            counter_detected=info["counter_detected"].copy(),
-            tma_mean=None if tma_mean is None else tma_mean.copy(),
-            tma_cov=None if tma_cov is None else tma_cov.copy(),
-            requested_action=-1 if info["requested_action"] is None else info["requested_action"],
-            applied_action=-1 if info["applied_action"] is None else info["applied_action"],
-            tma_repaired=bool(info.get("tma_repaired", False)),
-            tma_reinitialized=reinitialized.copy(),
+            time_s=float(s.t[0] * self.scenario.time_step),
+            controlled=out.requested is not None,
+            carrier=s.carrier[0].copy(),
+            targets=s.targets[0, s.t[0]].copy(),
+            cost=float(out.cost[0]),
+            cw=out.cw[0].copy(),
+            cs=out.cs[0].copy(),
+            detected=out.detected[0].copy(),
+            counter_detected=out.counter_detected[0].copy(),
+            tma_mean=tma_mean,
+            tma_cov=tma_cov,
+            requested_action=-1 if out.requested is None else int(out.requested[0]),
+            applied_action=-1 if out.applied is None else int(out.applied[0]),
+            tma_repaired=bool(out.tma_repaired[0]),
+            tma_reinitialized=out.tma_reinitialized[0].copy(),
         )
 
 
@@ -594,25 +356,24 @@ class PrivilegedAccess:
 
     Parameters
     ----------
-    env : BOTEnv
-        The env whose truth is read.
+    truth : callable
+        Returns the episode's true target states (N + 1, K, 4) and its recorder.
     """
 
-    def __init__(self, env: BOTEnv) -> None:
-        self._env = env
+    def __init__(self, truth: Callable[[], tuple[np.ndarray, EpisodeRecorder]]) -> None:
+        self._truth = truth
 
     def target_trajectories(self) -> np.ndarray:
-        """The episode's true target states, past and future, shape (N + 1, K, 4).
+        """The episode's true target states, past and future, shape (N + 1, K, 4) (a copy).
 
         Row ``t`` is the state at time ``t * time_step`` from the start (prefix included); the
         present is ``info["time_index"]``.
         """
-        if self._env._recorder is None:
-            raise RuntimeError("privileged(): call reset() first")
-        return self._env._targets.copy()
+        return self._truth()[0].copy()
 
     def episode_record(self) -> EpisodeRecord:
         """The episode so far (truth included), as an :class:`~bot_env.record.EpisodeRecord`."""
-        if self._env._recorder is None:
-            raise RuntimeError("privileged(): call reset() first")
-        return self._env._recorder.record()
+        return self._truth()[1].record()
+
+
+__all__ = ["BOTEnv", "PrivilegedAccess", "load_mission", "observation_space"]

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bot_env.validation import as_float
 
@@ -22,6 +23,47 @@ def ncv_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
     transition = np.kron(np.eye(2), f1)
     gain = np.kron(np.eye(2), k1)
     return transition, gain
+
+
+@njit(cache=True)
+def ncv_paths(w0: np.ndarray, eps: np.ndarray, f: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Target paths ``w_{t+1} = F_k w_t + G_k eps_t`` of B runs of K targets (numba).
+
+    The one implementation of the targets' motion: the env's true targets, the planner's and
+    the features' sampled futures all go through it. Each (run, target) is computed apart from
+    the others, in a fixed order of operations, so a path does not depend on its batch.
+
+    Parameters
+    ----------
+    w0 : np.ndarray, shape (B, K, 4)
+        Initial states (x, vx, y, vy) (m, m/s).
+    eps : np.ndarray, shape (N, B, K, 2)
+        Standard-normal accelerations of each step.
+    f : np.ndarray, shape (K, 4, 4)
+        Each target's ``F``.
+    g : np.ndarray, shape (K, 4, 2)
+        Each target's ``K sigma_eps`` (m/s^2 per unit draw).
+
+    Returns
+    -------
+    np.ndarray, shape (N + 1, B, K, 4)
+        States at t = 0..N.
+    """
+    n, b_n, k_n = eps.shape[0], w0.shape[0], w0.shape[1]
+    out = np.empty((n + 1, b_n, k_n, 4))
+    for b in range(b_n):
+        for k in range(k_n):
+            for r in range(4):
+                out[0, b, k, r] = w0[b, k, r]
+            for t in range(n):
+                for r in range(4):
+                    acc = 0.0
+                    for c in range(4):
+                        acc += f[k, r, c] * out[t, b, k, c]
+                    for j in range(2):
+                        acc += g[k, r, j] * eps[t, b, k, j]
+                    out[t + 1, b, k, r] = acc
+    return out
 
 
 @dataclass(frozen=True)
@@ -60,7 +102,7 @@ class NCVTargetModel:
         return self.sigma_eps**2 * (k @ k.T)
 
     def simulate(self, w0: np.ndarray, eps: np.ndarray) -> np.ndarray:
-        """Trajectories from initial states and standard-normal noise.
+        """Trajectories from initial states and standard-normal noise (:func:`ncv_paths`).
 
         Parameters
         ----------
@@ -75,12 +117,15 @@ class NCVTargetModel:
             States at t = 0..N.
         """
         f, k = ncv_matrices(self.dt)
-        k = k * self.sigma_eps
-        out = np.empty((eps.shape[0] + 1, *np.shape(w0)))
-        out[0] = w0
-        for t in range(eps.shape[0]):
-            out[t + 1] = out[t] @ f.T + eps[t] @ k.T
-        return out
+        w0 = np.asarray(w0, dtype=float)
+        eps = np.asarray(eps, dtype=float)
+        batch = np.broadcast_shapes(w0.shape[:-1], eps.shape[1:-1])
+        starts = np.ascontiguousarray(np.broadcast_to(w0, (*batch, 4)).reshape(-1, 1, 4))
+        draws = np.ascontiguousarray(
+            np.broadcast_to(eps, (eps.shape[0], *batch, 2)).reshape(eps.shape[0], -1, 1, 2)
+        )
+        out = ncv_paths(starts, draws, f[None], (k * self.sigma_eps)[None])
+        return out.reshape(eps.shape[0] + 1, *batch, 4)
 
     def mean_path(self, mean0: np.ndarray, steps: int) -> np.ndarray:
         """The mean ``F^t mean0`` at t = 0..steps, shape (steps + 1, 4) (as :meth:`moments`)."""

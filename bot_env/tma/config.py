@@ -11,7 +11,7 @@ from typing import Any
 from bot_env.models.geometry import NOMINAL_SOUND_SPEED
 from bot_env.validation import ConfigError, as_choice, as_float, as_int, check_keys, fail
 
-KERNELS = ("filterpy", "numba")
+KERNELS = ("numba", "filterpy")
 #: the value of ``prior_range_m`` / ``prior_range_std_m`` / ``prior_velocity`` that takes them
 #: from the target law
 AUTO = "auto"
@@ -87,9 +87,12 @@ class TMAConfig:
     kappa : float
         Secondary scaling parameter. The default 0 (Van der Merwe's choice) keeps ``n + kappa``
         positive for the 5-D state; ``3 - n = -2`` is the other common choice.
-    kernel : {"filterpy", "numba"}
-        Implementation of the filter: filterpy's ``UnscentedKalmanFilter`` (reference) or the
-        numba port of the same mathematics (faster, compiled on first use).
+    kernel : {"numba", "filterpy"}
+        Implementation of the filter: the numba kernel (the default, the envs' run-time filter:
+        one call for all filters, compiled on first use; :mod:`bot_env.tma.ukf_kernel`) or
+        filterpy's ``UnscentedKalmanFilter`` (the reference, filter by filter, slower:
+        ``benchmarks/tma_filter.py``; :mod:`bot_env.tma.ukf_filterpy`). The two agree to
+        rounding.
     nis_window : int
         Divergence test: the number W of latest updates whose normalised innovations squared
         (NIS, chi-square with 2 degrees of freedom each for a consistent filter) are summed;
@@ -120,7 +123,7 @@ class TMAConfig:
     alpha: float = 0.3
     beta: float = 2.0
     kappa: float = 0.0
-    kernel: str = "filterpy"
+    kernel: str = "numba"
     nis_window: int = 4
     nis_false_alarm: float = 1e-8
     reinit_window: int = 8

@@ -56,7 +56,7 @@ tma:                             # the onboard UKF (bot_env/tma); measurement no
                                  # the track's start (zero: 0 +- prior_speed_std_mps)
   prior_speed_std_mps: 5.0       # m/s per axis, with prior_velocity: zero only
   prior_f0_std_hz: 2.0           # Hz, rest frequency around the first measured frequency
-  kernel: filterpy               # reference implementation (numba: same filter, faster)
+  kernel: numba                  # the run-time kernel (filterpy: the reference, slower)
   nis_window: 4                  # divergence test on the NIS of the last 4 updates (0: off)
   nis_false_alarm: 1.0e-8        # its tail probability: threshold chi2.isf(1e-8, 8) = 53.2
 fields:

@@ -60,7 +60,7 @@ class TruthSwap:
     are garbled on entry and restored on exit, before the env steps.
     """
 
-    TRUTH = ("_targets", "_meas_noise", "_detect_draws")
+    TRUTH = ("targets", "meas_noise", "detect_draws")
     ROWS = ("targets", "cw", "cs", "cost", "detected", "counter_detected")
 
     def __init__(self, env: gym.Env) -> None:
@@ -68,11 +68,11 @@ class TruthSwap:
         self.rng = np.random.default_rng(12345)
 
     def __enter__(self) -> None:
-        b = self.base
-        self.saved = {k: getattr(b, k).copy() for k in self.TRUTH}
+        b, s = self.base, self.base.sim.state
+        self.saved = {k: getattr(s, k).copy() for k in self.TRUTH}
         for k in self.TRUTH:
-            garbage = self.rng.normal(0.0, 3e4, getattr(b, k).shape)
-            getattr(b, k)[:] = garbage.astype(getattr(b, k).dtype)
+            garbage = self.rng.normal(0.0, 3e4, getattr(s, k).shape)
+            getattr(s, k)[:] = garbage.astype(getattr(s, k).dtype)
         rows = b._recorder._rows
         self.saved_rows = {k: list(rows[k]) for k in self.ROWS}
         for k in self.ROWS:
@@ -80,7 +80,7 @@ class TruthSwap:
 
     def __exit__(self, *exc) -> None:
         for k, v in self.saved.items():
-            getattr(self.base, k)[:] = v
+            getattr(self.base.sim.state, k)[:] = v
         self.base._recorder._rows.update(self.saved_rows)
 
 

@@ -1,4 +1,4 @@
-"""The world model's bulk cost kernel equals the reference numpy path."""
+"""The world model: one TL lookup and one cost serve the env's states and the planner's pairs."""
 
 import gymnasium as gym
 import numpy as np
@@ -10,7 +10,7 @@ import bot_env  # noqa: F401
 @pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
 def test_pair_costs_kernel_equals_stage_cost(env_id):
     world = gym.make(env_id).unwrapped.world
-    assert world._packed_fields() is not None  # the kernel path is the one under test
+    assert world.packed_fields() is not None  # the kernel path is the one under test
     rng = np.random.default_rng(1)
     k = world.scenario.n_targets
     positions = rng.uniform([-5e3, -5e3, -50.0], [5e3, 5e3, 1200.0], (40, 3))
@@ -41,3 +41,43 @@ def test_pair_costs_kernel_reuses_ranges_across_depths_exactly(env_id):
     sums = world.pair_cost_group_sums(positions, targets, groups, 4)
     expected = np.stack([np.bincount(groups, weights=row, minlength=4) for row in fast])
     np.testing.assert_array_equal(sums, expected)
+
+
+@pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
+def test_the_env_and_the_planner_cost_a_state_alike(env_id):
+    """state_losses (the simulator's step) and pair_costs (the planner's window) give the same
+    floats for the same (carrier, targets), and equal each field's own lookup and the cost
+    written out: so the oracle's planned cost is the cost the env reports."""
+    world = gym.make(env_id).unwrapped.world
+    rng = np.random.default_rng(3)
+    k = world.scenario.n_targets
+    carrier = rng.uniform([-5e3, -5e3, 20.0], [5e3, 5e3, 900.0], (60, 3))
+    targets = rng.uniform(-60e3, 60e3, (60, k, 2))
+    cw, cs, cost = world.state_losses(carrier, targets)
+    pairs = np.array([world.pair_costs(carrier[[i]], targets[[i]])[0, 0] for i in range(60)])
+    np.testing.assert_array_equal(cost, pairs)
+    r = np.hypot(targets[..., 0] - carrier[:, None, 0], targets[..., 1] - carrier[:, None, 1])
+    for q in range(k):
+        np.testing.assert_allclose(
+            cw[:, q], world.cw_fields[q].tl(r[:, q], carrier[:, 2]), atol=1e-9
+        )
+        np.testing.assert_allclose(
+            cs[:, q], world.cs_fields[q].tl(r[:, q], carrier[:, 2]), atol=1e-9
+        )
+    c = world.scenario.cost
+    weights = np.asarray(c.weights)
+    if c.kind == "detection":
+        expected = (weights * cw).sum(axis=1)
+    else:  # the paper's hide factor: 1 below low_db, epsilon above high_db, linear between
+        h = c.hide
+        f = np.interp(cs, [h.low_db, h.high_db], [1.0, h.epsilon])
+        expected = (weights * cw * f).sum(axis=1)
+    np.testing.assert_allclose(cost, expected, rtol=1e-12)
+
+
+def test_a_non_finite_state_is_a_clear_error():
+    from bot_env.acoustics.field import FieldLookupError
+
+    world = gym.make("bot_env/Scenario1-v0").unwrapped.world
+    with pytest.raises(FieldLookupError, match="finite"):
+        world.state_losses(np.array([[0.0, np.nan, 100.0]]), np.zeros((1, 1, 2)))

@@ -34,7 +34,7 @@ def test_measurements_shrink_the_predicted_uncertainty(monkeypatch):
     path = (view["carrier_position"] + nominal[1:])[None]  # (1, 6, 3): the nominal course
     heard = predicted_uncertainty(mission, view, path)[0]
     field = mission.world.cw_fields[0]
-    monkeypatch.setattr(type(field), "tl_point", lambda self, r, z: 300.0)  # never detected
+    monkeypatch.setattr(type(field), "tl", lambda self, r, z: np.float64(300.0))  # never detected
     deaf = predicted_uncertainty(mission, view, path)[0]
     assert np.isfinite(heard) and np.isfinite(deaf)
     assert heard < deaf

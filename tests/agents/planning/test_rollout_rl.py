@@ -10,8 +10,8 @@ from helpers import ROOT, episode_cost
 import bot_env  # noqa: F401
 from agents.planning.policy_rollout import LearnedPolicy, PolicyBranches, sample_futures
 from agents.registry import make_agent
-from bot_env.envs.branching import BranchSimulator, BranchState, prefix_positions
 from bot_env.envs.decision_view import decision_view
+from bot_env.sim import BranchState, Simulator, prefix_positions
 from bot_env.validation import ConfigError
 
 SEEDS = range(1000, 1020)  # tuning seeds: below the comparison's 5000-5099
@@ -34,7 +34,7 @@ def test_a_branch_with_the_true_future_repeats_the_episode_bit_for_bit(env_id):
     """Started from the carrier's state with the env's own future (targets, noise, draws), a
     branch of the first move ``a`` followed by the policy is the env's episode of ``a`` then
     the policy: the same observations, masks and costs at every step, for two moves."""
-    env = gym.make(env_id, horizon_steps=9, tma={"kernel": "numba"})
+    env = gym.make(env_id, horizon_steps=9)
     base = env.unwrapped
     spec = model(env_id)
     policy = LearnedPolicy(base.mission, spec)
@@ -44,35 +44,38 @@ def test_a_branch_with_the_true_future_repeats_the_episode_bit_for_bit(env_id):
     view = decision_view(info)
     t0, r = int(view["time_index"]), int(view["steps_remaining"])
     truth = base.privileged().target_trajectories()[t0 : t0 + r + 1]
-    noise = base._meas_noise[t0 + 1 : t0 + r + 1].copy()  # the env's streams (test only)
-    draws = base._detect_draws[t0 + 1 : t0 + r + 1].copy()
-    state = BranchState.from_decision(view, base._carrier[t0 - 1])
+    truth_state = base.sim.state  # the env's own streams (test only)
+    noise = truth_state.meas_noise[0, t0 + 1 : t0 + r + 1].copy()
+    draws = truth_state.detect_draws[0, t0 + 1 : t0 + r + 1].copy()
+    state = BranchState.from_decision(view, truth_state.carrier_prev[0])
     first = np.flatnonzero(view["action_mask"])[[0, -1]]
-    sim = BranchSimulator(base.scenario, num_envs=2)
-    b_obs, b_info = sim.start(
-        state, np.stack([truth] * 2), np.stack([noise] * 2), np.stack([draws] * 2)
-    )
+    sim = Simulator(base.mission, 2)
+    rows = np.arange(2)
+    sim.start_branches(state, np.stack([truth] * 2), np.stack([noise] * 2), np.stack([draws] * 2))
+    b_obs, _ = sim.observation(rows)
     np.testing.assert_array_equal(b_obs[0], obs)  # the present, rebuilt from the belief
-    np.testing.assert_array_equal(b_info["action_mask"][0], info["action_mask"])
+    np.testing.assert_array_equal(sim.state.mask[0], info["action_mask"])
     totals = []
     for j, a in enumerate(first.tolist()):
         obs, info = replay(env, seed, before)
         acts, real_costs, k = np.array(first), [], 0
-        b_obs, _ = sim.start(
+        sim.start_branches(
             state, np.stack([truth] * 2), np.stack([noise] * 2), np.stack([draws] * 2)
         )
         act, done = a, False
         while not done:
             obs, _, done, _, info = env.step(act)
-            b_obs, _, b_done, _, b_info = sim.step(acts)
+            out = sim.step(rows, acts)
+            b_obs, _ = sim.observation(rows)
             real_costs.append(info["cost"])
             np.testing.assert_array_equal(b_obs[j], obs, err_msg=f"move {a}, step {k}")
-            np.testing.assert_array_equal(b_info["action_mask"][j], info["action_mask"])
-            assert b_info["cost"][j] == info["cost"] and b_done[j] == done
-            assert b_info["tma_reinitializations"][j].sum() == 0  # the exactness condition
+            np.testing.assert_array_equal(sim.state.mask[j], info["action_mask"])
+            b_done = sim.state.controlled[j] >= base.scenario.horizon_steps
+            assert out.cost[j] == info["cost"] and b_done == done
+            assert sim.tma.reinitializations[j].sum() == 0  # the exactness condition
             if not done:
                 act = rl.decide(obs, info)
-                acts = policy.actions(b_obs, b_info["action_mask"])
+                acts = policy.actions(b_obs, sim.state.mask)
                 assert acts[j] == act
             k += 1
         assert info["tma_reinitializations"].sum() == 0
@@ -92,11 +95,12 @@ def test_the_agent_remembers_its_previous_position_exactly():
     )
     obs, info = env.reset(seed=3)
     t0 = int(info["time_index"])
-    np.testing.assert_array_equal(prefix_positions(base.mission, t0), base._carrier[: t0 + 1])
+    carrier = base.privileged().episode_record().carrier  # one row per recorded time
+    np.testing.assert_array_equal(prefix_positions(base.mission, t0), carrier[: t0 + 1])
     done = False
     while not done:
         np.testing.assert_array_equal(
-            agent.previous_position(decision_view(info)), base._carrier[int(info["time_index"]) - 1]
+            agent.previous_position(decision_view(info)), base.sim.state.carrier_prev[0]
         )
         obs, _, done, _, info = env.step(agent.decide(obs, info))
 
@@ -174,12 +178,12 @@ def test_branch_start_checks_its_input_and_repairs_a_bad_covariance():
     view = decision_view(info)
     t0 = int(view["time_index"])
     state = BranchState.from_decision(view, prefix_positions(base.mission, t0)[t0 - 1])
-    sim = BranchSimulator(base.scenario, num_envs=2)
+    sim = Simulator(base.mission, 2)
     targets, noise, draws = np.zeros((2, 4, 1, 4)), np.zeros((2, 3, 1, 2)), np.zeros((2, 3, 1))
     with pytest.raises(ConfigError, match="targets"):
-        sim.start(state, targets[:, :3], noise, draws)
+        sim.start_branches(state, targets[:, :3], noise, draws)
     with pytest.raises(ConfigError, match="steps_remaining"):
-        sim.start(
+        sim.start_branches(
             BranchState(t0, 0, state.carrier_position, state.carrier_previous),
             *[targets, noise, draws],
         )
@@ -194,6 +198,6 @@ def test_branch_start_checks_its_input_and_repairs_a_bad_covariance():
         bad,
         state.tma_initialized,
     )
-    sim.start(broken, targets, noise, draws)
+    sim.start_branches(broken, targets, noise, draws)
     assert sim.tma.initialized.all()
     np.testing.assert_array_equal(sim.tma.mean[:, 0], np.stack([state.tma_mean[0]] * 2))

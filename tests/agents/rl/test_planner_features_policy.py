@@ -33,7 +33,7 @@ from agents.rl.policy import (
     model_run_record,
     with_features,
 )
-from bot_env.envs.bot_env import observation_space
+from bot_env.sim.observation import observation_space
 from bot_env.validation import ConfigError
 
 S1, S3 = "bot_env/Scenario1-v0", "bot_env/Scenario3-v0"

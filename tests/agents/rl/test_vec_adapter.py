@@ -32,8 +32,6 @@ def assert_same(expected, got, path="info"):
 def pair(scenario, n, **overrides):
     """(DummyVecEnv over n BOTEnvs, SB3VecEnv over a BOTVectorEnv) of the same scenario."""
     single = dict(overrides)
-    if scenario in ("scenario3", "scenario4"):
-        single["tma"] = {"kernel": "numba"}
     dummy = DummyVecEnv([lambda: BOTEnv(scenario, **single) for _ in range(n)])
     ours = SB3VecEnv(BOTVectorEnv(scenario, num_envs=n, **overrides))
     return dummy, ours

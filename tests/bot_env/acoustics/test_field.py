@@ -86,15 +86,3 @@ def test_save_load_roundtrip(tmp_path):
 def test_shape_mismatch_is_rejected():
     with pytest.raises(ValueError, match="shape"):
         TLField(np.arange(3.0), np.arange(4.0), np.zeros((3, 4)), 1.0, 100.0)
-
-
-@settings(max_examples=300, deadline=None)
-@given(st.floats(-500, 900), st.floats(-10, 50))
-def test_point_lookup_equals_vectorized_lookup(r, z):
-    f = make_field(seed=3)
-    assert f.tl_point(r, z) == pytest.approx(float(f.tl(r, z)), abs=1e-9)
-
-
-def test_point_lookup_rejects_nan():
-    with pytest.raises(FieldLookupError):
-        make_field().tl_point(float("nan"), 1.0)

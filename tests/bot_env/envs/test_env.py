@@ -118,22 +118,6 @@ def test_reward_is_minus_scaled_cost_and_terms_add_up():
         assert r == pytest.approx(-0.01 * info["cost"])
 
 
-def test_point_losses_equal_the_vectorized_world():
-    env = gym.make("bot_env/Scenario2-v0").unwrapped
-    world = env.world
-    rng = np.random.default_rng(0)
-    carriers = rng.uniform([-5e3, -5e3, 20], [5e3, 5e3, 600], (50, 3))
-    targets = rng.uniform(-30e3, 30e3, (50, 2, 2))
-    cw, cs = world.losses(carriers, targets)
-    for i in range(50):
-        pcw, pcs = world.point_losses(carriers[i], targets[i])
-        np.testing.assert_allclose(pcw, cw[i], atol=1e-9)
-        np.testing.assert_allclose(pcs, cs[i], atol=1e-9)
-        assert world.point_cost(pcw, pcs) == pytest.approx(
-            float(world.stage_cost(carriers[i], targets[i]))
-        )
-
-
 def test_cost_is_the_field_at_the_carrier():
     """C^W is the target's own PyRAM field read at the carrier's range and depth."""
     env = gym.make("bot_env/Scenario1-v0").unwrapped

@@ -1,18 +1,17 @@
-"""BOTVectorEnv: N episodes as arrays, bit-identical to N BOTEnvs; its kernels; its surface.
+"""BOTVectorEnv: Gymnasium's vector layer over the simulation core, and its surface.
 
-The central test (``test_equals_independent_botenvs``) runs N BOTEnvs by hand with Gymnasium's
-NEXT_STEP autoreset (an env that terminated is reset, without a seed, at the next step, with
-reward 0) and collects their infos with ``VectorEnv._add_info``, exactly as ``SyncVectorEnv``
-does; the vector env's observations, rewards, flags and infos (every key, dtype, shape, the
-``_key`` masks and the key order) must be equal to them, ``np.testing.assert_array_equal``,
-no tolerance. With TMA the BOTEnvs use ``tma={"kernel": "numba"}``, the kernel the vector env
-batches. Nothing is compared to a tolerance except the batched UKF against filterpy (the
-reference implementation, a different float computation: 1e-8, as for the numba kernel).
+Episode i of the vector env is ``BOTEnv.reset(seed=s_i)``'s by construction (both are the
+simulator; each episode is computed apart from the others). The central test says so once for
+every scenario: it runs N BOTEnvs by hand with Gymnasium's NEXT_STEP autoreset (an env that
+terminated is reset, without a seed, at the next step, with reward 0) and collects their infos
+with ``VectorEnv._add_info``, exactly as ``SyncVectorEnv`` does; the vector env's observations,
+rewards, flags and infos (every key, dtype, shape, the ``_key`` masks and the key order) must be
+equal to them, bit for bit. The rest is the vector layer: seeds, partial resets, autoreset,
+spaces, warnings and errors.
 """
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import gymnasium as gym
@@ -24,18 +23,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 import bot_env
 from bot_env.envs.bot_env import BOTEnv
-from bot_env.envs.vector_env import (
-    PY_HYPOT_PORTED,
-    BOTVectorEnv,
-    losses_kernel,
-    ranges_kernel,
-)
-from bot_env.scenario import read_scenario_dict
+from bot_env.envs.vector_env import BOTVectorEnv
 from bot_env.validation import ConfigError
 
 IDS = sorted(bot_env.SCENARIO_IDS)
 SCENARIOS = [bot_env.SCENARIO_IDS[i] for i in IDS]
-TMA_SCENARIOS = ("scenario3", "scenario4")
 INFEASIBLE = r"(BOTEnv|BOTVectorEnv): action \d+ .* is infeasible"
 
 
@@ -55,9 +47,6 @@ class Reference:
     """N independent BOTEnvs stepped as SyncVectorEnv (NEXT_STEP autoreset) steps them."""
 
     def __init__(self, scenario, n, **overrides):
-        tma = overrides.get("tma", {} if scenario in TMA_SCENARIOS else None)
-        if tma is not None:  # the kernel the vector env batches
-            overrides = {**overrides, "tma": {**tma, "kernel": "numba"}}
         self.envs = [BOTEnv(scenario, **overrides) for _ in range(n)]
         self.n = n
         self.autoreset = np.zeros(n, dtype=bool)
@@ -174,7 +163,7 @@ def test_equals_independent_botenvs(scenario):
 
 @pytest.mark.parametrize("scenario", ["scenario1", "scenario3", "scenario4"])
 def test_equals_independent_botenvs_with_planner_features(scenario):
-    """The same comparison with ``observation_features="planner"`` (bot_env/envs/features.py):
+    """The same comparison with ``observation_features="planner"`` (bot_env/sim/features.py):
     the vector env's features, computed for all envs in one batch, are BOTEnv's."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=INFEASIBLE)
@@ -183,29 +172,10 @@ def test_equals_independent_botenvs_with_planner_features(scenario):
     assert steps > 2 * venv.scenario.horizon_steps + 1
 
 
-def test_equals_independent_botenvs_many_envs_correlated_prior():
-    """N = 16 in scenario 3, with a target prior whose covariance is not diagonal (the initial
-    draw goes through a full eigenvector matrix) and a shorter horizon."""
-    spec = read_scenario_dict("scenario3")
-    target = dict(spec["targets"][0])
-    target.pop("initial_std")
-    target["initial_cov"] = [
-        [1.0e6, 300.0, 4.0e5, 20.0],
-        [300.0, 1.0, 150.0, 0.2],
-        [4.0e5, 150.0, 9.0e5, 80.0],
-        [20.0, 0.2, 80.0, 1.5],
-    ]
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=INFEASIBLE)
-        run_both("scenario3", 16, seed=7, episodes=2, targets=[target], horizon_steps=6)
-
-
 @pytest.mark.parametrize(
     "overrides",
     [
         {"state_source": "true", "horizon_steps": 3},  # the TMA runs, the agent sees the truth
-        {"tma": None, "state_source": "true", "horizon_steps": 3},  # scenario 3 without TMA
-        {"sonar": {"require_detection": False}, "horizon_steps": 3},  # always measured
         {"sonar": {"se_sigma_db": 6.0}, "horizon_steps": 3},  # random detections (the draws)
     ],
 )
@@ -217,7 +187,7 @@ def test_equals_independent_botenvs_other_configurations(overrides):
 
 def test_equals_sync_vector_env_through_make_vec():
     """The registered vector entry point against Gymnasium's own SyncVectorEnv of BOTEnvs."""
-    kw = {"horizon_steps": 4, "tma": {"kernel": "numba"}}
+    kw = {"horizon_steps": 4}
     sync = gym.make_vec("bot_env/Scenario4-v0", num_envs=3, vectorization_mode="sync", **kw)
     vec = gym.make_vec(
         "bot_env/Scenario4-v0", num_envs=3, vectorization_mode="vector_entry_point", **kw
@@ -269,78 +239,6 @@ def test_seed_lists_partial_resets_and_mixed_autoresets(features):
         requested = got[4]["requested_action"].tolist()
         mixed |= None in requested and any(r is not None for r in requested)
     assert mixed
-
-
-# --------------------------------------------------------------------------------------------
-# the vectorized pieces, each against the scalar code it replaces
-# --------------------------------------------------------------------------------------------
-
-
-@pytest.mark.skipif(not PY_HYPOT_PORTED, reason="the port is used on Python 3.10/3.11 only")
-def test_python_hypot_port_equals_math_hypot():
-    rng = np.random.default_rng(0)
-    n = 400_000
-    blocks = []
-    for scale in (1.0, 4.0e4, 1.0e-300, 1.0e300, 1.0e-310):
-        x = rng.uniform(-1, 1, n) * scale
-        y = rng.uniform(-1, 1, n) * scale * rng.choice([1.0, 1e-3, 1e-9, 0.0], n)
-        blocks.append(np.stack([x, y], axis=1))
-    pairs = np.concatenate(blocks)
-    edge = [(0.0, 0.0), (-0.0, 5.0), (3.0, -4.0), (2.0, 2.0), (5e-324, 0.0), (1e308, 1e308)]
-    pairs = np.concatenate([pairs, np.array(edge)])
-    carrier = np.zeros((pairs.shape[0], 3))
-    got = ranges_kernel(carrier, pairs[:, None, :])[:, 0]
-    expected = np.array(list(map(math.hypot, pairs[:, 0].tolist(), pairs[:, 1].tolist())))
-    np.testing.assert_array_equal(got, expected)
-    assert (np.hypot(pairs[:, 0], pairs[:, 1]) != expected).any()  # why the port exists
-
-
-@pytest.mark.parametrize("scenario", ["scenario2", "scenario4"])
-def test_losses_kernel_equals_point_losses_and_point_cost(scenario):
-    """Random states, some beyond the field's range or outside its depths (clamped)."""
-    venv = BOTVectorEnv(scenario, num_envs=1)
-    world = venv.world
-    rng = np.random.default_rng(1)
-    n, k = 3000, venv.n_targets
-    carrier = np.column_stack(
-        [rng.uniform(-5e3, 5e3, n), rng.uniform(-5e3, 5e3, n), rng.uniform(-50.0, 1200.0, n)]
-    )
-    targets = rng.uniform(-45e3, 45e3, (n, k, 2))
-    ranges = ranges_kernel(carrier, targets)
-    cw, cs, cost, finite = losses_kernel(ranges, carrier[:, 2].copy(), *world._packed_fields())
-    assert finite
-    assert (ranges > world.cw_fields[0].max_range).any()
-    for i in range(n):
-        w, s = world.point_losses(carrier[i], targets[i])
-        assert cw[i].tolist() == w and cs[i].tolist() == s
-        assert cost[i] == world.point_cost(w, s)
-    _, _, _, finite = losses_kernel(np.full((1, k), np.nan), np.zeros(1), *world._packed_fields())
-    assert not finite
-
-
-def test_measurements_equal_the_sensor():
-    """The vectorized bearing and frequency against PassiveSonarSensor.observe (one scan of
-    one carrier, the single env's call), every target detected (TL 0 dB)."""
-    venv = BOTVectorEnv("scenario3", num_envs=1)
-    rng = np.random.default_rng(2)
-    n = 2000
-    c_xy, c_v = rng.uniform(-5e3, 5e3, (n, 2)), rng.normal(0.0, 5.0, (n, 2))
-    states = np.column_stack(
-        [
-            rng.uniform(-3e4, 3e4, n),
-            rng.normal(0, 5, n),
-            rng.uniform(-3e4, 3e4, n),
-            rng.normal(0, 5, n),
-        ]
-    )[:, None, :]
-    noise = rng.standard_normal((n, 1, 2))
-    b, f = venv._measurements(c_xy, c_v, states, noise)
-    for i in range(n):
-        _, detected, (z,) = venv.sensor.observe(
-            c_xy[i], c_v[i], states[i], np.zeros(1), noise[i], np.zeros(1)
-        )
-        assert detected.all() and z is not None
-        assert (z.bearing, z.frequency) == (b[i, 0], f[i, 0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -581,8 +479,8 @@ def test_bad_seeds_and_options_are_clear_errors():
 def test_track_reinitializations_equal_botenvs():
     """Two episodes whose divergence test fires (close passes: seed 6114 of the issue's
     reproducer and seed 31016, with random feasible moves drawn from
-    ``default_rng(10000 + seed)``): the vector env restarts the same tracks at the same steps
-    through TargetTracker's own code, and its ``tma_reinitialized`` /
+    ``default_rng(10000 + seed)``): the vector env restarts the same tracks at the same steps,
+    and its ``tma_reinitialized`` /
     ``tma_reinitializations`` infos equal the BOTEnvs', bit for bit."""
     seeds = [6114, 31016]
     zero = {"prior_velocity": "zero"}  # the velocity prior these close passes diverged with

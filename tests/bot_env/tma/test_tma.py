@@ -384,7 +384,7 @@ def test_numba_kernel_equals_filterpy(seed):
     rng = np.random.default_rng(seed)
     headings = list(rng.uniform(-math.pi, math.pi, 5))  # four manoeuvres
     cxy, cv = carrier_legs(headings, 12)
-    cfg = TMAConfig(sigma_eps=float(rng.uniform(1e-3, 1e-2)))
+    cfg = TMAConfig(sigma_eps=float(rng.uniform(1e-3, 1e-2)), kernel="filterpy")
     ref = TargetTracker(cfg, DT, SIGMA)
     fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA)
     f, _ = process_model(cfg, DT)
@@ -413,10 +413,10 @@ def test_numba_kernel_equals_filterpy(seed):
 
 def test_config_defaults_and_round_trip():
     cfg = TMAConfig()
-    assert cfg.kernel == "filterpy" and cfg.bearing_std_deg == 1.0
+    assert cfg.kernel == "numba" and cfg.bearing_std_deg == 1.0
     assert TMAConfig.from_dict(None) == cfg
     assert TMAConfig.from_dict(cfg.to_dict()) == cfg
-    assert TMAConfig.from_dict({"alpha": 0.5, "kernel": "numba"}).alpha == 0.5
+    assert TMAConfig.from_dict({"alpha": 0.5, "kernel": "filterpy"}).alpha == 0.5
 
 
 @pytest.mark.parametrize(
@@ -525,7 +525,7 @@ def test_kernels_report_the_same_nis():
     """The NIS each kernel reports: filterpy's and numba's to rounding (the divergence test
     of the bank sees one number, whichever kernel computed it)."""
     rng = np.random.default_rng(9)
-    cfg = TMAConfig(sigma_eps=SIGMA)
+    cfg = TMAConfig(sigma_eps=SIGMA, kernel="filterpy")
     truth, cxy, cv = scenario(rng, SIGMA, 20)
     ref = TargetTracker(cfg, DT, SIGMA)
     fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA)

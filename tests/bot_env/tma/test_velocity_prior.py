@@ -203,7 +203,7 @@ def test_restart_prior_uses_the_setting():
     f = np.eye(5)
     f[0, 1] = f[2, 3] = DT
     for setting in ("auto", "zero"):
-        cfg = TMAConfig(**{**AUTO, "prior_velocity": setting})
+        cfg = TMAConfig(**{**AUTO, "prior_velocity": setting, "kernel": "filterpy"})
         ref = TargetTracker(cfg, DT, SIGMA, law())
         fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA, law())
         batch = FilterBank(fast.config, DT, [SIGMA], 1, [law()])
@@ -248,8 +248,8 @@ def test_vector_env_equals_botenvs_for_both_settings(setting):
     tma = {"prior_velocity": setting}
     seeds = [21, 22]
     venv = BOTVectorEnv("scenario3", num_envs=2, horizon_steps=3, tma=tma)
-    refs = [BOTEnv("scenario3", horizon_steps=3, tma={**tma, "kernel": "numba"}) for _ in seeds]
-    slow = BOTEnv("scenario3", horizon_steps=3, tma=tma)
+    refs = [BOTEnv("scenario3", horizon_steps=3, tma=tma) for _ in seeds]
+    slow = BOTEnv("scenario3", horizon_steps=3, tma={**tma, "kernel": "filterpy"})
     obs_v, info_v = venv.reset(seed=seeds)
     outs = [r.reset(seed=s) for r, s in zip(refs, seeds, strict=True)]
     obs_s, _ = slow.reset(seed=seeds[0])

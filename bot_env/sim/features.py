@@ -8,7 +8,7 @@ decision at time index ``t`` (carrier at ``p_t``, nominal displacement ``d_t``):
     feature[a] = mean_s c(p_t + d_t + offset[b(a)], w_{t+1}^s) / 100     (dB / 100)
 
 * ``b(a)`` is the move the env applies for ``a``: ``a`` itself if the mask allows it, else the
-  nearest feasible move (``ActionLattice.nearest_feasible``, as ``BOTEnv._nearest_feasible``),
+  nearest feasible move (``ActionLattice.nearest_feasible``, as the simulator applies it),
   so that a feature says what the action will really cost;
 * ``w_{t+1}^s`` are ``S = PLANNER_DRAWS`` draws of the joint next target state, from a fixed set
   of standard normals ``z^s`` (common random numbers: drawn once at construction from a
@@ -31,7 +31,7 @@ decision at time index ``t`` (carrier at ``p_t``, nominal displacement ``d_t``):
 
 Computation: two numba kernels for a batch of decisions (the draws mapped through each belief;
 every move's next position against them, the mean in draw order), then the applied-move
-lookup. BOTEnv calls it with a batch of one, BOTVectorEnv with its N envs at once; every
+lookup. The simulator calls it for its episodes (one for BOTEnv, N for BOTVectorEnv); every
 row is computed by the same code independently of the others, so the vector env's features
 equal N BOTEnvs' bit for bit (``tests/bot_env/envs/test_vector_env.py``). The Cholesky
 factor, the mapping and the mean are written out in the kernel (not numpy's ``cholesky`` and
@@ -199,7 +199,7 @@ def mean_costs_kernel(
     target_xy : float64 (n, S, K, 2)
         Each row's draws (:func:`next_target_xy`).
     cw_values, ..., hide
-        The packed fields and cost of ``World._packed_fields`` (``pair_costs_kernel``'s).
+        The packed fields and cost of ``World.packed_fields`` (``pair_costs_kernel``'s).
     """
     n, a_n = positions.shape[0], offsets.shape[0]
     out = np.empty((n, a_n))
@@ -305,7 +305,8 @@ class PlannerFeatures:
         """The law each row draws from: its belief, or the prior law where ``known`` is False.
 
         Shapes (n, K, 4) and (n, K, 4, 4) for times ``t`` (n,) and a belief as
-        ``BOTEnv._belief``'s, batched: mean (n, K, 4), cov (n, K, 4, 4), known (n, K).
+        :meth:`bot_env.sim.core.Simulator.belief`'s: mean (n, K, 4), cov (n, K, 4, 4), known
+        (n, K).
         """
         tt = np.minimum(np.asarray(t, dtype=np.int64), self.mission.total_steps)
         m = np.where(known[..., None], mean, self.prior_mean[tt])
@@ -339,13 +340,13 @@ class PlannerFeatures:
         masks : np.ndarray of bool, shape (n, A)
             The moves the env accepts for the next step (its ``action_mask``).
         mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)
-            The belief (``BOTEnv._belief`` per row).
+            The belief (:meth:`bot_env.sim.core.Simulator.belief`).
         """
         t = np.asarray(t, dtype=np.int64)
         xy = self.next_xy(t, mean, cov, known)
         d = self._nominal[np.minimum(t, self.mission.total_steps - 1)]
         start = np.ascontiguousarray(np.asarray(positions, dtype=float) + d)
-        packed = self.world._packed_fields()  # cached by the world (never pickled with us)
+        packed = self.world.packed_fields()  # cached by the world (never pickled with us)
         if packed is not None:
             costs = mean_costs_kernel(start, self._offsets, xy, *packed)
         else:  # fields on different grids, or no reciprocity: World.pair_costs, row by row

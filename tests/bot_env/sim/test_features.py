@@ -1,4 +1,4 @@
-"""The observation option ``observation_features="planner"`` (bot_env/envs/features.py).
+"""The observation option ``observation_features="planner"`` (bot_env/sim/features.py).
 
 The features are checked against an independent computation (numpy's Cholesky, the motion
 model's matrices, ``World.pair_costs`` and ``ActionLattice.nearest_feasible``); the option must
@@ -19,15 +19,16 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.utils.passive_env_checker import check_obs
 
 import bot_env
-from bot_env.envs.bot_env import BOTEnv, observation_space
-from bot_env.envs.features import (
+from bot_env.envs.bot_env import BOTEnv
+from bot_env.envs.vector_env import BOTVectorEnv
+from bot_env.sim.features import (
     PLANNER_DRAWS,
     PLANNER_HIGH,
     PLANNER_LOW,
     PlannerFeatures,
     psd_cholesky,
 )
-from bot_env.envs.vector_env import BOTVectorEnv
+from bot_env.sim.observation import observation_space
 from bot_env.validation import ConfigError
 
 IDS = sorted(bot_env.SCENARIO_IDS)
@@ -75,7 +76,7 @@ def independent_costs(env: BOTEnv, info) -> np.ndarray:
     """The expected next-step cost (dB, (A,)) of each action, computed apart from the env's
     kernels: numpy's Cholesky of the belief (zero for a known state), F and K sigma_eps of the
     motion model, the move the lattice applies, ``World.pair_costs`` and numpy's mean."""
-    feats: PlannerFeatures = env._features
+    feats: PlannerFeatures = env.sim.features
     mission = env.mission
     t = int(info["time_index"])
     mean, cov, known = info["belief_mean"], info["belief_cov"], info["belief_known"]
@@ -134,7 +135,7 @@ def test_features_equal_an_independent_computation(scenario):
     steps = episode(env, seed=4)
     for obs, _, _, info in steps[:4] + steps[-2:]:
         expected = independent_costs(env, info)
-        got = env._features.expected_costs(
+        got = env.sim.features.expected_costs(
             info["carrier_position"][None],
             np.array([info["time_index"]]),
             info["action_mask"][None],
@@ -153,7 +154,7 @@ def test_a_known_state_gives_the_greedy_law_exactly():
     with the target's process noise only (L = 0): F w + K sigma_eps eps."""
     env = BOTEnv("scenario1", **PLANNER)
     _, info = env.reset(seed=0)
-    feats = env._features
+    feats = env.sim.features
     xy = feats.next_xy(
         np.array([0]), info["belief_mean"][None], info["belief_cov"][None], np.array([[True]])
     )[0]
@@ -205,8 +206,8 @@ def test_before_a_track_the_features_use_the_prior_law():
         np.testing.assert_allclose(obs[d:], independent_costs(env, info) / 100.0, rtol=1e-6)
     law = env.scenario.targets[0]
     m, c = env.mission.target_models[0].moments(law.initial_mean, law.initial_cov, 7)
-    np.testing.assert_allclose(env._features.prior_mean[7, 0], m, rtol=1e-14)
-    np.testing.assert_allclose(env._features.prior_cov[7, 0], c, rtol=1e-14)
+    np.testing.assert_allclose(env.sim.features.prior_mean[7, 0], m, rtol=1e-14)
+    np.testing.assert_allclose(env.sim.features.prior_cov[7, 0], c, rtol=1e-14)
 
 
 def test_an_infeasible_move_has_the_cost_of_the_move_applied():
@@ -324,15 +325,15 @@ def test_same_seed_same_features_and_fixed_draws():
     """The draws are fixed per scenario (not the episode's generator): two envs, or one env
     reset twice with the same seed, or a pickled copy, give the same features."""
     a, b = BOTEnv("scenario3", **PLANNER), BOTEnv("scenario3", **PLANNER)
-    np.testing.assert_array_equal(a._features.z0, b._features.z0)
-    np.testing.assert_array_equal(a._features.eps, b._features.eps)
+    np.testing.assert_array_equal(a.sim.features.z0, b.sim.features.z0)
+    np.testing.assert_array_equal(a.sim.features.eps, b.sim.features.eps)
     ea, eb = episode(a, seed=5), episode(b, seed=5)
     again = episode(a, seed=5)
     for (oa, *_), (ob, *_), (oc, *_) in zip(ea, eb, again, strict=True):
         np.testing.assert_array_equal(oa, ob)
         np.testing.assert_array_equal(oa, oc)
     other = BOTEnv("scenario1", **PLANNER)
-    assert not np.array_equal(other._features.z0[:, 0], a._features.z0[:, 0])  # per scenario
+    assert not np.array_equal(other.sim.features.z0[:, 0], a.sim.features.z0[:, 0])  # per scenario
     a.reset(seed=8)
     for act in (a.lattice.zero_action, 0):
         a.step(act)
@@ -358,7 +359,7 @@ def test_fields_that_do_not_pack_give_the_same_features():
         info["belief_cov"][None],
         info["belief_known"][None],
     )
-    packed = env._features.expected_costs(*args)
-    env.world._packed = None  # what World._packed_fields caches when the fields do not pack
-    unpacked = env._features.expected_costs(*args)
+    packed = env.sim.features.expected_costs(*args)
+    env.world._packed = None  # what World.packed_fields caches when the fields do not pack
+    unpacked = env.sim.features.expected_costs(*args)
     np.testing.assert_allclose(unpacked, packed, rtol=1e-9)

@@ -1,0 +1,444 @@
+"""The simulation core: N episodes of one scenario as arrays, and what advances them.
+
+:class:`Simulator` is the one model of the world. The single env is a simulator of one
+episode behind Gymnasium's ``Env`` (:class:`bot_env.envs.bot_env.BOTEnv`), the vector env one
+of N episodes behind ``VectorEnv`` (:class:`bot_env.envs.vector_env.BOTVectorEnv`), and the
+planner's branches start one from the carrier's present knowledge (:meth:`Simulator.
+start_branches`). Every physical relation it uses is written once, where it belongs:
+
+=====================  =======================================================================
+carrier motion         ``p_{t+1} = p_t + d_t + a`` (:meth:`Simulator.step`), the nominal course
+                       ``d_t`` and the feasible moves (:meth:`bot_env.mission.Mission.
+                       decision_masks`)
+target motion          the NCV law (:func:`bot_env.models.targets.ncv_paths`), drawn at reset
+                       (:mod:`bot_env.sim.draws`)
+TL lookup and cost     :meth:`bot_env.world.World.state_losses` (the numba kernel the
+                       planner's bulk costs use too)
+sensing                the sonar equation both ways, detection, ``h(x)`` plus noise
+                       (:class:`bot_env.models.sensor.PassiveSonarSensor`)
+TMA                    the filter bank (:class:`bot_env.tma.bank.FilterBank`)
+belief, observation    :meth:`Simulator.belief`, :mod:`bot_env.sim.observation`,
+                       :mod:`bot_env.sim.features`
+=====================  =======================================================================
+
+Each episode is computed apart from the others (elementwise array operations and numba
+kernels that loop over rows), so episode i of a batch of N is the episode of a batch of one
+with the same draws: the single env and the vector env cannot drift.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from bot_env.mission import Mission
+from bot_env.models.sensor import PassiveSonarSensor
+from bot_env.sim.branches import BranchState
+from bot_env.sim.draws import EpisodeDraws, TargetLaws
+from bot_env.sim.features import check_observation_features, make_features
+from bot_env.sim.observation import clipped, observation_rows, observation_space
+from bot_env.sim.outcome import Outcome
+from bot_env.sim.state import EpisodeArrays
+from bot_env.validation import fail
+
+Observer = Callable[[Outcome], None]
+
+
+def make_sensor(mission: Mission) -> PassiveSonarSensor:
+    """The carrier's sonar of a scenario (its targets' source levels and tonals)."""
+    sc = mission.scenario
+    return PassiveSonarSensor(
+        sc.sonar.equation,
+        source_levels=np.array([t.source_level for t in sc.targets]),
+        tonal_frequencies=np.array([t.tonal_frequency for t in sc.targets]),
+        bearing_std_deg=sc.sonar.bearing_std_deg,
+        frequency_std_hz=sc.sonar.frequency_std_hz,
+        require_detection=sc.sonar.require_detection,
+    )
+
+
+def make_filter_bank(mission: Mission, n: int) -> Any:
+    """The onboard TMA of ``n`` episodes (None in a scenario without TMA)."""
+    sc = mission.scenario
+    if sc.tma is None:
+        return None
+    from bot_env.tma import FilterBank, TargetLaw
+
+    return FilterBank(
+        sc.tma,
+        sc.time_step,
+        [t.model.sigma_eps for t in sc.targets],
+        n,
+        [TargetLaw.from_target(t) for t in sc.targets],
+    )
+
+
+class Simulator:
+    """N episodes of one scenario (see the module docstring).
+
+    Parameters
+    ----------
+    mission : Mission
+        The scenario's static model (world, lattice, limits, course, targets' laws).
+    n : int
+        Number of episodes N.
+    observation_features : None or "planner"
+        Extra observation entries (:mod:`bot_env.sim.features`).
+
+    Attributes
+    ----------
+    state : EpisodeArrays
+        The episodes' arrays.
+    tma : FilterBank or None
+        The episodes' onboard TMA (None without TMA).
+    sensor : PassiveSonarSensor
+        The carrier's sonar.
+    observation_space : gymnasium.spaces.Box
+        The space of one episode's observation.
+    """
+
+    def __init__(self, mission: Mission, n: int, observation_features: str | None = None) -> None:
+        sc = mission.scenario
+        self.mission = mission
+        self.scenario = sc
+        self.world = mission.world
+        self.lattice = mission.lattice
+        self.n = int(n)
+        self.n_targets = k = sc.n_targets
+        self.observation_features = check_observation_features(observation_features)
+        self.features = make_features(self.observation_features, mission)
+        self.observation_space = observation_space(
+            k, self.observation_features, self.lattice.n_actions
+        )
+        self.sensor = make_sensor(mission)
+        self.tma = make_filter_bank(mission, self.n)
+        self.state = EpisodeArrays.zeros(self.n, sc.total_steps, k, self.lattice.n_actions)
+        self.laws = TargetLaws.from_targets(sc.targets)
+        #: signal excess of the carrier's noise at a target's sonar at zero loss (dB)
+        self.counter_offset = float(sc.target_sonar.signal_excess(sc.carrier.source_level, 0.0))
+        #: the belief is the true state (scenarios 1-2; a TMA, if any, still runs)
+        self.true_state = sc.state_source == "true"
+        steps = range(sc.total_steps + 1)
+        self._sin_heading = np.array([math.sin(mission.nominal_heading(t)) for t in steps])
+        self._cos_heading = np.array([math.cos(mission.nominal_heading(t)) for t in steps])
+        self._target_depth = np.array([t.depth for t in sc.targets], dtype=float)
+        self._nominal = mission.nominal
+        self._dt = float(sc.time_step)
+
+    # ------------------------------------------------------------------ life cycle
+
+    def reset(
+        self, rows: np.ndarray, rngs: Sequence[np.random.Generator], each: Observer | None = None
+    ) -> Outcome:
+        """New episodes in ``rows``, each drawn from its generator; runs the prefix.
+
+        Returns the outcome of the first decision's time; ``each`` (if given) receives the
+        outcome of every time observed, the filtering-only prefix included.
+        """
+        sc, s = self.scenario, self.state
+        rows = np.asarray(rows, dtype=np.int64)
+        draws = EpisodeDraws.draw(rngs, sc.total_steps, self.n_targets)
+        s.targets[rows] = draws.target_paths(self.laws)
+        s.meas_noise[rows] = draws.meas_noise
+        s.detect_draws[rows] = draws.detect_draws
+        s.carrier[rows] = sc.carrier.position
+        s.carrier_prev[rows] = sc.carrier.position
+        s.t[rows] = 0
+        s.controlled[rows] = 0
+        if self.tma is not None:
+            self.tma.reset(rows)
+        out = self._observe(rows, None, None)
+        if each is not None:
+            each(out)
+        zero = np.zeros((rows.size, 3))
+        for _ in range(sc.prefix_steps):
+            self._advance(rows, zero)
+            out = self._observe(rows, None, None)
+            if each is not None:
+                each(out)
+        self._update_masks(rows)
+        return out
+
+    def step(self, rows: np.ndarray, requested: np.ndarray) -> Outcome:
+        """One decision step of episodes ``rows`` with checked action indices (n,).
+
+        An action outside the episode's mask is replaced by the nearest move in it
+        (:meth:`ActionLattice.nearest_feasible`; ``Outcome.replaced`` says where).
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        requested = np.asarray(requested, dtype=np.int64)
+        applied = self.applied_actions(rows, requested)
+        self._advance(rows, self.lattice.offsets[applied])
+        self.state.controlled[rows] += 1
+        out = self._observe(rows, requested, applied)
+        self._update_masks(rows)
+        return out
+
+    def start_branches(
+        self,
+        state: BranchState,
+        targets: np.ndarray,
+        meas_noise: np.ndarray,
+        detect_draws: np.ndarray,
+    ) -> None:
+        """Start every episode (a *branch*) from ``state`` with its own sampled future.
+
+        Parameters
+        ----------
+        state : BranchState
+            The present (the same for all branches).
+        targets : np.ndarray, shape (N, R + 1, K, 4)
+            Each branch's target states (x, vx, y, vy) at times t0 .. t0 + R (m, m/s); row 0
+            is the present state (it is not observed again).
+        meas_noise : np.ndarray, shape (N, R, K, 2)
+            Standard normal bearing and frequency noise of the measurements at t0 + 1 .. t0 + R.
+        detect_draws : np.ndarray, shape (N, R, K)
+            Uniform [0, 1) detection draws at t0 + 1 .. t0 + R.
+
+        Raises
+        ------
+        ConfigError
+            For a state outside the mission, or arrays of the wrong shape.
+
+        Notes
+        -----
+        Each branch's TMA starts from the present estimate with no history
+        (:meth:`bot_env.tma.bank.FilterBank.start_from`): its divergence test and
+        re-initialisation window start empty (the agent does not keep its past measurements).
+        The branches then :meth:`step` together; the mission ends after R steps.
+        """
+        sc, s, n, k = self.scenario, self.state, self.n, self.n_targets
+        t0, r = int(state.time_index), int(state.steps_remaining)
+        if not 1 <= r <= sc.horizon_steps or t0 + r > sc.total_steps or t0 < 0:
+            raise fail(
+                "BranchState",
+                f"time_index {t0}, steps_remaining {r}",
+                f"1 <= steps_remaining <= {sc.horizon_steps}, time_index + steps_remaining "
+                f"<= {sc.total_steps}",
+            )
+        for name, arr, shape in (
+            ("targets", targets, (n, r + 1, k, 4)),
+            ("meas_noise", meas_noise, (n, r, k, 2)),
+            ("detect_draws", detect_draws, (n, r, k)),
+        ):
+            if np.shape(arr) != shape:
+                raise fail(
+                    f"Simulator.start_branches: {name}", f"shape {np.shape(arr)}", f"{shape}"
+                )
+        rows = np.arange(n)
+        s.targets[:, t0 : t0 + r + 1] = targets
+        s.meas_noise[:, t0 + 1 : t0 + r + 1] = meas_noise
+        s.detect_draws[:, t0 + 1 : t0 + r + 1] = detect_draws
+        s.carrier[:] = state.carrier_position
+        s.carrier_prev[:] = state.carrier_previous
+        s.t[:] = t0
+        s.controlled[:] = sc.horizon_steps - r
+        if self.tma is not None:
+            self._start_tracks(state)
+        self._update_masks(rows)
+
+    # ------------------------------------------------------------------ the present
+
+    def applied_actions(self, rows: np.ndarray, requested: np.ndarray) -> np.ndarray:
+        """The move applied for each requested action: itself, or the nearest allowed one."""
+        mask = self.state.mask[rows]
+        applied = requested.copy()
+        for j in np.flatnonzero(~mask[np.arange(rows.size), requested]).tolist():
+            choice = self.lattice.nearest_feasible(int(requested[j]), mask[j])
+            assert choice is not None  # a mask always holds a move (holding_moves)
+            applied[j] = choice
+        return applied
+
+    def carrier_velocity(self, rows: np.ndarray) -> np.ndarray:
+        """Carrier velocity (m/s, (n, 2)) now: its last move over the time step.
+
+        At time index 0, the nominal course's first displacement over the time step.
+        """
+        s = self.state
+        v = (s.carrier[rows, :2] - s.carrier_prev[rows, :2]) / self._dt
+        v[s.t[rows] == 0] = self._nominal[0, :2] / self._dt
+        return v
+
+    def belief(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the carrier knows of the targets now: mean (n, K, 4), cov (n, K, 4, 4), known.
+
+        The true state with zero covariance where the state is known (scenarios 1-2); the
+        TMA's posterior otherwise (zeros and the identity where there is no track yet).
+        """
+        n, k = rows.size, self.n_targets
+        if self.true_state:
+            states = self.state.present_targets(rows)
+            return states.copy(), np.zeros((n, k, 4, 4)), np.ones((n, k), dtype=bool)
+        tma = self.tma
+        assert tma is not None  # state_source "tma" requires a tma section
+        known = tma.initialized[rows].copy()
+        mean = np.where(known[..., None], tma.mean[rows, :, :4], 0.0)
+        eye = np.broadcast_to(np.eye(4), (n, k, 4, 4))
+        cov = np.where(known[..., None, None], tma.cov[rows, :, :4, :4], eye)
+        return mean, cov, known
+
+    def observation(self, rows: np.ndarray) -> tuple[np.ndarray, list[int]]:
+        """Each episode's observation now, float32 (n, obs_dim), and the clipped columns.
+
+        Built from the belief (:mod:`bot_env.sim.observation`), then the planner features
+        (computed with the next decision's mask); entries outside the space are clipped.
+        """
+        sc, s = self.scenario, self.state
+        t = s.t[rows]
+        mean, cov, known = self.belief(rows)
+        base = observation_rows(
+            s.carrier[rows, 2],
+            self._sin_heading[t],
+            self._cos_heading[t],
+            (sc.horizon_steps - s.controlled[rows]) / sc.horizon_steps,
+            s.carrier[rows, :2],
+            self.carrier_velocity(rows),
+            mean,
+            cov,
+            known,
+            self._target_depth,
+        )
+        if self.features is not None:
+            feats = self.features.features(s.carrier[rows], t, s.mask[rows], mean, cov, known)
+            base = np.concatenate([base, feats], axis=1)
+        return clipped(base.astype(np.float32), self.observation_space)
+
+    def decision_keys(self, rows: np.ndarray) -> dict[str, Any]:
+        """The carrier's own knowledge now (n leading): the decision keys of an env's info.
+
+        ``action_mask``, ``carrier_position``, ``time_index``, ``steps_remaining``,
+        ``detected``, the belief and, with TMA, its estimates (NaN where there is no track).
+        """
+        sc, s = self.scenario, self.state
+        mean, cov, known = self.belief(rows)
+        keys: dict[str, Any] = {
+            "action_mask": s.mask[rows].copy(),
+            "carrier_position": s.carrier[rows].copy(),
+            "time_index": s.t[rows].copy(),
+            "steps_remaining": sc.horizon_steps - s.controlled[rows],
+            "detected": s.detected[rows].copy(),
+            "belief_mean": mean,
+            "belief_cov": cov,
+            "belief_known": known,
+        }
+        if self.tma is not None:
+            init = self.tma.initialized[rows].copy()
+            keys["tma_mean"] = np.where(init[..., None], self.tma.mean[rows], np.nan)
+            keys["tma_cov"] = np.where(init[..., None, None], self.tma.cov[rows], np.nan)
+            keys["tma_initialized"] = init
+        return keys
+
+    # ------------------------------------------------------------------ internals
+
+    def _advance(self, rows: np.ndarray, moves: np.ndarray) -> None:
+        s = self.state
+        t = s.t[rows]
+        here = s.carrier[rows]
+        s.carrier_prev[rows] = here
+        s.carrier[rows] = here + self._nominal[t] + moves
+        s.t[rows] = t + 1
+
+    def _update_masks(self, rows: np.ndarray) -> None:
+        """The next decision's masks: the feasible moves, or the holding fallback.
+
+        Episodes whose mission has ended accept every move (there is no next decision).
+        """
+        s, sc = self.state, self.scenario
+        ended = s.controlled[rows] >= sc.horizon_steps
+        s.mask[rows[ended]] = True
+        s.no_feasible_move[rows[ended]] = False
+        live = rows[~ended]
+        if live.size:
+            t = np.minimum(s.t[live], sc.total_steps - 1)
+            s.mask[live], s.no_feasible_move[live] = self.mission.decision_masks(s.carrier[live], t)
+
+    def _observe(
+        self, rows: np.ndarray, requested: np.ndarray | None, applied: np.ndarray | None
+    ) -> Outcome:
+        """Losses, cost, detections and measurements now; updates the TMA."""
+        s, n = self.state, rows.size
+        t = s.t[rows]
+        carrier = s.carrier[rows]
+        states = s.targets[rows, t]
+        cw, cs, cost = self.world.state_losses(carrier, states[..., [0, 2]])
+        se = self.sensor.signal_excess(cw)
+        detected = np.broadcast_to(self.sensor.detect(se, s.detect_draws[rows, t]), cw.shape).copy()
+        s.detected[rows] = detected
+        cse = self.counter_offset - cs
+        repaired = np.zeros(n, dtype=bool)
+        reinitialized = np.zeros((n, self.n_targets), dtype=bool)
+        if self.tma is not None:
+            self._update_tma(rows, t, states, detected, repaired, reinitialized)
+        hide = self.scenario.cost.hide(cs) if self.scenario.cost.kind == "detect_and_hide" else None
+        return Outcome(
+            rows=rows,
+            cost=cost,
+            cw=cw,
+            cs=cs,
+            hide_factor=hide,
+            signal_excess=se,
+            counter_signal_excess=cse,
+            detected=detected,
+            counter_detected=cse > 0.0,
+            requested=None if requested is None else requested.copy(),
+            applied=None if applied is None else applied.copy(),
+            tma_repaired=repaired,
+            tma_reinitialized=reinitialized,
+        )
+
+    def _update_tma(
+        self,
+        rows: np.ndarray,
+        t: np.ndarray,
+        states: np.ndarray,
+        detected: np.ndarray,
+        repaired: np.ndarray,
+        reinitialized: np.ndarray,
+    ) -> None:
+        """What the carrier hears feeds its TMA: new tracks, then predict/update the others."""
+        tma = self.tma
+        assert tma is not None
+        was = tma.initialized[rows].copy()
+        new = ~was & detected
+        stepped = was & (t > 0)[:, None]
+        if not (new.any() or stepped.any()):
+            return
+        c_xy, c_v = self.state.carrier[rows, :2], self.carrier_velocity(rows)
+        noise = self.state.meas_noise[rows, t]
+        bearing, freq = self.sensor.measure_rows(c_xy, c_v, states, noise)
+        if new.any():
+            ii, kk = np.nonzero(new)
+            filters = tma.filter_index(rows[ii], kk)
+            tma.initialize(filters, c_xy[ii], bearing[ii, kk], freq[ii, kk], t[ii], c_v[ii])
+        if stepped.any():
+            ii, kk = np.nonzero(stepped)
+            z = np.stack([bearing[ii, kk], freq[ii, kk]], axis=1)
+            car = np.concatenate([c_xy[ii], c_v[ii]], axis=1)
+            rep, fired = tma.step(tma.filter_index(rows[ii], kk), detected[ii, kk], z, car)
+            repaired[ii[rep]] = True
+            reinitialized[ii[fired], kk[fired]] = True
+
+    def _start_tracks(self, state: BranchState) -> None:
+        """Every branch's TMA: the present estimates, with no history (``start_from``)."""
+        tma = self.tma
+        assert tma is not None
+        if state.tma_mean is None or state.tma_cov is None or state.tma_initialized is None:
+            raise fail("BranchState.tma_mean", None, "the TMA estimates of a TMA scenario")
+        envs = np.arange(self.n)
+        tma.reset(envs)
+        for q in np.flatnonzero(state.tma_initialized).tolist():
+            x = np.asarray(state.tma_mean[q], dtype=float)
+            p = np.asarray(state.tma_cov[q], dtype=float)
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+                raise fail(f"BranchState.tma_mean[{q}]", x.tolist(), "a finite estimate")
+            filters = tma.filter_index(envs, np.full(self.n, q))
+            n = self.n
+            tma.start_from(
+                filters, np.tile(x, (n, 1)), np.tile(p, (n, 1, 1)), np.full(n, state.time_index)
+            )
+
+
+__all__ = ["Simulator", "make_filter_bank", "make_sensor"]
