@@ -43,7 +43,7 @@ from common import print_table, write_json  # benchmarks/common.py: JSON, tables
 from scipy.special import i0e, i1e
 
 from agents.planning import gaussian_grids as gg
-from agents.planning import quantization as q
+from agents.planning import vq_kernels as vq
 from agents.planning.quantization import (
     QuantizerConfig,
     quantize_chain,
@@ -181,7 +181,7 @@ def bench_metric(n_runs: int, seeds: int) -> list[dict]:
 
 def fresh_distortion(points: np.ndarray, test: np.ndarray) -> float:
     idx = np.empty(test.shape[0], dtype=np.int64)
-    return float(q._assign(test, np.ascontiguousarray(points.T), idx).mean())
+    return float(vq.assign(test, np.ascontiguousarray(points.T), idx).mean())
 
 
 def bench_clvq(n_runs: int, seeds: int, ref_runs: int) -> list[dict]:
@@ -303,7 +303,7 @@ def measure_compile() -> dict:
     chain = quantize_chain(tiny, QuantizerConfig(n_points=5))
     chain.nearest(1, tiny[:, 1])
     first = time.perf_counter() - t0
-    hits = sum(sum(k.stats.cache_hits.values()) for k in (q._assign, q._clvq_pass, q._lloyd))
+    hits = sum(sum(k.stats.cache_hits.values()) for k in (vq.assign, vq.clvq_pass, vq.lloyd_passes))
     return {"first_call_s": first, "from_disk_cache": bool(hits)}
 
 

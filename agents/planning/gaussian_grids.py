@@ -39,12 +39,11 @@ import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.linalg import solve_banded
 from scipy.special import ndtr, ndtri
 
-from agents.planning.quantization import _assign, _clvq_pass, _lloyd_pass
+from agents.planning.vq_kernels import assign, clvq_pass, lloyd_step
 from bot_env.paths import cache_dir
 from bot_env.validation import as_float, as_int
 
@@ -258,12 +257,6 @@ class LearnEffort:
 _CHUNK = 250_000  # fresh draws are generated and consumed in chunks of this many rows
 
 
-@numba.njit(cache=True)
-def _lloyd_step(x: np.ndarray, ct: np.ndarray) -> float:
-    """One Lloyd pass on the batch ``x`` (n, d); the batch distortion before the move."""
-    return _lloyd_pass(x, ct, np.empty(x.shape[0], dtype=np.int64)).mean()
-
-
 def _kmeans_pp(x: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
     """k-means++ seeding: ``m`` rows of ``x`` (n, d), each drawn with probability ∝ D^2."""
     n = x.shape[0]
@@ -324,11 +317,11 @@ def learn_gaussian_grid(
     done = 0
     while done < effort.clvq_samples:
         n = min(_CHUNK, effort.clvq_samples - done)
-        _clvq_pass(draw(n), ct, a, float(done))
+        clvq_pass(draw(n), ct, a, float(done))
         done += n
     avg = np.zeros_like(ct)
     for it in range(effort.lloyd_iters):
-        _lloyd_step(draw(effort.lloyd_samples), ct)
+        lloyd_step(draw(effort.lloyd_samples), ct)
         if it >= effort.lloyd_iters - effort.average_last:
             avg += ct
     if effort.average_last:
@@ -405,7 +398,7 @@ def _compute_standard(d: int, m: int, effort: StandardEffort | None = None) -> n
 def _distortion(grid: np.ndarray, x: np.ndarray) -> float:
     """Mean squared distance of the rows of ``x`` (n, d) to the nearest point of ``grid``."""
     idx = np.empty(x.shape[0], dtype=np.int64)
-    return float(_assign(x, np.ascontiguousarray(grid.T), idx).mean())
+    return float(assign(x, np.ascontiguousarray(grid.T), idx).mean())
 
 
 def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarray:

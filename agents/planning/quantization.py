@@ -54,9 +54,9 @@ for a coordinate of zero scale): the sample cell means would add the training sa
 
 Compilation
 -----------
-The kernels are numba functions compiled on first call and cached on disk (``cache=True``):
-about 1.3 s the first time, 0.2 s per process afterwards. Then the default
-``NR = 20,000, N = 5, d = 4, M = 100`` quantization takes about 0.12 s and
+CLVQ and Lloyd run in numba kernels (:mod:`agents.planning.vq_kernels`), compiled on first
+call and cached on disk (about 1.3 s the first time, 0.2 s per process afterwards). Then the
+default ``NR = 20,000, N = 5, d = 4, M = 100`` quantization takes about 0.12 s and
 ``NR = 50,000, N = 40, d = 8, M = 100`` about 3 s (one core). Run
 ``benchmarks/quantization.py`` for the figures.
 """
@@ -67,9 +67,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 
+from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
+from agents.planning.vq_kernels import assign, clvq_pass, lloyd_passes
 from bot_env.validation import as_choice, as_float, as_int, check_keys
 
 __all__ = [
@@ -226,105 +227,6 @@ def whitened_scales(samples: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------
-# numba kernels (compiled lazily, on first call)
-# --------------------------------------------------------------------------------------------
-
-
-# Centres are held transposed, ``ct`` of shape (d, M): the distance loop then runs over the M
-# centres innermost (contiguous, vectorised), about 5x faster than a per-centre loop with
-# partial-distance early exit for d = 4..8, M = 50..200.
-
-
-@numba.njit(cache=True)
-def _nearest_row(x: np.ndarray, i: int, ct: np.ndarray, buf: np.ndarray) -> tuple[int, float]:
-    """Index and squared distance of the centre (column of ``ct``, (d, M)) nearest to ``x[i]``.
-
-    ``buf`` (M,) is scratch space. Ties go to the lowest index, as ``np.argmin``.
-    """
-    d, m = ct.shape
-    for j in range(m):
-        buf[j] = 0.0
-    for k in range(d):
-        xk = x[i, k]
-        for j in range(m):
-            diff = xk - ct[k, j]
-            buf[j] += diff * diff
-    best = 0
-    bd = buf[0]
-    for j in range(1, m):
-        if buf[j] < bd:
-            bd = buf[j]
-            best = j
-    return best, bd
-
-
-@numba.njit(cache=True)
-def _assign(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """Nearest centre of every row of ``x`` (NR, d) into ``idx`` (NR,).
-
-    Returns the squared distances (NR,).
-    """
-    n = x.shape[0]
-    d2 = np.empty(n)
-    buf = np.empty(ct.shape[1])
-    for i in range(n):
-        j, s = _nearest_row(x, i, ct, buf)
-        idx[i] = j
-        d2[i] = s
-    return d2
-
-
-@numba.njit(cache=True)
-def _clvq_pass(x: np.ndarray, ct: np.ndarray, a: float, n0: float = 0.0) -> None:
-    """One CLVQ pass over the rows of ``x`` (NR, d), updating the centres ``ct`` (d, M) in place.
-
-    Sample ``n = n0 + 1, n0 + 2, ...`` moves its nearest centre by ``gamma_n = a / (a + n)``
-    toward it; ``n0 > 0`` continues a stream of fresh draws
-    (:mod:`agents.planning.gaussian_grids`; ``a + 0.0`` is ``a``, so ``n0 = 0`` gives the
-    same floats as without it).
-    """
-    d = x.shape[1]
-    buf = np.empty(ct.shape[1])
-    for i in range(x.shape[0]):
-        j, _ = _nearest_row(x, i, ct, buf)
-        g = a / (a + n0 + i + 1.0)
-        for k in range(d):
-            ct[k, j] -= g * (ct[k, j] - x[i, k])
-
-
-@numba.njit(cache=True)
-def _lloyd_pass(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """One Lloyd pass in place: assign, then move each non-empty centre to its cell mean.
-
-    Writes the assignment into ``idx``; returns its squared distances (before the move). Empty
-    cells keep their centre. Shared by :func:`_lloyd` and
-    :mod:`agents.planning.gaussian_grids`.
-    """
-    d, m = ct.shape
-    d2 = _assign(x, ct, idx)
-    sums = np.zeros((d, m))
-    counts = np.zeros(m)
-    for i in range(x.shape[0]):
-        j = idx[i]
-        counts[j] += 1.0
-        for k in range(d):
-            sums[k, j] += x[i, k]
-    for j in range(m):
-        if counts[j] > 0:
-            for k in range(d):
-                ct[k, j] = sums[k, j] / counts[j]
-    return d2
-
-
-@numba.njit(cache=True)
-def _lloyd(x: np.ndarray, ct: np.ndarray, iters: int) -> None:
-    """``iters`` Lloyd passes in place (:func:`_lloyd_pass`)."""
-    idx = np.empty(x.shape[0], dtype=np.int64)
-    for _ in range(iters):
-        _lloyd_pass(x, ct, idx)
-
-
-# --------------------------------------------------------------------------------------------
 # the quantized chain
 # --------------------------------------------------------------------------------------------
 
@@ -418,7 +320,7 @@ class QuantizedChain:
             raise ValueError(f"w must have shape (..., {d}), got {w.shape}")
         x = np.ascontiguousarray((w * self.scales[t]).reshape(-1, d))
         idx = np.empty(x.shape[0], dtype=np.int64)
-        _assign(x, np.ascontiguousarray(self.centers[t].T), idx)
+        assign(x, np.ascontiguousarray(self.centers[t].T), idx)
         if w.ndim == 1:
             return int(idx[0])
         return idx.reshape(w.shape[:-1])
@@ -553,7 +455,7 @@ def quantize_chain(
         if config.method == "gaussian":
             c, grid = _gaussian_grid(x_all[:, t], x, scales[t], config, rng)
             idx = np.empty(n_runs, dtype=np.int64)
-            d2 = _assign(x, np.ascontiguousarray(c.T), idx)
+            d2 = assign(x, np.ascontiguousarray(c.T), idx)
             centers[t] = c
             cells[:, t] = idx
             distortion[t] = d2.mean()
@@ -567,10 +469,10 @@ def quantize_chain(
         # only reads the sample at t and grid t, so one pass per t over the NR samples (with
         # n = trajectory number) gives the same grids.
         ct = np.ascontiguousarray(c.T)
-        _clvq_pass(x, ct, a)
-        _lloyd(x, ct, config.lloyd_iters)
+        clvq_pass(x, ct, a)
+        lloyd_passes(x, ct, config.lloyd_iters)
         idx = np.empty(n_runs, dtype=np.int64)
-        d2 = _assign(x, ct, idx)
+        d2 = assign(x, ct, idx)
         c = ct.T
         centers[t] = c
         cells[:, t] = idx
@@ -607,8 +509,6 @@ def _gaussian_grid(
     cell's centroid at a Lloyd fixed point): ``c_i / scale`` where ``scale > 0`` and the
     cov(x) has full rank, the regression on the metric's coordinates where ``scale = 0``.
     """
-    from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
-
     mu_w = w.mean(axis=0)
     mu_x = mu_w * scale
     d = w.shape[1]

@@ -28,10 +28,10 @@ from agents.planning.gaussian_grids import (
 )
 from agents.planning.quantization import (
     QuantizerConfig,
-    _clvq_pass,
     quantize_chain,
     time_to_go_scales,
 )
+from agents.planning.vq_kernels import clvq_pass, lloyd_step
 from bot_env.models.targets import NCVTargetModel
 from bot_env.validation import ConfigError
 
@@ -275,7 +275,7 @@ def test_clvq_continued_stream_and_lloyd_step_kernels_match_numpy():
         j = int(np.argmin(((x[i][:, None] - expected) ** 2).sum(axis=0)))
         expected[:, j] -= a / (a + n0 + i + 1.0) * (expected[:, j] - x[i])
     got = ct.copy()
-    _clvq_pass(x, got, a, n0)
+    clvq_pass(x, got, a, n0)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
     lab = ((x[:, :, None] - got[None]) ** 2).sum(axis=1).argmin(axis=1)
@@ -284,7 +284,7 @@ def test_clvq_continued_stream_and_lloyd_step_kernels_match_numpy():
     for j in np.unique(lab):
         means[:, j] = x[lab == j].mean(axis=0)
     step = got.copy()
-    assert gg._lloyd_step(x, step) == pytest.approx(before, rel=1e-12)
+    assert lloyd_step(x, step) == pytest.approx(before, rel=1e-12)
     np.testing.assert_allclose(step, means, rtol=1e-12, atol=1e-12)
 
 
