@@ -1,0 +1,252 @@
+"""The quantized target chain: grids, cell weights, transition matrices, and queries on them.
+
+:class:`QuantizedChain` is what :func:`agents.planning.quantization.quantize_chain` returns and
+the planner's DP (:mod:`agents.planning.dp`) consumes: for each time ``t`` an ``M``-point grid,
+the cell weights ``p_t(i) = P(w_t in C_i)`` and the one-step transitions
+``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``, all counted over the training trajectories
+(:meth:`QuantizedChain.from_cells`).
+
+Grid points and cells
+---------------------
+The cells are the Voronoi cells of the *centres* (scaled space, :attr:`QuantizedChain.centers`):
+:meth:`QuantizedChain.nearest` projects onto them, and ``nearest(t, samples[:, t])`` equals
+``cell_of_sample[:, t]`` exactly. The grid points (:attr:`QuantizedChain.grids`, original units)
+are the means of the training samples in each cell, the conditional expectation the paper's
+stationary quantizer carries. After the Lloyd passes ``grids[t] * scales[t]`` and ``centers[t]``
+agree closely (exactly at a Lloyd fixed point); they may differ slightly when ``lloyd_iters`` is 0.
+With ``method="gaussian"`` the grid points are instead the cells' conditional expectations under
+the fitted Gaussian law (the centres unscaled, and the regression on the metric's coordinates
+for a coordinate of zero scale): the sample cell means would add the training sample's noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from agents.planning.vq_kernels import assign
+
+__all__ = ["QuantizedChain"]
+
+
+@dataclass(eq=False)
+class QuantizedChain:
+    """A finite-state approximation of the target chain ``w_0 .. w_N``.
+
+    Attributes
+    ----------
+    grids : list of np.ndarray
+        ``N + 1`` arrays of shape (M, d), original units (m, m/s): grid point ``i`` at ``t`` is
+        the mean of the training samples in cell ``i``. For an empty cell it is the centre
+        unscaled where ``scales[t] > 0`` and the mean of all samples at ``t`` elsewhere.
+        ``method="gaussian"``: ``E[w_t | w_t in C_i]`` under the fitted Gaussian law instead.
+    weights : np.ndarray, shape (N + 1, M)
+        Cell probabilities ``P(w_t in C_i)`` (training-sample frequencies); rows sum to 1.
+    transitions : list of np.ndarray
+        ``N`` arrays (M, M): ``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``, counted over
+        consecutive times; rows sum to 1. The row of an empty cell ``i`` puts probability 1 on
+        the point of grid ``t + 1`` nearest to ``F grids[t][i]`` (``F`` the transition matrix
+        if one was given, else the identity).
+    distortion : np.ndarray, shape (N + 1,)
+        Mean squared distance of a training sample to its centre, in the scaled metric. With
+        ``method="clvq"`` the centres were fitted to these samples, so this under-estimates
+        the distortion on fresh draws (by 2-35% for ``NR = 20,000``); with ``"gaussian"`` they
+        were not (only the mean and covariance come from the samples).
+    scales : np.ndarray, shape (N + 1, d)
+        The metric: cells are Voronoi cells of ``centers[t]`` for ``w * scales[t]``.
+    cell_of_sample : np.ndarray, shape (NR, N + 1), int32
+        Cell of every training sample (for cell-averaged costs).
+    samples : np.ndarray, shape (NR, N + 1, d)
+        The training trajectories (original units; the caller's array, not copied).
+    centers : np.ndarray, shape (N + 1, M, d), optional
+        Voronoi centres in the scaled metric. Default ``grids[t] * scales[t]``.
+    transition_matrix : np.ndarray, shape (d, d), optional
+        The ``F`` used for empty rows (None: identity).
+
+    Notes
+    -----
+    With a known initial state (all samples equal at ``t = 0``) the ``M`` points of grid 0
+    coincide; nearest-point ties go to the lowest index, so cell 0 gets all the mass and the
+    other cells are empty (weight 0, transition rows as above). No NaN appears.
+    """
+
+    grids: list[np.ndarray]
+    weights: np.ndarray
+    transitions: list[np.ndarray]
+    distortion: np.ndarray
+    scales: np.ndarray
+    cell_of_sample: np.ndarray
+    samples: np.ndarray
+    centers: np.ndarray | None = None
+    transition_matrix: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.centers is None:
+            self.centers = np.stack(
+                [
+                    np.asarray(g, dtype=float) * s
+                    for g, s in zip(self.grids, self.scales, strict=True)
+                ]
+            )
+
+    @classmethod
+    def from_cells(
+        cls,
+        grids: list[np.ndarray],
+        cell_of_sample: np.ndarray,
+        *,
+        distortion: np.ndarray,
+        scales: np.ndarray,
+        samples: np.ndarray,
+        centers: np.ndarray | None = None,
+        transition_matrix: np.ndarray | None = None,
+    ) -> QuantizedChain:
+        """The chain whose weights and one-step transitions are counted from the cells.
+
+        Parameters
+        ----------
+        grids : list of np.ndarray
+            ``N + 1`` grids (M, d), original units.
+        cell_of_sample : np.ndarray, shape (NR, N + 1), int32
+            Cell of every training sample at every time.
+        distortion, scales, samples, centers, transition_matrix :
+            As the attributes of the same names.
+
+        Returns
+        -------
+        QuantizedChain
+            ``weights[t]`` the frequencies of the cells at ``t``; ``transitions[t]`` as
+            :meth:`transition_between` ``(t, t + 1)``.
+        """
+        n_runs, n_times = cell_of_sample.shape
+        m = grids[0].shape[0]
+        counts = [np.bincount(cell_of_sample[:, t], minlength=m) for t in range(n_times)]
+        chain = cls(
+            grids=grids,
+            weights=np.stack(counts) / n_runs,
+            transitions=[],
+            distortion=distortion,
+            scales=scales,
+            cell_of_sample=cell_of_sample,
+            samples=samples,
+            centers=centers,
+            transition_matrix=transition_matrix,
+        )
+        chain.transitions = [chain._count_transitions(t, t + 1) for t in range(n_times - 1)]
+        return chain
+
+    @property
+    def n_steps(self) -> int:
+        """Horizon ``N``."""
+        return len(self.grids) - 1
+
+    def nearest(self, t: int, w: np.ndarray) -> np.ndarray | int:
+        """Index of the cell of ``w`` at time ``t`` (nearest centre in the scaled metric).
+
+        Parameters
+        ----------
+        t : int
+            Time index, 0..N.
+        w : np.ndarray, shape (..., d)
+            States in original units.
+
+        Returns
+        -------
+        int or np.ndarray of shape (...), int
+            An int for a single state ``(d,)``. Ties go to the lowest index.
+        """
+        t = self._check_t(t)
+        w = np.asarray(w, dtype=float)
+        if self.centers is None:
+            raise ValueError("QuantizedChain.nearest: the chain has no centres (built by hand?)")
+        d = self.centers.shape[2]
+        if w.shape[-1:] != (d,):
+            raise ValueError(f"w must have shape (..., {d}), got {w.shape}")
+        x = np.ascontiguousarray((w * self.scales[t]).reshape(-1, d))
+        idx = np.empty(x.shape[0], dtype=np.int64)
+        assign(x, np.ascontiguousarray(self.centers[t].T), idx)
+        if w.ndim == 1:
+            return int(idx[0])
+        return idx.reshape(w.shape[:-1])
+
+    def transition_between(self, t0: int, t1: int) -> np.ndarray:
+        """``P(w_{t1} in C_j | w_{t0} in C_i)`` counted directly from ``t0`` to ``t1``.
+
+        Not a product of one-step matrices (the quantized chain is not exactly Markov). An
+        empty row puts probability 1 on the point of grid ``t1`` nearest to
+        ``F^(t1 - t0) grids[t0][i]``.
+
+        Returns
+        -------
+        np.ndarray, shape (M, M)
+            Rows sum to 1.
+        """
+        t0, t1 = self._check_t(t0), self._check_t(t1)
+        if t1 < t0:
+            raise ValueError(f"transition_between needs t0 <= t1, got t0={t0}, t1={t1}")
+        return self._count_transitions(t0, t1)
+
+    def chained_transition(self, t0: int, t1: int) -> np.ndarray:
+        """Product ``P^{t0} P^{t0+1} ... P^{t1-1}`` of the one-step matrices, shape (M, M)."""
+        t0, t1 = self._check_t(t0), self._check_t(t1)
+        if t1 < t0:
+            raise ValueError(f"chained_transition needs t0 <= t1, got t0={t0}, t1={t1}")
+        out = np.eye(self.weights.shape[1])
+        for t in range(t0, t1):
+            out = out @ self.transitions[t]
+        return out
+
+    def cell_average(self, t: int, values: np.ndarray, empty: np.ndarray | float) -> np.ndarray:
+        """Mean of per-sample ``values`` over each cell of grid ``t``.
+
+        Parameters
+        ----------
+        t : int
+            Time index.
+        values : np.ndarray, shape (NR,) or (NR, k)
+            A function evaluated at the training samples ``samples[:, t]``.
+        empty : np.ndarray of shape (M,) or (M, k), or float
+            Values used for empty cells (e.g. the function at the grid points).
+
+        Returns
+        -------
+        np.ndarray, shape (M,) or (M, k)
+        """
+        t = self._check_t(t)
+        values = np.asarray(values, dtype=float)
+        m = self.weights.shape[1]
+        cells = self.cell_of_sample[:, t]
+        counts = np.bincount(cells, minlength=m).astype(float)
+        flat = values.reshape(values.shape[0], -1)
+        sums = np.stack([np.bincount(cells, flat[:, k], minlength=m) for k in range(flat.shape[1])])
+        out = np.array(np.broadcast_to(empty, (m, *values.shape[1:])), dtype=float)
+        mean = (sums / np.maximum(counts, 1.0)).T.reshape(m, *values.shape[1:])
+        out[counts > 0] = mean[counts > 0]
+        return out
+
+    def _check_t(self, t: int) -> int:
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, (int, np.integer))
+            or not 0 <= t <= self.n_steps
+        ):
+            raise ValueError(f"t must be an integer in [0, {self.n_steps}], got {t!r}")
+        return int(t)
+
+    def _count_transitions(self, t0: int, t1: int) -> np.ndarray:
+        """Row-normalised counts of (cell at t0, cell at t1) pairs; empty rows as documented."""
+        m = self.weights.shape[1]
+        i, j = self.cell_of_sample[:, t0], self.cell_of_sample[:, t1]
+        counts = (
+            np.bincount(i.astype(np.int64) * m + j, minlength=m * m).reshape(m, m).astype(float)
+        )
+        totals = counts.sum(axis=1)
+        out = counts / np.maximum(totals, 1.0)[:, None]
+        empty = np.flatnonzero(totals == 0)
+        if empty.size:
+            start = self.grids[t0][empty]
+            if self.transition_matrix is not None:
+                start = start @ np.linalg.matrix_power(self.transition_matrix, t1 - t0).T
+            out[empty, self.nearest(t1, start)] = 1.0
+        return out

@@ -1,0 +1,104 @@
+"""Settings of the target-chain quantizer: :class:`QuantizerConfig` and its validation.
+
+Read by :func:`agents.planning.quantization.quantize_chain` and, through
+``PlannerConfig.quantizer``, by the planner (:mod:`agents.planning.planner`); YAML blocks go
+through :meth:`QuantizerConfig.from_dict`, which names the offending field in its errors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from bot_env.validation import as_choice, as_float, as_int, check_keys
+
+__all__ = ["METHODS", "QuantizerConfig"]
+
+
+@dataclass(frozen=True)
+class QuantizerConfig:
+    """Settings of :func:`~agents.planning.quantization.quantize_chain`.
+
+    Attributes
+    ----------
+    n_points : int
+        Grid size ``M`` (points per time step), >= 1.
+    n_runs : int
+        Number ``NR`` of simulated trajectories the caller should draw (used both for CLVQ
+        and for counting weights and transitions);
+        :func:`~agents.planning.quantization.quantize_chain` uses every trajectory it is given.
+    gamma_scale : float
+        ``A = gamma_scale * M`` in the CLVQ step ``gamma_n = A / (A + n)``, > 0.
+    lloyd_iters : int
+        Lloyd (k-means) passes after CLVQ, >= 0 (0 = none). ``"gaussian"``: passes on fresh
+        batches of ``fresh_batch`` draws (anisotropic laws only).
+    method : str
+        How the grids are learnt. ``"clvq"`` (default, the paper's Algorithm 1): CLVQ and Lloyd
+        on the ``NR`` given samples. ``"gaussian"``: each time's law is taken as the Gaussian
+        with the samples' mean and covariance (exact for the planner's linear-Gaussian target
+        chain) and quantized from the law itself
+        (:func:`agents.planning.gaussian_grids.gaussian_centers`): a cached optimal grid of
+        ``N(0, I_r)`` mapped onto an isotropic law, CLVQ + Lloyd on fresh draws of the law
+        for an anisotropic one. Weights and transitions are counted on the samples in both.
+    fresh_samples : int
+        ``"gaussian"``, anisotropic laws: length of the CLVQ stream of fresh draws, >= 0.
+    fresh_batch : int
+        ``"gaussian"``, anisotropic laws: fresh draws per Lloyd pass, >= 1.
+    isotropy_tol : float
+        ``"gaussian"``: a law whose covariance eigenvalues satisfy ``max <= (1 + tol) min``
+        (over its non-degenerate axes) is isotropic and gets the mapped standard grid, >= 0.
+    """
+
+    n_points: int = 100
+    n_runs: int = 20_000
+    gamma_scale: float = 10.0
+    lloyd_iters: int = 3
+    method: str = "clvq"
+    fresh_samples: int = 1_000_000
+    fresh_batch: int = 200_000
+    isotropy_tol: float = 0.25
+
+    def __post_init__(self) -> None:
+        for name, value in _validated(vars(self), "quantizer").items():
+            object.__setattr__(self, name, value)  # e.g. 100.0 -> 100
+
+    @classmethod
+    def from_dict(cls, spec: Mapping[str, Any], field: str = "quantizer") -> QuantizerConfig:
+        """Build from a mapping (e.g. a YAML block); unknown keys are rejected.
+
+        Raises
+        ------
+        bot_env.validation.ConfigError
+            Naming the field (``quantizer.n_points`` ...), the value and what is allowed.
+        """
+        values = check_keys(spec, field, optional=_FIELDS)
+        return cls(**_validated({**_DEFAULTS, **values}, field))
+
+
+METHODS = ("clvq", "gaussian")
+_DEFAULTS: dict[str, Any] = {
+    "n_points": 100,
+    "n_runs": 20_000,
+    "gamma_scale": 10.0,
+    "lloyd_iters": 3,
+    "method": "clvq",
+    "fresh_samples": 1_000_000,
+    "fresh_batch": 200_000,
+    "isotropy_tol": 0.25,
+}
+_FIELDS = tuple(_DEFAULTS)
+
+
+def _validated(values: Mapping[str, Any], field: str) -> dict[str, Any]:
+    """Check and convert the settings; ``field`` is the dotted prefix used in messages."""
+    return {
+        "n_points": as_int(values["n_points"], f"{field}.n_points", ge=1),
+        "n_runs": as_int(values["n_runs"], f"{field}.n_runs", ge=1),
+        "gamma_scale": as_float(values["gamma_scale"], f"{field}.gamma_scale", gt=0),
+        "lloyd_iters": as_int(values["lloyd_iters"], f"{field}.lloyd_iters", ge=0),
+        "method": as_choice(values["method"], f"{field}.method", METHODS),
+        "fresh_samples": as_int(values["fresh_samples"], f"{field}.fresh_samples", ge=0),
+        "fresh_batch": as_int(values["fresh_batch"], f"{field}.fresh_batch", ge=1),
+        "isotropy_tol": as_float(values["isotropy_tol"], f"{field}.isotropy_tol", ge=0),
+    }
