@@ -57,7 +57,7 @@ import numpy as np
 from typing_extensions import override
 
 from agents.base import Agent, Info, belief
-from agents.baselines import expected_next_costs
+from agents.planning.belief_paths import expected_next_costs
 from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
 from agents.planning.lattice_mdp import (
     PlanningWindow,

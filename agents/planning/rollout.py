@@ -39,7 +39,7 @@ import numpy as np
 from typing_extensions import override
 
 from agents.base import Agent, Info, belief
-from agents.baselines import mean_path
+from agents.planning.belief_paths import mean_path
 from agents.planning.dp import action_shifts
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, sample_trajectories
 from agents.planning.open_loop import OpenLoopSolution, solve_open_loop

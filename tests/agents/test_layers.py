@@ -3,7 +3,8 @@
 * ``bot_env`` never imports ``agents``;
 * the policies (``agents.base``, ``agents.baselines``, ``agents.registry``,
   ``agents.planning``, ``agents.rl``) never import the experiments layer or the CLI;
-* the experiments layer never imports the CLI.
+* the experiments layer never imports the CLI;
+* within the policies, ``agents.baselines`` imports ``agents.planning``, never the reverse.
 """
 
 from __future__ import annotations
@@ -65,6 +66,12 @@ def test_policies_never_import_experiments_or_cli():
 
 def test_experiments_never_import_the_cli():
     found = violations("agents", lambda m: _under(m, "agents.experiments"), ("agents.cli",))
+    assert found == []
+
+
+def test_planning_never_imports_the_baselines():
+    # the baselines build on the planning helpers (agents.planning.belief_paths), not the reverse
+    found = violations("agents", lambda m: _under(m, "agents.planning"), ("agents.baselines",))
     assert found == []
 
 

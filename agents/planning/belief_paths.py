@@ -1,0 +1,74 @@
+"""What the present belief says about the next steps: mean paths, next positions, next costs.
+
+Helpers shared by the planner (:mod:`agents.planning.planner`: the improved mode's one-step
+lookahead), rollout (:mod:`agents.planning.rollout`: the certainty-equivalent base policy) and
+the classical baselines (:mod:`agents.baselines`: greedy, CE-MPC, the oracle). They read the
+step's decision view (``info``) and the mission's model only, never the true target state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.base import Info, belief
+from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
+from agents.planning.open_loop import solve_open_loop
+from bot_env.mission import Mission
+
+__all__ = ["deterministic_plan", "expected_next_costs", "mean_path", "next_positions"]
+
+
+def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
+    """The belief mean pushed through each target's motion model: (steps + 1, 4 K)."""
+    return np.concatenate(
+        [model.mean_path(mean[k], steps) for k, model in enumerate(mission.target_models)],
+        axis=1,
+    )
+
+
+def deterministic_plan(
+    mission: Mission, position: np.ndarray, t0: int, path: np.ndarray, horizon: int
+) -> list[int]:
+    """The exact DP's action sequence for a known target path (the carrier lattice is exact).
+
+    Parameters
+    ----------
+    mission : Mission
+    position : np.ndarray, shape (3,)
+        Carrier position now (m).
+    t0 : int
+        Time index now.
+    path : np.ndarray, shape (horizon + 1, 4 K)
+        Joint target states at window steps 0..horizon.
+    horizon : int
+        Steps H.
+
+    Returns
+    -------
+    list of int
+        The optimal action index of each step (-1 where no move is feasible).
+    """
+    return solve_open_loop(mission, position, t0, path[None, : horizon + 1]).plan()
+
+
+def next_positions(mission: Mission, info: Info, actions: np.ndarray) -> np.ndarray:
+    """Carrier positions (m, (A, 3)) after each of ``actions`` from the present step."""
+    d = mission.nominal_displacement(info["time_index"])
+    return info["carrier_position"] + d + mission.lattice.offsets[actions]
+
+
+def expected_next_costs(
+    mission: Mission, info: Info, actions: np.ndarray, n_samples: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Monte Carlo expected next-step cost of each action under the present belief.
+
+    Returns
+    -------
+    expected : np.ndarray, shape (A,)
+        Mean stage cost (dB) over ``n_samples`` draws of the next joint target state.
+    draws : np.ndarray, shape (n_samples, 4 K)
+        The draws (for a caller that adds a cost-to-go at them).
+    """
+    mean, cov, _ = belief(info)
+    nxt = sample_trajectories(mission, mean, cov, 1, n_samples, rng)[:, 1]
+    return cost_matrix(mission, next_positions(mission, info, actions), nxt).mean(axis=1), nxt
