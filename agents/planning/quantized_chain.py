@@ -133,7 +133,7 @@ class QuantizedChain:
             centers=centers,
             transition_matrix=transition_matrix,
         )
-        chain.transitions = [chain._count_transitions(t, t + 1) for t in range(n_times - 1)]
+        chain.transitions = [chain.transition_between(t, t + 1) for t in range(n_times - 1)]
         return chain
 
     @property
