@@ -268,6 +268,22 @@ def _validate(
     terminal_cost: np.ndarray | None,
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], np.ndarray]:
     """Check shapes and values; return float/bool arrays (costs, transitions, masks, terminal)."""
+    _check_lengths(stage_costs, transitions, feasible)
+    trans = _checked_transitions(transitions)
+    costs, masks = [], []
+    for t in range(len(stage_costs)):
+        c, m = _checked_stage(t, stage_costs[t], trans[t], hw, feasible)
+        costs.append(c)
+        masks.append(m)
+    return costs, trans, masks, _checked_terminal(terminal_cost, costs[-1].shape, masks[-1])
+
+
+def _check_lengths(
+    stage_costs: Sequence[np.ndarray],
+    transitions: Sequence[np.ndarray],
+    feasible: Sequence[np.ndarray] | None,
+) -> None:
+    """Raise unless there are ``N >= 1`` stage costs and as many transitions (and masks)."""
     n_steps = len(stage_costs)
     if n_steps == 0:
         raise ValueError("stage_costs must hold N >= 1 arrays, got none")
@@ -279,6 +295,10 @@ def _validate(
         raise ValueError(
             f"feasible must hold N = len(stage_costs) = {n_steps} arrays, got {len(feasible)}"
         )
+
+
+def _checked_transitions(transitions: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """The transition matrices as float arrays: 2-D, chained shapes, non-negative, finite."""
     trans = [np.asarray(p, dtype=float) for p in transitions]
     for t, p in enumerate(trans):
         if p.ndim != 2:
@@ -291,41 +311,52 @@ def _validate(
             )
         if not np.all(np.isfinite(p)) or np.any(p < 0):
             raise ValueError(f"transitions[{t}] must hold finite non-negative probabilities")
-    costs, masks = [], []
-    for t in range(n_steps):
-        shape = (*box_shape(t + 1, hw), trans[t].shape[1])
-        c = np.asarray(stage_costs[t], dtype=float)
-        if c.shape != shape:
-            raise ValueError(
-                f"stage_costs[{t}] must have shape B_{t + 1} + (M_{t + 1},) = {shape}, "
-                f"got {c.shape}"
-            )
-        if feasible is None:
-            m = np.ones(shape[:3], dtype=bool)
-        else:
-            m = np.asarray(feasible[t])
-            if m.shape != shape[:3]:
-                raise ValueError(
-                    f"feasible[{t}] must have shape B_{t + 1} = {shape[:3]}, got {m.shape}"
-                )
-            if m.dtype != bool:
-                raise ValueError(f"feasible[{t}] must be a boolean array, got dtype {m.dtype}")
-        if not np.all(np.isfinite(c[m])):
-            raise ValueError(f"stage_costs[{t}] must be finite at the feasible lattice points")
-        costs.append(c)
-        masks.append(m)
-    shape_n = costs[-1].shape
-    if terminal_cost is None:
-        term = np.zeros(shape_n)
+    return trans
+
+
+def _checked_stage(
+    t: int,
+    stage_cost: np.ndarray,
+    transition: np.ndarray,
+    hw: tuple[int, int, int],
+    feasible: Sequence[np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage cost ``t`` as floats (``B_{t+1} + (M_{t+1},)``) and its mask of feasible points."""
+    shape = (*box_shape(t + 1, hw), transition.shape[1])
+    c = np.asarray(stage_cost, dtype=float)
+    if c.shape != shape:
+        raise ValueError(
+            f"stage_costs[{t}] must have shape B_{t + 1} + (M_{t + 1},) = {shape}, got {c.shape}"
+        )
+    if feasible is None:
+        m = np.ones(shape[:3], dtype=bool)
     else:
-        term = np.asarray(terminal_cost, dtype=float)
-        if term.shape != shape_n:
+        m = np.asarray(feasible[t])
+        if m.shape != shape[:3]:
             raise ValueError(
-                f"terminal_cost must have shape B_N + (M_N,) = {shape_n}, got {term.shape}"
+                f"feasible[{t}] must have shape B_{t + 1} = {shape[:3]}, got {m.shape}"
             )
-        if not np.all(np.isfinite(term[masks[-1]])):
-            raise ValueError("terminal_cost must be finite at the feasible lattice points of N")
-    return costs, trans, masks, term
+        if m.dtype != bool:
+            raise ValueError(f"feasible[{t}] must be a boolean array, got dtype {m.dtype}")
+    if not np.all(np.isfinite(c[m])):
+        raise ValueError(f"stage_costs[{t}] must be finite at the feasible lattice points")
+    return c, m
+
+
+def _checked_terminal(
+    terminal_cost: np.ndarray | None, shape_n: tuple[int, ...], mask_n: np.ndarray
+) -> np.ndarray:
+    """The terminal cost as a float array of shape ``B_N + (M_N,)`` (zeros by default)."""
+    if terminal_cost is None:
+        return np.zeros(shape_n)
+    term = np.asarray(terminal_cost, dtype=float)
+    if term.shape != shape_n:
+        raise ValueError(
+            f"terminal_cost must have shape B_N + (M_N,) = {shape_n}, got {term.shape}"
+        )
+    if not np.all(np.isfinite(term[mask_n])):
+        raise ValueError("terminal_cost must be finite at the feasible lattice points of N")
+    return term
 
 
 # ---------------------------------------------------------------------------- solver
@@ -411,6 +442,27 @@ def solve_lattice_dp(
         raise ValueError(f"opt must be 'min' or 'max', got {opt!r}")
     hw = _check_half_width(half_width)
     costs, trans, masks, term = _validate(stage_costs, transitions, hw, feasible, terminal_cost)
+    values, policy = _backward_induction(costs, trans, masks, term, hw, opt)
+    return DPSolution(
+        values=values,
+        policy=policy,
+        opt=opt,
+        half_width=hw,
+        stage_costs=costs,
+        transitions=trans,
+        feasible=masks,
+    )
+
+
+def _backward_induction(
+    costs: list[np.ndarray],
+    trans: list[np.ndarray],
+    masks: list[np.ndarray],
+    term: np.ndarray,
+    hw: tuple[int, int, int],
+    opt: str,
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Values ``J_0 .. J_N`` and policies ``a*_0 .. a*_{N-1}`` of validated inputs, backward."""
     worst = _worst(opt)
     n_steps = len(costs)
     values: list[np.ndarray] = [term] * (n_steps + 1)
@@ -421,12 +473,4 @@ def solve_lattice_dp(
         e_next = _expect(g, trans[t].T, worst)  # B_{t+1} x M_t
         e_next[~masks[t]] = worst
         values[t], policy[t] = _backup(e_next, hw, t, opt)
-    return DPSolution(
-        values=values,
-        policy=policy,
-        opt=opt,
-        half_width=hw,
-        stage_costs=costs,
-        transitions=trans,
-        feasible=masks,
-    )
+    return values, policy
