@@ -63,6 +63,8 @@ __all__ = [
 #: bump when :data:`STANDARD_EFFORT` or the learning changes: old disk entries are then ignored
 GRID_VERSION = 1
 _INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
+#: ``F(x) = x - c(x)`` and the cells' edges, probabilities and first moments
+_Residual = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 class GridCacheWarning(UserWarning):
@@ -170,46 +172,73 @@ def normal_quantizer_1d(m: int, *, tol: float = 1e-13, max_iter: int = 100) -> N
     m = as_int(m, "m", ge=1)
     if m == 1:
         return NormalQuantizer1D(np.zeros(1), np.ones(1), 1.0, 0.0, 0)
-    x = math.sqrt(3.0) * ndtri((np.arange(m) + 0.5) / m)
-
-    def residual(pts: np.ndarray) -> tuple[np.ndarray, tuple]:
-        edges, prob, first, second = _cell_moments(pts)
-        return pts - first / prob, (edges, prob, first)
-
-    f, (edges, prob, first) = residual(x)
-    norm = float(np.max(np.abs(f)))
-    it = 0
-    while norm >= tol and it < max_iter:
-        it += 1
-        c = first / prob
-        a = np.where(np.isfinite(edges[:-1]), edges[:-1], 0.0)
-        b = np.where(np.isfinite(edges[1:]), edges[1:], 0.0)
-        alpha = _pdf(edges[:-1]) * (c - a) / prob  # d c_i / d a_i (0 at a = -inf)
-        beta = _pdf(edges[1:]) * (b - c) / prob  # d c_i / d b_i (0 at b = +inf)
-        banded = np.zeros((3, m))
-        banded[0, 1:] = -0.5 * beta[:-1]  # super-diagonal: d F_i / d x_{i+1}
-        banded[1] = 1.0 - 0.5 * (alpha + beta)
-        banded[2, :-1] = -0.5 * alpha[1:]  # sub-diagonal: d F_i / d x_{i-1}
-        step = solve_banded((1, 1), banded, -f)
-        t, accepted = 1.0, False
-        while t >= 1e-6:
-            trial = x + t * step
-            if np.all(np.diff(trial) > 0):
-                f_trial, aux = residual(trial)
-                norm_trial = float(np.max(np.abs(f_trial)))
-                if norm_trial < norm:
-                    accepted = True
-                    break
-            t *= 0.5
-        if not accepted:  # rounding floor reached
-            break
-        x, f, norm, (edges, prob, first) = trial, f_trial, norm_trial, aux
+    x, it = _newton_solve(math.sqrt(3.0) * ndtri((np.arange(m) + 0.5) / m), tol, max_iter)
     x = 0.5 * (x - x[::-1])  # exact symmetry (the optimum is symmetric)
-    f, (edges, prob, first) = residual(x)
+    f, _, prob, _ = _centroid_residual(x)
     res = float(np.max(np.abs(f)))
     if res > 1e-9:
         raise RuntimeError(f"normal_quantizer_1d(m={m}): residual {res:.3g} after {it} iterations")
     return NormalQuantizer1D(x, prob, normal_distortion_1d(x), res, it)
+
+
+def _centroid_residual(points: np.ndarray) -> _Residual:
+    """``F(x) = x - c(x)`` of sorted ``points``, and their cells' edges, ``P`` and ``E[X; C]``."""
+    edges, prob, first, _ = _cell_moments(points)
+    return points - first / prob, edges, prob, first
+
+
+def _newton_solve(x: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, int]:
+    """Damped Newton on ``F(x) = 0`` from ``x``: the points reached and the iterations taken.
+
+    Stops at ``max |F| < tol``, after ``max_iter`` iterations, or when no halved step lowers
+    ``max |F|`` any more (the rounding floor).
+    """
+    f, edges, prob, first = _centroid_residual(x)
+    norm = float(np.max(np.abs(f)))
+    it = 0
+    while norm >= tol and it < max_iter:
+        it += 1
+        found = _halved_step(x, _newton_direction(f, edges, prob, first), norm)
+        if found is None:  # rounding floor reached
+            break
+        x, (f, edges, prob, first), norm = found
+    return x, it
+
+
+def _newton_direction(
+    f: np.ndarray, edges: np.ndarray, prob: np.ndarray, first: np.ndarray
+) -> np.ndarray:
+    """Newton's step for ``F(x) = 0``: the solution of the tridiagonal ``J step = -F``."""
+    c = first / prob
+    a = np.where(np.isfinite(edges[:-1]), edges[:-1], 0.0)
+    b = np.where(np.isfinite(edges[1:]), edges[1:], 0.0)
+    alpha = _pdf(edges[:-1]) * (c - a) / prob  # d c_i / d a_i (0 at a = -inf)
+    beta = _pdf(edges[1:]) * (b - c) / prob  # d c_i / d b_i (0 at b = +inf)
+    banded = np.zeros((3, f.size))
+    banded[0, 1:] = -0.5 * beta[:-1]  # super-diagonal: d F_i / d x_{i+1}
+    banded[1] = 1.0 - 0.5 * (alpha + beta)
+    banded[2, :-1] = -0.5 * alpha[1:]  # sub-diagonal: d F_i / d x_{i-1}
+    return solve_banded((1, 1), banded, -f)
+
+
+def _halved_step(
+    x: np.ndarray, step: np.ndarray, norm: float
+) -> tuple[np.ndarray, _Residual, float] | None:
+    """The first halved step that keeps the points increasing and lowers ``max |F|``.
+
+    Tries ``x + step``, ``x + step / 2``, ... (factor down to ``1e-6``); returns the points,
+    :func:`_centroid_residual` there and its ``max |F|`` (below ``norm``), or None.
+    """
+    t = 1.0
+    while t >= 1e-6:
+        trial = x + t * step
+        if np.all(np.diff(trial) > 0):
+            residual = _centroid_residual(trial)
+            norm_trial = float(np.max(np.abs(residual[0])))
+            if norm_trial < norm:
+                return trial, residual, norm_trial
+        t *= 0.5
+    return None
 
 
 # --------------------------------------------------------------------------------------------
