@@ -396,7 +396,7 @@ def bench_optimality(
     for d in dims:
         test = None if d == 1 else np.random.default_rng([40_000, d]).standard_normal((n_test, d))
         for m in sizes:
-            gg._memory.pop((d, m), None)
+            gg.forget_standard_grid(d, m)
             t0 = time.perf_counter()
             # the one-time build of the cached grid (then served from memory below)
             standard = gg.standard_normal_grid(d, m, disk_cache=False)

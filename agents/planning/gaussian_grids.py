@@ -53,6 +53,7 @@ __all__ = [
     "LearnEffort",
     "NormalQuantizer1D",
     "StandardEffort",
+    "forget_standard_grid",
     "gaussian_centers",
     "learn_gaussian_grid",
     "normal_distortion_1d",
@@ -482,6 +483,15 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
     grid.setflags(write=False)
     _memory[key] = grid
     return grid
+
+
+def forget_standard_grid(d: int, m: int) -> None:
+    """Drop the in-memory copy of the ``(d, m)`` standard grid (the disk cache is kept).
+
+    The next :func:`standard_normal_grid` ``(d, m)`` reads it from disk or, with
+    ``disk_cache=False``, computes it again (e.g. to time its construction).
+    """
+    _memory.pop((as_int(d, "d", ge=1), as_int(m, "m", ge=1)), None)
 
 
 def _write_atomic(path: Path, grid: np.ndarray) -> None:

@@ -298,9 +298,9 @@ def test_standard_grid_disk_cache(tmp_path, monkeypatch):
     assert path.is_file()
     np.testing.assert_array_equal(np.load(path), grid)
     assert not grid.flags.writeable
-    monkeypatch.setattr(gg, "_memory", {})
+    gg.forget_standard_grid(2, 6)
     np.testing.assert_array_equal(standard_normal_grid(2, 6), grid)  # read back
-    monkeypatch.setattr(gg, "_memory", {})
+    gg.forget_standard_grid(2, 6)
     np.save(path, np.zeros((5, 2)))  # malformed: recomputed (seeded: the same grid)
     with pytest.warns(GridCacheWarning, match="malformed"):
         again = standard_normal_grid(2, 6)
