@@ -41,7 +41,8 @@ This module learns the grids (:func:`quantize_chain`); the rest of the quantizer
 * :mod:`agents.planning.quantized_chain` - :class:`QuantizedChain`, the result: its grid
   points and cells, weights and transitions counted on the trajectories, nearest-cell queries;
 * :mod:`agents.planning.vq_kernels` - the numba CLVQ and Lloyd kernels;
-* :mod:`agents.planning.gaussian_grids` - the grids of ``method="gaussian"``.
+* :mod:`agents.planning.gaussian_grids` - the grids of ``method="gaussian"`` (the exact 1-D
+  optimum in :mod:`agents.planning.normal_1d`).
 
 ``QuantizerConfig``, ``METHODS``, ``QuantizedChain``, ``time_to_go_scales`` and
 ``whitened_scales`` are importable from here as well.
