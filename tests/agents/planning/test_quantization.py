@@ -210,6 +210,33 @@ def test_counted_and_chained_transitions():
         chain.nearest(6, np.zeros(4))
 
 
+def test_from_cells_counts_the_same_weights_and_transitions():
+    # a chain rebuilt from its grids and cells alone: weights and transitions counted again
+    samples = ncv_samples(2000, seed=9, w0=np.array([0.0, 1.0, 0.0, -1.0]))
+    f = NCVTargetModel(DT, SIGMA).transition
+    chain = quantize_chain(
+        samples,
+        QuantizerConfig(n_points=12),
+        scales=time_to_go_scales(N_STEPS, DT),
+        transition_matrix=f,
+        seed=3,
+    )
+    again = QuantizedChain.from_cells(
+        chain.grids,
+        chain.cell_of_sample,
+        distortion=chain.distortion,
+        scales=chain.scales,
+        samples=chain.samples,
+        centers=chain.centers,
+        transition_matrix=f,
+    )
+    np.testing.assert_array_equal(again.weights, chain.weights)
+    assert len(again.transitions) == N_STEPS
+    for t in range(N_STEPS):
+        np.testing.assert_array_equal(again.transitions[t], chain.transitions[t])
+        np.testing.assert_array_equal(again.transitions[t], chain.transition_between(t, t + 1))
+
+
 # ---------------------------------------------------------------------------------------------
 # nearest, determinism
 # ---------------------------------------------------------------------------------------------
