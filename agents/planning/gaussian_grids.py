@@ -6,10 +6,11 @@ Gaussian noise from a Gaussian belief), so its quantizer can be built from the l
 instead of from the ``NR`` simulated trajectories: no sampling noise, no over-fitting of the
 training sample, and, for an isotropic law, no optimisation at all.
 
-* :func:`normal_quantizer_1d`: the optimal ``M``-point quantizer of ``N(0, 1)`` to machine
-  precision, by Newton's method on the centroid (Lloyd-Max) conditions, whose cell moments
-  are closed-form in the normal CDF and PDF (tridiagonal Jacobian). The optimum is unique
-  (log-concave density), so any fixed point is it.
+* :func:`normal_quantizer_1d` (:mod:`agents.planning.normal_1d`, importable from here too):
+  the optimal ``M``-point quantizer of ``N(0, 1)`` to machine precision, by Newton's method on
+  the centroid (Lloyd-Max) conditions, whose cell moments are closed-form in the normal CDF
+  and PDF (tridiagonal Jacobian). The optimum is unique (log-concave density), so any fixed
+  point is it.
 * :func:`standard_normal_grid`: an optimised ``M``-point grid of ``N(0, I_d)``: exact for
   ``d = 1``; for ``d >= 2`` learnt with :data:`STANDARD_EFFORT` (restarts of k-means++, CLVQ
   on a stream of fresh draws and Lloyd passes on fresh batches; the best on a validation
@@ -32,19 +33,16 @@ Distortion here is ``E |X - q(X)|^2`` (summed over coordinates, not per coordina
 
 from __future__ import annotations
 
-import math
 import os
 import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
-from scipy.linalg import solve_banded
-from scipy.special import ndtr, ndtri
 
-from agents.planning.quantization import _assign, _clvq_pass, _lloyd_pass
+from agents.planning.normal_1d import NormalQuantizer1D, normal_distortion_1d, normal_quantizer_1d
+from agents.planning.vq_kernels import assign, clvq_pass, lloyd_step
 from bot_env.paths import cache_dir
 from bot_env.validation import as_float, as_int
 
@@ -54,6 +52,7 @@ __all__ = [
     "LearnEffort",
     "NormalQuantizer1D",
     "StandardEffort",
+    "forget_standard_grid",
     "gaussian_centers",
     "learn_gaussian_grid",
     "normal_distortion_1d",
@@ -63,154 +62,10 @@ __all__ = [
 
 #: bump when :data:`STANDARD_EFFORT` or the learning changes: old disk entries are then ignored
 GRID_VERSION = 1
-_INV_SQRT_2PI = 1.0 / math.sqrt(2.0 * math.pi)
 
 
 class GridCacheWarning(UserWarning):
     """A standard grid could not be written to (or read from) the disk cache."""
-
-
-# --------------------------------------------------------------------------------------------
-# exact 1-D
-# --------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class NormalQuantizer1D:
-    """The optimal ``M``-point quantizer of ``N(0, 1)``.
-
-    Attributes
-    ----------
-    points : np.ndarray, shape (M,)
-        Increasing, symmetric about 0.
-    weights : np.ndarray, shape (M,)
-        ``P(X in cell i)`` of the Voronoi cells (midpoint boundaries).
-    distortion : float
-        ``E (X - q(X))^2``.
-    residual : float
-        ``max_i |x_i - E[X | X in cell i]|`` at the returned points.
-    iterations : int
-        Newton iterations taken.
-    """
-
-    points: np.ndarray
-    weights: np.ndarray
-    distortion: float
-    residual: float
-    iterations: int
-
-
-def _pdf(x: np.ndarray) -> np.ndarray:
-    """Standard normal density; 0 at +-inf."""
-    with np.errstate(over="ignore"):
-        return _INV_SQRT_2PI * np.exp(-0.5 * x * x)
-
-
-def _cell_moments(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Voronoi cells of sorted ``points`` (M,) under N(0, 1): edges (M + 1,), P, E[X; C], E[X^2; C].
-
-    The cell probabilities are differences of the CDF taken on the side of 0 where they do not
-    cancel (upper tail by ``ndtr(-a) - ndtr(-b)``).
-    """
-    edges = np.concatenate([[-np.inf], 0.5 * (points[1:] + points[:-1]), [np.inf]])
-    a, b = edges[:-1], edges[1:]
-    upper = a > 0
-    prob = np.where(upper, ndtr(-a) - ndtr(-b), ndtr(b) - ndtr(a))
-    pa, pb = _pdf(a), _pdf(b)
-    first = pa - pb
-    # b phi(b) -> 0 at the infinite edges
-    apa = np.where(np.isfinite(a), a, 0.0) * pa
-    bpb = np.where(np.isfinite(b), b, 0.0) * pb
-    second = prob + apa - bpb
-    return edges, prob, first, second
-
-
-def normal_distortion_1d(points: np.ndarray) -> float:
-    """Exact distortion ``E (X - q(X))^2`` of a grid for ``X ~ N(0, 1)`` (closed form).
-
-    Parameters
-    ----------
-    points : np.ndarray, shape (M,)
-        Any distinct points (sorted here); each quantizes its Voronoi cell.
-    """
-    x = np.sort(np.asarray(points, dtype=float).ravel())
-    _, prob, first, second = _cell_moments(x)
-    return float(np.sum(second - 2.0 * x * first + x * x * prob))
-
-
-def normal_quantizer_1d(m: int, *, tol: float = 1e-13, max_iter: int = 100) -> NormalQuantizer1D:
-    """The optimal ``m``-point quantizer of ``N(0, 1)`` by Newton on the centroid conditions.
-
-    Solves ``x_i = E[X | X in C_i(x)]`` (the Lloyd-Max fixed point, unique for the normal law)
-    from the asymptotically optimal start ``sqrt(3) Phi^{-1}((i - 1/2) / m)`` (point density
-    proportional to ``phi^{1/3}``). With ``c_i = (phi(a_i) - phi(b_i)) / P_i`` on the cell
-    ``[a_i, b_i]``, ``dc_i / db_i = phi(b_i) (b_i - c_i) / P_i`` and
-    ``dc_i / da_i = phi(a_i) (c_i - a_i) / P_i``; the edges are midpoints, so the Jacobian is
-    tridiagonal. Steps are halved until the points stay ordered and the residual decreases;
-    the iteration stops at ``tol`` or when no step decreases the residual any more (rounding:
-    about ``1e-13`` for ``m = 500``). About 5 iterations, under 10 ms for ``m <= 2000``.
-
-    Parameters
-    ----------
-    m : int
-        Number of points, >= 1.
-    tol : float
-        Stop when ``max |x - c(x)| < tol`` (absolute, in units of the standard deviation).
-    max_iter : int
-        Newton iterations at most.
-
-    Returns
-    -------
-    NormalQuantizer1D
-
-    Raises
-    ------
-    RuntimeError
-        If the residual ends above ``1e-9``.
-    """
-    m = as_int(m, "m", ge=1)
-    if m == 1:
-        return NormalQuantizer1D(np.zeros(1), np.ones(1), 1.0, 0.0, 0)
-    x = math.sqrt(3.0) * ndtri((np.arange(m) + 0.5) / m)
-
-    def residual(pts: np.ndarray) -> tuple[np.ndarray, tuple]:
-        edges, prob, first, second = _cell_moments(pts)
-        return pts - first / prob, (edges, prob, first)
-
-    f, (edges, prob, first) = residual(x)
-    norm = float(np.max(np.abs(f)))
-    it = 0
-    while norm >= tol and it < max_iter:
-        it += 1
-        c = first / prob
-        a = np.where(np.isfinite(edges[:-1]), edges[:-1], 0.0)
-        b = np.where(np.isfinite(edges[1:]), edges[1:], 0.0)
-        alpha = _pdf(edges[:-1]) * (c - a) / prob  # d c_i / d a_i (0 at a = -inf)
-        beta = _pdf(edges[1:]) * (b - c) / prob  # d c_i / d b_i (0 at b = +inf)
-        banded = np.zeros((3, m))
-        banded[0, 1:] = -0.5 * beta[:-1]  # super-diagonal: d F_i / d x_{i+1}
-        banded[1] = 1.0 - 0.5 * (alpha + beta)
-        banded[2, :-1] = -0.5 * alpha[1:]  # sub-diagonal: d F_i / d x_{i-1}
-        step = solve_banded((1, 1), banded, -f)
-        t, accepted = 1.0, False
-        while t >= 1e-6:
-            trial = x + t * step
-            if np.all(np.diff(trial) > 0):
-                f_trial, aux = residual(trial)
-                norm_trial = float(np.max(np.abs(f_trial)))
-                if norm_trial < norm:
-                    accepted = True
-                    break
-            t *= 0.5
-        if not accepted:  # rounding floor reached
-            break
-        x, f, norm, (edges, prob, first) = trial, f_trial, norm_trial, aux
-    x = 0.5 * (x - x[::-1])  # exact symmetry (the optimum is symmetric)
-    f, (edges, prob, first) = residual(x)
-    res = float(np.max(np.abs(f)))
-    if res > 1e-9:
-        raise RuntimeError(f"normal_quantizer_1d(m={m}): residual {res:.3g} after {it} iterations")
-    return NormalQuantizer1D(x, prob, normal_distortion_1d(x), res, it)
 
 
 # --------------------------------------------------------------------------------------------
@@ -256,12 +111,6 @@ class LearnEffort:
 
 
 _CHUNK = 250_000  # fresh draws are generated and consumed in chunks of this many rows
-
-
-@numba.njit(cache=True)
-def _lloyd_step(x: np.ndarray, ct: np.ndarray) -> float:
-    """One Lloyd pass on the batch ``x`` (n, d); the batch distortion before the move."""
-    return _lloyd_pass(x, ct, np.empty(x.shape[0], dtype=np.int64)).mean()
 
 
 def _kmeans_pp(x: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
@@ -324,11 +173,11 @@ def learn_gaussian_grid(
     done = 0
     while done < effort.clvq_samples:
         n = min(_CHUNK, effort.clvq_samples - done)
-        _clvq_pass(draw(n), ct, a, float(done))
+        clvq_pass(draw(n), ct, a, float(done))
         done += n
     avg = np.zeros_like(ct)
     for it in range(effort.lloyd_iters):
-        _lloyd_step(draw(effort.lloyd_samples), ct)
+        lloyd_step(draw(effort.lloyd_samples), ct)
         if it >= effort.lloyd_iters - effort.average_last:
             avg += ct
     if effort.average_last:
@@ -405,7 +254,7 @@ def _compute_standard(d: int, m: int, effort: StandardEffort | None = None) -> n
 def _distortion(grid: np.ndarray, x: np.ndarray) -> float:
     """Mean squared distance of the rows of ``x`` (n, d) to the nearest point of ``grid``."""
     idx = np.empty(x.shape[0], dtype=np.int64)
-    return float(_assign(x, np.ascontiguousarray(grid.T), idx).mean())
+    return float(assign(x, np.ascontiguousarray(grid.T), idx).mean())
 
 
 def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarray:
@@ -460,6 +309,15 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
     grid.setflags(write=False)
     _memory[key] = grid
     return grid
+
+
+def forget_standard_grid(d: int, m: int) -> None:
+    """Drop the in-memory copy of the ``(d, m)`` standard grid (the disk cache is kept).
+
+    The next :func:`standard_normal_grid` ``(d, m)`` reads it from disk or, with
+    ``disk_cache=False``, computes it again (e.g. to time its construction).
+    """
+    _memory.pop((as_int(d, "d", ge=1), as_int(m, "m", ge=1)), None)
 
 
 def _write_atomic(path: Path, grid: np.ndarray) -> None:
