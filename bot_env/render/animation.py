@@ -20,7 +20,7 @@ Matplotlib, Pillow and imageio are imported lazily (inside the functions).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -137,7 +137,7 @@ def episode_frames(
         an env stopped at ``t_i`` would draw).
     reference : EpisodeRecord or array_like, optional
         Another agent's run of the same episode, drawn beside it
-        (:func:`~bot_env.render.episode.check_reference`).
+        (:func:`~bot_env.render.checks.check_reference`).
     progress : bool or None
         A tqdm bar over the frames: True always, None only on a terminal, False never (the
         default).
@@ -156,12 +156,7 @@ def episode_frames(
         If ``every`` or ``dpi`` is out of range, ``record`` is not an EpisodeRecord or
         ``reference`` not one of the same episode (or its costs).
     """
-    from bot_env.render.episode import (
-        check_record,
-        check_reference,
-        draw_episode,
-        figure_to_rgb,
-    )
+    from bot_env.render.checks import check_record, check_reference
     from bot_env.world import World
 
     record = check_record(record)
@@ -169,32 +164,51 @@ def episode_frames(
     dpi = as_float(dpi, "dpi", gt=0.0, le=600.0, unit="dots per inch")
     times = frame_times(record.n_times, every)
     ref = None if reference is None else check_reference(reference, record)
-    frames = []
-    if progress is not False:
-        from tqdm.auto import tqdm
+    return [
+        _frame(record, world, t, ref, fixed_view, dpi, figsize, draw_kwargs)
+        for t in _with_progress(times, progress)
+    ]
 
-        times = tqdm(
-            times, desc="frames", unit="frame", disable=None if progress is None else False
+
+def _with_progress(times: list[int], progress: bool | None) -> Iterable[int]:
+    """``times``, through a tqdm bar over the frames unless ``progress`` is False."""
+    if progress is False:
+        return times
+    from tqdm.auto import tqdm
+
+    return tqdm(times, desc="frames", unit="frame", disable=None if progress is None else False)
+
+
+def _frame(
+    record: EpisodeRecord,
+    world: World,
+    t: int,
+    ref: EpisodeRecord | np.ndarray | None,
+    fixed_view: bool,
+    dpi: float,
+    figsize: tuple[float, float],
+    draw_kwargs: dict[str, Any],
+) -> np.ndarray:
+    """The frame of recorded time ``t`` (see :func:`episode_frames`), RGB (H, W, 3) uint8."""
+    from bot_env.render.episode import draw_episode, figure_to_rgb
+
+    if fixed_view:
+        drawn = draw_episode(
+            record, world, upto=t + 1, reference=ref, figsize=figsize, **draw_kwargs
         )
-    for t in times:
-        if fixed_view:
-            drawn = draw_episode(
-                record, world, upto=t + 1, reference=ref, figsize=figsize, **draw_kwargs
-            )
-        else:
-            cut = (
-                None
-                if ref is None
-                else ref.head(t + 1)
-                if not isinstance(ref, np.ndarray)
-                else ref[: t + 1]
-            )
-            drawn = draw_episode(
-                record.head(t + 1), world, reference=cut, figsize=figsize, **draw_kwargs
-            )
-        drawn.figure.set_dpi(dpi)
-        frames.append(figure_to_rgb(drawn.figure))
-    return frames
+    else:
+        cut = (
+            None
+            if ref is None
+            else ref.head(t + 1)
+            if not isinstance(ref, np.ndarray)
+            else ref[: t + 1]
+        )
+        drawn = draw_episode(
+            record.head(t + 1), world, reference=cut, figsize=figsize, **draw_kwargs
+        )
+    drawn.figure.set_dpi(dpi)
+    return figure_to_rgb(drawn.figure)
 
 
 # ---------------------------------------------------------------- GIF
@@ -266,11 +280,31 @@ def _palette(sample: np.ndarray, colors: int, cmap: str | None = PALETTE_RAMP) -
     pixel count, merging the thin track lines into grey and the scale's narrow dark-red end
     into orange.
     """
-    from matplotlib.colors import to_rgb
-    from PIL import Image
-
     uniq, counts = np.unique(_pack(sample), return_counts=True)
     rgb_all = _unpack(uniq)
+    entries = _flat_entries(uniq, counts, rgb_all, colors, len(sample))
+    kept = np.isin(uniq, _pack(np.array(entries))) if entries else np.zeros(len(uniq), bool)
+    rest = ~kept
+    if cmap is not None:
+        entries += _ramp_entries(rgb_all, counts, rest, cmap, colors, len(entries), len(sample))
+    budget = colors - len(entries)
+    entries += _median_cut_entries(rgb_all, counts, rest, budget - budget // 4)
+    pal = np.array(entries, dtype=np.int64).reshape(-1, 3)
+    pal = _add_missed_colors(pal, rgb_all, counts, colors, len(sample))
+    pal = np.unique(pal, axis=0) if len(pal) else pal
+    return pal.astype(np.uint8)
+
+
+def _flat_entries(
+    uniq: np.ndarray, counts: np.ndarray, rgb_all: np.ndarray, colors: int, n_pixels: int
+) -> list[np.ndarray]:
+    """Step 1 of :func:`_palette`: the flat colours that occur, and the lines' half tints.
+
+    ``uniq`` are the sample's packed colours (``rgb_all`` unpacked), ``counts`` their pixel
+    counts among ``n_pixels``; at most ``colors`` entries.
+    """
+    from matplotlib.colors import to_rgb
+
     entries: list[np.ndarray] = []
     present = set(uniq.tolist())
     for name in PALETTE_KEEP:
@@ -284,30 +318,56 @@ def _palette(sample: np.ndarray, colors: int, cmap: str | None = PALETTE_RAMP) -
             continue
         tint = np.round((c + 255) / 2).astype(np.int64)
         near = np.linalg.norm(rgb_all - tint, axis=1) <= TINT_TOLERANCE
-        if counts[near].sum() >= PALETTE_MIN_SHARE * len(sample):
+        if counts[near].sum() >= PALETTE_MIN_SHARE * n_pixels:
             entries.append(tint)
-    kept = np.isin(uniq, _pack(np.array(entries))) if entries else np.zeros(len(uniq), bool)
-    rest = ~kept
-    if cmap is not None:
-        on_ramp = _on_ramp(rgb_all, cmap) & rest
-        if counts[on_ramp].sum() >= RAMP_MIN_SHARE * len(sample):
-            n_ramp = min(PALETTE_RAMP_MAX, int(PALETTE_RAMP_SHARE * colors), colors - len(entries))
-            if n_ramp >= 2:
-                entries += list(ramp_samples(cmap, n_ramp))
-    budget = colors - len(entries)
-    n_cut = budget - budget // 4
-    if n_cut >= 1 and rest.any():
-        # the other pixels, each colour repeated by its count (a 1-row image for Pillow)
-        pixels = np.repeat(rgb_all[rest], counts[rest], axis=0).astype(np.uint8)
-        img = Image.fromarray(pixels[None, :, :])
-        cut = img.quantize(
-            colors=min(n_cut, 256), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
-        )
-        pal = np.array((cut.getpalette() or [])[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
-        used = np.unique(np.asarray(cut).ravel())  # Pillow pads small palettes with black
-        entries += [c for c in pal[used[used < len(pal)]]]
-    pal = np.array(entries, dtype=np.int64).reshape(-1, 3)
-    keep = counts >= PALETTE_MIN_SHARE * len(sample)
+    return entries
+
+
+def _ramp_entries(
+    rgb_all: np.ndarray,
+    counts: np.ndarray,
+    rest: np.ndarray,
+    cmap: str,
+    colors: int,
+    n_entries: int,
+    n_pixels: int,
+) -> list[np.ndarray]:
+    """Step 2 of :func:`_palette`: samples of the ramp of ``cmap``, if enough pixels are on it.
+
+    ``rest`` marks the colours not taken by step 1 (``n_entries`` entries so far).
+    """
+    on_ramp = _on_ramp(rgb_all, cmap) & rest
+    if counts[on_ramp].sum() >= RAMP_MIN_SHARE * n_pixels:
+        n_ramp = min(PALETTE_RAMP_MAX, int(PALETTE_RAMP_SHARE * colors), colors - n_entries)
+        if n_ramp >= 2:
+            return list(ramp_samples(cmap, n_ramp))
+    return []
+
+
+def _median_cut_entries(
+    rgb_all: np.ndarray, counts: np.ndarray, rest: np.ndarray, n_cut: int
+) -> list[np.ndarray]:
+    """Step 3 of :func:`_palette`: a median cut to ``n_cut`` colours of the ``rest`` pixels."""
+    from PIL import Image
+
+    if n_cut < 1 or not rest.any():
+        return []
+    # the other pixels, each colour repeated by its count (a 1-row image for Pillow)
+    pixels = np.repeat(rgb_all[rest], counts[rest], axis=0).astype(np.uint8)
+    img = Image.fromarray(pixels[None, :, :])
+    cut = img.quantize(
+        colors=min(n_cut, 256), method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+    )
+    pal = np.array((cut.getpalette() or [])[: 3 * n_cut], dtype=np.int64).reshape(-1, 3)
+    used = np.unique(np.asarray(cut).ravel())  # Pillow pads small palettes with black
+    return [c for c in pal[used[used < len(pal)]]]
+
+
+def _add_missed_colors(
+    pal: np.ndarray, rgb_all: np.ndarray, counts: np.ndarray, colors: int, n_pixels: int
+) -> np.ndarray:
+    """Step 4 of :func:`_palette`: ``pal`` plus the frequent colours it misses by far."""
+    keep = counts >= PALETTE_MIN_SHARE * n_pixels
     order = np.argsort(-counts[keep], kind="stable")
     rgb = rgb_all[keep][order]
     miss = (
@@ -323,8 +383,7 @@ def _palette(sample: np.ndarray, colors: int, cmap: str | None = PALETTE_RAMP) -
             extra.append(c)
     if extra:
         pal = np.concatenate([pal, np.array(extra)])
-    pal = np.unique(pal, axis=0) if len(pal) else pal
-    return pal.astype(np.uint8)
+    return pal
 
 
 def quantize_frames(

@@ -12,6 +12,7 @@ from bot_env.validation import as_float, fail
 
 if TYPE_CHECKING:  # matplotlib is imported lazily, only when a figure is drawn
     from matplotlib.axes import Axes
+    from matplotlib.collections import QuadMesh
     from matplotlib.figure import Figure
 
 __all__ = ["DEFAULT_TL_RANGE_DB", "TL_CMAP", "check_window", "draw_tl_diagram"]
@@ -63,31 +64,10 @@ def draw_tl_diagram(
         If ``range_window_km`` is not ``(r0, r1)`` with ``0 <= r0 < r1`` inside the field's
         ranges, or ``max_depth`` is not a positive depth.
     """
-    import matplotlib
-
-    if ax is None:
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
-    else:
-        fig = ax.get_figure(root=True)  # type: ignore[assignment]
+    fig, ax = _figure_and_axes(ax)
     lo, hi = tl_range_db
     r0, r1, z1 = check_window(field, range_window_km, max_depth)
-    # the cells of the window and one more on each side (no blank edge)
-    dr, dz = field.ranges[1] - field.ranges[0], field.depths[1] - field.depths[0]
-    ir = np.flatnonzero((field.ranges >= 1000.0 * r0 - dr) & (field.ranges <= 1000.0 * r1 + dr))
-    iz = np.flatnonzero(field.depths <= z1 + dz)
-    mesh = ax.pcolormesh(
-        field.ranges[ir] / 1000.0,
-        field.depths[iz],
-        np.clip(field.values[np.ix_(iz, ir)], lo, hi),
-        cmap=TL_CMAP,
-        vmin=lo,
-        vmax=hi,
-        shading="nearest",
-        rasterized=True,
-    )
+    mesh = _draw_cells(ax, field, (lo, hi), (r0, r1), z1)
     ax.plot(
         [0.0],
         [field.source_depth],
@@ -111,6 +91,43 @@ def draw_tl_diagram(
         cb = fig.colorbar(mesh, ax=ax)
         cb.set_label("TL (dB)")
     return fig
+
+
+def _figure_and_axes(ax: Axes | None) -> tuple[Figure, Axes]:
+    """The figure of ``ax``, or a new figure (8 x 4 inches, Agg) and its axes when None."""
+    import matplotlib
+
+    if ax is None:
+        matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        return plt.subplots(figsize=(8, 4), layout="constrained")
+    return ax.get_figure(root=True), ax  # type: ignore[return-value]
+
+
+def _draw_cells(
+    ax: Axes,
+    field: TLField,
+    tl_range_db: tuple[float, float],
+    range_window_km: tuple[float, float],
+    max_depth: float,
+) -> QuadMesh:
+    """The field's cells in the window (and one more on each side: no blank edge), clipped."""
+    lo, hi = tl_range_db
+    r0, r1 = range_window_km
+    dr, dz = field.ranges[1] - field.ranges[0], field.depths[1] - field.depths[0]
+    ir = np.flatnonzero((field.ranges >= 1000.0 * r0 - dr) & (field.ranges <= 1000.0 * r1 + dr))
+    iz = np.flatnonzero(field.depths <= max_depth + dz)
+    return ax.pcolormesh(
+        field.ranges[ir] / 1000.0,
+        field.depths[iz],
+        np.clip(field.values[np.ix_(iz, ir)], lo, hi),
+        cmap=TL_CMAP,
+        vmin=lo,
+        vmax=hi,
+        shading="nearest",
+        rasterized=True,
+    )
 
 
 def check_window(

@@ -1,13 +1,18 @@
 """The colours of the drawings, in one place.
 
-:mod:`bot_env.render.episode` draws with these colours and :mod:`bot_env.render.animation`
+The episode figure's panels (:mod:`bot_env.render.top_view`, :mod:`bot_env.render.time_panels`,
+:mod:`bot_env.render.field_panels`) draw with these colours and :mod:`bot_env.render.animation`
 keeps each of them (and samples of the TL colour map) in a GIF's palette, so that a small
 palette neither merges the thin track lines into grey nor flattens the colour scale.
 
 Colours are matplotlib colour specifications (names or grey levels as strings).
+:func:`white_line` is the style of the carrier's line over a colour map (matplotlib is
+imported inside it).
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 TL_CMAP = "jet_r"  # TL and cost in dB: low loss dark red, high loss dark blue, as in the paper
 DEFAULT_TL_RANGE_DB = (40.0, 120.0)  # its scale; saturated at 120 dB as in the paper
@@ -31,3 +36,28 @@ FIGURE_COLORS = (
     PREFIX_COLOR,
     LEGEND_EDGE_COLOR,
 )
+
+
+def white_line(**kwargs: Any) -> dict[str, Any]:
+    """Style of the carrier over a colour map: white with a thin black outline.
+
+    Parameters
+    ----------
+    **kwargs
+        Matplotlib line properties that override the defaults (``linewidth`` 1.3); the
+        outline is 1.2 points wider than the line.
+
+    Returns
+    -------
+    dict
+        Keyword arguments for ``Axes.plot``.
+    """
+    import matplotlib.patheffects as pe
+
+    style: dict[str, Any] = {"color": "white", "linewidth": 1.3}
+    style.update(kwargs)
+    style["path_effects"] = [
+        pe.Stroke(linewidth=float(style["linewidth"]) + 1.2, foreground="black"),
+        pe.Normal(),
+    ]
+    return style

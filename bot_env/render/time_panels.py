@@ -1,0 +1,205 @@
+"""The episode figure's two panels against time: the carrier's depth and the stage cost.
+
+* **depth vs time**: the carrier's depth (white) over the stage cost that every depth would
+  have had at the carrier's horizontal position and time (the true targets; for one target
+  and the detection cost this is its C^W). The colour under the white line is the cost the
+  carrier received; above and below it, what the other depths offered at that moment.
+  Operating limits dotted, the reference's depth dashed, the end of the filtering-only prefix
+  a vertical dash-dot line.
+* **cost vs time** (sharing the time axis): the stage cost the carrier received, the
+  reference's (dashed), the received C^W of each target when the cost is not simply one
+  target's C^W (two targets, or detect and hide); the filtering-only prefix shaded (its costs
+  are not scored). The title gives the mean costs over the controlled steps.
+
+Matplotlib is imported by the caller (:func:`~bot_env.render.episode.draw_episode`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from bot_env.render.quantities import cell_edges, cost_by_depth
+from bot_env.render.style import (
+    CARRIER_COLOR,
+    DEFAULT_TL_RANGE_DB,
+    PREFIX_COLOR,
+    REFERENCE_COLOR,
+    TARGET_COLORS,
+    TL_CMAP,
+    white_line,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from bot_env.record import EpisodeRecord
+    from bot_env.render.checks import ReferenceRun
+    from bot_env.render.layout import EpisodeLayout
+    from bot_env.world import World
+
+
+def draw_depth_panel(
+    ax: Axes,
+    rec: EpisodeRecord,
+    n: int,
+    ref: ReferenceRun | None,
+    world: World,
+    lay: EpisodeLayout,
+    norm: Any,
+    labels: tuple[str, str],
+) -> None:
+    """Carrier depth against time over the stage cost of every depth (see the module notes).
+
+    ``norm`` is the colour scale (a ``matplotlib.colors.Normalize``) shared with the fields;
+    the other parameters are those of :func:`~bot_env.render.top_view.draw_top_view`, plus
+    the ``world`` whose fields give the cost at every depth.
+    """
+    t = rec.time_s / 60.0
+    what = _draw_depth_over_cost(ax, rec, n, world, lay, norm)
+    if ref is not None and ref.record is not None:
+        ax.plot(
+            t[:n],
+            ref.record.carrier[:n, 2],
+            "--",
+            color="black",
+            linewidth=1.1,
+            gid="reference-depth",
+        )
+        what += f"; dashed: {labels[1]}"
+    for limit in (world.limits.min_depth, world.limits.max_depth):
+        ax.axhline(limit, color="black", linestyle=":", linewidth=0.8)
+    if lay.prefix_end_min is not None:
+        ax.axvline(lay.prefix_end_min, color="black", linestyle="-.", linewidth=0.9)
+    ax.set_xlim(*lay.time_min)
+    ax.set_ylim(lay.max_depth, 0.0)
+    ax.set_ylabel("depth (m)")
+    ax.set_title(what, fontsize="small")
+    ax.tick_params(labelbottom=False)
+
+
+def _draw_depth_over_cost(
+    ax: Axes, rec: EpisodeRecord, n: int, world: World, lay: EpisodeLayout, norm: Any
+) -> str:
+    """The carrier's depth over the cost of every depth, or coloured by its own cost.
+
+    The second when the cost at every depth is unknown (detect-and-hide without
+    reciprocity). Returns the panel's title.
+    """
+    t = rec.time_s / 60.0
+    dz = float(world.cw_fields[0].depths[1] - world.cw_fields[0].depths[0])
+    depths = np.arange(0.0, lay.max_depth + dz, dz)
+    strip = cost_by_depth(rec.head(n), world, depths)
+    z = rec.carrier[:n, 2]
+    ctrl = rec.controlled[:n]
+    if strip is None:  # detect-and-hide without reciprocity: the received cost only
+        ax.plot(t[:n], z, "-", color="black", linewidth=0.8, gid="carrier-depth")
+        ax.scatter(
+            t[:n],
+            z,
+            c=rec.cost[:n],
+            cmap=TL_CMAP,
+            norm=norm,
+            s=14,
+            edgecolors="black",
+            linewidths=0.3,
+            zorder=3,
+        )
+        return "depth: carrier, coloured by its cost"
+    ax.pcolormesh(
+        cell_edges(t, rec.scenario.time_step / 60.0)[: n + 1],
+        cell_edges(depths, dz),
+        np.clip(strip, *DEFAULT_TL_RANGE_DB),
+        cmap=TL_CMAP,
+        norm=norm,
+        shading="flat",
+        rasterized=True,
+    )
+    ax.plot(t[:n], z, gid="carrier-depth", **white_line())
+    ax.plot(t[:n][ctrl], z[ctrl], "o", markersize=2.5, **white_line(linewidth=0))
+    return "depth: carrier (white) over the cost at every depth"
+
+
+def draw_cost_panel(
+    ax: Axes,
+    rec: EpisodeRecord,
+    n: int,
+    ref: ReferenceRun | None,
+    lay: EpisodeLayout,
+    labels: tuple[str, str],
+) -> None:
+    """Stage cost against time: the episode's, the reference's, C^W per target, the prefix.
+
+    The parameters are those of :func:`~bot_env.render.top_view.draw_top_view`.
+    """
+    t = rec.time_s / 60.0
+    ctrl = rec.controlled[:n]
+    if lay.prefix_end_min is not None:
+        ax.axvspan(
+            lay.time_min[0],
+            lay.prefix_end_min,
+            color=PREFIX_COLOR,
+            linewidth=0,
+            zorder=0,
+            label="prefix (not scored)",
+        )
+    if lay.per_target_cw:
+        for k, tgt in enumerate(rec.scenario.targets):
+            color = TARGET_COLORS[k % len(TARGET_COLORS)]
+            ax.plot(
+                t[:n], rec.cw[:n, k], "-", color=color, linewidth=0.9, label=f"$C^W$ {tgt.name}"
+            )
+    if ref is not None:
+        ax.plot(
+            t[:n],
+            ref.cost[:n],
+            "--",
+            color=REFERENCE_COLOR,
+            linewidth=1.4,
+            label=labels[1],
+            gid="reference-cost",
+        )
+    what = labels[0] if lay.per_target_cw else f"{labels[0]} ($C^W$)"
+    ax.plot(t[:n], rec.cost[:n], "-", color=CARRIER_COLOR, linewidth=1.5, label=what, gid="cost")
+    ax.plot(t[:n][ctrl], rec.cost[:n][ctrl], ".", color=CARRIER_COLOR, markersize=4)
+    _finish_cost_panel(ax, lay, _cost_title(rec, n, ref, labels))
+
+
+def _cost_title(
+    rec: EpisodeRecord, n: int, ref: ReferenceRun | None, labels: tuple[str, str]
+) -> str:
+    """The cost panel's title: the mean costs over the controlled steps drawn so far."""
+    means = []
+    for name, cost, scored in [(labels[0], rec.cost, rec.controlled)] + (
+        [] if ref is None else [(labels[1], ref.cost, rec.controlled)]
+    ):
+        c = cost[:n][scored[:n]]
+        c = c[np.isfinite(c)]
+        if c.size:
+            means.append(f"{name} {c.mean():.1f}")
+    return (
+        "received cost; mean: " + ", ".join(means) + " dB"
+        if means
+        else "received cost (no controlled step yet)"
+    )
+
+
+def _finish_cost_panel(ax: Axes, lay: EpisodeLayout, title: str) -> None:
+    """Title, the whole episode's limits, labels, grid and the legend in the head room."""
+    ax.set_title(title, fontsize="small")
+    ax.set_xlim(*lay.time_min)
+    ax.set_ylim(*lay.cost_db)
+    ax.set_xlabel("time (min)")
+    ax.set_ylabel("cost (dB)")
+    ax.grid(alpha=0.25)
+    n_entries = len(ax.get_legend_handles_labels()[1])
+    ax.legend(
+        loc="upper center",
+        fontsize="x-small",
+        ncol=min(n_entries, 3),
+        framealpha=0.9,
+        handlelength=1.5,
+        columnspacing=0.8,
+        borderaxespad=0.3,
+    )
