@@ -10,8 +10,6 @@ into the file before validation, so a typo in an override is reported like a typ
 from __future__ import annotations
 
 import copy
-import math
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,7 +17,22 @@ from typing import Any
 import numpy as np
 import yaml
 
-from bot_env.acoustics.pyram_solver import solver_steps
+from bot_env.acoustics.run_estimate import (  # re-exported: the limits load_scenario checks
+    MAX_FIELD_MEMORY_BYTES as MAX_FIELD_MEMORY_BYTES,
+)
+from bot_env.acoustics.run_estimate import (
+    MAX_FIELD_SECONDS as MAX_FIELD_SECONDS,
+)
+from bot_env.acoustics.run_estimate import (
+    PYRAM_SECONDS_PER_UNIT as PYRAM_SECONDS_PER_UNIT,
+)
+from bot_env.acoustics.run_estimate import (
+    SLOW_FIELD_SECONDS as SLOW_FIELD_SECONDS,
+)
+from bot_env.acoustics.run_estimate import FieldCost as FieldCost
+from bot_env.acoustics.run_estimate import SlowFieldWarning as SlowFieldWarning
+from bot_env.acoustics.run_estimate import check_field_cost
+from bot_env.acoustics.run_estimate import field_cost as field_cost
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.acoustics.sonar import PassiveSonar
 from bot_env.costs import CostConfig
@@ -40,6 +53,12 @@ from bot_env.validation import (
 )
 
 STATE_SOURCES = ("true", "tma")
+#: the settings a field's PyRAM cost depends on, named when a field is refused
+COST_SETTINGS = (
+    "fields.solver.dz_wavelengths, fields.solver.dr_wavelengths, "
+    "fields.solver.absorbing_layer_wavelengths, fields.solver.pade_terms, "
+    "fields.grid.range_step, fields.grid.depth_step, fields.grid.max_range"
+)
 
 # ---- physical bounds (docs/validation.md): what the physics or the cost forbid ---------------
 #: largest |coordinate| (m) of the area and of a target's initial mean position: 10,000 km,
@@ -58,16 +77,6 @@ MAX_REWARD_SCALE = 1e3
 #: tonal and radiated frequencies (Hz): the passive-sonar band PyRAM is run in here
 MIN_FREQUENCY_HZ = 10.0
 MAX_FREQUENCY_HZ = 20_000.0
-#: a TL field whose PyRAM run would need more memory than this (bytes) is refused at load
-MAX_FIELD_MEMORY_BYTES = 2 * 1024**3
-#: ... or more time than this (s, estimated by :func:`field_cost`): a day per field is a mistake
-MAX_FIELD_SECONDS = 86_400.0
-#: above this estimated time (s) per field, loading warns (:class:`SlowFieldWarning`)
-SLOW_FIELD_SECONDS = 60.0
-#: PyRAM's cost per range step, depth cell and Pade term (s): measured from the wall times the
-#: TL cache records (temperate ocean, default solver: 100 Hz 1.0 s, 300 Hz 9-11 s per field on
-#: one quiet core); a busy machine takes two to three times as long
-PYRAM_SECONDS_PER_UNIT = 3e-8
 #: bounds the scenario adds to the ``tma`` block (on top of ``TMAConfig``'s own): each keeps
 #: the filter's arithmetic finite. filterpy's sigma points divide by alpha^2 (5 + kappa)
 TMA_BOUNDS: dict[str, dict[str, Any]] = {
@@ -84,10 +93,6 @@ TMA_BOUNDS: dict[str, dict[str, Any]] = {
     "sound_speed": {"ge": 1000, "le": 2000, "unit": "m/s"},
     "reinit_inflation": {"ge": 1, "le": 1000},
 }
-
-
-class SlowFieldWarning(UserWarning):
-    """A scenario's TL fields will take long to compute with PyRAM (unless they are cached)."""
 
 
 @dataclass(frozen=True)
@@ -565,85 +570,6 @@ def _parse_fields(spec: Any) -> tuple[FieldGrid, SolverSettings]:
     return grid, SolverSettings(**solver)
 
 
-@dataclass(frozen=True)
-class FieldCost:
-    """What one PyRAM run for a TL field costs (:func:`field_cost`).
-
-    Attributes
-    ----------
-    frequency : float
-        Hz.
-    range_step, depth_step : float
-        PyRAM's steps (m), from the solver settings in wavelengths and the output grid.
-    range_steps : int
-        Marching steps over the grid's range.
-    depth_cells : int
-        Depth points of PyRAM's grid: the water and the absorbing layer below the floor.
-    output_cells : int
-        Cells of the output grid (depths x ranges).
-    memory_bytes : float
-        Estimated peak memory: PyRAM's ``(depth_cells, pade_terms)`` complex matrices and
-        vectors plus the output grid's float arrays.
-    seconds : float
-        Estimated run time on one core: ``range_steps x depth_cells x pade_terms x``
-        :data:`PYRAM_SECONDS_PER_UNIT`.
-    """
-
-    frequency: float
-    range_step: float
-    depth_step: float
-    range_steps: int
-    depth_cells: int
-    output_cells: int
-    memory_bytes: float
-    seconds: float
-
-
-def field_cost(
-    ocean: Ocean, frequency: float, grid: FieldGrid, solver: SolverSettings
-) -> FieldCost:
-    """The size, memory and time of the PyRAM run of one field, without running it.
-
-    The same steps as :func:`bot_env.acoustics.pyram_solver.compute_field`
-    (:func:`~bot_env.acoustics.pyram_solver.solver_steps`) and PyRAM's own depth grid: down to
-    the deepest sound-speed point plus ``absorbing_layer_wavelengths`` wavelengths of PyRAM's
-    reference speed (the profile's mean).
-    """
-    dr, dz = solver_steps(frequency, grid, solver)
-    speeds = np.asarray(ocean.sound_speed.speeds, dtype=float)
-    wavelength = float(speeds.mean()) / frequency
-    z_bottom = max(float(np.max(ocean.sound_speed.depths)), float(ocean.max_depth))
-    depth_cells = math.floor((z_bottom + solver.absorbing_layer_wavelengths * wavelength) / dz) + 1
-    n_z = math.floor(min(grid.max_depth, ocean.max_depth) / grid.depth_step + 1e-9) + 1
-    n_r = math.floor(grid.max_range / grid.range_step + 1e-9) + 1
-    r_end = (n_r - 1) * grid.range_step + 0.5 * grid.range_step
-    range_steps = max(round((r_end + dr) / dr) - 1, 1)
-    pade = int(solver.pade_terms)
-    # PyRAM: 6 (nz, np) complex matrices, 4 complex and 6 real vectors; the marching loop's
-    # pressure, intensity and bins; the output: about 8 float arrays of the grid's size
-    per_depth = 16 * (6 * pade + 4) + 8 * 6 + 48
-    memory = float(depth_cells) * per_depth + 64.0 * n_z * n_r
-    seconds = float(range_steps) * depth_cells * pade * PYRAM_SECONDS_PER_UNIT
-    return FieldCost(
-        frequency=float(frequency),
-        range_step=dr,
-        depth_step=dz,
-        range_steps=int(range_steps),
-        depth_cells=int(depth_cells),
-        output_cells=int(n_z * n_r),
-        memory_bytes=memory,
-        seconds=seconds,
-    )
-
-
-def _human_seconds(s: float) -> str:
-    if s < 120:
-        return f"{s:.0f} s"
-    if s < 7200:
-        return f"{s / 60:.0f} min"
-    return f"{s / 3600:.1f} h"
-
-
 def _check_field_costs(
     ocean: Ocean,
     carrier: CarrierConfig,
@@ -651,7 +577,11 @@ def _check_field_costs(
     grid: FieldGrid,
     solver: SolverSettings,
 ) -> None:
-    """Refuse fields PyRAM cannot compute here; warn about slow ones (see the constants)."""
+    """Refuse fields PyRAM cannot compute here; warn about slow ones.
+
+    One :func:`~bot_env.acoustics.run_estimate.check_field_cost` per frequency: the targets'
+    tonals (C^W) and the carrier's radiated frequency (C^S, sources at the targets' depths).
+    """
     sources: dict[float, list[str]] = {}
     depths: dict[float, set[float]] = {}
     for i, t in enumerate(targets):
@@ -660,42 +590,20 @@ def _check_field_costs(
     f_c = carrier.radiated_frequency
     sources.setdefault(f_c, []).append("carrier.radiated_frequency")
     depths.setdefault(f_c, set()).update(t.depth for t in targets)
-    settings = (
-        "fields.solver.dz_wavelengths, fields.solver.dr_wavelengths, "
-        "fields.solver.absorbing_layer_wavelengths, fields.solver.pade_terms, "
-        "fields.grid.range_step, fields.grid.depth_step, fields.grid.max_range"
-    )
     for freq, names in sources.items():
-        cost = field_cost(ocean, freq, grid, solver)
-        what = (
-            f"a PyRAM field at {freq:g} Hz ({', '.join(names)}) on {cost.depth_cells} depth "
-            f"cells of {cost.depth_step:.3g} m x {cost.range_steps} range steps of "
-            f"{cost.range_step:.3g} m x {solver.pade_terms} Pade terms, output "
-            f"{cost.output_cells} cells"
+        n = f"{len(depths[freq])} field(s)"
+        if not ocean.is_range_independent and freq == f_c:  # no reciprocity for C^S
+            n = "at least one field per carrier depth visited"
+        check_field_cost(
+            ocean,
+            freq,
+            grid,
+            solver,
+            used_by=", ".join(names),
+            n_fields=n,
+            settings=COST_SETTINGS,
+            stacklevel=5,  # the caller of load_scenario, as before the estimate moved
         )
-        if cost.memory_bytes > MAX_FIELD_MEMORY_BYTES:
-            raise ConfigError(
-                f"fields: {what} needs about {cost.memory_bytes / 2**30:.3g} GiB; allowed: at "
-                f"most {MAX_FIELD_MEMORY_BYTES / 2**30:g} GiB per field (change the frequency "
-                f"or {settings})"
-            )
-        if cost.seconds > MAX_FIELD_SECONDS:
-            raise ConfigError(
-                f"fields: {what} would take about {_human_seconds(cost.seconds)} per field; "
-                f"allowed: at most {_human_seconds(MAX_FIELD_SECONDS)} (change the frequency "
-                f"or {settings})"
-            )
-        if cost.seconds > SLOW_FIELD_SECONDS:
-            n = f"{len(depths[freq])} field(s)"
-            if not ocean.is_range_independent and freq == f_c:  # no reciprocity for C^S
-                n = "at least one field per carrier depth visited"
-            warnings.warn(
-                f"fields: {what}: an estimated {_human_seconds(cost.seconds)} per field on one "
-                f"core, {n} at this frequency, unless already in the TL cache "
-                f"(about {cost.memory_bytes / 2**20:.0f} MiB each)",
-                SlowFieldWarning,
-                stacklevel=4,
-            )
 
 
 def _check_depth_coverage(

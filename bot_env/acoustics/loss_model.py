@@ -29,6 +29,7 @@ from bot_env.acoustics.pyram_solver import (
     compute_field,
     pyram_version,
 )
+from bot_env.acoustics.run_estimate import field_cost
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.ocean import Ocean, load_ocean
 
@@ -130,8 +131,6 @@ class TransmissionLossModel:
         user is told what is being computed and how long it should take, before and after
         (the ``bot`` command line shows the logger's INFO lines on stderr).
         """
-        from bot_env.scenario import field_cost  # lazy: scenario imports this module
-
         where = f"ocean {self.ocean.name!r}, {self.frequency:g} Hz, source at {source_depth:g} m"
         try:
             cost = field_cost(self.ocean, self.frequency, self.grid, self.settings)
@@ -153,8 +152,6 @@ class TransmissionLossModel:
 
     def estimated_seconds(self) -> float:
         """PyRAM's estimated time for one field of this model on a quiet core (0 if unknown)."""
-        from bot_env.scenario import field_cost  # lazy: scenario imports this module
-
         try:
             return float(field_cost(self.ocean, self.frequency, self.grid, self.settings).seconds)
         except Exception:  # an estimate must never stop a computation
