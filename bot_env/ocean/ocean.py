@@ -54,6 +54,26 @@ class Seabed:
     density: float
     attenuation: float
 
+    @classmethod
+    def from_dict(cls, spec: Any, field: str = "seabed") -> Seabed:
+        """Build and validate a seabed from its YAML mapping (the ocean's ``seabed``).
+
+        Raises
+        ------
+        ConfigError
+            Naming the field, the bad value and what is allowed.
+        """
+        sb = check_keys(spec, field, required=["sound_speed", "density", "attenuation"])
+        return cls(
+            sound_speed=as_float(
+                sb["sound_speed"], f"{field}.sound_speed", ge=1000, le=6000, unit="m/s"
+            ),
+            density=as_float(sb["density"], f"{field}.density", gt=0, le=5, unit="g/cm^3"),
+            attenuation=as_float(
+                sb["attenuation"], f"{field}.attenuation", ge=0, le=10, unit="dB/wavelength"
+            ),
+        )
+
 
 @dataclass(frozen=True)
 class Ocean:
@@ -129,41 +149,11 @@ class Ocean:
             required=["name", "sound_speed", "seabed"],
             optional=["description", "reference", "water_depth", "bathymetry", "volume_absorption"],
         )
-        if ("water_depth" in d) == ("bathymetry" in d):
-            raise ConfigError(
-                f"{field}: give exactly one of 'water_depth' (flat floor, m) or "
-                "'bathymetry' ([[range_m, depth_m], ...])"
-            )
-        if "water_depth" in d:
-            depth = as_float(d["water_depth"], f"{field}.water_depth", gt=0, le=11000, unit="m")
-            bathy = np.array([[0.0, depth]])
-        else:
-            bathy = as_float_array(d["bathymetry"], f"{field}.bathymetry", ndim=2)
-            if bathy.shape[1] != 2:
-                raise fail(f"{field}.bathymetry", d["bathymetry"], "rows of [range_m, depth_m]")
-            if bathy[0, 0] != 0.0 or np.any(np.diff(bathy[:, 0]) <= 0):
-                raise fail(
-                    f"{field}.bathymetry",
-                    bathy[:, 0].tolist(),
-                    "ranges starting at 0 m and strictly increasing",
-                )
-            if np.any(bathy[:, 1] <= 0) or np.any(bathy[:, 1] > 11000):
-                raise fail(f"{field}.bathymetry", bathy[:, 1].tolist(), "depths in (0, 11000] m")
+        bathy = _parse_bathymetry(d, field)
         profile = parse_sound_speed(
             d["sound_speed"], float(bathy[:, 1].max()), f"{field}.sound_speed"
         )
-        sb = check_keys(
-            d["seabed"], f"{field}.seabed", required=["sound_speed", "density", "attenuation"]
-        )
-        seabed = Seabed(
-            sound_speed=as_float(
-                sb["sound_speed"], f"{field}.seabed.sound_speed", ge=1000, le=6000, unit="m/s"
-            ),
-            density=as_float(sb["density"], f"{field}.seabed.density", gt=0, le=5, unit="g/cm^3"),
-            attenuation=as_float(
-                sb["attenuation"], f"{field}.seabed.attenuation", ge=0, le=10, unit="dB/wavelength"
-            ),
-        )
+        seabed = Seabed.from_dict(d["seabed"], f"{field}.seabed")
         absorption = as_choice(
             d.get("volume_absorption", "thorp"), f"{field}.volume_absorption", ABSORPTION_MODELS
         )
@@ -180,6 +170,31 @@ class Ocean:
             reference=d.get("reference", ""),
             source=dict(spec),
         )
+
+
+def _parse_bathymetry(d: dict[str, Any], field: str) -> np.ndarray:
+    """The floor, ``[[range_m, depth_m], ...]``: from ``water_depth`` (flat) or ``bathymetry``."""
+    if ("water_depth" in d) == ("bathymetry" in d):
+        raise ConfigError(
+            f"{field}: give exactly one of 'water_depth' (flat floor, m) or "
+            "'bathymetry' ([[range_m, depth_m], ...])"
+        )
+    if "water_depth" in d:
+        depth = as_float(d["water_depth"], f"{field}.water_depth", gt=0, le=11000, unit="m")
+        bathy = np.array([[0.0, depth]])
+    else:
+        bathy = as_float_array(d["bathymetry"], f"{field}.bathymetry", ndim=2)
+        if bathy.shape[1] != 2:
+            raise fail(f"{field}.bathymetry", d["bathymetry"], "rows of [range_m, depth_m]")
+        if bathy[0, 0] != 0.0 or np.any(np.diff(bathy[:, 0]) <= 0):
+            raise fail(
+                f"{field}.bathymetry",
+                bathy[:, 0].tolist(),
+                "ranges starting at 0 m and strictly increasing",
+            )
+        if np.any(bathy[:, 1] <= 0) or np.any(bathy[:, 1] > 11000):
+            raise fail(f"{field}.bathymetry", bathy[:, 1].tolist(), "depths in (0, 11000] m")
+    return bathy
 
 
 def shipped_oceans() -> list[str]:
