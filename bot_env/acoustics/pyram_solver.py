@@ -129,9 +129,60 @@ def compute_field(
     settings = settings or SolverSettings()
     frequency, source_depth = check_field_request(ocean, frequency, source_depth)
     t0 = time.perf_counter()
-    used = settings
+    values, ranges, depths, used = _run_with_retry(ocean, frequency, source_depth, grid, settings)
+    alpha = absorption_db_per_m(ocean.volume_absorption, frequency)
+    values = values + alpha * ranges[None, :]
+    _validate(values, ocean, frequency, source_depth)
+    return TLField(
+        ranges=ranges,
+        depths=depths,
+        values=values,
+        source_depth=source_depth,
+        frequency=frequency,
+        absorption_db_per_m=alpha,
+        metadata=_provenance(ocean, frequency, grid, settings, used, t0),
+    )
+
+
+def _provenance(
+    ocean: Ocean,
+    frequency: float,
+    grid: FieldGrid,
+    settings: SolverSettings,
+    used: SolverSettings,
+    t0: float,
+) -> dict[str, Any]:
+    """A field's metadata: what computed it (settings asked for and used, versions) and how long.
+
+    ``t0`` is the ``time.perf_counter()`` at the start of the computation.
+    """
+    return {
+        "ocean": ocean.name,
+        "ocean_key": ocean.key(),
+        "grid": grid.to_dict(),
+        "settings_requested": settings.to_dict(),
+        "settings_used": used.to_dict(),
+        "solver_steps_m": list(solver_steps(frequency, grid, used)),
+        "pyram_version": pyram_version(),
+        "algorithm_version": FIELD_ALGORITHM_VERSION,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+
+
+def _run_with_retry(
+    ocean: Ocean,
+    frequency: float,
+    source_depth: float,
+    grid: FieldGrid,
+    settings: SolverSettings,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolverSettings]:
+    """:func:`_run`, retried once with a 10% shorter range step if Laguerre does not converge.
+
+    Returns the field, its ranges and depths, and the settings that computed it (warns
+    ``RuntimeWarning`` at the caller of :func:`compute_field` when they are the retry's).
+    """
     try:
-        values, ranges, depths = _run(ocean, frequency, source_depth, grid, settings)
+        return (*_run(ocean, frequency, source_depth, grid, settings), settings)
     except ConfigError:
         raise
     except ValueError as err:
@@ -144,37 +195,14 @@ def compute_field(
             f"PyRAM: {err} (f={frequency:g} Hz, dr={settings.dr_wavelengths:g} wavelengths, "
             f"np={settings.pade_terms}); retrying with dr={used.dr_wavelengths:g} wavelengths",
             RuntimeWarning,
-            stacklevel=2,
+            stacklevel=3,  # the caller of compute_field
         )
         try:
-            values, ranges, depths = _run(ocean, frequency, source_depth, grid, used)
+            return (*_run(ocean, frequency, source_depth, grid, used), used)
         except ValueError as err2:
             raise FieldComputationError(
                 f"PyRAM failed twice ({err2}); try other solver.dr_wavelengths / pade_terms"
             ) from err2
-    alpha = absorption_db_per_m(ocean.volume_absorption, frequency)
-    values = values + alpha * ranges[None, :]
-    _validate(values, ocean, frequency, source_depth)
-    meta = {
-        "ocean": ocean.name,
-        "ocean_key": ocean.key(),
-        "grid": grid.to_dict(),
-        "settings_requested": settings.to_dict(),
-        "settings_used": used.to_dict(),
-        "solver_steps_m": list(solver_steps(frequency, grid, used)),
-        "pyram_version": pyram_version(),
-        "algorithm_version": FIELD_ALGORITHM_VERSION,
-        "wall_time_s": time.perf_counter() - t0,
-    }
-    return TLField(
-        ranges=ranges,
-        depths=depths,
-        values=values,
-        source_depth=source_depth,
-        frequency=frequency,
-        absorption_db_per_m=alpha,
-        metadata=meta,
-    )
 
 
 def _validate(values: np.ndarray, ocean: Ocean, frequency: float, source_depth: float) -> None:
@@ -257,8 +285,13 @@ def _pyram_model(
     return model
 
 
-def _march(model: Any, n_steps: int, dr: float) -> Iterator[tuple[int, float]]:
-    """Step PyRAM's marching solution over range (step ``dr``, m): yields (step, range in m)."""
+def _march(model: Any, n_steps: int, dr: float, pade_terms: int) -> Iterator[tuple[int, float]]:
+    """Step PyRAM's marching solution over range (step ``dr``, m): yields (step, range in m).
+
+    ``pade_terms`` is the ``np`` the model was built with (:func:`_pyram_model`), which
+    PyRAM's ``solve`` needs; PyRAM keeps it only in the private ``model._np`` (no public
+    attribute or method gives it), so it is passed here rather than read from the model.
+    """
     from pyram.solve import solve
 
     r = dr
@@ -276,7 +309,7 @@ def _march(model: Any, n_steps: int, dr: float) -> Iterator[tuple[int, float]]:
                 model.r3,
                 model.iz,
                 model.nz,
-                model._np,
+                pade_terms,
             )
             r = (step + 1) * dr
         yield step, r
@@ -307,7 +340,7 @@ def _run(
 
     acc = np.zeros((n_z, n_r))
     count = np.zeros(n_r)
-    for step, r in _march(model, n_steps, dr):
+    for step, r in _march(model, n_steps, dr, settings.pade_terms):
         pressure = model.u[: j_max + 1] * model.f3[: j_max + 1]  # without 1/sqrt(r)
         intensity = (pressure.real**2 + pressure.imag**2) / r
         if settings.cell_average:
