@@ -265,6 +265,54 @@ def wavenumber_integration(
     """
     settings = settings or ReferenceSettings()
     t0 = time.perf_counter()
+    f, depth, zs, ranges, depths, z_ssp, c_ssp = _check_inputs(
+        ssp_depths, ssp_speeds, water_depth, frequency, source_depth, ranges, depths
+    )
+    omega = 2.0 * math.pi * f
+    c_min = float(np.interp(np.linspace(0.0, depth, 2001), z_ssp, c_ssp).min())
+    c_min = min(c_min, float(c_ssp[(z_ssp >= 0) & (z_ssp <= depth)].min()))
+    h_target = c_min / f / settings.points_per_wavelength
+    mesh = _depth_mesh(z_ssp, c_ssp, omega, depth, zs, depths, h_target)
+    wn = _wavenumbers(ranges, omega, c_min, settings)
+    bnd = _bottom_impedance(bottom, omega, wn.k)
+
+    t1 = time.perf_counter()
+    n_out = mesh.unique_depths.size
+    g = _green(
+        mesh.h, mesh.kw2.astype(np.complex128), wn.k**2, bnd, mesh.src_node, mesh.out_slot, n_out
+    )
+    t2 = time.perf_counter()
+
+    pressure = _hankel_transform(ranges, wn.k, wn.weights[:, None] * g, wn.n_k)  # (Zu, R)
+    meta = {
+        "n_nodes": int(mesh.nodes.size),
+        "mesh_step_max_m": float(mesh.h.max()),
+        "n_k": int(wn.n_k),
+        "dk_per_m": wn.dk,
+        "eps_per_m": wn.eps,
+        "k_max_per_m": wn.k_max,
+        "depth_solve_s": t2 - t1,
+        "wall_time_s": time.perf_counter() - t0,
+    }
+    return ReferenceField(
+        ranges=ranges, depths=depths, pressure=pressure[mesh.inverse], metadata=meta
+    )
+
+
+def _check_inputs(
+    ssp_depths: np.ndarray,
+    ssp_speeds: np.ndarray,
+    water_depth: float,
+    frequency: float,
+    source_depth: float,
+    ranges: np.ndarray,
+    depths: np.ndarray,
+) -> tuple[float, float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`wavenumber_integration`'s inputs checked, as floats and 1-D float arrays.
+
+    Returns ``(frequency, water_depth, source_depth, ranges, depths, ssp_depths,
+    ssp_speeds)``; raises ``ConfigError`` naming the first input out of range.
+    """
     f = as_float(frequency, "frequency", gt=0, le=20_000, unit="Hz")
     depth = as_float(water_depth, "water_depth", gt=0, unit="m")
     zs = as_float(source_depth, "source_depth", gt=0, lt=depth, unit="m")
@@ -280,11 +328,32 @@ def wavenumber_integration(
     c_ssp = np.asarray(ssp_speeds, dtype=float)
     if z_ssp.shape != c_ssp.shape or z_ssp.ndim != 1 or z_ssp[-1] < depth or z_ssp[0] > 0:
         raise fail("ssp_depths", (z_ssp.min(), z_ssp.max()), f"a profile covering [0, {depth:g}] m")
+    return f, depth, zs, ranges, depths, z_ssp, c_ssp
 
-    omega = 2.0 * math.pi * f
-    c_min = float(np.interp(np.linspace(0.0, depth, 2001), z_ssp, c_ssp).min())
-    c_min = min(c_min, float(c_ssp[(z_ssp >= 0) & (z_ssp <= depth)].min()))
-    h_target = c_min / f / settings.points_per_wavelength
+
+@dataclass(frozen=True, eq=False)
+class _DepthMesh:
+    """The depth solver's mesh and where the source and the receivers are on it."""
+
+    nodes: np.ndarray  # (n,) m: surface, source, every receiver depth and the floor are nodes
+    h: np.ndarray  # (n - 1,) m: the mesh steps
+    kw2: np.ndarray  # (n,) (omega / c)^2 at the nodes
+    src_node: int
+    unique_depths: np.ndarray  # (Zu,) the distinct receiver depths, increasing
+    inverse: np.ndarray  # (Z,) index of each receiver depth in unique_depths
+    out_slot: np.ndarray  # (n,) the column of each node in the output (-1: not a receiver)
+
+
+def _depth_mesh(
+    z_ssp: np.ndarray,
+    c_ssp: np.ndarray,
+    omega: float,
+    depth: float,
+    zs: float,
+    depths: np.ndarray,
+    h_target: float,
+) -> _DepthMesh:
+    """The mesh of steps at most ``h_target`` (m) with a node at every depth that matters."""
     breaks = np.unique(np.concatenate([[0.0, zs, depth], depths]))
     nodes = _mesh(breaks, h_target)
     if nodes.size > MAX_NODES:
@@ -297,8 +366,28 @@ def wavenumber_integration(
     out_slot = np.full(nodes.size, -1, dtype=np.int64)
     for col, z in enumerate(unique_depths):
         out_slot[node_of[float(z)]] = col
+    return _DepthMesh(nodes, h, kw2, src_node, unique_depths, inverse, out_slot)
 
-    # the horizontal wavenumber grid: midpoints, offset below the real axis, tapered at k_max
+
+@dataclass(frozen=True, eq=False)
+class _Wavenumbers:
+    """The integration contour: the leg from k = 0 to -i eps, then the tapered midpoints."""
+
+    k: np.ndarray  # (N_LEG_POINTS + n_k,) complex wavenumbers (1/m)
+    weights: np.ndarray  # (N_LEG_POINTS + n_k,) quadrature weights times k
+    n_k: int  # midpoints on the shifted real axis
+    dk: float  # 1/m
+    eps: float  # 1/m, the contour's offset below the real axis
+    k_max: float  # 1/m
+
+
+def _wavenumbers(
+    ranges: np.ndarray, omega: float, c_min: float, settings: ReferenceSettings
+) -> _Wavenumbers:
+    """The horizontal wavenumber grid: midpoints, offset below the real axis, tapered at k_max.
+
+    The contour starts at k = 0: the short leg from 0 down to -i eps, by Gauss-Legendre.
+    """
     period = settings.range_period_factor * float(ranges.max())
     dk = 2.0 * math.pi / period
     eps = 3.0 / (period * math.log10(math.e))
@@ -312,42 +401,39 @@ def wavenumber_integration(
         ramp = kappa > k_taper
         taper[ramp] = np.cos(0.5 * math.pi * (kappa[ramp] - k_taper) / (k_max - k_taper)) ** 2
 
-    # the contour starts at k = 0: the short leg from 0 down to -i eps, by Gauss-Legendre
     t_gl, w_gl = np.polynomial.legendre.leggauss(N_LEG_POINTS)
     k_leg = -0.5j * eps * (t_gl + 1.0)
     k = np.concatenate([k_leg, k])
     k_weights = np.concatenate([k_leg * (-0.5j * eps * w_gl), k[N_LEG_POINTS:] * dk * taper])
+    return _Wavenumbers(k, k_weights, n_k, dk, eps, k_max)
 
+
+def _bottom_impedance(bottom: FluidHalfSpace, omega: float, k: np.ndarray) -> np.ndarray:
+    """The floor's radiation condition per wavenumber: ``i kz_b / rho_b`` (Im kz_b >= 0)."""
     kb = omega / bottom.sound_speed * (1.0 + 1j * DB_PER_WAVELENGTH_TO_ETA * bottom.attenuation)
     kzb = np.sqrt(kb**2 - k**2)
     kzb = np.where(kzb.imag < 0, -kzb, kzb)  # the radiating / decaying branch
-    bnd = 1j * kzb / bottom.density
+    return 1j * kzb / bottom.density
 
-    t1 = time.perf_counter()
-    g = _green(h, kw2.astype(np.complex128), k**2, bnd, src_node, out_slot, unique_depths.size)
-    t2 = time.perf_counter()
 
-    weights = k_weights[:, None] * g  # (n_k, Zu)
+def _hankel_transform(
+    ranges: np.ndarray, k: np.ndarray, weights: np.ndarray, n_k: int
+) -> np.ndarray:
+    """``4 pi sum_k J0(k r) weights[k]`` at every range: the pressure (Zu, R), complex.
+
+    ``weights`` (n_k + legs, Zu) are the Green's function times the quadrature weights; the
+    ranges go in chunks of about 2e6 / ``n_k`` (the Bessel matrix's memory).
+    """
     from scipy.special import jv
 
-    pressure = np.empty((unique_depths.size, ranges.size), dtype=np.complex128)
+    pressure = np.empty((weights.shape[1], ranges.size), dtype=np.complex128)
     chunk = max(1, 2_000_000 // n_k)
     for start in range(0, ranges.size, chunk):
         rr = ranges[start : start + chunk]
         bessel = jv(0, np.outer(rr, k))  # (chunk, n_k), carries exp(eps r)
         pressure[:, start : start + chunk] = (bessel @ weights).T
     pressure *= 4.0 * math.pi
-    meta = {
-        "n_nodes": int(nodes.size),
-        "mesh_step_max_m": float(h.max()),
-        "n_k": int(n_k),
-        "dk_per_m": dk,
-        "eps_per_m": eps,
-        "k_max_per_m": k_max,
-        "depth_solve_s": t2 - t1,
-        "wall_time_s": time.perf_counter() - t0,
-    }
-    return ReferenceField(ranges=ranges, depths=depths, pressure=pressure[inverse], metadata=meta)
+    return pressure
 
 
 def reference_field(
@@ -401,11 +487,7 @@ def reference_field(
     n_sub = as_int(cell_points, "cell_points", ge=1, le=50)
     depth = float(ocean.water_depth(0.0))
     depths = np.asarray(depths, dtype=float).ravel()
-    if depth_cell > 0 and n_sub > 1:
-        offsets = (np.arange(n_sub) + 0.5) / n_sub - 0.5
-        sub = np.clip(depths[:, None] + depth_cell * offsets[None, :], 0.0, depth)
-    else:
-        sub = depths[:, None]
+    sub = _cell_depths(depths, depth_cell, n_sub, depth)
     seabed = ocean.seabed
     ref = wavenumber_integration(
         ocean.sound_speed.depths,
@@ -422,6 +504,14 @@ def reference_field(
     alpha = absorption_db_per_m(ocean.volume_absorption, float(frequency))
     with np.errstate(divide="ignore"):
         return -10.0 * np.log10(intensity) + alpha * np.asarray(ranges, dtype=float)[None, :]
+
+
+def _cell_depths(depths: np.ndarray, depth_cell: float, n_sub: int, depth: float) -> np.ndarray:
+    """The depths (Z, n_sub) averaged over for each receiver depth (Z, 1 without a cell)."""
+    if depth_cell > 0 and n_sub > 1:
+        offsets = (np.arange(n_sub) + 0.5) / n_sub - 0.5
+        return np.clip(depths[:, None] + depth_cell * offsets[None, :], 0.0, depth)
+    return depths[:, None]
 
 
 def range_smoothed_tl(tl: np.ndarray, ranges: np.ndarray, window: float) -> np.ndarray:
