@@ -1,11 +1,24 @@
-"""What the ``bot`` subcommands share: the parallel-job options and the run-folder options."""
+"""What the ``bot`` subcommands share: the sub-parsers protocol, parallel and run-folder options."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any, Protocol
 
 from agents.experiments.parallel import BACKENDS
+
+
+class SubParsers(Protocol):
+    """What ``ArgumentParser.add_subparsers()`` returns, as a subcommand's ``add_parser`` uses it.
+
+    argparse's class of that object (``_SubParsersAction``) is private: the subcommands type
+    their argument with this protocol instead, which names the one method they call.
+    """
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        """Register the subcommand ``name`` and return its parser."""
+        ...
 
 
 def add_parallel_arguments(p: argparse.ArgumentParser) -> None:

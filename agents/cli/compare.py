@@ -7,12 +7,12 @@ import dataclasses
 import shlex
 from pathlib import Path
 
-from agents.cli.common import add_out_arguments, add_parallel_arguments
+from agents.cli.common import SubParsers, add_out_arguments, add_parallel_arguments
 from bot_env.registration import check_env_ids
 from bot_env.validation import fail
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot compare`` and ``bot demo`` (= ``bot compare --quick``)."""
     help_ = "all agents (classical, planner, RL, oracle) on all scenarios, with a report"
     for name, quick in (("compare", False), ("demo", True)):

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import bot_env
-from agents.cli.common import add_out_arguments, add_parallel_arguments
+from agents.cli.common import SubParsers, add_out_arguments, add_parallel_arguments
 from agents.registry import agent_names
 from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, fail
@@ -17,7 +17,7 @@ from bot_env.validation import ConfigError, as_int, fail
 DEFAULT_EXPERIMENT = "paper"  # `bot eval` without --agent runs this experiment's agents
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot eval``."""
     p = sub.add_parser(
         "eval",

@@ -6,8 +6,10 @@ import argparse
 import time
 from pathlib import Path
 
+from agents.cli.common import SubParsers
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot field``."""
     p = sub.add_parser(
         "field",

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from agents.cli.common import SubParsers
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot oceans``."""
     p = sub.add_parser("oceans", help="list the shipped oceans")
     p.set_defaults(func=run)

@@ -17,11 +17,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.cli.common import SubParsers
 from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
 from bot_env.validation import fail
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot render``."""
     p = sub.add_parser(
         "render",

@@ -15,13 +15,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents.cli.common import SubParsers
 from agents.rl.algorithms import ALGOS
 from agents.rl.hyperparameters import VEC_KINDS
 from bot_env.registration import check_env_id
 from bot_env.validation import as_int
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: SubParsers) -> None:
     """Register ``bot train``."""
     p = sub.add_parser(
         "train",
