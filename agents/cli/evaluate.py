@@ -5,14 +5,18 @@ from __future__ import annotations
 import argparse
 import shlex
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import bot_env
 from agents.cli.common import SubParsers, add_out_arguments, add_parallel_arguments
 from agents.registry import agent_names
 from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, fail
+
+if TYPE_CHECKING:
+    from bot_env.record import EpisodeRecord
 
 DEFAULT_EXPERIMENT = "paper"  # `bot eval` without --agent runs this experiment's agents
 
@@ -61,31 +65,15 @@ def add_parser(sub: SubParsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table, write the results, one episode figure per env and a report."""
-    from agents.experiments.evaluation import cached_env, run_evaluation, write_results
-    from agents.experiments.experiment import load_experiment, no_duplicates
-    from agents.experiments.media import media_stem
+    from agents.experiments.evaluation import run_evaluation, write_results
     from agents.experiments.outputs import model_digests, open_run_folder
     from agents.experiments.parallel import default_workers
     from agents.experiments.statistics import format_table, summarize
-    from agents.registry import REFERENCE_AGENT, make_agent, parse_agent_spec
-    from bot_env.render.episode import save_episode_png
+    from agents.registry import REFERENCE_AGENT
 
     folder = open_run_folder(args.out, overwrite=args.overwrite, resume=args.resume)
     env_ids = check_env_ids(args.env or ["all"], "env")
-    experiment = load_experiment(DEFAULT_EXPERIMENT)
-    seed = experiment.seed if args.seed is None else as_int(args.seed, "seed", ge=0)
-    args.seed = seed  # the report's seed
-    agents: list[Any] = args.agent or list(experiment.agents)
-    as_int(args.episodes, "episodes", ge=1)
-    if args.no_normalize:
-        agents = _unnormalized(agents)
-    pairs = [(parse_agent_spec(a).label, a) for a in agents]
-    no_duplicates([label for label, _ in pairs], "agent")  # a repeat would double its rows
-    # before any env is built: every model's scenario, spaces, statistics and seeds
-    _check_models(pairs, env_ids, seed, args.episodes, experiment.seed)
-    for env_id in env_ids:  # fail fast: bad names, unreadable models
-        for _, spec in pairs:
-            make_agent(spec, cached_env(env_id))
+    pairs, seed = _checked_agents(args, env_ids)
     drawn = REFERENCE_AGENT if REFERENCE_AGENT in dict(pairs) else pairs[0][0]
     done = folder.start(
         {
@@ -116,17 +104,63 @@ def run(args: argparse.Namespace) -> int:
     print(table)
     out = args.out
     write_results(evaluation.results, rows, out)
-    figures = {}
-    for env_id in env_ids:
-        name = f"{media_stem(env_id, drawn, seed)}.png"
-        record = evaluation.records[(env_id, drawn, seed)]
-        world = cached_env(env_id).unwrapped.world  # type: ignore[attr-defined]
-        save_episode_png(record, out / name, world, dpi=70)
-        figures[env_id] = name
+    figures = _episode_figures(evaluation.records, env_ids, drawn, seed, out)
     elapsed = time.perf_counter() - t0
     _write_report(out, table, figures, env_ids, [label for label, _ in pairs], args, elapsed)
     print(f"wrote {out / 'report.md'} ({elapsed:.0f} s)")
     return 0
+
+
+def _checked_agents(
+    args: argparse.Namespace, env_ids: list[str]
+) -> tuple[list[tuple[str, Any]], int]:
+    """The ``(label, spec)`` pairs to evaluate and the first seed, checked before any episode.
+
+    Sets ``args.seed`` to the seed (the report's). Every RL model is checked against every
+    env and the seeds, then every agent is built once on every env (bad names, unreadable
+    models fail here).
+    """
+    from agents.experiments.evaluation import cached_env
+    from agents.experiments.experiment import load_experiment, no_duplicates
+    from agents.registry import make_agent, parse_agent_spec
+
+    experiment = load_experiment(DEFAULT_EXPERIMENT)
+    seed = experiment.seed if args.seed is None else as_int(args.seed, "seed", ge=0)
+    args.seed = seed  # the report's seed
+    agents: list[Any] = args.agent or list(experiment.agents)
+    as_int(args.episodes, "episodes", ge=1)
+    if args.no_normalize:
+        agents = _unnormalized(agents)
+    pairs = [(parse_agent_spec(a).label, a) for a in agents]
+    no_duplicates([label for label, _ in pairs], "agent")  # a repeat would double its rows
+    # before any env is built: every model's scenario, spaces, statistics and seeds
+    _check_models(pairs, env_ids, seed, args.episodes, experiment.seed)
+    for env_id in env_ids:  # fail fast: bad names, unreadable models
+        for _, spec in pairs:
+            make_agent(spec, cached_env(env_id))
+    return pairs, seed
+
+
+def _episode_figures(
+    records: Mapping[tuple[str, str, int], EpisodeRecord],
+    env_ids: list[str],
+    drawn: str,
+    seed: int,
+    out: Path,
+) -> dict[str, str]:
+    """The PNG of the drawn agent's first episode in each env; returns env id -> file name."""
+    from agents.experiments.evaluation import cached_env
+    from agents.experiments.media import media_stem
+    from bot_env.render.episode import save_episode_png
+
+    figures = {}
+    for env_id in env_ids:
+        name = f"{media_stem(env_id, drawn, seed)}.png"
+        record = records[(env_id, drawn, seed)]
+        world = cached_env(env_id).unwrapped.world  # type: ignore[attr-defined]
+        save_episode_png(record, out / name, world, dpi=70)
+        figures[env_id] = name
+    return figures
 
 
 def _unnormalized(agents: list[Any]) -> list[Any]:

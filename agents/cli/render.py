@@ -15,11 +15,14 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from agents.cli.common import SubParsers
 from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
 from bot_env.validation import fail
+
+if TYPE_CHECKING:
+    from bot_env.record import EpisodeRecord
 
 
 def add_parser(sub: SubParsers) -> None:
@@ -171,11 +174,25 @@ def render_episode_gif(
         or an ``out`` or ``save_record`` that cannot be written (checked before the episode is
         run).
     """
-    import gymnasium as gym
+    seed = _check_episode_options(env_id, agent_name, seed, out, fps, every, colors, save_record)
+    record = _play_one(env_id, agent_name, seed, progress)
+    if save_record is not None:
+        record.save(save_record)
+    return render_record_gif(record, out, fps, every, colors, progress)
 
-    from agents.experiments.evaluation import play_episode
+
+def _check_episode_options(
+    env_id: str,
+    agent_name: str,
+    seed: int,
+    out: Path,
+    fps: float,
+    every: int,
+    colors: int | None,
+    save_record: Path | None,
+) -> int:
+    """:func:`render_episode_gif`'s options checked before the episode runs; returns the seed."""
     from agents.experiments.outputs import check_out_file
-    from agents.registry import make_agent
     from bot_env.render.animation import check_colors, check_every, check_fps
     from bot_env.validation import as_int
 
@@ -191,6 +208,16 @@ def render_episode_gif(
             raise fail("save_record", str(save_record), "a file name ending in .npz")
         check_out_file(save_record, [".npz"], "save_record")
     _check_agent_name(agent_name)
+    return seed
+
+
+def _play_one(env_id: str, agent_name: str, seed: int, progress: bool | None) -> EpisodeRecord:
+    """The record of one episode of ``agent_name`` on ``env_id`` from ``seed``."""
+    import gymnasium as gym
+
+    from agents.experiments.evaluation import play_episode
+    from agents.registry import make_agent
+
     env = gym.make(env_id)  # its World shows a bar over missing TL fields on a terminal
     try:
         _, record = play_episode(
@@ -198,9 +225,7 @@ def render_episode_gif(
         )
     finally:
         env.close()
-    if save_record is not None:
-        record.save(save_record)
-    return render_record_gif(record, out, fps, every, colors, progress)
+    return record
 
 
 def run(args: argparse.Namespace) -> int:

@@ -33,6 +33,14 @@ def add_parser(sub: SubParsers) -> None:
         "(an rl-zoo3 entry), the learning curve (reward and cost per evaluation, CSV), "
         "TensorBoard logs and run.json. Options as rl-zoo3's train.py names them.",
     )
+    _add_run_arguments(p)
+    _add_env_arguments(p)
+    _add_override_arguments(p)
+    p.set_defaults(func=run)
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """What to train and where: the algorithm, env, steps, seed, config file and run root."""
     p.add_argument("--algo", required=True, choices=list(ALGOS), help="the algorithm")
     p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
     p.add_argument(
@@ -70,6 +78,10 @@ def add_parser(sub: SubParsers) -> None:
         default=Path("runs"),
         help="root of the run folders (default: runs)",
     )
+
+
+def _add_env_arguments(p: argparse.ArgumentParser) -> None:
+    """The training envs, the held-out evaluations, the checkpoints and TensorBoard logs."""
     p.add_argument(
         "--vec-env",
         "--vec",
@@ -108,6 +120,10 @@ def add_parser(sub: SubParsers) -> None:
         default=None,
         help="TensorBoard log folder; '' for none (default: tb/ in the run folder)",
     )
+
+
+def _add_override_arguments(p: argparse.ArgumentParser) -> None:
+    """Scenario and hyperparameter overrides, verbosity, continued training, logging, progress."""
     p.add_argument(
         "--env-kwargs",
         nargs="+",
@@ -148,7 +164,6 @@ def add_parser(sub: SubParsers) -> None:
         "tables (default: SB3's; DQN 100)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
