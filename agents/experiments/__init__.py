@@ -6,7 +6,8 @@
 * :mod:`~agents.experiments.experiment` - experiment files (``configs/experiments``);
 * :mod:`~agents.experiments.manifest` - the committed RL models and their seeds;
 * :mod:`~agents.experiments.compare` - ``bot compare``;
-* :mod:`~agents.experiments.tuning` - Optuna studies of the RL baselines' hyperparameters;
+* :mod:`~agents.experiments.tuning` - Optuna studies of the RL baselines' hyperparameters (its
+  settings, search space, trials and record files in the ``tuning_*`` modules);
 * :mod:`~agents.experiments.report`, :mod:`~agents.experiments.report_sections`,
   :mod:`~agents.experiments.figures`, :mod:`~agents.experiments.media` - the report.
 """

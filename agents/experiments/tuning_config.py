@@ -1,0 +1,179 @@
+"""The settings of a tuning study (:class:`StudyConfig`), validated, and its seeds.
+
+Each field is an option of ``scripts/tune_rl.py`` (``--n-envs`` for ``n_envs``), named in the
+errors of :meth:`StudyConfig.checked`; :data:`FIXED_SETTINGS` are those a resumed study must
+share with the stored one. Training and evaluation seeds must avoid the comparison's
+(:data:`COMPARISON_SEEDS`). See :mod:`agents.experiments.tuning` for the study.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from agents.experiments.tuning_space import MAX_N_ENVS, ROLLOUT_POWS, TUNABLE_ALGOS
+from agents.rl.hyperparameters import EVAL_SEED_OFFSET
+from bot_env.registration import check_env_id
+from bot_env.validation import as_int, fail
+
+#: the pruners of ``--pruner``
+PRUNERS = ("median", "none")
+#: the comparison's episode seeds (configs/experiments/paper.yaml: seed 5000, 100 episodes);
+#: no training or tuning evaluation seed may fall among them
+COMPARISON_SEEDS = range(5000, 5100)
+#: settings that must match when a study is resumed (``trials`` and ``workers`` may change)
+FIXED_SETTINGS = (
+    "algo",
+    "env_id",
+    "seed",
+    "timesteps",
+    "n_envs",
+    "eval_episodes",
+    "eval_every",
+    "sampler_startup_trials",
+    "pruner",
+    "pruner_startup_trials",
+    "pruner_warmup_steps",
+    "env_kwargs",
+)
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """The settings of a study (each field is the option ``--field-name`` of the script).
+
+    Parameters
+    ----------
+    algo : str
+        One of :data:`TUNABLE_ALGOS`.
+    env_id : str
+        A registered scenario id, e.g. ``"bot_env/Scenario1-v0"``.
+    trials : int
+        The budget: number of finished (complete or pruned) trials the study should hold; a
+        resumed study runs only the missing ones.
+    timesteps : int
+        Training steps (transitions) per trial (>= 1024); PPO runs whole rollouts, so a trial
+        may train up to one rollout more (its ``steps`` in ``trials.csv``).
+    seed : int
+        Study seed: training seeds ``seed .. seed + n_envs - 1``, evaluation seeds
+        ``EVAL_SEED_OFFSET + seed ..``, and the sampler's seed.
+    out : str or Path
+        Root folder; the study lives in ``<out>/<algo>/<env>/<seed>/``.
+    n_envs : int
+        Training episodes stepped together (native vector env): a power of two from 1 to
+        :data:`MAX_N_ENVS`.
+    eval_episodes : int
+        Held-out episodes per evaluation (50 or more for a real study).
+    eval_every : int
+        Training steps between intermediate evaluations (n_envs <= eval_every <= timesteps).
+    workers : int
+        Processes running trials at once (1: deterministic; see the module docstring).
+    sampler_startup_trials : int
+        Random trials before TPE models the results.
+    pruner : str
+        ``"median"`` (MedianPruner) or ``"none"``.
+    pruner_startup_trials : int
+        Finished trials before the pruner prunes.
+    pruner_warmup_steps : int or None
+        No pruning at evaluation points before this many steps (None: ``timesteps // 3``).
+    config_path : str, Path or None
+        The hyperparameter file the sampled values override (default ``configs/agents``).
+    env_kwargs : dict or None
+        Scenario overrides for training and evaluation (e.g. ``{"horizon_steps": 5}``).
+    enqueue_best_of : sequence of str or Path
+        Other studies' folders (same algorithm and search space): their best trials' values
+        are the next trials of this study, in order (each once; Optuna's ``enqueue_trial``),
+        so the study scores them on its own scenario, seeds and budget — e.g. scenario 1's
+        optimum tried on scenario 3, or two studies' optima side by side on fresh seeds.
+    """
+
+    algo: str
+    env_id: str
+    trials: int
+    timesteps: int
+    seed: int = 0
+    out: str | Path = "runs/tuning"
+    n_envs: int = 64
+    eval_episodes: int = 50
+    eval_every: int = 50_000
+    workers: int = 1
+    sampler_startup_trials: int = 10
+    pruner: str = "median"
+    pruner_startup_trials: int = 5
+    pruner_warmup_steps: int | None = None
+    config_path: str | Path | None = None
+    env_kwargs: dict[str, Any] | None = None
+    enqueue_best_of: tuple[str | Path, ...] = ()
+
+    def checked(self) -> StudyConfig:
+        """The config validated, with ``pruner_warmup_steps`` resolved.
+
+        Raises
+        ------
+        ConfigError
+            Naming the option (``--n-envs``), the value and what is allowed.
+        """
+        if self.algo not in TUNABLE_ALGOS:
+            raise fail("--algo", self.algo, f"one of {list(TUNABLE_ALGOS)}")
+        check_env_id(self.env_id, "--env")
+        as_int(self.trials, "--trials", ge=1)
+        timesteps = as_int(self.timesteps, "--timesteps", ge=2 ** ROLLOUT_POWS[0])
+        seed = as_int(self.seed, "--seed", ge=0)
+        n_envs = as_int(self.n_envs, "--n-envs", ge=1, le=MAX_N_ENVS)
+        if n_envs & (n_envs - 1):
+            raise fail(
+                "--n-envs",
+                n_envs,
+                f"a power of two from 1 to {MAX_N_ENVS} (rollouts n_steps * n_envs are "
+                "powers of two that every sampled batch_size divides)",
+            )
+        episodes = as_int(self.eval_episodes, "--eval-episodes", ge=1)
+        as_int(self.eval_every, "--eval-every", ge=n_envs, le=timesteps)
+        as_int(self.workers, "--workers", ge=1)
+        as_int(self.sampler_startup_trials, "--sampler-startup-trials", ge=0)
+        if self.pruner not in PRUNERS:
+            raise fail("--pruner", self.pruner, f"one of {list(PRUNERS)}")
+        as_int(self.pruner_startup_trials, "--pruner-startup-trials", ge=0)
+        warmup = timesteps // 3 if self.pruner_warmup_steps is None else self.pruner_warmup_steps
+        warmup = as_int(warmup, "--warmup-steps", ge=0, le=timesteps)
+        if self.config_path is not None and not Path(self.config_path).is_file():
+            raise fail("--config", str(self.config_path), "an existing hyperparameter YAML file")
+        if self.env_kwargs is not None and not isinstance(self.env_kwargs, dict):
+            raise fail("env_kwargs", self.env_kwargs, "a mapping of scenario overrides or None")
+        _check_seeds(seed, n_envs, episodes)
+        return replace(self, pruner_warmup_steps=warmup)
+
+    @property
+    def study_dir(self) -> Path:
+        """``<out>/<algo>/<env>/<seed>/``, as ``bot train`` lays out its runs."""
+        return Path(self.out) / self.algo / self.env_id.replace("/", "_") / str(self.seed)
+
+    @property
+    def study_name(self) -> str:
+        """The Optuna study name."""
+        return f"{self.algo}:{self.env_id}:seed{self.seed}"
+
+    @property
+    def eval_seeds(self) -> list[int]:
+        """The held-out episode seeds of every evaluation."""
+        first = EVAL_SEED_OFFSET + int(self.seed)
+        return list(range(first, first + int(self.eval_episodes)))
+
+    def fixed_settings(self) -> dict[str, Any]:
+        """The settings a resumed study must share with the stored one (plain JSON)."""
+        return json.loads(json.dumps({k: getattr(self, k) for k in FIXED_SETTINGS}))
+
+
+def _check_seeds(seed: int, n_envs: int, episodes: int) -> None:
+    """Training and evaluation seeds must avoid the comparison's (:data:`COMPARISON_SEEDS`)."""
+    lo, hi = COMPARISON_SEEDS[0], COMPARISON_SEEDS[-1]
+    for first, count in ((seed, n_envs), (EVAL_SEED_OFFSET + seed, episodes)):
+        if first <= hi and first + count - 1 >= lo:
+            raise fail(
+                "--seed",
+                seed,
+                f"a seed whose training seeds (seed .. seed + n_envs - 1) and evaluation seeds "
+                f"({EVAL_SEED_OFFSET} + seed ..) avoid the comparison's seeds {lo}-{hi}",
+            )
