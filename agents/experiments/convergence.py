@@ -4,10 +4,10 @@ A run is *converged* when the last ``tail`` share of its training budget (30% by
 improves its held-out mean cost by less than ``threshold`` dB (0.1 by default). The held-out
 cost is measured at evaluation points (``learning_curve.csv``: the deterministic policy on the
 same held-out episodes at every point, as the training's evaluation callback re-seeds its env
-before each evaluation (``agents.rl.train._CostMixin``), so the points are paired over
-episodes and their scatter is the policy's own change, not the episodes'; runs trained before
-that re-seeding saw new episodes at every point, and the episodes' spread widened their
-trend's interval: docs/rl.md). One evaluation is noisy, so the
+before each evaluation (``agents.rl.training_callbacks.CostEvalCallback``), so the points are
+paired over episodes and their scatter is the policy's own change, not the episodes'; runs
+trained before that re-seeding saw new episodes at every point, and the episodes' spread widened
+their trend's interval: docs/rl.md). One evaluation is noisy, so the
 improvement over the tail is read off the least-squares line through every point of the tail,
 not off its two ends::
 

@@ -16,14 +16,14 @@ algorithm on one scenario and writes, in ``<out>/<algo>/<env>/<seed>/``:
   command and wall time, and a summary of the trials.
 
 A trial. The sampler draws a point of :func:`search_space`; :func:`hyperparameters` turns it
-into the algorithm's arguments, on top of the hyperparameter file's entry for the env (keys
-the space does not cover, e.g. ``normalize``, come from there). The model trains through the
-pieces of :mod:`agents.rl.train` (:func:`~agents.rl.train.training_env_kwargs`,
-:func:`~agents.rl.train.normalized_training_env` on the native vector env, seeds ``seed ..
-seed + n_envs - 1``; :func:`~agents.rl.train.make_model` with the training seed). Every
-``eval_every`` training steps, and once more at the end, :class:`HeldOutEvaluation` runs the
-deterministic policy on ``eval_episodes`` fixed held-out episodes, seeds ``EVAL_SEED_OFFSET +
-seed`` onwards (never the comparison's 5000-5099), and reports their mean cost per step (dB,
+into the algorithm's arguments, on top of the hyperparameter file's entry for the env (keys the
+space does not cover, e.g. ``normalize``, come from there). The model trains through the pieces
+of ``bot train`` (:func:`~agents.rl.training_envs.training_env_kwargs`,
+:func:`~agents.rl.training_envs.normalized_training_env` on the native vector env, seeds ``seed
+.. seed + n_envs - 1``; :func:`~agents.rl.training_models.make_model` with the training seed).
+Every ``eval_every`` training steps, and once more at the end, :class:`HeldOutEvaluation` runs
+the deterministic policy on ``eval_episodes`` fixed held-out episodes, seeds ``EVAL_SEED_OFFSET
++ seed`` onwards (never the comparison's 5000-5099), and reports their mean cost per step (dB,
 lower is better; ``cost = -return / (reward_scale * steps)`` as in
 :func:`agents.experiments.compare.learning_curve`).
 

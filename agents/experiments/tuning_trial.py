@@ -1,10 +1,11 @@
 """One trial of a tuning study: training with intermediate held-out evaluations.
 
 :func:`objective` samples the trial's point of the search space
-(:mod:`agents.experiments.tuning_space`), trains the model through the pieces of
-:mod:`agents.rl.train`, has :class:`HeldOutEvaluation` score it every ``eval_every`` steps
-(reported to Optuna's pruner) and once more at the end, and returns the final held-out mean
-cost. See :mod:`agents.experiments.tuning` for the study.
+(:mod:`agents.experiments.tuning_space`), trains the model through the pieces of ``bot train``
+(:mod:`agents.rl.training_envs`, :mod:`agents.rl.training_models`), has
+:class:`HeldOutEvaluation` score it every ``eval_every`` steps (reported to Optuna's pruner) and
+once more at the end, and returns the final held-out mean cost. See
+:mod:`agents.experiments.tuning` for the study.
 """
 
 from __future__ import annotations
@@ -125,7 +126,8 @@ def objective(trial: optuna.Trial, cfg: StudyConfig, base: dict[str, Any]) -> fl
     import torch
 
     from agents.rl.hyperparameters import policy_kwargs
-    from agents.rl.train import make_model, normalized_training_env, training_env_kwargs
+    from agents.rl.training_envs import normalized_training_env, training_env_kwargs
+    from agents.rl.training_models import make_model
 
     torch.set_num_threads(1)
     entry = hyperparameters(

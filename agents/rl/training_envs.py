@@ -1,0 +1,161 @@
+"""The envs of a training run: the training VecEnv, its VecNormalize, the evaluation env.
+
+The training envs are BOTEnvs in SB3's DummyVecEnv or SubprocVecEnv, or the native vector
+env (:func:`training_vec_env`), in a VecNormalize when the run normalizes
+(:func:`normalized_training_env`); the held-out evaluation env is one BOTEnv wrapped alike
+(:func:`evaluation_env`). :func:`training_env_kwargs` and :func:`check_env_kwargs` give and
+check the scenario overrides of a run before any env is built.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from typing import Any
+
+from agents.rl.hyperparameters import EVAL_SEED_OFFSET, RunSettings
+from bot_env.validation import ConfigError, fail
+
+#: the env's warning for a replaced infeasible action (PPO, DQN, A2C: no masks)
+INFEASIBLE_WARNING = r"BOT(Vector)?Env: action .* is infeasible"
+
+
+def training_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None) -> dict[str, Any]:
+    """The env overrides of a training run: the user's, plus the numba UKF with TMA.
+
+    The numba UKF equals filterpy to ~1e-8 (tests/bot_env/tma/test_tma.py) and makes the TMA
+    scenarios about 5x faster to simulate; evaluation keeps the configured kernel.
+    """
+    from bot_env.registration import ALL_SCENARIO_IDS
+    from bot_env.scenario import read_scenario_dict
+
+    kwargs = dict(env_kwargs or {})
+    name = ALL_SCENARIO_IDS.get(env_id)
+    if name and read_scenario_dict(name).get("tma") and "tma" not in kwargs:
+        kwargs["tma"] = {"kernel": "numba"}
+    return kwargs
+
+
+def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Validate scenario overrides against the scenario file, before any env is built.
+
+    The keys that are BOTEnv's own arguments (its signature: ``field_cache``, ...) are left
+    to BOTEnv; the rest is merged into the scenario and validated (no TL field is computed).
+    Raises ConfigError naming the field.
+    """
+    import inspect
+
+    from bot_env.envs.bot_env import BOTEnv
+    from bot_env.registration import ALL_SCENARIO_IDS
+    from bot_env.scenario import load_scenario
+
+    params = inspect.signature(BOTEnv.__init__).parameters
+    own = {n for n, p in params.items() if p.kind == p.POSITIONAL_OR_KEYWORD} - {"self"}
+    if env_kwargs.get("render_mode") is not None:
+        raise fail("env_kwargs: render_mode", env_kwargs["render_mode"], "None for training")
+    overrides = {k: v for k, v in env_kwargs.items() if k not in own}
+    if env_id in ALL_SCENARIO_IDS:
+        try:
+            load_scenario(ALL_SCENARIO_IDS[env_id], overrides or None)
+        except ConfigError as err:
+            raise ConfigError(f"env_kwargs: {err}") from None
+
+
+def make_bot_env(env_id: str, **kwargs: Any) -> Any:
+    """``gym.make(env_id, **kwargs)`` in any process (importing ``bot_env`` registers the ids).
+
+    A module-level function, so that SB3's SubprocVecEnv can send it to its workers (the
+    env's infeasible-action warnings are off there, as in the training process).
+    """
+    import gymnasium as gym
+
+    import bot_env  # noqa: F401
+
+    # the worker's copy of the filter train() sets around learn()
+    warnings.filterwarnings("ignore", message=INFEASIBLE_WARNING, category=RuntimeWarning)
+    return gym.make(env_id, **kwargs)
+
+
+def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
+    """The training VecEnv: BOTEnvs in SB3's DummyVecEnv or SubprocVecEnv, or the native one.
+
+    ``n_envs`` envs; either way env ``i`` starts from seed ``seed + i`` (SB3's convention)
+    and continues its own generator at later resets. The native one
+    (:class:`~bot_env.envs.vector_env.BOTVectorEnv` through
+    :class:`~agents.rl.vec_adapter.SB3VecEnv`, with SB3's VecMonitor for the episode
+    statistics) steps the episodes as arrays: the same episodes, many times faster.
+    SubprocVecEnv steps each BOTEnv in its own process.
+    """
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    if settings.vec == "dummy":
+        return make_vec_env(
+            env_id, n_envs=settings.n_envs, seed=seed, vec_env_cls=DummyVecEnv, env_kwargs=kwargs
+        )
+    if settings.vec == "subproc":
+        return make_vec_env(
+            functools.partial(make_bot_env, env_id),
+            n_envs=settings.n_envs,
+            seed=seed,
+            vec_env_cls=SubprocVecEnv,
+            env_kwargs=kwargs,
+        )
+    from agents.rl.vec_adapter import SB3VecEnv
+    from bot_env.envs.vector_env import BOTVectorEnv
+    from bot_env.registration import ALL_SCENARIO_IDS
+
+    native = BOTVectorEnv(ALL_SCENARIO_IDS[env_id], num_envs=settings.n_envs, **kwargs)
+    venv = VecMonitor(SB3VecEnv(native, info_keys=()))
+    venv.seed(seed)
+    return venv
+
+
+def _vec_normalize(venv: Any, settings: RunSettings, gamma: float) -> Any:
+    """``venv`` in a training VecNormalize (SB3's defaults updated by the entry's options)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    options = {"norm_obs": True, "norm_reward": True, **settings.normalize_kwargs}
+    return VecNormalize(venv, gamma=gamma, **options)
+
+
+def normalized_training_env(
+    env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float
+) -> Any:
+    """The training VecEnv of a run (see :func:`training_vec_env`), normalized if asked.
+
+    In ``VecNormalize`` (observations and rewards, discounted with ``gamma``) when
+    ``settings.normalize``.
+    """
+    venv = training_vec_env(env_id, seed, settings, kwargs)
+    return _vec_normalize(venv, settings, gamma) if settings.normalize else venv
+
+
+def evaluation_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
+    """The held-out evaluation VecEnv: one BOTEnv, seeded ``EVAL_SEED_OFFSET + seed``.
+
+    Wrapped like the training env, as SB3's normalization sync walks both wrapper chains
+    together: a VecMonitor when training on the native vector env, and a VecNormalize that
+    does not update its statistics nor normalize rewards (EvalCallback copies the training
+    statistics into it before each evaluation).
+    """
+    import gymnasium as gym
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+
+    eval_env: Any
+    if settings.vec == "native":
+        eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(env_id, **kwargs)]))
+        eval_env.seed(seed + EVAL_SEED_OFFSET)
+    else:
+        eval_env = make_vec_env(
+            env_id,
+            n_envs=1,
+            seed=seed + EVAL_SEED_OFFSET,
+            vec_env_cls=DummyVecEnv,
+            env_kwargs=kwargs,
+        )
+    if settings.normalize:
+        options = {"norm_obs": True, **settings.normalize_kwargs, "norm_reward": False}
+        eval_env = VecNormalize(eval_env, training=False, **options)
+    return eval_env
