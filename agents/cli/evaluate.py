@@ -184,14 +184,14 @@ def _check_models(
     """Each RL model against each env (from its scenario file) and the evaluated seeds.
 
     A model must fit the env (run record, spaces, statistics:
-    :func:`agents.rl.policy.check_model`), and the seeds ``seed .. seed + episodes - 1`` must
+    :func:`agents.rl.model_loading.check_model`), and the seeds ``seed .. seed + episodes - 1`` must
     avoid every integer seed its run reset its training and evaluation envs with
     (:func:`agents.experiments.manifest.seed_overlaps`, the check ``bot compare`` reports).
     """
     from agents.experiments.manifest import seed_overlaps, seed_ranges
     from agents.registry import parse_agent_spec
     from agents.rl.hyperparameters import EVAL_SEED_OFFSET
-    from agents.rl.policy import check_model
+    from agents.rl.model_loading import check_model
 
     lo, hi = seed, seed + episodes - 1
     for label, spec in pairs:

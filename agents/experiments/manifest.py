@@ -9,7 +9,7 @@ comparison can check its evaluation seeds are disjoint from them (:func:`seed_ov
 one check of ``bot compare`` and ``bot eval``).
 
 Every record is checked when the manifest is read (the required keys and their types,
-:func:`agents.rl.policy.read_manifest_records`), and its model must lie inside the models
+:func:`agents.rl.run_records.read_manifest_records`), and its model must lie inside the models
 folder (a relative path, no ``..``, no link out of it): loading a model runs the pickles in
 its files, so a manifest may only point at files the folder itself holds.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from agents.rl.algorithms import variant_algo
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET, run_settings
-from agents.rl.policy import read_manifest_records, record_n_envs
+from agents.rl.run_records import read_manifest_records, record_n_envs
 from bot_env.paths import config_dir
 from bot_env.validation import fail
 
@@ -67,7 +67,7 @@ def resolve_models(models: Path) -> Path:
 def read_manifest(models: Path) -> list[dict]:
     """The checked records of ``models/manifest.json`` (``scripts/train_baselines.py``).
 
-    See :func:`agents.rl.policy.read_manifest_records`: required keys and types, and each
+    See :func:`agents.rl.run_records.read_manifest_records`: required keys and types, and each
     record's model inside the folder.
     """
     return read_manifest_records(resolve_models(models) / "manifest.json")

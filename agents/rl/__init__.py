@@ -8,5 +8,6 @@
   pieces of :mod:`~agents.rl.training_envs`, :mod:`~agents.rl.training_models`,
   :mod:`~agents.rl.training_callbacks` and :mod:`~agents.rl.run_folders`;
 * :mod:`~agents.rl.vec_adapter` - the native vector env as an SB3 ``VecEnv``;
-* :mod:`~agents.rl.policy` - a trained model as an agent (``ALGO:PATH``).
+* :mod:`~agents.rl.policy` - a trained model as an agent (``ALGO:PATH``), checked and loaded by
+  :mod:`~agents.rl.model_loading` from its run record (:mod:`~agents.rl.run_records`).
 """

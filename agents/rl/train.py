@@ -128,7 +128,7 @@ def _parent_entry(path: Path, algo: str, env_id: str) -> tuple[dict[str, Any], s
 
 def _check_parent(path: Path, algo: str, env_id: str) -> Any:
     """The run record of a model to continue; its algorithm and env must be this run's."""
-    from agents.rl.policy import model_run_record
+    from agents.rl.run_records import model_run_record
 
     if not path.is_file():
         raise fail("trained-agent", str(path), "an existing model .zip (model.zip of a run)")

@@ -76,7 +76,7 @@ def _with_statistics(path: Path, raw_venv: Any, settings: RunSettings) -> Any:
     """
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from agents.rl.policy import statistics_file
+    from agents.rl.model_loading import statistics_file
 
     stats = statistics_file(path)
     if stats is not None and not settings.normalize:
