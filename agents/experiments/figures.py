@@ -11,6 +11,7 @@ sideways for the same reason.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -241,14 +242,59 @@ def learning_curve_figure(
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.lines import Line2D
-    from matplotlib.transforms import blended_transform_factory
-
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
     finals = finals or {}
-    trends = trends or {}
     drawn = [(i, algo, runs) for i, (algo, runs) in enumerate(curves.items()) if runs]
+    handles, x_max = _draw_runs(ax, drawn, finals, trends or {})
+    axis = _step_axis(drawn, finals, x_max)
+    _draw_finals(ax, drawn, finals, axis)
+    handles += _draw_levels(ax, levels, axis)
+    _finish_axes(ax, axis, env_id)
+    _label_levels(fig, ax, levels)
+    # two columns: the entries ("maskable_ppo_planner (3 seeds; flat 3/3); marker: final")
+    # are too long for three in the figure's width
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=7, frameon=False)
+    return fig
+
+
+#: the curves of the drawn algorithms: (index among all curves, algorithm, its runs)
+_Drawn = Sequence[tuple[int, str, Sequence[tuple[np.ndarray, np.ndarray]]]]
+
+
+@dataclass(frozen=True)
+class _StepAxis:
+    """The step axis of a learning-curve chart: logarithmic or linear, and its range."""
+
+    log_x: bool
+    x_min: float
+    x_max: float
+
+    def dodged(self, budget: float, offset: float) -> float:
+        """``budget`` moved sideways by ``offset`` (a share of the axis' width)."""
+        if self.log_x:
+            return budget * (self.x_max / self.x_min) ** offset
+        return budget + offset * self.x_max
+
+    def marks(self) -> np.ndarray:
+        """The ``LEVEL_MARKS`` marker positions along a level line."""
+        if self.log_x:
+            return np.geomspace(self.x_min, self.x_max, LEVEL_MARKS)
+        return np.linspace(0.0, self.x_max, LEVEL_MARKS)
+
+
+def _draw_runs(
+    ax: Any,
+    drawn: _Drawn,
+    finals: Mapping[str, tuple[int, float]],
+    trends: Mapping[str, Sequence[TailTrend | None]],
+) -> tuple[list, float]:
+    """Each run thin, each algorithm's mean thick, the runs' fitted trends dashed.
+
+    Returns the legend handles of the algorithms and the largest step drawn (at least 1).
+    """
+    from matplotlib.lines import Line2D
+
     handles: list = []
     x_max = 1.0
     for i, algo, runs in drawn:
@@ -283,25 +329,31 @@ def learning_curve_figure(
                 + ("; marker: final" if algo in finals else ""),
             )
         )
+    return handles, x_max
+
+
+def _step_axis(drawn: _Drawn, finals: Mapping[str, tuple[int, float]], x_max: float) -> _StepAxis:
+    """Logarithmic when the longest run is ``LOG_STEPS_RATIO`` times the shortest, else linear."""
     x_max = max([x_max] + [float(s) for s, _ in finals.values()])
     run_steps = [np.asarray(s, dtype=float) for _, _, runs in drawn for s, _ in runs if len(s)]
     run_ends = [float(s.max()) for s in run_steps]
     positive = [float(s[s > 0].min()) for s in run_steps if np.any(s > 0)]
     log_x = bool(run_ends) and bool(positive) and x_max >= LOG_STEPS_RATIO * min(run_ends)
     x_min = min(positive) if log_x else 0.0
+    return _StepAxis(log_x, x_min, x_max)
 
-    def dodged(budget: float, offset: float) -> float:
-        """``budget`` moved sideways by ``offset`` (a share of the axis' width)."""
-        return budget * (x_max / x_min) ** offset if log_x else budget + offset * x_max
 
-    # final policies: spread the markers of a shared budget sideways
+def _draw_finals(
+    ax: Any, drawn: _Drawn, finals: Mapping[str, tuple[int, float]], axis: _StepAxis
+) -> None:
+    """The final policies' markers, those of a shared budget spread sideways."""
     by_budget: dict[float, list[tuple[int, str]]] = {}
     for i, algo, _ in drawn:
         if algo in finals:
             by_budget.setdefault(float(finals[algo][0]), []).append((i, algo))
     for budget, group in by_budget.items():
         for j, (i, algo) in enumerate(group):
-            x = dodged(budget, 0.018 * (j - (len(group) - 1) / 2))
+            x = axis.dodged(budget, 0.018 * (j - (len(group) - 1) / 2))
             ax.plot(
                 x,
                 finals[algo][1],
@@ -312,10 +364,15 @@ def learning_curve_figure(
                 linestyle="none",
                 zorder=5,
             )
-    # reference levels: alternate markers along coincident lines, labels at the right edge
-    xs = np.geomspace(x_min, x_max, LEVEL_MARKS) if log_x else np.linspace(0.0, x_max, LEVEL_MARKS)
-    names = list(levels)
-    for j, name in enumerate(names):
+
+
+def _draw_levels(ax: Any, levels: Mapping[str, float], axis: _StepAxis) -> list:
+    """The reference levels, markers alternating along coincident lines; their legend handles."""
+    from matplotlib.lines import Line2D
+
+    xs = axis.marks()
+    handles: list = []
+    for j, name in enumerate(levels):
         color, ls, marker = LEVEL_STYLES.get(name, LEVEL_OTHER)
         ax.plot(
             xs,
@@ -340,36 +397,45 @@ def learning_curve_figure(
                 label=f"{name} {levels[name]:.2f} dB",
             )
         )
-    if log_x:
+    return handles
+
+
+def _finish_axes(ax: Any, axis: _StepAxis, env_id: str) -> None:
+    """The step axis' scale and limits, the labels, the title and the grid."""
+    if axis.log_x:
         ax.set_xscale("log")
-        ax.set_xlim(dodged(x_min, -0.02), dodged(x_max, 0.04))
+        ax.set_xlim(axis.dodged(axis.x_min, -0.02), axis.dodged(axis.x_max, 0.04))
     else:
-        ax.set_xlim(-0.02 * x_max, 1.04 * x_max)
-    ax.set_xlabel("training steps" + (" (log scale)" if log_x else ""))
+        ax.set_xlim(-0.02 * axis.x_max, 1.04 * axis.x_max)
+    ax.set_xlabel("training steps" + (" (log scale)" if axis.log_x else ""))
     ax.set_ylabel("mean cost per step (dB)")
     ax.set_title(env_id, fontsize=10)
     ax.grid(alpha=0.3)
-    if names:
-        fig.canvas.draw()  # settle the y limits before placing the labels
-        y0, y1 = ax.get_ylim()
-        values = [levels[n] for n in names]
-        spots = spread_labels(values, LABEL_GAP * (y1 - y0))
-        trans = blended_transform_factory(ax.transAxes, ax.transData)
-        for name, value, spot in zip(names, values, spots, strict=True):
-            color = LEVEL_STYLES.get(name, LEVEL_OTHER)[0]
-            ax.annotate(
-                f"{name} {value:.2f}",
-                xy=(1.0, value),
-                xycoords=trans,
-                xytext=(1.02, spot),
-                textcoords=trans,
-                fontsize=7,
-                color=color,
-                va="center",
-                annotation_clip=False,
-                arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.6},
-            )
-    # two columns: the entries ("maskable_ppo_planner (3 seeds; flat 3/3); marker: final")
-    # are too long for three in the figure's width
-    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=7, frameon=False)
-    return fig
+
+
+def _label_levels(fig: Figure, ax: Any, levels: Mapping[str, float]) -> None:
+    """Each level's name and value at the right edge, the labels spread apart where close."""
+    from matplotlib.transforms import blended_transform_factory
+
+    names = list(levels)
+    if not names:
+        return
+    fig.canvas.draw()  # settle the y limits before placing the labels
+    y0, y1 = ax.get_ylim()
+    values = [levels[n] for n in names]
+    spots = spread_labels(values, LABEL_GAP * (y1 - y0))
+    trans = blended_transform_factory(ax.transAxes, ax.transData)
+    for name, value, spot in zip(names, values, spots, strict=True):
+        color = LEVEL_STYLES.get(name, LEVEL_OTHER)[0]
+        ax.annotate(
+            f"{name} {value:.2f}",
+            xy=(1.0, value),
+            xycoords=trans,
+            xytext=(1.02, spot),
+            textcoords=trans,
+            fontsize=7,
+            color=color,
+            va="center",
+            annotation_clip=False,
+            arrowprops={"arrowstyle": "-", "color": color, "linewidth": 0.6},
+        )
