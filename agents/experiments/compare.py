@@ -127,11 +127,52 @@ def run_compare(
     folder = open_run_folder(out, overwrite=overwrite, resume=resume)
     workers = default_workers() if workers is None else workers
     check_backend(backend, workers)
+    plan = _plan(config, quick, episodes, animations, use_rl)
+    out = Path(out)
+    parallel = ParallelSettings(workers, backend, ray_address, progress)
+    with _ray_session(parallel):
+        done = _start(folder, plan, parallel, reuse, out)
+        evaluation = _evaluate(config, plan.pairs_by_env, plan.n_episodes, parallel, folder, done)
+        media = _draw_media(config, evaluation, plan.animate, parallel, out)
+    rows, model_rows = _write_rows(config, evaluation, plan.rl_info, out)
+    elapsed = time.perf_counter() - t_start
+    report = _write_compare_report(
+        config, plan, rows, model_rows, media, folder, out, command, parallel, elapsed
+    )
+    return {"rows": rows, "report": report, "elapsed_s": time.perf_counter() - t_start}
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """What a comparison runs, checked before anything runs (:func:`_plan`).
+
+    ``rl_info``: per env, per RL algorithm, its models; ``pairs_by_env``: the ``(label,
+    spec)`` pairs of each env (the RL models one by one); ``digests``: the model files'
+    digests; ``seeds``: the episode seeds; ``settings``: what ``run.json`` records.
+    """
+
+    n_episodes: int
+    animate: bool
+    use_rl: bool
+    rl_info: dict[str, dict[str, list[dict]]]
+    pairs_by_env: dict[str, list[tuple[str, Any]]]
+    digests: dict[str, str]
+    seeds: range
+    settings: dict[str, Any]
+
+
+def _plan(
+    config: ExperimentConfig,
+    quick: bool,
+    episodes: int | None,
+    animations: bool | None,
+    use_rl: bool,
+) -> _Plan:
+    """The episodes, envs, agents and models of the run, checked (every agent built once)."""
     n_episodes = config.quick_episodes if quick else config.episodes
     n_episodes = as_int(n_episodes if episodes is None else episodes, "episodes", ge=1)
     check_env_ids(list(config.envs), "envs")
     animate = config.media.animations if animations is None else animations
-    out = Path(out)
     use_rl = use_rl and bool(config.rl_algos) and config.rl_models is not None
     rl_info = {
         e: (rl_specs(config.rl_models, config.rl_algos, e) if use_rl else {})  # type: ignore[arg-type]
@@ -145,7 +186,6 @@ def run_compare(
     for e, pairs in pairs_by_env.items():  # fail fast: bad names, unreadable models
         check_agents(e, [spec for _, spec in pairs])
     digests = model_digests(s for pairs in pairs_by_env.values() for _, s in pairs)
-    seeds = range(config.seed, config.seed + n_episodes)
     settings = {
         "command": "bot compare",
         "version": bot_env.__version__,
@@ -155,30 +195,52 @@ def run_compare(
         "models": digests,
         "animations": animate,
     }
-    parallel = ParallelSettings(workers, backend, ray_address, progress)
-    with _ray_session(parallel):
-        reused = None
-        if reuse is not None:  # checked (one episode per pair re-run) before anything is written
-            reused = reusable_episodes(
-                reuse, out, pairs_by_env, digests, bot_env.__version__, seeds
-            )
-            checked = spot_check(
-                reused,
-                pairs_by_env,
-                lambda pairs, seed: evaluate_jobs(pairs, 1, seed, **parallel.kwargs()),
-            )
-        done = folder.start(settings)
-        if reused is not None:
-            taken = {k: r for k, r in reused.episodes.items() if k not in done}
-            folder.record(list(taken.values()))  # the folder keeps every episode of its report
-            folder.add_reuse_record(record_of(reused, len(taken), checked))
-            done = {**taken, **done}
-            print(
-                f"--reuse: {len(taken)} episodes of {reused.source} copied into "
-                f"{folder.episodes_file} ({len(checked)} re-run first: equal)"
-            )
-        evaluation = _evaluate(config, pairs_by_env, n_episodes, parallel, folder, done)
-        media = _draw_media(config, evaluation, animate, parallel, out)
+    seeds = range(config.seed, config.seed + n_episodes)
+    return _Plan(n_episodes, animate, use_rl, rl_info, pairs_by_env, digests, seeds, settings)
+
+
+def _start(
+    folder: RunFolder,
+    plan: _Plan,
+    parallel: ParallelSettings,
+    reuse: str | Path | None,
+    out: Path,
+) -> dict[EpisodeKey, EpisodeResult]:
+    """Start the run folder; returns the episodes already done (resumed, or reused).
+
+    With ``reuse``, the reusable episodes of that folder are checked (the first of each pair
+    run again) before anything is written, then copied into this folder and recorded.
+    """
+    reused = None
+    if reuse is not None:  # checked (one episode per pair re-run) before anything is written
+        reused = reusable_episodes(
+            reuse, out, plan.pairs_by_env, plan.digests, bot_env.__version__, plan.seeds
+        )
+        checked = spot_check(
+            reused,
+            plan.pairs_by_env,
+            lambda pairs, seed: evaluate_jobs(pairs, 1, seed, **parallel.kwargs()),
+        )
+    done = folder.start(plan.settings)
+    if reused is not None:
+        taken = {k: r for k, r in reused.episodes.items() if k not in done}
+        folder.record(list(taken.values()))  # the folder keeps every episode of its report
+        folder.add_reuse_record(record_of(reused, len(taken), checked))
+        done = {**taken, **done}
+        print(
+            f"--reuse: {len(taken)} episodes of {reused.source} copied into "
+            f"{folder.episodes_file} ({len(checked)} re-run first: equal)"
+        )
+    return done
+
+
+def _write_rows(
+    config: ExperimentConfig,
+    evaluation: Evaluation,
+    rl_info: dict[str, dict[str, list[dict]]],
+    out: Path,
+) -> tuple[list[dict], list[dict]]:
+    """Aggregate and write the episodes and summary rows; returns the rows and models' rows."""
     rows, model_rows, all_results, model_results = aggregate_results(
         config, evaluation.results, rl_info
     )
@@ -188,24 +250,45 @@ def run_compare(
             json.dumps([asdict(r) for r in model_results], indent=2)
         )
         (out / "summary_rl_models.json").write_text(json.dumps(model_rows, indent=2))
-    agent_order = list(config.labels) + [a for a in config.rl_algos if use_rl]
+    return rows, model_rows
+
+
+def _write_compare_report(
+    config: ExperimentConfig,
+    plan: _Plan,
+    rows: list[dict],
+    model_rows: list[dict],
+    media: dict[str, dict[str, Any]],
+    folder: RunFolder,
+    out: Path,
+    command: str,
+    parallel: ParallelSettings,
+    elapsed: float,
+) -> Path:
+    """Write ``summary.md`` and the report (Markdown and HTML); returns ``report.md``'s path."""
+    agent_order = list(config.labels) + [a for a in config.rl_algos if plan.use_rl]
     by_env = {e: {r["agent"]: r for r in rows if r["env"] == e} for e in config.envs}
-    elapsed = time.perf_counter() - t_start
-    n_pairs = sum(len(pairs) for pairs in pairs_by_env.values())
+    n_pairs = sum(len(pairs) for pairs in plan.pairs_by_env.values())
     blocks: list[Block] = header_blocks(
-        config, command, n_episodes, workers, backend, elapsed, folder.reuse_records(), n_pairs
+        config,
+        command,
+        plan.n_episodes,
+        parallel.workers,
+        parallel.backend,
+        elapsed,
+        folder.reuse_records(),
+        n_pairs,
     )
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
     (out / "summary.md").write_text(to_markdown(summary))
     for env_id in config.envs:
-        env_rows, specs = by_env[env_id], rl_info[env_id]
+        env_rows, specs = by_env[env_id], plan.rl_info[env_id]
         section = scenario_section(env_id, env_rows, model_rows, specs, media[env_id])
-        blocks += scenario_blocks(config, section, agent_order, n_episodes, out)
-    blocks += compute_blocks(config, by_env, rl_info, agent_order)
-    blocks += [("h2", "Fairness"), ("p", fairness_text(config, rl_info, n_episodes))]
-    report = write_report(blocks, out, "bot_env comparison")
-    return {"rows": rows, "report": report, "elapsed_s": time.perf_counter() - t_start}
+        blocks += scenario_blocks(config, section, agent_order, plan.n_episodes, out)
+    blocks += compute_blocks(config, by_env, plan.rl_info, agent_order)
+    blocks += [("h2", "Fairness"), ("p", fairness_text(config, plan.rl_info, plan.n_episodes))]
+    return write_report(blocks, out, "bot_env comparison")
 
 
 class _ray_session:
