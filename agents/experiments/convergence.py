@@ -108,6 +108,16 @@ def tail_trend(
     """
     tail = as_float(tail, "tail", gt=0.0, le=1.0)
     threshold = as_float(threshold, "threshold", ge=0.0, unit="dB")
+    t, c = _checked_curve(steps, cost)
+    end = float(t[-1])
+    start = (1.0 - tail) * end
+    sel = _fitted_points(t, start, tail, after)
+    fit = stats.linregress(t[sel], c[sel])
+    return _trend(fit, int(sel.sum()), start, end, threshold)
+
+
+def _checked_curve(steps: Any, cost: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``steps`` and ``cost`` as float arrays: 1-D, of one shape, increasing, finite, not empty."""
     t = np.asarray(steps, dtype=float)
     c = np.asarray(cost, dtype=float)
     if t.ndim != 1 or t.shape != c.shape:
@@ -118,8 +128,11 @@ def tail_trend(
         raise fail("cost", c.tolist()[:5], "finite costs (dB)")
     if t.size == 0:
         raise fail("steps", [], "at least 2 evaluations in the tail")
-    end = float(t[-1])
-    start = (1.0 - tail) * end
+    return t, c
+
+
+def _fitted_points(t: np.ndarray, start: float, tail: float, after: float | None) -> np.ndarray:
+    """The evaluations the trend is fitted on: the tail's, or those after ``after``; >= 2."""
     sel = t >= start - 1e-9
     if after is not None and float(after) >= start:
         sel = t > float(after)
@@ -130,7 +143,11 @@ def tail_trend(
             f"{n} evaluation(s) at or after step {start:.0f}",
             f"at least 2 evaluations in the last {tail:.0%} of the budget",
         )
-    fit = stats.linregress(t[sel], c[sel])
+    return sel
+
+
+def _trend(fit: Any, n: int, start: float, end: float, threshold: float) -> TailTrend:
+    """The :class:`TailTrend` of a least-squares ``fit`` of ``n`` points over ``start``-``end``."""
     span = end - start
     improvement = -float(fit.slope) * span
     if n >= 3:

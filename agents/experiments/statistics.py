@@ -163,62 +163,90 @@ def summarize(
     aggregate over scenarios, whose regrets differ in scale by two orders of magnitude and, in
     scenario 4, in meaning (a pooled IQM would trim whole scenarios, docs/results.md).
     """
-    rows = []
     by_key: dict[tuple[str, str], list[EpisodeResult]] = {}
     for r in results:
         by_key.setdefault((r.env_id, r.agent), []).append(r)
+    rows = []
     for (env_id, agent), group in by_key.items():
         group = sorted(group, key=lambda r: r.seed)
         cost = np.array([r.mean_cost for r in group])
         row: dict[str, Any] = {"env": env_id, "agent": agent, "episodes": len(group)}
         row["cost"], row["cost_ci"] = mean_ci(cost)
         _iqm_ci(row, "cost", cost, bootstrap_seed)
-        against = [(ORACLE_AGENT, "regret"), (reference, "vs_reference")]
-        if agent != ORACLE_AGENT:  # the privileged bound is not a candidate against them
-            against += [(b, f"vs_{b}") for b in also_against]
-        for other, key in against:
-            ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
-            paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])
-            if paired.size and other != agent:
-                row[key], row[f"{key}_ci"] = mean_ci(paired)
-                testable = paired.size > 1 and np.std(paired) > 0
-                if key == "vs_reference" and testable:
-                    row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
-                    if np.count_nonzero(paired) > 0:
-                        row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
-                elif key != "regret" and testable:
-                    row[f"p_{other}"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
-        # the tail, not only the mean: p95 and worst episode of the cost and of the regret
-        row["cost_p95"] = float(np.percentile(cost, 95))
-        worst = int(np.argmax(cost))
-        row["cost_worst"], row["cost_worst_seed"] = float(cost[worst]), int(group[worst].seed)
-        oracle = {r.seed: r.mean_cost for r in by_key.get((env_id, ORACLE_AGENT), [])}
-        regrets = np.array([r.mean_cost - oracle[r.seed] for r in group if r.seed in oracle])
-        if regrets.size and agent != ORACLE_AGENT:
-            row["regret_p95"] = float(np.percentile(regrets, 95))
-            row["regret_worst"] = float(regrets.max())
-            _iqm_ci(row, "regret", regrets, bootstrap_seed)
-        row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
-        row["counter_detection_pct"] = 100 * float(
-            np.mean([r.counter_detection_fraction for r in group])
-        )
-        row["infeasible_pct"] = 100 * float(np.mean([r.replaced_fraction for r in group]))
-        rmse = [r.tma_rmse_m for r in group if np.isfinite(r.tma_rmse_m)]
-        row["tma_rmse_m"] = float(np.mean(rmse)) if rmse else float("nan")
-        row["decision_p50_ms"] = 1000 * float(np.median([r.decision_p50_s for r in group]))
-        row["decision_p95_ms"] = 1000 * float(np.max([r.decision_p95_s for r in group]))
-        row["decision_max_ms"] = 1000 * float(np.max([r.decision_max_s for r in group]))
-        row["compute_per_episode_s"] = float(np.mean([r.decision_total_s for r in group]))
-        replans = [r.replan_p50_s for r in group if np.isfinite(r.replan_p50_s)]
-        row["replan_p50_s"] = float(np.median(replans)) if replans else float("nan")
-        forecasts = [(r.forecast_cost, r.mean_cost) for r in group if np.isfinite(r.forecast_cost)]
-        if forecasts:
-            row["forecast_cost"] = float(np.mean([f for f, _ in forecasts]))
+        _paired_cells(row, group, by_key, reference, also_against)
+        _tail_cells(row, cost, group, by_key, bootstrap_seed)
+        _rate_and_time_cells(row, group)
         rows.append(row)
     adjust_p_values(rows)
     for b in also_against:
         adjust_p_values(rows, f"p_{b}", f"p_bh_{b}")
     return rows
+
+
+def _paired_cells(
+    row: dict[str, Any],
+    group: list[EpisodeResult],
+    by_key: dict[tuple[str, str], list[EpisodeResult]],
+    reference: str,
+    also_against: Sequence[str],
+) -> None:
+    """``row``'s paired differences (regret, ``vs_reference``, ``vs_<b>``) and their p-values."""
+    env_id, agent = row["env"], row["agent"]
+    against = [(ORACLE_AGENT, "regret"), (reference, "vs_reference")]
+    if agent != ORACLE_AGENT:  # the privileged bound is not a candidate against them
+        against += [(b, f"vs_{b}") for b in also_against]
+    for other, key in against:
+        ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
+        paired = np.array([r.mean_cost - ref[r.seed] for r in group if r.seed in ref])
+        if paired.size and other != agent:
+            row[key], row[f"{key}_ci"] = mean_ci(paired)
+            testable = paired.size > 1 and np.std(paired) > 0
+            if key == "vs_reference" and testable:
+                row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
+                if np.count_nonzero(paired) > 0:
+                    row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
+            elif key != "regret" and testable:
+                row[f"p_{other}"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
+
+
+def _tail_cells(
+    row: dict[str, Any],
+    cost: np.ndarray,
+    group: list[EpisodeResult],
+    by_key: dict[tuple[str, str], list[EpisodeResult]],
+    bootstrap_seed: int,
+) -> None:
+    """The tail, not only the mean: p95 and worst episode of the cost and of the regret."""
+    env_id, agent = row["env"], row["agent"]
+    row["cost_p95"] = float(np.percentile(cost, 95))
+    worst = int(np.argmax(cost))
+    row["cost_worst"], row["cost_worst_seed"] = float(cost[worst]), int(group[worst].seed)
+    oracle = {r.seed: r.mean_cost for r in by_key.get((env_id, ORACLE_AGENT), [])}
+    regrets = np.array([r.mean_cost - oracle[r.seed] for r in group if r.seed in oracle])
+    if regrets.size and agent != ORACLE_AGENT:
+        row["regret_p95"] = float(np.percentile(regrets, 95))
+        row["regret_worst"] = float(regrets.max())
+        _iqm_ci(row, "regret", regrets, bootstrap_seed)
+
+
+def _rate_and_time_cells(row: dict[str, Any], group: list[EpisodeResult]) -> None:
+    """Detection, counter-detection and infeasible %, TMA error, decision and replan times."""
+    row["detection_pct"] = 100 * float(np.mean([r.detection_fraction for r in group]))
+    row["counter_detection_pct"] = 100 * float(
+        np.mean([r.counter_detection_fraction for r in group])
+    )
+    row["infeasible_pct"] = 100 * float(np.mean([r.replaced_fraction for r in group]))
+    rmse = [r.tma_rmse_m for r in group if np.isfinite(r.tma_rmse_m)]
+    row["tma_rmse_m"] = float(np.mean(rmse)) if rmse else float("nan")
+    row["decision_p50_ms"] = 1000 * float(np.median([r.decision_p50_s for r in group]))
+    row["decision_p95_ms"] = 1000 * float(np.max([r.decision_p95_s for r in group]))
+    row["decision_max_ms"] = 1000 * float(np.max([r.decision_max_s for r in group]))
+    row["compute_per_episode_s"] = float(np.mean([r.decision_total_s for r in group]))
+    replans = [r.replan_p50_s for r in group if np.isfinite(r.replan_p50_s)]
+    row["replan_p50_s"] = float(np.median(replans)) if replans else float("nan")
+    forecasts = [(r.forecast_cost, r.mean_cost) for r in group if np.isfinite(r.forecast_cost)]
+    if forecasts:
+        row["forecast_cost"] = float(np.mean([f for f, _ in forecasts]))
 
 
 def adjust_p_values(rows: list[dict], key: str = "p_value", out: str = "p_bh") -> None:
