@@ -101,11 +101,7 @@ def run_jobs(
     """
     check_backend(backend, workers)
     jobs = list(jobs)
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=len(jobs), desc=desc, unit="job")
+    bar = _progress_bar(len(jobs), desc) if progress else None
     results: list[Any] = [None] * len(jobs)
 
     def done(i: int, result: Any) -> None:
@@ -116,28 +112,54 @@ def run_jobs(
             bar.update(1)
 
     try:
-        if backend == "ray":
-            _run_ray(fn, jobs, workers, ray_address, done)
-        elif workers == 1 or len(jobs) <= 1:
-            for i, job in enumerate(jobs):
-                done(i, fn(*job))
-        else:
-            context = multiprocessing.get_context("forkserver")
-            n = min(workers, len(jobs))
-            pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
-            try:
-                futures = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
-                for fut in as_completed(futures):
-                    done(futures[fut], fut.result())
-            except BaseException:
-                # fail fast: do not run the queued jobs whose results would be thrown away
-                pool.shutdown(wait=True, cancel_futures=True)
-                raise
-            pool.shutdown(wait=True)
+        _dispatch(fn, jobs, workers, backend, ray_address, done)
     finally:
         if bar is not None:
             bar.close()
     return results
+
+
+def _dispatch(
+    fn: Callable[..., Any],
+    jobs: list[tuple],
+    workers: int,
+    backend: str,
+    ray_address: str | None,
+    done: Callable[[int, Any], None],
+) -> None:
+    """Run the jobs on ``backend``, calling ``done(i, result)`` as each finishes."""
+    if backend == "ray":
+        _run_ray(fn, jobs, workers, ray_address, done)
+    elif workers == 1 or len(jobs) <= 1:
+        for i, job in enumerate(jobs):
+            done(i, fn(*job))
+    else:
+        _run_processes(fn, jobs, workers, done)
+
+
+def _progress_bar(total: int, desc: str) -> Any:
+    """A tqdm bar over ``total`` jobs."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="job")
+
+
+def _run_processes(
+    fn: Callable[..., Any], jobs: list[tuple], workers: int, done: Callable[[int, Any], None]
+) -> None:
+    """The jobs on a pool of ``forkserver`` processes, ``done(i, result)`` as each finishes."""
+    context = multiprocessing.get_context("forkserver")
+    n = min(workers, len(jobs))
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
+    try:
+        futures = {pool.submit(fn, *job): i for i, job in enumerate(jobs)}
+        for fut in as_completed(futures):
+            done(futures[fut], fut.result())
+    except BaseException:
+        # fail fast: do not run the queued jobs whose results would be thrown away
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, done) -> None:

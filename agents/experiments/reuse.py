@@ -118,8 +118,26 @@ def reusable_episodes(
         agents, or no ``episodes.jsonl``), has a line that is not an episode, or was made by
         another bot_env version.
     """
-    from agents.registry import parse_agent_spec
+    folder, stored, stored_pairs = _source_run(source, out, version)
+    wanted = _same_pairs(pairs_by_env, stored_pairs, stored.get("models", {}), digests)
+    episodes = {
+        key: r
+        for key, r in read_episodes(folder / EPISODES_FILE, repair=False, field=FIELD).items()
+        if key[:2] in wanted and key[2] in seeds
+    }
+    with_episodes = {key[:2] for key in episodes}
+    pairs: dict[str, list[str]] = {}
+    for env_id, env_pairs in pairs_by_env.items():  # this run's order
+        for label, _ in env_pairs:
+            if (env_id, label) in with_episodes:
+                pairs.setdefault(env_id, []).append(label)
+    return Reused(str(folder), episodes, pairs)
 
+
+def _source_run(
+    source: str | Path, out: str | Path, version: str
+) -> tuple[Path, dict[str, Any], dict[str, list[list[Any]]]]:
+    """The folder ``source`` (resolved), its settings and pairs: another run's, of ``version``."""
     folder = Path(source).resolve()
     if folder == Path(out).resolve():
         raise fail(
@@ -135,7 +153,18 @@ def reusable_episodes(
             f"a run of this bot_env version ({version}); that folder's run used "
             f"{stored.get('version')!r}",
         )
-    stored_digests = stored.get("models", {})
+    return folder, stored, stored_pairs
+
+
+def _same_pairs(
+    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
+    stored_pairs: dict[str, list[list[Any]]],
+    stored_digests: Mapping[str, str],
+    digests: Mapping[str, str],
+) -> set[tuple[str, str]]:
+    """The ``(env id, label)`` pairs the stored run ran with the same spec and model file."""
+    from agents.registry import parse_agent_spec
+
     wanted: set[tuple[str, str]] = set()
     for env_id, env_pairs in pairs_by_env.items():
         theirs = {label: spec for label, spec in stored_pairs.get(env_id, [])}
@@ -147,18 +176,7 @@ def reusable_episodes(
             if path is not None and stored_digests.get(path) != digests.get(path):
                 continue  # the same file name, another model
             wanted.add((env_id, label))
-    episodes = {
-        key: r
-        for key, r in read_episodes(folder / EPISODES_FILE, repair=False, field=FIELD).items()
-        if key[:2] in wanted and key[2] in seeds
-    }
-    with_episodes = {key[:2] for key in episodes}
-    pairs: dict[str, list[str]] = {}
-    for env_id, env_pairs in pairs_by_env.items():  # this run's order
-        for label, _ in env_pairs:
-            if (env_id, label) in with_episodes:
-                pairs.setdefault(env_id, []).append(label)
-    return Reused(str(folder), episodes, pairs)
+    return wanted
 
 
 def differing_fields(a: EpisodeResult, b: EpisodeResult) -> list[str]:
