@@ -480,22 +480,29 @@ def check_hyperparameters(
     ):
         rest = {k: params[k] for k in keys if k != "policy_kwargs"}
         _check_arguments(rest, signature, where, algo, SET_BY_TRAIN, tuple(RUN_DEFAULTS))
-        if "policy_kwargs" not in keys or params["policy_kwargs"] is None:
-            continue
-        spec = params["policy_kwargs"]
-        if not isinstance(spec, (dict, str)):
-            raise fail(f"{where}: policy_kwargs", spec, "a mapping of policy arguments")
-        try:
-            parsed = policy_kwargs(spec)
-        except ConfigError as err:
-            raise ConfigError(f"{where}: {err}") from None
-        _check_arguments(
-            parsed,
-            inspect.signature(aliases[settings.policy].__init__),
-            f"{where}: policy_kwargs",
-            f"{settings.policy} of {algo}",
-            dict.fromkeys(SET_BY_SB3, "stable-baselines3"),
-        )
+        if "policy_kwargs" in keys and params["policy_kwargs"] is not None:
+            policy = aliases[settings.policy]
+            _check_policy_kwargs(params["policy_kwargs"], policy, where, settings.policy, algo)
+
+
+def _check_policy_kwargs(spec: Any, policy: Any, where: str, name: str, algo: str) -> None:
+    """``policy_kwargs`` (a mapping, or rl-zoo3's string) against the ``policy`` class.
+
+    ``where`` names the file (or ``--hyperparams``) in messages, ``name`` the policy.
+    """
+    if not isinstance(spec, (dict, str)):
+        raise fail(f"{where}: policy_kwargs", spec, "a mapping of policy arguments")
+    try:
+        parsed = policy_kwargs(spec)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
+    _check_arguments(
+        parsed,
+        inspect.signature(policy.__init__),
+        f"{where}: policy_kwargs",
+        f"{name} of {algo}",
+        dict.fromkeys(SET_BY_SB3, "stable-baselines3"),
+    )
 
 
 def zoo_entry(
