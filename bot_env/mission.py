@@ -97,10 +97,6 @@ class Mission:
             out[k + 1] = out[k] + self._nominal[min(t0 + k, self.total_steps - 1)]
         return out
 
-    def action_mask(self, position: np.ndarray, t: int) -> np.ndarray:
-        """Feasible moves (bool, (n_actions,)) from ``position`` (3,) for the step at ``t``."""
-        return self.world.action_mask(position, self._nominal[min(t, self.total_steps - 1)])
-
     def holding_moves(self, position: np.ndarray, t: int) -> np.ndarray:
         """The moves that end the step at ``t`` closest to the operating limits (bool mask).
 
@@ -133,23 +129,11 @@ class Mission:
         dist2 = (excess**2).sum(axis=1)
         return dist2 == dist2.min()
 
-    def decision_mask(self, position: np.ndarray, t: int) -> tuple[np.ndarray, bool]:
-        """The moves the env accepts for the step at ``t``, and whether none was feasible.
-
-        Returns
-        -------
-        mask : np.ndarray of bool, shape (n_actions,)
-            :meth:`action_mask`, or :meth:`holding_moves` when that has no True entry.
-        no_feasible_move : bool
-            True when the mask is the fallback of :meth:`holding_moves`.
-        """
-        mask = self.action_mask(position, t)
-        if mask.any():
-            return mask, False
-        return self.holding_moves(position, t), True
-
     def decision_masks(self, positions: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`decision_mask` of n carriers at once: masks (n, n_actions), fallback flags (n,).
+        """The moves accepted for the steps at ``t`` of n carriers, and where none was feasible.
+
+        The feasible moves (the end of the step inside the operating limits), or, where no
+        move is feasible, :meth:`holding_moves`.
 
         Parameters
         ----------

@@ -263,12 +263,3 @@ class World:
             )
         self._packed = packed
         return packed
-
-    def action_mask(self, position: np.ndarray, displacement: np.ndarray) -> np.ndarray:
-        """Feasible moves from ``position`` (3,) after the nominal ``displacement`` (3,).
-
-        Returns
-        -------
-        np.ndarray of bool, shape (n_actions,)
-        """
-        return self.limits.feasible(position + displacement + self.lattice.offsets)

@@ -189,7 +189,7 @@ class BOTEnv(gym.Env):
         self._warned_no_move = False  # per episode
         self._started = False
         self._recorder: EpisodeRecorder | None = None
-        self._view: DecisionView | None = None
+        self._view: DecisionView | None = None  # the latest step's, copied when it is made
 
     # ------------------------------------------------------------------ API
     @override

@@ -1,1 +1,1 @@
-"""The world's moving parts: geometry of bearings and Doppler, target motion, the carrier."""
+"""The world's moving parts: the measurement model (bearings, Doppler), targets, the carrier."""

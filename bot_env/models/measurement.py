@@ -1,5 +1,9 @@
 """The passive sonar's measurement model ``h(x)``: bearing and Doppler-shifted frequency.
 
+Frame: x east, y north, z down (m). A *bearing* is measured clockwise from north (the y axis),
+``atan2(dx, dy)``, in radians, wrapped to [-pi, pi) (:func:`wrap`, the one wrap rule; arrays
+through :func:`wrap_angle`).
+
 Written once, as a numba function of one state, and used by everyone who needs it (as Stone
 Soup's measurement models are shared by sensors and updaters):
 
@@ -16,8 +20,7 @@ carrier at ``(cx, cy)`` moving at ``(cvx, cvy)`` (m, m/s, Hz; x east, y north)::
     frequency = f0 (1 - rdot / c),  rdot = (d . dv) / max(|d|, 1e-9 m)
 
 with ``d = (x - cx, y - cy)``, ``dv = (vx - cvx, vy - cvy)`` and ``c`` the sound speed (m/s);
-closing platforms hear a higher frequency. ``wrap`` maps an angle to [-pi, pi)
-(:func:`wrap_angle`, the same rule as :func:`bot_env.models.geometry.wrap_angle`).
+closing platforms hear a higher frequency. ``wrap`` maps an angle to [-pi, pi).
 ``tests/bot_env/models/test_measurement.py`` checks it against the geometry written out.
 """
 
@@ -28,16 +31,30 @@ import math
 import numpy as np
 from numba import njit
 
-from bot_env.models.geometry import NOMINAL_SOUND_SPEED
-
+#: sound speed (m/s) of the Doppler model
+NOMINAL_SOUND_SPEED = 1500.0
 #: the smallest range (m) the range rate divides by (two platforms at one point)
 MIN_RANGE_M = 1e-9
 
 
 @njit(cache=True)
-def wrap_angle(angle: float) -> float:
+def wrap(angle: float) -> float:
     """An angle (rad) wrapped to [-pi, pi): ``(angle + pi) mod 2 pi - pi``."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def _wrap_all(angles: np.ndarray) -> np.ndarray:
+    out = np.empty(angles.shape[0])
+    for i in range(angles.shape[0]):
+        out[i] = wrap(angles[i])
+    return out
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Angles (rad, any shape) wrapped to [-pi, pi) by :func:`wrap`."""
+    a = np.asarray(angle, dtype=float)
+    return _wrap_all(np.ascontiguousarray(a).reshape(-1)).reshape(a.shape)
 
 
 @njit(cache=True)
@@ -59,7 +76,7 @@ def bearing_frequency(s: np.ndarray, carrier: np.ndarray, sound_speed: float, ou
     dy = s[2] - carrier[1]
     dvx = s[1] - carrier[2]
     dvy = s[3] - carrier[3]
-    out[0] = wrap_angle(math.atan2(dx, dy))
+    out[0] = wrap(math.atan2(dx, dy))
     r = max(np.hypot(dx, dy), MIN_RANGE_M)
     rdot = (dx * dvx + dy * dvy) / r
     out[1] = s[4] * (1.0 - rdot / sound_speed)
@@ -113,8 +130,10 @@ def measurement_function(
 
 __all__ = [
     "MIN_RANGE_M",
+    "NOMINAL_SOUND_SPEED",
     "bearing_frequency",
     "measure_rows",
     "measurement_function",
+    "wrap",
     "wrap_angle",
 ]

@@ -1,12 +1,10 @@
 """The carrier's passive sonar as a sensor: detection, then a bearing and a frequency.
 
 One module for the role Stone Soup calls a *sensor* (a measurement model plus a detection
-model). The env draws the carrier's measurements with :meth:`PassiveSonarSensor.observe`
-(every target at once; :meth:`PassiveSonarSensor.measure` is one target: a
-:class:`Measurement`, or None when it is not detected) and
-:meth:`PassiveSonarSensor.measure_rows` (the states of many episodes at once). The noise-free
-part is the measurement model ``h(x)`` of :mod:`bot_env.models.measurement`, the one the
-onboard UKF updates with.
+model), for the targets of many episodes at once: :meth:`PassiveSonarSensor.signal_excess`,
+:meth:`PassiveSonarSensor.detect` and :meth:`PassiveSonarSensor.measure_rows` (the simulator
+measures every target and keeps the detected ones). The noise-free part is the measurement
+model ``h(x)`` of :mod:`bot_env.models.measurement`, the one the onboard UKF updates with.
 
 Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
 
@@ -22,20 +20,11 @@ Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
 from bot_env.acoustics.sonar import PassiveSonar
-from bot_env.models.geometry import NOMINAL_SOUND_SPEED, wrap_angle
-from bot_env.models.measurement import measure_rows
-
-
-class Measurement(NamedTuple):
-    """One detection's measurement: bearing (rad, clockwise from north) and frequency (Hz)."""
-
-    bearing: float
-    frequency: float
+from bot_env.models.measurement import NOMINAL_SOUND_SPEED, measure_rows, wrap_angle
 
 
 class PassiveSonarSensor:
@@ -86,17 +75,19 @@ class PassiveSonarSensor:
         return self._se_offset.size
 
     def signal_excess(self, tl_db: np.ndarray) -> np.ndarray:
-        """Signal excess (dB, shape (K,)) of each target's tonal for its loss ``tl_db`` (K,)."""
+        """Signal excess (dB, shape (..., K)) of each target's tonal for its loss ``tl_db``."""
         return self._se_offset - np.asarray(tl_db, dtype=float)
 
     def detect(self, signal_excess: np.ndarray, draws: np.ndarray) -> np.ndarray:
-        """Which targets are detected (bool, shape (K,)).
+        """Which targets are detected (bool, shape (..., K)).
+
+        With ``require_detection`` off, every target always: ones of shape (K,).
 
         Parameters
         ----------
-        signal_excess : np.ndarray, shape (K,)
+        signal_excess : np.ndarray, shape (..., K)
             From :meth:`signal_excess` (dB).
-        draws : np.ndarray, shape (K,)
+        draws : np.ndarray, shape (..., K)
             Uniform [0, 1) draws, used only when ``se_sigma_db > 0``.
         """
         if not self.require_detection:
@@ -104,63 +95,6 @@ class PassiveSonarSensor:
         if self.equation.se_sigma_db == 0.0:
             return signal_excess > 0.0
         return draws < self.equation.detection_probability(signal_excess)
-
-    def measure(
-        self,
-        carrier_xy: np.ndarray,
-        carrier_vxy: np.ndarray,
-        target: np.ndarray,
-        k: int,
-        tl_db: float,
-        noise: np.ndarray,
-        draw: float = 0.0,
-    ) -> Measurement | None:
-        """What the carrier hears of target ``k``: its measurement, or None if not detected.
-
-        Parameters
-        ----------
-        carrier_xy, carrier_vxy : np.ndarray, shape (2,)
-            Carrier position (m) and velocity (m/s).
-        target : np.ndarray, shape (4,)
-            The target's true state (x, vx, y, vy) in m and m/s.
-        k : int
-            The target's index (its source level and tonal frequency).
-        tl_db : float
-            Loss from the target to the carrier (dB), ``C^W``.
-        noise : np.ndarray, shape (2,)
-            Standard-normal draws of the bearing and frequency noise.
-        draw : float
-            Uniform [0, 1) detection draw (used only when ``se_sigma_db > 0``).
-        """
-        se = self._se_offset[k] - float(tl_db)
-        if not bool(self._detect_one(se, draw)):
-            return None
-        return self._measurement(carrier_xy, carrier_vxy, target, k, noise)
-
-    def _detect_one(self, se: float, draw: float) -> bool:
-        if not self.require_detection:
-            return True
-        if self.equation.se_sigma_db == 0.0:
-            return se > 0.0
-        return bool(draw < self.equation.detection_probability(se))
-
-    def _measurement(
-        self,
-        carrier_xy: np.ndarray,
-        carrier_vxy: np.ndarray,
-        target: np.ndarray,
-        k: int,
-        noise: np.ndarray,
-    ) -> Measurement:
-        """The noisy bearing and frequency of a detected target (see the module docstring)."""
-        b, f = self.measure_rows(
-            np.asarray(carrier_xy, dtype=float)[None],
-            np.asarray(carrier_vxy, dtype=float)[None],
-            np.asarray(target, dtype=float)[None, None],
-            np.asarray(noise, dtype=float)[None, None],
-            tonal_frequencies=self.tonal_frequencies[[k]],
-        )
-        return Measurement(float(b[0, 0]), float(f[0, 0]))
 
     def measure_rows(
         self,
@@ -204,44 +138,3 @@ class PassiveSonarSensor:
         b = wrap_angle(h[..., 0] + self.bearing_std * noise[..., 0])
         f = h[..., 1] + self.frequency_std * noise[..., 1]
         return b, f
-
-    def observe(
-        self,
-        carrier_xy: np.ndarray,
-        carrier_vxy: np.ndarray,
-        targets: np.ndarray,
-        tl_db: np.ndarray,
-        noise: np.ndarray,
-        draws: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, list[Measurement | None]]:
-        """One scan: signal excess, detections and the measurements of the detected targets.
-
-        Parameters
-        ----------
-        carrier_xy, carrier_vxy : np.ndarray, shape (2,)
-            Carrier position (m) and velocity (m/s).
-        targets : np.ndarray, shape (K, 4)
-            True target states.
-        tl_db : np.ndarray, shape (K,)
-            Loss from each target to the carrier (dB), ``C^W``.
-        noise : np.ndarray, shape (K, 2)
-            Standard-normal measurement noise draws.
-        draws : np.ndarray, shape (K,)
-            Uniform detection draws.
-
-        Returns
-        -------
-        signal_excess : np.ndarray, shape (K,)
-        detected : np.ndarray of bool, shape (K,)
-        measurements : list of Measurement or None
-            None where the target was not detected.
-        """
-        se = self.signal_excess(tl_db)
-        detected = self.detect(se, draws)
-        measurements: list[Measurement | None] = [
-            self._measurement(carrier_xy, carrier_vxy, targets[k], k, noise[k])
-            if detected[k]
-            else None
-            for k in range(self.n_targets)
-        ]
-        return se, detected, measurements

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from bot_env.models.geometry import NOMINAL_SOUND_SPEED
+from bot_env.models.measurement import NOMINAL_SOUND_SPEED
 from bot_env.validation import ConfigError, as_choice, as_float, as_int, check_keys, fail
 
 KERNELS = ("numba", "filterpy")

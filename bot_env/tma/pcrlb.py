@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bot_env.models.geometry import NOMINAL_SOUND_SPEED
+from bot_env.models.measurement import NOMINAL_SOUND_SPEED
 
 Array = np.ndarray
 

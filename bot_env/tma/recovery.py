@@ -45,8 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from bot_env.models.geometry import wrap_angle
-from bot_env.models.measurement import measurement_function
+from bot_env.models.measurement import measurement_function, wrap_angle
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.pcrlb import measurement_jacobian
 

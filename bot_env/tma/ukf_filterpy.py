@@ -22,7 +22,7 @@ import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 from numpy.linalg import LinAlgError
 
-from bot_env.models.measurement import measurement_function, wrap_angle
+from bot_env.models.measurement import measurement_function, wrap
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.model import MEAS_DIM, STATE_DIM
 from bot_env.tma.ukf_kernel import INPUT_NOT_PD, RAISED, check_rows, nis_of
@@ -33,7 +33,7 @@ Array = np.ndarray
 def measurement_residual(a: Array, b: Array) -> Array:
     """``a - b`` for measurements, with the bearing difference wrapped to [-pi, pi)."""
     y = np.subtract(a, b)
-    y[0] = wrap_angle(float(y[0]))
+    y[0] = wrap(float(y[0]))
     return y
 
 
@@ -54,7 +54,7 @@ def measurement_mean(sigmas: Array, weights: Array) -> Array:
     """
     s = np.dot(weights, np.sin(sigmas[:, 0]))
     c = np.dot(weights, np.cos(sigmas[:, 0]))
-    return np.array([wrap_angle(math.atan2(s, c)), np.dot(weights, sigmas[:, 1])])
+    return np.array([wrap(math.atan2(s, c)), np.dot(weights, sigmas[:, 1])])
 
 
 class _LinearTransition:

@@ -33,7 +33,7 @@ import math
 import numba
 import numpy as np
 
-from bot_env.models.measurement import bearing_frequency, wrap_angle
+from bot_env.models.measurement import bearing_frequency, wrap
 
 #: status of a predict or update: accepted as it is
 OK = 0
@@ -340,7 +340,7 @@ def update_rows(
             s_sin += wm[i] * math.sin(sh[i, 0])
             s_cos += wm[i] * math.cos(sh[i, 0])
             f_mean += wm[i] * sh[i, 1]
-        zp0 = wrap_angle(math.atan2(s_sin, s_cos))
+        zp0 = wrap(math.atan2(s_sin, s_cos))
         zp1 = f_mean
         for a in range(2):
             for b in range(2):
@@ -349,7 +349,7 @@ def update_rows(
             pxz[a, 0] = 0.0
             pxz[a, 1] = 0.0
         for i in range(m):
-            dz[0] = wrap_angle(sh[i, 0] - zp0)
+            dz[0] = wrap(sh[i, 0] - zp0)
             dz[1] = sh[i, 1] - zp1
             for a in range(2):
                 for b in range(2):
@@ -365,7 +365,7 @@ def update_rows(
             p_out[j] = pf
             status[j] = RAISED
             continue
-        y0 = wrap_angle(z[j, 0] - zp0)
+        y0 = wrap(z[j, 0] - zp0)
         y1 = z[j, 1] - zp1
         nis[j] = nis_of(y0, y1, si)
         for a in range(n):

@@ -7,7 +7,7 @@ import pytest
 
 from bot_env.costs import CostConfig, HideFactor
 from bot_env.models.carrier import ActionLattice, Manoeuvre, NominalCourse, OperatingLimits
-from bot_env.models.geometry import bearing, doppler_frequency, range_rate, wrap_angle
+from bot_env.models.measurement import measurement_function, wrap_angle
 from bot_env.models.targets import NCVTargetModel
 from bot_env.validation import ConfigError
 
@@ -17,7 +17,8 @@ from bot_env.validation import ConfigError
     [(0, 1, 0), (1, 1, 45), (1, 0, 90), (1, -1, 135), (0, -1, -180), (-1, -1, -135), (-1, 0, -90)],
 )
 def test_bearing_is_clockwise_from_north_and_wrapped(dx, dy, expected_deg):
-    b = float(bearing([100.0, 200.0], [100.0 + 1000 * dx, 200.0 + 1000 * dy]))
+    target = np.array([100.0 + 1000 * dx, 0.0, 200.0 + 1000 * dy, 0.0, 300.0])
+    b = float(measurement_function(target, np.array([100.0, 200.0]), np.zeros(2))[0])
     assert math.degrees(b) == pytest.approx(expected_deg)
     assert -math.pi <= b < math.pi
 
@@ -32,15 +33,14 @@ def test_wrap_angle_range():
 
 def test_doppler_closing_raises_the_frequency():
     # carrier at origin, target 10 km north coming south at 5 m/s: closing at 5 m/s
-    rdot = float(range_rate([0, 0], [0, 0], [0, 10_000], [0, -5.0]))
-    assert rdot == pytest.approx(-5.0)
-    f = float(doppler_frequency(300.0, rdot, 1500.0))
+    still = np.zeros(2)
+    f = measurement_function(np.array([0.0, 0.0, 10_000.0, -5.0, 300.0]), still, still)[1]
     assert f == pytest.approx(300.0 * (1 + 5.0 / 1500.0))
-    assert f > 300.0
-    opening = float(doppler_frequency(300.0, range_rate([0, 0], [0, 0], [0, 10_000], [0, 5.0])))
+    opening = measurement_function(np.array([0.0, 0.0, 10_000.0, 5.0, 300.0]), still, still)[1]
     assert opening < 300.0
     # crossing at right angles: no radial velocity, no shift
-    assert float(range_rate([0, 0], [0, 0], [0, 10_000], [7.0, 0.0])) == pytest.approx(0.0)
+    crossing = measurement_function(np.array([0.0, 7.0, 10_000.0, 0.0, 300.0]), still, still)[1]
+    assert crossing == pytest.approx(300.0)
 
 
 def test_ncv_moments_match_the_closed_form():
