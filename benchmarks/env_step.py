@@ -2,6 +2,13 @@
 
     python benchmarks/env_step.py                   # all five scenarios
     python benchmarks/env_step.py --steps 2000 --num-envs 1 64 1024 --json out.json
+    git worktree add /tmp/before REV && python benchmarks/env_step.py --baseline /tmp/before
+
+``--baseline DIR`` measures another code tree (an earlier commit's worktree) in the same run:
+every scenario is measured in a fresh process, that tree's and this one's alternately
+(``PYTHONPATH=DIR`` makes ``import bot_env`` find it), and the table gives both and their ratio
+(after / before). The variants are named by their kernel, so a tree whose default kernel
+differs is compared variant for variant and default against default.
 
 Single env (:class:`BOTEnv`): raw env steps/s (``env.unwrapped``) and through ``gym.make``'s
 wrappers, with the TMA kernel as configured (numba) and, for scenarios with TMA, with filterpy's
@@ -20,9 +27,15 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import json
+import os
 import pstats
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -169,6 +182,42 @@ def vector_rows(
     return rows
 
 
+def measured_in(tree: str | None, args: argparse.Namespace, env_id: str) -> list[dict]:
+    """The rows of one scenario measured in a fresh process of code tree ``tree`` (None: this)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "rows.json"
+        cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(args.steps)]
+        cmd += ["--seconds", str(args.seconds), "--json", str(out), "--num-envs"]
+        cmd += [str(n) for n in args.num_envs]
+        env = dict(os.environ)
+        if tree is not None:
+            env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")]).rstrip(
+                os.pathsep
+            )
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        return json.loads(out.read_text())["rows"]
+
+
+def baseline_rows(env_ids: list[str], args: argparse.Namespace) -> list[dict]:
+    """Before (``args.baseline``) and after (this tree), alternately per scenario, as rows."""
+    rows = []
+    print(f"{'env':22s} {'row':22s} {'before':>10s} {'after':>10s} {'after/before':>13s}")
+    for env_id in env_ids:
+        before = measured_in(args.baseline, args, env_id)
+        after = measured_in(None, args, env_id)
+        for b, a in zip(before, after, strict=False):
+            key = "raw_steps_per_s" if a["kind"] == "single" else "steps_per_s"
+            label = a["variant"] if a["kind"] == "single" else f"vector N={a['num_envs']}"
+            if a["kind"] == "single" and b["variant"] != a["variant"]:
+                label = f"{b['variant']} -> {a['variant']}"
+            ratio = a[key] / b[key]
+            rows.append(
+                dict(env=env_id, row=label, before=b[key], after=a[key], after_over_before=ratio)
+            )
+            print(f"{env_id:22s} {label:22s} {b[key]:10.0f} {a[key]:10.0f} {ratio:13.2f}")
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -181,9 +230,15 @@ def main() -> None:
         "--seconds", type=float, default=2.0, help="wall time per vector-env measurement (s)"
     )
     parser.add_argument("--env", nargs="+", default=sorted(bot_env.SCENARIO_IDS))
+    parser.add_argument(
+        "--baseline", metavar="DIR", help="also measure this code tree, alternately (see above)"
+    )
     parser.add_argument("--json")
     args = parser.parse_args()
     env_ids = [bot_env.registration.check_env_id(e, "--env") for e in args.env]
+    if args.baseline:
+        write_json(args.json, baseline_rows(env_ids, args))
+        return
     with warnings.catch_warnings():
         # a random action is always feasible here; a diverged TMA estimate may be clipped
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -129,27 +129,6 @@ class Mission:
         dist2 = (excess**2).sum(axis=1)
         return dist2 == dist2.min()
 
-    def decision_masks(self, positions: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The moves accepted for the steps at ``t`` of n carriers, and where none was feasible.
-
-        The feasible moves (the end of the step inside the operating limits), or, where no
-        move is feasible, :meth:`holding_moves`.
-
-        Parameters
-        ----------
-        positions : np.ndarray, shape (n, 3)
-            Carrier positions (m) at the start of the step.
-        t : np.ndarray of int, shape (n,)
-            Time index of each step.
-        """
-        d = self._nominal[np.minimum(np.asarray(t, dtype=np.int64), self.total_steps - 1)]
-        ends = positions[:, None, :] + d[:, None, :] + self.lattice.offsets[None, :, :]
-        masks = np.asarray(self.limits.feasible(ends))
-        none = np.logical_not(masks.any(axis=1))
-        for j in np.flatnonzero(none).tolist():
-            masks[j] = self.holding_moves(positions[j], int(t[j]))
-        return masks, none
-
     def joint_transition(self) -> np.ndarray:
         """Block-diagonal F of the joint target chain, shape (4 K, 4 K)."""
         k = self.n_targets

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # (key, x, y, title, where): one box per relation, in the order of a step
 BOXES = [
     ("action", 0.6, 6.0, "actions (N,)", "the agent / BOTEnv.step / BOTVectorEnv.step"),
-    ("mask", 3.6, 6.0, "applied move", "mask (N, A): Mission.decision_masks"),
+    ("mask", 3.6, 6.0, "applied move", "mask (N, A): sim/kernels.advance_rows"),
     ("carrier", 6.6, 6.0, "carrier motion", "p + d_t + a: Simulator._advance"),
     ("targets", 9.6, 6.0, "true targets at t", "drawn at reset: sim/draws.py, ncv_paths"),
     ("tl", 9.6, 4.5, "TL and stage cost", "World.state_losses: acoustics/kernels.py"),
@@ -30,7 +30,7 @@ BOXES = [
     ("h", 3.6, 4.5, "measurements", "h(x) + noise: models/measurement.py"),
     ("tma", 0.6, 4.5, "TMA filter bank", "predict / update / repair: tma/bank.py"),
     ("belief", 0.6, 3.0, "belief", "truth (S1-2) or TMA: Simulator.belief"),
-    ("next_mask", 3.6, 3.0, "next masks", "Mission.decision_masks"),
+    ("next_mask", 3.6, 3.0, "next masks", "sim/kernels.mask_rows (inside_limits)"),
     ("obs", 6.6, 3.0, "observation", "sim/observation.py (+ sim/features.py)"),
     ("info", 9.6, 3.0, "info / decision view", "envs/info.py, envs/decision_view.py"),
 ]

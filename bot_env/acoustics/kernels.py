@@ -60,15 +60,20 @@ def bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
 
 
 @njit(cache=True, inline="always")
-def cost_term(weight, cw, cs, hide):
-    """One target's term of the stage cost: ``alpha C^W``, times ``f(C^S)`` with the hide factor.
+def hide_factor(cs, hide):
+    """The hide factor ``f(C^S) = clip(1 + slope (C^S - low_db), epsilon, 1)``.
 
-    ``f(x) = clip(1 + slope (x - low_db), epsilon, 1)`` (``hide = (use_hide, epsilon, low_db,
-    slope)``): 1 below ``low_db``, ``epsilon`` from ``high_db`` on, linear between.
+    ``hide = (use_hide, epsilon, low_db, slope)``: 1 below ``low_db``, ``epsilon`` from
+    ``high_db`` on, linear between (paper eq. 9).
     """
+    return min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
+
+
+@njit(cache=True, inline="always")
+def cost_term(weight, cw, cs, hide):
+    """One target's term of the stage cost: ``alpha C^W``, times :func:`hide_factor` when used."""
     if hide[0] > 0.0:
-        f = min(1.0, max(hide[1], 1.0 + hide[3] * (cs - hide[2])))
-        return weight * cw * f
+        return weight * cw * hide_factor(cs, hide)
     return weight * cw
 
 
@@ -153,10 +158,10 @@ def stage_costs_kernel(cw, cs, weights, hide):
 
 @njit(cache=True)
 def hide_factors_kernel(cs, hide):
-    """The hide factor ``f(C^S)`` of each loss of ``cs`` (m,) (:func:`cost_term`'s ``f``)."""
+    """:func:`hide_factor` of each loss of ``cs`` (m,)."""
     out = np.empty(cs.shape[0])
     for i in range(cs.shape[0]):
-        out[i] = min(1.0, max(hide[1], 1.0 + hide[3] * (cs[i] - hide[2])))
+        out[i] = hide_factor(cs[i], hide)
     return out
 
 

@@ -282,7 +282,8 @@ class BOTEnv(gym.Env):
 
     def _reply(self, out: Outcome) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation and info after ``out``; warns once per episode without a move."""
-        info = single_info(batched_info(self.sim, out))
+        belief = self.sim.belief(ROW)
+        info = single_info(batched_info(self.sim, out, belief))
         if info["no_feasible_move"] and not self._warned_no_move:
             position = self.sim.state.carrier[0]
             warnings.warn(
@@ -294,7 +295,7 @@ class BOTEnv(gym.Env):
                 stacklevel=3,
             )
             self._warned_no_move = True
-        obs, bad = self.sim.observation(ROW)
+        obs, bad = self.sim.observation(ROW, belief)
         if bad and not self._warned_clip:
             warnings.warn(
                 "BOTEnv: observation outside its documented bounds (a diverged estimate?) "

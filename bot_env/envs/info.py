@@ -39,18 +39,23 @@ def _actions(values: np.ndarray | None, n: int) -> np.ndarray:
     return values.copy()
 
 
-def batched_info(sim: Simulator, out: Outcome) -> dict[str, Any]:
-    """The info keys of the episodes ``out.rows`` after their reset or step (n leading)."""
+def batched_info(
+    sim: Simulator, out: Outcome, belief: tuple[np.ndarray, ...] | None = None
+) -> dict[str, Any]:
+    """The info keys of the episodes ``out.rows`` after their reset or step (n leading).
+
+    ``belief``: the episodes' present belief, if the caller has it already.
+    """
     sc, s, rows = sim.scenario, sim.state, out.rows
     n = rows.size
-    keys = sim.decision_keys(rows)
+    keys = sim.decision_keys(rows, belief)
     terms: dict[str, Any] = {"C_W": out.cw, "C_S": out.cs}
     if out.hide_factor is not None:
         terms["hide_factor"] = out.hide_factor
     info: dict[str, Any] = {
         "time_s": keys["time_index"] * sc.time_step,
         "time_index": keys["time_index"],
-        "step": s.controlled[rows].copy(),
+        "step": s.controlled[rows],  # out.rows: an index array, so these are copies
         "steps_remaining": keys["steps_remaining"],
         "cost": out.cost,
         "cost_terms": terms,
@@ -72,9 +77,9 @@ def batched_info(sim: Simulator, out: Outcome) -> dict[str, Any]:
         info["tma_initialized"] = keys["tma_initialized"]
         info["tma_repaired"] = out.tma_repaired
         info["tma_reinitialized"] = out.tma_reinitialized.any(axis=1)
-        info["tma_reinitializations"] = sim.tma.reinitializations[rows].copy()
+        info["tma_reinitializations"] = sim.tma.reinitializations[rows]
     info["action_mask"] = keys["action_mask"]
-    info["no_feasible_move"] = s.no_feasible_move[rows].copy()
+    info["no_feasible_move"] = s.no_feasible_move[rows]
     return info
 
 

@@ -301,8 +301,9 @@ class BOTVectorEnv(VectorEnv):
 
     def _reply(self, rows: np.ndarray, out: Outcome) -> dict[str, Any]:
         """Observations of envs ``rows`` into the batch, their info vectorized; warnings."""
-        info = batched_info(self.sim, out)
-        obs, bad = self.sim.observation(rows)
+        belief = self.sim.belief(rows)
+        info = batched_info(self.sim, out, belief)
+        obs, bad = self.sim.observation(rows, belief)
         self._obs[rows] = obs
         if bad and not self._warned_clip:
             warnings.warn(

@@ -12,8 +12,34 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from bot_env.validation import ConfigError, as_float, as_int, check_keys, fail
+
+#: tolerance (m) of the operating limits: a position this far outside still counts as inside
+LIMIT_TOLERANCE_M = 1e-6
+
+
+@njit(cache=True, inline="always")
+def inside_limits(x, y, z, lo, hi):
+    """The one feasibility rule: ``lo - eps <= (x, y, z) <= hi + eps`` (``lo``, ``hi``: (3,))."""
+    eps = LIMIT_TOLERANCE_M  # a global: a compile-time constant to numba
+    return (
+        z >= lo[2] - eps
+        and z <= hi[2] + eps
+        and x >= lo[0] - eps
+        and x <= hi[0] + eps
+        and y >= lo[1] - eps
+        and y <= hi[1] + eps
+    )
+
+
+@njit(cache=True)
+def _inside_all(points, lo, hi):
+    out = np.empty(points.shape[0], dtype=np.bool_)
+    for i in range(points.shape[0]):
+        out[i] = inside_limits(points[i, 0], points[i, 1], points[i, 2], lo, hi)
+    return out
 
 
 @dataclass(frozen=True)
@@ -219,15 +245,18 @@ class OperatingLimits:
     x_range: tuple[float, float]
     y_range: tuple[float, float]
 
+    @property
+    def box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The limits as boxes: ``lo = (x_min, y_min, min_depth)``, ``hi`` likewise (m)."""
+        lo = np.array([self.x_range[0], self.y_range[0], self.min_depth], dtype=float)
+        hi = np.array([self.x_range[1], self.y_range[1], self.max_depth], dtype=float)
+        return lo, hi
+
     def feasible(self, positions: np.ndarray) -> np.ndarray:
-        """True where positions (..., 3) are inside the limits (bool, shape (...))."""
+        """True where positions (..., 3) are inside the limits (bool, shape (...)).
+
+        :func:`inside_limits`, with a tolerance of :data:`LIMIT_TOLERANCE_M`.
+        """
         p = np.asarray(positions, dtype=float)
-        eps = 1e-6
-        return (
-            (p[..., 2] >= self.min_depth - eps)
-            & (p[..., 2] <= self.max_depth + eps)
-            & (p[..., 0] >= self.x_range[0] - eps)
-            & (p[..., 0] <= self.x_range[1] + eps)
-            & (p[..., 1] >= self.y_range[0] - eps)
-            & (p[..., 1] <= self.y_range[1] + eps)
-        )
+        flat = np.ascontiguousarray(p.reshape(-1, 3))
+        return _inside_all(flat, *self.box).reshape(p.shape[:-1])

@@ -22,9 +22,36 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from bot_env.acoustics.sonar import PassiveSonar
-from bot_env.models.measurement import NOMINAL_SOUND_SPEED, measure_rows, wrap_angle
+from bot_env.models.measurement import NOMINAL_SOUND_SPEED, bearing_frequency, wrap
+
+
+@njit(cache=True)
+def noisy_measurements(targets, f0, carrier_xy, carrier_v, noise, std_b, std_f, sound_speed):
+    """``wrap(h_b + std_b n_b)`` and ``h_f + std_f n_f`` of every target (n, K) (numba).
+
+    ``h`` is :func:`bot_env.models.measurement.bearing_frequency` of each target's state
+    (``targets`` (n, K, 4) with rest frequency ``f0`` (K,)) seen from the carrier.
+    """
+    n, k_n = targets.shape[0], targets.shape[1]
+    bearing = np.empty((n, k_n))
+    frequency = np.empty((n, k_n))
+    s = np.empty(5)
+    car = np.empty(4)
+    h = np.empty(2)
+    for i in range(n):
+        car[0], car[1] = carrier_xy[i, 0], carrier_xy[i, 1]
+        car[2], car[3] = carrier_v[i, 0], carrier_v[i, 1]
+        for k in range(k_n):
+            for c in range(4):
+                s[c] = targets[i, k, c]
+            s[4] = f0[k]
+            bearing_frequency(s, car, sound_speed, h)
+            bearing[i, k] = wrap(h[0] + std_b * noise[i, k, 0])
+            frequency[i, k] = h[1] + std_f * noise[i, k, 1]
+    return bearing, frequency
 
 
 class PassiveSonarSensor:
@@ -79,9 +106,9 @@ class PassiveSonarSensor:
         return self._se_offset - np.asarray(tl_db, dtype=float)
 
     def detect(self, signal_excess: np.ndarray, draws: np.ndarray) -> np.ndarray:
-        """Which targets are detected (bool, shape (..., K)).
+        """Which targets are detected (bool, the shape of ``signal_excess``).
 
-        With ``require_detection`` off, every target always: ones of shape (K,).
+        With ``require_detection`` off, every target always.
 
         Parameters
         ----------
@@ -91,7 +118,7 @@ class PassiveSonarSensor:
             Uniform [0, 1) draws, used only when ``se_sigma_db > 0``.
         """
         if not self.require_detection:
-            return np.ones(self.n_targets, dtype=bool)
+            return np.ones(np.shape(signal_excess), dtype=bool)
         if self.equation.se_sigma_db == 0.0:
             return signal_excess > 0.0
         return draws < self.equation.detection_probability(signal_excess)
@@ -125,16 +152,14 @@ class PassiveSonarSensor:
         bearing, frequency : np.ndarray, shape (n, K)
             rad (clockwise from north, in [-pi, pi)) and Hz.
         """
-        n, k = targets.shape[0], targets.shape[1]
         f0 = self.tonal_frequencies if tonal_frequencies is None else tonal_frequencies
-        states = np.empty((n, k, 5))
-        states[..., :4] = targets
-        states[..., 4] = f0
-        car = np.empty((n, k, 4))
-        car[..., :2] = carrier_xy[:, None, :]
-        car[..., 2:] = carrier_vxy[:, None, :]
-        h = measure_rows(states.reshape(-1, 5), car.reshape(-1, 4), self.sound_speed)
-        h = h.reshape(n, k, 2)
-        b = wrap_angle(h[..., 0] + self.bearing_std * noise[..., 0])
-        f = h[..., 1] + self.frequency_std * noise[..., 1]
-        return b, f
+        return noisy_measurements(
+            np.ascontiguousarray(targets, dtype=float),
+            np.ascontiguousarray(f0, dtype=float),
+            np.ascontiguousarray(carrier_xy, dtype=float),
+            np.ascontiguousarray(carrier_vxy, dtype=float),
+            np.ascontiguousarray(noise, dtype=float),
+            self.bearing_std,
+            self.frequency_std,
+            self.sound_speed,
+        )

@@ -9,6 +9,7 @@ an acceleration (m/s^2).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -23,6 +24,11 @@ def ncv_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
     transition = np.kron(np.eye(2), f1)
     gain = np.kron(np.eye(2), k1)
     return transition, gain
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 @njit(cache=True)
@@ -85,21 +91,21 @@ class NCVTargetModel:
         as_float(self.dt, "time_step", gt=0, unit="s")
         as_float(self.sigma_eps, "sigma_eps", ge=0, unit="m/s^2")
 
-    @property
+    @cached_property
     def transition(self) -> np.ndarray:
-        """F, shape (4, 4)."""
-        return ncv_matrices(self.dt)[0]
+        """F, shape (4, 4) (read-only; made once)."""
+        return _read_only(ncv_matrices(self.dt)[0])
 
-    @property
+    @cached_property
     def noise_gain(self) -> np.ndarray:
-        """K, shape (4, 2)."""
-        return ncv_matrices(self.dt)[1]
+        """K, shape (4, 2) (read-only; made once)."""
+        return _read_only(ncv_matrices(self.dt)[1])
 
-    @property
+    @cached_property
     def process_covariance(self) -> np.ndarray:
-        """Q = sigma^2 K K^T, shape (4, 4)."""
+        """Q = sigma^2 K K^T, shape (4, 4) (read-only; made once)."""
         k = self.noise_gain
-        return self.sigma_eps**2 * (k @ k.T)
+        return _read_only(self.sigma_eps**2 * (k @ k.T))
 
     def simulate(self, w0: np.ndarray, eps: np.ndarray) -> np.ndarray:
         """Trajectories from initial states and standard-normal noise (:func:`ncv_paths`).

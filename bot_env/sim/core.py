@@ -8,8 +8,8 @@ start_branches`). Every physical relation it uses is written once, where it belo
 
 =====================  =======================================================================
 carrier motion         ``p_{t+1} = p_t + d_t + a`` (:meth:`Simulator.step`), the nominal course
-                       ``d_t`` and the feasible moves (:meth:`bot_env.mission.Mission.
-                       decision_masks`)
+                       ``d_t`` and the feasible moves (the limits' rule,
+                       :func:`bot_env.models.carrier.inside_limits`)
 target motion          the NCV law (:func:`bot_env.models.targets.ncv_paths`), drawn at reset
                        (:mod:`bot_env.sim.draws`)
 TL lookup and cost     :meth:`bot_env.world.World.state_losses` (the numba kernel the
@@ -34,12 +34,14 @@ from typing import Any
 
 import numpy as np
 
+from bot_env.acoustics.field import FieldLookupError
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.sim.branches import BranchState
 from bot_env.sim.draws import EpisodeDraws, TargetLaws
 from bot_env.sim.features import check_observation_features, make_features
-from bot_env.sim.observation import clipped, observation_rows, observation_space
+from bot_env.sim.kernels import advance_rows, clip_rows, losses_rows, mask_rows, velocity_rows
+from bot_env.sim.observation import observation_rows, observation_space
 from bot_env.sim.outcome import Outcome
 from bot_env.sim.state import EpisodeArrays
 from bot_env.validation import fail
@@ -125,8 +127,18 @@ class Simulator:
         self._sin_heading = np.array([math.sin(mission.nominal_heading(t)) for t in steps])
         self._cos_heading = np.array([math.cos(mission.nominal_heading(t)) for t in steps])
         self._target_depth = np.array([t.depth for t in sc.targets], dtype=float)
-        self._nominal = mission.nominal
+        self._nominal = np.ascontiguousarray(mission.nominal, dtype=float)
         self._dt = float(sc.time_step)
+        self._offsets = np.ascontiguousarray(self.lattice.offsets, dtype=float)
+        #: the distances between lattice moves (those of ActionLattice.nearest_feasible)
+        self._move_dist = np.stack(
+            [np.linalg.norm(self._offsets - o, axis=1) for o in self._offsets]
+        )
+        self._zero_moves = np.full(self.n, self.lattice.zero_action, dtype=np.int64)
+        self._any_move = np.ones((self.n, self.lattice.n_actions), dtype=bool)
+        self._box = mission.limits.box
+        self._obs_low = self.observation_space.low
+        self._obs_high = self.observation_space.high
 
     # ------------------------------------------------------------------ life cycle
 
@@ -153,9 +165,8 @@ class Simulator:
         out = self._observe(rows, None, None)
         if each is not None:
             each(out)
-        zero = np.zeros((rows.size, 3))
-        for _ in range(sc.prefix_steps):
-            self._advance(rows, zero)
+        for _ in range(sc.prefix_steps):  # the zero move, whatever the mask
+            self._advance(rows, self._zero_moves[: rows.size], self._any_move)
             out = self._observe(rows, None, None)
             if each is not None:
                 each(out)
@@ -168,10 +179,9 @@ class Simulator:
         An action outside the episode's mask is replaced by the nearest move in it
         (:meth:`ActionLattice.nearest_feasible`; ``Outcome.replaced`` says where).
         """
-        rows = np.asarray(rows, dtype=np.int64)
-        requested = np.asarray(requested, dtype=np.int64)
-        applied = self.applied_actions(rows, requested)
-        self._advance(rows, self.lattice.offsets[applied])
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        requested = np.ascontiguousarray(requested, dtype=np.int64)
+        applied = self._advance(rows, requested, self.state.mask)
         self.state.controlled[rows] += 1
         out = self._observe(rows, requested, applied)
         self._update_masks(rows)
@@ -242,25 +252,14 @@ class Simulator:
 
     # ------------------------------------------------------------------ the present
 
-    def applied_actions(self, rows: np.ndarray, requested: np.ndarray) -> np.ndarray:
-        """The move applied for each requested action: itself, or the nearest allowed one."""
-        mask = self.state.mask[rows]
-        applied = requested.copy()
-        for j in np.flatnonzero(~mask[np.arange(rows.size), requested]).tolist():
-            choice = self.lattice.nearest_feasible(int(requested[j]), mask[j])
-            assert choice is not None  # a mask always holds a move (holding_moves)
-            applied[j] = choice
-        return applied
-
     def carrier_velocity(self, rows: np.ndarray) -> np.ndarray:
         """Carrier velocity (m/s, (n, 2)) now: its last move over the time step.
 
         At time index 0, the nominal course's first displacement over the time step.
         """
         s = self.state
-        v = (s.carrier[rows, :2] - s.carrier_prev[rows, :2]) / self._dt
-        v[s.t[rows] == 0] = self._nominal[0, :2] / self._dt
-        return v
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        return velocity_rows(rows, s.t, s.carrier, s.carrier_prev, self._nominal[0, :2], self._dt)
 
     def belief(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What the carrier knows of the targets now: mean (n, K, 4), cov (n, K, 4, 4), known.
@@ -280,46 +279,57 @@ class Simulator:
         cov = np.where(known[..., None, None], tma.cov[rows, :, :4, :4], eye)
         return mean, cov, known
 
-    def observation(self, rows: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    def observation(
+        self, rows: np.ndarray, belief: tuple[np.ndarray, ...] | None = None
+    ) -> tuple[np.ndarray, list[int]]:
         """Each episode's observation now, float32 (n, obs_dim), and the clipped columns.
 
-        Built from the belief (:mod:`bot_env.sim.observation`), then the planner features
-        (computed with the next decision's mask); entries outside the space are clipped.
+        Built from the belief (:meth:`belief`, or the one given), by
+        :func:`bot_env.sim.observation.observation_rows`, then the planner features (computed
+        with the next decision's mask); entries outside the space are clipped.
         """
         sc, s = self.scenario, self.state
-        t = s.t[rows]
-        mean, cov, known = self.belief(rows)
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        mean, cov, known = self.belief(rows) if belief is None else belief
         base = observation_rows(
-            s.carrier[rows, 2],
-            self._sin_heading[t],
-            self._cos_heading[t],
-            (sc.horizon_steps - s.controlled[rows]) / sc.horizon_steps,
-            s.carrier[rows, :2],
+            rows,
+            s.t,
+            s.controlled,
+            sc.horizon_steps,
+            s.carrier,
             self.carrier_velocity(rows),
+            self._sin_heading,
+            self._cos_heading,
             mean,
             cov,
             known,
             self._target_depth,
         )
         if self.features is not None:
+            t = s.t[rows]
             feats = self.features.features(s.carrier[rows], t, s.mask[rows], mean, cov, known)
             base = np.concatenate([base, feats], axis=1)
-        return clipped(base.astype(np.float32), self.observation_space)
+        obs, bad = clip_rows(base, self._obs_low, self._obs_high)
+        return obs, np.flatnonzero(bad).tolist() if bad.any() else []
 
-    def decision_keys(self, rows: np.ndarray) -> dict[str, Any]:
+    def decision_keys(
+        self, rows: np.ndarray, belief: tuple[np.ndarray, ...] | None = None
+    ) -> dict[str, Any]:
         """The carrier's own knowledge now (n leading): the decision keys of an env's info.
 
         ``action_mask``, ``carrier_position``, ``time_index``, ``steps_remaining``,
-        ``detected``, the belief and, with TMA, its estimates (NaN where there is no track).
+        ``detected``, the belief (:meth:`belief`, or the one given) and, with TMA, its
+        estimates (NaN where there is no track).
         """
         sc, s = self.scenario, self.state
-        mean, cov, known = self.belief(rows)
-        keys: dict[str, Any] = {
-            "action_mask": s.mask[rows].copy(),
-            "carrier_position": s.carrier[rows].copy(),
-            "time_index": s.t[rows].copy(),
+        rows = np.asarray(rows, dtype=np.int64)  # an index array: the keys below are copies
+        mean, cov, known = self.belief(rows) if belief is None else belief
+        keys: dict[str, Any] = {  # fancy indexing: copies
+            "action_mask": s.mask[rows],
+            "carrier_position": s.carrier[rows],
+            "time_index": s.t[rows],
             "steps_remaining": sc.horizon_steps - s.controlled[rows],
-            "detected": s.detected[rows].copy(),
+            "detected": s.detected[rows],
             "belief_mean": mean,
             "belief_cov": cov,
             "belief_known": known,
@@ -333,27 +343,44 @@ class Simulator:
 
     # ------------------------------------------------------------------ internals
 
-    def _advance(self, rows: np.ndarray, moves: np.ndarray) -> None:
+    def _advance(self, rows: np.ndarray, requested: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """Move the carriers (the nominal course plus the moves applied); the moves applied."""
         s = self.state
-        t = s.t[rows]
-        here = s.carrier[rows]
-        s.carrier_prev[rows] = here
-        s.carrier[rows] = here + self._nominal[t] + moves
-        s.t[rows] = t + 1
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        return advance_rows(
+            rows,
+            requested,
+            mask,
+            self._offsets,
+            self._move_dist,
+            self._nominal,
+            s.t,
+            s.carrier,
+            s.carrier_prev,
+        )
 
     def _update_masks(self, rows: np.ndarray) -> None:
         """The next decision's masks: the feasible moves, or the holding fallback.
 
-        Episodes whose mission has ended accept every move (there is no next decision).
+        :func:`bot_env.sim.kernels.mask_rows`; where no move is feasible,
+        :meth:`bot_env.mission.Mission.holding_moves`. Episodes whose mission has ended accept
+        every move (there is no next decision).
         """
         s, sc = self.state, self.scenario
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
         ended = s.controlled[rows] >= sc.horizon_steps
-        s.mask[rows[ended]] = True
-        s.no_feasible_move[rows[ended]] = False
-        live = rows[~ended]
-        if live.size:
-            t = np.minimum(s.t[live], sc.total_steps - 1)
-            s.mask[live], s.no_feasible_move[live] = self.mission.decision_masks(s.carrier[live], t)
+        live = rows[~ended] if ended.any() else rows
+        if ended.any():
+            s.mask[rows[ended]] = True
+            s.no_feasible_move[rows[ended]] = False
+        if not live.size:
+            return
+        lo, hi = self._box
+        mask_rows(
+            live, s.carrier, s.t, self._nominal, self._offsets, lo, hi, s.mask, s.no_feasible_move
+        )
+        for i in live[s.no_feasible_move[live]].tolist():
+            s.mask[i] = self.mission.holding_moves(s.carrier[i], int(s.t[i]))
 
     def _observe(
         self, rows: np.ndarray, requested: np.ndarray | None, applied: np.ndarray | None
@@ -361,18 +388,24 @@ class Simulator:
         """Losses, cost, detections and measurements now; updates the TMA."""
         s, n = self.state, rows.size
         t = s.t[rows]
-        carrier = s.carrier[rows]
-        states = s.targets[rows, t]
-        cw, cs, cost = self.world.state_losses(carrier, states[..., [0, 2]])
+        packed = self.world.packed_fields()
+        if packed is not None:
+            cw, cs, factor, cost, finite = losses_rows(rows, s.t, s.carrier, s.targets, *packed)
+            if not finite:
+                raise FieldLookupError("Simulator: positions must be finite; got NaN or inf")
+        else:  # fields on different grids, or no reciprocity: the world's generic path
+            carrier = s.carrier[rows]
+            cw, cs, cost = self.world.state_losses(carrier, s.targets[rows, t][..., [0, 2]])
+            factor = self.scenario.cost.hide(cs)
         se = self.sensor.signal_excess(cw)
-        detected = np.broadcast_to(self.sensor.detect(se, s.detect_draws[rows, t]), cw.shape).copy()
+        detected = self.sensor.detect(se, s.detect_draws[rows, t])
         s.detected[rows] = detected
         cse = self.counter_offset - cs
         repaired = np.zeros(n, dtype=bool)
         reinitialized = np.zeros((n, self.n_targets), dtype=bool)
         if self.tma is not None:
-            self._update_tma(rows, t, states, detected, repaired, reinitialized)
-        hide = self.scenario.cost.hide(cs) if self.scenario.cost.kind == "detect_and_hide" else None
+            self._update_tma(rows, t, s.targets[rows, t], detected, repaired, reinitialized)
+        hide = factor if self.scenario.cost.kind == "detect_and_hide" else None
         return Outcome(
             rows=rows,
             cost=cost,
@@ -401,25 +434,30 @@ class Simulator:
         """What the carrier hears feeds its TMA: new tracks, then predict/update the others."""
         tma = self.tma
         assert tma is not None
-        was = tma.initialized[rows].copy()
+        was = tma.initialized[rows]  # an index array: a copy
         new = ~was & detected
         stepped = was & (t > 0)[:, None]
-        if not (new.any() or stepped.any()):
+        any_new, any_stepped = bool(new.any()), bool(stepped.any())
+        if not (any_new or any_stepped):
             return
         c_xy, c_v = self.state.carrier[rows, :2], self.carrier_velocity(rows)
         noise = self.state.meas_noise[rows, t]
         bearing, freq = self.sensor.measure_rows(c_xy, c_v, states, noise)
-        if new.any():
+        if any_new:
             ii, kk = np.nonzero(new)
             filters = tma.filter_index(rows[ii], kk)
             tma.initialize(filters, c_xy[ii], bearing[ii, kk], freq[ii, kk], t[ii], c_v[ii])
-        if stepped.any():
+        if any_stepped:
             ii, kk = np.nonzero(stepped)
-            z = np.stack([bearing[ii, kk], freq[ii, kk]], axis=1)
-            car = np.concatenate([c_xy[ii], c_v[ii]], axis=1)
-            rep, fired = tma.step(tma.filter_index(rows[ii], kk), detected[ii, kk], z, car)
-            repaired[ii[rep]] = True
-            reinitialized[ii[fired], kk[fired]] = True
+            z = np.empty((ii.size, 2))
+            z[:, 0], z[:, 1] = bearing[ii, kk], freq[ii, kk]
+            car = np.empty((ii.size, 4))
+            car[:, :2], car[:, 2:] = c_xy[ii], c_v[ii]
+            rep, fired = tma.step(rows[ii] * self.n_targets + kk, detected[ii, kk], z, car)
+            if rep.any():
+                repaired[ii[rep]] = True
+            if fired.any():
+                reinitialized[ii[fired], kk[fired]] = True
 
     def _start_tracks(self, state: BranchState) -> None:
         """Every branch's TMA: the present estimates, with no history (``start_from``)."""

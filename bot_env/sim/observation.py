@@ -46,31 +46,37 @@ def observation_space(
 
 @njit(cache=True)
 def observation_rows(
-    depth: np.ndarray,
+    rows: np.ndarray,
+    t: np.ndarray,
+    controlled: np.ndarray,
+    horizon: int,
+    carrier: np.ndarray,
+    carrier_v: np.ndarray,
     sin_heading: np.ndarray,
     cos_heading: np.ndarray,
-    remaining: np.ndarray,
-    carrier_xy: np.ndarray,
-    carrier_v: np.ndarray,
     mean: np.ndarray,
     cov: np.ndarray,
     known: np.ndarray,
     target_depth: np.ndarray,
 ) -> np.ndarray:
-    """The first ``4 + 9 K`` entries of n observations, float64 (n, 4 + 9 K).
+    """The first ``4 + 9 K`` entries of the observations of episodes ``rows``, float64 (n, .).
 
     Parameters
     ----------
-    depth : np.ndarray, shape (n,)
-        Carrier depth (m).
-    sin_heading, cos_heading : np.ndarray, shape (n,)
-        Of the nominal heading of the next step.
-    remaining : np.ndarray, shape (n,)
-        Fraction of controlled steps remaining.
-    carrier_xy, carrier_v : np.ndarray, shape (n, 2)
-        Carrier position (m) and velocity (m/s).
+    rows : np.ndarray of int64, shape (n,)
+        The episodes.
+    t, controlled : np.ndarray of int64, shape (N,)
+        Every episode's time index and controlled steps taken.
+    horizon : int
+        Controlled steps of a mission.
+    carrier : np.ndarray, shape (N, 3)
+        Every episode's carrier position (m).
+    carrier_v : np.ndarray, shape (n, 2)
+        The episodes' carrier velocities (m/s).
+    sin_heading, cos_heading : np.ndarray, shape (T + 1,)
+        Of the nominal heading at every time index.
     mean, cov : np.ndarray, shapes (n, K, 4), (n, K, 4, 4)
-        The belief (x, vx, y, vy) and its covariance.
+        The episodes' belief (x, vx, y, vy) and its covariance.
     known : np.ndarray of bool, shape (n, K)
         Which targets have an estimate.
     target_depth : np.ndarray, shape (K,)
@@ -78,36 +84,29 @@ def observation_rows(
     """
     n, k_n = mean.shape[0], mean.shape[1]
     out = np.zeros((n, 4 + TARGET_ENTRIES * k_n))
-    for i in range(n):
-        out[i, 0] = depth[i] / 1000.0
-        out[i, 1] = sin_heading[i]
-        out[i, 2] = cos_heading[i]
-        out[i, 3] = remaining[i]
+    for j in range(n):
+        i = rows[j]
+        out[j, 0] = carrier[i, 2] / 1000.0
+        out[j, 1] = sin_heading[t[i]]
+        out[j, 2] = cos_heading[t[i]]
+        out[j, 3] = (horizon - controlled[i]) / horizon
         for k in range(k_n):
             col = 4 + TARGET_ENTRIES * k
-            out[i, col + 4] = target_depth[k] / 1000.0
-            if not known[i, k]:
+            out[j, col + 4] = target_depth[k] / 1000.0
+            if not known[j, k]:
                 continue
-            s, c = mean[i, k], cov[i, k]
+            s, c = mean[j, k], cov[j, k]
             sx = math.sqrt(max(c[0, 0], 1.0))
             sy = math.sqrt(max(c[2, 2], 1.0))
-            out[i, col + 0] = (s[0] - carrier_xy[i, 0]) / 1000.0
-            out[i, col + 1] = (s[2] - carrier_xy[i, 1]) / 1000.0
-            out[i, col + 2] = s[1] - carrier_v[i, 0]
-            out[i, col + 3] = s[3] - carrier_v[i, 1]
-            out[i, col + 5] = math.log10(sx)
-            out[i, col + 6] = math.log10(sy)
-            out[i, col + 7] = min(1.0, max(-1.0, c[0, 2] / (sx * sy)))
-            out[i, col + 8] = 1.0
+            out[j, col + 0] = (s[0] - carrier[i, 0]) / 1000.0
+            out[j, col + 1] = (s[2] - carrier[i, 1]) / 1000.0
+            out[j, col + 2] = s[1] - carrier_v[j, 0]
+            out[j, col + 3] = s[3] - carrier_v[j, 1]
+            out[j, col + 5] = math.log10(sx)
+            out[j, col + 6] = math.log10(sy)
+            out[j, col + 7] = min(1.0, max(-1.0, c[0, 2] / (sx * sy)))
+            out[j, col + 8] = 1.0
     return out
-
-
-def clipped(obs: np.ndarray, box: spaces.Box) -> tuple[np.ndarray, list[int]]:
-    """``obs`` (float32 (n, d)) clipped to ``box``, and the columns that were outside it."""
-    out = np.clip(obs, box.low, box.high)
-    if np.array_equal(out, obs):
-        return obs, []
-    return out, np.flatnonzero((out != obs).any(axis=0)).tolist()
 
 
 __all__ = [
@@ -115,7 +114,6 @@ __all__ = [
     "CARRIER_LOW",
     "TARGET_HIGH",
     "TARGET_LOW",
-    "clipped",
     "observation_rows",
     "observation_space",
 ]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Outcome:
     """One observation of n episodes (after a reset's or a step's move), from the true state.
 

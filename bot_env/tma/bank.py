@@ -48,6 +48,7 @@ from bot_env.tma.model import (
 )
 from bot_env.tma.priors import TargetLaw, check_law, initial_state, range_prior, velocity_prior
 from bot_env.tma.repair import default_covariance, fallback_covariance, repaired_covariance
+from bot_env.tma.rows import divergence_rows, remember_rows, store_rows
 from bot_env.tma.ukf_filterpy import FilterpyUKF
 from bot_env.tma.ukf_kernel import (
     INPUT_NOT_PD,
@@ -315,20 +316,7 @@ class FilterBank:
 
     def predict(self, filters: Any) -> Array:
         """Advance the estimates of ``filters`` by ``dt``; returns which were repaired (m,)."""
-        rows = _rows(filters)
-        self.step_index[rows] += 1
-        x, p, status = self.kernel.predict_rows(self._x[rows], self._p[rows], self._q_index[rows])
-        repaired = status != OK
-        for j in np.flatnonzero(repaired).tolist():
-            g = int(rows[j])
-
-            def again(x0: Array, p0: Array, g: int = g) -> tuple[Array, Array, int, float]:
-                xo, po, st = self.kernel.predict_rows(x0[None], p0[None], self._q_index[[g]])
-                return xo[0], po[0], int(st[0]), math.nan
-
-            x[j], p[j], _ = self._repair(g, x[j], p[j], int(status[j]), math.nan, again)
-        self._accept(rows, x, p, repaired)
-        return repaired
+        return self._predict(_rows(filters))
 
     def update(self, filters: Any, z: Array, carrier: Array) -> tuple[Array, Array]:
         """Correct the estimates of ``filters`` with one measurement each.
@@ -349,31 +337,7 @@ class FilterBank:
         rows = _rows(filters)
         z = np.ascontiguousarray(z, dtype=float).reshape(rows.size, 2)
         carrier = np.ascontiguousarray(carrier, dtype=float).reshape(rows.size, 4)
-        self._check_finite("update: measurement", z, rows)
-        self._check_finite("update: carrier", carrier, rows)
-        x, p, status, nis = self.kernel.update_rows(
-            self._x[rows], self._p[rows], z, carrier, self._q_index[rows]
-        )
-        repaired = status != OK
-        for j in np.flatnonzero(repaired).tolist():
-            g = int(rows[j])
-
-            def again(
-                x0: Array, p0: Array, g: int = g, j: int = j
-            ) -> tuple[Array, Array, int, float]:
-                xo, po, st, n = self.kernel.update_rows(
-                    x0[None], p0[None], z[[j]], carrier[[j]], self._q_index[[g]]
-                )
-                return xo[0], po[0], int(st[0]), float(n[0])
-
-            x[j], p[j], nis[j] = self._repair(g, x[j], p[j], int(status[j]), nis[j], again)
-        self._accept(rows, x, p, repaired)
-        self.last_nis[rows] = nis
-        self._remember(rows, z, carrier)
-        fired = self._test_divergence(rows, nis)
-        for g in rows[fired].tolist():
-            self._reinitialize_one(g)
-        return repaired, fired
+        return self._update(rows, z, carrier)
 
     def step(self, filters: Any, measured: Array, z: Array, carrier: Array) -> tuple[Array, Array]:
         """One time step of existing tracks: predict all, then update those with a measurement.
@@ -395,14 +359,69 @@ class FilterBank:
             The step's predict or update was repaired; its update restarted the track.
         """
         rows = _rows(filters)
-        repaired = self.predict(rows)
+        repaired = self._predict(rows)
+        measured = np.asarray(measured, dtype=bool)
+        z = np.ascontiguousarray(z, dtype=float).reshape(rows.size, 2)
+        carrier = np.ascontiguousarray(carrier, dtype=float).reshape(rows.size, 4)
+        if measured.all():
+            rep, fired = self._update(rows, z, carrier)
+            return repaired | rep, fired
         reinitialized = np.zeros(rows.size, dtype=bool)
-        sel = np.flatnonzero(np.asarray(measured, dtype=bool))
+        sel = np.flatnonzero(measured)
         if sel.size:
-            rep, fired = self.update(rows[sel], np.asarray(z)[sel], np.asarray(carrier)[sel])
+            rep, fired = self._update(rows[sel], z[sel], carrier[sel])
             repaired[sel] |= rep
             reinitialized[sel] = fired
         return repaired, reinitialized
+
+    def _predict(self, rows: Array) -> Array:
+        self.step_index[rows] += 1
+        x, p, status = self.kernel.predict_rows(self._x, self._p, rows, self._q_index)
+        repaired = status != OK
+        if repaired.any():
+            for j in np.flatnonzero(repaired).tolist():
+                g = int(rows[j])
+
+                def again(x0: Array, p0: Array, g: int = g) -> tuple[Array, Array, int, float]:
+                    one = np.zeros(1, dtype=np.int64)
+                    q = self._q_index[[g]]
+                    xo, po, st = self.kernel.predict_rows(x0[None], p0[None], one, q)
+                    return xo[0], po[0], int(st[0]), math.nan
+
+                x[j], p[j], _ = self._repair(g, x[j], p[j], int(status[j]), math.nan, again)
+        self._accept(rows, x, p, repaired)
+        return repaired
+
+    def _update(self, rows: Array, z: Array, carrier: Array) -> tuple[Array, Array]:
+        """:meth:`update` of checked rows with contiguous ``z`` (m, 2), ``carrier`` (m, 4)."""
+        self._check_finite("update: measurement", z, rows)
+        self._check_finite("update: carrier", carrier, rows)
+        x, p, status, nis = self.kernel.update_rows(
+            self._x, self._p, rows, z, carrier, self._q_index
+        )
+        repaired = status != OK
+        if repaired.any():
+            for j in np.flatnonzero(repaired).tolist():
+                g = int(rows[j])
+
+                def again(
+                    x0: Array, p0: Array, g: int = g, j: int = j
+                ) -> tuple[Array, Array, int, float]:
+                    one = np.zeros(1, dtype=np.int64)
+                    xo, po, st, n = self.kernel.update_rows(
+                        x0[None], p0[None], one, z[[j]], carrier[[j]], self._q_index[[g]]
+                    )
+                    return xo[0], po[0], int(st[0]), float(n[0])
+
+                x[j], p[j], nis[j] = self._repair(g, x[j], p[j], int(status[j]), nis[j], again)
+        self._accept(rows, x, p, repaired)
+        self.last_nis[rows] = nis
+        self._remember(rows, z, carrier)
+        fired = self._test_divergence(rows, nis)
+        if fired.any():
+            for g in rows[fired].tolist():
+                self._reinitialize_one(g)
+        return repaired, fired
 
     def reinitialize(self, filters: Any) -> None:
         """Restart tracks from their latest measurements (see the module docstring)."""
@@ -442,9 +461,9 @@ class FilterBank:
         return x, p, nis
 
     def _accept(self, rows: Array, x: Array, p: Array, repaired: Array) -> None:
-        self._x[rows], self._p[rows] = x, p
-        self._good_x[rows], self._good_p[rows] = x, p
-        self._repairs[rows[repaired]] += 1
+        store_rows(rows, x, p, self._x, self._p, self._good_x, self._good_p)
+        if repaired.any():
+            self._repairs[rows[repaired]] += 1
 
     def _repaired(self, g: int, p: Array) -> Array:
         return repaired_covariance(p, self._good_p[g], self.lam, lambda: self._default_cov(g))
@@ -460,33 +479,20 @@ class FilterBank:
 
     def _remember(self, rows: Array, z: Array, carrier: Array) -> None:
         """Push measurements (m, 2) and carriers (m, 4) into the re-initialisation windows."""
-        for buf in (self._buf_z, self._buf_c, self._buf_k):
-            buf[rows, :-1] = buf[rows, 1:]
-        self._buf_z[rows, -1] = z
-        self._buf_c[rows, -1] = carrier
-        self._buf_k[rows, -1] = self.step_index[rows]
-        self._n_buf[rows] = np.minimum(self._n_buf[rows] + 1, self._buf_k.shape[1])
+        remember_rows(
+            rows, z, carrier, self.step_index, self._buf_z, self._buf_c, self._buf_k, self._n_buf
+        )
 
     def _test_divergence(self, rows: Array, nis: Array) -> Array:
         """Add each update's NIS to its window; True where the window sum exceeds the threshold.
 
         A non-finite NIS (an update that could not compute it) is left out; the test is off
-        (always False) with ``nis_window: 0`` and waits for W updates after a (re)start.
+        (always False) with ``nis_window: 0`` and waits for W updates after a (re)start
+        (:func:`bot_env.tma.rows.divergence_rows`).
         """
-        fired = np.zeros(rows.size, dtype=bool)
-        w = self.config.nis_window
-        if w == 0:
-            return fired
-        sel = np.flatnonzero(np.isfinite(nis))
-        tested = rows[sel]
-        self._nis[tested, :-1] = self._nis[tested, 1:]
-        self._nis[tested, -1] = nis[sel]
-        self._n_nis[tested] += 1
-        total = np.zeros(sel.size)
-        for j in range(w):  # oldest first
-            total += self._nis[tested, j]
-        fired[sel] = (self._n_nis[tested] >= w) & (total > self.nis_threshold)
-        return fired
+        if self.config.nis_window == 0:
+            return np.zeros(rows.size, dtype=bool)
+        return divergence_rows(rows, nis, self._nis, self._n_nis, self.nis_threshold)
 
     def _reinitialize_one(self, g: int) -> None:
         """Restart filter ``g`` from its re-initialisation window (no-op when it is empty)."""
@@ -521,6 +527,8 @@ class FilterBank:
 
     @staticmethod
     def _check_finite(name: str, values: Array, rows: Array) -> None:
+        if np.isfinite(values).all():
+            return
         bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
         if bad.size:
             j = int(bad[0])

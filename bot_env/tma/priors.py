@@ -56,12 +56,27 @@ class TargetLaw:
             name=str(target.name),
         )
 
+    def moments_at(self, step: int) -> tuple[Array, Array]:
+        """Mean (4,) and covariance (4, 4) of the state after ``step`` steps (read-only).
+
+        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`), computed once per
+        step and kept (every new track of every episode asks for them).
+        """
+        cache: dict[int, tuple[Array, Array]] = self.__dict__.setdefault("_moments", {})
+        step = int(step)
+        if step not in cache:
+            mean, cov = self.model.moments(self.mean, self.cov, step)
+            mean.setflags(write=False)
+            cov.setflags(write=False)
+            cache[step] = (mean, cov)
+        return cache[step]
+
     def position_at(self, step: int) -> tuple[Array, Array]:
         """Mean (2,) and covariance (2, 2) of the position (x, y) after ``step`` steps (m, m^2).
 
-        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`).
+        The exact moments of the NCV law (:meth:`moments_at`).
         """
-        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        mean, cov = self.moments_at(step)
         return mean[[0, 2]], cov[np.ix_([0, 2], [0, 2])]
 
     def velocity_at(self, step: int) -> tuple[Array, Array]:
@@ -70,7 +85,7 @@ class TargetLaw:
         In m/s and m^2/s^2: the exact moments of the NCV law (:meth:`NCVTargetModel.moments`),
         the initial velocity covariance plus the accumulated acceleration noise.
         """
-        mean, cov = self.model.moments(self.mean, self.cov, int(step))
+        mean, cov = self.moments_at(step)
         return mean[[1, 3]], cov[np.ix_([1, 3], [1, 3])]
 
 
@@ -83,6 +98,8 @@ def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
     """
     if not (config.auto_range or config.auto_velocity):
         return
+    if law is not None and config in law.__dict__.get("_checked", ()):
+        return  # checked already (every new track asks)
     if law is None:
         if config.auto_range:
             raise ConfigError(
@@ -104,6 +121,7 @@ def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
             "prior_speed_std_mps)"
         )
     if not config.auto_range:
+        law.__dict__.setdefault("_checked", set()).add(config)
         return
     pos_cov = law.cov[np.ix_([0, 2], [0, 2])]
     if config.prior_range_std_m == AUTO and not np.linalg.eigvalsh(pos_cov).min() > 0.0:
@@ -112,6 +130,7 @@ def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
             f"spread in some direction (position covariance {pos_cov.tolist()} m^2); allowed: "
             "initial_std > 0 in x and y, or a number (m)"
         )
+    law.__dict__.setdefault("_checked", set()).add(config)
 
 
 def range_prior(

@@ -127,8 +127,11 @@ class FilterpyUKF:
             ukf.R = r_cov.copy()
             self.ukfs.append(ukf)
 
-    def predict_rows(self, x: Array, p: Array, q_index: Array) -> tuple[Array, Array, np.ndarray]:
+    def predict_rows(
+        self, x: Array, p: Array, rows: Array, q_index: Array
+    ) -> tuple[Array, Array, np.ndarray]:
         """As :func:`bot_env.tma.ukf_kernel.predict_rows`, through filterpy."""
+        x, p, q_index = x[rows], p[rows], q_index[rows]
         xo, po = x.copy(), p.copy()
         raw = np.zeros(len(x), dtype=bool)
         for j in range(len(x)):
@@ -145,9 +148,10 @@ class FilterpyUKF:
         return self._checked(xo, po, raw)
 
     def update_rows(
-        self, x: Array, p: Array, z: Array, carrier: Array, q_index: Array
+        self, x: Array, p: Array, rows: Array, z: Array, carrier: Array, q_index: Array
     ) -> tuple[Array, Array, np.ndarray, Array]:
         """As :func:`bot_env.tma.ukf_kernel.update_rows`, through filterpy."""
+        x, p, q_index = x[rows], p[rows], q_index[rows]
         xo, po = x.copy(), p.copy()
         raw = np.zeros(len(x), dtype=bool)
         raised = np.zeros(len(x), dtype=bool)

@@ -184,6 +184,7 @@ def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
 def predict_rows(
     x: np.ndarray,
     p: np.ndarray,
+    rows: np.ndarray,
     q_index: np.ndarray,
     transition: np.ndarray,
     q: np.ndarray,
@@ -191,16 +192,18 @@ def predict_rows(
     wc: np.ndarray,
     lam: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """UKF predictions of m filters through the linear NCV transition.
+    """UKF predictions of the m filters ``rows`` of a bank through the linear NCV transition.
 
     Parameters
     ----------
-    x : np.ndarray, shape (m, 5)
-        Means (x, vx, y, vy, f0) (m, m/s, Hz).
-    p : np.ndarray, shape (m, 5, 5)
-        Covariances.
-    q_index : np.ndarray of int64, shape (m,)
-        Row of ``q`` (the filter's target) for each filter.
+    x : np.ndarray, shape (M, 5)
+        The bank's means (x, vx, y, vy, f0) (m, m/s, Hz); read, not written.
+    p : np.ndarray, shape (M, 5, 5)
+        The bank's covariances; read, not written.
+    rows : np.ndarray of int64, shape (m,)
+        The filters to predict.
+    q_index : np.ndarray of int64, shape (M,)
+        Row of ``q`` (the filter's target) for each filter of the bank.
     transition : np.ndarray, shape (5, 5)
         F of the TMA process model.
     q : np.ndarray, shape (K, 5, 5)
@@ -218,21 +221,21 @@ def predict_rows(
     status : np.ndarray of int64, shape (m,)
         :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or :data:`OUTPUT_NOT_PD`.
     """
-    rows, n = x.shape[0], x.shape[1]
+    n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1
-    x_out = np.empty((rows, n))
-    p_out = np.empty((rows, n, n))
-    status = np.empty(rows, dtype=np.int64)
+    x_out = np.empty((n_rows, n))
+    p_out = np.empty((n_rows, n, n))
+    status = np.empty(n_rows, dtype=np.int64)
     sig = np.empty((m, n))
     sf = np.empty((m, n))
     pn = np.empty((n, n))
     scaled = np.empty((n, n))
     u = np.empty((n, n))
-    for j in range(rows):
-        xf = x[j]
-        if not _sigma_points(xf, p[j], lam, sig, scaled, u):
+    for j in range(n_rows):
+        xf = x[rows[j]]
+        if not _sigma_points(xf, p[rows[j]], lam, sig, scaled, u):
             x_out[j] = xf
-            p_out[j] = p[j]
+            p_out[j] = p[rows[j]]
             status[j] = INPUT_NOT_PD
             continue
         for i in range(m):
@@ -247,7 +250,7 @@ def predict_rows(
         for i in range(m):
             for r in range(n):
                 xm[r] += wm[i] * sf[i, r]
-        qf = q[q_index[j]]
+        qf = q[q_index[rows[j]]]
         for r in range(n):
             for c in range(n):
                 pn[r, c] = qf[r, c]
@@ -264,6 +267,7 @@ def predict_rows(
 def update_rows(
     x: np.ndarray,
     p: np.ndarray,
+    rows: np.ndarray,
     z: np.ndarray,
     carrier: np.ndarray,
     r_cov: np.ndarray,
@@ -272,12 +276,14 @@ def update_rows(
     wc: np.ndarray,
     lam: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """UKF updates of m filters, one (bearing, frequency) measurement each.
+    """UKF updates of the m filters ``rows`` of a bank, one (bearing, frequency) measurement each.
 
     Parameters
     ----------
-    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
-        Prior means and covariances.
+    x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
+        The bank's prior means and covariances; read, not written.
+    rows : np.ndarray of int64, shape (m,)
+        The filters to update.
     z : np.ndarray, shape (m, 2)
         Measured bearing (rad) and frequency (Hz) for each of them.
     carrier : np.ndarray, shape (m, 4)
@@ -302,12 +308,12 @@ def update_rows(
         Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed
         (:data:`INPUT_NOT_PD`, :data:`RAISED`).
     """
-    rows, n = x.shape[0], x.shape[1]
+    n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1
-    x_out = np.empty((rows, n))
-    p_out = np.empty((rows, n, n))
-    status = np.empty(rows, dtype=np.int64)
-    nis = np.full(rows, math.nan)
+    x_out = np.empty((n_rows, n))
+    p_out = np.empty((n_rows, n, n))
+    status = np.empty(n_rows, dtype=np.int64)
+    nis = np.full(n_rows, math.nan)
     sig = np.empty((m, n))
     sh = np.empty((m, 2))
     h = np.empty(2)
@@ -319,9 +325,9 @@ def update_rows(
     pn = np.empty((n, n))
     scaled = np.empty((n, n))
     u = np.empty((n, n))
-    for j in range(rows):
-        xf = x[j]
-        pf = p[j]
+    for j in range(n_rows):
+        xf = x[rows[j]]
+        pf = p[rows[j]]
         if not _sigma_points(xf, pf, lam, sig, scaled, u):
             x_out[j] = xf
             p_out[j] = pf
@@ -426,13 +432,14 @@ class NumbaUKF:
         self.lam = float(lam)
 
     def predict_rows(
-        self, x: np.ndarray, p: np.ndarray, q_index: np.ndarray
+        self, x: np.ndarray, p: np.ndarray, rows: np.ndarray, q_index: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`predict_rows` of filters with means ``x`` (m, 5) and covariances ``p``."""
+        """:func:`predict_rows` of the filters ``rows`` of means ``x`` (M, 5), covariances ``p``."""
         return predict_rows(
-            np.ascontiguousarray(x, dtype=float),
-            np.ascontiguousarray(p, dtype=float),
-            np.ascontiguousarray(q_index, dtype=np.int64),
+            x,
+            p,
+            rows,
+            q_index,
             self.transition,
             self.q,
             self.wm,
@@ -441,14 +448,21 @@ class NumbaUKF:
         )
 
     def update_rows(
-        self, x: np.ndarray, p: np.ndarray, z: np.ndarray, carrier: np.ndarray, q_index: np.ndarray
+        self,
+        x: np.ndarray,
+        p: np.ndarray,
+        rows: np.ndarray,
+        z: np.ndarray,
+        carrier: np.ndarray,
+        q_index: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`update_rows` of filters with measurements ``z`` (m, 2), carriers (m, 4)."""
+        """:func:`update_rows` of the filters ``rows``: ``z`` (m, 2), carriers (m, 4)."""
         return update_rows(
-            np.ascontiguousarray(x, dtype=float),
-            np.ascontiguousarray(p, dtype=float),
-            np.ascontiguousarray(z, dtype=float),
-            np.ascontiguousarray(carrier, dtype=float),
+            x,
+            p,
+            rows,
+            z,
+            carrier,
             self.r_cov,
             self.sound_speed,
             self.wm,

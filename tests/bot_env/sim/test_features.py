@@ -338,7 +338,9 @@ def test_same_seed_same_features_and_fixed_draws():
     for act in (a.lattice.zero_action, 0):
         a.step(act)
     data = pickle.dumps(a)
-    assert len(data) < 0.05 * sum(f.values.nbytes for f in a.world.cw_fields)  # no TL field
+    # no TL field: the smallest field alone is 4x the whole pickle (the state, the bank, the
+    # lattice's distance tables are in it)
+    assert len(data) < 0.25 * min(f.values.nbytes for f in a.world.cw_fields)
     twin = pickle.loads(data)
     for act in (1, a.lattice.zero_action, 2):
         ra, rb = a.step(act), twin.step(act)

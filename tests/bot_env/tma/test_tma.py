@@ -348,9 +348,9 @@ def test_non_finite_result_restores_the_last_good_state():
     tracker = TargetTracker(TMAConfig(), DT, SIGMA)
     tracker.initialize([0.0, 0.0], 0.4, 200.0)
     good_mean = tracker.mean
-    tracker.bank.kernel.predict_rows = lambda x, p, q: (  # type: ignore[method-assign]
-        x * np.nan,
-        p * np.nan,
+    tracker.bank.kernel.predict_rows = lambda x, p, rows, q: (  # type: ignore[method-assign]
+        x[rows] * np.nan,
+        p[rows] * np.nan,
         np.array([OUTPUT_NOT_FINITE]),
     )
     tracker.predict()

@@ -81,10 +81,15 @@ def test_the_kernel_equals_filterpy_on_random_filters(kind):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # numpy on NaN states
         if kind == "predict":
-            got, want = fast.predict_rows(x, p, q_index), ref.predict_rows(x, p, q_index)
+            rows = np.arange(m)
+            got, want = (
+                fast.predict_rows(x, p, rows, q_index),
+                ref.predict_rows(x, p, rows, q_index),
+            )
         else:
-            got = fast.update_rows(x, p, z, car, q_index)
-            want = ref.update_rows(x, p, z, car, q_index)
+            rows = np.arange(m)
+            got = fast.update_rows(x, p, rows, z, car, q_index)
+            want = ref.update_rows(x, p, rows, z, car, q_index)
     same_class = {RAISED: OUTPUT_NOT_FINITE}
     s_got = np.array([same_class.get(int(s), int(s)) for s in got[2]])
     s_want = np.array([same_class.get(int(s), int(s)) for s in want[2]])
@@ -108,9 +113,9 @@ def test_a_filter_does_not_depend_on_its_batch():
     q_index = np.zeros(300, dtype=np.int64)
     z = np.column_stack([rng.uniform(-math.pi, math.pi, 300), rng.uniform(100, 300, 300)])
     car = np.column_stack([rng.uniform(-5e3, 5e3, (300, 2)), rng.normal(0, 5, (300, 2))])
-    batch = fast.update_rows(x, p, z, car, q_index)
+    batch = fast.update_rows(x, p, np.arange(300), z, car, q_index)
     for j in range(300):
-        one = fast.update_rows(x[[j]], p[[j]], z[[j]], car[[j]], q_index[[j]])
+        one = fast.update_rows(x, p, np.array([j]), z[[j]], car[[j]], q_index)
         for a, b in zip(batch, one, strict=True):
             np.testing.assert_array_equal(a[j], b[0])
 
@@ -237,7 +242,8 @@ def test_a_singular_innovation_is_repaired(kernel):
     bank.set_state([0], mean[None], cov[None])
     z, car = np.array([[0.0, 200.0]]), np.array([[5000.0, 0.0, 0.0, 0.0]])
     x_pred, p_pred = bank.mean[0, 0].copy(), bank.cov[0, 0].copy()
-    status = bank.kernel.update_rows(x_pred[None], p_pred[None], z, car, np.zeros(1, int))[2]
+    one = np.zeros(1, dtype=np.int64)
+    status = bank.kernel.update_rows(x_pred[None], p_pred[None], one, z, car, one)[2]
     assert status.tolist() == [RAISED]
     repaired, _ = bank.update([0], z, car)
     assert repaired.tolist() == [True] and bank.repairs[0, 0] == 1
