@@ -263,6 +263,68 @@ def predict_rows(
     return x_out, p_out, status
 
 
+@numba.njit(cache=False, inline="always")
+def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_cov, pxz):
+    """The sigma points through ``h(x)``: predicted measurement, ``S`` and ``Pxz`` (in place).
+
+    Returns the predicted bearing (its circular weighted mean, wrapped) and frequency; fills
+    ``s_cov`` = ``R`` + the weighted outer products of the (wrapped) measurement residuals and
+    ``pxz`` the cross-covariance with the state residuals.
+    """
+    m, n = sig.shape[0], sig.shape[1]
+    for i in range(m):
+        bearing_frequency(sig[i], car, sound_speed, h)
+        sh[i, 0] = h[0]
+        sh[i, 1] = h[1]
+    # circular mean of the bearing, plain mean of the frequency
+    s_sin = 0.0
+    s_cos = 0.0
+    f_mean = 0.0
+    for i in range(m):
+        s_sin += wm[i] * math.sin(sh[i, 0])
+        s_cos += wm[i] * math.cos(sh[i, 0])
+        f_mean += wm[i] * sh[i, 1]
+    zp0 = wrap(math.atan2(s_sin, s_cos))
+    zp1 = f_mean
+    for a in range(2):
+        for b in range(2):
+            s_cov[a, b] = r_cov[a, b]
+    for a in range(n):
+        pxz[a, 0] = 0.0
+        pxz[a, 1] = 0.0
+    for i in range(m):
+        dz[0] = wrap(sh[i, 0] - zp0)
+        dz[1] = sh[i, 1] - zp1
+        for a in range(2):
+            for b in range(2):
+                s_cov[a, b] += wc[i] * dz[a] * dz[b]
+        for a in range(n):
+            dx = sig[i, a] - xf[a]
+            for b in range(2):
+                pxz[a, b] += wc[i] * dx * dz[b]
+    return zp0, zp1
+
+
+@numba.njit(cache=False, inline="always")
+def _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn):
+    """``xn = x + K y`` and ``pn = P - K (S K^T)`` with ``K = Pxz S^-1`` (filterpy's order)."""
+    n = xf.shape[0]
+    for a in range(n):
+        for b in range(2):
+            gain[a, b] = pxz[a, 0] * si[0, b] + pxz[a, 1] * si[1, b]
+    for a in range(2):
+        for b in range(n):
+            skt[a, b] = s_cov[a, 0] * gain[b, 0] + s_cov[a, 1] * gain[b, 1]
+    for a in range(n):
+        xn[a] = xf[a]
+        for b in range(n):
+            pn[a, b] = pf[a, b]
+    for a in range(n):
+        xn[a] += gain[a, 0] * y0 + gain[a, 1] * y1
+        for b in range(n):
+            pn[a, b] -= gain[a, 0] * skt[0, b] + gain[a, 1] * skt[1, b]
+
+
 @numba.njit(cache=False)
 def update_rows(
     x: np.ndarray,
@@ -333,37 +395,9 @@ def update_rows(
             p_out[j] = pf
             status[j] = INPUT_NOT_PD
             continue
-        car = carrier[j]
-        for i in range(m):
-            bearing_frequency(sig[i], car, sound_speed, h)
-            sh[i, 0] = h[0]
-            sh[i, 1] = h[1]
-        # circular mean of the bearing, plain mean of the frequency
-        s_sin = 0.0
-        s_cos = 0.0
-        f_mean = 0.0
-        for i in range(m):
-            s_sin += wm[i] * math.sin(sh[i, 0])
-            s_cos += wm[i] * math.cos(sh[i, 0])
-            f_mean += wm[i] * sh[i, 1]
-        zp0 = wrap(math.atan2(s_sin, s_cos))
-        zp1 = f_mean
-        for a in range(2):
-            for b in range(2):
-                s_cov[a, b] = r_cov[a, b]
-        for a in range(n):
-            pxz[a, 0] = 0.0
-            pxz[a, 1] = 0.0
-        for i in range(m):
-            dz[0] = wrap(sh[i, 0] - zp0)
-            dz[1] = sh[i, 1] - zp1
-            for a in range(2):
-                for b in range(2):
-                    s_cov[a, b] += wc[i] * dz[a] * dz[b]
-            for a in range(n):
-                dx = sig[i, a] - xf[a]
-                for b in range(2):
-                    pxz[a, b] += wc[i] * dx * dz[b]
+        zp0, zp1 = _measurement_moments(
+            sig, xf, carrier[j], sound_speed, wm, wc, r_cov, sh, h, dz, s_cov, pxz
+        )
         try:
             si = np.linalg.inv(s_cov)
         except Exception:  # numba catches no exception class; inv() raises LinAlgError here
@@ -374,22 +408,8 @@ def update_rows(
         y0 = wrap(z[j, 0] - zp0)
         y1 = z[j, 1] - zp1
         nis[j] = nis_of(y0, y1, si)
-        for a in range(n):
-            for b in range(2):
-                gain[a, b] = pxz[a, 0] * si[0, b] + pxz[a, 1] * si[1, b]
-        # P - K (S K^T), in filterpy's order of products
-        for a in range(2):
-            for b in range(n):
-                skt[a, b] = s_cov[a, 0] * gain[b, 0] + s_cov[a, 1] * gain[b, 1]
         xn = x_out[j]
-        for a in range(n):
-            xn[a] = xf[a]
-            for b in range(n):
-                pn[a, b] = pf[a, b]
-        for a in range(n):
-            xn[a] += gain[a, 0] * y0 + gain[a, 1] * y1
-            for b in range(n):
-                pn[a, b] -= gain[a, 0] * skt[0, b] + gain[a, 1] * skt[1, b]
+        _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn)
         status[j] = symmetrise_and_check(xn, pn, lam, p_out[j], scaled, u)
     return x_out, p_out, status, nis
 
