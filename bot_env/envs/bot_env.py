@@ -20,7 +20,7 @@ from bot_env.scenario import Scenario, load_scenario
 from bot_env.sim.core import Simulator
 from bot_env.sim.features import check_observation_features
 from bot_env.sim.observation import observation_space
-from bot_env.sim.outcome import Outcome
+from bot_env.sim.outcome import Belief, Outcome
 from bot_env.world import World
 
 ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its simulator
@@ -201,7 +201,7 @@ class BOTEnv(gym.Env):
         self._warned_no_move = False
         out = self.sim.reset(ROW, [self.np_random], each=self._record)
         self._started = True
-        return self._reply(out)
+        return self._reply(out, self.sim.belief(ROW))
 
     @override
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -211,7 +211,8 @@ class BOTEnv(gym.Env):
         if sim.state.controlled[0] >= self.scenario.horizon_steps:
             raise RuntimeError("step() called after the episode terminated; call reset()")
         out = sim.step(ROW, np.array([self._action_index(action)]))
-        self._record(out)
+        belief = sim.belief(ROW)
+        self._record(out, belief)
         if out.replaced[0] and not self._warned_infeasible:
             requested, applied = int(out.requested[0]), int(out.applied[0])  # type: ignore[index]
             warnings.warn(
@@ -224,7 +225,7 @@ class BOTEnv(gym.Env):
             )
             self._warned_infeasible = True
         terminated = bool(sim.state.controlled[0] >= self.scenario.horizon_steps)
-        obs, info = self._reply(out)
+        obs, info = self._reply(out, belief)
         reward = -self.scenario.reward_scale * info["cost"]
         return obs, float(reward), terminated, False, info
 
@@ -280,9 +281,8 @@ class BOTEnv(gym.Env):
             raise RuntimeError("privileged(): call reset() first")
         return self.sim.state.targets[0], self._recorder
 
-    def _reply(self, out: Outcome) -> tuple[np.ndarray, dict[str, Any]]:
+    def _reply(self, out: Outcome, belief: Belief) -> tuple[np.ndarray, dict[str, Any]]:
         """The observation and info after ``out``; warns once per episode without a move."""
-        belief = self.sim.belief(ROW)
         info = single_info(batched_info(self.sim, out, belief))
         if info["no_feasible_move"] and not self._warned_no_move:
             position = self.sim.state.carrier[0]
@@ -323,16 +323,14 @@ class BOTEnv(gym.Env):
             raise ValueError(f"action: got {action!r}; allowed: {allowed}")
         return index
 
-    def _record(self, out: Outcome) -> None:
+    def _record(self, out: Outcome, belief: Belief | None = None) -> None:
         """Append the episode's present time to its record (copies: the caller owns ``info``)."""
         assert self._recorder is not None
-        sim, s = self.sim, self.sim.state
-        tma = sim.tma
-        tma_mean = tma_cov = None
-        if tma is not None:
-            init = tma.initialized[0]
-            tma_mean = np.where(init[:, None], tma.mean[0], np.nan)
-            tma_cov = np.where(init[:, None, None], tma.cov[0], np.nan)
+        s = self.sim.state
+        if belief is None:
+            belief = self.sim.belief(ROW)
+        tma_mean = None if belief.tma_mean is None else belief.tma_mean[0].copy()
+        tma_cov = None if belief.tma_cov is None else belief.tma_cov[0].copy()
         self._recorder.append(
             time_s=float(s.t[0] * self.scenario.time_step),
             controlled=out.requested is not None,

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from bot_env.sim.core import Simulator
-from bot_env.sim.outcome import Outcome
+from bot_env.sim.outcome import Belief, Outcome
 
 #: keys that a single env gives as Python scalars, with their type
 SCALAR_KEYS: dict[str, type] = {
@@ -39,9 +39,7 @@ def _actions(values: np.ndarray | None, n: int) -> np.ndarray:
     return values.copy()
 
 
-def batched_info(
-    sim: Simulator, out: Outcome, belief: tuple[np.ndarray, ...] | None = None
-) -> dict[str, Any]:
+def batched_info(sim: Simulator, out: Outcome, belief: Belief | None = None) -> dict[str, Any]:
     """The info keys of the episodes ``out.rows`` after their reset or step (n leading).
 
     ``belief``: the episodes' present belief, if the caller has it already.

@@ -40,9 +40,16 @@ from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.sim.branches import BranchState
 from bot_env.sim.draws import EpisodeDraws, TargetLaws
 from bot_env.sim.features import check_observation_features, make_features
-from bot_env.sim.kernels import advance_rows, clip_rows, losses_rows, mask_rows, velocity_rows
+from bot_env.sim.kernels import (
+    advance_rows,
+    clip_rows,
+    estimates_rows,
+    losses_rows,
+    mask_rows,
+    velocity_rows,
+)
 from bot_env.sim.observation import observation_rows, observation_space
-from bot_env.sim.outcome import Outcome
+from bot_env.sim.outcome import Belief, Outcome
 from bot_env.sim.state import EpisodeArrays
 from bot_env.validation import fail
 
@@ -261,26 +268,31 @@ class Simulator:
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         return velocity_rows(rows, s.t, s.carrier, s.carrier_prev, self._nominal[0, :2], self._dt)
 
-    def belief(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """What the carrier knows of the targets now: mean (n, K, 4), cov (n, K, 4, 4), known.
+    def belief(self, rows: np.ndarray) -> Belief:
+        """What the carrier knows of the targets of episodes ``rows`` now (:class:`Belief`).
 
         The true state with zero covariance where the state is known (scenarios 1-2); the
-        TMA's posterior otherwise (zeros and the identity where there is no track yet).
+        TMA's posterior otherwise (zeros and the identity where there is no track yet); and,
+        with TMA, its estimates (:func:`bot_env.sim.kernels.estimates_rows`).
         """
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
         n, k = rows.size, self.n_targets
+        tma = self.tma
+        estimates = None
+        if tma is not None:
+            estimates = estimates_rows(rows, tma.initialized, tma.mean, tma.cov)
         if self.true_state:
             states = self.state.present_targets(rows)
-            return states.copy(), np.zeros((n, k, 4, 4)), np.ones((n, k), dtype=bool)
-        tma = self.tma
-        assert tma is not None  # state_source "tma" requires a tma section
-        known = tma.initialized[rows].copy()
-        mean = np.where(known[..., None], tma.mean[rows, :, :4], 0.0)
-        eye = np.broadcast_to(np.eye(4), (n, k, 4, 4))
-        cov = np.where(known[..., None, None], tma.cov[rows, :, :4, :4], eye)
-        return mean, cov, known
+            mean, cov, known = states, np.zeros((n, k, 4, 4)), np.ones((n, k), dtype=bool)
+        else:
+            assert estimates is not None  # state_source "tma" requires a tma section
+            mean, cov, known = estimates[0], estimates[1], estimates[2]
+        if estimates is None:
+            return Belief(mean, cov, known)
+        return Belief(mean, cov, known, estimates[3], estimates[4], estimates[2])
 
     def observation(
-        self, rows: np.ndarray, belief: tuple[np.ndarray, ...] | None = None
+        self, rows: np.ndarray, belief: Belief | None = None
     ) -> tuple[np.ndarray, list[int]]:
         """Each episode's observation now, float32 (n, obs_dim), and the clipped columns.
 
@@ -290,7 +302,8 @@ class Simulator:
         """
         sc, s = self.scenario, self.state
         rows = np.ascontiguousarray(rows, dtype=np.int64)
-        mean, cov, known = self.belief(rows) if belief is None else belief
+        b = self.belief(rows) if belief is None else belief
+        mean, cov, known = b.mean, b.cov, b.known
         base = observation_rows(
             rows,
             s.t,
@@ -312,9 +325,7 @@ class Simulator:
         obs, bad = clip_rows(base, self._obs_low, self._obs_high)
         return obs, np.flatnonzero(bad).tolist() if bad.any() else []
 
-    def decision_keys(
-        self, rows: np.ndarray, belief: tuple[np.ndarray, ...] | None = None
-    ) -> dict[str, Any]:
+    def decision_keys(self, rows: np.ndarray, belief: Belief | None = None) -> dict[str, Any]:
         """The carrier's own knowledge now (n leading): the decision keys of an env's info.
 
         ``action_mask``, ``carrier_position``, ``time_index``, ``steps_remaining``,
@@ -323,22 +334,21 @@ class Simulator:
         """
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)  # an index array: the keys below are copies
-        mean, cov, known = self.belief(rows) if belief is None else belief
+        b = self.belief(rows) if belief is None else belief
         keys: dict[str, Any] = {  # fancy indexing: copies
             "action_mask": s.mask[rows],
             "carrier_position": s.carrier[rows],
             "time_index": s.t[rows],
             "steps_remaining": sc.horizon_steps - s.controlled[rows],
             "detected": s.detected[rows],
-            "belief_mean": mean,
-            "belief_cov": cov,
-            "belief_known": known,
+            "belief_mean": b.mean,
+            "belief_cov": b.cov,
+            "belief_known": b.known,
         }
-        if self.tma is not None:
-            init = self.tma.initialized[rows].copy()
-            keys["tma_mean"] = np.where(init[..., None], self.tma.mean[rows], np.nan)
-            keys["tma_cov"] = np.where(init[..., None, None], self.tma.cov[rows], np.nan)
-            keys["tma_initialized"] = init
+        if b.tma_initialized is not None:
+            keys["tma_mean"] = b.tma_mean
+            keys["tma_cov"] = b.tma_cov
+            keys["tma_initialized"] = b.tma_initialized
         return keys
 
     # ------------------------------------------------------------------ internals
@@ -435,12 +445,25 @@ class Simulator:
         tma = self.tma
         assert tma is not None
         was = tma.initialized[rows]  # an index array: a copy
+        c_xy, c_v = self.state.carrier[rows, :2], self.carrier_velocity(rows)
+        if was.all() and t.all():  # every track exists and steps: the usual step
+            bearing, freq = self.sensor.measure_rows(
+                c_xy, c_v, states, self.state.meas_noise[rows, t]
+            )
+            k = self.n_targets
+            z = np.empty((rows.size * k, 2))
+            z[:, 0], z[:, 1] = bearing.ravel(), freq.ravel()
+            car = np.repeat(np.concatenate([c_xy, c_v], axis=1), k, axis=0)
+            filters = (rows[:, None] * k + np.arange(k)).ravel()
+            rep, fired = tma.step(filters, detected.ravel(), z, car)
+            repaired |= rep.reshape(-1, k).any(axis=1)
+            reinitialized |= fired.reshape(-1, k)
+            return
         new = ~was & detected
         stepped = was & (t > 0)[:, None]
         any_new, any_stepped = bool(new.any()), bool(stepped.any())
         if not (any_new or any_stepped):
             return
-        c_xy, c_v = self.state.carrier[rows, :2], self.carrier_velocity(rows)
         noise = self.state.meas_noise[rows, t]
         bearing, freq = self.sensor.measure_rows(c_xy, c_v, states, noise)
         if any_new:

@@ -139,4 +139,45 @@ def clip_rows(values, low, high):
     return out, bad
 
 
-__all__ = ["advance_rows", "clip_rows", "losses_rows", "mask_rows", "velocity_rows"]
+@njit(cache=True)
+def estimates_rows(rows, initialized, mean, cov):
+    """The TMA's estimates of the episodes ``rows`` as the belief and as the info gives them.
+
+    From the bank's ``initialized`` (N, K), ``mean`` (N, K, 5) and ``cov`` (N, K, 5, 5):
+    the belief (x, vx, y, vy) (n, K, 4) and its covariance (n, K, 4, 4) - zeros and the
+    identity where a target has no track - which targets have one (n, K), and the estimates
+    with f0, (n, K, 5) and (n, K, 5, 5), NaN where there is no track.
+    """
+    n, k_n, d = rows.shape[0], mean.shape[1], mean.shape[2]
+    mean4 = np.zeros((n, k_n, 4))
+    cov4 = np.zeros((n, k_n, 4, 4))
+    known = np.zeros((n, k_n), dtype=np.bool_)
+    mean5 = np.full((n, k_n, d), np.nan)
+    cov5 = np.full((n, k_n, d, d), np.nan)
+    for j in range(n):
+        i = rows[j]
+        for k in range(k_n):
+            if not initialized[i, k]:
+                for a in range(4):
+                    cov4[j, k, a, a] = 1.0
+                continue
+            known[j, k] = True
+            for a in range(d):
+                mean5[j, k, a] = mean[i, k, a]
+                for b in range(d):
+                    cov5[j, k, a, b] = cov[i, k, a, b]
+            for a in range(4):
+                mean4[j, k, a] = mean[i, k, a]
+                for b in range(4):
+                    cov4[j, k, a, b] = cov[i, k, a, b]
+    return mean4, cov4, known, mean5, cov5
+
+
+__all__ = [
+    "advance_rows",
+    "clip_rows",
+    "estimates_rows",
+    "losses_rows",
+    "mask_rows",
+    "velocity_rows",
+]

@@ -62,4 +62,30 @@ class Outcome:
         return self.requested != self.applied
 
 
-__all__ = ["Outcome"]
+@dataclass(slots=True)
+class Belief:
+    """What the carrier knows of the targets of n episodes now.
+
+    Attributes
+    ----------
+    mean : np.ndarray, shape (n, K, 4)
+        (x, vx, y, vy): the known state (scenarios 1-2) or the TMA mean (0 without a track).
+    cov : np.ndarray, shape (n, K, 4, 4)
+        Zero for a known state; the TMA covariance (the identity without a track).
+    known : np.ndarray of bool, shape (n, K)
+        The target has an estimate.
+    tma_mean, tma_cov : np.ndarray, shapes (n, K, 5), (n, K, 5, 5), or None
+        The TMA's estimates with f0 (NaN without a track); None without TMA.
+    tma_initialized : np.ndarray of bool, shape (n, K), or None
+        Which targets have a track; None without TMA.
+    """
+
+    mean: np.ndarray
+    cov: np.ndarray
+    known: np.ndarray
+    tma_mean: np.ndarray | None = None
+    tma_cov: np.ndarray | None = None
+    tma_initialized: np.ndarray | None = None
+
+
+__all__ = ["Belief", "Outcome"]

@@ -378,7 +378,7 @@ class FilterBank:
         self.step_index[rows] += 1
         x, p, status = self.kernel.predict_rows(self._x, self._p, rows, self._q_index)
         repaired = status != OK
-        if repaired.any():
+        if status.any():  # OK is 0
             for j in np.flatnonzero(repaired).tolist():
                 g = int(rows[j])
 
@@ -394,13 +394,14 @@ class FilterBank:
 
     def _update(self, rows: Array, z: Array, carrier: Array) -> tuple[Array, Array]:
         """:meth:`update` of checked rows with contiguous ``z`` (m, 2), ``carrier`` (m, 4)."""
-        self._check_finite("update: measurement", z, rows)
-        self._check_finite("update: carrier", carrier, rows)
+        if not (np.isfinite(z).all() and np.isfinite(carrier).all()):
+            self._check_finite("update: measurement", z, rows)
+            self._check_finite("update: carrier", carrier, rows)
         x, p, status, nis = self.kernel.update_rows(
             self._x, self._p, rows, z, carrier, self._q_index
         )
         repaired = status != OK
-        if repaired.any():
+        if status.any():  # OK is 0
             for j in np.flatnonzero(repaired).tolist():
                 g = int(rows[j])
 
@@ -462,8 +463,7 @@ class FilterBank:
 
     def _accept(self, rows: Array, x: Array, p: Array, repaired: Array) -> None:
         store_rows(rows, x, p, self._x, self._p, self._good_x, self._good_p)
-        if repaired.any():
-            self._repairs[rows[repaired]] += 1
+        self._repairs[rows] += repaired
 
     def _repaired(self, g: int, p: Array) -> Array:
         return repaired_covariance(p, self._good_p[g], self.lam, lambda: self._default_cov(g))

@@ -133,12 +133,14 @@ def test_the_belief_is_the_truth_or_the_tma_never_the_truth_with_tma():
     known = Simulator(load_mission("scenario1", {"horizon_steps": 2}), 1)
     rows = np.array([0])
     known.reset(rows, _rngs([3]))
-    mean, cov, k = known.belief(rows)
+    b = known.belief(rows)
+    mean, cov, k = b.mean, b.cov, b.known
     np.testing.assert_array_equal(mean[0], known.state.present_targets(rows)[0])
     assert not cov.any() and k.all()
     tma = Simulator(load_mission("scenario3", {"horizon_steps": 2}), 1)
     tma.reset(rows, _rngs([3]))
-    mean, cov, k = tma.belief(rows)
+    b = tma.belief(rows)
+    mean, cov, k = b.mean, b.cov, b.known
     assert k.all()  # the 22-minute prefix started the track
     np.testing.assert_array_equal(mean[0], tma.tma.mean[0, :, :4])
     assert not np.array_equal(mean[0], tma.state.present_targets(rows)[0])
