@@ -45,6 +45,9 @@ import bot_env
 from bot_env.envs.vector_env import BOTVectorEnv
 
 NUM_ENVS = (1, 16, 64, 256, 1024)
+#: the clock steps/s are measured on: wall time, or (--clock cpu) this process's CPU time,
+#: which other jobs on the machine disturb much less
+CLOCK = time.perf_counter
 
 
 def run(env, steps: int, seed: int = 0) -> float:
@@ -54,7 +57,7 @@ def run(env, steps: int, seed: int = 0) -> float:
     not ``Generator.choice`` (about 8 us per call)."""
     u = np.random.default_rng(seed).random(steps)
     obs, info = env.reset(seed=seed)
-    t0 = time.perf_counter()
+    t0 = CLOCK()
     ep = 0
     for i in range(steps):
         feasible = np.flatnonzero(info["action_mask"])
@@ -62,7 +65,7 @@ def run(env, steps: int, seed: int = 0) -> float:
         if term or trunc:
             ep += 1
             obs, info = env.reset(seed=seed + ep)
-    return steps / (time.perf_counter() - t0)
+    return steps / (CLOCK() - t0)
 
 
 def feasible_choice(mask: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -81,14 +84,14 @@ def run_vector(venv: BOTVectorEnv, seconds: float, seed: int = 0) -> tuple[float
     obs, info = venv.reset(seed=seed)
     restarting = np.zeros(n, dtype=bool)
     counted = calls = 0
-    t0 = time.perf_counter()
-    while calls < 5 or time.perf_counter() - t0 < seconds:
+    t0 = CLOCK()
+    while calls < 5 or CLOCK() - t0 < seconds:
         actions = feasible_choice(venv.action_masks(), rng.random(n))
         obs, r, term, trunc, info = venv.step(actions)
         counted += n - int(restarting.sum())
         restarting = term | trunc
         calls += 1
-    return counted / (time.perf_counter() - t0), calls
+    return counted / (CLOCK() - t0), calls
 
 
 def profile_shares(env, steps: int) -> dict[str, float]:
@@ -187,7 +190,8 @@ def measured_in(tree: str | None, args: argparse.Namespace, env_id: str) -> list
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rows.json"
         cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(args.steps)]
-        cmd += ["--seconds", str(args.seconds), "--json", str(out), "--num-envs"]
+        cmd += ["--seconds", str(args.seconds), "--json", str(out), "--clock", args.clock]
+        cmd += ["--num-envs"]
         cmd += [str(n) for n in args.num_envs]
         env = dict(os.environ)
         if tree is not None:
@@ -233,8 +237,16 @@ def main() -> None:
     parser.add_argument(
         "--baseline", metavar="DIR", help="also measure this code tree, alternately (see above)"
     )
+    parser.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="time steps by wall clock (default) or by this process's CPU time (busy machines)",
+    )
     parser.add_argument("--json")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.process_time if args.clock == "cpu" else time.perf_counter
     env_ids = [bot_env.registration.check_env_id(e, "--env") for e in args.env]
     if args.baseline:
         write_json(args.json, baseline_rows(env_ids, args))
