@@ -40,10 +40,11 @@ same numbers.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 
 from bot_env.models.measurement import measurement_function, wrap_angle
 from bot_env.tma.config import TMAConfig
@@ -83,6 +84,134 @@ def _back(state: Array, lag_s: Array) -> Array:
     s[:, 0] -= state[1] * lag_s
     s[:, 2] -= state[3] * lag_s
     return s
+
+
+def _velocity_whitening(
+    velocity_prior: tuple[Array, Array] | None,
+) -> tuple[Array, Array | None]:
+    """The velocity prior's mean (2,) and whitening ``L^-1`` (2, 2); None for diag(1 / sv)."""
+    if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
+        return np.zeros(2), None
+    # whitening L^-1, C = L L^T
+    v_mean = np.asarray(velocity_prior[0], dtype=float).reshape(2)
+    chol = np.linalg.cholesky(np.asarray(velocity_prior[1], dtype=float).reshape(2, 2))
+    return v_mean, np.linalg.inv(chol)
+
+
+def _objective(
+    config: TMAConfig,
+    z: Array,
+    carrier: Array,
+    lag: Array,
+    range_prior: tuple[float, float],
+    v_mean: Array,
+    v_white: Array | None,
+) -> tuple[Callable[[Array], Array], Callable[[Array], Array]]:
+    """The normalised residuals (2 n + 4,) of a state (5,) and their Jacobian (2 n + 4, 5).
+
+    The measurements' residuals come first, (bearing, frequency) per measurement, oldest
+    first, then the prior's 4 (range, the two velocity terms, f0).
+    """
+    n = z.shape[0]
+    sb = math.radians(config.bearing_std_deg)
+    sf = config.frequency_std_hz
+    sv, s0 = config.prior_speed_std_mps, config.prior_f0_std_hz
+    r0, sr = float(range_prior[0]), float(range_prior[1])
+    f_last = float(z[-1, 1])
+    cxy, cv = carrier[:, :2], carrier[:, 2:]
+    c_last = cxy[-1]
+    scale = np.array([sb, sf])
+
+    def residuals(s: Array) -> Array:
+        h = measurement_function(_back(s, lag), cxy, cv, config.sound_speed)
+        rb = wrap_angle(z[:, 0] - h[:, 0]) / sb
+        rf = (z[:, 1] - h[:, 1]) / sf
+        r = math.hypot(s[0] - c_last[0], s[2] - c_last[1])
+        if v_white is None:
+            prior = np.array([(r - r0) / sr, s[1] / sv, s[3] / sv, (s[4] - f_last) / s0])
+        else:
+            wv = v_white @ (s[[1, 3]] - v_mean)
+            prior = np.array([(r - r0) / sr, wv[0], wv[1], (s[4] - f_last) / s0])
+        return np.concatenate([np.column_stack([rb, rf]).ravel(), prior])
+
+    def jacobian(s: Array) -> Array:
+        h = measurement_jacobian(_back(s, lag), cxy, cv, config.sound_speed)  # (n, 2, 5)
+        h[:, :, 1] -= lag[:, None] * h[:, :, 0]  # d s_j / d vx: x_j = x - vx lag
+        h[:, :, 3] -= lag[:, None] * h[:, :, 2]
+        # the residual is z - h: its derivative is -dh
+        jac = -(h / scale[None, :, None]).reshape(2 * n, 5)
+        dx, dy = s[0] - c_last[0], s[2] - c_last[1]
+        r = max(math.hypot(dx, dy), 1e-9)
+        prior = np.zeros((4, 5))
+        prior[0, 0], prior[0, 2] = dx / (r * sr), dy / (r * sr)
+        if v_white is None:
+            prior[1, 1], prior[2, 3] = 1.0 / sv, 1.0 / sv
+        else:
+            prior[np.ix_([1, 2], [1, 3])] = v_white
+        prior[3, 4] = 1.0 / s0
+        return np.vstack([jac, prior])
+
+    return residuals, jacobian
+
+
+def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | None) -> list[Array]:
+    """The starting states (5,) along the latest bearing from the latest carrier position.
+
+    At the prior range ``r0`` and :data:`START_RANGES`, each with the prior's velocity
+    ``v_mean`` and the guess's, then the guess itself (a guess only if finite).
+    """
+    f_last = float(z[-1, 1])
+    starts = []
+    along = np.array([math.sin(z[-1, 0]), math.cos(z[-1, 0])])
+    velocities = [v_mean]
+    if guess is not None and np.all(np.isfinite(guess)):
+        velocities.append(np.asarray(guess, dtype=float)[[1, 3]])
+    for r in (r0, *START_RANGES):
+        pos = c_last + r * along
+        for v in velocities:
+            starts.append(np.array([pos[0], v[0], pos[1], v[1], f_last]))
+    if guess is not None and np.all(np.isfinite(guess)):
+        starts.append(np.asarray(guess, dtype=float).copy())
+    return starts
+
+
+def _solve(
+    residuals: Callable[[Array], Array],
+    jacobian: Callable[[Array], Array],
+    starts: list[Array],
+) -> OptimizeResult | None:
+    """The finite Levenberg-Marquardt solution of smallest cost over ``starts``, or None."""
+    best = None
+    for x0 in starts:
+        try:
+            sol = least_squares(residuals, x0, jac=jacobian, method="lm", x_scale="jac")
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        if np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost):
+            if best is None or sol.cost < best.cost:
+                best = sol
+    return best
+
+
+def _window_fit(config: TMAConfig, x: Array, jac: Array, res: Array, n: int) -> WindowFit | None:
+    """The fit at the solution ``x``: chi-square and Gauss-Newton covariance.
+
+    ``jac`` (2 n + 4, 5) and ``res`` (2 n + 4,) are the Jacobian and residuals at ``x``;
+    None when the information is singular or the result not finite.
+    """
+    chi2 = float(res[: 2 * n] @ res[: 2 * n])
+    dof = jac.shape[0] - 5
+    # the measurements' information, deflated; the prior's as it is
+    deflate = config.reinit_inflation * max(1.0, chi2 / max(dof, 1))
+    info = jac[: 2 * n].T @ jac[: 2 * n] / deflate + jac[2 * n :].T @ jac[2 * n :]
+    try:
+        cov = np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        return None
+    cov = 0.5 * (cov + cov.T)
+    if not (np.all(np.isfinite(cov)) and np.all(np.isfinite(x))):
+        return None
+    return WindowFit(mean=x.copy(), cov=cov, chi2=chi2, dof=dof)
 
 
 def fit_window(
@@ -130,88 +259,13 @@ def fit_window(
     if n < 3:
         return None
     lag = (float(steps[-1]) - np.asarray(steps, dtype=float)) * dt
-    sb = math.radians(config.bearing_std_deg)
-    sf = config.frequency_std_hz
-    sv, s0 = config.prior_speed_std_mps, config.prior_f0_std_hz
-    r0, sr = float(range_prior[0]), float(range_prior[1])
-    f_last = float(z[-1, 1])
-    if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
-        v_mean = np.zeros(2)
-        v_white = None
-    else:  # whitening L^-1, C = L L^T
-        v_mean = np.asarray(velocity_prior[0], dtype=float).reshape(2)
-        chol = np.linalg.cholesky(np.asarray(velocity_prior[1], dtype=float).reshape(2, 2))
-        v_white = np.linalg.inv(chol)
-    cxy, cv = carrier[:, :2], carrier[:, 2:]
-    c_last = cxy[-1]
-    scale = np.array([sb, sf])
-
-    def residuals(s: Array) -> Array:
-        h = measurement_function(_back(s, lag), cxy, cv, config.sound_speed)
-        rb = wrap_angle(z[:, 0] - h[:, 0]) / sb
-        rf = (z[:, 1] - h[:, 1]) / sf
-        r = math.hypot(s[0] - c_last[0], s[2] - c_last[1])
-        if v_white is None:
-            prior = np.array([(r - r0) / sr, s[1] / sv, s[3] / sv, (s[4] - f_last) / s0])
-        else:
-            wv = v_white @ (s[[1, 3]] - v_mean)
-            prior = np.array([(r - r0) / sr, wv[0], wv[1], (s[4] - f_last) / s0])
-        return np.concatenate([np.column_stack([rb, rf]).ravel(), prior])
-
-    def jacobian(s: Array) -> Array:
-        h = measurement_jacobian(_back(s, lag), cxy, cv, config.sound_speed)  # (n, 2, 5)
-        h[:, :, 1] -= lag[:, None] * h[:, :, 0]  # d s_j / d vx: x_j = x - vx lag
-        h[:, :, 3] -= lag[:, None] * h[:, :, 2]
-        # the residual is z - h: its derivative is -dh
-        jac = -(h / scale[None, :, None]).reshape(2 * n, 5)
-        dx, dy = s[0] - c_last[0], s[2] - c_last[1]
-        r = max(math.hypot(dx, dy), 1e-9)
-        prior = np.zeros((4, 5))
-        prior[0, 0], prior[0, 2] = dx / (r * sr), dy / (r * sr)
-        if v_white is None:
-            prior[1, 1], prior[2, 3] = 1.0 / sv, 1.0 / sv
-        else:
-            prior[np.ix_([1, 2], [1, 3])] = v_white
-        prior[3, 4] = 1.0 / s0
-        return np.vstack([jac, prior])
-
-    starts = []
-    along = np.array([math.sin(z[-1, 0]), math.cos(z[-1, 0])])
-    velocities = [v_mean]
-    if guess is not None and np.all(np.isfinite(guess)):
-        velocities.append(np.asarray(guess, dtype=float)[[1, 3]])
-    for r in (r0, *START_RANGES):
-        pos = cxy[-1] + r * along
-        for v in velocities:
-            starts.append(np.array([pos[0], v[0], pos[1], v[1], f_last]))
-    if guess is not None and np.all(np.isfinite(guess)):
-        starts.append(np.asarray(guess, dtype=float).copy())
-    best = None
-    for x0 in starts:
-        try:
-            sol = least_squares(residuals, x0, jac=jacobian, method="lm", x_scale="jac")
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        if np.all(np.isfinite(sol.x)) and np.isfinite(sol.cost):
-            if best is None or sol.cost < best.cost:
-                best = sol
+    v_mean, v_white = _velocity_whitening(velocity_prior)
+    residuals, jacobian = _objective(config, z, carrier, lag, range_prior, v_mean, v_white)
+    starts = _starts(z, carrier[-1, :2], float(range_prior[0]), v_mean, guess)
+    best = _solve(residuals, jacobian, starts)
     if best is None:
         return None
-    jac = jacobian(best.x)
-    res = residuals(best.x)
-    chi2 = float(res[: 2 * n] @ res[: 2 * n])
-    dof = jac.shape[0] - 5
-    # the measurements' information, deflated; the prior's as it is
-    deflate = config.reinit_inflation * max(1.0, chi2 / max(dof, 1))
-    info = jac[: 2 * n].T @ jac[: 2 * n] / deflate + jac[2 * n :].T @ jac[2 * n :]
-    try:
-        cov = np.linalg.inv(info)
-    except np.linalg.LinAlgError:
-        return None
-    cov = 0.5 * (cov + cov.T)
-    if not (np.all(np.isfinite(cov)) and np.all(np.isfinite(best.x))):
-        return None
-    return WindowFit(mean=best.x.copy(), cov=cov, chi2=chi2, dof=dof)
+    return _window_fit(config, best.x, jacobian(best.x), residuals(best.x), n)
 
 
 __all__ = ["START_RANGES", "WindowFit", "fit_window"]
