@@ -236,6 +236,64 @@ def polar_position_moments(
     return mean, cov
 
 
+def _given_priors(
+    config: TMAConfig,
+    range_m: float | None,
+    range_std_m: float | None,
+    velocity: tuple[Array, Array] | None,
+) -> tuple[float, float, tuple[Array, Array]]:
+    """:func:`initial_state`'s r0, sr (m) and velocity moments: as given, or the config's.
+
+    Raises
+    ------
+    ConfigError
+        If one is missing while the config says ``"auto"`` (it must come from
+        :func:`velocity_prior` or :func:`range_prior`).
+    """
+    if velocity is None:
+        if config.auto_velocity:
+            raise ConfigError(
+                "initial_state: tma.prior_velocity is 'auto'; allowed: pass velocity (from "
+                "velocity_prior)"
+            )
+        velocity = velocity_prior(config, None, 0)
+    if range_m is None or range_std_m is None:
+        if config.auto_range or config.prior_range_std_m == AUTO:
+            raise ConfigError(
+                "initial_state: tma.prior_range_m is 'auto'; allowed: pass range_m and "
+                "range_std_m (from range_prior)"
+            )
+        range_m, range_std_m = float(config.prior_range_m), float(config.prior_range_std_m)
+    return range_m, range_std_m, velocity
+
+
+def _prior_moments(
+    config: TMAConfig,
+    carrier_xy: Array,
+    bearing_rad: float,
+    frequency_hz: float,
+    range_m: float,
+    range_std_m: float,
+    velocity: tuple[Array, Array],
+) -> tuple[Array, Array] | None:
+    """:func:`initial_state`'s mean (5,) and covariance (5, 5); None if they overflow."""
+    try:
+        pos, pos_cov = polar_position_moments(
+            carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
+        )
+        v_mean, v_cov = velocity
+        x = np.array([pos[0], float(v_mean[0]), pos[1], float(v_mean[1]), float(frequency_hz)])
+        p = np.zeros((STATE_DIM, STATE_DIM))
+        p[np.ix_([0, 2], [0, 2])] = pos_cov
+        p[np.ix_([1, 3], [1, 3])] = v_cov
+        p[4, 4] = config.prior_f0_std_hz**2
+    except OverflowError:  # a Python float squared past 1.8e308
+        return None
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+        return None
+    return x, p
+
+
 def initial_state(
     config: TMAConfig,
     carrier_xy: Array,
@@ -267,34 +325,11 @@ def initial_state(
         Velocity mean (m/s) and covariance (m^2/s^2): by default 0 +- ``prior_speed_std_mps``
         (:func:`velocity_prior` resolves ``prior_velocity: auto``; with it they must be given).
     """
-    if velocity is None:
-        if config.auto_velocity:
-            raise ConfigError(
-                "initial_state: tma.prior_velocity is 'auto'; allowed: pass velocity (from "
-                "velocity_prior)"
-            )
-        velocity = velocity_prior(config, None, 0)
-    if range_m is None or range_std_m is None:
-        if config.auto_range or config.prior_range_std_m == AUTO:
-            raise ConfigError(
-                "initial_state: tma.prior_range_m is 'auto'; allowed: pass range_m and "
-                "range_std_m (from range_prior)"
-            )
-        range_m, range_std_m = float(config.prior_range_m), float(config.prior_range_std_m)
-    try:
-        pos, pos_cov = polar_position_moments(
-            carrier_xy, bearing_rad, math.radians(config.bearing_std_deg), range_m, range_std_m
-        )
-        v_mean, v_cov = velocity
-        x = np.array([pos[0], float(v_mean[0]), pos[1], float(v_mean[1]), float(frequency_hz)])
-        p = np.zeros((STATE_DIM, STATE_DIM))
-        p[np.ix_([0, 2], [0, 2])] = pos_cov
-        p[np.ix_([1, 3], [1, 3])] = v_cov
-        p[4, 4] = config.prior_f0_std_hz**2
-        finite = bool(np.all(np.isfinite(x)) and np.all(np.isfinite(p)))
-    except OverflowError:  # a Python float squared past 1.8e308
-        finite = False
-    if not finite:  # overflow guard: one line naming the settings, not a numpy traceback
+    range_m, range_std_m, velocity = _given_priors(config, range_m, range_std_m, velocity)
+    moments = _prior_moments(
+        config, carrier_xy, bearing_rad, frequency_hz, range_m, range_std_m, velocity
+    )
+    if moments is None:  # overflow guard: one line naming the settings, not a numpy traceback
         raise ConfigError(
             f"tma: the prior (range {range_m:g} m, range std {range_std_m:g} m, velocity "
             f"{np.asarray(velocity[0]).tolist()} m/s with covariance "
@@ -302,7 +337,7 @@ def initial_state(
             "overflows; allowed: tma.prior_range_m, prior_range_std_m, prior_speed_std_mps "
             "and prior_f0_std_hz whose squares are finite (see docs/validation.md)"
         )
-    return x, p
+    return moments
 
 
 __all__ = [
