@@ -119,6 +119,32 @@ def human_seconds(s: float) -> str:
     return f"{s / 3600:.1f} h"
 
 
+def _run_description(cost: FieldCost, frequency: float, used_by: str, pade_terms: int) -> str:
+    """What a field's run is, for the messages: its frequency, user and PyRAM grid."""
+    return (
+        f"a PyRAM field at {frequency:g} Hz ({used_by}) on {cost.depth_cells} depth "
+        f"cells of {cost.depth_step:.3g} m x {cost.range_steps} range steps of "
+        f"{cost.range_step:.3g} m x {pade_terms} Pade terms, output "
+        f"{cost.output_cells} cells"
+    )
+
+
+def _refuse_costly(cost: FieldCost, what: str, settings: str) -> None:
+    """Raise a :class:`ConfigError` if the run exceeds the memory or time limit."""
+    if cost.memory_bytes > MAX_FIELD_MEMORY_BYTES:
+        raise ConfigError(
+            f"fields: {what} needs about {cost.memory_bytes / 2**30:.3g} GiB; allowed: at "
+            f"most {MAX_FIELD_MEMORY_BYTES / 2**30:g} GiB per field (change the frequency "
+            f"or {settings})"
+        )
+    if cost.seconds > MAX_FIELD_SECONDS:
+        raise ConfigError(
+            f"fields: {what} would take about {human_seconds(cost.seconds)} per field; "
+            f"allowed: at most {human_seconds(MAX_FIELD_SECONDS)} (change the frequency "
+            f"or {settings})"
+        )
+
+
 def check_field_cost(
     ocean: Ocean,
     frequency: float,
@@ -158,24 +184,8 @@ def check_field_cost(
         :data:`MAX_FIELD_SECONDS`.
     """
     cost = field_cost(ocean, frequency, grid, solver)
-    what = (
-        f"a PyRAM field at {frequency:g} Hz ({used_by}) on {cost.depth_cells} depth "
-        f"cells of {cost.depth_step:.3g} m x {cost.range_steps} range steps of "
-        f"{cost.range_step:.3g} m x {solver.pade_terms} Pade terms, output "
-        f"{cost.output_cells} cells"
-    )
-    if cost.memory_bytes > MAX_FIELD_MEMORY_BYTES:
-        raise ConfigError(
-            f"fields: {what} needs about {cost.memory_bytes / 2**30:.3g} GiB; allowed: at "
-            f"most {MAX_FIELD_MEMORY_BYTES / 2**30:g} GiB per field (change the frequency "
-            f"or {settings})"
-        )
-    if cost.seconds > MAX_FIELD_SECONDS:
-        raise ConfigError(
-            f"fields: {what} would take about {human_seconds(cost.seconds)} per field; "
-            f"allowed: at most {human_seconds(MAX_FIELD_SECONDS)} (change the frequency "
-            f"or {settings})"
-        )
+    what = _run_description(cost, frequency, used_by, solver.pade_terms)
+    _refuse_costly(cost, what, settings)
     if cost.seconds > SLOW_FIELD_SECONDS:
         warnings.warn(
             f"fields: {what}: an estimated {human_seconds(cost.seconds)} per field on one "
