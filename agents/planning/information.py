@@ -18,11 +18,17 @@ better (``PlannerConfig.info_weight``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from agents.base import Info
 from bot_env.mission import Mission
 from bot_env.models.measurement import measurement_function
+
+if TYPE_CHECKING:
+    from bot_env.tma.config import TMAConfig
 
 
 def measurement_jacobian(
@@ -45,6 +51,83 @@ def measurement_jacobian(
         d[0] = (d[0] + np.pi) % (2 * np.pi) - np.pi
         out[:, i] = d / (2 * h)
     return out
+
+
+@dataclass(frozen=True)
+class _Recursion:
+    """The fixed parts of the information recursion for one target's track.
+
+    Attributes
+    ----------
+    f, q : np.ndarray, shape (5, 5)
+        The TMA's transition matrix and process noise over one step.
+    r_inv : np.ndarray, shape (2, 2)
+        Inverse of the measurement noise covariance.
+    means : list of np.ndarray, shape (5,)
+        The track's mean now and predicted after each of the next T steps.
+    cov0 : np.ndarray, shape (5, 5)
+        The track's covariance now.
+    sound_speed : float
+        The TMA's sound speed (m/s).
+    se_offset : float
+        Signal excess (dB) of the target's source level at zero loss.
+    """
+
+    f: np.ndarray
+    q: np.ndarray
+    r_inv: np.ndarray
+    means: list[np.ndarray]
+    cov0: np.ndarray
+    sound_speed: float
+    se_offset: float
+
+
+def _recursion(mission: Mission, tma: TMAConfig, info: Info, target: int, steps: int) -> _Recursion:
+    """The recursion's models and the track's mean path over ``steps`` steps."""
+    from bot_env.tma.model import measurement_covariance, process_model
+
+    sc = mission.scenario
+    f, q = process_model(tma, sc.time_step, sc.targets[target].model.sigma_eps)
+    r_inv = np.linalg.inv(measurement_covariance(tma))
+    mean0 = np.asarray(info["tma_mean"][target], dtype=float)
+    cov0 = np.asarray(info["tma_cov"][target], dtype=float)
+    se_offset = float(sc.sonar.equation.signal_excess(sc.targets[target].source_level, 0.0))
+    means = [mean0]
+    for _ in range(steps):
+        means.append(f @ means[-1])
+    return _Recursion(f, q, r_inv, means, cov0, tma.sound_speed, se_offset)
+
+
+def _path_uncertainty(
+    mission: Mission, target: int, recursion: _Recursion, start: np.ndarray, path: np.ndarray
+) -> float:
+    """Mean over the steps of one path (T, 3) from ``start`` of the position's ``log det``."""
+    sc = mission.scenario
+    equation = sc.sonar.equation
+    f, q, r_inv = recursion.f, recursion.q, recursion.r_inv
+    steps = path.shape[0]
+    p = recursion.cov0.copy()
+    prev = start
+    total = 0.0
+    for k in range(steps):
+        pos = path[k]
+        vel = (pos[:2] - prev[:2]) / sc.time_step
+        prev = pos
+        x = recursion.means[k + 1]
+        p = f @ p @ f.T + q
+        rng = float(np.hypot(x[0] - pos[0], x[2] - pos[1]))
+        cw = float(mission.world.cw_fields[target].tl(rng, float(pos[2])))
+        if sc.sonar.require_detection:
+            pd = float(equation.detection_probability(recursion.se_offset - cw))
+        else:
+            pd = 1.0
+        if pd > 0.0:
+            h = measurement_jacobian(x, pos[:2], vel, recursion.sound_speed)
+            p = np.linalg.inv(np.linalg.inv(p) + pd * (h.T @ r_inv @ h))
+            p = 0.5 * (p + p.T)
+        pos_cov = p[np.ix_([0, 2], [0, 2])]
+        total += float(np.log(max(np.linalg.det(pos_cov), 1e-300)))
+    return total / steps
 
 
 def predicted_uncertainty(
@@ -71,41 +154,9 @@ def predicted_uncertainty(
     sc = mission.scenario
     if sc.tma is None or "tma_mean" not in info or not bool(info["tma_initialized"][target]):
         return np.zeros(paths.shape[0])
-    from bot_env.tma.model import measurement_covariance, process_model
-
-    f, q = process_model(sc.tma, sc.time_step, sc.targets[target].model.sigma_eps)
-    r_inv = np.linalg.inv(measurement_covariance(sc.tma))
-    mean0 = np.asarray(info["tma_mean"][target], dtype=float)
-    cov0 = np.asarray(info["tma_cov"][target], dtype=float)
-    equation = sc.sonar.equation
-    se_offset = float(equation.signal_excess(sc.targets[target].source_level, 0.0))
+    recursion = _recursion(mission, sc.tma, info, target, paths.shape[1])
     start = np.asarray(info["carrier_position"], dtype=float)
-    a, steps = paths.shape[0], paths.shape[1]
-    means = [mean0]
-    for _ in range(steps):
-        means.append(f @ means[-1])
-    out = np.zeros(a)
-    for i in range(a):
-        p = cov0.copy()
-        prev = start
-        total = 0.0
-        for k in range(steps):
-            pos = paths[i, k]
-            vel = (pos[:2] - prev[:2]) / sc.time_step
-            prev = pos
-            x = means[k + 1]
-            p = f @ p @ f.T + q
-            rng = float(np.hypot(x[0] - pos[0], x[2] - pos[1]))
-            cw = float(mission.world.cw_fields[target].tl(rng, float(pos[2])))
-            if sc.sonar.require_detection:
-                pd = float(equation.detection_probability(se_offset - cw))
-            else:
-                pd = 1.0
-            if pd > 0.0:
-                h = measurement_jacobian(x, pos[:2], vel, sc.tma.sound_speed)
-                p = np.linalg.inv(np.linalg.inv(p) + pd * (h.T @ r_inv @ h))
-                p = 0.5 * (p + p.T)
-            pos_cov = p[np.ix_([0, 2], [0, 2])]
-            total += float(np.log(max(np.linalg.det(pos_cov), 1e-300)))
-        out[i] = total / steps
+    out = np.zeros(paths.shape[0])
+    for i in range(paths.shape[0]):
+        out[i] = _path_uncertainty(mission, target, recursion, start, paths[i])
     return out
