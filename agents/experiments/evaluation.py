@@ -187,6 +187,64 @@ class Evaluation:
     records: dict[tuple[str, str, int], EpisodeRecord]
 
 
+_Key = tuple[str, str, int]  # (env id, label, seed)
+
+
+def _plan_jobs(
+    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
+    seeds: Sequence[int],
+    chunk: int,
+    env_kwargs: dict[str, Any] | None,
+    done: Mapping[_Key, EpisodeResult],
+    wanted: set[_Key],
+) -> tuple[list[tuple[Any, ...]], list[tuple[str, str]]]:
+    """The :func:`run_episodes` jobs of :func:`run_evaluation`, and each one's (env id, label).
+
+    An episode runs unless its result is in ``done`` and its record is not ``wanted``; each
+    (env, agent)'s episodes are cut into jobs of ``chunk`` seeds.
+    """
+    jobs, keys = [], []
+    for env_id, pairs in pairs_by_env.items():
+        for label, spec in pairs:
+            todo = [
+                s for s in seeds if (env_id, label, s) not in done or (env_id, label, s) in wanted
+            ]
+            own = parse_agent_spec(spec).label
+            for part in (todo[i : i + chunk] for i in range(0, len(todo), chunk)):
+                keep = tuple(s for s in part if (env_id, label, s) in wanted)
+                jobs.append((env_id, spec, part, env_kwargs, None if label == own else label, keep))
+                keys.append((env_id, label))
+    return jobs, keys
+
+
+def _assemble(
+    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
+    seeds: Sequence[int],
+    keys: Sequence[tuple[str, str]],
+    parts: Sequence[JobOutput],
+    done: Mapping[_Key, EpisodeResult],
+) -> Evaluation:
+    """The jobs' outputs and the known results as one :class:`Evaluation`, in order."""
+    records = {
+        (env_id, label, s): rec
+        for (env_id, label), part in zip(keys, parts, strict=True)
+        for s, rec in part.records.items()
+    }
+    ran = {
+        (env_id, label, r.seed): r
+        for (env_id, label), part in zip(keys, parts, strict=True)
+        for r in part.results
+    }
+    known = {**ran, **done}  # a known result stays as it was (an episode re-run for its record)
+    results = [
+        known[(env_id, label, s)]
+        for env_id, pairs in pairs_by_env.items()
+        for label, _ in pairs
+        for s in seeds
+    ]
+    return Evaluation(results, records)
+
+
 def run_evaluation(
     pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
     episodes: int,
@@ -237,18 +295,7 @@ def run_evaluation(
     chunk = as_int(chunk, "chunk", ge=1)
     done = dict(done or {})
     seeds = [seed + i for i in range(episodes)]
-    wanted = set(keep_records)
-    jobs, keys = [], []
-    for env_id, pairs in pairs_by_env.items():
-        for label, spec in pairs:
-            todo = [
-                s for s in seeds if (env_id, label, s) not in done or (env_id, label, s) in wanted
-            ]
-            own = parse_agent_spec(spec).label
-            for part in (todo[i : i + chunk] for i in range(0, len(todo), chunk)):
-                keep = tuple(s for s in part if (env_id, label, s) in wanted)
-                jobs.append((env_id, spec, part, env_kwargs, None if label == own else label, keep))
-                keys.append((env_id, label))
+    jobs, keys = _plan_jobs(pairs_by_env, seeds, chunk, env_kwargs, done, set(keep_records))
 
     def finished(i: int, part: JobOutput) -> None:
         env_id, label = keys[i]
@@ -266,24 +313,7 @@ def run_evaluation(
         desc=" ".join(e.split("/")[-1] for e in pairs_by_env),
         on_result=finished,
     )
-    records = {
-        (env_id, label, s): rec
-        for (env_id, label), part in zip(keys, parts, strict=True)
-        for s, rec in part.records.items()
-    }
-    ran = {
-        (env_id, label, r.seed): r
-        for (env_id, label), part in zip(keys, parts, strict=True)
-        for r in part.results
-    }
-    known = {**ran, **done}  # a known result stays as it was (an episode re-run for its record)
-    results = [
-        known[(env_id, label, s)]
-        for env_id, pairs in pairs_by_env.items()
-        for label, _ in pairs
-        for s in seeds
-    ]
-    return Evaluation(results, records)
+    return _assemble(pairs_by_env, seeds, keys, parts, done)
 
 
 def evaluate_jobs(
