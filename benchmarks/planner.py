@@ -39,7 +39,7 @@ import bot_env
 from agents.experiments.evaluation import evaluate, run_episode
 from agents.experiments.statistics import mean_ci
 from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
-from agents.planning.quantization import QuantizerConfig
+from agents.planning.quantizer_config import QuantizerConfig
 from agents.registry import make_agent
 from bot_env.envs.decision_view import decision_view
 

@@ -44,12 +44,10 @@ from scipy.special import i0e, i1e
 
 from agents.planning import gaussian_grids as gg
 from agents.planning import vq_kernels as vq
-from agents.planning.quantization import (
-    QuantizerConfig,
-    quantize_chain,
-    time_to_go_scales,
-    whitened_scales,
-)
+from agents.planning.metric_scales import time_to_go_scales, whitened_scales
+from agents.planning.normal_1d import normal_distortion_1d, normal_quantizer_1d
+from agents.planning.quantization import quantize_chain
+from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.models.targets import NCVTargetModel
 from bot_env.paths import cache_dir
 
@@ -365,7 +363,7 @@ REFERENCE_VERSION = 2
 def grid_distortion(points: np.ndarray, test: np.ndarray | None) -> float:
     """Distortion of a grid (M, d); d = 1: exact (closed form), else on ``test`` (n, d)."""
     if points.shape[1] == 1:
-        return gg.normal_distortion_1d(points[:, 0])
+        return normal_distortion_1d(points[:, 0])
     assert test is not None
     return fresh_distortion(np.ascontiguousarray(points), test)
 
@@ -402,7 +400,7 @@ def bench_optimality(
             standard = gg.standard_normal_grid(d, m, disk_cache=False)
             build = time.perf_counter() - t0
             if d == 1:
-                best, ref_note = gg.normal_quantizer_1d(m).distortion, "exact"
+                best, ref_note = normal_quantizer_1d(m).distortion, "exact"
             else:
                 refs = [reference_grid(d, m, r) for r in range(restarts)]
                 ref_d = [grid_distortion(g, test) for g, _ in refs]

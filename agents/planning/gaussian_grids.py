@@ -6,7 +6,7 @@ Gaussian noise from a Gaussian belief), so its quantizer can be built from the l
 instead of from the ``NR`` simulated trajectories: no sampling noise, no over-fitting of the
 training sample, and, for an isotropic law, no optimisation at all.
 
-* :func:`normal_quantizer_1d` (:mod:`agents.planning.normal_1d`, importable from here too):
+* :func:`~agents.planning.normal_1d.normal_quantizer_1d` (:mod:`agents.planning.normal_1d`):
   the optimal ``M``-point quantizer of ``N(0, 1)`` to machine precision, by Newton's method on
   the centroid (Lloyd-Max) conditions, whose cell moments are closed-form in the normal CDF
   and PDF (tridiagonal Jacobian). The optimum is unique (log-concave density), so any fixed
@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.planning.normal_1d import NormalQuantizer1D, normal_distortion_1d, normal_quantizer_1d
+from agents.planning.normal_1d import normal_quantizer_1d
 from agents.planning.vq_kernels import assign, clvq_pass, lloyd_step
 from bot_env.paths import cache_dir
 from bot_env.validation import as_float, as_int
@@ -50,13 +50,10 @@ __all__ = [
     "STANDARD_EFFORT",
     "GridCacheWarning",
     "LearnEffort",
-    "NormalQuantizer1D",
     "StandardEffort",
     "forget_standard_grid",
     "gaussian_centers",
     "learn_gaussian_grid",
-    "normal_distortion_1d",
-    "normal_quantizer_1d",
     "standard_normal_grid",
 ]
 

@@ -44,9 +44,6 @@ This module learns the grids (:func:`quantize_chain`); the rest of the quantizer
 * :mod:`agents.planning.gaussian_grids` - the grids of ``method="gaussian"`` (the exact 1-D
   optimum in :mod:`agents.planning.normal_1d`).
 
-``QuantizerConfig``, ``METHODS``, ``QuantizedChain``, ``time_to_go_scales`` and
-``whitened_scales`` are importable from here as well.
-
 Time
 ----
 Once the numba kernels are compiled (:mod:`agents.planning.vq_kernels`: 1.3 s the first time,
@@ -60,19 +57,11 @@ from __future__ import annotations
 import numpy as np
 
 from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
-from agents.planning.metric_scales import time_to_go_scales, whitened_scales
 from agents.planning.quantized_chain import QuantizedChain
-from agents.planning.quantizer_config import METHODS, QuantizerConfig
+from agents.planning.quantizer_config import QuantizerConfig
 from agents.planning.vq_kernels import assign, clvq_pass, lloyd_passes
 
-__all__ = [
-    "METHODS",
-    "QuantizedChain",
-    "QuantizerConfig",
-    "quantize_chain",
-    "time_to_go_scales",
-    "whitened_scales",
-]
+__all__ = ["quantize_chain"]
 
 
 def quantize_chain(
@@ -99,7 +88,8 @@ def quantize_chain(
         every given trajectory is used).
     scales : np.ndarray, shape (N + 1, d), optional
         Metric: time ``t`` is quantized as ``samples[:, t] * scales[t]`` (non-negative;
-        default ones). See :func:`time_to_go_scales`, :func:`whitened_scales`.
+        default ones). See :mod:`~agents.planning.metric_scales` (:func:`time_to_go_scales`,
+        :func:`whitened_scales`).
     transition_matrix : np.ndarray, shape (d, d), optional
         ``F`` of the (joint) target model in original units: grid ``t + 1`` is warm-started
         from ``F grids[t]``, and an empty cell's transition row points at the next point

@@ -64,7 +64,7 @@ def test_the_committed_open_loop_agent_follows_its_plan():
 
 def test_the_terminal_cost_is_the_open_loop_value_at_the_window_end():
     from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
-    from agents.planning.quantization import QuantizerConfig
+    from agents.planning.quantizer_config import QuantizerConfig
 
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=8)
     obs, info = env.reset(seed=4)
@@ -93,7 +93,7 @@ def test_the_terminal_cost_is_the_open_loop_value_at_the_window_end():
 
 def test_a_window_to_the_mission_end_has_no_terminal_cost():
     from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
-    from agents.planning.quantization import QuantizerConfig
+    from agents.planning.quantizer_config import QuantizerConfig
 
     env = gym.make("bot_env/Scenario3-v0", horizon_steps=3)
     q = QuantizerConfig(n_points=20, n_runs=2000)

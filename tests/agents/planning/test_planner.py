@@ -9,7 +9,7 @@ import bot_env  # noqa: F401
 from agents.base import RandomFeasible
 from agents.baselines import ClairvoyantOracle
 from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
-from agents.planning.quantization import QuantizerConfig
+from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.validation import ConfigError
 
 SMALL = QuantizerConfig(n_points=40, n_runs=4000)
@@ -68,8 +68,9 @@ def test_planner_config_validation():
 def test_fast_stage_costs_equal_the_reference_at_every_feasible_point(mode, env_id):
     """The fused, feasible-only stage costs are the plain computation's values, to the bit."""
     from agents.planning.lattice_mdp import make_window, sample_trajectories
+    from agents.planning.metric_scales import time_to_go_scales
     from agents.planning.planner import reference_stage_cost
-    from agents.planning.quantization import quantize_chain, time_to_go_scales
+    from agents.planning.quantization import quantize_chain
 
     env = gym.make(env_id)
     _, info = env.reset(seed=3)

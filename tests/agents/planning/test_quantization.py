@@ -13,13 +13,10 @@ import pytest
 from helpers import reference_lloyd
 from scipy.cluster.vq import vq
 
-from agents.planning.quantization import (
-    QuantizedChain,
-    QuantizerConfig,
-    quantize_chain,
-    time_to_go_scales,
-    whitened_scales,
-)
+from agents.planning.metric_scales import time_to_go_scales, whitened_scales
+from agents.planning.quantization import quantize_chain
+from agents.planning.quantized_chain import QuantizedChain
+from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.models.targets import NCVTargetModel
 from bot_env.validation import ConfigError
 

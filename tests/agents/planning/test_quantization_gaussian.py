@@ -22,15 +22,12 @@ from agents.planning.gaussian_grids import (
     LearnEffort,
     gaussian_centers,
     learn_gaussian_grid,
-    normal_distortion_1d,
-    normal_quantizer_1d,
     standard_normal_grid,
 )
-from agents.planning.quantization import (
-    QuantizerConfig,
-    quantize_chain,
-    time_to_go_scales,
-)
+from agents.planning.metric_scales import time_to_go_scales
+from agents.planning.normal_1d import normal_distortion_1d, normal_quantizer_1d
+from agents.planning.quantization import quantize_chain
+from agents.planning.quantizer_config import QuantizerConfig
 from agents.planning.vq_kernels import clvq_pass, lloyd_step
 from bot_env.models.targets import NCVTargetModel
 from bot_env.validation import ConfigError
