@@ -103,8 +103,8 @@ class LearnedPolicy:
     mission : Mission
         The mission it acts in (its scenario must be the model's).
     spec : str
-        ``"ALGO:PATH"``, checked by :func:`agents.rl.policy.load_model` (run record, spaces,
-        VecNormalize statistics). A model trained on the planner features
+        ``"ALGO:PATH"``, checked by :func:`agents.rl.model_loading.load_model` (run record,
+        spaces, VecNormalize statistics). A model trained on the planner features
         (``observation_features="planner"``) is recognised by its observation space.
 
     Attributes
@@ -116,7 +116,7 @@ class LearnedPolicy:
     """
 
     def __init__(self, mission: Mission, spec: str, field: str = "rollout.model") -> None:
-        from agents.rl.policy import load_model
+        from agents.rl.model_loading import load_model
 
         self.algo, path = parse_model_spec(spec, field)
         self.path = Path(path)

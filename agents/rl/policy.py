@@ -11,8 +11,7 @@ folders that load). A model trained on the planner's observation features acts i
 envs: the agent computes those features itself (:meth:`RLAgent.model_observation`).
 
 **Loading a model runs code** (its files are pickles): load only models you trust
-(:mod:`agents.rl.model_loading`). The names of the two modules above that callers use are
-importable from here too.
+(:mod:`agents.rl.model_loading`).
 """
 
 from __future__ import annotations
@@ -26,51 +25,14 @@ from typing_extensions import override
 
 from agents.base import Agent, Info
 from agents.rl.algorithms import check_algo
-from agents.rl.model_loading import (
-    LoadedModel,
-    StaleStatisticsWarning,
-    UncheckedModelWarning,
-    check_model,
-    load_model,
-    scenario_spaces,
-    statistics_file,
-    stats_paths,
-    with_features,
-)
-from agents.rl.run_records import (
-    MANIFEST_KEYS,
-    RunRecord,
-    model_inside,
-    model_run_record,
-    read_manifest_records,
-    record_features,
-    record_n_envs,
-)
+from agents.rl.model_loading import load_model
 from bot_env.envs.decision_view import OBSERVATION_KEY
 from bot_env.mission import Mission
 from bot_env.sim.features import PlannerFeatures, feature_bounds, make_features
 from bot_env.sim.observation import observation_space
 from bot_env.validation import fail
 
-__all__ = [
-    "MANIFEST_KEYS",
-    "LoadedModel",
-    "RLAgent",
-    "RunRecord",
-    "StaleStatisticsWarning",
-    "UncheckedModelWarning",
-    "check_model",
-    "load_model",
-    "model_inside",
-    "model_run_record",
-    "read_manifest_records",
-    "record_features",
-    "record_n_envs",
-    "scenario_spaces",
-    "statistics_file",
-    "stats_paths",
-    "with_features",
-]
+__all__ = ["RLAgent"]
 
 
 def _env_label(env: gym.Env | Mission, mission: Mission) -> str:
@@ -94,7 +56,8 @@ class RLAgent(Agent):
     path : str or Path
         ``model.zip`` of a run with its ``vecnormalize.pkl``, ``best_model.zip`` with its
         ``best_model.vecnormalize.pkl``, ``models/<algo>/<env>/<seed>.zip`` with its
-        ``<seed>.vecnormalize.pkl``, or an rl-zoo3 model (:func:`statistics_file`).
+        ``<seed>.vecnormalize.pkl``, or an rl-zoo3 model
+        (:func:`~agents.rl.model_loading.statistics_file`).
     algo : str
         The algorithm (``ppo``, ``dqn``, ...).
     seed : int
@@ -107,7 +70,8 @@ class RLAgent(Agent):
     Attributes
     ----------
     run_record : RunRecord or None
-        What the model was trained on (None: no run record, see :func:`model_run_record`).
+        What the model was trained on (None: no run record, see
+        :func:`~agents.rl.run_records.model_run_record`).
     observation_features : str or None
         The features the agent appends to the env's observation (None: none).
     features : PlannerFeatures or None

@@ -16,7 +16,7 @@ from agents.experiments.manifest import (
     training_seed_ranges,
 )
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET
-from agents.rl.policy import model_run_record
+from agents.rl.run_records import model_run_record
 from bot_env.validation import ConfigError
 
 S1 = "bot_env/Scenario1-v0"

@@ -26,13 +26,9 @@ from agents.experiments.manifest import rl_specs, training_seed_ranges
 from agents.registry import make_agent
 from agents.rl.algorithms import algo_class
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET
-from agents.rl.policy import (
-    RLAgent,
-    UncheckedModelWarning,
-    check_model,
-    model_run_record,
-    with_features,
-)
+from agents.rl.model_loading import UncheckedModelWarning, check_model, with_features
+from agents.rl.policy import RLAgent
+from agents.rl.run_records import model_run_record
 from bot_env.sim.observation import observation_space
 from bot_env.validation import ConfigError
 

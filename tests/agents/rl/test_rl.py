@@ -12,7 +12,7 @@ from agents.cli import main
 from agents.experiments.evaluation import run_episode
 from agents.registry import make_agent
 from agents.rl.hyperparameters import load_hyperparameters
-from agents.rl.policy import UncheckedModelWarning
+from agents.rl.model_loading import UncheckedModelWarning
 from bot_env.validation import ConfigError
 
 STEPS = 2048

@@ -18,7 +18,7 @@ from helpers import ROOT
 
 import bot_env  # noqa: F401
 from agents.registry import make_agent, parse_agent_spec
-from agents.rl.policy import UncheckedModelWarning, check_model, scenario_spaces
+from agents.rl.model_loading import UncheckedModelWarning, check_model, scenario_spaces
 from bot_env.validation import ConfigError
 
 #: cheap acoustics for the shipped scenarios (coarse grid and solver): same spaces, same name

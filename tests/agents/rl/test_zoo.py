@@ -44,7 +44,7 @@ from agents.rl.hyperparameters import (
     split_run_settings,
     zoo_entry,
 )
-from agents.rl.policy import StaleStatisticsWarning, check_model, stats_paths
+from agents.rl.model_loading import StaleStatisticsWarning, check_model, stats_paths
 from agents.rl.zoo import (
     ZOO_ALGOS,
     load_zoo_yaml,
