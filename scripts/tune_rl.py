@@ -29,7 +29,8 @@ sys.path.insert(0, str(ROOT))
 
 from bot_env.validation import ConfigError  # noqa: E402
 
-ALGOS = ("maskable_ppo", "ppo", "dqn")  # agents.experiments.tuning.TUNABLE_ALGOS (checked there)
+# agents.experiments.tuning_space.TUNABLE_ALGOS (checked there)
+ALGOS = ("maskable_ppo", "ppo", "dqn")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -75,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         import bot_env  # noqa: F401  (registers the env ids)
-        from agents.experiments.tuning import StudyConfig, run_study
+        from agents.experiments.tuning import run_study
+        from agents.experiments.tuning_config import StudyConfig
 
         cfg = StudyConfig(
             algo=args.algo,
@@ -109,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    from agents.experiments.tuning import best_trial
+    from agents.experiments.tuning_record import best_trial
 
     best = best_trial(study)
     folder = cfg.study_dir

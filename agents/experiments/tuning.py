@@ -15,17 +15,18 @@ algorithm on one scenario and writes, in ``<out>/<algo>/<env>/<seed>/``:
   sampler and pruner settings, the search space, the seeds, library versions, every session's
   command and wall time, and a summary of the trials.
 
-A trial. The sampler draws a point of :func:`search_space`; :func:`hyperparameters` turns it
-into the algorithm's arguments, on top of the hyperparameter file's entry for the env (keys the
-space does not cover, e.g. ``normalize``, come from there). The model trains through the pieces
-of ``bot train`` (:func:`~agents.rl.training_envs.training_env_kwargs`,
+A trial. The sampler draws a point of :func:`search_space`;
+:func:`~agents.experiments.tuning_space.hyperparameters` turns it into the algorithm's
+arguments, on top of the hyperparameter file's entry for the env (keys the space does not
+cover, e.g. ``normalize``, come from there). The model trains through the pieces of ``bot
+train`` (:func:`~agents.rl.training_envs.training_env_kwargs`,
 :func:`~agents.rl.training_envs.normalized_training_env` on the native vector env, seeds ``seed
 .. seed + n_envs - 1``; :func:`~agents.rl.training_models.make_model` with the training seed).
-Every ``eval_every`` training steps, and once more at the end, :class:`HeldOutEvaluation` runs
-the deterministic policy on ``eval_episodes`` fixed held-out episodes, seeds ``EVAL_SEED_OFFSET
-+ seed`` onwards (never the comparison's 5000-5099), and reports their mean cost per step (dB,
-lower is better; ``cost = -return / (reward_scale * steps)`` as in
-:func:`agents.experiments.compare.learning_curve`).
+Every ``eval_every`` training steps, and once more at the end,
+:class:`~agents.experiments.tuning_trial.HeldOutEvaluation` runs the deterministic policy on
+``eval_episodes`` fixed held-out episodes, seeds ``EVAL_SEED_OFFSET + seed`` onwards (never the
+comparison's 5000-5099), and reports their mean cost per step (dB, lower is better; ``cost =
+-return / (reward_scale * steps)`` as in :func:`agents.experiments.compare.learning_curve`).
 
 Objective: minimise the held-out mean cost of the *final* policy (after ``timesteps`` steps),
 over the same ``eval_episodes`` episodes for every trial (common random numbers: the trials
@@ -48,7 +49,7 @@ trials each one sees depend on the order in which the others finish).
 The pieces: :mod:`~agents.experiments.tuning_config` (the settings, :class:`StudyConfig`),
 :mod:`~agents.experiments.tuning_space` (the search space), :mod:`~agents.experiments.tuning_trial`
 (a trial, :func:`objective`) and :mod:`~agents.experiments.tuning_record` (the record files);
-this module opens or resumes the study and runs its trials, and its names include theirs.
+this module opens or resumes the study and runs its trials.
 """
 
 from __future__ import annotations
@@ -72,34 +73,18 @@ from agents.experiments.tuning_record import (
     versions,
     write_record,
 )
-from agents.experiments.tuning_space import (
-    TUNABLE_ALGOS,
-    hyperparameters,
-    in_distribution,
-    sample,
-    search_space,
-    space_json,
-)
-from agents.experiments.tuning_trial import HeldOutEvaluation, objective
+from agents.experiments.tuning_space import in_distribution, search_space, space_json
+from agents.experiments.tuning_trial import objective
 from agents.rl.hyperparameters import load_hyperparameters, split_run_settings
 from bot_env.validation import ConfigError, fail
 
 __all__ = [
     "GRACE_S",
     "HEARTBEAT_S",
-    "TUNABLE_ALGOS",
-    "HeldOutEvaluation",
-    "StudyConfig",
-    "best_trial",
     "enqueue_best_of",
-    "hyperparameters",
-    "objective",
     "progress_line",
     "run_study",
-    "sample",
     "sampler_seed",
-    "search_space",
-    "write_record",
 ]
 
 #: Optuna's heartbeat: a trial whose process died is failed after ``grace`` seconds

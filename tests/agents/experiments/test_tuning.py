@@ -17,16 +17,10 @@ import pytest
 from helpers import ROOT
 
 import bot_env  # noqa: F401
-from agents.experiments.tuning import (
-    TUNABLE_ALGOS,
-    HeldOutEvaluation,
-    StudyConfig,
-    hyperparameters,
-    objective,
-    run_study,
-    sample,
-    search_space,
-)
+from agents.experiments.tuning import run_study
+from agents.experiments.tuning_config import StudyConfig
+from agents.experiments.tuning_space import TUNABLE_ALGOS, hyperparameters, sample, search_space
+from agents.experiments.tuning_trial import HeldOutEvaluation, objective
 from agents.rl.algorithms import algo_class
 from agents.rl.hyperparameters import load_hyperparameters, policy_kwargs, split_run_settings
 from bot_env.validation import ConfigError
@@ -242,7 +236,7 @@ def test_held_out_evaluation_equals_botenv_episodes():
     same (deterministic, normalized) policy score."""
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    from agents.rl.train import make_model
+    from agents.rl.training_models import make_model
 
     cfg = tiny("unused").checked()
     entry = hyperparameters("ppo", {**_ppo_point(), "net_arch": "small"}, 8, {})
