@@ -129,7 +129,7 @@ def _locked(manifest_path: Path) -> Iterator[None]:
 def _check_extension(earlier: dict, name: str, models: Path, config_dir: str | None) -> None:
     """Refuse, before training, a continuation that could not be joined to ``earlier``."""
     from agents.rl.hyperparameters import hyperparameter_file, load_hyperparameters
-    from agents.rl.train import CURVE_FIELDS
+    from agents.rl.training_callbacks import CURVE_FIELDS
 
     algo, env_kwargs = variant_algo(name)
     what = f"{name} {earlier['env']} seed {earlier['seed']}"

@@ -72,7 +72,7 @@ from agents.rl.training_envs import (
 from agents.rl.training_models import continued_model, make_model, training_steps
 from bot_env.validation import as_int, fail
 
-__all__ = ["CURVE_FIELDS", "LOG_INTERVALS", "make_model", "train"]
+__all__ = ["LOG_INTERVALS", "train"]
 
 #: SB3's default ``log_interval`` except DQN's: 4 episodes would print a table every 160 steps
 LOG_INTERVALS = {"dqn": 100}

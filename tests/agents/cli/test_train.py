@@ -21,7 +21,7 @@ import yaml
 import bot_env  # noqa: F401
 from agents.cli import main
 from agents.registry import make_agent
-from agents.rl.train import CURVE_FIELDS
+from agents.rl.training_callbacks import CURVE_FIELDS
 
 S1 = "bot_env/Scenario1-v0"
 RUNS = Path("ppo") / "bot_env_Scenario1-v0"
