@@ -106,7 +106,7 @@ def render_record_gif(
         episode_frames,
         save_gif,
     )
-    from bot_env.render.episode import check_record
+    from bot_env.render.checks import check_record
 
     record = check_record(record)
     out = check_gif_out(out)

@@ -39,9 +39,7 @@ frames and files. The panels are drawn by :mod:`bot_env.render.top_view`,
 :mod:`bot_env.render.time_panels` (depth and cost) and :mod:`bot_env.render.field_panels` on
 the limits of :mod:`bot_env.render.layout`; the arguments are checked by
 :mod:`bot_env.render.checks` and the drawn numbers computed by
-:mod:`bot_env.render.quantities`. The names callers use from here (``check_record``,
-``check_reference``, ``cost_by_depth``, ``ellipse_times``, ``ranges_m``, ``episode_layout``,
-``EpisodeLayout``) are imported from those modules.
+:mod:`bot_env.render.quantities`.
 
 Matplotlib is imported lazily (inside the functions).
 """
@@ -63,14 +61,7 @@ from bot_env.render.checks import (
     check_world,
 )
 from bot_env.render.field_panels import draw_field_panels
-from bot_env.render.layout import (
-    COST_HEADROOM,
-    ELLIPSES_PER_EPISODE,
-    TOP_VIEW_ASPECT,
-    EpisodeLayout,
-    episode_layout,
-)
-from bot_env.render.quantities import cost_by_depth, ellipse_times, ranges_m
+from bot_env.render.layout import episode_layout
 from bot_env.render.style import DEFAULT_TL_RANGE_DB, TL_CMAP
 from bot_env.render.time_panels import draw_cost_panel, draw_depth_panel
 from bot_env.render.top_view import draw_top_view
@@ -83,20 +74,10 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
-    "COST_HEADROOM",
     "DEFAULT_FIGSIZE",
-    "ELLIPSES_PER_EPISODE",
-    "TOP_VIEW_ASPECT",
     "EpisodeFigure",
-    "EpisodeLayout",
-    "check_record",
-    "check_reference",
-    "cost_by_depth",
     "draw_episode",
-    "ellipse_times",
-    "episode_layout",
     "figure_to_rgb",
-    "ranges_m",
     "render_frame",
     "save_episode_png",
 ]
@@ -172,7 +153,7 @@ def draw_episode(
         Names of the two in titles and legends (e.g. ``"mdp"`` and ``"oracle"``).
     ellipse_every : int, optional
         Draw a TMA 2-sigma ellipse every this many recorded times (and at the latest time);
-        default: about ``ELLIPSES_PER_EPISODE`` along the whole record.
+        default: about :data:`~bot_env.render.layout.ELLIPSES_PER_EPISODE` along the record.
     figsize : (float, float)
         Figure size (inches).
 

@@ -10,13 +10,9 @@ import numpy as np
 import pytest
 
 import bot_env  # noqa: F401  (registers the envs)
-from bot_env.render.episode import (
-    check_reference,
-    cost_by_depth,
-    draw_episode,
-    ellipse_times,
-    ranges_m,
-)
+from bot_env.render.checks import check_reference
+from bot_env.render.episode import draw_episode
+from bot_env.render.quantities import cost_by_depth, ellipse_times, ranges_m
 from bot_env.validation import ConfigError
 
 
