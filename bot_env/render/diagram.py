@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # matplotlib is imported lazily, only when a figure is drawn
     from matplotlib.collections import QuadMesh
     from matplotlib.figure import Figure
 
-__all__ = ["DEFAULT_TL_RANGE_DB", "TL_CMAP", "check_window", "draw_tl_diagram"]
+__all__ = ["check_window", "draw_tl_diagram"]
 
 
 def draw_tl_diagram(
