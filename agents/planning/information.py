@@ -55,22 +55,12 @@ def measurement_jacobian(
 
 @dataclass(frozen=True)
 class _Recursion:
-    """The fixed parts of the information recursion for one target's track.
+    """The fixed parts of one track's information recursion.
 
-    Attributes
-    ----------
-    f, q : np.ndarray, shape (5, 5)
-        The TMA's transition matrix and process noise over one step.
-    r_inv : np.ndarray, shape (2, 2)
-        Inverse of the measurement noise covariance.
-    means : list of np.ndarray, shape (5,)
-        The track's mean now and predicted after each of the next T steps.
-    cov0 : np.ndarray, shape (5, 5)
-        The track's covariance now.
-    sound_speed : float
-        The TMA's sound speed (m/s).
-    se_offset : float
-        Signal excess (dB) of the target's source level at zero loss.
+    ``f`` and ``q`` (5, 5): the TMA's transition and process noise over a step; ``r_inv``
+    (2, 2): the inverse measurement covariance; ``means``: the track's mean (5,) now and after
+    each of the next T steps; ``cov0`` (5, 5): its covariance now; ``sound_speed`` (m/s);
+    ``se_offset``: the signal excess (dB) of the target's source level at zero loss.
     """
 
     f: np.ndarray

@@ -244,11 +244,7 @@ def _given_priors(
 ) -> tuple[float, float, tuple[Array, Array]]:
     """:func:`initial_state`'s r0, sr (m) and velocity moments: as given, or the config's.
 
-    Raises
-    ------
-    ConfigError
-        If one is missing while the config says ``"auto"`` (it must come from
-        :func:`velocity_prior` or :func:`range_prior`).
+    A :class:`ConfigError` if one is missing where the config says ``"auto"``.
     """
     if velocity is None:
         if config.auto_velocity:
