@@ -1,29 +1,19 @@
 """``bot compare``: every agent, classical and learned, on every scenario, on common seeds.
 
-One experiment file (``configs/experiments/paper.yaml``, :mod:`agents.experiments.experiment`)
-names the envs, the agents, the RL models and the seeds; :func:`run_compare` evaluates them
-(in parallel through :mod:`agents.experiments.parallel`), aggregates, draws and writes a
-report in Markdown and HTML (:mod:`agents.experiments.report_sections`):
-
-* per scenario, the table of mean cost ± 95% CI, regret against the oracle, the paired
-  difference against the planner with a t-test and a Wilcoxon signed-rank p-value,
-  detection and counter-detection %, TMA RMSE; a bar chart of the regrets; the RL learning
-  curves against the planner's level; one episode drawn like the paper's figures and its
-  animation, from the record the evaluation kept (the episode is not run again);
-* compute: the planner's replanning and decision times, the RL policies' training steps,
-  training wall time and inference time;
-* the fairness statement.
-
-An RL algorithm is evaluated with each of its trained models (one per training seed) on
-every episode; its cost on an episode is the mean over its models, so it stays paired with
-the other agents, and the spread between its models is reported beside it.
+One experiment file (:mod:`agents.experiments.experiment`) names the envs, the agents, the RL
+models and the seeds; :func:`run_compare` evaluates them (:mod:`agents.experiments.parallel`),
+aggregates, draws and writes the report (:mod:`agents.experiments.report_sections`). An RL
+algorithm is evaluated with each of its trained models (one per training seed) on every
+episode; its cost on an episode is the mean over its models, so it stays paired with the other
+agents, and the spread between its models is reported beside it.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -36,7 +26,6 @@ from agents.experiments.evaluation import (
     EpisodeResult,
     Evaluation,
     cached_env,
-    evaluate_jobs,
     run_evaluation,
     write_results,
 )
@@ -64,7 +53,7 @@ from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
 from bot_env.registration import check_env_ids
-from bot_env.validation import ConfigError, as_int
+from bot_env.validation import ConfigError, as_int, fail
 
 
 @dataclass(frozen=True)
@@ -78,12 +67,7 @@ class ParallelSettings:
 
     def kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :func:`~agents.experiments.parallel.run_jobs`."""
-        return {
-            "workers": self.workers,
-            "backend": self.backend,
-            "ray_address": self.ray_address,
-            "progress": self.progress,
-        }
+        return asdict(self)
 
 
 def run_compare(
@@ -108,15 +92,9 @@ def run_compare(
     Everything is checked before anything runs (the ``out`` folder, agents, envs, models of
     every scenario); then all (env, agent, seeds) jobs and the figure jobs go to one
     :func:`~agents.experiments.parallel.run_jobs` call each, on one Ray session when
-    ``backend="ray"``. ``out`` is a run folder (:mod:`agents.experiments.outputs`): new or
-    empty unless ``overwrite`` (delete a previous run's files first) or ``resume`` (finish
-    an interrupted run of the same settings: the episodes of its ``episodes.jsonl`` are not
-    run again; the figure episodes are, for their records); each finished episode is
-    appended to ``episodes.jsonl``. ``reuse``: another run folder whose episodes of the
-    (env, agent) pairs it ran with the same spec, model file and version are taken instead
-    of run, once the first episode of each such pair, run again, came out the same
-    (:mod:`agents.experiments.reuse`; e.g. after retraining one RL algorithm); they are
-    copied into ``out``'s ``episodes.jsonl``, and ``run.json`` and the report say so.
+    ``backend="ray"``. ``out`` is a run folder, ``overwrite`` and ``resume`` as in
+    :mod:`agents.experiments.outputs`; ``reuse``: an earlier run folder whose unchanged pairs'
+    episodes are taken instead of run (:mod:`agents.experiments.reuse`).
 
     Returns
     -------
@@ -146,9 +124,8 @@ def run_compare(
 class _Plan:
     """What a comparison runs, checked before anything runs (:func:`_plan`).
 
-    ``rl_info``: per env, per RL algorithm, its models; ``pairs_by_env``: the ``(label,
-    spec)`` pairs of each env (the RL models one by one); ``digests``: the model files'
-    digests; ``seeds``: the episode seeds; ``settings``: what ``run.json`` records.
+    ``rl_info``: per env, per RL algorithm, its models; ``pairs_by_env``: each env's ``(label,
+    spec)`` pairs (the RL models one by one); ``settings``: what ``run.json`` records.
     """
 
     n_episodes: int
@@ -212,14 +189,14 @@ def _start(
     run again) before anything is written, then copied into this folder and recorded.
     """
     reused = None
-    if reuse is not None:  # checked (one episode per pair re-run) before anything is written
+    if reuse is not None:
         reused = reusable_episodes(
             reuse, out, plan.pairs_by_env, plan.digests, bot_env.__version__, plan.seeds
         )
         checked = spot_check(
             reused,
             plan.pairs_by_env,
-            lambda pairs, seed: evaluate_jobs(pairs, 1, seed, **parallel.kwargs()),
+            lambda pairs, seed: run_evaluation(pairs, 1, seed, **parallel.kwargs()).results,
         )
     done = folder.start(plan.settings)
     if reused is not None:
@@ -291,39 +268,31 @@ def _write_compare_report(
     return write_report(blocks, out, "bot_env comparison")
 
 
-class _ray_session:
+@contextmanager
+def _ray_session(parallel: ParallelSettings) -> Iterator[None]:
     """Start Ray for the comparison if asked for and not running; shut it down after."""
+    started = False
+    if parallel.backend == "ray":
+        import ray
 
-    def __init__(self, parallel: ParallelSettings) -> None:
-        self.parallel = parallel
-        self.started = False
-
-    def __enter__(self) -> _ray_session:
-        if self.parallel.backend == "ray":
-            import ray
-
-            if not ray.is_initialized():
-                address = self.parallel.ray_address
-                kwargs = {"address": address} if address else {"num_cpus": self.parallel.workers}
-                try:
-                    ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
-                except ConnectionError as err:  # no cluster at that address
-                    from bot_env.validation import fail
-
-                    raise fail(
-                        "ray-address",
-                        address,
-                        "the address of a running Ray cluster (start one with `ray start "
-                        "--head`), or leave --ray-address out for a local Ray "
-                        f"(Ray: {' '.join(str(err).split())})",
-                    ) from None
-                self.started = True
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        if self.started:
-            import ray
-
+        if not ray.is_initialized():
+            address = parallel.ray_address
+            kwargs = {"address": address} if address else {"num_cpus": parallel.workers}
+            try:
+                ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+            except ConnectionError as err:  # no cluster at that address
+                raise fail(
+                    "ray-address",
+                    address,
+                    "the address of a running Ray cluster (start one with `ray start "
+                    "--head`), or leave --ray-address out for a local Ray "
+                    f"(Ray: {' '.join(str(err).split())})",
+                ) from None
+            started = True
+    try:
+        yield
+    finally:
+        if started:
             ray.shutdown()
 
 
@@ -341,7 +310,9 @@ def _evaluate(
     resumed run's) are not run again, except the drawn ones (for their records).
     """
     m = config.media
-    drawn = [m.agent] + ([ORACLE_AGENT] if _draws_oracle(config) else [])
+    # the episode figures show the oracle dashed beside the drawn agent (when it is run)
+    draws_oracle = ORACLE_AGENT in config.labels and m.agent != ORACLE_AGENT
+    drawn = [m.agent] + ([ORACLE_AGENT] if draws_oracle else [])
     wanted = [(e, agent, m.seed) for e in config.envs for agent in drawn]
     evaluation = run_evaluation(
         pairs_by_env,
@@ -382,7 +353,7 @@ def _draw_media(
         reference = evaluation.records.get((env_id, ORACLE_AGENT, m.seed))
         stem = media_stem(env_id, m.agent, m.seed)
         jobs.append((record, stem, animate, m.fps, m.every, m.colors, m.agent, reference))
-    drawn = run_jobs(_media_job, jobs, desc="figures", **parallel.kwargs())
+    drawn = run_jobs(episode_media, jobs, desc="figures", **parallel.kwargs())
     media = {}
     for env_id, d in zip(config.envs, drawn, strict=True):
         for name, data in d["files"].items():
@@ -395,27 +366,6 @@ def _draw_media(
             "mean_cost": d["mean_cost"],
         }
     return media
-
-
-def _draws_oracle(config: ExperimentConfig) -> bool:
-    """Whether the episode figures show the oracle beside the drawn agent (when it is run)."""
-    return ORACLE_AGENT in config.labels and config.media.agent != ORACLE_AGENT
-
-
-def _media_job(
-    record: EpisodeRecord,
-    stem: str,
-    animate: bool,
-    fps: float,
-    every: int,
-    colors: int | None,
-    label: str,
-    reference: EpisodeRecord | None,
-) -> dict[str, Any]:
-    """One figure job (positional, for :func:`run_jobs`): the drawn agent, the oracle dashed."""
-    return episode_media(
-        record, stem, animate, fps, every, colors, label=label, reference=reference
-    )
 
 
 def aggregate_results(
@@ -537,8 +487,7 @@ def learning_curve(
     The CSV holds the mean evaluation episode return; the env's reward is
     ``-reward_scale * cost`` per step, so cost = -return / (reward_scale * steps).
     """
-    data = np.genfromtxt(path, delimiter=",", names=True)
-    data = np.atleast_1d(data)
+    data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True))
     return data["timesteps"], -data["mean_reward"] / (reward_scale * steps_per_episode)
 
 

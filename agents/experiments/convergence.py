@@ -3,13 +3,9 @@
 A run is *converged* when the last ``tail`` share of its training budget (30% by default)
 improves its held-out mean cost by less than ``threshold`` dB (0.1 by default). The held-out
 cost is measured at evaluation points (``learning_curve.csv``: the deterministic policy on the
-same held-out episodes at every point, as the training's evaluation callback re-seeds its env
-before each evaluation (``agents.rl.training_callbacks.CostEvalCallback``), so the points are
-paired over episodes and their scatter is the policy's own change, not the episodes'; runs
-trained before that re-seeding saw new episodes at every point, and the episodes' spread widened
-their trend's interval: docs/rl.md). One evaluation is noisy, so the
-improvement over the tail is read off the least-squares line through every point of the tail,
-not off its two ends::
+same held-out episodes at every point, ``agents.rl.training_callbacks.CostEvalCallback``;
+docs/rl.md). One evaluation is noisy, so the improvement over the tail is read off the
+least-squares line through every point of the tail, not off its two ends::
 
     improvement = -slope * (t_end - t_start)          (dB; > 0: the cost still falls)
 
@@ -91,14 +87,9 @@ def tail_trend(
     after : float or None
         Only the evaluations after this training step are fitted, when that is later than
         the tail's start: for a run continued from an earlier one (``train_baselines.py
-        --extend``), whose own evaluations replay one set of held-out episodes that the
-        earlier run's points may not share. The improvement is still the fitted slope over
-        the whole tail, ``(1 - tail) * end`` to ``end`` (so the criterion is not loosened
-        by a shorter span), and ``n_points`` counts the fitted points.
-
-    Returns
-    -------
-    TailTrend
+        --extend``), whose earlier points may be on other held-out episodes. The improvement
+        is still the fitted slope over the whole tail (the criterion is not loosened by a
+        shorter span), and ``n_points`` counts the fitted points.
 
     Raises
     ------

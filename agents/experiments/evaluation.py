@@ -76,7 +76,7 @@ def play_episode(
     """Run one episode of ``agent`` from ``env.reset(seed=seed)``; its result and record.
 
     ``progress``: a tqdm bar over the episode's steps (True always, None only on a terminal,
-    False never: the default, as evaluations run many episodes).
+    False never).
     """
     base = unwrap(env)
     obs, info = env.reset(seed=seed)
@@ -198,10 +198,9 @@ def _plan_jobs(
     done: Mapping[_Key, EpisodeResult],
     wanted: set[_Key],
 ) -> tuple[list[tuple[Any, ...]], list[tuple[str, str]]]:
-    """The :func:`run_episodes` jobs of :func:`run_evaluation`, and each one's (env id, label).
+    """The :func:`run_episodes` jobs (``chunk`` seeds each) and each one's (env id, label).
 
-    An episode runs unless its result is in ``done`` and its record is not ``wanted``; each
-    (env, agent)'s episodes are cut into jobs of ``chunk`` seeds.
+    An episode runs unless its result is in ``done`` and its record is not ``wanted``.
     """
     jobs, keys = [], []
     for env_id, pairs in pairs_by_env.items():
@@ -286,8 +285,7 @@ def run_evaluation(
     Returns
     -------
     Evaluation
-        Results ordered by env, agent, then seed (whatever order the jobs finish in), the
-        same whether episodes come from ``done`` or are run.
+        Results ordered by env, agent, then seed (whatever order the jobs finish in).
     """
     from agents.experiments.parallel import run_jobs
 
@@ -314,16 +312,6 @@ def run_evaluation(
         on_result=finished,
     )
     return _assemble(pairs_by_env, seeds, keys, parts, done)
-
-
-def evaluate_jobs(
-    pairs_by_env: Mapping[str, Sequence[tuple[str, Any]]],
-    episodes: int,
-    seed: int = 0,
-    **kwargs: Any,
-) -> list[EpisodeResult]:
-    """:func:`run_evaluation`'s results only."""
-    return run_evaluation(pairs_by_env, episodes, seed, **kwargs).results
 
 
 def evaluate(
@@ -365,7 +353,7 @@ def evaluate(
     env = cached_env(env_id, env_kwargs)
     for _, spec in pairs:
         make_agent(spec, env)  # fail fast on a bad name or model
-    return evaluate_jobs(
+    return run_evaluation(
         {env_id: pairs},
         episodes,
         seed,
@@ -375,7 +363,7 @@ def evaluate(
         backend=backend,
         ray_address=ray_address,
         chunk=chunk,
-    )
+    ).results
 
 
 def write_results(results: Sequence[EpisodeResult], rows: Sequence[dict], out: Path) -> None:

@@ -1,11 +1,8 @@
 """Figures of the comparison report: regret bars and RL learning curves (matplotlib, Agg).
 
-Both charts carry their own legend. In the learning curves the reference levels (planner,
-CE-MPC, oracle) often coincide within a line width (scenarios 1-2): each has its own colour,
-line style and marker (the markers of coincident levels alternate along the line rather than
-cover each other), and its value is written at the right edge, the labels spread apart when
-the levels are close. The final policies' markers at a shared training budget are spread
-sideways for the same reason.
+In the learning curves the reference levels (planner, CE-MPC, oracle) often coincide within a
+line width (scenarios 1-2), so each has its own colour, line style and marker, the markers of
+coincident levels alternate along the line, and the labels at the right edge are spread apart.
 """
 
 from __future__ import annotations
@@ -106,12 +103,6 @@ def regret_figure(
         Title.
     classical : sequence of str
         Agents drawn grey (the planner ``mdp*`` is red, the rest — the RL policies — blue).
-        The legend under the chart names the colours present, the error bar and the zero
-        line (the oracle).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
     """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -217,30 +208,24 @@ def learning_curve_figure(
     curves : mapping algo -> list of (steps, cost)
         One curve per training seed; drawn thin, with their mean drawn thick.
     levels : mapping agent -> float
-        Horizontal lines (dB), e.g. the planner, CE-MPC and the oracle: each with its own
-        colour, line style and marker (``LEVEL_STYLES``), its name and value written at the
-        right edge (labels spread apart where the levels are close).
+        Horizontal lines (dB), e.g. the planner, CE-MPC and the oracle (``LEVEL_STYLES``),
+        each named with its value at the right edge.
     env_id : str
         Title.
     finals : mapping algo -> (training steps, cost in dB), optional
-        The final policies' mean cost on the comparison's episodes, drawn in the algorithm's
-        colour at its training budget, one marker shape per algorithm (``FINAL_MARKERS``);
-        markers at the same budget are spread sideways so that none hides another (the
-        curves are on each run's own held-out episodes, so the two can differ).
+        The final policies' mean cost on the comparison's episodes, drawn at the training
+        budget, one marker shape per algorithm (``FINAL_MARKERS``), those at the same budget
+        spread sideways.
     trends : mapping algo -> list of TailTrend or None, optional
         Each run's convergence trend (:func:`agents.experiments.convergence.tail_trend`, in
-        the order of ``curves[algo]``): its fitted line drawn dashed over the tail, and the
-        legend entry counts the flat runs ("flat k/n").
+        the order of ``curves[algo]``), drawn dashed over the tail; the legend counts the
+        flat runs ("flat k/n").
 
     Notes
     -----
     When the longest run is at least ``LOG_STEPS_RATIO`` times as long as the shortest (DQN at
     3·10⁷ steps beside MaskablePPO at 3·10⁶ in scenario 1), the step axis is logarithmic, so
     that the shorter runs' tails stay readable; otherwise it is linear from 0.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
@@ -289,10 +274,7 @@ def _draw_runs(
     finals: Mapping[str, tuple[int, float]],
     trends: Mapping[str, Sequence[TailTrend | None]],
 ) -> tuple[list, float]:
-    """Each run thin, each algorithm's mean thick, the runs' fitted trends dashed.
-
-    Returns the legend handles of the algorithms and the largest step drawn (at least 1).
-    """
+    """Each run thin, each algorithm's mean thick, the trends dashed; handles and largest step."""
     from matplotlib.lines import Line2D
 
     handles: list = []
@@ -374,6 +356,7 @@ def _draw_levels(ax: Any, levels: Mapping[str, float], axis: _StepAxis) -> list:
     handles: list = []
     for j, name in enumerate(levels):
         color, ls, marker = LEVEL_STYLES.get(name, LEVEL_OTHER)
+        face = "none" if marker not in ("x", "+") else color
         ax.plot(
             xs,
             np.full_like(xs, levels[name]),
@@ -383,7 +366,7 @@ def _draw_levels(ax: Any, levels: Mapping[str, float], axis: _StepAxis) -> list:
             marker=marker,
             markersize=5,
             markevery=(j % 3, 3),
-            markerfacecolor="none" if marker not in ("x", "+") else color,
+            markerfacecolor=face,
             zorder=4,
         )
         handles.append(
@@ -393,7 +376,7 @@ def _draw_levels(ax: Any, levels: Mapping[str, float], axis: _StepAxis) -> list:
                 color=color,
                 linestyle=ls,
                 marker=marker,
-                markerfacecolor="none" if marker not in ("x", "+") else color,
+                markerfacecolor=face,
                 label=f"{name} {levels[name]:.2f} dB",
             )
         )

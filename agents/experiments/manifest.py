@@ -1,17 +1,10 @@
 """The trained RL models of a comparison: ``models/manifest.json`` and the seeds they used.
 
-``scripts/train_baselines.py`` writes one record per model (algorithm, env, training seed,
-steps, wall time, the model's path relative to the folder; a variant's records, such as
-``maskable_ppo_planner``'s, also carry ``name`` and their ``env_kwargs``). :func:`rl_specs`
-turns the records of an env into agent specs, one row per algorithm or variant name;
-:func:`training_seed_ranges` gives the integer env seeds the runs reset with, so that a
-comparison can check its evaluation seeds are disjoint from them (:func:`seed_overlaps`, the
-one check of ``bot compare`` and ``bot eval``).
-
-Every record is checked when the manifest is read (the required keys and their types,
-:func:`agents.rl.run_records.read_manifest_records`), and its model must lie inside the models
-folder (a relative path, no ``..``, no link out of it): loading a model runs the pickles in
-its files, so a manifest may only point at files the folder itself holds.
+``scripts/train_baselines.py`` writes one record per model, checked when read
+(:func:`agents.rl.run_records.read_manifest_records`: keys, types, the model inside the
+folder). :func:`rl_specs` turns the records of an env into agent specs, one row per algorithm
+or variant name; :func:`training_seed_ranges` gives the integer env seeds the runs reset with,
+which the evaluation seeds must avoid (:func:`seed_overlaps`).
 """
 
 from __future__ import annotations
@@ -39,8 +32,7 @@ def seed_ranges(train_seed: int, n_envs: int) -> list[tuple[int, int]]:
 def seed_overlaps(ranges: Sequence[tuple[int, int]], lo: int, hi: int) -> list[tuple[int, int]]:
     """The ranges of ``ranges`` that meet the seeds ``lo .. hi`` (inclusive), sorted, unique.
 
-    The one test of ``bot compare`` (its fairness statement warns) and ``bot eval`` (which
-    refuses) for "were these episodes seen in training or in model selection".
+    ``bot compare``'s fairness statement warns of them, ``bot eval`` refuses them.
     """
     return sorted({(a, b) for a, b in ranges if a <= hi and lo <= b})
 
@@ -65,11 +57,7 @@ def resolve_models(models: Path) -> Path:
 
 
 def read_manifest(models: Path) -> list[dict]:
-    """The checked records of ``models/manifest.json`` (``scripts/train_baselines.py``).
-
-    See :func:`agents.rl.run_records.read_manifest_records`: required keys and types, and each
-    record's model inside the folder.
-    """
+    """The records of ``models/manifest.json``, checked by ``read_manifest_records``."""
     return read_manifest_records(resolve_models(models) / "manifest.json")
 
 
@@ -125,11 +113,7 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
 
 
 def training_seed_ranges(rl_info: dict[str, dict[str, list[dict]]]) -> list[tuple[int, int]]:
-    """Integer env seeds the RL runs of ``rl_info`` reset with, as inclusive ranges.
-
-    :func:`seed_ranges` of each model (:func:`rl_specs` records; ``n_envs`` from the record,
-    else the hyperparameter file).
-    """
+    """:func:`seed_ranges` of every model of ``rl_info`` (``n_envs``: the record's or the file)."""
     ranges = []
     for env_id, by_algo in rl_info.items():
         for algo, models in by_algo.items():

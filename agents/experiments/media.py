@@ -11,13 +11,10 @@ from __future__ import annotations
 import re
 import tempfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from agents.registry import ORACLE_AGENT
 from bot_env.record import EpisodeRecord
-
-if TYPE_CHECKING:
-    from bot_env.world import World
 
 REPORT_FIGURE_DPI = 80  # the 13 x 5.4 in figure at 1040 x 432 px: its smallest text ~8 px
 
@@ -35,7 +32,6 @@ def episode_media(
     fps: float,
     every: int = 1,
     colors: int | None = None,
-    *,
     label: str | None = None,
     reference: EpisodeRecord | None = None,
     reference_label: str = ORACLE_AGENT,
@@ -68,48 +64,27 @@ def episode_media(
         ``files`` (name -> bytes), ``stem`` and ``mean_cost`` (dB, the episode's mean stage
         cost over its controlled steps).
     """
+    from bot_env.render.episode import save_episode_png
     from bot_env.world import World
 
     world = World(record.scenario)
     names: dict[str, Any] = {"reference": reference, "reference_label": reference_label}
     if label is not None:
         names["label"] = label
-    files: dict[str, bytes] = {}
     with tempfile.TemporaryDirectory() as tmp:
-        files.update(_episode_png(record, world, Path(tmp) / f"{stem}.png", names))
+        png = save_episode_png(
+            record, Path(tmp) / f"{stem}.png", world, dpi=REPORT_FIGURE_DPI, **names
+        )
+        files = {png.name: png.read_bytes()}
         if animate:
-            files.update(
-                _episode_gif(record, world, Path(tmp) / f"{stem}.gif", fps, every, colors, names)
-            )
+            from bot_env.render.animation import DEFAULT_COLORS, episode_frames, save_gif
+
+            frames = episode_frames(record, world, every=every, **names)
+            colors = DEFAULT_COLORS if colors is None else colors
+            gif = Path(save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=colors))
+            files[gif.name] = gif.read_bytes()
     return {
         "files": files,
         "stem": stem,
         "mean_cost": float(record.controlled_costs().mean()),
     }
-
-
-def _episode_png(
-    record: EpisodeRecord, world: World, path: Path, names: dict[str, Any]
-) -> dict[str, bytes]:
-    """The episode's figure, written to ``path``: ``{file name: bytes}``."""
-    from bot_env.render.episode import save_episode_png
-
-    png = save_episode_png(record, path, world, dpi=REPORT_FIGURE_DPI, **names)
-    return {png.name: png.read_bytes()}
-
-
-def _episode_gif(
-    record: EpisodeRecord,
-    world: World,
-    path: Path,
-    fps: float,
-    every: int,
-    colors: int | None,
-    names: dict[str, Any],
-) -> dict[str, bytes]:
-    """The episode's animation, written to ``path``: ``{file name: bytes}``."""
-    from bot_env.render.animation import DEFAULT_COLORS, episode_frames, save_gif
-
-    frames = episode_frames(record, world, every=every, **names)
-    gif = save_gif(frames, path, fps=fps, colors=DEFAULT_COLORS if colors is None else colors)
-    return {Path(gif).name: Path(gif).read_bytes()}

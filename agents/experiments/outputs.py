@@ -1,35 +1,16 @@
 """Where the ``bot`` commands write: paths checked before any work, run folders kept whole.
 
 Every command that writes checks its output path before it runs anything
-(:func:`check_out_dir` for a folder, :func:`check_out_file` for a file): a path under an
-existing regular file, or in a folder that cannot be written, is a one-line
-:class:`~bot_env.validation.ConfigError` naming the option, the path and why — never an
-``OSError`` after minutes of work. The checks create nothing (a probe directory is made and
-removed at once).
+(:func:`check_out_dir`, :func:`check_out_file`; they create nothing): a bad path is a one-line
+:class:`~bot_env.validation.ConfigError` naming the option, the path and why, never an
+``OSError`` after minutes of work.
 
-The folder of ``bot eval`` and ``bot compare`` is a *run folder* (:class:`RunFolder`):
-
-``run.json``
-    The resolved settings of the run (command, envs, agents with their model files' SHA-256,
-    episodes, seeds, version), written before the first episode; with ``--reuse``, also the
-    ``reused`` list (:mod:`agents.experiments.reuse`: what came from which earlier run).
-``episodes.jsonl``
-    One line per finished episode, the :class:`~agents.experiments.evaluation.EpisodeResult`
-    as a dict (its ``env_id``, ``agent`` label and ``seed`` identify it), appended, flushed and
-    synced as each episode finishes; an interrupted run keeps what it finished.
-
-A folder that is not empty is refused unless the command is given
-
-``--overwrite``
-    start afresh: the files this module knows the commands write (:data:`OUTPUT_PATTERNS`,
-    top level only) are deleted first and anything else is left where it is, so no stale
-    figure or table of an older run is mixed with the new ones, and no file of the user's is
-    lost;
-``--resume``
-    finish an interrupted run: ``run.json`` must hold the same settings (else a one-line error
-    saying which differ); the episodes of ``episodes.jsonl`` are not run again (a line cut by a
-    crash is dropped), the others are, and the final outputs are the ones an uninterrupted run
-    writes (the stored episodes keep their measured times).
+The folder of ``bot eval`` and ``bot compare`` is a *run folder* (:class:`RunFolder`,
+docs/method.md): ``run.json`` holds the run's resolved settings (and, with ``--reuse``, the
+``reused`` list); ``episodes.jsonl`` one :class:`~agents.experiments.evaluation.EpisodeResult`
+per line, appended as each episode finishes. A folder that is not empty is refused unless
+``--overwrite`` (delete the files of :data:`OUTPUT_PATTERNS` first, top level only) or
+``--resume`` (the same settings: the episodes of ``episodes.jsonl`` are not run again).
 """
 
 from __future__ import annotations
@@ -80,31 +61,29 @@ def _nearest_existing(path: Path) -> Path:
     return Path(".")  # pragma: no cover - a relative path's last parent "." exists
 
 
-def _probe(folder: Path, shown: Path, field: str, allowed: str) -> None:
-    """Make and remove a directory in ``folder``: the one sure test that it can be written."""
-    try:
-        os.rmdir(tempfile.mkdtemp(prefix=".bot-probe-", dir=folder))
-    except OSError as err:
-        why = err.strerror or type(err).__name__
-        raise ConfigError(
-            f"{field}: got {str(shown)!r}, which cannot be written: {folder} is not writable "
-            f"({why}); allowed: {allowed}"
-        ) from None
-
-
 def _check_folder(folder: Path, shown: Path, field: str, allowed: str) -> None:
-    """``folder`` is a writable directory, or can be created as one."""
+    """``folder`` is a writable directory, or can be created as one.
+
+    Writable is tested by making and removing a directory in its nearest existing ancestor.
+    """
     existing = _nearest_existing(folder)
     if not existing.is_dir():
         raise ConfigError(
             f"{field}: got {str(shown)!r}, but {existing} is a file, not a folder; "
             f"allowed: {allowed}"
         )
-    _probe(existing, shown, field, allowed)
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".bot-probe-", dir=existing))
+    except OSError as err:
+        why = err.strerror or type(err).__name__
+        raise ConfigError(
+            f"{field}: got {str(shown)!r}, which cannot be written: {existing} is not writable "
+            f"({why}); allowed: {allowed}"
+        ) from None
 
 
 def check_out_dir(path: str | Path, field: str = "out") -> Path:
-    """Check that the folder ``path`` exists and is writable, or can be created; creates nothing.
+    """Check that the folder ``path`` is writable or can be created; returns it as a Path.
 
     Parameters
     ----------
@@ -112,10 +91,6 @@ def check_out_dir(path: str | Path, field: str = "out") -> Path:
         The output folder.
     field : str
         The option named in the error (``out`` for ``--out``).
-
-    Returns
-    -------
-    Path
 
     Raises
     ------
@@ -129,7 +104,7 @@ def check_out_dir(path: str | Path, field: str = "out") -> Path:
 
 
 def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out") -> Path:
-    """Check that the file ``path`` can be written (its folder may be created); creates nothing.
+    """Check that the file ``path`` can be written (its folder may be created); returns it.
 
     Parameters
     ----------
@@ -139,10 +114,6 @@ def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out"
         The allowed suffixes, lower case with the dot (``".png"``); compared case-blind.
     field : str
         The option named in the error.
-
-    Returns
-    -------
-    Path
 
     Raises
     ------
@@ -190,8 +161,7 @@ def read_episodes(
     """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped.
 
     ``repair`` also cuts that line from the file (a resumed run appends after it); without it
-    the file is only read (another run's, which may still be writing). ``field`` is the option
-    named in errors.
+    the file is only read (another run's). ``field`` is the option named in errors.
 
     Raises
     ------
@@ -236,10 +206,9 @@ def _short(value: Any, n: int = 80) -> str:
 
 @dataclass
 class RunFolder:
-    """The output folder of one ``bot eval`` / ``bot compare`` run (see the module docstring).
+    """The output folder of one ``bot eval`` / ``bot compare`` run, made by :func:`open_run_folder`.
 
-    Made by :func:`open_run_folder` (checks only); :meth:`start` prepares the folder and
-    returns the episodes a resumed run already has; :meth:`record` appends finished episodes.
+    :meth:`start` prepares it and returns a resumed run's episodes; :meth:`record` appends.
     """
 
     path: Path
@@ -255,10 +224,9 @@ class RunFolder:
     def start(self, settings: Mapping[str, Any]) -> dict[EpisodeKey, EpisodeResult]:
         """Prepare the folder for a run of ``settings``; the episodes already finished.
 
-        A fresh run (new or empty folder, or ``overwrite``: this command's previous outputs
-        deleted first) writes ``run.json`` and an empty ``episodes.jsonl``. A resumed run checks
-        that ``run.json`` holds the same settings and reads ``episodes.jsonl``. Prints what it
-        removed or resumed.
+        A fresh run (``overwrite``: the previous outputs deleted first) writes ``run.json`` and
+        an empty ``episodes.jsonl``; a resumed run checks ``run.json``'s settings and reads
+        ``episodes.jsonl``. Prints what it removed or resumed.
 
         Raises
         ------
@@ -320,10 +288,7 @@ class RunFolder:
         return list(json.loads(run_file.read_text()).get("reused", []))
 
     def add_reuse_record(self, record: Mapping[str, Any]) -> None:
-        """Append ``record`` to ``run.json``'s ``reused`` list.
-
-        The settings stay as they are, so a resumed run is checked against the settings alone.
-        """
+        """Append ``record`` to ``run.json``'s ``reused`` list (the settings stay as they are)."""
         run_file = self.path / RUN_FILE
         data = json.loads(run_file.read_text())
         data["reused"] = [*data.get("reused", []), normal_json(record)]
@@ -363,10 +328,6 @@ def open_run_folder(
         ``--overwrite`` and ``--resume`` (not both).
     field : str
         The option named in the errors.
-
-    Returns
-    -------
-    RunFolder
 
     Raises
     ------

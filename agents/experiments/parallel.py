@@ -1,12 +1,8 @@
 """Independent jobs on local processes or on a Ray cluster, with results in job order.
 
-Evaluation episodes and training runs are independent: each job is a picklable top-level
-function applied to one tuple of arguments, and its result depends only on those arguments
-(seeds included), never on the process that runs it. So the same jobs give the same results
-whichever backend runs them — ``tests/agents/experiments/test_parallel.py`` checks it on a
-small sweep.
-
-Backends:
+Each job is a picklable top-level function applied to one tuple of arguments, and its result
+depends only on those arguments (seeds included), so every backend gives the same results
+(docs/method.md; ``tests/agents/experiments/test_parallel.py``).
 
 ``local`` (default)
     ``workers == 1`` runs the jobs in this process; ``workers > 1`` uses a
@@ -14,15 +10,9 @@ Backends:
     (``fork`` is unsafe once torch or numba threads exist in the parent).
 ``ray``
     ``ray.remote`` tasks (``pip install bot_env[ray]``). ``ray_address=None`` starts a local
-    Ray with ``workers`` CPUs; ``ray_address="auto"`` or ``"ray://host:10001"`` joins the
-    user's cluster, whose nodes must have ``bot_env`` installed (or pass it through Ray's
-    ``runtime_env``). Ray is only imported when asked for. A job's files (models, run
-    folders) are read and written by the worker: on a multi-node cluster, give paths on a
-    filesystem every node shares (or use the driver for I/O, as ``bot compare`` does for
-    its figures). A Ray started here is shut down at the end; one that is already
-    initialized (``ray.init`` by the caller) is reused and left running.
-
-No scheduler of our own: ordering, retries and placement are the executor's.
+    Ray with ``workers`` CPUs; ``"auto"`` or ``"ray://host:10001"`` joins a cluster whose
+    nodes have ``bot_env`` installed and share the jobs' files (models, run folders). A Ray
+    started here is shut down at the end; one already initialized is reused and left running.
 """
 
 from __future__ import annotations
@@ -87,9 +77,8 @@ def run_jobs(
     ray_address : str, optional
         Address of an existing Ray cluster (``"auto"``, ``"ray://host:port"``).
     progress : bool
-        Show a tqdm bar over finished jobs.
+        Show a tqdm bar (labelled ``desc``) over finished jobs.
     desc : str
-        Label of the bar.
     on_result : callable, optional
         Called as ``on_result(i, result)`` in this process as each job finishes (in the
         order they finish), e.g. to save partial results.
@@ -101,7 +90,11 @@ def run_jobs(
     """
     check_backend(backend, workers)
     jobs = list(jobs)
-    bar = _progress_bar(len(jobs), desc) if progress else None
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs), desc=desc, unit="job")
     results: list[Any] = [None] * len(jobs)
 
     def done(i: int, result: Any) -> None:
@@ -112,36 +105,17 @@ def run_jobs(
             bar.update(1)
 
     try:
-        _dispatch(fn, jobs, workers, backend, ray_address, done)
+        if backend == "ray":
+            _run_ray(fn, jobs, workers, ray_address, done)
+        elif workers == 1 or len(jobs) <= 1:
+            for i, job in enumerate(jobs):
+                done(i, fn(*job))
+        else:
+            _run_processes(fn, jobs, workers, done)
     finally:
         if bar is not None:
             bar.close()
     return results
-
-
-def _dispatch(
-    fn: Callable[..., Any],
-    jobs: list[tuple],
-    workers: int,
-    backend: str,
-    ray_address: str | None,
-    done: Callable[[int, Any], None],
-) -> None:
-    """Run the jobs on ``backend``, calling ``done(i, result)`` as each finishes."""
-    if backend == "ray":
-        _run_ray(fn, jobs, workers, ray_address, done)
-    elif workers == 1 or len(jobs) <= 1:
-        for i, job in enumerate(jobs):
-            done(i, fn(*job))
-    else:
-        _run_processes(fn, jobs, workers, done)
-
-
-def _progress_bar(total: int, desc: str) -> Any:
-    """A tqdm bar over ``total`` jobs."""
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total, desc=desc, unit="job")
 
 
 def _run_processes(

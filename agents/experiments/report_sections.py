@@ -22,18 +22,11 @@ from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import seed_overlaps, training_seed_ranges
 from agents.experiments.report import Block
 from agents.experiments.reuse import reuse_sentence
-from agents.experiments.statistics import iqm_text
+from agents.experiments.statistics import fmt_ci, iqm_text
 from agents.registry import ORACLE_AGENT
 from agents.rl.algorithms import library_versions
 from bot_env.paths import config_dir
 from bot_env.scenario import Scenario, describe_scenario
-
-
-def _fmt(x: float | None, ci: float | None = None, digits: int = 2, sign: bool = False) -> str:
-    if x is None or not np.isfinite(x):
-        return "–"
-    text = f"{x:+.{digits}f}" if sign else f"{x:.{digits}f}"
-    return f"{text} ± {ci:.{digits}f}" if ci is not None and np.isfinite(ci) else text
 
 
 def _p(x: float | None) -> str:
@@ -43,10 +36,8 @@ def _p(x: float | None) -> str:
 def report_order(agent_order: Sequence[str], reference: str) -> list[str]:
     """The fixed order of the report's rows (and of the regret chart's bars, top to bottom).
 
-    1. the oracle (the lower bound every row's regret is measured from);
-    2. ``reference`` (the agent the paired tests are against, the planner ``mdp``);
-    3. every other agent in ``agent_order``, the experiment file's order: its classical
-       agents as listed, then its RL algorithms.
+    The oracle (the bound), then ``reference`` (the planner ``mdp``), then every other agent
+    in the experiment file's order (classical, then RL).
 
     Parameters
     ----------
@@ -68,12 +59,6 @@ def report_order(agent_order: Sequence[str], reference: str) -> list[str]:
     return seen
 
 
-ROW_ORDER_TEXT = (
-    "Rows: the oracle first (the bound), then the reference `{reference}`, then the other "
-    "agents in the experiment file's order (classical, then RL)."
-)
-
-
 def header_blocks(
     config: ExperimentConfig,
     command: str,
@@ -86,9 +71,8 @@ def header_blocks(
 ) -> list[Block]:
     """The report's title, command, settings and how to read its numbers.
 
-    ``reused``: ``run.json``'s account of the episodes taken from earlier runs (``--reuse``),
-    said after the command line (:func:`agents.experiments.reuse.reuse_sentence`, of the
-    run's ``n_pairs`` (scenario, agent) pairs); nothing when empty.
+    ``reused``: ``run.json``'s ``reused`` list, said after the command line
+    (:func:`agents.experiments.reuse.reuse_sentence` of the run's ``n_pairs`` pairs).
     """
     versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
     source = Path(config.source)
@@ -139,14 +123,16 @@ def summary_blocks(
             elif a == ORACLE_AGENT:
                 cells.append(f"{r['cost']:.2f} dB")
             else:
-                cells.append(_fmt(r.get("regret"), r.get("regret_ci"), 3, sign=True))
+                cells.append(fmt_ci(r.get("regret"), r.get("regret_ci"), 3, sign=True))
         rows.append(cells)
     return [
         ("h2", "Summary: regret against the oracle (dB per step)"),
         (
             "p",
             "The oracle row is its mean cost; the others are paired regrets (agent − oracle) "
-            "with 95% CIs. " + ROW_ORDER_TEXT.format(reference=config.reference),
+            "with 95% CIs. Rows: the oracle first (the bound), then the reference "
+            f"`{config.reference}`, then the other agents in the experiment file's order "
+            "(classical, then RL).",
         ),
         ("table", header, rows),
     ]
@@ -179,24 +165,23 @@ def scenario_table(
         r = env_rows.get(a)
         if r is None:
             continue
-        rmse = f"{r['tma_rmse_m']:.0f}" if np.isfinite(r["tma_rmse_m"]) else "–"
         rows.append(
             [
                 a,
                 str(r["episodes"]),
-                _fmt(r["cost"], r["cost_ci"]),
+                fmt_ci(r["cost"], r["cost_ci"]),
                 iqm_text(r, "cost", 2),
-                _fmt(r.get("regret"), r.get("regret_ci"), 3),
+                fmt_ci(r.get("regret"), r.get("regret_ci"), 3),
                 iqm_text(r, "regret", 3),
-                _fmt(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
+                fmt_ci(r.get("vs_reference"), r.get("vs_reference_ci"), 3, sign=True),
                 _p(r.get("p_value")),
                 _p(r.get("p_bh")),
                 _p(r.get("p_wilcoxon")),
-                _fmt(r.get("regret_p95"), None, 2),
-                _fmt(r.get("regret_worst"), None, 2),
+                fmt_ci(r.get("regret_p95"), None, 2),
+                fmt_ci(r.get("regret_worst"), None, 2),
                 f"{r['detection_pct']:.0f}",
                 f"{r['counter_detection_pct']:.0f}",
-                rmse,
+                fmt_ci(r["tma_rmse_m"], None, 0),
                 f"{r['infeasible_pct']:.1f}",
             ]
         )
@@ -209,21 +194,16 @@ class ScenarioSection:
 
     Attributes
     ----------
-    env_id : str
-    scenario : Scenario
     rows : dict
         Summary row per agent label.
     model_rows : list of dict
         Summary rows of the RL models, one per training seed (``algo[seed]``).
-    specs : dict
-        For each RL algorithm, its models (:func:`agents.experiments.manifest.rl_specs`).
-    curves : dict
-        For each RL algorithm, its models' learning curves (training steps, cost).
+    specs, curves, trends : dict
+        For each RL algorithm, its models (:func:`agents.experiments.manifest.rl_specs`), their
+        learning curves (training steps, cost) and each curve's convergence trend
+        (:func:`agents.experiments.convergence.tail_trend`; None for a curve too short).
     media : dict
         File names of the episode figure and animation and the episode's mean cost.
-    trends : dict or None
-        For each RL algorithm, each curve's convergence trend
-        (:func:`agents.experiments.convergence.tail_trend`; None for a curve too short).
     """
 
     env_id: str
@@ -271,7 +251,7 @@ def _against_blocks(
     rows = [
         [
             r["agent"],
-            _fmt(r.get(f"vs_{baseline}"), r.get(f"vs_{baseline}_ci"), 3, sign=True),
+            fmt_ci(r.get(f"vs_{baseline}"), r.get(f"vs_{baseline}_ci"), 3, sign=True),
             _p(r.get(f"p_{baseline}")),
             _p(r.get(f"p_bh_{baseline}")),
         ]
@@ -299,8 +279,8 @@ def _model_table_blocks(section: ScenarioSection) -> list[Block]:
         [
             r["agent"],
             f"{steps[r['agent']]:,}",
-            _fmt(r["cost"], r["cost_ci"]),
-            _fmt(r.get("regret"), r.get("regret_ci"), 3),
+            fmt_ci(r["cost"], r["cost_ci"]),
+            fmt_ci(r.get("regret"), r.get("regret_ci"), 3),
             f"{r['infeasible_pct']:.1f}",
         ]
         for r in section.model_rows
@@ -425,12 +405,12 @@ def compute_blocks(
                     e.split("/")[-1],
                     a,
                     f"{r['compute_per_episode_s']:.3f}",
-                    _fmt(r["replan_p50_s"], None, 3),
+                    fmt_ci(r["replan_p50_s"], None, 3),
                     f"{r['decision_p50_ms']:.2f}",
                     f"{r['decision_max_ms']:.1f}",
                     f"{models[0]['timesteps']:,}" if models else "–",
                     f"{np.mean([m['wall_time_s'] for m in models]):.0f}" if models else "–",
-                    _fmt(r.get("model_spread"), None, 3) if models else "–",
+                    fmt_ci(r.get("model_spread"), None, 3) if models else "–",
                 ]
             )
     return [

@@ -1,17 +1,11 @@
 """``bot compare --reuse DIR``: take an earlier run's episodes of the pairs that did not change.
 
-A comparison of many agents is hours of planner work; retraining one RL algorithm, or adding
-an agent, changes a few of its (scenario, agent) pairs. :func:`reusable_episodes` finds, in an
-earlier run folder (:mod:`agents.experiments.outputs`), the pairs this run would evaluate the
-same — the same agent spec under the same label on the same env, the same model file (SHA-256)
-for an RL spec, the same bot_env version — and :func:`spot_check` runs the first reused
-episode of each such pair again with this run's code and refuses the reuse unless every
-result field but the measured times is equal, bit for bit: the version string alone does not
-see a change of the planner's or the env's code (nor an edited scenario file), one episode per
-pair does (each episode's result depends on the code, the spec and the seed only; episode
-seeds are absolute, so the experiment's ``seed`` and ``episodes`` need not match). The taken
-episodes are copied into the new folder, and ``run.json`` records what came from where
-(:func:`record_of`), which the report's header repeats (:func:`reuse_sentence`).
+:func:`reusable_episodes` finds, in an earlier run folder (:mod:`agents.experiments.outputs`),
+the (scenario, agent) pairs this run would evaluate the same (spec, label, model file, bot_env
+version), and :func:`spot_check` runs the first reused episode of each again with this code:
+the version string alone does not see a change of the planner's or the env's code, one episode
+per pair does. ``run.json`` records what came from where (:func:`record_of`), which the
+report's header repeats (:func:`reuse_sentence`). docs/method.md has the whole story.
 """
 
 from __future__ import annotations
@@ -30,6 +24,7 @@ from agents.experiments.outputs import (
     EpisodeKey,
     normal_json,
     read_episodes,
+    result_key,
 )
 from bot_env.validation import ConfigError, fail
 
@@ -89,11 +84,10 @@ def reusable_episodes(
 ) -> Reused:
     """The episodes of the run folder ``source`` of pairs this run evaluates the same.
 
-    A pair ``(env id, label)`` of this run takes ``source``'s episodes of it when ``source``
-    ran the same agent spec under that label on that env (compared as JSON reads it back),
-    with the same model file (SHA-256) for an RL spec, under the same bot_env version. Only
-    the seeds in ``seeds`` are taken. ``source`` is only read (it may be a run still
-    writing). Whether the code is the same is :func:`spot_check`'s to find out.
+    A pair ``(env id, label)`` takes ``source``'s episodes of it (of the seeds in ``seeds``)
+    when ``source`` ran the same agent spec under that label on that env (compared as JSON
+    reads it back), with the same model file (SHA-256) for an RL spec, under the same bot_env
+    version. ``source`` is only read (it may be a run still writing).
 
     Parameters
     ----------
@@ -206,7 +200,7 @@ def spot_check(
         This run's ``(label, spec)`` pairs per env id.
     evaluate : callable
         ``evaluate(pairs_by_env, seed)``: one episode of each pair on ``seed`` with this run's
-        code (:func:`~agents.experiments.evaluation.evaluate_jobs` with its parallel settings).
+        code (:func:`~agents.experiments.evaluation.run_evaluation`'s results).
 
     Returns
     -------
@@ -231,7 +225,7 @@ def spot_check(
     checked = []
     for seed, pairs in sorted(by_seed.items()):
         for now in evaluate(pairs, seed):
-            key = (now.env_id, now.agent, int(now.seed))
+            key = result_key(now)
             then = reused.episodes[key]
             diff = differing_fields(then, now)
             if diff:

@@ -4,24 +4,17 @@ Means are reported with the half-width of a 95% Student-t interval over episodes
 differences against a reference agent are paired over the episodes both ran (the same seeds,
 so the same target motion and noise).
 
-Beside the means, the aggregate RL papers report after Agarwal et al. (*Deep Reinforcement
-Learning at the Edge of the Statistical Precipice*, NeurIPS 2021, the ``rliable`` library):
-the interquartile mean (IQM: the mean of the middle 50% of the per-episode scores, robust to
-a few outlying episodes yet using half of them, where the median uses one) with a 95%
-percentile confidence interval from a stratified bootstrap (episodes resampled with
-replacement within each stratum, here one (scenario, agent) cell). :func:`iqm` is rliable's
-``metrics.aggregate_iqm`` (:func:`scipy.stats.trim_mean` with 0.25 cut from each end) and
+Beside the means, the interquartile mean (IQM) with a 95% stratified-bootstrap percentile
+interval, as RL papers report after Agarwal et al. (NeurIPS 2021, the ``rliable`` library;
+docs/results.md): :func:`iqm` is rliable's ``metrics.aggregate_iqm`` and
 :func:`stratified_bootstrap_ci` its ``get_interval_estimates(..., method="percentile")``.
 
-Why not rliable itself (1.2.0, checked on 2026-12-16 against numpy 2.4 / scipy 1.17): pip
-resolves it to arch 7.2 with pandas 3, with which ``import rliable.library`` fails (arch 7.2
-calls pandas' changed ``deprecate_kwarg``; rliable pins ``arch < 8``); with pandas 2 it
-imports, but its ``StratifiedBootstrap`` draws the resampling indices from numpy's global
-``np.random.choice``, so ``random_state=`` does not make a CI reproducible (two calls with the
-same ``RandomState(1)`` gave different bounds) short of seeding the process-wide generator;
-and it loops in Python over the replicates (2 000 replicates of one 100-episode cell: 0.28 s,
-against 0.04 s for the vectorized version below, both on a machine busy with training). It
-would also bring pandas, statsmodels, seaborn and arch for two dozen lines of numpy.
+Why not rliable itself (1.2.0, checked on 2026-12-16 against numpy 2.4 / scipy 1.17): with the
+pandas 3 pip installs beside it, ``import rliable.library`` fails (its pinned arch 7.2 calls
+pandas' changed ``deprecate_kwarg``); with pandas 2 its ``StratifiedBootstrap`` draws from
+numpy's global ``np.random.choice``, so ``random_state=`` does not make a CI reproducible; it
+loops in Python over the replicates (0.28 s against 0.04 s here for 2 000 replicates of 100
+episodes); and it would bring pandas, statsmodels, seaborn and arch for two dozen lines.
 """
 
 from __future__ import annotations
@@ -252,10 +245,8 @@ def _rate_and_time_cells(row: dict[str, Any], group: list[EpisodeResult]) -> Non
 def adjust_p_values(rows: list[dict], key: str = "p_value", out: str = "p_bh") -> None:
     """Benjamini-Hochberg adjusted t-test p-values ``key`` (into ``out``), per env over its agents.
 
-    Each scenario's table tests every agent against the reference: a family of comparisons,
-    so a small p-value among many is expected by chance. :func:`scipy.stats.false_discovery_control`
-    controls the false discovery rate over each env's family (scipy has no Holm step-down;
-    BH is the common choice in RL reporting).
+    :func:`scipy.stats.false_discovery_control` over each env's family of comparisons (scipy
+    has no Holm step-down; BH is the common choice in RL reporting).
     """
     for env_id in {r["env"] for r in rows}:
         family = [r for r in rows if r["env"] == env_id and np.isfinite(r.get(key, np.nan))]
@@ -265,13 +256,12 @@ def adjust_p_values(rows: list[dict], key: str = "p_value", out: str = "p_bh") -
                 r[out] = float(q)
 
 
-def _fmt(row: dict, key: str, digits: int = 2) -> str:
-    if key not in row or not np.isfinite(row[key]):
+def fmt_ci(x: float | None, ci: float | None = None, digits: int = 2, sign: bool = False) -> str:
+    """``x`` to ``digits`` decimals (``sign``: signed), ``± ci`` if finite; ``–`` if no ``x``."""
+    if x is None or not np.isfinite(x):
         return "–"
-    ci = row.get(f"{key}_ci")
-    if ci is None or not np.isfinite(ci):
-        return f"{row[key]:.{digits}f}"
-    return f"{row[key]:.{digits}f} ± {ci:.{digits}f}"
+    text = f"{x:+.{digits}f}" if sign else f"{x:.{digits}f}"
+    return f"{text} ± {ci:.{digits}f}" if ci is not None and np.isfinite(ci) else text
 
 
 def iqm_text(row: dict, key: str, digits: int = 2) -> str:
@@ -292,10 +282,12 @@ def format_table(rows: Sequence[dict], reference: str = REFERENCE_AGENT) -> str:
     header += ["decision p50 (ms)", "replan p50 (s)"]
     cells = []
     for r in rows:
-        vs = _fmt(r, "vs_reference") + (f" ({r['p_value']:.2g})" if "p_value" in r else "")
-        rmse = f"{r['tma_rmse_m']:.0f}" if np.isfinite(r["tma_rmse_m"]) else "–"
-        rep = f"{r['replan_p50_s']:.3f}" if np.isfinite(r["replan_p50_s"]) else "–"
-        cost = [str(r["episodes"]), _fmt(r, "cost"), _fmt(r, "regret"), iqm_text(r, "regret", 3)]
-        counts = [f"{r['detection_pct']:.0f}", f"{r['counter_detection_pct']:.0f}", rmse]
-        cells.append([r["env"], r["agent"], *cost, vs, *counts, f"{r['decision_p50_ms']:.2f}", rep])
+        cost = [str(r["episodes"]), fmt_ci(r["cost"], r["cost_ci"])]
+        cost += [fmt_ci(r.get("regret"), r.get("regret_ci")), iqm_text(r, "regret", 3)]
+        vs = fmt_ci(r.get("vs_reference"), r.get("vs_reference_ci"))
+        vs += f" ({r['p_value']:.2g})" if "p_value" in r else ""
+        counts = [f"{r['detection_pct']:.0f}", f"{r['counter_detection_pct']:.0f}"]
+        counts += [fmt_ci(r["tma_rmse_m"], None, 0), f"{r['decision_p50_ms']:.2f}"]
+        rep = fmt_ci(r["replan_p50_s"], None, 3)
+        cells.append([r["env"], r["agent"], *cost, vs, *counts, rep])
     return markdown_table(header, cells)

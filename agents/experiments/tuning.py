@@ -1,50 +1,15 @@
-"""Hyperparameter tuning of an RL baseline with Optuna, in the manner of rl-zoo3.
+"""Hyperparameter tuning of an RL baseline with Optuna, in the manner of rl-zoo3 (docs/rl.md).
 
 ``run_study(StudyConfig(algo="maskable_ppo", env_id="bot_env/Scenario1-v0", trials=30,
 timesteps=300_000))`` (or ``python scripts/tune_rl.py ...``) searches the hyperparameters of one
-algorithm on one scenario and writes, in ``<out>/<algo>/<env>/<seed>/``:
-
-* ``study.db``: the Optuna study (SQLite). Running the same command again resumes it: the
-  study is loaded (``load_if_exists``) and only the trials still missing from the budget run;
-* ``trials.csv``: every trial (number, state, value, wall time, training steps, the sampled
-  hyperparameters, Optuna's raw parameters and the held-out cost at each evaluation point);
-* ``best.yaml``: the best trial's hyperparameters in the zoo layout of ``configs/agents/*.yaml``
-  (an entry keyed by the env id, run settings ``vec: native`` and ``n_envs`` included), for
-  ``load_hyperparameters(algo, env_id, "best.yaml")`` or ``bot train --config best.yaml``;
-* ``study.json``: the budget (trials, steps per trial, evaluation schedule and episodes), the
-  sampler and pruner settings, the search space, the seeds, library versions, every session's
-  command and wall time, and a summary of the trials.
-
-A trial. The sampler draws a point of :func:`search_space`;
-:func:`~agents.experiments.tuning_space.hyperparameters` turns it into the algorithm's
-arguments, on top of the hyperparameter file's entry for the env (keys the space does not
-cover, e.g. ``normalize``, come from there). The model trains through the pieces of ``bot
-train`` (:func:`~agents.rl.training_envs.training_env_kwargs`,
-:func:`~agents.rl.training_envs.normalized_training_env` on the native vector env, seeds ``seed
-.. seed + n_envs - 1``; :func:`~agents.rl.training_models.make_model` with the training seed).
-Every ``eval_every`` training steps, and once more at the end,
-:class:`~agents.experiments.tuning_trial.HeldOutEvaluation` runs the deterministic policy on
-``eval_episodes`` fixed held-out episodes, seeds ``EVAL_SEED_OFFSET + seed`` onwards (never the
-comparison's 5000-5099), and reports their mean cost per step (dB, lower is better; ``cost =
--return / (reward_scale * steps)`` as in :func:`agents.experiments.compare.learning_curve`).
-
-Objective: minimise the held-out mean cost of the *final* policy (after ``timesteps`` steps),
-over the same ``eval_episodes`` episodes for every trial (common random numbers: the trials
-differ by their hyperparameters, not by their evaluation episodes). Intermediate points are
-reported at the nominal steps ``k * eval_every``; Optuna's ``MedianPruner`` stops a trial whose
-intermediate cost is worse than the median of the finished trials' at the same step (after
-``pruner_startup_trials`` finished trials, and not before ``pruner_warmup_steps``). A trial
-whose training diverges (a ``ValueError`` or ``FloatingPointError`` from torch, e.g. NaN
-logits) is recorded as pruned with its error, as rl-zoo3 does.
-
-Determinism. With one worker the study is a function of its settings: the sampler is
-``TPESampler(seed=s, multivariate=True)`` with ``s`` derived from the study seed and the number
-of trials already in the study (so that a resumed session does not replay the first
-session's random draws), training is seeded and runs on one torch thread, the evaluation
-episodes are fixed and the pruner is deterministic. A resumed study equals an uninterrupted one
-up to the sampler's state at the resume point (Optuna does not store it). Not deterministic:
-wall times, and anything with ``workers > 1`` (each worker has its own sampler seed, and the
-trials each one sees depend on the order in which the others finish).
+algorithm on one scenario and writes, in ``<out>/<algo>/<env>/<seed>/``, ``study.db`` (the
+Optuna study, resumed by the same command), ``trials.csv``, ``best.yaml`` (the zoo layout of
+``configs/agents/*.yaml``) and ``study.json``. A trial minimises the held-out mean cost of its
+final policy, on the same episodes for every trial; ``MedianPruner`` stops a trial whose
+intermediate cost is worse than the median, and a trial whose training diverges is recorded as
+pruned with its error, as rl-zoo3 does. With one worker the study is a function of its
+settings: the sampler is ``TPESampler(seed=s, multivariate=True)`` with ``s`` derived from the
+study seed and the trials already done (:func:`sampler_seed`).
 
 The pieces: :mod:`~agents.experiments.tuning_config` (the settings, :class:`StudyConfig`),
 :mod:`~agents.experiments.tuning_space` (the search space), :mod:`~agents.experiments.tuning_trial`
