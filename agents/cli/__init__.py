@@ -1,33 +1,12 @@
 """The ``bot`` command line, one module per subcommand.
 
-``bot field``
-    Compute (or load from cache) a PyRAM transmission-loss field and draw its propagation
-    diagram: ``bot field --ocean temperate --source-depth 100 --frequency 300 --out tl.png``.
-``bot eval``
-    Run agents on common seeds and report: ``bot eval --env bot_env/Scenario3-v0 --agent mdp
-    --agent ce_mpc --episodes 20 --seed 0 --out DIR`` prints a table and writes
-    ``episodes.{csv,json}``, ``summary.json``, ``report.md`` and one episode figure per env.
-``bot compare``
-    Every agent (classical, the planner, the RL models, the oracle) on every scenario on
-    common seeds, into a Markdown/HTML report: ``bot compare --config paper --out DIR``
-    (``--quick`` for a few episodes; ``--workers N``, ``--backend ray``). ``bot demo`` is
-    ``bot compare --quick``.
-``bot render``
-    Animate one episode: ``bot render --env bot_env/Scenario3-v0 --agent mdp --seed 0 --out
-    episode.gif`` (or a saved record: ``--record ep.npz``).
-``bot train``
-    Train an RL baseline: ``bot train --algo ppo --env bot_env/Scenario1-v0 --timesteps 100000
-    --seed 0``; evaluate it with ``bot eval --agent ppo:runs/ppo/.../model.zip``.
-``bot oceans``
-    List the shipped oceans.
-
-``bot eval`` and ``bot compare`` write into a run folder checked before any work: a used
-folder is refused unless ``--overwrite`` (replace the previous run's files) or ``--resume``
-(finish an interrupted run of the same settings from its ``episodes.jsonl``) is given
-(:mod:`agents.experiments.outputs`).
-
-A bad option or config ends in one line naming the field, the value and what is allowed, with
-exit code 2.
+``bot field`` (a PyRAM TL field and its diagram), ``bot eval`` (agents on common seeds, with a
+small report), ``bot compare`` (every agent on every scenario, into a Markdown/HTML report;
+``bot demo`` is ``bot compare --quick``), ``bot render`` (one episode as a GIF), ``bot train``
+(an RL baseline) and ``bot oceans`` (the shipped oceans). ``bot eval`` and ``bot compare``
+write into a run folder checked before any work (:mod:`agents.experiments.outputs`). A bad
+option or config ends in one line naming the field, the value and what is allowed, with exit
+code 2.
 """
 
 from __future__ import annotations
@@ -86,10 +65,7 @@ class _StderrHandler(logging.StreamHandler):
 
 
 def _show_progress_lines() -> None:
-    """Print the ``bot_env`` logger's INFO lines (e.g. TL fields being computed) on stderr.
-
-    Only on a terminal: piped or captured output (logs, tests) keeps its lines as they were.
-    """
+    """Print the ``bot_env`` logger's INFO lines (e.g. TL fields being computed) on a terminal."""
     log = logging.getLogger("bot_env")
     if not sys.stderr.isatty() or any(getattr(h, "_bot_cli", False) for h in log.handlers):
         return

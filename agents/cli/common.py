@@ -10,11 +10,7 @@ from agents.experiments.parallel import BACKENDS
 
 
 class SubParsers(Protocol):
-    """What ``ArgumentParser.add_subparsers()`` returns, as a subcommand's ``add_parser`` uses it.
-
-    argparse's class of that object (``_SubParsersAction``) is private: the subcommands type
-    their argument with this protocol instead, which names the one method they call.
-    """
+    """What ``ArgumentParser.add_subparsers()`` returns (argparse's class of it is private)."""
 
     def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
         """Register the subcommand ``name`` and return its parser."""
@@ -40,15 +36,7 @@ def add_parallel_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_out_arguments(p: argparse.ArgumentParser, default: Path) -> None:
-    """``--out`` (a run folder: :mod:`agents.experiments.outputs`), ``--overwrite``, ``--resume``.
-
-    Parameters
-    ----------
-    p : argparse.ArgumentParser
-        The subcommand's parser.
-    default : Path
-        The default folder.
-    """
+    """``--out`` (a run folder, ``default`` if not given), ``--overwrite``, ``--resume``."""
     p.add_argument(
         "--out",
         type=Path,

@@ -114,11 +114,10 @@ def run(args: argparse.Namespace) -> int:
 def _checked_agents(
     args: argparse.Namespace, env_ids: list[str]
 ) -> tuple[list[tuple[str, Any]], int]:
-    """The ``(label, spec)`` pairs to evaluate and the first seed, checked before any episode.
+    """The ``(label, spec)`` pairs to evaluate and the first seed (also set as ``args.seed``).
 
-    Sets ``args.seed`` to the seed (the report's). Every RL model is checked against every
-    env and the seeds, then every agent is built once on every env (bad names, unreadable
-    models fail here).
+    Every RL model is checked against every env and the seeds, then every agent is built once
+    on every env (bad names, unreadable models fail here).
     """
     from agents.experiments.evaluation import cached_env
     from agents.experiments.experiment import load_experiment, no_duplicates
@@ -181,12 +180,10 @@ def _unnormalized(agents: list[Any]) -> list[Any]:
 def _check_models(
     pairs: list[tuple[str, Any]], env_ids: list[str], seed: int, episodes: int, default: int
 ) -> None:
-    """Each RL model against each env (from its scenario file) and the evaluated seeds.
+    """Each RL model against each env and the evaluated seeds.
 
-    A model must fit the env (run record, spaces, statistics:
-    :func:`agents.rl.model_loading.check_model`), and the seeds ``seed .. seed + episodes - 1`` must
-    avoid every integer seed its run reset its training and evaluation envs with
-    (:func:`agents.experiments.manifest.seed_overlaps`, the check ``bot compare`` reports).
+    A model must fit the env (:func:`agents.rl.model_loading.check_model`), and the seeds must
+    avoid those its run reset its training and evaluation envs with (``seed_overlaps``).
     """
     from agents.experiments.manifest import seed_overlaps, seed_ranges
     from agents.registry import parse_agent_spec

@@ -1,13 +1,7 @@
 """``bot render``: one episode of an agent (or a saved record) as an animated GIF.
 
-``bot render --env bot_env/Scenario3-v0 --agent mdp --seed 0 --out episode.gif`` runs one
-episode and draws every recorded time (the filtering-only prefix of scenarios 3-4 included):
-the top view with the TMA 2-sigma ellipse, the target-as-source diagram with the carrier's
-(range, depth) history, and the carrier-as-source diagram at the carrier's depth of the time
-(see :mod:`bot_env.render.animation`). ``--save-record ep.npz`` keeps the episode's record;
-``bot render --record ep.npz --out episode.gif`` draws a saved record without running anything.
-
-:func:`render_episode_gif` is the same thing as a function (for reports and scripts).
+The frames are :mod:`bot_env.render.animation`'s; :func:`render_episode_gif` is the same thing
+as a function (for reports and scripts).
 """
 
 from __future__ import annotations
@@ -74,12 +68,7 @@ def _check_agent_name(name: str) -> None:
 
 
 def check_gif_out(out: Any) -> Path:
-    """``out`` ends in ``.gif`` and can be written (its folder created); nothing is created.
-
-    The suffix error is :func:`bot_env.render.animation.check_gif_path`'s; a folder that
-    cannot be written (under a file, read-only) is :func:`agents.experiments.outputs.
-    check_out_file`'s, naming ``out``.
-    """
+    """``out`` ends in ``.gif`` and can be written (its folder created); nothing is created."""
     from agents.experiments.outputs import check_out_file
     from bot_env.render.animation import check_gif_path
 
@@ -144,22 +133,18 @@ def render_episode_gif(
     env_id : str
         One of ``bot_env.registration.ALL_SCENARIO_IDS``.
     agent_name : str
-        Any spec accepted by :func:`agents.registry.make_agent` (``ALGO:PATH`` included).
+        Any spec of :func:`agents.registry.make_agent` (``ALGO:PATH`` included).
     seed : int
-        Seed of the episode (``env.reset(seed=seed)``) and of the agent.
+        Seed of the episode and of the agent.
     out : Path
-        GIF to write (must end in ``.gif``).
-    fps : float
-        Frames per second, in (0, 50].
-    every : int
-        Draw every ``every``-th recorded time (the last is always drawn).
-    colors : int, optional
-        GIF palette size in [2, 255]; default ``bot_env.render.animation.DEFAULT_COLORS``.
+        GIF to write (``.gif``).
+    fps, every, colors
+        Frames per second in (0, 50], every ``every``-th recorded time drawn (and the last),
+        palette size in [2, 255] (default ``bot_env.render.animation.DEFAULT_COLORS``).
     save_record : Path, optional
         Also save the episode's record there (``.npz``).
     progress : bool or None
-        Bars over the TL fields to compute, the episode's steps and the frames: True always,
-        None (default) only on a terminal, False never.
+        Bars over the TL fields, the episode's steps and the frames (None: on a terminal).
 
     Returns
     -------
@@ -170,9 +155,7 @@ def render_episode_gif(
     Raises
     ------
     ConfigError
-        For an unknown env or agent, or a bad ``out``, ``fps``, ``every``, ``colors`` or ``seed``,
-        or an ``out`` or ``save_record`` that cannot be written (checked before the episode is
-        run).
+        For a bad option or an output that cannot be written, checked before the episode runs.
     """
     seed = _check_episode_options(env_id, agent_name, seed, out, fps, every, colors, save_record)
     record = _play_one(env_id, agent_name, seed, progress)

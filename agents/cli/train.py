@@ -1,13 +1,8 @@
 """``bot train``: train an RL baseline (stable-baselines3 / sb3-contrib), with rl-zoo3's options.
 
-The options are rl-zoo3's (``python -m rl_zoo3.train``), with its short forms where it has
-them: ``-n/--n-timesteps``, ``--eval-freq``, ``--eval-episodes``, ``--save-freq``,
-``-tb/--tensorboard-log``, ``--env-kwargs`` and ``-params/--hyperparams`` (``KEY:VALUE``
-pairs), ``--vec-env``, ``--verbose``, ``-i/--trained-agent``, ``-conf/--conf-file``,
-``-f/--log-folder``, ``--log-interval``. Where ``bot train`` differs: TensorBoard is on by
-default (into the run folder), the progress bar too (``--no-progress``), torch has one thread,
-``--vec-env native`` is the native vector env, and ``KEY:VALUE`` values are parsed as Python
-literals or YAML, never evaluated. See ``docs/rl_researchers.md``.
+The options are rl-zoo3's (``python -m rl_zoo3.train``), with its short forms; where ``bot
+train`` differs (TensorBoard and the progress bar on by default, ``--vec-env native``,
+``KEY:VALUE`` values parsed, never evaluated): ``docs/rl_researchers.md``.
 """
 
 from __future__ import annotations

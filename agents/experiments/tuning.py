@@ -145,7 +145,7 @@ def _optimize(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) 
 
 
 def _worker(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> int:
-    """A worker process's share of the trials (top level, for the process pool)."""
+    """A worker process's share of the trials."""
     import bot_env  # noqa: F401  (registers the env ids in the worker)
 
     return _optimize(cfg, base, n_trials, seed)
@@ -235,9 +235,8 @@ def _run_trials(
 def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> FrozenTrial:
     """Enqueue the best trial of the study in folder ``other`` as ``study``'s next trial.
 
-    Its values are checked against ``cfg``'s search space (the same algorithm, n_envs and
-    budget give the same space); enqueued once (Optuna's ``skip_if_exists``), with the
-    source in the trial's ``enqueued_from`` attribute. Returns the other study's best trial.
+    Its values are checked against ``cfg``'s search space; enqueued once, with the source in
+    the trial's ``enqueued_from`` attribute. Returns the other study's best trial.
 
     Raises
     ------
@@ -253,7 +252,7 @@ def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> Froze
     best = best_trial(source)
     if best is None:
         raise fail("--enqueue-best-of", str(other), "a study with a complete trial")
-    space = search_space(cfg.algo, cfg.n_envs, cfg.timesteps)
+    space = search_space(cfg.algo, cfg.timesteps)
     for key, value in best.params.items():
         dist = space.get(key)
         if dist is None or not in_distribution(dist, value):
@@ -279,7 +278,7 @@ def _check_resume(study: optuna.Study, cfg: StudyConfig, base: dict[str, Any]) -
     fixed = {
         **cfg.fixed_settings(),
         "base_hyperparameters": json.loads(json.dumps(base)),
-        "search_space": space_json(cfg.algo, cfg.n_envs, cfg.timesteps),
+        "search_space": space_json(cfg.algo, cfg.timesteps),
     }
     stored = study.user_attrs.get("settings")
     if stored is None:

@@ -1,9 +1,6 @@
-"""The settings of a tuning study (:class:`StudyConfig`), validated, and its seeds.
+"""The settings of a tuning study (:class:`StudyConfig`, :mod:`agents.experiments.tuning`).
 
-Each field is an option of ``scripts/tune_rl.py`` (``--n-envs`` for ``n_envs``), named in the
-errors of :meth:`StudyConfig.checked`; :data:`FIXED_SETTINGS` are those a resumed study must
-share with the stored one. Training and evaluation seeds must avoid the comparison's
-(:data:`COMPARISON_SEEDS`). See :mod:`agents.experiments.tuning` for the study.
+Training and evaluation seeds must avoid the comparison's (:data:`COMPARISON_SEEDS`).
 """
 
 from __future__ import annotations
@@ -51,42 +48,33 @@ class StudyConfig:
     env_id : str
         A registered scenario id, e.g. ``"bot_env/Scenario1-v0"``.
     trials : int
-        The budget: number of finished (complete or pruned) trials the study should hold; a
-        resumed study runs only the missing ones.
+        The budget: finished (complete or pruned) trials the study should hold.
     timesteps : int
-        Training steps (transitions) per trial (>= 1024); PPO runs whole rollouts, so a trial
-        may train up to one rollout more (its ``steps`` in ``trials.csv``).
+        Training steps (transitions) per trial (>= 1024; PPO may train up to one rollout more).
     seed : int
         Study seed: training seeds ``seed .. seed + n_envs - 1``, evaluation seeds
         ``EVAL_SEED_OFFSET + seed ..``, and the sampler's seed.
     out : str or Path
         Root folder; the study lives in ``<out>/<algo>/<env>/<seed>/``.
     n_envs : int
-        Training episodes stepped together (native vector env): a power of two from 1 to
-        :data:`MAX_N_ENVS`.
-    eval_episodes : int
-        Held-out episodes per evaluation (50 or more for a real study).
-    eval_every : int
-        Training steps between intermediate evaluations (n_envs <= eval_every <= timesteps).
+        Training episodes stepped together: a power of two from 1 to :data:`MAX_N_ENVS`.
+    eval_episodes, eval_every : int
+        Held-out episodes per evaluation, training steps between two (n_envs..timesteps).
     workers : int
-        Processes running trials at once (1: deterministic; see the module docstring).
+        Processes running trials at once (1: deterministic).
     sampler_startup_trials : int
         Random trials before TPE models the results.
     pruner : str
         ``"median"`` (MedianPruner) or ``"none"``.
-    pruner_startup_trials : int
-        Finished trials before the pruner prunes.
-    pruner_warmup_steps : int or None
-        No pruning at evaluation points before this many steps (None: ``timesteps // 3``).
+    pruner_startup_trials, pruner_warmup_steps : int
+        Finished trials before the pruner prunes; no pruning before this many training steps
+        (None: ``timesteps // 3``).
     config_path : str, Path or None
         The hyperparameter file the sampled values override (default ``configs/agents``).
     env_kwargs : dict or None
         Scenario overrides for training and evaluation (e.g. ``{"horizon_steps": 5}``).
     enqueue_best_of : sequence of str or Path
-        Other studies' folders (same algorithm and search space): their best trials' values
-        are the next trials of this study, in order (each once; Optuna's ``enqueue_trial``),
-        so the study scores them on its own scenario, seeds and budget — e.g. scenario 1's
-        optimum tried on scenario 3, or two studies' optima side by side on fresh seeds.
+        Other studies' folders (same algorithm) whose best trials are this study's next ones.
     """
 
     algo: str
@@ -108,13 +96,7 @@ class StudyConfig:
     enqueue_best_of: tuple[str | Path, ...] = ()
 
     def checked(self) -> StudyConfig:
-        """The config validated, with ``pruner_warmup_steps`` resolved.
-
-        Raises
-        ------
-        ConfigError
-            Naming the option (``--n-envs``), the value and what is allowed.
-        """
+        """The config validated (a ConfigError names the option), the warmup steps resolved."""
         if self.algo not in TUNABLE_ALGOS:
             raise fail("--algo", self.algo, f"one of {list(TUNABLE_ALGOS)}")
         check_env_id(self.env_id, "--env")

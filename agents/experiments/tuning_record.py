@@ -1,9 +1,7 @@
-"""The record of a tuning study: ``trials.csv``, ``best.yaml`` and ``study.json``.
+"""The record of a tuning study (:mod:`agents.experiments.tuning`): its three files.
 
-:func:`write_record` writes the three files of a study's folder (atomically: workers may
-write at once), after every trial and at the start and end of each session; :func:`best_trial`
-and :func:`finished_trials` are the queries of the study they share with the study's runner
-(:mod:`agents.experiments.tuning`).
+:func:`write_record` writes ``trials.csv``, ``best.yaml`` and ``study.json`` (atomically:
+workers may write at once) after every trial and at the start and end of each session.
 """
 
 from __future__ import annotations
@@ -153,9 +151,7 @@ def study_summary(study: optuna.Study, cfg: StudyConfig) -> dict[str, Any]:
             "multivariate": True,
         },
         "pruner": _pruner_settings(cfg),
-        "search_space": settings.get(
-            "search_space", space_json(cfg.algo, cfg.n_envs, cfg.timesteps)
-        ),
+        "search_space": settings.get("search_space", space_json(cfg.algo, cfg.timesteps)),
         "base_hyperparameters": settings.get("base_hyperparameters"),
         "trials": counts,
         "best": None

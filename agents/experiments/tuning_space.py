@@ -1,10 +1,7 @@
-"""The search space of a tuning study: Optuna distributions, their sampling, their entries.
+"""The search space of a tuning study (:mod:`agents.experiments.tuning`): Optuna distributions.
 
-:func:`search_space` gives the Optuna distributions of an algorithm's hyperparameters,
-:func:`sample` draws a point of it through a trial's public ``suggest_*`` calls,
-:func:`hyperparameters` turns a point into a zoo-style hyperparameter entry, and
-:func:`in_distribution` tells whether a value lies in a distribution (Optuna's own check,
-through its public API). See :mod:`agents.experiments.tuning` for the study.
+:func:`search_space` gives them, :func:`sample` draws a point through a trial's ``suggest_*``
+calls and :func:`hyperparameters` turns it into a zoo-style hyperparameter entry.
 """
 
 from __future__ import annotations
@@ -37,34 +34,16 @@ BATCH_POWS = (6, 9)
 MAX_N_ENVS = 128
 
 
-def search_space(algo: str, n_envs: int, timesteps: int) -> dict[str, BaseDistribution]:
-    """The Optuna distributions of ``algo``'s hyperparameters (see :func:`hyperparameters`).
+def search_space(algo: str, timesteps: int) -> dict[str, BaseDistribution]:
+    """The Optuna distributions of ``algo``'s hyperparameters (docs/rl.md lists the ranges).
 
-    PPO and MaskablePPO: ``learning_rate`` log-uniform in [1e-5, 3e-3]; the rollout
-    ``n_steps * n_envs = 2**rollout_pow`` transitions, 1024 to min(8192, timesteps);
-    ``batch_size = 2**batch_size_pow``, 64 to 512 (divides every rollout); ``n_epochs`` in
-    {3, 5, 10, 20}; ``gamma = 1 - one_minus_gamma`` and ``gae_lambda = 1 -
-    one_minus_gae_lambda`` with log-uniform complements in [1e-3, 0.1] (gamma 0.9-0.999, for
-    episodes of 23-40 decisions) and [1e-3, 0.2]; ``ent_coef`` log-uniform in [1e-7, 0.05]
-    (the entropy of 5 or 45 actions is at most 1.6 or 3.8 nats); ``clip_range`` in {0.1, 0.2,
-    0.3, 0.4}; ``max_grad_norm`` uniform in [0.3, 2]; ``net_arch`` small (64, 64) or medium
-    (256, 256); ``activation_fn`` tanh or relu.
-
-    DQN: ``learning_rate`` log-uniform in [1e-5, 3e-3]; ``batch_size`` 32 to 256 (powers of
-    two); ``buffer_size`` in {5e4, 1e5, 3e5, 1e6}; ``learning_starts`` in {0, 1000, 5000,
-    20000} (those up to a quarter of the trial); gamma as above; ``train_freq`` 1-8 vector
-    steps (each ``n_envs`` transitions); ``gradient_steps`` from a replay ratio of
-    ``2**replay_ratio_pow`` (1/4 to 2) sampled transitions per new one;
-    ``target_update_interval`` log-uniform in [1000, 20000] transitions;
-    ``exploration_fraction`` in [0.05, 0.5], ``exploration_final_eps`` in [0.01, 0.2];
-    ``net_arch`` and ``activation_fn`` as above.
+    Some are the search's own parameters (``rollout_pow``, ``one_minus_gamma``, ...), which
+    :func:`hyperparameters` turns into the algorithm's arguments.
 
     Parameters
     ----------
     algo : str
         One of :data:`TUNABLE_ALGOS`.
-    n_envs : int
-        Training envs (a power of two up to :data:`MAX_N_ENVS`).
     timesteps : int
         Training steps per trial (>= 1024): bounds the PPO rollout and DQN's learning_starts.
     """
@@ -72,7 +51,7 @@ def search_space(algo: str, n_envs: int, timesteps: int) -> dict[str, BaseDistri
         raise fail("algo", algo, f"one of {list(TUNABLE_ALGOS)}")
     common: dict[str, BaseDistribution] = {
         "learning_rate": FloatDistribution(1e-5, 3e-3, log=True),
-        "one_minus_gamma": FloatDistribution(1e-3, 0.1, log=True),
+        "one_minus_gamma": FloatDistribution(1e-3, 0.1, log=True),  # episodes of 23-40 decisions
         "net_arch": CategoricalDistribution(list(NET_ARCHS)),
         "activation_fn": CategoricalDistribution(list(ACTIVATIONS)),
     }
@@ -83,13 +62,13 @@ def search_space(algo: str, n_envs: int, timesteps: int) -> dict[str, BaseDistri
 
 def _dqn_space(timesteps: int) -> dict[str, BaseDistribution]:
     """DQN's own distributions (:func:`search_space`), after the common ones."""
-    starts = [c for c in (0, 1000, 5000, 20000) if c <= timesteps // 4]
+    starts = [c for c in (0, 1000, 5000, 20000) if c <= timesteps // 4]  # a quarter of the trial
     return {
         "batch_size_pow": IntDistribution(5, 8),
         "buffer_size": CategoricalDistribution([50_000, 100_000, 300_000, 1_000_000]),
         "learning_starts": CategoricalDistribution(starts),
         "train_freq": IntDistribution(1, 8),
-        "replay_ratio_pow": IntDistribution(-2, 1),
+        "replay_ratio_pow": IntDistribution(-2, 1),  # sampled transitions per new one: 1/4-2
         "target_update_interval": IntDistribution(1000, 20000, log=True),
         "exploration_fraction": FloatDistribution(0.05, 0.5),
         "exploration_final_eps": FloatDistribution(0.01, 0.2),
@@ -104,25 +83,20 @@ def _ppo_space(timesteps: int) -> dict[str, BaseDistribution]:
         "batch_size_pow": IntDistribution(*BATCH_POWS),
         "n_epochs": CategoricalDistribution([3, 5, 10, 20]),
         "one_minus_gae_lambda": FloatDistribution(1e-3, 0.2, log=True),
-        "ent_coef": FloatDistribution(1e-7, 0.05, log=True),
+        "ent_coef": FloatDistribution(1e-7, 0.05, log=True),  # entropy of 5 / 45 moves <= 1.6 / 3.8
         "clip_range": CategoricalDistribution([0.1, 0.2, 0.3, 0.4]),
         "max_grad_norm": FloatDistribution(0.3, 2.0),
     }
 
 
-def space_json(algo: str, n_envs: int, timesteps: int) -> dict[str, Any]:
+def space_json(algo: str, timesteps: int) -> dict[str, Any]:
     """:func:`search_space` as plain JSON (Optuna's ``distribution_to_json`` of each)."""
-    space = search_space(algo, n_envs, timesteps)
+    space = search_space(algo, timesteps)
     return {k: json.loads(distribution_to_json(d)) for k, d in space.items()}
 
 
 def in_distribution(dist: BaseDistribution, value: Any) -> bool:
-    """Whether ``value`` lies in ``dist``, by Optuna's own check through its public API.
-
-    ``optuna.trial.create_trial`` validates each parameter against its distribution (one of
-    a categorical's choices; a number within a range, on its step) and raises ``ValueError``
-    for one outside, as for a value of the wrong type.
-    """
+    """Whether ``value`` lies in ``dist``, by ``optuna.trial.create_trial``'s public check."""
     try:
         optuna.trial.create_trial(params={"x": value}, distributions={"x": dist}, value=0.0)
     except ValueError:
@@ -165,8 +139,7 @@ def hyperparameters(
     Returns
     -------
     dict
-        Plain YAML/JSON values: run settings and the algorithm's arguments, with
-        ``policy_kwargs`` ``{net_arch: [...], activation_fn: name}``.
+        Plain YAML/JSON values, with ``policy_kwargs`` ``{net_arch: [...], activation_fn: name}``.
     """
     p = params
     entry: dict[str, Any] = {**(base or {}), "vec": "native", "n_envs": int(n_envs)}

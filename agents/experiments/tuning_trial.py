@@ -1,11 +1,8 @@
-"""One trial of a tuning study: training with intermediate held-out evaluations.
+"""One trial of a tuning study (:mod:`agents.experiments.tuning`): training, held-out evaluations.
 
-:func:`objective` samples the trial's point of the search space
-(:mod:`agents.experiments.tuning_space`), trains the model through the pieces of ``bot train``
-(:mod:`agents.rl.training_envs`, :mod:`agents.rl.training_models`), has
-:class:`HeldOutEvaluation` score it every ``eval_every`` steps (reported to Optuna's pruner) and
-once more at the end, and returns the final held-out mean cost. See
-:mod:`agents.experiments.tuning` for the study.
+:func:`objective` trains the trial's point of the search space through the pieces of ``bot
+train`` and has :class:`HeldOutEvaluation` score it every ``eval_every`` steps (reported to
+Optuna's pruner) and once more at the end.
 """
 
 from __future__ import annotations
@@ -26,9 +23,8 @@ from bot_env.validation import ConfigError
 class HeldOutEvaluation:
     """Mean cost per step (dB) of a model's deterministic policy on fixed held-out episodes.
 
-    The episodes run together in one :class:`~bot_env.envs.vector_env.BOTVectorEnv`
-    (bit-identical to ``BOTEnv.reset(seed=s)`` for each seed ``s``), reset with the same seeds
-    at every call, so every evaluation of every trial scores the same episodes.
+    The episodes run together in one :class:`~bot_env.envs.vector_env.BOTVectorEnv`, reset
+    with the same seeds at every call, so every evaluation of every trial scores the same ones.
 
     Parameters
     ----------
@@ -54,8 +50,7 @@ class HeldOutEvaluation:
     def __call__(self, model: Any) -> float:
         """The mean over episodes of each episode's mean stage cost (dB per step).
 
-        Observations go through the training ``VecNormalize`` statistics (not updated here);
-        actions are deterministic.
+        Observations go through the training ``VecNormalize`` statistics (not updated here).
         """
         vecnorm = model.get_vec_normalize_env()
         obs, _ = self.env.reset(seed=self.seeds)
@@ -87,9 +82,8 @@ def _trial_callback(
 ) -> Any:
     """An SB3 callback: held-out evaluations at ``k * eval_every`` < timesteps, and pruning.
 
-    Each point is reported at its nominal step ``k * eval_every`` (the same for every trial,
-    as the pruner compares trials step by step), evaluated at the first training step at or
-    after it; the actual steps are kept in ``callback.actual_steps``.
+    Each point is reported at its nominal step (the pruner compares trials step by step),
+    evaluated at the first training step at or after it (kept in ``callback.actual_steps``).
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -131,7 +125,7 @@ def objective(trial: optuna.Trial, cfg: StudyConfig, base: dict[str, Any]) -> fl
 
     torch.set_num_threads(1)
     entry = hyperparameters(
-        cfg.algo, sample(trial, search_space(cfg.algo, cfg.n_envs, cfg.timesteps)), cfg.n_envs, base
+        cfg.algo, sample(trial, search_space(cfg.algo, cfg.timesteps)), cfg.n_envs, base
     )
     trial.set_user_attr("hyperparameters", entry)
     settings, params = split_run_settings(cfg.algo, entry)

@@ -210,7 +210,7 @@ def test_script_reports_bad_input_with_exit_code_2(tmp_path, capsys):
 @pytest.mark.parametrize("algo", TUNABLE_ALGOS)
 @pytest.mark.parametrize(("n_envs", "timesteps"), [(1, 300_000), (8, 2048), (64, 300_000)])
 def test_sampled_hyperparameters_are_valid(algo, n_envs, timesteps):
-    space = search_space(algo, n_envs, timesteps)
+    space = search_space(algo, timesteps)
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=1))
     base = load_hyperparameters(algo, ENV)
     signature = inspect.signature(algo_class(algo))
