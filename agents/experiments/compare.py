@@ -32,12 +32,7 @@ from agents.experiments.evaluation import (
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import rl_specs
 from agents.experiments.media import episode_media, media_stem
-from agents.experiments.outputs import (
-    EpisodeKey,
-    RunFolder,
-    model_digests,
-    open_run_folder,
-)
+from agents.experiments.outputs import EpisodeKey, RunFolder, model_digests, open_run_folder
 from agents.experiments.parallel import check_backend, default_workers, run_jobs
 from agents.experiments.report import Block, to_markdown, write_report
 from agents.experiments.report_sections import (
@@ -177,11 +172,7 @@ def _plan(
 
 
 def _start(
-    folder: RunFolder,
-    plan: _Plan,
-    parallel: ParallelSettings,
-    reuse: str | Path | None,
-    out: Path,
+    folder: RunFolder, plan: _Plan, parallel: ParallelSettings, reuse: str | Path | None, out: Path
 ) -> dict[EpisodeKey, EpisodeResult]:
     """Start the run folder; returns the episodes already done (resumed, or reused).
 

@@ -1,17 +1,11 @@
-"""Is a learning curve flat? The convergence criterion of the RL baselines (issue 12).
+"""Is a learning curve flat? The convergence criterion of the RL baselines (issue 12, docs/rl.md).
 
-A run is *converged* when the last ``tail`` share of its training budget (30% by default)
-improves its held-out mean cost by less than ``threshold`` dB (0.1 by default). The held-out
-cost is measured at evaluation points (``learning_curve.csv``: the deterministic policy on the
-same held-out episodes at every point, ``agents.rl.training_callbacks.CostEvalCallback``;
-docs/rl.md). One evaluation is noisy, so the improvement over the tail is read off the
-least-squares line through every point of the tail, not off its two ends::
-
-    improvement = -slope * (t_end - t_start)          (dB; > 0: the cost still falls)
-
-with ``t_start = (1 - tail) * t_end``, and a 95% interval from the line's standard error
-(Student t with ``n - 2`` degrees of freedom). The criterion is the point estimate (the issue's
-"improves by less than 0.1 dB"); the interval says how well a tail of ``n`` points can tell.
+A run is *converged* when the last ``tail`` share of its training budget (30%) improves its
+held-out mean cost (``learning_curve.csv``) by less than ``threshold`` dB (0.1). One evaluation
+is noisy, so the improvement is read off the least-squares line through every point of the
+tail, ``-slope * (t_end - t_start)`` with ``t_start = (1 - tail) * t_end``, not off its two
+ends; its 95% interval (Student t, ``n - 2`` degrees of freedom) says how well ``n`` points can
+tell.
 """
 
 from __future__ import annotations
@@ -40,8 +34,7 @@ class TailTrend:
     n_points : int
         Evaluations in the tail.
     improvement_db : float
-        ``-slope * (end_step - start_step)``: how much the fitted line's cost falls over the
-        tail (dB per step of the mission; negative: it rises).
+        ``-slope * (end_step - start_step)``, dB per step of the mission (negative: it rises).
     ci_low_db, ci_high_db : float
         Its 95% interval (nan with fewer than 3 points).
     first_db, last_db : float
@@ -85,11 +78,9 @@ def tail_trend(
     threshold : float
         Allowed improvement (dB), >= 0.
     after : float or None
-        Only the evaluations after this training step are fitted, when that is later than
-        the tail's start: for a run continued from an earlier one (``train_baselines.py
-        --extend``), whose earlier points may be on other held-out episodes. The improvement
-        is still the fitted slope over the whole tail (the criterion is not loosened by a
-        shorter span), and ``n_points`` counts the fitted points.
+        Fit only the evaluations after this step when it is later than the tail's start (a
+        run continued with ``train_baselines.py --extend``, whose earlier points may be on
+        other episodes); the improvement is still the slope over the whole tail.
 
     Raises
     ------

@@ -1,13 +1,8 @@
-"""Evaluation with common random numbers: every agent sees the same seeds.
-
-Episode ``i`` of an evaluation uses env seed ``seed + i`` and agent seed ``seed + i``, so the
-targets' motion, the measurement noise and the detection draws are identical across agents
-(the env draws them all at ``reset``) and paired differences are meaningful.
+"""Evaluation with common random numbers: episode ``i`` of every agent uses seed ``seed + i``.
 
 The loop is the agent-env seam: an agent gets each step's observation and its *decision view*
 (:func:`bot_env.envs.decision_view.decision_view`) and nothing else; the episode is scored
-afterwards from the env's privileged record (costs, detections, the TMA error against the
-truth).
+afterwards from the env's privileged record (docs/method.md).
 """
 
 from __future__ import annotations
@@ -161,11 +156,10 @@ def run_episodes(
     label: str | None = None,
     keep_records: Sequence[int] = (),
 ) -> JobOutput:
-    """One agent on the given seeds (a job of :func:`run_evaluation`; picklable by spec).
+    """One agent on the given seeds (a job of :func:`run_evaluation`), with the kept records.
 
-    The agent is built anew for each episode with the episode's seed, so a result depends
-    only on (env, agent, seed) and not on how the seeds are split into jobs. The records of
-    the episodes whose seeds are in ``keep_records`` are returned too (for figures).
+    The agent is built anew for each episode with its seed, so a result depends only on (env,
+    agent, seed), not on how the seeds are split into jobs.
     """
     env = cached_env(env_id, env_kwargs)
     out = JobOutput([])
@@ -224,16 +218,10 @@ def _assemble(
     done: Mapping[_Key, EpisodeResult],
 ) -> Evaluation:
     """The jobs' outputs and the known results as one :class:`Evaluation`, in order."""
-    records = {
-        (env_id, label, s): rec
-        for (env_id, label), part in zip(keys, parts, strict=True)
-        for s, rec in part.records.items()
-    }
-    ran = {
-        (env_id, label, r.seed): r
-        for (env_id, label), part in zip(keys, parts, strict=True)
-        for r in part.results
-    }
+    records, ran = {}, {}
+    for (env_id, label), part in zip(keys, parts, strict=True):
+        records.update({(env_id, label, s): rec for s, rec in part.records.items()})
+        ran.update({(env_id, label, r.seed): r for r in part.results})
     known = {**ran, **done}  # a known result stays as it was (an episode re-run for its record)
     results = [
         known[(env_id, label, s)]
@@ -268,19 +256,18 @@ def run_evaluation(
     episodes, seed : int
         Episode ``i`` uses env and agent seed ``seed + i``.
     workers, backend, ray_address
-        Where the jobs run (:func:`agents.experiments.parallel.run_jobs`); the results do
-        not depend on it (only the measured times do).
+        Where the jobs run (:func:`agents.experiments.parallel.run_jobs`; only the measured
+        times depend on it).
     chunk : int
         Episodes per job (default 1: ``on_results`` hears of each episode as it finishes).
     keep_records : sequence of (env id, label, seed)
         Episodes whose records to return.
     done : dict, optional
-        Results already known, by ``(env id, label, seed)`` (a resumed run's): those
-        episodes are not run again, except the ones in ``keep_records`` (for their record;
-        the known result is kept).
+        Known results by ``(env id, label, seed)`` (a resumed run's), not run again unless in
+        ``keep_records`` (for the record; the known result is kept).
     on_results : callable, optional
-        Called in this process with the new results of each job as it finishes (in the order
-        jobs finish), e.g. to save them; never with a result from ``done``.
+        Called in this process with each job's new results as it finishes (never with
+        ``done``'s).
 
     Returns
     -------

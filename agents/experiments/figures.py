@@ -85,10 +85,7 @@ def regret_chart(
 
 
 def regret_figure(
-    rows: Mapping[str, dict],
-    order: Sequence[str],
-    env_id: str,
-    classical: Sequence[str] = (),
+    rows: Mapping[str, dict], order: Sequence[str], env_id: str, classical: Sequence[str] = ()
 ) -> Figure:
     """Horizontal bars of each agent's paired regret against the oracle with its 95% CI.
 

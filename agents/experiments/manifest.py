@@ -1,10 +1,7 @@
 """The trained RL models of a comparison: ``models/manifest.json`` and the seeds they used.
 
-``scripts/train_baselines.py`` writes one record per model, checked when read
-(:func:`agents.rl.run_records.read_manifest_records`: keys, types, the model inside the
-folder). :func:`rl_specs` turns the records of an env into agent specs, one row per algorithm
-or variant name; :func:`training_seed_ranges` gives the integer env seeds the runs reset with,
-which the evaluation seeds must avoid (:func:`seed_overlaps`).
+:func:`rl_specs` turns an env's records (written by ``scripts/train_baselines.py``) into agent
+specs; :func:`training_seed_ranges` gives the env seeds the evaluation seeds must avoid.
 """
 
 from __future__ import annotations
@@ -38,11 +35,7 @@ def seed_overlaps(ranges: Sequence[tuple[int, int]], lo: int, hi: int) -> list[t
 
 
 def resolve_models(models: Path) -> Path:
-    """An absolute models folder with a ``manifest.json``.
-
-    ``models`` as given if it exists (relative to the current directory), else relative to the
-    project root (the folder holding ``configs/``).
-    """
+    """``models`` with its ``manifest.json``, resolved (relative to the cwd, else to the root)."""
     models = Path(models)
     for candidate in (models, config_dir().parent / models):
         if (candidate / "manifest.json").exists():
@@ -64,14 +57,11 @@ def read_manifest(models: Path) -> list[dict]:
 def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[dict]]:
     """For each algorithm or variant name, its trained models for ``env_id``.
 
-    A record belongs to the name its ``name`` key gives (a variant of
-    :data:`~agents.rl.algorithms.RL_VARIANTS`, e.g. ``maskable_ppo_planner``), else to its
-    ``algo``: the rows of ``maskable_ppo`` and ``maskable_ppo_planner`` never mix. Each is a
-    record with ``label`` (``NAME[seed]``), ``spec`` (``ALGO:PATH`` with the real algorithm,
-    for :func:`agents.registry.make_agent`; a variant's model computes its own observation
-    features, :class:`agents.rl.policy.RLAgent`), ``train_seed``, ``n_envs``, ``timesteps``,
-    ``wall_time_s``, ``curve`` (its learning-curve CSV) and ``continued_from`` (the training
-    step a continued run was continued from, ``train_baselines.py --extend``; else None).
+    A record belongs to its ``name`` (a variant of :data:`~agents.rl.algorithms.RL_VARIANTS`,
+    e.g. ``maskable_ppo_planner``), else to its ``algo``. Each model is a dict with ``label``
+    (``NAME[seed]``), ``spec`` (``ALGO:PATH`` for :func:`agents.registry.make_agent`),
+    ``train_seed``, ``n_envs``, ``timesteps``, ``wall_time_s``, ``curve`` (its learning-curve
+    CSV) and ``continued_from`` (the step a ``--extend`` run continued from, else None).
 
     Raises
     ------

@@ -1,9 +1,7 @@
 """An episode's figure (PNG) and animation (GIF) for a report, drawn from its record.
 
-:func:`episode_media` is a job for :func:`agents.experiments.parallel.run_jobs`: it takes an
-:class:`~bot_env.record.EpisodeRecord` (returned by the evaluation that ran the episode, so no
-episode is run twice) and returns the files as bytes, written by the caller, so the job can
-run on any node of a cluster.
+:func:`episode_media` is a job for :func:`agents.experiments.parallel.run_jobs` that returns
+the files as bytes for the caller to write, so it can run on any node of a cluster.
 """
 
 from __future__ import annotations
@@ -41,28 +39,24 @@ def episode_media(
     Parameters
     ----------
     record : EpisodeRecord
-        The episode.
     stem : str
         File stem (:func:`media_stem`).
     animate : bool
         Also write the GIF.
     fps, every, colors
-        GIF frames per second, drawn time stride and palette size
-        (:func:`bot_env.render.animation.save_gif`; ``colors`` None:
-        ``bot_env.render.animation.DEFAULT_COLORS``).
+        GIF frames per second, drawn time stride and palette size (None: ``DEFAULT_COLORS``
+        of :mod:`bot_env.render.animation`).
     label : str, optional
         The drawn agent's name in the figure's legends (default: ``"episode"``).
     reference : EpisodeRecord, optional
-        Another agent's record of the same episode (the oracle's on the same seed), drawn
-        dashed beside it: track, depth and cost (:func:`bot_env.render.episode.draw_episode`).
+        Another agent's record of the same episode (the oracle's), drawn dashed beside it.
     reference_label : str
         Its name in the legends.
 
     Returns
     -------
     dict
-        ``files`` (name -> bytes), ``stem`` and ``mean_cost`` (dB, the episode's mean stage
-        cost over its controlled steps).
+        ``files`` (name -> bytes), ``stem`` and ``mean_cost`` (dB, over the controlled steps).
     """
     from bot_env.render.episode import save_episode_png
     from bot_env.world import World
@@ -83,8 +77,4 @@ def episode_media(
             colors = DEFAULT_COLORS if colors is None else colors
             gif = Path(save_gif(frames, Path(tmp) / f"{stem}.gif", fps=fps, colors=colors))
             files[gif.name] = gif.read_bytes()
-    return {
-        "files": files,
-        "stem": stem,
-        "mean_cost": float(record.controlled_costs().mean()),
-    }
+    return {"files": files, "stem": stem, "mean_cost": float(record.controlled_costs().mean())}

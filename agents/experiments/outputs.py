@@ -1,16 +1,10 @@
 """Where the ``bot`` commands write: paths checked before any work, run folders kept whole.
 
-Every command that writes checks its output path before it runs anything
-(:func:`check_out_dir`, :func:`check_out_file`; they create nothing): a bad path is a one-line
-:class:`~bot_env.validation.ConfigError` naming the option, the path and why, never an
-``OSError`` after minutes of work.
-
-The folder of ``bot eval`` and ``bot compare`` is a *run folder* (:class:`RunFolder`,
-docs/method.md): ``run.json`` holds the run's resolved settings (and, with ``--reuse``, the
-``reused`` list); ``episodes.jsonl`` one :class:`~agents.experiments.evaluation.EpisodeResult`
-per line, appended as each episode finishes. A folder that is not empty is refused unless
-``--overwrite`` (delete the files of :data:`OUTPUT_PATTERNS` first, top level only) or
-``--resume`` (the same settings: the episodes of ``episodes.jsonl`` are not run again).
+:func:`check_out_dir` and :func:`check_out_file` check an output path before anything runs
+(creating nothing): a bad path is a one-line :class:`~bot_env.validation.ConfigError`, never an
+``OSError`` after minutes of work. ``bot eval`` and ``bot compare`` write into a *run folder*
+(:class:`RunFolder`, docs/method.md): ``run.json`` (the settings) and ``episodes.jsonl`` (one
+:class:`~agents.experiments.evaluation.EpisodeResult` per line, as each episode finishes).
 """
 
 from __future__ import annotations
@@ -62,10 +56,7 @@ def _nearest_existing(path: Path) -> Path:
 
 
 def _check_folder(folder: Path, shown: Path, field: str, allowed: str) -> None:
-    """``folder`` is a writable directory, or can be created as one.
-
-    Writable is tested by making and removing a directory in its nearest existing ancestor.
-    """
+    """``folder`` is a writable directory, or can be created as one (a probe dir is made)."""
     existing = _nearest_existing(folder)
     if not existing.is_dir():
         raise ConfigError(
@@ -95,8 +86,7 @@ def check_out_dir(path: str | Path, field: str = "out") -> Path:
     Raises
     ------
     ConfigError
-        If ``path`` is a file, lies under a file, or its nearest existing folder cannot be
-        written (the message says which and why).
+        If ``path`` is or lies under a file, or its nearest existing folder cannot be written.
     """
     path = Path(path)
     _check_folder(path, path, field, "a folder path that can be created and written")
@@ -118,8 +108,7 @@ def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out"
     Raises
     ------
     ConfigError
-        For another suffix, a path that is a folder or a read-only file, or a folder that
-        cannot be created or written.
+        For another suffix, a folder or read-only file, or a folder that cannot be written.
     """
     path = Path(path)
     allowed = sorted({s.lower() for s in suffixes})
@@ -161,12 +150,8 @@ def read_episodes(
     """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped.
 
     ``repair`` also cuts that line from the file (a resumed run appends after it); without it
-    the file is only read (another run's). ``field`` is the option named in errors.
-
-    Raises
-    ------
-    ConfigError
-        For a complete line that is not an episode result (file and line named).
+    the file is only read (another run's). ``field`` is the option named in the ConfigError
+    for a complete line that is not an episode result.
     """
     if not path.exists():
         return {}
@@ -231,8 +216,7 @@ class RunFolder:
         Raises
         ------
         ConfigError
-            If the settings differ from the resumed run's, a line of ``episodes.jsonl`` is not
-            an episode, or the folder cannot be written.
+            For other settings than the resumed run's, a bad line or an unwritable folder.
         """
         settings = normal_json(settings)
         run_file = self.path / RUN_FILE
@@ -332,8 +316,8 @@ def open_run_folder(
     Raises
     ------
     ConfigError
-        For both flags; a path that cannot be written (:func:`check_out_dir`); a folder that is
-        not empty without either flag; ``resume`` of a non-empty folder without ``run.json``.
+        For both flags, a path that cannot be written, a folder that is not empty without
+        either flag, or ``resume`` of a non-empty folder without ``run.json``.
     """
     if overwrite and resume:
         raise ConfigError(

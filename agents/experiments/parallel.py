@@ -1,18 +1,10 @@
 """Independent jobs on local processes or on a Ray cluster, with results in job order.
 
-Each job is a picklable top-level function applied to one tuple of arguments, and its result
-depends only on those arguments (seeds included), so every backend gives the same results
-(docs/method.md; ``tests/agents/experiments/test_parallel.py``).
-
-``local`` (default)
-    ``workers == 1`` runs the jobs in this process; ``workers > 1`` uses a
-    :class:`concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method
-    (``fork`` is unsafe once torch or numba threads exist in the parent).
-``ray``
-    ``ray.remote`` tasks (``pip install bot_env[ray]``). ``ray_address=None`` starts a local
-    Ray with ``workers`` CPUs; ``"auto"`` or ``"ray://host:10001"`` joins a cluster whose
-    nodes have ``bot_env`` installed and share the jobs' files (models, run folders). A Ray
-    started here is shut down at the end; one already initialized is reused and left running.
+A job's result depends only on its arguments (seeds included), so every backend gives the same
+results (docs/method.md). ``local`` runs them in this process (``workers == 1``) or on
+``forkserver`` processes (``fork`` is unsafe once torch or numba threads exist); ``ray`` as
+``ray.remote`` tasks on a local Ray or a cluster whose nodes share the jobs' files. A Ray
+started here is shut down at the end; one already initialized is reused and left running.
 """
 
 from __future__ import annotations
@@ -80,13 +72,7 @@ def run_jobs(
         Show a tqdm bar (labelled ``desc``) over finished jobs.
     desc : str
     on_result : callable, optional
-        Called as ``on_result(i, result)`` in this process as each job finishes (in the
-        order they finish), e.g. to save partial results.
-
-    Returns
-    -------
-    list
-        The results, ``results[i] = fn(*jobs[i])``.
+        Called as ``on_result(i, result)`` in this process as each job finishes.
     """
     check_backend(backend, workers)
     jobs = list(jobs)

@@ -1,11 +1,8 @@
 """``bot compare --reuse DIR``: take an earlier run's episodes of the pairs that did not change.
 
-:func:`reusable_episodes` finds, in an earlier run folder (:mod:`agents.experiments.outputs`),
-the (scenario, agent) pairs this run would evaluate the same (spec, label, model file, bot_env
-version), and :func:`spot_check` runs the first reused episode of each again with this code:
-the version string alone does not see a change of the planner's or the env's code, one episode
-per pair does. ``run.json`` records what came from where (:func:`record_of`), which the
-report's header repeats (:func:`reuse_sentence`). docs/method.md has the whole story.
+:func:`reusable_episodes` finds them, :func:`spot_check` runs the first of each pair again with
+this code (the version string alone does not see a code change), :func:`record_of` is what
+``run.json`` keeps and :func:`reuse_sentence` what the report says (docs/method.md).
 """
 
 from __future__ import annotations
@@ -44,19 +41,24 @@ FIELD = "reuse"
 
 @dataclass(frozen=True)
 class Reused:
-    """The episodes an earlier run folder gives this run (:func:`reusable_episodes`).
-
-    ``source``: the folder (resolved); ``episodes``: by ``(env id, label, seed)``, only seeds
-    this run evaluates; ``pairs``: for each env id, the labels those episodes belong to.
-    """
+    """What the folder ``source`` gives this run: ``episodes`` by key, their labels per env."""
 
     source: str
     episodes: dict[EpisodeKey, EpisodeResult]
     pairs: dict[str, list[str]]
 
 
-def _stored_run(folder: Path) -> tuple[dict[str, Any], dict[str, list[list[Any]]]]:
-    """``run.json``'s settings and its ``(label, spec)`` pairs by env id (one-line errors)."""
+def _source_run(
+    source: str | Path, out: str | Path, version: str
+) -> tuple[Path, dict[str, Any], dict[str, list[list[Any]]]]:
+    """The folder ``source`` (resolved), its settings and ``(label, spec)`` pairs by env id."""
+    folder = Path(source).resolve()
+    if folder == Path(out).resolve():
+        raise fail(
+            FIELD,
+            str(source),
+            "another run's folder than --out (to finish an interrupted run, --resume)",
+        )
     what = f"the folder of a `bot compare` or `bot eval` run (with {RUN_FILE} and {EPISODES_FILE})"
     try:
         stored = json.loads((folder / RUN_FILE).read_text())["settings"]
@@ -71,7 +73,14 @@ def _stored_run(folder: Path) -> tuple[dict[str, Any], dict[str, list[list[Any]]
         raise fail(FIELD, str(folder), what) from None
     if not (folder / EPISODES_FILE).is_file():
         raise fail(FIELD, str(folder), what + f"; it has no {EPISODES_FILE}")
-    return stored, by_env
+    if stored.get("version") != version:
+        raise fail(
+            FIELD,
+            str(source),
+            f"a run of this bot_env version ({version}); that folder's run used "
+            f"{stored.get('version')!r}",
+        )
+    return folder, stored, by_env
 
 
 def reusable_episodes(
@@ -84,9 +93,8 @@ def reusable_episodes(
 ) -> Reused:
     """The episodes of the run folder ``source`` of pairs this run evaluates the same.
 
-    A pair ``(env id, label)`` takes ``source``'s episodes of it (of the seeds in ``seeds``)
-    when ``source`` ran the same agent spec under that label on that env (compared as JSON
-    reads it back), with the same model file (SHA-256) for an RL spec, under the same bot_env
+    A pair ``(env id, label)`` takes ``source``'s episodes of ``seeds`` when ``source`` ran the
+    same spec under that label on that env, with the same model file (SHA-256) and bot_env
     version. ``source`` is only read (it may be a run still writing).
 
     Parameters
@@ -94,8 +102,7 @@ def reusable_episodes(
     source : str or Path
         A ``bot compare`` / ``bot eval`` run folder (``run.json`` and ``episodes.jsonl``).
     out : str or Path
-        This run's folder (refused as ``source``: an interrupted run is finished with
-        ``--resume``, and ``--overwrite`` would delete the episodes not taken).
+        This run's folder (refused as ``source``: ``--resume`` finishes an interrupted run).
     pairs_by_env : mapping
         This run's ``(label, spec)`` pairs per env id.
     digests : mapping
@@ -108,9 +115,8 @@ def reusable_episodes(
     Raises
     ------
     ConfigError
-        If ``source`` is ``out``, is not a run folder (no readable ``run.json`` with its
-        agents, or no ``episodes.jsonl``), has a line that is not an episode, or was made by
-        another bot_env version.
+        If ``source`` is ``out``, is not a run folder, has a line that is not an episode, or
+        was made by another bot_env version.
     """
     folder, stored, stored_pairs = _source_run(source, out, version)
     wanted = _same_pairs(pairs_by_env, stored_pairs, stored.get("models", {}), digests)
@@ -126,28 +132,6 @@ def reusable_episodes(
             if (env_id, label) in with_episodes:
                 pairs.setdefault(env_id, []).append(label)
     return Reused(str(folder), episodes, pairs)
-
-
-def _source_run(
-    source: str | Path, out: str | Path, version: str
-) -> tuple[Path, dict[str, Any], dict[str, list[list[Any]]]]:
-    """The folder ``source`` (resolved), its settings and pairs: another run's, of ``version``."""
-    folder = Path(source).resolve()
-    if folder == Path(out).resolve():
-        raise fail(
-            FIELD,
-            str(source),
-            "another run's folder than --out (to finish an interrupted run, --resume)",
-        )
-    stored, stored_pairs = _stored_run(folder)
-    if stored.get("version") != version:
-        raise fail(
-            FIELD,
-            str(source),
-            f"a run of this bot_env version ({version}); that folder's run used "
-            f"{stored.get('version')!r}",
-        )
-    return folder, stored, stored_pairs
 
 
 def _same_pairs(
@@ -199,8 +183,7 @@ def spot_check(
     pairs_by_env : mapping
         This run's ``(label, spec)`` pairs per env id.
     evaluate : callable
-        ``evaluate(pairs_by_env, seed)``: one episode of each pair on ``seed`` with this run's
-        code (:func:`~agents.experiments.evaluation.run_evaluation`'s results).
+        ``evaluate(pairs_by_env, seed)``: one episode of each pair on ``seed`` with this code.
 
     Returns
     -------
@@ -210,8 +193,7 @@ def spot_check(
     Raises
     ------
     ConfigError
-        Naming the first pair whose episode came out otherwise (its cost both ways and the
-        fields that differ): ``reused.source`` was made by other code or settings.
+        Naming the first pair whose episode came out otherwise, its costs and differing fields.
     """
     first: dict[tuple[str, str], int] = {}
     for env_id, label, seed in sorted(reused.episodes):

@@ -1,13 +1,9 @@
 """Statistics of evaluation results: confidence intervals, paired differences, tables.
 
-Means are reported with the half-width of a 95% Student-t interval over episodes; regret and
-differences against a reference agent are paired over the episodes both ran (the same seeds,
-so the same target motion and noise).
-
-Beside the means, the interquartile mean (IQM) with a 95% stratified-bootstrap percentile
-interval, as RL papers report after Agarwal et al. (NeurIPS 2021, the ``rliable`` library;
-docs/results.md): :func:`iqm` is rliable's ``metrics.aggregate_iqm`` and
-:func:`stratified_bootstrap_ci` its ``get_interval_estimates(..., method="percentile")``.
+Means with 95% Student-t intervals, differences paired over the common seeds, and the
+interquartile mean with a 95% stratified-bootstrap interval (docs/results.md): :func:`iqm` is
+rliable's ``metrics.aggregate_iqm``, :func:`stratified_bootstrap_ci` its
+``get_interval_estimates(..., method="percentile")``.
 
 Why not rliable itself (1.2.0, checked on 2026-12-16 against numpy 2.4 / scipy 1.17): with the
 pandas 3 pip installs beside it, ``import rliable.library`` fails (its pinned arch 7.2 calls
@@ -57,8 +53,7 @@ def iqm(x: np.ndarray) -> float:
     Returns
     -------
     float
-        The mean of the values left after removing ``floor(0.25 n)`` of the smallest and as
-        many of the largest (:func:`scipy.stats.trim_mean`); NaN for no values.
+        :func:`scipy.stats.trim_mean` with a quarter cut from each end; NaN for no values.
     """
     x = np.asarray(x, dtype=float).ravel()
     return float(stats.trim_mean(x, IQM_CUT)) if x.size else float("nan")
@@ -70,8 +65,7 @@ def bootstrap_iqms(strata: Sequence[np.ndarray], reps: int, rng: np.random.Gener
     Parameters
     ----------
     strata : sequence of array_like
-        One 1-D array of scores per stratum (a task, or a (scenario, agent) cell), sizes
-        ``n_k``.
+        One 1-D array of scores per stratum (e.g. a (scenario, agent) cell), sizes ``n_k``.
     reps : int
         Number of replicates.
     rng : numpy.random.Generator
@@ -80,8 +74,8 @@ def bootstrap_iqms(strata: Sequence[np.ndarray], reps: int, rng: np.random.Gener
     Returns
     -------
     numpy.ndarray, shape (reps,)
-        For each replicate: ``n_k`` values drawn with replacement from each stratum ``k``,
-        pooled, and their :func:`iqm`.
+        Per replicate, the :func:`iqm` of ``n_k`` values drawn with replacement from each
+        stratum ``k``, pooled.
     """
     arrays = [np.asarray(x, dtype=float).ravel() for x in strata]
     out = np.empty(reps)
@@ -110,14 +104,12 @@ def stratified_bootstrap_ci(
     reps : int
         Bootstrap replicates.
     seed : int or sequence of int
-        Seed of :func:`numpy.random.default_rng`: the same seed and scores give the same
-        interval.
+        Seed of :func:`numpy.random.default_rng` (the same seed, the same interval).
 
     Returns
     -------
     (float, float)
-        The ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of the replicates' IQMs;
-        NaN for fewer than two scores in all.
+        The ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of the IQMs; NaN for < 2 scores.
     """
     if sum(np.size(x) for x in strata) < 2:
         return float("nan"), float("nan")
@@ -129,8 +121,7 @@ def stratified_bootstrap_ci(
 def _iqm_ci(row: dict[str, Any], key: str, x: np.ndarray, seed: int) -> None:
     """Set ``row[key + "_iqm"]`` and its CI bounds (``_iqm_lo``, ``_iqm_hi``) from scores ``x``.
 
-    The bootstrap stream is derived from ``seed`` and the cell's name, so each cell's interval
-    is reproducible whatever the order or the other cells of the summary.
+    The bootstrap stream comes from ``seed`` and the cell's name: reproducible in any summary.
     """
     cell = zlib.crc32(f"{row['env']}|{row['agent']}|{key}".encode())
     row[f"{key}_iqm"] = iqm(x)
@@ -147,14 +138,11 @@ def summarize(
 
     Means with 95% CIs, regret against the oracle, and paired differences against
     ``reference`` (t-test and Wilcoxon p-values); for each agent ``b`` of ``also_against``
-    (e.g. ``open_loop``: the value of feedback), the paired difference ``vs_<b>`` with its CI
-    ``vs_<b>_ci``, its t-test p-value ``p_<b>`` and that adjusted by Benjamini-Hochberg over
-    the scenario's agents ``p_bh_<b>`` (absent in ``b``'s own row, the oracle's and where
-    ``b`` did not run); the interquartile means of the per-episode
-    cost and regret with 95% stratified-bootstrap CIs (``cost_iqm``, ``cost_iqm_lo``,
-    ``cost_iqm_hi``; ``regret_iqm``...), from ``bootstrap_seed``. The IQMs are per cell: no
-    aggregate over scenarios, whose regrets differ in scale by two orders of magnitude and, in
-    scenario 4, in meaning (a pooled IQM would trim whole scenarios, docs/results.md).
+    (e.g. ``open_loop``), ``vs_<b>``, ``vs_<b>_ci``, its t-test p-value ``p_<b>`` and that
+    adjusted by Benjamini-Hochberg over the scenario's agents ``p_bh_<b>`` (absent in ``b``'s
+    own row, the oracle's and where ``b`` did not run); the per-cell interquartile means of the
+    per-episode cost and regret with 95% stratified-bootstrap CIs (``cost_iqm``,
+    ``cost_iqm_lo``, ``cost_iqm_hi``; ``regret_iqm``...) from ``bootstrap_seed``.
     """
     by_key: dict[tuple[str, str], list[EpisodeResult]] = {}
     for r in results:

@@ -1,20 +1,10 @@
 """Hyperparameter tuning of an RL baseline with Optuna, in the manner of rl-zoo3 (docs/rl.md).
 
 ``run_study(StudyConfig(algo="maskable_ppo", env_id="bot_env/Scenario1-v0", trials=30,
-timesteps=300_000))`` (or ``python scripts/tune_rl.py ...``) searches the hyperparameters of one
-algorithm on one scenario and writes, in ``<out>/<algo>/<env>/<seed>/``, ``study.db`` (the
-Optuna study, resumed by the same command), ``trials.csv``, ``best.yaml`` (the zoo layout of
-``configs/agents/*.yaml``) and ``study.json``. A trial minimises the held-out mean cost of its
-final policy, on the same episodes for every trial; ``MedianPruner`` stops a trial whose
-intermediate cost is worse than the median, and a trial whose training diverges is recorded as
-pruned with its error, as rl-zoo3 does. With one worker the study is a function of its
-settings: the sampler is ``TPESampler(seed=s, multivariate=True)`` with ``s`` derived from the
-study seed and the trials already done (:func:`sampler_seed`).
-
-The pieces: :mod:`~agents.experiments.tuning_config` (the settings, :class:`StudyConfig`),
-:mod:`~agents.experiments.tuning_space` (the search space), :mod:`~agents.experiments.tuning_trial`
-(a trial, :func:`objective`) and :mod:`~agents.experiments.tuning_record` (the record files);
-this module opens or resumes the study and runs its trials.
+timesteps=300_000))`` (or ``python scripts/tune_rl.py ...``) opens or resumes the study and
+runs its trials: its settings are :mod:`~agents.experiments.tuning_config`, its search space
+:mod:`~agents.experiments.tuning_space`, a trial :mod:`~agents.experiments.tuning_trial` and
+its record files :mod:`~agents.experiments.tuning_record`.
 """
 
 from __future__ import annotations
@@ -32,12 +22,7 @@ import optuna
 from optuna.trial import FrozenTrial, TrialState
 
 from agents.experiments.tuning_config import StudyConfig
-from agents.experiments.tuning_record import (
-    best_trial,
-    finished_trials,
-    versions,
-    write_record,
-)
+from agents.experiments.tuning_record import best_trial, finished_trials, versions, write_record
 from agents.experiments.tuning_space import in_distribution, search_space, space_json
 from agents.experiments.tuning_trial import objective
 from agents.rl.hyperparameters import load_hyperparameters, split_run_settings
@@ -233,10 +218,10 @@ def _run_trials(
 
 
 def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> FrozenTrial:
-    """Enqueue the best trial of the study in folder ``other`` as ``study``'s next trial.
+    """Enqueue the best trial of the study in folder ``other`` as ``study``'s next trial; return it.
 
     Its values are checked against ``cfg``'s search space; enqueued once, with the source in
-    the trial's ``enqueued_from`` attribute. Returns the other study's best trial.
+    the trial's ``enqueued_from`` attribute.
 
     Raises
     ------
