@@ -1,12 +1,7 @@
-"""The ``bot`` command line, one module per subcommand.
+"""The ``bot`` command line, one module per subcommand (``bot --help`` lists them).
 
-``bot field`` (a PyRAM TL field and its diagram), ``bot eval`` (agents on common seeds, with a
-small report), ``bot compare`` (every agent on every scenario, into a Markdown/HTML report;
-``bot demo`` is ``bot compare --quick``), ``bot render`` (one episode as a GIF), ``bot train``
-(an RL baseline) and ``bot oceans`` (the shipped oceans). ``bot eval`` and ``bot compare``
-write into a run folder checked before any work (:mod:`agents.experiments.outputs`). A bad
-option or config ends in one line naming the field, the value and what is allowed, with exit
-code 2.
+A bad option or config ends in one line naming the field, the value and what is allowed, with
+exit code 2.
 """
 
 from __future__ import annotations

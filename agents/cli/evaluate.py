@@ -114,11 +114,7 @@ def run(args: argparse.Namespace) -> int:
 def _checked_agents(
     args: argparse.Namespace, env_ids: list[str]
 ) -> tuple[list[tuple[str, Any]], int]:
-    """The ``(label, spec)`` pairs to evaluate and the first seed (also set as ``args.seed``).
-
-    Every RL model is checked against every env and the seeds, then every agent is built once
-    on every env (bad names, unreadable models fail here).
-    """
+    """The ``(label, spec)`` pairs, checked on every env, and the first seed (set as args.seed)."""
     from agents.experiments.evaluation import cached_env
     from agents.experiments.experiment import load_experiment, no_duplicates
     from agents.registry import make_agent, parse_agent_spec
@@ -180,11 +176,7 @@ def _unnormalized(agents: list[Any]) -> list[Any]:
 def _check_models(
     pairs: list[tuple[str, Any]], env_ids: list[str], seed: int, episodes: int, default: int
 ) -> None:
-    """Each RL model against each env and the evaluated seeds.
-
-    A model must fit the env (:func:`agents.rl.model_loading.check_model`), and the seeds must
-    avoid those its run reset its training and evaluation envs with (``seed_overlaps``).
-    """
+    """Each RL model fits each env (``check_model``) and its run's seeds avoid ``seed``'s range."""
     from agents.experiments.manifest import seed_overlaps, seed_ranges
     from agents.registry import parse_agent_spec
     from agents.rl.hyperparameters import EVAL_SEED_OFFSET

@@ -1,8 +1,4 @@
-"""``bot render``: one episode of an agent (or a saved record) as an animated GIF.
-
-The frames are :mod:`bot_env.render.animation`'s; :func:`render_episode_gif` is the same thing
-as a function (for reports and scripts).
-"""
+"""``bot render``: one episode of an agent (or a saved record) as an animated GIF."""
 
 from __future__ import annotations
 
@@ -149,8 +145,7 @@ def render_episode_gif(
     Returns
     -------
     dict
-        ``path`` (Path), ``frames`` (int), ``kb`` (float, file size in KiB) and
-        ``mean_cost`` (float, dB, the episode's mean stage cost).
+        As :func:`render_record_gif`: ``path``, ``frames``, ``kb`` (KiB) and ``mean_cost`` (dB).
 
     Raises
     ------

@@ -1,11 +1,8 @@
 """``bot compare``: every agent, classical and learned, on every scenario, on common seeds.
 
-One experiment file (:mod:`agents.experiments.experiment`) names the envs, the agents, the RL
-models and the seeds; :func:`run_compare` evaluates them (:mod:`agents.experiments.parallel`),
-aggregates, draws and writes the report (:mod:`agents.experiments.report_sections`). An RL
-algorithm is evaluated with each of its trained models (one per training seed) on every
-episode; its cost on an episode is the mean over its models, so it stays paired with the other
-agents, and the spread between its models is reported beside it.
+:func:`run_compare` evaluates an experiment (:mod:`agents.experiments.experiment`), aggregates,
+draws and writes the report. An RL algorithm's cost on an episode is the mean over its trained
+models (one per training seed), so it stays paired with the other agents.
 """
 
 from __future__ import annotations
@@ -84,12 +81,10 @@ def run_compare(
 ) -> dict[str, Any]:
     """Run the experiment and write the report into ``out``.
 
-    Everything is checked before anything runs (the ``out`` folder, agents, envs, models of
-    every scenario); then all (env, agent, seeds) jobs and the figure jobs go to one
-    :func:`~agents.experiments.parallel.run_jobs` call each, on one Ray session when
-    ``backend="ray"``. ``out`` is a run folder, ``overwrite`` and ``resume`` as in
-    :mod:`agents.experiments.outputs`; ``reuse``: an earlier run folder whose unchanged pairs'
-    episodes are taken instead of run (:mod:`agents.experiments.reuse`).
+    Everything is checked before anything runs; the episode jobs and the figure jobs then go
+    to one :func:`~agents.experiments.parallel.run_jobs` call each (one Ray session).
+    ``overwrite``, ``resume`` as in :mod:`agents.experiments.outputs`; ``reuse``: an earlier
+    run folder whose unchanged pairs' episodes are taken (:mod:`agents.experiments.reuse`).
 
     Returns
     -------
@@ -117,11 +112,7 @@ def run_compare(
 
 @dataclass(frozen=True)
 class _Plan:
-    """What a comparison runs, checked before anything runs (:func:`_plan`).
-
-    ``rl_info``: per env, per RL algorithm, its models; ``pairs_by_env``: each env's ``(label,
-    spec)`` pairs (the RL models one by one); ``settings``: what ``run.json`` records.
-    """
+    """What a comparison runs (:func:`_plan`); ``settings`` is what ``run.json`` records."""
 
     n_episodes: int
     animate: bool
@@ -174,11 +165,7 @@ def _plan(
 def _start(
     folder: RunFolder, plan: _Plan, parallel: ParallelSettings, reuse: str | Path | None, out: Path
 ) -> dict[EpisodeKey, EpisodeResult]:
-    """Start the run folder; returns the episodes already done (resumed, or reused).
-
-    With ``reuse``, the reusable episodes of that folder are checked (the first of each pair
-    run again) before anything is written, then copied into this folder and recorded.
-    """
+    """Start the run folder; the episodes already done (resumed, or reused once checked)."""
     reused = None
     if reuse is not None:
         reused = reusable_episodes(
@@ -295,11 +282,7 @@ def _evaluate(
     folder: RunFolder,
     done: dict[EpisodeKey, EpisodeResult],
 ) -> Evaluation:
-    """Every (env, agent) on the common seeds; keeps the records the report draws.
-
-    Each finished episode goes to ``folder``'s ``episodes.jsonl``; those of ``done`` (a
-    resumed run's) are not run again, except the drawn ones (for their records).
-    """
+    """Every (env, agent) on the common seeds into ``folder``, with the records drawn later."""
     m = config.media
     # the episode figures show the oracle dashed beside the drawn agent (when it is run)
     draws_oracle = ORACLE_AGENT in config.labels and m.agent != ORACLE_AGENT
@@ -378,9 +361,8 @@ def aggregate_results(
     Returns
     -------
     rows, model_rows, all_results, model_results
-        The summary rows (one per env and agent, RL algorithms as their models' mean), the
-        per-model rows, the episode results with the RL algorithms averaged, and the RL
-        models' own results.
+        The summary rows, the per-model rows, the episode results with the RL algorithms
+        averaged, and the RL models' own results.
     """
     labels = {m["label"]: algo for e in rl_info for algo, ms in rl_info[e].items() for m in ms}
     model_results = [r for r in results if r.agent in labels]

@@ -19,6 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.base import Agent, unwrap
+from agents.experiments.parallel import run_jobs
 from agents.registry import make_agent, parse_agent_spec
 from bot_env.envs.decision_view import decision_view
 from bot_env.record import EpisodeRecord
@@ -51,8 +52,7 @@ class EpisodeResult:
 def tma_rmse(record: EpisodeRecord) -> float:
     """Position RMSE (m) of the TMA over the controlled steps (NaN without TMA or a track).
 
-    Per step, the mean over the targets that have a track of the squared horizontal error;
-    then the root of the mean over the steps that have one.
+    The root of the mean over steps of the mean over tracked targets of the squared error.
     """
     if record.tma_mean is None:
         return float("nan")
@@ -256,26 +256,21 @@ def run_evaluation(
     episodes, seed : int
         Episode ``i`` uses env and agent seed ``seed + i``.
     workers, backend, ray_address
-        Where the jobs run (:func:`agents.experiments.parallel.run_jobs`; only the measured
-        times depend on it).
+        As in :func:`agents.experiments.parallel.run_jobs` (only the times depend on them).
     chunk : int
         Episodes per job (default 1: ``on_results`` hears of each episode as it finishes).
     keep_records : sequence of (env id, label, seed)
         Episodes whose records to return.
     done : dict, optional
-        Known results by ``(env id, label, seed)`` (a resumed run's), not run again unless in
-        ``keep_records`` (for the record; the known result is kept).
+        Known results by key (a resumed run's): not run again unless in ``keep_records``.
     on_results : callable, optional
-        Called in this process with each job's new results as it finishes (never with
-        ``done``'s).
+        Called in this process with each job's new results as it finishes.
 
     Returns
     -------
     Evaluation
-        Results ordered by env, agent, then seed (whatever order the jobs finish in).
+        Results ordered by env, agent, then seed.
     """
-    from agents.experiments.parallel import run_jobs
-
     episodes = as_int(episodes, "episodes", ge=1)
     chunk = as_int(chunk, "chunk", ge=1)
     done = dict(done or {})
@@ -283,8 +278,7 @@ def run_evaluation(
     jobs, keys = _plan_jobs(pairs_by_env, seeds, chunk, env_kwargs, done, set(keep_records))
 
     def finished(i: int, part: JobOutput) -> None:
-        env_id, label = keys[i]
-        new = [r for r in part.results if (env_id, label, r.seed) not in done]
+        new = [r for r in part.results if (*keys[i], r.seed) not in done]
         if on_results is not None and new:
             on_results(new)
 
@@ -321,8 +315,7 @@ def evaluate(
     env_id : str
         A registered env id.
     agent_names : sequence of agent specs or (label, spec) pairs
-        Specs for :func:`agents.registry.make_agent`; a ``(label, spec)`` pair reports
-        ``spec`` (e.g. ``"ppo:models/ppo/.../0.zip"``) under ``label``.
+        Specs for :func:`agents.registry.make_agent`; a pair reports ``spec`` under ``label``.
     episodes, seed : int
         Episode ``i`` uses env and agent seed ``seed + i``.
     workers, backend, ray_address, chunk

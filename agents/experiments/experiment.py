@@ -1,10 +1,8 @@
 """Experiment files: which envs, agents, RL models and seeds a comparison runs.
 
-``configs/experiments/paper.yaml`` is the comparison of the paper's four scenarios; a user's
-file with the same keys works the same way (``bot compare --config mine.yaml``). Agents are
-agent specs (:mod:`agents.registry`): a name, or a mapping with ``name`` and options, e.g.
-``{name: mdp, horizon: 10, label: mdp_h10}``. Parsed with ``yaml.safe_load``; unknown keys
-are errors.
+``configs/experiments/paper.yaml`` is the paper's comparison; a user's file with the same keys
+works the same way (``bot compare --config mine.yaml``; unknown keys are errors). Agents are
+agent specs (:mod:`agents.registry`), e.g. ``mdp`` or ``{name: mdp, horizon: 10, label: mdp_h10}``.
 """
 
 from __future__ import annotations

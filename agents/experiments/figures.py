@@ -1,8 +1,7 @@
 """Figures of the comparison report: regret bars and RL learning curves (matplotlib, Agg).
 
-In the learning curves the reference levels (planner, CE-MPC, oracle) often coincide within a
-line width (scenarios 1-2), so each has its own colour, line style and marker, the markers of
-coincident levels alternate along the line, and the labels at the right edge are spread apart.
+The learning curves' reference levels often coincide within a line width (scenarios 1-2), so
+each has its own style, their markers alternate and their labels are spread apart.
 """
 
 from __future__ import annotations
@@ -92,14 +91,13 @@ def regret_figure(
     Parameters
     ----------
     rows : mapping agent -> summary row
-        Rows of :func:`agents.experiments.statistics.summarize` for one env (``regret``,
-        ``regret_ci``).
+        Rows of :func:`agents.experiments.statistics.summarize` for one env.
     order : sequence of str
         Agents in display order, top to bottom (missing ones and the oracle are skipped).
     env_id : str
         Title.
     classical : sequence of str
-        Agents drawn grey (the planner ``mdp*`` is red, the rest — the RL policies — blue).
+        Agents drawn grey (the planner ``mdp*`` red, the RL policies blue).
     """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -137,10 +135,10 @@ def regret_figure(
 
 
 def spread_labels(values: Sequence[float], gap: float) -> np.ndarray:
-    """Label positions near ``values`` and at least ``gap`` apart (same order and units).
+    """Label positions near ``values`` and at least ``gap`` apart, in the order of ``values``.
 
-    The values are sorted, pushed apart upward where closer than ``gap``, and the groups
-    re-centred on their values' mean, so an isolated value keeps its own position.
+    Values closer than ``gap`` form groups spread ``gap`` apart around their mean, so an
+    isolated value keeps its own position.
 
     Parameters
     ----------
@@ -152,7 +150,6 @@ def spread_labels(values: Sequence[float], gap: float) -> np.ndarray:
     Returns
     -------
     np.ndarray, shape (len(values),)
-        The positions, in the order of ``values``.
     """
     v = np.asarray(values, dtype=float)
     order = np.argsort(v, kind="stable")
@@ -211,18 +208,15 @@ def learning_curve_figure(
         Title.
     finals : mapping algo -> (training steps, cost in dB), optional
         The final policies' mean cost on the comparison's episodes, drawn at the training
-        budget, one marker shape per algorithm (``FINAL_MARKERS``), those at the same budget
-        spread sideways.
+        budget (one marker shape per algorithm, ``FINAL_MARKERS``).
     trends : mapping algo -> list of TailTrend or None, optional
-        Each run's convergence trend (:func:`agents.experiments.convergence.tail_trend`, in
-        the order of ``curves[algo]``), drawn dashed over the tail; the legend counts the
-        flat runs ("flat k/n").
+        Each run's :func:`~agents.experiments.convergence.tail_trend` (in the order of
+        ``curves[algo]``), drawn dashed; the legend counts the flat runs ("flat k/n").
 
     Notes
     -----
-    When the longest run is at least ``LOG_STEPS_RATIO`` times as long as the shortest (DQN at
-    3·10⁷ steps beside MaskablePPO at 3·10⁶ in scenario 1), the step axis is logarithmic, so
-    that the shorter runs' tails stay readable; otherwise it is linear from 0.
+    When the longest run is ``LOG_STEPS_RATIO`` times the shortest (DQN at 3·10⁷ steps beside
+    MaskablePPO at 3·10⁶), the step axis is logarithmic, else linear from 0.
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
@@ -354,29 +348,17 @@ def _draw_levels(ax: Any, levels: Mapping[str, float], axis: _StepAxis) -> list:
     for j, name in enumerate(levels):
         color, ls, marker = LEVEL_STYLES.get(name, LEVEL_OTHER)
         face = "none" if marker not in ("x", "+") else color
+        style = {"color": color, "linestyle": ls, "marker": marker, "markerfacecolor": face}
         ax.plot(
             xs,
             np.full_like(xs, levels[name]),
-            color=color,
-            linestyle=ls,
             linewidth=1.3,
-            marker=marker,
             markersize=5,
             markevery=(j % 3, 3),
-            markerfacecolor=face,
             zorder=4,
+            **style,
         )
-        handles.append(
-            Line2D(
-                [],
-                [],
-                color=color,
-                linestyle=ls,
-                marker=marker,
-                markerfacecolor=face,
-                label=f"{name} {levels[name]:.2f} dB",
-            )
-        )
+        handles.append(Line2D([], [], label=f"{name} {levels[name]:.2f} dB", **style))
     return handles
 
 

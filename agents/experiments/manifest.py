@@ -49,11 +49,6 @@ def resolve_models(models: Path) -> Path:
     )
 
 
-def read_manifest(models: Path) -> list[dict]:
-    """The records of ``models/manifest.json``, checked by ``read_manifest_records``."""
-    return read_manifest_records(resolve_models(models) / "manifest.json")
-
-
 def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[dict]]:
     """For each algorithm or variant name, its trained models for ``env_id``.
 
@@ -72,7 +67,7 @@ def rl_specs(models: Path, algos: Sequence[str], env_id: str) -> dict[str, list[
     for name in algos:
         variant_algo(name, "rl.algos")
     models = resolve_models(models)
-    manifest = read_manifest(models)
+    manifest = read_manifest_records(models / "manifest.json")
     out: dict[str, list[dict]] = {}
     for name in algos:
         recs = sorted(

@@ -79,7 +79,6 @@ def check_out_dir(path: str | Path, field: str = "out") -> Path:
     Parameters
     ----------
     path : str or Path
-        The output folder.
     field : str
         The option named in the error (``out`` for ``--out``).
 
@@ -99,7 +98,6 @@ def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out"
     Parameters
     ----------
     path : str or Path
-        The file to write.
     suffixes : iterable of str
         The allowed suffixes, lower case with the dot (``".png"``); compared case-blind.
     field : str
@@ -210,8 +208,7 @@ class RunFolder:
         """Prepare the folder for a run of ``settings``; the episodes already finished.
 
         A fresh run (``overwrite``: the previous outputs deleted first) writes ``run.json`` and
-        an empty ``episodes.jsonl``; a resumed run checks ``run.json``'s settings and reads
-        ``episodes.jsonl``. Prints what it removed or resumed.
+        an empty ``episodes.jsonl``; a resumed run checks the settings and reads the episodes.
 
         Raises
         ------

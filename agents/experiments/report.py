@@ -1,14 +1,9 @@
 """A report as a list of blocks, written both as Markdown and as a self-contained HTML page.
 
-Blocks are plain tuples so a report is data: ``("h1" | "h2" | "h3", text)``, ``("p", text)``
-(inline Markdown: `code`, **bold**, [links](url)), ``("table", header, rows)`` with rows of
-strings, ``("img", path, caption)`` with a path relative to the report's folder, and
-``("pre", text)``.
-
-The Markdown tables are :mod:`tabulate`'s ``github`` format (columns padded to align, cells
-taken as text: no number is reformatted); the HTML page is that Markdown rendered by
-Python-Markdown (``markdown``, with its ``tables`` and ``fenced_code`` extensions), so the two
-files cannot say different things.
+Blocks are plain tuples: ``("h1" | "h2" | "h3", text)``, ``("p", text)`` (inline Markdown),
+``("table", header, rows)`` with rows of strings, ``("img", path, caption)`` with a path
+relative to the report's folder, and ``("pre", text)``. The HTML page is the Markdown rendered
+by Python-Markdown, so the two files cannot say different things.
 """
 
 from __future__ import annotations

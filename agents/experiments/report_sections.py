@@ -1,9 +1,7 @@
 """The sections of the comparison report, as :mod:`agents.experiments.report` blocks.
 
 Each function turns summary rows (:func:`agents.experiments.statistics.summarize`) and the
-experiment's settings into blocks: the header, the summary table, one section per scenario
-(table, per-model table, regret chart, learning curves, episode figure and animation),
-compute, and the fairness statement.
+experiment's settings into blocks: header, summary, one section per scenario, compute, fairness.
 """
 
 from __future__ import annotations
@@ -34,23 +32,10 @@ def _p(x: float | None) -> str:
 
 
 def report_order(agent_order: Sequence[str], reference: str) -> list[str]:
-    """The fixed order of the report's rows (and of the regret chart's bars, top to bottom).
+    """The labels of ``agent_order`` in the report's row (and bar) order, each once.
 
-    The oracle (the bound), then ``reference`` (the planner ``mdp``), then every other agent
-    in the experiment file's order (classical, then RL).
-
-    Parameters
-    ----------
-    agent_order : sequence of str
-        The experiment's agent labels, classical then RL.
-    reference : str
-        The experiment's reference agent.
-
-    Returns
-    -------
-    list of str
-        The labels of ``agent_order``, each once, reordered; the oracle and the reference
-        first only if they are in ``agent_order``.
+    The oracle (the bound), then ``reference``, then the others in ``agent_order`` (the
+    experiment file's: classical, then RL); the first two only if they are in ``agent_order``.
     """
     seen: list[str] = []
     for a in (ORACLE_AGENT, reference, *agent_order):
@@ -199,9 +184,8 @@ class ScenarioSection:
     model_rows : list of dict
         Summary rows of the RL models, one per training seed (``algo[seed]``).
     specs, curves, trends : dict
-        For each RL algorithm, its models (:func:`agents.experiments.manifest.rl_specs`), their
-        learning curves (training steps, cost) and each curve's convergence trend
-        (:func:`agents.experiments.convergence.tail_trend`; None for a curve too short).
+        For each RL algorithm, its models (:func:`~agents.experiments.manifest.rl_specs`),
+        learning curves (training steps, cost) and their trends (None for a short curve).
     media : dict
         File names of the episode figure and animation and the episode's mean cost.
     """

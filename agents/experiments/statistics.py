@@ -119,10 +119,7 @@ def stratified_bootstrap_ci(
 
 
 def _iqm_ci(row: dict[str, Any], key: str, x: np.ndarray, seed: int) -> None:
-    """Set ``row[key + "_iqm"]`` and its CI bounds (``_iqm_lo``, ``_iqm_hi``) from scores ``x``.
-
-    The bootstrap stream comes from ``seed`` and the cell's name: reproducible in any summary.
-    """
+    """Set ``row[key + "_iqm"]``, ``_iqm_lo`` and ``_iqm_hi`` from ``x`` (a stream per cell)."""
     cell = zlib.crc32(f"{row['env']}|{row['agent']}|{key}".encode())
     row[f"{key}_iqm"] = iqm(x)
     row[f"{key}_iqm_lo"], row[f"{key}_iqm_hi"] = stratified_bootstrap_ci([x], seed=[seed, cell])

@@ -111,8 +111,8 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, target: int) -> str:
     )
 
 
-def _optimize(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> int:
-    """Run ``n_trials`` trials in this process (one worker); returns the number run."""
+def _optimize(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> None:
+    """Run ``n_trials`` trials in this process (one worker)."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _open_study(cfg, seed)
 
@@ -126,14 +126,13 @@ def _optimize(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) 
         callbacks=[after_trial],
         gc_after_trial=True,
     )
-    return n_trials
 
 
-def _worker(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> int:
+def _worker(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> None:
     """A worker process's share of the trials."""
     import bot_env  # noqa: F401  (registers the env ids in the worker)
 
-    return _optimize(cfg, base, n_trials, seed)
+    _optimize(cfg, base, n_trials, seed)
 
 
 def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
@@ -149,13 +148,12 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
     Returns
     -------
     optuna.Study
-        The study, reloaded after the session (its record files written).
+        The study, its record files written.
 
     Raises
     ------
     ConfigError
-        A bad setting, or a resumed study whose fixed settings (everything but ``trials`` and
-        ``workers``) differ from the stored ones.
+        For a bad setting, or settings other than the resumed study's (but ``trials``, ``workers``).
     """
     cfg = cfg.checked()
     base = load_hyperparameters(cfg.algo, cfg.env_id, cfg.config_path)

@@ -46,11 +46,11 @@ class StudyConfig:
     algo : str
         One of :data:`TUNABLE_ALGOS`.
     env_id : str
-        A registered scenario id, e.g. ``"bot_env/Scenario1-v0"``.
+        A registered scenario id.
     trials : int
         The budget: finished (complete or pruned) trials the study should hold.
     timesteps : int
-        Training steps (transitions) per trial (>= 1024; PPO may train up to one rollout more).
+        Training steps per trial (>= 1024; PPO may train up to one rollout more).
     seed : int
         Study seed: training seeds ``seed .. seed + n_envs - 1``, evaluation seeds
         ``EVAL_SEED_OFFSET + seed ..``, and the sampler's seed.
@@ -64,8 +64,7 @@ class StudyConfig:
         Processes running trials at once (1: deterministic).
     sampler_startup_trials : int
         Random trials before TPE models the results.
-    pruner : str
-        ``"median"`` (MedianPruner) or ``"none"``.
+    pruner : {"median", "none"}
     pruner_startup_trials, pruner_warmup_steps : int
         Finished trials before the pruner prunes; no pruning before this many training steps
         (None: ``timesteps // 3``).

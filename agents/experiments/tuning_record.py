@@ -1,8 +1,4 @@
-"""The record of a tuning study (:mod:`agents.experiments.tuning`): its three files.
-
-:func:`write_record` writes ``trials.csv``, ``best.yaml`` and ``study.json`` (atomically:
-workers may write at once) after every trial and at the start and end of each session.
-"""
+"""The record files of a tuning study (:mod:`agents.experiments.tuning`), written atomically."""
 
 from __future__ import annotations
 

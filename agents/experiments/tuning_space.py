@@ -1,8 +1,4 @@
-"""The search space of a tuning study (:mod:`agents.experiments.tuning`): Optuna distributions.
-
-:func:`search_space` gives them, :func:`sample` draws a point through a trial's ``suggest_*``
-calls and :func:`hyperparameters` turns it into a zoo-style hyperparameter entry.
-"""
+"""The search space of a tuning study (:mod:`agents.experiments.tuning`): Optuna distributions."""
 
 from __future__ import annotations
 
@@ -133,8 +129,7 @@ def hyperparameters(
     n_envs : int
         Training envs of the study.
     base : dict or None
-        The hyperparameter file's entry; the sampled keys and ``vec: native``, ``n_envs``
-        override it.
+        The hyperparameter file's entry, which the sampled keys, ``vec`` and ``n_envs`` override.
 
     Returns
     -------

@@ -1,9 +1,4 @@
-"""One trial of a tuning study (:mod:`agents.experiments.tuning`): training, held-out evaluations.
-
-:func:`objective` trains the trial's point of the search space through the pieces of ``bot
-train`` and has :class:`HeldOutEvaluation` score it every ``eval_every`` steps (reported to
-Optuna's pruner) and once more at the end.
-"""
+"""One trial of a tuning study (:mod:`agents.experiments.tuning`): training and evaluations."""
 
 from __future__ import annotations
 
@@ -29,7 +24,6 @@ class HeldOutEvaluation:
     Parameters
     ----------
     env_id : str
-        A registered scenario id.
     env_kwargs : dict
         Scenario overrides (those of training).
     seeds : list of int
@@ -82,8 +76,8 @@ def _trial_callback(
 ) -> Any:
     """An SB3 callback: held-out evaluations at ``k * eval_every`` < timesteps, and pruning.
 
-    Each point is reported at its nominal step (the pruner compares trials step by step),
-    evaluated at the first training step at or after it (kept in ``callback.actual_steps``).
+    A point is reported at its nominal step, evaluated at the first step at or after it
+    (``callback.actual_steps``).
     """
     from stable_baselines3.common.callbacks import BaseCallback
 
