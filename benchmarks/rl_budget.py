@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections import defaultdict
+from dataclasses import asdict
 from pathlib import Path
 
 import gymnasium as gym
@@ -136,7 +137,7 @@ def flatness(
                 "env": env_id,
                 "seed": seed,
                 "continued_from": since,
-                **trend.to_dict(),
+                **asdict(trend),
             }
         )
     return rows

@@ -1,7 +1,6 @@
 """The ``bot`` command line, one module per subcommand (``bot --help`` lists them).
 
-A bad option or config ends in one line naming the field, the value and what is allowed, with
-exit code 2.
+A bad option or config ends in one line naming the field, the value and what is allowed (exit 2).
 """
 
 from __future__ import annotations

@@ -1,9 +1,4 @@
-"""``bot train``: train an RL baseline (stable-baselines3 / sb3-contrib), with rl-zoo3's options.
-
-The options are rl-zoo3's (``python -m rl_zoo3.train``), with its short forms; where ``bot
-train`` differs (TensorBoard and the progress bar on by default, ``--vec-env native``,
-``KEY:VALUE`` values parsed, never evaluated): ``docs/rl_researchers.md``.
-"""
+"""``bot train``: train an RL baseline with rl-zoo3's options (docs/rl_researchers.md)."""
 
 from __future__ import annotations
 

@@ -50,16 +50,12 @@ from bot_env.validation import ConfigError, as_int, fail
 
 @dataclass(frozen=True)
 class ParallelSettings:
-    """Where the jobs of a comparison run (see :func:`agents.experiments.parallel.run_jobs`)."""
+    """Where the jobs of a comparison run (its ``asdict``: keywords of ``run_jobs``)."""
 
     workers: int
     backend: str
     ray_address: str | None
     progress: bool
-
-    def kwargs(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`~agents.experiments.parallel.run_jobs`."""
-        return asdict(self)
 
 
 def run_compare(
@@ -174,7 +170,7 @@ def _start(
         checked = spot_check(
             reused,
             plan.pairs_by_env,
-            lambda pairs, seed: run_evaluation(pairs, 1, seed, **parallel.kwargs()).results,
+            lambda pairs, seed: run_evaluation(pairs, 1, seed, **asdict(parallel)).results,
         )
     done = folder.start(plan.settings)
     if reused is not None:
@@ -295,7 +291,7 @@ def _evaluate(
         keep_records=wanted,
         done=done,
         on_results=folder.record,
-        **parallel.kwargs(),
+        **asdict(parallel),
     )
     missing = [key for key in wanted if key not in evaluation.records]
     if missing:  # the media seed lies outside the evaluated seeds: run just those episodes
@@ -306,7 +302,7 @@ def _evaluate(
                 1,
                 seed,
                 keep_records=[(env_id, label, seed)],
-                **{**parallel.kwargs(), "progress": False},
+                **asdict(replace(parallel, progress=False)),
             )
             evaluation.records.update(extra.records)
     return evaluation
@@ -327,7 +323,7 @@ def _draw_media(
         reference = evaluation.records.get((env_id, ORACLE_AGENT, m.seed))
         stem = media_stem(env_id, m.agent, m.seed)
         jobs.append((record, stem, animate, m.fps, m.every, m.colors, m.agent, reference))
-    drawn = run_jobs(episode_media, jobs, desc="figures", **parallel.kwargs())
+    drawn = run_jobs(episode_media, jobs, desc="figures", **asdict(parallel))
     media = {}
     for env_id, d in zip(config.envs, drawn, strict=True):
         for name, data in d["files"].items():
@@ -457,8 +453,7 @@ def learning_curve(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Training steps and mean cost per step (dB) of a run's ``learning_curve.csv``.
 
-    The CSV holds the mean evaluation episode return; the env's reward is
-    ``-reward_scale * cost`` per step, so cost = -return / (reward_scale * steps).
+    The CSV holds the mean evaluation return; a step's reward is ``-reward_scale * cost``.
     """
     data = np.atleast_1d(np.genfromtxt(path, delimiter=",", names=True))
     return data["timesteps"], -data["mean_reward"] / (reward_scale * steps_per_episode)

@@ -70,8 +70,7 @@ def play_episode(
 ) -> tuple[EpisodeResult, EpisodeRecord]:
     """Run one episode of ``agent`` from ``env.reset(seed=seed)``; its result and record.
 
-    ``progress``: a tqdm bar over the episode's steps (True always, None only on a terminal,
-    False never).
+    ``progress``: a tqdm bar over the steps (True; None: only on a terminal; False: none).
     """
     base = unwrap(env)
     obs, info = env.reset(seed=seed)
@@ -181,7 +180,7 @@ class Evaluation:
     records: dict[tuple[str, str, int], EpisodeRecord]
 
 
-_Key = tuple[str, str, int]  # (env id, label, seed)
+EpisodeKey = tuple[str, str, int]  # (env id, agent label, seed)
 
 
 def _plan_jobs(
@@ -189,12 +188,12 @@ def _plan_jobs(
     seeds: Sequence[int],
     chunk: int,
     env_kwargs: dict[str, Any] | None,
-    done: Mapping[_Key, EpisodeResult],
-    wanted: set[_Key],
+    done: Mapping[EpisodeKey, EpisodeResult],
+    wanted: set[EpisodeKey],
 ) -> tuple[list[tuple[Any, ...]], list[tuple[str, str]]]:
-    """The :func:`run_episodes` jobs (``chunk`` seeds each) and each one's (env id, label).
+    """The :func:`run_episodes` jobs (``chunk`` seeds each, not the ``done`` unless ``wanted``).
 
-    An episode runs unless its result is in ``done`` and its record is not ``wanted``.
+    Returns the jobs and each one's (env id, label).
     """
     jobs, keys = [], []
     for env_id, pairs in pairs_by_env.items():
@@ -215,7 +214,7 @@ def _assemble(
     seeds: Sequence[int],
     keys: Sequence[tuple[str, str]],
     parts: Sequence[JobOutput],
-    done: Mapping[_Key, EpisodeResult],
+    done: Mapping[EpisodeKey, EpisodeResult],
 ) -> Evaluation:
     """The jobs' outputs and the known results as one :class:`Evaluation`, in order."""
     records, ran = {}, {}

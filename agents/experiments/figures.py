@@ -48,7 +48,7 @@ def _pyplot():
     return plt
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_chart(fig: Figure, path: Path) -> Path:
     """Write ``fig`` as a PNG at 90 dpi (its folder created), close it, return ``path``."""
     plt = _pyplot()
     path = Path(path)
@@ -70,17 +70,6 @@ CATEGORY_LABELS = {
     "classical": "classical baselines",
     "RL": "RL policies",
 }
-
-
-def regret_chart(
-    rows: Mapping[str, dict],
-    order: Sequence[str],
-    env_id: str,
-    path: Path,
-    classical: Sequence[str] = (),
-) -> Path:
-    """Write :func:`regret_figure` to the PNG ``path`` (its folder created); returns it."""
-    return _save(regret_figure(rows, order, env_id, classical), path)
 
 
 def regret_figure(
@@ -174,18 +163,6 @@ def spread_labels(values: Sequence[float], gap: float) -> np.ndarray:
     result = np.empty_like(v)
     result[order] = out
     return result
-
-
-def learning_curve_chart(
-    curves: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]],
-    levels: Mapping[str, float],
-    env_id: str,
-    path: Path,
-    finals: Mapping[str, tuple[int, float]] | None = None,
-    trends: Mapping[str, Sequence[TailTrend | None]] | None = None,
-) -> Path:
-    """Write :func:`learning_curve_figure` to the PNG ``path`` (folder created); returns it."""
-    return _save(learning_curve_figure(curves, levels, env_id, finals, trends), path)
 
 
 def learning_curve_figure(
@@ -290,18 +267,11 @@ def _draw_runs(
                 zorder=3,
             )
         flat = f"; flat {sum(t.flat for t in fitted)}/{len(fitted)}" if fitted else ""
-        handles.append(
-            Line2D(
-                [],
-                [],
-                color=color,
-                linewidth=2,
-                marker=FINAL_MARKERS[i % len(FINAL_MARKERS)] if algo in finals else None,
-                markeredgecolor="black",
-                label=f"{algo} ({len(runs)} seeds{flat})"
-                + ("; marker: final" if algo in finals else ""),
-            )
-        )
+        final = algo in finals
+        marker = FINAL_MARKERS[i % len(FINAL_MARKERS)] if final else None
+        handle = Line2D([], [], color=color, linewidth=2, marker=marker, markeredgecolor="black")
+        handle.set_label(f"{algo} ({len(runs)} seeds{flat})" + ("; marker: final" if final else ""))
+        handles.append(handle)
     return handles, x_max
 
 

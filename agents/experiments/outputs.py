@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from agents.experiments.evaluation import EpisodeResult
+from agents.experiments.evaluation import EpisodeKey, EpisodeResult
 from bot_env.validation import ConfigError, fail
 
 RUN_FILE = "run.json"
@@ -43,8 +43,6 @@ OUTPUT_PATTERNS = (
     "regret_*.png",
     "learning_*.png",
 )
-
-EpisodeKey = tuple[str, str, int]  # (env id, agent label, seed)
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -147,9 +145,8 @@ def read_episodes(
 ) -> dict[EpisodeKey, EpisodeResult]:
     """The episodes of an ``episodes.jsonl``; a last line cut by a crash is dropped.
 
-    ``repair`` also cuts that line from the file (a resumed run appends after it); without it
-    the file is only read (another run's). ``field`` is the option named in the ConfigError
-    for a complete line that is not an episode result.
+    ``repair`` also cuts that line from the file (a resumed run appends after it). ``field``
+    is the option named in the ConfigError for a complete line that is not an episode.
     """
     if not path.exists():
         return {}
@@ -189,10 +186,7 @@ def _short(value: Any, n: int = 80) -> str:
 
 @dataclass
 class RunFolder:
-    """The output folder of one ``bot eval`` / ``bot compare`` run, made by :func:`open_run_folder`.
-
-    :meth:`start` prepares it and returns a resumed run's episodes; :meth:`record` appends.
-    """
+    """The output folder of one ``bot eval`` / ``bot compare`` run (:func:`open_run_folder`)."""
 
     path: Path
     overwrite: bool = False

@@ -54,11 +54,7 @@ def header_blocks(
     reused: Sequence[dict[str, Any]] = (),
     n_pairs: int = 0,
 ) -> list[Block]:
-    """The report's title, command, settings and how to read its numbers.
-
-    ``reused``: ``run.json``'s ``reused`` list, said after the command line
-    (:func:`agents.experiments.reuse.reuse_sentence` of the run's ``n_pairs`` pairs).
-    """
+    """The report's title, command, settings, reuse (``run.json``'s list) and how to read it."""
     versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
     source = Path(config.source)
     root = config_dir().parent.resolve()
@@ -283,17 +279,14 @@ def _chart_blocks(
     n_episodes: int,
     out: Path,
 ) -> list[Block]:
-    from agents.experiments.figures import learning_curve_chart, regret_chart
+    from agents.experiments.figures import learning_curve_figure, regret_figure, save_chart
 
     env_id, env_rows = section.env_id, section.rows
     short = env_id.split("/")[-1]
-    chart = regret_chart(
-        env_rows,
-        report_order(agent_order, config.reference),
-        env_id,
-        out / f"regret_{short}.png",
-        classical=config.labels,
+    bars = regret_figure(
+        env_rows, report_order(agent_order, config.reference), env_id, config.labels
     )
+    chart = save_chart(bars, out / f"regret_{short}.png")
     blocks: list[Block] = [
         (
             "img",
@@ -313,9 +306,8 @@ def _chart_blocks(
         for algo in curves
         if algo in env_rows
     }
-    lc = learning_curve_chart(
-        curves, levels, env_id, out / f"learning_{short}.png", finals=finals, trends=section.trends
-    )
+    figure = learning_curve_figure(curves, levels, env_id, finals, section.trends)
+    lc = save_chart(figure, out / f"learning_{short}.png")
     blocks.append(
         (
             "img",

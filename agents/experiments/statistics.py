@@ -230,8 +230,7 @@ def _rate_and_time_cells(row: dict[str, Any], group: list[EpisodeResult]) -> Non
 def adjust_p_values(rows: list[dict], key: str = "p_value", out: str = "p_bh") -> None:
     """Benjamini-Hochberg adjusted t-test p-values ``key`` (into ``out``), per env over its agents.
 
-    :func:`scipy.stats.false_discovery_control` over each env's family of comparisons (scipy
-    has no Holm step-down; BH is the common choice in RL reporting).
+    BH (:func:`scipy.stats.false_discovery_control`) is the common choice in RL reporting.
     """
     for env_id in {r["env"] for r in rows}:
         family = [r for r in rows if r["env"] == env_id and np.isfinite(r.get(key, np.nan))]

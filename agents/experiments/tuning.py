@@ -56,10 +56,7 @@ def _storage(cfg: StudyConfig) -> optuna.storages.RDBStorage:
 
 
 def sampler_seed(seed: int, trials_before: int, worker: int) -> int:
-    """The TPE seed of a session, from the study seed, the trials before it and the worker.
-
-    So a resumed session or a second worker draws new points, not the first session's again.
-    """
+    """The TPE seed of a session (new points for a resumed session or another worker)."""
     return int(np.random.SeedSequence([seed, trials_before, worker]).generate_state(1)[0])
 
 
@@ -74,6 +71,7 @@ def _pruner(cfg: StudyConfig) -> optuna.pruners.BasePruner:
 
 
 def _open_study(cfg: StudyConfig, seed: int) -> optuna.Study:
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(
         seed=seed, n_startup_trials=cfg.sampler_startup_trials, multivariate=True
     )
@@ -99,8 +97,7 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, target: int) -> str:
         if err or trial.value is None:
             what = f"pruned ({(err or 'no evaluation')[:80]})"
         else:
-            last = trial.last_step
-            what = f"pruned at {last} steps ({trial.value:.3f} dB/step)"
+            what = f"pruned at {trial.last_step} steps ({trial.value:.3f} dB/step)"
     else:
         what = trial.state.name.lower()
     best = best_trial(study)
@@ -113,7 +110,6 @@ def progress_line(study: optuna.Study, trial: FrozenTrial, target: int) -> str:
 
 def _optimize(cfg: StudyConfig, base: dict[str, Any], n_trials: int, seed: int) -> None:
     """Run ``n_trials`` trials in this process (one worker)."""
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _open_study(cfg, seed)
 
     def after_trial(study: optuna.Study, trial: FrozenTrial) -> None:
@@ -192,7 +188,6 @@ def run_study(cfg: StudyConfig, command: str | None = None) -> optuna.Study:
 
 def _resumed_study(cfg: StudyConfig, base: dict[str, Any]) -> optuna.Study:
     """The study of ``cfg``, new or resumed, its stale trials failed and its settings checked."""
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _open_study(cfg, cfg.seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)

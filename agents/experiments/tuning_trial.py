@@ -108,8 +108,7 @@ def objective(trial: optuna.Trial, cfg: StudyConfig, base: dict[str, Any]) -> fl
     """Train one trial and return its final held-out mean cost (dB per step).
 
     Raises ``optuna.TrialPruned`` when the pruner stops the trial or the training diverges
-    (``ValueError``, not a ConfigError, or ``FloatingPointError``; the error is kept in the
-    trial's ``error`` attribute).
+    (a ``ValueError`` other than ConfigError, or ``FloatingPointError``; kept as ``error``).
     """
     import torch
 

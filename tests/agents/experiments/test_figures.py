@@ -10,10 +10,9 @@ import pytest
 from agents.experiments.figures import (
     CHART_DPI,
     LABEL_GAP,
-    learning_curve_chart,
     learning_curve_figure,
-    regret_chart,
     regret_figure,
+    save_chart,
     spread_labels,
 )
 
@@ -49,7 +48,8 @@ def test_regret_chart_has_a_legend_and_follows_the_order(tmp_path):
         "0: the oracle",
     ]
     _close(fig)
-    path = regret_chart(ROWS, order, "x", tmp_path / "sub" / "regret.png", classical=CLASSICAL)
+    fig = regret_figure(ROWS, order, "x", classical=CLASSICAL)
+    path = save_chart(fig, tmp_path / "sub" / "regret.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -109,7 +109,7 @@ def test_learning_curve_levels_that_coincide_stay_distinguishable(tmp_path):
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "mdp 68.12 dB" in legend and "oracle 68.09 dB" in legend
     _close(fig)
-    path = learning_curve_chart(_curves(), levels, "x", tmp_path / "lc.png", finals=finals)
+    path = save_chart(learning_curve_figure(_curves(), levels, "x", finals), tmp_path / "lc.png")
     assert path.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -155,7 +155,7 @@ def test_spread_labels(values, gap, expected):
 
 
 def _inside_figure(fig, artist) -> bool:
-    """Whether ``artist`` lies inside ``fig`` as :func:`learning_curve_chart` saves it."""
+    """Whether ``artist`` lies inside ``fig`` as :func:`save_chart` saves it."""
     fig.set_dpi(CHART_DPI)
     fig.canvas.draw()
     box = artist.get_window_extent(fig.canvas.get_renderer())
