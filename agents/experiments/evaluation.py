@@ -261,7 +261,7 @@ def run_evaluation(
     keep_records : sequence of (env id, label, seed)
         Episodes whose records to return.
     done : dict, optional
-        Known results by key (a resumed run's): not run again unless in ``keep_records``.
+        Known results by ``(env id, label, seed)`` (resumed): not run unless in ``keep_records``.
     on_results : callable, optional
         Called in this process with each job's new results as it finishes.
 
