@@ -35,7 +35,7 @@ def seed_overlaps(ranges: Sequence[tuple[int, int]], lo: int, hi: int) -> list[t
 
 
 def resolve_models(models: Path) -> Path:
-    """``models`` with its ``manifest.json``, resolved (relative to the cwd, else to the root)."""
+    """``models`` with its ``manifest.json``, resolved (from the cwd, else the project root)."""
     models = Path(models)
     for candidate in (models, config_dir().parent / models):
         if (candidate / "manifest.json").exists():

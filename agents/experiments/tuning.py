@@ -56,7 +56,7 @@ def _storage(cfg: StudyConfig) -> optuna.storages.RDBStorage:
 
 
 def sampler_seed(seed: int, trials_before: int, worker: int) -> int:
-    """The TPE seed of a session (new points for a resumed session or another worker)."""
+    """A session's TPE seed from the study seed, the trials before it and the worker."""
     return int(np.random.SeedSequence([seed, trials_before, worker]).generate_state(1)[0])
 
 
