@@ -1,30 +1,15 @@
 """The onboard TMA of many episodes: :class:`FilterBank`, M Unscented Kalman filters as arrays.
 
-Filter ``i K + k`` tracks target ``k`` of episode ``i`` (``N`` episodes, ``K`` targets); the
-single env is a bank of ``K`` filters, the vector env one of ``N K``. Each filter's state is a
-row of the bank's arrays: its mean ``(x, vx, y, vy, f0)`` and covariance, its last good state
-(for repairs), its step count, the divergence test's window and the measurements a
-re-initialisation fits.
-
-The filter's life, written once here for every filter count:
-
-* **start** (:meth:`FilterBank.initialize`): the first bearing and frequency and the mission
-  brief's prior (:func:`bot_env.tma.priors.initial_state`);
-* **predict / update** (:meth:`FilterBank.predict`, :meth:`FilterBank.update`): one call of the
-  kernel for all the filters that need it - the numba kernel (:mod:`bot_env.tma.ukf_kernel`,
-  the default) or filterpy's UKF (:mod:`bot_env.tma.ukf_filterpy`, ``tma.kernel: filterpy``,
-  the reference) - then the results that fail the acceptance test are repaired
-  (:mod:`bot_env.tma.repair`), so no NaN ever leaves the bank;
-* **divergence** (:meth:`FilterBank.update`): after each update the normalised innovation
-  squared joins a window of the last ``nis_window`` W updates; once W updates have been made
-  since the track (re)started, a window sum above ``chi2.ppf(1 - nis_false_alarm, 2 W)``
-  declares the track diverged and it is restarted from a fit of its latest measurements
-  (:func:`bot_env.tma.recovery.fit_window`), or, if that fit fails, from the prior at the latest
-  bearing (a close pass can throw the UKF tens of kilometres off while its covariance stays
-  small; the recursive filter cannot recover by itself);
-* **start from an estimate** (:meth:`FilterBank.set_state`, :meth:`FilterBank.start_from`):
-  checkpoints, tests, and the planner's branches, which start from the carrier's present
-  estimate.
+Filter ``i K + k`` tracks target ``k`` of episode ``i``; the single env is a bank of ``K``
+filters, the vector env one of ``N K``. A filter's life: it starts from a first measurement
+and the mission brief's prior (:meth:`FilterBank.initialize`); it predicts and updates in one
+kernel call for all filters (numba's, :mod:`bot_env.tma.ukf_kernel`, or filterpy's reference,
+:mod:`bot_env.tma.ukf_filterpy`), and a result that fails the acceptance test is repaired
+(:mod:`bot_env.tma.repair`), so no NaN leaves the bank; once ``nis_window`` W updates were made
+since the track (re)started, a sum of the last W NIS above ``chi2.isf(nis_false_alarm, 2 W)``
+restarts it from a fit of its latest measurements (:func:`bot_env.tma.recovery.fit_window`), or
+else from the prior at the latest bearing (a close pass can throw the UKF tens of kilometres off
+with a small covariance, and the recursive filter cannot recover by itself).
 """
 
 from __future__ import annotations
@@ -106,10 +91,6 @@ class FilterBank:
         Time steps since the target law's time 0 (the env's time index), per filter.
     last_nis : np.ndarray, shape (M,)
         Each filter's last update's normalised innovation squared (NaN if not computed).
-
-    Notes
-    -----
-    The numba kernel compiles on first use (a few seconds, once per process).
     """
 
     def __init__(
@@ -266,10 +247,8 @@ class FilterBank:
     def set_state(self, filters: Any, mean: Array, cov: Array, steps: Array | None = None) -> None:
         """Overwrite estimates (checkpoints, tests): the divergence test restarts with them.
 
-        A covariance is not checked for positive definiteness here: one that is not is
-        repaired (and counted) by the next predict or update. The last good state (the
-        repairs' fallback) becomes the new one when it has sigma points; otherwise it is kept,
-        or, for a filter that never had a state, set from the prior's spreads.
+        A covariance without sigma points is repaired (and counted) by the next predict or
+        update; it does not replace the last good state (the repairs' fallback).
 
         Parameters
         ----------
@@ -299,11 +278,9 @@ class FilterBank:
         self._init[rows] = True
 
     def start_from(self, filters: Any, mean: Array, cov: Array, steps: Array) -> None:
-        """Tracks that start from an estimate with no history (the planner's branches).
+        """:meth:`set_state` of tracks with no history (the planner's branches).
 
-        As :meth:`set_state` of a filter that never had a track: no prior of its own, an
-        empty re-initialisation window and divergence-test window, no re-initialisation
-        counted; ``steps`` (int, (m,)) is the present time index.
+        No prior, empty windows, no re-initialisation counted; ``steps`` (int, (m,)): time index.
         """
         rows = _rows(filters)
         self._init[rows] = False
@@ -424,11 +401,6 @@ class FilterBank:
                 self._reinitialize_one(g)
         return repaired, fired
 
-    def reinitialize(self, filters: Any) -> None:
-        """Restart tracks from their latest measurements (see the module docstring)."""
-        for g in _rows(filters).tolist():
-            self._reinitialize_one(g)
-
     # ---- internals ------------------------------------------------------------------------
 
     def _repair(
@@ -440,12 +412,7 @@ class FilterBank:
         nis: float,
         again: Callable[[Array, Array], tuple[Array, Array, int, float]],
     ) -> tuple[Array, Array, float]:
-        """Filter ``g``'s result ``(x, p)`` with status ``status``, repaired.
-
-        An input without sigma points (only after :meth:`set_state` with a bad covariance) is
-        repaired first and the step computed again (``again``); a non-finite mean falls back
-        to the last good state; a covariance without sigma points is repaired.
-        """
+        """Filter ``g``'s result repaired (a bad input first, then the step computed ``again``)."""
         if status == INPUT_NOT_PD:
             p0 = self._repaired(g, self._p[g])
             self._p[g] = p0
@@ -478,24 +445,17 @@ class FilterBank:
         )
 
     def _remember(self, rows: Array, z: Array, carrier: Array) -> None:
-        """Push measurements (m, 2) and carriers (m, 4) into the re-initialisation windows."""
         remember_rows(
             rows, z, carrier, self.step_index, self._buf_z, self._buf_c, self._buf_k, self._n_buf
         )
 
     def _test_divergence(self, rows: Array, nis: Array) -> Array:
-        """Add each update's NIS to its window; True where the window sum exceeds the threshold.
-
-        A non-finite NIS (an update that could not compute it) is left out; the test is off
-        (always False) with ``nis_window: 0`` and waits for W updates after a (re)start
-        (:func:`bot_env.tma.rows.divergence_rows`).
-        """
         if self.config.nis_window == 0:
             return np.zeros(rows.size, dtype=bool)
         return divergence_rows(rows, nis, self._nis, self._n_nis, self.nis_threshold)
 
     def _reinitialize_one(self, g: int) -> None:
-        """Restart filter ``g`` from its re-initialisation window (no-op when it is empty)."""
+        """Restart filter ``g`` from its re-initialisation window (no-op when empty)."""
         from bot_env.tma.recovery import fit_window
 
         n = int(self._n_buf[g])

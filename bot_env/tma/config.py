@@ -35,38 +35,25 @@ class TMAConfig:
     frequency_std_hz : float
         Standard deviation of a measured (received) frequency (Hz).
     sigma_eps : float or None
-        Acceleration noise of the filter's NCV motion model (m/s^2), as in
-        :class:`bot_env.models.targets.NCVTargetModel`. None (the default): the target's own
-        ``sigma_eps`` (one source for the parameter); a number overrides it, e.g. to study a
-        mismatched filter, and the scenario summary says so.
+        Acceleration noise of the filter's NCV motion model (m/s^2). None (the default): the
+        target's own ``sigma_eps``; a number overrides it (a mismatched filter, on purpose).
     f0_drift_std_hz : float
         Random-walk standard deviation of the rest frequency f0 per filter step (Hz).
     prior_range_m : float or "auto"
         Range (m) at which the target is placed along the first bearing, or ``"auto"``: the
-        range from the carrier, at the time the track starts, to the mean position of the
-        target's initial law (the scenario's ``initial_mean`` / ``initial_std``: the mission
-        brief, not the draw) propagated to that time by the target's motion model. ``"auto"``
-        needs the law: the env passes it (:class:`bot_env.tma.priors.TargetLaw`).
+        range from the carrier, when the track starts, to the mean position of the target's
+        initial law (the mission brief, not the draw) carried to that time by its motion model
+        (:func:`bot_env.tma.priors.range_prior`; needs the law, which the env passes).
     prior_range_std_m : float or "auto"
         Standard deviation of that range (m), or ``"auto"`` (only with ``prior_range_m:
-        auto``): the law's position spread along the line of sight, ``sqrt(u^T S u)`` with
-        ``S`` the propagated position covariance and ``u`` the unit vector from the carrier to
-        the law's mean. The prior's position covariance is that of the polar-to-Cartesian
-        transform of (range, first bearing) (:func:`bot_env.tma.priors.initial_state`).
+        auto``): the law's position spread along the line of sight.
     prior_velocity : {"zero", "auto"}
-        Where the prior velocity (vx, vy) of a new track comes from. ``"zero"`` (the default):
-        mean 0, ``prior_speed_std_mps`` on each component, uncorrelated. ``"auto"``: the
-        target's initial law (the mission brief: the velocity part of ``initial_mean`` /
-        ``initial_cov``) carried by its NCV motion model to the time the track starts - the
-        law's exact velocity mean (2,) and covariance (2, 2) at that step
-        (:meth:`bot_env.tma.priors.TargetLaw.velocity_at`). The law's position-velocity
-        cross-covariance is *not* carried into the prior: the prior's position block is the
-        first bearing's polar moments, not the law's, and next to its narrow cross-bearing
-        spread the law's cross terms can make the covariance indefinite (scenario 3 at step
-        10: cross 611 m^2/s against 7.8e4 m^2 across the bearing and 1.04 m^2/s^2). The velocity
-        is therefore uncorrelated with the position, its marginal exact. Needs a law whose
-        velocity covariance is positive definite (:func:`bot_env.tma.priors.check_law`).
-        Also the re-initialisation's prior (:mod:`bot_env.tma.recovery`).
+        Prior velocity (vx, vy) of a new track (and of a re-initialisation). ``"zero"`` (the
+        default): 0 +- ``prior_speed_std_mps`` per component. ``"auto"``: the target's initial
+        law carried to the time the track starts (:meth:`bot_env.tma.priors.TargetLaw.
+        velocity_at`), uncorrelated with the position (the law's cross terms next to the first
+        bearing's narrow spread can make the covariance indefinite; docs/benchmarks.md). Needs
+        a law whose velocity covariance is positive definite.
     prior_speed_std_mps : float
         Standard deviation of each velocity component of the prior (m/s) with
         ``prior_velocity: zero`` (unused with ``"auto"``).
@@ -76,29 +63,25 @@ class TMAConfig:
     sound_speed : float
         Sound speed c (m/s) of the Doppler model ``f = f0 (1 - rdot / c)``.
     alpha : float
-        Spread of the Merwe scaled sigma points (dimensionless, 0 < alpha <= 1). The points lie
-        at ``alpha sqrt(n + kappa)`` standard deviations from the mean. The default 0.3 keeps
-        them inside the ~0.5 range-to-range-std ratio of the prior (no sigma point behind the
-        carrier, which would flip its bearing by 180 deg) while sampling enough of the
-        nonlinearity. The textbook 1e-3 gives weights of order -1e6: over 24,000 simulated
-        steps it needed 4 covariance repairs, 0.3 none, for the same accuracy.
+        Spread of the Merwe scaled sigma points (0 < alpha <= 1): ``alpha sqrt(n + kappa)``
+        standard deviations from the mean. The default 0.3 keeps them inside the ~0.5
+        range-to-range-std ratio of the prior (no sigma point behind the carrier, which would
+        flip its bearing) while sampling the nonlinearity; the textbook 1e-3 gives weights of
+        order -1e6 (4 covariance repairs in 24,000 steps, 0.3 none, for the same accuracy).
     beta : float
         Prior-distribution parameter of the covariance weights; 2 is optimal for a Gaussian.
     kappa : float
         Secondary scaling parameter. The default 0 (Van der Merwe's choice) keeps ``n + kappa``
         positive for the 5-D state; ``3 - n = -2`` is the other common choice.
     kernel : {"numba", "filterpy"}
-        Implementation of the filter: the numba kernel (the default, the envs' run-time filter:
-        one call for all filters, compiled on first use; :mod:`bot_env.tma.ukf_kernel`) or
-        filterpy's ``UnscentedKalmanFilter`` (the reference, filter by filter, slower:
-        ``benchmarks/tma_filter.py``; :mod:`bot_env.tma.ukf_filterpy`). The two agree to
-        rounding.
+        The numba kernel (the default: one call for all filters, :mod:`bot_env.tma.ukf_kernel`)
+        or filterpy's ``UnscentedKalmanFilter`` (the reference, filter by filter, slower:
+        :mod:`bot_env.tma.ukf_filterpy`). The two agree to rounding.
     nis_window : int
         Divergence test: the number W of latest updates whose normalised innovations squared
-        (NIS, chi-square with 2 degrees of freedom each for a consistent filter) are summed;
-        the track is declared diverged when the sum exceeds the ``1 - nis_false_alarm``
-        quantile of chi-square(2 W). Tested once W updates have been made since the track
-        (re)started; 0 turns the test off.
+        are summed; the track is declared diverged when the sum exceeds the ``1 -
+        nis_false_alarm`` quantile of chi-square(2 W), once W updates were made since the
+        track (re)started; 0 turns the test off.
     nis_false_alarm : float
         Tail probability of that quantile (dimensionless, 0 < p < 1), i.e. the chance that a
         consistent filter trips the test at one update.
@@ -106,8 +89,7 @@ class TMAConfig:
         Number of latest measurements (at least 3) that a re-initialisation fits
         (:mod:`bot_env.tma.recovery`).
     reinit_inflation : float
-        Factor (>= 1) by which that fit's covariance discounts the measurements' information
-        (the prior's is kept), for its constant-velocity window and linearisation.
+        Factor (>= 1) by which that fit's covariance discounts the measurements' information.
     """
 
     bearing_std_deg: float = 1.0

@@ -48,9 +48,8 @@ def process_model(
     """Transition F (5, 5) and process covariance Q (5, 5) for one step of ``dt`` s.
 
     ``F = blockdiag(F_ncv, 1)`` and ``Q = blockdiag(sigma_eps^2 K K^T, f0_drift_std^2)`` with
-    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel`. ``sigma_eps``
-    (m/s^2) is ``config.sigma_eps`` when that is set (an explicit override), else the argument
-    (the target model's); one of the two must be given.
+    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel` and ``sigma_eps``
+    (m/s^2) of :func:`filter_process_noise`.
     """
     model = NCVTargetModel(dt=dt, sigma_eps=filter_process_noise(config, sigma_eps))
     transition = block_diag(model.transition, np.eye(1))
@@ -87,10 +86,7 @@ MIN_SIGMA_SPREAD = 1e-6
 
 
 def check_sigma_spread(config: TMAConfig, n: int = STATE_DIM) -> None:
-    """Division guard: raise ConfigError when ``alpha^2 (n + kappa)`` is below the floor.
-
-    filterpy's ``MerweScaledSigmaPoints`` divides by it; ``alpha = 1e-200`` makes it 0.
-    """
+    """Division guard: ConfigError when ``alpha^2 (n + kappa)`` (filterpy divides by it) < floor."""
     spread = config.alpha**2 * (n + config.kappa)
     if not spread >= MIN_SIGMA_SPREAD:
         raise ConfigError(

@@ -1,25 +1,11 @@
 """The posterior Cramer-Rao lower bound (PCRLB) of the TMA problem.
 
-For a linear Gaussian process ``x_{k+1} = F x_k + w_k`` (``w_k ~ N(0, Q)``) and a measurement
-``z_k = h_k(x_k) + v_k`` (``v_k ~ N(0, R)``), the recursion of Tichavsky, Muravchik and
-Nehorai (*Posterior Cramer-Rao bounds for discrete-time nonlinear filtering*, IEEE Trans.
-Signal Processing 46(5), 1998) for the Fisher information ``J_k`` of the state reduces to
-
-    J_{k+1} = (Q + F J_k^{-1} F^T)^{-1} + E[H_{k+1}^T R^{-1} H_{k+1}],
-
-where ``H_k`` is the Jacobian of ``h_k``. Here the expectation is replaced by the Jacobian at
-the true state (the bound *along the true trajectory*, the usual choice in bearings-only TMA,
-e.g. Ristic, Arulampalam and Gordon, *Beyond the Kalman Filter*, 2004, ch. 6: the target's
-process noise is small), and a detection probability ``pd_k`` multiplies the measurement
-information (the *information reduction factor* of a missed detection without clutter,
-Niu, Willett and Bar-Shalom 2001; with the env's deterministic detection, ``pd_k`` is 0 or 1).
-The recursion is run in covariance form, ``B_k = J_k^{-1}``:
-
-    B^- = F B_k F^T + Q,    B_{k+1} = B^- - B^- H^T (H B^- H^T + R / pd)^{-1} H B^-,
-
-which is the same matrix (the matrix-inversion lemma) and stays well conditioned when the
-state mixes metres, metres per second and hertz. For a linear ``h`` the bound is the Kalman
-filter's covariance exactly (``tests/bot_env/tma/test_pcrlb.py``).
+The recursion of Tichavsky, Muravchik and Nehorai (IEEE Trans. Signal Processing 46(5), 1998)
+for a linear Gaussian process, ``J_{k+1} = (Q + F J_k^{-1} F^T)^{-1} + pd_k H^T R^{-1} H``,
+with ``H`` the measurement Jacobian at the true state (the bound along the true trajectory)
+and the detection probability ``pd_k`` as an information-reduction factor, run in covariance
+form (``B = J^{-1}``, the matrix-inversion lemma), which stays well conditioned for a state in
+m, m/s and Hz. For a linear ``h`` it is the Kalman filter's covariance (docs/benchmarks.md).
 """
 
 from __future__ import annotations

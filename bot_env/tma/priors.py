@@ -1,12 +1,8 @@
 """The prior of a new track: what the mission brief and a first bearing say of the target.
 
-A track starts from its first bearing and frequency (:func:`initial_state`): the position is
-the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` along the bearing, with the
-exact first two moments (:func:`polar_position_moments`); with ``prior_range_m: auto`` (scenarios
-3-5) ``r0`` and ``sr`` come from the target's initial law as the carrier sees it when the track
-starts (:func:`range_prior`, :class:`TargetLaw`); with ``prior_velocity: auto`` the velocity's
-mean and covariance are that law's at that time (:func:`velocity_prior`), else 0 +-
-``prior_speed_std_mps``.
+:func:`initial_state` builds it from the range and velocity priors (:func:`range_prior`,
+:func:`velocity_prior`: the config's numbers, or the target's initial law, :class:`TargetLaw`,
+with ``"auto"``); docs/benchmarks.md derives the choices.
 """
 
 from __future__ import annotations
@@ -57,10 +53,9 @@ class TargetLaw:
         )
 
     def moments_at(self, step: int) -> tuple[Array, Array]:
-        """Mean (4,) and covariance (4, 4) of the state after ``step`` steps (read-only).
+        """Mean (4,) and covariance (4, 4) of the state after ``step`` steps (read-only, cached).
 
-        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`), computed once per
-        step and kept (every new track of every episode asks for them).
+        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`).
         """
         cache: dict[int, tuple[Array, Array]] = self.__dict__.setdefault("_moments", {})
         step = int(step)
@@ -72,19 +67,12 @@ class TargetLaw:
         return cache[step]
 
     def position_at(self, step: int) -> tuple[Array, Array]:
-        """Mean (2,) and covariance (2, 2) of the position (x, y) after ``step`` steps (m, m^2).
-
-        The exact moments of the NCV law (:meth:`moments_at`).
-        """
+        """Mean (2,) and covariance (2, 2) of the position (x, y) after ``step`` steps (m, m^2)."""
         mean, cov = self.moments_at(step)
         return mean[[0, 2]], cov[np.ix_([0, 2], [0, 2])]
 
     def velocity_at(self, step: int) -> tuple[Array, Array]:
-        """Mean (2,) and covariance (2, 2) of the velocity (vx, vy) after ``step`` steps.
-
-        In m/s and m^2/s^2: the exact moments of the NCV law (:meth:`NCVTargetModel.moments`),
-        the initial velocity covariance plus the accumulated acceleration noise.
-        """
+        """Mean (2,) and covariance (2, 2) of the velocity after ``step`` steps (m/s, m^2/s^2)."""
         mean, cov = self.moments_at(step)
         return mean[[1, 3]], cov[np.ix_([1, 3], [1, 3])]
 
@@ -138,13 +126,10 @@ def range_prior(
 ) -> tuple[float, float]:
     """Prior range r0 (m) and its standard deviation (m) for a track starting at ``step``.
 
-    With numbers in the config, those. With ``prior_range_m: auto``, the law is carried to
-    ``step`` (:meth:`TargetLaw.position_at`: mean ``m``, covariance ``S``) and seen from the
-    carrier: ``r0 = |m - c|``; with ``prior_range_std_m: auto`` the spread is
-    ``sqrt(u^T S u)``, ``u = (m - c) / r0``: the range of the law to first order (the
-    second-order bias, ``u_perp^T S u_perp / (2 r0)``, is 30 m at 16 km with a 1 km law, and
-    is left out). Should the law's mean be exactly at the carrier, ``r0 = 0`` and the spread
-    is ``sqrt(trace(S) / 2)`` (no direction to project on).
+    With numbers in the config, those. With ``prior_range_m: auto``, the law carried to
+    ``step`` (mean ``m``, position covariance ``S``) seen from the carrier: ``r0 = |m - c|``;
+    with ``prior_range_std_m: auto`` the spread is ``sqrt(u^T S u)``, ``u = (m - c) / r0`` (the
+    range to first order), or ``sqrt(trace(S) / 2)`` should ``m`` be exactly at the carrier.
 
     Parameters
     ----------
@@ -165,10 +150,7 @@ def range_prior(
     r0 = math.hypot(float(d[0]), float(d[1]))
     if config.prior_range_std_m != AUTO:
         return r0, float(config.prior_range_std_m)
-    if not r0 > 0.0:
-        # division guard: the law's mean is exactly at the carrier (u = d / r0 undefined);
-        # the law's mean spread over directions, sqrt(trace(S) / 2), instead of raising
-        # mid-episode. The prior is then centred on the carrier (polar moments at r0 = 0)
+    if not r0 > 0.0:  # division guard: u undefined; no raise mid-episode
         return 0.0, math.sqrt(0.5 * float(np.trace(cov)))
     u = d / r0
     return r0, math.sqrt(float(u @ cov @ u))
@@ -177,9 +159,8 @@ def range_prior(
 def velocity_prior(config: TMAConfig, law: TargetLaw | None, step: int) -> tuple[Array, Array]:
     """Prior mean (2,) and covariance (2, 2) of the velocity (vx, vy) of a track at ``step``.
 
-    ``prior_velocity: zero``: 0 and ``prior_speed_std_mps^2`` on the diagonal (m/s, m^2/s^2).
-    ``prior_velocity: auto``: the target law carried to ``step`` (:meth:`TargetLaw.velocity_at`);
-    its position-velocity cross-covariance is left out (see ``TMAConfig.prior_velocity``).
+    ``prior_velocity: zero``: 0 and ``prior_speed_std_mps^2`` on the diagonal (m/s, m^2/s^2);
+    ``auto``: the target law carried to ``step`` (:meth:`TargetLaw.velocity_at`).
 
     Parameters
     ----------
@@ -205,16 +186,10 @@ def polar_position_moments(
 ) -> tuple[Array, Array]:
     """Mean (2,) and covariance (2, 2) of ``c + r (sin b, cos b)``, r and b independent normals.
 
-    ``r ~ N(r0, sr^2)`` and ``b ~ N(b0, sb^2)``. With ``u`` the unit vector along ``b0`` and
-    ``w`` across it, ``b = b0 + d``: ``E cos d = l``, ``E sin d = 0``,
-    ``E cos^2 d = (1 + l^4) / 2``, ``E sin^2 d = (1 - l^4) / 2``, ``E sin d cos d = 0`` with
-    ``l = exp(-sb^2 / 2)``, and ``E r^2 = r0^2 + sr^2``. Hence, exactly:
-
-    * mean ``c + l r0 u``;
-    * along the bearing ``(r0^2 + sr^2) (1 + l^4) / 2 - l^2 r0^2`` (to first order ``sr^2``);
-    * across it ``(r0^2 + sr^2) (1 - l^4) / 2`` (to first order ``(r0^2 + sr^2) sb^2``: the
-      range spread widens the cross-bearing spread, ``r0 sb`` alone ignores it);
-    * no along-across covariance.
+    ``r ~ N(r0, sr^2)``, ``b ~ N(b0, sb^2)``, ``l = exp(-sb^2 / 2)``, ``u`` the unit vector along
+    ``b0`` (derivation: docs/benchmarks.md): mean ``c + l r0 u``, variance along the bearing
+    ``(r0^2 + sr^2) (1 + l^4) / 2 - l^2 r0^2``, across it ``(r0^2 + sr^2) (1 - l^4) / 2``, no
+    along-across covariance.
 
     Parameters
     ----------
@@ -242,10 +217,7 @@ def _given_priors(
     range_std_m: float | None,
     velocity: tuple[Array, Array] | None,
 ) -> tuple[float, float, tuple[Array, Array]]:
-    """:func:`initial_state`'s r0, sr (m) and velocity moments: as given, or the config's.
-
-    A :class:`ConfigError` if one is missing where the config says ``"auto"``.
-    """
+    """:func:`initial_state`'s r0, sr (m) and velocity moments: as given, or the config's."""
     if velocity is None:
         if config.auto_velocity:
             raise ConfigError(
@@ -301,10 +273,8 @@ def initial_state(
 ) -> tuple[Array, Array]:
     """Prior mean (5,) and covariance (5, 5) from a first bearing and frequency.
 
-    The position is the polar-to-Cartesian transform of a range ``r ~ N(r0, sr^2)`` and the
-    bearing ``b ~ N(bearing, bearing_std^2)`` (:func:`polar_position_moments`, exact first two
-    moments); the velocity is :func:`velocity_prior`'s (0 with ``prior_speed_std_mps`` on each
-    component, or the target law's), uncorrelated with the position; ``f0`` is the measured
+    The position: :func:`polar_position_moments` of the range and the bearing; the velocity:
+    ``velocity`` (:func:`velocity_prior`'s), uncorrelated with it; ``f0``: the measured
     frequency with ``prior_f0_std_hz``.
 
     Parameters
@@ -315,11 +285,10 @@ def initial_state(
     bearing_rad, frequency_hz : float
         The first measurement (rad clockwise from north, Hz).
     range_m, range_std_m : float, optional
-        r0 and sr (m): by default the config's numbers (:func:`range_prior` resolves
-        ``"auto"``; with ``"auto"`` they must be given).
+        r0 and sr (m): by default the config's numbers (required with ``"auto"``).
     velocity : (np.ndarray (2,), np.ndarray (2, 2)), optional
         Velocity mean (m/s) and covariance (m^2/s^2): by default 0 +- ``prior_speed_std_mps``
-        (:func:`velocity_prior` resolves ``prior_velocity: auto``; with it they must be given).
+        (required with ``prior_velocity: auto``).
     """
     range_m, range_std_m, velocity = _given_priors(config, range_m, range_std_m, velocity)
     moments = _prior_moments(

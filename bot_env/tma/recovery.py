@@ -1,40 +1,20 @@
 """Re-initialising a diverged track: a batch fit of its latest measurements.
 
-When the filter bank's divergence test fires (:class:`bot_env.tma.bank.FilterBank`, a
-sliding-window test of the normalised innovations), its estimate no longer explains what the
-sonar hears. The recursive filter cannot recover by itself: its covariance is small, so new
-measurements barely move it. The track is restarted from the measurements instead: the state
-``s = (x, vx, y, vy, f0)`` at the latest measurement that best explains the last
-``reinit_window`` bearings and frequencies, under the filter's own model:
+When the bank's divergence test fires, the recursive filter cannot recover by itself (its
+covariance is small), so the track restarts from the maximum a posteriori state ``s = (x, vx,
+y, vy, f0)`` at the latest of the last ``reinit_window`` measurements, under the filter's own
+model and the prior a new track would get (docs/benchmarks.md, "Divergence"):
 
-* constant velocity over the window (the target's acceleration noise is ignored there; its
-  effect is absorbed by the variance factor below), ``s_j = (x - vx d_j, vx, y - vy d_j, vy,
-  f0)`` at a measurement ``d_j`` seconds before the latest;
-* residuals ``wrap(b_j - h_b(s_j)) / sigma_b`` and ``(f_j - h_f(s_j)) / sigma_f``
-  (:func:`bot_env.models.measurement.measurement_function`, R of the filter);
-* the filter's own prior (as :func:`bot_env.tma.priors.initial_state` starts a track): the
-  range from the latest carrier position ``(|p - c| - r0) / sr`` with ``(r0, sr)`` from
-  :func:`bot_env.tma.priors.range_prior` (the target law carried to now with
-  ``prior_range_m: auto``), the velocity's ``vx / prior_speed_std``, ``vy / prior_speed_std``
-  (``prior_velocity: zero``) or ``L^-1 (v - m_v)`` with ``(m_v, L L^T)`` the target law's
-  velocity moments now (``prior_velocity: auto``, :func:`bot_env.tma.priors.velocity_prior`),
-  and ``(f0 - f_latest) / prior_f0_std``.
+* constant velocity over the window: ``s_j = (x - vx d_j, vx, y - vy d_j, vy, f0)`` at ``d_j``
+  seconds before the latest measurement;
+* residuals ``wrap(b_j - h_b(s_j)) / sigma_b`` and ``(f_j - h_f(s_j)) / sigma_f``;
+* prior terms ``(|p - c| - r0) / sr`` (:func:`bot_env.tma.priors.range_prior`), the velocity
+  whitened by its prior (:func:`bot_env.tma.priors.velocity_prior`) and ``(f0 - f_latest) /
+  prior_f0_std``.
 
-So the fit is the maximum a posteriori state of the window under the prior a new track would
-get: where the window holds little range information (a straight leg far away), the result is
-a fresh track at the latest bearing; after a close pass, where the bearings sweep and the
-Doppler flips, the measurements fix the state to tens of metres.
-
-The problem is solved by Levenberg-Marquardt (:func:`scipy.optimize.least_squares`,
-analytic Jacobian from :func:`bot_env.tma.pcrlb.measurement_jacobian`) from several starts
-along the latest bearing (the prior range, and 250 m to 64 km by factors of 2) with the
-prior's velocity (zero, or the law's mean) and with the diverged estimate's velocity, and from
-the diverged estimate itself; the smallest cost wins. Its covariance is the Gauss-Newton
-``(J^T J)^-1`` with the measurements' information divided by ``reinit_inflation`` and by the
-reduced chi-square of their residuals when that exceeds 1 (the constant-velocity window and
-the linearisation are approximations; the prior's information is not inflated). Everything is
-deterministic (fixed starts, no random draw): the vector env reruns the same function on the
-same numbers.
+Levenberg-Marquardt from fixed starts along the latest bearing and from the diverged estimate
+(the smallest cost wins); the covariance is Gauss-Newton's with the measurements' information
+divided by ``reinit_inflation`` and by their reduced chi-square when above 1. Deterministic.
 """
 
 from __future__ import annotations
@@ -109,8 +89,7 @@ def _objective(
 ) -> tuple[Callable[[Array], Array], Callable[[Array], Array]]:
     """The normalised residuals (2 n + 4,) of a state (5,) and their Jacobian (2 n + 4, 5).
 
-    The measurements' residuals come first, (bearing, frequency) per measurement, oldest
-    first, then the prior's 4 (range, the two velocity terms, f0).
+    (bearing, frequency) per measurement, oldest first, then the prior's 4 terms.
     """
     n = z.shape[0]
     sb = math.radians(config.bearing_std_deg)
@@ -155,10 +134,9 @@ def _objective(
 
 
 def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | None) -> list[Array]:
-    """The starting states (5,) along the latest bearing from the latest carrier position.
+    """Starts (5,) at ranges ``r0`` and :data:`START_RANGES` along the latest bearing.
 
-    At the prior range ``r0`` and :data:`START_RANGES`, each with the prior's velocity
-    ``v_mean`` and the guess's, then the guess itself (a guess only if finite).
+    Each with the prior's velocity and the (finite) guess's, then the guess itself.
     """
     f_last = float(z[-1, 1])
     starts = []
@@ -194,11 +172,7 @@ def _solve(
 
 
 def _window_fit(config: TMAConfig, x: Array, jac: Array, res: Array, n: int) -> WindowFit | None:
-    """The fit at the solution ``x``: chi-square and Gauss-Newton covariance.
-
-    ``jac`` (2 n + 4, 5) and ``res`` (2 n + 4,) are the Jacobian and residuals at ``x``;
-    None when the information is singular or the result not finite.
-    """
+    """The fit at ``x`` from its Jacobian and residuals; None if singular or not finite."""
     chi2 = float(res[: 2 * n] @ res[: 2 * n])
     dof = jac.shape[0] - 5
     # the measurements' information, deflated; the prior's as it is

@@ -1,13 +1,9 @@
 """Covariance repair: what the filter bank does with a result that fails the acceptance test.
 
-After every predict and update the covariance is symmetrised and tested with the Cholesky
-factorisation the next sigma-point draw needs (:func:`bot_env.tma.ukf_kernel.
-symmetrise_and_check`). A covariance that is not positive definite (or not finite) is repaired
-here - eigenvalues of its correlation matrix clipped to a small positive floor
-(:func:`repair_covariance`), or, failing that, the last good covariance inflated
-(:func:`fallback_covariance`), or, failing that too, a diagonal one from the prior's spreads
-(:func:`default_covariance`) - and a mean that is not finite is replaced by the last good one
-(:class:`bot_env.tma.bank.FilterBank`). So no NaN ever leaves the filter.
+A covariance without sigma points (:func:`bot_env.tma.ukf_kernel.symmetrise_and_check`) gets
+the eigenvalues of its correlation matrix clipped (:func:`repair_covariance`), else the last
+good covariance inflated (:func:`fallback_covariance`), else a diagonal one from the prior's
+spreads (:func:`default_covariance`).
 """
 
 from __future__ import annotations
@@ -32,9 +28,8 @@ Array = np.ndarray
 def repair_covariance(p: Array, floor: float = REPAIR_EIGEN_FLOOR) -> Array | None:
     """Nearest-looking positive definite covariance, or None when ``p`` is beyond repair.
 
-    The matrix is symmetrised and scaled to a correlation matrix by its standard deviations
-    (so that m^2, (m/s)^2 and Hz^2 entries are treated alike); the eigenvalues of that matrix
-    are clipped to ``floor`` times the largest, and the result is scaled back.
+    The symmetrised matrix as a correlation matrix (m^2, (m/s)^2 and Hz^2 entries alike), its
+    eigenvalues clipped to ``floor`` times the largest, scaled back.
 
     Parameters
     ----------

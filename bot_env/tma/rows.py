@@ -1,10 +1,7 @@
-"""The filter bank's bookkeeping of many filters in one numba call each.
+"""The filter bank's bookkeeping of many filters in one numba call each, in place.
 
-Accepting the filters' new states, remembering their measurements for a re-initialisation and
-running the divergence test's window are a few array updates per filter; done in Python for
-one filter at a time (or with numpy fancy indexing for a batch) they cost more than the UKF
-itself. Each kernel loops over the filters it is given and writes the bank's arrays in place;
-its arithmetic is the bank's (the NIS window summed oldest first from 0).
+Accepting new states, the re-initialisation window and the divergence test's window: in Python
+or numpy they would cost more than the UKF itself.
 """
 
 from __future__ import annotations

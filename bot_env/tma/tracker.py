@@ -1,10 +1,7 @@
 """One target's TMA as an object: :class:`TargetTracker`, a filter bank of one filter.
 
-For a user who tracks one target by hand (a notebook, a benchmark of the filter, the tests):
-the same filter as the envs run (:class:`bot_env.tma.bank.FilterBank`, here with one filter),
-with a scalar interface - ``initialize``, ``predict``, ``update``, ``step`` - and the filter's
-state as properties. Everything it does is the bank's; it adds the checks of its scalar
-arguments and the flags of the last step.
+The envs' filter (:class:`bot_env.tma.bank.FilterBank`) with a scalar interface, for tracking
+one target by hand (a notebook, the filter's benchmark, the tests).
 """
 
 from __future__ import annotations
@@ -51,11 +48,6 @@ class TargetTracker:
         True when the last step (a :meth:`predict` and the updates after it) was repaired.
     last_step_reinitialized : bool
         True when the last step's update restarted the track.
-
-    Notes
-    -----
-    Repairs, the divergence test and re-initialisation are the bank's (see
-    :mod:`bot_env.tma.bank`); so are the kernels (``kernel: numba`` compiles on first use).
     """
 
     def __init__(
@@ -169,8 +161,7 @@ class TargetTracker:
         mean : array_like, shape (5,)
             Finite state.
         cov : array_like, shape (5, 5)
-            Finite covariance. It is not checked for positive definiteness here: one that is
-            not is repaired (and counted) by the next predict or update.
+            Finite covariance; one without sigma points is repaired by the next predict or update.
         """
         x = _finite_vector(mean, STATE_DIM, "mean")
         p = np.array(cov, dtype=float)
@@ -208,12 +199,6 @@ class TargetTracker:
         repaired, fired = self.bank.update([0], z[None], carrier[None])
         self.last_step_repaired |= bool(repaired[0])
         self.last_step_reinitialized |= bool(fired[0])
-
-    def reinitialize(self) -> None:
-        """Restart the track from its latest measurements (see :mod:`bot_env.tma.bank`)."""
-        before = self.reinitializations
-        self.bank.reinitialize([0])
-        self.last_step_reinitialized |= self.reinitializations > before
 
     def step(
         self,
@@ -256,7 +241,7 @@ def _finite_measurement(bearing: float, frequency: float) -> tuple[float, float]
 
 
 def _carrier_state(carrier_xy: Sequence[float], carrier_vxy: Sequence[float]) -> Array:
-    """(x, y, vx, vy) of the carrier as a float array of shape (4,), checked finite."""
+    """(x, y, vx, vy) of the carrier (4,), checked finite."""
     if len(carrier_xy) != 2 or len(carrier_vxy) != 2:
         raise ValueError(
             f"carrier_xy, carrier_vxy: expected 2 numbers each, got {carrier_xy!r}, {carrier_vxy!r}"

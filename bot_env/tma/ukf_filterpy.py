@@ -1,17 +1,10 @@
 """filterpy's ``UnscentedKalmanFilter`` as the TMA's reference filter (``tma.kernel: filterpy``).
 
-The run-time filter is the numba kernel of :mod:`bot_env.tma.ukf_kernel`; this module runs the
-same predict and update through filterpy itself, one filter at a time, with the same model
-(``F``, ``Q``, ``R``, the Merwe weights, ``h(x)`` of :mod:`bot_env.models.measurement`, the
-circular bearing mean and wrapped residual), and hands each result to the same acceptance
-test (:func:`bot_env.tma.ukf_kernel.check_rows`) and the same NIS expression
-(:func:`bot_env.tma.ukf_kernel.nis_of`). ``tests/bot_env/tma/test_ukf_kernel.py`` proves the
-two kernels equal to rounding on every shipped scenario and on random geometries.
-
-filterpy's ``predict()`` is ``compute_process_sigmas`` + ``unscented_transform`` + a new draw
-of sigma points from the prior. Only the first two are called here: the prior's sigma points
-are drawn in :meth:`FilterpyUKF.update_rows`, after the prior covariance has been symmetrised
-and checked, so that filterpy's Cholesky never sees an unchecked matrix.
+The numba kernel's (:mod:`bot_env.tma.ukf_kernel`) predict and update through filterpy, one
+filter at a time, with the same model, acceptance test (:func:`~bot_env.tma.ukf_kernel.
+check_rows`) and NIS (:func:`~bot_env.tma.ukf_kernel.nis_of`). Of filterpy's ``predict()`` only
+``compute_process_sigmas`` and ``unscented_transform`` run here: the prior's sigma points are
+drawn in :meth:`FilterpyUKF.update_rows`, after the prior was symmetrised and checked.
 """
 
 from __future__ import annotations
@@ -38,19 +31,10 @@ def measurement_residual(a: Array, b: Array) -> Array:
 
 
 def measurement_mean(sigmas: Array, weights: Array) -> Array:
-    """Weighted mean of measurement sigma points: circular for the bearing.
+    """Weighted mean (2,) of measurement sigma points (2n + 1, 2): circular for the bearing.
 
-    Parameters
-    ----------
-    sigmas : np.ndarray, shape (2n + 1, 2)
-        Bearing (rad) and frequency (Hz) of each sigma point.
-    weights : np.ndarray, shape (2n + 1,)
-        Mean weights ``Wm`` (they sum to 1 and may be negative).
-
-    Returns
-    -------
-    np.ndarray, shape (2,)
-        ``atan2(sum W sin b, sum W cos b)`` wrapped to [-pi, pi), and ``sum W f``.
+    ``atan2(sum W sin b, sum W cos b)`` wrapped to [-pi, pi) (rad), and ``sum W f`` (Hz), with
+    the mean weights ``weights`` (2n + 1,).
     """
     s = np.dot(weights, np.sin(sigmas[:, 0]))
     c = np.dot(weights, np.cos(sigmas[:, 0]))
@@ -86,14 +70,8 @@ class FilterpyUKF:
         Sigma-point parameters and sound speed.
     dt : float
         Time step of a predict (s).
-    transition : np.ndarray, shape (5, 5)
-        ``F``.
-    q : np.ndarray, shape (K, 5, 5)
-        Process noise of each target's filter.
-    r_cov : np.ndarray, shape (2, 2)
-        ``R``.
-    lam : float
-        Sigma-point lambda.
+    transition, q, r_cov, lam
+        As for :class:`bot_env.tma.ukf_kernel.NumbaUKF`.
     """
 
     def __init__(

@@ -1,29 +1,18 @@
 """The TMA's run-time filter: one numba UKF predict or update for many filters at once.
 
-The mathematics is that of filterpy's ``UnscentedKalmanFilter`` with
-``MerweScaledSigmaPoints`` (:mod:`bot_env.tma.ukf_filterpy` runs filterpy itself, the
-reference):
+The mathematics of filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints``
+(:mod:`bot_env.tma.ukf_filterpy` runs filterpy itself, the reference): sigma points ``x`` and
+``x +- U[k]`` (rows of the upper Cholesky factor of ``(n + lambda) P``, as
+``scipy.linalg.cholesky`` returns it); the linear NCV transition; ``h(x)``
+(:func:`bot_env.models.measurement.bearing_frequency`) with a circular mean of the bearing and
+residuals wrapped to [-pi, pi); ``K = Pxz inv(S)``, ``x + K y`` and ``P - K S K^T`` in
+filterpy's order of products. Each result is symmetrised and given a status
+(:func:`symmetrise_and_check`) that the bank accepts or repairs. It agrees with filterpy to
+about 1e-11 of a standard deviation after 60 steps (``tests/bot_env/tma/test_ukf_kernel.py``).
 
-* sigma points ``x``, ``x + U[k]``, ``x - U[k]`` (rows ``k`` of the *upper* Cholesky factor
-  ``U`` of ``(n + lambda) P``, ``U^T U = (n + lambda) P``, as ``scipy.linalg.cholesky`` returns
-  it), ``lambda = alpha^2 (n + kappa) - n``, weights :func:`bot_env.tma.model.sigma_weights`;
-* predict: points through the linear NCV transition, weighted mean, weighted outer products of
-  the residuals plus ``Q``;
-* update: points of the prior through ``h(x)`` (:func:`bot_env.models.measurement.
-  bearing_frequency`), circular weighted mean of the bearing, bearing residuals wrapped to
-  [-pi, pi), ``S`` plus ``R``, cross-covariance ``Pxz``, gain ``K = Pxz inv(S)``, ``x + K y``
-  and ``P - K S K^T`` in filterpy's order of products.
-
-Each result is then symmetrised and given a status (:func:`symmetrise_and_check`: finite, and
-``(n + lambda) P`` with a Cholesky factor, which the next sigma-point draw needs); the filter
-bank (:class:`bot_env.tma.bank.FilterBank`) accepts it or repairs it. The results agree with
-filterpy to rounding (about 1e-11 of a standard deviation after 60 steps;
-``tests/bot_env/tma/test_ukf_kernel.py`` demands 1e-8).
-
-One kernel serves every filter count: a batch of one is the single env's filter, a batch of
-``N K`` the vector env's. Rows are computed independently, so a filter's result does not
-depend on the batch it is in. Compiled on first use (a few seconds per process; ``cache=False``
-because ``h(x)`` lives in another module, whose changes numba's cache would not see).
+Rows are computed independently, so a filter's result does not depend on its batch.
+``cache=False`` where a kernel calls ``h(x)`` of another module (numba's cache would not see
+that module change).
 """
 
 from __future__ import annotations
@@ -49,19 +38,10 @@ RAISED = 4
 
 @numba.njit(cache=True)
 def cholesky_upper(a: np.ndarray, u: np.ndarray) -> bool:
-    """Upper Cholesky factor ``u`` (``u^T u = a``) from the upper triangle of ``a``.
+    """Upper Cholesky factor ``u`` (n, n) (``u^T u = a``) of a symmetric ``a`` (n, n), in place.
 
-    Parameters
-    ----------
-    a : np.ndarray, shape (n, n)
-        Symmetric matrix (only its upper triangle is read, as LAPACK ``potrf('U')``).
-    u : np.ndarray, shape (n, n)
-        Output, overwritten.
-
-    Returns
-    -------
-    bool
-        False when a pivot is not positive (or NaN): ``a`` is not positive definite.
+    Only the upper triangle of ``a`` is read (as LAPACK ``potrf('U')``). Returns False when a
+    pivot is not positive (or NaN): ``a`` is not positive definite.
     """
     n = a.shape[0]
     u[:, :] = 0.0
@@ -94,15 +74,7 @@ def _scaled_factor(p: np.ndarray, lam: float, scaled: np.ndarray, u: np.ndarray)
 
 @numba.njit(cache=True)
 def has_sigma_points(p: np.ndarray, lam: float) -> bool:
-    """True when ``(n + lam) P`` is finite and has a Cholesky factor (the points can be drawn).
-
-    Parameters
-    ----------
-    p : np.ndarray, shape (n, n)
-        A covariance (its upper triangle is read).
-    lam : float
-        Sigma-point lambda.
-    """
+    """True when ``(n + lam) p`` (n, n) is finite and has a Cholesky factor (sigma points)."""
     n = p.shape[0]
     for a in range(n):
         for b in range(n):
@@ -134,8 +106,8 @@ def symmetrise_and_check(
 ) -> int:
     """``ps = 0.5 (p + p^T)`` and the status of ``(x, ps)``: the one acceptance test.
 
-    :data:`OUTPUT_NOT_FINITE` when ``x`` or ``ps`` holds NaN or inf, :data:`OUTPUT_NOT_PD` when
-    ``(n + lam) ps`` has no Cholesky factor, else :data:`OK` (``scaled``, ``u``: (n, n) scratch).
+    :data:`OUTPUT_NOT_FINITE`, :data:`OUTPUT_NOT_PD` (``(n + lam) ps`` has no Cholesky factor)
+    or :data:`OK`; ``scaled``, ``u``: (n, n) scratch.
     """
     n = x.shape[0]
     for a in range(n):
@@ -154,11 +126,7 @@ def symmetrise_and_check(
 
 @numba.njit(cache=True)
 def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`symmetrise_and_check` of each row: symmetrised ``p`` (m, n, n) and status (m,).
-
-    For a filter computed elsewhere (filterpy's reference kernel), so that every result passes
-    the same acceptance test.
-    """
+    """:func:`symmetrise_and_check` of each row (filterpy's kernel): ``p`` (m, n, n), status."""
     m, n = x.shape[0], x.shape[1]
     out = np.empty((m, n, n))
     status = np.empty(m, dtype=np.int64)
@@ -171,11 +139,9 @@ def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np
 
 @numba.njit(cache=True)
 def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
-    """Normalised innovation squared ``y^T S^-1 y`` of a 2-D innovation (dimensionless).
+    """Normalised innovation squared ``y^T S^-1 y`` (dimensionless) of both kernels.
 
-    The one expression of the divergence test's statistic (filterpy's reference kernel calls it
-    too). ``y0``, ``y1``: bearing residual (rad, wrapped) and frequency residual (Hz); ``si``
-    (2, 2): the inverse of the innovation covariance ``S``.
+    ``y0``, ``y1``: bearing (rad, wrapped) and frequency (Hz) residuals; ``si`` (2, 2): ``S^-1``.
     """
     return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
 
@@ -196,22 +162,16 @@ def predict_rows(
 
     Parameters
     ----------
-    x : np.ndarray, shape (M, 5)
-        The bank's means (x, vx, y, vy, f0) (m, m/s, Hz); read, not written.
-    p : np.ndarray, shape (M, 5, 5)
-        The bank's covariances; read, not written.
+    x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
+        The bank's means (x, vx, y, vy, f0) (m, m/s, Hz) and covariances; read, not written.
     rows : np.ndarray of int64, shape (m,)
         The filters to predict.
     q_index : np.ndarray of int64, shape (M,)
         Row of ``q`` (the filter's target) for each filter of the bank.
-    transition : np.ndarray, shape (5, 5)
-        F of the TMA process model.
-    q : np.ndarray, shape (K, 5, 5)
-        Process noise covariance of each target's filter.
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point mean and covariance weights.
-    lam : float
-        Sigma-point lambda.
+    transition, q : np.ndarray, shapes (5, 5), (K, 5, 5)
+        F, and the process noise Q of each target's filter.
+    wm, wc, lam : np.ndarray (11,), np.ndarray (11,), float
+        Sigma-point weights and lambda.
 
     Returns
     -------
@@ -265,12 +225,7 @@ def predict_rows(
 
 @numba.njit(cache=False, inline="always")
 def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_cov, pxz):
-    """The sigma points through ``h(x)``: predicted measurement, ``S`` and ``Pxz`` (in place).
-
-    Returns the predicted bearing (its circular weighted mean, wrapped) and frequency; fills
-    ``s_cov`` = ``R`` + the weighted outer products of the (wrapped) measurement residuals and
-    ``pxz`` the cross-covariance with the state residuals.
-    """
+    """The predicted bearing (circular mean) and frequency; ``s_cov`` (S) and ``pxz`` in place."""
     m, n = sig.shape[0], sig.shape[1]
     for i in range(m):
         bearing_frequency(sig[i], car, sound_speed, h)
@@ -342,10 +297,8 @@ def update_rows(
 
     Parameters
     ----------
-    x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
-        The bank's prior means and covariances; read, not written.
-    rows : np.ndarray of int64, shape (m,)
-        The filters to update.
+    x, p, rows
+        As :func:`predict_rows`'s (the prior).
     z : np.ndarray, shape (m, 2)
         Measured bearing (rad) and frequency (Hz) for each of them.
     carrier : np.ndarray, shape (m, 4)
@@ -354,10 +307,8 @@ def update_rows(
         Measurement noise covariance R.
     sound_speed : float
         c (m/s).
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point weights.
-    lam : float
-        Sigma-point lambda.
+    wm, wc, lam
+        As :func:`predict_rows`'s.
 
     Returns
     -------
@@ -419,18 +370,8 @@ class NumbaUKF:
 
     Parameters
     ----------
-    transition : np.ndarray, shape (5, 5)
-        ``F``.
-    q : np.ndarray, shape (K, 5, 5)
-        Process noise of each target's filter.
-    r_cov : np.ndarray, shape (2, 2)
-        ``R``.
-    sound_speed : float
-        c (m/s) of ``h(x)``.
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point weights.
-    lam : float
-        Sigma-point lambda.
+    transition, q, r_cov, sound_speed, wm, wc, lam
+        As :func:`predict_rows`'s and :func:`update_rows`'s.
     """
 
     def __init__(
@@ -456,15 +397,7 @@ class NumbaUKF:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`predict_rows` of the filters ``rows`` of means ``x`` (M, 5), covariances ``p``."""
         return predict_rows(
-            x,
-            p,
-            rows,
-            q_index,
-            self.transition,
-            self.q,
-            self.wm,
-            self.wc,
-            self.lam,
+            x, p, rows, q_index, self.transition, self.q, self.wm, self.wc, self.lam
         )
 
     def update_rows(
@@ -478,16 +411,7 @@ class NumbaUKF:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`update_rows` of the filters ``rows``: ``z`` (m, 2), carriers (m, 4)."""
         return update_rows(
-            x,
-            p,
-            rows,
-            z,
-            carrier,
-            self.r_cov,
-            self.sound_speed,
-            self.wm,
-            self.wc,
-            self.lam,
+            x, p, rows, z, carrier, self.r_cov, self.sound_speed, self.wm, self.wc, self.lam
         )
 
 
