@@ -20,7 +20,7 @@ from bot_env.scenario import Scenario, load_scenario
 from bot_env.sim.core import Simulator
 from bot_env.sim.features import check_observation_features
 from bot_env.sim.observation import observation_space
-from bot_env.sim.outcome import Belief, Outcome
+from bot_env.sim.state import Belief, Outcome
 from bot_env.world import World
 
 ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its simulator
@@ -67,18 +67,12 @@ class BOTEnv(gym.Env):
     An infeasible action is replaced by the nearest feasible move, flagged in
     ``info["action_replaced"]`` and warned about once.
 
-    No feasible move. Loading checks that the nominal course (every move zero) stays inside
-    the area for the whole mission, so on the nominal track the zero move is always
-    feasible. The carrier's own moves may still take it where the nominal course pushes it
-    out faster than the lattice can hold it back (moves east along the area's east edge, then
-    a scripted turn to the east), or a hand-built :class:`~bot_env.scenario.Scenario` may skip
-    the check. The env then never raises: it holds course. The mask in
-    ``info["action_mask"]`` (and :meth:`action_masks`) holds the moves that end the step
-    closest to the operating limits (:meth:`bot_env.mission.Mission.holding_moves`; all exact
-    ties, so with a depth-only lattice every depth in the depth band),
-    ``info["no_feasible_move"]`` is True, and a ``RuntimeWarning``
-    is shown once per episode. A move outside that mask is replaced by the nearest one in it,
-    as any infeasible action is. ``info["no_feasible_move"]`` is False otherwise.
+    No feasible move (the carrier's own moves took it where the nominal course pushes it out
+    faster than the lattice can hold it back, or a hand-built Scenario skipped loading's check
+    of the nominal course): the env never raises, it holds course. The mask then holds the
+    moves that end the step closest to the operating limits
+    (:meth:`bot_env.mission.Mission.holding_moves`), ``info["no_feasible_move"]`` is True, and
+    a ``RuntimeWarning`` is shown once per episode.
 
     An action must be an integer index (a Python or NumPy integer, or an integer-valued
     number or one-element array): ``2.7`` or ``True`` is an error, never truncated.
@@ -113,14 +107,11 @@ class BOTEnv(gym.Env):
     ## Info
 
     The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``) are the carrier's own
-    knowledge: ``action_mask`` (a copy), ``carrier_position``, ``time_index``,
-    ``steps_remaining``, ``detected``, the belief ``belief_mean`` (K, 4), ``belief_cov``
-    (K, 4, 4), ``belief_known`` (K,) and, with TMA, ``tma_mean`` (K, 5: x, vx, y, vy and the
-    tonal's rest frequency f0 in Hz), ``tma_cov``, ``tma_initialized``. The scoring keys -
-    ``cost``, ``cost_terms``, ``signal_excess``, ``counter_signal_excess``,
+    knowledge: the mask, its position, the time, the detections, the belief and, with TMA, its
+    estimates (``tma_mean`` (K, 5): x, vx, y, vy and the tonal's rest frequency f0 in Hz). The
+    scoring keys - ``cost``, ``cost_terms``, ``signal_excess``, ``counter_signal_excess``,
     ``counter_detected`` - come from the true state, as the reward does. The true target
-    states themselves are never in ``info``: ``env.privileged()`` gives them (the clairvoyant
-    oracle's bound and the evaluation's scores use it; no fair agent may).
+    states are never in ``info``: ``env.privileged()`` gives them (no fair agent may call it).
 
     ## Rewards
 
@@ -154,8 +145,7 @@ class BOTEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version (no ``TimeLimit`` since the house refactor: the env always
-      terminated itself; the true target states left ``info`` for ``env.privileged()``).
+    * v0: initial version.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012
@@ -239,10 +229,7 @@ class BOTEnv(gym.Env):
     def decision_view(self) -> DecisionView:
         """What the carrier knows now: the decision keys of the latest ``info`` and its observation.
 
-        The agent-env seam for loops that pass no ``info`` (SB3's ``evaluate_policy``): a
-        model-based agent reaches it through wrappers (``env.get_wrapper_attr``) and SB3's
-        vector envs (``env_method("decision_view")``); see :mod:`bot_env.envs.decision_view`.
-        Read-only copies, the raw observation under ``"observation"``.
+        For loops that pass no ``info`` (see :mod:`bot_env.envs.decision_view`).
         """
         if self._view is None:
             raise RuntimeError("decision_view() called before reset()")
@@ -250,18 +237,14 @@ class BOTEnv(gym.Env):
 
     @property
     def tma(self) -> Any:
-        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None).
-
-        None without TMA. The carrier's own estimate, not the truth.
-        """
+        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None)."""
         return self.sim.tma
 
     def privileged(self) -> PrivilegedAccess:
         """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
 
-        The one way to the true target states: the clairvoyant oracle (which bounds what any
-        causal policy can achieve) plans on them, and the evaluation scores an episode with
-        its record after it ran. No other agent calls it (``tests/agents/test_seam.py``).
+        Only the clairvoyant oracle and the evaluation's scoring call it
+        (``tests/agents/test_seam.py``).
         """
         return PrivilegedAccess(self._truth)
 

@@ -1,24 +1,12 @@
 """The agent-env seam: what an agent may read of a step, as a :class:`DecisionView`.
 
-Every ``reset``/``step`` of a :class:`~bot_env.envs.bot_env.BOTEnv` returns ``info`` with two
-kinds of keys. The *decision keys* (:data:`DECISION_KEYS`) are what the carrier knows at that
-moment: its own position, the time, the feasible moves and its belief about the targets (the
-known state in scenarios 1-2, the TMA posterior in 3-5). The others score the step (the cost
-and its terms, the signal excess both ways, counter-detection): they are computed from the
-true target states, as the reward is, and an agent must not decide from them.
-:func:`decision_view` keeps only the decision keys, as read-only copies; the evaluation loop
-(``agents.experiments.evaluation``) gives agents nothing else.
-
-Where a loop does not pass ``info`` (SB3's ``evaluate_policy`` calls ``predict(observation)``
-only), a model-based agent asks the env it acts in: ``env.decision_view()`` of a
-:class:`~bot_env.envs.bot_env.BOTEnv` (reached through wrappers with ``get_wrapper_attr``, and
-in SB3's ``DummyVecEnv``, ``SubprocVecEnv`` and ``VecNormalize`` with
-``env_method("decision_view")``, as sb3-contrib reaches ``action_masks``), and
-``decision_view()`` of a :class:`~bot_env.envs.vector_env.BOTVectorEnv` (batched; per env
-through ``call("decision_view")``). The env's view also carries the raw ``observation`` it
-belongs to, so an agent behind ``VecNormalize`` decides from the observation the env made, not
-the normalized one. A view is picklable (it crosses ``SubprocVecEnv``'s pipes) and stays
-read-only after unpickling.
+An ``info`` has two kinds of keys: the *decision keys* (:data:`DECISION_KEYS`, the carrier's
+own knowledge: its position, the time, the feasible moves, its belief about the targets) and
+the scoring keys (cost, signal excess, counter-detection: computed from the truth, as the
+reward is). :func:`decision_view` keeps only the former, as read-only copies. Loops that pass
+no ``info`` (SB3's ``evaluate_policy``) ask the env: ``env.decision_view()``, which also holds
+the raw ``observation`` (not a ``VecNormalize``-d one); docs/architecture.md lists the ways
+through wrappers and vector envs. A view is picklable and stays read-only after unpickling.
 """
 
 from __future__ import annotations
@@ -60,12 +48,7 @@ class DecisionView(Mapping[str, Any]):
     Parameters
     ----------
     values : mapping
-        Key -> value; arrays are copied and made read-only.
-
-    Notes
-    -----
-    Picklable: it is rebuilt (and frozen again) from a plain dict on unpickling, so a view
-    sent through ``SubprocVecEnv`` is as read-only as the env's own.
+        Key -> value; arrays are copied and made read-only (again on unpickling).
     """
 
     __slots__ = ("_values",)
@@ -106,9 +89,8 @@ def decision_view(info: Mapping[str, Any], observation: np.ndarray | None = None
     Returns
     -------
     DecisionView
-        Only the keys of :data:`DECISION_KEYS` that ``info`` has (and the observation); arrays
-        are copies with ``writeable=False``, so an agent can neither see the scoring keys nor
-        alter the env.
+        Only the keys of :data:`DECISION_KEYS` that ``info`` has (and the observation), arrays
+        as read-only copies.
     """
     out = {key: info[key] for key in DECISION_KEYS if key in info}
     if observation is not None:

@@ -1,10 +1,8 @@
 """The ``info`` of a reset or step, built once for both envs from the simulator.
 
-:func:`batched_info` gives the keys of n episodes with a leading axis (the vector env's
-layout before Gymnasium's ``_key`` masks); :func:`single_info` is one episode's, with Python
-scalars where the single env has always given them. The decision keys come from
-:meth:`bot_env.sim.core.Simulator.decision_keys` (the carrier's own knowledge), the scoring
-keys from the :class:`~bot_env.sim.outcome.Outcome` (the truth, as the reward).
+:func:`batched_info` gives n episodes' keys with a leading axis; :func:`single_info` one
+episode's, with Python scalars. Decision keys: :meth:`bot_env.sim.core.Simulator.
+decision_keys`; scoring keys: the step's :class:`~bot_env.sim.state.Outcome`.
 """
 
 from __future__ import annotations
@@ -14,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from bot_env.sim.core import Simulator
-from bot_env.sim.outcome import Belief, Outcome
+from bot_env.sim.state import Belief, Outcome
 
 #: keys that a single env gives as Python scalars, with their type
 SCALAR_KEYS: dict[str, type] = {

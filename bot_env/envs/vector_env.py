@@ -1,15 +1,8 @@
 """N episodes of one scenario in lockstep, behind Gymnasium's ``VectorEnv``: :class:`BOTVectorEnv`.
 
-``gym.make_vec("bot_env/Scenario3-v0", num_envs=256, vectorization_mode="vector_entry_point")``
-(or ``BOTVectorEnv("scenario3", num_envs=256)``) steps 256 episodes with one call per quantity:
-the simulation core (:class:`bot_env.sim.core.Simulator`) holds them as arrays. This module is
-only Gymnasium's vector layer over it - seeding, NEXT_STEP autoreset, action checks, spaces,
-batched infos with ``_key`` masks, ``call``/``get_attr`` - and has no physics of its own.
-
-Episode ``i`` is the episode ``BOTEnv.reset(seed=seed_i)`` would produce, by construction: the
-single env is the same simulator with one episode, each episode is computed apart from the
-others, and env i's draws come from its own generator in the same order
-(``tests/bot_env/envs/test_vector_env.py``).
+Gymnasium's vector layer (seeding, NEXT_STEP autoreset, action checks, spaces, batched infos,
+``call``/``get_attr``) over the simulation core (:class:`bot_env.sim.core.Simulator`) of N
+episodes; no physics of its own. Episode ``i`` is ``BOTEnv.reset(seed=seed_i)``'s, bit for bit.
 """
 
 from __future__ import annotations
@@ -32,7 +25,7 @@ from bot_env.envs.info import batched_info
 from bot_env.scenario import Scenario
 from bot_env.sim.core import Simulator
 from bot_env.sim.features import check_observation_features
-from bot_env.sim.outcome import Outcome
+from bot_env.sim.state import Outcome
 from bot_env.validation import as_int, fail
 
 
@@ -43,14 +36,9 @@ class BOTVectorEnv(VectorEnv):
     num_envs=1, field_cache=None, **overrides)``; ``gym.make_vec(id, num_envs=N,
     vectorization_mode="vector_entry_point", **overrides)`` builds it for a registered id.
 
-    Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's;
-    ``observation_space`` is ``Box`` of shape (N, 4 + 9 K) (float32) and ``action_space``
-    ``MultiDiscrete([n_actions] * N)``. With ``observation_features="planner"`` (as for BOTEnv:
-    ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
-    observation_features="planner")``) each row has BOTEnv's ``n_actions`` planner features
-    appended, computed by BOTEnv's own batch function for all envs at once (a numba loop over
-    the envs, each row independent of the others: BOTEnv's floats; see
-    :mod:`bot_env.sim.features`).
+    Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's (with
+    ``observation_features="planner"`` too); ``observation_space`` is ``Box`` of shape
+    (N, obs_dim) (float32) and ``action_space`` ``MultiDiscrete([n_actions] * N)``.
 
     Autoreset: ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``), the default of
     Gymnasium's ``SyncVectorEnv``: the step that ends an episode returns its last observation
@@ -62,16 +50,12 @@ class BOTVectorEnv(VectorEnv):
 
     Seeds: ``reset(seed=s)`` seeds env i with ``s + i``; ``reset(seed=[s_0, ..., s_{N-1}])``
     one per env (None: continue that env's generator); ``reset()`` continues every env's
-    generator (a random one the first time). Env i's generator is
-    ``gymnasium.utils.seeding.np_random(s_i)``, as ``Env.reset(seed=s_i)`` makes it, and its
-    draws are BOTEnv's, in BOTEnv's order, so episode i is ``BOTEnv.reset(seed=s_i)``'s.
+    generator (a random one the first time), as ``Env.reset`` does; episode i is then
+    ``BOTEnv.reset(seed=s_i)``'s.
 
     Actions: an integer array of shape (N,) (integer-valued floats are accepted, never
-    truncated; bools are not); an infeasible action is replaced by the nearest feasible move
-    (``ActionLattice.nearest_feasible``), flagged in ``info["action_replaced"]``, and warned
-    about once per vector env. When an env has no feasible move it holds course as
-    BOTEnv does (its mask row holds :meth:`bot_env.mission.Mission.holding_moves`,
-    ``info["no_feasible_move"]`` is True for it, and a warning names it once per episode).
+    truncated; bools are not); infeasible actions and envs with no feasible move are handled
+    as BOTEnv does (the replacement is warned about once per vector env).
 
     Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value an array with a
     leading N axis (``info["action_mask"]`` is bool (N, n_actions), ``info["cost"]`` float64
@@ -80,9 +64,6 @@ class BOTVectorEnv(VectorEnv):
     int64 after a step and an object array of None after a reset (as BOTEnv's None); when
     some envs reset while others step (only after a partial reset) they are object arrays of
     ints and None (``SyncVectorEnv`` raises there when a stepped env precedes a reset one).
-
-    TMA (scenarios 3-5): the filter bank of :mod:`bot_env.tma.bank` (one kernel call for the
-    filters of all envs).
 
     Parameters
     ----------
@@ -228,9 +209,8 @@ class BOTVectorEnv(VectorEnv):
     def decision_view(self) -> DecisionView:
         """Every env's decision view, batched: each value with a leading N axis (read-only).
 
-        Row ``i`` (``view.row(i)``, or ``call("decision_view")[i]``) is what
-        ``BOTEnv.decision_view()`` gives for env i's latest reset or step: the decision keys
-        of its info and its raw observation (see :mod:`bot_env.envs.decision_view`).
+        Row ``i`` (``view.row(i)``, or ``call("decision_view")[i]``) is env i's
+        ``BOTEnv.decision_view()``.
         """
         if not self._started.all():
             raise RuntimeError("decision_view() called before reset()")
@@ -397,7 +377,7 @@ class BOTVectorEnv(VectorEnv):
         return np.flatnonzero(mask)
 
     def _check_actions(self, actions: Any) -> np.ndarray:
-        """``actions`` as int64 (N,), or a ConfigError naming the bad entry and the allowed."""
+        """``actions`` as int64 (N,), or a ConfigError naming the bad entry."""
         n, a_max = self.num_envs, self._n_actions - 1
         a = np.asarray(actions)
         if a.shape != (n,):
@@ -444,11 +424,8 @@ class BOTVectorEnv(VectorEnv):
                     arr = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
                 arr[rows] = value
                 out[key] = arr
-            if full:
-                mask = np.ones(n, dtype=bool)
-            else:
-                mask = np.zeros(n, dtype=bool)
-                mask[rows] = True
+            mask = np.zeros(n, dtype=bool)
+            mask[rows] = True
             out[f"_{key}"] = mask
         return out
 

@@ -1,16 +1,10 @@
 """Where a planner's branches start: :class:`BranchState`, what the carrier knows now.
 
-A planner that simulates its own future (rollout over a learned policy,
-:mod:`agents.planning.policy_rollout`) needs the world's dynamics from the *present* state, not
-from a reset: the carrier where it is, its onboard TMA as it is, and a target (with its
-measurement noise and detection draws) that the planner draws from its own belief.
-:meth:`bot_env.sim.core.Simulator.start_branches` starts N episodes (*branches*) from a
-:class:`BranchState` and the caller's sampled futures; they then step as any episode does.
-
-What a branch starts from is only what an agent may know: the time, the carrier's present and
-previous positions (its own motion) and its TMA's mean and covariance
-(:meth:`BranchState.from_decision`, from a step's decision view). The target states, noise
-and detection draws are the caller's; the env's truth is never read.
+A planner that simulates its own future (:mod:`agents.planning.policy_rollout`) starts N
+episodes (*branches*) from the present (:meth:`bot_env.sim.core.Simulator.start_branches`):
+only what an agent may know (the time, the carrier's present and previous positions, its TMA's
+estimates: :meth:`BranchState.from_decision`), and target futures the planner sampled from its
+own belief. The env's truth is never read.
 """
 
 from __future__ import annotations
@@ -83,8 +77,7 @@ class BranchState:
 def prefix_positions(mission: Mission, steps: int) -> np.ndarray:
     """The carrier's positions (steps + 1, 3) (m) on its nominal course from the start.
 
-    As the simulator moves it through the filtering-only prefix (zero moves, the same float
-    operations): what the carrier knows of its own past at the first decision.
+    The simulator's float operations through the prefix (zero moves): the carrier's own past.
     """
     out = np.empty((steps + 1, 3))
     out[0] = mission.scenario.carrier.position

@@ -1,29 +1,11 @@
 """The simulation core: N episodes of one scenario as arrays, and what advances them.
 
-:class:`Simulator` is the one model of the world. The single env is a simulator of one
-episode behind Gymnasium's ``Env`` (:class:`bot_env.envs.bot_env.BOTEnv`), the vector env one
-of N episodes behind ``VectorEnv`` (:class:`bot_env.envs.vector_env.BOTVectorEnv`), and the
-planner's branches start one from the carrier's present knowledge (:meth:`Simulator.
-start_branches`). Every physical relation it uses is written once, where it belongs:
-
-=====================  =======================================================================
-carrier motion         ``p_{t+1} = p_t + d_t + a`` (:meth:`Simulator.step`), the nominal course
-                       ``d_t`` and the feasible moves (the limits' rule,
-                       :func:`bot_env.models.carrier.inside_limits`)
-target motion          the NCV law (:func:`bot_env.models.targets.ncv_paths`), drawn at reset
-                       (:mod:`bot_env.sim.draws`)
-TL lookup and cost     :meth:`bot_env.world.World.state_losses` (the numba kernel the
-                       planner's bulk costs use too)
-sensing                the sonar equation both ways, detection, ``h(x)`` plus noise
-                       (:class:`bot_env.models.sensor.PassiveSonarSensor`)
-TMA                    the filter bank (:class:`bot_env.tma.bank.FilterBank`)
-belief, observation    :meth:`Simulator.belief`, :mod:`bot_env.sim.observation`,
-                       :mod:`bot_env.sim.features`
-=====================  =======================================================================
-
-Each episode is computed apart from the others (elementwise array operations and numba
-kernels that loop over rows), so episode i of a batch of N is the episode of a batch of one
-with the same draws: the single env and the vector env cannot drift.
+:class:`Simulator` is the one model of the world: the single env is a simulator of one
+episode (:class:`bot_env.envs.bot_env.BOTEnv`), the vector env one of N
+(:class:`bot_env.envs.vector_env.BOTVectorEnv`), and the planner's branches start one from the
+carrier's present knowledge (:meth:`Simulator.start_branches`). docs/architecture.md ("One
+step") says where each physical relation it calls lives. Each episode is computed apart from
+the others, so episode i of a batch of N is the episode of a batch of one with the same draws.
 """
 
 from __future__ import annotations
@@ -49,8 +31,7 @@ from bot_env.sim.kernels import (
     velocity_rows,
 )
 from bot_env.sim.observation import observation_rows, observation_space
-from bot_env.sim.outcome import Belief, Outcome
-from bot_env.sim.state import EpisodeArrays
+from bot_env.sim.state import Belief, EpisodeArrays, Outcome
 from bot_env.validation import fail
 
 Observer = Callable[[Outcome], None]
@@ -86,7 +67,7 @@ def make_filter_bank(mission: Mission, n: int) -> Any:
 
 
 class Simulator:
-    """N episodes of one scenario (see the module docstring).
+    """N episodes of one scenario.
 
     Parameters
     ----------
@@ -154,8 +135,8 @@ class Simulator:
     ) -> Outcome:
         """New episodes in ``rows``, each drawn from its generator; runs the prefix.
 
-        Returns the outcome of the first decision's time; ``each`` (if given) receives the
-        outcome of every time observed, the filtering-only prefix included.
+        Returns the outcome of the first decision's time; ``each`` (if given) receives that of
+        every time observed, the prefix included.
         """
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)
@@ -183,8 +164,7 @@ class Simulator:
     def step(self, rows: np.ndarray, requested: np.ndarray) -> Outcome:
         """One decision step of episodes ``rows`` with checked action indices (n,).
 
-        An action outside the episode's mask is replaced by the nearest move in it
-        (:meth:`ActionLattice.nearest_feasible`; ``Outcome.replaced`` says where).
+        An action outside the mask is replaced by the nearest move in it (``Outcome.replaced``).
         """
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         requested = np.ascontiguousarray(requested, dtype=np.int64)
@@ -223,9 +203,8 @@ class Simulator:
         Notes
         -----
         Each branch's TMA starts from the present estimate with no history
-        (:meth:`bot_env.tma.bank.FilterBank.start_from`): its divergence test and
-        re-initialisation window start empty (the agent does not keep its past measurements).
-        The branches then :meth:`step` together; the mission ends after R steps.
+        (:meth:`bot_env.tma.bank.FilterBank.start_from`). The branches then :meth:`step`
+        together; the mission ends after R steps.
         """
         sc, s, n, k = self.scenario, self.state, self.n, self.n_targets
         t0, r = int(state.time_index), int(state.steps_remaining)
@@ -271,9 +250,8 @@ class Simulator:
     def belief(self, rows: np.ndarray) -> Belief:
         """What the carrier knows of the targets of episodes ``rows`` now (:class:`Belief`).
 
-        The true state with zero covariance where the state is known (scenarios 1-2); the
-        TMA's posterior otherwise (zeros and the identity where there is no track yet); and,
-        with TMA, its estimates (:func:`bot_env.sim.kernels.estimates_rows`).
+        The true state with zero covariance (scenarios 1-2), else the TMA's posterior (zeros
+        and the identity where there is no track yet); with TMA, also its estimates.
         """
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         n, k = rows.size, self.n_targets
@@ -296,9 +274,7 @@ class Simulator:
     ) -> tuple[np.ndarray, list[int]]:
         """Each episode's observation now, float32 (n, obs_dim), and the clipped columns.
 
-        Built from the belief (:meth:`belief`, or the one given), by
-        :func:`bot_env.sim.observation.observation_rows`, then the planner features (computed
-        with the next decision's mask); entries outside the space are clipped.
+        From the belief (:meth:`belief`, or the one given), then the planner features.
         """
         sc, s = self.scenario, self.state
         rows = np.ascontiguousarray(rows, dtype=np.int64)
@@ -326,12 +302,7 @@ class Simulator:
         return obs, np.flatnonzero(bad).tolist() if bad.any() else []
 
     def decision_keys(self, rows: np.ndarray, belief: Belief | None = None) -> dict[str, Any]:
-        """The carrier's own knowledge now (n leading): the decision keys of an env's info.
-
-        ``action_mask``, ``carrier_position``, ``time_index``, ``steps_remaining``,
-        ``detected``, the belief (:meth:`belief`, or the one given) and, with TMA, its
-        estimates (NaN where there is no track).
-        """
+        """The carrier's own knowledge now (n leading): the decision keys of an env's info."""
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)  # an index array: the keys below are copies
         b = self.belief(rows) if belief is None else belief
@@ -370,11 +341,9 @@ class Simulator:
         )
 
     def _update_masks(self, rows: np.ndarray) -> None:
-        """The next decision's masks: the feasible moves, or the holding fallback.
+        """The next decision's masks: the feasible moves, else the holding fallback.
 
-        :func:`bot_env.sim.kernels.mask_rows`; where no move is feasible,
-        :meth:`bot_env.mission.Mission.holding_moves`. Episodes whose mission has ended accept
-        every move (there is no next decision).
+        Episodes whose mission has ended accept every move (there is no next decision).
         """
         s, sc = self.state, self.scenario
         rows = np.ascontiguousarray(rows, dtype=np.int64)

@@ -1,11 +1,8 @@
 """Everything random in an episode, drawn at its reset from the episode's own generator.
 
-An episode's generator (``gymnasium.utils.seeding.np_random(seed)``, as ``Env.reset(seed=...)``
-makes it) gives, in this order: the standard normals of each target's initial state
-(:data:`bot_env.sim.draws` ``z0``, 4 per target), the targets' accelerations of every step,
-the measurement noise of every time and the detection draws of every time. So a seed fixes the
-episode whatever the actions, and episode ``i`` of a vector env is the single env's episode of
-the same seed.
+In this order: the standard normals of each target's initial state (4 per target), the
+targets' accelerations of every step, the measurement noise and the detection draws of every
+time. So a seed fixes the episode whatever the actions, in the single and the vector env.
 """
 
 from __future__ import annotations
@@ -60,11 +57,6 @@ class TargetLaws:
             gain=np.stack([t.model.noise_gain * t.model.sigma_eps for t in targets]),
         )
 
-    @property
-    def n_targets(self) -> int:
-        """K."""
-        return int(self.mean.shape[0])
-
 
 @njit(cache=True)
 def initial_states(mean: np.ndarray, vecs: np.ndarray, scale: np.ndarray, z: np.ndarray):
@@ -91,7 +83,7 @@ def initial_states(mean: np.ndarray, vecs: np.ndarray, scale: np.ndarray, z: np.
 
 @dataclass(frozen=True)
 class EpisodeDraws:
-    """The draws of n episodes (see the module docstring).
+    """The draws of n episodes.
 
     Attributes
     ----------

@@ -1,47 +1,24 @@
 """Optional observation features: ``observation_features="planner"`` of BOTEnv / BOTVectorEnv.
 
-The *planner features* are, for every action ``a`` of the lattice, the expected stage cost of
-the next step if ``a`` is sent now, under the carrier's present belief: the number the greedy
-agent (``agents.baselines.Greedy``) minimises, given to a learning agent as input. For the
-decision at time index ``t`` (carrier at ``p_t``, nominal displacement ``d_t``)::
+For every action ``a``, the expected stage cost of the next step if ``a`` is sent now, under
+the carrier's present belief (what ``agents.baselines.Greedy`` minimises; docs/scenarios.md)::
 
     feature[a] = mean_s c(p_t + d_t + offset[b(a)], w_{t+1}^s) / 100     (dB / 100)
 
-* ``b(a)`` is the move the env applies for ``a``: ``a`` itself if the mask allows it, else the
-  nearest feasible move (``ActionLattice.nearest_feasible``, as the simulator applies it),
-  so that a feature says what the action will really cost;
-* ``w_{t+1}^s`` are ``S = PLANNER_DRAWS`` draws of the joint next target state, from a fixed set
-  of standard normals ``z^s`` (common random numbers: drawn once at construction from a
-  generator seeded by the scenario's name, never from the env's episode generator, so the
-  episode, its rewards and the rest of the observation are the same with or without the
-  option): ``w_t^s = m + L z0^s`` with ``L`` the Cholesky factor of ``P`` (a zero pivot, as
-  for the zero covariance of a known state, gives a zero column: then ``w_t^s = m``), then one
-  step of the target's motion model, ``w_{t+1}^s = F w_t^s + K sigma_eps eps^s``. This is the
-  law the greedy agent samples from (``agents.planning.lattice_mdp.sample_trajectories``
-  takes the eigen-root of ``P`` instead of ``L``: another root of the same covariance, so the
-  same law, other draws);
-* the belief ``(m, P)`` is the known state with zero covariance in scenarios 1-2 and the TMA
-  posterior in scenarios 3-4 (``info["belief_mean"]``, ``info["belief_cov"]``). A target
-  without a track yet (``belief_known`` False) has its *prior law* instead: the scenario's
-  ``initial_mean``/``initial_cov`` carried to time ``t`` by the motion model
-  (:meth:`NCVTargetModel.moments`, the law the TMA's ``auto`` range prior is taken from), i.e.
-  what the mission brief says of the target before the carrier has heard it;
-* ``c`` is the stage cost: :meth:`bot_env.world.World.pair_costs`'s numba kernel
-  (``pair_costs_kernel``), and ``World.pair_costs`` itself when the fields do not pack.
+* ``b(a)``: the move the env applies for ``a`` (the nearest feasible one if ``a`` is masked);
+* ``w_{t+1}^s = F (m + L z0^s) + K sigma_eps eps^s``: ``S = PLANNER_DRAWS`` draws from fixed
+  standard normals (drawn once from a generator seeded by the scenario's name, never from the
+  episode's, so the rest of the episode is the same bit for bit with or without the option),
+  ``L`` the Cholesky factor of the belief's ``P`` (a zero pivot gives a zero column);
+* the belief ``(m, P)``: the known state (zero covariance) or the TMA posterior; a target
+  without a track has its prior law, the scenario's initial law carried to time ``t``;
+* ``c``: the stage cost of ``World.pair_costs``'s kernel.
 
-Computation: two numba kernels for a batch of decisions (the draws mapped through each belief;
-every move's next position against them, the mean in draw order), then the applied-move
-lookup. The simulator calls it for its episodes (one for BOTEnv, N for BOTVectorEnv); every
-row is computed by the same code independently of the others, so the vector env's features
-equal N BOTEnvs' bit for bit (``tests/bot_env/envs/test_vector_env.py``). The Cholesky
-factor, the mapping and the mean are written out in the kernel (not numpy's ``cholesky`` and
-BLAS products) so that a row does not depend on the batch it is computed in.
-
-Units and bounds: dB / 100 (the scale of ``reward_scale`` 0.01, so a feature is about minus
-the expected reward of the action), in ``[0, 5]`` (0-500 dB; every stage cost is a weighted
-sum of non-negative losses, and the fields of the shipped oceans stay below 140 dB). A value
-outside is clipped with the observation's warning. At the observation that ends an episode the
-features are computed as at any other step (the mask then allows every move).
+The Cholesky factor, the mapping and the mean are written out in numba kernels (no BLAS), so
+that a row does not depend on its batch: the vector env's features are N BOTEnvs' bit for bit.
+Bounds ``[0, 5]`` (every stage cost is a sum of non-negative losses, below 140 dB in the
+shipped oceans); a value outside is clipped with the observation's warning. At an episode's
+last observation the mask allows every move.
 """
 
 from __future__ import annotations
@@ -100,10 +77,8 @@ def draws_seed(scenario_name: str) -> list[int]:
 def psd_cholesky(cov: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor ``L`` (4, 4) of the symmetric part of ``cov`` (4, 4).
 
-    A pivot at or below ``PIVOT_TOLERANCE`` times its diagonal entry (a zero or semi-definite
-    direction, e.g. the zero covariance of a known state) gives a zero column, so that
-    ``L L^T`` is ``cov`` on its positive-definite part. Equal to ``np.linalg.cholesky`` to
-    rounding for a positive-definite ``cov`` (tested).
+    A pivot at or below ``PIVOT_TOLERANCE`` times its diagonal entry (e.g. the zero covariance
+    of a known state) gives a zero column; else equal to ``np.linalg.cholesky`` to rounding.
     """
     n = cov.shape[0]
     c = np.empty((n, n))
@@ -231,7 +206,7 @@ def row_mean(values: np.ndarray) -> float:
 
 
 class PlannerFeatures:
-    """The planner features of one scenario (see the module docstring).
+    """The planner features of one scenario.
 
     Parameters
     ----------
@@ -279,17 +254,10 @@ class PlannerFeatures:
         self._dist = np.stack([np.linalg.norm(self._offsets - o, axis=1) for o in self._offsets])
         self._nominal = mission.nominal
 
-    @property
-    def n_draws(self) -> int:
-        """S."""
-        return int(self.z0.shape[0])
-
     def applied_actions(self, masks: np.ndarray) -> np.ndarray:
-        """The move the env applies for each action under each mask (int64, (n, A)).
+        """The move the env applies for each action under each mask (bool (n, A)): int64 (n, A).
 
-        ``a`` where the mask ``masks[i]`` (bool (n, A)) allows it, else
-        :meth:`ActionLattice.nearest_feasible` (the nearest allowed move, ties to the lowest
-        index); equal to it for every ``a`` (tested).
+        ``a`` where the mask allows it, else :meth:`ActionLattice.nearest_feasible`'s.
         """
         out = np.broadcast_to(np.arange(self.n_actions), masks.shape).copy()
         rows = np.flatnonzero(~masks.all(axis=1))  # only rows with a masked move need a search
@@ -302,11 +270,9 @@ class PlannerFeatures:
     def beliefs(
         self, t: np.ndarray, mean: np.ndarray, cov: np.ndarray, known: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The law each row draws from: its belief, or the prior law where ``known`` is False.
+        """The law (n, K, 4), (n, K, 4, 4) each row draws from: its belief, or the prior law.
 
-        Shapes (n, K, 4) and (n, K, 4, 4) for times ``t`` (n,) and a belief as
-        :meth:`bot_env.sim.core.Simulator.belief`'s: mean (n, K, 4), cov (n, K, 4, 4), known
-        (n, K).
+        For times ``t`` (n,) and a belief as :meth:`bot_env.sim.core.Simulator.belief`'s.
         """
         tt = np.minimum(np.asarray(t, dtype=np.int64), self.mission.total_steps)
         m = np.where(known[..., None], mean, self.prior_mean[tt])

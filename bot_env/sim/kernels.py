@@ -1,11 +1,8 @@
 """The simulator's per-step bookkeeping for many episodes, one numba call each.
 
-The physics these kernels apply lives elsewhere and is called from them (the limits rule
-:func:`bot_env.models.carrier.inside_limits`, the lookup and cost of
-:mod:`bot_env.acoustics.kernels`); what they add is the loop over the episodes and the indexing
-of the simulator's arrays, which in numpy would be a dozen small array operations per step,
-each costing more than the arithmetic (a single env steps one episode at a time). Each episode
-is computed apart from the others, in a fixed order of operations.
+The loop over the episodes and the indexing of the simulator's arrays around physics that
+lives elsewhere (:func:`bot_env.models.carrier.inside_limits`, :mod:`bot_env.acoustics.
+kernels`); each episode is computed apart from the others (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -91,9 +88,8 @@ def losses_rows(
 ):
     """``C^W``, ``C^S``, the hide factor (n, K) and the cost (n,) of the episodes now.
 
-    The lookup and cost of :func:`bot_env.acoustics.kernels.state_losses_kernel` (the same
-    :func:`bilinear` and :func:`cost_term`) at the carrier and the true targets of time
-    ``t[i]``. Returns also False when a position is not finite.
+    The lookup and cost of :func:`bot_env.acoustics.kernels.state_losses_kernel`; also False
+    when a position is not finite.
     """
     n, k_n = rows.shape[0], targets.shape[2]
     dr, dz, max_range, max_depth = grid[0], grid[1], grid[2], grid[3]
@@ -143,10 +139,9 @@ def clip_rows(values, low, high):
 def estimates_rows(rows, initialized, mean, cov):
     """The TMA's estimates of the episodes ``rows`` as the belief and as the info gives them.
 
-    From the bank's ``initialized`` (N, K), ``mean`` (N, K, 5) and ``cov`` (N, K, 5, 5):
-    the belief (x, vx, y, vy) (n, K, 4) and its covariance (n, K, 4, 4) - zeros and the
-    identity where a target has no track - which targets have one (n, K), and the estimates
-    with f0, (n, K, 5) and (n, K, 5, 5), NaN where there is no track.
+    From the bank's ``initialized`` (N, K), ``mean`` (N, K, 5) and ``cov`` (N, K, 5, 5): the
+    belief (n, K, 4), (n, K, 4, 4) (zeros and the identity without a track), ``known`` (n, K),
+    and the estimates with f0, (n, K, 5), (n, K, 5, 5) (NaN without a track).
     """
     n, k_n, d = rows.shape[0], mean.shape[1], mean.shape[2]
     mean4 = np.zeros((n, k_n, 4))

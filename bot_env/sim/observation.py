@@ -1,13 +1,7 @@
 """The observation of an episode: what the carrier knows, as a float32 vector.
 
-``4 + 9 K`` entries (see :class:`bot_env.envs.bot_env.BOTEnv`'s observation table): the
-carrier's depth (km), the sine and cosine of the nominal heading of the next step, the fraction
-of controlled steps remaining, and for each target its position and velocity relative to the
-carrier, its depth, the log10 standard deviations and correlation of its position estimate and
-whether it has one - all from the carrier's *belief* (the known state, with zero covariance,
-in scenarios 1-2; the TMA posterior in 3-5). With ``observation_features="planner"`` the
-planner features follow (:mod:`bot_env.sim.features`). Entries outside the documented bounds
-(a diverged estimate) are clipped, and the caller is told which.
+``4 + 9 K`` entries from the carrier's belief (:class:`bot_env.envs.bot_env.BOTEnv`'s
+observation table), then the planner features if asked for (:mod:`bot_env.sim.features`).
 """
 
 from __future__ import annotations
@@ -59,7 +53,7 @@ def observation_rows(
     known: np.ndarray,
     target_depth: np.ndarray,
 ) -> np.ndarray:
-    """The first ``4 + 9 K`` entries of the observations of episodes ``rows``, float64 (n, .).
+    """The first ``4 + 9 K`` entries of the observations of episodes ``rows``, float64 (n, d).
 
     Parameters
     ----------
