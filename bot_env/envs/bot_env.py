@@ -46,23 +46,20 @@ class BOTEnv(gym.Env):
 
     ## Description
 
-    A submarine (the *carrier*) hears one or more targets through passive sonar: every
-    decision step (``time_step``, 60 s) it measures, for each target it detects, a bearing and
-    the Doppler-shifted frequency of the target's tonal. It chooses a move from a lattice
-    ``A = {(i1 D1, i2 D2, i3 D3)}`` added to the displacement of its nominal course, so as to
-    hear the targets well (low transmission loss ``C^W`` from target to carrier) and, in
-    scenario 4, to stay hard to hear (high loss ``C^S`` from carrier to target). Losses come
-    from PyRAM parabolic-equation fields of a real ocean (``bot_env.acoustics``). Targets move
-    by the nearly-constant-velocity model of the paper; in scenarios 3-4 their state is known
-    only through an onboard UKF (target motion analysis, TMA). This is the problem of Zhang,
-    de Saporta, Dufour, Laneuville & Negre, *Quantization and stochastic control of
-    trajectories of underwater vehicle in bearings-only tracking*.
+    A submarine (the *carrier*) hears targets through passive sonar: every decision step
+    (``time_step``, 60 s) it measures a bearing and the Doppler-shifted frequency of each
+    detected target's tonal. It adds a move from a lattice ``A = {(i1 D1, i2 D2, i3 D3)}`` to
+    its nominal course, so as to hear the targets well (low transmission loss ``C^W``, from
+    PyRAM fields of a real ocean) and, in scenario 4, to stay hard to hear (high ``C^S``).
+    Targets move by the nearly-constant-velocity model; in scenarios 3-4 their state is known
+    only through an onboard UKF (TMA). The problem of Zhang, de Saporta, Dufour, Laneuville &
+    Negre, *Quantization and stochastic control of trajectories of underwater vehicle in
+    bearings-only tracking*.
 
     ## Action Space
 
     ``Discrete(n)``: index into the lattice (``lattice.index_to_offset(k)`` gives the move in
-    m; index ``n // 2`` is no move). Feasible moves keep the carrier below the surface margin,
-    above the sea floor less the bottom margin and the maximum operating depth, and inside the
+    m; ``n // 2`` is no move). Feasible moves keep the carrier inside the depth limits and the
     area: ``info["action_mask"]`` and :meth:`action_masks` give them for the next decision.
     An infeasible action is replaced by the nearest feasible move, flagged in
     ``info["action_replaced"]`` and warned about once.
@@ -97,12 +94,9 @@ class BOTEnv(gym.Env):
     With ``state_source: true`` (scenarios 1-2) the target entries are the true state (std
     1 m, correlation 0); with ``tma`` (scenarios 3-4) they are the TMA mean and covariance.
 
-    With ``observation_features="planner"`` the observation has ``n_actions`` more entries,
-    ``4 + 9 K + a`` for action ``a``: the expected stage cost (dB / 100, bounds [0, 5]) of the
-    next step after sending ``a`` (the nearest feasible move if ``a`` is masked), under the
-    present belief, averaged over 16 fixed draws of the next target state
-    (:mod:`bot_env.sim.features`). The first ``4 + 9 K`` entries, the rewards and the
-    episode's random stream are those of the default observation, bit for bit.
+    With ``observation_features="planner"``, ``n_actions`` more entries: entry ``4 + 9 K + a``
+    is the expected stage cost (dB / 100, bounds [0, 5]) of the next step after sending ``a``
+    (:mod:`bot_env.sim.features`); the rest of the episode is the same, bit for bit.
 
     ## Info
 
@@ -122,17 +116,14 @@ class BOTEnv(gym.Env):
     ## Starting State
 
     The carrier starts at ``carrier.position``; each target at a draw from
-    ``N(initial_mean, initial_cov)``. In scenarios with ``prefix_steps`` (scenario 3-4: 22
-    min of filtering only, with two scripted turns), that prefix runs inside ``reset``, so
-    the first decision is the first controllable step. All randomness of the episode (target
-    noise, measurement noise, detection draws) is drawn at ``reset`` from ``self.np_random``:
-    the seed fixes the episode whatever the actions.
+    ``N(initial_mean, initial_cov)``. A filtering-only prefix (``prefix_steps``, scenarios 3-4)
+    runs inside ``reset``. All randomness of the episode is drawn at ``reset`` from
+    ``self.np_random``: the seed fixes the episode whatever the actions.
 
     ## Episode End
 
-    The mission lasts ``horizon_steps`` controlled steps; after the last one ``terminated``
-    is True (the remaining-time observation reaches 0). The env never truncates, and the
-    registered ids add no ``TimeLimit``, so an overridden ``horizon_steps`` is honoured.
+    After ``horizon_steps`` controlled steps ``terminated`` is True. The env never truncates
+    (the registered ids add no ``TimeLimit``, so an overridden ``horizon_steps`` is honoured).
 
     ## Arguments
 
@@ -140,8 +131,7 @@ class BOTEnv(gym.Env):
     observation_features=None, **overrides)``: ``scenario`` is a shipped name or a YAML path;
     ``overrides`` are deep-merged into it
     (``gym.make("bot_env/Scenario3-v0", horizon_steps=10, cost={"kind": "detect_and_hide"})``);
-    ``observation_features`` is None (the observation above) or ``"planner"`` (the planner
-    features appended: ``gym.make(id, observation_features="planner")``).
+    ``observation_features`` is None or ``"planner"``.
 
     ## Version History
 

@@ -32,21 +32,18 @@ from bot_env.validation import as_int, fail
 class BOTVectorEnv(VectorEnv):
     """``num_envs`` episodes of one BOT scenario stepped together (Gymnasium ``VectorEnv``).
 
-    Built like :class:`~bot_env.envs.bot_env.BOTEnv`: ``BOTVectorEnv(scenario="scenario1",
-    num_envs=1, field_cache=None, **overrides)``; ``gym.make_vec(id, num_envs=N,
-    vectorization_mode="vector_entry_point", **overrides)`` builds it for a registered id.
+    Built like :class:`~bot_env.envs.bot_env.BOTEnv`, or by ``gym.make_vec(id, num_envs=N,
+    vectorization_mode="vector_entry_point", **overrides)``.
 
     Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's (with
     ``observation_features="planner"`` too); ``observation_space`` is ``Box`` of shape
     (N, obs_dim) (float32) and ``action_space`` ``MultiDiscrete([n_actions] * N)``.
 
-    Autoreset: ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``), the default of
-    Gymnasium's ``SyncVectorEnv``: the step that ends an episode returns its last observation
-    with ``terminated[i] = True``; the *next* step ignores ``actions[i]`` and resets env ``i``
-    (no seed: it continues its own generator, as ``BOTEnv.reset()`` does), returning the new
-    episode's first observation with reward 0, ``terminated[i] = truncated[i] = False`` and
-    the reset's info. ``reset(options={"reset_mask": mask})`` resets only the envs where the
-    bool (N,) ``mask`` is True, as ``SyncVectorEnv`` does.
+    Autoreset: ``AutoresetMode.NEXT_STEP``, as ``SyncVectorEnv``: the step after the one that
+    ends an episode ignores ``actions[i]`` and resets env ``i`` (continuing its generator),
+    returning the new episode's first observation with reward 0, ``terminated[i] =
+    truncated[i] = False`` and the reset's info. ``reset(options={"reset_mask": mask})``
+    resets only the envs where the bool (N,) ``mask`` is True.
 
     Seeds: ``reset(seed=s)`` seeds env i with ``s + i``; ``reset(seed=[s_0, ..., s_{N-1}])``
     one per env (None: continue that env's generator); ``reset()`` continues every env's
@@ -57,13 +54,11 @@ class BOTVectorEnv(VectorEnv):
     truncated; bools are not); infeasible actions and envs with no feasible move are handled
     as BOTEnv does (the replacement is warned about once per vector env).
 
-    Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value an array with a
-    leading N axis (``info["action_mask"]`` is bool (N, n_actions), ``info["cost"]`` float64
-    (N,), ``info["cost_terms"]`` a dict of (N, K) arrays), each key ``k`` with a bool (N,) mask
-    ``info["_k"]`` of the envs that report it. ``requested_action`` and ``applied_action`` are
-    int64 after a step and an object array of None after a reset (as BOTEnv's None); when
-    some envs reset while others step (only after a partial reset) they are object arrays of
-    ints and None (``SyncVectorEnv`` raises there when a stepped env precedes a reset one).
+    Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value with a leading N
+    axis (``cost_terms`` a dict of them), each key ``k`` with a bool (N,) mask ``info["_k"]``
+    of the envs that report it. ``requested_action`` and ``applied_action`` are int64 after a
+    step, an object array of None after a reset, and of ints and None when some envs reset
+    while others step (where ``SyncVectorEnv`` can raise).
 
     Parameters
     ----------
@@ -247,10 +242,8 @@ class BOTVectorEnv(VectorEnv):
         shared by all envs. Unknown names raise AttributeError.
         """
         n = self.num_envs
-        if name == "np_random":
-            return tuple(self._rng(i) for i in range(n))
-        if name == "np_random_seed":
-            return tuple(self.np_random_seed)
+        if name in ("np_random", "np_random_seed"):
+            return getattr(self, name)
         if name == "action_space":
             return (self.single_action_space,) * n
         if name == "observation_space":

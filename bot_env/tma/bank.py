@@ -9,7 +9,9 @@ kernel call for all filters (numba's, :mod:`bot_env.tma.ukf_kernel`, or filterpy
 since the track (re)started, a sum of the last W NIS above ``chi2.isf(nis_false_alarm, 2 W)``
 restarts it from a fit of its latest measurements (:func:`bot_env.tma.recovery.fit_window`), or
 else from the prior at the latest bearing (a close pass can throw the UKF tens of kilometres off
-with a small covariance, and the recursive filter cannot recover by itself).
+with a small covariance, and the recursive filter cannot recover by itself). The bookkeeping
+(accepting states, the two windows) is numba, one call for all filters: in numpy it would cost
+more than the UKF itself.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.model import (
@@ -33,7 +36,6 @@ from bot_env.tma.model import (
 )
 from bot_env.tma.priors import TargetLaw, check_law, initial_state, range_prior, velocity_prior
 from bot_env.tma.repair import default_covariance, fallback_covariance, repaired_covariance
-from bot_env.tma.rows import divergence_rows, remember_rows, store_rows
 from bot_env.tma.ukf_filterpy import FilterpyUKF
 from bot_env.tma.ukf_kernel import (
     INPUT_NOT_PD,
@@ -57,6 +59,64 @@ def _rows(filters: Any) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(filters, dtype=np.int64).reshape(-1))
 
 
+@njit(cache=True)
+def store_rows(rows, x_new, p_new, x, p, good_x, good_p):
+    """``x[rows] = good_x[rows] = x_new`` and likewise for the covariances (in place)."""
+    n = x.shape[1]
+    for j in range(rows.shape[0]):
+        f = rows[j]
+        for a in range(n):
+            x[f, a] = x_new[j, a]
+            good_x[f, a] = x_new[j, a]
+            for b in range(n):
+                p[f, a, b] = p_new[j, a, b]
+                good_p[f, a, b] = p_new[j, a, b]
+
+
+@njit(cache=True)
+def remember_rows(rows, z, carrier, step_index, buf_z, buf_c, buf_k, n_buf):
+    """Push each filter's measurement (m, 2) and carrier (m, 4) into its window (oldest out)."""
+    b = buf_k.shape[1]
+    for j in range(rows.shape[0]):
+        f = rows[j]
+        for i in range(b - 1):
+            buf_z[f, i, 0] = buf_z[f, i + 1, 0]
+            buf_z[f, i, 1] = buf_z[f, i + 1, 1]
+            for c in range(4):
+                buf_c[f, i, c] = buf_c[f, i + 1, c]
+            buf_k[f, i] = buf_k[f, i + 1]
+        buf_z[f, b - 1, 0] = z[j, 0]
+        buf_z[f, b - 1, 1] = z[j, 1]
+        for c in range(4):
+            buf_c[f, b - 1, c] = carrier[j, c]
+        buf_k[f, b - 1] = step_index[f]
+        n_buf[f] = min(n_buf[f] + 1, b)
+
+
+@njit(cache=True)
+def divergence_rows(rows, nis, window, n_nis, threshold):
+    """Add each update's NIS to its window; True where the window sum exceeds ``threshold``.
+
+    A non-finite NIS is left out; a filter is tested once its window is full since the track
+    (re)started (``n_nis`` counts the updates). ``window`` (M, W), W > 0.
+    """
+    w = window.shape[1]
+    fired = np.zeros(rows.shape[0], dtype=np.bool_)
+    for j in range(rows.shape[0]):
+        if not math.isfinite(nis[j]):
+            continue
+        f = rows[j]
+        for i in range(w - 1):
+            window[f, i] = window[f, i + 1]
+        window[f, w - 1] = nis[j]
+        n_nis[f] += 1
+        total = 0.0
+        for i in range(w):  # oldest first
+            total += window[f, i]
+        fired[j] = n_nis[f] >= w and total > threshold
+    return fired
+
+
 class FilterBank:
     """M = N K TMA filters of N episodes with K targets (see the module docstring).
 
@@ -67,13 +127,11 @@ class FilterBank:
     dt : float
         Time step of a predict (s).
     sigma_eps : sequence of float or None, length K
-        Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None (the
-        filter then assumes the target's own law).
+        Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None.
     n_envs : int
         Number of episodes N.
     laws : sequence of TargetLaw or None, length K, optional
-        Each target's initial law (the mission brief); required with ``prior_range_m: auto``
-        or ``prior_velocity: auto`` (ConfigError otherwise).
+        Each target's initial law (the mission brief); required by ``"auto"`` priors.
 
     Attributes
     ----------
@@ -214,11 +272,9 @@ class FilterBank:
         bearing, frequency : np.ndarray, shape (m,)
             The measurements (rad clockwise from north, Hz).
         steps : np.ndarray of int, shape (m,), optional
-            Time steps since the target law's time 0 (default 0): where ``prior_range_m:
-            auto`` and ``prior_velocity: auto`` take the law.
+            Time steps since the target law's time 0 (default 0), for ``"auto"`` priors.
         carrier_vxy : np.ndarray, shape (m, 2), optional
-            Carrier velocity (m/s): with it the measurements join the re-initialisation
-            window.
+            Carrier velocity (m/s): with it the measurements join the re-initialisation window.
         """
         rows = _rows(filters)
         cxy = np.asarray(carrier_xy, dtype=float).reshape(rows.size, 2)
@@ -325,10 +381,8 @@ class FilterBank:
             Rows of initialised filters.
         measured : np.ndarray of bool, shape (m,)
             Which of them have a measurement at the end of the step.
-        z : np.ndarray, shape (m, 2)
-            Bearing (rad) and frequency (Hz) (read where ``measured``).
-        carrier : np.ndarray, shape (m, 4)
-            Carrier (x, y, vx, vy) at the end of the step (m, m/s).
+        z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+            As for :meth:`update` (``z`` read where ``measured``), at the end of the step.
 
         Returns
         -------

@@ -21,10 +21,7 @@ MIN_RANGE = 1e-9
 
 
 def measurement_jacobian(
-    state: Array,
-    carrier_xy: Array,
-    carrier_vxy: Array,
-    sound_speed: float = NOMINAL_SOUND_SPEED,
+    state: Array, carrier_xy: Array, carrier_vxy: Array, sound_speed: float = NOMINAL_SOUND_SPEED
 ) -> Array:
     """Jacobian of the bearing and Doppler frequency with respect to ``(x, vx, y, vy, f0)``.
 
@@ -72,12 +69,7 @@ def measurement_jacobian(
 
 
 def pcrlb_recursion(
-    p0: Array,
-    transition: Array,
-    q: Array,
-    jacobians: Array,
-    r: Array,
-    pd: Array,
+    p0: Array, transition: Array, q: Array, jacobians: Array, r: Array, pd: Array
 ) -> Array:
     """The PCRLB ``J_k^{-1}`` of a linear Gaussian process with linearised measurements.
 

@@ -89,16 +89,14 @@ def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
     if law is not None and config in law.__dict__.get("_checked", ()):
         return  # checked already (every new track asks)
     if law is None:
-        if config.auto_range:
-            raise ConfigError(
-                "tma.prior_range_m: got 'auto' but the tracker has no target law; allowed: a "
-                "tracker built with law=TargetLaw.from_target(...) (the env does), or a "
-                "number (m)"
-            )
+        field, other = (
+            ("prior_range_m", "a number (m)")
+            if config.auto_range
+            else ("prior_velocity", "'zero' (0 +- prior_speed_std_mps)")
+        )
         raise ConfigError(
-            "tma.prior_velocity: got 'auto' but the tracker has no target law; allowed: a "
-            "tracker built with law=TargetLaw.from_target(...) (the env does), or 'zero' "
-            "(0 +- prior_speed_std_mps)"
+            f"tma.{field}: got 'auto' but the tracker has no target law; allowed: a tracker "
+            f"built with law=TargetLaw.from_target(...) (the env does), or {other}"
         )
     vel_cov = law.cov[np.ix_([1, 3], [1, 3])]
     if config.auto_velocity and not np.linalg.eigvalsh(vel_cov).min() > 0.0:

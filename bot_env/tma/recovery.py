@@ -66,9 +66,7 @@ def _back(state: Array, lag_s: Array) -> Array:
     return s
 
 
-def _velocity_whitening(
-    velocity_prior: tuple[Array, Array] | None,
-) -> tuple[Array, Array | None]:
+def _velocity_whitening(velocity_prior: tuple[Array, Array] | None) -> tuple[Array, Array | None]:
     """The velocity prior's mean (2,) and whitening ``L^-1`` (2, 2); None for diag(1 / sv)."""
     if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
         return np.zeros(2), None
@@ -154,9 +152,7 @@ def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | No
 
 
 def _solve(
-    residuals: Callable[[Array], Array],
-    jacobian: Callable[[Array], Array],
-    starts: list[Array],
+    residuals: Callable[[Array], Array], jacobian: Callable[[Array], Array], starts: list[Array]
 ) -> OptimizeResult | None:
     """The finite Levenberg-Marquardt solution of smallest cost over ``starts``, or None."""
     best = None

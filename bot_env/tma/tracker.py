@@ -31,11 +31,9 @@ class TargetTracker:
         Time step of :meth:`predict` (s).
     sigma_eps : float, optional
         Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
-        is None (the default): the filter then assumes the target's own law. An explicit
-        ``config.sigma_eps`` overrides it (a mismatched filter, on purpose).
+        is None (the default).
     law : TargetLaw, optional
-        The target's initial law (the mission brief); required when ``config.prior_range_m``
-        or ``config.prior_velocity`` is ``"auto"`` (ConfigError otherwise).
+        The target's initial law (the mission brief); required by ``"auto"`` priors.
 
     Attributes
     ----------
@@ -134,16 +132,12 @@ class TargetTracker:
         ----------
         carrier_xy : array_like, shape (2,)
             Carrier position (m) at the time of the measurement.
-        bearing : float
-            Measured bearing (rad, clockwise from north).
-        frequency : float
-            Measured frequency (Hz); the prior mean of f0.
+        bearing, frequency : float
+            Measured bearing (rad, clockwise from north) and frequency (Hz).
         step : int
-            Time steps since the target law's time 0 (the env's time index): where
-            ``prior_range_m: auto`` and ``prior_velocity: auto`` take the law.
+            Time steps since the target law's time 0 (where ``"auto"`` priors take the law).
         carrier_vxy : array_like, shape (2,), optional
-            Carrier velocity (m/s); with it the measurement also joins the window that a
-            re-initialisation fits.
+            Carrier velocity (m/s); with it the measurement joins the re-initialisation window.
         """
         cxy = _finite_vector(carrier_xy, 2, "carrier_xy")
         b, f = _finite_measurement(bearing, frequency)
@@ -186,10 +180,8 @@ class TargetTracker:
 
         Parameters
         ----------
-        bearing : float
-            Measured bearing (rad, clockwise from north).
-        frequency : float
-            Measured received frequency (Hz).
+        bearing, frequency : float
+            Measured bearing (rad, clockwise from north) and received frequency (Hz).
         carrier_xy, carrier_vxy : array_like, shape (2,)
             Carrier position (m) and velocity (m/s) at the measurement time.
         """
@@ -208,8 +200,7 @@ class TargetTracker:
     ) -> None:
         """One time step: :meth:`predict`, then :meth:`update` if there is a measurement.
 
-        Before the track exists, the first measurement initialises it (no predict) and a step
-        without a measurement does nothing but count the step.
+        Before the track exists, the first measurement initialises it (no predict).
 
         Parameters
         ----------

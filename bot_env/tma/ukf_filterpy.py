@@ -75,13 +75,7 @@ class FilterpyUKF:
     """
 
     def __init__(
-        self,
-        config: TMAConfig,
-        dt: float,
-        transition: Array,
-        q: Array,
-        r_cov: Array,
-        lam: float,
+        self, config: TMAConfig, dt: float, transition: Array, q: Array, r_cov: Array, lam: float
     ) -> None:
         self.dt = dt
         self.lam = lam
