@@ -171,7 +171,6 @@ class BOTEnv(gym.Env):
         self._recorder: EpisodeRecorder | None = None
         self._view: DecisionView | None = None  # the latest step's, copied when it is made
 
-    # ------------------------------------------------------------------ API
     @override
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -247,7 +246,6 @@ class BOTEnv(gym.Env):
 
         return render_frame(self.privileged().episode_record(), self.world)
 
-    # ------------------------------------------------------------ internals
     def _truth(self) -> tuple[np.ndarray, EpisodeRecorder]:
         """The true target states (N + 1, K, 4) (a view) and the record (privileged)."""
         if self._recorder is None:

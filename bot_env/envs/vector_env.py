@@ -125,7 +125,6 @@ class BOTVectorEnv(VectorEnv):
         """The onboard TMA of every episode: a FilterBank of N episodes (None without TMA)."""
         return self.sim.tma
 
-    # ------------------------------------------------------------------ API
     def reset(
         self,
         *,
@@ -264,7 +263,6 @@ class BOTVectorEnv(VectorEnv):
             self._rng(i)
         return tuple(self._rng_seeds)
 
-    # ------------------------------------------------------------ internals
     def _start(self, rows: np.ndarray) -> dict[str, Any]:
         """New episodes in envs ``rows`` (their generators set); their vectorized info."""
         self._started[rows] = True

@@ -128,8 +128,6 @@ class Simulator:
         self._obs_low = self.observation_space.low
         self._obs_high = self.observation_space.high
 
-    # ------------------------------------------------------------------ life cycle
-
     def reset(
         self, rows: np.ndarray, rngs: Sequence[np.random.Generator], each: Observer | None = None
     ) -> Outcome:
@@ -236,8 +234,6 @@ class Simulator:
             self._start_tracks(state)
         self._update_masks(rows)
 
-    # ------------------------------------------------------------------ the present
-
     def carrier_velocity(self, rows: np.ndarray) -> np.ndarray:
         """Carrier velocity (m/s, (n, 2)) now: its last move over the time step.
 
@@ -321,8 +317,6 @@ class Simulator:
             keys["tma_cov"] = b.tma_cov
             keys["tma_initialized"] = b.tma_initialized
         return keys
-
-    # ------------------------------------------------------------------ internals
 
     def _advance(self, rows: np.ndarray, requested: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Move the carriers (the nominal course plus the moves applied); the moves applied."""

@@ -68,11 +68,6 @@ def draws_seed(scenario_name: str) -> list[int]:
     return [PLANNER_STREAM, zlib.crc32(scenario_name.encode("utf-8"))]
 
 
-# ----------------------------------------------------------------------------------------------
-# numba kernels
-# ----------------------------------------------------------------------------------------------
-
-
 @njit(cache=True)
 def psd_cholesky(cov: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor ``L`` (4, 4) of the symmetric part of ``cov`` (4, 4).
@@ -198,11 +193,6 @@ def row_mean(values: np.ndarray) -> float:
     for v in values:
         total += v
     return total / values.shape[0]
-
-
-# ----------------------------------------------------------------------------------------------
-# the features of a scenario
-# ----------------------------------------------------------------------------------------------
 
 
 class PlannerFeatures:

@@ -205,8 +205,6 @@ class FilterBank:
         self._n_buf = np.zeros(m, dtype=np.int64)
         self._q_index = np.tile(np.arange(k, dtype=np.int64), self.n_envs)
 
-    # ---- views ----------------------------------------------------------------------------
-
     @property
     def mean(self) -> Array:
         """Estimates, shape (N, K, 5) (a view: do not write)."""
@@ -242,8 +240,6 @@ class FilterBank:
         return np.asarray(envs, dtype=np.int64) * self.n_targets + np.asarray(
             targets, dtype=np.int64
         )
-
-    # ---- life cycle -----------------------------------------------------------------------
 
     def reset(self, envs: Any) -> None:
         """Forget the tracks of episodes ``envs`` (int, shape (n,)): new episodes start."""
@@ -344,8 +340,6 @@ class FilterBank:
         self._prior_range_std[rows] = 0.0
         self._n_buf[rows] = 0
         self.set_state(rows, mean, cov, steps)
-
-    # ---- filtering ------------------------------------------------------------------------
 
     def predict(self, filters: Any) -> Array:
         """Advance the estimates of ``filters`` by ``dt``; returns which were repaired (m,)."""
@@ -454,8 +448,6 @@ class FilterBank:
             for g in rows[fired].tolist():
                 self._reinitialize_one(g)
         return repaired, fired
-
-    # ---- internals ------------------------------------------------------------------------
 
     def _repair(
         self,

@@ -42,10 +42,6 @@ class TargetTracker:
     law : TargetLaw or None
     bank : FilterBank
         The filter (one row).
-    last_step_repaired : bool
-        True when the last step (a :meth:`predict` and the updates after it) was repaired.
-    last_step_reinitialized : bool
-        True when the last step's update restarted the track.
     """
 
     def __init__(
@@ -59,10 +55,6 @@ class TargetTracker:
         self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
         self.law = law
         self.bank = FilterBank(self.config, self.dt, [sigma_eps], 1, [law])
-        self.last_step_repaired = False
-        self.last_step_reinitialized = False
-
-    # ---- state --------------------------------------------------------------------------
 
     @property
     def sigma_eps(self) -> float:
@@ -92,11 +84,6 @@ class TargetTracker:
         return self.bank.cov[0, 0].copy()
 
     @property
-    def position_cov(self) -> Array:
-        """Covariance of the position (x, y), shape (2, 2), m^2 (a copy)."""
-        return self.cov[np.ix_([0, 2], [0, 2])]
-
-    @property
     def repairs(self) -> int:
         """Predicts and updates whose result had to be repaired since construction."""
         return int(self.bank.repairs[0, 0])
@@ -115,8 +102,6 @@ class TargetTracker:
     def step_index(self) -> int:
         """Time steps since the target law's time 0 (the env's time index)."""
         return int(self.bank.step_index[0])
-
-    # ---- filtering ----------------------------------------------------------------------
 
     def initialize(
         self,
@@ -144,8 +129,6 @@ class TargetTracker:
         k = as_int(step, "step", ge=0)
         cv = None if carrier_vxy is None else _carrier_state(cxy.tolist(), carrier_vxy)[None, 2:]
         self.bank.initialize([0], cxy[None], np.array([b]), np.array([f]), np.array([k]), cv)
-        self.last_step_repaired = False
-        self.last_step_reinitialized = False
 
     def set_state(self, mean: Sequence[float], cov: Array) -> None:
         """Overwrite the estimate (for checkpoints and tests).
@@ -166,8 +149,7 @@ class TargetTracker:
     def predict(self) -> None:
         """Advance the estimate by ``dt`` (NCV kinematics, f0 random walk)."""
         self._require_state()
-        self.last_step_reinitialized = False
-        self.last_step_repaired = bool(self.bank.predict([0])[0])
+        self.bank.predict([0])
 
     def update(
         self,
@@ -188,9 +170,7 @@ class TargetTracker:
         self._require_state()
         z = np.array(_finite_measurement(bearing, frequency))
         carrier = _carrier_state(carrier_xy, carrier_vxy)
-        repaired, fired = self.bank.update([0], z[None], carrier[None])
-        self.last_step_repaired |= bool(repaired[0])
-        self.last_step_reinitialized |= bool(fired[0])
+        self.bank.update([0], z[None], carrier[None])
 
     def step(
         self,

@@ -117,7 +117,7 @@ def test_initialisation_geometry():
     lam = math.exp(-0.5 * sb**2)
     np.testing.assert_allclose(m[[0, 2]], carrier + lam * r0 * along, atol=1e-9)
     np.testing.assert_array_equal(m[[1, 3, 4]], [0.0, 0.0, 212.5])
-    w, v = np.linalg.eigh(tracker.position_cov)  # ascending: across, then along
+    w, v = np.linalg.eigh(p[np.ix_([0, 2], [0, 2])])  # ascending: across, then along
     # to first order: across (r0^2 + sr^2) sb^2 (the range spread widens it), along sr^2
     np.testing.assert_allclose(w, [(r0**2 + sr**2) * sb**2, sr**2], rtol=1e-3)  # sb^2 = 3e-4
     assert w[0] > (r0 * sb) ** 2 * 1.2  # r0 sb alone (the old prior) was too narrow
@@ -330,18 +330,18 @@ def test_non_positive_definite_covariance_is_repaired(kernel):
     tracker = TargetTracker(TMAConfig(kernel=kernel), DT, SIGMA)
     tracker.initialize([0.0, 0.0], 0.4, 200.0)
     tracker.step((0.41, 200.1), [0.0, 300.0], [0.0, 5.0])
-    assert tracker.repairs == 0 and not tracker.last_step_repaired
+    assert tracker.repairs == 0
     p = tracker.cov
     w, v = np.linalg.eigh(p)
     w[0] = -abs(w[-1]) * 1e-3  # one clearly negative eigenvalue
     bad = (v * w) @ v.T
     tracker.set_state(tracker.mean, bad)
     tracker.step((0.42, 200.1), [0.0, 600.0], [0.0, 5.0])
-    assert tracker.repairs == 1 and tracker.last_step_repaired
+    assert tracker.repairs == 1  # this step was repaired
     assert np.all(np.isfinite(tracker.mean)) and np.all(np.isfinite(tracker.cov))
     assert np.linalg.eigvalsh(tracker.cov).min() > 0.0
     tracker.step((0.43, 200.1), [0.0, 900.0], [0.0, 5.0])
-    assert tracker.repairs == 1 and not tracker.last_step_repaired
+    assert tracker.repairs == 1  # the next one was not
 
 
 def test_non_finite_result_restores_the_last_good_state():
@@ -354,7 +354,7 @@ def test_non_finite_result_restores_the_last_good_state():
         np.array([OUTPUT_NOT_FINITE]),
     )
     tracker.predict()
-    assert tracker.repairs == 1 and tracker.last_step_repaired
+    assert tracker.repairs == 1
     np.testing.assert_array_equal(tracker.mean, good_mean)
     assert np.all(np.isfinite(tracker.cov)) and np.linalg.eigvalsh(tracker.cov).min() > 0.0
 
@@ -369,7 +369,8 @@ def test_step_before_initialisation_and_without_measurement():
     assert tracker.initialized
     p0 = tracker.cov
     tracker.step(None, [0.0, 300.0], [0.0, 5.0])  # predict only: uncertainty grows
-    assert np.trace(tracker.position_cov) > np.trace(p0[np.ix_([0, 2], [0, 2])])
+    xy = np.ix_([0, 2], [0, 2])
+    assert np.trace(tracker.cov[xy]) > np.trace(p0[xy])
     with pytest.raises(ValueError, match="finite"):
         tracker.update(float("nan"), 150.0, [0.0, 0.0], [0.0, 5.0])
 
@@ -503,8 +504,9 @@ def test_diverged_track_is_detected_and_restarted(kernel):
         tracker.set_state(wrong, np.diag([1e4, 0.01, 1e4, 0.01, 1e-4]))
         fired_at = []
         for k in range(40, len(truth)):
+            before = tracker.reinitializations
             _run(tracker, rng, cfg, truth, cxy, cv, [k])
-            if tracker.last_step_reinitialized:
+            if tracker.reinitializations > before:
                 fired_at.append(k)
         runs[window] = tracker, fired_at
     tracker, fired_at = runs[4]

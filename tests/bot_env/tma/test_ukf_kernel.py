@@ -220,7 +220,7 @@ def test_a_covariance_repair_flags_only_its_filter():
         np.testing.assert_array_equal(bank.mean[i, 0], refs[i].mean)
         np.testing.assert_array_equal(bank.cov[i, 0], refs[i].cov)
         assert bank.repairs[i, 0] == refs[i].repairs
-        assert repaired[i] == refs[i].last_step_repaired
+        assert repaired[i] == (refs[i].repairs > 0)  # none before this step
     assert repaired.tolist() == [True, False, False]
     assert np.linalg.eigvalsh(bank.cov[0, 0]).min() > 0.0
 
