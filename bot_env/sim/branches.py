@@ -28,15 +28,10 @@ class BranchState:
         Present time index t0 (prefix included).
     steps_remaining : int
         Controlled steps left R (>= 1).
-    carrier_position : np.ndarray, shape (3,)
-        Present position (m).
-    carrier_previous : np.ndarray, shape (3,)
-        Position one step earlier (m): the carrier's present velocity is their difference over
-        the time step (at ``time_index`` 0 the nominal course's).
-    tma_mean : np.ndarray, shape (K, 5) or None
+    carrier_position, carrier_previous : np.ndarray, shape (3,)
+        Present position and the one a step earlier (m; their difference gives the velocity).
+    tma_mean, tma_cov : np.ndarray, shapes (K, 5), (K, 5, 5), or None
         TMA estimates (x, vx, y, vy, f0), read where ``tma_initialized`` (None: no TMA).
-    tma_cov : np.ndarray, shape (K, 5, 5) or None
-        Their covariances.
     tma_initialized : np.ndarray of bool, shape (K,) or None
         Which targets have a track.
     """
@@ -56,11 +51,10 @@ class BranchState:
         Parameters
         ----------
         info : mapping
-            A step's decision view: ``time_index``, ``steps_remaining``, ``carrier_position``
-            and, with TMA, ``tma_mean``, ``tma_cov``, ``tma_initialized``.
+            A step's decision view.
         carrier_previous : np.ndarray, shape (3,)
-            The carrier's position at the previous time (its own memory:
-            :func:`prefix_positions` for the first decision).
+            The carrier's position at the previous time (:func:`prefix_positions` for the
+            first decision).
         """
         tma = "tma_mean" in info
         return cls(

@@ -24,14 +24,11 @@ class TargetLaws:
     ----------
     mean : np.ndarray, shape (K, 4)
         Mean of the initial state (x, vx, y, vy) (m, m/s).
-    vecs : np.ndarray, shape (K, 4, 4)
-        Eigenvectors of the initial covariance (columns).
-    scale : np.ndarray, shape (K, 4)
-        Square roots of its eigenvalues (negative ones clipped to 0).
-    transition : np.ndarray, shape (K, 4, 4)
-        Each target's ``F``.
-    gain : np.ndarray, shape (K, 4, 2)
-        Each target's ``K sigma_eps``.
+    vecs, scale : np.ndarray, shapes (K, 4, 4), (K, 4)
+        Eigenvectors (columns) of the initial covariance and the roots of its eigenvalues
+        (negative ones clipped to 0).
+    transition, gain : np.ndarray, shapes (K, 4, 4), (K, 4, 2)
+        Each target's ``F`` and ``K sigma_eps``.
     """
 
     mean: np.ndarray
@@ -87,14 +84,10 @@ class EpisodeDraws:
 
     Attributes
     ----------
-    z0 : np.ndarray, shape (n, K, 4)
-        Standard normals of the initial target states.
-    eps : np.ndarray, shape (n, T, K, 2)
-        Standard-normal accelerations of every step.
-    meas_noise : np.ndarray, shape (n, T + 1, K, 2)
-        Standard-normal bearing and frequency noise of every time.
-    detect_draws : np.ndarray, shape (n, T + 1, K)
-        Uniform [0, 1) detection draws of every time.
+    z0, eps : np.ndarray, shapes (n, K, 4), (n, T, K, 2)
+        Standard normals of the initial target states and of every step's accelerations.
+    meas_noise, detect_draws : np.ndarray, shapes (n, T + 1, K, 2), (n, T + 1, K)
+        As :class:`~bot_env.sim.state.EpisodeArrays`'s.
     """
 
     z0: np.ndarray

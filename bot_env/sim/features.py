@@ -114,10 +114,8 @@ def next_target_xy(
     ----------
     mean, cov : float64 (n, K, 4), (n, K, 4, 4)
         Each row's belief of each target.
-    z0, eps : float64 (S, K, 4), (S, K, 2)
-        The common standard normals.
-    transition, gain : float64 (K, 4, 4), (K, 4, 2)
-        Each target's ``F`` and ``K sigma_eps``.
+    z0, eps, transition, gain : float64 (S, K, 4), (S, K, 2), (K, 4, 4), (K, 4, 2)
+        The common standard normals, each target's ``F`` and ``K sigma_eps``.
     """
     n, k = mean.shape[0], mean.shape[1]
     s_n = z0.shape[0]
@@ -162,10 +160,8 @@ def mean_costs_kernel(
 
     Parameters
     ----------
-    positions : float64 (n, 3)
-        Each row's carrier position plus its nominal displacement (m).
-    offsets : float64 (A, 3)
-        The lattice's moves (m).
+    positions, offsets : float64 (n, 3), (A, 3)
+        Each row's carrier position plus its nominal displacement, and the lattice's moves (m).
     target_xy : float64 (n, S, K, 2)
         Each row's draws (:func:`next_target_xy`).
     cw_values, ..., hide
@@ -207,10 +203,8 @@ class PlannerFeatures:
 
     Attributes
     ----------
-    z0 : np.ndarray, shape (S, K, 4)
-        Standard normals of the present state of each target.
-    eps : np.ndarray, shape (S, K, 2)
-        Standard normals of each target's acceleration over the step.
+    z0, eps : np.ndarray, shapes (S, K, 4), (S, K, 2)
+        Standard normals of each target's present state and acceleration over the step.
     prior_mean, prior_cov : np.ndarray, shapes (total_steps + 1, K, 4) and (..., 4, 4)
         Each target's prior law at every time index.
     """
@@ -289,10 +283,8 @@ class PlannerFeatures:
 
         Parameters
         ----------
-        positions : np.ndarray, shape (n, 3)
-            Carrier positions now (m).
-        t : np.ndarray of int, shape (n,)
-            Present time indices.
+        positions, t : np.ndarray, shapes (n, 3), (n,)
+            Carrier positions now (m) and present time indices.
         masks : np.ndarray of bool, shape (n, A)
             The moves the env accepts for the next step (its ``action_mask``).
         mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)

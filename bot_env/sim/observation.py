@@ -14,8 +14,7 @@ from numba import njit
 
 from bot_env.sim.features import feature_bounds
 
-# Observation bounds: generous physical limits, so that a policy's input is always inside its
-# space. Positions in km, velocities in m/s, log10 std in log10(m).
+# bounds: generous physical limits (km, m/s, log10(m)), so that a policy's input stays inside
 CARRIER_LOW = np.array([0.0, -1.0, -1.0, 0.0])
 CARRIER_HIGH = np.array([11.0, 1.0, 1.0, 1.0])
 TARGET_LOW = np.array([-1000.0, -1000.0, -200.0, -200.0, 0.0, 0.0, 0.0, -1.0, 0.0])
@@ -59,20 +58,16 @@ def observation_rows(
     ----------
     rows : np.ndarray of int64, shape (n,)
         The episodes.
-    t, controlled : np.ndarray of int64, shape (N,)
-        Every episode's time index and controlled steps taken.
+    t, controlled, carrier : np.ndarray, shapes (N,), (N,), (N, 3)
+        Every episode's :class:`~bot_env.sim.state.EpisodeArrays` entries.
     horizon : int
         Controlled steps of a mission.
-    carrier : np.ndarray, shape (N, 3)
-        Every episode's carrier position (m).
     carrier_v : np.ndarray, shape (n, 2)
         The episodes' carrier velocities (m/s).
     sin_heading, cos_heading : np.ndarray, shape (T + 1,)
         Of the nominal heading at every time index.
-    mean, cov : np.ndarray, shapes (n, K, 4), (n, K, 4, 4)
-        The episodes' belief (x, vx, y, vy) and its covariance.
-    known : np.ndarray of bool, shape (n, K)
-        Which targets have an estimate.
+    mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)
+        The episodes' belief (:class:`~bot_env.sim.state.Belief`).
     target_depth : np.ndarray, shape (K,)
         Each target's depth (m).
     """

@@ -77,18 +77,14 @@ def pcrlb_recursion(
     ----------
     p0 : np.ndarray, shape (n, n)
         ``J_0^{-1}``: the covariance of the prior at step 0 (positive definite).
-    transition : np.ndarray, shape (n, n)
-        F of one step.
-    q : np.ndarray, shape (n, n)
-        Process noise covariance of one step.
+    transition, q : np.ndarray, shape (n, n)
+        F and the process noise covariance Q of one step.
     jacobians : np.ndarray, shape (T, m, n)
-        Measurement Jacobian ``H_k`` at the true state of step ``k``; row 0 is not used (the
-        prior ``p0`` holds step 0).
+        Measurement Jacobian ``H_k`` at the true state of step ``k`` (row 0 unused).
     r : np.ndarray, shape (m, m)
         Measurement noise covariance.
     pd : np.ndarray, shape (T,)
-        Detection probability of each step in [0, 1] (0: no measurement information); entry
-        0 is not used.
+        Detection probability of each step in [0, 1] (entry 0 unused).
 
     Returns
     -------
@@ -134,15 +130,11 @@ def tma_pcrlb(
     Parameters
     ----------
     truth : np.ndarray, shape (T, 5)
-        True states (x, vx, y, vy, f0) at steps 0..T-1 (m, m/s, Hz); step 0 is the time the
-        track starts.
+        True states (x, vx, y, vy, f0) at steps 0..T-1 (m, m/s, Hz); step 0: the track starts.
     carrier : np.ndarray, shape (T, 4)
-        Carrier (x, y, vx, vy) at those steps (m, m/s): the sensor's position and velocity.
-    p0 : np.ndarray, shape (5, 5)
-        Prior covariance at step 0 (the filter's initial covariance: the prior information
-        ``J_0 = p0^{-1}``).
-    pd : np.ndarray, shape (T,)
-        Detection probability at each step (entry 0 unused).
+        Carrier (x, y, vx, vy) at those steps (m, m/s).
+    p0, pd : np.ndarray, shapes (5, 5), (T,)
+        As for :func:`pcrlb_recursion` (``p0``: the filter's initial covariance).
     transition, q : np.ndarray, shape (5, 5)
         The true process: F and Q of one step.
     r : np.ndarray, shape (2, 2)

@@ -202,26 +202,21 @@ def fit_window(
         Noise levels, prior spreads (velocity, f0), sound speed and ``reinit_inflation``.
     dt : float
         Time step (s).
-    z : np.ndarray, shape (n, 2)
-        Bearings (rad) and frequencies (Hz), oldest first.
-    carrier : np.ndarray, shape (n, 4)
-        Carrier (x, y, vx, vy) at each measurement (m, m/s).
-    steps : np.ndarray of int, shape (n,)
-        Time index of each measurement (increasing).
+    z, carrier, steps : np.ndarray, shapes (n, 2), (n, 4), (n,)
+        Bearings (rad) and frequencies (Hz), oldest first; the carrier (x, y, vx, vy) (m, m/s)
+        and the (increasing) time index at each.
     range_prior : (float, float)
         Prior range r0 and its standard deviation sr (m) from the latest carrier position.
     guess : np.ndarray, shape (5,), optional
         An extra starting point (the diverged estimate).
     velocity_prior : (np.ndarray (2,), np.ndarray (2, 2)), optional
-        Prior mean (m/s) and positive definite covariance (m^2/s^2) of the velocity
-        (``prior_velocity: auto``); None: 0 +- ``config.prior_speed_std_mps`` per axis
-        (``prior_velocity: zero``).
+        Prior mean (m/s) and positive definite covariance (m^2/s^2) of the velocity; None:
+        0 +- ``config.prior_speed_std_mps`` per axis.
 
     Returns
     -------
     WindowFit or None
-        None when there are fewer than 3 measurements or no start gives a finite,
-        invertible solution.
+        None with fewer than 3 measurements or no finite, invertible solution.
     """
     z = np.asarray(z, dtype=float)
     carrier = np.asarray(carrier, dtype=float)
