@@ -5,14 +5,10 @@ the carrier's present belief (what ``agents.baselines.Greedy`` minimises; docs/s
 
     feature[a] = mean_s c(p_t + d_t + offset[b(a)], w_{t+1}^s) / 100     (dB / 100)
 
-* ``b(a)``: the move the env applies for ``a`` (the nearest feasible one if ``a`` is masked);
-* ``w_{t+1}^s = F (m + L z0^s) + K sigma_eps eps^s``: ``S = PLANNER_DRAWS`` draws from fixed
-  standard normals (drawn once from a generator seeded by the scenario's name, never from the
-  episode's, so the rest of the episode is the same bit for bit with or without the option),
-  ``L`` the Cholesky factor of the belief's ``P`` (a zero pivot gives a zero column);
-* the belief ``(m, P)``: the known state (zero covariance) or the TMA posterior; a target
-  without a track has its prior law, the scenario's initial law carried to time ``t``;
-* ``c``: the stage cost of ``World.pair_costs``'s kernel.
+with ``b(a)`` the move the env applies for ``a``, ``c`` the stage cost and ``w_{t+1}^s = F (m +
+L z0^s) + K sigma_eps eps^s`` (``PLANNER_DRAWS`` of them) draws of the next target state from
+the belief ``(m, P = L L^T)`` (the prior law for a target without a track), with standard
+normals seeded by the scenario's name, never by the episode's generator (docs/scenarios.md).
 
 The Cholesky factor, the mapping and the mean are written out in numba kernels (no BLAS), so
 that a row does not depend on its batch: the vector env's features are N BOTEnvs' bit for bit.
