@@ -1,17 +1,14 @@
 """The onboard TMA of many episodes: :class:`FilterBank`, M Unscented Kalman filters as arrays.
 
-Filter ``i K + k`` tracks target ``k`` of episode ``i``; the single env is a bank of ``K``
-filters, the vector env one of ``N K``. A filter's life: it starts from a first measurement
-and the mission brief's prior (:meth:`FilterBank.initialize`); it predicts and updates in one
-kernel call for all filters (numba's, :mod:`bot_env.tma.ukf_kernel`, or filterpy's reference,
-:mod:`bot_env.tma.ukf_filterpy`), and a result that fails the acceptance test is repaired
-(:mod:`bot_env.tma.repair`), so no NaN leaves the bank; once ``nis_window`` W updates were made
-since the track (re)started, a sum of the last W NIS above ``chi2.isf(nis_false_alarm, 2 W)``
-restarts it from a fit of its latest measurements (:func:`bot_env.tma.recovery.fit_window`), or
-else from the prior at the latest bearing (a close pass can throw the UKF tens of kilometres off
-with a small covariance, and the recursive filter cannot recover by itself). The bookkeeping
-(accepting states, the two windows) is numba, one call for all filters: in numpy it would cost
-more than the UKF itself.
+Filter ``i K + k`` tracks target ``k`` of episode ``i``. A track starts from a first
+measurement and the mission brief's prior; it predicts and updates in one kernel call for all
+filters (:mod:`bot_env.tma.ukf_kernel`, or filterpy's, :mod:`bot_env.tma.ukf_filterpy`), and a
+result that fails the acceptance test is repaired (:mod:`bot_env.tma.repair`), so no NaN leaves
+the bank. Once ``nis_window`` W updates were made since the track (re)started, a sum of the
+last W NIS above ``chi2.isf(nis_false_alarm, 2 W)`` restarts it from a fit of its latest
+measurements (:func:`bot_env.tma.recovery.fit_window`), or else from the prior at the latest
+bearing: after a close pass the UKF can be tens of kilometres off with a small covariance, and
+cannot recover by itself. The bookkeeping is numba too, one call for all filters.
 """
 
 from __future__ import annotations

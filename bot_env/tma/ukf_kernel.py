@@ -1,18 +1,12 @@
 """The TMA's run-time filter: one numba UKF predict or update for many filters at once.
 
-The mathematics of filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints``
-(:mod:`bot_env.tma.ukf_filterpy` runs filterpy itself, the reference): sigma points ``x`` and
-``x +- U[k]`` (rows of the upper Cholesky factor of ``(n + lambda) P``, as
-``scipy.linalg.cholesky`` returns it); the linear NCV transition; ``h(x)``
-(:func:`bot_env.models.measurement.bearing_frequency`) with a circular mean of the bearing and
-residuals wrapped to [-pi, pi); ``K = Pxz inv(S)``, ``x + K y`` and ``P - K S K^T`` in
-filterpy's order of products. Each result is symmetrised and given a status
-(:func:`symmetrise_and_check`) that the bank accepts or repairs. It agrees with filterpy to
-about 1e-11 of a standard deviation after 60 steps (``tests/bot_env/tma/test_ukf_kernel.py``).
-
-Rows are computed independently, so a filter's result does not depend on its batch.
-``cache=False`` where a kernel calls ``h(x)`` of another module (numba's cache would not see
-that module change).
+filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` (the reference,
+:mod:`bot_env.tma.ukf_filterpy`; equal to about 1e-11 of a standard deviation after 60 steps),
+with ``h(x)`` of :func:`bot_env.models.measurement.bearing_frequency`, a circular bearing mean
+and wrapped residuals, in filterpy's order of products. Each result is symmetrised and given a
+status (:func:`symmetrise_and_check`) that the bank accepts or repairs. Rows are independent,
+so a filter's result does not depend on its batch. ``cache=False`` where a kernel calls
+``h(x)`` of another module (numba's cache would not see that module change).
 """
 
 from __future__ import annotations
