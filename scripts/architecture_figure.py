@@ -24,7 +24,7 @@ BOXES = [
     ("action", 0.6, 6.0, "actions (N,)", "the agent / BOTEnv.step / BOTVectorEnv.step"),
     ("mask", 3.6, 6.0, "applied move", "mask (N, A): sim/kernels.advance_rows"),
     ("carrier", 6.6, 6.0, "carrier motion", "p + d_t + a: Simulator._advance"),
-    ("targets", 9.6, 6.0, "true targets at t", "drawn at reset: sim/draws.py, ncv_paths"),
+    ("targets", 9.6, 6.0, "true targets at t", "drawn at reset: sim/state.py, ncv_paths"),
     ("tl", 9.6, 4.5, "TL and stage cost", "World.state_losses: acoustics/kernels.py"),
     ("sonar", 6.6, 4.5, "sonar equation", "SE both ways, detection: PassiveSonarSensor"),
     ("h", 3.6, 4.5, "measurements", "h(x) + noise: models/measurement.py"),

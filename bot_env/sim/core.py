@@ -20,7 +20,6 @@ from bot_env.acoustics.field import FieldLookupError
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.sim.branches import BranchState
-from bot_env.sim.draws import EpisodeDraws, TargetLaws
 from bot_env.sim.features import check_observation_features, make_features
 from bot_env.sim.kernels import (
     advance_rows,
@@ -31,7 +30,7 @@ from bot_env.sim.kernels import (
     velocity_rows,
 )
 from bot_env.sim.observation import observation_rows, observation_space
-from bot_env.sim.state import Belief, EpisodeArrays, Outcome
+from bot_env.sim.state import Belief, EpisodeArrays, EpisodeDraws, Outcome, TargetLaws
 from bot_env.validation import fail
 
 Observer = Callable[[Outcome], None]
@@ -80,14 +79,10 @@ class Simulator:
 
     Attributes
     ----------
-    state : EpisodeArrays
-        The episodes' arrays.
-    tma : FilterBank or None
-        The episodes' onboard TMA (None without TMA).
-    sensor : PassiveSonarSensor
-        The carrier's sonar.
-    observation_space : gymnasium.spaces.Box
-        The space of one episode's observation.
+    state, tma : EpisodeArrays, FilterBank or None
+        The episodes' arrays and onboard TMA (None without TMA).
+    sensor, observation_space : PassiveSonarSensor, gymnasium.spaces.Box
+        The carrier's sonar; the space of one episode's observation.
     """
 
     def __init__(self, mission: Mission, n: int, observation_features: str | None = None) -> None:
@@ -133,8 +128,7 @@ class Simulator:
     ) -> Outcome:
         """New episodes in ``rows``, each drawn from its generator; runs the prefix.
 
-        Returns the outcome of the first decision's time; ``each`` (if given) receives that of
-        every time observed, the prefix included.
+        Returns the first decision's outcome; ``each`` receives that of every time, prefix included.
         """
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)
@@ -181,6 +175,9 @@ class Simulator:
     ) -> None:
         """Start every episode (a *branch*) from ``state`` with its own sampled future.
 
+        Each branch's TMA starts from the present estimate with no history
+        (:meth:`bot_env.tma.bank.FilterBank.start_from`); the branches then :meth:`step`.
+
         Parameters
         ----------
         state : BranchState
@@ -188,21 +185,14 @@ class Simulator:
         targets : np.ndarray, shape (N, R + 1, K, 4)
             Each branch's target states (x, vx, y, vy) at times t0 .. t0 + R (m, m/s); row 0
             is the present state (it is not observed again).
-        meas_noise : np.ndarray, shape (N, R, K, 2)
-            Standard normal bearing and frequency noise of the measurements at t0 + 1 .. t0 + R.
-        detect_draws : np.ndarray, shape (N, R, K)
-            Uniform [0, 1) detection draws at t0 + 1 .. t0 + R.
+        meas_noise, detect_draws : np.ndarray, shapes (N, R, K, 2), (N, R, K)
+            Standard normal bearing and frequency noise, and uniform [0, 1) detection draws, of
+            the measurements at t0 + 1 .. t0 + R.
 
         Raises
         ------
         ConfigError
             For a state outside the mission, or arrays of the wrong shape.
-
-        Notes
-        -----
-        Each branch's TMA starts from the present estimate with no history
-        (:meth:`bot_env.tma.bank.FilterBank.start_from`). The branches then :meth:`step`
-        together; the mission ends after R steps.
         """
         sc, s, n, k = self.scenario, self.state, self.n, self.n_targets
         t0, r = int(state.time_index), int(state.steps_remaining)
