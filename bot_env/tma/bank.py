@@ -2,13 +2,11 @@
 
 Filter ``i K + k`` tracks target ``k`` of episode ``i``. A track starts from a first
 measurement and the mission brief's prior; it predicts and updates in one kernel call for all
-filters (:mod:`bot_env.tma.ukf_kernel`, or filterpy's, :mod:`bot_env.tma.ukf_filterpy`), and a
-result that fails the acceptance test is repaired (:mod:`bot_env.tma.repair`), so no NaN leaves
-the bank. Once ``nis_window`` W updates were made since the track (re)started, a sum of the
-last W NIS above ``chi2.isf(nis_false_alarm, 2 W)`` restarts it from a fit of its latest
-measurements (:func:`bot_env.tma.recovery.fit_window`), or else from the prior at the latest
-bearing: after a close pass the UKF can be tens of kilometres off with a small covariance, and
-cannot recover by itself. The bookkeeping is numba too, one call for all filters.
+filters (:mod:`bot_env.tma.ukf_kernel`, or :mod:`bot_env.tma.ukf_filterpy`); a result that fails
+the acceptance test is repaired (:mod:`bot_env.tma.repair`), so no NaN leaves the bank. A track
+that trips the divergence test (``TMAConfig.nis_window``; docs/benchmarks.md) restarts from a
+fit of its latest measurements (:func:`bot_env.tma.recovery.fit_window`), else from the prior at
+the latest bearing. The bookkeeping is numba too, one call for all filters.
 """
 
 from __future__ import annotations
@@ -119,10 +117,8 @@ class FilterBank:
 
     Parameters
     ----------
-    config : TMAConfig
-        Noise levels, prior, sigma-point parameters, divergence test and ``kernel``.
-    dt : float
-        Time step of a predict (s).
+    config, dt : TMAConfig, float
+        The filter's settings and the time step of a predict (s).
     sigma_eps : sequence of float or None, length K
         Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None.
     n_envs : int
@@ -132,20 +128,12 @@ class FilterBank:
 
     Attributes
     ----------
-    mean : np.ndarray, shape (N, K, 5)
-        Estimates (x, vx, y, vy, f0) in m, m/s, Hz (meaningful where :attr:`initialized`).
-    cov : np.ndarray, shape (N, K, 5, 5)
-        Their covariances.
-    initialized : np.ndarray of bool, shape (N, K)
-        The track exists (a first measurement was received, or a state was set).
-    repairs : np.ndarray of int64, shape (N, K)
-        Repaired predicts and updates since construction, per filter.
-    reinitializations : np.ndarray of int64, shape (N, K)
-        Tracks restarted by the divergence test since the episode's :meth:`reset`.
-    step_index : np.ndarray of int64, shape (M,)
-        Time steps since the target law's time 0 (the env's time index), per filter.
-    last_nis : np.ndarray, shape (M,)
-        Each filter's last update's normalised innovation squared (NaN if not computed).
+    step_index, last_nis : np.ndarray, shape (M,)
+        Per filter, time steps since the target law's time 0 (int64: the env's time index) and
+        the last update's normalised innovation squared (NaN if not computed).
+
+    The estimates and counts are the properties :attr:`mean`, :attr:`cov`, :attr:`initialized`,
+    :attr:`repairs` and :attr:`reinitializations`.
     """
 
     def __init__(
@@ -204,7 +192,7 @@ class FilterBank:
 
     @property
     def mean(self) -> Array:
-        """Estimates, shape (N, K, 5) (a view: do not write)."""
+        """Estimates (x, vx, y, vy, f0) (m, m/s, Hz), shape (N, K, 5) (a view: do not write)."""
         return self._x.reshape(self.n_envs, self.n_targets, STATE_DIM)
 
     @property
@@ -214,12 +202,12 @@ class FilterBank:
 
     @property
     def initialized(self) -> Array:
-        """Which tracks exist, shape (N, K) (a view: do not write)."""
+        """Which tracks exist (measured or set), shape (N, K) (a view: do not write)."""
         return self._init.reshape(self.n_envs, self.n_targets)
 
     @property
     def repairs(self) -> Array:
-        """Repair counts, shape (N, K) (a view: do not write)."""
+        """Repaired predicts and updates since construction, (N, K) (a view: do not write)."""
         return self._repairs.reshape(self.n_envs, self.n_targets)
 
     @property
@@ -302,10 +290,8 @@ class FilterBank:
         Parameters
         ----------
         filters : array_like of int, shape (m,)
-        mean : np.ndarray, shape (m, 5)
-            Finite states.
-        cov : np.ndarray, shape (m, 5, 5)
-            Finite covariances.
+        mean, cov : np.ndarray, shapes (m, 5), (m, 5, 5)
+            Finite states and covariances.
         steps : np.ndarray of int, shape (m,), optional
             The filters' step counts (time index); by default they are kept.
         """
@@ -348,10 +334,8 @@ class FilterBank:
         Parameters
         ----------
         filters : array_like of int, shape (m,)
-        z : np.ndarray, shape (m, 2)
-            Measured bearing (rad) and frequency (Hz).
-        carrier : np.ndarray, shape (m, 4)
-            Carrier (x, y, vx, vy) at the measurement time (m, m/s).
+        z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+            Measured bearing (rad) and frequency (Hz); carrier (x, y, vx, vy) then (m, m/s).
 
         Returns
         -------

@@ -29,67 +29,44 @@ class TMAConfig:
 
     Attributes
     ----------
-    bearing_std_deg : float
-        Standard deviation of a measured bearing (deg). Used for R and for the cross-bearing
-        spread of the prior.
-    frequency_std_hz : float
-        Standard deviation of a measured (received) frequency (Hz).
+    bearing_std_deg, frequency_std_hz : float
+        Standard deviations of a measured bearing (deg; R and the prior's cross-bearing spread)
+        and a measured (received) frequency (Hz).
     sigma_eps : float or None
         Acceleration noise of the filter's NCV motion model (m/s^2). None (the default): the
         target's own ``sigma_eps``; a number overrides it (a mismatched filter, on purpose).
     f0_drift_std_hz : float
         Random-walk standard deviation of the rest frequency f0 per filter step (Hz).
-    prior_range_m : float or "auto"
-        Range (m) at which the target is placed along the first bearing, or ``"auto"``: the
-        range from the carrier, when the track starts, to the mean position of the target's
-        initial law (the mission brief, not the draw) carried to that time by its motion model
-        (:func:`bot_env.tma.priors.range_prior`; needs the law, which the env passes).
-    prior_range_std_m : float or "auto"
-        Standard deviation of that range (m), or ``"auto"`` (only with ``prior_range_m:
-        auto``): the law's position spread along the line of sight.
-    prior_velocity : {"zero", "auto"}
-        Prior velocity (vx, vy) of a new track (and of a re-initialisation). ``"zero"`` (the
-        default): 0 +- ``prior_speed_std_mps`` per component. ``"auto"``: the target's initial
-        law carried to the time the track starts (:meth:`bot_env.tma.priors.TargetLaw.
-        velocity_at`), uncorrelated with the position (the law's cross terms next to the first
-        bearing's narrow spread can make the covariance indefinite; docs/benchmarks.md). Needs
-        a law whose velocity covariance is positive definite.
-    prior_speed_std_mps : float
-        Standard deviation of each velocity component of the prior (m/s) with
-        ``prior_velocity: zero`` (unused with ``"auto"``).
+    prior_range_m, prior_range_std_m : float or "auto"
+        Range (m) at which the target is placed along the first bearing and its standard
+        deviation (m), or ``"auto"``: from the target's initial law (the mission brief, not the
+        draw) carried to the track's start (:func:`bot_env.tma.priors.range_prior`; the std
+        ``"auto"`` only with ``prior_range_m: auto``).
+    prior_velocity, prior_speed_std_mps : {"zero", "auto"}, float
+        Prior velocity (vx, vy) of a new or re-initialised track: 0 +- ``prior_speed_std_mps``
+        (m/s) per component, or the initial law carried to the track's start, uncorrelated with
+        the position (:meth:`bot_env.tma.priors.TargetLaw.velocity_at`; docs/benchmarks.md).
     prior_f0_std_hz : float
-        Standard deviation of the prior rest frequency (Hz); its mean is the first measured
-        frequency.
+        Standard deviation of the prior rest frequency (Hz) around the first measured one.
     sound_speed : float
         Sound speed c (m/s) of the Doppler model ``f = f0 (1 - rdot / c)``.
-    alpha : float
-        Spread of the Merwe scaled sigma points (0 < alpha <= 1): ``alpha sqrt(n + kappa)``
-        standard deviations from the mean. The default 0.3 keeps them inside the ~0.5
-        range-to-range-std ratio of the prior (no sigma point behind the carrier, which would
-        flip its bearing) while sampling the nonlinearity; the textbook 1e-3 gives weights of
-        order -1e6 (4 covariance repairs in 24,000 steps, 0.3 none, for the same accuracy).
-    beta : float
-        Prior-distribution parameter of the covariance weights; 2 is optimal for a Gaussian.
-    kappa : float
-        Secondary scaling parameter. The default 0 (Van der Merwe's choice) keeps ``n + kappa``
-        positive for the 5-D state; ``3 - n = -2`` is the other common choice.
+    alpha, beta, kappa : float
+        Merwe scaled sigma points: ``alpha sqrt(n + kappa)`` standard deviations from the mean
+        (0 < alpha <= 1), the covariance weights' prior parameter (2: optimal for a Gaussian),
+        the secondary scaling (0, Van der Merwe's, keeps ``n + kappa`` > 0). ``alpha`` 0.3 keeps
+        the points inside the prior's ~0.5 range-to-range-std ratio (none behind the carrier,
+        which would flip its bearing); the textbook 1e-3 gives weights of order -1e6 (4 repairs
+        in 24,000 steps, 0.3 none, for the same accuracy).
     kernel : {"numba", "filterpy"}
-        The numba kernel (the default: one call for all filters, :mod:`bot_env.tma.ukf_kernel`)
-        or filterpy's ``UnscentedKalmanFilter`` (the reference, filter by filter, slower:
-        :mod:`bot_env.tma.ukf_filterpy`). The two agree to rounding.
-    nis_window : int
-        Divergence test: the number W of latest updates whose normalised innovations squared
-        are summed; the track is declared diverged when the sum exceeds the ``1 -
-        nis_false_alarm`` quantile of chi-square(2 W), once W updates were made since the
-        track (re)started; 0 turns the test off.
-    nis_false_alarm : float
-        Tail probability of that quantile (dimensionless, 0 < p < 1), i.e. the chance that a
-        consistent filter trips the test at one update.
-    reinit_window : int
-        Number of latest measurements (at least 3) that a re-initialisation fits
-        (:mod:`bot_env.tma.recovery`).
-    reinit_inflation : float
-        Factor (>= 1) by which that fit's covariance discounts the measurements' information.
+        The numba kernel (one call for all filters, :mod:`bot_env.tma.ukf_kernel`) or filterpy's
+        UKF (the reference, filter by filter: :mod:`bot_env.tma.ukf_filterpy`); equal to rounding.
+    nis_window, nis_false_alarm : int, float
+        Divergence test: a track is declared diverged when the sum of the NIS of its W latest
+        updates exceeds the ``1 - nis_false_alarm`` quantile of chi-square(2 W), once W updates
+        were made since it (re)started; W = 0 turns the test off.
+    reinit_window, reinit_inflation : int, float
+        Number of latest measurements (>= 3) that a re-initialisation fits
+        (:mod:`bot_env.tma.recovery`), and the factor (>= 1) by which it deflates their information.
     """
 
     bearing_std_deg: float = 1.0
@@ -120,10 +97,8 @@ class TMAConfig:
 
         Parameters
         ----------
-        spec : Mapping or None
-            The ``tma`` block; ``None`` means all defaults.
-        field : str
-            Dotted path of the block, used in error messages.
+        spec, field : Mapping or None, str
+            The ``tma`` block (None: all defaults) and its dotted path, for error messages.
         """
         if spec is None:
             return cls()

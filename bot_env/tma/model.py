@@ -1,11 +1,8 @@
 """The TMA filter's model: state, motion and measurement noise, sigma points, divergence test.
 
 State ``(x, vx, y, vy, f0)``: target position (m, x east, y north), velocity (m/s) and the rest
-frequency of its tonal (Hz). Process model: the nearly-constant-velocity law of
-:class:`bot_env.models.targets.NCVTargetModel` for the kinematics and a slow random walk of
-``f0``. Measurement: the bearing and the received, Doppler-shifted frequency
-(:mod:`bot_env.models.measurement`), with noise ``R``. Sigma points: Van der Merwe's scaled
-points, with the weights of filterpy's ``MerweScaledSigmaPoints`` (:func:`sigma_weights`).
+frequency of its tonal (Hz); NCV kinematics with a slow random walk of ``f0``; measurements of
+:mod:`bot_env.models.measurement` with noise ``R``; filterpy's Merwe scaled sigma points.
 """
 
 from __future__ import annotations

@@ -27,21 +27,15 @@ def measurement_jacobian(
 
     The measurement is :func:`bot_env.models.measurement.measurement_function`: bearing
     ``b = atan2(dx, dy)`` and frequency ``f = f0 (1 - rdot / c)`` with ``d = target - carrier``,
-    ``u = target velocity - carrier velocity``, ``r = |d|``, ``rdot = d . u / r``:
-
-    * ``db/dx = dy / r^2``, ``db/dy = -dx / r^2`` (rad/m), 0 for the velocity and ``f0``;
-    * ``drdot/dx = (ux - rdot dx / r) / r``, ``drdot/dy = (uy - rdot dy / r) / r`` (1/s),
-      ``drdot/dvx = dx / r``, ``drdot/dvy = dy / r``; ``df/d. = -(f0 / c) drdot/d.``;
-    * ``df/df0 = 1 - rdot / c``.
+    ``u = target velocity - carrier velocity``, ``r = |d|``, ``rdot = d . u / r``; the bearing
+    depends on the position only, and ``df/d. = -(f0 / c) drdot/d.`` but for ``f0``.
 
     Parameters
     ----------
     state : np.ndarray, shape (..., 5)
         Target states (x, vx, y, vy, f0) in m, m/s, Hz.
-    carrier_xy, carrier_vxy : np.ndarray, shape (..., 2)
-        Carrier position (m) and velocity (m/s), broadcast against ``state``.
-    sound_speed : float
-        c (m/s).
+    carrier_xy, carrier_vxy, sound_speed : np.ndarray (..., 2), np.ndarray (..., 2), float
+        Carrier position (m) and velocity (m/s), broadcast against ``state``; c (m/s).
 
     Returns
     -------
@@ -137,10 +131,8 @@ def tma_pcrlb(
         As for :func:`pcrlb_recursion` (``p0``: the filter's initial covariance).
     transition, q : np.ndarray, shape (5, 5)
         The true process: F and Q of one step.
-    r : np.ndarray, shape (2, 2)
-        Measurement noise covariance (rad^2, Hz^2).
-    sound_speed : float
-        c (m/s).
+    r, sound_speed : np.ndarray (2, 2), float
+        Measurement noise covariance (rad^2, Hz^2); c (m/s).
 
     Returns
     -------

@@ -27,10 +27,9 @@ class TargetLaw:
 
     Attributes
     ----------
-    mean : np.ndarray, shape (4,)
-        Mean of (x, vx, y, vy) at the env's time 0 (m, m/s): the scenario's ``initial_mean``.
-    cov : np.ndarray, shape (4, 4)
-        Its covariance (m^2, m^2/s^2): the scenario's ``initial_cov`` (or ``initial_std``^2).
+    mean, cov : np.ndarray, shapes (4,), (4, 4)
+        Mean of (x, vx, y, vy) at the env's time 0 (m, m/s) and its covariance (m^2, m^2/s^2):
+        the scenario's ``initial_mean`` and ``initial_cov`` (or ``initial_std``^2).
     model : NCVTargetModel
         The target's motion model (its time step is the env's), which carries the law forward.
     name : str
@@ -131,11 +130,9 @@ def range_prior(
 
     Parameters
     ----------
-    config : TMAConfig
-    law : TargetLaw or None
-        Required with ``"auto"`` (:func:`check_law`).
-    step : int
-        Time steps since the law's time 0.
+    config, law, step : TMAConfig, TargetLaw or None, int
+        The settings; the law (required with ``"auto"``: :func:`check_law`) and the time steps
+        since its time 0.
     carrier_xy : np.ndarray, shape (2,)
         Carrier position (m) when the track starts.
     """
@@ -162,11 +159,8 @@ def velocity_prior(config: TMAConfig, law: TargetLaw | None, step: int) -> tuple
 
     Parameters
     ----------
-    config : TMAConfig
-    law : TargetLaw or None
-        Required with ``"auto"`` (:func:`check_law`).
-    step : int
-        Time steps since the law's time 0.
+    config, law, step
+        As for :func:`range_prior`.
     """
     if not config.auto_velocity:
         try:
@@ -191,12 +185,8 @@ def polar_position_moments(
 
     Parameters
     ----------
-    carrier_xy : np.ndarray, shape (2,)
-        c (m).
-    bearing_rad, bearing_std_rad : float
-        b0 and sb (rad, clockwise from north).
-    r0, range_std : float
-        r0 and sr (m).
+    carrier_xy, bearing_rad, bearing_std_rad, r0, range_std : np.ndarray (2,), float, ...
+        c (m), b0 and sb (rad, clockwise from north), r0 and sr (m).
     """
     along = np.array([math.sin(bearing_rad), math.cos(bearing_rad)])
     across = np.array([along[1], -along[0]])
@@ -277,9 +267,8 @@ def initial_state(
 
     Parameters
     ----------
-    config : TMAConfig
-    carrier_xy : np.ndarray, shape (2,)
-        Carrier position (m).
+    config, carrier_xy : TMAConfig, np.ndarray (2,)
+        The filter's settings; the carrier position (m).
     bearing_rad, frequency_hz : float
         The first measurement (rad clockwise from north, Hz).
     range_m, range_std_m : float, optional

@@ -1,9 +1,8 @@
 """Re-initialising a diverged track: a batch fit of its latest measurements.
 
-When the bank's divergence test fires, the recursive filter cannot recover by itself (its
-covariance is small), so the track restarts from the maximum a posteriori state ``s = (x, vx,
-y, vy, f0)`` at the latest of the last ``reinit_window`` measurements, under the filter's own
-model and the prior a new track would get (docs/benchmarks.md, "Divergence"):
+A track that trips the bank's divergence test restarts from the maximum a posteriori state
+``s = (x, vx, y, vy, f0)`` at the latest of its last ``reinit_window`` measurements, under the
+filter's own model and the prior a new track would get (docs/benchmarks.md, "Divergence"):
 
 * constant velocity over the window: ``s_j = (x - vx d_j, vx, y - vy d_j, vy, f0)`` at ``d_j``
   seconds before the latest measurement;
@@ -42,14 +41,11 @@ class WindowFit:
 
     Attributes
     ----------
-    mean : np.ndarray, shape (5,)
-        State (x, vx, y, vy, f0) at the latest measurement (m, m/s, Hz).
-    cov : np.ndarray, shape (5, 5)
-        Its covariance, inflated.
-    chi2 : float
-        Sum of the squared normalised measurement residuals at the solution (dimensionless).
-    dof : int
-        Measurement residuals (2 per measurement) minus the 5 unknowns plus the 4 prior terms.
+    mean, cov : np.ndarray, shapes (5,), (5, 5)
+        State (x, vx, y, vy, f0) at the latest measurement (m, m/s, Hz), its inflated covariance.
+    chi2, dof : float, int
+        Sum of the squared normalised measurement residuals at the solution; the residuals (2
+        per measurement) minus the 5 unknowns plus the 4 prior terms.
     """
 
     mean: Array
@@ -198,10 +194,8 @@ def fit_window(
 
     Parameters
     ----------
-    config : TMAConfig
-        Noise levels, prior spreads (velocity, f0), sound speed and ``reinit_inflation``.
-    dt : float
-        Time step (s).
+    config, dt : TMAConfig, float
+        Noise levels, prior spreads, sound speed and ``reinit_inflation``; the time step (s).
     z, carrier, steps : np.ndarray, shapes (n, 2), (n, 4), (n,)
         Bearings (rad) and frequencies (Hz), oldest first; the carrier (x, y, vx, vy) (m, m/s)
         and the (increasing) time index at each.

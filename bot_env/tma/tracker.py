@@ -25,10 +25,8 @@ class TargetTracker:
 
     Parameters
     ----------
-    config : TMAConfig, optional
-        Noise levels, prior, sigma-point parameters and kernel (defaults if None).
-    dt : float
-        Time step of :meth:`predict` (s).
+    config, dt : TMAConfig (defaults if None), float
+        The filter's settings and the time step of :meth:`predict` (s).
     sigma_eps : float, optional
         Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
         is None (the default).
@@ -37,11 +35,8 @@ class TargetTracker:
 
     Attributes
     ----------
-    config : TMAConfig
-    dt : float
-    law : TargetLaw or None
-    bank : FilterBank
-        The filter (one row).
+    config, dt, law, bank : TMAConfig, float, TargetLaw or None, FilterBank
+        The parameters (the config with its defaults) and the filter (one row).
     """
 
     def __init__(
@@ -55,16 +50,6 @@ class TargetTracker:
         self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
         self.law = law
         self.bank = FilterBank(self.config, self.dt, [sigma_eps], 1, [law])
-
-    @property
-    def sigma_eps(self) -> float:
-        """Process noise of the filter's motion model (m/s^2): the config's, else the target's."""
-        return float(self.bank.sigma_eps[0])
-
-    @property
-    def nis_threshold(self) -> float:
-        """Threshold of the divergence test's window sum of NIS (inf when the test is off)."""
-        return self.bank.nis_threshold
 
     @property
     def initialized(self) -> bool:
@@ -92,16 +77,6 @@ class TargetTracker:
     def reinitializations(self) -> int:
         """Times the divergence test restarted the track since construction."""
         return int(self.bank.reinitializations[0, 0])
-
-    @property
-    def last_nis(self) -> float:
-        """Normalised innovation squared of the last update (NaN before the first)."""
-        return float(self.bank.last_nis[0])
-
-    @property
-    def step_index(self) -> int:
-        """Time steps since the target law's time 0 (the env's time index)."""
-        return int(self.bank.step_index[0])
 
     def initialize(
         self,
@@ -135,10 +110,9 @@ class TargetTracker:
 
         Parameters
         ----------
-        mean : array_like, shape (5,)
-            Finite state.
-        cov : array_like, shape (5, 5)
-            Finite covariance; one without sigma points is repaired by the next predict or update.
+        mean, cov : array_like, shapes (5,), (5, 5)
+            Finite state and covariance (one without sigma points is repaired by the next
+            predict or update).
         """
         x = _finite_vector(mean, STATE_DIM, "mean")
         p = np.array(cov, dtype=float)
@@ -191,7 +165,7 @@ class TargetTracker:
         """
         if not self.initialized:
             if measurement is not None:
-                self.initialize(carrier_xy, *measurement, self.step_index, carrier_vxy)
+                self.initialize(carrier_xy, *measurement, int(self.bank.step_index[0]), carrier_vxy)
             else:  # a step passes before the track exists
                 self.bank.step_index[0] += 1
             return

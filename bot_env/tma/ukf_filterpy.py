@@ -1,10 +1,9 @@
 """filterpy's ``UnscentedKalmanFilter`` as the TMA's reference filter (``tma.kernel: filterpy``).
 
-The numba kernel's (:mod:`bot_env.tma.ukf_kernel`) predict and update through filterpy, one
-filter at a time, with the same model, acceptance test (:func:`~bot_env.tma.ukf_kernel.
-check_rows`) and NIS (:func:`~bot_env.tma.ukf_kernel.nis_of`). Of filterpy's ``predict()`` only
-``compute_process_sigmas`` and ``unscented_transform`` run here: the prior's sigma points are
-drawn in :meth:`FilterpyUKF.update_rows`, after the prior was symmetrised and checked.
+The numba kernel's predict and update through filterpy, one filter at a time, with the same
+model, acceptance test and NIS (:mod:`bot_env.tma.ukf_kernel`). Of filterpy's ``predict()`` only
+``compute_process_sigmas`` and ``unscented_transform`` run: the prior's sigma points are drawn
+in :meth:`FilterpyUKF.update_rows`, after the prior was symmetrised and checked.
 """
 
 from __future__ import annotations

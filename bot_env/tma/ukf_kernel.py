@@ -34,8 +34,8 @@ RAISED = 4
 def cholesky_upper(a: np.ndarray, u: np.ndarray) -> bool:
     """Upper Cholesky factor ``u`` (n, n) (``u^T u = a``) of a symmetric ``a`` (n, n), in place.
 
-    Only the upper triangle of ``a`` is read (as LAPACK ``potrf('U')``). Returns False when a
-    pivot is not positive (or NaN): ``a`` is not positive definite.
+    Reads the upper triangle of ``a`` (as LAPACK ``potrf('U')``); False when it is not positive
+    definite (a pivot <= 0 or NaN).
     """
     n = a.shape[0]
     u[:, :] = 0.0
@@ -100,8 +100,8 @@ def symmetrise_and_check(
 ) -> int:
     """``ps = 0.5 (p + p^T)`` and the status of ``(x, ps)``: the one acceptance test.
 
-    :data:`OUTPUT_NOT_FINITE`, :data:`OUTPUT_NOT_PD` (``(n + lam) ps`` has no Cholesky factor)
-    or :data:`OK`; ``scaled``, ``u``: (n, n) scratch.
+    :data:`OUTPUT_NOT_FINITE`, :data:`OUTPUT_NOT_PD` (no Cholesky factor of ``(n + lam) ps``) or
+    :data:`OK`; ``scaled``, ``u``: (n, n) scratch.
     """
     n = x.shape[0]
     for a in range(n):
@@ -133,10 +133,7 @@ def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np
 
 @numba.njit(cache=True)
 def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
-    """Normalised innovation squared ``y^T S^-1 y`` (dimensionless) of both kernels.
-
-    ``y0``, ``y1``: bearing (rad, wrapped) and frequency (Hz) residuals; ``si`` (2, 2): ``S^-1``.
-    """
+    """NIS ``y^T S^-1 y`` of residuals ``y0`` (rad, wrapped) and ``y1`` (Hz); ``si``: ``S^-1``."""
     return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
 
 
@@ -158,10 +155,8 @@ def predict_rows(
     ----------
     x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
         The bank's means (x, vx, y, vy, f0) (m, m/s, Hz) and covariances; read, not written.
-    rows : np.ndarray of int64, shape (m,)
-        The filters to predict.
-    q_index : np.ndarray of int64, shape (M,)
-        Row of ``q`` (the filter's target) for each filter of the bank.
+    rows, q_index : np.ndarray of int64, shapes (m,), (M,)
+        The filters to predict; each bank filter's row of ``q`` (its target).
     transition, q : np.ndarray, shapes (5, 5), (K, 5, 5)
         F, and the process noise Q of each target's filter.
     wm, wc, lam : np.ndarray (11,), np.ndarray (11,), float
@@ -169,11 +164,10 @@ def predict_rows(
 
     Returns
     -------
-    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
+    x, p, status : np.ndarray, shapes (m, 5), (m, 5, 5), (m,)
         Predicted means and symmetrised covariances (the input where the status is
-        :data:`INPUT_NOT_PD`).
-    status : np.ndarray of int64, shape (m,)
-        :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or :data:`OUTPUT_NOT_PD`.
+        :data:`INPUT_NOT_PD`); :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or
+        :data:`OUTPUT_NOT_PD` (int64).
     """
     n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1
@@ -291,29 +285,20 @@ def update_rows(
 
     Parameters
     ----------
-    x, p, rows
-        As :func:`predict_rows`'s (the prior).
-    z : np.ndarray, shape (m, 2)
-        Measured bearing (rad) and frequency (Hz) for each of them.
-    carrier : np.ndarray, shape (m, 4)
-        Carrier (x, y, vx, vy) at the measurement time (m, m/s).
-    r_cov : np.ndarray, shape (2, 2)
-        Measurement noise covariance R.
-    sound_speed : float
-        c (m/s).
-    wm, wc, lam
-        As :func:`predict_rows`'s.
+    x, p, rows, wm, wc, lam
+        As :func:`predict_rows`'s (``x``, ``p``: the prior).
+    z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+        Measured bearing (rad) and frequency (Hz); carrier (x, y, vx, vy) then (m, m/s).
+    r_cov, sound_speed : np.ndarray (2, 2), float
+        Measurement noise covariance R and c (m/s).
 
     Returns
     -------
-    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
-        Posterior means and symmetrised covariances (the prior where the status is
-        :data:`INPUT_NOT_PD` or :data:`RAISED`).
-    status : np.ndarray of int64, shape (m,)
-        As :func:`predict_rows`'s, and :data:`RAISED` where ``S`` could not be inverted.
+    x, p, status : np.ndarray, shapes (m, 5), (m, 5, 5), (m,)
+        As :func:`predict_rows`'s (the prior where :data:`INPUT_NOT_PD`), and :data:`RAISED`
+        (with the prior) where ``S`` could not be inverted.
     nis : np.ndarray, shape (m,)
-        Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed
-        (:data:`INPUT_NOT_PD`, :data:`RAISED`).
+        Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed.
     """
     n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1

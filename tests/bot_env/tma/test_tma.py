@@ -181,7 +181,7 @@ def test_auto_prior_takes_the_target_law_at_the_track_start():
     expected = initial_state(cfg, carrier, math.atan2(*(mean5 - carrier)), 300.0, r5, s5)
     np.testing.assert_array_equal(tracker.mean, expected[0])
     np.testing.assert_array_equal(tracker.cov, expected[1])
-    assert tracker.step_index == 5
+    assert tracker.bank.step_index[0] == 5
 
 
 def test_scenario3_uses_the_auto_prior():
@@ -449,8 +449,8 @@ def test_process_noise_has_one_source():
     """The filter assumes the target's own sigma_eps unless tma.sigma_eps overrides it."""
     with pytest.raises(ConfigError, match=r"tma\.sigma_eps: not set"):
         TargetTracker(TMAConfig(), DT)  # neither an override nor a target model
-    assert TargetTracker(TMAConfig(), DT, 0.002).sigma_eps == 0.002
-    assert TargetTracker(TMAConfig(sigma_eps=0.004), DT, 0.002).sigma_eps == 0.004
+    assert TargetTracker(TMAConfig(), DT, 0.002).bank.sigma_eps == [0.002]
+    assert TargetTracker(TMAConfig(sigma_eps=0.004), DT, 0.002).bank.sigma_eps == [0.004]
     _, q = process_model(TMAConfig(), DT, 0.002)
     _, q_override = process_model(TMAConfig(sigma_eps=0.002), DT)
     np.testing.assert_array_equal(q, q_override)
@@ -519,8 +519,8 @@ def test_diverged_track_is_detected_and_restarted(kernel):
     assert fired_off == [] and off.reinitializations == 0
     e_off = off.mean - truth[-1]
     assert math.hypot(e_off[0], e_off[2]) > 5_000.0
-    assert math.isinf(off.nis_threshold)
-    assert tracker.nis_threshold == pytest.approx(chi2.isf(1e-8, 8))
+    assert math.isinf(off.bank.nis_threshold)
+    assert tracker.bank.nis_threshold == pytest.approx(chi2.isf(1e-8, 8))
 
 
 def test_kernels_report_the_same_nis():
@@ -531,15 +531,15 @@ def test_kernels_report_the_same_nis():
     truth, cxy, cv = scenario(rng, SIGMA, 20)
     ref = TargetTracker(cfg, DT, SIGMA)
     fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA)
-    assert math.isnan(ref.last_nis) and math.isnan(fast.last_nis)
+    assert math.isnan(ref.bank.last_nis[0]) and math.isnan(fast.bank.last_nis[0])
     seen = []
     for k in range(len(truth)):
         z = noisy_measurement(rng, cfg, truth[k], cxy[k], cv[k])
         ref.step((z[0], z[1]), cxy[k], cv[k])
         fast.step((z[0], z[1]), cxy[k], cv[k])
         if k:
-            assert fast.last_nis == pytest.approx(ref.last_nis, rel=1e-7, abs=1e-9)
-            seen.append(fast.last_nis)
+            assert fast.bank.last_nis[0] == pytest.approx(ref.bank.last_nis[0], rel=1e-7, abs=1e-9)
+            seen.append(fast.bank.last_nis[0])
     assert 1.0 < np.mean(seen) < 3.5  # about 2 (two measurements) for a consistent filter
 
 
