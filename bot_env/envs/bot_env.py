@@ -64,12 +64,10 @@ class BOTEnv(gym.Env):
     An infeasible action is replaced by the nearest feasible move, flagged in
     ``info["action_replaced"]`` and warned about once.
 
-    No feasible move (the carrier's own moves took it where the nominal course pushes it out
-    faster than the lattice can hold it back, or a hand-built Scenario skipped loading's check
-    of the nominal course): the env never raises, it holds course. The mask then holds the
-    moves that end the step closest to the operating limits
-    (:meth:`bot_env.mission.Mission.holding_moves`), ``info["no_feasible_move"]`` is True, and
-    a ``RuntimeWarning`` is shown once per episode.
+    No feasible move (the nominal course pushes the carrier out faster than the lattice can
+    hold it back): the env never raises, it holds course with the moves that end the step
+    closest to the limits (:meth:`bot_env.mission.Mission.holding_moves`), sets
+    ``info["no_feasible_move"]`` and warns once per episode.
 
     An action must be an integer index (a Python or NumPy integer, or an integer-valued
     number or one-element array): ``2.7`` or ``True`` is an error, never truncated.
@@ -100,12 +98,10 @@ class BOTEnv(gym.Env):
 
     ## Info
 
-    The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``) are the carrier's own
-    knowledge: the mask, its position, the time, the detections, the belief and, with TMA, its
-    estimates (``tma_mean`` (K, 5): x, vx, y, vy and the tonal's rest frequency f0 in Hz). The
-    scoring keys - ``cost``, ``cost_terms``, ``signal_excess``, ``counter_signal_excess``,
-    ``counter_detected`` - come from the true state, as the reward does. The true target
-    states are never in ``info``: ``env.privileged()`` gives them (no fair agent may call it).
+    The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``: the carrier's own
+    knowledge; with TMA ``tma_mean`` (K, 5) is x, vx, y, vy and the rest frequency f0 in Hz) and
+    the scoring keys (``cost``, ``cost_terms``, ... from the truth, as the reward); the true
+    target states only through ``env.privileged()`` (docs/method.md, "The seam").
 
     ## Rewards
 
@@ -128,10 +124,8 @@ class BOTEnv(gym.Env):
     ## Arguments
 
     ``BOTEnv(scenario="scenario1", render_mode=None, field_cache=None,
-    observation_features=None, **overrides)``: ``scenario`` is a shipped name or a YAML path;
-    ``overrides`` are deep-merged into it
-    (``gym.make("bot_env/Scenario3-v0", horizon_steps=10, cost={"kind": "detect_and_hide"})``);
-    ``observation_features`` is None or ``"planner"``.
+    observation_features=None, **overrides)``: a shipped scenario name or a YAML path, with
+    ``overrides`` deep-merged into it (``gym.make("bot_env/Scenario3-v0", horizon_steps=10)``).
 
     ## Version History
 
@@ -209,17 +203,11 @@ class BOTEnv(gym.Env):
         return obs, float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions (bool, shape (n_actions,)) for the next decision (a copy).
-
-        sb3-contrib's MaskablePPO convention.
-        """
+        """Feasible actions (bool, (n_actions,)) for the next decision (a copy; MaskablePPO's)."""
         return self.sim.state.mask[0].copy()
 
     def decision_view(self) -> DecisionView:
-        """What the carrier knows now: the decision keys of the latest ``info`` and its observation.
-
-        For loops that pass no ``info`` (see :mod:`bot_env.envs.decision_view`).
-        """
+        """The latest decision keys and observation (:mod:`bot_env.envs.decision_view`)."""
         if self._view is None:
             raise RuntimeError("decision_view() called before reset()")
         return self._view
@@ -230,11 +218,7 @@ class BOTEnv(gym.Env):
         return self.sim.tma
 
     def privileged(self) -> PrivilegedAccess:
-        """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
-
-        Only the clairvoyant oracle and the evaluation's scoring call it
-        (``tests/agents/test_seam.py``).
-        """
+        """PRIVILEGED: the episode's truth, for the clairvoyant oracle and the scoring only."""
         return PrivilegedAccess(self._truth)
 
     @override
@@ -324,10 +308,7 @@ class BOTEnv(gym.Env):
 class PrivilegedAccess:
     """PRIVILEGED: an env's truth (see :meth:`BOTEnv.privileged`).
 
-    Parameters
-    ----------
-    truth : callable
-        Returns the episode's true target states (N + 1, K, 4) and its recorder.
+    ``truth()`` returns the episode's true target states (N + 1, K, 4) and its recorder.
     """
 
     def __init__(self, truth: Callable[[], tuple[np.ndarray, EpisodeRecorder]]) -> None:

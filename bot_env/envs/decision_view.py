@@ -1,12 +1,10 @@
 """The agent-env seam: what an agent may read of a step, as a :class:`DecisionView`.
 
-An ``info`` has two kinds of keys: the *decision keys* (:data:`DECISION_KEYS`, the carrier's
-own knowledge: its position, the time, the feasible moves, its belief about the targets) and
-the scoring keys (cost, signal excess, counter-detection: computed from the truth, as the
-reward is). :func:`decision_view` keeps only the former, as read-only copies. Loops that pass
-no ``info`` (SB3's ``evaluate_policy``) ask the env: ``env.decision_view()``, which also holds
-the raw ``observation`` (not a ``VecNormalize``-d one); docs/architecture.md lists the ways
-through wrappers and vector envs. A view is picklable and stays read-only after unpickling.
+An ``info`` has *decision keys* (:data:`DECISION_KEYS`, the carrier's own knowledge) and
+scoring keys (computed from the truth, as the reward is). :func:`decision_view` keeps only the
+former, as read-only copies (also after unpickling). Loops that pass no ``info`` ask the env:
+``env.decision_view()`` also holds the raw ``observation``; docs/architecture.md lists the ways
+through wrappers and vector envs.
 """
 
 from __future__ import annotations
@@ -89,8 +87,7 @@ def decision_view(info: Mapping[str, Any], observation: np.ndarray | None = None
     Returns
     -------
     DecisionView
-        Only the keys of :data:`DECISION_KEYS` that ``info`` has (and the observation), arrays
-        as read-only copies.
+        The keys of :data:`DECISION_KEYS` that ``info`` has (and the observation).
     """
     out = {key: info[key] for key in DECISION_KEYS if key in info}
     if observation is not None:

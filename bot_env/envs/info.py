@@ -1,8 +1,7 @@
 """The ``info`` of a reset or step, built once for both envs from the simulator.
 
-:func:`batched_info` gives n episodes' keys with a leading axis; :func:`single_info` one
-episode's, with Python scalars. Decision keys: :meth:`bot_env.sim.core.Simulator.
-decision_keys`; scoring keys: the step's :class:`~bot_env.sim.state.Outcome`.
+:func:`batched_info` gives n episodes' keys with a leading axis (decision keys from the
+simulator, scoring keys from the step's ``Outcome``); :func:`single_info` one episode's.
 """
 
 from __future__ import annotations

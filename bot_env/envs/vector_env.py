@@ -35,8 +35,7 @@ class BOTVectorEnv(VectorEnv):
     Built like :class:`~bot_env.envs.bot_env.BOTEnv`, or by ``gym.make_vec(id, num_envs=N,
     vectorization_mode="vector_entry_point", **overrides)``.
 
-    Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's (with
-    ``observation_features="planner"`` too); ``observation_space`` is ``Box`` of shape
+    Spaces: the ``single_*`` spaces are BOTEnv's; ``observation_space`` is ``Box`` of shape
     (N, obs_dim) (float32) and ``action_space`` ``MultiDiscrete([n_actions] * N)``.
 
     Autoreset: ``AutoresetMode.NEXT_STEP``, as ``SyncVectorEnv``: the step after the one that
@@ -62,18 +61,12 @@ class BOTVectorEnv(VectorEnv):
 
     Parameters
     ----------
-    scenario : str, Path, dict or Scenario
+    scenario, field_cache, observation_features, **overrides
         As for BOTEnv.
     num_envs : int
         Number of episodes N (>= 1).
     render_mode : None
         A vector env does not render (render a BOTEnv of the same seed instead).
-    field_cache : FieldCache, bool or None
-        TL field cache, as for BOTEnv.
-    observation_features : None or "planner"
-        Extra observation entries, as for BOTEnv.
-    **overrides
-        Deep-merged into the scenario, as for BOTEnv.
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -133,12 +126,8 @@ class BOTVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all envs (or those of ``options["reset_mask"]``); see the class docstring.
 
-        Returns
-        -------
-        obs : np.ndarray, float32 (N, obs_dim)
-            The first observation of each reset env (the others' latest observation).
-        info : dict
-            The reset envs' infos, vectorized (masks False for envs not reset).
+        Returns the observations, float32 (N, obs_dim) (the latest one of an env not reset), and
+        the reset envs' infos, vectorized (masks False for the others).
         """
         seeds = self._seed_list(seed)
         idx = self._all if options is None else self._reset_rows(options)
@@ -161,9 +150,8 @@ class BOTVectorEnv(VectorEnv):
 
         Returns
         -------
-        obs : np.ndarray, float32 (N, obs_dim)
-        rewards : np.ndarray, float64 (N,)
-            ``-reward_scale * cost``; 0 for an env that reset.
+        obs, rewards : np.ndarray, float32 (N, obs_dim), float64 (N,)
+            Rewards ``-reward_scale * cost``; 0 for an env that reset.
         terminated, truncated : np.ndarray of bool, (N,)
             ``truncated`` is always False (as BOTEnv).
         info : dict
@@ -194,18 +182,11 @@ class BOTVectorEnv(VectorEnv):
         return self._obs.copy(), rewards, terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions for each env's next decision, bool (N, n_actions) (a copy).
-
-        sb3-contrib's MaskablePPO convention, row i as ``BOTEnv.action_masks()`` of env i.
-        """
+        """Each env's ``BOTEnv.action_masks()``, bool (N, n_actions) (a copy)."""
         return self.sim.state.mask.copy()
 
     def decision_view(self) -> DecisionView:
-        """Every env's decision view, batched: each value with a leading N axis (read-only).
-
-        Row ``i`` (``view.row(i)``, or ``call("decision_view")[i]``) is env i's
-        ``BOTEnv.decision_view()``.
-        """
+        """Every env's decision view, batched (N leading, read-only): ``view.row(i)`` is env i's."""
         if not self._started.all():
             raise RuntimeError("decision_view() called before reset()")
         return DecisionView({**self.sim.decision_keys(self._all), OBSERVATION_KEY: self._obs})
@@ -235,10 +216,8 @@ class BOTVectorEnv(VectorEnv):
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """An attribute of each sub-env, as ``SyncVectorEnv.get_attr`` (a tuple of N values).
 
-        ``np_random`` and ``np_random_seed`` are per env; ``action_space`` and
-        ``observation_space`` are the single-env spaces; any other public attribute of the
-        vector env (``scenario``, ``mission``, ``world``, ``lattice``, ``render_mode``, ...) is
-        shared by all envs. Unknown names raise AttributeError.
+        ``np_random`` and ``np_random_seed`` are per env, the spaces the single env's; any other
+        public attribute (``scenario``, ``mission``, ...) is shared. Unknown: AttributeError.
         """
         n = self.num_envs
         if name in ("np_random", "np_random_seed"):
