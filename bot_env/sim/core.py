@@ -56,13 +56,8 @@ def make_filter_bank(mission: Mission, n: int) -> Any:
         return None
     from bot_env.tma import FilterBank, TargetLaw
 
-    return FilterBank(
-        sc.tma,
-        sc.time_step,
-        [t.model.sigma_eps for t in sc.targets],
-        n,
-        [TargetLaw.from_target(t) for t in sc.targets],
-    )
+    laws = [TargetLaw.from_target(t) for t in sc.targets]
+    return FilterBank(sc.tma, sc.time_step, [t.model.sigma_eps for t in sc.targets], n, laws)
 
 
 class Simulator:
@@ -142,11 +137,9 @@ class Simulator:
         s.controlled[rows] = 0
         if self.tma is not None:
             self.tma.reset(rows)
-        out = self._observe(rows, None, None)
-        if each is not None:
-            each(out)
-        for _ in range(sc.prefix_steps):  # the zero move, whatever the mask
-            self._advance(rows, self._zero_moves[: rows.size], self._any_move)
+        for step in range(sc.prefix_steps + 1):
+            if step:  # the prefix: the zero move, whatever the mask
+                self._advance(rows, self._zero_moves[: rows.size], self._any_move)
             out = self._observe(rows, None, None)
             if each is not None:
                 each(out)
@@ -154,10 +147,7 @@ class Simulator:
         return out
 
     def step(self, rows: np.ndarray, requested: np.ndarray) -> Outcome:
-        """One decision step of episodes ``rows`` with checked action indices (n,).
-
-        An action outside the mask is replaced by the nearest move in it (``Outcome.replaced``).
-        """
+        """A decision step of episodes ``rows``: checked actions (n,), infeasible ones replaced."""
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         requested = np.ascontiguousarray(requested, dtype=np.int64)
         applied = self._advance(rows, requested, self.state.mask)
@@ -225,10 +215,7 @@ class Simulator:
         self._update_masks(rows)
 
     def carrier_velocity(self, rows: np.ndarray) -> np.ndarray:
-        """Carrier velocity (m/s, (n, 2)) now: its last move over the time step.
-
-        At time index 0, the nominal course's first displacement over the time step.
-        """
+        """Carrier velocity (m/s, (n, 2)): its last move (at time 0, the course's first) over dt."""
         s = self.state
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         return velocity_rows(rows, s.t, s.carrier, s.carrier_prev, self._nominal[0, :2], self._dt)
@@ -325,10 +312,7 @@ class Simulator:
         )
 
     def _update_masks(self, rows: np.ndarray) -> None:
-        """The next decision's masks: the feasible moves, else the holding fallback.
-
-        Episodes whose mission has ended accept every move (there is no next decision).
-        """
+        """The next decision's masks: the feasible moves, the holding fallback, or all (ended)."""
         s, sc = self.state, self.scenario
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         ended = s.controlled[rows] >= sc.horizon_steps

@@ -1,20 +1,15 @@
 """Optional observation features: ``observation_features="planner"`` of BOTEnv / BOTVectorEnv.
 
-For every action ``a``, the expected stage cost of the next step if ``a`` is sent now, under
-the carrier's present belief (what ``agents.baselines.Greedy`` minimises; docs/scenarios.md)::
+For every action ``a``, the expected stage cost of the next step if ``a`` is sent now, under the
+carrier's present belief (docs/scenarios.md, "Observation option: planner features")::
 
     feature[a] = mean_s c(p_t + d_t + offset[b(a)], w_{t+1}^s) / 100     (dB / 100)
 
-with ``b(a)`` the move the env applies for ``a``, ``c`` the stage cost and ``w_{t+1}^s = F (m +
-L z0^s) + K sigma_eps eps^s`` (``PLANNER_DRAWS`` of them) draws of the next target state from
-the belief ``(m, P = L L^T)`` (the prior law for a target without a track), with standard
-normals seeded by the scenario's name, never by the episode's generator (docs/scenarios.md).
-
-The Cholesky factor, the mapping and the mean are written out in numba kernels (no BLAS), so
-that a row does not depend on its batch: the vector env's features are N BOTEnvs' bit for bit.
-Bounds ``[0, 5]`` (every stage cost is a sum of non-negative losses, below 140 dB in the
-shipped oceans); a value outside is clipped with the observation's warning. At an episode's
-last observation the mask allows every move.
+with ``b(a)`` the move the env applies for ``a`` and ``w_{t+1}^s = F (m + L z0^s) + K sigma_eps
+eps^s`` (``PLANNER_DRAWS`` draws from normals seeded by the scenario's name). The Cholesky factor,
+the mapping and the mean are numba kernels (no BLAS), so a row does not depend on its batch.
+Bounds ``[0, 5]``: a stage cost is a sum of non-negative losses, below 140 dB in the shipped
+oceans (a value outside is clipped with the observation's warning).
 """
 
 from __future__ import annotations
@@ -57,11 +52,6 @@ def feature_bounds(observation_features: str | None, n_actions: int) -> tuple[np
     if check_observation_features(observation_features) is None:
         return np.zeros(0), np.zeros(0)
     return np.full(n_actions, PLANNER_LOW), np.full(n_actions, PLANNER_HIGH)
-
-
-def draws_seed(scenario_name: str) -> list[int]:
-    """The seed of the common draws of a scenario (fixed: its name's CRC-32)."""
-    return [PLANNER_STREAM, zlib.crc32(scenario_name.encode("utf-8"))]
 
 
 @njit(cache=True)
@@ -192,10 +182,8 @@ class PlannerFeatures:
 
     Parameters
     ----------
-    mission : Mission
-        The scenario's static model (lattice, nominal course, motion models, world).
-    n_draws : int
-        Number of common draws S.
+    mission, n_draws : Mission, int
+        The scenario's static model (lattice, course, motion models, world); the draws S.
 
     Attributes
     ----------
@@ -212,7 +200,7 @@ class PlannerFeatures:
         self.lattice = mission.lattice
         self.n_targets = k = mission.n_targets
         self.n_actions = self.lattice.n_actions
-        rng = np.random.default_rng(draws_seed(sc.name))
+        rng = np.random.default_rng([PLANNER_STREAM, zlib.crc32(sc.name.encode("utf-8"))])
         z = rng.standard_normal((n_draws, k, 6))
         self.z0 = np.ascontiguousarray(z[:, :, :4])
         self.eps = np.ascontiguousarray(z[:, :, 4:])
@@ -235,7 +223,7 @@ class PlannerFeatures:
         self._nominal = mission.nominal
 
     def applied_actions(self, masks: np.ndarray) -> np.ndarray:
-        """The move the env applies for each action under each mask (bool (n, A)): int64 (n, A).
+        """The move applied (int64 (n, A)) for each action under each mask (bool (n, A)).
 
         ``a`` where the mask allows it, else :meth:`ActionLattice.nearest_feasible`'s.
         """
@@ -247,23 +235,18 @@ class PlannerFeatures:
             out[rows] = np.where(sub, out[rows], np.argmin(d, axis=2))
         return out
 
-    def beliefs(
+    def next_xy(
         self, t: np.ndarray, mean: np.ndarray, cov: np.ndarray, known: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The law (n, K, 4), (n, K, 4, 4) each row draws from: its belief, or the prior law.
+    ) -> np.ndarray:
+        """Horizontal positions (m, (n, S, K, 2)) of each row's draws of the next state.
 
-        For times ``t`` (n,) and a belief as :meth:`bot_env.sim.core.Simulator.belief`'s.
+        Drawn at times ``t`` (n,) from the belief (:meth:`bot_env.sim.core.Simulator.belief`),
+        or from the prior law for a target without a track.
         """
         tt = np.minimum(np.asarray(t, dtype=np.int64), self.mission.total_steps)
         m = np.where(known[..., None], mean, self.prior_mean[tt])
         c = np.where(known[..., None, None], cov, self.prior_cov[tt])
-        return np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(c, dtype=float)
-
-    def next_xy(
-        self, t: np.ndarray, mean: np.ndarray, cov: np.ndarray, known: np.ndarray
-    ) -> np.ndarray:
-        """Horizontal positions (m, (n, S, K, 2)) of each row's draws of the next state."""
-        m, c = self.beliefs(t, mean, cov, known)
+        m, c = np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(c, dtype=float)
         return next_target_xy(m, c, self.z0, self.eps, self._f, self._g)
 
     def expected_costs(
@@ -329,7 +312,6 @@ __all__ = [
     "PLANNER_SCALE_DB",
     "PlannerFeatures",
     "check_observation_features",
-    "draws_seed",
     "feature_bounds",
     "make_features",
     "mean_costs_kernel",

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from bot_env.acoustics.kernels import bilinear, cost_term, hide_factor
+from bot_env.acoustics.kernels import hide_factor, state_losses_kernel
 from bot_env.models.carrier import inside_limits
 
 
@@ -46,10 +46,7 @@ def advance_rows(rows, requested, mask, offsets, dist, nominal, t, carrier, carr
 
 @njit(cache=True)
 def mask_rows(rows, carrier, t, nominal, offsets, lo, hi, mask, none):
-    """The next decision's feasible moves of each episode, in place; ``none`` where none is.
-
-    A move is feasible when the end of the step, ``(p + d_t) + a``, is inside the limits.
-    """
+    """The feasible moves, ``(p + d_t) + a`` inside the limits, in place; ``none`` where none is."""
     last = nominal.shape[0] - 1
     for j in range(rows.shape[0]):
         i = rows[j]
@@ -67,10 +64,7 @@ def mask_rows(rows, carrier, t, nominal, offsets, lo, hi, mask, none):
 
 @njit(cache=True)
 def velocity_rows(rows, t, carrier, carrier_prev, first, dt):
-    """Carrier velocities (n, 2) (m/s): the last move over ``dt``.
-
-    At time index 0, ``first / dt`` (``first``: the nominal course's first displacement).
-    """
+    """Carrier velocities (n, 2) (m/s): the last move over ``dt`` (``first / dt`` at time 0)."""
     out = np.empty((rows.shape[0], 2))
     for j in range(rows.shape[0]):
         i = rows[j]
@@ -86,36 +80,25 @@ def velocity_rows(rows, t, carrier, carrier_prev, first, dt):
 def losses_rows(
     rows, t, carrier, targets, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
 ):
-    """``C^W``, ``C^S``, the hide factor (n, K) and the cost (n,) of the episodes now.
-
-    The lookup and cost of :func:`bot_env.acoustics.kernels.state_losses_kernel`; also False
-    when a position is not finite.
-    """
+    """:func:`~bot_env.acoustics.kernels.state_losses_kernel` of the episodes now, hide factors."""
     n, k_n = rows.shape[0], targets.shape[2]
-    dr, dz, max_range, max_depth = grid[0], grid[1], grid[2], grid[3]
-    cw = np.empty((n, k_n))
-    cs = np.empty((n, k_n))
-    factor = np.ones((n, k_n))
-    cost = np.empty(n)
-    finite = True
+    here = np.empty((n, 3))
+    target_xy = np.empty((n, k_n, 2))
     for j in range(n):
         i = rows[j]
-        tt = t[i]
-        cx, cy, z = carrier[i, 0], carrier[i, 1], carrier[i, 2]
-        total = 0.0
+        for c in range(3):
+            here[j, c] = carrier[i, c]
         for k in range(k_n):
-            r = math.hypot(targets[i, tt, k, 0] - cx, targets[i, tt, k, 2] - cy)
-            if not (math.isfinite(r) and math.isfinite(z)):
-                finite = False
-                r, z = 0.0, 0.0
-            w = bilinear(cw_values, k, r, z, dr, dz, max_range, max_depth, cw_alpha)
-            s = bilinear(cs_values, k, r, z, dr, dz, max_range, max_depth, cs_alpha)
-            cw[j, k] = w
-            cs[j, k] = s
-            if hide[0] > 0.0:
-                factor[j, k] = hide_factor(s, hide)
-            total += cost_term(weights[k], w, s, hide)
-        cost[j] = total
+            target_xy[j, k, 0] = targets[i, t[i], k, 0]
+            target_xy[j, k, 1] = targets[i, t[i], k, 2]
+    cw, cs, cost, finite = state_losses_kernel(
+        here, target_xy, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
+    )
+    factor = np.ones((n, k_n))
+    if hide[0] > 0.0:
+        for j in range(n):
+            for k in range(k_n):
+                factor[j, k] = hide_factor(cs[j, k], hide)
     return cw, cs, factor, cost, finite
 
 
@@ -157,14 +140,10 @@ def estimates_rows(rows, initialized, mean, cov):
                     cov4[j, k, a, a] = 1.0
                 continue
             known[j, k] = True
-            for a in range(d):
-                mean5[j, k, a] = mean[i, k, a]
-                for b in range(d):
-                    cov5[j, k, a, b] = cov[i, k, a, b]
-            for a in range(4):
-                mean4[j, k, a] = mean[i, k, a]
-                for b in range(4):
-                    cov4[j, k, a, b] = cov[i, k, a, b]
+            mean5[j, k] = mean[i, k]
+            cov5[j, k] = cov[i, k]
+            mean4[j, k] = mean[i, k, :4]
+            cov4[j, k] = cov[i, k, :4, :4]
     return mean4, cov4, known, mean5, cov5
 
 

@@ -26,10 +26,9 @@ TARGET_ENTRIES = 9
 def observation_space(
     n_targets: int, observation_features: str | None = None, n_actions: int = 0
 ) -> spaces.Box:
-    """The observation space of an env with ``n_targets`` targets.
+    """The observation space of an env with ``n_targets`` targets (and ``n_actions`` features).
 
-    With ``observation_features="planner"`` the ``n_actions`` planner features follow, each in
-    ``[PLANNER_LOW, PLANNER_HIGH]`` (:mod:`bot_env.sim.features`).
+    With ``observation_features="planner"``, each feature in ``[PLANNER_LOW, PLANNER_HIGH]``.
     """
     f_low, f_high = feature_bounds(observation_features, n_actions)
     low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets), f_low])
@@ -56,20 +55,16 @@ def observation_rows(
 
     Parameters
     ----------
-    rows : np.ndarray of int64, shape (n,)
-        The episodes.
+    rows, horizon : np.ndarray of int64 (n,), int
+        The episodes; the controlled steps of a mission.
     t, controlled, carrier : np.ndarray, shapes (N,), (N,), (N, 3)
         Every episode's :class:`~bot_env.sim.state.EpisodeArrays` entries.
-    horizon : int
-        Controlled steps of a mission.
-    carrier_v : np.ndarray, shape (n, 2)
-        The episodes' carrier velocities (m/s).
+    carrier_v, target_depth : np.ndarray, shapes (n, 2), (K,)
+        The episodes' carrier velocities (m/s); each target's depth (m).
     sin_heading, cos_heading : np.ndarray, shape (T + 1,)
         Of the nominal heading at every time index.
     mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)
         The episodes' belief (:class:`~bot_env.sim.state.Belief`).
-    target_depth : np.ndarray, shape (K,)
-        Each target's depth (m).
     """
     n, k_n = mean.shape[0], mean.shape[1]
     out = np.zeros((n, 4 + TARGET_ENTRIES * k_n))

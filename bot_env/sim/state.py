@@ -42,16 +42,11 @@ class TargetLaws:
     @classmethod
     def from_targets(cls, targets: Sequence) -> TargetLaws:
         """From the scenario's targets (:class:`bot_env.scenario.TargetConfig`)."""
-        means, vecs, scales = [], [], []
-        for tgt in targets:
-            vals, v = np.linalg.eigh(np.asarray(tgt.initial_cov, dtype=float))
-            means.append(np.asarray(tgt.initial_mean, dtype=float))
-            vecs.append(v)
-            scales.append(np.sqrt(np.clip(vals, 0, None)))
+        eig = [np.linalg.eigh(np.asarray(t.initial_cov, dtype=float)) for t in targets]
         return cls(
-            mean=np.stack(means),
-            vecs=np.ascontiguousarray(np.stack(vecs)),
-            scale=np.stack(scales),
+            mean=np.stack([np.asarray(t.initial_mean, dtype=float) for t in targets]),
+            vecs=np.ascontiguousarray(np.stack([v for _, v in eig])),
+            scale=np.stack([np.sqrt(np.clip(w, 0, None)) for w, _ in eig]),
             transition=np.stack([t.model.transition for t in targets]),
             gain=np.stack([t.model.noise_gain * t.model.sigma_eps for t in targets]),
         )
@@ -248,11 +243,4 @@ class Belief:
     tma_initialized: np.ndarray | None = None
 
 
-__all__ = [
-    "Belief",
-    "EpisodeArrays",
-    "EpisodeDraws",
-    "Outcome",
-    "TargetLaws",
-    "initial_states",
-]
+__all__ = ["Belief", "EpisodeArrays", "EpisodeDraws", "Outcome", "TargetLaws", "initial_states"]
