@@ -1,9 +1,7 @@
 """Onboard target-motion analysis: Unscented Kalman filters on bearings and Doppler.
 
-``FilterBank`` runs the TMA of many episodes at once (the envs' filter); ``TargetTracker`` is
-one target's filter as an object; ``TMAConfig`` holds their settings (the ``tma:`` block of a
-scenario). The run-time kernel is numba's (:mod:`bot_env.tma.ukf_kernel`); filterpy's UKF is
-the reference (:mod:`bot_env.tma.ukf_filterpy`, ``tma.kernel: filterpy``).
+``FilterBank`` runs the TMA of many episodes at once (the envs' filter), ``TargetTracker`` one
+target's; ``TMAConfig`` holds their settings (a scenario's ``tma:`` block).
 """
 
 from bot_env.models.measurement import measurement_function

@@ -57,15 +57,12 @@ def _rows(filters: Any) -> np.ndarray:
 @njit(cache=True)
 def store_rows(rows, x_new, p_new, x, p, good_x, good_p):
     """``x[rows] = good_x[rows] = x_new`` and likewise for the covariances (in place)."""
-    n = x.shape[1]
     for j in range(rows.shape[0]):
         f = rows[j]
-        for a in range(n):
-            x[f, a] = x_new[j, a]
-            good_x[f, a] = x_new[j, a]
-            for b in range(n):
-                p[f, a, b] = p_new[j, a, b]
-                good_p[f, a, b] = p_new[j, a, b]
+        x[f] = x_new[j]
+        good_x[f] = x_new[j]
+        p[f] = p_new[j]
+        good_p[f] = p_new[j]
 
 
 @njit(cache=True)
@@ -248,14 +245,13 @@ class FilterBank:
         ----------
         filters : array_like of int, shape (m,)
             Flat filter rows (see :meth:`filter_index`).
-        carrier_xy : np.ndarray, shape (m, 2)
-            Carrier position (m) at the measurement.
+        carrier_xy, carrier_vxy : np.ndarray, shape (m, 2) (the velocity optional)
+            Carrier position (m) and velocity (m/s) at the measurement; with the velocity, the
+            measurements join the re-initialisation window.
         bearing, frequency : np.ndarray, shape (m,)
             The measurements (rad clockwise from north, Hz).
         steps : np.ndarray of int, shape (m,), optional
             Time steps since the target law's time 0 (default 0), for ``"auto"`` priors.
-        carrier_vxy : np.ndarray, shape (m, 2), optional
-            Carrier velocity (m/s): with it the measurements join the re-initialisation window.
         """
         rows = _rows(filters)
         cxy = np.asarray(carrier_xy, dtype=float).reshape(rows.size, 2)
@@ -492,15 +488,9 @@ class FilterBank:
         z, c, k = self._buf_z[g, -n:].copy(), self._buf_c[g, -n:].copy(), self._buf_k[g, -n:].copy()
         r0, sr = range_prior(cfg, law, step, c[-1, :2])
         v = velocity_prior(cfg, law, step)
+        v_fit = v if cfg.auto_velocity else None
         fit = fit_window(
-            cfg,
-            self.dt,
-            z,
-            c,
-            k,
-            (r0, sr),
-            guess=self._x[g].copy(),
-            velocity_prior=v if cfg.auto_velocity else None,
+            cfg, self.dt, z, c, k, (r0, sr), guess=self._x[g].copy(), velocity_prior=v_fit
         )
         if fit is not None and has_sigma_points(fit.cov, self.lam):
             x, p = fit.mean, fit.cov

@@ -12,8 +12,7 @@ from bot_env.models.measurement import NOMINAL_SOUND_SPEED
 from bot_env.validation import ConfigError, as_choice, as_float, as_int, check_keys, fail
 
 KERNELS = ("numba", "filterpy")
-#: the value of ``prior_range_m`` / ``prior_range_std_m`` / ``prior_velocity`` that takes them
-#: from the target law
+#: the value of a prior setting that takes it from the target law
 AUTO = "auto"
 #: the fields that accept :data:`AUTO` or a number
 AUTO_FIELDS = ("prior_range_m", "prior_range_std_m")

@@ -26,10 +26,7 @@ Array = np.ndarray
 
 
 def filter_process_noise(config: TMAConfig, sigma_eps: float | None) -> float:
-    """The filter's acceleration noise (m/s^2): ``config.sigma_eps`` if set, else ``sigma_eps``.
-
-    Raises ConfigError when neither is given.
-    """
+    """The filter's process noise (m/s^2): ``config.sigma_eps``, else ``sigma_eps``, or raise."""
     sigma = config.sigma_eps if config.sigma_eps is not None else sigma_eps
     if sigma is None:
         raise ConfigError(

@@ -85,12 +85,9 @@ def pcrlb_recursion(
     np.ndarray, shape (T, n, n)
         The bound at each step (entry 0 is ``p0``), in the units of the state squared.
     """
-    p0 = np.asarray(p0, dtype=float)
-    f = np.asarray(transition, dtype=float)
-    q = np.asarray(q, dtype=float)
-    h_all = np.asarray(jacobians, dtype=float)
-    r = np.asarray(r, dtype=float)
-    pd = np.asarray(pd, dtype=float)
+    p0, f, q, h_all, r, pd = (
+        np.asarray(a, dtype=float) for a in (p0, transition, q, jacobians, r, pd)
+    )
     steps = h_all.shape[0]
     if pd.shape != (steps,) or np.any(pd < 0.0) or np.any(pd > 1.0):
         raise ValueError(f"pd: expected {steps} probabilities in [0, 1], got {pd!r}")

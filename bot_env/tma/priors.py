@@ -52,10 +52,7 @@ class TargetLaw:
         )
 
     def moments_at(self, step: int) -> tuple[Array, Array]:
-        """Mean (4,) and covariance (4, 4) of the state after ``step`` steps (read-only, cached).
-
-        The exact moments of the NCV law (:meth:`NCVTargetModel.moments`).
-        """
+        """Mean (4,) and covariance (4, 4) of the state after ``step`` steps (read-only; cached)."""
         cache: dict[int, tuple[Array, Array]] = self.__dict__.setdefault("_moments", {})
         step = int(step)
         if step not in cache:
@@ -105,9 +102,6 @@ def check_law(config: TMAConfig, law: TargetLaw | None) -> None:
             "m^2/s^2); allowed: initial_std > 0 in vx and vy, or 'zero' (0 +- "
             "prior_speed_std_mps)"
         )
-    if not config.auto_range:
-        law.__dict__.setdefault("_checked", set()).add(config)
-        return
     pos_cov = law.cov[np.ix_([0, 2], [0, 2])]
     if config.prior_range_std_m == AUTO and not np.linalg.eigvalsh(pos_cov).min() > 0.0:
         raise ConfigError(

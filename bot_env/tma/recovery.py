@@ -66,7 +66,6 @@ def _velocity_whitening(velocity_prior: tuple[Array, Array] | None) -> tuple[Arr
     """The velocity prior's mean (2,) and whitening ``L^-1`` (2, 2); None for diag(1 / sv)."""
     if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
         return np.zeros(2), None
-    # whitening L^-1, C = L L^T
     v_mean = np.asarray(velocity_prior[0], dtype=float).reshape(2)
     chol = np.linalg.cholesky(np.asarray(velocity_prior[1], dtype=float).reshape(2, 2))
     return v_mean, np.linalg.inv(chol)
@@ -81,10 +80,7 @@ def _objective(
     v_mean: Array,
     v_white: Array | None,
 ) -> tuple[Callable[[Array], Array], Callable[[Array], Array]]:
-    """The normalised residuals (2 n + 4,) of a state (5,) and their Jacobian (2 n + 4, 5).
-
-    (bearing, frequency) per measurement, oldest first, then the prior's 4 terms.
-    """
+    """The normalised residuals (2 n + 4,) of a state (5,), measurements first; their Jacobian."""
     n = z.shape[0]
     sb = math.radians(config.bearing_std_deg)
     sf = config.frequency_std_hz
@@ -128,10 +124,7 @@ def _objective(
 
 
 def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | None) -> list[Array]:
-    """Starts (5,) at ranges ``r0`` and :data:`START_RANGES` along the latest bearing.
-
-    Each with the prior's velocity and the (finite) guess's, then the guess itself.
-    """
+    """Starts (5,) along the latest bearing (the prior's and the guess's velocity), the guess."""
     f_last = float(z[-1, 1])
     starts = []
     along = np.array([math.sin(z[-1, 0]), math.cos(z[-1, 0])])

@@ -33,9 +33,8 @@ def repair_covariance(p: Array, floor: float = REPAIR_EIGEN_FLOOR) -> Array | No
 
     Parameters
     ----------
-    p : np.ndarray, shape (n, n)
-    floor : float
-        Relative eigenvalue floor (dimensionless).
+    p, floor : np.ndarray (n, n), float
+        The covariance and the relative eigenvalue floor (dimensionless).
 
     Returns
     -------

@@ -28,8 +28,7 @@ class TargetTracker:
     config, dt : TMAConfig (defaults if None), float
         The filter's settings and the time step of :meth:`predict` (s).
     sigma_eps : float, optional
-        Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
-        is None (the default).
+        The target's acceleration noise (m/s^2), used when ``config.sigma_eps`` is None.
     law : TargetLaw, optional
         The target's initial law (the mission brief); required by ``"auto"`` priors.
 
@@ -90,14 +89,13 @@ class TargetTracker:
 
         Parameters
         ----------
-        carrier_xy : array_like, shape (2,)
-            Carrier position (m) at the time of the measurement.
+        carrier_xy, carrier_vxy : array_like, shape (2,) (the velocity optional)
+            Carrier position (m) and velocity (m/s) at the measurement; with the velocity, the
+            measurement joins the re-initialisation window.
         bearing, frequency : float
             Measured bearing (rad, clockwise from north) and frequency (Hz).
         step : int
             Time steps since the target law's time 0 (where ``"auto"`` priors take the law).
-        carrier_vxy : array_like, shape (2,), optional
-            Carrier velocity (m/s); with it the measurement joins the re-initialisation window.
         """
         cxy = _finite_vector(carrier_xy, 2, "carrier_xy")
         b, f = _finite_measurement(bearing, frequency)

@@ -65,10 +65,8 @@ class FilterpyUKF:
 
     Parameters
     ----------
-    config : TMAConfig
-        Sigma-point parameters and sound speed.
-    dt : float
-        Time step of a predict (s).
+    config, dt : TMAConfig, float
+        Sigma-point parameters and sound speed; the time step of a predict (s).
     transition, q, r_cov, lam
         As for :class:`bot_env.tma.ukf_kernel.NumbaUKF`.
     """

@@ -85,8 +85,7 @@ def _sigma_points(
     n = x.shape[0]
     if not _scaled_factor(p, lam, scaled, u):
         return False
-    for j in range(n):
-        sig[0, j] = x[j]
+    sig[0] = x
     for k in range(n):
         for j in range(n):
             sig[k + 1, j] = x[j] + u[k, j]
@@ -193,15 +192,11 @@ def predict_rows(
                     acc += transition[r, c] * sig[i, c]
                 sf[i, r] = acc
         xm = x_out[j]
-        for r in range(n):
-            xm[r] = 0.0
+        xm[:] = 0.0
         for i in range(m):
             for r in range(n):
                 xm[r] += wm[i] * sf[i, r]
-        qf = q[q_index[rows[j]]]
-        for r in range(n):
-            for c in range(n):
-                pn[r, c] = qf[r, c]
+        pn[:, :] = q[q_index[rows[j]]]
         for i in range(m):
             for r in range(n):
                 dr = sf[i, r] - xm[r]
@@ -229,12 +224,8 @@ def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_
         f_mean += wm[i] * sh[i, 1]
     zp0 = wrap(math.atan2(s_sin, s_cos))
     zp1 = f_mean
-    for a in range(2):
-        for b in range(2):
-            s_cov[a, b] = r_cov[a, b]
-    for a in range(n):
-        pxz[a, 0] = 0.0
-        pxz[a, 1] = 0.0
+    s_cov[:, :] = r_cov
+    pxz[:, :] = 0.0
     for i in range(m):
         dz[0] = wrap(sh[i, 0] - zp0)
         dz[1] = sh[i, 1] - zp1
@@ -258,10 +249,8 @@ def _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn):
     for a in range(2):
         for b in range(n):
             skt[a, b] = s_cov[a, 0] * gain[b, 0] + s_cov[a, 1] * gain[b, 1]
-    for a in range(n):
-        xn[a] = xf[a]
-        for b in range(n):
-            pn[a, b] = pf[a, b]
+    xn[:] = xf
+    pn[:, :] = pf
     for a in range(n):
         xn[a] += gain[a, 0] * y0 + gain[a, 1] * y1
         for b in range(n):
