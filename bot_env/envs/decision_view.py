@@ -83,11 +83,6 @@ def decision_view(info: Mapping[str, Any], observation: np.ndarray | None = None
         An ``info`` dict returned by ``BOTEnv.reset`` or ``BOTEnv.step`` (or a view).
     observation : np.ndarray, optional
         The observation returned with it, kept under :data:`OBSERVATION_KEY`.
-
-    Returns
-    -------
-    DecisionView
-        The keys of :data:`DECISION_KEYS` that ``info`` has (and the observation).
     """
     out = {key: info[key] for key in DECISION_KEYS if key in info}
     if observation is not None:

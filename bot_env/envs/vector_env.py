@@ -102,7 +102,6 @@ class BOTVectorEnv(VectorEnv):
         self.single_observation_space = self.sim.observation_space
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        self._n_actions = self.lattice.n_actions
         self._obs = np.zeros((n, int(self.single_observation_space.shape[0])), dtype=np.float32)
         self._autoreset = np.zeros(n, dtype=bool)
         self._started = np.zeros(n, dtype=bool)
@@ -348,7 +347,7 @@ class BOTVectorEnv(VectorEnv):
 
     def _check_actions(self, actions: Any) -> np.ndarray:
         """``actions`` as int64 (N,), or a ConfigError naming the bad entry."""
-        n, a_max = self.num_envs, self._n_actions - 1
+        n, a_max = self.num_envs, self.lattice.n_actions - 1
         a = np.asarray(actions)
         if a.shape != (n,):
             raise fail(

@@ -114,9 +114,6 @@ class Simulator:
         )
         self._zero_moves = np.full(self.n, self.lattice.zero_action, dtype=np.int64)
         self._any_move = np.ones((self.n, self.lattice.n_actions), dtype=bool)
-        self._box = mission.limits.box
-        self._obs_low = self.observation_space.low
-        self._obs_high = self.observation_space.high
 
     def reset(
         self, rows: np.ndarray, rngs: Sequence[np.random.Generator], each: Observer | None = None
@@ -271,7 +268,7 @@ class Simulator:
             t = s.t[rows]
             feats = self.features.features(s.carrier[rows], t, s.mask[rows], mean, cov, known)
             base = np.concatenate([base, feats], axis=1)
-        obs, bad = clip_rows(base, self._obs_low, self._obs_high)
+        obs, bad = clip_rows(base, self.observation_space.low, self.observation_space.high)
         return obs, np.flatnonzero(bad).tolist() if bad.any() else []
 
     def decision_keys(self, rows: np.ndarray, belief: Belief | None = None) -> dict[str, Any]:
@@ -322,7 +319,7 @@ class Simulator:
             s.no_feasible_move[rows[ended]] = False
         if not live.size:
             return
-        lo, hi = self._box
+        lo, hi = self.mission.limits.box
         mask_rows(
             live, s.carrier, s.t, self._nominal, self._offsets, lo, hi, s.mask, s.no_feasible_move
         )
