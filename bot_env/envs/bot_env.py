@@ -20,7 +20,7 @@ from bot_env.scenario import Scenario, load_scenario
 from bot_env.sim.core import Simulator
 from bot_env.sim.features import check_observation_features
 from bot_env.sim.observation import observation_space
-from bot_env.sim.outcome import Belief, Outcome
+from bot_env.sim.state import Belief, Outcome
 from bot_env.world import World
 
 ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of its simulator
@@ -46,39 +46,28 @@ class BOTEnv(gym.Env):
 
     ## Description
 
-    A submarine (the *carrier*) hears one or more targets through passive sonar: every
-    decision step (``time_step``, 60 s) it measures, for each target it detects, a bearing and
-    the Doppler-shifted frequency of the target's tonal. It chooses a move from a lattice
-    ``A = {(i1 D1, i2 D2, i3 D3)}`` added to the displacement of its nominal course, so as to
-    hear the targets well (low transmission loss ``C^W`` from target to carrier) and, in
-    scenario 4, to stay hard to hear (high loss ``C^S`` from carrier to target). Losses come
-    from PyRAM parabolic-equation fields of a real ocean (``bot_env.acoustics``). Targets move
-    by the nearly-constant-velocity model of the paper; in scenarios 3-4 their state is known
-    only through an onboard UKF (target motion analysis, TMA). This is the problem of Zhang,
-    de Saporta, Dufour, Laneuville & Negre, *Quantization and stochastic control of
-    trajectories of underwater vehicle in bearings-only tracking*.
+    A submarine (the *carrier*) hears targets through passive sonar: every decision step
+    (``time_step``, 60 s) it measures a bearing and the Doppler-shifted frequency of each
+    detected target's tonal. It adds a move from a lattice ``A = {(i1 D1, i2 D2, i3 D3)}`` to
+    its nominal course, so as to hear the targets well (low transmission loss ``C^W``, from
+    PyRAM fields of a real ocean) and, in scenario 4, to stay hard to hear (high ``C^S``).
+    Targets move by the nearly-constant-velocity model; in scenarios 3-4 their state is known
+    only through an onboard UKF (TMA). The problem of Zhang, de Saporta, Dufour, Laneuville &
+    Negre, *Quantization and stochastic control of trajectories of underwater vehicle in
+    bearings-only tracking*.
 
     ## Action Space
 
     ``Discrete(n)``: index into the lattice (``lattice.index_to_offset(k)`` gives the move in
-    m; index ``n // 2`` is no move). Feasible moves keep the carrier below the surface margin,
-    above the sea floor less the bottom margin and the maximum operating depth, and inside the
+    m; ``n // 2`` is no move). Feasible moves keep the carrier inside the depth limits and the
     area: ``info["action_mask"]`` and :meth:`action_masks` give them for the next decision.
     An infeasible action is replaced by the nearest feasible move, flagged in
     ``info["action_replaced"]`` and warned about once.
 
-    No feasible move. Loading checks that the nominal course (every move zero) stays inside
-    the area for the whole mission, so on the nominal track the zero move is always
-    feasible. The carrier's own moves may still take it where the nominal course pushes it
-    out faster than the lattice can hold it back (moves east along the area's east edge, then
-    a scripted turn to the east), or a hand-built :class:`~bot_env.scenario.Scenario` may skip
-    the check. The env then never raises: it holds course. The mask in
-    ``info["action_mask"]`` (and :meth:`action_masks`) holds the moves that end the step
-    closest to the operating limits (:meth:`bot_env.mission.Mission.holding_moves`; all exact
-    ties, so with a depth-only lattice every depth in the depth band),
-    ``info["no_feasible_move"]`` is True, and a ``RuntimeWarning``
-    is shown once per episode. A move outside that mask is replaced by the nearest one in it,
-    as any infeasible action is. ``info["no_feasible_move"]`` is False otherwise.
+    No feasible move (the nominal course pushes the carrier out faster than the lattice can
+    hold it back): the env never raises, it holds course with the moves that end the step
+    closest to the limits (:meth:`bot_env.mission.Mission.holding_moves`), sets
+    ``info["no_feasible_move"]`` and warns once per episode.
 
     An action must be an integer index (a Python or NumPy integer, or an integer-valued
     number or one-element array): ``2.7`` or ``True`` is an error, never truncated.
@@ -103,24 +92,16 @@ class BOTEnv(gym.Env):
     With ``state_source: true`` (scenarios 1-2) the target entries are the true state (std
     1 m, correlation 0); with ``tma`` (scenarios 3-4) they are the TMA mean and covariance.
 
-    With ``observation_features="planner"`` the observation has ``n_actions`` more entries,
-    ``4 + 9 K + a`` for action ``a``: the expected stage cost (dB / 100, bounds [0, 5]) of the
-    next step after sending ``a`` (the nearest feasible move if ``a`` is masked), under the
-    present belief, averaged over 16 fixed draws of the next target state
-    (:mod:`bot_env.sim.features`). The first ``4 + 9 K`` entries, the rewards and the
-    episode's random stream are those of the default observation, bit for bit.
+    With ``observation_features="planner"``, ``n_actions`` more entries: entry ``4 + 9 K + a``
+    is the expected stage cost (dB / 100, bounds [0, 5]) of the next step after sending ``a``
+    (:mod:`bot_env.sim.features`); the rest of the episode is the same, bit for bit.
 
     ## Info
 
-    The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``) are the carrier's own
-    knowledge: ``action_mask`` (a copy), ``carrier_position``, ``time_index``,
-    ``steps_remaining``, ``detected``, the belief ``belief_mean`` (K, 4), ``belief_cov``
-    (K, 4, 4), ``belief_known`` (K,) and, with TMA, ``tma_mean`` (K, 5: x, vx, y, vy and the
-    tonal's rest frequency f0 in Hz), ``tma_cov``, ``tma_initialized``. The scoring keys -
-    ``cost``, ``cost_terms``, ``signal_excess``, ``counter_signal_excess``,
-    ``counter_detected`` - come from the true state, as the reward does. The true target
-    states themselves are never in ``info``: ``env.privileged()`` gives them (the clairvoyant
-    oracle's bound and the evaluation's scores use it; no fair agent may).
+    The *decision keys* (``bot_env.envs.decision_view.DECISION_KEYS``: the carrier's own
+    knowledge; with TMA ``tma_mean`` (K, 5) is x, vx, y, vy and the rest frequency f0 in Hz) and
+    the scoring keys (``cost``, ``cost_terms``, ... from the truth, as the reward); the true
+    target states only through ``env.privileged()`` (docs/method.md, "The seam").
 
     ## Rewards
 
@@ -131,31 +112,24 @@ class BOTEnv(gym.Env):
     ## Starting State
 
     The carrier starts at ``carrier.position``; each target at a draw from
-    ``N(initial_mean, initial_cov)``. In scenarios with ``prefix_steps`` (scenario 3-4: 22
-    min of filtering only, with two scripted turns), that prefix runs inside ``reset``, so
-    the first decision is the first controllable step. All randomness of the episode (target
-    noise, measurement noise, detection draws) is drawn at ``reset`` from ``self.np_random``:
-    the seed fixes the episode whatever the actions.
+    ``N(initial_mean, initial_cov)``. A filtering-only prefix (``prefix_steps``, scenarios 3-4)
+    runs inside ``reset``. All randomness of the episode is drawn at ``reset`` from
+    ``self.np_random``: the seed fixes the episode whatever the actions.
 
     ## Episode End
 
-    The mission lasts ``horizon_steps`` controlled steps; after the last one ``terminated``
-    is True (the remaining-time observation reaches 0). The env never truncates, and the
-    registered ids add no ``TimeLimit``, so an overridden ``horizon_steps`` is honoured.
+    After ``horizon_steps`` controlled steps ``terminated`` is True. The env never truncates
+    (the registered ids add no ``TimeLimit``, so an overridden ``horizon_steps`` is honoured).
 
     ## Arguments
 
     ``BOTEnv(scenario="scenario1", render_mode=None, field_cache=None,
-    observation_features=None, **overrides)``: ``scenario`` is a shipped name or a YAML path;
-    ``overrides`` are deep-merged into it
-    (``gym.make("bot_env/Scenario3-v0", horizon_steps=10, cost={"kind": "detect_and_hide"})``);
-    ``observation_features`` is None (the observation above) or ``"planner"`` (the planner
-    features appended: ``gym.make(id, observation_features="planner")``).
+    observation_features=None, **overrides)``: a shipped scenario name or a YAML path, with
+    ``overrides`` deep-merged into it (``gym.make("bot_env/Scenario3-v0", horizon_steps=10)``).
 
     ## Version History
 
-    * v0: initial version (no ``TimeLimit`` since the house refactor: the env always
-      terminated itself; the true target states left ``info`` for ``env.privileged()``).
+    * v0: initial version.
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012
@@ -191,7 +165,6 @@ class BOTEnv(gym.Env):
         self._recorder: EpisodeRecorder | None = None
         self._view: DecisionView | None = None  # the latest step's, copied when it is made
 
-    # ------------------------------------------------------------------ API
     @override
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -230,39 +203,22 @@ class BOTEnv(gym.Env):
         return obs, float(reward), terminated, False, info
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions (bool, shape (n_actions,)) for the next decision (a copy).
-
-        sb3-contrib's MaskablePPO convention.
-        """
+        """Feasible actions (bool, (n_actions,)) for the next decision (a copy; MaskablePPO's)."""
         return self.sim.state.mask[0].copy()
 
     def decision_view(self) -> DecisionView:
-        """What the carrier knows now: the decision keys of the latest ``info`` and its observation.
-
-        The agent-env seam for loops that pass no ``info`` (SB3's ``evaluate_policy``): a
-        model-based agent reaches it through wrappers (``env.get_wrapper_attr``) and SB3's
-        vector envs (``env_method("decision_view")``); see :mod:`bot_env.envs.decision_view`.
-        Read-only copies, the raw observation under ``"observation"``.
-        """
+        """The latest decision keys and observation (:mod:`bot_env.envs.decision_view`)."""
         if self._view is None:
             raise RuntimeError("decision_view() called before reset()")
         return self._view
 
     @property
     def tma(self) -> Any:
-        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None).
-
-        None without TMA. The carrier's own estimate, not the truth.
-        """
+        """The onboard TMA, a :class:`~bot_env.tma.bank.FilterBank` of one episode (or None)."""
         return self.sim.tma
 
     def privileged(self) -> PrivilegedAccess:
-        """PRIVILEGED: the episode's truth, for bounds and scores, never for a fair decision.
-
-        The one way to the true target states: the clairvoyant oracle (which bounds what any
-        causal policy can achieve) plans on them, and the evaluation scores an episode with
-        its record after it ran. No other agent calls it (``tests/agents/test_seam.py``).
-        """
+        """PRIVILEGED: the episode's truth, for the clairvoyant oracle and the scoring only."""
         return PrivilegedAccess(self._truth)
 
     @override
@@ -274,7 +230,6 @@ class BOTEnv(gym.Env):
 
         return render_frame(self.privileged().episode_record(), self.world)
 
-    # ------------------------------------------------------------ internals
     def _truth(self) -> tuple[np.ndarray, EpisodeRecorder]:
         """The true target states (N + 1, K, 4) (a view) and the record (privileged)."""
         if self._recorder is None:
@@ -353,10 +308,7 @@ class BOTEnv(gym.Env):
 class PrivilegedAccess:
     """PRIVILEGED: an env's truth (see :meth:`BOTEnv.privileged`).
 
-    Parameters
-    ----------
-    truth : callable
-        Returns the episode's true target states (N + 1, K, 4) and its recorder.
+    ``truth()`` returns the episode's true target states (N + 1, K, 4) and its recorder.
     """
 
     def __init__(self, truth: Callable[[], tuple[np.ndarray, EpisodeRecorder]]) -> None:

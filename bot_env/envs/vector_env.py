@@ -1,15 +1,8 @@
 """N episodes of one scenario in lockstep, behind Gymnasium's ``VectorEnv``: :class:`BOTVectorEnv`.
 
-``gym.make_vec("bot_env/Scenario3-v0", num_envs=256, vectorization_mode="vector_entry_point")``
-(or ``BOTVectorEnv("scenario3", num_envs=256)``) steps 256 episodes with one call per quantity:
-the simulation core (:class:`bot_env.sim.core.Simulator`) holds them as arrays. This module is
-only Gymnasium's vector layer over it - seeding, NEXT_STEP autoreset, action checks, spaces,
-batched infos with ``_key`` masks, ``call``/``get_attr`` - and has no physics of its own.
-
-Episode ``i`` is the episode ``BOTEnv.reset(seed=seed_i)`` would produce, by construction: the
-single env is the same simulator with one episode, each episode is computed apart from the
-others, and env i's draws come from its own generator in the same order
-(``tests/bot_env/envs/test_vector_env.py``).
+Gymnasium's vector layer (seeding, NEXT_STEP autoreset, action checks, spaces, batched infos,
+``call``/``get_attr``) over the simulation core (:class:`bot_env.sim.core.Simulator`) of N
+episodes; no physics of its own. Episode ``i`` is ``BOTEnv.reset(seed=seed_i)``'s, bit for bit.
 """
 
 from __future__ import annotations
@@ -32,72 +25,48 @@ from bot_env.envs.info import batched_info
 from bot_env.scenario import Scenario
 from bot_env.sim.core import Simulator
 from bot_env.sim.features import check_observation_features
-from bot_env.sim.outcome import Outcome
+from bot_env.sim.state import Outcome
 from bot_env.validation import as_int, fail
 
 
 class BOTVectorEnv(VectorEnv):
     """``num_envs`` episodes of one BOT scenario stepped together (Gymnasium ``VectorEnv``).
 
-    Built like :class:`~bot_env.envs.bot_env.BOTEnv`: ``BOTVectorEnv(scenario="scenario1",
-    num_envs=1, field_cache=None, **overrides)``; ``gym.make_vec(id, num_envs=N,
-    vectorization_mode="vector_entry_point", **overrides)`` builds it for a registered id.
+    Built like :class:`~bot_env.envs.bot_env.BOTEnv`, or by ``gym.make_vec(id, num_envs=N,
+    vectorization_mode="vector_entry_point", **overrides)``.
 
-    Spaces: ``single_observation_space`` and ``single_action_space`` are BOTEnv's;
-    ``observation_space`` is ``Box`` of shape (N, 4 + 9 K) (float32) and ``action_space``
-    ``MultiDiscrete([n_actions] * N)``. With ``observation_features="planner"`` (as for BOTEnv:
-    ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point",
-    observation_features="planner")``) each row has BOTEnv's ``n_actions`` planner features
-    appended, computed by BOTEnv's own batch function for all envs at once (a numba loop over
-    the envs, each row independent of the others: BOTEnv's floats; see
-    :mod:`bot_env.sim.features`).
+    Spaces: the ``single_*`` spaces are BOTEnv's; ``observation_space`` is ``Box`` of shape
+    (N, obs_dim) (float32) and ``action_space`` ``MultiDiscrete([n_actions] * N)``.
 
-    Autoreset: ``AutoresetMode.NEXT_STEP`` (``metadata["autoreset_mode"]``), the default of
-    Gymnasium's ``SyncVectorEnv``: the step that ends an episode returns its last observation
-    with ``terminated[i] = True``; the *next* step ignores ``actions[i]`` and resets env ``i``
-    (no seed: it continues its own generator, as ``BOTEnv.reset()`` does), returning the new
-    episode's first observation with reward 0, ``terminated[i] = truncated[i] = False`` and
-    the reset's info. ``reset(options={"reset_mask": mask})`` resets only the envs where the
-    bool (N,) ``mask`` is True, as ``SyncVectorEnv`` does.
+    Autoreset: ``AutoresetMode.NEXT_STEP``, as ``SyncVectorEnv``: the step after the one that
+    ends an episode ignores ``actions[i]`` and resets env ``i`` (continuing its generator),
+    returning the new episode's first observation with reward 0, ``terminated[i] =
+    truncated[i] = False`` and the reset's info. ``reset(options={"reset_mask": mask})``
+    resets only the envs where the bool (N,) ``mask`` is True.
 
     Seeds: ``reset(seed=s)`` seeds env i with ``s + i``; ``reset(seed=[s_0, ..., s_{N-1}])``
     one per env (None: continue that env's generator); ``reset()`` continues every env's
-    generator (a random one the first time). Env i's generator is
-    ``gymnasium.utils.seeding.np_random(s_i)``, as ``Env.reset(seed=s_i)`` makes it, and its
-    draws are BOTEnv's, in BOTEnv's order, so episode i is ``BOTEnv.reset(seed=s_i)``'s.
+    generator (a random one the first time), as ``Env.reset`` does; episode i is then
+    ``BOTEnv.reset(seed=s_i)``'s.
 
     Actions: an integer array of shape (N,) (integer-valued floats are accepted, never
-    truncated; bools are not); an infeasible action is replaced by the nearest feasible move
-    (``ActionLattice.nearest_feasible``), flagged in ``info["action_replaced"]``, and warned
-    about once per vector env. When an env has no feasible move it holds course as
-    BOTEnv does (its mask row holds :meth:`bot_env.mission.Mission.holding_moves`,
-    ``info["no_feasible_move"]`` is True for it, and a warning names it once per episode).
+    truncated; bools are not); infeasible actions and envs with no feasible move are handled
+    as BOTEnv does (the replacement is warned about once per vector env).
 
-    Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value an array with a
-    leading N axis (``info["action_mask"]`` is bool (N, n_actions), ``info["cost"]`` float64
-    (N,), ``info["cost_terms"]`` a dict of (N, K) arrays), each key ``k`` with a bool (N,) mask
-    ``info["_k"]`` of the envs that report it. ``requested_action`` and ``applied_action`` are
-    int64 after a step and an object array of None after a reset (as BOTEnv's None); when
-    some envs reset while others step (only after a partial reset) they are object arrays of
-    ints and None (``SyncVectorEnv`` raises there when a stepped env precedes a reset one).
-
-    TMA (scenarios 3-5): the filter bank of :mod:`bot_env.tma.bank` (one kernel call for the
-    filters of all envs).
+    Info: BOTEnv's keys, vectorized as ``SyncVectorEnv`` does: each value with a leading N
+    axis (``cost_terms`` a dict of them), each key ``k`` with a bool (N,) mask ``info["_k"]``
+    of the envs that report it. ``requested_action`` and ``applied_action`` are int64 after a
+    step, an object array of None after a reset, and of ints and None when some envs reset
+    while others step (where ``SyncVectorEnv`` can raise).
 
     Parameters
     ----------
-    scenario : str, Path, dict or Scenario
+    scenario, field_cache, observation_features, **overrides
         As for BOTEnv.
     num_envs : int
         Number of episodes N (>= 1).
     render_mode : None
         A vector env does not render (render a BOTEnv of the same seed instead).
-    field_cache : FieldCache, bool or None
-        TL field cache, as for BOTEnv.
-    observation_features : None or "planner"
-        Extra observation entries, as for BOTEnv.
-    **overrides
-        Deep-merged into the scenario, as for BOTEnv.
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012
@@ -133,7 +102,6 @@ class BOTVectorEnv(VectorEnv):
         self.single_observation_space = self.sim.observation_space
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        self._n_actions = self.lattice.n_actions
         self._obs = np.zeros((n, int(self.single_observation_space.shape[0])), dtype=np.float32)
         self._autoreset = np.zeros(n, dtype=bool)
         self._started = np.zeros(n, dtype=bool)
@@ -149,7 +117,6 @@ class BOTVectorEnv(VectorEnv):
         """The onboard TMA of every episode: a FilterBank of N episodes (None without TMA)."""
         return self.sim.tma
 
-    # ------------------------------------------------------------------ API
     def reset(
         self,
         *,
@@ -158,12 +125,8 @@ class BOTVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset all envs (or those of ``options["reset_mask"]``); see the class docstring.
 
-        Returns
-        -------
-        obs : np.ndarray, float32 (N, obs_dim)
-            The first observation of each reset env (the others' latest observation).
-        info : dict
-            The reset envs' infos, vectorized (masks False for envs not reset).
+        Returns the observations, float32 (N, obs_dim) (the latest one of an env not reset), and
+        the reset envs' infos, vectorized (masks False for the others).
         """
         seeds = self._seed_list(seed)
         idx = self._all if options is None else self._reset_rows(options)
@@ -186,9 +149,8 @@ class BOTVectorEnv(VectorEnv):
 
         Returns
         -------
-        obs : np.ndarray, float32 (N, obs_dim)
-        rewards : np.ndarray, float64 (N,)
-            ``-reward_scale * cost``; 0 for an env that reset.
+        obs, rewards : np.ndarray, float32 (N, obs_dim), float64 (N,)
+            Rewards ``-reward_scale * cost``; 0 for an env that reset.
         terminated, truncated : np.ndarray of bool, (N,)
             ``truncated`` is always False (as BOTEnv).
         info : dict
@@ -219,19 +181,11 @@ class BOTVectorEnv(VectorEnv):
         return self._obs.copy(), rewards, terminated, truncated, info
 
     def action_masks(self) -> np.ndarray:
-        """Feasible actions for each env's next decision, bool (N, n_actions) (a copy).
-
-        sb3-contrib's MaskablePPO convention, row i as ``BOTEnv.action_masks()`` of env i.
-        """
+        """Each env's ``BOTEnv.action_masks()``, bool (N, n_actions) (a copy)."""
         return self.sim.state.mask.copy()
 
     def decision_view(self) -> DecisionView:
-        """Every env's decision view, batched: each value with a leading N axis (read-only).
-
-        Row ``i`` (``view.row(i)``, or ``call("decision_view")[i]``) is what
-        ``BOTEnv.decision_view()`` gives for env i's latest reset or step: the decision keys
-        of its info and its raw observation (see :mod:`bot_env.envs.decision_view`).
-        """
+        """Every env's decision view, batched (N leading, read-only): ``view.row(i)`` is env i's."""
         if not self._started.all():
             raise RuntimeError("decision_view() called before reset()")
         return DecisionView({**self.sim.decision_keys(self._all), OBSERVATION_KEY: self._obs})
@@ -261,16 +215,12 @@ class BOTVectorEnv(VectorEnv):
     def get_attr(self, name: str) -> tuple[Any, ...]:
         """An attribute of each sub-env, as ``SyncVectorEnv.get_attr`` (a tuple of N values).
 
-        ``np_random`` and ``np_random_seed`` are per env; ``action_space`` and
-        ``observation_space`` are the single-env spaces; any other public attribute of the
-        vector env (``scenario``, ``mission``, ``world``, ``lattice``, ``render_mode``, ...) is
-        shared by all envs. Unknown names raise AttributeError.
+        ``np_random`` and ``np_random_seed`` are per env, the spaces the single env's; any other
+        public attribute (``scenario``, ``mission``, ...) is shared. Unknown: AttributeError.
         """
         n = self.num_envs
-        if name == "np_random":
-            return tuple(self._rng(i) for i in range(n))
-        if name == "np_random_seed":
-            return tuple(self.np_random_seed)
+        if name in ("np_random", "np_random_seed"):
+            return getattr(self, name)
         if name == "action_space":
             return (self.single_action_space,) * n
         if name == "observation_space":
@@ -291,7 +241,6 @@ class BOTVectorEnv(VectorEnv):
             self._rng(i)
         return tuple(self._rng_seeds)
 
-    # ------------------------------------------------------------ internals
     def _start(self, rows: np.ndarray) -> dict[str, Any]:
         """New episodes in envs ``rows`` (their generators set); their vectorized info."""
         self._started[rows] = True
@@ -397,8 +346,8 @@ class BOTVectorEnv(VectorEnv):
         return np.flatnonzero(mask)
 
     def _check_actions(self, actions: Any) -> np.ndarray:
-        """``actions`` as int64 (N,), or a ConfigError naming the bad entry and the allowed."""
-        n, a_max = self.num_envs, self._n_actions - 1
+        """``actions`` as int64 (N,), or a ConfigError naming the bad entry."""
+        n, a_max = self.num_envs, self.lattice.n_actions - 1
         a = np.asarray(actions)
         if a.shape != (n,):
             raise fail(
@@ -444,11 +393,8 @@ class BOTVectorEnv(VectorEnv):
                     arr = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
                 arr[rows] = value
                 out[key] = arr
-            if full:
-                mask = np.ones(n, dtype=bool)
-            else:
-                mask = np.zeros(n, dtype=bool)
-                mask[rows] = True
+            mask = np.zeros(n, dtype=bool)
+            mask[rows] = True
             out[f"_{key}"] = mask
         return out
 

@@ -1,29 +1,11 @@
 """The simulation core: N episodes of one scenario as arrays, and what advances them.
 
-:class:`Simulator` is the one model of the world. The single env is a simulator of one
-episode behind Gymnasium's ``Env`` (:class:`bot_env.envs.bot_env.BOTEnv`), the vector env one
-of N episodes behind ``VectorEnv`` (:class:`bot_env.envs.vector_env.BOTVectorEnv`), and the
-planner's branches start one from the carrier's present knowledge (:meth:`Simulator.
-start_branches`). Every physical relation it uses is written once, where it belongs:
-
-=====================  =======================================================================
-carrier motion         ``p_{t+1} = p_t + d_t + a`` (:meth:`Simulator.step`), the nominal course
-                       ``d_t`` and the feasible moves (the limits' rule,
-                       :func:`bot_env.models.carrier.inside_limits`)
-target motion          the NCV law (:func:`bot_env.models.targets.ncv_paths`), drawn at reset
-                       (:mod:`bot_env.sim.draws`)
-TL lookup and cost     :meth:`bot_env.world.World.state_losses` (the numba kernel the
-                       planner's bulk costs use too)
-sensing                the sonar equation both ways, detection, ``h(x)`` plus noise
-                       (:class:`bot_env.models.sensor.PassiveSonarSensor`)
-TMA                    the filter bank (:class:`bot_env.tma.bank.FilterBank`)
-belief, observation    :meth:`Simulator.belief`, :mod:`bot_env.sim.observation`,
-                       :mod:`bot_env.sim.features`
-=====================  =======================================================================
-
-Each episode is computed apart from the others (elementwise array operations and numba
-kernels that loop over rows), so episode i of a batch of N is the episode of a batch of one
-with the same draws: the single env and the vector env cannot drift.
+:class:`Simulator` is the one model of the world: the single env is a simulator of one
+episode (:class:`bot_env.envs.bot_env.BOTEnv`), the vector env one of N
+(:class:`bot_env.envs.vector_env.BOTVectorEnv`), and the planner's branches start one from the
+carrier's present knowledge (:meth:`Simulator.start_branches`). docs/architecture.md ("One
+step") says where each physical relation it calls lives. Each episode is computed apart from
+the others, so episode i of a batch of N is the episode of a batch of one with the same draws.
 """
 
 from __future__ import annotations
@@ -38,7 +20,6 @@ from bot_env.acoustics.field import FieldLookupError
 from bot_env.mission import Mission
 from bot_env.models.sensor import PassiveSonarSensor
 from bot_env.sim.branches import BranchState
-from bot_env.sim.draws import EpisodeDraws, TargetLaws
 from bot_env.sim.features import check_observation_features, make_features
 from bot_env.sim.kernels import (
     advance_rows,
@@ -49,8 +30,7 @@ from bot_env.sim.kernels import (
     velocity_rows,
 )
 from bot_env.sim.observation import observation_rows, observation_space
-from bot_env.sim.outcome import Belief, Outcome
-from bot_env.sim.state import EpisodeArrays
+from bot_env.sim.state import Belief, EpisodeArrays, EpisodeDraws, Outcome, TargetLaws
 from bot_env.validation import fail
 
 Observer = Callable[[Outcome], None]
@@ -76,17 +56,12 @@ def make_filter_bank(mission: Mission, n: int) -> Any:
         return None
     from bot_env.tma import FilterBank, TargetLaw
 
-    return FilterBank(
-        sc.tma,
-        sc.time_step,
-        [t.model.sigma_eps for t in sc.targets],
-        n,
-        [TargetLaw.from_target(t) for t in sc.targets],
-    )
+    laws = [TargetLaw.from_target(t) for t in sc.targets]
+    return FilterBank(sc.tma, sc.time_step, [t.model.sigma_eps for t in sc.targets], n, laws)
 
 
 class Simulator:
-    """N episodes of one scenario (see the module docstring).
+    """N episodes of one scenario.
 
     Parameters
     ----------
@@ -99,14 +74,10 @@ class Simulator:
 
     Attributes
     ----------
-    state : EpisodeArrays
-        The episodes' arrays.
-    tma : FilterBank or None
-        The episodes' onboard TMA (None without TMA).
-    sensor : PassiveSonarSensor
-        The carrier's sonar.
-    observation_space : gymnasium.spaces.Box
-        The space of one episode's observation.
+    state, tma : EpisodeArrays, FilterBank or None
+        The episodes' arrays and onboard TMA (None without TMA).
+    sensor, observation_space : PassiveSonarSensor, gymnasium.spaces.Box
+        The carrier's sonar; the space of one episode's observation.
     """
 
     def __init__(self, mission: Mission, n: int, observation_features: str | None = None) -> None:
@@ -143,19 +114,13 @@ class Simulator:
         )
         self._zero_moves = np.full(self.n, self.lattice.zero_action, dtype=np.int64)
         self._any_move = np.ones((self.n, self.lattice.n_actions), dtype=bool)
-        self._box = mission.limits.box
-        self._obs_low = self.observation_space.low
-        self._obs_high = self.observation_space.high
-
-    # ------------------------------------------------------------------ life cycle
 
     def reset(
         self, rows: np.ndarray, rngs: Sequence[np.random.Generator], each: Observer | None = None
     ) -> Outcome:
         """New episodes in ``rows``, each drawn from its generator; runs the prefix.
 
-        Returns the outcome of the first decision's time; ``each`` (if given) receives the
-        outcome of every time observed, the filtering-only prefix included.
+        Returns the first decision's outcome; ``each`` receives that of every time, prefix included.
         """
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)
@@ -169,11 +134,9 @@ class Simulator:
         s.controlled[rows] = 0
         if self.tma is not None:
             self.tma.reset(rows)
-        out = self._observe(rows, None, None)
-        if each is not None:
-            each(out)
-        for _ in range(sc.prefix_steps):  # the zero move, whatever the mask
-            self._advance(rows, self._zero_moves[: rows.size], self._any_move)
+        for step in range(sc.prefix_steps + 1):
+            if step:  # the prefix: the zero move, whatever the mask
+                self._advance(rows, self._zero_moves[: rows.size], self._any_move)
             out = self._observe(rows, None, None)
             if each is not None:
                 each(out)
@@ -181,11 +144,7 @@ class Simulator:
         return out
 
     def step(self, rows: np.ndarray, requested: np.ndarray) -> Outcome:
-        """One decision step of episodes ``rows`` with checked action indices (n,).
-
-        An action outside the episode's mask is replaced by the nearest move in it
-        (:meth:`ActionLattice.nearest_feasible`; ``Outcome.replaced`` says where).
-        """
+        """A decision step of episodes ``rows``: checked actions (n,), infeasible ones replaced."""
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         requested = np.ascontiguousarray(requested, dtype=np.int64)
         applied = self._advance(rows, requested, self.state.mask)
@@ -203,6 +162,9 @@ class Simulator:
     ) -> None:
         """Start every episode (a *branch*) from ``state`` with its own sampled future.
 
+        Each branch's TMA starts from the present estimate with no history
+        (:meth:`bot_env.tma.bank.FilterBank.start_from`); the branches then :meth:`step`.
+
         Parameters
         ----------
         state : BranchState
@@ -210,22 +172,14 @@ class Simulator:
         targets : np.ndarray, shape (N, R + 1, K, 4)
             Each branch's target states (x, vx, y, vy) at times t0 .. t0 + R (m, m/s); row 0
             is the present state (it is not observed again).
-        meas_noise : np.ndarray, shape (N, R, K, 2)
-            Standard normal bearing and frequency noise of the measurements at t0 + 1 .. t0 + R.
-        detect_draws : np.ndarray, shape (N, R, K)
-            Uniform [0, 1) detection draws at t0 + 1 .. t0 + R.
+        meas_noise, detect_draws : np.ndarray, shapes (N, R, K, 2), (N, R, K)
+            Standard normal bearing and frequency noise, and uniform [0, 1) detection draws, of
+            the measurements at t0 + 1 .. t0 + R.
 
         Raises
         ------
         ConfigError
             For a state outside the mission, or arrays of the wrong shape.
-
-        Notes
-        -----
-        Each branch's TMA starts from the present estimate with no history
-        (:meth:`bot_env.tma.bank.FilterBank.start_from`): its divergence test and
-        re-initialisation window start empty (the agent does not keep its past measurements).
-        The branches then :meth:`step` together; the mission ends after R steps.
         """
         sc, s, n, k = self.scenario, self.state, self.n, self.n_targets
         t0, r = int(state.time_index), int(state.steps_remaining)
@@ -257,13 +211,8 @@ class Simulator:
             self._start_tracks(state)
         self._update_masks(rows)
 
-    # ------------------------------------------------------------------ the present
-
     def carrier_velocity(self, rows: np.ndarray) -> np.ndarray:
-        """Carrier velocity (m/s, (n, 2)) now: its last move over the time step.
-
-        At time index 0, the nominal course's first displacement over the time step.
-        """
+        """Carrier velocity (m/s, (n, 2)): its last move (at time 0, the course's first) over dt."""
         s = self.state
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         return velocity_rows(rows, s.t, s.carrier, s.carrier_prev, self._nominal[0, :2], self._dt)
@@ -271,9 +220,8 @@ class Simulator:
     def belief(self, rows: np.ndarray) -> Belief:
         """What the carrier knows of the targets of episodes ``rows`` now (:class:`Belief`).
 
-        The true state with zero covariance where the state is known (scenarios 1-2); the
-        TMA's posterior otherwise (zeros and the identity where there is no track yet); and,
-        with TMA, its estimates (:func:`bot_env.sim.kernels.estimates_rows`).
+        The true state with zero covariance (scenarios 1-2), else the TMA's posterior (zeros
+        and the identity where there is no track yet); with TMA, also its estimates.
         """
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         n, k = rows.size, self.n_targets
@@ -296,9 +244,7 @@ class Simulator:
     ) -> tuple[np.ndarray, list[int]]:
         """Each episode's observation now, float32 (n, obs_dim), and the clipped columns.
 
-        Built from the belief (:meth:`belief`, or the one given), by
-        :func:`bot_env.sim.observation.observation_rows`, then the planner features (computed
-        with the next decision's mask); entries outside the space are clipped.
+        From the belief (:meth:`belief`, or the one given), then the planner features.
         """
         sc, s = self.scenario, self.state
         rows = np.ascontiguousarray(rows, dtype=np.int64)
@@ -322,16 +268,11 @@ class Simulator:
             t = s.t[rows]
             feats = self.features.features(s.carrier[rows], t, s.mask[rows], mean, cov, known)
             base = np.concatenate([base, feats], axis=1)
-        obs, bad = clip_rows(base, self._obs_low, self._obs_high)
+        obs, bad = clip_rows(base, self.observation_space.low, self.observation_space.high)
         return obs, np.flatnonzero(bad).tolist() if bad.any() else []
 
     def decision_keys(self, rows: np.ndarray, belief: Belief | None = None) -> dict[str, Any]:
-        """The carrier's own knowledge now (n leading): the decision keys of an env's info.
-
-        ``action_mask``, ``carrier_position``, ``time_index``, ``steps_remaining``,
-        ``detected``, the belief (:meth:`belief`, or the one given) and, with TMA, its
-        estimates (NaN where there is no track).
-        """
+        """The carrier's own knowledge now (n leading): the decision keys of an env's info."""
         sc, s = self.scenario, self.state
         rows = np.asarray(rows, dtype=np.int64)  # an index array: the keys below are copies
         b = self.belief(rows) if belief is None else belief
@@ -351,8 +292,6 @@ class Simulator:
             keys["tma_initialized"] = b.tma_initialized
         return keys
 
-    # ------------------------------------------------------------------ internals
-
     def _advance(self, rows: np.ndarray, requested: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Move the carriers (the nominal course plus the moves applied); the moves applied."""
         s = self.state
@@ -370,12 +309,7 @@ class Simulator:
         )
 
     def _update_masks(self, rows: np.ndarray) -> None:
-        """The next decision's masks: the feasible moves, or the holding fallback.
-
-        :func:`bot_env.sim.kernels.mask_rows`; where no move is feasible,
-        :meth:`bot_env.mission.Mission.holding_moves`. Episodes whose mission has ended accept
-        every move (there is no next decision).
-        """
+        """The next decision's masks: the feasible moves, the holding fallback, or all (ended)."""
         s, sc = self.state, self.scenario
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         ended = s.controlled[rows] >= sc.horizon_steps
@@ -385,7 +319,7 @@ class Simulator:
             s.no_feasible_move[rows[ended]] = False
         if not live.size:
             return
-        lo, hi = self._box
+        lo, hi = self.mission.limits.box
         mask_rows(
             live, s.carrier, s.t, self._nominal, self._offsets, lo, hi, s.mask, s.no_feasible_move
         )

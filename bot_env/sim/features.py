@@ -1,47 +1,15 @@
 """Optional observation features: ``observation_features="planner"`` of BOTEnv / BOTVectorEnv.
 
-The *planner features* are, for every action ``a`` of the lattice, the expected stage cost of
-the next step if ``a`` is sent now, under the carrier's present belief: the number the greedy
-agent (``agents.baselines.Greedy``) minimises, given to a learning agent as input. For the
-decision at time index ``t`` (carrier at ``p_t``, nominal displacement ``d_t``)::
+For every action ``a``, the expected stage cost of the next step if ``a`` is sent now, under the
+carrier's present belief (docs/scenarios.md, "Observation option: planner features")::
 
     feature[a] = mean_s c(p_t + d_t + offset[b(a)], w_{t+1}^s) / 100     (dB / 100)
 
-* ``b(a)`` is the move the env applies for ``a``: ``a`` itself if the mask allows it, else the
-  nearest feasible move (``ActionLattice.nearest_feasible``, as the simulator applies it),
-  so that a feature says what the action will really cost;
-* ``w_{t+1}^s`` are ``S = PLANNER_DRAWS`` draws of the joint next target state, from a fixed set
-  of standard normals ``z^s`` (common random numbers: drawn once at construction from a
-  generator seeded by the scenario's name, never from the env's episode generator, so the
-  episode, its rewards and the rest of the observation are the same with or without the
-  option): ``w_t^s = m + L z0^s`` with ``L`` the Cholesky factor of ``P`` (a zero pivot, as
-  for the zero covariance of a known state, gives a zero column: then ``w_t^s = m``), then one
-  step of the target's motion model, ``w_{t+1}^s = F w_t^s + K sigma_eps eps^s``. This is the
-  law the greedy agent samples from (``agents.planning.lattice_mdp.sample_trajectories``
-  takes the eigen-root of ``P`` instead of ``L``: another root of the same covariance, so the
-  same law, other draws);
-* the belief ``(m, P)`` is the known state with zero covariance in scenarios 1-2 and the TMA
-  posterior in scenarios 3-4 (``info["belief_mean"]``, ``info["belief_cov"]``). A target
-  without a track yet (``belief_known`` False) has its *prior law* instead: the scenario's
-  ``initial_mean``/``initial_cov`` carried to time ``t`` by the motion model
-  (:meth:`NCVTargetModel.moments`, the law the TMA's ``auto`` range prior is taken from), i.e.
-  what the mission brief says of the target before the carrier has heard it;
-* ``c`` is the stage cost: :meth:`bot_env.world.World.pair_costs`'s numba kernel
-  (``pair_costs_kernel``), and ``World.pair_costs`` itself when the fields do not pack.
-
-Computation: two numba kernels for a batch of decisions (the draws mapped through each belief;
-every move's next position against them, the mean in draw order), then the applied-move
-lookup. The simulator calls it for its episodes (one for BOTEnv, N for BOTVectorEnv); every
-row is computed by the same code independently of the others, so the vector env's features
-equal N BOTEnvs' bit for bit (``tests/bot_env/envs/test_vector_env.py``). The Cholesky
-factor, the mapping and the mean are written out in the kernel (not numpy's ``cholesky`` and
-BLAS products) so that a row does not depend on the batch it is computed in.
-
-Units and bounds: dB / 100 (the scale of ``reward_scale`` 0.01, so a feature is about minus
-the expected reward of the action), in ``[0, 5]`` (0-500 dB; every stage cost is a weighted
-sum of non-negative losses, and the fields of the shipped oceans stay below 140 dB). A value
-outside is clipped with the observation's warning. At the observation that ends an episode the
-features are computed as at any other step (the mask then allows every move).
+with ``b(a)`` the move the env applies for ``a`` and ``w_{t+1}^s = F (m + L z0^s) + K sigma_eps
+eps^s`` (``PLANNER_DRAWS`` draws from normals seeded by the scenario's name). The Cholesky factor,
+the mapping and the mean are numba kernels (no BLAS), so a row does not depend on its batch.
+Bounds ``[0, 5]``: a stage cost is a sum of non-negative losses, below 140 dB in the shipped
+oceans (a value outside is clipped with the observation's warning).
 """
 
 from __future__ import annotations
@@ -86,24 +54,12 @@ def feature_bounds(observation_features: str | None, n_actions: int) -> tuple[np
     return np.full(n_actions, PLANNER_LOW), np.full(n_actions, PLANNER_HIGH)
 
 
-def draws_seed(scenario_name: str) -> list[int]:
-    """The seed of the common draws of a scenario (fixed: its name's CRC-32)."""
-    return [PLANNER_STREAM, zlib.crc32(scenario_name.encode("utf-8"))]
-
-
-# ----------------------------------------------------------------------------------------------
-# numba kernels
-# ----------------------------------------------------------------------------------------------
-
-
 @njit(cache=True)
 def psd_cholesky(cov: np.ndarray) -> np.ndarray:
     """Lower Cholesky factor ``L`` (4, 4) of the symmetric part of ``cov`` (4, 4).
 
-    A pivot at or below ``PIVOT_TOLERANCE`` times its diagonal entry (a zero or semi-definite
-    direction, e.g. the zero covariance of a known state) gives a zero column, so that
-    ``L L^T`` is ``cov`` on its positive-definite part. Equal to ``np.linalg.cholesky`` to
-    rounding for a positive-definite ``cov`` (tested).
+    A pivot at or below ``PIVOT_TOLERANCE`` times its diagonal entry (e.g. the zero covariance
+    of a known state) gives a zero column; else equal to ``np.linalg.cholesky`` to rounding.
     """
     n = cov.shape[0]
     c = np.empty((n, n))
@@ -144,10 +100,8 @@ def next_target_xy(
     ----------
     mean, cov : float64 (n, K, 4), (n, K, 4, 4)
         Each row's belief of each target.
-    z0, eps : float64 (S, K, 4), (S, K, 2)
-        The common standard normals.
-    transition, gain : float64 (K, 4, 4), (K, 4, 2)
-        Each target's ``F`` and ``K sigma_eps``.
+    z0, eps, transition, gain : float64 (S, K, 4), (S, K, 2), (K, 4, 4), (K, 4, 2)
+        The common standard normals, each target's ``F`` and ``K sigma_eps``.
     """
     n, k = mean.shape[0], mean.shape[1]
     s_n = z0.shape[0]
@@ -192,10 +146,8 @@ def mean_costs_kernel(
 
     Parameters
     ----------
-    positions : float64 (n, 3)
-        Each row's carrier position plus its nominal displacement (m).
-    offsets : float64 (A, 3)
-        The lattice's moves (m).
+    positions, offsets : float64 (n, 3), (A, 3)
+        Each row's carrier position plus its nominal displacement, and the lattice's moves (m).
     target_xy : float64 (n, S, K, 2)
         Each row's draws (:func:`next_target_xy`).
     cw_values, ..., hide
@@ -225,27 +177,18 @@ def row_mean(values: np.ndarray) -> float:
     return total / values.shape[0]
 
 
-# ----------------------------------------------------------------------------------------------
-# the features of a scenario
-# ----------------------------------------------------------------------------------------------
-
-
 class PlannerFeatures:
-    """The planner features of one scenario (see the module docstring).
+    """The planner features of one scenario.
 
     Parameters
     ----------
-    mission : Mission
-        The scenario's static model (lattice, nominal course, motion models, world).
-    n_draws : int
-        Number of common draws S.
+    mission, n_draws : Mission, int
+        The scenario's static model (lattice, course, motion models, world); the draws S.
 
     Attributes
     ----------
-    z0 : np.ndarray, shape (S, K, 4)
-        Standard normals of the present state of each target.
-    eps : np.ndarray, shape (S, K, 2)
-        Standard normals of each target's acceleration over the step.
+    z0, eps : np.ndarray, shapes (S, K, 4), (S, K, 2)
+        Standard normals of each target's present state and acceleration over the step.
     prior_mean, prior_cov : np.ndarray, shapes (total_steps + 1, K, 4) and (..., 4, 4)
         Each target's prior law at every time index.
     """
@@ -257,7 +200,7 @@ class PlannerFeatures:
         self.lattice = mission.lattice
         self.n_targets = k = mission.n_targets
         self.n_actions = self.lattice.n_actions
-        rng = np.random.default_rng(draws_seed(sc.name))
+        rng = np.random.default_rng([PLANNER_STREAM, zlib.crc32(sc.name.encode("utf-8"))])
         z = rng.standard_normal((n_draws, k, 6))
         self.z0 = np.ascontiguousarray(z[:, :, :4])
         self.eps = np.ascontiguousarray(z[:, :, 4:])
@@ -279,17 +222,10 @@ class PlannerFeatures:
         self._dist = np.stack([np.linalg.norm(self._offsets - o, axis=1) for o in self._offsets])
         self._nominal = mission.nominal
 
-    @property
-    def n_draws(self) -> int:
-        """S."""
-        return int(self.z0.shape[0])
-
     def applied_actions(self, masks: np.ndarray) -> np.ndarray:
-        """The move the env applies for each action under each mask (int64, (n, A)).
+        """The move applied (int64 (n, A)) for each action under each mask (bool (n, A)).
 
-        ``a`` where the mask ``masks[i]`` (bool (n, A)) allows it, else
-        :meth:`ActionLattice.nearest_feasible` (the nearest allowed move, ties to the lowest
-        index); equal to it for every ``a`` (tested).
+        ``a`` where the mask allows it, else :meth:`ActionLattice.nearest_feasible`'s.
         """
         out = np.broadcast_to(np.arange(self.n_actions), masks.shape).copy()
         rows = np.flatnonzero(~masks.all(axis=1))  # only rows with a masked move need a search
@@ -299,25 +235,18 @@ class PlannerFeatures:
             out[rows] = np.where(sub, out[rows], np.argmin(d, axis=2))
         return out
 
-    def beliefs(
+    def next_xy(
         self, t: np.ndarray, mean: np.ndarray, cov: np.ndarray, known: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The law each row draws from: its belief, or the prior law where ``known`` is False.
+    ) -> np.ndarray:
+        """Horizontal positions (m, (n, S, K, 2)) of each row's draws of the next state.
 
-        Shapes (n, K, 4) and (n, K, 4, 4) for times ``t`` (n,) and a belief as
-        :meth:`bot_env.sim.core.Simulator.belief`'s: mean (n, K, 4), cov (n, K, 4, 4), known
-        (n, K).
+        Drawn at times ``t`` (n,) from the belief (:meth:`bot_env.sim.core.Simulator.belief`),
+        or from the prior law for a target without a track.
         """
         tt = np.minimum(np.asarray(t, dtype=np.int64), self.mission.total_steps)
         m = np.where(known[..., None], mean, self.prior_mean[tt])
         c = np.where(known[..., None, None], cov, self.prior_cov[tt])
-        return np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(c, dtype=float)
-
-    def next_xy(
-        self, t: np.ndarray, mean: np.ndarray, cov: np.ndarray, known: np.ndarray
-    ) -> np.ndarray:
-        """Horizontal positions (m, (n, S, K, 2)) of each row's draws of the next state."""
-        m, c = self.beliefs(t, mean, cov, known)
+        m, c = np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(c, dtype=float)
         return next_target_xy(m, c, self.z0, self.eps, self._f, self._g)
 
     def expected_costs(
@@ -333,10 +262,8 @@ class PlannerFeatures:
 
         Parameters
         ----------
-        positions : np.ndarray, shape (n, 3)
-            Carrier positions now (m).
-        t : np.ndarray of int, shape (n,)
-            Present time indices.
+        positions, t : np.ndarray, shapes (n, 3), (n,)
+            Carrier positions now (m) and present time indices.
         masks : np.ndarray of bool, shape (n, A)
             The moves the env accepts for the next step (its ``action_mask``).
         mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)
@@ -385,7 +312,6 @@ __all__ = [
     "PLANNER_SCALE_DB",
     "PlannerFeatures",
     "check_observation_features",
-    "draws_seed",
     "feature_bounds",
     "make_features",
     "mean_costs_kernel",

@@ -1,13 +1,7 @@
 """The observation of an episode: what the carrier knows, as a float32 vector.
 
-``4 + 9 K`` entries (see :class:`bot_env.envs.bot_env.BOTEnv`'s observation table): the
-carrier's depth (km), the sine and cosine of the nominal heading of the next step, the fraction
-of controlled steps remaining, and for each target its position and velocity relative to the
-carrier, its depth, the log10 standard deviations and correlation of its position estimate and
-whether it has one - all from the carrier's *belief* (the known state, with zero covariance,
-in scenarios 1-2; the TMA posterior in 3-5). With ``observation_features="planner"`` the
-planner features follow (:mod:`bot_env.sim.features`). Entries outside the documented bounds
-(a diverged estimate) are clipped, and the caller is told which.
+``4 + 9 K`` entries from the carrier's belief (:class:`bot_env.envs.bot_env.BOTEnv`'s
+observation table), then the planner features if asked for (:mod:`bot_env.sim.features`).
 """
 
 from __future__ import annotations
@@ -20,8 +14,7 @@ from numba import njit
 
 from bot_env.sim.features import feature_bounds
 
-# Observation bounds: generous physical limits, so that a policy's input is always inside its
-# space. Positions in km, velocities in m/s, log10 std in log10(m).
+# bounds: generous physical limits (km, m/s, log10(m)), so that a policy's input stays inside
 CARRIER_LOW = np.array([0.0, -1.0, -1.0, 0.0])
 CARRIER_HIGH = np.array([11.0, 1.0, 1.0, 1.0])
 TARGET_LOW = np.array([-1000.0, -1000.0, -200.0, -200.0, 0.0, 0.0, 0.0, -1.0, 0.0])
@@ -33,10 +26,9 @@ TARGET_ENTRIES = 9
 def observation_space(
     n_targets: int, observation_features: str | None = None, n_actions: int = 0
 ) -> spaces.Box:
-    """The observation space of an env with ``n_targets`` targets.
+    """The observation space of an env with ``n_targets`` targets (and ``n_actions`` features).
 
-    With ``observation_features="planner"`` the ``n_actions`` planner features follow, each in
-    ``[PLANNER_LOW, PLANNER_HIGH]`` (:mod:`bot_env.sim.features`).
+    With ``observation_features="planner"``, each feature in ``[PLANNER_LOW, PLANNER_HIGH]``.
     """
     f_low, f_high = feature_bounds(observation_features, n_actions)
     low = np.concatenate([CARRIER_LOW, np.tile(TARGET_LOW, n_targets), f_low])
@@ -59,28 +51,20 @@ def observation_rows(
     known: np.ndarray,
     target_depth: np.ndarray,
 ) -> np.ndarray:
-    """The first ``4 + 9 K`` entries of the observations of episodes ``rows``, float64 (n, .).
+    """The first ``4 + 9 K`` entries of the observations of episodes ``rows``, float64 (n, d).
 
     Parameters
     ----------
-    rows : np.ndarray of int64, shape (n,)
-        The episodes.
-    t, controlled : np.ndarray of int64, shape (N,)
-        Every episode's time index and controlled steps taken.
-    horizon : int
-        Controlled steps of a mission.
-    carrier : np.ndarray, shape (N, 3)
-        Every episode's carrier position (m).
-    carrier_v : np.ndarray, shape (n, 2)
-        The episodes' carrier velocities (m/s).
+    rows, horizon : np.ndarray of int64 (n,), int
+        The episodes; the controlled steps of a mission.
+    t, controlled, carrier : np.ndarray, shapes (N,), (N,), (N, 3)
+        Every episode's :class:`~bot_env.sim.state.EpisodeArrays` entries.
+    carrier_v, target_depth : np.ndarray, shapes (n, 2), (K,)
+        The episodes' carrier velocities (m/s); each target's depth (m).
     sin_heading, cos_heading : np.ndarray, shape (T + 1,)
         Of the nominal heading at every time index.
-    mean, cov : np.ndarray, shapes (n, K, 4), (n, K, 4, 4)
-        The episodes' belief (x, vx, y, vy) and its covariance.
-    known : np.ndarray of bool, shape (n, K)
-        Which targets have an estimate.
-    target_depth : np.ndarray, shape (K,)
-        Each target's depth (m).
+    mean, cov, known : np.ndarray, shapes (n, K, 4), (n, K, 4, 4), (n, K)
+        The episodes' belief (:class:`~bot_env.sim.state.Belief`).
     """
     n, k_n = mean.shape[0], mean.shape[1]
     out = np.zeros((n, 4 + TARGET_ENTRIES * k_n))

@@ -1,30 +1,12 @@
 """The onboard TMA of many episodes: :class:`FilterBank`, M Unscented Kalman filters as arrays.
 
-Filter ``i K + k`` tracks target ``k`` of episode ``i`` (``N`` episodes, ``K`` targets); the
-single env is a bank of ``K`` filters, the vector env one of ``N K``. Each filter's state is a
-row of the bank's arrays: its mean ``(x, vx, y, vy, f0)`` and covariance, its last good state
-(for repairs), its step count, the divergence test's window and the measurements a
-re-initialisation fits.
-
-The filter's life, written once here for every filter count:
-
-* **start** (:meth:`FilterBank.initialize`): the first bearing and frequency and the mission
-  brief's prior (:func:`bot_env.tma.priors.initial_state`);
-* **predict / update** (:meth:`FilterBank.predict`, :meth:`FilterBank.update`): one call of the
-  kernel for all the filters that need it - the numba kernel (:mod:`bot_env.tma.ukf_kernel`,
-  the default) or filterpy's UKF (:mod:`bot_env.tma.ukf_filterpy`, ``tma.kernel: filterpy``,
-  the reference) - then the results that fail the acceptance test are repaired
-  (:mod:`bot_env.tma.repair`), so no NaN ever leaves the bank;
-* **divergence** (:meth:`FilterBank.update`): after each update the normalised innovation
-  squared joins a window of the last ``nis_window`` W updates; once W updates have been made
-  since the track (re)started, a window sum above ``chi2.ppf(1 - nis_false_alarm, 2 W)``
-  declares the track diverged and it is restarted from a fit of its latest measurements
-  (:func:`bot_env.tma.recovery.fit_window`), or, if that fit fails, from the prior at the latest
-  bearing (a close pass can throw the UKF tens of kilometres off while its covariance stays
-  small; the recursive filter cannot recover by itself);
-* **start from an estimate** (:meth:`FilterBank.set_state`, :meth:`FilterBank.start_from`):
-  checkpoints, tests, and the planner's branches, which start from the carrier's present
-  estimate.
+Filter ``i K + k`` tracks target ``k`` of episode ``i``. A track starts from a first
+measurement and the mission brief's prior; it predicts and updates in one kernel call for all
+filters (:mod:`bot_env.tma.ukf_kernel`, or :mod:`bot_env.tma.ukf_filterpy`); a result that fails
+the acceptance test is repaired (:mod:`bot_env.tma.repair`), so no NaN leaves the bank. A track
+that trips the divergence test (``TMAConfig.nis_window``; docs/benchmarks.md) restarts from a
+fit of its latest measurements (:func:`bot_env.tma.recovery.fit_window`), else from the prior at
+the latest bearing. The bookkeeping is numba too, one call for all filters.
 """
 
 from __future__ import annotations
@@ -34,6 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from bot_env.tma.config import TMAConfig
 from bot_env.tma.model import (
@@ -48,7 +31,6 @@ from bot_env.tma.model import (
 )
 from bot_env.tma.priors import TargetLaw, check_law, initial_state, range_prior, velocity_prior
 from bot_env.tma.repair import default_covariance, fallback_covariance, repaired_covariance
-from bot_env.tma.rows import divergence_rows, remember_rows, store_rows
 from bot_env.tma.ukf_filterpy import FilterpyUKF
 from bot_env.tma.ukf_kernel import (
     INPUT_NOT_PD,
@@ -72,44 +54,83 @@ def _rows(filters: Any) -> np.ndarray:
     return np.ascontiguousarray(np.asarray(filters, dtype=np.int64).reshape(-1))
 
 
+@njit(cache=True)
+def store_rows(rows, x_new, p_new, x, p, good_x, good_p):
+    """``x[rows] = good_x[rows] = x_new`` and likewise for the covariances (in place)."""
+    for j in range(rows.shape[0]):
+        f = rows[j]
+        x[f] = x_new[j]
+        good_x[f] = x_new[j]
+        p[f] = p_new[j]
+        good_p[f] = p_new[j]
+
+
+@njit(cache=True)
+def remember_rows(rows, z, carrier, step_index, buf_z, buf_c, buf_k, n_buf):
+    """Push each filter's measurement (m, 2) and carrier (m, 4) into its window (oldest out)."""
+    b = buf_k.shape[1]
+    for j in range(rows.shape[0]):
+        f = rows[j]
+        for i in range(b - 1):
+            buf_z[f, i, 0] = buf_z[f, i + 1, 0]
+            buf_z[f, i, 1] = buf_z[f, i + 1, 1]
+            for c in range(4):
+                buf_c[f, i, c] = buf_c[f, i + 1, c]
+            buf_k[f, i] = buf_k[f, i + 1]
+        buf_z[f, b - 1, 0] = z[j, 0]
+        buf_z[f, b - 1, 1] = z[j, 1]
+        for c in range(4):
+            buf_c[f, b - 1, c] = carrier[j, c]
+        buf_k[f, b - 1] = step_index[f]
+        n_buf[f] = min(n_buf[f] + 1, b)
+
+
+@njit(cache=True)
+def divergence_rows(rows, nis, window, n_nis, threshold):
+    """Add each update's NIS to its window; True where the window sum exceeds ``threshold``.
+
+    A non-finite NIS is left out; a filter is tested once its window is full since the track
+    (re)started (``n_nis`` counts the updates). ``window`` (M, W), W > 0.
+    """
+    w = window.shape[1]
+    fired = np.zeros(rows.shape[0], dtype=np.bool_)
+    for j in range(rows.shape[0]):
+        if not math.isfinite(nis[j]):
+            continue
+        f = rows[j]
+        for i in range(w - 1):
+            window[f, i] = window[f, i + 1]
+        window[f, w - 1] = nis[j]
+        n_nis[f] += 1
+        total = 0.0
+        for i in range(w):  # oldest first
+            total += window[f, i]
+        fired[j] = n_nis[f] >= w and total > threshold
+    return fired
+
+
 class FilterBank:
     """M = N K TMA filters of N episodes with K targets (see the module docstring).
 
     Parameters
     ----------
-    config : TMAConfig
-        Noise levels, prior, sigma-point parameters, divergence test and ``kernel``.
-    dt : float
-        Time step of a predict (s).
+    config, dt : TMAConfig, float
+        The filter's settings and the time step of a predict (s).
     sigma_eps : sequence of float or None, length K
-        Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None (the
-        filter then assumes the target's own law).
+        Each target's acceleration noise (m/s^2), used where ``config.sigma_eps`` is None.
     n_envs : int
         Number of episodes N.
     laws : sequence of TargetLaw or None, length K, optional
-        Each target's initial law (the mission brief); required with ``prior_range_m: auto``
-        or ``prior_velocity: auto`` (ConfigError otherwise).
+        Each target's initial law (the mission brief); required by ``"auto"`` priors.
 
     Attributes
     ----------
-    mean : np.ndarray, shape (N, K, 5)
-        Estimates (x, vx, y, vy, f0) in m, m/s, Hz (meaningful where :attr:`initialized`).
-    cov : np.ndarray, shape (N, K, 5, 5)
-        Their covariances.
-    initialized : np.ndarray of bool, shape (N, K)
-        The track exists (a first measurement was received, or a state was set).
-    repairs : np.ndarray of int64, shape (N, K)
-        Repaired predicts and updates since construction, per filter.
-    reinitializations : np.ndarray of int64, shape (N, K)
-        Tracks restarted by the divergence test since the episode's :meth:`reset`.
-    step_index : np.ndarray of int64, shape (M,)
-        Time steps since the target law's time 0 (the env's time index), per filter.
-    last_nis : np.ndarray, shape (M,)
-        Each filter's last update's normalised innovation squared (NaN if not computed).
+    step_index, last_nis : np.ndarray, shape (M,)
+        Per filter, time steps since the target law's time 0 (int64: the env's time index) and
+        the last update's normalised innovation squared (NaN if not computed).
 
-    Notes
-    -----
-    The numba kernel compiles on first use (a few seconds, once per process).
+    The estimates and counts are the properties :attr:`mean`, :attr:`cov`, :attr:`initialized`,
+    :attr:`repairs` and :attr:`reinitializations`.
     """
 
     def __init__(
@@ -166,11 +187,9 @@ class FilterBank:
         self._n_buf = np.zeros(m, dtype=np.int64)
         self._q_index = np.tile(np.arange(k, dtype=np.int64), self.n_envs)
 
-    # ---- views ----------------------------------------------------------------------------
-
     @property
     def mean(self) -> Array:
-        """Estimates, shape (N, K, 5) (a view: do not write)."""
+        """Estimates (x, vx, y, vy, f0) (m, m/s, Hz), shape (N, K, 5) (a view: do not write)."""
         return self._x.reshape(self.n_envs, self.n_targets, STATE_DIM)
 
     @property
@@ -180,12 +199,12 @@ class FilterBank:
 
     @property
     def initialized(self) -> Array:
-        """Which tracks exist, shape (N, K) (a view: do not write)."""
+        """Which tracks exist (measured or set), shape (N, K) (a view: do not write)."""
         return self._init.reshape(self.n_envs, self.n_targets)
 
     @property
     def repairs(self) -> Array:
-        """Repair counts, shape (N, K) (a view: do not write)."""
+        """Repaired predicts and updates since construction, (N, K) (a view: do not write)."""
         return self._repairs.reshape(self.n_envs, self.n_targets)
 
     @property
@@ -203,8 +222,6 @@ class FilterBank:
         return np.asarray(envs, dtype=np.int64) * self.n_targets + np.asarray(
             targets, dtype=np.int64
         )
-
-    # ---- life cycle -----------------------------------------------------------------------
 
     def reset(self, envs: Any) -> None:
         """Forget the tracks of episodes ``envs`` (int, shape (n,)): new episodes start."""
@@ -228,16 +245,13 @@ class FilterBank:
         ----------
         filters : array_like of int, shape (m,)
             Flat filter rows (see :meth:`filter_index`).
-        carrier_xy : np.ndarray, shape (m, 2)
-            Carrier position (m) at the measurement.
+        carrier_xy, carrier_vxy : np.ndarray, shape (m, 2) (the velocity optional)
+            Carrier position (m) and velocity (m/s) at the measurement; with the velocity, the
+            measurements join the re-initialisation window.
         bearing, frequency : np.ndarray, shape (m,)
             The measurements (rad clockwise from north, Hz).
         steps : np.ndarray of int, shape (m,), optional
-            Time steps since the target law's time 0 (default 0): where ``prior_range_m:
-            auto`` and ``prior_velocity: auto`` take the law.
-        carrier_vxy : np.ndarray, shape (m, 2), optional
-            Carrier velocity (m/s): with it the measurements join the re-initialisation
-            window.
+            Time steps since the target law's time 0 (default 0), for ``"auto"`` priors.
         """
         rows = _rows(filters)
         cxy = np.asarray(carrier_xy, dtype=float).reshape(rows.size, 2)
@@ -266,18 +280,14 @@ class FilterBank:
     def set_state(self, filters: Any, mean: Array, cov: Array, steps: Array | None = None) -> None:
         """Overwrite estimates (checkpoints, tests): the divergence test restarts with them.
 
-        A covariance is not checked for positive definiteness here: one that is not is
-        repaired (and counted) by the next predict or update. The last good state (the
-        repairs' fallback) becomes the new one when it has sigma points; otherwise it is kept,
-        or, for a filter that never had a state, set from the prior's spreads.
+        A covariance without sigma points is repaired (and counted) by the next predict or
+        update; it does not replace the last good state (the repairs' fallback).
 
         Parameters
         ----------
         filters : array_like of int, shape (m,)
-        mean : np.ndarray, shape (m, 5)
-            Finite states.
-        cov : np.ndarray, shape (m, 5, 5)
-            Finite covariances.
+        mean, cov : np.ndarray, shapes (m, 5), (m, 5, 5)
+            Finite states and covariances.
         steps : np.ndarray of int, shape (m,), optional
             The filters' step counts (time index); by default they are kept.
         """
@@ -299,11 +309,9 @@ class FilterBank:
         self._init[rows] = True
 
     def start_from(self, filters: Any, mean: Array, cov: Array, steps: Array) -> None:
-        """Tracks that start from an estimate with no history (the planner's branches).
+        """:meth:`set_state` of tracks with no history (the planner's branches).
 
-        As :meth:`set_state` of a filter that never had a track: no prior of its own, an
-        empty re-initialisation window and divergence-test window, no re-initialisation
-        counted; ``steps`` (int, (m,)) is the present time index.
+        No prior, empty windows, no re-initialisation counted; ``steps`` (int, (m,)): time index.
         """
         rows = _rows(filters)
         self._init[rows] = False
@@ -311,8 +319,6 @@ class FilterBank:
         self._prior_range_std[rows] = 0.0
         self._n_buf[rows] = 0
         self.set_state(rows, mean, cov, steps)
-
-    # ---- filtering ------------------------------------------------------------------------
 
     def predict(self, filters: Any) -> Array:
         """Advance the estimates of ``filters`` by ``dt``; returns which were repaired (m,)."""
@@ -324,10 +330,8 @@ class FilterBank:
         Parameters
         ----------
         filters : array_like of int, shape (m,)
-        z : np.ndarray, shape (m, 2)
-            Measured bearing (rad) and frequency (Hz).
-        carrier : np.ndarray, shape (m, 4)
-            Carrier (x, y, vx, vy) at the measurement time (m, m/s).
+        z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+            Measured bearing (rad) and frequency (Hz); carrier (x, y, vx, vy) then (m, m/s).
 
         Returns
         -------
@@ -348,10 +352,8 @@ class FilterBank:
             Rows of initialised filters.
         measured : np.ndarray of bool, shape (m,)
             Which of them have a measurement at the end of the step.
-        z : np.ndarray, shape (m, 2)
-            Bearing (rad) and frequency (Hz) (read where ``measured``).
-        carrier : np.ndarray, shape (m, 4)
-            Carrier (x, y, vx, vy) at the end of the step (m, m/s).
+        z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+            As for :meth:`update` (``z`` read where ``measured``), at the end of the step.
 
         Returns
         -------
@@ -424,13 +426,6 @@ class FilterBank:
                 self._reinitialize_one(g)
         return repaired, fired
 
-    def reinitialize(self, filters: Any) -> None:
-        """Restart tracks from their latest measurements (see the module docstring)."""
-        for g in _rows(filters).tolist():
-            self._reinitialize_one(g)
-
-    # ---- internals ------------------------------------------------------------------------
-
     def _repair(
         self,
         g: int,
@@ -440,12 +435,7 @@ class FilterBank:
         nis: float,
         again: Callable[[Array, Array], tuple[Array, Array, int, float]],
     ) -> tuple[Array, Array, float]:
-        """Filter ``g``'s result ``(x, p)`` with status ``status``, repaired.
-
-        An input without sigma points (only after :meth:`set_state` with a bad covariance) is
-        repaired first and the step computed again (``again``); a non-finite mean falls back
-        to the last good state; a covariance without sigma points is repaired.
-        """
+        """Filter ``g``'s result repaired (a bad input first, then the step computed ``again``)."""
         if status == INPUT_NOT_PD:
             p0 = self._repaired(g, self._p[g])
             self._p[g] = p0
@@ -478,24 +468,17 @@ class FilterBank:
         )
 
     def _remember(self, rows: Array, z: Array, carrier: Array) -> None:
-        """Push measurements (m, 2) and carriers (m, 4) into the re-initialisation windows."""
         remember_rows(
             rows, z, carrier, self.step_index, self._buf_z, self._buf_c, self._buf_k, self._n_buf
         )
 
     def _test_divergence(self, rows: Array, nis: Array) -> Array:
-        """Add each update's NIS to its window; True where the window sum exceeds the threshold.
-
-        A non-finite NIS (an update that could not compute it) is left out; the test is off
-        (always False) with ``nis_window: 0`` and waits for W updates after a (re)start
-        (:func:`bot_env.tma.rows.divergence_rows`).
-        """
         if self.config.nis_window == 0:
             return np.zeros(rows.size, dtype=bool)
         return divergence_rows(rows, nis, self._nis, self._n_nis, self.nis_threshold)
 
     def _reinitialize_one(self, g: int) -> None:
-        """Restart filter ``g`` from its re-initialisation window (no-op when it is empty)."""
+        """Restart filter ``g`` from its re-initialisation window (no-op when empty)."""
         from bot_env.tma.recovery import fit_window
 
         n = int(self._n_buf[g])
@@ -505,15 +488,9 @@ class FilterBank:
         z, c, k = self._buf_z[g, -n:].copy(), self._buf_c[g, -n:].copy(), self._buf_k[g, -n:].copy()
         r0, sr = range_prior(cfg, law, step, c[-1, :2])
         v = velocity_prior(cfg, law, step)
+        v_fit = v if cfg.auto_velocity else None
         fit = fit_window(
-            cfg,
-            self.dt,
-            z,
-            c,
-            k,
-            (r0, sr),
-            guess=self._x[g].copy(),
-            velocity_prior=v if cfg.auto_velocity else None,
+            cfg, self.dt, z, c, k, (r0, sr), guess=self._x[g].copy(), velocity_prior=v_fit
         )
         if fit is not None and has_sigma_points(fit.cov, self.lam):
             x, p = fit.mean, fit.cov

@@ -1,11 +1,8 @@
 """The TMA filter's model: state, motion and measurement noise, sigma points, divergence test.
 
 State ``(x, vx, y, vy, f0)``: target position (m, x east, y north), velocity (m/s) and the rest
-frequency of its tonal (Hz). Process model: the nearly-constant-velocity law of
-:class:`bot_env.models.targets.NCVTargetModel` for the kinematics and a slow random walk of
-``f0``. Measurement: the bearing and the received, Doppler-shifted frequency
-(:mod:`bot_env.models.measurement`), with noise ``R``. Sigma points: Van der Merwe's scaled
-points, with the weights of filterpy's ``MerweScaledSigmaPoints`` (:func:`sigma_weights`).
+frequency of its tonal (Hz); NCV kinematics with a slow random walk of ``f0``; measurements of
+:mod:`bot_env.models.measurement` with noise ``R``; filterpy's Merwe scaled sigma points.
 """
 
 from __future__ import annotations
@@ -29,10 +26,7 @@ Array = np.ndarray
 
 
 def filter_process_noise(config: TMAConfig, sigma_eps: float | None) -> float:
-    """The filter's acceleration noise (m/s^2): ``config.sigma_eps`` if set, else ``sigma_eps``.
-
-    Raises ConfigError when neither is given.
-    """
+    """The filter's process noise (m/s^2): ``config.sigma_eps``, else ``sigma_eps``, or raise."""
     sigma = config.sigma_eps if config.sigma_eps is not None else sigma_eps
     if sigma is None:
         raise ConfigError(
@@ -48,9 +42,8 @@ def process_model(
     """Transition F (5, 5) and process covariance Q (5, 5) for one step of ``dt`` s.
 
     ``F = blockdiag(F_ncv, 1)`` and ``Q = blockdiag(sigma_eps^2 K K^T, f0_drift_std^2)`` with
-    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel`. ``sigma_eps``
-    (m/s^2) is ``config.sigma_eps`` when that is set (an explicit override), else the argument
-    (the target model's); one of the two must be given.
+    ``F_ncv`` and ``K`` of :class:`~bot_env.models.targets.NCVTargetModel` and ``sigma_eps``
+    (m/s^2) of :func:`filter_process_noise`.
     """
     model = NCVTargetModel(dt=dt, sigma_eps=filter_process_noise(config, sigma_eps))
     transition = block_diag(model.transition, np.eye(1))
@@ -87,10 +80,7 @@ MIN_SIGMA_SPREAD = 1e-6
 
 
 def check_sigma_spread(config: TMAConfig, n: int = STATE_DIM) -> None:
-    """Division guard: raise ConfigError when ``alpha^2 (n + kappa)`` is below the floor.
-
-    filterpy's ``MerweScaledSigmaPoints`` divides by it; ``alpha = 1e-200`` makes it 0.
-    """
+    """Division guard: ConfigError when ``alpha^2 (n + kappa)`` (filterpy divides by it) < floor."""
     spread = config.alpha**2 * (n + config.kappa)
     if not spread >= MIN_SIGMA_SPREAD:
         raise ConfigError(

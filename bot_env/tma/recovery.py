@@ -1,40 +1,19 @@
 """Re-initialising a diverged track: a batch fit of its latest measurements.
 
-When the filter bank's divergence test fires (:class:`bot_env.tma.bank.FilterBank`, a
-sliding-window test of the normalised innovations), its estimate no longer explains what the
-sonar hears. The recursive filter cannot recover by itself: its covariance is small, so new
-measurements barely move it. The track is restarted from the measurements instead: the state
-``s = (x, vx, y, vy, f0)`` at the latest measurement that best explains the last
-``reinit_window`` bearings and frequencies, under the filter's own model:
+A track that trips the bank's divergence test restarts from the maximum a posteriori state
+``s = (x, vx, y, vy, f0)`` at the latest of its last ``reinit_window`` measurements, under the
+filter's own model and the prior a new track would get (docs/benchmarks.md, "Divergence"):
 
-* constant velocity over the window (the target's acceleration noise is ignored there; its
-  effect is absorbed by the variance factor below), ``s_j = (x - vx d_j, vx, y - vy d_j, vy,
-  f0)`` at a measurement ``d_j`` seconds before the latest;
-* residuals ``wrap(b_j - h_b(s_j)) / sigma_b`` and ``(f_j - h_f(s_j)) / sigma_f``
-  (:func:`bot_env.models.measurement.measurement_function`, R of the filter);
-* the filter's own prior (as :func:`bot_env.tma.priors.initial_state` starts a track): the
-  range from the latest carrier position ``(|p - c| - r0) / sr`` with ``(r0, sr)`` from
-  :func:`bot_env.tma.priors.range_prior` (the target law carried to now with
-  ``prior_range_m: auto``), the velocity's ``vx / prior_speed_std``, ``vy / prior_speed_std``
-  (``prior_velocity: zero``) or ``L^-1 (v - m_v)`` with ``(m_v, L L^T)`` the target law's
-  velocity moments now (``prior_velocity: auto``, :func:`bot_env.tma.priors.velocity_prior`),
-  and ``(f0 - f_latest) / prior_f0_std``.
+* constant velocity over the window: ``s_j = (x - vx d_j, vx, y - vy d_j, vy, f0)`` at ``d_j``
+  seconds before the latest measurement;
+* residuals ``wrap(b_j - h_b(s_j)) / sigma_b`` and ``(f_j - h_f(s_j)) / sigma_f``;
+* prior terms ``(|p - c| - r0) / sr`` (:func:`bot_env.tma.priors.range_prior`), the velocity
+  whitened by its prior (:func:`bot_env.tma.priors.velocity_prior`) and ``(f0 - f_latest) /
+  prior_f0_std``.
 
-So the fit is the maximum a posteriori state of the window under the prior a new track would
-get: where the window holds little range information (a straight leg far away), the result is
-a fresh track at the latest bearing; after a close pass, where the bearings sweep and the
-Doppler flips, the measurements fix the state to tens of metres.
-
-The problem is solved by Levenberg-Marquardt (:func:`scipy.optimize.least_squares`,
-analytic Jacobian from :func:`bot_env.tma.pcrlb.measurement_jacobian`) from several starts
-along the latest bearing (the prior range, and 250 m to 64 km by factors of 2) with the
-prior's velocity (zero, or the law's mean) and with the diverged estimate's velocity, and from
-the diverged estimate itself; the smallest cost wins. Its covariance is the Gauss-Newton
-``(J^T J)^-1`` with the measurements' information divided by ``reinit_inflation`` and by the
-reduced chi-square of their residuals when that exceeds 1 (the constant-velocity window and
-the linearisation are approximations; the prior's information is not inflated). Everything is
-deterministic (fixed starts, no random draw): the vector env reruns the same function on the
-same numbers.
+Levenberg-Marquardt from fixed starts along the latest bearing and from the diverged estimate
+(the smallest cost wins); the covariance is Gauss-Newton's with the measurements' information
+divided by ``reinit_inflation`` and by their reduced chi-square when above 1. Deterministic.
 """
 
 from __future__ import annotations
@@ -62,14 +41,11 @@ class WindowFit:
 
     Attributes
     ----------
-    mean : np.ndarray, shape (5,)
-        State (x, vx, y, vy, f0) at the latest measurement (m, m/s, Hz).
-    cov : np.ndarray, shape (5, 5)
-        Its covariance, inflated.
-    chi2 : float
-        Sum of the squared normalised measurement residuals at the solution (dimensionless).
-    dof : int
-        Measurement residuals (2 per measurement) minus the 5 unknowns plus the 4 prior terms.
+    mean, cov : np.ndarray, shapes (5,), (5, 5)
+        State (x, vx, y, vy, f0) at the latest measurement (m, m/s, Hz), its inflated covariance.
+    chi2, dof : float, int
+        Sum of the squared normalised measurement residuals at the solution; the residuals (2
+        per measurement) minus the 5 unknowns plus the 4 prior terms.
     """
 
     mean: Array
@@ -86,13 +62,10 @@ def _back(state: Array, lag_s: Array) -> Array:
     return s
 
 
-def _velocity_whitening(
-    velocity_prior: tuple[Array, Array] | None,
-) -> tuple[Array, Array | None]:
+def _velocity_whitening(velocity_prior: tuple[Array, Array] | None) -> tuple[Array, Array | None]:
     """The velocity prior's mean (2,) and whitening ``L^-1`` (2, 2); None for diag(1 / sv)."""
     if velocity_prior is None:  # 0 +- sv per axis: whitening diag(1 / sv)
         return np.zeros(2), None
-    # whitening L^-1, C = L L^T
     v_mean = np.asarray(velocity_prior[0], dtype=float).reshape(2)
     chol = np.linalg.cholesky(np.asarray(velocity_prior[1], dtype=float).reshape(2, 2))
     return v_mean, np.linalg.inv(chol)
@@ -107,11 +80,7 @@ def _objective(
     v_mean: Array,
     v_white: Array | None,
 ) -> tuple[Callable[[Array], Array], Callable[[Array], Array]]:
-    """The normalised residuals (2 n + 4,) of a state (5,) and their Jacobian (2 n + 4, 5).
-
-    The measurements' residuals come first, (bearing, frequency) per measurement, oldest
-    first, then the prior's 4 (range, the two velocity terms, f0).
-    """
+    """The normalised residuals (2 n + 4,) of a state (5,), measurements first; their Jacobian."""
     n = z.shape[0]
     sb = math.radians(config.bearing_std_deg)
     sf = config.frequency_std_hz
@@ -155,11 +124,7 @@ def _objective(
 
 
 def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | None) -> list[Array]:
-    """The starting states (5,) along the latest bearing from the latest carrier position.
-
-    At the prior range ``r0`` and :data:`START_RANGES`, each with the prior's velocity
-    ``v_mean`` and the guess's, then the guess itself (a guess only if finite).
-    """
+    """Starts (5,) along the latest bearing (the prior's and the guess's velocity), the guess."""
     f_last = float(z[-1, 1])
     starts = []
     along = np.array([math.sin(z[-1, 0]), math.cos(z[-1, 0])])
@@ -176,9 +141,7 @@ def _starts(z: Array, c_last: Array, r0: float, v_mean: Array, guess: Array | No
 
 
 def _solve(
-    residuals: Callable[[Array], Array],
-    jacobian: Callable[[Array], Array],
-    starts: list[Array],
+    residuals: Callable[[Array], Array], jacobian: Callable[[Array], Array], starts: list[Array]
 ) -> OptimizeResult | None:
     """The finite Levenberg-Marquardt solution of smallest cost over ``starts``, or None."""
     best = None
@@ -194,11 +157,7 @@ def _solve(
 
 
 def _window_fit(config: TMAConfig, x: Array, jac: Array, res: Array, n: int) -> WindowFit | None:
-    """The fit at the solution ``x``: chi-square and Gauss-Newton covariance.
-
-    ``jac`` (2 n + 4, 5) and ``res`` (2 n + 4,) are the Jacobian and residuals at ``x``;
-    None when the information is singular or the result not finite.
-    """
+    """The fit at ``x`` from its Jacobian and residuals; None if singular or not finite."""
     chi2 = float(res[: 2 * n] @ res[: 2 * n])
     dof = jac.shape[0] - 5
     # the measurements' information, deflated; the prior's as it is
@@ -228,30 +187,23 @@ def fit_window(
 
     Parameters
     ----------
-    config : TMAConfig
-        Noise levels, prior spreads (velocity, f0), sound speed and ``reinit_inflation``.
-    dt : float
-        Time step (s).
-    z : np.ndarray, shape (n, 2)
-        Bearings (rad) and frequencies (Hz), oldest first.
-    carrier : np.ndarray, shape (n, 4)
-        Carrier (x, y, vx, vy) at each measurement (m, m/s).
-    steps : np.ndarray of int, shape (n,)
-        Time index of each measurement (increasing).
+    config, dt : TMAConfig, float
+        Noise levels, prior spreads, sound speed and ``reinit_inflation``; the time step (s).
+    z, carrier, steps : np.ndarray, shapes (n, 2), (n, 4), (n,)
+        Bearings (rad) and frequencies (Hz), oldest first; the carrier (x, y, vx, vy) (m, m/s)
+        and the (increasing) time index at each.
     range_prior : (float, float)
         Prior range r0 and its standard deviation sr (m) from the latest carrier position.
     guess : np.ndarray, shape (5,), optional
         An extra starting point (the diverged estimate).
     velocity_prior : (np.ndarray (2,), np.ndarray (2, 2)), optional
-        Prior mean (m/s) and positive definite covariance (m^2/s^2) of the velocity
-        (``prior_velocity: auto``); None: 0 +- ``config.prior_speed_std_mps`` per axis
-        (``prior_velocity: zero``).
+        Prior mean (m/s) and positive definite covariance (m^2/s^2) of the velocity; None:
+        0 +- ``config.prior_speed_std_mps`` per axis.
 
     Returns
     -------
     WindowFit or None
-        None when there are fewer than 3 measurements or no start gives a finite,
-        invertible solution.
+        None with fewer than 3 measurements or no finite, invertible solution.
     """
     z = np.asarray(z, dtype=float)
     carrier = np.asarray(carrier, dtype=float)

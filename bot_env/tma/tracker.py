@@ -1,10 +1,7 @@
 """One target's TMA as an object: :class:`TargetTracker`, a filter bank of one filter.
 
-For a user who tracks one target by hand (a notebook, a benchmark of the filter, the tests):
-the same filter as the envs run (:class:`bot_env.tma.bank.FilterBank`, here with one filter),
-with a scalar interface - ``initialize``, ``predict``, ``update``, ``step`` - and the filter's
-state as properties. Everything it does is the bank's; it adds the checks of its scalar
-arguments and the flags of the last step.
+The envs' filter (:class:`bot_env.tma.bank.FilterBank`) with a scalar interface, for tracking
+one target by hand (a notebook, the filter's benchmark, the tests).
 """
 
 from __future__ import annotations
@@ -28,34 +25,17 @@ class TargetTracker:
 
     Parameters
     ----------
-    config : TMAConfig, optional
-        Noise levels, prior, sigma-point parameters and kernel (defaults if None).
-    dt : float
-        Time step of :meth:`predict` (s).
+    config, dt : TMAConfig (defaults if None), float
+        The filter's settings and the time step of :meth:`predict` (s).
     sigma_eps : float, optional
-        Acceleration noise (m/s^2) of the target's motion model, used when ``config.sigma_eps``
-        is None (the default): the filter then assumes the target's own law. An explicit
-        ``config.sigma_eps`` overrides it (a mismatched filter, on purpose).
+        The target's acceleration noise (m/s^2), used when ``config.sigma_eps`` is None.
     law : TargetLaw, optional
-        The target's initial law (the mission brief); required when ``config.prior_range_m``
-        or ``config.prior_velocity`` is ``"auto"`` (ConfigError otherwise).
+        The target's initial law (the mission brief); required by ``"auto"`` priors.
 
     Attributes
     ----------
-    config : TMAConfig
-    dt : float
-    law : TargetLaw or None
-    bank : FilterBank
-        The filter (one row).
-    last_step_repaired : bool
-        True when the last step (a :meth:`predict` and the updates after it) was repaired.
-    last_step_reinitialized : bool
-        True when the last step's update restarted the track.
-
-    Notes
-    -----
-    Repairs, the divergence test and re-initialisation are the bank's (see
-    :mod:`bot_env.tma.bank`); so are the kernels (``kernel: numba`` compiles on first use).
+    config, dt, law, bank : TMAConfig, float, TargetLaw or None, FilterBank
+        The parameters (the config with its defaults) and the filter (one row).
     """
 
     def __init__(
@@ -69,20 +49,6 @@ class TargetTracker:
         self.dt = as_float(dt, "tma.dt", gt=0, unit="s")
         self.law = law
         self.bank = FilterBank(self.config, self.dt, [sigma_eps], 1, [law])
-        self.last_step_repaired = False
-        self.last_step_reinitialized = False
-
-    # ---- state --------------------------------------------------------------------------
-
-    @property
-    def sigma_eps(self) -> float:
-        """Process noise of the filter's motion model (m/s^2): the config's, else the target's."""
-        return float(self.bank.sigma_eps[0])
-
-    @property
-    def nis_threshold(self) -> float:
-        """Threshold of the divergence test's window sum of NIS (inf when the test is off)."""
-        return self.bank.nis_threshold
 
     @property
     def initialized(self) -> bool:
@@ -102,11 +68,6 @@ class TargetTracker:
         return self.bank.cov[0, 0].copy()
 
     @property
-    def position_cov(self) -> Array:
-        """Covariance of the position (x, y), shape (2, 2), m^2 (a copy)."""
-        return self.cov[np.ix_([0, 2], [0, 2])]
-
-    @property
     def repairs(self) -> int:
         """Predicts and updates whose result had to be repaired since construction."""
         return int(self.bank.repairs[0, 0])
@@ -115,18 +76,6 @@ class TargetTracker:
     def reinitializations(self) -> int:
         """Times the divergence test restarted the track since construction."""
         return int(self.bank.reinitializations[0, 0])
-
-    @property
-    def last_nis(self) -> float:
-        """Normalised innovation squared of the last update (NaN before the first)."""
-        return float(self.bank.last_nis[0])
-
-    @property
-    def step_index(self) -> int:
-        """Time steps since the target law's time 0 (the env's time index)."""
-        return int(self.bank.step_index[0])
-
-    # ---- filtering ----------------------------------------------------------------------
 
     def initialize(
         self,
@@ -140,37 +89,28 @@ class TargetTracker:
 
         Parameters
         ----------
-        carrier_xy : array_like, shape (2,)
-            Carrier position (m) at the time of the measurement.
-        bearing : float
-            Measured bearing (rad, clockwise from north).
-        frequency : float
-            Measured frequency (Hz); the prior mean of f0.
+        carrier_xy, carrier_vxy : array_like, shape (2,) (the velocity optional)
+            Carrier position (m) and velocity (m/s) at the measurement; with the velocity, the
+            measurement joins the re-initialisation window.
+        bearing, frequency : float
+            Measured bearing (rad, clockwise from north) and frequency (Hz).
         step : int
-            Time steps since the target law's time 0 (the env's time index): where
-            ``prior_range_m: auto`` and ``prior_velocity: auto`` take the law.
-        carrier_vxy : array_like, shape (2,), optional
-            Carrier velocity (m/s); with it the measurement also joins the window that a
-            re-initialisation fits.
+            Time steps since the target law's time 0 (where ``"auto"`` priors take the law).
         """
         cxy = _finite_vector(carrier_xy, 2, "carrier_xy")
         b, f = _finite_measurement(bearing, frequency)
         k = as_int(step, "step", ge=0)
         cv = None if carrier_vxy is None else _carrier_state(cxy.tolist(), carrier_vxy)[None, 2:]
         self.bank.initialize([0], cxy[None], np.array([b]), np.array([f]), np.array([k]), cv)
-        self.last_step_repaired = False
-        self.last_step_reinitialized = False
 
     def set_state(self, mean: Sequence[float], cov: Array) -> None:
         """Overwrite the estimate (for checkpoints and tests).
 
         Parameters
         ----------
-        mean : array_like, shape (5,)
-            Finite state.
-        cov : array_like, shape (5, 5)
-            Finite covariance. It is not checked for positive definiteness here: one that is
-            not is repaired (and counted) by the next predict or update.
+        mean, cov : array_like, shapes (5,), (5, 5)
+            Finite state and covariance (one without sigma points is repaired by the next
+            predict or update).
         """
         x = _finite_vector(mean, STATE_DIM, "mean")
         p = np.array(cov, dtype=float)
@@ -181,8 +121,7 @@ class TargetTracker:
     def predict(self) -> None:
         """Advance the estimate by ``dt`` (NCV kinematics, f0 random walk)."""
         self._require_state()
-        self.last_step_reinitialized = False
-        self.last_step_repaired = bool(self.bank.predict([0])[0])
+        self.bank.predict([0])
 
     def update(
         self,
@@ -195,25 +134,15 @@ class TargetTracker:
 
         Parameters
         ----------
-        bearing : float
-            Measured bearing (rad, clockwise from north).
-        frequency : float
-            Measured received frequency (Hz).
+        bearing, frequency : float
+            Measured bearing (rad, clockwise from north) and received frequency (Hz).
         carrier_xy, carrier_vxy : array_like, shape (2,)
             Carrier position (m) and velocity (m/s) at the measurement time.
         """
         self._require_state()
         z = np.array(_finite_measurement(bearing, frequency))
         carrier = _carrier_state(carrier_xy, carrier_vxy)
-        repaired, fired = self.bank.update([0], z[None], carrier[None])
-        self.last_step_repaired |= bool(repaired[0])
-        self.last_step_reinitialized |= bool(fired[0])
-
-    def reinitialize(self) -> None:
-        """Restart the track from its latest measurements (see :mod:`bot_env.tma.bank`)."""
-        before = self.reinitializations
-        self.bank.reinitialize([0])
-        self.last_step_reinitialized |= self.reinitializations > before
+        self.bank.update([0], z[None], carrier[None])
 
     def step(
         self,
@@ -223,8 +152,7 @@ class TargetTracker:
     ) -> None:
         """One time step: :meth:`predict`, then :meth:`update` if there is a measurement.
 
-        Before the track exists, the first measurement initialises it (no predict) and a step
-        without a measurement does nothing but count the step.
+        Before the track exists, the first measurement initialises it (no predict).
 
         Parameters
         ----------
@@ -235,7 +163,7 @@ class TargetTracker:
         """
         if not self.initialized:
             if measurement is not None:
-                self.initialize(carrier_xy, *measurement, self.step_index, carrier_vxy)
+                self.initialize(carrier_xy, *measurement, int(self.bank.step_index[0]), carrier_vxy)
             else:  # a step passes before the track exists
                 self.bank.step_index[0] += 1
             return
@@ -256,7 +184,7 @@ def _finite_measurement(bearing: float, frequency: float) -> tuple[float, float]
 
 
 def _carrier_state(carrier_xy: Sequence[float], carrier_vxy: Sequence[float]) -> Array:
-    """(x, y, vx, vy) of the carrier as a float array of shape (4,), checked finite."""
+    """(x, y, vx, vy) of the carrier (4,), checked finite."""
     if len(carrier_xy) != 2 or len(carrier_vxy) != 2:
         raise ValueError(
             f"carrier_xy, carrier_vxy: expected 2 numbers each, got {carrier_xy!r}, {carrier_vxy!r}"

@@ -1,29 +1,12 @@
 """The TMA's run-time filter: one numba UKF predict or update for many filters at once.
 
-The mathematics is that of filterpy's ``UnscentedKalmanFilter`` with
-``MerweScaledSigmaPoints`` (:mod:`bot_env.tma.ukf_filterpy` runs filterpy itself, the
-reference):
-
-* sigma points ``x``, ``x + U[k]``, ``x - U[k]`` (rows ``k`` of the *upper* Cholesky factor
-  ``U`` of ``(n + lambda) P``, ``U^T U = (n + lambda) P``, as ``scipy.linalg.cholesky`` returns
-  it), ``lambda = alpha^2 (n + kappa) - n``, weights :func:`bot_env.tma.model.sigma_weights`;
-* predict: points through the linear NCV transition, weighted mean, weighted outer products of
-  the residuals plus ``Q``;
-* update: points of the prior through ``h(x)`` (:func:`bot_env.models.measurement.
-  bearing_frequency`), circular weighted mean of the bearing, bearing residuals wrapped to
-  [-pi, pi), ``S`` plus ``R``, cross-covariance ``Pxz``, gain ``K = Pxz inv(S)``, ``x + K y``
-  and ``P - K S K^T`` in filterpy's order of products.
-
-Each result is then symmetrised and given a status (:func:`symmetrise_and_check`: finite, and
-``(n + lambda) P`` with a Cholesky factor, which the next sigma-point draw needs); the filter
-bank (:class:`bot_env.tma.bank.FilterBank`) accepts it or repairs it. The results agree with
-filterpy to rounding (about 1e-11 of a standard deviation after 60 steps;
-``tests/bot_env/tma/test_ukf_kernel.py`` demands 1e-8).
-
-One kernel serves every filter count: a batch of one is the single env's filter, a batch of
-``N K`` the vector env's. Rows are computed independently, so a filter's result does not
-depend on the batch it is in. Compiled on first use (a few seconds per process; ``cache=False``
-because ``h(x)`` lives in another module, whose changes numba's cache would not see).
+filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` (the reference,
+:mod:`bot_env.tma.ukf_filterpy`; equal to about 1e-11 of a standard deviation after 60 steps),
+with ``h(x)`` of :func:`bot_env.models.measurement.bearing_frequency`, a circular bearing mean
+and wrapped residuals, in filterpy's order of products. Each result is symmetrised and given a
+status (:func:`symmetrise_and_check`) that the bank accepts or repairs. Rows are independent,
+so a filter's result does not depend on its batch. ``cache=False`` where a kernel calls
+``h(x)`` of another module (numba's cache would not see that module change).
 """
 
 from __future__ import annotations
@@ -49,19 +32,10 @@ RAISED = 4
 
 @numba.njit(cache=True)
 def cholesky_upper(a: np.ndarray, u: np.ndarray) -> bool:
-    """Upper Cholesky factor ``u`` (``u^T u = a``) from the upper triangle of ``a``.
+    """Upper Cholesky factor ``u`` (n, n) (``u^T u = a``) of a symmetric ``a`` (n, n), in place.
 
-    Parameters
-    ----------
-    a : np.ndarray, shape (n, n)
-        Symmetric matrix (only its upper triangle is read, as LAPACK ``potrf('U')``).
-    u : np.ndarray, shape (n, n)
-        Output, overwritten.
-
-    Returns
-    -------
-    bool
-        False when a pivot is not positive (or NaN): ``a`` is not positive definite.
+    Reads the upper triangle of ``a`` (as LAPACK ``potrf('U')``); False when it is not positive
+    definite (a pivot <= 0 or NaN).
     """
     n = a.shape[0]
     u[:, :] = 0.0
@@ -94,15 +68,7 @@ def _scaled_factor(p: np.ndarray, lam: float, scaled: np.ndarray, u: np.ndarray)
 
 @numba.njit(cache=True)
 def has_sigma_points(p: np.ndarray, lam: float) -> bool:
-    """True when ``(n + lam) P`` is finite and has a Cholesky factor (the points can be drawn).
-
-    Parameters
-    ----------
-    p : np.ndarray, shape (n, n)
-        A covariance (its upper triangle is read).
-    lam : float
-        Sigma-point lambda.
-    """
+    """True when ``(n + lam) p`` (n, n) is finite and has a Cholesky factor (sigma points)."""
     n = p.shape[0]
     for a in range(n):
         for b in range(n):
@@ -119,8 +85,7 @@ def _sigma_points(
     n = x.shape[0]
     if not _scaled_factor(p, lam, scaled, u):
         return False
-    for j in range(n):
-        sig[0, j] = x[j]
+    sig[0] = x
     for k in range(n):
         for j in range(n):
             sig[k + 1, j] = x[j] + u[k, j]
@@ -134,8 +99,8 @@ def symmetrise_and_check(
 ) -> int:
     """``ps = 0.5 (p + p^T)`` and the status of ``(x, ps)``: the one acceptance test.
 
-    :data:`OUTPUT_NOT_FINITE` when ``x`` or ``ps`` holds NaN or inf, :data:`OUTPUT_NOT_PD` when
-    ``(n + lam) ps`` has no Cholesky factor, else :data:`OK` (``scaled``, ``u``: (n, n) scratch).
+    :data:`OUTPUT_NOT_FINITE`, :data:`OUTPUT_NOT_PD` (no Cholesky factor of ``(n + lam) ps``) or
+    :data:`OK`; ``scaled``, ``u``: (n, n) scratch.
     """
     n = x.shape[0]
     for a in range(n):
@@ -154,11 +119,7 @@ def symmetrise_and_check(
 
 @numba.njit(cache=True)
 def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`symmetrise_and_check` of each row: symmetrised ``p`` (m, n, n) and status (m,).
-
-    For a filter computed elsewhere (filterpy's reference kernel), so that every result passes
-    the same acceptance test.
-    """
+    """:func:`symmetrise_and_check` of each row (filterpy's kernel): ``p`` (m, n, n), status."""
     m, n = x.shape[0], x.shape[1]
     out = np.empty((m, n, n))
     status = np.empty(m, dtype=np.int64)
@@ -171,12 +132,7 @@ def check_rows(x: np.ndarray, p: np.ndarray, lam: float) -> tuple[np.ndarray, np
 
 @numba.njit(cache=True)
 def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
-    """Normalised innovation squared ``y^T S^-1 y`` of a 2-D innovation (dimensionless).
-
-    The one expression of the divergence test's statistic (filterpy's reference kernel calls it
-    too). ``y0``, ``y1``: bearing residual (rad, wrapped) and frequency residual (Hz); ``si``
-    (2, 2): the inverse of the innovation covariance ``S``.
-    """
+    """NIS ``y^T S^-1 y`` of residuals ``y0`` (rad, wrapped) and ``y1`` (Hz); ``si``: ``S^-1``."""
     return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
 
 
@@ -196,30 +152,21 @@ def predict_rows(
 
     Parameters
     ----------
-    x : np.ndarray, shape (M, 5)
-        The bank's means (x, vx, y, vy, f0) (m, m/s, Hz); read, not written.
-    p : np.ndarray, shape (M, 5, 5)
-        The bank's covariances; read, not written.
-    rows : np.ndarray of int64, shape (m,)
-        The filters to predict.
-    q_index : np.ndarray of int64, shape (M,)
-        Row of ``q`` (the filter's target) for each filter of the bank.
-    transition : np.ndarray, shape (5, 5)
-        F of the TMA process model.
-    q : np.ndarray, shape (K, 5, 5)
-        Process noise covariance of each target's filter.
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point mean and covariance weights.
-    lam : float
-        Sigma-point lambda.
+    x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
+        The bank's means (x, vx, y, vy, f0) (m, m/s, Hz) and covariances; read, not written.
+    rows, q_index : np.ndarray of int64, shapes (m,), (M,)
+        The filters to predict; each bank filter's row of ``q`` (its target).
+    transition, q : np.ndarray, shapes (5, 5), (K, 5, 5)
+        F, and the process noise Q of each target's filter.
+    wm, wc, lam : np.ndarray (11,), np.ndarray (11,), float
+        Sigma-point weights and lambda.
 
     Returns
     -------
-    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
+    x, p, status : np.ndarray, shapes (m, 5), (m, 5, 5), (m,)
         Predicted means and symmetrised covariances (the input where the status is
-        :data:`INPUT_NOT_PD`).
-    status : np.ndarray of int64, shape (m,)
-        :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or :data:`OUTPUT_NOT_PD`.
+        :data:`INPUT_NOT_PD`); :data:`OK`, :data:`INPUT_NOT_PD`, :data:`OUTPUT_NOT_FINITE` or
+        :data:`OUTPUT_NOT_PD` (int64).
     """
     n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1
@@ -245,15 +192,11 @@ def predict_rows(
                     acc += transition[r, c] * sig[i, c]
                 sf[i, r] = acc
         xm = x_out[j]
-        for r in range(n):
-            xm[r] = 0.0
+        xm[:] = 0.0
         for i in range(m):
             for r in range(n):
                 xm[r] += wm[i] * sf[i, r]
-        qf = q[q_index[rows[j]]]
-        for r in range(n):
-            for c in range(n):
-                pn[r, c] = qf[r, c]
+        pn[:, :] = q[q_index[rows[j]]]
         for i in range(m):
             for r in range(n):
                 dr = sf[i, r] - xm[r]
@@ -265,12 +208,7 @@ def predict_rows(
 
 @numba.njit(cache=False, inline="always")
 def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_cov, pxz):
-    """The sigma points through ``h(x)``: predicted measurement, ``S`` and ``Pxz`` (in place).
-
-    Returns the predicted bearing (its circular weighted mean, wrapped) and frequency; fills
-    ``s_cov`` = ``R`` + the weighted outer products of the (wrapped) measurement residuals and
-    ``pxz`` the cross-covariance with the state residuals.
-    """
+    """The predicted bearing (circular mean) and frequency; ``s_cov`` (S) and ``pxz`` in place."""
     m, n = sig.shape[0], sig.shape[1]
     for i in range(m):
         bearing_frequency(sig[i], car, sound_speed, h)
@@ -286,12 +224,8 @@ def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_
         f_mean += wm[i] * sh[i, 1]
     zp0 = wrap(math.atan2(s_sin, s_cos))
     zp1 = f_mean
-    for a in range(2):
-        for b in range(2):
-            s_cov[a, b] = r_cov[a, b]
-    for a in range(n):
-        pxz[a, 0] = 0.0
-        pxz[a, 1] = 0.0
+    s_cov[:, :] = r_cov
+    pxz[:, :] = 0.0
     for i in range(m):
         dz[0] = wrap(sh[i, 0] - zp0)
         dz[1] = sh[i, 1] - zp1
@@ -315,10 +249,8 @@ def _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn):
     for a in range(2):
         for b in range(n):
             skt[a, b] = s_cov[a, 0] * gain[b, 0] + s_cov[a, 1] * gain[b, 1]
-    for a in range(n):
-        xn[a] = xf[a]
-        for b in range(n):
-            pn[a, b] = pf[a, b]
+    xn[:] = xf
+    pn[:, :] = pf
     for a in range(n):
         xn[a] += gain[a, 0] * y0 + gain[a, 1] * y1
         for b in range(n):
@@ -342,33 +274,20 @@ def update_rows(
 
     Parameters
     ----------
-    x, p : np.ndarray, shapes (M, 5), (M, 5, 5)
-        The bank's prior means and covariances; read, not written.
-    rows : np.ndarray of int64, shape (m,)
-        The filters to update.
-    z : np.ndarray, shape (m, 2)
-        Measured bearing (rad) and frequency (Hz) for each of them.
-    carrier : np.ndarray, shape (m, 4)
-        Carrier (x, y, vx, vy) at the measurement time (m, m/s).
-    r_cov : np.ndarray, shape (2, 2)
-        Measurement noise covariance R.
-    sound_speed : float
-        c (m/s).
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point weights.
-    lam : float
-        Sigma-point lambda.
+    x, p, rows, wm, wc, lam
+        As :func:`predict_rows`'s (``x``, ``p``: the prior).
+    z, carrier : np.ndarray, shapes (m, 2), (m, 4)
+        Measured bearing (rad) and frequency (Hz); carrier (x, y, vx, vy) then (m, m/s).
+    r_cov, sound_speed : np.ndarray (2, 2), float
+        Measurement noise covariance R and c (m/s).
 
     Returns
     -------
-    x, p : np.ndarray, shapes (m, 5), (m, 5, 5)
-        Posterior means and symmetrised covariances (the prior where the status is
-        :data:`INPUT_NOT_PD` or :data:`RAISED`).
-    status : np.ndarray of int64, shape (m,)
-        As :func:`predict_rows`'s, and :data:`RAISED` where ``S`` could not be inverted.
+    x, p, status : np.ndarray, shapes (m, 5), (m, 5, 5), (m,)
+        As :func:`predict_rows`'s (the prior where :data:`INPUT_NOT_PD`), and :data:`RAISED`
+        (with the prior) where ``S`` could not be inverted.
     nis : np.ndarray, shape (m,)
-        Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed
-        (:data:`INPUT_NOT_PD`, :data:`RAISED`).
+        Each update's normalised innovation squared (:func:`nis_of`), NaN where not computed.
     """
     n_rows, n = rows.shape[0], x.shape[1]
     m = 2 * n + 1
@@ -419,18 +338,8 @@ class NumbaUKF:
 
     Parameters
     ----------
-    transition : np.ndarray, shape (5, 5)
-        ``F``.
-    q : np.ndarray, shape (K, 5, 5)
-        Process noise of each target's filter.
-    r_cov : np.ndarray, shape (2, 2)
-        ``R``.
-    sound_speed : float
-        c (m/s) of ``h(x)``.
-    wm, wc : np.ndarray, shape (11,)
-        Sigma-point weights.
-    lam : float
-        Sigma-point lambda.
+    transition, q, r_cov, sound_speed, wm, wc, lam
+        As :func:`predict_rows`'s and :func:`update_rows`'s.
     """
 
     def __init__(
@@ -456,15 +365,7 @@ class NumbaUKF:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:func:`predict_rows` of the filters ``rows`` of means ``x`` (M, 5), covariances ``p``."""
         return predict_rows(
-            x,
-            p,
-            rows,
-            q_index,
-            self.transition,
-            self.q,
-            self.wm,
-            self.wc,
-            self.lam,
+            x, p, rows, q_index, self.transition, self.q, self.wm, self.wc, self.lam
         )
 
     def update_rows(
@@ -478,16 +379,7 @@ class NumbaUKF:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`update_rows` of the filters ``rows``: ``z`` (m, 2), carriers (m, 4)."""
         return update_rows(
-            x,
-            p,
-            rows,
-            z,
-            carrier,
-            self.r_cov,
-            self.sound_speed,
-            self.wm,
-            self.wc,
-            self.lam,
+            x, p, rows, z, carrier, self.r_cov, self.sound_speed, self.wm, self.wc, self.lam
         )
 
 

@@ -117,7 +117,7 @@ def test_initialisation_geometry():
     lam = math.exp(-0.5 * sb**2)
     np.testing.assert_allclose(m[[0, 2]], carrier + lam * r0 * along, atol=1e-9)
     np.testing.assert_array_equal(m[[1, 3, 4]], [0.0, 0.0, 212.5])
-    w, v = np.linalg.eigh(tracker.position_cov)  # ascending: across, then along
+    w, v = np.linalg.eigh(p[np.ix_([0, 2], [0, 2])])  # ascending: across, then along
     # to first order: across (r0^2 + sr^2) sb^2 (the range spread widens it), along sr^2
     np.testing.assert_allclose(w, [(r0**2 + sr**2) * sb**2, sr**2], rtol=1e-3)  # sb^2 = 3e-4
     assert w[0] > (r0 * sb) ** 2 * 1.2  # r0 sb alone (the old prior) was too narrow
@@ -181,7 +181,7 @@ def test_auto_prior_takes_the_target_law_at_the_track_start():
     expected = initial_state(cfg, carrier, math.atan2(*(mean5 - carrier)), 300.0, r5, s5)
     np.testing.assert_array_equal(tracker.mean, expected[0])
     np.testing.assert_array_equal(tracker.cov, expected[1])
-    assert tracker.step_index == 5
+    assert tracker.bank.step_index[0] == 5
 
 
 def test_scenario3_uses_the_auto_prior():
@@ -330,18 +330,18 @@ def test_non_positive_definite_covariance_is_repaired(kernel):
     tracker = TargetTracker(TMAConfig(kernel=kernel), DT, SIGMA)
     tracker.initialize([0.0, 0.0], 0.4, 200.0)
     tracker.step((0.41, 200.1), [0.0, 300.0], [0.0, 5.0])
-    assert tracker.repairs == 0 and not tracker.last_step_repaired
+    assert tracker.repairs == 0
     p = tracker.cov
     w, v = np.linalg.eigh(p)
     w[0] = -abs(w[-1]) * 1e-3  # one clearly negative eigenvalue
     bad = (v * w) @ v.T
     tracker.set_state(tracker.mean, bad)
     tracker.step((0.42, 200.1), [0.0, 600.0], [0.0, 5.0])
-    assert tracker.repairs == 1 and tracker.last_step_repaired
+    assert tracker.repairs == 1  # this step was repaired
     assert np.all(np.isfinite(tracker.mean)) and np.all(np.isfinite(tracker.cov))
     assert np.linalg.eigvalsh(tracker.cov).min() > 0.0
     tracker.step((0.43, 200.1), [0.0, 900.0], [0.0, 5.0])
-    assert tracker.repairs == 1 and not tracker.last_step_repaired
+    assert tracker.repairs == 1  # the next one was not
 
 
 def test_non_finite_result_restores_the_last_good_state():
@@ -354,7 +354,7 @@ def test_non_finite_result_restores_the_last_good_state():
         np.array([OUTPUT_NOT_FINITE]),
     )
     tracker.predict()
-    assert tracker.repairs == 1 and tracker.last_step_repaired
+    assert tracker.repairs == 1
     np.testing.assert_array_equal(tracker.mean, good_mean)
     assert np.all(np.isfinite(tracker.cov)) and np.linalg.eigvalsh(tracker.cov).min() > 0.0
 
@@ -369,7 +369,8 @@ def test_step_before_initialisation_and_without_measurement():
     assert tracker.initialized
     p0 = tracker.cov
     tracker.step(None, [0.0, 300.0], [0.0, 5.0])  # predict only: uncertainty grows
-    assert np.trace(tracker.position_cov) > np.trace(p0[np.ix_([0, 2], [0, 2])])
+    xy = np.ix_([0, 2], [0, 2])
+    assert np.trace(tracker.cov[xy]) > np.trace(p0[xy])
     with pytest.raises(ValueError, match="finite"):
         tracker.update(float("nan"), 150.0, [0.0, 0.0], [0.0, 5.0])
 
@@ -448,8 +449,8 @@ def test_process_noise_has_one_source():
     """The filter assumes the target's own sigma_eps unless tma.sigma_eps overrides it."""
     with pytest.raises(ConfigError, match=r"tma\.sigma_eps: not set"):
         TargetTracker(TMAConfig(), DT)  # neither an override nor a target model
-    assert TargetTracker(TMAConfig(), DT, 0.002).sigma_eps == 0.002
-    assert TargetTracker(TMAConfig(sigma_eps=0.004), DT, 0.002).sigma_eps == 0.004
+    assert TargetTracker(TMAConfig(), DT, 0.002).bank.sigma_eps == [0.002]
+    assert TargetTracker(TMAConfig(sigma_eps=0.004), DT, 0.002).bank.sigma_eps == [0.004]
     _, q = process_model(TMAConfig(), DT, 0.002)
     _, q_override = process_model(TMAConfig(sigma_eps=0.002), DT)
     np.testing.assert_array_equal(q, q_override)
@@ -503,8 +504,9 @@ def test_diverged_track_is_detected_and_restarted(kernel):
         tracker.set_state(wrong, np.diag([1e4, 0.01, 1e4, 0.01, 1e-4]))
         fired_at = []
         for k in range(40, len(truth)):
+            before = tracker.reinitializations
             _run(tracker, rng, cfg, truth, cxy, cv, [k])
-            if tracker.last_step_reinitialized:
+            if tracker.reinitializations > before:
                 fired_at.append(k)
         runs[window] = tracker, fired_at
     tracker, fired_at = runs[4]
@@ -517,8 +519,8 @@ def test_diverged_track_is_detected_and_restarted(kernel):
     assert fired_off == [] and off.reinitializations == 0
     e_off = off.mean - truth[-1]
     assert math.hypot(e_off[0], e_off[2]) > 5_000.0
-    assert math.isinf(off.nis_threshold)
-    assert tracker.nis_threshold == pytest.approx(chi2.isf(1e-8, 8))
+    assert math.isinf(off.bank.nis_threshold)
+    assert tracker.bank.nis_threshold == pytest.approx(chi2.isf(1e-8, 8))
 
 
 def test_kernels_report_the_same_nis():
@@ -529,15 +531,15 @@ def test_kernels_report_the_same_nis():
     truth, cxy, cv = scenario(rng, SIGMA, 20)
     ref = TargetTracker(cfg, DT, SIGMA)
     fast = TargetTracker(TMAConfig(**{**cfg.to_dict(), "kernel": "numba"}), DT, SIGMA)
-    assert math.isnan(ref.last_nis) and math.isnan(fast.last_nis)
+    assert math.isnan(ref.bank.last_nis[0]) and math.isnan(fast.bank.last_nis[0])
     seen = []
     for k in range(len(truth)):
         z = noisy_measurement(rng, cfg, truth[k], cxy[k], cv[k])
         ref.step((z[0], z[1]), cxy[k], cv[k])
         fast.step((z[0], z[1]), cxy[k], cv[k])
         if k:
-            assert fast.last_nis == pytest.approx(ref.last_nis, rel=1e-7, abs=1e-9)
-            seen.append(fast.last_nis)
+            assert fast.bank.last_nis[0] == pytest.approx(ref.bank.last_nis[0], rel=1e-7, abs=1e-9)
+            seen.append(fast.bank.last_nis[0])
     assert 1.0 < np.mean(seen) < 3.5  # about 2 (two measurements) for a consistent filter
 
 
