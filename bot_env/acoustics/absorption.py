@@ -14,9 +14,7 @@ def thorp_db_per_km(frequency_hz: float | np.ndarray) -> np.ndarray:
 
     ``alpha = 3.3e-3 + 0.11 f^2/(1+f^2) + 44 f^2/(4100+f^2) + 3.0e-4 f^2`` dB/km with ``f`` in
     kHz (Jensen, Kuperman, Porter & Schmidt, *Computational Ocean Acoustics*, 2nd ed., 2011,
-    eq. 1.47, after Thorp 1967, JASA 42, 270). Thorp's original per-kiloyard constants
-    (``0.1``, ``40``, ``2.75e-4``, ``0.003``) must not be mixed with the per-km ones: until field
-    algorithm version 2 the last two were, about 3e-4 dB/km too little (0.01 dB at 40 km).
+    eq. 1.47, after Thorp 1967, JASA 42, 270), not Thorp's original per-kiloyard constants.
 
     Parameters
     ----------

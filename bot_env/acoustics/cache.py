@@ -81,11 +81,7 @@ def _canonical(value: Any) -> str:
 
 
 def _mismatches(fld: TLField, request: Mapping[str, Any]) -> list[str]:
-    """How a loaded field differs from the request it should answer (empty: it matches).
-
-    Only what the field stores is compared (a field without metadata is checked on frequency
-    and source depth alone).
-    """
+    """How a loaded field differs from the request (empty: it matches), on what it stores."""
     out = []
     for name in ("frequency", "source_depth"):
         if name in request:
@@ -102,9 +98,6 @@ def _mismatches(fld: TLField, request: Mapping[str, Any]) -> list[str]:
 class FieldCache:
     """Fields on disk under ``root``, one ``.npz`` file per key.
 
-    Opening a cache removes the stale temporary files of dead writers (once per folder and
-    process; see :data:`STALE_TEMP_SECONDS`).
-
     Parameters
     ----------
     root : path, optional
@@ -113,7 +106,6 @@ class FieldCache:
 
     def __init__(self, root: str | Path | None = None) -> None:
         self.root = Path(root) if root is not None else cache_dir() / "tl"
-        self.hits = 0
         self.misses = 0
         self._sweep_stale_temporaries()
 
@@ -200,11 +192,9 @@ class FieldCache:
 
     @contextlib.contextmanager
     def _lock(self, key: str) -> Iterator[None]:
-        """Hold the lock file of ``key`` (across processes); without it if it cannot be made.
+        """Hold the lock file of ``key`` (across processes), if it can be made.
 
-        An unwritable cache has no lock file: the field is then computed unlocked (and kept in
-        memory, see :meth:`get_or_compute`). A holder that does not finish within
-        :data:`LOCK_TIMEOUT_SECONDS` is not waited for any longer.
+        A holder that does not finish within :data:`LOCK_TIMEOUT_SECONDS` is not waited for.
         """
         lock_path = self.path_for(key).with_suffix(".lock")
         lock: FileLock | None = None
@@ -238,20 +228,16 @@ class FieldCache:
         compute: Callable[[], TLField],
         request: Mapping[str, Any] | None = None,
     ) -> TLField:
-        """Return the cached field for ``key``, computing and storing it on a miss.
+        """The cached field for ``key``, computed (under the key's lock) and stored on a miss.
 
-        A miss holds the key's lock while it computes, so that concurrent processes compute
-        a field once; an entry that cannot be written warns (:class:`CacheWriteWarning`) and
-        the field is returned all the same. ``request``: see :meth:`load`.
+        ``request``: see :meth:`load`.
         """
         field = self.load(key, request)
         if field is not None:
-            self.hits += 1
             return field
         with self._lock(key):
             field = self.load(key, request)  # written by the process we waited for
             if field is not None:
-                self.hits += 1
                 return field
             self.misses += 1
             field = compute()

@@ -87,10 +87,7 @@ class TLField:
         return self._dz
 
     def tl(self, range_m: np.ndarray | float, depth_m: np.ndarray | float) -> np.ndarray:
-        """Bilinear lookup of the loss (dB) at ranges and receiver depths.
-
-        The one lookup rule of the project (:func:`bot_env.acoustics.kernels.bilinear`, the
-        kernel the env and the planner use).
+        """Bilinear lookup of the loss (dB): :func:`bot_env.acoustics.kernels.bilinear`.
 
         Parameters
         ----------
@@ -102,8 +99,7 @@ class TLField:
         Returns
         -------
         np.ndarray
-            Loss in dB, float64, of the broadcast shape. See the class notes for queries
-            outside the grid.
+            Loss in dB, of the broadcast shape (outside the grid: see the class notes).
 
         Raises
         ------
@@ -138,7 +134,6 @@ class TLField:
             object.__setattr__(self, "_values_f64", values)
         return values
 
-    # ---------------------------------------------------------------- persistence
     def checksum(self) -> str:
         """SHA-256 of the grids and values (detects a corrupted cache entry)."""
         h = hashlib.sha256()

@@ -14,13 +14,14 @@ spreading and absorption beyond the last range) and one cost combination (:func:
 * :func:`stage_costs_kernel` and :func:`hide_factors_kernel`: the cost of given losses
   (:class:`bot_env.costs.CostConfig`).
 
-Why numba: these are the hot loops of the env and the planner; a Python or numpy version would
-be a second copy of the rule at a tenth of the speed. ``tests/bot_env/acoustics/test_kernels.py``
-checks them against the rule and the cost written out.
+These are the hot loops of the env and the planner (hence numba); ``tests/bot_env/test_world.py``
+and ``tests/bot_env/acoustics/test_field.py`` check them against the rule written out.
 
-The packed arguments (``cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide``) are
-:meth:`bot_env.world.World.packed_fields`'s: the fields of all targets on one grid, and the
-cost's weights and hide factor ``(use_hide, epsilon, low_db, slope)``.
+The packed arguments are :meth:`bot_env.world.World.packed_fields`'s: ``cw_values``,
+``cs_values`` (K, Z, R) the C^W and C^S fields of the K targets on one grid, ``grid`` (4,) its
+(range step, depth step, max range, max depth) in m, ``cw_alpha``, ``cs_alpha`` (K,) the fields'
+volume absorption (dB/m, used beyond max range), ``weights`` (K,) the cost weights alpha_k and
+``hide`` (4,) the hide factor ``(use_hide 0/1, epsilon, low_db, slope)``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,17 @@ import math
 
 import numpy as np
 from numba import njit
+
+
+@njit(cache=True, inline="always")
+def _corner_lerp(values, k, iz, tz, ir, tr):
+    """The bilinear step of :func:`bilinear` from its cell indices and fractions."""
+    a = values[k, iz, ir]
+    b = values[k, iz, ir + 1]
+    c = values[k, iz + 1, ir]
+    d = values[k, iz + 1, ir + 1]
+    top = a + tr * (b - a)
+    return top + tz * (c + tr * (d - c) - top)
 
 
 @njit(cache=True, inline="always")
@@ -46,14 +58,7 @@ def bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
     fz = zz / dz
     ir = min(int(fr), nr - 2)
     iz = min(int(fz), nz - 2)
-    tr = fr - ir
-    tz = fz - iz
-    a = values[k, iz, ir]
-    b = values[k, iz, ir + 1]
-    c = values[k, iz + 1, ir]
-    d = values[k, iz + 1, ir + 1]
-    top = a + tr * (b - a)
-    out = top + tz * (c + tr * (d - c) - top)
+    out = _corner_lerp(values, k, iz, fz - iz, ir, fr - ir)
     if r > max_range:
         out += 10.0 * math.log10(r / max_range) + alpha[k] * (r - max_range)
     return out
@@ -165,25 +170,12 @@ def hide_factors_kernel(cs, hide):
     return out
 
 
-@njit(cache=True, inline="always")
-def _corner_lerp(values, k, iz, tz, ir, tr):
-    """The bilinear step of :func:`bilinear` from its cell indices and fractions."""
-    a = values[k, iz, ir]
-    b = values[k, iz, ir + 1]
-    c = values[k, iz + 1, ir]
-    d = values[k, iz + 1, ir + 1]
-    top = a + tr * (b - a)
-    return top + tz * (c + tr * (d - c) - top)
-
-
 @njit(cache=True)
 def _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, beyond, cw_x, cs_x):
-    """Fill, per (target state s, target k), the range part of :func:`bilinear`.
+    """Fill, per (target state s, target k), the range part of :func:`bilinear` at (cx, cy).
 
-    For a carrier at horizontal (cx, cy): the range cell ``ir[s, k]``, its fraction
-    ``tr[s, k]``, whether the range is beyond the field (``beyond``) and then the spreading +
-    absorption terms ``cw_x``/``cs_x`` that :func:`bilinear` adds. The same operations in the
-    same order as :func:`bilinear`, so the lookups built from them are the same floats.
+    The range cell ``ir``, its fraction ``tr``, ``beyond`` the field, and the terms added there
+    (``cw_x``, ``cs_x``): :func:`bilinear`'s operations in its order, so the same floats.
     """
     dr, max_range = grid[0], grid[2]
     for s in range(target_xy.shape[0]):
@@ -202,11 +194,7 @@ def _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, beyond
 
 @njit(cache=True, inline="always")
 def _cached_pair_cost(s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_values, weights, hide):
-    """The stage cost against target state ``s`` from its range terms and a depth cell.
-
-    Per target k: the C^W lookup (and with the hide factor the C^S lookup and the factor),
-    weighted by ``weights[k]`` and summed: :class:`bot_env.costs.CostConfig`'s cost.
-    """
+    """The stage cost against target state ``s`` from its range terms and a depth cell."""
     total = 0.0
     for k in range(ir.shape[1]):
         cw = _corner_lerp(cw_values, k, iz, tz, ir[s, k], tr[s, k])
@@ -222,32 +210,19 @@ def _cached_pair_cost(s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_value
 
 
 @njit(cache=True)
-def _pair_cost_rows(
-    positions,
-    target_xy,
-    groups,
-    n_groups,
-    cw_values,
-    cs_values,
-    grid,
-    cw_alpha,
-    cs_alpha,
-    weights,
-    hide,
-    summed,
-):
+def _pair_cost_rows(positions, target_xy, groups, n_groups, summed, packed):
     """The loop behind both kernels: the cost of every (position, target state) pair.
 
     Why not :func:`bilinear` per pair: a planning window's positions come as boxes whose
-    depth axis is the fastest (consecutive positions share their horizontal point), and the
-    range to every target state - a hypot, a division and the cell search - depends only on
-    the horizontal point. It is computed once per run of equal (x, y) and reused for every
-    depth, which makes the kernel several times faster on a box (``benchmarks/planner.py
-    --part defaults``) and gives the same floats (``tests/bot_env/test_world.py``). Any order
-    of positions is correct; only the speed-up needs the runs.
+    depth axis is the fastest, and the range to every target state (a hypot, a division and
+    the cell search) depends only on the horizontal point. It is computed once per run of
+    equal (x, y) and reused for every depth: several times faster on a box
+    (``benchmarks/planner.py --part defaults``), the same floats
+    (``tests/bot_env/test_world.py``), and correct in any order of positions.
 
     ``summed``: return ``out[p, groups[s]] += cost`` (P, n_groups), else ``out[p, s]`` (P, S).
     """
+    cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide = packed
     n_p = positions.shape[0]
     n_s, n_k = target_xy.shape[0], target_xy.shape[1]
     nz, nr = cw_values.shape[1], cw_values.shape[2]
@@ -292,36 +267,15 @@ def pair_costs_kernel(
         Carrier positions (m).
     target_xy : float64 (S, K, 2)
         Target horizontal positions (m).
-    cw_values, cs_values : float64 (K, Z, R)
-        C^W and C^S fields of each target on a common regular grid.
-    grid : float64 (4,)
-        (range step, depth step, max range, max depth) of that grid (m).
-    cw_alpha, cs_alpha : float64 (K,)
-        Volume absorption of each field (dB/m), used beyond max range.
-    weights : float64 (K,)
-        Cost weights alpha_k.
-    hide : float64 (4,)
-        (use_hide 0/1, epsilon, low_db, slope) of the hide factor.
+    cw_values, ..., hide
+        The packed fields and cost (see the module docstring).
 
     Returns
     -------
     float64 (P, S)
     """
-    groups = np.zeros(1, dtype=np.int64)
-    return _pair_cost_rows(
-        positions,
-        target_xy,
-        groups,
-        0,
-        cw_values,
-        cs_values,
-        grid,
-        cw_alpha,
-        cs_alpha,
-        weights,
-        hide,
-        False,
-    )
+    packed = (cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide)
+    return _pair_cost_rows(positions, target_xy, np.zeros(1, dtype=np.int64), 0, False, packed)
 
 
 @njit(cache=True)
@@ -355,17 +309,5 @@ def pair_cost_group_sums_kernel(
     -------
     float64 (P, G)
     """
-    return _pair_cost_rows(
-        positions,
-        target_xy,
-        groups,
-        n_groups,
-        cw_values,
-        cs_values,
-        grid,
-        cw_alpha,
-        cs_alpha,
-        weights,
-        hide,
-        True,
-    )
+    packed = (cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide)
+    return _pair_cost_rows(positions, target_xy, groups, n_groups, True, packed)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -88,10 +88,7 @@ class TransmissionLossModel:
 
     # ------------------------------------------------------------------ fields
     def key_parts(self, source_depth: float) -> dict[str, Any]:
-        """Everything that determines the field for ``source_depth`` (what its key hashes).
-
-        Also the request a cached entry's stored metadata is checked against on load.
-        """
+        """Everything that determines the field for ``source_depth`` (what its key hashes)."""
         return {
             "ocean": self.ocean.key(),
             "frequency": self.frequency,
@@ -125,18 +122,10 @@ class TransmissionLossModel:
         return fld
 
     def _logged_compute(self, source_depth: float) -> TLField:
-        """Compute one field, saying so on the ``bot_env`` logger (with PyRAM's estimated time).
-
-        A cold cache spends most of a first run here (seconds to minutes per field), so the
-        user is told what is being computed and how long it should take, before and after
-        (the ``bot`` command line shows the logger's INFO lines on stderr).
-        """
+        """Compute one field, saying so (and its estimated time) on the ``bot_env`` logger."""
         where = f"ocean {self.ocean.name!r}, {self.frequency:g} Hz, source at {source_depth:g} m"
-        try:
-            cost = field_cost(self.ocean, self.frequency, self.grid, self.settings)
-            estimate = f"; estimated {cost.seconds:.0f} s on a quiet core"
-        except Exception:  # an estimate must never stop a computation
-            estimate = ""
+        seconds = self.estimated_seconds()
+        estimate = f"; estimated {seconds:.0f} s on a quiet core" if seconds else ""
         LOG.info("bot_env: computing the TL field (%s) with PyRAM%s", where, estimate)
         t0 = time.perf_counter()
         fld = self._compute(self.ocean, self.frequency, source_depth, self.grid, self.settings)
@@ -156,11 +145,6 @@ class TransmissionLossModel:
             return float(field_cost(self.ocean, self.frequency, self.grid, self.settings).seconds)
         except Exception:  # an estimate must never stop a computation
             return 0.0
-
-    def prefetch(self, source_depths: Iterable[float], progress: bool | None = False) -> None:
-        """Build the fields of all ``source_depths`` now (see :func:`build_fields`)."""
-        depths = sorted({round(float(z), DEPTH_KEY_DECIMALS) for z in source_depths})
-        build_fields([(self, z) for z in depths], progress=progress)
 
     # ------------------------------------------------------------------ queries
     def loss(
@@ -208,10 +192,8 @@ def build_fields(
 ) -> list[TLField]:
     """The fields of ``(model, source_depth)`` requests, computing the missing ones first.
 
-    The fields neither in memory nor in the disk cache are computed in order under one tqdm
-    bar whose title gives their number and PyRAM's estimated total time on a quiet core (a
-    cold cache spends most of a first run here); the ``bot_env`` logger's lines are routed
-    through the bar (``tqdm.contrib.logging``) so they do not break it.
+    The missing fields are computed under one tqdm bar titled with their number and PyRAM's
+    estimated total time; the ``bot_env`` logger's lines go through the bar.
 
     Parameters
     ----------

@@ -36,8 +36,7 @@ from bot_env.ocean import Ocean
 from bot_env.validation import ConfigError, as_float, fail
 
 REFERENCE_SPEED = 1500.0  # m/s, defines the wavelength used for dr/dz (as PyRAM does)
-# bump when the post-processing changes (invalidates the cache); 2: Thorp's per-km constants
-FIELD_ALGORITHM_VERSION = 2
+FIELD_ALGORITHM_VERSION = 2  # bump when the post-processing changes (invalidates the cache)
 MIN_PLAUSIBLE_TL = -1.0  # dB; below this a field is rejected (PyRAM once returned -1000 dB)
 
 
@@ -54,11 +53,7 @@ def pyram_version() -> str:
 
 
 def check_field_request(ocean: Ocean, frequency: float, source_depth: float) -> tuple[float, float]:
-    """Validate a frequency and source depth against the ocean.
-
-    Returns
-    -------
-    (frequency, source_depth) : tuple of float
+    """Validate a frequency and source depth against the ocean; returns them as floats.
 
     Raises
     ------
@@ -152,10 +147,7 @@ def _provenance(
     used: SolverSettings,
     t0: float,
 ) -> dict[str, Any]:
-    """A field's metadata: what computed it (settings asked for and used, versions) and how long.
-
-    ``t0`` is the ``time.perf_counter()`` at the start of the computation.
-    """
+    """A field's metadata: what computed it and how long since ``t0`` (``perf_counter``)."""
     return {
         "ocean": ocean.name,
         "ocean_key": ocean.key(),
@@ -176,11 +168,7 @@ def _run_with_retry(
     grid: FieldGrid,
     settings: SolverSettings,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolverSettings]:
-    """:func:`_run`, retried once with a 10% shorter range step if Laguerre does not converge.
-
-    Returns the field, its ranges and depths, and the settings that computed it (warns
-    ``RuntimeWarning`` at the caller of :func:`compute_field` when they are the retry's).
-    """
+    """:func:`_run` and its settings; retried (warning) with a 10% shorter dr if Laguerre fails."""
     try:
         return (*_run(ocean, frequency, source_depth, grid, settings), settings)
     except ConfigError:
@@ -220,11 +208,7 @@ def _validate(values: np.ndarray, ocean: Ocean, frequency: float, source_depth: 
 def solver_steps(
     frequency: float, grid: FieldGrid, settings: SolverSettings
 ) -> tuple[float, float]:
-    """PyRAM's range and depth steps (m).
-
-    The settings in wavelengths, never coarser than the output grid (at low frequency the
-    grid, not the wavelength, sets the step).
-    """
+    """PyRAM's range and depth steps (m); with ``cell_average`` never coarser than the grid."""
     wavelength = REFERENCE_SPEED / frequency
     dr = settings.dr_wavelengths * wavelength
     dz = settings.dz_wavelengths * wavelength
@@ -255,20 +239,11 @@ def _pyram_model(
     from pyram.PyRAM import PyRAM  # lazy: numba compiles at import
 
     dr, dz = steps
-    env = _pyram_inputs(ocean)
     model = PyRAM(
         frequency,
         source_depth,
         source_depth,
-        env["z_ss"],
-        env["rp_ss"],
-        env["cw"],
-        env["z_sb"],
-        env["rp_sb"],
-        env["cb"],
-        env["rhob"],
-        env["attn"],
-        env["rbzb"],
+        **_pyram_inputs(ocean),
         np=settings.pade_terms,
         ns=settings.stability_terms,
         lyrw=settings.absorbing_layer_wavelengths,
@@ -276,9 +251,7 @@ def _pyram_model(
         dz=dz,
         rmax=r_end + dr,
         zmplt=zmax_out,
-        # We read the marching field ourselves; huge decimation keeps PyRAM's own output
-        # arrays empty (it would otherwise allocate a full-resolution complex grid).
-        ndr=10**9,
+        ndr=10**9,  # we read the marching field: PyRAM's own output arrays stay empty
         ndz=10**9,
     )
     model.setup()  # self-starter: the field at r = dr
@@ -288,9 +261,7 @@ def _pyram_model(
 def _march(model: Any, n_steps: int, dr: float, pade_terms: int) -> Iterator[tuple[int, float]]:
     """Step PyRAM's marching solution over range (step ``dr``, m): yields (step, range in m).
 
-    ``pade_terms`` is the ``np`` the model was built with (:func:`_pyram_model`), which
-    PyRAM's ``solve`` needs; PyRAM keeps it only in the private ``model._np`` (no public
-    attribute or method gives it), so it is passed here rather than read from the model.
+    ``pade_terms`` is the model's ``np``, which PyRAM keeps only in the private ``model._np``.
     """
     from pyram.solve import solve
 
@@ -369,10 +340,7 @@ def _patch_near_field(
     cone_deg: float,
     filled: np.ndarray,
 ) -> None:
-    """Replace cells outside the PE's angular validity (and unfilled columns).
-
-    They get spherical spreading.
-    """
+    """Give spherical spreading to the cells outside the PE's angular validity (and unfilled)."""
     rr, zz = np.meshgrid(ranges, depths)
     dzs = np.abs(zz - source_depth)
     steep = np.degrees(np.arctan2(dzs, rr)) > cone_deg

@@ -1,13 +1,9 @@
 """PyRAM's run-time estimate: the size, memory and time of a TL field's run, without running it.
 
-:func:`field_cost` sizes the PyRAM run of one field from the ocean, the frequency, the output
-grid and the solver settings (the same steps as
-:func:`~bot_env.acoustics.pyram_solver.compute_field`), and :func:`check_field_cost` refuses a
-field above :data:`MAX_FIELD_MEMORY_BYTES` or :data:`MAX_FIELD_SECONDS` and warns
-(:class:`SlowFieldWarning`) above :data:`SLOW_FIELD_SECONDS`. A scenario is checked field by
-field when it is loaded (:func:`bot_env.scenario.load_scenario`, see ``docs/validation.md``);
-:class:`~bot_env.acoustics.loss_model.TransmissionLossModel` logs the estimate before it
-computes a field.
+:func:`check_field_cost` refuses a field above :data:`MAX_FIELD_MEMORY_BYTES` or
+:data:`MAX_FIELD_SECONDS` and warns (:class:`SlowFieldWarning`) above
+:data:`SLOW_FIELD_SECONDS`; a scenario is checked field by field when it is loaded
+(``docs/validation.md``).
 """
 
 from __future__ import annotations
@@ -78,10 +74,9 @@ def field_cost(
 ) -> FieldCost:
     """The size, memory and time of the PyRAM run of one field, without running it.
 
-    The same steps as :func:`bot_env.acoustics.pyram_solver.compute_field`
-    (:func:`~bot_env.acoustics.pyram_solver.solver_steps`) and PyRAM's own depth grid: down to
-    the deepest sound-speed point plus ``absorbing_layer_wavelengths`` wavelengths of PyRAM's
-    reference speed (the profile's mean).
+    The steps of :func:`~bot_env.acoustics.pyram_solver.solver_steps` and PyRAM's own depth
+    grid: down to the deepest sound-speed point plus ``absorbing_layer_wavelengths``
+    wavelengths of PyRAM's reference speed (the profile's mean).
     """
     dr, dz = solver_steps(frequency, grid, solver)
     speeds = np.asarray(ocean.sound_speed.speeds, dtype=float)
@@ -120,7 +115,7 @@ def human_seconds(s: float) -> str:
 
 
 def _run_description(cost: FieldCost, frequency: float, used_by: str, pade_terms: int) -> str:
-    """What a field's run is, for the messages: its frequency, user and PyRAM grid."""
+    """What a field's run is, for the messages."""
     return (
         f"a PyRAM field at {frequency:g} Hz ({used_by}) on {cost.depth_cells} depth "
         f"cells of {cost.depth_step:.3g} m x {cost.range_steps} range steps of "
@@ -163,19 +158,17 @@ def check_field_cost(
     ocean, frequency, grid, solver
         The field's run, as for :func:`field_cost`.
     used_by : str
-        What needs fields at this frequency (e.g. ``"targets[0].tonal_frequency"``), named in
-        the messages.
+        What needs fields at this frequency (``"targets[0].tonal_frequency"``), for messages.
     n_fields : str
-        How many fields of this frequency are needed (e.g. ``"2 field(s)"``), for the warning.
+        How many fields of this frequency are needed (``"2 field(s)"``), for the warning.
     settings : str
-        The settings that change the cost, named in the refusals (what to change).
+        The settings that change the cost, named in the refusals.
     stacklevel : int
-        The warning's stack level (:func:`warnings.warn`): 2 is the caller of this function.
+        The warning's stack level: 2 is the caller of this function.
 
     Returns
     -------
     FieldCost
-        The estimate, if the field is allowed.
 
     Raises
     ------

@@ -81,19 +81,9 @@ class PassiveSonar:
             - self.detection_threshold
         )
 
-    def detected(self, signal_excess: np.ndarray | float) -> np.ndarray:
-        """Deterministic detection: SE > 0."""
-        return np.asarray(signal_excess) > 0.0
-
     def detection_probability(self, signal_excess: np.ndarray | float) -> np.ndarray:
         """Pd = Phi(SE / sigma), or the indicator of SE > 0 when ``se_sigma_db`` is 0."""
         se = np.asarray(signal_excess, dtype=float)
         if self.se_sigma_db == 0.0:
             return (se > 0.0).astype(float)
         return ndtr(se / self.se_sigma_db)
-
-    def figure_of_merit(self, source_level: float) -> float:
-        """The largest TL (dB) at which SE >= 0: ``SL - (NL - DI) - DT``."""
-        return float(
-            source_level - (self.noise_level - self.directivity_index) - self.detection_threshold
-        )

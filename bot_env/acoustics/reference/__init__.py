@@ -1,8 +1,4 @@
-"""Independent full-wave references for range-independent oceans (not used to make fields).
-
-:mod:`bot_env.acoustics.reference.wavenumber_integration` is a wavenumber-integration
-(fast-field) solver, written to measure the PyRAM fields against, not to replace them.
-"""
+"""A full-wave reference (wavenumber integration) to measure the PyRAM fields against."""
 
 from bot_env.acoustics.reference.wavenumber_integration import (
     FluidHalfSpace,

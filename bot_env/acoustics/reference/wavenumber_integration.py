@@ -1,15 +1,13 @@
 """A wavenumber-integration (fast-field) reference for range-independent oceans.
 
-Written to measure the PyRAM fields against an independent full-wave solution, in the way of
-SCOOTER (Porter) and the fast-field programs of Jensen, Kuperman, Porter & Schmidt,
-*Computational Ocean Acoustics* (2nd ed., 2011), ch. 4. Nothing in bot_env's planning fields
-uses it.
+An independent full-wave solution to measure the PyRAM fields against, in the way of SCOOTER
+(Porter) and the fast-field programs of Jensen, Kuperman, Porter & Schmidt, *Computational
+Ocean Acoustics* (2nd ed., 2011), ch. 4.
 
 Method
 ------
 Time dependence ``exp(-i omega t)``. The pressure of a point source of unit strength in a
-horizontally stratified fluid is the Hankel transform of a depth-separated Green's function
-(Jensen et al. 2011, ch. 4),
+horizontally stratified fluid is the Hankel transform of a depth-separated Green's function,
 
     p(r, z) = integral_0^inf g(k, z) J0(k r) k dk,
     rho d/dz(1/rho dg/dz) + (omega^2 / c(z)^2 - k^2) g = -delta(z - zs) / (2 pi),
@@ -28,9 +26,9 @@ normalised so that the free field is ``exp(i k0 R) / (4 pi R)``; the returned ``
   fluid half-space (speed ``cb``, density ``rhob``, attenuation in dB per wavelength as a
   complex wavenumber ``kb = omega / cb (1 + i a / (40 pi log10 e))``) entered as the exact
   radiation (impedance) condition ``dg/dz = i sqrt(kb^2 - k^2) / rhob g`` with
-  ``Im sqrt >= 0``. Leaky (bottom-bouncing) energy is therefore kept, not truncated to the
-  trapped modes. Each wavenumber's tridiagonal system is solved by Gaussian elimination without
-  pivoting (as SCOOTER does), in a numba loop over wavenumbers (memory ``O(nodes)``).
+  ``Im sqrt >= 0``: leaky (bottom-bouncing) energy is kept. Each wavenumber's tridiagonal
+  system is solved by Gaussian elimination without pivoting (as SCOOTER does), in a numba loop
+  over wavenumbers (memory ``O(nodes)``).
 * **Wavenumber integration.** ``k = kappa - i eps`` on a midpoint grid
   ``kappa_n = (n + 1/2) dk``, ``dk = 2 pi / L``, ``L = range_period_factor * max range``,
   up to ``k_max = k_max_factor * omega / c_min`` with a cosine taper over the last
@@ -40,8 +38,7 @@ normalised so that the free field is ``exp(i k0 R) / (4 pi R)``; the returned ``
   function of the complex argument, ``J0((kappa - i eps) r)``, which carries ``exp(eps r)``
   and so undoes the offset; no far-field approximation is made. The contour starts at
   ``k = 0`` with a short leg down to ``-i eps`` (Gauss-Legendre, ``N_LEG_POINTS``): left out,
-  it leaves an error of about ``g(0) eps I1(eps r) / r``, which grows with range (it showed
-  as a range-growing error in the Lloyd-mirror test, whose field falls off as 1/r^2).
+  it leaves an error of about ``g(0) eps I1(eps r) / r``, which grows with range.
 
 Assumptions: range-independent water column over a flat floor, one fluid half-space below (no
 shear, no layers), no volume absorption (add it outside: :func:`reference_field` adds the
@@ -176,8 +173,7 @@ def _green(h, kw2, k2, bnd, src_node, out_slot, n_out):
     h: (N,) element lengths (m); kw2: (N+1,) (omega/c)^2 at the nodes; k2: (n_k,) k^2;
     bnd: (n_k,) i kz_b / rho_b; src_node in 1..N; out_slot: (N+1,) -1 or output column.
     Unknowns are the nodes 1..N (g = 0 at node 0); every row is scaled by the element lengths.
-    Gaussian elimination without pivoting (Thomas), one wavenumber at a time (numba-compiled,
-    cached on disk after the first call).
+    Thomas elimination (no pivoting), one wavenumber at a time.
     """
     n = h.size
     n_k = k2.size
@@ -308,11 +304,7 @@ def _check_inputs(
     ranges: np.ndarray,
     depths: np.ndarray,
 ) -> tuple[float, float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`wavenumber_integration`'s inputs checked, as floats and 1-D float arrays.
-
-    Returns ``(frequency, water_depth, source_depth, ranges, depths, ssp_depths,
-    ssp_speeds)``; raises ``ConfigError`` naming the first input out of range.
-    """
+    """:func:`wavenumber_integration`'s inputs checked (``ConfigError``), as floats and arrays."""
     f = as_float(frequency, "frequency", gt=0, le=20_000, unit="Hz")
     depth = as_float(water_depth, "water_depth", gt=0, unit="m")
     zs = as_float(source_depth, "source_depth", gt=0, lt=depth, unit="m")
@@ -384,10 +376,7 @@ class _Wavenumbers:
 def _wavenumbers(
     ranges: np.ndarray, omega: float, c_min: float, settings: ReferenceSettings
 ) -> _Wavenumbers:
-    """The horizontal wavenumber grid: midpoints, offset below the real axis, tapered at k_max.
-
-    The contour starts at k = 0: the short leg from 0 down to -i eps, by Gauss-Legendre.
-    """
+    """The contour: the leg from 0 to -i eps, then midpoints below the real axis, tapered."""
     period = settings.range_period_factor * float(ranges.max())
     dk = 2.0 * math.pi / period
     eps = 3.0 / (period * math.log10(math.e))
@@ -421,8 +410,7 @@ def _hankel_transform(
 ) -> np.ndarray:
     """``4 pi sum_k J0(k r) weights[k]`` at every range: the pressure (Zu, R), complex.
 
-    ``weights`` (n_k + legs, Zu) are the Green's function times the quadrature weights; the
-    ranges go in chunks of about 2e6 / ``n_k`` (the Bessel matrix's memory).
+    ``weights`` (n_k + legs, Zu): the Green's function times the quadrature weights.
     """
     from scipy.special import jv
 

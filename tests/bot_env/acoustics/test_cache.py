@@ -66,10 +66,10 @@ def test_miss_then_hit_with_a_real_field(small_ocean, small_grid, tmp_path, monk
 
     m1 = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, compute=counting_compute)
     f1 = m1.field(100.0)
-    assert (m1.cache.misses, m1.cache.hits, len(calls)) == (1, 0, 1)
+    assert (m1.cache.misses, len(calls)) == (1, 1)
     m2 = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, compute=counting_compute)
     f2 = m2.field(100.0)
-    assert (m2.cache.misses, m2.cache.hits, len(calls)) == (0, 1, 1)
+    assert (m2.cache.misses, len(calls)) == (0, 1)
     np.testing.assert_array_equal(f1.values, f2.values)
     # a different frequency is a different entry
     TransmissionLossModel(small_ocean, 120.0, grid=small_grid, compute=counting_compute).field(

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from helpers import small_ocean_spec
 
-from bot_env.acoustics.loss_model import TransmissionLossModel
+from bot_env.acoustics.loss_model import TransmissionLossModel, build_fields
 from bot_env.acoustics.pyram_solver import compute_field
 from bot_env.acoustics.settings import SolverSettings
 from bot_env.ocean import Ocean
@@ -67,10 +67,10 @@ def test_sloping_floor_computes_one_field_per_source_depth(small_grid):
         TransmissionLossModel(ocean, 100.0, use_reciprocity=True)
 
 
-def test_prefetch_builds_a_depth_family(small_ocean, small_grid):
+def test_build_fields_builds_a_depth_family_once(small_ocean, small_grid):
     counter = Counting()
     model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False, compute=counter)
-    model.prefetch([100.0, 150.0, 100.000001])
+    build_fields([(model, z) for z in (100.0, 150.0, 100.000001)], progress=False)
     assert counter.depths == [100.0, 150.0]
 
 

@@ -12,9 +12,8 @@ def test_signal_excess_is_the_passive_sonar_equation():
     s = PassiveSonar(noise_level=70.0, directivity_index=15.0, detection_threshold=10.0)
     # SE = SL - TL - (NL - DI) - DT = 150 - 80 - 55 - 10
     assert float(s.signal_excess(150.0, 80.0)) == pytest.approx(5.0)
-    assert s.figure_of_merit(150.0) == pytest.approx(85.0)
     se = s.signal_excess(150.0, np.array([80.0, 85.0, 90.0]))
-    np.testing.assert_array_equal(s.detected(se), [True, False, False])
+    np.testing.assert_array_equal(s.detection_probability(se), [1.0, 0.0, 0.0])
 
 
 def test_detection_probability():
