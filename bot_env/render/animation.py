@@ -1,19 +1,9 @@
 """Episode animations: one :func:`~bot_env.render.episode.draw_episode` frame per recorded time.
 
 :func:`episode_frames` draws an episode's record one time at a time (the filtering-only prefix
-that runs inside ``reset`` included), every frame on the axes of the whole episode, and
-:func:`save_gif` writes the frames as a small looping GIF.
-
-A GIF holds at most 256 colours. The palette (:func:`quantize_frames`) is shared by all
-frames and built to keep what the figure means: an entry for each flat colour of the figure
-(``bot_env.render.style.FIGURE_COLORS``: the tracks, the markers, the text), samples of the TL
-colour map spread evenly along its ramp (so its loud dark reds stay red, rather than becoming
-the orange a median cut of the frames' pixels gives them), and a median cut for the rest
-(anti-aliased edges).
-
-Cost: a frame takes about 0.5-1 s to draw at the default size (the figure of
-:func:`~bot_env.render.episode.draw_episode`: six panels, the fields cropped to the episode's
-ranges). Frames need only the fields the env itself holds.
+included), every frame on the axes of the whole episode (about 0.5-1 s a frame), and
+:func:`save_gif` writes the frames as a small looping GIF, on one palette of at most 256
+colours that keeps what the figure means (:func:`_palette`).
 
 Matplotlib, Pillow and imageio are imported lazily (inside the functions).
 """
@@ -38,13 +28,8 @@ DEFAULT_DPI = 72.0  # dots per inch: 10 pt text is 10 px high, the smallest easi
 DEFAULT_COLORS = 64  # GIF palette size (one more index is kept free for transparency)
 PALETTE_MISS = 40.0  # RGB distance beyond which a frequent colour gets its own palette entry
 PALETTE_MIN_SHARE = 5e-5  # ... if it covers at least this share of the sampled pixels
-# the figure's flat colours (tracks, markers, text): each gets its own palette entry when it
-# occurs, so that small palettes do not merge the thin lines into grey
-PALETTE_KEEP = FIGURE_COLORS
-PALETTE_TINTED = LINE_COLORS  # ... and these their half tint towards white, if it occurs
-TINT_TOLERANCE = 30.0  # RGB distance: pixels within it of a half tint are that tint
-PALETTE_RAMP = TL_CMAP  # the colour map whose ramp the palette samples
-PALETTE_RAMP_SHARE = 0.5
+TINT_TOLERANCE = 30.0  # RGB distance: pixels within it of a line's half tint are that tint
+PALETTE_RAMP_SHARE = 0.5  # the share of the palette that samples the TL colour map's ramp
 PALETTE_RAMP_MAX = 48  # ... at most this many (the ramp is then within about 12 RGB units)
 RAMP_TOLERANCE = 10.0  # RGB distance within which a pixel counts as one of the ramp's colours
 RAMP_MIN_SHARE = 0.01  # the ramp is sampled if at least this share of the pixels is on it
@@ -87,7 +72,6 @@ def frame_times(n_times: int, every: int = 1) -> list[int]:
     Returns
     -------
     list of int
-        Increasing indices in ``[0, n_times - 1]``, ending with ``n_times - 1``.
     """
     every = check_every(every)
     n_times = as_int(n_times, "n_times", ge=1)
@@ -110,51 +94,40 @@ def episode_frames(
     progress: bool | None = False,
     **draw_kwargs: Any,
 ) -> list[np.ndarray]:
-    """Draw a recorded episode, one frame per recorded time.
-
-    Frame ``i`` is ``draw_episode(record, world, upto=t_i + 1)``: every panel of
-    :func:`~bot_env.render.episode.draw_episode` as the episode stood at recorded time
-    ``t_i`` (tracks, TMA ellipses, depth and cost so far, the carrier's (range, depth) on every
-    target's field).
+    """Draw a recorded episode, frame ``i`` being ``draw_episode(record, world, upto=t_i + 1)``.
 
     Parameters
     ----------
     record : EpisodeRecord
-        The episode (every recorded time, the prefix of scenarios 3-4 included).
+        The episode.
     world : World, optional
         The world of its scenario (TL fields); built from ``record.scenario`` when None.
     every : int
-        Draw every ``every``-th recorded time (the last one is always drawn).
+        Draw every ``every``-th recorded time (:func:`frame_times`).
     dpi : float
         Pixels per inch of the frames.
     figsize : (float, float)
-        Figure (width, height) in inches; a frame is ``round(height * dpi)`` x
-        ``round(width * dpi)`` pixels.
+        Figure (width, height) in inches.
     fixed_view : bool
-        Draw every frame on the axes of the whole episode (the default), so that the picture
-        does not jump from frame to frame (and the GIF's frame deltas stay small). False: each
-        frame on the axes of the episode so far (``draw_episode(record.head(t_i + 1))``, what
-        an env stopped at ``t_i`` would draw).
+        Draw every frame on the axes of the whole episode (the default: the picture does not
+        jump and the GIF's frame deltas stay small); False: on the axes of the episode so far
+        (``draw_episode(record.head(t_i + 1))``).
     reference : EpisodeRecord or array_like, optional
-        Another agent's run of the same episode, drawn beside it
-        (:func:`~bot_env.render.checks.check_reference`).
+        Another agent's run of the same episode (:func:`~bot_env.render.checks.check_reference`).
     progress : bool or None
-        A tqdm bar over the frames: True always, None only on a terminal, False never (the
-        default).
+        A tqdm bar over the frames: True always, None only on a terminal, False never.
     **draw_kwargs
-        Passed to :func:`~bot_env.render.episode.draw_episode` (``label``,
-        ``reference_label``, ``ellipse_every``).
+        Passed to :func:`~bot_env.render.episode.draw_episode` (``label``, ...).
 
     Returns
     -------
     list of np.ndarray
-        ``len(frame_times(record.n_times, every))`` RGB frames, each (H, W, 3) uint8.
+        RGB frames, each (H, W, 3) uint8, H = ``round(height * dpi)``, W = ``round(width * dpi)``.
 
     Raises
     ------
     ConfigError
-        If ``every`` or ``dpi`` is out of range, ``record`` is not an EpisodeRecord or
-        ``reference`` not one of the same episode (or its costs).
+        If ``every`` or ``dpi`` is out of range, or ``record`` or ``reference`` is not valid.
     """
     from bot_env.render.checks import check_record, check_reference
     from bot_env.world import World
@@ -239,8 +212,7 @@ def _check_frames(frames: Any) -> list[np.ndarray]:
 def ramp_samples(cmap: str, n: int) -> np.ndarray:
     """``n`` colours of the colour map ``cmap`` evenly spaced along its ramp, (n, 3) int64.
 
-    Evenly in RGB arc length (not in the map's parameter): where the map's colour changes
-    fast (jet's cyan to yellow) the samples are denser, so that no colour of the map is
+    Evenly in RGB arc length, not in the map's parameter, so that no colour of the map is
     farther than about half a step from one of them. Both ends are included.
     """
     import matplotlib
@@ -259,14 +231,14 @@ def _on_ramp(rgb: np.ndarray, cmap: str) -> np.ndarray:
     return np.linalg.norm(rgb - nearest, axis=1) <= RAMP_TOLERANCE
 
 
-def _palette(sample: np.ndarray, colors: int, cmap: str | None = PALETTE_RAMP) -> np.ndarray:
+def _palette(sample: np.ndarray, colors: int, cmap: str | None = TL_CMAP) -> np.ndarray:
     """An RGB palette (colors, 3) for the pixels of ``sample`` (N, 3), uint8.
 
     In this order, up to ``colors`` entries:
 
-    1. the figure's flat colours (``PALETTE_KEEP``) that occur in the sample exactly, and for
-       the line colours among them (``PALETTE_TINTED``) their half tint towards white if
-       pixels near it occur (anti-aliased line edges keep the line's hue);
+    1. the figure's flat colours (``style.FIGURE_COLORS``) that occur in the sample exactly,
+       and for the line colours among them (``style.LINE_COLORS``) their half tint towards
+       white if pixels near it occur (anti-aliased line edges keep the line's hue);
     2. if at least ``RAMP_MIN_SHARE`` of the pixels lie on the colour map ``cmap``'s ramp
        (the TL fields, the depth strip, the colour bar), ``PALETTE_RAMP_SHARE`` of the
        palette (at most ``PALETTE_RAMP_MAX``) as samples evenly spaced along the ramp
@@ -300,19 +272,18 @@ def _flat_entries(
 ) -> list[np.ndarray]:
     """Step 1 of :func:`_palette`: the flat colours that occur, and the lines' half tints.
 
-    ``uniq`` are the sample's packed colours (``rgb_all`` unpacked), ``counts`` their pixel
-    counts among ``n_pixels``; at most ``colors`` entries.
+    ``uniq``: the sample's packed colours (``rgb_all`` unpacked), ``counts`` their pixels.
     """
     from matplotlib.colors import to_rgb
 
     entries: list[np.ndarray] = []
     present = set(uniq.tolist())
-    for name in PALETTE_KEEP:
+    for name in FIGURE_COLORS:
         c = np.round(255 * np.array(to_rgb(name))).astype(np.int64)
         if len(entries) < colors and int(_pack(c[None])[0]) in present:
             if not any((e == c).all() for e in entries):
                 entries.append(c)
-    for name in PALETTE_TINTED:
+    for name in LINE_COLORS:
         c = np.round(255 * np.array(to_rgb(name))).astype(np.int64)
         if len(entries) >= colors or int(_pack(c[None])[0]) not in present:
             continue
@@ -332,10 +303,7 @@ def _ramp_entries(
     n_entries: int,
     n_pixels: int,
 ) -> list[np.ndarray]:
-    """Step 2 of :func:`_palette`: samples of the ramp of ``cmap``, if enough pixels are on it.
-
-    ``rest`` marks the colours not taken by step 1 (``n_entries`` entries so far).
-    """
+    """Step 2 of :func:`_palette`: samples of the ramp of ``cmap``, if enough pixels are on it."""
     on_ramp = _on_ramp(rgb_all, cmap) & rest
     if counts[on_ramp].sum() >= RAMP_MIN_SHARE * n_pixels:
         n_ramp = min(PALETTE_RAMP_MAX, int(PALETTE_RAMP_SHARE * colors), colors - n_entries)
@@ -387,14 +355,12 @@ def _add_missed_colors(
 
 
 def quantize_frames(
-    frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS, cmap: str | None = PALETTE_RAMP
+    frames: Sequence[np.ndarray], colors: int = DEFAULT_COLORS, cmap: str | None = TL_CMAP
 ) -> np.ndarray:
-    """Map every frame to one shared palette (no dithering).
+    """Map every frame to one shared palette (:func:`_palette`), without dithering.
 
-    A shared palette keeps the pixels that do not change between frames identical, so the GIF
-    stores only what changed; no dithering keeps flat regions flat (LZW compresses them well).
-    The palette keeps the figure's flat colours and samples of the colour map ``cmap`` and
-    spends the rest on a median cut (see ``_palette``).
+    Unchanged pixels stay identical between frames and flat regions flat: the GIF stores only
+    what changed, and compresses well.
 
     Parameters
     ----------
@@ -456,11 +422,8 @@ def save_gif(
 ) -> Path:
     """Write frames as an animated GIF (imageio v3, Pillow plugin); returns the path.
 
-    Frames are mapped to one shared palette of ``colors`` colours (:func:`quantize_frames`)
-    and written with Pillow's frame-delta optimisation (unchanged pixels are transparent).
-    Pillow merges consecutive identical frames into one (their delays add up), so the file
-    may hold fewer frames than given if some are repeated (never the case for
-    :func:`episode_frames`, whose titles show the time).
+    One palette (:func:`quantize_frames`), Pillow's frame deltas (unchanged pixels are
+    transparent); Pillow merges consecutive identical frames into one.
 
     Parameters
     ----------
@@ -482,8 +445,8 @@ def save_gif(
     Raises
     ------
     ConfigError
-        For an empty frame list, frames that are not (H, W, 3) uint8 or not all of one shape,
-        ``fps`` <= 0 (or > 50), or a path not ending in ``.gif``.
+        For no frames, frames not all (H, W, 3) uint8 of one shape, ``fps`` out of range, or a
+        path not ending in ``.gif``.
     """
     import imageio.v3 as iio
 

@@ -1,8 +1,7 @@
 """What the episode figure is given, checked: the record, the reference run, the world, the size.
 
 Every check raises a :class:`~bot_env.validation.ConfigError` that names the argument, what it
-got and what is allowed, before anything is drawn. :class:`ReferenceRun` is the checked
-reference as the panels draw it (its stage costs, and its record when one was given).
+got and what is allowed, before anything is drawn.
 """
 
 from __future__ import annotations
@@ -51,10 +50,6 @@ def check_record(record: Any, name: str = "record") -> EpisodeRecord:
         The value to check.
     name : str
         Its name in the error message.
-
-    Returns
-    -------
-    EpisodeRecord
 
     Raises
     ------
@@ -106,7 +101,6 @@ def check_reference(reference: Any, record: EpisodeRecord) -> EpisodeRecord | np
         recorded times, e.g. the oracle on the seed of the drawn episode), or its stage costs
         (dB), shape ``(T,)`` (one per recorded time) or ``(N,)`` (one per controlled step,
         :meth:`EpisodeRecord.controlled_costs`).
-
     record : EpisodeRecord
         The drawn episode.
 

@@ -25,23 +25,14 @@ Panels of :func:`draw_episode`, left to right:
   shaded (its costs are not scored). The title gives the mean costs over the controlled steps.
 * **TL panels**: every target's C^W field (target as source, at its tonal frequency) with the
   carrier's (range, depth) track; with the detect-and-hide cost (and reciprocity), also each
-  target's C^S field (the carrier heard at the target: the field of a source at the target's
-  depth at the carrier's frequency, read at the carrier's range and depth). The range axis is
-  zoomed to the carrier-target ranges of the episode plus a margin, the depth axis to the
-  operating depths.
+  target's C^S field (the field of a source at the target's depth at the carrier's frequency,
+  read at the carrier's range and depth). The range axis is zoomed to the carrier-target
+  ranges of the episode plus a margin, the depth axis to the operating depths.
 
 One colour scale (TL and cost in dB, the paper's: dark red loud, dark blue quiet) serves the
 depth strip and the fields. Axis limits come from the whole record (and the reference), also
-when only its first ``upto`` times are drawn: the frames of an animation do not jump.
-
-This module puts the panels in one figure (:func:`draw_episode`) and turns figures into
-frames and files. The panels are drawn by :mod:`bot_env.render.top_view`,
-:mod:`bot_env.render.time_panels` (depth and cost) and :mod:`bot_env.render.field_panels` on
-the limits of :mod:`bot_env.render.layout`; the arguments are checked by
-:mod:`bot_env.render.checks` and the drawn numbers computed by
-:mod:`bot_env.render.quantities`.
-
-Matplotlib is imported lazily (inside the functions).
+when only its first ``upto`` times are drawn: the frames of an animation do not jump
+(:func:`~bot_env.render.quantities.episode_layout`). Matplotlib is imported lazily.
 """
 
 from __future__ import annotations
@@ -61,7 +52,7 @@ from bot_env.render.checks import (
     check_world,
 )
 from bot_env.render.field_panels import draw_field_panels
-from bot_env.render.layout import episode_layout
+from bot_env.render.quantities import episode_layout
 from bot_env.render.style import DEFAULT_TL_RANGE_DB, TL_CMAP
 from bot_env.render.time_panels import draw_cost_panel, draw_depth_panel
 from bot_env.render.top_view import draw_top_view
@@ -114,11 +105,6 @@ class EpisodeFigure:
     cs_panels: tuple[Axes, ...]
     colorbar: Colorbar
 
-    @property
-    def target_diagram(self) -> Axes:
-        """The first target's C^W panel (the figure's former ``target_diagram``)."""
-        return self.tl_panels[0]
-
 
 def draw_episode(
     record: EpisodeRecord,
@@ -139,21 +125,18 @@ def draw_episode(
         The episode.
     world : World, optional
         The world of the record's scenario (its TL fields); built from ``record.scenario``
-        (fields from the cache) when None.
+        when None.
     upto : int, optional
-        Number of recorded times to draw, in ``[1, record.n_times]`` (default: all): the
-        figure shows the episode at recorded time ``upto - 1``, on the axes of the whole
-        record (an animation's frames do not jump).
+        Number of recorded times to draw, in ``[1, record.n_times]`` (default: all).
     reference : EpisodeRecord or array_like, optional
-        Another agent's run of the same episode (e.g. the oracle's): its record (same
-        scenario, seed and times; its track, depth and cost are drawn dashed) or only its
-        stage costs in dB, shape (T,) or (number of controlled steps,) (drawn in the cost
-        panel). See :func:`~bot_env.render.checks.check_reference`.
+        Another agent's run of the same episode (e.g. the oracle's): its record (its track,
+        depth and cost are drawn dashed) or only its stage costs in dB
+        (:func:`~bot_env.render.checks.check_reference`).
     label, reference_label : str
         Names of the two in titles and legends (e.g. ``"mdp"`` and ``"oracle"``).
     ellipse_every : int, optional
         Draw a TMA 2-sigma ellipse every this many recorded times (and at the latest time);
-        default: about :data:`~bot_env.render.layout.ELLIPSES_PER_EPISODE` along the record.
+        default: about :data:`~bot_env.render.quantities.ELLIPSES_PER_EPISODE` along the record.
     figsize : (float, float)
         Figure size (inches).
 
@@ -164,9 +147,8 @@ def draw_episode(
     Raises
     ------
     ConfigError
-        If ``record`` (or ``reference``) is not a consistent EpisodeRecord, the reference is
-        of another scenario, seed or length, ``upto`` or ``ellipse_every`` is out of range,
-        ``world`` belongs to another scenario, or ``figsize`` is not two positive numbers.
+        If an argument is not valid (:mod:`bot_env.render.checks`), or ``upto`` or
+        ``ellipse_every`` is out of range.
     """
     import matplotlib
 
@@ -204,8 +186,7 @@ def draw_episode(
 def _episode_axes(fig: Figure, k: int, n_fields: int) -> tuple[Axes, Axes, Axes, list[Axes]]:
     """The panels: top view | depth over cost | the ``n_fields`` fields (C^W first, then C^S).
 
-    One column of fields, or with more than three (several targets and C^S) a row per
-    target: its C^W then its C^S.
+    One column of fields, or with more than three a row per target: its C^W then its C^S.
     """
     grid = fig.add_gridspec(1, 3, width_ratios=[1.0, 1.2, 1.2])
     ax_top = fig.add_subplot(grid[0, 0])
@@ -263,7 +244,7 @@ def save_episode_png(
     path : str or Path
         The PNG to write; its folder is created if needed.
     world : World, optional
-        The world of the record's scenario (built from it when None).
+        As for :func:`draw_episode`.
     dpi : int
         Pixels per inch.
     **kwargs

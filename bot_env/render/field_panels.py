@@ -1,13 +1,7 @@
-"""The episode figure's TL panels: every target's fields with the carrier's (range, depth) track.
+"""The episode figure's TL panels (see :mod:`bot_env.render.episode`), each a TL diagram.
 
-Every target's C^W field (target as source, at its tonal frequency) with the carrier's
-(range, depth) track; with the detect-and-hide cost (and reciprocity), also each target's C^S
-field (the carrier heard at the target: the field of a source at the target's depth at the
-carrier's frequency, read at the carrier's range and depth). The range axis is zoomed to the
-carrier-target ranges of the episode plus a margin, the depth axis to the operating depths
-(:class:`~bot_env.render.layout.EpisodeLayout`). Each field is drawn by
-:func:`~bot_env.render.diagram.draw_tl_diagram`, without its own colour bar: the figure has one
-for all.
+Each field is drawn by :func:`~bot_env.render.diagram.draw_tl_diagram` without its own colour
+bar: the figure has one for all.
 """
 
 from __future__ import annotations
@@ -25,7 +19,7 @@ if TYPE_CHECKING:
     from bot_env.acoustics.field import TLField
     from bot_env.record import EpisodeRecord
     from bot_env.render.checks import ReferenceRun
-    from bot_env.render.layout import EpisodeLayout
+    from bot_env.render.quantities import EpisodeLayout
     from bot_env.world import World
 
 

@@ -1,13 +1,7 @@
-"""The colours of the drawings, in one place.
+"""The colours of the drawings (matplotlib colour specifications), in one place.
 
-The episode figure's panels (:mod:`bot_env.render.top_view`, :mod:`bot_env.render.time_panels`,
-:mod:`bot_env.render.field_panels`) draw with these colours and :mod:`bot_env.render.animation`
-keeps each of them (and samples of the TL colour map) in a GIF's palette, so that a small
-palette neither merges the thin track lines into grey nor flattens the colour scale.
-
-Colours are matplotlib colour specifications (names or grey levels as strings).
-:func:`white_line` is the style of the carrier's line over a colour map (matplotlib is
-imported inside it).
+The episode figure's panels draw with these colours and :mod:`bot_env.render.animation` keeps
+each of them (and samples of the TL colour map) in a GIF's palette.
 """
 
 from __future__ import annotations
@@ -39,18 +33,13 @@ FIGURE_COLORS = (
 
 
 def white_line(**kwargs: Any) -> dict[str, Any]:
-    """Style of the carrier over a colour map: white with a thin black outline.
+    """``Axes.plot`` keywords of the carrier over a colour map: white, outlined in black.
 
     Parameters
     ----------
     **kwargs
-        Matplotlib line properties that override the defaults (``linewidth`` 1.3); the
-        outline is 1.2 points wider than the line.
-
-    Returns
-    -------
-    dict
-        Keyword arguments for ``Axes.plot``.
+        Line properties that override the defaults (``linewidth`` 1.3); the outline is 1.2
+        points wider than the line.
     """
     import matplotlib.patheffects as pe
 

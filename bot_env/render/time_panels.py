@@ -1,18 +1,4 @@
-"""The episode figure's two panels against time: the carrier's depth and the stage cost.
-
-* **depth vs time**: the carrier's depth (white) over the stage cost that every depth would
-  have had at the carrier's horizontal position and time (the true targets; for one target
-  and the detection cost this is its C^W). The colour under the white line is the cost the
-  carrier received; above and below it, what the other depths offered at that moment.
-  Operating limits dotted, the reference's depth dashed, the end of the filtering-only prefix
-  a vertical dash-dot line.
-* **cost vs time** (sharing the time axis): the stage cost the carrier received, the
-  reference's (dashed), the received C^W of each target when the cost is not simply one
-  target's C^W (two targets, or detect and hide); the filtering-only prefix shaded (its costs
-  are not scored). The title gives the mean costs over the controlled steps.
-
-Matplotlib is imported by the caller (:func:`~bot_env.render.episode.draw_episode`).
-"""
+"""The episode figure's depth and cost panels against time (see :mod:`bot_env.render.episode`)."""
 
 from __future__ import annotations
 
@@ -36,7 +22,7 @@ if TYPE_CHECKING:
 
     from bot_env.record import EpisodeRecord
     from bot_env.render.checks import ReferenceRun
-    from bot_env.render.layout import EpisodeLayout
+    from bot_env.render.quantities import EpisodeLayout
     from bot_env.world import World
 
 
@@ -50,7 +36,7 @@ def draw_depth_panel(
     norm: Any,
     labels: tuple[str, str],
 ) -> None:
-    """Carrier depth against time over the stage cost of every depth (see the module notes).
+    """Carrier depth against time over the stage cost of every depth (see ``render.episode``).
 
     ``norm`` is the colour scale (a ``matplotlib.colors.Normalize``) shared with the fields;
     the other parameters are those of :func:`~bot_env.render.top_view.draw_top_view`, plus
@@ -82,11 +68,7 @@ def draw_depth_panel(
 def _draw_depth_over_cost(
     ax: Axes, rec: EpisodeRecord, n: int, world: World, lay: EpisodeLayout, norm: Any
 ) -> str:
-    """The carrier's depth over the cost of every depth, or coloured by its own cost.
-
-    The second when the cost at every depth is unknown (detect-and-hide without
-    reciprocity). Returns the panel's title.
-    """
+    """The carrier's depth over the cost of every depth (else coloured by its cost); the title."""
     t = rec.time_s / 60.0
     dz = float(world.cw_fields[0].depths[1] - world.cw_fields[0].depths[0])
     depths = np.arange(0.0, lay.max_depth + dz, dz)

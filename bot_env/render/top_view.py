@@ -1,12 +1,4 @@
-"""The episode figure's top view: the tracks in the horizontal plane (x east, y north, km).
-
-The carrier's track (dots: the controlled steps), every target's true track, the TMA
-estimates with their 2-sigma position ellipses along the track (every ``ellipse_every``
-recorded times; the latest one bold), start (square) and end (circle) markers, the
-reference's track dashed. The legend is under the panel, never over a track.
-
-Matplotlib is imported lazily (inside the functions).
-"""
+"""The episode figure's top view (see :mod:`bot_env.render.episode`); matplotlib imported lazily."""
 
 from __future__ import annotations
 
@@ -23,7 +15,7 @@ if TYPE_CHECKING:
 
     from bot_env.record import EpisodeRecord
     from bot_env.render.checks import ReferenceRun
-    from bot_env.render.layout import EpisodeLayout
+    from bot_env.render.quantities import EpisodeLayout
 
 
 def draw_top_view(

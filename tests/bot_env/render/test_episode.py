@@ -94,7 +94,6 @@ def test_two_targets_draw_two_tl_panels(s2):
     for ax, tgt in zip(drawn.tl_panels, record.scenario.targets, strict=True):
         assert tgt.name in ax.get_title()
         assert _lines(ax, "carrier-range-depth")
-    assert drawn.target_diagram is drawn.tl_panels[0]
     # both targets' tracks in the top view, both C^W in the cost panel
     assert len(_lines(drawn.top_view, "target-track")) == 2
     costs = [t.get_text() for t in drawn.cost_panel.get_legend().get_texts()]
