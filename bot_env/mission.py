@@ -33,15 +33,10 @@ class Mission:
 
     Attributes
     ----------
-    scenario : Scenario
-    world : World
-    lattice : ActionLattice
-    limits : OperatingLimits
-    n_targets : int
+    lattice, limits, n_targets, horizon_steps, prefix_steps, total_steps
+        The scenario's (the limits its world's).
     time_step : float
         Decision step T (s).
-    horizon_steps, prefix_steps, total_steps : int
-        Controlled steps, filtering-only steps before them, and their sum.
     state_estimated : bool
         True when the target state is known only through TMA (scenarios 3-4).
     """
@@ -74,10 +69,7 @@ class Mission:
         return self._nominal
 
     def nominal_displacement(self, t: int) -> np.ndarray:
-        """``d_t`` (m, shape (3,)) of the step starting at time index ``t`` (a copy).
-
-        Past the mission's last step the last displacement is repeated.
-        """
+        """``d_t`` (m, (3,)) of the step from time index ``t``: a copy (past the end, the last)."""
         return self._nominal[min(int(t), self.total_steps - 1)].copy()
 
     def nominal_heading(self, t: int) -> float:
@@ -85,13 +77,7 @@ class Mission:
         return float(self._headings[min(int(t), self.total_steps - 1)])
 
     def nominal_offsets(self, t0: int, steps: int) -> np.ndarray:
-        """Accumulated nominal displacement over ``steps`` steps from time ``t0``.
-
-        Returns
-        -------
-        np.ndarray, shape (steps + 1, 3)
-            Row k is ``d_{t0} + ... + d_{t0 + k - 1}`` (m); row 0 is zero.
-        """
+        """Accumulated nominal displacement from ``t0``, (steps + 1, 3) m: row k sums k steps."""
         out = np.zeros((steps + 1, 3))
         for k in range(steps):
             out[k + 1] = out[k] + self._nominal[min(t0 + k, self.total_steps - 1)]
@@ -101,13 +87,9 @@ class Mission:
         """The moves that end the step at ``t`` closest to the operating limits (bool mask).
 
         The fallback when no move is feasible (the nominal course pushes the carrier out of
-        the area faster than the lattice can hold it back, e.g. after the carrier's own
-        moves took it to the edge the course turns towards): the carrier holds its nominal
-        course and applies, of all lattice moves, those whose end point
-        ``position + d_t + a`` has the smallest Euclidean distance to the limits' box (area x
-        depth band). Exact ties are all kept, so the agent still chooses among them (with a
-        depth-only lattice, every depth that stays in the depth band, while the nominal
-        course runs on out of the area).
+        the area faster than the lattice can hold it back): the moves whose end point
+        ``position + d_t + a`` is nearest (Euclidean) to the limits' box, exact ties all kept
+        so that the agent still chooses among them.
 
         Parameters
         ----------
@@ -121,10 +103,8 @@ class Mission:
         np.ndarray of bool, shape (n_actions,)
             At least one True.
         """
-        lim = self.limits
         ends = position + self._nominal[min(t, self.total_steps - 1)] + self.lattice.offsets
-        lo = np.array([lim.x_range[0], lim.y_range[0], lim.min_depth])
-        hi = np.array([lim.x_range[1], lim.y_range[1], lim.max_depth])
+        lo, hi = self.limits.box
         excess = np.maximum(lo - ends, 0.0) + np.maximum(ends - hi, 0.0)
         dist2 = (excess**2).sum(axis=1)
         return dist2 == dist2.min()

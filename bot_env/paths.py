@@ -31,12 +31,10 @@ def config_dir() -> Path:
 
 
 def cache_dir() -> Path:
-    """Root of the disk cache.
+    """Root of the disk cache: ``$BOT_ENV_CACHE_DIR``, else the user's cache folder.
 
-    ``$BOT_ENV_CACHE_DIR``, else the platform's user cache folder from :mod:`platformdirs`
-    (on Linux ``$XDG_CACHE_HOME/bot_env``, else ``~/.cache/bot_env``; on macOS
-    ``~/Library/Caches/bot_env``; on Windows the local app data folder). Created on first use,
-    never inside the repository.
+    The folder is :mod:`platformdirs`' (on Linux ``$XDG_CACHE_HOME/bot_env``, else
+    ``~/.cache/bot_env``), never inside the repository.
     """
     env = os.environ.get(CACHE_ENV_VAR)
     if env:

@@ -1,19 +1,16 @@
 """What happened in an episode: the env's :class:`EpisodeRecord`, one row per recorded time.
 
 The env appends a row at every time it observes (the filtering-only prefix of scenarios 3-4
-included): the carrier, the true targets, the TMA estimate, the losses, the cost and the flags.
-Figures and animations (:mod:`bot_env.render`) draw from a record and the world's TL fields,
-so an episode can be drawn after it ran, in another process, or from a file
-(:meth:`EpisodeRecord.save` / :meth:`EpisodeRecord.load`: a NumPy ``.npz`` without pickles).
-
-A record holds the true target states: it is for scoring and drawing an episode, never for
-deciding in it (``BOTEnv.privileged().episode_record()``).
+included); :mod:`bot_env.render` draws from a record, also one saved to a file
+(:meth:`EpisodeRecord.save`: a NumPy ``.npz`` without pickles). A record holds the true target
+states: it is for scoring and drawing an episode, never for deciding in it
+(``BOTEnv.privileged().episode_record()``).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -196,10 +193,7 @@ class EpisodeRecorder:
         """The episode so far as an :class:`EpisodeRecord` (new arrays; the recorder goes on)."""
         if not len(self):
             raise fail("env", "no recorded time", "an env after reset()")
-        stacked: dict[str, Any] = {}  # array or None per field
-        for f in fields(EpisodeRecord):
-            if f.name not in ARRAY_FIELDS:
-                continue
-            rows = self._rows[f.name]
-            stacked[f.name] = None if rows[0] is None else np.array(rows)
+        stacked: dict[str, Any] = {
+            name: None if rows[0] is None else np.array(rows) for name, rows in self._rows.items()
+        }
         return EpisodeRecord(scenario=self.scenario, seed=self.seed, **stacked)

@@ -2,13 +2,11 @@
 
 ``bot_env/Scenario1-v0`` ... ``bot_env/Scenario4-v0`` (the paper's four, :data:`SCENARIO_IDS`)
 and ``bot_env/Scenario5-v0`` (scenario 4 where hiding matters, :data:`EXTRA_SCENARIO_IDS`),
-each backed by ``configs/scenarios/scenarioN.yaml``. ``"all"`` means the paper's four (the
-comparison, RL training and the registry tests iterate them); every registered id is accepted
-where an id is named. No ``TimeLimit`` is added: the env terminates itself after its
-scenario's ``horizon_steps`` (``terminated=True``), so an override such as
-``gym.make("bot_env/Scenario1-v0", horizon_steps=60)`` runs its 60 steps. (A fixed
-``max_episode_steps`` read from the file would silently truncate such an episode.) Importing
-:mod:`bot_env` registers them; nothing heavy (PyRAM, the env module) is imported.
+each backed by ``configs/scenarios/scenarioN.yaml``; ``"all"`` means the paper's four. No
+``TimeLimit`` is added: the env terminates itself after its scenario's ``horizon_steps``, so
+``gym.make("bot_env/Scenario1-v0", horizon_steps=60)`` runs its 60 steps (a fixed
+``max_episode_steps`` would truncate it). Importing :mod:`bot_env` registers them; nothing
+heavy (PyRAM, the env module) is imported.
 """
 
 from __future__ import annotations

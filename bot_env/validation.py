@@ -76,15 +76,8 @@ def as_float(
     ConfigError
         If the value is not a real number, not finite, or outside the bounds.
     """
-    bounds = []
-    if gt is not None:
-        bounds.append(f"> {gt:g}")
-    if ge is not None:
-        bounds.append(f">= {ge:g}")
-    if lt is not None:
-        bounds.append(f"< {lt:g}")
-    if le is not None:
-        bounds.append(f"<= {le:g}")
+    limits = ((">", gt), (">=", ge), ("<", lt), ("<=", le))
+    bounds = [f"{op} {bound:g}" for op, bound in limits if bound is not None]
     allowed = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
     if unit:
         allowed += f" ({unit})"
@@ -112,11 +105,7 @@ def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = No
     (``2.5``: never truncated), a non-finite one, a boolean (``True`` is not 1) and a string
     (``"8"``) are errors.
     """
-    bounds = []
-    if ge is not None:
-        bounds.append(f">= {ge}")
-    if le is not None:
-        bounds.append(f"<= {le}")
+    bounds = [f"{op} {bound}" for op, bound in ((">=", ge), ("<=", le)) if bound is not None]
     allowed = "an integer" + (" " + " and ".join(bounds) if bounds else "")
     if isinstance(value, (bool, np.bool_)):
         raise fail(field, value, allowed)

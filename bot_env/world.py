@@ -24,8 +24,8 @@ import numpy as np
 from bot_env.acoustics.cache import FieldCache
 from bot_env.acoustics.field import FieldLookupError, TLField
 from bot_env.acoustics.loss_model import TransmissionLossModel, build_fields
-from bot_env.models.carrier import OperatingLimits
 from bot_env.scenario import Scenario
+from bot_env.scenario.config import operating_limits
 
 
 class World:
@@ -38,9 +38,7 @@ class World:
     cache : FieldCache, None or False
         TL field cache (default: the user's disk cache; False: none).
     progress : bool or None
-        A bar over the fields to compute when the cache lacks some: None (default) only on a
-        terminal, True always, False never
-        (:func:`~bot_env.acoustics.loss_model.build_fields`).
+        A bar over the fields to compute (:func:`~bot_env.acoustics.loss_model.build_fields`).
     """
 
     def __init__(
@@ -53,12 +51,7 @@ class World:
         self._cache_arg = cache
         sc = scenario
         car = sc.carrier
-        self.limits = OperatingLimits(
-            min_depth=car.surface_margin,
-            max_depth=min(car.max_operating_depth, sc.ocean.min_depth - car.bottom_margin),
-            x_range=sc.x_range,
-            y_range=sc.y_range,
-        )
+        self.limits = operating_limits(car, sc.ocean, sc.x_range, sc.y_range)
         self.lattice = car.lattice
         models: dict[float, TransmissionLossModel] = {}
 
@@ -83,19 +76,13 @@ class World:
         self.cw_fields: list[TLField] = fields[:n_targets]
         self.cs_fields: list[TLField] | None = fields[n_targets:] if self.reciprocal else None
 
-    # ------------------------------------------------------------- pickling
     def __getstate__(self) -> dict:
-        """Only the scenario and the cache setting.
-
-        A pickled world (or env) carries no TL field (5-11 MB each); unpickling reloads them
-        from the cache (or recomputes them).
-        """
+        """Only the scenario and the cache setting: unpickling reloads the TL fields."""
         return {"scenario": self.scenario, "cache": self._cache_arg}
 
     def __setstate__(self, state: dict) -> None:
         self.__init__(state["scenario"], cache=state["cache"])  # type: ignore[misc]
 
-    # ------------------------------------------------------------- vectorized
     def losses(
         self, carrier_xyz: np.ndarray, target_xy: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -146,9 +133,8 @@ class World:
         Returns
         -------
         np.ndarray, shape (P, S)
-            Equal to ``stage_cost(positions[:, None], target_xy[None])``; computed by the numba
-            kernel of :mod:`bot_env.acoustics.kernels` when every field shares one grid and
-            reciprocity holds, else by :meth:`stage_cost`.
+            ``stage_cost(positions[:, None], target_xy[None])``, by the numba kernel when the
+            fields pack (:meth:`packed_fields`).
         """
         positions = np.ascontiguousarray(positions, dtype=float)
         target_xy = np.ascontiguousarray(target_xy, dtype=float)
@@ -166,10 +152,8 @@ class World:
 
         Parameters
         ----------
-        positions : np.ndarray, shape (P, 3)
-            Carrier positions (m).
-        target_xy : np.ndarray, shape (S, K, 2)
-            Target horizontal positions (m).
+        positions, target_xy : np.ndarray, shapes (P, 3) and (S, K, 2)
+            As for :meth:`pair_costs`.
         groups : np.ndarray of int, shape (S,)
             Group of each state (e.g. its quantization cell), in ``[0, n_groups)``.
         n_groups : int
@@ -178,8 +162,7 @@ class World:
         Returns
         -------
         np.ndarray, shape (P, G)
-            ``np.bincount`` over :meth:`pair_costs` per position, to the last bit (the same
-            sums in the same order), without the (P, S) matrix when the numba kernel applies.
+            ``np.bincount`` over :meth:`pair_costs` per position, to the last bit.
         """
         positions = np.ascontiguousarray(positions, dtype=float)
         target_xy = np.ascontiguousarray(target_xy, dtype=float)
@@ -214,9 +197,7 @@ class World:
 
         Notes
         -----
-        :func:`bot_env.acoustics.kernels.state_losses_kernel` when the fields pack (one grid,
-        reciprocity), else :meth:`losses` and the cost's :meth:`CostConfig.stage_cost`: the
-        same lookup rule and cost either way.
+        A numba kernel when the fields pack, else :meth:`losses`: the same lookup and cost.
         """
         carrier = np.ascontiguousarray(carrier_xyz, dtype=float)
         xy = np.ascontiguousarray(target_xy, dtype=float)
@@ -232,12 +213,10 @@ class World:
         return cw, cs, cost
 
     def packed_fields(self) -> tuple | None:
-        """The kernels' packed fields and cost, or None when the fields do not pack.
+        """The kernels' packed fields and cost (:mod:`bot_env.acoustics.kernels`), made once.
 
-        ``(cw_values (K, Z, R), cs_values (K, Z, R), grid (4,), cw_alpha (K,), cs_alpha (K,),
-        weights (K,), hide (4,))`` (:mod:`bot_env.acoustics.kernels`); None when the fields
-        are not on one grid or reciprocity does not hold (``C^S`` then needs a field per
-        carrier depth). Built once and kept (never pickled).
+        None when the fields are not on one grid or reciprocity does not hold (``C^S`` then
+        needs a field per carrier depth).
         """
         if "_packed" in self.__dict__:
             return self.__dict__["_packed"]

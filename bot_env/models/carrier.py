@@ -253,10 +253,7 @@ class OperatingLimits:
         return lo, hi
 
     def feasible(self, positions: np.ndarray) -> np.ndarray:
-        """True where positions (..., 3) are inside the limits (bool, shape (...)).
-
-        :func:`inside_limits`, with a tolerance of :data:`LIMIT_TOLERANCE_M`.
-        """
+        """:func:`inside_limits` of positions (..., 3): bool, shape (...)."""
         p = np.asarray(positions, dtype=float)
         flat = np.ascontiguousarray(p.reshape(-1, 3))
         return _inside_all(flat, *self.box).reshape(p.shape[:-1])

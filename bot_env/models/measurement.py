@@ -1,27 +1,18 @@
 """The passive sonar's measurement model ``h(x)``: bearing and Doppler-shifted frequency.
 
-Frame: x east, y north, z down (m). A *bearing* is measured clockwise from north (the y axis),
-``atan2(dx, dy)``, in radians, wrapped to [-pi, pi) (:func:`wrap`, the one wrap rule; arrays
-through :func:`wrap_angle`).
-
-Written once, as a numba function of one state, and used by everyone who needs it (as Stone
-Soup's measurement models are shared by sensors and updaters):
-
-* the sensor that draws the carrier's measurements (:mod:`bot_env.models.sensor`: ``h`` of the
-  true target state, plus noise);
-* the onboard UKF, inside its numba kernel (:mod:`bot_env.tma.ukf_kernel`) and, through
-  :func:`measurement_function`, in filterpy's reference filter and the re-initialisation fit
-  (:mod:`bot_env.tma.recovery`).
-
-For a target at ``(x, y)`` moving at ``(vx, vy)`` with tonal rest frequency ``f0``, seen by a
-carrier at ``(cx, cy)`` moving at ``(cvx, cvy)`` (m, m/s, Hz; x east, y north)::
+Written once, as a numba function of one state, and used by the sensor that draws the
+carrier's measurements (:mod:`bot_env.models.sensor`) and by the onboard UKF (its numba kernel
+:mod:`bot_env.tma.ukf_kernel`; through :func:`measurement_function`, filterpy's reference
+filter and the re-initialisation fit). For a target at ``(x, y)`` moving at ``(vx, vy)`` with
+tonal rest frequency ``f0``, seen by a carrier at ``(cx, cy)`` moving at ``(cvx, cvy)`` (m,
+m/s, Hz; x east, y north)::
 
     bearing   = wrap(atan2(x - cx, y - cy))                  (rad, clockwise from north)
     frequency = f0 (1 - rdot / c),  rdot = (d . dv) / max(|d|, 1e-9 m)
 
-with ``d = (x - cx, y - cy)``, ``dv = (vx - cvx, vy - cvy)`` and ``c`` the sound speed (m/s);
-closing platforms hear a higher frequency. ``wrap`` maps an angle to [-pi, pi).
-``tests/bot_env/models/test_measurement.py`` checks it against the geometry written out.
+with ``d = (x - cx, y - cy)``, ``dv = (vx - cvx, vy - cvy)``, ``c`` the sound speed (m/s) and
+``wrap`` the one wrap rule, to [-pi, pi) (:func:`wrap`); closing platforms hear a higher
+frequency. ``tests/bot_env/models/test_measurement.py`` checks it against the geometry.
 """
 
 from __future__ import annotations
@@ -70,7 +61,7 @@ def bearing_frequency(s: np.ndarray, carrier: np.ndarray, sound_speed: float, ou
     sound_speed : float
         c (m/s).
     out : np.ndarray, shape (2,)
-        Output: bearing clockwise from north in [-pi, pi), frequency ``f0 (1 - rdot / c)``.
+        Output: bearing (rad) and frequency (Hz).
     """
     dx = s[0] - carrier[0]
     dy = s[2] - carrier[1]
@@ -112,8 +103,7 @@ def measurement_function(
     Returns
     -------
     np.ndarray, shape (..., 2)
-        Bearing (rad, clockwise from north, in [-pi, pi)) and frequency ``f0 (1 - rdot / c)``
-        (Hz): :func:`bearing_frequency` of every state.
+        Bearing (rad) and frequency (Hz): :func:`bearing_frequency` of every state.
     """
     s = np.asarray(state, dtype=float)
     car = np.concatenate(

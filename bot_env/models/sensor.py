@@ -1,20 +1,11 @@
 """The carrier's passive sonar as a sensor: detection, then a bearing and a frequency.
 
-One module for the role Stone Soup calls a *sensor* (a measurement model plus a detection
-model), for the targets of many episodes at once: :meth:`PassiveSonarSensor.signal_excess`,
-:meth:`PassiveSonarSensor.detect` and :meth:`PassiveSonarSensor.measure_rows` (the simulator
-measures every target and keeps the detected ones). The noise-free part is the measurement
-model ``h(x)`` of :mod:`bot_env.models.measurement`, the one the onboard UKF updates with.
-
-Measurement of target ``k`` by a carrier at ``c`` moving at ``v_c``:
-
-* detection: ``SE_k = SL_k - TL_k - (NL - DI) - DT > 0`` (deterministic) or, with
-  ``se_sigma_db > 0``, a uniform draw ``u < Pd(SE_k) = Phi(SE_k / sigma)``;
-* bearing ``atan2(dx, dy) + sigma_b n_b`` wrapped to [-pi, pi) (rad, clockwise from north);
-* frequency ``f0_k (1 - rdot / c_s) + sigma_f n_f`` (Hz), the Doppler-shifted tonal.
-
-``n_b``, ``n_f`` are standard normal and ``u`` uniform on [0, 1): the env draws all of them at
-``reset`` (so a seed fixes the episode whatever the actions) and passes them in.
+For the targets of many episodes at once: target ``k`` is detected when
+``SE_k = SL_k - TL_k - (NL - DI) - DT > 0`` (or, with ``se_sigma_db > 0``, when a uniform draw
+``u < Pd(SE_k) = Phi(SE_k / sigma)``), and measured as ``h(x)`` of
+:mod:`bot_env.models.measurement` plus noise ``sigma_b n_b`` (bearing, wrapped) and
+``sigma_f n_f`` (frequency). ``n_b``, ``n_f`` (standard normal) and ``u`` are drawn by the env
+at ``reset`` (so a seed fixes the episode whatever the actions) and passed in.
 """
 
 from __future__ import annotations
@@ -30,11 +21,7 @@ from bot_env.models.measurement import NOMINAL_SOUND_SPEED, bearing_frequency, w
 
 @njit(cache=True)
 def noisy_measurements(targets, f0, carrier_xy, carrier_v, noise, std_b, std_f, sound_speed):
-    """``wrap(h_b + std_b n_b)`` and ``h_f + std_f n_f`` of every target (n, K) (numba).
-
-    ``h`` is :func:`bot_env.models.measurement.bearing_frequency` of each target's state
-    (``targets`` (n, K, 4) with rest frequency ``f0`` (K,)) seen from the carrier.
-    """
+    """``wrap(h_b + std_b n_b)`` and ``h_f + std_f n_f`` of every target (n, K) (numba)."""
     n, k_n = targets.shape[0], targets.shape[1]
     bearing = np.empty((n, k_n))
     frequency = np.empty((n, k_n))
@@ -106,9 +93,7 @@ class PassiveSonarSensor:
         return self._se_offset - np.asarray(tl_db, dtype=float)
 
     def detect(self, signal_excess: np.ndarray, draws: np.ndarray) -> np.ndarray:
-        """Which targets are detected (bool, the shape of ``signal_excess``).
-
-        With ``require_detection`` off, every target always.
+        """Which targets are detected (bool, the shape of ``signal_excess``; all if not required).
 
         Parameters
         ----------
@@ -132,9 +117,6 @@ class PassiveSonarSensor:
         tonal_frequencies: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Noisy bearings and frequencies of every target of n episodes (detected or not).
-
-        ``wrap(h_b + sigma_b n_b)`` and ``h_f + sigma_f n_f`` with ``h`` the measurement model
-        (:func:`bot_env.models.measurement.bearing_frequency`) of each true state.
 
         Parameters
         ----------

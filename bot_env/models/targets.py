@@ -35,9 +35,8 @@ def _read_only(a: np.ndarray) -> np.ndarray:
 def ncv_paths(w0: np.ndarray, eps: np.ndarray, f: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Target paths ``w_{t+1} = F_k w_t + G_k eps_t`` of B runs of K targets (numba).
 
-    The one implementation of the targets' motion: the env's true targets, the planner's and
-    the features' sampled futures all go through it. Each (run, target) is computed apart from
-    the others, in a fixed order of operations, so a path does not depend on its batch.
+    The one implementation of the targets' motion (true targets and sampled futures); each
+    (run, target) in a fixed order of operations, so a path does not depend on its batch.
 
     Parameters
     ----------

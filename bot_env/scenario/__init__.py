@@ -6,20 +6,12 @@ inherit from another with ``base: NAME_OR_PATH`` and list only what differs (sce
 scenario 3 with another cost). Overrides given to ``gym.make(id, **overrides)`` are deep-merged
 into the file before validation, so a typo in an override is reported like a typo in the file.
 
-The package's parts, each imported from here as before:
-
-* :mod:`~bot_env.scenario.config`: the validated :class:`Scenario` and its parts;
-* :mod:`~bot_env.scenario.loading`: files, ``base`` inheritance, overrides,
-  :func:`load_scenario` and :func:`parse_scenario`;
-* :mod:`~bot_env.scenario.sections`: the parser of each section (``carrier``, ``targets``,
-  ``sonar``, ``tma``, ``fields``, ...);
-* :mod:`~bot_env.scenario.checks`: the rules across sections (the nominal course inside the
-  area, the TL grid's depths, every field's PyRAM cost);
-* :mod:`~bot_env.scenario.bounds`: the physical bounds (``docs/validation.md``);
-* :mod:`~bot_env.scenario.summary`: :func:`describe_scenario` and :func:`tma_process_noise`.
-
-PyRAM's run-time estimate (:func:`field_cost`, :class:`SlowFieldWarning` and the limits) is
-:mod:`bot_env.acoustics.run_estimate`'s, exported here too.
+The parts: :mod:`~bot_env.scenario.config` (the validated :class:`Scenario`),
+:mod:`~bot_env.scenario.loading` (files, ``base``, overrides, :func:`load_scenario`),
+:mod:`~bot_env.scenario.sections` (each section's parser), :mod:`~bot_env.scenario.checks` (the
+rules across sections), :mod:`~bot_env.scenario.bounds` (the physical bounds) and
+:mod:`~bot_env.scenario.summary`; PyRAM's run-time estimate
+(:mod:`bot_env.acoustics.run_estimate`) is exported here too.
 """
 
 from bot_env.acoustics.run_estimate import (

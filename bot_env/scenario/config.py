@@ -14,7 +14,7 @@ import numpy as np
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.acoustics.sonar import PassiveSonar
 from bot_env.costs import CostConfig
-from bot_env.models.carrier import ActionLattice, NominalCourse
+from bot_env.models.carrier import ActionLattice, NominalCourse, OperatingLimits
 from bot_env.models.targets import NCVTargetModel
 from bot_env.ocean import Ocean
 
@@ -31,6 +31,18 @@ class CarrierConfig:
     max_operating_depth: float  # m
     source_level: float  # dB re 1 uPa^2 @ 1 m
     radiated_frequency: float  # Hz
+
+
+def operating_limits(
+    carrier: CarrierConfig, ocean: Ocean, x_range: tuple[float, float], y_range: tuple[float, float]
+) -> OperatingLimits:
+    """The carrier's depth and area limits: the margins, the shallowest floor, the area (m)."""
+    return OperatingLimits(
+        min_depth=carrier.surface_margin,
+        max_depth=min(carrier.max_operating_depth, ocean.min_depth - carrier.bottom_margin),
+        x_range=x_range,
+        y_range=y_range,
+    )
 
 
 @dataclass(frozen=True)

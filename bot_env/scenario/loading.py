@@ -16,8 +16,6 @@ from typing import Any
 import yaml
 
 from bot_env.acoustics.sonar import PassiveSonar
-from bot_env.models.carrier import OperatingLimits
-from bot_env.ocean import Ocean
 from bot_env.paths import config_dir
 from bot_env.scenario.bounds import MAX_REWARD_SCALE
 from bot_env.scenario.checks import (
@@ -26,7 +24,7 @@ from bot_env.scenario.checks import (
     check_nominal_course,
     check_start_in_area,
 )
-from bot_env.scenario.config import CarrierConfig, CarrierSonarConfig, Scenario, TargetConfig
+from bot_env.scenario.config import CarrierSonarConfig, Scenario, TargetConfig, operating_limits
 from bot_env.scenario.sections import (
     parse_area,
     parse_carrier,
@@ -99,10 +97,9 @@ def _is_path(text: str) -> bool:
 
 
 def _scenario_path(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
-    """The YAML file of a scenario, resolved.
+    """The YAML file of a shipped scenario's name or of a path (``.yaml`` may be left out).
 
-    A path (relative to ``relative_to`` if given, else to the current folder; ``.yaml`` may be
-    left out) or the name of a shipped scenario.
+    A relative path is relative to ``relative_to`` if given, else to the current folder.
     """
     text = str(name_or_path)
     if isinstance(name_or_path, Path) or _is_path(text):
@@ -173,16 +170,7 @@ def load_scenario(
 
 
 def parse_scenario(spec: dict[str, Any]) -> Scenario:
-    """Validate a scenario mapping (see the module docstring and ``docs/validation.md``).
-
-    Each value is checked where it is read (:mod:`bot_env.scenario.sections`); then the rules
-    across fields (:mod:`bot_env.scenario.checks`): the carrier starts inside the area and its
-    nominal course stays there for the whole mission
-    (:func:`~bot_env.scenario.checks.check_nominal_course`), the TL grid covers the depths it
-    is read at, and every TL field can be computed within ``MAX_FIELD_MEMORY_BYTES`` and
-    ``MAX_FIELD_SECONDS`` (a ``SlowFieldWarning`` above ``SLOW_FIELD_SECONDS``; see
-    :mod:`bot_env.acoustics.run_estimate`).
-    """
+    """Validate a scenario mapping (see the module docstring and ``docs/validation.md``)."""
     d = check_keys(
         spec, "scenario", required=list(SCENARIO_REQUIRED), optional=list(SCENARIO_OPTIONAL)
     )
@@ -197,7 +185,7 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     ranges = parse_area(d["area"])
     carrier = parse_carrier(d["carrier"], ocean)
     check_start_in_area(carrier, ranges)
-    limits = _operating_limits(carrier, ocean, ranges)
+    limits = operating_limits(carrier, ocean, ranges["x"], ranges["y"])
     check_nominal_course(carrier, limits, dt, prefix, horizon)
     targets = parse_targets(d["targets"], ocean, dt)
     state_source, sonar, tma = _parse_tracking(d, targets)
@@ -229,26 +217,10 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     )
 
 
-def _operating_limits(
-    carrier: CarrierConfig, ocean: Ocean, ranges: dict[str, tuple[float, float]]
-) -> OperatingLimits:
-    """The carrier's depth and area limits: the margins, the shallowest floor, the area."""
-    return OperatingLimits(
-        min_depth=carrier.surface_margin,
-        max_depth=min(carrier.max_operating_depth, ocean.min_depth - carrier.bottom_margin),
-        x_range=ranges["x"],
-        y_range=ranges["y"],
-    )
-
-
 def _parse_tracking(
     d: dict[str, Any], targets: tuple[TargetConfig, ...]
 ) -> tuple[str, CarrierSonarConfig, Any]:
-    """(state_source, sonar, tma): what the carrier knows of the targets and how it hears them.
-
-    With TMA, each target's initial law is checked against the filter's priors now ("auto"
-    priors need a spread in each target's law).
-    """
+    """(state_source, sonar, tma): what the carrier knows of the targets and how it hears them."""
     state_source = as_choice(d.get("state_source", "true"), "state_source", STATE_SOURCES)
     sonar = parse_sonar(d["sonar"])
     tma = parse_tma(d.get("tma"), sonar)

@@ -107,10 +107,6 @@ def parse_carrier(spec: Any, ocean: Ocean, field: str = "carrier") -> CarrierCon
     field : str
         The section's name in error messages.
 
-    Returns
-    -------
-    CarrierConfig
-
     Raises
     ------
     ConfigError
@@ -140,17 +136,19 @@ def parse_carrier(spec: Any, ocean: Ocean, field: str = "carrier") -> CarrierCon
         surface_margin=surface,
         bottom_margin=bottom,
         max_operating_depth=max_op,
-        source_level=as_float(
-            d["source_level"], f"{field}.source_level", ge=0, le=250, unit="dB re 1 uPa^2 @ 1 m"
-        ),
-        radiated_frequency=as_float(
-            d["radiated_frequency"],
-            f"{field}.radiated_frequency",
-            ge=MIN_FREQUENCY_HZ,
-            le=MAX_FREQUENCY_HZ,
-            unit="Hz",
-        ),
+        source_level=_source_level(d["source_level"], f"{field}.source_level"),
+        radiated_frequency=_frequency(d["radiated_frequency"], f"{field}.radiated_frequency"),
     )
+
+
+def _frequency(value: Any, field: str) -> float:
+    """A tonal or radiated frequency (Hz), in the passive-sonar band PyRAM is run in."""
+    return as_float(value, field, ge=MIN_FREQUENCY_HZ, le=MAX_FREQUENCY_HZ, unit="Hz")
+
+
+def _source_level(value: Any, field: str) -> float:
+    """A source level (dB re 1 uPa^2 @ 1 m)."""
+    return as_float(value, field, ge=0, le=250, unit="dB re 1 uPa^2 @ 1 m")
 
 
 def _parse_course(d: dict[str, Any], field: str) -> NominalCourse:
@@ -201,22 +199,9 @@ def parse_targets(spec: Any, ocean: Ocean, dt: float) -> tuple[TargetConfig, ...
 
 
 def parse_target(spec: Any, ocean: Ocean, dt: float, field: str) -> TargetConfig:
-    """One target: its depth, initial law of (x, vx, y, vy), motion noise and tonal.
+    """One target (``field``, also its default name): depth, initial law, motion noise, tonal.
 
-    Parameters
-    ----------
-    spec : Any
-        The target's mapping.
-    ocean : Ocean
-        The scenario's ocean (the target is above its shallowest floor).
-    dt : float
-        The time step (s) of the target's motion model.
-    field : str
-        The target's name in error messages (``targets[i]``), and its default ``name``.
-
-    Returns
-    -------
-    TargetConfig
+    ``dt`` (s) is the time step of its motion model; it must be above ``ocean``'s floor.
     """
     d = check_keys(
         spec,
@@ -240,16 +225,8 @@ def parse_target(spec: Any, ocean: Ocean, dt: float, field: str) -> TargetConfig
         model=NCVTargetModel(
             dt, as_float(d["sigma_eps"], f"{field}.sigma_eps", ge=0, le=1, unit="m/s^2")
         ),
-        tonal_frequency=as_float(
-            d["tonal_frequency"],
-            f"{field}.tonal_frequency",
-            ge=MIN_FREQUENCY_HZ,
-            le=MAX_FREQUENCY_HZ,
-            unit="Hz",
-        ),
-        source_level=as_float(
-            d["source_level"], f"{field}.source_level", ge=0, le=250, unit="dB re 1 uPa^2 @ 1 m"
-        ),
+        tonal_frequency=_frequency(d["tonal_frequency"], f"{field}.tonal_frequency"),
+        source_level=_source_level(d["source_level"], f"{field}.source_level"),
     )
 
 
