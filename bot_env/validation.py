@@ -24,11 +24,7 @@ def fail(field: str, value: Any, allowed: str) -> ConfigError:
 
 
 def check_keys(
-    mapping: Any,
-    field: str,
-    *,
-    required: Iterable[str] = (),
-    optional: Iterable[str] = (),
+    mapping: Any, field: str, *, required: Iterable[str] = (), optional: Iterable[str] = ()
 ) -> dict[str, Any]:
     """Check that ``mapping`` is a mapping with exactly the allowed keys.
 

@@ -223,10 +223,7 @@ class FieldCache:
                 lock.release()
 
     def get_or_compute(
-        self,
-        key: str,
-        compute: Callable[[], TLField],
-        request: Mapping[str, Any] | None = None,
+        self, key: str, compute: Callable[[], TLField], request: Mapping[str, Any] | None = None
     ) -> TLField:
         """The cached field for ``key``, computed (under the key's lock) and stored on a miss.
 

@@ -2,20 +2,13 @@
 
 One bilinear rule (:func:`bilinear`: the field's grid cell, clamped depth, cylindrical
 spreading and absorption beyond the last range) and one cost combination (:func:`cost_term`:
-``alpha_k C^W_k``, times the hide factor ``f(C^S_k)`` for detect-and-hide) serve everyone:
-
-* :meth:`bot_env.acoustics.field.TLField.tl` (:func:`tl_lookup`), the loss models and the
-  figures;
-* :func:`state_losses_kernel`: the losses and cost of n (carrier, targets) states, the
-  simulator's every step;
-* :func:`pair_costs_kernel` / :func:`pair_cost_group_sums_kernel`: every carrier position
-  against every target state, the planner's bulk costs (10^6-10^7 pairs per planning window;
-  the ranges computed once per horizontal point of a box, over 10^8 pairs/s);
-* :func:`stage_costs_kernel` and :func:`hide_factors_kernel`: the cost of given losses
-  (:class:`bot_env.costs.CostConfig`).
-
-These are the hot loops of the env and the planner (hence numba); ``tests/bot_env/test_world.py``
-and ``tests/bot_env/acoustics/test_field.py`` check them against the rule written out.
+``alpha_k C^W_k``, times the hide factor ``f(C^S_k)`` for detect-and-hide) serve
+:meth:`bot_env.acoustics.field.TLField.tl` (:func:`tl_lookup`), the simulator's every step
+(:func:`state_losses_kernel`), the planner's costs of every carrier position against every
+target state (:func:`pair_costs_kernel`, :func:`pair_cost_group_sums_kernel`: 10^6-10^7 pairs
+per planning window, over 10^8 pairs/s) and the cost of given losses
+(:func:`stage_costs_kernel`, :func:`hide_factors_kernel`). ``tests/bot_env/test_world.py`` and
+``tests/bot_env/acoustics/test_field.py`` check them against the rule written out.
 
 The packed arguments are :meth:`bot_env.world.World.packed_fields`'s: ``cw_values``,
 ``cs_values`` (K, Z, R) the C^W and C^S fields of the K targets on one grid, ``grid`` (4,) its
@@ -50,14 +43,10 @@ def bilinear(values, k, r, z, dr, dz, max_range, max_depth, alpha):
     Bilinear in the grid cell (depth clamped to ``[0, max_depth]``); beyond ``max_range``,
     the edge value plus ``10 log10(r / max_range) + alpha_k (r - max_range)``.
     """
-    nz = values.shape[1]
-    nr = values.shape[2]
-    rr = min(r, max_range)
-    zz = min(max(z, 0.0), max_depth)
-    fr = rr / dr
-    fz = zz / dz
-    ir = min(int(fr), nr - 2)
-    iz = min(int(fz), nz - 2)
+    fr = min(r, max_range) / dr
+    fz = min(max(z, 0.0), max_depth) / dz
+    ir = min(int(fr), values.shape[2] - 2)
+    iz = min(int(fz), values.shape[1] - 2)
     out = _corner_lerp(values, k, iz, fz - iz, ir, fr - ir)
     if r > max_range:
         out += 10.0 * math.log10(r / max_range) + alpha[k] * (r - max_range)

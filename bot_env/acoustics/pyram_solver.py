@@ -162,11 +162,7 @@ def _provenance(
 
 
 def _run_with_retry(
-    ocean: Ocean,
-    frequency: float,
-    source_depth: float,
-    grid: FieldGrid,
-    settings: SolverSettings,
+    ocean: Ocean, frequency: float, source_depth: float, grid: FieldGrid, settings: SolverSettings
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, SolverSettings]:
     """:func:`_run` and its settings; retried (warning) with a 10% shorter dr if Laguerre fails."""
     try:
@@ -287,11 +283,7 @@ def _march(model: Any, n_steps: int, dr: float, pade_terms: int) -> Iterator[tup
 
 
 def _run(
-    ocean: Ocean,
-    frequency: float,
-    source_depth: float,
-    grid: FieldGrid,
-    settings: SolverSettings,
+    ocean: Ocean, frequency: float, source_depth: float, grid: FieldGrid, settings: SolverSettings
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """March PyRAM over range and reduce its field to the output grid (no absorption)."""
     dr, dz = solver_steps(frequency, grid, settings)

@@ -15,7 +15,7 @@ Units: metres, m/s, g/cm^3, dB per wavelength (seabed attenuation).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,14 +24,7 @@ import yaml
 
 from bot_env.ocean.sound_speed import SoundSpeedProfile, parse_sound_speed
 from bot_env.paths import config_dir
-from bot_env.validation import (
-    ConfigError,
-    as_choice,
-    as_float,
-    as_float_array,
-    check_keys,
-    fail,
-)
+from bot_env.validation import ConfigError, as_choice, as_float, as_float_array, check_keys, fail
 
 ABSORPTION_MODELS = ("none", "thorp")
 
@@ -102,7 +95,6 @@ class Ocean:
     volume_absorption: str = "thorp"
     description: str = ""
     reference: str = ""
-    source: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def is_range_independent(self) -> bool:
@@ -168,7 +160,6 @@ class Ocean:
             volume_absorption=absorption,
             description=d.get("description", ""),
             reference=d.get("reference", ""),
-            source=dict(spec),
         )
 
 

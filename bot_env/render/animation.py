@@ -457,12 +457,6 @@ def save_gif(
     data = quantize_frames(frames, colors)
     path.parent.mkdir(parents=True, exist_ok=True)
     iio.imwrite(
-        path,
-        data,
-        plugin="pillow",
-        is_batch=True,
-        loop=loop,
-        duration=1000.0 / fps,
-        optimize=True,
+        path, data, plugin="pillow", is_batch=True, loop=loop, duration=1000.0 / fps, optimize=True
     )
     return path

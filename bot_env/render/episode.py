@@ -32,7 +32,7 @@ Panels of :func:`draw_episode`, left to right:
 One colour scale (TL and cost in dB, the paper's: dark red loud, dark blue quiet) serves the
 depth strip and the fields. Axis limits come from the whole record (and the reference), also
 when only its first ``upto`` times are drawn: the frames of an animation do not jump
-(:func:`~bot_env.render.quantities.episode_layout`). Matplotlib is imported lazily.
+(:mod:`bot_env.render.layout`). Matplotlib is imported lazily.
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ from bot_env.render.checks import (
     check_world,
 )
 from bot_env.render.field_panels import draw_field_panels
-from bot_env.render.quantities import episode_layout
+from bot_env.render.layout import episode_layout
 from bot_env.render.style import DEFAULT_TL_RANGE_DB, TL_CMAP
 from bot_env.render.time_panels import draw_cost_panel, draw_depth_panel
 from bot_env.render.top_view import draw_top_view
@@ -136,7 +136,7 @@ def draw_episode(
         Names of the two in titles and legends (e.g. ``"mdp"`` and ``"oracle"``).
     ellipse_every : int, optional
         Draw a TMA 2-sigma ellipse every this many recorded times (and at the latest time);
-        default: about :data:`~bot_env.render.quantities.ELLIPSES_PER_EPISODE` along the record.
+        default: about :data:`~bot_env.render.layout.ELLIPSES_PER_EPISODE` along the record.
     figsize : (float, float)
         Figure size (inches).
 

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from bot_env.acoustics.field import TLField
     from bot_env.record import EpisodeRecord
     from bot_env.render.checks import ReferenceRun
-    from bot_env.render.quantities import EpisodeLayout
+    from bot_env.render.layout import EpisodeLayout
     from bot_env.world import World
 
 

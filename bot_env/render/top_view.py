@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 
     from bot_env.record import EpisodeRecord
     from bot_env.render.checks import ReferenceRun
-    from bot_env.render.quantities import EpisodeLayout
+    from bot_env.render.layout import EpisodeLayout
 
 
 def draw_top_view(
@@ -75,9 +75,7 @@ def _draw_carrier_track(
 
     c = rec.carrier[:n] / 1e3
     ctrl = rec.controlled[:n]
-    handles = [
-        Line2D([], [], color=CARRIER_COLOR, marker=".", label=f"carrier ({labels[0]})"),
-    ]
+    handles = [Line2D([], [], color=CARRIER_COLOR, marker=".", label=f"carrier ({labels[0]})")]
     if ref is not None and ref.record is not None:
         rc = ref.record.carrier[:n] / 1e3
         ax.plot(
