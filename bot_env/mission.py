@@ -1,14 +1,11 @@
 """What the carrier knows before the episode starts: the :class:`Mission`.
 
-An agent is built from a mission, not from an env: the scenario (the motion law of the
-targets, the lattice, the limits, the cost), the world's TL fields, and the nominal course with
-its scripted turns. None of it changes during an episode and none of it is the truth of an
-episode: where the targets actually are is drawn at ``reset`` and reaches an agent only through
-what the carrier measures, in the observation and ``info`` each step returns
-(see :data:`bot_env.envs.decision_view.DECISION_KEYS`).
-
-The env holds one mission (``env.unwrapped.mission``) and uses it itself, so the nominal track,
-the feasible moves and the costs an agent computes are the env's own.
+An agent is built from a mission, not from an env: the scenario (the targets' motion law, the
+lattice, the limits, the cost), the world's TL fields and the nominal course. None of it is the
+truth of an episode: where the targets are is drawn at ``reset`` and reaches an agent only
+through the observation and ``info`` (:data:`bot_env.envs.decision_view.DECISION_KEYS`). The env
+uses its own mission (``env.unwrapped.mission``): an agent's nominal track, feasible moves and
+costs are the env's.
 """
 
 from __future__ import annotations

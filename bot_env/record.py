@@ -10,7 +10,7 @@ states: it is for scoring and drawing an episode, never for deciding in it
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -21,24 +21,6 @@ from bot_env.validation import ConfigError, as_int, fail
 
 RECORD_FORMAT = 1  # version of the .npz layout written by EpisodeRecord.save
 
-#: the per-time arrays of a record, in the order of :class:`EpisodeRecord`'s fields
-ARRAY_FIELDS = (
-    "time_s",
-    "controlled",
-    "carrier",
-    "targets",
-    "cost",
-    "cw",
-    "cs",
-    "detected",
-    "counter_detected",
-    "tma_mean",
-    "tma_cov",
-    "requested_action",
-    "applied_action",
-    "tma_repaired",
-    "tma_reinitialized",
-)
 #: arrays that are absent (None) in scenarios without TMA
 OPTIONAL_FIELDS = ("tma_mean", "tma_cov")
 #: arrays added after RECORD_FORMAT 1 was first written: all False when a file lacks them
@@ -163,6 +145,10 @@ class EpisodeRecord:
         if missing:
             raise fail(f"record {path}", f"no arrays {missing}", "a file written by save()")
         return cls(scenario=parse_scenario(meta["scenario"]), seed=meta["seed"], **arrays)
+
+
+#: the per-time arrays of a record, in the order of :class:`EpisodeRecord`'s fields
+ARRAY_FIELDS = tuple(f.name for f in fields(EpisodeRecord) if f.name not in ("scenario", "seed"))
 
 
 class EpisodeRecorder:

@@ -1,11 +1,9 @@
 """A disk cache of transmission-loss fields.
 
-Each entry is keyed by a SHA-256 hash of everything that determines the field: the ocean's
-physics, the frequency, the source depth, the output grid, the solver settings, the PyRAM
-version and this package's post-processing version. Writes are atomic (a temporary file in the
-same folder, then ``os.replace``), so two processes computing the same field at once both leave
-a complete file; a truncated or corrupted entry is detected by its checksum, reported with a
-warning and recomputed.
+Each entry is keyed by a SHA-256 hash of everything that determines the field (the ocean's
+physics, frequency, source depth, grid, solver settings, PyRAM and post-processing versions).
+Writes are atomic (a temporary file in the same folder, then ``os.replace``); a truncated or
+corrupted entry is detected by its checksum, reported with a warning and recomputed.
 
 The edges, each handled rather than fatal or silent:
 
@@ -128,11 +126,9 @@ class FieldCache:
         except OSError:  # not a folder, unreadable: nothing to sweep
             return
         for tmp in candidates:
-            try:
+            with contextlib.suppress(OSError):  # gone already, or not ours to remove
                 if tmp.stat().st_mtime < cutoff:
                     tmp.unlink()
-            except OSError:  # gone already, or not ours to remove
-                pass
 
     def load(self, key: str, request: Mapping[str, Any] | None = None) -> TLField | None:
         """The cached field, or None if absent, unreadable or not the requested one.
@@ -169,10 +165,8 @@ class FieldCache:
 
     @staticmethod
     def _remove(path: Path) -> None:
-        try:
+        with contextlib.suppress(OSError):
             path.unlink()
-        except OSError:
-            pass
 
     def store(self, key: str, field: TLField) -> Path:
         """Write ``field`` atomically; returns its path (raises OSError if it cannot)."""

@@ -35,13 +35,6 @@ class TLField:
         Volume absorption included in ``values`` (dB/m), also used beyond ``max_range``.
     metadata : dict
         Ocean, grid, solver settings, PyRAM version, wall time.
-
-    Notes
-    -----
-    Queries outside the grid follow one rule (:meth:`tl`): depth is clamped to
-    ``[0, depths[-1]]`` (the water column of the grid); range below 0 is taken as ``|r|``;
-    beyond ``max_range`` the loss continues from the edge value by cylindrical spreading
-    ``10 log10(r / max_range)`` plus volume absorption, so it never decreases with range there.
     """
 
     ranges: np.ndarray
@@ -51,8 +44,6 @@ class TLField:
     frequency: float
     absorption_db_per_m: float = 0.0
     metadata: dict[str, Any] = field(default_factory=dict)
-    _dr: float = field(init=False, repr=False, compare=False)  # range step (m)
-    _dz: float = field(init=False, repr=False, compare=False)  # depth step (m)
 
     def __post_init__(self) -> None:
         z, r, v = self.depths, self.ranges, self.values
@@ -63,8 +54,6 @@ class TLField:
             )
         if r.size < 2 or z.size < 2:
             raise ValueError("TLField: need at least 2 ranges and 2 depths")
-        object.__setattr__(self, "_dr", float(r[1] - r[0]))
-        object.__setattr__(self, "_dz", float(z[1] - z[0]))
 
     @property
     def max_range(self) -> float:
@@ -79,12 +68,12 @@ class TLField:
     @property
     def range_step(self) -> float:
         """Range step (m) of the grid."""
-        return self._dr
+        return float(self.ranges[1] - self.ranges[0])
 
     @property
     def depth_step(self) -> float:
         """Depth step (m) of the grid."""
-        return self._dz
+        return float(self.depths[1] - self.depths[0])
 
     def tl(self, range_m: np.ndarray | float, depth_m: np.ndarray | float) -> np.ndarray:
         """Bilinear lookup of the loss (dB): :func:`bot_env.acoustics.kernels.bilinear`.
@@ -99,7 +88,8 @@ class TLField:
         Returns
         -------
         np.ndarray
-            Loss in dB, of the broadcast shape (outside the grid: see the class notes).
+            Loss in dB, of the broadcast shape; a negative range is ``|r|`` (outside the grid:
+            :func:`~bot_env.acoustics.kernels.bilinear`, ``docs/acoustics.md``).
 
         Raises
         ------
@@ -115,8 +105,8 @@ class TLField:
             self._grid_values,
             np.ascontiguousarray(r).reshape(-1),
             np.ascontiguousarray(z).reshape(-1),
-            self._dr,
-            self._dz,
+            self.range_step,
+            self.depth_step,
             self.max_range,
             self.max_depth,
             float(self.absorption_db_per_m),

@@ -190,7 +190,7 @@ class TransmissionLossModel:
 def build_fields(
     requests: Sequence[tuple[TransmissionLossModel, float]], progress: bool | None = None
 ) -> list[TLField]:
-    """The fields of ``(model, source_depth)`` requests, computing the missing ones first.
+    """The fields of ``(model, source_depth)`` requests, in order; the missing ones computed first.
 
     The missing fields are computed under one tqdm bar titled with their number and PyRAM's
     estimated total time; the ``bot_env`` logger's lines go through the bar.
@@ -202,11 +202,6 @@ def build_fields(
     progress : bool or None
         Show the bar: True always, False never, None only on a terminal (tqdm's
         ``disable=None``), so that logs and tests keep their output.
-
-    Returns
-    -------
-    list of TLField
-        One field per request, in order.
     """
     missing: list[tuple[TransmissionLossModel, float]] = []
     seen: set[tuple[int, float]] = set()

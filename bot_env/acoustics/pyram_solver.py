@@ -29,10 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from bot_env.acoustics.absorption import absorption_db_per_m
 from bot_env.acoustics.field import TLField
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
-from bot_env.ocean import Ocean
+from bot_env.ocean.ocean import Ocean, absorption_db_per_m
 from bot_env.validation import ConfigError, as_float, fail
 
 REFERENCE_SPEED = 1500.0  # m/s, defines the wavelength used for dr/dz (as PyRAM does)

@@ -106,12 +106,8 @@ def measurement_function(
         Bearing (rad) and frequency (Hz): :func:`bearing_frequency` of every state.
     """
     s = np.asarray(state, dtype=float)
-    car = np.concatenate(
-        np.broadcast_arrays(
-            np.asarray(carrier_xy, dtype=float), np.asarray(carrier_vxy, dtype=float)
-        ),
-        axis=-1,
-    )
+    xy, vxy = (np.asarray(a, dtype=float) for a in (carrier_xy, carrier_vxy))
+    car = np.concatenate(np.broadcast_arrays(xy, vxy), axis=-1)
     shape = np.broadcast_shapes(s.shape[:-1], car.shape[:-1])
     rows_s = np.ascontiguousarray(np.broadcast_to(s, (*shape, 5)).reshape(-1, 5))
     rows_c = np.ascontiguousarray(np.broadcast_to(car, (*shape, 4)).reshape(-1, 4))

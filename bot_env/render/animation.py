@@ -59,20 +59,8 @@ def check_gif_path(path: Any) -> Path:
     return Path(path)
 
 
-def frame_times(n_times: int, every: int = 1) -> list[int]:
-    """Indices of the recorded times drawn: ``0, every, 2 every, ...`` and always the last.
-
-    Parameters
-    ----------
-    n_times : int
-        Number of recorded times (``record.n_times``).
-    every : int
-        Draw every ``every``-th time.
-
-    Returns
-    -------
-    list of int
-    """
+def _frame_times(n_times: int, every: int) -> list[int]:
+    """Indices of the recorded times drawn: ``0, every, 2 every, ...`` and always the last."""
     every = check_every(every)
     n_times = as_int(n_times, "n_times", ge=1)
     idx = list(range(0, n_times, every))
@@ -103,7 +91,7 @@ def episode_frames(
     world : World, optional
         The world of its scenario (TL fields); built from ``record.scenario`` when None.
     every : int
-        Draw every ``every``-th recorded time (:func:`frame_times`).
+        Draw every ``every``-th recorded time (and always the last).
     dpi : float
         Pixels per inch of the frames.
     figsize : (float, float)
@@ -135,7 +123,7 @@ def episode_frames(
     record = check_record(record)
     world = World(record.scenario) if world is None else world
     dpi = as_float(dpi, "dpi", gt=0.0, le=600.0, unit="dots per inch")
-    times = frame_times(record.n_times, every)
+    times = _frame_times(record.n_times, every)
     ref = None if reference is None else check_reference(reference, record)
     return [
         _frame(record, world, t, ref, fixed_view, dpi, figsize, draw_kwargs)
@@ -165,21 +153,12 @@ def _frame(
     """The frame of recorded time ``t`` (see :func:`episode_frames`), RGB (H, W, 3) uint8."""
     from bot_env.render.episode import draw_episode, figure_to_rgb
 
-    if fixed_view:
-        drawn = draw_episode(
-            record, world, upto=t + 1, reference=ref, figsize=figsize, **draw_kwargs
-        )
-    else:
-        cut = (
-            None
-            if ref is None
-            else ref.head(t + 1)
-            if not isinstance(ref, np.ndarray)
-            else ref[: t + 1]
-        )
-        drawn = draw_episode(
-            record.head(t + 1), world, reference=cut, figsize=figsize, **draw_kwargs
-        )
+    upto: int | None = t + 1
+    if not fixed_view:  # the episode so far, on its own axes
+        record, upto = record.head(t + 1), None
+        if ref is not None:
+            ref = ref[: t + 1] if isinstance(ref, np.ndarray) else ref.head(t + 1)
+    drawn = draw_episode(record, world, upto=upto, reference=ref, figsize=figsize, **draw_kwargs)
     drawn.figure.set_dpi(dpi)
     return figure_to_rgb(drawn.figure)
 
@@ -437,10 +416,6 @@ def save_gif(
         Palette size, in [2, 255].
     loop : int
         Number of loops; 0 loops forever.
-
-    Returns
-    -------
-    Path
 
     Raises
     ------

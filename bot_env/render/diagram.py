@@ -54,10 +54,6 @@ def draw_tl_diagram(
     max_depth : float, optional
         Draw depths down to this one (m; default: the deepest of the field).
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-
     Raises
     ------
     ConfigError
@@ -143,11 +139,6 @@ def check_window(
         Ranges (km) to draw, ``0 <= r0 < r1 <= field.max_range / 1000``; default: all.
     max_depth : float, optional
         Deepest depth (m) to draw, > 0; clipped to the field's deepest. Default: all.
-
-    Returns
-    -------
-    (float, float, float)
-        ``r0`` (km), ``r1`` (km) and the deepest drawn depth (m).
 
     Raises
     ------

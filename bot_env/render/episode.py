@@ -1,10 +1,8 @@
 """Drawing an episode from its record, around the story: which depth, what it heard, at what cost.
 
 Everything is drawn from an :class:`~bot_env.record.EpisodeRecord` and the world's TL fields
-(:class:`~bot_env.world.World`, rebuilt from the record's scenario if not given): an episode
-can be drawn after it ran, in another process, or from a saved record. Another agent's run of
-the same episode (``reference``, e.g. the oracle's record, or just its stage costs) can be
-drawn beside it.
+(rebuilt from the record's scenario if not given), beside another agent's run of the same
+episode (``reference``: e.g. the oracle's record, or just its stage costs) if given.
 
 Panels of :func:`draw_episode`, left to right:
 
@@ -140,10 +138,6 @@ def draw_episode(
     figsize : (float, float)
         Figure size (inches).
 
-    Returns
-    -------
-    EpisodeFigure
-
     Raises
     ------
     ConfigError
@@ -249,10 +243,6 @@ def save_episode_png(
         Pixels per inch.
     **kwargs
         Passed to :func:`draw_episode` (``reference``, ``label``, ``figsize``, ...).
-
-    Returns
-    -------
-    Path
     """
     import matplotlib.pyplot as plt
 

@@ -70,7 +70,7 @@ def _draw_depth_over_cost(
 ) -> str:
     """The carrier's depth over the cost of every depth (else coloured by its cost); the title."""
     t = rec.time_s / 60.0
-    dz = float(world.cw_fields[0].depths[1] - world.cw_fields[0].depths[0])
+    dz = world.cw_fields[0].depth_step
     depths = np.arange(0.0, lay.max_depth + dz, dz)
     strip = cost_by_depth(rec.head(n), world, depths)
     z = rec.carrier[:n, 2]
@@ -153,18 +153,14 @@ def _cost_title(
 ) -> str:
     """The cost panel's title: the mean costs over the controlled steps drawn so far."""
     means = []
-    for name, cost, scored in [(labels[0], rec.cost, rec.controlled)] + (
-        [] if ref is None else [(labels[1], ref.cost, rec.controlled)]
-    ):
-        c = cost[:n][scored[:n]]
+    for name, cost in [(labels[0], rec.cost)] + ([] if ref is None else [(labels[1], ref.cost)]):
+        c = cost[:n][rec.controlled[:n]]
         c = c[np.isfinite(c)]
         if c.size:
             means.append(f"{name} {c.mean():.1f}")
-    return (
-        "received cost; mean: " + ", ".join(means) + " dB"
-        if means
-        else "received cost (no controlled step yet)"
-    )
+    if not means:
+        return "received cost (no controlled step yet)"
+    return "received cost; mean: " + ", ".join(means) + " dB"
 
 
 def _finish_cost_panel(ax: Axes, lay: EpisodeLayout, title: str) -> None:

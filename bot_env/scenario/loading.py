@@ -129,13 +129,10 @@ def _read_yaml_mapping(path: Path) -> dict[str, Any]:
 def resolve_base(
     spec: dict[str, Any], relative_to: Path | None = None, _chain: tuple[Path, ...] = ()
 ) -> dict[str, Any]:
-    """``spec`` with its ``base`` scenario deep-merged under it (recursively).
+    """``spec`` (without ``base``) :func:`deep_merge`-d into its ``base`` scenario, recursively.
 
-    A scenario file may start from another: ``base: scenario3`` (a shipped name) or
-    ``base: ../mine.yaml`` (a path, relative to the file that names it) followed by the keys
-    that differ. The base is read, its own ``base`` resolved, and ``spec`` (without ``base``)
-    merged into it with :func:`deep_merge`: mappings merge key by key, everything else (lists
-    included) is replaced. A file that is its own ancestor is an error.
+    ``base: scenario3`` names a shipped scenario, ``base: ../mine.yaml`` a file (relative to
+    the file that names it). A file that is its own ancestor is an error.
     """
     if "base" not in spec:
         return spec

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numba import njit
 
-from bot_env.acoustics.absorption import absorption_db_per_m
+from bot_env.ocean.ocean import absorption_db_per_m
 from bot_env.validation import as_float, as_int, fail
 
 if TYPE_CHECKING:

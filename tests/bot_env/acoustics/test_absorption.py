@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bot_env.acoustics.absorption import absorption_db_per_m, thorp_db_per_km
+from bot_env.ocean.ocean import absorption_db_per_m, thorp_db_per_km
 
 # Jensen et al. (2011), eq. 1.47, f in kHz, dB/km; each sum done by hand, term by term:
 # 1 kHz:  0.0033 + 0.11 * 1/2     + 44 * 1/4101   + 3e-4 * 1
