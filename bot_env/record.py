@@ -1,9 +1,8 @@
 """What happened in an episode: the env's :class:`EpisodeRecord`, one row per recorded time.
 
-The env appends a row at every time it observes (the filtering-only prefix of scenarios 3-4
-included); :mod:`bot_env.render` draws from a record, also one saved to a file
-(:meth:`EpisodeRecord.save`: a NumPy ``.npz`` without pickles). A record holds the true target
-states: it is for scoring and drawing an episode, never for deciding in it
+The env appends a row at every time it observes (the filtering-only prefix included);
+:mod:`bot_env.render` draws from a record, also a saved one (:meth:`EpisodeRecord.save`). It
+holds the true target states: for scoring and drawing, never for deciding
 (``BOTEnv.privileged().episode_record()``).
 """
 

@@ -3,10 +3,8 @@
 ``bot_env/Scenario1-v0`` ... ``bot_env/Scenario4-v0`` (the paper's four, :data:`SCENARIO_IDS`)
 and ``bot_env/Scenario5-v0`` (scenario 4 where hiding matters, :data:`EXTRA_SCENARIO_IDS`),
 each backed by ``configs/scenarios/scenarioN.yaml``; ``"all"`` means the paper's four. No
-``TimeLimit`` is added: the env terminates itself after its scenario's ``horizon_steps``, so
-``gym.make("bot_env/Scenario1-v0", horizon_steps=60)`` runs its 60 steps (a fixed
-``max_episode_steps`` would truncate it). Importing :mod:`bot_env` registers them; nothing
-heavy (PyRAM, the env module) is imported.
+``TimeLimit``: the env terminates after its scenario's ``horizon_steps``, whatever an override
+sets them to. Importing :mod:`bot_env` registers them without importing PyRAM or the env.
 """
 
 from __future__ import annotations

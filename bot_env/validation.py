@@ -1,8 +1,7 @@
 """Validation helpers shared by every config-driven object in :mod:`bot_env`.
 
-Every error raised here is a :class:`ConfigError` whose message names the field (as a dotted
-path such as ``ocean.seabed.density``), the bad value and what is allowed, so that a user who
-mistyped a YAML file sees the cause at once instead of a numpy traceback.
+Every error raised here is a :class:`ConfigError` whose message names the field (a dotted path
+such as ``ocean.seabed.density``), the bad value and what is allowed.
 """
 
 from __future__ import annotations
@@ -95,11 +94,9 @@ def as_float(
 def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = None) -> int:
     """Convert ``value`` to a Python int and check its bounds.
 
-    The rule for every integer field: an ``int`` (or NumPy integer) is accepted, and so is an
-    *integral* float (``8.0``, as YAML writes a number with a decimal point), which is returned
-    as the int ``8`` so that nothing downstream ever sees a float. A non-integral float
-    (``2.5``: never truncated), a non-finite one, a boolean (``True`` is not 1) and a string
-    (``"8"``) are errors.
+    The rule for every integer field: an ``int``, a NumPy integer or an *integral* float
+    (``8.0``, returned as the int ``8``) is accepted; a non-integral or non-finite float (never
+    truncated), a boolean and a string (``"8"``) are errors.
     """
     bounds = [f"{op} {bound}" for op, bound in ((">=", ge), ("<=", le)) if bound is not None]
     allowed = "an integer" + (" " + " and ".join(bounds) if bounds else "")

@@ -1,10 +1,9 @@
 """The scenario's world model: acoustics between the platforms, limits, costs.
 
-One :class:`World` is built from a :class:`~bot_env.scenario.Scenario`. The simulator
-evaluates it for the states of its episodes (:meth:`World.state_losses`); the planner
-(``agents``) for many (carrier position, target state) pairs at once (:meth:`World.pair_costs`).
-Both go through the same numba lookup and cost (:mod:`bot_env.acoustics.kernels`), so the
-planner's MDP is the env's model, to the last bit.
+The simulator evaluates it for its episodes' states (:meth:`World.state_losses`), the planner
+for many (carrier position, target state) pairs (:meth:`World.pair_costs`): both through the
+same numba lookup and cost (:mod:`bot_env.acoustics.kernels`), so the planner's MDP is the
+env's model, to the last bit.
 
 Loss terms for target k at horizontal range r, carrier depth z_c and target depth z_k:
 

@@ -202,12 +202,10 @@ def _cached_pair_cost(s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_value
 def _pair_cost_rows(positions, target_xy, groups, n_groups, summed, packed):
     """The loop behind both kernels: the cost of every (position, target state) pair.
 
-    Why not :func:`bilinear` per pair: a planning window's positions come as boxes whose
-    depth axis is the fastest, and the range to every target state (a hypot, a division and
-    the cell search) depends only on the horizontal point. It is computed once per run of
-    equal (x, y) and reused for every depth: several times faster on a box
-    (``benchmarks/planner.py --part defaults``), the same floats
-    (``tests/bot_env/test_world.py``), and correct in any order of positions.
+    Not :func:`bilinear` per pair: the range terms depend only on the horizontal point, so they
+    are computed once per run of equal (x, y) (a planning box's fastest axis is depth) and
+    reused for every depth: several times faster (``benchmarks/planner.py --part defaults``),
+    the same floats (``tests/bot_env/test_world.py``), correct in any order of positions.
 
     ``summed``: return ``out[p, groups[s]] += cost`` (P, n_groups), else ``out[p, s]`` (P, S).
     """

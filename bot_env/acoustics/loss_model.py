@@ -1,15 +1,11 @@
 """Transmission loss between any two depths: a family of PyRAM fields built on demand.
 
-A platform that changes depth needs a field for every source depth it may take, and
-counter-detection needs the carrier as the source. :class:`TransmissionLossModel` keeps one
-field per source depth (computed on first use, then cached on disk and in memory) and answers
-``loss(source_depth, receiver_depth, range)`` for arrays of depths and ranges.
-
-In a range-independent ocean at one frequency acoustic reciprocity holds,
-``TL(z1 -> z2, r) = TL(z2 -> z1, r)`` (Jensen et al. 2011, section 2.3), so a query whose
-source depth varies but whose receiver depth is fixed is answered from the single field of the
-receiver depth. ``tests/bot_env/acoustics/test_loss_model.py`` checks that PyRAM agrees with
-itself on this.
+:class:`TransmissionLossModel` keeps one field per source depth (computed on first use, then
+cached on disk and in memory) and answers ``loss(source_depth, receiver_depth, range)``. In a
+range-independent ocean acoustic reciprocity holds, ``TL(z1 -> z2, r) = TL(z2 -> z1, r)``
+(Jensen et al. 2011, section 2.3): a query whose source depth varies but whose receiver depth
+is fixed is answered from the receiver depth's field (PyRAM agrees with itself on this:
+``tests/bot_env/acoustics/test_loss_model.py``).
 """
 
 from __future__ import annotations

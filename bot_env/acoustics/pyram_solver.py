@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Iterator
+from dataclasses import replace
 from importlib import metadata as importlib_metadata
 from typing import Any
 
@@ -171,9 +172,7 @@ def _run_with_retry(
     except ValueError as err:
         if "Laguerre" not in str(err):
             raise FieldComputationError(f"PyRAM failed: {err}") from err
-        used = SolverSettings(
-            **{**settings.to_dict(), "dr_wavelengths": 0.9 * settings.dr_wavelengths}
-        )
+        used = replace(settings, dr_wavelengths=0.9 * settings.dr_wavelengths)
         warnings.warn(
             f"PyRAM: {err} (f={frequency:g} Hz, dr={settings.dr_wavelengths:g} wavelengths, "
             f"np={settings.pade_terms}); retrying with dr={used.dr_wavelengths:g} wavelengths",
@@ -264,19 +263,8 @@ def _march(model: Any, n_steps: int, dr: float, pade_terms: int) -> Iterator[tup
     for step in range(n_steps + 1):
         if step > 0:
             model.updat()
-            solve(
-                model.u,
-                model.v,
-                model.s1,
-                model.s2,
-                model.s3,
-                model.r1,
-                model.r2,
-                model.r3,
-                model.iz,
-                model.nz,
-                pade_terms,
-            )
+            arrays = (model.u, model.v, model.s1, model.s2, model.s3, model.r1, model.r2, model.r3)
+            solve(*arrays, model.iz, model.nz, pade_terms)
             r = (step + 1) * dr
         yield step, r
 

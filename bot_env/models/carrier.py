@@ -8,6 +8,7 @@ heading (which scripted turns change), ``a_t`` is chosen from the lattice
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -136,15 +137,9 @@ class ActionLattice:
     _offsets: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        offsets = np.array(
-            [
-                (i * self.step[0], j * self.step[1], k * self.step[2])
-                for i in range(-self.half_width[0], self.half_width[0] + 1)
-                for j in range(-self.half_width[1], self.half_width[1] + 1)
-                for k in range(-self.half_width[2], self.half_width[2] + 1)
-            ],
-            dtype=float,
-        )
+        spans = zip(self.step, self.half_width, strict=True)
+        axes = [[i * step for i in range(-hw, hw + 1)] for step, hw in spans]
+        offsets = np.array(list(itertools.product(*axes)), dtype=float)  # C order
         offsets.setflags(write=False)
         object.__setattr__(self, "_offsets", offsets)
 

@@ -1,11 +1,8 @@
 """Episode animations: one :func:`~bot_env.render.episode.draw_episode` frame per recorded time.
 
-:func:`episode_frames` draws an episode's record one time at a time (the filtering-only prefix
-included), every frame on the axes of the whole episode (about 0.5-1 s a frame), and
-:func:`save_gif` writes the frames as a small looping GIF, on one palette of at most 256
-colours that keeps what the figure means (:func:`_palette`).
-
-Matplotlib, Pillow and imageio are imported lazily (inside the functions).
+:func:`episode_frames` draws a record one time at a time on the whole episode's axes (about
+0.5-1 s a frame); :func:`save_gif` writes the frames as a looping GIF on one palette that keeps
+what the figure means (:func:`_palette`). Matplotlib, Pillow and imageio are imported lazily.
 """
 
 from __future__ import annotations
@@ -211,25 +208,19 @@ def _on_ramp(rgb: np.ndarray, cmap: str) -> np.ndarray:
 
 
 def _palette(sample: np.ndarray, colors: int, cmap: str | None = TL_CMAP) -> np.ndarray:
-    """An RGB palette (colors, 3) for the pixels of ``sample`` (N, 3), uint8.
+    """An RGB palette (colors, 3) uint8 for the pixels of ``sample`` (N, 3), in this order.
 
-    In this order, up to ``colors`` entries:
+    1. The figure's flat colours (``style.FIGURE_COLORS``) that occur exactly, and the half tint
+       towards white of the line colours among them (``style.LINE_COLORS``) if pixels near it
+       occur (anti-aliased line edges keep the line's hue).
+    2. If ``RAMP_MIN_SHARE`` of the pixels lie on ``cmap``'s ramp, ``PALETTE_RAMP_SHARE`` of the
+       palette (at most ``PALETTE_RAMP_MAX``) evenly along it (:func:`ramp_samples`).
+    3. A median cut, on three quarters of what is left, of the pixels not of a flat colour.
+    4. Most frequent first, colours missed by more than ``PALETTE_MISS`` (RGB distance) that
+       cover at least ``PALETTE_MIN_SHARE`` of the sample.
 
-    1. the figure's flat colours (``style.FIGURE_COLORS``) that occur in the sample exactly,
-       and for the line colours among them (``style.LINE_COLORS``) their half tint towards
-       white if pixels near it occur (anti-aliased line edges keep the line's hue);
-    2. if at least ``RAMP_MIN_SHARE`` of the pixels lie on the colour map ``cmap``'s ramp
-       (the TL fields, the depth strip, the colour bar), ``PALETTE_RAMP_SHARE`` of the
-       palette (at most ``PALETTE_RAMP_MAX``) as samples evenly spaced along the ramp
-       (:func:`ramp_samples`): every colour of the scale keeps its hue;
-    3. a median cut, on three quarters of what is left, of the pixels not of a flat colour
-       (the ramp's included: more entries where its colours cover more pixels);
-    4. most frequent first, colours the palette misses by more than ``PALETTE_MISS`` (RGB
-       distance) that cover at least ``PALETTE_MIN_SHARE`` of the sample.
-
-    A median cut of all pixels alone spends its colours on the large colour-mapped areas by
-    pixel count, merging the thin track lines into grey and the scale's narrow dark-red end
-    into orange.
+    A median cut alone spends its colours on the large colour-mapped areas, merging the thin
+    track lines into grey and the scale's narrow dark-red end into orange.
     """
     uniq, counts = np.unique(_pack(sample), return_counts=True)
     rgb_all = _unpack(uniq)

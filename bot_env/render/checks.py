@@ -167,11 +167,9 @@ def check_world(world: Any, record: EpisodeRecord) -> World:
     if world is None:
         return World(record.scenario)
     if not isinstance(world, World) or world.scenario.name != record.scenario.name:
-        got = (
-            f"the world of scenario {world.scenario.name!r}"
-            if isinstance(world, World)
-            else type(world).__name__
-        )
+        got = type(world).__name__
+        if isinstance(world, World):
+            got = f"the world of scenario {world.scenario.name!r}"
         raise fail(
             "world", got, f"None or the World of the record's scenario {record.scenario.name!r}"
         )

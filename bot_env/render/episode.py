@@ -10,22 +10,19 @@ Panels of :func:`draw_episode`, left to right:
   target's true track, the TMA estimates with their 2-sigma position ellipses along the track
   (every ``ellipse_every`` recorded times; the latest one bold), start (square) and end (circle)
   markers, the reference's track dashed. The legend is under the panel, never over a track.
-* **depth vs time**: the carrier's depth (white) over the stage cost that every depth would
-  have had at the carrier's horizontal position and time (the true targets; for one target
-  and the detection cost this is its C^W). The colour under the white line is the cost the
-  carrier received; above and below it, what the other depths offered at that moment: the
-  reader sees whether the carrier sat in the low-loss duct and how the duct moved as the range
-  changed. Operating limits dotted, the reference's depth dashed, the end of the
-  filtering-only prefix a vertical dash-dot line.
+* **depth vs time**: the carrier's depth (white) over the stage cost every depth would have
+  had at the carrier's horizontal position and time (the true targets): under the line the
+  cost it received, above and below what the other depths offered (is it in the low-loss
+  duct, and how does the duct move with range?). Operating limits dotted, the reference's
+  depth dashed, the end of the filtering-only prefix a vertical dash-dot line.
 * **cost vs time** (sharing the time axis): the stage cost the carrier received, the
   reference's (dashed), the received C^W of each target when the cost is not simply one
   target's C^W (two targets, or detect and hide); the filtering-only prefix of scenarios 3-4
   shaded (its costs are not scored). The title gives the mean costs over the controlled steps.
-* **TL panels**: every target's C^W field (target as source, at its tonal frequency) with the
-  carrier's (range, depth) track; with the detect-and-hide cost (and reciprocity), also each
-  target's C^S field (the field of a source at the target's depth at the carrier's frequency,
-  read at the carrier's range and depth). The range axis is zoomed to the carrier-target
-  ranges of the episode plus a margin, the depth axis to the operating depths.
+* **TL panels**: every target's C^W field with the carrier's (range, depth) track; with the
+  detect-and-hide cost (and reciprocity), also each target's C^S field. The range axis is
+  zoomed to the episode's carrier-target ranges plus a margin, the depth axis to the
+  operating depths.
 
 One colour scale (TL and cost in dB, the paper's: dark red loud, dark blue quiet) serves the
 depth strip and the fields. Axis limits come from the whole record (and the reference), also

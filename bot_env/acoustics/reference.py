@@ -72,6 +72,15 @@ DB_PER_WAVELENGTH_TO_ETA = 1.0 / (40.0 * math.pi * math.log10(math.e))
 MAX_NODES = 400_000  # refuse meshes beyond this (memory and time)
 N_LEG_POINTS = 8  # Gauss-Legendre points on the contour's leg from k = 0 to k = -i eps
 
+__all__ = [
+    "FluidHalfSpace",
+    "ReferenceField",
+    "ReferenceSettings",
+    "range_smoothed_tl",
+    "reference_field",
+    "wavenumber_integration",
+]
+
 
 @dataclass(frozen=True)
 class FluidHalfSpace:
