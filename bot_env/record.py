@@ -9,7 +9,7 @@ holds the true target states: for scoring and drawing, never for deciding
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -98,13 +98,10 @@ class EpisodeRecord:
     def head(self, n: int) -> EpisodeRecord:
         """The record of the first ``n`` times (1 <= n <= T): the episode as it stood then."""
         n = as_int(n, "n", ge=1, le=self.n_times)
-        cut: dict[str, Any] = {
-            name: (None if getattr(self, name) is None else getattr(self, name)[:n])
-            for name in ARRAY_FIELDS
-        }
-        return EpisodeRecord(scenario=self.scenario, seed=self.seed, **cut)
+        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        cut = {name: array[:n] for name, array in arrays.items() if array is not None}
+        return replace(self, **cut)
 
-    # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
         """Write the record to a ``.npz`` file (arrays, and the scenario as JSON); no pickles."""
         path = Path(path)

@@ -7,16 +7,14 @@ corrupted entry is detected by its checksum, reported with a warning and recompu
 
 The edges, each handled rather than fatal or silent:
 
-* **One computation per key across processes.** A miss takes a lock file beside the entry
-  (``<key>.lock``, :mod:`filelock`) before computing; a process that waited for it finds the
-  entry written and loads it, so N processes that need the same new field run PyRAM once.
-* **An unwritable cache** (a read-only folder or HOME, a full disk): the computed field is
-  kept in memory by its user and a :class:`CacheWriteWarning` says it was not saved.
+* **One computation per key across processes**: a miss takes a lock file beside the entry
+  (``<key>.lock``, :mod:`filelock`); a process that waited for it loads the written entry.
+* **An unwritable cache** (read-only folder, full disk): the field is kept in memory by its
+  user, with a :class:`CacheWriteWarning`.
 * **Orphan temporaries** of a killed writer: removed when a cache folder is first opened in a
   process, once older than :data:`STALE_TEMP_SECONDS`.
-* **An entry under the wrong key** (a file copied by hand): its stored metadata (frequency,
-  source depth, grid, solver settings, ocean, versions) is compared with the request on load;
-  a mismatch is a :class:`MismatchedCacheWarning` and the field is recomputed.
+* **An entry under the wrong key** (a file copied by hand): its stored metadata is compared
+  with the request on load; a mismatch is a :class:`MismatchedCacheWarning` and a recompute.
 
 The location is ``$BOT_ENV_CACHE_DIR/tl`` (default ``~/.cache/bot_env/tl``).
 """

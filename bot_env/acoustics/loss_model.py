@@ -82,7 +82,6 @@ class TransmissionLossModel:
         self._compute = compute
         self._fields: dict[float, TLField] = {}
 
-    # ------------------------------------------------------------------ fields
     def key_parts(self, source_depth: float) -> dict[str, Any]:
         """Everything that determines the field for ``source_depth`` (what its key hashes)."""
         return {
@@ -142,7 +141,6 @@ class TransmissionLossModel:
         except Exception:  # an estimate must never stop a computation
             return 0.0
 
-    # ------------------------------------------------------------------ queries
     def loss(
         self,
         source_depth: np.ndarray | float,

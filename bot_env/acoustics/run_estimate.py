@@ -151,7 +151,7 @@ def check_field_cost(
     settings: str,
     stacklevel: int = 2,
 ) -> FieldCost:
-    """Refuse a field PyRAM cannot compute here; warn about a slow one (see the constants).
+    """Refuse a field PyRAM cannot compute here, warn about a slow one; return its cost.
 
     Parameters
     ----------
@@ -165,10 +165,6 @@ def check_field_cost(
         The settings that change the cost, named in the refusals.
     stacklevel : int
         The warning's stack level: 2 is the caller of this function.
-
-    Returns
-    -------
-    FieldCost
 
     Raises
     ------

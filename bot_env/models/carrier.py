@@ -26,12 +26,9 @@ def inside_limits(x, y, z, lo, hi):
     """The one feasibility rule: ``lo - eps <= (x, y, z) <= hi + eps`` (``lo``, ``hi``: (3,))."""
     eps = LIMIT_TOLERANCE_M  # a global: a compile-time constant to numba
     return (
-        z >= lo[2] - eps
-        and z <= hi[2] + eps
-        and x >= lo[0] - eps
-        and x <= hi[0] + eps
-        and y >= lo[1] - eps
-        and y <= hi[1] + eps
+        lo[2] - eps <= z <= hi[2] + eps
+        and lo[0] - eps <= x <= hi[0] + eps
+        and lo[1] - eps <= y <= hi[1] + eps
     )
 
 

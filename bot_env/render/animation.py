@@ -33,7 +33,6 @@ RAMP_MIN_SHARE = 0.01  # the ramp is sampled if at least this share of the pixel
 MAX_FPS = 50.0  # GIF delays are in 1/100 s; viewers slow down delays below 20 ms
 
 
-# ---------------------------------------------------------------- validation
 def check_every(every: Any) -> int:
     """``every`` as an int >= 1, or :class:`~bot_env.validation.ConfigError`."""
     return as_int(every, "every", ge=1)
@@ -66,7 +65,6 @@ def _frame_times(n_times: int, every: int) -> list[int]:
     return idx
 
 
-# ---------------------------------------------------------------- frames
 def episode_frames(
     record: EpisodeRecord,
     world: World | None = None,
@@ -160,7 +158,6 @@ def _frame(
     return figure_to_rgb(drawn.figure)
 
 
-# ---------------------------------------------------------------- GIF
 def _check_frames(frames: Any) -> list[np.ndarray]:
     allowed = "a non-empty list of RGB frames, arrays of shape (H, W, 3) and dtype uint8"
     if isinstance(frames, np.ndarray):
@@ -308,11 +305,9 @@ def _add_missed_colors(
     keep = counts >= PALETTE_MIN_SHARE * n_pixels
     order = np.argsort(-counts[keep], kind="stable")
     rgb = rgb_all[keep][order]
-    miss = (
-        np.linalg.norm(rgb - pal[_nearest(rgb, pal)], axis=1)
-        if len(pal)
-        else np.full(len(rgb), np.inf)
-    )
+    miss = np.full(len(rgb), np.inf)
+    if len(pal):
+        miss = np.linalg.norm(rgb - pal[_nearest(rgb, pal)], axis=1)
     extra: list[np.ndarray] = []
     for c, d in zip(rgb, miss, strict=True):
         if len(pal) + len(extra) >= colors:

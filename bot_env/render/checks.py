@@ -65,14 +65,8 @@ def check_record(record: Any, name: str = "record") -> EpisodeRecord:
             "EpisodeRecord.load(path))",
         )
     t, k = record.n_times, record.scenario.n_targets
-    shapes = {
-        "carrier": (t, 3),
-        "targets": (t, k, 4),
-        "cost": (t,),
-        "cw": (t, k),
-        "cs": (t, k),
-        "controlled": (t,),
-    }
+    shapes = {"carrier": (t, 3), "targets": (t, k, 4), "cost": (t,), "cw": (t, k), "cs": (t, k)}
+    shapes["controlled"] = (t,)
     if record.tma_mean is not None:
         shapes["tma_mean"] = (t, k, 5)
     if record.tma_cov is not None:
@@ -121,11 +115,8 @@ def check_reference(reference: Any, record: EpisodeRecord) -> EpisodeRecord | np
     ref = check_record(reference, "reference")
     want = f"a record of the same episode as the drawn one (scenario {record.scenario.name!r}"
     want += f", seed {record.seed}, {record.n_times} recorded times)"
-    same_spec = (
-        not ref.scenario.spec
-        or not record.scenario.spec
-        or ref.scenario.spec == record.scenario.spec
-    )
+    specs = (ref.scenario.spec, record.scenario.spec)
+    same_spec = not all(specs) or specs[0] == specs[1]  # a hand-built scenario has no spec
     if ref.scenario.name != record.scenario.name or not same_spec:
         raise fail("reference", f"scenario {ref.scenario.name!r}", want)
     if ref.n_times != record.n_times or not np.array_equal(ref.time_s, record.time_s):

@@ -119,24 +119,16 @@ def _estimates_near(
     """The TMA estimates' x and y (m) within a quarter of the box's size around the box."""
     ex, ey = tma_mean[:, :, 0].ravel(), tma_mean[:, :, 2].ravel()
     wx, wy = box_x[1] - box_x[0], box_y[1] - box_y[0]
-    near = (
-        np.isfinite(ex)
-        & np.isfinite(ey)
-        & (ex > box_x[0] - 0.25 * wx)
-        & (ex < box_x[1] + 0.25 * wx)
-        & (ey > box_y[0] - 0.25 * wy)
-        & (ey < box_y[1] + 0.25 * wy)
-    )
+    near = np.isfinite(ex) & np.isfinite(ey)
+    near &= (ex > box_x[0] - 0.25 * wx) & (ex < box_x[1] + 0.25 * wx)
+    near &= (ey > box_y[0] - 0.25 * wy) & (ey < box_y[1] + 0.25 * wy)
     return ex[near], ey[near]
 
 
 def _max_depth(world: World, both: list[EpisodeRecord]) -> float:
     """Deepest depth drawn (m): the limits, the targets and the tracks, 50 m below."""
-    deepest = max(
-        world.limits.max_depth,
-        float(np.max(world.target_depths)),
-        *(float(np.max(r.carrier[:, 2])) for r in both),
-    )
+    tracks = [float(np.max(r.carrier[:, 2])) for r in both]
+    deepest = max(world.limits.max_depth, float(np.max(world.target_depths)), *tracks)
     return min(world.cw_fields[0].max_depth, deepest + 50.0)
 
 

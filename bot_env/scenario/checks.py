@@ -44,12 +44,10 @@ def check_nominal_course(
     prefix_steps: int,
     horizon_steps: int,
 ) -> None:
-    """The nominal course, every move zero, stays inside the limits for the whole mission.
+    """The nominal course (every move zero) stays inside the limits for the whole mission.
 
-    The carrier's position after step ``t`` is ``s_t + d_t + a_t``; with ``a_t = 0`` this is
-    the nominal track the env itself follows (the same displacements as
-    :class:`~bot_env.mission.Mission`, summed in the env's order), so every step of a mission
-    that passes has at least one feasible move: the zero move, on the nominal track.
+    That track (``s_t + d_t``, summed in the env's order) is the env's own, so every step of a
+    mission that passes has at least one feasible move: the zero move.
     """
     total = prefix_steps + horizon_steps
     d = carrier.course.displacements(total, time_step)

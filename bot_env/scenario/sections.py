@@ -286,10 +286,8 @@ def parse_sonar(spec: Any, field: str = "sonar") -> CarrierSonarConfig:
 def parse_tma(spec: Any, sonar: CarrierSonarConfig) -> Any:
     """The ``tma`` block (None if absent); measurement noise defaults to the sonar's.
 
-    On top of :class:`~bot_env.tma.TMAConfig`'s own checks, the bounds of :data:`TMA_BOUNDS`
-    keep the filter's arithmetic finite (the prior squares its range), and
-    :func:`~bot_env.tma.model.check_sigma_spread` bounds ``alpha^2 (5 + kappa)`` away from 0
-    (filterpy's sigma-point weights divide by it).
+    On top of :class:`~bot_env.tma.TMAConfig`'s own checks: :data:`TMA_BOUNDS` and
+    :func:`~bot_env.tma.model.check_sigma_spread` (``alpha^2 (5 + kappa)`` away from 0).
     """
     if spec is None:
         return None
