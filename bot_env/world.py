@@ -52,17 +52,13 @@ class World:
         car = sc.carrier
         self.limits = operating_limits(car, sc.ocean, sc.x_range, sc.y_range)
         self.lattice = car.lattice
-        models: dict[float, TransmissionLossModel] = {}
-
-        def model_for(freq: float) -> TransmissionLossModel:
-            if freq not in models:
-                models[freq] = TransmissionLossModel(
-                    sc.ocean, freq, grid=sc.grid, settings=sc.solver, cache=cache
-                )
-            return models[freq]
-
-        self.target_loss_models = [model_for(t.tonal_frequency) for t in sc.targets]
-        self.carrier_loss_model = model_for(car.radiated_frequency)
+        freqs = dict.fromkeys([*(t.tonal_frequency for t in sc.targets), car.radiated_frequency])
+        models = {
+            hz: TransmissionLossModel(sc.ocean, hz, grid=sc.grid, settings=sc.solver, cache=cache)
+            for hz in freqs
+        }
+        self.target_loss_models = [models[t.tonal_frequency] for t in sc.targets]
+        self.carrier_loss_model = models[car.radiated_frequency]
         self.target_depths = np.array([t.depth for t in sc.targets])
         # C^W fields (source at the target) and, with reciprocity, C^S fields too, built
         # together so that a cold cache shows one bar over all of them (build_fields)

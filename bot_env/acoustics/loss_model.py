@@ -76,9 +76,8 @@ class TransmissionLossModel:
                 "use_reciprocity: got True; allowed: only for a range-independent ocean "
                 f"(ocean {self.ocean.name!r} has a sloping floor)"
             )
-        self.use_reciprocity = (
-            self.ocean.is_range_independent if use_reciprocity is None else bool(use_reciprocity)
-        )
+        reciprocal = self.ocean.is_range_independent if use_reciprocity is None else use_reciprocity
+        self.use_reciprocity = bool(reciprocal)
         self._compute = compute
         self._fields: dict[float, TLField] = {}
 

@@ -74,12 +74,8 @@ class PassiveSonar:
 
     def signal_excess(self, source_level: float, tl: np.ndarray | float) -> np.ndarray:
         """SE = SL - TL - (NL - DI) - DT in dB, for a source level (dB re 1 uPa^2 @ 1 m)."""
-        return (
-            source_level
-            - np.asarray(tl, dtype=float)
-            - (self.noise_level - self.directivity_index)
-            - self.detection_threshold
-        )
+        noise = self.noise_level - self.directivity_index
+        return source_level - np.asarray(tl, dtype=float) - noise - self.detection_threshold
 
     def detection_probability(self, signal_excess: np.ndarray | float) -> np.ndarray:
         """Pd = Phi(SE / sigma), or the indicator of SE > 0 when ``se_sigma_db`` is 0."""

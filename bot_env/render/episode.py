@@ -168,9 +168,8 @@ def draw_episode(
     tl_axes, cs_axes = fields_axes[:k], fields_axes[k:]
     draw_field_panels(tl_axes, cs_axes, rec, n, ref, world, lay)
     _range_label_below_only(fields_axes)
-    cbar = fig.colorbar(
-        ScalarMappable(norm=norm, cmap=TL_CMAP), ax=fields_axes, label="TL, cost (dB)"
-    )
+    scale = ScalarMappable(norm=norm, cmap=TL_CMAP)
+    cbar = fig.colorbar(scale, ax=fields_axes, label="TL, cost (dB)")
     return EpisodeFigure(fig, ax_top, ax_depth, ax_cost, tuple(tl_axes), tuple(cs_axes), cbar)
 
 
@@ -196,10 +195,8 @@ def _episode_axes(fig: Figure, k: int, n_fields: int) -> tuple[Axes, Axes, Axes,
 def _range_label_below_only(fields_axes: list[Axes]) -> None:
     """Remove the range label of the field panels but the last one (two with two columns)."""
     cols = 2 if len(fields_axes) > 3 else 1  # as in _episode_axes
-    bottom_row = fields_axes[-cols:] if cols == 2 else fields_axes[-1:]
-    for ax in fields_axes:
-        if ax not in bottom_row:
-            ax.set_xlabel("")
+    for ax in fields_axes[:-cols]:
+        ax.set_xlabel("")
 
 
 def figure_to_rgb(fig: Figure) -> np.ndarray:

@@ -62,28 +62,17 @@ def draw_field_panel(
     ``field`` is target ``k``'s C^W or C^S field, ``title`` the panel's title; the other
     parameters are those of :func:`~bot_env.render.top_view.draw_top_view`.
     """
+    window, max_depth = lay.ranges_km[k], lay.max_depth
     draw_tl_diagram(
-        field,
-        ax=ax,
-        colorbar=False,
-        title=title,
-        range_window_km=lay.ranges_km[k],
-        max_depth=lay.max_depth,
+        field, ax, colorbar=False, title=title, range_window_km=window, max_depth=max_depth
     )
     ax.title.set_fontsize("small")
     r = ranges_m(rec)[:n, k] / 1e3
     z = rec.carrier[:n, 2]
     ctrl = rec.controlled[:n]
     if ref is not None and ref.record is not None:
-        rr = ranges_m(ref.record)[:n, k] / 1e3
-        ax.plot(
-            rr,
-            ref.record.carrier[:n, 2],
-            "--",
-            color="black",
-            linewidth=1.1,
-            gid="reference-range-depth",
-        )
+        rr, ref_depth = ranges_m(ref.record)[:n, k] / 1e3, ref.record.carrier[:n, 2]
+        ax.plot(rr, ref_depth, "--", color="black", linewidth=1.1, gid="reference-range-depth")
     ax.plot(r, z, gid="carrier-range-depth", **white_line())
     ax.plot(r[ctrl], z[ctrl], "o", markersize=2.5, **white_line(linewidth=0))
     ax.plot(r[0], z[0], "s", markersize=5, **white_line(linewidth=0))

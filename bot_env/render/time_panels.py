@@ -45,14 +45,8 @@ def draw_depth_panel(
     t = rec.time_s / 60.0
     what = _draw_depth_over_cost(ax, rec, n, world, lay, norm)
     if ref is not None and ref.record is not None:
-        ax.plot(
-            t[:n],
-            ref.record.carrier[:n, 2],
-            "--",
-            color="black",
-            linewidth=1.1,
-            gid="reference-depth",
-        )
+        ref_depth = ref.record.carrier[:n, 2]
+        ax.plot(t[:n], ref_depth, "--", color="black", linewidth=1.1, gid="reference-depth")
         what += f"; dashed: {labels[1]}"
     for limit in (world.limits.min_depth, world.limits.max_depth):
         ax.axhline(limit, color="black", linestyle=":", linewidth=0.8)
@@ -118,14 +112,8 @@ def draw_cost_panel(
     t = rec.time_s / 60.0
     ctrl = rec.controlled[:n]
     if lay.prefix_end_min is not None:
-        ax.axvspan(
-            lay.time_min[0],
-            lay.prefix_end_min,
-            color=PREFIX_COLOR,
-            linewidth=0,
-            zorder=0,
-            label="prefix (not scored)",
-        )
+        prefix = (lay.time_min[0], lay.prefix_end_min)
+        ax.axvspan(*prefix, color=PREFIX_COLOR, linewidth=0, zorder=0, label="prefix (not scored)")
     if lay.per_target_cw:
         for k, tgt in enumerate(rec.scenario.targets):
             color = TARGET_COLORS[k % len(TARGET_COLORS)]

@@ -50,15 +50,8 @@ def draw_top_view(
     handles += _draw_targets(ax, rec, n)
     c = rec.carrier[:n] / 1e3
     ax.plot(c[0, 0], c[0, 1], "s", color=CARRIER_COLOR, markersize=5, zorder=4)
-    ax.plot(
-        c[-1, 0],
-        c[-1, 1],
-        "o",
-        color=CARRIER_COLOR,
-        markeredgecolor="black",
-        markersize=6,
-        zorder=4,
-    )
+    x_end, y_end = c[-1, 0], c[-1, 1]
+    ax.plot(x_end, y_end, "o", color=CARRIER_COLOR, markeredgecolor="black", markersize=6, zorder=4)
     end = "end" if n == rec.n_times else "now"
     handles += [
         Line2D([], [], linewidth=0, marker="s", color="0.45", markersize=5, label="start"),
@@ -100,26 +93,13 @@ def _draw_estimates(ax: Axes, rec: EpisodeRecord, n: int, lay: EpisodeLayout) ->
     ellipses = ellipse_times(rec, n, lay.ellipse_every)
     est, cov = rec.tma_mean[:n], rec.tma_cov[:n]
     for k in range(rec.n_targets):
-        ax.plot(
-            est[:, k, 0] / 1e3,
-            est[:, k, 2] / 1e3,
-            "-",
-            color="black",
-            linewidth=0.9,
-            gid="tma-estimate",
-        )
+        x_km, y_km = est[:, k, 0] / 1e3, est[:, k, 2] / 1e3
+        ax.plot(x_km, y_km, "-", color="black", linewidth=0.9, gid="tma-estimate")
     for i, k in ellipses:
         ring = ellipse_points(est[i, k, [0, 2]], cov[i, k][np.ix_([0, 2], [0, 2])])
-        latest = i == n - 1
-        ax.plot(
-            ring[:, 0] / 1e3,
-            ring[:, 1] / 1e3,
-            "-",
-            color="black",
-            linewidth=1.4 if latest else 0.6,
-            zorder=2.5 if latest else 2,
-            gid="tma-ellipse",
-        )
+        x_km, y_km = ring[:, 0] / 1e3, ring[:, 1] / 1e3
+        width, zorder = (1.4, 2.5) if i == n - 1 else (0.6, 2)  # the latest bold
+        ax.plot(x_km, y_km, "-", color="black", linewidth=width, zorder=zorder, gid="tma-ellipse")
     every_min = lay.ellipse_every * rec.scenario.time_step / 60.0
     return [
         Line2D([], [], color="black", linewidth=0.9, label="TMA estimate"),
