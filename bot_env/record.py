@@ -1,19 +1,15 @@
 """What happened in an episode: the env's :class:`EpisodeRecord`, one row per recorded time.
 
-The env appends a row at every time it observes (the filtering-only prefix of scenarios 3-4
-included): the carrier, the true targets, the TMA estimate, the losses, the cost and the flags.
-Figures and animations (:mod:`bot_env.render`) draw from a record and the world's TL fields,
-so an episode can be drawn after it ran, in another process, or from a file
-(:meth:`EpisodeRecord.save` / :meth:`EpisodeRecord.load`: a NumPy ``.npz`` without pickles).
-
-A record holds the true target states: it is for scoring and drawing an episode, never for
-deciding in it (``BOTEnv.privileged().episode_record()``).
+The env appends a row at every time it observes (the filtering-only prefix included);
+:mod:`bot_env.render` draws from a record, also a saved one (:meth:`EpisodeRecord.save`). It
+holds the true target states: for scoring and drawing, never for deciding
+(``BOTEnv.privileged().episode_record()``).
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,24 +20,6 @@ from bot_env.validation import ConfigError, as_int, fail
 
 RECORD_FORMAT = 1  # version of the .npz layout written by EpisodeRecord.save
 
-#: the per-time arrays of a record, in the order of :class:`EpisodeRecord`'s fields
-ARRAY_FIELDS = (
-    "time_s",
-    "controlled",
-    "carrier",
-    "targets",
-    "cost",
-    "cw",
-    "cs",
-    "detected",
-    "counter_detected",
-    "tma_mean",
-    "tma_cov",
-    "requested_action",
-    "applied_action",
-    "tma_repaired",
-    "tma_reinitialized",
-)
 #: arrays that are absent (None) in scenarios without TMA
 OPTIONAL_FIELDS = ("tma_mean", "tma_cov")
 #: arrays added after RECORD_FORMAT 1 was first written: all False when a file lacks them
@@ -120,13 +98,10 @@ class EpisodeRecord:
     def head(self, n: int) -> EpisodeRecord:
         """The record of the first ``n`` times (1 <= n <= T): the episode as it stood then."""
         n = as_int(n, "n", ge=1, le=self.n_times)
-        cut: dict[str, Any] = {
-            name: (None if getattr(self, name) is None else getattr(self, name)[:n])
-            for name in ARRAY_FIELDS
-        }
-        return EpisodeRecord(scenario=self.scenario, seed=self.seed, **cut)
+        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        cut = {name: array[:n] for name, array in arrays.items() if array is not None}
+        return replace(self, **cut)
 
-    # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
         """Write the record to a ``.npz`` file (arrays, and the scenario as JSON); no pickles."""
         path = Path(path)
@@ -168,6 +143,10 @@ class EpisodeRecord:
         return cls(scenario=parse_scenario(meta["scenario"]), seed=meta["seed"], **arrays)
 
 
+#: the per-time arrays of a record, in the order of :class:`EpisodeRecord`'s fields
+ARRAY_FIELDS = tuple(f.name for f in fields(EpisodeRecord) if f.name not in ("scenario", "seed"))
+
+
 class EpisodeRecorder:
     """Collects an episode's rows while it runs; :meth:`record` stacks them.
 
@@ -196,10 +175,7 @@ class EpisodeRecorder:
         """The episode so far as an :class:`EpisodeRecord` (new arrays; the recorder goes on)."""
         if not len(self):
             raise fail("env", "no recorded time", "an env after reset()")
-        stacked: dict[str, Any] = {}  # array or None per field
-        for f in fields(EpisodeRecord):
-            if f.name not in ARRAY_FIELDS:
-                continue
-            rows = self._rows[f.name]
-            stacked[f.name] = None if rows[0] is None else np.array(rows)
+        stacked: dict[str, Any] = {
+            name: None if rows[0] is None else np.array(rows) for name, rows in self._rows.items()
+        }
         return EpisodeRecord(scenario=self.scenario, seed=self.seed, **stacked)

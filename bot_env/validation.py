@@ -1,8 +1,7 @@
 """Validation helpers shared by every config-driven object in :mod:`bot_env`.
 
-Every error raised here is a :class:`ConfigError` whose message names the field (as a dotted
-path such as ``ocean.seabed.density``), the bad value and what is allowed, so that a user who
-mistyped a YAML file sees the cause at once instead of a numpy traceback.
+Every error raised here is a :class:`ConfigError` whose message names the field (a dotted path
+such as ``ocean.seabed.density``), the bad value and what is allowed.
 """
 
 from __future__ import annotations
@@ -24,11 +23,7 @@ def fail(field: str, value: Any, allowed: str) -> ConfigError:
 
 
 def check_keys(
-    mapping: Any,
-    field: str,
-    *,
-    required: Iterable[str] = (),
-    optional: Iterable[str] = (),
+    mapping: Any, field: str, *, required: Iterable[str] = (), optional: Iterable[str] = ()
 ) -> dict[str, Any]:
     """Check that ``mapping`` is a mapping with exactly the allowed keys.
 
@@ -76,15 +71,8 @@ def as_float(
     ConfigError
         If the value is not a real number, not finite, or outside the bounds.
     """
-    bounds = []
-    if gt is not None:
-        bounds.append(f"> {gt:g}")
-    if ge is not None:
-        bounds.append(f">= {ge:g}")
-    if lt is not None:
-        bounds.append(f"< {lt:g}")
-    if le is not None:
-        bounds.append(f"<= {le:g}")
+    limits = ((">", gt), (">=", ge), ("<", lt), ("<=", le))
+    bounds = [f"{op} {bound:g}" for op, bound in limits if bound is not None]
     allowed = "a finite number" + (" " + " and ".join(bounds) if bounds else "")
     if unit:
         allowed += f" ({unit})"
@@ -106,17 +94,11 @@ def as_float(
 def as_int(value: Any, field: str, *, ge: int | None = None, le: int | None = None) -> int:
     """Convert ``value`` to a Python int and check its bounds.
 
-    The rule for every integer field: an ``int`` (or NumPy integer) is accepted, and so is an
-    *integral* float (``8.0``, as YAML writes a number with a decimal point), which is returned
-    as the int ``8`` so that nothing downstream ever sees a float. A non-integral float
-    (``2.5``: never truncated), a non-finite one, a boolean (``True`` is not 1) and a string
-    (``"8"``) are errors.
+    The rule for every integer field: an ``int``, a NumPy integer or an *integral* float
+    (``8.0``, returned as the int ``8``) is accepted; a non-integral or non-finite float (never
+    truncated), a boolean and a string (``"8"``) are errors.
     """
-    bounds = []
-    if ge is not None:
-        bounds.append(f">= {ge}")
-    if le is not None:
-        bounds.append(f"<= {le}")
+    bounds = [f"{op} {bound}" for op, bound in ((">=", ge), ("<=", le)) if bound is not None]
     allowed = "an integer" + (" " + " and ".join(bounds) if bounds else "")
     if isinstance(value, (bool, np.bool_)):
         raise fail(field, value, allowed)

@@ -1,24 +1,20 @@
 """A disk cache of transmission-loss fields.
 
-Each entry is keyed by a SHA-256 hash of everything that determines the field: the ocean's
-physics, the frequency, the source depth, the output grid, the solver settings, the PyRAM
-version and this package's post-processing version. Writes are atomic (a temporary file in the
-same folder, then ``os.replace``), so two processes computing the same field at once both leave
-a complete file; a truncated or corrupted entry is detected by its checksum, reported with a
-warning and recomputed.
+Each entry is keyed by a SHA-256 hash of everything that determines the field (the ocean's
+physics, frequency, source depth, grid, solver settings, PyRAM and post-processing versions).
+Writes are atomic (a temporary file in the same folder, then ``os.replace``); a truncated or
+corrupted entry is detected by its checksum, reported with a warning and recomputed.
 
 The edges, each handled rather than fatal or silent:
 
-* **One computation per key across processes.** A miss takes a lock file beside the entry
-  (``<key>.lock``, :mod:`filelock`) before computing; a process that waited for it finds the
-  entry written and loads it, so N processes that need the same new field run PyRAM once.
-* **An unwritable cache** (a read-only folder or HOME, a full disk): the computed field is
-  kept in memory by its user and a :class:`CacheWriteWarning` says it was not saved.
+* **One computation per key across processes**: a miss takes a lock file beside the entry
+  (``<key>.lock``, :mod:`filelock`); a process that waited for it loads the written entry.
+* **An unwritable cache** (read-only folder, full disk): the field is kept in memory by its
+  user, with a :class:`CacheWriteWarning`.
 * **Orphan temporaries** of a killed writer: removed when a cache folder is first opened in a
   process, once older than :data:`STALE_TEMP_SECONDS`.
-* **An entry under the wrong key** (a file copied by hand): its stored metadata (frequency,
-  source depth, grid, solver settings, ocean, versions) is compared with the request on load;
-  a mismatch is a :class:`MismatchedCacheWarning` and the field is recomputed.
+* **An entry under the wrong key** (a file copied by hand): its stored metadata is compared
+  with the request on load; a mismatch is a :class:`MismatchedCacheWarning` and a recompute.
 
 The location is ``$BOT_ENV_CACHE_DIR/tl`` (default ``~/.cache/bot_env/tl``).
 """
@@ -81,11 +77,7 @@ def _canonical(value: Any) -> str:
 
 
 def _mismatches(fld: TLField, request: Mapping[str, Any]) -> list[str]:
-    """How a loaded field differs from the request it should answer (empty: it matches).
-
-    Only what the field stores is compared (a field without metadata is checked on frequency
-    and source depth alone).
-    """
+    """How a loaded field differs from the request (empty: it matches), on what it stores."""
     out = []
     for name in ("frequency", "source_depth"):
         if name in request:
@@ -102,9 +94,6 @@ def _mismatches(fld: TLField, request: Mapping[str, Any]) -> list[str]:
 class FieldCache:
     """Fields on disk under ``root``, one ``.npz`` file per key.
 
-    Opening a cache removes the stale temporary files of dead writers (once per folder and
-    process; see :data:`STALE_TEMP_SECONDS`).
-
     Parameters
     ----------
     root : path, optional
@@ -113,7 +102,6 @@ class FieldCache:
 
     def __init__(self, root: str | Path | None = None) -> None:
         self.root = Path(root) if root is not None else cache_dir() / "tl"
-        self.hits = 0
         self.misses = 0
         self._sweep_stale_temporaries()
 
@@ -136,11 +124,9 @@ class FieldCache:
         except OSError:  # not a folder, unreadable: nothing to sweep
             return
         for tmp in candidates:
-            try:
+            with contextlib.suppress(OSError):  # gone already, or not ours to remove
                 if tmp.stat().st_mtime < cutoff:
                     tmp.unlink()
-            except OSError:  # gone already, or not ours to remove
-                pass
 
     def load(self, key: str, request: Mapping[str, Any] | None = None) -> TLField | None:
         """The cached field, or None if absent, unreadable or not the requested one.
@@ -177,10 +163,8 @@ class FieldCache:
 
     @staticmethod
     def _remove(path: Path) -> None:
-        try:
+        with contextlib.suppress(OSError):
             path.unlink()
-        except OSError:
-            pass
 
     def store(self, key: str, field: TLField) -> Path:
         """Write ``field`` atomically; returns its path (raises OSError if it cannot)."""
@@ -200,11 +184,9 @@ class FieldCache:
 
     @contextlib.contextmanager
     def _lock(self, key: str) -> Iterator[None]:
-        """Hold the lock file of ``key`` (across processes); without it if it cannot be made.
+        """Hold the lock file of ``key`` (across processes), if it can be made.
 
-        An unwritable cache has no lock file: the field is then computed unlocked (and kept in
-        memory, see :meth:`get_or_compute`). A holder that does not finish within
-        :data:`LOCK_TIMEOUT_SECONDS` is not waited for any longer.
+        A holder that does not finish within :data:`LOCK_TIMEOUT_SECONDS` is not waited for.
         """
         lock_path = self.path_for(key).with_suffix(".lock")
         lock: FileLock | None = None
@@ -233,25 +215,18 @@ class FieldCache:
                 lock.release()
 
     def get_or_compute(
-        self,
-        key: str,
-        compute: Callable[[], TLField],
-        request: Mapping[str, Any] | None = None,
+        self, key: str, compute: Callable[[], TLField], request: Mapping[str, Any] | None = None
     ) -> TLField:
-        """Return the cached field for ``key``, computing and storing it on a miss.
+        """The cached field for ``key``, computed (under the key's lock) and stored on a miss.
 
-        A miss holds the key's lock while it computes, so that concurrent processes compute
-        a field once; an entry that cannot be written warns (:class:`CacheWriteWarning`) and
-        the field is returned all the same. ``request``: see :meth:`load`.
+        ``request``: see :meth:`load`.
         """
         field = self.load(key, request)
         if field is not None:
-            self.hits += 1
             return field
         with self._lock(key):
             field = self.load(key, request)  # written by the process we waited for
             if field is not None:
-                self.hits += 1
                 return field
             self.misses += 1
             field = compute()

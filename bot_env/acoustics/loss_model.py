@@ -1,22 +1,18 @@
 """Transmission loss between any two depths: a family of PyRAM fields built on demand.
 
-A platform that changes depth needs a field for every source depth it may take, and
-counter-detection needs the carrier as the source. :class:`TransmissionLossModel` keeps one
-field per source depth (computed on first use, then cached on disk and in memory) and answers
-``loss(source_depth, receiver_depth, range)`` for arrays of depths and ranges.
-
-In a range-independent ocean at one frequency acoustic reciprocity holds,
-``TL(z1 -> z2, r) = TL(z2 -> z1, r)`` (Jensen et al. 2011, section 2.3), so a query whose
-source depth varies but whose receiver depth is fixed is answered from the single field of the
-receiver depth. ``tests/bot_env/acoustics/test_loss_model.py`` checks that PyRAM agrees with
-itself on this.
+:class:`TransmissionLossModel` keeps one field per source depth (computed on first use, then
+cached on disk and in memory) and answers ``loss(source_depth, receiver_depth, range)``. In a
+range-independent ocean acoustic reciprocity holds, ``TL(z1 -> z2, r) = TL(z2 -> z1, r)``
+(Jensen et al. 2011, section 2.3): a query whose source depth varies but whose receiver depth
+is fixed is answered from the receiver depth's field (PyRAM agrees with itself on this:
+``tests/bot_env/acoustics/test_loss_model.py``).
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -80,18 +76,13 @@ class TransmissionLossModel:
                 "use_reciprocity: got True; allowed: only for a range-independent ocean "
                 f"(ocean {self.ocean.name!r} has a sloping floor)"
             )
-        self.use_reciprocity = (
-            self.ocean.is_range_independent if use_reciprocity is None else bool(use_reciprocity)
-        )
+        reciprocal = self.ocean.is_range_independent if use_reciprocity is None else use_reciprocity
+        self.use_reciprocity = bool(reciprocal)
         self._compute = compute
         self._fields: dict[float, TLField] = {}
 
-    # ------------------------------------------------------------------ fields
     def key_parts(self, source_depth: float) -> dict[str, Any]:
-        """Everything that determines the field for ``source_depth`` (what its key hashes).
-
-        Also the request a cached entry's stored metadata is checked against on load.
-        """
+        """Everything that determines the field for ``source_depth`` (what its key hashes)."""
         return {
             "ocean": self.ocean.key(),
             "frequency": self.frequency,
@@ -125,18 +116,10 @@ class TransmissionLossModel:
         return fld
 
     def _logged_compute(self, source_depth: float) -> TLField:
-        """Compute one field, saying so on the ``bot_env`` logger (with PyRAM's estimated time).
-
-        A cold cache spends most of a first run here (seconds to minutes per field), so the
-        user is told what is being computed and how long it should take, before and after
-        (the ``bot`` command line shows the logger's INFO lines on stderr).
-        """
+        """Compute one field, saying so (and its estimated time) on the ``bot_env`` logger."""
         where = f"ocean {self.ocean.name!r}, {self.frequency:g} Hz, source at {source_depth:g} m"
-        try:
-            cost = field_cost(self.ocean, self.frequency, self.grid, self.settings)
-            estimate = f"; estimated {cost.seconds:.0f} s on a quiet core"
-        except Exception:  # an estimate must never stop a computation
-            estimate = ""
+        seconds = self.estimated_seconds()
+        estimate = f"; estimated {seconds:.0f} s on a quiet core" if seconds else ""
         LOG.info("bot_env: computing the TL field (%s) with PyRAM%s", where, estimate)
         t0 = time.perf_counter()
         fld = self._compute(self.ocean, self.frequency, source_depth, self.grid, self.settings)
@@ -157,12 +140,6 @@ class TransmissionLossModel:
         except Exception:  # an estimate must never stop a computation
             return 0.0
 
-    def prefetch(self, source_depths: Iterable[float], progress: bool | None = False) -> None:
-        """Build the fields of all ``source_depths`` now (see :func:`build_fields`)."""
-        depths = sorted({round(float(z), DEPTH_KEY_DECIMALS) for z in source_depths})
-        build_fields([(self, z) for z in depths], progress=progress)
-
-    # ------------------------------------------------------------------ queries
     def loss(
         self,
         source_depth: np.ndarray | float,
@@ -206,12 +183,10 @@ class TransmissionLossModel:
 def build_fields(
     requests: Sequence[tuple[TransmissionLossModel, float]], progress: bool | None = None
 ) -> list[TLField]:
-    """The fields of ``(model, source_depth)`` requests, computing the missing ones first.
+    """The fields of ``(model, source_depth)`` requests, in order; the missing ones computed first.
 
-    The fields neither in memory nor in the disk cache are computed in order under one tqdm
-    bar whose title gives their number and PyRAM's estimated total time on a quiet core (a
-    cold cache spends most of a first run here); the ``bot_env`` logger's lines are routed
-    through the bar (``tqdm.contrib.logging``) so they do not break it.
+    The missing fields are computed under one tqdm bar titled with their number and PyRAM's
+    estimated total time; the ``bot_env`` logger's lines go through the bar.
 
     Parameters
     ----------
@@ -220,11 +195,6 @@ def build_fields(
     progress : bool or None
         Show the bar: True always, False never, None only on a terminal (tqdm's
         ``disable=None``), so that logs and tests keep their output.
-
-    Returns
-    -------
-    list of TLField
-        One field per request, in order.
     """
     missing: list[tuple[TransmissionLossModel, float]] = []
     seen: set[tuple[int, float]] = set()

@@ -74,16 +74,8 @@ class PassiveSonar:
 
     def signal_excess(self, source_level: float, tl: np.ndarray | float) -> np.ndarray:
         """SE = SL - TL - (NL - DI) - DT in dB, for a source level (dB re 1 uPa^2 @ 1 m)."""
-        return (
-            source_level
-            - np.asarray(tl, dtype=float)
-            - (self.noise_level - self.directivity_index)
-            - self.detection_threshold
-        )
-
-    def detected(self, signal_excess: np.ndarray | float) -> np.ndarray:
-        """Deterministic detection: SE > 0."""
-        return np.asarray(signal_excess) > 0.0
+        noise = self.noise_level - self.directivity_index
+        return source_level - np.asarray(tl, dtype=float) - noise - self.detection_threshold
 
     def detection_probability(self, signal_excess: np.ndarray | float) -> np.ndarray:
         """Pd = Phi(SE / sigma), or the indicator of SE > 0 when ``se_sigma_db`` is 0."""
@@ -91,9 +83,3 @@ class PassiveSonar:
         if self.se_sigma_db == 0.0:
             return (se > 0.0).astype(float)
         return ndtr(se / self.se_sigma_db)
-
-    def figure_of_merit(self, source_level: float) -> float:
-        """The largest TL (dB) at which SE >= 0: ``SL - (NL - DI) - DT``."""
-        return float(
-            source_level - (self.noise_level - self.directivity_index) - self.detection_threshold
-        )

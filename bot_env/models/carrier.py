@@ -8,6 +8,7 @@ heading (which scripted turns change), ``a_t`` is chosen from the lattice
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,12 +26,9 @@ def inside_limits(x, y, z, lo, hi):
     """The one feasibility rule: ``lo - eps <= (x, y, z) <= hi + eps`` (``lo``, ``hi``: (3,))."""
     eps = LIMIT_TOLERANCE_M  # a global: a compile-time constant to numba
     return (
-        z >= lo[2] - eps
-        and z <= hi[2] + eps
-        and x >= lo[0] - eps
-        and x <= hi[0] + eps
-        and y >= lo[1] - eps
-        and y <= hi[1] + eps
+        lo[2] - eps <= z <= hi[2] + eps
+        and lo[0] - eps <= x <= hi[0] + eps
+        and lo[1] - eps <= y <= hi[1] + eps
     )
 
 
@@ -136,15 +134,9 @@ class ActionLattice:
     _offsets: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        offsets = np.array(
-            [
-                (i * self.step[0], j * self.step[1], k * self.step[2])
-                for i in range(-self.half_width[0], self.half_width[0] + 1)
-                for j in range(-self.half_width[1], self.half_width[1] + 1)
-                for k in range(-self.half_width[2], self.half_width[2] + 1)
-            ],
-            dtype=float,
-        )
+        spans = zip(self.step, self.half_width, strict=True)
+        axes = [[i * step for i in range(-hw, hw + 1)] for step, hw in spans]
+        offsets = np.array(list(itertools.product(*axes)), dtype=float)  # C order
         offsets.setflags(write=False)
         object.__setattr__(self, "_offsets", offsets)
 
@@ -253,10 +245,7 @@ class OperatingLimits:
         return lo, hi
 
     def feasible(self, positions: np.ndarray) -> np.ndarray:
-        """True where positions (..., 3) are inside the limits (bool, shape (...)).
-
-        :func:`inside_limits`, with a tolerance of :data:`LIMIT_TOLERANCE_M`.
-        """
+        """:func:`inside_limits` of positions (..., 3): bool, shape (...)."""
         p = np.asarray(positions, dtype=float)
         flat = np.ascontiguousarray(p.reshape(-1, 3))
         return _inside_all(flat, *self.box).reshape(p.shape[:-1])

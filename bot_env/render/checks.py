@@ -1,8 +1,7 @@
 """What the episode figure is given, checked: the record, the reference run, the world, the size.
 
 Every check raises a :class:`~bot_env.validation.ConfigError` that names the argument, what it
-got and what is allowed, before anything is drawn. :class:`ReferenceRun` is the checked
-reference as the panels draw it (its stage costs, and its record when one was given).
+got and what is allowed, before anything is drawn.
 """
 
 from __future__ import annotations
@@ -52,10 +51,6 @@ def check_record(record: Any, name: str = "record") -> EpisodeRecord:
     name : str
         Its name in the error message.
 
-    Returns
-    -------
-    EpisodeRecord
-
     Raises
     ------
     ConfigError
@@ -70,14 +65,8 @@ def check_record(record: Any, name: str = "record") -> EpisodeRecord:
             "EpisodeRecord.load(path))",
         )
     t, k = record.n_times, record.scenario.n_targets
-    shapes = {
-        "carrier": (t, 3),
-        "targets": (t, k, 4),
-        "cost": (t,),
-        "cw": (t, k),
-        "cs": (t, k),
-        "controlled": (t,),
-    }
+    shapes = {"carrier": (t, 3), "targets": (t, k, 4), "cost": (t,), "cw": (t, k), "cs": (t, k)}
+    shapes["controlled"] = (t,)
     if record.tma_mean is not None:
         shapes["tma_mean"] = (t, k, 5)
     if record.tma_cov is not None:
@@ -106,7 +95,6 @@ def check_reference(reference: Any, record: EpisodeRecord) -> EpisodeRecord | np
         recorded times, e.g. the oracle on the seed of the drawn episode), or its stage costs
         (dB), shape ``(T,)`` (one per recorded time) or ``(N,)`` (one per controlled step,
         :meth:`EpisodeRecord.controlled_costs`).
-
     record : EpisodeRecord
         The drawn episode.
 
@@ -127,11 +115,8 @@ def check_reference(reference: Any, record: EpisodeRecord) -> EpisodeRecord | np
     ref = check_record(reference, "reference")
     want = f"a record of the same episode as the drawn one (scenario {record.scenario.name!r}"
     want += f", seed {record.seed}, {record.n_times} recorded times)"
-    same_spec = (
-        not ref.scenario.spec
-        or not record.scenario.spec
-        or ref.scenario.spec == record.scenario.spec
-    )
+    specs = (ref.scenario.spec, record.scenario.spec)
+    same_spec = not all(specs) or specs[0] == specs[1]  # a hand-built scenario has no spec
     if ref.scenario.name != record.scenario.name or not same_spec:
         raise fail("reference", f"scenario {ref.scenario.name!r}", want)
     if ref.n_times != record.n_times or not np.array_equal(ref.time_s, record.time_s):
@@ -173,11 +158,9 @@ def check_world(world: Any, record: EpisodeRecord) -> World:
     if world is None:
         return World(record.scenario)
     if not isinstance(world, World) or world.scenario.name != record.scenario.name:
-        got = (
-            f"the world of scenario {world.scenario.name!r}"
-            if isinstance(world, World)
-            else type(world).__name__
-        )
+        got = type(world).__name__
+        if isinstance(world, World):
+            got = f"the world of scenario {world.scenario.name!r}"
         raise fail(
             "world", got, f"None or the World of the record's scenario {record.scenario.name!r}"
         )

@@ -1,10 +1,8 @@
 """Drawing an episode from its record, around the story: which depth, what it heard, at what cost.
 
 Everything is drawn from an :class:`~bot_env.record.EpisodeRecord` and the world's TL fields
-(:class:`~bot_env.world.World`, rebuilt from the record's scenario if not given): an episode
-can be drawn after it ran, in another process, or from a saved record. Another agent's run of
-the same episode (``reference``, e.g. the oracle's record, or just its stage costs) can be
-drawn beside it.
+(rebuilt from the record's scenario if not given), beside another agent's run of the same
+episode (``reference``: e.g. the oracle's record, or just its stage costs) if given.
 
 Panels of :func:`draw_episode`, left to right:
 
@@ -12,36 +10,24 @@ Panels of :func:`draw_episode`, left to right:
   target's true track, the TMA estimates with their 2-sigma position ellipses along the track
   (every ``ellipse_every`` recorded times; the latest one bold), start (square) and end (circle)
   markers, the reference's track dashed. The legend is under the panel, never over a track.
-* **depth vs time**: the carrier's depth (white) over the stage cost that every depth would
-  have had at the carrier's horizontal position and time (the true targets; for one target
-  and the detection cost this is its C^W). The colour under the white line is the cost the
-  carrier received; above and below it, what the other depths offered at that moment: the
-  reader sees whether the carrier sat in the low-loss duct and how the duct moved as the range
-  changed. Operating limits dotted, the reference's depth dashed, the end of the
-  filtering-only prefix a vertical dash-dot line.
+* **depth vs time**: the carrier's depth (white) over the stage cost every depth would have
+  had at the carrier's horizontal position and time (the true targets): under the line the
+  cost it received, above and below what the other depths offered (is it in the low-loss
+  duct, and how does the duct move with range?). Operating limits dotted, the reference's
+  depth dashed, the end of the filtering-only prefix a vertical dash-dot line.
 * **cost vs time** (sharing the time axis): the stage cost the carrier received, the
   reference's (dashed), the received C^W of each target when the cost is not simply one
   target's C^W (two targets, or detect and hide); the filtering-only prefix of scenarios 3-4
   shaded (its costs are not scored). The title gives the mean costs over the controlled steps.
-* **TL panels**: every target's C^W field (target as source, at its tonal frequency) with the
-  carrier's (range, depth) track; with the detect-and-hide cost (and reciprocity), also each
-  target's C^S field (the carrier heard at the target: the field of a source at the target's
-  depth at the carrier's frequency, read at the carrier's range and depth). The range axis is
-  zoomed to the carrier-target ranges of the episode plus a margin, the depth axis to the
+* **TL panels**: every target's C^W field with the carrier's (range, depth) track; with the
+  detect-and-hide cost (and reciprocity), also each target's C^S field. The range axis is
+  zoomed to the episode's carrier-target ranges plus a margin, the depth axis to the
   operating depths.
 
 One colour scale (TL and cost in dB, the paper's: dark red loud, dark blue quiet) serves the
 depth strip and the fields. Axis limits come from the whole record (and the reference), also
-when only its first ``upto`` times are drawn: the frames of an animation do not jump.
-
-This module puts the panels in one figure (:func:`draw_episode`) and turns figures into
-frames and files. The panels are drawn by :mod:`bot_env.render.top_view`,
-:mod:`bot_env.render.time_panels` (depth and cost) and :mod:`bot_env.render.field_panels` on
-the limits of :mod:`bot_env.render.layout`; the arguments are checked by
-:mod:`bot_env.render.checks` and the drawn numbers computed by
-:mod:`bot_env.render.quantities`.
-
-Matplotlib is imported lazily (inside the functions).
+when only its first ``upto`` times are drawn: the frames of an animation do not jump
+(:mod:`bot_env.render.layout`). Matplotlib is imported lazily.
 """
 
 from __future__ import annotations
@@ -114,11 +100,6 @@ class EpisodeFigure:
     cs_panels: tuple[Axes, ...]
     colorbar: Colorbar
 
-    @property
-    def target_diagram(self) -> Axes:
-        """The first target's C^W panel (the figure's former ``target_diagram``)."""
-        return self.tl_panels[0]
-
 
 def draw_episode(
     record: EpisodeRecord,
@@ -139,16 +120,13 @@ def draw_episode(
         The episode.
     world : World, optional
         The world of the record's scenario (its TL fields); built from ``record.scenario``
-        (fields from the cache) when None.
+        when None.
     upto : int, optional
-        Number of recorded times to draw, in ``[1, record.n_times]`` (default: all): the
-        figure shows the episode at recorded time ``upto - 1``, on the axes of the whole
-        record (an animation's frames do not jump).
+        Number of recorded times to draw, in ``[1, record.n_times]`` (default: all).
     reference : EpisodeRecord or array_like, optional
-        Another agent's run of the same episode (e.g. the oracle's): its record (same
-        scenario, seed and times; its track, depth and cost are drawn dashed) or only its
-        stage costs in dB, shape (T,) or (number of controlled steps,) (drawn in the cost
-        panel). See :func:`~bot_env.render.checks.check_reference`.
+        Another agent's run of the same episode (e.g. the oracle's): its record (its track,
+        depth and cost are drawn dashed) or only its stage costs in dB
+        (:func:`~bot_env.render.checks.check_reference`).
     label, reference_label : str
         Names of the two in titles and legends (e.g. ``"mdp"`` and ``"oracle"``).
     ellipse_every : int, optional
@@ -157,16 +135,11 @@ def draw_episode(
     figsize : (float, float)
         Figure size (inches).
 
-    Returns
-    -------
-    EpisodeFigure
-
     Raises
     ------
     ConfigError
-        If ``record`` (or ``reference``) is not a consistent EpisodeRecord, the reference is
-        of another scenario, seed or length, ``upto`` or ``ellipse_every`` is out of range,
-        ``world`` belongs to another scenario, or ``figsize`` is not two positive numbers.
+        If an argument is not valid (:mod:`bot_env.render.checks`), or ``upto`` or
+        ``ellipse_every`` is out of range.
     """
     import matplotlib
 
@@ -195,17 +168,15 @@ def draw_episode(
     tl_axes, cs_axes = fields_axes[:k], fields_axes[k:]
     draw_field_panels(tl_axes, cs_axes, rec, n, ref, world, lay)
     _range_label_below_only(fields_axes)
-    cbar = fig.colorbar(
-        ScalarMappable(norm=norm, cmap=TL_CMAP), ax=fields_axes, label="TL, cost (dB)"
-    )
+    scale = ScalarMappable(norm=norm, cmap=TL_CMAP)
+    cbar = fig.colorbar(scale, ax=fields_axes, label="TL, cost (dB)")
     return EpisodeFigure(fig, ax_top, ax_depth, ax_cost, tuple(tl_axes), tuple(cs_axes), cbar)
 
 
 def _episode_axes(fig: Figure, k: int, n_fields: int) -> tuple[Axes, Axes, Axes, list[Axes]]:
     """The panels: top view | depth over cost | the ``n_fields`` fields (C^W first, then C^S).
 
-    One column of fields, or with more than three (several targets and C^S) a row per
-    target: its C^W then its C^S.
+    One column of fields, or with more than three a row per target: its C^W then its C^S.
     """
     grid = fig.add_gridspec(1, 3, width_ratios=[1.0, 1.2, 1.2])
     ax_top = fig.add_subplot(grid[0, 0])
@@ -224,10 +195,8 @@ def _episode_axes(fig: Figure, k: int, n_fields: int) -> tuple[Axes, Axes, Axes,
 def _range_label_below_only(fields_axes: list[Axes]) -> None:
     """Remove the range label of the field panels but the last one (two with two columns)."""
     cols = 2 if len(fields_axes) > 3 else 1  # as in _episode_axes
-    bottom_row = fields_axes[-cols:] if cols == 2 else fields_axes[-1:]
-    for ax in fields_axes:
-        if ax not in bottom_row:
-            ax.set_xlabel("")
+    for ax in fields_axes[:-cols]:
+        ax.set_xlabel("")
 
 
 def figure_to_rgb(fig: Figure) -> np.ndarray:
@@ -263,15 +232,11 @@ def save_episode_png(
     path : str or Path
         The PNG to write; its folder is created if needed.
     world : World, optional
-        The world of the record's scenario (built from it when None).
+        As for :func:`draw_episode`.
     dpi : int
         Pixels per inch.
     **kwargs
         Passed to :func:`draw_episode` (``reference``, ``label``, ``figsize``, ...).
-
-    Returns
-    -------
-    Path
     """
     import matplotlib.pyplot as plt
 

@@ -1,10 +1,7 @@
 """The episode figure's axis limits, computed once from the whole record (and its reference).
 
-:func:`episode_layout` gives every panel of :func:`~bot_env.render.episode.draw_episode` its
-limits from the whole record, also when only its first ``upto`` times are drawn, so that the
-frames of an animation do not jump: the top view's square-km box, the time axis, the deepest
-depth drawn, each target's range window, the cost axis (with head room for the legend), the
-end of the filtering-only prefix and how often a TMA ellipse is drawn.
+Also when only the first ``upto`` times are drawn, so that the frames of an animation do not
+jump (:class:`EpisodeLayout`).
 """
 
 from __future__ import annotations
@@ -78,10 +75,6 @@ def episode_layout(
     ellipse_every : int, optional
         A TMA ellipse every this many recorded times; default about ``ELLIPSES_PER_EPISODE``
         along the record.
-
-    Returns
-    -------
-    EpisodeLayout
     """
     sc = record.scenario
     ref_rec = reference if isinstance(reference, EpisodeRecord) else None
@@ -126,24 +119,16 @@ def _estimates_near(
     """The TMA estimates' x and y (m) within a quarter of the box's size around the box."""
     ex, ey = tma_mean[:, :, 0].ravel(), tma_mean[:, :, 2].ravel()
     wx, wy = box_x[1] - box_x[0], box_y[1] - box_y[0]
-    near = (
-        np.isfinite(ex)
-        & np.isfinite(ey)
-        & (ex > box_x[0] - 0.25 * wx)
-        & (ex < box_x[1] + 0.25 * wx)
-        & (ey > box_y[0] - 0.25 * wy)
-        & (ey < box_y[1] + 0.25 * wy)
-    )
+    near = np.isfinite(ex) & np.isfinite(ey)
+    near &= (ex > box_x[0] - 0.25 * wx) & (ex < box_x[1] + 0.25 * wx)
+    near &= (ey > box_y[0] - 0.25 * wy) & (ey < box_y[1] + 0.25 * wy)
     return ex[near], ey[near]
 
 
 def _max_depth(world: World, both: list[EpisodeRecord]) -> float:
     """Deepest depth drawn (m): the limits, the targets and the tracks, 50 m below."""
-    deepest = max(
-        world.limits.max_depth,
-        float(np.max(world.target_depths)),
-        *(float(np.max(r.carrier[:, 2])) for r in both),
-    )
+    tracks = [float(np.max(r.carrier[:, 2])) for r in both]
+    deepest = max(world.limits.max_depth, float(np.max(world.target_depths)), *tracks)
     return min(world.cw_fields[0].max_depth, deepest + 50.0)
 
 

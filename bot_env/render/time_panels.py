@@ -1,18 +1,4 @@
-"""The episode figure's two panels against time: the carrier's depth and the stage cost.
-
-* **depth vs time**: the carrier's depth (white) over the stage cost that every depth would
-  have had at the carrier's horizontal position and time (the true targets; for one target
-  and the detection cost this is its C^W). The colour under the white line is the cost the
-  carrier received; above and below it, what the other depths offered at that moment.
-  Operating limits dotted, the reference's depth dashed, the end of the filtering-only prefix
-  a vertical dash-dot line.
-* **cost vs time** (sharing the time axis): the stage cost the carrier received, the
-  reference's (dashed), the received C^W of each target when the cost is not simply one
-  target's C^W (two targets, or detect and hide); the filtering-only prefix shaded (its costs
-  are not scored). The title gives the mean costs over the controlled steps.
-
-Matplotlib is imported by the caller (:func:`~bot_env.render.episode.draw_episode`).
-"""
+"""The episode figure's depth and cost panels against time (see :mod:`bot_env.render.episode`)."""
 
 from __future__ import annotations
 
@@ -50,7 +36,7 @@ def draw_depth_panel(
     norm: Any,
     labels: tuple[str, str],
 ) -> None:
-    """Carrier depth against time over the stage cost of every depth (see the module notes).
+    """Carrier depth against time over the stage cost of every depth (see ``render.episode``).
 
     ``norm`` is the colour scale (a ``matplotlib.colors.Normalize``) shared with the fields;
     the other parameters are those of :func:`~bot_env.render.top_view.draw_top_view`, plus
@@ -59,14 +45,8 @@ def draw_depth_panel(
     t = rec.time_s / 60.0
     what = _draw_depth_over_cost(ax, rec, n, world, lay, norm)
     if ref is not None and ref.record is not None:
-        ax.plot(
-            t[:n],
-            ref.record.carrier[:n, 2],
-            "--",
-            color="black",
-            linewidth=1.1,
-            gid="reference-depth",
-        )
+        ref_depth = ref.record.carrier[:n, 2]
+        ax.plot(t[:n], ref_depth, "--", color="black", linewidth=1.1, gid="reference-depth")
         what += f"; dashed: {labels[1]}"
     for limit in (world.limits.min_depth, world.limits.max_depth):
         ax.axhline(limit, color="black", linestyle=":", linewidth=0.8)
@@ -82,13 +62,9 @@ def draw_depth_panel(
 def _draw_depth_over_cost(
     ax: Axes, rec: EpisodeRecord, n: int, world: World, lay: EpisodeLayout, norm: Any
 ) -> str:
-    """The carrier's depth over the cost of every depth, or coloured by its own cost.
-
-    The second when the cost at every depth is unknown (detect-and-hide without
-    reciprocity). Returns the panel's title.
-    """
+    """The carrier's depth over the cost of every depth (else coloured by its cost); the title."""
     t = rec.time_s / 60.0
-    dz = float(world.cw_fields[0].depths[1] - world.cw_fields[0].depths[0])
+    dz = world.cw_fields[0].depth_step
     depths = np.arange(0.0, lay.max_depth + dz, dz)
     strip = cost_by_depth(rec.head(n), world, depths)
     z = rec.carrier[:n, 2]
@@ -136,14 +112,8 @@ def draw_cost_panel(
     t = rec.time_s / 60.0
     ctrl = rec.controlled[:n]
     if lay.prefix_end_min is not None:
-        ax.axvspan(
-            lay.time_min[0],
-            lay.prefix_end_min,
-            color=PREFIX_COLOR,
-            linewidth=0,
-            zorder=0,
-            label="prefix (not scored)",
-        )
+        prefix = (lay.time_min[0], lay.prefix_end_min)
+        ax.axvspan(*prefix, color=PREFIX_COLOR, linewidth=0, zorder=0, label="prefix (not scored)")
     if lay.per_target_cw:
         for k, tgt in enumerate(rec.scenario.targets):
             color = TARGET_COLORS[k % len(TARGET_COLORS)]
@@ -171,18 +141,14 @@ def _cost_title(
 ) -> str:
     """The cost panel's title: the mean costs over the controlled steps drawn so far."""
     means = []
-    for name, cost, scored in [(labels[0], rec.cost, rec.controlled)] + (
-        [] if ref is None else [(labels[1], ref.cost, rec.controlled)]
-    ):
-        c = cost[:n][scored[:n]]
+    for name, cost in [(labels[0], rec.cost)] + ([] if ref is None else [(labels[1], ref.cost)]):
+        c = cost[:n][rec.controlled[:n]]
         c = c[np.isfinite(c)]
         if c.size:
             means.append(f"{name} {c.mean():.1f}")
-    return (
-        "received cost; mean: " + ", ".join(means) + " dB"
-        if means
-        else "received cost (no controlled step yet)"
-    )
+    if not means:
+        return "received cost (no controlled step yet)"
+    return "received cost; mean: " + ", ".join(means) + " dB"
 
 
 def _finish_cost_panel(ax: Axes, lay: EpisodeLayout, title: str) -> None:
