@@ -392,8 +392,8 @@ class QuantizedMDPPlanner(Agent):
         Only feasible lattice points are evaluated (the DP ignores the others, left at 0). In
         improved mode the average over (up to ``cell_samples`` of) each cell's samples is summed
         by a fused numba kernel (:meth:`World.pair_cost_group_sums`), and the cost at the grid
-        point is computed only for cells without samples: the same values as
-        :func:`reference_stage_cost` (tested), in a fraction of the time.
+        point is computed only for cells without samples: the same values as the plain
+        computation (tested), in a fraction of the time.
         """
         mission = self.mission
         feasible = window.feasible[k].reshape(-1)
@@ -455,33 +455,3 @@ def _kept_samples(cells: np.ndarray, m: int, per_cell: int) -> tuple[np.ndarray,
     rank = np.arange(order.size) - first[sorted_cells]
     keep = order[rank < per_cell]
     return keep, cells[keep]
-
-
-def reference_stage_cost(
-    mission: Mission,
-    window: PlanningWindow,
-    chain: QuantizedChain,
-    k: int,
-    mode: str,
-    cell_samples: int,
-) -> np.ndarray:
-    """The stage costs of box k computed the plain way.
-
-    Every point, the (P, S) matrix and a bincount: the reference that
-    :meth:`QuantizedMDPPlanner._stage_cost` is tested against.
-    """
-    shape = window.feasible[k].shape
-    positions = window.positions[k]
-    at_points = cost_matrix(mission, positions, chain.grids[k])
-    if mode == "paper":
-        return at_points.reshape((*shape, -1))
-    cells = chain.cell_of_sample[:, k]
-    m = chain.grids[k].shape[0]
-    keep, kept_cells = _kept_samples(cells, m, cell_samples)
-    per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
-    counts = np.bincount(kept_cells, minlength=m).astype(float)
-    n_pos = positions.shape[0]
-    flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
-    sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m).reshape(n_pos, m)
-    averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
-    return averaged.reshape((*shape, -1))

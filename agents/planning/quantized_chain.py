@@ -197,34 +197,6 @@ class QuantizedChain:
             out = out @ self.transitions[t]
         return out
 
-    def cell_average(self, t: int, values: np.ndarray, empty: np.ndarray | float) -> np.ndarray:
-        """Mean of per-sample ``values`` over each cell of grid ``t``.
-
-        Parameters
-        ----------
-        t : int
-            Time index.
-        values : np.ndarray, shape (NR,) or (NR, k)
-            A function evaluated at the training samples ``samples[:, t]``.
-        empty : np.ndarray of shape (M,) or (M, k), or float
-            Values used for empty cells (e.g. the function at the grid points).
-
-        Returns
-        -------
-        np.ndarray, shape (M,) or (M, k)
-        """
-        t = self._check_t(t)
-        values = np.asarray(values, dtype=float)
-        m = self.weights.shape[1]
-        cells = self.cell_of_sample[:, t]
-        counts = np.bincount(cells, minlength=m).astype(float)
-        flat = values.reshape(values.shape[0], -1)
-        sums = np.stack([np.bincount(cells, flat[:, k], minlength=m) for k in range(flat.shape[1])])
-        out = np.array(np.broadcast_to(empty, (m, *values.shape[1:])), dtype=float)
-        mean = (sums / np.maximum(counts, 1.0)).T.reshape(m, *values.shape[1:])
-        out[counts > 0] = mean[counts > 0]
-        return out
-
     def _check_t(self, t: int) -> int:
         if (
             isinstance(t, bool)

@@ -54,9 +54,6 @@ RUN_DEFAULTS: dict[str, Any] = {
     "eval_episodes": 10,  # bot train only (rl-zoo3: --eval-episodes)
     "vec": "dummy",  # bot train only: training envs (rl-zoo3: --vec-env)
 }
-#: the run settings rl-zoo3 reads from an entry; the others are options of ``bot train``
-ZOO_RUN_KEYS = ("n_timesteps", "policy", "n_envs", "normalize", "env_kwargs")
-BOT_TRAIN_KEYS = ("eval_freq", "eval_episodes", "vec")
 #: training envs: SB3's DummyVecEnv or SubprocVecEnv of BOTEnvs, or the native vector env
 VEC_KINDS = ("dummy", "subproc", "native")
 #: evaluation envs of a run reset with seed EVAL_SEED_OFFSET + training seed
@@ -297,11 +294,6 @@ def policy_kwargs(spec: dict | str | None) -> dict:
             "leaky_relu": nn.LeakyReLU,
         }[name]
     return out
-
-
-def plain_policy_kwargs(kwargs: dict) -> dict:
-    """``policy_kwargs`` as YAML can hold them (classes by name)."""
-    return {k: (v.__name__ if isinstance(v, type) else v) for k, v in kwargs.items()}
 
 
 def zoo_policy_kwargs(spec: dict | str | None) -> str:

@@ -49,11 +49,6 @@ _ALLOWED = (
 )
 
 
-def zoo_env_name(env_id: str) -> str:
-    """rl-zoo3's folder name of an env id: ``bot_env/Scenario3-v0`` -> ``bot_env-Scenario3-v0``."""
-    return env_id.replace("/", "-")
-
-
 def _dotted(node: ast.AST) -> str | None:
     """``a.b.c`` of a chain of attribute accesses on a name, else None."""
     if isinstance(node, ast.Name):

@@ -63,13 +63,35 @@ def test_planner_config_validation():
     assert PlannerConfig().mode == "olfc"  # the default: open-loop feedback (measured best)
 
 
+def reference_stage_cost(mission, window, chain, k, mode, cell_samples):
+    """The stage costs of box k computed the plain way: every point, the (P, S) matrix and a
+    bincount over the first ``cell_samples`` samples of each cell."""
+    from agents.planning.lattice_mdp import cost_matrix
+
+    shape = window.feasible[k].shape
+    positions = window.positions[k]
+    at_points = cost_matrix(mission, positions, chain.grids[k])
+    if mode == "paper":
+        return at_points.reshape((*shape, -1))
+    cells = chain.cell_of_sample[:, k]
+    m = chain.grids[k].shape[0]
+    keep = np.concatenate([np.flatnonzero(cells == i)[:cell_samples] for i in range(m)])
+    kept_cells = cells[keep]
+    per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
+    counts = np.bincount(kept_cells, minlength=m).astype(float)
+    n_pos = positions.shape[0]
+    flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
+    sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m).reshape(n_pos, m)
+    averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
+    return averaged.reshape((*shape, -1))
+
+
 @pytest.mark.parametrize("mode", ["paper", "improved"])
 @pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
 def test_fast_stage_costs_equal_the_reference_at_every_feasible_point(mode, env_id):
     """The fused, feasible-only stage costs are the plain computation's values, to the bit."""
     from agents.planning.lattice_mdp import make_window, sample_trajectories
     from agents.planning.metric_scales import time_to_go_scales
-    from agents.planning.planner import reference_stage_cost
     from agents.planning.quantization import quantize_chain
 
     env = gym.make(env_id)

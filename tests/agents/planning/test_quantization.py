@@ -177,20 +177,6 @@ def test_grids_are_cell_means_and_weights_are_frequencies():
     assert np.ptp(chain.grids[N_STEPS][:, 1]) > 0
 
 
-def test_cell_average():
-    chain = ncv_chain(n_runs=2000, n_points=15)
-    values = np.hypot(chain.samples[:, 4, 0], chain.samples[:, 4, 2])
-    avg = chain.cell_average(4, values, np.full(15, -1.0))
-    cells = chain.cell_of_sample[:, 4]
-    for i in range(15):
-        assert avg[i] == pytest.approx(values[cells == i].mean())
-    both = chain.cell_average(4, np.stack([values, 2 * values], axis=1), 0.0)
-    np.testing.assert_allclose(both, np.stack([avg, 2 * avg], axis=1))
-    at0 = chain.cell_average(0, values, -1.0)  # known initial state: cells 1.. are empty
-    assert at0[0] == pytest.approx(values.mean())
-    assert np.all(at0[1:] == -1.0)
-
-
 def test_counted_and_chained_transitions():
     chain = ncv_chain()
     np.testing.assert_array_equal(chain.transition_between(1, 2), chain.transitions[1])

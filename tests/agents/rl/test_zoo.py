@@ -51,12 +51,12 @@ from agents.rl.zoo import (
     parse_expression,
     parse_pairs,
     render_expression,
-    zoo_env_name,
 )
 from bot_env.registration import SCENARIO_IDS
 from bot_env.validation import ConfigError
 
 S1 = "bot_env/Scenario1-v0"
+ZOO_NAME = S1.replace("/", "-")  # rl-zoo3's folder name of the env id
 COARSE = {  # cheap acoustics: the same spaces and scenario name (as test_rl_loading.py)
     "fields": {
         "grid": {"range_step": 1000.0, "depth_step": 50.0},
@@ -311,7 +311,7 @@ def test_rl_zoo3_keys_bot_train_does_not_support_are_one_line_errors():
 def zoo_run(root: Path, algo: str = "ppo", seed: int = 0, best: bool = False) -> Path:
     """A committed model laid out as rl-zoo3 saves a run (``<algo>/<env>_1/``), with the
     ``args.yml`` and ``config.yml`` it dumps (OrderedDicts, ``_save_config``)."""
-    name = zoo_env_name(S1)
+    name = ZOO_NAME
     run = root / ZOO_ALGOS.get(algo, algo) / f"{name}_1"
     (run / name).mkdir(parents=True)
     src = ROOT / "models" / "ppo" / "bot_env_Scenario1-v0" / "0.zip"
@@ -364,7 +364,7 @@ def test_a_best_model_without_its_own_statistics_warns(tmp_path):
     run = tmp_path / "old_run"
     run.mkdir()
     shutil.copy(model, run / "best_model.zip")
-    shutil.copy(model.parent / zoo_env_name(S1) / "vecnormalize.pkl", run / "vecnormalize.pkl")
+    shutil.copy(model.parent / ZOO_NAME / "vecnormalize.pkl", run / "vecnormalize.pkl")
     (run / "run.json").write_text(json.dumps({"algo": "ppo", "env": S1, "seed": 0}))
     with pytest.warns(StaleStatisticsWarning):
         make_agent(f"ppo:{run / 'best_model.zip'}", env)
