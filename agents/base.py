@@ -1,20 +1,12 @@
 """The interface of everything that decides in a BOTEnv, and the two simplest agents.
 
-An agent is built from the :class:`~bot_env.mission.Mission` (the scenario's static model: TL
-fields, lattice, limits, cost, nominal course, the targets' motion law) and decides from what
-each step returns: ``act(observation, info)``, where ``info`` is the step's *decision view*
-(:func:`bot_env.envs.decision_view.decision_view`: the carrier's position, the time, the
-feasible moves, its belief about the targets; nothing computed from the truth). Only agents
-marked ``privileged`` (the clairvoyant oracle) are given the env itself, for
-``env.privileged()``.
-
-``predict`` follows stable-baselines3's policy signature, so SB3's ``evaluate_policy`` scores
-any agent: built with the env it acts in (``Agent(env)``, or ``agent.bind(env)``), it reads
-each decision's view from that env (:func:`decision_views`: ``decision_view()`` through
-gymnasium wrappers, ``call`` of a gymnasium vector env, ``env_method`` of SB3's ``DummyVecEnv``,
-``SubprocVecEnv`` and ``VecNormalize``), and decides from the raw observation of that view, so
-that a normalizing wrapper changes nothing. :class:`PerEnvAgents` runs one agent per env of a
-vector env.
+An agent is built from the :class:`~bot_env.mission.Mission` (the scenario's static model) and
+decides from ``act(observation, info)``, ``info`` the step's *decision view*
+(:func:`bot_env.envs.decision_view.decision_view`: nothing computed from the truth); only
+``privileged`` agents (the oracle) keep the env, for ``env.privileged()``. ``predict`` is
+stable-baselines3's policy signature: an agent bound to the env it acts in reads each
+decision's view from it (:func:`decision_views`) and decides from the view's raw observation,
+so a normalizing wrapper changes nothing (docs/method.md, "the agent-env seam").
 """
 
 from __future__ import annotations
@@ -73,20 +65,14 @@ def as_mission(env_or_mission: Any) -> Mission:
 
 
 def decision_views(env: Any) -> list[DecisionView]:
-    """The present decision view of every env of ``env``, one per env (the agent-env seam).
+    """Env i's decision view of its latest reset or step (with its raw observation), for each i.
 
     Parameters
     ----------
     env : gym.Env, gymnasium VectorEnv or SB3 VecEnv
         A BOTEnv under any wrappers (``get_wrapper_attr("decision_view")``), a gymnasium vector
-        env (``call("decision_view")``: BOTVectorEnv, SyncVectorEnv, AsyncVectorEnv of BOTEnvs)
-        or an SB3 VecEnv (``env_method("decision_view")``: DummyVecEnv, SubprocVecEnv,
-        VecNormalize and other wrappers, the native adapter ``SB3VecEnv``).
-
-    Returns
-    -------
-    list of DecisionView
-        Env i's view of its latest reset or step, with its raw observation.
+        env of them (``call("decision_view")``) or an SB3 VecEnv of them
+        (``env_method("decision_view")``: DummyVecEnv, SubprocVecEnv, VecNormalize, SB3VecEnv).
     """
     if isinstance(env, gym.Env):
         return [env.get_wrapper_attr("decision_view")()]
@@ -106,8 +92,7 @@ def view_source(env_or_mission: Any) -> Any:
 def belief(info: Info) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The carrier's belief from a decision view: mean (K, 4), covariance (K, 4, 4), known (K,).
 
-    The known state with zero covariance in scenarios 1-2; the TMA posterior in 3-4 (zeros
-    and the identity where a target has no estimate yet).
+    The known state with zero covariance in scenarios 1-2; the TMA posterior in 3-4.
     """
     return info["belief_mean"], info["belief_cov"], info["belief_known"]
 
@@ -119,9 +104,8 @@ class Agent:
     ----------
     env : env or Mission
         The env the agent will act in (wrappers allowed; a vector env of one env for
-        :meth:`predict`), or its mission. The agent keeps the mission (the scenario's static
-        model) and, for :meth:`predict`, the env to read each decision's view from (see
-        :meth:`bind`); it never reads anything else of the env.
+        :meth:`predict`), or its mission. The agent keeps the mission and, for
+        :meth:`predict`, the env to read each decision's view from (:meth:`bind`).
     seed : int
         Seed of the agent's own randomness (sampling, random actions).
 
@@ -160,8 +144,7 @@ class Agent:
     def decide(self, observation: np.ndarray, info: Info) -> int:
         """Time :meth:`act` (and the episode's :meth:`reset` before its first decision).
 
-        ``info`` may be the raw ``info`` of a step: it is reduced to its decision view here
-        (:func:`~bot_env.envs.decision_view.decision_view`), so an agent never sees the
+        A raw step ``info`` is reduced to its decision view here, so an agent never sees the
         scoring keys whatever loop calls it.
         """
         t0 = time.perf_counter()
@@ -180,9 +163,8 @@ class Agent:
     def bind(self, env: Any) -> Agent:
         """Read each decision's view from ``env`` in :meth:`predict` (returns the agent).
 
-        ``env`` is the env the agent acts in: a BOTEnv under any wrappers, a vector env of one
-        env, or an SB3 VecEnv of one env (see :func:`decision_views`). An agent built with
-        an env is bound to it already.
+        ``env``: a BOTEnv under any wrappers, or a vector env of one (:func:`decision_views`).
+        An agent built with an env is bound to it already.
         """
         name = as_mission(env).scenario.name
         if name != self.mission.scenario.name:
@@ -221,15 +203,21 @@ class Agent:
     ) -> tuple[np.ndarray | int, Any]:
         """stable-baselines3's policy interface, for the env the agent is bound to.
 
-        ``observation`` is one observation or a batch of one (from a one-env VecEnv). The
-        agent decides from the env's present decision view (:meth:`present_view`) and the
-        raw observation in it, so the ``observation`` given (perhaps normalized by
-        ``VecNormalize``) only fixes the batch shape. An ``episode_start`` of True starts a new
-        episode.
+        The agent decides from the env's present decision view and its raw observation: the
+        ``observation`` given (one, or a batch of one; perhaps normalized) only fixes the
+        batch shape. An ``episode_start`` of True starts a new episode.
         """
+        batched = self._start_prediction(observation, episode_start).ndim == 2
+        view = self.present_view()
+        action = self.decide(view[OBSERVATION_KEY], view)
+        return (np.array([action]), state) if batched else (action, state)
+
+    def _start_prediction(
+        self, observation: np.ndarray, episode_start: np.ndarray | None
+    ) -> np.ndarray:
+        """:meth:`predict`'s observation (one, or a batch of one); True ``episode_start``: new."""
         obs = np.asarray(observation)
-        batched = obs.ndim == 2
-        if batched and obs.shape[0] != 1:
+        if obs.ndim == 2 and obs.shape[0] != 1:
             raise fail(
                 "observation",
                 f"a batch of {obs.shape[0]}",
@@ -237,9 +225,7 @@ class Agent:
             )
         if episode_start is not None and bool(np.any(episode_start)):
             self._episode_started = False
-        view = self.present_view()
-        action = self.decide(view[OBSERVATION_KEY], view)
-        return (np.array([action]), state) if batched else (action, state)
+        return obs
 
     # ------------------------------------------------------------ helpers
     def feasible_actions(self, info: Info) -> np.ndarray:
@@ -258,8 +244,7 @@ class PerEnvAgents:
     """One agent per env of a vector env, behind stable-baselines3's ``predict``.
 
     ``evaluate_policy(PerEnvAgents([make_agent(spec, venv, seed + i) for i in range(n)],
-    venv), venv)``: agent i decides for env i from env i's decision view
-    (:func:`decision_views`), so each episode is played as the single env would play it.
+    venv), venv)``: agent i decides for env i from env i's decision view.
 
     Parameters
     ----------

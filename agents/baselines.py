@@ -1,10 +1,8 @@
 """Classical baselines: greedy, best fixed depth, certainty-equivalent MPC, clairvoyant oracle.
 
-All decide from the step's decision view and the mission's model (``agents.base``); only the
-:class:`ClairvoyantOracle` reads the privileged future (and says so: ``privileged = True``).
-The belief helpers they share with the planner (mean path, expected next-step costs, the
-exact plan for a known path) are in :mod:`agents.planning.belief_paths`: this module imports
-``agents.planning``, never the reverse.
+All decide from the step's decision view and the mission's model; only the
+:class:`ClairvoyantOracle` reads the privileged future (``privileged = True``). The belief
+helpers they share with the planner are in :mod:`agents.planning.belief_paths`.
 """
 
 from __future__ import annotations
@@ -17,22 +15,19 @@ from typing_extensions import override
 
 from agents.base import Agent, Info, belief, unwrap
 from agents.planning.belief_paths import (
+    best_fixed_depth,
     deterministic_plan,
     expected_next_costs,
     mean_path,
 )
-from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
+from agents.planning.lattice_mdp import sample_trajectories
 from agents.planning.open_loop import TERMINAL_SAMPLES, solve_open_loop
 from bot_env.mission import Mission
 from bot_env.validation import as_int
 
 
 class Greedy(Agent):
-    """One step ahead: the feasible move with the least expected next-step cost.
-
-    The expectation is under the current belief, by Monte Carlo over ``n_samples`` draws of
-    the next target state.
-    """
+    """The feasible move with the least expected next-step cost (``n_samples`` draws)."""
 
     name = "greedy"
 
@@ -70,18 +65,9 @@ class BestFixedDepth(Agent):
         steps = int(info["steps_remaining"])
         mean, cov, _ = belief(info)
         traj = sample_trajectories(mission, mean, cov, steps, self.n_samples, self.rng)
-        dz = mission.lattice.step[2] or 25.0
-        lim = mission.limits
         start = info["carrier_position"]
-        depths = start[2] + dz * np.arange(-200, 201)
-        depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
         track = start + mission.nominal_offsets(int(info["time_index"]), steps)[1:]
-        scores = np.zeros(depths.size)
-        for k in range(steps):
-            pos = np.repeat(track[k][None, :], depths.size, axis=0)
-            pos[:, 2] = depths
-            scores += cost_matrix(mission, pos, traj[:, k + 1]).mean(axis=1)
-        self.target_depth = float(depths[np.argmin(scores)])
+        self.target_depth = best_fixed_depth(mission, start[2], track, traj[:, 1:])
 
     @override
     def act(self, observation: np.ndarray, info: Info) -> int:
@@ -132,12 +118,9 @@ class CertaintyEquivalentMPC(Agent):
 class BestOpenLoop(Agent):
     """The best open-loop plan, committed at the first decision and never revised.
 
-    At the episode's first decision, ``n_samples`` joint target trajectories over the rest of
-    the mission are drawn from the belief and the move sequence that minimises their mean
-    total cost is solved exactly on the carrier lattice
-    (:func:`agents.planning.open_loop.solve_open_loop`); then the plan is followed whatever the
-    carrier hears. The strongest agent that ignores every measurement: an agent that beats it
-    shows a positive value of feedback.
+    The move sequence that minimises the mean total cost of ``n_samples`` target trajectories
+    drawn from the first belief (:func:`agents.planning.open_loop.solve_open_loop`), followed
+    whatever the carrier hears: an agent that beats it shows a positive value of feedback.
     """
 
     name = "open_loop"
@@ -176,11 +159,9 @@ class BestOpenLoop(Agent):
 class ClairvoyantOracle(Agent):
     """PRIVILEGED: the exact DP given the episode's true future target path.
 
-    It reads ``env.privileged().target_trajectories()``, so it is not a causal policy: its cost
-    is a lower bound for any agent with the same actions (the carrier's motion is
-    deterministic, so the open-loop optimum is the optimum). It plans once per episode, over
-    the whole remaining mission, and follows the plan. Unlike every other agent it must be
-    given the env itself (wrappers allowed), not a mission.
+    It reads ``env.privileged().target_trajectories()``: not a causal policy, its cost is a
+    lower bound for any agent with the same actions (the carrier's motion is deterministic).
+    It plans once per episode and follows the plan; it must be given the env, not a mission.
     """
 
     name = "oracle"

@@ -15,7 +15,13 @@ from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
 from agents.planning.open_loop import solve_open_loop
 from bot_env.mission import Mission
 
-__all__ = ["deterministic_plan", "expected_next_costs", "mean_path", "next_positions"]
+__all__ = [
+    "best_fixed_depth",
+    "deterministic_plan",
+    "expected_next_costs",
+    "mean_path",
+    "next_positions",
+]
 
 
 def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
@@ -72,3 +78,25 @@ def expected_next_costs(
     mean, cov, _ = belief(info)
     nxt = sample_trajectories(mission, mean, cov, 1, n_samples, rng)[:, 1]
     return cost_matrix(mission, next_positions(mission, info, actions), nxt).mean(axis=1), nxt
+
+
+def best_fixed_depth(
+    mission: Mission, z0: float, track: np.ndarray, futures: np.ndarray
+) -> float | None:
+    """The depth (m) with the least mean cost along ``track`` against ``futures``.
+
+    The candidates are the lattice depths from ``z0`` within the depth limits; the carrier
+    holds each along ``track`` (T, 3, its depth replaced), scored against the joint target
+    states ``futures`` (S, T, 4 K) of the same steps. None if no depth is allowed.
+    """
+    lim = mission.limits
+    depths = z0 + (mission.lattice.step[2] or 25.0) * np.arange(-200, 201)
+    depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
+    if not depths.size:
+        return None
+    scores = np.zeros(depths.size)
+    for k in range(track.shape[0]):
+        pos = np.repeat(track[k][None, :], depths.size, axis=0)
+        pos[:, 2] = depths
+        scores += cost_matrix(mission, pos, futures[:, k]).mean(axis=1)
+    return float(depths[np.argmin(scores)])

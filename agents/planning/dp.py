@@ -56,7 +56,6 @@ _OPTS = ("min", "max")
 
 
 def _check_half_width(half_width: Sequence[int]) -> tuple[int, int, int]:
-    """Validate ``half_width`` as three non-negative integers."""
     try:
         hw = tuple(int(h) for h in half_width)
     except (TypeError, ValueError):
@@ -69,18 +68,9 @@ def _check_half_width(half_width: Sequence[int]) -> tuple[int, int, int]:
 
 
 def box_shape(t: int, half_width: Sequence[int]) -> tuple[int, int, int]:
-    """Shape ``B_t = (2 t L1 + 1, 2 t L2 + 1, 2 t L3 + 1)`` of the lattice box at time ``t``.
+    """Shape ``B_t = (2 t L1 + 1, 2 t L2 + 1, 2 t L3 + 1)`` of the lattice box at time ``t >= 0``.
 
-    Parameters
-    ----------
-    t : int
-        Time step (>= 0).
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    tuple of 3 int
+    ``half_width`` is the control ranges ``(L1, L2, L3)``.
     """
     if t < 0:
         raise ValueError(f"t must be >= 0, got {t}")
@@ -89,22 +79,11 @@ def box_shape(t: int, half_width: Sequence[int]) -> tuple[int, int, int]:
 
 
 def box_offsets(t: int, half_width: Sequence[int]) -> np.ndarray:
-    """Lattice index ``n`` (relative to the start) of every point of box ``t``, in C order.
+    """Lattice index ``n`` (relative to the start) of every point of box ``t``: (prod(B_t), 3).
 
-    Row ``r`` is the point stored at flat index ``r`` of an array of shape ``B_t``, so
-    ``box_offsets(t, hw) * step`` (plus the carrier's nominal position at ``t``) gives the
-    positions at which to evaluate costs and feasibility, to be reshaped to ``B_t``.
-
-    Parameters
-    ----------
-    t : int
-        Time step (>= 0).
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    np.ndarray of int, shape (prod(B_t), 3)
+    Row ``r`` is the point stored at flat index ``r`` of an array of shape ``B_t`` (C order),
+    so ``box_offsets(t, hw) * step`` (plus the carrier's nominal position at ``t``) gives the
+    positions at which to evaluate costs and feasibility. Arguments as :func:`box_shape`.
     """
     shape = box_shape(t, half_width)
     hw = np.asarray(_check_half_width(half_width))
@@ -112,18 +91,7 @@ def box_offsets(t: int, half_width: Sequence[int]) -> np.ndarray:
 
 
 def action_shifts(half_width: Sequence[int]) -> np.ndarray:
-    """Lattice index shift ``(i1, i2, i3)`` of every action, in ``ActionLattice`` order.
-
-    Parameters
-    ----------
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    np.ndarray of int, shape (n_actions, 3)
-        ``ActionLattice(step, half_width).offsets == action_shifts(half_width) * step``.
-    """
+    """Lattice index shift (n_actions, 3) of every action: ``ActionLattice.offsets / step``."""
     return box_offsets(1, half_width)
 
 
@@ -136,21 +104,7 @@ def _worst(opt: str) -> float:
 
 
 def _expect(values: np.ndarray, p_transposed: np.ndarray, worst: float) -> np.ndarray:
-    """``values @ p_transposed`` where a non-finite value counts only with positive probability.
-
-    Parameters
-    ----------
-    values : np.ndarray, shape (..., M_{t+1})
-        ``c_{t+1} + J_{t+1}``; non-finite entries are dead ends (value ``worst``).
-    p_transposed : np.ndarray, shape (M_{t+1}, K)
-        Transposed transition probabilities.
-    worst : float
-        Value given to an expectation that puts positive mass on a dead end.
-
-    Returns
-    -------
-    np.ndarray, shape (..., K)
-    """
+    """``values @ p_transposed``; a non-finite value (dead end) with positive mass: ``worst``."""
     bad = ~np.isfinite(values)
     if not bad.any():
         return values @ p_transposed
@@ -179,7 +133,6 @@ class DPSolution:
     opt : str
         ``"min"`` or ``"max"``.
     half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
     stage_costs, transitions, feasible :
         The problem's inputs (kept by reference, for :meth:`q_values`).
     """
@@ -237,13 +190,9 @@ class DPSolution:
         return float(self.values[t][index])
 
     def q_values(self, t: int, lattice_index: Sequence[int], grid_index: int) -> np.ndarray:
-        """``Q_t(n, i, a) = sum_j P^t_ij [c_{t+1}(n + a, j) + J_{t+1}(n + a, j)]`` for every ``a``.
+        """``Q_t(n, i, a) = sum_j P^t_ij [c_{t+1}(n + a, j) + J_{t+1}(n + a, j)]``, (n_actions,).
 
         Same arguments as :meth:`action`. Infeasible actions get ``+inf`` (min) / ``-inf`` (max).
-
-        Returns
-        -------
-        np.ndarray, shape (n_actions,)
         """
         *box, i = self._index(t, lattice_index, grid_index, self.policy)
         shifts = action_shifts(self.half_width)
@@ -365,24 +314,10 @@ def _checked_terminal(
 def _backup(
     e_next: np.ndarray, hw: tuple[int, int, int], t: int, opt: str
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Shifted opt over the actions: ``J_t(n, i) = opt_a E[n + a, i]``.
+    """``J_t(n, i) = opt_a E[n + a, i]`` and its smallest optimal action (-1: none feasible).
 
-    Parameters
-    ----------
-    e_next : np.ndarray, shape B_{t+1} + (M_t,)
-        Expected ``c_{t+1} + J_{t+1}`` given ``i``, already ``worst`` at infeasible points.
-    hw : tuple of 3 int
-        Control ranges.
-    t : int
-        Time of the values being computed.
-    opt : str
-        ``"min"`` or ``"max"``.
-
-    Returns
-    -------
-    values : np.ndarray, shape B_t + (M_t,)
-    policy : np.ndarray of int32, shape B_t + (M_t,)
-        Smallest optimal action index, -1 where every action is infeasible.
+    ``e_next`` (``B_{t+1} + (M_t,)``): the expected ``c_{t+1} + J_{t+1}`` given ``i``, already
+    ``worst`` at infeasible points; both results have shape ``B_t + (M_t,)``.
     """
     b = box_shape(t, hw)
     best = np.full((*b, e_next.shape[-1]), _worst(opt))
@@ -430,7 +365,6 @@ def solve_lattice_dp(
     Returns
     -------
     DPSolution
-        ``values[t]`` (``t = 0..N``) and ``policy[t]`` (``t = 0..N-1``) over box ``t``.
 
     Raises
     ------

@@ -5,30 +5,19 @@ the carrier's belief, the open-loop problem
 
     min over a_0 .. a_{H-1} of (1/S) sum_s sum_{k=1..H} c(p_k, w^s_k)
 
-(``p_k`` the carrier's position after k moves) is a *deterministic* DP on the carrier lattice,
-because the carrier's motion is deterministic and the expectation of a sum is the sum of the
-expectations: the stage cost of lattice point ``m`` at step k is the sample mean
-``(1/S) sum_s c(m, w^s_k)``, and the DP of :mod:`agents.planning.dp` runs with one "grid point"
-of probability 1. Its value function ``V_k(m)`` is the expected cost-to-go of the best plan that
-ignores every future measurement (open loop) from lattice point ``m`` at step k.
+(``p_k`` the carrier's position after k moves) is a *deterministic* DP on the carrier lattice:
+the carrier's motion is deterministic and the expectation of a sum is the sum of the
+expectations, so the stage cost of lattice point ``m`` at step k is the sample mean
+``(1/S) sum_s c(m, w^s_k)`` and the DP of :mod:`agents.planning.dp` runs with one "grid point"
+of probability 1. Its value ``V_k(m)`` is the expected cost-to-go of the best plan that ignores
+every future measurement. It serves the ``open_loop`` baseline (plan once, never revise), the
+planner's ``olfc`` mode (re-solved from the latest belief every step, its first move applied:
+Bertsekas, *Dynamic Programming and Optimal Control*, vol. 1, sec. 6.2) and the window
+planner's terminal cost ``C_N(m) = V_N(m)`` (``terminal: open_loop``). With S = 1 and the
+target's mean (or true) path it is the exact DP of CE-MPC (and the oracle).
 
-It serves three agents:
-
-* the best open-loop baseline (``open_loop``, :class:`~agents.baselines.BestOpenLoop`): plan
-  once at the first decision, never revise - the strongest agent that ignores every
-  measurement, and the reference that measures the value of feedback;
-* open-loop feedback control (the planner's ``olfc`` mode): the same plan re-solved from the
-  latest belief every step, its first move applied (Bertsekas, *Dynamic Programming and
-  Optimal Control*, vol. 1, sec. 6.2: never worse in expectation than the open-loop plan);
-* the window planner's terminal cost ``C_N(m) = V_N(m)`` (the whole-mission value beyond the
-  window, ``terminal: open_loop``).
-
-With S = 1 and the target's mean (or true) path it is the exact DP of CE-MPC (and the oracle).
-
-:func:`solve_per_sample` is the other extreme: one deterministic DP per sampled future (each
-as if that future were known), whose values averaged over the futures are the fully observed,
-QMDP-like value of the window planner's ``terminal: qmdp`` (optimistic: it assumes the target's
-future will be known from the window's end on).
+:func:`solve_per_sample` is the other extreme: one deterministic DP per sampled future, whose
+values averaged over the futures are the QMDP-like value of ``terminal: qmdp``.
 """
 
 from __future__ import annotations
@@ -41,10 +30,9 @@ from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, make_window
 from bot_env.mission import Mission
 
-# sampled futures of olfc, of the open-loop terminal value and of the open_loop baseline:
-# 256 measured closer to the oracle than 64 in scenarios 3-4 (olfc regret 1.94 vs 1.97 and
-# 2.98 vs 3.12 dB/step, tuning seeds 1000-1019, `benchmarks/planner.py --part terminal`) at
-# about 4x the replan time
+# sampled futures of olfc, of the open-loop terminal value and of the open_loop baseline: 256
+# measured closer to the oracle than 64 in scenarios 3-4 (`benchmarks/planner.py --part
+# terminal`) at about 4x the replan time
 TERMINAL_SAMPLES = 256
 
 
@@ -52,13 +40,8 @@ TERMINAL_SAMPLES = 256
 class OpenLoopSolution:
     """The open-loop DP of a window: its lattice and its solution (one grid point).
 
-    Attributes
-    ----------
-    window : PlanningWindow
-        The lattice of the H steps from the start.
-    solution : DPSolution
-        ``values[k]`` of shape ``B_k + (1,)``: the expected cost-to-go (dB, summed over the
-        remaining steps) of the best open-loop plan from each point of box k.
+    ``solution.values[k]``, shape ``B_k + (1,)``, is the expected cost-to-go (dB, summed over
+    the remaining steps) of the best open-loop plan from each point of box k.
     """
 
     window: PlanningWindow
@@ -92,37 +75,38 @@ class OpenLoopSolution:
         return float(self.solution.value(0, (0, 0, 0), 0))
 
 
-def expected_stage_costs(
-    mission: Mission, window: PlanningWindow, samples: np.ndarray
+def stage_costs(
+    mission: Mission, window: PlanningWindow, samples: np.ndarray, mean: bool
 ) -> list[np.ndarray]:
-    """Sample-mean stage costs on boxes 1..H, each of shape ``B_k + (1,)``.
+    """Stage costs (dB) of boxes 1..H: ``B_k + (1,)`` (the mean over futures) or ``B_k + (S,)``.
 
-    Costs are evaluated only at feasible lattice points (the DP ignores the others, which are
-    set to 0): in 3-D control most of a box lies above the surface or below the deepest
-    allowed depth.
+    Costs are evaluated only at feasible lattice points (the DP ignores the others, left at 0):
+    in 3-D control most of a box lies above the surface or below the deepest allowed depth.
 
     Parameters
     ----------
     samples : np.ndarray, shape (S, H + 1, 4 K)
         Joint target trajectories; column k is the state at window step k.
+    mean : bool
+        Average over the futures (the open-loop problem) or keep them apart (per sample).
     """
+    n = 1 if mean else samples.shape[0]
     out = []
     for k in range(1, window.horizon + 1):
         feasible = window.feasible[k]
-        costs = np.zeros(feasible.size)
+        costs = np.zeros((feasible.size, n))
         flat = feasible.reshape(-1)
         if flat.any():
-            costs[flat] = cost_matrix(mission, window.positions[k][flat], samples[:, k]).mean(
-                axis=1
-            )
-        out.append(costs.reshape((*feasible.shape, 1)))
+            c = cost_matrix(mission, window.positions[k][flat], samples[:, k])
+            costs[flat] = c.mean(axis=1, keepdims=True) if mean else c
+        out.append(costs.reshape((*feasible.shape, n)))
     return out
 
 
 def solve_open_loop(
     mission: Mission, position: np.ndarray, t0: int, samples: np.ndarray
 ) -> OpenLoopSolution:
-    """The best open-loop plan from ``position`` (m, (3,)) at time index ``t0``.
+    """The best open-loop plan from ``position`` at time index ``t0``.
 
     Parameters
     ----------
@@ -135,33 +119,8 @@ def solve_open_loop(
     samples : np.ndarray, shape (S, H + 1, 4 K)
         Joint target trajectories over the H steps from now (column 0 is now); S = 1 with a
         single known path gives the exact deterministic DP.
-
-    Returns
-    -------
-    OpenLoopSolution
     """
-    horizon = samples.shape[1] - 1
-    window = make_window(mission, position, t0, horizon)
-    costs = expected_stage_costs(mission, window, samples)
-    one = [np.ones((1, 1))] * horizon
-    solution = solve_lattice_dp(costs, one, window.half_width, feasible=window.feasible[1:])
-    return OpenLoopSolution(window, solution)
-
-
-def per_sample_stage_costs(
-    mission: Mission, window: PlanningWindow, samples: np.ndarray
-) -> list[np.ndarray]:
-    """Stage costs of boxes 1..H for every sampled future: each ``B_k + (S,)``, 0 if infeasible."""
-    n = samples.shape[0]
-    out = []
-    for k in range(1, window.horizon + 1):
-        feasible = window.feasible[k]
-        costs = np.zeros((feasible.size, n))
-        flat = feasible.reshape(-1)
-        if flat.any():
-            costs[flat] = cost_matrix(mission, window.positions[k][flat], samples[:, k])
-        out.append(costs.reshape((*feasible.shape, n)))
-    return out
+    return _solve(mission, position, t0, samples, mean=True)
 
 
 def solve_per_sample(
@@ -172,10 +131,15 @@ def solve_per_sample(
     ``solution.values[k][..., s]`` is the clairvoyant cost-to-go from each point of box k if
     future ``s`` were the truth. Costs S times the work of :func:`solve_open_loop`.
     """
+    return _solve(mission, position, t0, samples, mean=False)
+
+
+def _solve(
+    mission: Mission, position: np.ndarray, t0: int, samples: np.ndarray, mean: bool
+) -> OpenLoopSolution:
     horizon = samples.shape[1] - 1
-    n = samples.shape[0]
     window = make_window(mission, position, t0, horizon)
-    costs = per_sample_stage_costs(mission, window, samples)
-    identity = [np.eye(n)] * horizon
+    costs = stage_costs(mission, window, samples, mean)
+    identity = [np.eye(1 if mean else samples.shape[0])] * horizon
     solution = solve_lattice_dp(costs, identity, window.half_width, feasible=window.feasible[1:])
     return OpenLoopSolution(window, solution)

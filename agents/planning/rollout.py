@@ -39,7 +39,7 @@ import numpy as np
 from typing_extensions import override
 
 from agents.base import Agent, Info, belief
-from agents.planning.belief_paths import mean_path
+from agents.planning.belief_paths import best_fixed_depth, mean_path
 from agents.planning.dp import action_shifts
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, sample_trajectories
 from agents.planning.open_loop import OpenLoopSolution, solve_open_loop
@@ -90,24 +90,17 @@ def fixed_depth_paths(
     nominal course against ``futures``; the carrier then changes depth by the largest lattice
     step toward it each step, with no horizontal move.
     """
-    lat, lim = mission.lattice, mission.limits
+    lat = mission.lattice
     t0, steps = int(info["time_index"]), futures.shape[1] - 1
     nominal = mission.nominal_offsets(t0, steps)  # (T + 1, 3)
     p1 = info["carrier_position"] + nominal[1] + lat.offsets[first]  # (A, 3)
-    dz = lat.step[2] or 25.0
     max_dz = lat.step[2] * lat.half_width[2]
     out = np.empty((len(first), steps, 3))
     out[:, 0] = p1
     for i, p in enumerate(p1):
-        depths = p[2] + dz * np.arange(-200, 201)
-        depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
         track = p + (nominal[2:] - nominal[1])  # (T - 1, 3): held course from p_1
-        scores = np.zeros(depths.size)
-        for k in range(steps - 1):
-            pos = np.repeat(track[k][None, :], depths.size, axis=0)
-            pos[:, 2] = depths
-            scores += cost_matrix(mission, pos, futures[:, k + 2]).mean(axis=1)
-        target = depths[np.argmin(scores)] if depths.size else p[2]
+        target = best_fixed_depth(mission, p[2], track, futures[:, 2:])
+        target = p[2] if target is None else target
         z = p[2]
         for k in range(steps - 1):
             z = z + float(np.clip(target - z, -max_dz, max_dz))

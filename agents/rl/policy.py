@@ -153,17 +153,9 @@ class RLAgent(Agent):
         a default observation needs the decision view to compute its features, so it must be
         bound.
         """
-        obs = np.asarray(observation)
+        obs = self._start_prediction(observation, episode_start)
         batched = obs.ndim == 2
-        if batched and obs.shape[0] != 1:
-            raise fail(
-                "observation",
-                f"a batch of {obs.shape[0]}",
-                "one observation per call (PerEnvAgents runs one agent per env)",
-            )
         row = obs[0] if batched else obs
-        if episode_start is not None and bool(np.any(episode_start)):
-            self._episode_started = False
         info: dict[str, Any] = {}
         if self._views_from is not None:
             view = self.present_view()
