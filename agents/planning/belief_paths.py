@@ -1,9 +1,7 @@
 """What the present belief says about the next steps: mean paths, next positions, next costs.
 
-Helpers shared by the planner (:mod:`agents.planning.planner`: the improved mode's one-step
-lookahead), rollout (:mod:`agents.planning.rollout`: the certainty-equivalent base policy) and
-the classical baselines (:mod:`agents.baselines`: greedy, CE-MPC, the oracle). They read the
-step's decision view (``info``) and the mission's model only, never the true target state.
+Helpers shared by the planner, rollout and the classical baselines (:mod:`agents.baselines`);
+they read the step's decision view and the mission's model only, never the true target state.
 """
 
 from __future__ import annotations
@@ -35,7 +33,7 @@ def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
 def deterministic_plan(
     mission: Mission, position: np.ndarray, t0: int, path: np.ndarray, horizon: int
 ) -> list[int]:
-    """The exact DP's action sequence for a known target path (the carrier lattice is exact).
+    """The exact DP's action sequence (-1 where no move is feasible) for a known target path.
 
     Parameters
     ----------
@@ -48,11 +46,6 @@ def deterministic_plan(
         Joint target states at window steps 0..horizon.
     horizon : int
         Steps H.
-
-    Returns
-    -------
-    list of int
-        The optimal action index of each step (-1 where no move is feasible).
     """
     return solve_open_loop(mission, position, t0, path[None, : horizon + 1]).plan()
 

@@ -1,32 +1,18 @@
 """Optimal quadratic quantizers of Gaussian laws: exact in 1-D, learnt on fresh draws in d >= 2.
 
-The grids of ``QuantizerConfig(method="gaussian")`` (:mod:`agents.planning.quantization`).
-The law of each time of the planner's target chain is Gaussian (a linear model driven by
-Gaussian noise from a Gaussian belief), so its quantizer can be built from the law itself
-instead of from the ``NR`` simulated trajectories: no sampling noise, no over-fitting of the
-training sample, and, for an isotropic law, no optimisation at all.
+The grids of ``QuantizerConfig(method="gaussian")``: each time's law of the planner's target
+chain is Gaussian, so its quantizer can be built from the law instead of from the ``NR``
+simulated trajectories (no sampling noise, no over-fitting; for an isotropic law, no
+optimisation at all).
 
-* :func:`~agents.planning.normal_1d.normal_quantizer_1d` (:mod:`agents.planning.normal_1d`):
-  the optimal ``M``-point quantizer of ``N(0, 1)`` to machine precision, by Newton's method on
-  the centroid (Lloyd-Max) conditions, whose cell moments are closed-form in the normal CDF
-  and PDF (tridiagonal Jacobian). The optimum is unique (log-concave density), so any fixed
-  point is it.
 * :func:`standard_normal_grid`: an optimised ``M``-point grid of ``N(0, I_d)``: exact for
-  ``d = 1``; for ``d >= 2`` learnt with :data:`STANDARD_EFFORT` (restarts of k-means++, CLVQ
-  on a stream of fresh draws and Lloyd passes on fresh batches; the best on a validation
-  sample polished by more Lloyd passes, the last ones averaged), then kept in memory and on
-  disk (``$BOT_ENV_CACHE_DIR/quantization``) so that it is computed once per machine (seconds
-  for ``M = 100``, about 2 min for ``M = 500``). Seeded by ``(d, M)``: the same grid on
-  every run.
-* :func:`gaussian_centers`: a grid for ``N(mu, Sigma)`` in the Euclidean metric. The metric is
-  invariant under rotations only, so in the eigenbasis ``Sigma = U diag(lam) U^T`` the law is
-  ``N(0, diag(lam))`` on its ``r`` non-degenerate axes. An isotropic law (all ``lam`` within
-  ``isotropy_tol``) is quantized by the mapped standard grid ``mu + U_r sqrt(lam) g`` (optimal
-  for ``lam`` equal; ``r = 1``: the exact 1-D optimum, whatever the other axes); an
-  anisotropic one by :func:`learn_gaussian_grid` on fresh draws of ``N(0, diag(lam))``
-  (the mapped grid is far from optimal there: +39% for the standard deviations
-  (860, 860, 165, 165) of a law of the planner's chain in its time-to-go metric,
-  ``benchmarks/quantization.py --part planner_law``).
+  ``d = 1`` (:mod:`agents.planning.normal_1d`); for ``d >= 2`` learnt once per machine with
+  :data:`STANDARD_EFFORT`, seeded by ``(d, M)``, and cached in memory and on disk.
+* :func:`gaussian_centers`: a grid for ``N(mu, Sigma)`` in the Euclidean metric, which is
+  invariant under rotations only: in the eigenbasis ``Sigma = U diag(lam) U^T`` an isotropic
+  law (all ``lam`` within ``isotropy_tol``) gets the mapped standard grid
+  ``mu + U_r sqrt(lam) g``, an anisotropic one :func:`learn_gaussian_grid` on fresh draws of
+  ``N(0, diag(lam))`` (the mapped grid is far from optimal there: docs/benchmarks.md).
 
 Distortion here is ``E |X - q(X)|^2`` (summed over coordinates, not per coordinate).
 """
@@ -65,11 +51,6 @@ class GridCacheWarning(UserWarning):
     """A standard grid could not be written to (or read from) the disk cache."""
 
 
-# --------------------------------------------------------------------------------------------
-# learning on fresh draws (d >= 1)
-# --------------------------------------------------------------------------------------------
-
-
 @dataclass(frozen=True)
 class LearnEffort:
     """How hard :func:`learn_gaussian_grid` works.
@@ -85,8 +66,8 @@ class LearnEffort:
     lloyd_samples : int
         Size of each fresh Lloyd batch, >= 1.
     average_last : int
-        The returned grid is the mean of the grids after the last ``average_last`` passes
-        (Polyak averaging: the batch noise of the centroids averages out), 0..lloyd_iters.
+        The grid returned is the mean of those after the last ``average_last`` passes
+        (Polyak averaging of the batch noise), 0..lloyd_iters.
     """
 
     clvq_samples: int
@@ -134,13 +115,10 @@ def learn_gaussian_grid(
     *,
     start: np.ndarray | None = None,
 ) -> np.ndarray:
-    """An ``m``-point quantizer of ``N(0, diag(std^2))`` learnt on fresh draws.
+    """An ``m``-point quantizer (m, r) of ``N(0, diag(std^2))`` learnt on fresh draws.
 
-    k-means++ on ``20 m`` draws, then CLVQ over a stream of ``effort.clvq_samples`` fresh
-    draws (``gamma_n = A / (A + n)``, ``A = gamma_scale * m``), then ``effort.lloyd_iters``
-    Lloyd passes, each on a new batch of ``effort.lloyd_samples`` draws, the grids of the last
-    ``effort.average_last`` passes averaged. No sample is used twice, so the grid does not
-    over-fit a sample: its distortion on fresh draws is the distortion it was trained for.
+    k-means++ on ``20 m`` draws, then CLVQ and Lloyd passes as ``effort`` says. No sample is
+    used twice, so the grid does not over-fit a sample.
 
     Parameters
     ----------
@@ -153,10 +131,6 @@ def learn_gaussian_grid(
         Source of every draw.
     start : np.ndarray, shape (m, r), optional
         Start from this grid instead of k-means++ (e.g. to polish it with Lloyd passes only).
-
-    Returns
-    -------
-    np.ndarray, shape (m, r)
     """
     std = np.asarray(std, dtype=float)
     r = std.size
@@ -182,11 +156,6 @@ def learn_gaussian_grid(
     return np.ascontiguousarray(ct.T)
 
 
-# --------------------------------------------------------------------------------------------
-# the standard grids N(0, I_d), cached
-# --------------------------------------------------------------------------------------------
-
-
 _memory: dict[tuple[int, int], np.ndarray] = {}
 
 
@@ -198,12 +167,10 @@ def _cache_path(d: int, m: int) -> Path:
 class StandardEffort:
     """How the cached standard grids of ``N(0, I_d)``, ``d >= 2``, are learnt.
 
-    ``restarts`` independent runs of :func:`learn_gaussian_grid` (k-means++,
-    ``clvq_per_point * M`` CLVQ draws, ``explore_iters`` fresh Lloyd passes), the best on a
-    common fresh validation sample of ``validation`` draws is kept (in low dimension Lloyd's
-    local optima differ by up to ~1%: ring arrangements in 2-D), then ``polish_iters`` more
-    Lloyd passes with the last ``average_last`` averaged. Every Lloyd batch has
-    ``max(batch_per_point * M, min_batch)`` fresh draws.
+    ``restarts`` runs of :func:`learn_gaussian_grid` (``clvq_per_point * M`` CLVQ draws,
+    ``explore_iters`` Lloyd passes); the best on ``validation`` common fresh draws (in low
+    dimension Lloyd's local optima differ by up to ~1%) gets ``polish_iters`` more passes, the
+    last ``average_last`` averaged. Lloyd batches: ``max(batch_per_point * M, min_batch)``.
     """
 
     restarts: int = 4
@@ -259,10 +226,8 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
 
     ``d = 1``: the exact optimum (:func:`normal_quantizer_1d`). ``d >= 2``: learnt once with
     :data:`STANDARD_EFFORT` (seeded by ``(d, m)``), then kept in memory and in
-    ``$BOT_ENV_CACHE_DIR/quantization/normal_d{d}_m{m}_v{GRID_VERSION}.npy`` (``8 M d``
-    bytes). The first computation costs about ``5e-4 M^2`` s of one core, nearly independent
-    of ``d`` (6-7 s for ``M = 100``, about 2 min for ``M = 500`` on a busy machine;
-    ``benchmarks/quantization.py --part optimality``).
+    ``$BOT_ENV_CACHE_DIR/quantization/normal_d{d}_m{m}_v{GRID_VERSION}.npy``; the first
+    computation costs about ``5e-4 M^2`` s of one core, nearly independent of ``d``.
 
     Parameters
     ----------
@@ -276,7 +241,7 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
     Returns
     -------
     np.ndarray, shape (m, d)
-        A read-only array (shared).
+        Read-only (shared).
 
     Warns
     -----
@@ -309,16 +274,12 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
 
 
 def forget_standard_grid(d: int, m: int) -> None:
-    """Drop the in-memory copy of the ``(d, m)`` standard grid (the disk cache is kept).
-
-    The next :func:`standard_normal_grid` ``(d, m)`` reads it from disk or, with
-    ``disk_cache=False``, computes it again (e.g. to time its construction).
-    """
+    """Drop the in-memory copy of the ``(d, m)`` standard grid (e.g. to time its construction)."""
     _memory.pop((as_int(d, "d", ge=1), as_int(m, "m", ge=1)), None)
 
 
 def _write_atomic(path: Path, grid: np.ndarray) -> None:
-    """Write ``grid`` to ``path`` through a temporary file and ``os.replace`` (warn on failure)."""
+    """Write ``grid`` to ``path`` atomically (a temporary file, ``os.replace``); warn on failure."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
@@ -337,11 +298,6 @@ def _write_atomic(path: Path, grid: np.ndarray) -> None:
         )
 
 
-# --------------------------------------------------------------------------------------------
-# a Gaussian law N(mu, Sigma)
-# --------------------------------------------------------------------------------------------
-
-
 def gaussian_centers(
     mean: np.ndarray,
     cov: np.ndarray,
@@ -352,7 +308,7 @@ def gaussian_centers(
     effort: LearnEffort,
     rank_tol: float = 1e-9,
 ) -> np.ndarray:
-    """An ``m``-point quantizer of ``N(mean, cov)`` in the Euclidean metric.
+    """An ``m``-point quantizer (m, d) of ``N(mean, cov)`` in the Euclidean metric.
 
     In the eigenbasis ``cov = U diag(lam) U^T`` (``lam`` decreasing), the axes with
     ``lam <= rank_tol * lam_max`` carry no mass and are dropped (``r`` axes remain); the grid
@@ -380,10 +336,6 @@ def gaussian_centers(
         The learnt case's effort.
     rank_tol : float
         Relative eigenvalue below which an axis is degenerate.
-
-    Returns
-    -------
-    np.ndarray, shape (m, d)
     """
     mean = np.asarray(mean, dtype=float)
     lam, vecs = np.linalg.eigh(0.5 * (cov + cov.T))

@@ -1,9 +1,8 @@
 """What a carrier path will teach the TMA: its predicted uncertainty (the dual effect).
 
-The carrier's moves change how well the filter can localise the target: bearings from a path
-that turns and closes carry more range information than bearings from a straight run. This
-module predicts, for candidate carrier paths, the filter's covariance along each path with the
-recursion of an extended information filter on the target's mean path:
+Bearings from a path that turns and closes carry more range information than bearings from a
+straight run. For candidate carrier paths, the filter's covariance along each path is predicted
+by the recursion of an extended information filter on the target's mean path:
 
     P_{k+1|k} = F P_k F^T + Q,   P_{k+1}^{-1} = P_{k+1|k}^{-1} + P_d,k H_k^T R^{-1} H_k
 
@@ -11,9 +10,8 @@ with ``F``, ``Q`` and ``R`` the TMA's own models (:mod:`bot_env.tma.model`), ``H
 Jacobian of the sensor's measurement function (:func:`bot_env.models.sensor.
 measurement_function`, bearing and Doppler frequency) at the predicted target state seen from
 the carrier's position and velocity on the path, and ``P_d,k`` the detection probability of the
-sonar equation at the loss the path meets. It is what the posterior Cramér-Rao bound recursion
-does along the mean path; a planner can use it to prefer paths that will know the target
-better (``PlannerConfig.info_weight``).
+sonar equation at the loss the path meets (the posterior Cramér-Rao bound recursion along the
+mean path; ``PlannerConfig.info_weight``).
 """
 
 from __future__ import annotations
@@ -55,11 +53,8 @@ def measurement_jacobian(
 
 @dataclass(frozen=True)
 class _Recursion:
-    """The fixed parts of one track's information recursion.
+    """The fixed parts of one track's information recursion (``means``: now and the T steps).
 
-    ``f`` and ``q`` (5, 5): the TMA's transition and process noise over a step; ``r_inv``
-    (2, 2): the inverse measurement covariance; ``means``: the track's mean (5,) now and after
-    each of the next T steps; ``cov0`` (5, 5): its covariance now; ``sound_speed`` (m/s);
     ``se_offset``: the signal excess (dB) of the target's source level at zero loss.
     """
 

@@ -118,16 +118,6 @@ def target_positions(joint_states: np.ndarray, n_targets: int) -> np.ndarray:
 
 
 def cost_matrix(mission: Mission, positions: np.ndarray, joint_states: np.ndarray) -> np.ndarray:
-    """Stage cost (dB) of every carrier position against every joint target state.
-
-    Parameters
-    ----------
-    positions : np.ndarray, shape (P, 3)
-    joint_states : np.ndarray, shape (S, 4 K)
-
-    Returns
-    -------
-    np.ndarray, shape (P, S)
-    """
+    """Stage cost (dB, (P, S)) of each carrier position (P, 3) against each joint state (S, 4 K)."""
     xy = target_positions(joint_states, mission.n_targets)
     return mission.world.pair_costs(positions, xy)

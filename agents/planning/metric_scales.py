@@ -1,12 +1,8 @@
 """The quantizer's metrics: diagonal scales that make positions and velocities commensurate.
 
-Position (m) and velocity (m/s) are not commensurate, so every ``t`` has a diagonal metric
-``scales[t]`` (shape ``(d,)``): the quantizer (:func:`agents.planning.quantization.quantize_chain`)
-works on ``samples[:, t] * scales[t]`` with the Euclidean distance. :func:`time_to_go_scales`
-gives the planner's choice (velocity times the time left, ``(N - t) T``, i.e. metres of future
-displacement); :func:`whitened_scales` divides each coordinate by its marginal standard
-deviation. A zero scale removes a coordinate from the metric at that ``t`` (the grid value of
-that coordinate is then the cell mean). ``benchmarks/quantization.py`` compares them.
+The quantizer works on ``samples[:, t] * scales[t]`` with the Euclidean distance; a zero scale
+removes a coordinate from the metric at that ``t``. ``benchmarks/quantization.py`` compares
+the metrics.
 """
 
 from __future__ import annotations
@@ -34,7 +30,7 @@ def time_to_go_scales(n_steps: int, dt: float, n_targets: int = 1) -> np.ndarray
     Returns
     -------
     np.ndarray, shape (N + 1, 4 n_targets)
-        ``(1, (N - t) T, 1, (N - t) T)`` per target; at ``t = N`` the velocity scale is 0.
+        ``(1, (N - t) T, 1, (N - t) T)`` per target (metres of future displacement).
     """
     n_steps = as_int(n_steps, "n_steps", ge=0)
     dt = as_float(dt, "dt", gt=0, unit="s")

@@ -1,10 +1,9 @@
 """The optimal quadratic quantizer of ``N(0, 1)``, exact to machine precision.
 
-:func:`normal_quantizer_1d` solves the centroid (Lloyd-Max) conditions by Newton's method:
-the cell moments are closed-form in the normal CDF and PDF and the Jacobian is tridiagonal.
-The optimum is unique (log-concave density), so any fixed point is it.
-:func:`normal_distortion_1d` is the exact distortion of any 1-D grid. The standard grids of
-:mod:`agents.planning.gaussian_grids` use it for ``d = 1`` (and so for every law of rank 1).
+:func:`normal_quantizer_1d` solves the centroid (Lloyd-Max) conditions by Newton's method (the
+optimum is unique for a log-concave density); :func:`normal_distortion_1d` is the exact
+distortion of any 1-D grid. The standard grids of :mod:`agents.planning.gaussian_grids` use it
+for ``d = 1`` (and so for every law of rank 1).
 """
 
 from __future__ import annotations
@@ -59,8 +58,7 @@ def _pdf(x: np.ndarray) -> np.ndarray:
 def _cell_moments(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Voronoi cells of sorted ``points`` (M,) under N(0, 1): edges (M + 1,), P, E[X; C], E[X^2; C].
 
-    The cell probabilities are differences of the CDF taken on the side of 0 where they do not
-    cancel (upper tail by ``ndtr(-a) - ndtr(-b)``).
+    The probabilities are CDF differences on the side of 0 where they do not cancel.
     """
     edges = np.concatenate([[-np.inf], 0.5 * (points[1:] + points[:-1]), [np.inf]])
     a, b = edges[:-1], edges[1:]
@@ -97,8 +95,7 @@ def normal_quantizer_1d(m: int, *, tol: float = 1e-13, max_iter: int = 100) -> N
     ``[a_i, b_i]``, ``dc_i / db_i = phi(b_i) (b_i - c_i) / P_i`` and
     ``dc_i / da_i = phi(a_i) (c_i - a_i) / P_i``; the edges are midpoints, so the Jacobian is
     tridiagonal. Steps are halved until the points stay ordered and the residual decreases;
-    the iteration stops at ``tol`` or when no step decreases the residual any more (rounding:
-    about ``1e-13`` for ``m = 500``). About 5 iterations, under 10 ms for ``m <= 2000``.
+    the iteration stops at ``tol`` or at the rounding floor (about ``1e-13`` for ``m = 500``).
 
     Parameters
     ----------
@@ -108,10 +105,6 @@ def normal_quantizer_1d(m: int, *, tol: float = 1e-13, max_iter: int = 100) -> N
         Stop when ``max |x - c(x)| < tol`` (absolute, in units of the standard deviation).
     max_iter : int
         Newton iterations at most.
-
-    Returns
-    -------
-    NormalQuantizer1D
 
     Raises
     ------
@@ -137,11 +130,7 @@ def _centroid_residual(points: np.ndarray) -> _Residual:
 
 
 def _newton_solve(x: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, int]:
-    """Damped Newton on ``F(x) = 0`` from ``x``: the points reached and the iterations taken.
-
-    Stops at ``max |F| < tol``, after ``max_iter`` iterations, or when no halved step lowers
-    ``max |F|`` any more (the rounding floor).
-    """
+    """Damped Newton on ``F(x) = 0`` from ``x``: the points reached and the iterations taken."""
     f, edges, prob, first = _centroid_residual(x)
     norm = float(np.max(np.abs(f)))
     it = 0
@@ -175,8 +164,8 @@ def _halved_step(
 ) -> tuple[np.ndarray, _Residual, float] | None:
     """The first halved step that keeps the points increasing and lowers ``max |F|``.
 
-    Tries ``x + step``, ``x + step / 2``, ... (factor down to ``1e-6``); returns the points,
-    :func:`_centroid_residual` there and its ``max |F|`` (below ``norm``), or None.
+    Tries ``x + step``, ``x + step / 2``, ... (to ``1e-6``): the points, their residual and its
+    norm (below ``norm``), or None.
     """
     t = 1.0
     while t >= 1e-6:

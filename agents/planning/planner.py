@@ -1,49 +1,28 @@
 """The planner: the paper's quantized-MDP planner (Algorithms 1-4) and its whole-mission modes.
 
-Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets):
+Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets; docs/method.md
+says what each measured):
 
 ``olfc`` (the default) [``mdp``, ``mdp_olfc``]
-    Open-loop feedback over the whole mission: every step, the best open-loop plan to the
-    mission's end against ``terminal_samples`` (256) futures sampled from the present belief
-    (an exact lattice DP of expected costs, :mod:`agents.planning.open_loop`), its first move.
-    Measured the best (or tied best) mode in all four scenarios on tuning seeds, and the
-    cheapest (``benchmarks/planner.py --part terminal``); no quantization is needed.
-``improved`` with ``terminal: open_loop`` [``mdp_terminal``]
-    The quantized window DP below with the whole-mission open-loop value as its terminal cost.
-``improved`` [``mdp_window``]
-    The quantized window DP with the paper's zero terminal cost (the previous default).
+    Open-loop feedback over the whole mission: every step, the first move of the best
+    open-loop plan to the mission's end against ``terminal_samples`` futures sampled from the
+    present belief (:mod:`agents.planning.open_loop`); no quantization.
+``improved`` [``mdp_window``; with ``terminal: open_loop``, ``mdp_terminal``]
+    The quantized window DP with (a) the stage costs averaged over each Voronoi cell's samples
+    and (b) online, a one-step lookahead: for each feasible move, the Monte Carlo expected cost
+    of the next step from the present belief plus the quantized cost-to-go ``J_{t+1}`` at the
+    nearest grid point of each sampled next state.
 ``paper`` [``mdp_paper``]
-    Algorithms 3-4 as written.
-
-Each (re)plan of the quantized modes:
-
-1. simulates ``n_runs`` trajectories of the joint target chain over the window from the
-   carrier's belief (the known state in scenarios 1-2, the TMA posterior N(w, Sigma) in 3-4);
-2. quantizes them with extended CLVQ (``agents.planning.quantization``, Algorithm 1) in the
-   time-to-go metric (velocity times the time left, i.e. metres of future displacement; the
-   metric chosen by ``benchmarks/quantization.py``);
-3. builds the stage costs ``c(m, j)`` on the carrier lattice of the window from the env's own
-   TL fields and cost (``agents.planning.lattice_mdp``) and solves the backward DP
-   (Algorithm 2, ``agents.planning.dp``).
-
-Online, the two quantized modes:
-
-``paper``
     Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
-    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target state (true in scenarios
+    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target's state (true in scenarios
     1-2, the TMA mean in 3-4).
-``improved``
-    (a) the DP's costs are averaged over each Voronoi cell's samples instead of taken at the
-    grid point; (b) online, a one-step lookahead: for each feasible move, the exact expected
-    cost of the next step from the present belief (Monte Carlo) plus the quantized
-    cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
 
-Long-horizon mode (scenarios 1-2, paper) quantizes once over the whole mission; horizon
-splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps. The improved mode
-uses 20-step windows when the state is known and, with TMA, re-plans its 5-step window every
-step from the latest posterior (a receding horizon). The planner never
-reads the true target state where the env gives a TMA estimate: its only target input is the
-belief in the step's decision view (``info["belief_mean"]``, ``info["belief_cov"]``).
+Each (re)plan of the quantized modes simulates ``n_runs`` trajectories of the joint target
+chain over the window from the carrier's belief, quantizes them (Algorithm 1,
+:mod:`agents.planning.quantization`, in the time-to-go metric), builds the stage costs on the
+window's carrier lattice (:mod:`agents.planning.lattice_mdp`) and solves the backward DP
+(Algorithm 2, :mod:`agents.planning.dp`). The planner's only target input is the belief of
+the step's decision view, never the true target state where the env gives a TMA estimate.
 """
 
 from __future__ import annotations
@@ -78,9 +57,9 @@ MODES = ("improved", "paper", "olfc")
 TERMINALS = ("none", "open_loop", "qmdp")
 DEAD_END_COST = 1e9  # dB: the terminal cost of a window point from which no plan goes on
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
-KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
-TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
-KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured, see replan_every)
+KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured: docs/method.md)
+TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured: docs/method.md)
+KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured: docs/method.md)
 
 
 @dataclass(frozen=True)
@@ -90,10 +69,7 @@ class PlannerConfig:
     Attributes
     ----------
     mode : str
-        ``"olfc"`` (default: open-loop feedback, no quantization; every step, the best
-        open-loop plan over the rest of the mission against ``terminal_samples`` sampled
-        futures, its first move), ``"improved"`` (the quantized window DP, with ``terminal``)
-        or ``"paper"`` (Algorithms 3-4 as written).
+        ``"olfc"`` (default), ``"improved"`` or ``"paper"`` (see the module docstring).
     horizon : int or None
         Steps per planning window; None chooses by scenario and mode (see
         :meth:`QuantizedMDPPlanner.window_horizon`).
@@ -105,25 +81,19 @@ class PlannerConfig:
         Monte Carlo draws of the next target state for the one-step lookahead.
     replan_every : int or None
         Steps between replans. None: when the window is used up (the paper), except in
-        improved mode, which replans every step from the latest TMA posterior with an
-        estimated state (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
-        replan``) and every 5 steps from the true state with a known one
-        (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
+        improved mode: every step with an estimated state (``TMA_REPLAN_EVERY``), every 5
+        with a known one (``KNOWN_STATE_REPLAN_EVERY``), as measured best.
     terminal : str
-        The window DP's terminal cost ``C_N``: ``"none"`` (zero, the paper), ``"open_loop"``
-        (improved mode: the expected cost-to-go of the best open-loop plan from the window's
-        end to the mission's end, :mod:`agents.planning.open_loop`) or ``"qmdp"`` (the
-        clairvoyant cost-to-go of each of ``terminal_samples`` sampled futures, averaged over
-        the futures that fall in each grid cell at the window's end: QMDP-like, optimistic).
+        The window DP's terminal cost ``C_N`` (improved mode): ``"none"`` (zero, the paper),
+        ``"open_loop"`` (the expected cost-to-go of the best open-loop plan from the window's
+        end to the mission's end) or ``"qmdp"`` (each sampled future's clairvoyant
+        cost-to-go, averaged over the futures in each grid cell: optimistic).
     terminal_samples : int
-        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``
-        (``TERMINAL_SAMPLES``, 256).
+        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     info_weight : float
-        ``olfc`` only, the belief-aware option (dB per nat, default 0 = off): each first move's
-        expected total cost is charged ``info_weight`` times the mean log-determinant of the
-        TMA position covariance predicted along its plan (:mod:`agents.planning.information`),
-        so that, other things equal, the planner prefers paths that will know the target
-        better (the dual effect).
+        ``olfc`` only (dB per nat, default 0 = off): each first move's expected total cost is
+        charged ``info_weight`` times the mean log-determinant of the TMA position covariance
+        predicted along its plan (:mod:`agents.planning.information`: the dual effect).
     """
 
     mode: str = "olfc"
@@ -148,21 +118,7 @@ class PlannerConfig:
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
         """Build from a mapping (``planner:`` options); unknown keys and bad values raise."""
-        d = check_keys(
-            spec,
-            field,
-            optional=[
-                "mode",
-                "horizon",
-                "quantizer",
-                "cell_samples",
-                "lookahead_samples",
-                "replan_every",
-                "terminal",
-                "terminal_samples",
-                "info_weight",
-            ],
-        )
+        d = check_keys(spec, field, optional=list(cls.__dataclass_fields__))
         mode = as_choice(d.get("mode", "olfc"), f"{field}.mode", MODES)
         terminal = as_choice(d.get("terminal", "none"), f"{field}.terminal", TERMINALS)
         if terminal != "none" and mode != "improved":
@@ -242,10 +198,8 @@ class QuantizedMDPPlanner(Agent):
     def window_horizon(self, steps_remaining: int) -> int:
         """Steps of the next window (never past the mission's end).
 
-        By default: with TMA (scenarios 3-4) 5 steps, the paper's horizon splitting; with a
-        known state (scenarios 1-2) the whole mission in paper mode (the paper's long-horizon
-        mode) and ``KNOWN_STATE_WINDOW`` = 20 steps in improved mode, which measured a lower
-        regret than one 40-step window (``benchmarks/planner.py --part window``).
+        By default: with TMA 5 steps (the paper's horizon splitting); with a known state the
+        whole mission in paper mode, ``KNOWN_STATE_WINDOW`` steps in improved mode.
         """
         h = self.config.horizon
         if h is None:
@@ -332,12 +286,9 @@ class QuantizedMDPPlanner(Agent):
     def _terminal_cost(
         self, info: Info, window: PlanningWindow, chain: QuantizedChain
     ) -> np.ndarray | None:
-        """``C_N`` on the window's last box (B_N + (M_N,)), or None (zero).
+        """``C_N`` on the window's last box (B_N + (M_N,)), or None (zero) (see ``terminal``).
 
-        With ``terminal: open_loop`` and a window that ends before the mission: the expected
-        cost-to-go of the best open-loop plan from each point of the last box to the mission's
-        end, against ``terminal_samples`` futures sampled from the present belief (the same
-        for every grid point of the target: it ignores what the carrier will learn).
+        The open-loop value is the same for every grid point: it ignores what will be learnt.
         """
         steps = int(info["steps_remaining"])
         if self.config.terminal == "none" or window.horizon >= steps:
@@ -389,11 +340,10 @@ class QuantizedMDPPlanner(Agent):
     def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
         """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved).
 
-        Only feasible lattice points are evaluated (the DP ignores the others, left at 0). In
-        improved mode the average over (up to ``cell_samples`` of) each cell's samples is summed
-        by a fused numba kernel (:meth:`World.pair_cost_group_sums`), and the cost at the grid
-        point is computed only for cells without samples: the same values as the plain
-        computation (tested), in a fraction of the time.
+        Only feasible lattice points are evaluated (the others are left at 0). The improved
+        mode's average over (up to ``cell_samples`` of) each cell's samples is summed by a
+        fused numba kernel (:meth:`World.pair_cost_group_sums`; equal to the plain computation,
+        tested), the cost at the grid point only computed for cells without samples.
         """
         mission = self.mission
         feasible = window.feasible[k].reshape(-1)
@@ -445,10 +395,7 @@ class QuantizedMDPPlanner(Agent):
 
 
 def _kept_samples(cells: np.ndarray, m: int, per_cell: int) -> tuple[np.ndarray, np.ndarray]:
-    """The first ``per_cell`` samples of each of the ``m`` cells (samples are i.i.d.).
-
-    Returns the kept sample indices (in the order of a stable sort by cell) and their cells.
-    """
+    """The first ``per_cell`` samples of each of the ``m`` cells (stable by cell), their cells."""
     order = np.argsort(cells, kind="stable")
     sorted_cells = cells[order]
     first = np.searchsorted(sorted_cells, np.arange(m))

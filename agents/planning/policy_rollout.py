@@ -1,19 +1,12 @@
 """A learned policy's cost-to-go on sampled futures: the ``rl`` base of rollout.
 
-A committed RL policy (``models/manifest.json``) decides from its observations, which depend on
-what the carrier hears, so its cost-to-go needs the measurements simulated too. For every
-candidate first move ``a`` and every sampled future ``s`` one branch of a
-:class:`~bot_env.sim.core.Simulator` starts from the carrier's present state (its
-position and previous position, its TMA's mean and covariance: :class:`BranchState`), with the
-target trajectory ``w^s`` drawn from the present belief and measurement noise and detection draws
-of its own; it applies ``a``, then lets the policy choose every later move from the branch's own
-observations (built as the env builds them, the onboard UKF updated on the branch's simulated
-bearings and frequencies) to the mission's end. The A x S branches step in lockstep, as one
-vector env, and the policy decides for all of them in one batched call. Futures and noise are
-common to all moves (common random numbers): the moves' totals differ by the moves alone.
-
-Recurrent policies are refused: their cost-to-go would need the hidden state of the real
-episode's history, which a branch does not have.
+A learned policy decides from observations that depend on what the carrier hears, so its
+cost-to-go needs the measurements simulated: for every candidate first move ``a`` and sampled
+future ``s`` one branch of a :class:`~bot_env.sim.core.Simulator` starts from the carrier's
+present state (:class:`BranchState`), applies ``a``, then lets the policy choose every later
+move from the branch's own observations (its onboard UKF updated on simulated measurements).
+The A x S branches step in lockstep; futures and noise are common to all moves. Recurrent
+policies are refused: a branch does not have the real episode's hidden state.
 """
 
 from __future__ import annotations
@@ -42,14 +35,12 @@ def sample_futures(
 ) -> np.ndarray:
     """Target futures (n, R + 1, K, 4) from the present belief, for simulated measurements.
 
-    With TMA, each target's initial state is drawn from its UKF posterior ``N(tma_mean,
-    tma_cov)`` (5-D: x, vx, y, vy, f0) *conditioned on f0 = the target's tonal frequency* of
-    the scenario (the frequency the simulated sonar hears, as the real one does): the
-    posterior correlates f0 with the velocity through the Doppler shift, and a velocity drawn
-    from its marginal with the scenario's f0 would give Doppler shifts the filter finds
-    implausible (its divergence test fires). A target without a track yet is drawn from its
-    prior law carried to the present (:meth:`NCVTargetModel.moments`). Without TMA, from the
-    belief (the known state). Then each path follows the target's motion model, R steps.
+    With TMA, each target's initial state is drawn from its UKF posterior (5-D: x, vx, y, vy,
+    f0) *conditioned on f0 = the scenario's tonal frequency* (the one the simulated sonar
+    hears): the posterior correlates f0 with the velocity through the Doppler shift, and the
+    marginal velocity with the scenario's f0 would give Doppler shifts the filter finds
+    implausible. A target without a track yet: its prior law carried to the present. Without
+    TMA, the belief (the known state). Each path then follows the target's motion model.
 
     Parameters
     ----------
@@ -103,9 +94,8 @@ class LearnedPolicy:
     mission : Mission
         The mission it acts in (its scenario must be the model's).
     spec : str
-        ``"ALGO:PATH"``, checked by :func:`agents.rl.model_loading.load_model` (run record,
-        spaces, VecNormalize statistics). A model trained on the planner features
-        (``observation_features="planner"``) is recognised by its observation space.
+        ``"ALGO:PATH"``, checked by :func:`agents.rl.model_loading.load_model`; a model of the
+        planner features is recognised by its observation space.
 
     Attributes
     ----------
@@ -134,20 +124,16 @@ class LearnedPolicy:
                     raise
                 continue
             self.model, self.normalizer = loaded.model, loaded.normalizer
-            # a loader that accepts a planner-feature model on the default observation says so
-            # (``LoadedModel.features``): the branches then build those features themselves
-            self.observation_features = getattr(loaded, "features", None) or features
+            # a planner-feature model accepted on the default observation: the branches build
+            # those features themselves
+            self.observation_features = loaded.features or features
             break
         else:
             assert first is not None
             raise first
 
     def actions(self, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
-        """The policy's deterministic moves (int64 (N,)) for observations (N, d), masks (N, A).
-
-        As :class:`agents.rl.policy.RLAgent` decides for one: normalized with the model's
-        statistics, MaskablePPO given the masks.
-        """
+        """The policy's deterministic moves (int64 (N,)) for observations (N, d), masks (N, A)."""
         x = obs if self.normalizer is None else self.normalizer.normalize_obs(obs)
         kwargs: dict[str, Any] = {"deterministic": True}
         if self.algo == "maskable_ppo":
@@ -167,9 +153,8 @@ class PolicyBranches:
 
     Notes
     -----
-    One :class:`~bot_env.sim.core.Simulator` per number of branches is built on first use
-    and kept (the number of feasible first moves changes along a mission); it runs on the
-    mission's own world (no field is loaded again).
+    One :class:`~bot_env.sim.core.Simulator` per number of branches is built on first use and
+    kept; it runs on the mission's own world.
     """
 
     def __init__(self, mission: Mission, policy: LearnedPolicy) -> None:
@@ -212,8 +197,7 @@ class PolicyBranches:
         costs : np.ndarray, shape (A, S)
             Sum of the stage costs of the R steps (dB).
         base_action : int
-            The policy's own move now, from the present observation (rebuilt from the state as
-            the env builds it; with TMA it does not depend on the sampled future).
+            The policy's own move now, from the present observation (rebuilt from the state).
         """
         a, s = len(first), targets.shape[0]
         sim = self.simulator(a * s)

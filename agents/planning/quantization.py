@@ -16,40 +16,15 @@ all estimated from ``NR`` simulated trajectories. The grids are learnt by extend
 Lloyd (k-means) passes then refine them. Weights and transitions are counted over the same
 trajectories.
 
-Methods
--------
 ``QuantizerConfig(method="clvq")`` (the default, above) learns the grids on the ``NR``
-trajectories themselves, so its grids are limited by them: on ``N(0, I_d)`` with
-``NR = 20,000`` and ``M = 50 .. 500`` they are 1.2-6.9% (``d = 4, 8``), up to 26% (``d = 2``)
-and x1.9-x13 (``d = 1``) above the best known distortion, and the distortion it reports
-(in-sample) is 2-35% below the out-of-sample one. ``method="gaussian"``
-(:mod:`agents.planning.gaussian_grids`) uses the fact that each time's law of the target chain
-is Gaussian: the grid quantizes the Gaussian with the samples' mean and covariance, from a
-cached optimal grid of ``N(0, I_r)`` (isotropic law; exact in 1-D; within 0.4% of the best
-known distortion above) or from CLVQ + Lloyd on fresh draws of the law (anisotropic law, as
-the planner's in its time-to-go metric: 0.4-0.8% above, at ~17x the time); weights and
-transitions are still counted on the trajectories. ``benchmarks/quantization.py --part
-optimality``, ``--part planner_law`` and ``--part planner_decisions`` measure both.
-
-Modules
--------
-This module learns the grids (:func:`quantize_chain`); the rest of the quantizer is in
-
-* :mod:`agents.planning.quantizer_config` - :class:`QuantizerConfig`, its settings;
-* :mod:`agents.planning.metric_scales` - the metric ``scales[t]`` the grids are learnt in
-  (:func:`time_to_go_scales`, the planner's; :func:`whitened_scales`);
-* :mod:`agents.planning.quantized_chain` - :class:`QuantizedChain`, the result: its grid
-  points and cells, weights and transitions counted on the trajectories, nearest-cell queries;
-* :mod:`agents.planning.vq_kernels` - the numba CLVQ and Lloyd kernels;
-* :mod:`agents.planning.gaussian_grids` - the grids of ``method="gaussian"`` (the exact 1-D
-  optimum in :mod:`agents.planning.normal_1d`).
-
-Time
-----
-Once the numba kernels are compiled (:mod:`agents.planning.vq_kernels`: 1.3 s the first time,
-0.2 s per process afterwards), the default ``NR = 20,000, N = 5, d = 4, M = 100`` quantization
-takes about 0.12 s and ``NR = 50,000, N = 40, d = 8, M = 100`` about 3 s (one core). Run
-``benchmarks/quantization.py`` for the figures.
+trajectories themselves, so its grids are limited by them (its in-sample distortion is
+biased low); ``method="gaussian"`` (:mod:`agents.planning.gaussian_grids`) quantizes the
+Gaussian with the samples' mean and covariance instead, and still counts weights and
+transitions on the trajectories. ``benchmarks/quantization.py`` measures both
+(docs/benchmarks.md). The settings are in :mod:`~agents.planning.quantizer_config`, the
+metrics in :mod:`~agents.planning.metric_scales`, the result in
+:mod:`~agents.planning.quantized_chain`, the numba kernels in
+:mod:`~agents.planning.vq_kernels`.
 """
 
 from __future__ import annotations
@@ -133,18 +108,10 @@ def _learn_grids(
     config: QuantizerConfig,
     rng: np.random.Generator,
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """The grids of every time, in turn (grid ``t + 1`` is warm-started from grid ``t``).
+    """The grids of every time in turn (grid ``t + 1`` warm-started from grid ``t``).
 
-    Returns
-    -------
-    grids : list of np.ndarray
-        ``N + 1`` grids (M, d), original units.
-    centers : np.ndarray, shape (N + 1, M, d)
-        Voronoi centres, scaled metric.
-    cells : np.ndarray, shape (NR, N + 1), int32
-        Cell of every sample.
-    distortion : np.ndarray, shape (N + 1,)
-        Mean squared distance of a sample to its centre, scaled metric.
+    Returns the ``N + 1`` grids (M, d, original units), the Voronoi centres (N + 1, M, d,
+    scaled), the cell of every sample (NR, N + 1) and the distortion per time (scaled).
     """
     n_runs, n_times, d = x_all.shape
     m = config.n_points
@@ -179,9 +146,8 @@ def _initial_centers(
 def _clvq_centers(x: np.ndarray, start: np.ndarray, config: QuantizerConfig) -> np.ndarray:
     """Centres (M, d) learnt on the samples ``x`` (NR, d): one CLVQ pass from ``start``, then Lloyd.
 
-    Extended CLVQ processes each trajectory through all ``t`` in turn; the update of grid ``t``
-    only reads the sample at ``t`` and grid ``t``, so one pass per ``t`` over the ``NR``
-    samples (with ``n`` = trajectory number) gives the same grids.
+    Extended CLVQ processes each trajectory through all ``t`` in turn, but the update of grid
+    ``t`` only reads the sample and grid at ``t``: one pass per ``t`` gives the same grids.
     """
     ct = np.ascontiguousarray(start.T)
     clvq_pass(x, ct, config.gamma_scale * config.n_points)
@@ -205,10 +171,9 @@ def _gaussian_grid(
     """Centres (M, d, scaled) and grid points (M, d, original units) of ``method="gaussian"``.
 
     ``x = w * scale`` (NR, d). The centres quantize ``N(mean(x), cov(x))``; grid point ``i``
-    is the conditional mean ``E[w | x in C_i]`` under the fitted joint Gaussian law of
-    ``(w, x)``, ``mean(w) + cov(w, x) cov(x)^+ (c_i - mean(x))`` with ``c_i`` the centre (the
-    cell's centroid at a Lloyd fixed point): ``c_i / scale`` where ``scale > 0`` and the
-    cov(x) has full rank, the regression on the metric's coordinates where ``scale = 0``.
+    is ``E[w | x in C_i]`` under the fitted joint Gaussian law of ``(w, x)``,
+    ``mean(w) + cov(w, x) cov(x)^+ (c_i - mean(x))``: ``c_i / scale`` where ``scale > 0``
+    (full rank), the regression on the metric's coordinates where ``scale = 0``.
     """
     mu_w = w.mean(axis=0)
     mu_x = mu_w * scale

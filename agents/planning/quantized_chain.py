@@ -1,22 +1,11 @@
 """The quantized target chain: grids, cell weights, transition matrices, and queries on them.
 
-:class:`QuantizedChain` is what :func:`agents.planning.quantization.quantize_chain` returns and
-the planner's DP (:mod:`agents.planning.dp`) consumes: for each time ``t`` an ``M``-point grid,
-the cell weights ``p_t(i) = P(w_t in C_i)`` and the one-step transitions
-``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``, all counted over the training trajectories
-(:meth:`QuantizedChain.from_cells`).
-
-Grid points and cells
----------------------
-The cells are the Voronoi cells of the *centres* (scaled space, :attr:`QuantizedChain.centers`):
-:meth:`QuantizedChain.nearest` projects onto them, and ``nearest(t, samples[:, t])`` equals
-``cell_of_sample[:, t]`` exactly. The grid points (:attr:`QuantizedChain.grids`, original units)
-are the means of the training samples in each cell, the conditional expectation the paper's
-stationary quantizer carries. After the Lloyd passes ``grids[t] * scales[t]`` and ``centers[t]``
-agree closely (exactly at a Lloyd fixed point); they may differ slightly when ``lloyd_iters`` is 0.
-With ``method="gaussian"`` the grid points are instead the cells' conditional expectations under
-the fitted Gaussian law (the centres unscaled, and the regression on the metric's coordinates
-for a coordinate of zero scale): the sample cell means would add the training sample's noise.
+What :func:`agents.planning.quantization.quantize_chain` returns and the planner's DP consumes.
+The cells are the Voronoi cells of the *centres* (scaled space): ``nearest(t, samples[:, t])``
+equals ``cell_of_sample[:, t]`` exactly. The grid points (original units) are the cell means
+of the training samples, the conditional expectation the paper's stationary quantizer carries
+(with ``method="gaussian"``, under the fitted Gaussian law instead); after the Lloyd passes
+``grids[t] * scales[t]`` and ``centers[t]`` agree closely (exactly at a Lloyd fixed point).
 """
 
 from __future__ import annotations
@@ -37,10 +26,9 @@ class QuantizedChain:
     Attributes
     ----------
     grids : list of np.ndarray
-        ``N + 1`` arrays of shape (M, d), original units (m, m/s): grid point ``i`` at ``t`` is
-        the mean of the training samples in cell ``i``. For an empty cell it is the centre
-        unscaled where ``scales[t] > 0`` and the mean of all samples at ``t`` elsewhere.
-        ``method="gaussian"``: ``E[w_t | w_t in C_i]`` under the fitted Gaussian law instead.
+        ``N + 1`` arrays of shape (M, d), original units (m, m/s): the mean of the training
+        samples in each cell (an empty cell: the centre unscaled where ``scales[t] > 0``, the
+        mean of all samples at ``t`` elsewhere).
     weights : np.ndarray, shape (N + 1, M)
         Cell probabilities ``P(w_t in C_i)`` (training-sample frequencies); rows sum to 1.
     transitions : list of np.ndarray
@@ -49,10 +37,8 @@ class QuantizedChain:
         the point of grid ``t + 1`` nearest to ``F grids[t][i]`` (``F`` the transition matrix
         if one was given, else the identity).
     distortion : np.ndarray, shape (N + 1,)
-        Mean squared distance of a training sample to its centre, in the scaled metric. With
-        ``method="clvq"`` the centres were fitted to these samples, so this under-estimates
-        the distortion on fresh draws (by 2-35% for ``NR = 20,000``); with ``"gaussian"`` they
-        were not (only the mean and covariance come from the samples).
+        Mean squared distance of a training sample to its centre, in the scaled metric (with
+        ``method="clvq"``, in-sample: below the distortion on fresh draws).
     scales : np.ndarray, shape (N + 1, d)
         The metric: cells are Voronoi cells of ``centers[t]`` for ``w * scales[t]``.
     cell_of_sample : np.ndarray, shape (NR, N + 1), int32
@@ -104,20 +90,9 @@ class QuantizedChain:
     ) -> QuantizedChain:
         """The chain whose weights and one-step transitions are counted from the cells.
 
-        Parameters
-        ----------
-        grids : list of np.ndarray
-            ``N + 1`` grids (M, d), original units.
-        cell_of_sample : np.ndarray, shape (NR, N + 1), int32
-            Cell of every training sample at every time.
-        distortion, scales, samples, centers, transition_matrix :
-            As the attributes of the same names.
-
-        Returns
-        -------
-        QuantizedChain
-            ``weights[t]`` the frequencies of the cells at ``t``; ``transitions[t]`` as
-            :meth:`transition_between` ``(t, t + 1)``.
+        The arguments are the attributes of the same names: ``weights[t]`` are the
+        frequencies of the cells at ``t``, ``transitions[t]`` :meth:`transition_between`
+        ``(t, t + 1)``.
         """
         n_runs, n_times = cell_of_sample.shape
         m = grids[0].shape[0]
@@ -171,16 +146,11 @@ class QuantizedChain:
         return idx.reshape(w.shape[:-1])
 
     def transition_between(self, t0: int, t1: int) -> np.ndarray:
-        """``P(w_{t1} in C_j | w_{t0} in C_i)`` counted directly from ``t0`` to ``t1``.
+        """``P(w_{t1} in C_j | w_{t0} in C_i)`` (M, M) counted directly from ``t0`` to ``t1``.
 
         Not a product of one-step matrices (the quantized chain is not exactly Markov). An
         empty row puts probability 1 on the point of grid ``t1`` nearest to
         ``F^(t1 - t0) grids[t0][i]``.
-
-        Returns
-        -------
-        np.ndarray, shape (M, M)
-            Rows sum to 1.
         """
         t0, t1 = self._check_t(t0), self._check_t(t1)
         if t1 < t0:

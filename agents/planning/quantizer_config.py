@@ -1,9 +1,4 @@
-"""Settings of the target-chain quantizer: :class:`QuantizerConfig` and its validation.
-
-Read by :func:`agents.planning.quantization.quantize_chain` and, through
-``PlannerConfig.quantizer``, by the planner (:mod:`agents.planning.planner`); YAML blocks go
-through :meth:`QuantizerConfig.from_dict`, which names the offending field in its errors.
-"""
+"""Settings of the target-chain quantizer: :class:`QuantizerConfig` and its validation."""
 
 from __future__ import annotations
 
@@ -25,22 +20,17 @@ class QuantizerConfig:
     n_points : int
         Grid size ``M`` (points per time step), >= 1.
     n_runs : int
-        Number ``NR`` of simulated trajectories the caller should draw (used both for CLVQ
-        and for counting weights and transitions);
-        :func:`~agents.planning.quantization.quantize_chain` uses every trajectory it is given.
+        Number ``NR`` of simulated trajectories the caller should draw (``quantize_chain``
+        uses every trajectory it is given).
     gamma_scale : float
         ``A = gamma_scale * M`` in the CLVQ step ``gamma_n = A / (A + n)``, > 0.
     lloyd_iters : int
         Lloyd (k-means) passes after CLVQ, >= 0 (0 = none). ``"gaussian"``: passes on fresh
         batches of ``fresh_batch`` draws (anisotropic laws only).
     method : str
-        How the grids are learnt. ``"clvq"`` (default, the paper's Algorithm 1): CLVQ and Lloyd
-        on the ``NR`` given samples. ``"gaussian"``: each time's law is taken as the Gaussian
-        with the samples' mean and covariance (exact for the planner's linear-Gaussian target
-        chain) and quantized from the law itself
-        (:func:`agents.planning.gaussian_grids.gaussian_centers`): a cached optimal grid of
-        ``N(0, I_r)`` mapped onto an isotropic law, CLVQ + Lloyd on fresh draws of the law
-        for an anisotropic one. Weights and transitions are counted on the samples in both.
+        ``"clvq"`` (default, the paper's Algorithm 1): CLVQ and Lloyd on the ``NR`` given
+        samples. ``"gaussian"``: the Gaussian with the samples' mean and covariance quantized
+        from the law itself (:func:`agents.planning.gaussian_grids.gaussian_centers`).
     fresh_samples : int
         ``"gaussian"``, anisotropic laws: length of the CLVQ stream of fresh draws, >= 0.
     fresh_batch : int
@@ -65,7 +55,7 @@ class QuantizerConfig:
 
     @classmethod
     def from_dict(cls, spec: Mapping[str, Any], field: str = "quantizer") -> QuantizerConfig:
-        """Build from a mapping (e.g. a YAML block); unknown keys are rejected.
+        """Build from a mapping (e.g. a YAML block); unknown keys and bad values raise.
 
         Raises
         ------

@@ -7,27 +7,15 @@ ch. 2): at each decision, for every feasible move ``a``,
 
 where ``w^s`` are S joint target futures sampled from the present belief, ``p_1(a)`` the
 carrier's position after ``a`` and ``p_2(a) .. p_T(a)`` the positions the *base policy* would
-take from there to the mission's end; the move with the least Q is applied, and everything is
-done again at the next step from the updated belief. When Q is the base policy's exact
-expected cost-to-go, rollout is never worse than its base (the policy-improvement property);
-with S sampled futures it is so up to Monte Carlo error, which the tests check as a paired
-statistical fact.
+take from there to the mission's end; the move with the least Q is applied. With the base's
+exact cost-to-go rollout is never worse than its base (policy improvement); with S futures,
+up to Monte Carlo error.
 
-The base policies here decide from the present belief and then move open loop, so their
-cost-to-go needs no simulated measurements:
-
-``best_fixed_depth``
-    From ``p_1``: the lattice depth with the least mean cost over the rest of the mission on
-    the nominal course (scored on the same futures), reached as fast as the lattice allows,
-    no horizontal moves - the rule of :class:`~agents.baselines.BestFixedDepth`.
-``ce``
-    From ``p_1``: the certainty-equivalent plan, the exact DP against the belief's mean path
-    (the plan :class:`~agents.baselines.CertaintyEquivalentMPC` would commit to there). One DP
-    from the present position gives it for every ``p_1``: its policy on box 1 onward.
-``open_loop``
-    From ``p_1``: the best open-loop plan against the futures (:mod:`agents.planning.open_loop`);
-    rollout over it is open-loop feedback control, here with futures for the plan and for the
-    score drawn separately.
+Bases (from ``p_1``): ``best_fixed_depth`` (the rule of :class:`~agents.baselines.BestFixedDepth`,
+scored on the same futures), ``ce`` (the certainty-equivalent plan: one DP against the mean
+path from the present position gives it for every ``p_1``), ``open_loop`` (the best open-loop
+plan against futures drawn apart from the scoring ones) and ``rl`` (a learned policy, with
+simulated measurements: :mod:`agents.planning.policy_rollout`).
 """
 
 from __future__ import annotations
@@ -60,9 +48,8 @@ BASES = ("best_fixed_depth", "ce", "open_loop", "rl")
 def follow_policy(sol: OpenLoopSolution, first: np.ndarray) -> np.ndarray:
     """Positions (A, H, 3) of the DP policy of ``sol`` started by each of the moves ``first``.
 
-    Step 1 is the move itself (box 1, index ``shift[a]``); steps 2..H follow the DP's policy
-    (its best action from each point, which is the best plan from there: principle of
-    optimality). A dead end (-1) holds the nominal course (zero move) from there on.
+    Steps 2..H follow the DP's policy (the best plan from there: principle of optimality); a
+    dead end (-1) holds the nominal course (zero move) from there on.
     """
     window: PlanningWindow = sol.window
     hw = window.half_width
@@ -85,10 +72,8 @@ def fixed_depth_paths(
 ) -> np.ndarray:
     """Positions (A, T, 3) of best-fixed-depth from the position after each move of ``first``.
 
-    The depth is chosen from the carrier's depths reachable on the lattice (as
-    :class:`~agents.baselines.BestFixedDepth` does) by its mean cost over steps 2..T on the
-    nominal course against ``futures``; the carrier then changes depth by the largest lattice
-    step toward it each step, with no horizontal move.
+    The depth of :func:`best_fixed_depth` over steps 2..T on the nominal course against
+    ``futures``, approached by the largest lattice step each step, with no horizontal move.
     """
     lat = mission.lattice
     t0, steps = int(info["time_index"]), futures.shape[1] - 1
@@ -109,10 +94,7 @@ def fixed_depth_paths(
 
 
 def path_costs(mission: Mission, paths: np.ndarray, futures: np.ndarray) -> np.ndarray:
-    """Mean over futures of each path's total cost.
-
-    Returns shape (A,) from paths (A, T, 3) and futures (S, T + 1, 4 K).
-    """
+    """Mean over futures (S, T + 1, 4 K) of each path's total cost: (A,) for paths (A, T, 3)."""
     total = np.zeros(paths.shape[0])
     for k in range(paths.shape[1]):
         total += cost_matrix(mission, paths[:, k], futures[:, k + 1]).mean(axis=1)
@@ -136,12 +118,10 @@ class RolloutPlanner(Agent):
         make the plans).
     model : str or None
         The base policy of ``base="rl"``: ``"ALGO:PATH"`` of a trained model (ALGO in
-        :data:`~agents.planning.policy_rollout.ROLLOUT_ALGOS`), checked as ``bot eval`` checks
-        it (run record, spaces, VecNormalize statistics beside it).
+        :data:`~agents.planning.policy_rollout.ROLLOUT_ALGOS`), checked as ``bot eval`` does.
     margin : float
         Base ``rl`` only: leave the base policy's own move only when the best move's paired
-        advantage on the S futures exceeds ``margin`` standard errors (0: plain rollout, the
-        least mean cost). A guard against choosing a move for its Monte Carlo luck.
+        advantage on the S futures exceeds ``margin`` standard errors (0: plain rollout).
     """
 
     name = "rollout"
@@ -206,12 +186,11 @@ class RolloutPlanner(Agent):
         self._last = None
 
     def previous_position(self, info: Info) -> np.ndarray:
-        """The carrier's position one step before the present (m, (3,)): its own memory.
+        """The carrier's position one step before the present (m, (3,); at time 0 the present).
 
-        The position of its previous decision; at the first decision, the nominal course's
-        through the filtering-only prefix (:func:`~bot_env.sim.branches.prefix_positions`,
-        the env's own float operations); for an agent started later in a mission without that
-        memory, the present position less the nominal displacement.
+        The position of its previous decision; else the filtering-only prefix's
+        (:func:`~bot_env.sim.branches.prefix_positions`) if the carrier is on it, else the
+        present position less the nominal displacement.
         """
         t0, here = int(info["time_index"]), np.asarray(info["carrier_position"], dtype=float)
         if t0 == 0:
@@ -226,9 +205,8 @@ class RolloutPlanner(Agent):
     def _policy_choice(self, info: Info, actions: np.ndarray) -> tuple[np.ndarray, int]:
         """Mean total costs (A,) of the moves followed by the learned base, and the choice.
 
-        The choice is the least mean cost, unless ``margin`` > 0 and its paired advantage
-        over the base policy's own move (the same futures) is less than ``margin`` standard
-        errors: then the base's move (``deviations`` counts the decisions that leave it).
+        The least mean cost, unless its paired advantage over the base's own move is less than
+        ``margin`` standard errors (``deviations`` counts the decisions that leave it).
         """
         assert self.branches is not None
         k, s = self.mission.n_targets, self.n_samples

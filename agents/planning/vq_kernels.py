@@ -1,21 +1,11 @@
-"""The numba kernels of vector quantization: nearest centre, CLVQ and Lloyd passes.
+"""The numba kernels of vector quantization: nearest centre, CLVQ and Lloyd passes, in place.
 
-Shared by the target-chain quantizer (:mod:`agents.planning.quantization`, CLVQ and Lloyd on
-the ``NR`` simulated samples) and the Gaussian-law grids (:mod:`agents.planning.gaussian_grids`,
-CLVQ and Lloyd on fresh draws). Everything works in place on float64 arrays.
-
-Layout
-------
 Centres are held transposed, ``ct`` of shape ``(d, M)``: the distance loop then runs over the
 ``M`` centres innermost (contiguous, vectorised), about 5x faster than a per-centre loop with
 partial-distance early exit for ``d = 4..8``, ``M = 50..200``. Samples ``x`` are ``(n, d)``
-rows; assignments ``idx`` are int64 ``(n,)``. Nearest-centre ties go to the lowest index, as
-``np.argmin``.
-
-Compilation
------------
-The kernels are compiled on first call and cached on disk (``cache=True``): about 1.3 s the
-first time, 0.2 s per process afterwards.
+float64 rows; assignments ``idx`` are int64 ``(n,)``; nearest-centre ties go to the lowest
+index, as ``np.argmin``. Compiled on first call and cached on disk (about 1.3 s the first
+time, 0.2 s per process afterwards).
 """
 
 from __future__ import annotations
@@ -34,10 +24,7 @@ __all__ = [
 
 @numba.njit(cache=True)
 def _nearest_row(x: np.ndarray, i: int, ct: np.ndarray, buf: np.ndarray) -> tuple[int, float]:
-    """Index and squared distance of the centre (column of ``ct``, (d, M)) nearest to ``x[i]``.
-
-    ``buf`` (M,) is scratch space. Ties go to the lowest index, as ``np.argmin``.
-    """
+    """Index and squared distance of the centre (column of ``ct``) nearest to ``x[i]``."""
     d, m = ct.shape
     for j in range(m):
         buf[j] = 0.0
@@ -57,21 +44,9 @@ def _nearest_row(x: np.ndarray, i: int, ct: np.ndarray, buf: np.ndarray) -> tupl
 
 @numba.njit(cache=True)
 def assign(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """Nearest centre of every row of ``x`` (NR, d) into ``idx`` (NR,).
+    """Nearest centre (column of ``ct``, (d, M)) of every row of ``x`` (NR, d) into ``idx`` (NR,).
 
-    Parameters
-    ----------
-    x : np.ndarray, shape (NR, d)
-        Samples (C-contiguous).
-    ct : np.ndarray, shape (d, M)
-        Centres, transposed (C-contiguous).
-    idx : np.ndarray of int64, shape (NR,)
-        Output: the index of each row's nearest centre (ties to the lowest index).
-
-    Returns
-    -------
-    np.ndarray, shape (NR,)
-        The squared distances.
+    Returns the squared distances (NR,). ``x`` and ``ct`` must be C-contiguous.
     """
     n = x.shape[0]
     d2 = np.empty(n)
@@ -88,9 +63,7 @@ def clvq_pass(x: np.ndarray, ct: np.ndarray, a: float, n0: float = 0.0) -> None:
     """One CLVQ pass over the rows of ``x`` (NR, d), updating the centres ``ct`` (d, M) in place.
 
     Sample ``n = n0 + 1, n0 + 2, ...`` moves its nearest centre by ``gamma_n = a / (a + n)``
-    toward it; ``n0 > 0`` continues a stream of fresh draws
-    (:mod:`agents.planning.gaussian_grids`; ``a + 0.0`` is ``a``, so ``n0 = 0`` gives the
-    same floats as without it).
+    toward it; ``n0 > 0`` continues a stream of fresh draws.
     """
     d = x.shape[1]
     buf = np.empty(ct.shape[1])
@@ -103,10 +76,9 @@ def clvq_pass(x: np.ndarray, ct: np.ndarray, a: float, n0: float = 0.0) -> None:
 
 @numba.njit(cache=True)
 def lloyd_pass(x: np.ndarray, ct: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """One Lloyd pass in place: assign, then move each non-empty centre to its cell mean.
+    """One Lloyd pass: assign (into ``idx``), then move each non-empty centre to its cell mean.
 
-    Writes the assignment into ``idx``; returns its squared distances (before the move). Empty
-    cells keep their centre.
+    Returns the squared distances before the move.
     """
     d, m = ct.shape
     d2 = assign(x, ct, idx)
