@@ -44,9 +44,8 @@ from scipy.special import i0e, i1e
 
 from agents.planning import gaussian_grids as gg
 from agents.planning import vq_kernels as vq
-from agents.planning.metric_scales import time_to_go_scales, whitened_scales
 from agents.planning.normal_1d import normal_distortion_1d, normal_quantizer_1d
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales, whitened_scales
 from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.models.targets import NCVTargetModel
 from bot_env.paths import cache_dir

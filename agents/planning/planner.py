@@ -45,9 +45,8 @@ from agents.planning.lattice_mdp import (
     sample_trajectories,
     target_positions,
 )
-from agents.planning.metric_scales import time_to_go_scales
 from agents.planning.open_loop import TERMINAL_SAMPLES, solve_open_loop, solve_per_sample
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.mission import Mission

@@ -21,9 +21,13 @@ trajectories themselves, so its grids are limited by them (its in-sample distort
 biased low); ``method="gaussian"`` (:mod:`agents.planning.gaussian_grids`) quantizes the
 Gaussian with the samples' mean and covariance instead, and still counts weights and
 transitions on the trajectories. ``benchmarks/quantization.py`` measures both
-(docs/benchmarks.md). The settings are in :mod:`~agents.planning.quantizer_config`, the
-metrics in :mod:`~agents.planning.metric_scales`, the result in
-:mod:`~agents.planning.quantized_chain`, the numba kernels in
+(docs/benchmarks.md).
+
+Position (m) and velocity (m/s) are not commensurate, so time ``t`` is quantized as
+``samples[:, t] * scales[t]`` with the Euclidean distance (a zero scale removes a coordinate
+from the metric at that ``t``): :func:`time_to_go_scales` is the planner's metric,
+:func:`whitened_scales` another. The settings are in :mod:`~agents.planning.quantizer_config`,
+the result in :mod:`~agents.planning.quantized_chain`, the numba kernels in
 :mod:`~agents.planning.vq_kernels`.
 """
 
@@ -35,8 +39,9 @@ from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from agents.planning.vq_kernels import assign, clvq_pass, lloyd_passes
+from bot_env.validation import as_float, as_int
 
-__all__ = ["quantize_chain"]
+__all__ = ["quantize_chain", "time_to_go_scales", "whitened_scales"]
 
 
 def quantize_chain(
@@ -63,8 +68,7 @@ def quantize_chain(
         every given trajectory is used).
     scales : np.ndarray, shape (N + 1, d), optional
         Metric: time ``t`` is quantized as ``samples[:, t] * scales[t]`` (non-negative;
-        default ones). See :mod:`~agents.planning.metric_scales` (:func:`time_to_go_scales`,
-        :func:`whitened_scales`).
+        default ones): :func:`time_to_go_scales`, :func:`whitened_scales`.
     transition_matrix : np.ndarray, shape (d, d), optional
         ``F`` of the (joint) target model in original units: grid ``t + 1`` is warm-started
         from ``F grids[t]``, and an empty cell's transition row points at the next point
@@ -266,3 +270,48 @@ def _cell_means(w: np.ndarray, idx: np.ndarray, c: np.ndarray, scale: np.ndarray
     sums = np.stack([np.bincount(idx, w[:, k], minlength=m) for k in range(d)], axis=1)
     fallback = np.where(scale > 0, c / np.where(scale > 0, scale, 1.0), w.mean(axis=0))
     return np.where(counts[:, None] > 0, sums / np.maximum(counts, 1.0)[:, None], fallback)
+
+
+def time_to_go_scales(n_steps: int, dt: float, n_targets: int = 1) -> np.ndarray:
+    """The time-to-go metric: positions in m, velocities times the time left ``(N - t) T``.
+
+    Parameters
+    ----------
+    n_steps : int
+        Horizon ``N`` (the chain has ``N + 1`` times).
+    dt : float
+        Time step ``T`` (s).
+    n_targets : int
+        Number of targets stacked in the state (``d = 4 n_targets``, order (x, vx, y, vy)
+        per target).
+
+    Returns
+    -------
+    np.ndarray, shape (N + 1, 4 n_targets)
+        ``(1, (N - t) T, 1, (N - t) T)`` per target (metres of future displacement).
+    """
+    n_steps = as_int(n_steps, "n_steps", ge=0)
+    dt = as_float(dt, "dt", gt=0, unit="s")
+    n_targets = as_int(n_targets, "n_targets", ge=1)
+    togo = (n_steps - np.arange(n_steps + 1)) * dt
+    one = np.stack([np.ones_like(togo), togo, np.ones_like(togo), togo], axis=1)
+    return np.tile(one, (1, n_targets))
+
+
+def whitened_scales(samples: np.ndarray) -> np.ndarray:
+    """The (diagonal) whitening metric: each coordinate divided by its marginal std at ``t``.
+
+    Parameters
+    ----------
+    samples : np.ndarray, shape (NR, N + 1, d)
+        Simulated trajectories.
+
+    Returns
+    -------
+    np.ndarray, shape (N + 1, d)
+        ``1 / std(samples[:, t, k])``; 0 where the std is 0 (a known coordinate).
+    """
+    std = np.asarray(samples, dtype=float).std(axis=0)
+    out = np.zeros_like(std)
+    np.divide(1.0, std, out=out, where=std > 0)
+    return out

@@ -91,8 +91,7 @@ def reference_stage_cost(mission, window, chain, k, mode, cell_samples):
 def test_fast_stage_costs_equal_the_reference_at_every_feasible_point(mode, env_id):
     """The fused, feasible-only stage costs are the plain computation's values, to the bit."""
     from agents.planning.lattice_mdp import make_window, sample_trajectories
-    from agents.planning.metric_scales import time_to_go_scales
-    from agents.planning.quantization import quantize_chain
+    from agents.planning.quantization import quantize_chain, time_to_go_scales
 
     env = gym.make(env_id)
     _, info = env.reset(seed=3)

@@ -13,8 +13,7 @@ import pytest
 from helpers import reference_lloyd
 from scipy.cluster.vq import vq
 
-from agents.planning.metric_scales import time_to_go_scales, whitened_scales
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales, whitened_scales
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.models.targets import NCVTargetModel

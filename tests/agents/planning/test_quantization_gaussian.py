@@ -24,9 +24,8 @@ from agents.planning.gaussian_grids import (
     learn_gaussian_grid,
     standard_normal_grid,
 )
-from agents.planning.metric_scales import time_to_go_scales
 from agents.planning.normal_1d import normal_distortion_1d, normal_quantizer_1d
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales
 from agents.planning.quantizer_config import QuantizerConfig
 from agents.planning.vq_kernels import clvq_pass, lloyd_step
 from bot_env.models.targets import NCVTargetModel
