@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from bot_env.validation import as_choice, as_float, as_int, check_keys
@@ -62,22 +62,12 @@ class QuantizerConfig:
         bot_env.validation.ConfigError
             Naming the field (``quantizer.n_points`` ...), the value and what is allowed.
         """
-        values = check_keys(spec, field, optional=_FIELDS)
-        return cls(**_validated({**_DEFAULTS, **values}, field))
+        defaults = {f.name: f.default for f in fields(cls)}
+        values = check_keys(spec, field, optional=list(defaults))
+        return cls(**_validated({**defaults, **values}, field))
 
 
 METHODS = ("clvq", "gaussian")
-_DEFAULTS: dict[str, Any] = {
-    "n_points": 100,
-    "n_runs": 20_000,
-    "gamma_scale": 10.0,
-    "lloyd_iters": 3,
-    "method": "clvq",
-    "fresh_samples": 1_000_000,
-    "fresh_batch": 200_000,
-    "isotropy_tol": 0.25,
-}
-_FIELDS = tuple(_DEFAULTS)
 
 
 def _validated(values: Mapping[str, Any], field: str) -> dict[str, Any]:
