@@ -10,11 +10,9 @@ An *agent spec* is one of
   ``{"name": "ppo", "path": PATH}``), and ``label`` names its rows in tables (default: the name
   and the options, ``mdp(horizon=10,mode=paper)``). Experiment YAML takes the same mappings.
 
-An RL model is checked when it is built (:mod:`agents.rl.policy`): its run record's scenario
-and its spaces must be the env's, and its VecNormalize statistics must be beside it. The option
-``"normalize": false`` (``{"name": "ppo", "path": PATH, "normalize": false}``, what
-``bot eval --no-normalize`` gives) evaluates it on raw observations instead, without its
-statistics; its default label is then ``ppo:PATH(normalize=False)``.
+An RL model is checked when it is built (:mod:`agents.rl.model_loading`); the option
+``"normalize": false`` (``bot eval --no-normalize``) evaluates it on raw observations, with the
+default label ``ppo:PATH(normalize=False)``.
 
 Unknown names and options are errors that name the field and list what is allowed.
 """
@@ -193,8 +191,7 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
     Returns
     -------
     Agent
-        With ``agent.name`` set to the spec's label (for ``ALGO:PATH``, that string: two
-        models are never merged into one row because their paths end alike).
+        With ``agent.name`` set to the spec's label (for ``ALGO:PATH``, that string).
     """
     parsed = parse_agent_spec(spec)
     if parsed.is_rl:

@@ -29,8 +29,7 @@ def variant_algo(name: str, field: str = "algo") -> tuple[str, dict[str, Any]]:
     Raises
     ------
     ConfigError
-        Naming ``field`` for a name that is neither in :data:`ALGOS` nor in
-        :data:`RL_VARIANTS`.
+        Naming ``field`` for a name neither in :data:`ALGOS` nor in :data:`RL_VARIANTS`.
     """
     if name in RL_VARIANTS:
         spec = RL_VARIANTS[name]

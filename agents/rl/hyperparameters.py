@@ -1,27 +1,16 @@
 """Hyperparameter files in rl-zoo3's format, and the settings of a training run.
 
-``configs/agents/<algo>.yaml`` is a file rl-zoo3 reads (``python -m rl_zoo3.train --algo ppo
---env bot_env/Scenario3-v0 --gym-packages bot_env -conf configs/agents/ppo.yaml``): one entry
-per env id at the top level, each with ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``,
-the algorithm's arguments, and ``policy_kwargs`` as rl-zoo3's string
-``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``. The entries of one file share their
-values through a YAML anchor (``bot_env/Scenario2-v0: *ppo``).
-
+``configs/agents/<algo>.yaml`` is a file rl-zoo3 reads (``-conf``): one entry per env id, each
+with ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, the algorithm's arguments, and
+``policy_kwargs`` as rl-zoo3's string ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``.
 Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters``: the env id's
-entry, else the ``default`` entry (entries do not merge: use ``<<: *anchor`` for that), with
-``yaml.safe_load``; zoo strings are parsed, never evaluated (:mod:`agents.rl.zoo`):
-``policy_kwargs`` and ``normalize`` strings, ``lin_<x>`` schedules of ``learning_rate`` /
-``clip_range`` / ``clip_range_vf``, ``env_kwargs``, a ``train_freq`` list. ``policy_kwargs``
-may also be a mapping with ``activation_fn`` by name (``tanh``, as Optuna's ``best.yaml``
-writes it), and a file may set ``bot train``'s own options ``eval_freq``, ``eval_episodes``
-and ``vec`` (rl-zoo3 has them on its command line, and would pass them to the algorithm: the
-shipped files leave them out). A run's own ``config.yaml`` is such a file; the
-``config.yaml`` of a run of ``bot train`` before this format (``algo``, ``env``,
-``hyperparameters`` at the top) is read too.
-
-:func:`check_hyperparameters` checks an entry against the algorithm's constructor and its
-policy's before anything is built or trained (unknown or reserved names with the closest
-allowed one, and the basic type of each value from the constructor's annotations).
+entry, else the ``default`` entry, with ``yaml.safe_load``; zoo strings are parsed, never
+evaluated (:mod:`agents.rl.zoo`). ``policy_kwargs`` may also be a mapping with
+``activation_fn`` by name (as Optuna's ``best.yaml`` writes it), and a file may set
+``bot train``'s own options ``eval_freq``, ``eval_episodes`` and ``vec``. A run's own
+``config.yaml`` is such a file (the older format with ``algo``, ``env``, ``hyperparameters``
+at the top is read too). :func:`check_hyperparameters` checks an entry against the
+algorithm's and its policy's constructors before anything is built or trained.
 """
 
 from __future__ import annotations
@@ -144,10 +133,10 @@ def _old_run_config(spec: dict[str, Any], env_id: str, path: Path) -> dict[str, 
 
 
 def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict:
-    """The hyperparameter entry of ``algo`` for ``env_id``, as the file holds it.
+    """The hyperparameter entry of ``algo`` for ``env_id``, as the file holds it (a copy).
 
-    The entry of ``env_id``, else the ``default`` entry (rl-zoo3's rule); a run's own
-    ``config.yaml`` of either format. A copy: YAML anchors share one mapping between entries.
+    The entry of ``env_id``, else the ``default`` entry; a run's own ``config.yaml`` of either
+    format.
 
     Raises
     ------
@@ -228,8 +217,7 @@ def split_run_settings(algo: str, params: dict[str, Any]) -> tuple[RunSettings, 
     settings : RunSettings
         With :data:`RUN_DEFAULTS` where the entry is silent.
     algo_params : dict
-        The remaining keys, for the algorithm's constructor (as the file holds them: see
-        :func:`algorithm_arguments` and :func:`policy_kwargs`).
+        The remaining keys, for the algorithm's constructor (as the file holds them).
 
     Raises
     ------
@@ -266,11 +254,9 @@ def run_settings(algo: str, env_id: str, path: str | Path | None = None) -> RunS
 
 
 def policy_kwargs(spec: dict | str | None) -> dict:
-    """``policy_kwargs`` for SB3, from rl-zoo3's string or a mapping (activations by name).
+    """``policy_kwargs`` for SB3, from rl-zoo3's string (parsed, never evaluated) or a mapping.
 
-    ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"`` is parsed, never evaluated
-    (:func:`agents.rl.zoo.parse_expression`); in a mapping, ``activation_fn`` may name one
-    of :data:`ACTIVATIONS`.
+    In a mapping, ``activation_fn`` may name one of :data:`ACTIVATIONS`.
     """
     if not spec:
         return {}
@@ -317,8 +303,7 @@ def _schedule_start(value: Any) -> float | None:
 def algorithm_arguments(params: dict[str, Any]) -> dict[str, Any]:
     """An entry's algorithm arguments as SB3 takes them (``policy_kwargs`` left out).
 
-    ``lin_<x>`` becomes SB3's ``LinearSchedule(x, 0, 1)`` (rl-zoo3's ``SimpleLinearSchedule``:
-    ``x`` times the remaining progress), a ``train_freq`` list a tuple.
+    ``lin_<x>`` becomes ``LinearSchedule(x, 0, 1)`` (rl-zoo3's), a ``train_freq`` list a tuple.
     """
     from stable_baselines3.common.utils import LinearSchedule
 
@@ -333,10 +318,7 @@ def algorithm_arguments(params: dict[str, Any]) -> dict[str, Any]:
 
 
 def _kinds(annotation: Any) -> tuple[list[Any], bool] | None:
-    """The YAML scalar types an annotation allows, and whether it allows other things too.
-
-    None when it says nothing checkable (no annotation, a string annotation, ``Any``).
-    """
+    """The YAML scalar types an annotation allows, and whether it allows others (None: unknown)."""
     if annotation is inspect.Parameter.empty or isinstance(annotation, str):
         return None
     union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
@@ -430,11 +412,10 @@ def check_hyperparameters(
 ) -> None:
     """Check a run's algorithm arguments before anything is built or trained.
 
-    Each name of ``params`` must be an argument of the algorithm's constructor
-    (``inspect.signature(cls.__init__)``) that ``bot train`` does not set itself
-    (:data:`SET_BY_TRAIN`), each ``policy_kwargs`` name an argument of the policy class of
-    ``settings.policy``, and each value of the basic type its annotation names (a number, an
-    integer, true/false, a string, null) where it names one (``lin_<x>`` for a schedule).
+    Each name of ``params`` must be an argument of the algorithm's constructor that
+    ``bot train`` does not set itself (:data:`SET_BY_TRAIN`), each ``policy_kwargs`` name an
+    argument of the policy class, and each value of the basic type its annotation names where
+    it names one (``lin_<x>`` for a schedule).
 
     Parameters
     ----------
@@ -478,10 +459,7 @@ def check_hyperparameters(
 
 
 def _check_policy_kwargs(spec: Any, policy: Any, where: str, name: str, algo: str) -> None:
-    """``policy_kwargs`` (a mapping, or rl-zoo3's string) against the ``policy`` class.
-
-    ``where`` names the file (or ``--hyperparams``) in messages, ``name`` the policy.
-    """
+    """``policy_kwargs`` (a mapping, or rl-zoo3's string) against the ``policy`` class."""
     if not isinstance(spec, (dict, str)):
         raise fail(f"{where}: policy_kwargs", spec, "a mapping of policy arguments")
     try:
@@ -505,8 +483,7 @@ def zoo_entry(
     Parameters
     ----------
     settings : RunSettings
-        The run's settings (``bot train``'s own options are not written: rl-zoo3 would pass
-        them to the algorithm).
+        The run's settings (``bot train``'s own options are not written).
     params : dict
         The algorithm's arguments, as the file holds them.
     n_timesteps : int

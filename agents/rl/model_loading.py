@@ -1,35 +1,17 @@
 """Loading a trained stable-baselines3 model and checking that it fits an env.
 
-Before a model acts it is checked (:func:`load_model`), each failure one line naming the file:
+Before a model acts it is checked (:func:`load_model`; docs/rl.md, "Loading a model"), each
+failure one line naming the file: its run record
+(:func:`~agents.rl.run_records.model_run_record`) must name the same algorithm and the env's
+scenario (a model without one loads with an :class:`UncheckedModelWarning`); its spaces must be
+the env's, or the env's with the planner features appended, which the agent then computes
+itself (:meth:`agents.rl.policy.RLAgent.model_observation`); and its VecNormalize statistics
+(:func:`statistics_file`) must be beside it unless its run was trained without them or the
+user asks for raw observations. Runs of ``bot train``, ``models/`` with its manifest and
+rl-zoo3's logs all load; a model and its statistics are loaded once per process and file
+version.
 
-* its run record (``run.json`` beside a ``bot train`` model, or its record in
-  the ``manifest.json`` of its models folder, :func:`~agents.rl.run_records.model_run_record`)
-  must name the same algorithm and the env's scenario; a model without one is loaded with an
-  :class:`UncheckedModelWarning` (its scenario and seeds cannot be checked);
-* its observation and action spaces must be the env's - or, for a model trained on the
-  planner's observation features (``env_kwargs: {observation_features: planner}`` in its run
-  record, the ``maskable_ppo_planner`` models of ``scripts/train_baselines.py``), the env's
-  with those features appended: the agent then computes them itself from the mission and the
-  step's decision view (:meth:`agents.rl.policy.RLAgent.model_observation`, equal bit for bit
-  to the env's ``observation_features="planner"``), so such a model acts in the default envs
-  of ``bot eval --agent maskable_ppo:PATH`` and ``bot compare`` like any other;
-* its VecNormalize statistics must be beside it (:func:`statistics_file`: its own,
-  ``<stem>.vecnormalize.pkl`` - ``models/<algo>/<env>/<seed>.vecnormalize.pkl``, a run's
-  ``best_model.vecnormalize.pkl``, a checkpoint's ``rl_model_vecnormalize_<N>_steps.pkl`` -
-  or a run's ``vecnormalize.pkl``, rl-zoo3's ``<env>/vecnormalize.pkl``), unless its run was
-  trained without them or the user asks for raw observations (``bot eval --no-normalize``,
-  the agent option ``{"name": ALGO, "path": PATH, "normalize": false}``); an unreadable
-  model or statistics file is a ConfigError.
-
-Run folders of ``bot train`` (``runs/<algo>/<env>/<seed>[_<k>]/``, any earlier layout too),
-``models/`` with its manifest, and rl-zoo3's logs (``<algo>/<env>_<k>/<env>.zip``,
-``best_model.zip``, with ``<env>/vecnormalize.pkl`` and ``<env>/args.yml``) all load. A model
-and its statistics are loaded once per process and file version (shared by the agents on it).
-
-**Loading a model runs code.** The ``.zip`` of an SB3 model and its ``vecnormalize.pkl`` are
-pickles, and unpickling a file can execute anything its author put in it: load only models
-you trust (yours, or the committed ones). ``bot compare`` loads the models of
-``models/manifest.json``, and only from inside that folder.
+**Loading a model runs code** (its files are pickles): load only models you trust.
 """
 
 from __future__ import annotations
@@ -65,9 +47,8 @@ _CHECKPOINT = re.compile(r"(.+)_(\d+)_steps")
 def stats_paths(model_path: Path) -> tuple[Path, ...]:
     """Where a model's own VecNormalize statistics may be, in order.
 
-    ``<stem>.vecnormalize.pkl`` beside it (``models/<algo>/<env>/<seed>.vecnormalize.pkl``, a
-    run's ``best_model.vecnormalize.pkl``); for a checkpoint ``<prefix>_<N>_steps.zip``,
-    SB3's ``<prefix>_vecnormalize_<N>_steps.pkl``; for a final model, a ``bot train`` run's
+    ``<stem>.vecnormalize.pkl`` beside it; for a checkpoint ``<prefix>_<N>_steps.zip``, SB3's
+    ``<prefix>_vecnormalize_<N>_steps.pkl``; for a final model, a ``bot train`` run's
     ``vecnormalize.pkl`` and rl-zoo3's ``<stem>/vecnormalize.pkl`` (beside ``<env>.zip``).
     """
     path = Path(model_path)
@@ -84,9 +65,7 @@ def stats_paths(model_path: Path) -> tuple[Path, ...]:
 def _final_stats(model_path: Path) -> Path | None:
     """The final statistics of the run of a ``best_model.zip`` that has none of its own.
 
-    ``vecnormalize.pkl`` of a ``bot train`` run from before best models kept their own, or
-    rl-zoo3's ``<env>/vecnormalize.pkl`` (rl-zoo3 saves the best model's statistics there,
-    then overwrites them with the final ones).
+    A ``bot train`` run's ``vecnormalize.pkl``, or rl-zoo3's ``<env>/vecnormalize.pkl``.
     """
     from agents.rl.zoo import zoo_run_files
 
@@ -103,8 +82,7 @@ def statistics_file(model_path: str | Path) -> Path | None:
     """The VecNormalize statistics to load with a model, or None if there are none.
 
     Its own (:func:`stats_paths`); for a ``best_model.zip`` without its own, its run's final
-    statistics with a :class:`StaleStatisticsWarning` (runs of ``bot train`` before
-    ``best_model.vecnormalize.pkl``, and rl-zoo3's runs).
+    statistics with a :class:`StaleStatisticsWarning`.
     """
     path = Path(model_path)
     own = next((q for q in stats_paths(path) if q.is_file()), None)
@@ -141,11 +119,7 @@ def _one_line(err: BaseException) -> str:
 
 @functools.lru_cache(maxsize=64)
 def _load_model(algo: str, path_str: str, stamp: tuple[int, int]) -> Any:
-    """The SB3 model at ``path_str``, loaded once per process and file version (``stamp``).
-
-    A deterministic policy holds no per-episode state, so every :class:`RLAgent` on the same
-    file can share it.
-    """
+    """The SB3 model at ``path_str``, loaded once per process and file version (``stamp``)."""
     import torch
 
     torch.set_num_threads(1)
@@ -206,8 +180,7 @@ def _describe(space: gym.Space, other: gym.Space) -> str:
 def scenario_spaces(env_id: str) -> tuple[gym.spaces.Box, gym.spaces.Discrete, str]:
     """The observation and action spaces and the scenario name of a registered env id.
 
-    From its scenario file alone (no TL field is built): what ``bot eval`` checks a model
-    against before it builds any env.
+    From its scenario file alone (no TL field is built).
     """
     from bot_env.registration import ALL_SCENARIO_IDS, check_env_id
     from bot_env.scenario import load_scenario
@@ -225,9 +198,7 @@ def with_features(
 ) -> gym.Space:
     """``obs_space`` with the bounds of ``observation_features`` appended (float32 Box).
 
-    What an env of those spaces returns with ``observation_features`` (equal to
-    :func:`bot_env.envs.bot_env.observation_space` with the option, tested); ``obs_space``
-    itself for None or a space that is not a Box.
+    ``obs_space`` itself for None or a space that is not a Box.
     """
     if observation_features is None or not isinstance(obs_space, gym.spaces.Box):
         return obs_space
@@ -247,12 +218,10 @@ def _agent_features(
 ) -> tuple[str | None, str | None, gym.Space]:
     """What the model's observation must be, against the env's.
 
-    Returns ``(appended, expected, space)``: the features the agent must append itself, the
-    features the model is checked against beyond the env's (None: none) and the space it must
-    have. With a run record: the features it names, appended unless the env (built with
-    ``env_features``) gives them itself; without one: the env's space, or, in an env of the
-    default observation, the env's with any of
-    :data:`~bot_env.sim.features.OBSERVATION_FEATURES` appended, whichever the model has.
+    Returns ``(appended, expected, space)``: the features the agent must append itself, those
+    the model is checked against beyond the env's, and the space it must have: with a run
+    record, its features unless the env gives them; without, whichever of the env's space
+    with any features appended the model has.
     """
     if record is not None:
         theirs = record.observation_features
@@ -281,9 +250,7 @@ class LoadedModel:
         Its run record.
     features : str or None
         The observation features the agent computes itself and appends to the env's
-        observation (``"planner"``: a model trained with ``observation_features="planner"``
-        acting in an env of the default observation); None: the env's observation is the
-        model's.
+        observation; None: the env's observation is the model's.
     """
 
     model: Any
@@ -321,9 +288,8 @@ def load_model(
         was recorded as trained without them); False: raw observations.
     env_features : str or None
         The env's ``observation_features`` (None: the default observation). A model trained
-        on other features than the env gives (its run record's ``env_kwargs``; without a
-        record, whichever of them its space has) is checked against the env's space with
-        them appended, and :attr:`LoadedModel.features` says the agent must compute them.
+        on other features is checked against the env's space with them appended
+        (:attr:`LoadedModel.features`).
 
     Raises
     ------
@@ -351,10 +317,7 @@ def load_model(
 
 
 def _checked_record(path: Path, algo: str, scenario: str, env_label: str) -> RunRecord | None:
-    """The model's run record, which must name ``algo`` and the env's scenario.
-
-    A model without one is loaded with an :class:`UncheckedModelWarning`.
-    """
+    """The model's run record, which must name ``algo`` and the env's scenario (or a warning)."""
     from bot_env.registration import ALL_SCENARIO_IDS
 
     record = model_run_record(path)
@@ -411,10 +374,7 @@ def _normalizer(
     stats: Path | None,
     record: RunRecord | None,
 ) -> Any:
-    """The model's VecNormalize statistics ``stats``; None if its run was trained without them.
-
-    Missing statistics are refused unless the run record says the run did not normalize.
-    """
+    """The model's VecNormalize statistics ``stats``; None if its run was trained without them."""
     if stats is not None:
         return _load_normalizer(algo, resolved, stamp, str(stats), _stamp(stats))
     if record is None or record.normalize is not False:
@@ -430,9 +390,6 @@ def _normalizer(
 def check_model(
     algo: str, path: str | Path, env_id: str, normalize: bool = True
 ) -> RunRecord | None:
-    """:func:`load_model` against a registered env id, from its scenario file (no env built).
-
-    Returns the model's run record (None if it has none).
-    """
+    """:func:`load_model` against a registered env id (no env built); the model's run record."""
     obs_space, action_space, scenario = scenario_spaces(env_id)
     return load_model(algo, path, obs_space, action_space, scenario, env_id, normalize).record

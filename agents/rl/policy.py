@@ -1,17 +1,8 @@
 """A trained stable-baselines3 model as an agent (``--agent ALGO:PATH``).
 
-The model decides from the observation it is given, normalized with its run's saved
-``VecNormalize`` statistics through SB3's own API (``VecNormalize.load`` and
-``normalize_obs``); MaskablePPO also gets the step's feasible moves.
-
-Before a model acts it is checked against the env, each failure one line naming the file: its
-run record (:mod:`agents.rl.run_records`), its spaces and its VecNormalize statistics
-(:func:`~agents.rl.model_loading.load_model`, whose module lists the checks and the run
-folders that load). A model trained on the planner's observation features acts in the default
-envs: the agent computes those features itself (:meth:`RLAgent.model_observation`).
-
-**Loading a model runs code** (its files are pickles): load only models you trust
-(:mod:`agents.rl.model_loading`).
+The model decides from the observation, normalized with its run's saved ``VecNormalize``
+statistics (``normalize_obs``); MaskablePPO also gets the step's feasible moves. It is checked
+against the env first (:mod:`agents.rl.model_loading`; loading a model runs code).
 """
 
 from __future__ import annotations
@@ -54,18 +45,15 @@ class RLAgent(Agent):
     env : gym.Env or Mission
         The env to act in (its spaces must be the model's), or its mission.
     path : str or Path
-        ``model.zip`` of a run with its ``vecnormalize.pkl``, ``best_model.zip`` with its
-        ``best_model.vecnormalize.pkl``, ``models/<algo>/<env>/<seed>.zip`` with its
-        ``<seed>.vecnormalize.pkl``, or an rl-zoo3 model
+        The model file, with its VecNormalize statistics beside it
         (:func:`~agents.rl.model_loading.statistics_file`).
     algo : str
         The algorithm (``ppo``, ``dqn``, ...).
     seed : int
         Unused by a deterministic policy; kept for the common agent signature.
     normalize : bool
-        Normalize observations with the model's VecNormalize statistics (default; refused
-        when they are missing, unless its run was trained without them); False: raw
-        observations (``bot eval --no-normalize``).
+        Normalize observations with the model's VecNormalize statistics (default); False:
+        raw observations (``bot eval --no-normalize``).
 
     Attributes
     ----------
@@ -75,20 +63,9 @@ class RLAgent(Agent):
     observation_features : str or None
         The features the agent appends to the env's observation (None: none).
     features : PlannerFeatures or None
-        For a model trained on the planner's observation features
-        (``observation_features="planner"`` in its run record's ``env_kwargs``: the
-        ``maskable_ppo_planner`` models) acting in an env of the default observation, what
-        computes them from the mission and the step's decision view
+        For a planner-features model acting in an env of the default observation, what
+        computes those features from the mission and the decision view
         (:meth:`model_observation`); None when the env's observation is the model's.
-
-    Notes
-    -----
-    A planner-features model evaluates on the default envs of ``bot eval``, ``bot compare``
-    and :func:`agents.experiments.evaluation.run_episode`, as ``maskable_ppo:PATH`` like any
-    MaskablePPO model: the agent rebuilds, bit for bit, the observation
-    ``gym.make(env_id, observation_features="planner")`` would have returned, from what an
-    agent may see (the mission, and the carrier position, time index, action mask and belief
-    of the decision view; ``tests/agents/rl/test_planner_features_policy.py``).
     """
 
     def __init__(
@@ -145,13 +122,9 @@ class RLAgent(Agent):
     ) -> tuple[np.ndarray | int, Any]:
         """SB3's interface (MaskablePPO: plus the mask).
 
-        Bound to the env it acts in (built with it, or :meth:`bind`), the agent decides from
-        that env's present decision view and raw observation, as every agent does (so a
-        ``VecNormalize`` around the env changes nothing). Unbound (built from a Mission), a
-        PPO, DQN, A2C or RecurrentPPO model decides from the ``observation`` given, and
-        MaskablePPO needs ``action_masks``; a planner-features model (:attr:`features`) given
-        a default observation needs the decision view to compute its features, so it must be
-        bound.
+        Bound to its env, the agent decides from that env's present decision view, as every
+        agent does. Unbound (built from a Mission), it decides from the ``observation`` given;
+        MaskablePPO then needs ``action_masks``, and a planner-features model must be bound.
         """
         obs = self._start_prediction(observation, episode_start)
         batched = obs.ndim == 2
@@ -178,14 +151,10 @@ class RLAgent(Agent):
         """The observation the model was trained on, for the env's ``observation``.
 
         For a planner-features model (:attr:`features`) acting on a default observation
-        (float32 (obs_dim,)): that observation with the planner features of the decision
-        appended (float32 (obs_dim + n_actions,)), computed as ``BOTEnv`` computes them
-        (:meth:`PlannerFeatures.features` on ``info``'s ``carrier_position``, ``time_index``,
-        ``action_mask``, ``belief_mean``, ``belief_cov`` and ``belief_known``, cast to float32
-        and clipped to their bounds), so equal bit for bit to the observation of
-        ``gym.make(env_id, observation_features="planner")`` at the same step. Any other
-        observation (already the model's: a default model, or an env built with the
-        features) is returned as it is.
+        (float32 (obs_dim,)): with the planner features of the decision view appended (float32
+        (obs_dim + n_actions,)), computed, cast and clipped as ``BOTEnv`` does, so equal bit
+        for bit to ``gym.make(env_id, observation_features="planner")``'s. Any other
+        observation is already the model's.
         """
         obs = np.asarray(observation)
         if self.features is None or obs.size == self._model_dim:

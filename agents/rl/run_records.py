@@ -1,10 +1,8 @@
 """What a model's run record says about its training: algorithm, env, seed, envs, features.
 
-A model's run record (:func:`model_run_record`) is ``run.json`` beside a ``bot train`` model
-(with the run's ``config.yaml``), rl-zoo3's ``<env>/args.yml`` and ``config.yml``, or its
-record in the ``manifest.json`` of its models folder (:func:`read_manifest_records`, each
-record checked: its keys, their types, its model inside the folder). A malformed record is a
-ConfigError naming the file.
+``run.json`` beside a ``bot train`` model, rl-zoo3's ``<env>/args.yml`` and ``config.yml``, or
+its record in the ``manifest.json`` of its models folder (:func:`model_run_record`); a
+malformed record is a ConfigError naming the file.
 """
 
 from __future__ import annotations
@@ -45,10 +43,7 @@ class RunRecord:
     source : Path
         The file the record comes from (``run.json`` or ``manifest.json``).
     observation_features : str or None
-        The observation it was trained on: ``env_kwargs["observation_features"]`` of its run
-        (``"planner"``: the planner features appended, :mod:`bot_env.sim.features`), else
-        that of its record's variant ``name`` (:data:`~agents.rl.algorithms.RL_VARIANTS`);
-        None: the default observation.
+        The observation it was trained on (:func:`record_features`); None: the default.
     """
 
     algo: str
@@ -64,9 +59,7 @@ def record_features(env_kwargs: Any, name: Any, field: str) -> str | None:
     """The observation features a run record names, checked (None: the default observation).
 
     ``env_kwargs["observation_features"]`` when the record has it, else that of the variant
-    ``name`` (a manifest record's ``name``, :data:`~agents.rl.algorithms.RL_VARIANTS`), else
-    None. Raises ConfigError naming ``field`` for an ``env_kwargs`` that is not a mapping or
-    an unknown value.
+    ``name`` (:data:`~agents.rl.algorithms.RL_VARIANTS`). Raises ConfigError naming ``field``.
     """
     if env_kwargs is None:
         env_kwargs = {}
@@ -140,11 +133,9 @@ def _check_record(rec: Any, i: int, path: Path) -> dict[str, Any]:
 
 
 def read_manifest_records(path: Path) -> list[dict]:
-    """The records of the manifest file ``path``, each checked.
+    """The records of the manifest file ``path``, each checked (keys, types, model inside).
 
-    Each must have the keys of :data:`MANIFEST_KEYS` with their types, and its ``model`` must
-    lie inside the manifest's folder (:func:`model_inside`). Raises ConfigError naming the
-    file and the record.
+    Raises ConfigError naming the file and the record.
     """
     try:
         records = json.loads(Path(path).read_text())
@@ -192,9 +183,8 @@ def _mapping_or_none(value: Any) -> dict[str, Any] | None:
 def _bot_train_record(run_json: Path) -> RunRecord:
     """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``.
 
-    ``n_envs`` and ``normalize`` from ``run.json``, else from ``config.yaml`` (an rl-zoo3
-    entry keyed by the env id, or the top-level keys of runs before that format), else the
-    hyperparameter file's.
+    ``n_envs`` and ``normalize`` from ``run.json``, else ``config.yaml``, else the
+    hyperparameter file.
     """
     info, config = _read_run_files(run_json)
     if not isinstance(info, dict) or not all(k in info for k in ("algo", "env", "seed")):
@@ -229,11 +219,7 @@ def _bot_train_record(run_json: Path) -> RunRecord:
 
 
 def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
-    """The record of an rl-zoo3 run: ``<env>/args.yml`` (algo, env, seed) and ``config.yml``.
-
-    rl-zoo3 trains ``n_envs`` envs (1 where its entry is silent) seeded ``seed ..`` and
-    evaluates on envs seeded ``seed`` too; ``ppo_lstm`` is our ``recurrent_ppo``.
-    """
+    """The record of an rl-zoo3 run: ``<env>/args.yml`` (algo, env, seed) and ``config.yml``."""
     from agents.rl.zoo import ZOO_ALGOS, load_zoo_yaml
 
     args = load_zoo_yaml(args_yml)
@@ -261,11 +247,9 @@ def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
 def model_run_record(model_path: str | Path) -> RunRecord | None:
     """What a model file was trained on, from its run record; None if it has none.
 
-    ``run.json`` beside it (a ``bot train`` run folder, with the run's ``config.yaml`` for
-    ``n_envs`` and ``normalize``), else rl-zoo3's ``<env>/args.yml`` and ``config.yml``
-    (:func:`agents.rl.zoo.zoo_run_files`), else its record in the ``manifest.json`` of the models
-    folder of ``<models>/<algo>/<env>/<seed>.zip`` (``n_envs`` from the record, else the
-    hyperparameter file). Raises ConfigError for an unreadable record.
+    ``run.json`` beside it, else rl-zoo3's ``<env>/args.yml`` and ``config.yml``, else its
+    record in the ``manifest.json`` of ``<models>/<algo>/<env>/<seed>.zip``. Raises
+    ConfigError for an unreadable record.
     """
     from agents.rl.zoo import zoo_run_files
 

@@ -1,49 +1,30 @@
 """``bot train``: one training run of an RL baseline into a new run folder.
 
 ``bot train --algo ppo --env bot_env/Scenario1-v0 -n 100000 --seed 0`` writes a new folder
-``runs/<algo>/<env>/<seed>/`` - or ``<seed>_2``, ``<seed>_3``, ... when that seed already has
-runs (:func:`~agents.rl.run_folders.new_run_dir`: a run never overwrites another) - with:
+``runs/<algo>/<env>/<seed>[_<k>]/`` (:func:`new_run_dir`: never reused) with the
+files docs/rl.md lists: ``model.zip`` and ``vecnormalize.pkl``; ``best_model.zip`` with the
+statistics it was evaluated with (:class:`~agents.rl.training_callbacks.SaveStatistics`);
+checkpoints every ``--save-freq`` steps; ``config.yaml`` (the run's hyperparameters as an
+rl-zoo3 entry); ``run.json`` (written when the run starts, completed when it ends);
+``learning_curve.csv`` (:data:`~agents.rl.training_callbacks.CURVE_FIELDS`), SB3's
+``evaluations.npz`` and ``tb/``.
 
-* ``model.zip`` and ``vecnormalize.pkl``: the final model and its VecNormalize statistics;
-* ``best_model.zip`` and ``best_model.vecnormalize.pkl``: the model that scored best on the
-  held-out evaluation episodes, with the statistics it was evaluated with (saved at the same
-  moment: :class:`~agents.rl.training_callbacks.SaveStatistics`), so that
-  ``bot eval --agent ppo:.../best_model.zip`` normalizes as the selection did;
-* ``rl_model_<N>_steps.zip`` with ``rl_model_vecnormalize_<N>_steps.pkl`` every
-  ``--save-freq`` steps (SB3's ``CheckpointCallback``);
-* ``config.yaml``: the run's hyperparameters as an rl-zoo3 entry keyed by the env id (reusable
-  as ``bot train --config`` and rl-zoo3's ``-conf``: the same hyperparameters);
-* ``run.json``: command, options, seed, steps, wall time, library versions (written when the
-  run starts, completed when it ends);
-* ``learning_curve.csv``: per evaluation, the steps, mean and std episode reward, and the mean
-  and std over episodes of the episode's mean stage cost in dB per step (``info["cost"]``);
-* ``evaluations.npz`` (SB3's EvalCallback) and ``tb/`` (TensorBoard, on by default).
-
-Training goes through SB3's own machinery: ``EvalCallback`` (or sb3-contrib's
-``MaskableEvalCallback``), which copies the training env's VecNormalize statistics to the
-evaluation env before each evaluation, ``CheckpointCallback``, ``progress_bar=True`` and SB3's
-logger (rewards, losses and fps to stdout at ``verbose`` 1). The one extension is
-:class:`~agents.rl.training_callbacks.CostEvalCallback`, which reads each evaluation step's
-cost through the hook SB3's EvalCallback passes to ``evaluate_policy`` for the success rate.
-
-Hyperparameters come from :mod:`agents.rl.hyperparameters`. Torch runs with one thread: on 2
-cores the default of 2 threads made small-network PPO several times slower. A trained model
-plugs into evaluation as ``--agent ppo:runs/ppo/.../model.zip`` (:mod:`agents.rl.policy`).
-
-The pieces of a run: :mod:`~agents.rl.training_envs` (the training and evaluation envs),
-:mod:`~agents.rl.training_models` (a new or continued model), :mod:`~agents.rl.training_callbacks`
-(evaluations, learning curve, checkpoints) and :mod:`~agents.rl.run_folders` (the run folder);
-:func:`train` resolves the options, writes the run's files and trains.
+Training goes through SB3's own machinery (``EvalCallback``, ``CheckpointCallback``, its
+progress bar and logger), extended only to read each evaluation step's cost
+(:mod:`~agents.rl.training_callbacks`); the envs are in :mod:`~agents.rl.training_envs`, the
+model in :mod:`~agents.rl.training_models`. Torch runs with one thread: on 2 cores the default
+of 2 threads made small-network PPO several times slower.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import json
+import re
 import sys
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,10 +37,10 @@ from agents.rl.hyperparameters import (
     check_hyperparameters,
     hyperparameter_file,
     load_hyperparameters,
+    policy_kwargs,
     split_run_settings,
     zoo_entry,
 )
-from agents.rl.run_folders import new_run_dir
 from agents.rl.training_callbacks import CURVE_FIELDS, training_callbacks
 from agents.rl.training_envs import (
     INFEASIBLE_WARNING,
@@ -76,16 +57,15 @@ __all__ = ["LOG_INTERVALS", "train"]
 
 #: SB3's default ``log_interval`` except DQN's: 4 episodes would print a table every 160 steps
 LOG_INTERVALS = {"dqn": 100}
+_RUN_ID = re.compile(r"(\d+)(?:_(\d+))?")
 
 
 @dataclass(frozen=True)
 class _Run:
     """A run's options resolved and checked (:func:`_resolve`), before anything is written.
 
-    ``loaded`` is the hyperparameter entry with the overrides, ``source`` the file it comes
-    from, ``settings`` and ``params`` its run settings and algorithm arguments, ``steps`` the
-    training steps asked, ``env_kwargs`` the user's scenario overrides (the entry's, then the
-    caller's), ``tb_dir`` as :func:`_tensorboard_dir` gives it.
+    ``loaded``: the hyperparameter entry with the overrides, from the file ``source``;
+    ``env_kwargs``: the user's scenario overrides (the entry's, then the caller's).
     """
 
     algo: str
@@ -108,7 +88,7 @@ def _parent_entry(path: Path, algo: str, env_id: str) -> tuple[dict[str, Any], s
     """The hyperparameter entry a saved model was trained with, if its run folder has one.
 
     ``config.yaml`` of a ``bot train`` run, or ``<env>/config.yml`` of an rl-zoo3 run (with
-    rl-zoo3's defaults, 1 env and no normalization, where it is silent).
+    rl-zoo3's defaults where it is silent).
     """
     from agents.rl.zoo import load_zoo_yaml, zoo_run_files
 
@@ -184,7 +164,7 @@ def train(
         Training envs reset with ``seed .. seed + n_envs - 1``, the evaluation env with
         ``EVAL_SEED_OFFSET + seed``; None: 0, or the seed of the run of ``trained_agent``.
     out_root : str or Path
-        Root of the run folders (:func:`~agents.rl.run_folders.new_run_dir`).
+        Root of the run folders (:func:`new_run_dir`).
     config_path : str or Path or None
         Hyperparameter file (default: the run of ``trained_agent``'s own, else
         ``configs/agents/<algo>.yaml``).
@@ -238,7 +218,7 @@ def train(
     )
     run_dir = new_run_dir(out_root, algo, env_id, run.seed)
     kwargs = training_env_kwargs(env_id, run.env_kwargs)
-    settings = _with_env_kwargs(run.settings, run.env_kwargs)
+    settings = replace(run.settings, env_kwargs=dict(run.env_kwargs))
     info = _start_run_files(run, run_dir, settings, kwargs, command, save_freq)
     model, venv, eval_env, callbacks, tb_name = _model_and_envs(
         run, settings, kwargs, run_dir, save_freq
@@ -312,10 +292,7 @@ def _entry(
     config_path: str | Path | None,
     verbose: int,
 ) -> tuple[int, str, dict[str, Any]]:
-    """The run's seed, hyperparameter file and entry (the continued run's, else the file's).
-
-    The algorithm, the model to continue (``parent``) and the seed are checked first.
-    """
+    """The run's seed, hyperparameter file and entry (the continued run's, else the file's)."""
     algo_class(algo)  # an unknown algorithm fails before anything is written
     record = _check_parent(parent, algo, env_id) if parent is not None else None
     if seed is None:
@@ -339,10 +316,7 @@ def _start_run_files(
     command: str | None,
     save_freq: int,
 ) -> dict[str, Any]:
-    """Write the run's ``config.yaml``, the header of its learning curve and its ``run.json``.
-
-    Returns ``run.json``'s content (completed when the run ends).
-    """
+    """Write the run's ``config.yaml``, its learning curve's header and ``run.json`` (returned)."""
     config = {run.env_id: zoo_entry(settings, run.params, run.steps, run.loaded.get("normalize"))}
     text = _config_header(run.source) + yaml.safe_dump(config, sort_keys=False)
     (run_dir / "config.yaml").write_text(text)
@@ -389,7 +363,7 @@ def _model_and_envs(
         tb_name = f"{algo}_{env_id.replace('/', '_')}_{run_dir.name}"
     if run.parent is None:
         venv = normalized_training_env(env_id, seed, settings, kwargs, gamma)
-        pk = _policy_kwargs(params)
+        pk = policy_kwargs(params.get("policy_kwargs"))
         model = make_model(algo, venv, seed, settings, params, pk, tb, verbose)
     else:
         raw = training_vec_env(env_id, seed, settings, kwargs)
@@ -402,10 +376,7 @@ def _model_and_envs(
 
 
 def _learn(run: _Run, model: Any, callbacks: list[Any], tb_name: str) -> tuple[float, bool]:
-    """Train ``model`` for the run's steps (whole rollouts); returns ``(wall time, interrupted)``.
-
-    Ctrl-C ends the training and keeps what was trained, as rl-zoo3 does.
-    """
+    """Train ``model`` for the run's steps (whole rollouts): ``(wall time, interrupted)``."""
     algo, steps, verbose = run.algo, run.steps, run.verbose
     total = training_steps(model, steps)
     if verbose >= 1 and total != steps:
@@ -462,18 +433,6 @@ def _finish(
         print(f"interrupted after {info['timesteps']} steps; saved the model so far")
 
 
-def _policy_kwargs(params: dict[str, Any]) -> dict[str, Any]:
-    from agents.rl.hyperparameters import policy_kwargs
-
-    return policy_kwargs(params.get("policy_kwargs"))
-
-
-def _with_env_kwargs(settings: RunSettings, env_kwargs: dict[str, Any]) -> RunSettings:
-    from dataclasses import replace
-
-    return replace(settings, env_kwargs=dict(env_kwargs))
-
-
 def _tensorboard_dir(value: str | Path | bool | None) -> str | None:
     """``"run"`` (the run's ``tb/``), a folder, or None; tensorboard must be installed."""
     if value is None or value is False or value == "":
@@ -508,3 +467,31 @@ def _config_header(source: str) -> str:
 
 def _write_json(path: Path, info: dict[str, Any]) -> None:
     path.write_text(json.dumps(info, indent=2) + "\n")
+
+
+def run_folder(out_root: str | Path, algo: str, env_id: str) -> Path:
+    """``<out_root>/<algo>/<env>/``: the folder of a run's seeds (``/`` in the id as ``_``)."""
+    return Path(out_root) / algo / env_id.replace("/", "_")
+
+
+def new_run_dir(out_root: str | Path, algo: str, env_id: str, seed: int) -> Path:
+    """A new, empty run folder for ``seed``: never one a run already has.
+
+    ``<seed>/`` for the seed's first run, then one more than the largest ``<seed>_<k>/`` taken.
+    Created here (``mkdir`` without ``exist_ok``), so two runs started at once never share one.
+    """
+    parent = run_folder(out_root, algo, env_id)
+    parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        taken = [0]
+        for p in parent.iterdir():
+            m = _RUN_ID.fullmatch(p.name)
+            if m and int(m.group(1)) == seed:
+                taken.append(int(m.group(2) or 1))
+        k = max(taken) + 1
+        path = parent / (str(seed) if k == 1 else f"{seed}_{k}")
+        try:
+            path.mkdir()
+        except FileExistsError:  # another run took it: look again
+            continue
+        return path

@@ -26,18 +26,13 @@ CURVE_FIELDS = ["timesteps", "mean_reward", "std_reward", "mean_cost", "std_cost
 class _CostMixin:
     """An EvalCallback that also collects each evaluation episode's mean cost (dB per step).
 
-    SB3's EvalCallback passes ``_log_success_callback`` to ``evaluate_policy``, which calls it
-    after every step of every evaluation env with the step's ``info`` (its hook for the success
-    rate); extending that hook reads ``info["cost"]`` without copying the evaluation loop.
-    ``episode_costs`` holds the last evaluation's episodes; ``eval/mean_cost`` is recorded in
-    SB3's logger before EvalCallback dumps its ``eval/`` values.
+    SB3's EvalCallback calls ``_log_success_callback`` (its hook for the success rate) after
+    every evaluation step with the step's ``info``: extending it reads ``info["cost"]`` without
+    copying the evaluation loop. ``episode_costs`` holds the last evaluation's episodes.
 
     With ``replay_seed`` set, the evaluation env is re-seeded with it before every evaluation,
-    so each evaluation plays the same held-out episodes (same target paths and noise; SB3
-    otherwise carries the env's random stream on, and each point of the curve sees new
-    episodes): the differences between points of the learning curve are paired, and its
-    tail's slope is measured without the episodes' spread (docs/rl.md: how wide the trend's
-    interval was without it).
+    so each evaluation plays the same held-out episodes and the points of the learning curve
+    are paired (docs/rl.md).
     """
 
     n_calls: int
@@ -90,10 +85,8 @@ class SaveStatistics(BaseCallback):
     """Saves the training VecNormalize statistics to ``path`` when called.
 
     EvalCallback's ``callback_on_new_best``: ``best_model.vecnormalize.pkl`` is saved right
-    after ``best_model.zip``, with the statistics that evaluation used (EvalCallback copied
-    them from the training env just before). rl-zoo3 has the same callback
-    (``SaveVecNormalizeCallback``), but saves to the one ``vecnormalize.pkl`` that the final
-    model's statistics then overwrite.
+    after ``best_model.zip``, with the statistics that evaluation used (rl-zoo3's
+    ``SaveVecNormalizeCallback`` saves to the ``vecnormalize.pkl`` the final model overwrites).
     """
 
     def __init__(self, path: Path) -> None:
@@ -108,10 +101,9 @@ class SaveStatistics(BaseCallback):
 
 
 class LearningCurve(BaseCallback):
-    """EvalCallback's ``callback_after_eval``: a ``learning_curve.csv`` row and a line.
+    """EvalCallback's ``callback_after_eval``: a ``learning_curve.csv`` row (and, verbose, a line).
 
-    The row (:data:`CURVE_FIELDS`) is appended after every evaluation, so an interrupted run
-    keeps its curve; at ``verbose`` >= 1 the evaluation is printed in one line.
+    Appended after every evaluation, so an interrupted run keeps its curve.
     """
 
     def __init__(self, path: Path, verbose: int = 0) -> None:

@@ -1,11 +1,4 @@
-"""The envs of a training run: the training VecEnv, its VecNormalize, the evaluation env.
-
-The training envs are BOTEnvs in SB3's DummyVecEnv or SubprocVecEnv, or the native vector
-env (:func:`training_vec_env`), in a VecNormalize when the run normalizes
-(:func:`normalized_training_env`); the held-out evaluation env is one BOTEnv wrapped alike
-(:func:`evaluation_env`). :func:`training_env_kwargs` and :func:`check_env_kwargs` give and
-check the scenario overrides of a run before any env is built.
-"""
+"""The envs of a training run: the training VecEnv, its VecNormalize, the evaluation env."""
 
 from __future__ import annotations
 
@@ -39,9 +32,8 @@ def training_env_kwargs(env_id: str, env_kwargs: dict[str, Any] | None) -> dict[
 def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
     """Validate scenario overrides against the scenario file, before any env is built.
 
-    The keys that are BOTEnv's own arguments (its signature: ``field_cache``, ...) are left
-    to BOTEnv; the rest is merged into the scenario and validated (no TL field is computed).
-    Raises ConfigError naming the field.
+    BOTEnv's own arguments (``field_cache``, ...) are left to BOTEnv. Raises ConfigError
+    naming the field.
     """
     import inspect
 
@@ -62,16 +54,11 @@ def check_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> None:
 
 
 def make_bot_env(env_id: str, **kwargs: Any) -> Any:
-    """``gym.make(env_id, **kwargs)`` in any process (importing ``bot_env`` registers the ids).
-
-    A module-level function, so that SB3's SubprocVecEnv can send it to its workers (the
-    env's infeasible-action warnings are off there, as in the training process).
-    """
+    """``gym.make(env_id, **kwargs)`` in a SubprocVecEnv worker (infeasible-action warnings off)."""
     import gymnasium as gym
 
     import bot_env  # noqa: F401
 
-    # the worker's copy of the filter train() sets around learn()
     warnings.filterwarnings("ignore", message=INFEASIBLE_WARNING, category=RuntimeWarning)
     return gym.make(env_id, **kwargs)
 
@@ -79,12 +66,9 @@ def make_bot_env(env_id: str, **kwargs: Any) -> Any:
 def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
     """The training VecEnv: BOTEnvs in SB3's DummyVecEnv or SubprocVecEnv, or the native one.
 
-    ``n_envs`` envs; either way env ``i`` starts from seed ``seed + i`` (SB3's convention)
-    and continues its own generator at later resets. The native one
-    (:class:`~bot_env.envs.vector_env.BOTVectorEnv` through
-    :class:`~agents.rl.vec_adapter.SB3VecEnv`, with SB3's VecMonitor for the episode
-    statistics) steps the episodes as arrays: the same episodes, many times faster.
-    SubprocVecEnv steps each BOTEnv in its own process.
+    Either way env ``i`` starts from seed ``seed + i`` (SB3's convention). The native one
+    (:class:`~agents.rl.vec_adapter.SB3VecEnv` in a VecMonitor) steps the same episodes as
+    arrays, many times faster.
     """
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
@@ -122,11 +106,7 @@ def _vec_normalize(venv: Any, settings: RunSettings, gamma: float) -> Any:
 def normalized_training_env(
     env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float
 ) -> Any:
-    """The training VecEnv of a run (see :func:`training_vec_env`), normalized if asked.
-
-    In ``VecNormalize`` (observations and rewards, discounted with ``gamma``) when
-    ``settings.normalize``.
-    """
+    """:func:`training_vec_env` in a ``VecNormalize`` (discounted with ``gamma``) if asked."""
     venv = training_vec_env(env_id, seed, settings, kwargs)
     return _vec_normalize(venv, settings, gamma) if settings.normalize else venv
 
@@ -134,10 +114,8 @@ def normalized_training_env(
 def evaluation_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
     """The held-out evaluation VecEnv: one BOTEnv, seeded ``EVAL_SEED_OFFSET + seed``.
 
-    Wrapped like the training env, as SB3's normalization sync walks both wrapper chains
-    together: a VecMonitor when training on the native vector env, and a VecNormalize that
-    does not update its statistics nor normalize rewards (EvalCallback copies the training
-    statistics into it before each evaluation).
+    Wrapped like the training env (SB3's normalization sync walks both wrapper chains
+    together), its VecNormalize neither updating nor normalizing rewards.
     """
     import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env

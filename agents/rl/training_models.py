@@ -1,10 +1,4 @@
-"""The model of a training run: a new one, a saved one continued, the steps it trains.
-
-:func:`make_model` builds the SB3 / sb3-contrib model of a run on its training env;
-:func:`continued_model` loads a saved model onto a new training env with its own VecNormalize
-statistics (``bot train -i``); :func:`training_steps` rounds the requested steps up to the
-whole rollouts SB3 trains.
-"""
+"""The model of a training run: a new one, a saved one continued (``-i``), the steps it trains."""
 
 from __future__ import annotations
 
@@ -27,11 +21,7 @@ def make_model(
     tensorboard_log: str | None = None,
     verbose: int = 0,
 ) -> Any:
-    """The SB3 / sb3-contrib model of a run on ``venv`` (``params`` without policy_kwargs).
-
-    ``params`` as the file holds them: ``lin_<x>`` schedules and ``train_freq`` lists are
-    converted (:func:`~agents.rl.hyperparameters.algorithm_arguments`).
-    """
+    """The SB3 / sb3-contrib model of a run on ``venv`` (``params`` as the file holds them)."""
     return algo_class(algo)(
         settings.policy,
         venv,
@@ -61,19 +51,14 @@ def continued_model(
     venv = _with_statistics(path, raw_venv, settings)
     model = _load_onto(algo, path, venv, params, tensorboard_log, verbose)
     if hasattr(model, "learning_starts"):  # off-policy: SB3 saves no replay buffer in the zip
-        # The loaded model's buffer is empty and it is past learning_starts, so it would
-        # update from its first few transitions; warm the buffer up again first, as a new run
-        # does (rl-zoo3 saves and reloads the buffer instead: it is 100k transitions here).
+        # warm the empty buffer up again, as a new run does (rl-zoo3 saves the buffer instead)
         model.learning_starts = int(model.num_timesteps) + int(model.learning_starts)
     model.set_random_seed(seed)
     return model, venv
 
 
 def _with_statistics(path: Path, raw_venv: Any, settings: RunSettings) -> Any:
-    """``raw_venv`` in the saved model's VecNormalize statistics (training), if the run has them.
-
-    The model's statistics must be there when the run normalizes, and absent when it does not.
-    """
+    """``raw_venv`` in the saved model's VecNormalize statistics (training), if the run has them."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.rl.model_loading import statistics_file
@@ -139,10 +124,8 @@ def _load_onto(
 def training_steps(model: Any, requested: int) -> int:
     """The steps a ``learn(requested)`` call trains: whole rollouts, counted from now.
 
-    SB3 stops at the end of the rollout that reaches ``requested`` (PPO, A2C, RecurrentPPO:
-    ``n_steps * n_envs`` steps; DQN: ``train_freq * n_envs`` for a ``train_freq`` in steps), so
-    ``requested`` is rounded up to whole rollouts: what is trained anyway, and the total of a
-    progress bar that then ends at its total. A ``train_freq`` in episodes is left as asked.
+    SB3 stops at the end of the rollout that reaches ``requested`` (``n_steps * n_envs``
+    steps; DQN: ``train_freq * n_envs``; a ``train_freq`` in episodes is left as asked).
     """
     from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
     from stable_baselines3.common.type_aliases import TrainFrequencyUnit

@@ -5,20 +5,16 @@ MaskablePPO on N episodes stepped as arrays, and takes ``VecNormalize`` on top, 
 streams SB3's ``DummyVecEnv`` over N ``BOTEnv`` would give (same seeds, same actions:
 ``tests/agents/rl/test_vec_adapter.py``).
 
-Autoreset. Gymnasium's vector env resets a finished env on the *next* step
-(``AutoresetMode.NEXT_STEP``); SB3 resets it in the *same* step: the step that ends an
-episode returns the new episode's first observation, ``done = True``, and the last
-observation in ``infos[i]["terminal_observation"]``. The adapter converts: after a step in
-which envs finished it resets exactly those envs at once (``reset(options={"reset_mask":
-done})``, no seed: each continues its own generator, as ``DummyVecEnv``'s ``env.reset()``
-does), so the vector env never runs its NEXT_STEP reset and no transition crosses an episode
-boundary: every (obs, action, reward, next obs) the learner sees belongs to one episode.
+Autoreset. Gymnasium's vector env resets a finished env on the *next* step; SB3 resets it in
+the *same* step (the step that ends an episode returns the new episode's first observation,
+the last one in ``infos[i]["terminal_observation"]``). After a step in which envs finished,
+the adapter resets exactly those at once (``reset(options={"reset_mask": done})``, no seed:
+each continues its own generator, as ``DummyVecEnv`` does), so no transition crosses an
+episode boundary.
 
-Infos. ``infos`` is a list of N dicts, as ``DummyVecEnv`` returns: BOTEnv's keys (row i of
-each vectorized key, Python scalars for scalars), ``"TimeLimit.truncated"``, and
-``"terminal_observation"`` where an episode ended. Building N dicts costs about a
-microsecond per key and env; ``info_keys=()`` keeps only the two SB3 keys (what PPO, DQN and
-MaskablePPO read) for the fastest training.
+Infos. A list of N dicts, as ``DummyVecEnv`` returns: BOTEnv's keys (Python scalars for
+scalars), ``"TimeLimit.truncated"`` and ``"terminal_observation"``; ``info_keys=()`` keeps
+only the two SB3 keys, for the fastest training.
 """
 
 from __future__ import annotations
@@ -53,9 +49,8 @@ class SB3VecEnv(VecEnv):
 
     Notes
     -----
-    ``env_method("action_masks")`` returns each env's mask (MaskablePPO's
-    ``get_action_masks``); ``get_attr(name)`` each env's attribute as
-    :meth:`BOTVectorEnv.get_attr` gives it; ``render``/``get_images`` are not supported.
+    ``env_method("action_masks")`` returns each env's mask (MaskablePPO's ``get_action_masks``);
+    ``render``/``get_images`` are not supported.
     """
 
     def __init__(self, venv: BOTVectorEnv, info_keys: Sequence[str] | None = None) -> None:
@@ -91,7 +86,6 @@ class SB3VecEnv(VecEnv):
         dones : np.ndarray of bool, (N,)
             ``terminated | truncated``.
         infos : list of N dict
-            As ``DummyVecEnv``'s (see the module docstring).
         """
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")

@@ -1,21 +1,16 @@
 """rl-zoo3's file formats, read without running code and written so that rl-zoo3 reads them.
 
-rl-zoo3 (``rl_zoo3/exp_manager.py``) keeps Python expressions in its YAML:
-``policy_kwargs: "dict(net_arch=[64, 64], activation_fn=nn.Tanh)"`` and a ``normalize:``
-string are passed to ``eval`` with ``nn`` (``torch.nn``) and ``th`` (``torch``) in scope, and
-``--env-kwargs`` / ``--hyperparams`` ``KEY:VALUE`` pairs are ``eval``-ed too
-(``rl_zoo3/utils.py`` ``StoreDict``). A hyperparameter file should not be able to run code, so
-here :func:`parse_expression` reads those strings with :mod:`ast` and accepts only what such
-files hold (numbers, strings, booleans, None, lists, tuples, ``dict(...)`` and ``{...}``
-mappings, negative numbers, and the classes ``nn.<Module>`` / ``th.nn.<Module>`` /
-``th.optim.<Optimizer>``); :func:`render_expression` writes the same form back, which
-rl-zoo3's ``eval`` turns into the same objects (``tests/agents/rl/test_zoo.py``).
+rl-zoo3 ``eval``-s the Python expressions of its YAML (``policy_kwargs: "dict(net_arch=[64],
+activation_fn=nn.Tanh)"``, a ``normalize:`` string) and of its ``KEY:VALUE`` pairs. A
+hyperparameter file should not be able to run code, so :func:`parse_expression` reads those
+strings with :mod:`ast` and accepts only what such files hold (literals, lists, tuples,
+``dict(...)`` and ``{...}`` mappings, and the classes ``nn.<Module>`` / ``th.nn.<Module>`` /
+``th.optim.<Optimizer>``); :func:`render_expression` writes the same form back.
 
-rl-zoo3 saves its runs as ``<log folder>/<algo>/<env name>_<k>/`` with the final model
-``<env name>.zip``, ``best_model.zip``, checkpoints ``rl_model_<N>_steps.zip`` and, in the
-sub-folder ``<env name>/``, ``vecnormalize.pkl``, ``config.yml`` and ``args.yml`` (dumped
-``OrderedDict`` objects, read by :func:`load_zoo_yaml`). ``<env name>`` is the env id with ``/``
-replaced by ``-`` (huggingface_sb3's ``EnvironmentName``): ``bot_env-Scenario3-v0``.
+rl-zoo3 saves its runs as ``<log folder>/<algo>/<env name>_<k>/`` with ``<env name>.zip``,
+``best_model.zip``, checkpoints and, in the sub-folder ``<env name>/``, ``vecnormalize.pkl``,
+``config.yml`` and ``args.yml`` (dumped ``OrderedDict`` objects, read by
+:func:`load_zoo_yaml`); ``<env name>`` is the env id with ``/`` replaced by ``-``.
 """
 
 from __future__ import annotations
@@ -115,8 +110,6 @@ def _value(node: ast.AST, text: str, field: str) -> Any:
 def parse_expression(text: str, field: str) -> Any:
     """The value of a zoo expression string (``"dict(net_arch=[64], activation_fn=nn.Tanh)"``).
 
-    What rl-zoo3's ``eval`` gives for the forms its files use, without evaluating anything.
-
     Raises
     ------
     ConfigError
@@ -179,10 +172,7 @@ def parse_value(text: str, field: str) -> Any:
 
 
 def parse_pairs(items: list[str] | None, field: str) -> dict[str, Any]:
-    """``["n_steps:128", "gamma:0.98"]`` -> ``{"n_steps": 128, "gamma": 0.98}`` (rl-zoo3's form).
-
-    Split at the first ``:`` as rl-zoo3's ``StoreDict`` does; values by :func:`parse_value`.
-    """
+    """``["n_steps:128", "gamma:0.98"]`` -> ``{"n_steps": 128, "gamma": 0.98}`` (rl-zoo3's form)."""
     out: dict[str, Any] = {}
     for item in items or []:
         key, sep, text = item.partition(":")
@@ -196,10 +186,7 @@ def parse_pairs(items: list[str] | None, field: str) -> dict[str, Any]:
 
 
 class _ZooLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that reads the ``OrderedDict`` objects rl-zoo3 dumps, and nothing else.
-
-    Other ``!!python/...`` tags (tuples in ``args.yml``) become None: never constructed.
-    """
+    """``yaml.SafeLoader`` reading rl-zoo3's ``OrderedDict`` objects; other python tags: None."""
 
 
 def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
@@ -214,10 +201,7 @@ _ZooLoader.add_multi_constructor("tag:yaml.org,2002:python/", lambda loader, suf
 
 
 def load_zoo_yaml(path: Path) -> Any:
-    """A YAML file rl-zoo3 wrote (``config.yml``, ``args.yml``): OrderedDicts as dicts.
-
-    Raises ConfigError naming the file if it cannot be read.
-    """
+    """A YAML file rl-zoo3 wrote (``config.yml``, ``args.yml``); ConfigError if unreadable."""
     try:
         return yaml.load(Path(path).read_text(), Loader=_ZooLoader)  # a SafeLoader subclass
     except (OSError, yaml.YAMLError) as err:
