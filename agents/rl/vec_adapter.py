@@ -151,25 +151,10 @@ class SB3VecEnv(VecEnv):
     # ------------------------------------------------------------------ internals
     def _split(self, info: dict[str, Any], rows: Iterable[int]) -> list[dict[str, Any]]:
         """Per-env info dicts (rows ``rows``) from a vectorized info."""
-        keys = [
-            k
-            for k in info
-            if not k.startswith("_") and (self.info_keys is None or k in self.info_keys)
-        ]
-        rows = list(rows)
-        columns = {k: _column(info[k]) for k in keys}
-        masks = {k: info.get(f"_{k}") for k in keys}
-        out: list[dict[str, Any]] = []
-        for i in rows:
-            item: dict[str, Any] = {}
-            for k in keys:
-                mask = masks[k]
-                if mask is not None and not mask[i]:
-                    continue
-                col = columns[k]
-                item[k] = col(i) if callable(col) else col[i]
-            out.append(item)
-        return out
+        keep = self.info_keys
+        kept = {k: v for k, v in info.items() if k.startswith("_") or keep is None or k in keep}
+        row = _column(kept)  # the masks ``_k`` stay: they say which rows have ``k``
+        return [row(i) for i in rows]
 
 
 def _column(value: Any) -> Any:
