@@ -5,16 +5,11 @@ the carrier's belief, the open-loop problem
 
     min over a_0 .. a_{H-1} of (1/S) sum_s sum_{k=1..H} c(p_k, w^s_k)
 
-(``p_k`` the carrier's position after k moves) is a *deterministic* DP on the carrier lattice:
-the carrier's motion is deterministic and the expectation of a sum is the sum of the
-expectations, so the stage cost of lattice point ``m`` at step k is the sample mean
-``(1/S) sum_s c(m, w^s_k)`` and the DP of :mod:`agents.planning.dp` runs with one "grid point"
-of probability 1. Its value ``V_k(m)`` is the expected cost-to-go of the best plan that ignores
-every future measurement. It serves the ``open_loop`` baseline (plan once, never revise), the
-planner's ``olfc`` mode (re-solved from the latest belief every step, its first move applied:
-Bertsekas, *Dynamic Programming and Optimal Control*, vol. 1, sec. 6.2) and the window
-planner's terminal cost ``C_N(m) = V_N(m)`` (``terminal: open_loop``). With S = 1 and the
-target's mean (or true) path it is the exact DP of CE-MPC (and the oracle).
+(``p_k`` the carrier's position after k moves) is a *deterministic* DP on the carrier lattice
+(why, and its three uses: docs/method.md, "The whole mission"): the DP of
+:mod:`agents.planning.dp` with the sample-mean stage cost ``(1/S) sum_s c(m, w^s_k)`` and one
+"grid point" of probability 1. With S = 1 and the target's mean (or true) path it is the exact
+DP of CE-MPC (and the oracle).
 
 :func:`solve_per_sample` is the other extreme: one deterministic DP per sampled future, whose
 values averaged over the futures are the QMDP-like value of ``terminal: qmdp``.

@@ -4,14 +4,9 @@ Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets; do
 says what each measured):
 
 ``olfc`` (the default) [``mdp``, ``mdp_olfc``]
-    Open-loop feedback over the whole mission: every step, the first move of the best
-    open-loop plan to the mission's end against ``terminal_samples`` futures sampled from the
-    present belief (:mod:`agents.planning.open_loop`); no quantization.
+    Open-loop feedback over the whole mission (:mod:`agents.planning.open_loop`).
 ``improved`` [``mdp_window``; with ``terminal: open_loop``, ``mdp_terminal``]
-    The quantized window DP with (a) the stage costs averaged over each Voronoi cell's samples
-    and (b) online, a one-step lookahead: for each feasible move, the Monte Carlo expected cost
-    of the next step from the present belief plus the quantized cost-to-go ``J_{t+1}`` at the
-    nearest grid point of each sampled next state.
+    The quantized window DP with cell-averaged stage costs and a one-step lookahead online.
 ``paper`` [``mdp_paper``]
     Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
     ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target's state (true in scenarios

@@ -7,15 +7,9 @@ ch. 2): at each decision, for every feasible move ``a``,
 
 where ``w^s`` are S joint target futures sampled from the present belief, ``p_1(a)`` the
 carrier's position after ``a`` and ``p_2(a) .. p_T(a)`` the positions the *base policy* would
-take from there to the mission's end; the move with the least Q is applied. With the base's
-exact cost-to-go rollout is never worse than its base (policy improvement); with S futures,
-up to Monte Carlo error.
-
-Bases (from ``p_1``): ``best_fixed_depth`` (the rule of :class:`~agents.baselines.BestFixedDepth`,
-scored on the same futures), ``ce`` (the certainty-equivalent plan: one DP against the mean
-path from the present position gives it for every ``p_1``), ``open_loop`` (the best open-loop
-plan against futures drawn apart from the scoring ones) and ``rl`` (a learned policy, with
-simulated measurements: :mod:`agents.planning.policy_rollout`).
+take from there to the mission's end; the move with the least Q is applied. The bases
+(docs/method.md, "Rollout"): ``best_fixed_depth``, ``ce``, ``open_loop`` (against futures
+drawn apart from the scoring ones) and ``rl`` (:mod:`agents.planning.policy_rollout`).
 """
 
 from __future__ import annotations

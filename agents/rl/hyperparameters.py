@@ -1,16 +1,11 @@
-"""Hyperparameter files in rl-zoo3's format, and the settings of a training run.
+"""Hyperparameter files in rl-zoo3's format (docs/rl.md), and the settings of a training run.
 
-``configs/agents/<algo>.yaml`` is a file rl-zoo3 reads (``-conf``): one entry per env id, each
-with ``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, the algorithm's arguments, and
-``policy_kwargs`` as rl-zoo3's string ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``.
-Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters``: the env id's
-entry, else the ``default`` entry, with ``yaml.safe_load``; zoo strings are parsed, never
-evaluated (:mod:`agents.rl.zoo`). ``policy_kwargs`` may also be a mapping with
-``activation_fn`` by name (as Optuna's ``best.yaml`` writes it), and a file may set
+Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters``; zoo strings
+are parsed, never evaluated (:mod:`agents.rl.zoo`). ``policy_kwargs`` may also be a mapping
+with ``activation_fn`` by name (as Optuna's ``best.yaml`` writes it), and a file may set
 ``bot train``'s own options ``eval_freq``, ``eval_episodes`` and ``vec``. A run's own
 ``config.yaml`` is such a file (the older format with ``algo``, ``env``, ``hyperparameters``
-at the top is read too). :func:`check_hyperparameters` checks an entry against the
-algorithm's and its policy's constructors before anything is built or trained.
+at the top is read too).
 """
 
 from __future__ import annotations
@@ -187,10 +182,8 @@ def _normalize(value: Any) -> tuple[bool, dict[str, Any]]:
             raise fail("normalize", given, allowed_forms) from None
     if not isinstance(value, dict):
         raise fail("normalize", given, allowed_forms)
-    allowed = [
-        n for n in inspect.signature(VecNormalize.__init__).parameters if n not in ("self", "venv")
-    ]
-    allowed = [n for n in allowed if n not in ("training", "gamma")]  # set by bot train
+    own = ("self", "venv", "training", "gamma")  # training and gamma: set by bot train
+    allowed = [n for n in inspect.signature(VecNormalize.__init__).parameters if n not in own]
     for k in value:
         if k not in allowed:
             raise fail(f"normalize: {k}", value[k], f"a VecNormalize option from {allowed}")
@@ -273,12 +266,8 @@ def policy_kwargs(spec: dict | str | None) -> dict:
         name = out["activation_fn"]
         if name not in ACTIVATIONS:
             raise fail("policy_kwargs.activation_fn", name, f"one of {list(ACTIVATIONS)}")
-        out["activation_fn"] = {
-            "tanh": nn.Tanh,
-            "relu": nn.ReLU,
-            "elu": nn.ELU,
-            "leaky_relu": nn.LeakyReLU,
-        }[name]
+        classes = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}
+        out["activation_fn"] = classes[name]
     return out
 
 

@@ -1,15 +1,8 @@
 """Loading a trained stable-baselines3 model and checking that it fits an env.
 
-Before a model acts it is checked (:func:`load_model`; docs/rl.md, "Loading a model"), each
-failure one line naming the file: its run record
-(:func:`~agents.rl.run_records.model_run_record`) must name the same algorithm and the env's
-scenario (a model without one loads with an :class:`UncheckedModelWarning`); its spaces must be
-the env's, or the env's with the planner features appended, which the agent then computes
-itself (:meth:`agents.rl.policy.RLAgent.model_observation`); and its VecNormalize statistics
-(:func:`statistics_file`) must be beside it unless its run was trained without them or the
-user asks for raw observations. Runs of ``bot train``, ``models/`` with its manifest and
-rl-zoo3's logs all load; a model and its statistics are loaded once per process and file
-version.
+What :func:`load_model` checks is in docs/rl.md ("Loading a model"); each failure is one line
+naming the file, and a model without a run record loads with an :class:`UncheckedModelWarning`.
+A model and its statistics are loaded once per process and file version.
 
 **Loading a model runs code** (its files are pickles): load only models you trust.
 """

@@ -1,18 +1,9 @@
 """``bot train``: one training run of an RL baseline into a new run folder.
 
-``bot train --algo ppo --env bot_env/Scenario1-v0 -n 100000 --seed 0`` writes a new folder
-``runs/<algo>/<env>/<seed>[_<k>]/`` (:func:`new_run_dir`: never reused) with the
-files docs/rl.md lists: ``model.zip`` and ``vecnormalize.pkl``; ``best_model.zip`` with the
-statistics it was evaluated with (:class:`~agents.rl.training_callbacks.SaveStatistics`);
-checkpoints every ``--save-freq`` steps; ``config.yaml`` (the run's hyperparameters as an
-rl-zoo3 entry); ``run.json`` (written when the run starts, completed when it ends);
-``learning_curve.csv`` (:data:`~agents.rl.training_callbacks.CURVE_FIELDS`), SB3's
-``evaluations.npz`` and ``tb/``.
-
-Training goes through SB3's own machinery (``EvalCallback``, ``CheckpointCallback``, its
-progress bar and logger), extended only to read each evaluation step's cost
-(:mod:`~agents.rl.training_callbacks`); the envs are in :mod:`~agents.rl.training_envs`, the
-model in :mod:`~agents.rl.training_models`. Torch runs with one thread: on 2 cores the default
+``runs/<algo>/<env>/<seed>[_<k>]/`` (:func:`new_run_dir`: never reused) holds the files
+docs/rl.md lists; ``run.json`` is written when the run starts and completed when it ends.
+Training goes through SB3's own machinery, extended only to read each evaluation step's cost
+(:mod:`~agents.rl.training_callbacks`). Torch runs with one thread: on 2 cores the default
 of 2 threads made small-network PPO several times slower.
 """
 
