@@ -115,7 +115,22 @@ class CertaintyEquivalentMPC(Agent):
         return self.nearest_feasible(plan[0], info)
 
 
-class BestOpenLoop(Agent):
+class _CommittedPlan(Agent):
+    """Follows the plan :meth:`reset` makes at the episode's first decision (then the zero move)."""
+
+    def __init__(self, env: gym.Env | Mission, seed: int = 0) -> None:
+        super().__init__(env, seed)
+        self._plan: list[int] = []
+        self._k = 0
+
+    @override
+    def act(self, observation: np.ndarray, info: Info) -> int:
+        a = self._plan[self._k] if self._k < len(self._plan) else -1
+        self._k += 1
+        return self.nearest_feasible(a, info)
+
+
+class BestOpenLoop(_CommittedPlan):
     """The best open-loop plan, committed at the first decision and never revised.
 
     The move sequence that minimises the mean total cost of ``n_samples`` target trajectories
@@ -130,8 +145,6 @@ class BestOpenLoop(Agent):
     ) -> None:
         super().__init__(env, seed)
         self.n_samples = as_int(n_samples, "open_loop.n_samples", ge=1)
-        self._plan: list[int] = []
-        self._k = 0
         self.forecasts: list[float] = []
 
     @override
@@ -149,14 +162,8 @@ class BestOpenLoop(Agent):
         self.forecasts = [sol.expected_cost / steps]
         self.replan_times.append(time.perf_counter() - t0)
 
-    @override
-    def act(self, observation: np.ndarray, info: Info) -> int:
-        a = self._plan[self._k] if self._k < len(self._plan) else -1
-        self._k += 1
-        return self.nearest_feasible(a, info)
 
-
-class ClairvoyantOracle(Agent):
+class ClairvoyantOracle(_CommittedPlan):
     """PRIVILEGED: the exact DP given the episode's true future target path.
 
     It reads ``env.privileged().target_trajectories()``: not a causal policy, its cost is a
@@ -170,8 +177,6 @@ class ClairvoyantOracle(Agent):
     def __init__(self, env: gym.Env, seed: int = 0) -> None:
         super().__init__(env, seed)
         self._env = unwrap(env)
-        self._plan: list[int] = []
-        self._k = 0
 
     @override
     def reset(self, observation: np.ndarray, info: Info) -> None:
@@ -182,9 +187,3 @@ class ClairvoyantOracle(Agent):
         path = future.reshape(future.shape[0], -1)
         self._plan = deterministic_plan(self.mission, info["carrier_position"], t, path, horizon)
         self._k = 0
-
-    @override
-    def act(self, observation: np.ndarray, info: Info) -> int:
-        a = self._plan[self._k] if self._k < len(self._plan) else -1
-        self._k += 1
-        return self.nearest_feasible(a, info)

@@ -48,7 +48,6 @@ class AgentEntry:
 
     build: Callable[..., Agent]
     options: tuple[str, ...] = ()
-    summary: str = ""
 
 
 def _planner(env: gym.Env, seed: int, **options: Any) -> Agent:
@@ -62,25 +61,15 @@ def _rollout(env: gym.Env, seed: int, **options: Any) -> Agent:
 
 
 AGENTS: dict[str, AgentEntry] = {
-    "no_control": AgentEntry(NoControl, (), "the nominal course (zero move)"),
-    "random": AgentEntry(RandomFeasible, (), "a random feasible move"),
-    "greedy": AgentEntry(Greedy, ("n_samples",), "least expected next-step cost"),
-    "best_fixed_depth": AgentEntry(
-        BestFixedDepth, ("n_samples",), "the mission's best depth, held"
-    ),
-    "ce_mpc": AgentEntry(
-        CertaintyEquivalentMPC, ("max_horizon",), "certainty-equivalent MPC (exact DP)"
-    ),
-    "open_loop": AgentEntry(
-        BestOpenLoop, ("n_samples",), "the best open-loop plan, committed once (no feedback)"
-    ),
-    "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
-    "rollout": AgentEntry(
-        _rollout,
-        ("base", "n_samples", "model", "margin"),
-        "one-step lookahead over a base policy's cost-to-go (base rl: model ALGO:PATH)",
-    ),
-    ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
+    "no_control": AgentEntry(NoControl),
+    "random": AgentEntry(RandomFeasible),
+    "greedy": AgentEntry(Greedy, ("n_samples",)),
+    "best_fixed_depth": AgentEntry(BestFixedDepth, ("n_samples",)),
+    "ce_mpc": AgentEntry(CertaintyEquivalentMPC, ("max_horizon",)),
+    "open_loop": AgentEntry(BestOpenLoop, ("n_samples",)),
+    "mdp": AgentEntry(_planner, PLANNER_OPTIONS),
+    "rollout": AgentEntry(_rollout, ("base", "n_samples", "model", "margin")),
+    ORACLE_AGENT: AgentEntry(ClairvoyantOracle),  # privileged: knows the true future
 }
 #: named option sets: a preset is written like an agent name
 PRESETS: dict[str, dict[str, Any]] = {

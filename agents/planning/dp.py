@@ -12,13 +12,9 @@ with the quantized transition matrices ``P^t`` of shape ``(M_t, M_{t+1})``::
     J_t(l, i) = opt_{a feasible} sum_j P^t_ij [c_{t+1}(l + a, j) + J_{t+1}(l + a, j)]
     a*_t(l, i) = argopt of the same
 
-Lattice boxes
--------------
-The points the carrier can reach at time ``t`` from the start are the *index box*
-``n in [-t L1, t L1] x [-t L2, t L2] x [-t L3, t L3]`` (shape ``B_t = (2tL1+1, 2tL2+1, 2tL3+1)``),
-with ``n`` relative to the start. Box ``t + 1`` is larger by ``L_j`` on each side, so ``n + a``
-for ``n`` in box ``t`` is always inside box ``t + 1``. Arrays over a box are indexed by
-``n + t L`` (C order, see :func:`box_offsets`).
+The points the carrier can reach at time ``t`` are the *index box* ``|n_j| <= t L_j`` (shape
+``B_t``, :func:`box_shape`), ``n`` relative to the start, so ``n + a`` for ``n`` in box ``t``
+is always inside box ``t + 1``. Arrays over a box are indexed by ``n + t L`` (C order).
 
 Conventions
 -----------

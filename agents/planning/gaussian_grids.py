@@ -2,17 +2,9 @@
 
 The grids of ``QuantizerConfig(method="gaussian")``: each time's law of the planner's target
 chain is Gaussian, so its quantizer can be built from the law instead of from the ``NR``
-simulated trajectories (no sampling noise, no over-fitting; for an isotropic law, no
-optimisation at all).
-
-* :func:`standard_normal_grid`: an optimised ``M``-point grid of ``N(0, I_d)``: exact for
-  ``d = 1`` (:mod:`agents.planning.normal_1d`); for ``d >= 2`` learnt once per machine with
-  :data:`STANDARD_EFFORT`, seeded by ``(d, M)``, and cached in memory and on disk.
-* :func:`gaussian_centers`: a grid for ``N(mu, Sigma)`` in the Euclidean metric, which is
-  invariant under rotations only: in the eigenbasis ``Sigma = U diag(lam) U^T`` an isotropic
-  law (all ``lam`` within ``isotropy_tol``) gets the mapped standard grid
-  ``mu + U_r sqrt(lam) g``, an anisotropic one :func:`learn_gaussian_grid` on fresh draws of
-  ``N(0, diag(lam))`` (the mapped grid is far from optimal there: docs/benchmarks.md).
+simulated trajectories (no sampling noise, no over-fitting). :func:`standard_normal_grid` is
+cached per ``(d, M)``; :func:`gaussian_centers` maps it for an isotropic law and learns an
+anisotropic one on fresh draws (the mapped grid is far from optimal there: docs/benchmarks.md).
 
 Distortion here is ``E |X - q(X)|^2`` (summed over coordinates, not per coordinate).
 """

@@ -11,6 +11,7 @@ from its motion model, sampled from the carrier's belief (the step's ``info``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -100,15 +101,21 @@ def sample_trajectories(
     np.ndarray, shape (n, H + 1, 4 K)
         Targets concatenated in order, each as (x, vx, y, vy).
     """
-    k_targets = mission.n_targets
-    out = np.empty((n, horizon + 1, 4 * k_targets))
+    out = np.empty((n, horizon + 1, 4 * mission.n_targets))
     for k, model in enumerate(mission.target_models):
-        vals, vecs = np.linalg.eigh(0.5 * (cov[k] + cov[k].T))
-        root = vecs * np.sqrt(np.clip(vals, 0.0, None))
-        w0 = mean[k] + rng.standard_normal((n, 4)) @ root.T
-        eps = rng.standard_normal((horizon, n, 2))
-        out[:, :, 4 * k : 4 * k + 4] = model.simulate(w0, eps).transpose(1, 0, 2)
+        out[:, :, 4 * k : 4 * k + 4] = simulate_paths(model, mean[k], cov[k], n, horizon, rng)
     return out
+
+
+def simulate_paths(
+    model: Any, mean: np.ndarray, cov: np.ndarray, n: int, steps: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``n`` paths (n, steps + 1, 4) of a target's motion ``model`` from ``N(mean, cov)``."""
+    vals, vecs = np.linalg.eigh(0.5 * (cov + cov.T))
+    root = vecs * np.sqrt(np.clip(vals, 0.0, None))
+    w0 = mean + rng.standard_normal((n, 4)) @ root.T
+    eps = rng.standard_normal((steps, n, 2))
+    return model.simulate(w0, eps).transpose(1, 0, 2)
 
 
 def target_positions(joint_states: np.ndarray, n_targets: int) -> np.ndarray:

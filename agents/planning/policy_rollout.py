@@ -18,6 +18,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from agents.planning.lattice_mdp import simulate_paths
 from agents.rl.algorithms import ALGOS
 from bot_env.mission import Mission
 from bot_env.sim import BranchState, Simulator
@@ -65,11 +66,7 @@ def sample_futures(
             else:  # no track yet: the prior law, carried to the present
                 tgt = sc.targets[k]
                 m, c = model.moments(np.asarray(tgt.initial_mean), np.asarray(tgt.initial_cov), t0)
-        vals, vecs = np.linalg.eigh(0.5 * (c + c.T))
-        root = vecs * np.sqrt(np.clip(vals, 0.0, None))
-        w0 = m + rng.standard_normal((n, 4)) @ root.T
-        eps = rng.standard_normal((steps, n, 2))
-        out[:, :, k, :] = model.simulate(w0, eps).transpose(1, 0, 2)
+        out[:, :, k, :] = simulate_paths(model, m, c, n, steps, rng)
     return out
 
 

@@ -10,25 +10,13 @@ finite chain:
 * the cell weights ``p_t(i) = P(w_t in C_i)``;
 * the transition matrices ``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``,
 
-all estimated from ``NR`` simulated trajectories. The grids are learnt by extended CLVQ
-(competitive learning vector quantization): for every sample ``w_t``, the nearest grid point
-``y`` moves toward it, ``y <- y - gamma_n (y - w_t)`` with ``gamma_n = A / (A + n)``; a few
-Lloyd (k-means) passes then refine them. Weights and transitions are counted over the same
-trajectories.
-
-``QuantizerConfig(method="clvq")`` (the default, above) learns the grids on the ``NR``
-trajectories themselves, so its grids are limited by them (its in-sample distortion is
-biased low); ``method="gaussian"`` (:mod:`agents.planning.gaussian_grids`) quantizes the
-Gaussian with the samples' mean and covariance instead, and still counts weights and
-transitions on the trajectories. ``benchmarks/quantization.py`` measures both
-(docs/benchmarks.md).
-
-Position (m) and velocity (m/s) are not commensurate, so time ``t`` is quantized as
-``samples[:, t] * scales[t]`` with the Euclidean distance (a zero scale removes a coordinate
-from the metric at that ``t``): :func:`time_to_go_scales` is the planner's metric,
-:func:`whitened_scales` another. The settings are in :mod:`~agents.planning.quantizer_config`,
-the result in :mod:`~agents.planning.quantized_chain`, the numba kernels in
-:mod:`~agents.planning.vq_kernels`.
+all estimated from ``NR`` simulated trajectories: grids by extended CLVQ,
+``y <- y - gamma_n (y - w_t)`` with ``gamma_n = A / (A + n)`` for the nearest grid point ``y``,
+then a few Lloyd passes; weights and transitions counted over the same trajectories.
+``method="gaussian"`` (:mod:`agents.planning.gaussian_grids`) quantizes the Gaussian with the
+samples' mean and covariance instead (docs/benchmarks.md compares both). Time ``t`` is
+quantized as ``samples[:, t] * scales[t]`` with the Euclidean distance (a zero scale removes a
+coordinate from the metric at that ``t``); docs/method.md says why :func:`time_to_go_scales`.
 """
 
 from __future__ import annotations

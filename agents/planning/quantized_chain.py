@@ -152,32 +152,7 @@ class QuantizedChain:
         empty row puts probability 1 on the point of grid ``t1`` nearest to
         ``F^(t1 - t0) grids[t0][i]``.
         """
-        t0, t1 = self._check_t(t0), self._check_t(t1)
-        if t1 < t0:
-            raise ValueError(f"transition_between needs t0 <= t1, got t0={t0}, t1={t1}")
-        return self._count_transitions(t0, t1)
-
-    def chained_transition(self, t0: int, t1: int) -> np.ndarray:
-        """Product ``P^{t0} P^{t0+1} ... P^{t1-1}`` of the one-step matrices, shape (M, M)."""
-        t0, t1 = self._check_t(t0), self._check_t(t1)
-        if t1 < t0:
-            raise ValueError(f"chained_transition needs t0 <= t1, got t0={t0}, t1={t1}")
-        out = np.eye(self.weights.shape[1])
-        for t in range(t0, t1):
-            out = out @ self.transitions[t]
-        return out
-
-    def _check_t(self, t: int) -> int:
-        if (
-            isinstance(t, bool)
-            or not isinstance(t, (int, np.integer))
-            or not 0 <= t <= self.n_steps
-        ):
-            raise ValueError(f"t must be an integer in [0, {self.n_steps}], got {t!r}")
-        return int(t)
-
-    def _count_transitions(self, t0: int, t1: int) -> np.ndarray:
-        """Row-normalised counts of (cell at t0, cell at t1) pairs; empty rows as documented."""
+        t0, t1 = self._check_span(t0, t1, "transition_between")
         m = self.weights.shape[1]
         i, j = self.cell_of_sample[:, t0], self.cell_of_sample[:, t1]
         counts = (
@@ -192,3 +167,26 @@ class QuantizedChain:
                 start = start @ np.linalg.matrix_power(self.transition_matrix, t1 - t0).T
             out[empty, self.nearest(t1, start)] = 1.0
         return out
+
+    def chained_transition(self, t0: int, t1: int) -> np.ndarray:
+        """Product ``P^{t0} P^{t0+1} ... P^{t1-1}`` of the one-step matrices, shape (M, M)."""
+        t0, t1 = self._check_span(t0, t1, "chained_transition")
+        out = np.eye(self.weights.shape[1])
+        for t in range(t0, t1):
+            out = out @ self.transitions[t]
+        return out
+
+    def _check_t(self, t: int) -> int:
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, (int, np.integer))
+            or not 0 <= t <= self.n_steps
+        ):
+            raise ValueError(f"t must be an integer in [0, {self.n_steps}], got {t!r}")
+        return int(t)
+
+    def _check_span(self, t0: int, t1: int, name: str) -> tuple[int, int]:
+        t0, t1 = self._check_t(t0), self._check_t(t1)
+        if t1 < t0:
+            raise ValueError(f"{name} needs t0 <= t1, got t0={t0}, t1={t1}")
+        return t0, t1

@@ -95,20 +95,17 @@ def training_vec_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict
     return venv
 
 
-def _vec_normalize(venv: Any, settings: RunSettings, gamma: float) -> Any:
-    """``venv`` in a training VecNormalize (SB3's defaults updated by the entry's options)."""
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    options = {"norm_obs": True, "norm_reward": True, **settings.normalize_kwargs}
-    return VecNormalize(venv, gamma=gamma, **options)
-
-
 def normalized_training_env(
     env_id: str, seed: int, settings: RunSettings, kwargs: dict, gamma: float
 ) -> Any:
-    """:func:`training_vec_env` in a ``VecNormalize`` (discounted with ``gamma``) if asked."""
+    """:func:`training_vec_env`, in a training ``VecNormalize`` if ``settings.normalize``."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
     venv = training_vec_env(env_id, seed, settings, kwargs)
-    return _vec_normalize(venv, settings, gamma) if settings.normalize else venv
+    if not settings.normalize:
+        return venv
+    options = {"norm_obs": True, "norm_reward": True, **settings.normalize_kwargs}
+    return VecNormalize(venv, gamma=gamma, **options)
 
 
 def evaluation_env(env_id: str, seed: int, settings: RunSettings, kwargs: dict) -> Any:
