@@ -84,11 +84,6 @@ def decision_views(env: Any) -> list[DecisionView]:
     raise fail("env", type(env).__name__, ENV_KINDS.replace(", or a bot_env Mission", ""))
 
 
-def view_source(env_or_mission: Any) -> Any:
-    """The env an agent built from ``env_or_mission`` reads its views from (None: a mission)."""
-    return None if isinstance(env_or_mission, Mission) else env_or_mission
-
-
 def belief(info: Info) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The carrier's belief from a decision view: mean (K, 4), covariance (K, 4, 4), known (K,).
 
@@ -123,7 +118,7 @@ class Agent:
 
     def __init__(self, env: Any, seed: int = 0) -> None:
         self.mission = as_mission(env)
-        self._views_from = view_source(env)
+        self._views_from = None if isinstance(env, Mission) else env  # where predict reads views
         self.seed = int(seed)
         # The agent's stream is derived from, not equal to, the episode seed: the env seeds
         # its own generator with the same integer, and equal streams would correlate the

@@ -79,12 +79,6 @@ class BestFixedDepth(Agent):
         return int(candidates[np.argmin(np.abs(z_next - self.target_depth))])
 
 
-def default_horizon(mission: Mission, depth_only: int = 40, three_d: int = 10) -> int:
-    """A replanning horizon that stays cheap: the 3-D lattice box grows as k^3."""
-    hw = mission.lattice.half_width
-    return depth_only if hw[0] == 0 and hw[1] == 0 else three_d
-
-
 class CertaintyEquivalentMPC(Agent):
     """Certainty-equivalent MPC: replan every step with the target on its mean path.
 
@@ -98,10 +92,10 @@ class CertaintyEquivalentMPC(Agent):
         self, env: gym.Env | Mission, seed: int = 0, max_horizon: int | None = None
     ) -> None:
         super().__init__(env, seed)
+        hw = self.mission.lattice.half_width
+        cheap = 40 if hw[0] == 0 and hw[1] == 0 else 10  # the 3-D lattice box grows as k^3
         self.max_horizon = (
-            default_horizon(self.mission)
-            if max_horizon is None
-            else as_int(max_horizon, "ce_mpc.max_horizon", ge=1)
+            cheap if max_horizon is None else as_int(max_horizon, "ce_mpc.max_horizon", ge=1)
         )
 
     @override

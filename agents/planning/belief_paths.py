@@ -13,13 +13,7 @@ from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
 from agents.planning.open_loop import solve_open_loop
 from bot_env.mission import Mission
 
-__all__ = [
-    "best_fixed_depth",
-    "deterministic_plan",
-    "expected_next_costs",
-    "mean_path",
-    "next_positions",
-]
+__all__ = ["best_fixed_depth", "deterministic_plan", "expected_next_costs", "mean_path"]
 
 
 def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
@@ -50,12 +44,6 @@ def deterministic_plan(
     return solve_open_loop(mission, position, t0, path[None, : horizon + 1]).plan()
 
 
-def next_positions(mission: Mission, info: Info, actions: np.ndarray) -> np.ndarray:
-    """Carrier positions (m, (A, 3)) after each of ``actions`` from the present step."""
-    d = mission.nominal_displacement(info["time_index"])
-    return info["carrier_position"] + d + mission.lattice.offsets[actions]
-
-
 def expected_next_costs(
     mission: Mission, info: Info, actions: np.ndarray, n_samples: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -70,7 +58,9 @@ def expected_next_costs(
     """
     mean, cov, _ = belief(info)
     nxt = sample_trajectories(mission, mean, cov, 1, n_samples, rng)[:, 1]
-    return cost_matrix(mission, next_positions(mission, info, actions), nxt).mean(axis=1), nxt
+    d = mission.nominal_displacement(info["time_index"])
+    positions = info["carrier_position"] + d + mission.lattice.offsets[actions]  # (A, 3), m
+    return cost_matrix(mission, positions, nxt).mean(axis=1), nxt
 
 
 def best_fixed_depth(

@@ -37,13 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = [
-    "DPSolution",
-    "action_shifts",
-    "box_offsets",
-    "box_shape",
-    "solve_lattice_dp",
-]
+__all__ = ["DPSolution", "action_shifts", "box_offsets", "box_shape", "solve_lattice_dp"]
 
 _OPTS = ("min", "max")
 
@@ -108,11 +102,6 @@ def _expect(values: np.ndarray, p_transposed: np.ndarray, worst: float) -> np.nd
     hit = (bad.astype(float) @ (p_transposed > 0).astype(float)) > 0
     out[hit] = worst
     return out
-
-
-def _improves(q: np.ndarray, best: np.ndarray, opt: str) -> np.ndarray:
-    """Strict improvement mask (strict so ties keep the smaller action index)."""
-    return q < best if opt == "min" else q > best
 
 
 @dataclass
@@ -312,15 +301,14 @@ def _backup(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``J_t(n, i) = opt_a E[n + a, i]`` and its smallest optimal action (-1: none feasible).
 
-    ``e_next`` (``B_{t+1} + (M_t,)``): the expected ``c_{t+1} + J_{t+1}`` given ``i``, already
-    ``worst`` at infeasible points; both results have shape ``B_t + (M_t,)``.
+    ``e_next`` (``B_{t+1} + (M_t,)``) is already ``worst`` at infeasible points.
     """
     b = box_shape(t, hw)
     best = np.full((*b, e_next.shape[-1]), _worst(opt))
     policy = np.full(best.shape, -1, dtype=np.int32)
     for k, (s1, s2, s3) in enumerate(action_shifts(hw) + np.asarray(hw)):
         q = e_next[s1 : s1 + b[0], s2 : s2 + b[1], s3 : s3 + b[2]]
-        better = _improves(q, best, opt)
+        better = q < best if opt == "min" else q > best  # strict: ties keep the smaller index
         np.copyto(best, q, where=better)
         policy[better] = k
     return best, policy
@@ -357,10 +345,6 @@ def solve_lattice_dp(
         Minimize or maximize the expected total cost.
     terminal_cost : np.ndarray, optional
         ``C_N``, shape ``B_N + (M_N,)``; default zeros.
-
-    Returns
-    -------
-    DPSolution
 
     Raises
     ------

@@ -151,10 +151,6 @@ def learn_gaussian_grid(
 _memory: dict[tuple[int, int], np.ndarray] = {}
 
 
-def _cache_path(d: int, m: int) -> Path:
-    return cache_dir() / "quantization" / f"normal_d{d}_m{m}_v{GRID_VERSION}.npy"
-
-
 @dataclass(frozen=True)
 class StandardEffort:
     """How the cached standard grids of ``N(0, I_d)``, ``d >= 2``, are learnt.
@@ -201,16 +197,11 @@ def _compute_standard(d: int, m: int, effort: StandardEffort | None = None) -> n
     best, best_d = None, np.inf
     for _ in range(max(effort.restarts, 1)):
         grid = learn_gaussian_grid(np.ones(d), m, explore, rng)
-        dist = _distortion(grid, valid)
+        idx = np.empty(valid.shape[0], dtype=np.int64)
+        dist = float(assign(valid, np.ascontiguousarray(grid.T), idx).mean())  # distortion
         if dist < best_d:
             best, best_d = grid, dist
     return learn_gaussian_grid(np.ones(d), m, polish, rng, start=best)
-
-
-def _distortion(grid: np.ndarray, x: np.ndarray) -> float:
-    """Mean squared distance of the rows of ``x`` (n, d) to the nearest point of ``grid``."""
-    idx = np.empty(x.shape[0], dtype=np.int64)
-    return float(assign(x, np.ascontiguousarray(grid.T), idx).mean())
 
 
 def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarray:
@@ -246,7 +237,7 @@ def standard_normal_grid(d: int, m: int, *, disk_cache: bool = True) -> np.ndarr
     if key in _memory:
         return _memory[key]
     grid = None
-    path = _cache_path(d, m)
+    path = cache_dir() / "quantization" / f"normal_d{d}_m{m}_v{GRID_VERSION}.npy"
     if disk_cache and d > 1 and path.is_file():
         try:
             loaded = np.load(path, allow_pickle=False)

@@ -162,11 +162,7 @@ def _newton_direction(
 def _halved_step(
     x: np.ndarray, step: np.ndarray, norm: float
 ) -> tuple[np.ndarray, _Residual, float] | None:
-    """The first halved step that keeps the points increasing and lowers ``max |F|``.
-
-    Tries ``x + step``, ``x + step / 2``, ... (to ``1e-6``): the points, their residual and its
-    norm (below ``norm``), or None.
-    """
+    """The first of ``x + step``, ``x + step / 2``, ... (to 1e-6) ordered and below ``norm``."""
     t = 1.0
     while t >= 1e-6:
         trial = x + t * step

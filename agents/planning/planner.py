@@ -12,12 +12,9 @@ says what each measured):
     ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target's state (true in scenarios
     1-2, the TMA mean in 3-4).
 
-Each (re)plan of the quantized modes simulates ``n_runs`` trajectories of the joint target
-chain over the window from the carrier's belief, quantizes them (Algorithm 1,
-:mod:`agents.planning.quantization`, in the time-to-go metric), builds the stage costs on the
-window's carrier lattice (:mod:`agents.planning.lattice_mdp`) and solves the backward DP
-(Algorithm 2, :mod:`agents.planning.dp`). The planner's only target input is the belief of
-the step's decision view, never the true target state where the env gives a TMA estimate.
+Each (re)plan of the quantized modes runs the pieces of docs/method.md's table over the window.
+The planner's only target input is the belief of the step's decision view, never the true
+target state where the env gives a TMA estimate.
 """
 
 from __future__ import annotations
@@ -334,10 +331,8 @@ class QuantizedMDPPlanner(Agent):
     def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
         """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved).
 
-        Only feasible lattice points are evaluated (the others are left at 0). The improved
-        mode's average over (up to ``cell_samples`` of) each cell's samples is summed by a
-        fused numba kernel (:meth:`World.pair_cost_group_sums`; equal to the plain computation,
-        tested), the cost at the grid point only computed for cells without samples.
+        Only feasible lattice points are evaluated (the others are left at 0); a cell without
+        samples gets the cost at its grid point.
         """
         mission = self.mission
         feasible = window.feasible[k].reshape(-1)

@@ -1,11 +1,7 @@
 """A learned policy's cost-to-go on sampled futures: the ``rl`` base of rollout.
 
-A learned policy decides from observations that depend on what the carrier hears, so its
-cost-to-go needs the measurements simulated: for every candidate first move ``a`` and sampled
-future ``s`` one branch of a :class:`~bot_env.sim.core.Simulator` starts from the carrier's
-present state (:class:`BranchState`), applies ``a``, then lets the policy choose every later
-move from the branch's own observations (its onboard UKF updated on simulated measurements).
-The A x S branches step in lockstep; futures and noise are common to all moves. Recurrent
+One branch of a :class:`~bot_env.sim.core.Simulator` per candidate first move and sampled
+future, stepped in lockstep (docs/method.md, "Rollout over a learned policy"). Recurrent
 policies are refused: a branch does not have the real episode's hidden state.
 """
 

@@ -66,10 +66,6 @@ def quantize_chain(
         Seed of the initial draws (and of the fresh draws of ``method="gaussian"``); same
         inputs and seed give identical results.
 
-    Returns
-    -------
-    QuantizedChain
-
     Notes
     -----
     Initialisation: grid 0 is ``M`` distinct samples of ``t = 0`` drawn at random (if fewer
@@ -118,7 +114,10 @@ def _learn_grids(
             idx, d2 = _cells(x, c)
         else:
             warm = None if t == 0 or f is None else grids[t - 1] @ f.T * scales[t]
-            c = _clvq_centers(x, _initial_centers(x, m, rng, warm), config)
+            start = (
+                _distinct_draw(x, m, rng) if warm is None else _propagated_start(warm, x, m, rng)
+            )
+            c = _clvq_centers(x, start, config)
             idx, d2 = _cells(x, c)
             grid = _cell_means(x_all[:, t], idx, c, scales[t])
         centers[t] = c
@@ -126,13 +125,6 @@ def _learn_grids(
         distortion[t] = d2.mean()
         grids.append(grid)
     return grids, centers, cells, distortion
-
-
-def _initial_centers(
-    x: np.ndarray, m: int, rng: np.random.Generator, warm: np.ndarray | None
-) -> np.ndarray:
-    """CLVQ's start (M, d, scaled): random distinct samples, or the warm start ``warm``."""
-    return _distinct_draw(x, m, rng) if warm is None else _propagated_start(warm, x, m, rng)
 
 
 def _clvq_centers(x: np.ndarray, start: np.ndarray, config: QuantizerConfig) -> np.ndarray:

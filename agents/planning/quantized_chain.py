@@ -27,15 +27,12 @@ class QuantizedChain:
     ----------
     grids : list of np.ndarray
         ``N + 1`` arrays of shape (M, d), original units (m, m/s): the mean of the training
-        samples in each cell (an empty cell: the centre unscaled where ``scales[t] > 0``, the
-        mean of all samples at ``t`` elsewhere).
+        samples in each cell.
     weights : np.ndarray, shape (N + 1, M)
         Cell probabilities ``P(w_t in C_i)`` (training-sample frequencies); rows sum to 1.
     transitions : list of np.ndarray
         ``N`` arrays (M, M): ``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``, counted over
-        consecutive times; rows sum to 1. The row of an empty cell ``i`` puts probability 1 on
-        the point of grid ``t + 1`` nearest to ``F grids[t][i]`` (``F`` the transition matrix
-        if one was given, else the identity).
+        consecutive times (:meth:`transition_between`); rows sum to 1.
     distortion : np.ndarray, shape (N + 1,)
         Mean squared distance of a training sample to its centre, in the scaled metric (with
         ``method="clvq"``, in-sample: below the distortion on fresh draws).
@@ -52,9 +49,8 @@ class QuantizedChain:
 
     Notes
     -----
-    With a known initial state (all samples equal at ``t = 0``) the ``M`` points of grid 0
-    coincide; nearest-point ties go to the lowest index, so cell 0 gets all the mass and the
-    other cells are empty (weight 0, transition rows as above). No NaN appears.
+    With a known initial state the ``M`` points of grid 0 coincide and cell 0 (nearest-point
+    ties go to the lowest index) gets all the mass; no NaN appears.
     """
 
     grids: list[np.ndarray]

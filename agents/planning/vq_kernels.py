@@ -13,13 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = [
-    "assign",
-    "clvq_pass",
-    "lloyd_pass",
-    "lloyd_passes",
-    "lloyd_step",
-]
+__all__ = ["assign", "clvq_pass", "lloyd_pass", "lloyd_passes", "lloyd_step"]
 
 
 @numba.njit(cache=True)

@@ -271,13 +271,6 @@ def policy_kwargs(spec: dict | str | None) -> dict:
     return out
 
 
-def zoo_policy_kwargs(spec: dict | str | None) -> str:
-    """``policy_kwargs`` as rl-zoo3's string (``"dict(net_arch=[64], activation_fn=nn.Tanh)"``)."""
-    from agents.rl.zoo import render_expression
-
-    return render_expression(policy_kwargs(spec), "policy_kwargs")
-
-
 def _schedule_start(value: Any) -> float | None:
     """The start of a ``lin_<x>`` schedule string; None for anything that is not a string."""
     if not isinstance(value, str):
@@ -490,7 +483,11 @@ def zoo_entry(
         entry["env_kwargs"] = settings.env_kwargs
     entry.update({k: _plain(v) for k, v in params.items() if k != "policy_kwargs"})
     if params.get("policy_kwargs"):
-        entry["policy_kwargs"] = zoo_policy_kwargs(params["policy_kwargs"])
+        from agents.rl.zoo import render_expression
+
+        entry["policy_kwargs"] = render_expression(
+            policy_kwargs(params["policy_kwargs"]), "policy_kwargs"
+        )
     return entry
 
 

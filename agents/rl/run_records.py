@@ -181,11 +181,7 @@ def _mapping_or_none(value: Any) -> dict[str, Any] | None:
 
 
 def _bot_train_record(run_json: Path) -> RunRecord:
-    """The record of a ``bot train`` run folder: ``run.json`` and the run's ``config.yaml``.
-
-    ``n_envs`` and ``normalize`` from ``run.json``, else ``config.yaml``, else the
-    hyperparameter file.
-    """
+    """A ``bot train`` run's record: ``run.json``, else ``config.yaml``, else the entry's file."""
     info, config = _read_run_files(run_json)
     if not isinstance(info, dict) or not all(k in info for k in ("algo", "env", "seed")):
         raise fail(f"model: run record {run_json}", info, "a mapping with algo, env and seed")

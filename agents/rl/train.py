@@ -339,11 +339,7 @@ def _start_run_files(
 def _model_and_envs(
     run: _Run, settings: RunSettings, kwargs: dict[str, Any], run_dir: Path, save_freq: int
 ) -> tuple[Any, Any, Any, list[Any], str]:
-    """The run's model on its training env, the evaluation env and the callbacks.
-
-    Returns ``(model, venv, eval_env, callbacks, tb_name)``: a new model, or the continued
-    one with its own statistics; ``tb_name`` is the TensorBoard run name SB3 logs under.
-    """
+    """The run's model (new, or continued), its envs, callbacks and TensorBoard run name."""
     algo, env_id, seed, params, verbose = run.algo, run.env_id, run.seed, run.params, run.verbose
     gamma = float(params.get("gamma", 0.99))
     tb_dir = run.tb_dir
@@ -460,18 +456,13 @@ def _write_json(path: Path, info: dict[str, Any]) -> None:
     path.write_text(json.dumps(info, indent=2) + "\n")
 
 
-def run_folder(out_root: str | Path, algo: str, env_id: str) -> Path:
-    """``<out_root>/<algo>/<env>/``: the folder of a run's seeds (``/`` in the id as ``_``)."""
-    return Path(out_root) / algo / env_id.replace("/", "_")
-
-
 def new_run_dir(out_root: str | Path, algo: str, env_id: str, seed: int) -> Path:
     """A new, empty run folder for ``seed``: never one a run already has.
 
     ``<seed>/`` for the seed's first run, then one more than the largest ``<seed>_<k>/`` taken.
     Created here (``mkdir`` without ``exist_ok``), so two runs started at once never share one.
     """
-    parent = run_folder(out_root, algo, env_id)
+    parent = Path(out_root) / algo / env_id.replace("/", "_")  # the folder of a run's seeds
     parent.mkdir(parents=True, exist_ok=True)
     while True:
         taken = [0]

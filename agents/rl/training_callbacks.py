@@ -76,11 +76,6 @@ def _maskable_cost_eval_callback() -> type:
     return type("MaskableCostEvalCallback", (_CostMixin, MaskableEvalCallback), {})
 
 
-def eval_callback_class(algo: str) -> type:
-    """:class:`CostEvalCallback`, or its twin on sb3-contrib's MaskableEvalCallback."""
-    return _maskable_cost_eval_callback() if algo == "maskable_ppo" else CostEvalCallback
-
-
 class SaveStatistics(BaseCallback):
     """Saves the training VecNormalize statistics to ``path`` when called.
 
@@ -155,7 +150,8 @@ def training_callbacks(
     out: list[Any] = []
     if settings.eval_freq > 0:
         best_stats = SaveStatistics(run_dir / "best_model.vecnormalize.pkl")
-        evaluation = eval_callback_class(algo)(
+        cls = _maskable_cost_eval_callback() if algo == "maskable_ppo" else CostEvalCallback
+        evaluation = cls(
             eval_env,
             callback_on_new_best=best_stats if settings.normalize else None,
             callback_after_eval=LearningCurve(run_dir / "learning_curve.csv", verbose),

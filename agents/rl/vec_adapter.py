@@ -1,20 +1,14 @@
 """A :class:`~bot_env.envs.vector_env.BOTVectorEnv` as a stable-baselines3 ``VecEnv``.
 
-``SB3VecEnv(BOTVectorEnv("scenario1", num_envs=64))`` trains PPO, DQN or sb3-contrib's
-MaskablePPO on N episodes stepped as arrays, and takes ``VecNormalize`` on top, with the
-streams SB3's ``DummyVecEnv`` over N ``BOTEnv`` would give (same seeds, same actions:
-``tests/agents/rl/test_vec_adapter.py``).
+``SB3VecEnv(BOTVectorEnv("scenario1", num_envs=64))`` gives the streams SB3's ``DummyVecEnv``
+over N ``BOTEnv`` would give (same seeds, same actions: ``tests/agents/rl/test_vec_adapter.py``),
+infos included (a list of N dicts, Python scalars for scalars).
 
 Autoreset. Gymnasium's vector env resets a finished env on the *next* step; SB3 resets it in
-the *same* step (the step that ends an episode returns the new episode's first observation,
-the last one in ``infos[i]["terminal_observation"]``). After a step in which envs finished,
-the adapter resets exactly those at once (``reset(options={"reset_mask": done})``, no seed:
-each continues its own generator, as ``DummyVecEnv`` does), so no transition crosses an
-episode boundary.
-
-Infos. A list of N dicts, as ``DummyVecEnv`` returns: BOTEnv's keys (Python scalars for
-scalars), ``"TimeLimit.truncated"`` and ``"terminal_observation"``; ``info_keys=()`` keeps
-only the two SB3 keys, for the fastest training.
+the *same* step (the last observation in ``infos[i]["terminal_observation"]``). After a step
+in which envs finished, the adapter resets exactly those at once
+(``reset(options={"reset_mask": done})``, no seed: each continues its own generator, as
+``DummyVecEnv`` does), so no transition crosses an episode boundary.
 """
 
 from __future__ import annotations

@@ -1,11 +1,9 @@
 """rl-zoo3's file formats, read without running code and written so that rl-zoo3 reads them.
 
-rl-zoo3 ``eval``-s the Python expressions of its YAML (``policy_kwargs: "dict(net_arch=[64],
-activation_fn=nn.Tanh)"``, a ``normalize:`` string) and of its ``KEY:VALUE`` pairs. A
+rl-zoo3 ``eval``-s the Python expressions of its YAML and of its ``KEY:VALUE`` pairs. A
 hyperparameter file should not be able to run code, so :func:`parse_expression` reads those
 strings with :mod:`ast` and accepts only what such files hold (literals, lists, tuples,
-``dict(...)`` and ``{...}`` mappings, and the classes ``nn.<Module>`` / ``th.nn.<Module>`` /
-``th.optim.<Optimizer>``); :func:`render_expression` writes the same form back.
+mappings, and the classes ``nn.<Module>`` / ``th.optim.<Optimizer>``).
 
 rl-zoo3 saves its runs as ``<log folder>/<algo>/<env name>_<k>/`` with ``<env name>.zip``,
 ``best_model.zip``, checkpoints and, in the sub-folder ``<env name>/``, ``vecnormalize.pkl``,
