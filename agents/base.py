@@ -4,9 +4,7 @@ An agent is built from the :class:`~bot_env.mission.Mission` (the scenario's sta
 decides from ``act(observation, info)``, ``info`` the step's *decision view*
 (:func:`bot_env.envs.decision_view.decision_view`: nothing computed from the truth); only
 ``privileged`` agents (the oracle) keep the env, for ``env.privileged()``. ``predict`` is
-stable-baselines3's policy signature: an agent bound to the env it acts in reads each
-decision's view from it (:func:`decision_views`) and decides from the view's raw observation,
-so a normalizing wrapper changes nothing (docs/method.md, "the agent-env seam").
+stable-baselines3's policy signature, reading the bound env's views (docs/method.md).
 """
 
 from __future__ import annotations
@@ -163,11 +161,8 @@ class Agent:
         """
         name = as_mission(env).scenario.name
         if name != self.mission.scenario.name:
-            raise fail(
-                "env",
-                f"an env of scenario {name!r}",
-                f"an env of the agent's scenario {self.mission.scenario.name!r}",
-            )
+            allowed = f"an env of the agent's scenario {self.mission.scenario.name!r}"
+            raise fail("env", f"an env of scenario {name!r}", allowed)
         self._views_from = env
         return self
 
@@ -182,11 +177,8 @@ class Agent:
             )
         views = decision_views(self._views_from)
         if len(views) != 1:
-            raise fail(
-                "predict",
-                f"an agent bound to {len(views)} envs",
-                "one env per agent: PerEnvAgents(agents, env) runs one agent per env",
-            )
+            allowed = "one env per agent: PerEnvAgents(agents, env) runs one agent per env"
+            raise fail("predict", f"an agent bound to {len(views)} envs", allowed)
         return views[0]
 
     def predict(
@@ -213,11 +205,8 @@ class Agent:
         """:meth:`predict`'s observation (one, or a batch of one); True ``episode_start``: new."""
         obs = np.asarray(observation)
         if obs.ndim == 2 and obs.shape[0] != 1:
-            raise fail(
-                "observation",
-                f"a batch of {obs.shape[0]}",
-                "one observation per call (PerEnvAgents runs one agent per env)",
-            )
+            allowed = "one observation per call (PerEnvAgents runs one agent per env)"
+            raise fail("observation", f"a batch of {obs.shape[0]}", allowed)
         if episode_start is not None and bool(np.any(episode_start)):
             self._episode_started = False
         return obs

@@ -138,11 +138,8 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
         path = d.pop("path", None)
         normalize = d.pop("normalize", True)
         if not isinstance(path, str) or not path or d:
-            raise fail(
-                f"{field_name}.{name}",
-                dict(spec),
-                "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'normalize', 'label')",
-            )
+            expected = "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'normalize', 'label')"
+            raise fail(f"{field_name}.{name}", dict(spec), expected)
         if not isinstance(normalize, bool):
             raise fail(f"{field_name}.{name}.normalize", normalize, "true or false")
         options = {} if normalize else {"normalize": False}
@@ -153,11 +150,8 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
     allowed = AGENTS[name].options
     unknown = sorted(set(d) - set(allowed))
     if unknown:
-        raise fail(
-            f"{field_name}.{name}",
-            unknown,
-            f"options from {list(allowed)}" if allowed else "no options",
-        )
+        expected = f"options from {list(allowed)}" if allowed else "no options"
+        raise fail(f"{field_name}.{name}", unknown, expected)
     if label is None:
         label = name + ("(" + ",".join(f"{k}={d[k]}" for k in sorted(d)) + ")" if d else "")
     if not isinstance(label, str) or not label:

@@ -72,13 +72,11 @@ class PlannerConfig:
         Monte Carlo draws of the next target state for the one-step lookahead.
     replan_every : int or None
         Steps between replans. None: when the window is used up (the paper), except in
-        improved mode: every step with an estimated state (``TMA_REPLAN_EVERY``), every 5
-        with a known one (``KNOWN_STATE_REPLAN_EVERY``), as measured best.
+        improved mode (``TMA_REPLAN_EVERY``, ``KNOWN_STATE_REPLAN_EVERY``: docs/method.md).
     terminal : str
         The window DP's terminal cost ``C_N`` (improved mode): ``"none"`` (zero, the paper),
-        ``"open_loop"`` (the expected cost-to-go of the best open-loop plan from the window's
-        end to the mission's end) or ``"qmdp"`` (each sampled future's clairvoyant
-        cost-to-go, averaged over the futures in each grid cell: optimistic).
+        ``"open_loop"`` (the open-loop value, docs/method.md) or ``"qmdp"`` (each sampled
+        future's clairvoyant cost-to-go, averaged over the futures in each grid cell).
     terminal_samples : int
         Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     info_weight : float
@@ -262,12 +260,7 @@ class QuantizedMDPPlanner(Agent):
         i0 = int(chain.nearest(0, mean.reshape(-1)))
         steps = horizon if terminal is None else int(info["steps_remaining"])
         forecast = solution.value(0, (0, 0, 0), i0) / steps
-        timings = {
-            "quantize": t1 - t0,
-            "costs": t_costs - t1,
-            "terminal": t2 - t_costs,
-            "dp": t3 - t2,
-        }
+        timings = dict(quantize=t1 - t0, costs=t_costs - t1, terminal=t2 - t_costs, dp=t3 - t2)
         self.plan = Plan(window, chain, solution, forecast, timings)
         self.forecasts.append(forecast)
         self._k = 0

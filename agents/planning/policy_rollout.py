@@ -33,11 +33,9 @@ def sample_futures(
     """Target futures (n, R + 1, K, 4) from the present belief, for simulated measurements.
 
     With TMA, each target's initial state is drawn from its UKF posterior (5-D: x, vx, y, vy,
-    f0) *conditioned on f0 = the scenario's tonal frequency* (the one the simulated sonar
-    hears): the posterior correlates f0 with the velocity through the Doppler shift, and the
-    marginal velocity with the scenario's f0 would give Doppler shifts the filter finds
-    implausible. A target without a track yet: its prior law carried to the present. Without
-    TMA, the belief (the known state). Each path then follows the target's motion model.
+    f0) *conditioned on f0 = the scenario's tonal frequency* (why: docs/method.md); a target
+    without a track yet, from its prior law carried to the present. Without TMA, the belief
+    (the known state). Each path then follows the target's motion model.
 
     Parameters
     ----------

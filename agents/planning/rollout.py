@@ -143,11 +143,8 @@ class RolloutPlanner(Agent):
         self.branches: PolicyBranches | None = None
         if self.base == "rl":
             if model is None:
-                raise fail(
-                    "rollout.model",
-                    None,
-                    f"'ALGO:PATH' of a trained model (ALGO in {list(ROLLOUT_ALGOS)}) with base rl",
-                )
+                allowed = f"'ALGO:PATH' of a trained model (ALGO in {list(ROLLOUT_ALGOS)})"
+                raise fail("rollout.model", None, f"{allowed} with base rl")
             parse_model_spec(model, "rollout.model")
             self.branches = PolicyBranches(self.mission, LearnedPolicy(self.mission, model))
         elif model is not None:

@@ -2,11 +2,9 @@
 
 * :mod:`~agents.rl.algorithms` - the algorithm names and their SB3 classes;
 * :mod:`~agents.rl.hyperparameters` - hyperparameter files in rl-zoo3's format, run settings;
-* :mod:`~agents.rl.zoo` - rl-zoo3's strings, ``KEY:VALUE`` pairs and run folders, parsed
-  without running code;
-* :mod:`~agents.rl.train` - ``bot train``: one training run into a new run folder, from the
-  pieces of :mod:`~agents.rl.training_envs`, :mod:`~agents.rl.training_models` and
-  :mod:`~agents.rl.training_callbacks`;
+* :mod:`~agents.rl.zoo` - rl-zoo3's strings and run folders, parsed without running code;
+* :mod:`~agents.rl.train` - ``bot train``, from the pieces of ``training_envs``,
+  ``training_models`` and ``training_callbacks``;
 * :mod:`~agents.rl.vec_adapter` - the native vector env as an SB3 ``VecEnv``;
 * :mod:`~agents.rl.policy` - a trained model as an agent (``ALGO:PATH``), checked and loaded by
   :mod:`~agents.rl.model_loading` from its run record (:mod:`~agents.rl.run_records`).

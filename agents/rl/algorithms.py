@@ -55,9 +55,8 @@ def algo_class(algo: str) -> Any:
         return {"ppo": sb3.PPO, "dqn": sb3.DQN, "a2c": sb3.A2C}[algo]
     import sb3_contrib
 
-    return {"maskable_ppo": sb3_contrib.MaskablePPO, "recurrent_ppo": sb3_contrib.RecurrentPPO}[
-        algo
-    ]
+    contrib = {"maskable_ppo": sb3_contrib.MaskablePPO, "recurrent_ppo": sb3_contrib.RecurrentPPO}
+    return contrib[algo]
 
 
 def library_versions() -> dict[str, str]:

@@ -146,12 +146,11 @@ def _load_normalizer(
             f"({_one_line(err)}); allowed: {allowed}"
         ) from None
     mean: Any = getattr(getattr(normalizer, "obs_rms", None), "mean", None)
-    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != tuple(
-        model.observation_space.shape
-    ):
+    shape = model.observation_space.shape
+    if not isinstance(normalizer, VecNormalize) or np.shape(mean) != tuple(shape):
         raise ConfigError(
             f"model: its VecNormalize statistics {stats_str} do not fit the model (observation "
-            f"shape {model.observation_space.shape}); allowed: {allowed}"
+            f"shape {shape}); allowed: {allowed}"
         )
     normalizer.training = False
     return normalizer
@@ -161,10 +160,8 @@ def _describe(space: gym.Space, other: gym.Space) -> str:
     """A short name of ``space`` (Box shape and dtype; bounds only when they tell it apart)."""
     if isinstance(space, gym.spaces.Box):
         text = f"Box{space.shape} {space.dtype}"
-        if isinstance(other, gym.spaces.Box) and (space.shape, space.dtype) == (
-            other.shape,
-            other.dtype,
-        ):
+        box = isinstance(other, gym.spaces.Box)
+        if box and space.shape == other.shape and space.dtype == other.dtype:
             text += f" with bounds [{np.min(space.low):g}, {np.max(space.high):g}] (other bounds)"
         return text
     return str(space)
@@ -231,19 +228,10 @@ def _agent_features(
 
 @dataclass(frozen=True)
 class LoadedModel:
-    """A checked model.
+    """A checked SB3 model, its VecNormalize statistics (None: raw observations), its run record.
 
-    Attributes
-    ----------
-    model : Any
-        The SB3 model.
-    normalizer : VecNormalize or None
-        Its statistics (None: raw observations).
-    record : RunRecord or None
-        Its run record.
-    features : str or None
-        The observation features the agent computes itself and appends to the env's
-        observation; None: the env's observation is the model's.
+    ``features``: the observation features the agent computes itself and appends to the env's
+    observation; None: the env's observation is the model's.
     """
 
     model: Any

@@ -63,9 +63,7 @@ class RLAgent(Agent):
     observation_features : str or None
         The features the agent appends to the env's observation (None: none).
     features : PlannerFeatures or None
-        For a planner-features model acting in an env of the default observation, what
-        computes those features from the mission and the decision view
-        (:meth:`model_observation`); None when the env's observation is the model's.
+        What computes the :attr:`observation_features` the agent appends (None: none).
     """
 
     def __init__(
@@ -139,22 +137,18 @@ class RLAgent(Agent):
             if action_masks is not None:
                 info["action_mask"] = np.asarray(action_masks, dtype=bool).reshape(-1)
             elif "action_mask" not in info:
-                raise fail(
-                    "predict",
-                    "a MaskablePPO agent with no env and no action_masks",
-                    "action_masks=..., or an agent bound to its env (make_agent(spec, env))",
-                )
+                given = "a MaskablePPO agent with no env and no action_masks"
+                allowed = "action_masks=..., or an agent bound to its env (make_agent(spec, env))"
+                raise fail("predict", given, allowed)
         action = self.decide(row, info)
         return (np.array([action]), state) if batched else (action, state)
 
     def model_observation(self, observation: np.ndarray, info: Info) -> np.ndarray:
         """The observation the model was trained on, for the env's ``observation``.
 
-        For a planner-features model (:attr:`features`) acting on a default observation
-        (float32 (obs_dim,)): with the planner features of the decision view appended (float32
-        (obs_dim + n_actions,)), computed, cast and clipped as ``BOTEnv`` does, so equal bit
-        for bit to ``gym.make(env_id, observation_features="planner")``'s. Any other
-        observation is already the model's.
+        A default observation (float32 (obs_dim,)) for a planner-features model gets the
+        features appended (float32 (obs_dim + n_actions,)) as ``BOTEnv`` computes, casts and
+        clips them, bit for bit; any other observation is already the model's.
         """
         obs = np.asarray(observation)
         if self.features is None or obs.size == self._model_dim:

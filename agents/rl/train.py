@@ -245,11 +245,8 @@ def _resolve(
     check_hyperparameters(algo, settings, params, source, overrides=cli.keys())
     steps = timesteps if timesteps is not None else settings.n_timesteps
     if steps is None:
-        raise fail(
-            "n-timesteps",
-            None,
-            f"-n/--n-timesteps N, or n_timesteps in the entry of {env_id} in {source}",
-        )
+        allowed = f"-n/--n-timesteps N, or n_timesteps in the entry of {env_id} in {source}"
+        raise fail("n-timesteps", None, allowed)
     steps = as_int(steps, "n-timesteps", ge=1)
     user_env_kwargs = {**settings.env_kwargs, **(env_kwargs or {})}
     check_env_kwargs(env_id, user_env_kwargs)

@@ -30,9 +30,8 @@ class _CostMixin:
     every evaluation step with the step's ``info``: extending it reads ``info["cost"]`` without
     copying the evaluation loop. ``episode_costs`` holds the last evaluation's episodes.
 
-    With ``replay_seed`` set, the evaluation env is re-seeded with it before every evaluation,
-    so each evaluation plays the same held-out episodes and the points of the learning curve
-    are paired (docs/rl.md).
+    With ``replay_seed`` set, every evaluation re-seeds the evaluation env with it and plays the
+    same held-out episodes: the points of the learning curve are paired (docs/rl.md).
     """
 
     n_calls: int

@@ -65,11 +65,8 @@ def _with_statistics(path: Path, raw_venv: Any, settings: RunSettings) -> Any:
 
     stats = statistics_file(path)
     if stats is not None and not settings.normalize:
-        raise fail(
-            "normalize",
-            False,
-            f"true: {path} was trained on normalized observations ({stats.name})",
-        )
+        allowed = f"true: {path} was trained on normalized observations ({stats.name})"
+        raise fail("normalize", False, allowed)
     if settings.normalize and stats is None:
         raise ConfigError(
             f"trained-agent: {path} has no VecNormalize statistics beside it; allowed: a model "

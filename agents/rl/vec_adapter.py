@@ -40,11 +40,6 @@ class SB3VecEnv(VecEnv):
         BOTEnv info keys to copy into each env's info dict: None (default) all of them, as
         ``DummyVecEnv`` over BOTEnvs gives; ``()`` none (only ``TimeLimit.truncated`` and
         ``terminal_observation``).
-
-    Notes
-    -----
-    ``env_method("action_masks")`` returns each env's mask (MaskablePPO's ``get_action_masks``);
-    ``render``/``get_images`` are not supported.
     """
 
     def __init__(self, venv: BOTVectorEnv, info_keys: Sequence[str] | None = None) -> None:
