@@ -10,11 +10,9 @@ An *agent spec* is one of
   ``{"name": "ppo", "path": PATH}``), and ``label`` names its rows in tables (default: the name
   and the options, ``mdp(horizon=10,mode=paper)``). Experiment YAML takes the same mappings.
 
-An RL model is checked when it is built (:mod:`agents.rl.policy`): its run record's scenario
-and its spaces must be the env's, and its VecNormalize statistics must be beside it. The option
-``"normalize": false`` (``{"name": "ppo", "path": PATH, "normalize": false}``, what
-``bot eval --no-normalize`` gives) evaluates it on raw observations instead, without its
-statistics; its default label is then ``ppo:PATH(normalize=False)``.
+An RL model is checked when it is built (:mod:`agents.rl.model_loading`); the option
+``"normalize": false`` (``bot eval --no-normalize``) evaluates it on raw observations, with the
+default label ``ppo:PATH(normalize=False)``.
 
 Unknown names and options are errors that name the field and list what is allowed.
 """
@@ -50,7 +48,6 @@ class AgentEntry:
 
     build: Callable[..., Agent]
     options: tuple[str, ...] = ()
-    summary: str = ""
 
 
 def _planner(env: gym.Env, seed: int, **options: Any) -> Agent:
@@ -64,25 +61,15 @@ def _rollout(env: gym.Env, seed: int, **options: Any) -> Agent:
 
 
 AGENTS: dict[str, AgentEntry] = {
-    "no_control": AgentEntry(NoControl, (), "the nominal course (zero move)"),
-    "random": AgentEntry(RandomFeasible, (), "a random feasible move"),
-    "greedy": AgentEntry(Greedy, ("n_samples",), "least expected next-step cost"),
-    "best_fixed_depth": AgentEntry(
-        BestFixedDepth, ("n_samples",), "the mission's best depth, held"
-    ),
-    "ce_mpc": AgentEntry(
-        CertaintyEquivalentMPC, ("max_horizon",), "certainty-equivalent MPC (exact DP)"
-    ),
-    "open_loop": AgentEntry(
-        BestOpenLoop, ("n_samples",), "the best open-loop plan, committed once (no feedback)"
-    ),
-    "mdp": AgentEntry(_planner, PLANNER_OPTIONS, "the quantized-MDP planner (paper, improved)"),
-    "rollout": AgentEntry(
-        _rollout,
-        ("base", "n_samples", "model", "margin"),
-        "one-step lookahead over a base policy's cost-to-go (base rl: model ALGO:PATH)",
-    ),
-    ORACLE_AGENT: AgentEntry(ClairvoyantOracle, (), "PRIVILEGED: knows the true future"),
+    "no_control": AgentEntry(NoControl),
+    "random": AgentEntry(RandomFeasible),
+    "greedy": AgentEntry(Greedy, ("n_samples",)),
+    "best_fixed_depth": AgentEntry(BestFixedDepth, ("n_samples",)),
+    "ce_mpc": AgentEntry(CertaintyEquivalentMPC, ("max_horizon",)),
+    "open_loop": AgentEntry(BestOpenLoop, ("n_samples",)),
+    "mdp": AgentEntry(_planner, PLANNER_OPTIONS),
+    "rollout": AgentEntry(_rollout, ("base", "n_samples", "model", "margin")),
+    ORACLE_AGENT: AgentEntry(ClairvoyantOracle),  # privileged: knows the true future
 }
 #: named option sets: a preset is written like an agent name
 PRESETS: dict[str, dict[str, Any]] = {
@@ -151,11 +138,8 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
         path = d.pop("path", None)
         normalize = d.pop("normalize", True)
         if not isinstance(path, str) or not path or d:
-            raise fail(
-                f"{field_name}.{name}",
-                dict(spec),
-                "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'normalize', 'label')",
-            )
+            expected = "{'name': ALGO, 'path': MODEL_ZIP} (and optionally 'normalize', 'label')"
+            raise fail(f"{field_name}.{name}", dict(spec), expected)
         if not isinstance(normalize, bool):
             raise fail(f"{field_name}.{name}.normalize", normalize, "true or false")
         options = {} if normalize else {"normalize": False}
@@ -166,11 +150,8 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
     allowed = AGENTS[name].options
     unknown = sorted(set(d) - set(allowed))
     if unknown:
-        raise fail(
-            f"{field_name}.{name}",
-            unknown,
-            f"options from {list(allowed)}" if allowed else "no options",
-        )
+        expected = f"options from {list(allowed)}" if allowed else "no options"
+        raise fail(f"{field_name}.{name}", unknown, expected)
     if label is None:
         label = name + ("(" + ",".join(f"{k}={d[k]}" for k in sorted(d)) + ")" if d else "")
     if not isinstance(label, str) or not label:
@@ -193,8 +174,7 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
     Returns
     -------
     Agent
-        With ``agent.name`` set to the spec's label (for ``ALGO:PATH``, that string: two
-        models are never merged into one row because their paths end alike).
+        With ``agent.name`` set to the spec's label (for ``ALGO:PATH``, that string).
     """
     parsed = parse_agent_spec(spec)
     if parsed.is_rl:

@@ -1,9 +1,7 @@
 """What the present belief says about the next steps: mean paths, next positions, next costs.
 
-Helpers shared by the planner (:mod:`agents.planning.planner`: the improved mode's one-step
-lookahead), rollout (:mod:`agents.planning.rollout`: the certainty-equivalent base policy) and
-the classical baselines (:mod:`agents.baselines`: greedy, CE-MPC, the oracle). They read the
-step's decision view (``info``) and the mission's model only, never the true target state.
+Helpers shared by the planner, rollout and the classical baselines (:mod:`agents.baselines`);
+they read the step's decision view and the mission's model only, never the true target state.
 """
 
 from __future__ import annotations
@@ -15,7 +13,7 @@ from agents.planning.lattice_mdp import cost_matrix, sample_trajectories
 from agents.planning.open_loop import solve_open_loop
 from bot_env.mission import Mission
 
-__all__ = ["deterministic_plan", "expected_next_costs", "mean_path", "next_positions"]
+__all__ = ["best_fixed_depth", "deterministic_plan", "expected_next_costs", "mean_path"]
 
 
 def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
@@ -29,7 +27,7 @@ def mean_path(mission: Mission, mean: np.ndarray, steps: int) -> np.ndarray:
 def deterministic_plan(
     mission: Mission, position: np.ndarray, t0: int, path: np.ndarray, horizon: int
 ) -> list[int]:
-    """The exact DP's action sequence for a known target path (the carrier lattice is exact).
+    """The exact DP's action sequence (-1 where no move is feasible) for a known target path.
 
     Parameters
     ----------
@@ -42,19 +40,8 @@ def deterministic_plan(
         Joint target states at window steps 0..horizon.
     horizon : int
         Steps H.
-
-    Returns
-    -------
-    list of int
-        The optimal action index of each step (-1 where no move is feasible).
     """
     return solve_open_loop(mission, position, t0, path[None, : horizon + 1]).plan()
-
-
-def next_positions(mission: Mission, info: Info, actions: np.ndarray) -> np.ndarray:
-    """Carrier positions (m, (A, 3)) after each of ``actions`` from the present step."""
-    d = mission.nominal_displacement(info["time_index"])
-    return info["carrier_position"] + d + mission.lattice.offsets[actions]
 
 
 def expected_next_costs(
@@ -71,4 +58,28 @@ def expected_next_costs(
     """
     mean, cov, _ = belief(info)
     nxt = sample_trajectories(mission, mean, cov, 1, n_samples, rng)[:, 1]
-    return cost_matrix(mission, next_positions(mission, info, actions), nxt).mean(axis=1), nxt
+    d = mission.nominal_displacement(info["time_index"])
+    positions = info["carrier_position"] + d + mission.lattice.offsets[actions]  # (A, 3), m
+    return cost_matrix(mission, positions, nxt).mean(axis=1), nxt
+
+
+def best_fixed_depth(
+    mission: Mission, z0: float, track: np.ndarray, futures: np.ndarray
+) -> float | None:
+    """The depth (m) with the least mean cost along ``track`` against ``futures``.
+
+    The candidates are the lattice depths from ``z0`` within the depth limits; the carrier
+    holds each along ``track`` (T, 3, its depth replaced), scored against the joint target
+    states ``futures`` (S, T, 4 K) of the same steps. None if no depth is allowed.
+    """
+    lim = mission.limits
+    depths = z0 + (mission.lattice.step[2] or 25.0) * np.arange(-200, 201)
+    depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
+    if not depths.size:
+        return None
+    scores = np.zeros(depths.size)
+    for k in range(track.shape[0]):
+        pos = np.repeat(track[k][None, :], depths.size, axis=0)
+        pos[:, 2] = depths
+        scores += cost_matrix(mission, pos, futures[:, k]).mean(axis=1)
+    return float(depths[np.argmin(scores)])

@@ -12,13 +12,9 @@ with the quantized transition matrices ``P^t`` of shape ``(M_t, M_{t+1})``::
     J_t(l, i) = opt_{a feasible} sum_j P^t_ij [c_{t+1}(l + a, j) + J_{t+1}(l + a, j)]
     a*_t(l, i) = argopt of the same
 
-Lattice boxes
--------------
-The points the carrier can reach at time ``t`` from the start are the *index box*
-``n in [-t L1, t L1] x [-t L2, t L2] x [-t L3, t L3]`` (shape ``B_t = (2tL1+1, 2tL2+1, 2tL3+1)``),
-with ``n`` relative to the start. Box ``t + 1`` is larger by ``L_j`` on each side, so ``n + a``
-for ``n`` in box ``t`` is always inside box ``t + 1``. Arrays over a box are indexed by
-``n + t L`` (C order, see :func:`box_offsets`).
+The points the carrier can reach at time ``t`` are the *index box* ``|n_j| <= t L_j`` (shape
+``B_t``, :func:`box_shape`), ``n`` relative to the start, so ``n + a`` for ``n`` in box ``t``
+is always inside box ``t + 1``. Arrays over a box are indexed by ``n + t L`` (C order).
 
 Conventions
 -----------
@@ -41,13 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = [
-    "DPSolution",
-    "action_shifts",
-    "box_offsets",
-    "box_shape",
-    "solve_lattice_dp",
-]
+__all__ = ["DPSolution", "action_shifts", "box_offsets", "box_shape", "solve_lattice_dp"]
 
 _OPTS = ("min", "max")
 
@@ -56,7 +46,6 @@ _OPTS = ("min", "max")
 
 
 def _check_half_width(half_width: Sequence[int]) -> tuple[int, int, int]:
-    """Validate ``half_width`` as three non-negative integers."""
     try:
         hw = tuple(int(h) for h in half_width)
     except (TypeError, ValueError):
@@ -69,18 +58,9 @@ def _check_half_width(half_width: Sequence[int]) -> tuple[int, int, int]:
 
 
 def box_shape(t: int, half_width: Sequence[int]) -> tuple[int, int, int]:
-    """Shape ``B_t = (2 t L1 + 1, 2 t L2 + 1, 2 t L3 + 1)`` of the lattice box at time ``t``.
+    """Shape ``B_t = (2 t L1 + 1, 2 t L2 + 1, 2 t L3 + 1)`` of the lattice box at time ``t >= 0``.
 
-    Parameters
-    ----------
-    t : int
-        Time step (>= 0).
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    tuple of 3 int
+    ``half_width`` is the control ranges ``(L1, L2, L3)``.
     """
     if t < 0:
         raise ValueError(f"t must be >= 0, got {t}")
@@ -89,22 +69,11 @@ def box_shape(t: int, half_width: Sequence[int]) -> tuple[int, int, int]:
 
 
 def box_offsets(t: int, half_width: Sequence[int]) -> np.ndarray:
-    """Lattice index ``n`` (relative to the start) of every point of box ``t``, in C order.
+    """Lattice index ``n`` (relative to the start) of every point of box ``t``: (prod(B_t), 3).
 
-    Row ``r`` is the point stored at flat index ``r`` of an array of shape ``B_t``, so
-    ``box_offsets(t, hw) * step`` (plus the carrier's nominal position at ``t``) gives the
-    positions at which to evaluate costs and feasibility, to be reshaped to ``B_t``.
-
-    Parameters
-    ----------
-    t : int
-        Time step (>= 0).
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    np.ndarray of int, shape (prod(B_t), 3)
+    Row ``r`` is the point stored at flat index ``r`` of an array of shape ``B_t`` (C order),
+    so ``box_offsets(t, hw) * step`` (plus the carrier's nominal position at ``t``) gives the
+    positions at which to evaluate costs and feasibility. Arguments as :func:`box_shape`.
     """
     shape = box_shape(t, half_width)
     hw = np.asarray(_check_half_width(half_width))
@@ -112,18 +81,7 @@ def box_offsets(t: int, half_width: Sequence[int]) -> np.ndarray:
 
 
 def action_shifts(half_width: Sequence[int]) -> np.ndarray:
-    """Lattice index shift ``(i1, i2, i3)`` of every action, in ``ActionLattice`` order.
-
-    Parameters
-    ----------
-    half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
-
-    Returns
-    -------
-    np.ndarray of int, shape (n_actions, 3)
-        ``ActionLattice(step, half_width).offsets == action_shifts(half_width) * step``.
-    """
+    """Lattice index shift (n_actions, 3) of every action: ``ActionLattice.offsets / step``."""
     return box_offsets(1, half_width)
 
 
@@ -136,21 +94,7 @@ def _worst(opt: str) -> float:
 
 
 def _expect(values: np.ndarray, p_transposed: np.ndarray, worst: float) -> np.ndarray:
-    """``values @ p_transposed`` where a non-finite value counts only with positive probability.
-
-    Parameters
-    ----------
-    values : np.ndarray, shape (..., M_{t+1})
-        ``c_{t+1} + J_{t+1}``; non-finite entries are dead ends (value ``worst``).
-    p_transposed : np.ndarray, shape (M_{t+1}, K)
-        Transposed transition probabilities.
-    worst : float
-        Value given to an expectation that puts positive mass on a dead end.
-
-    Returns
-    -------
-    np.ndarray, shape (..., K)
-    """
+    """``values @ p_transposed``; a non-finite value (dead end) with positive mass: ``worst``."""
     bad = ~np.isfinite(values)
     if not bad.any():
         return values @ p_transposed
@@ -158,11 +102,6 @@ def _expect(values: np.ndarray, p_transposed: np.ndarray, worst: float) -> np.nd
     hit = (bad.astype(float) @ (p_transposed > 0).astype(float)) > 0
     out[hit] = worst
     return out
-
-
-def _improves(q: np.ndarray, best: np.ndarray, opt: str) -> np.ndarray:
-    """Strict improvement mask (strict so ties keep the smaller action index)."""
-    return q < best if opt == "min" else q > best
 
 
 @dataclass
@@ -179,7 +118,6 @@ class DPSolution:
     opt : str
         ``"min"`` or ``"max"``.
     half_width : tuple of 3 int
-        Control ranges ``(L1, L2, L3)``.
     stage_costs, transitions, feasible :
         The problem's inputs (kept by reference, for :meth:`q_values`).
     """
@@ -237,13 +175,9 @@ class DPSolution:
         return float(self.values[t][index])
 
     def q_values(self, t: int, lattice_index: Sequence[int], grid_index: int) -> np.ndarray:
-        """``Q_t(n, i, a) = sum_j P^t_ij [c_{t+1}(n + a, j) + J_{t+1}(n + a, j)]`` for every ``a``.
+        """``Q_t(n, i, a) = sum_j P^t_ij [c_{t+1}(n + a, j) + J_{t+1}(n + a, j)]``, (n_actions,).
 
         Same arguments as :meth:`action`. Infeasible actions get ``+inf`` (min) / ``-inf`` (max).
-
-        Returns
-        -------
-        np.ndarray, shape (n_actions,)
         """
         *box, i = self._index(t, lattice_index, grid_index, self.policy)
         shifts = action_shifts(self.half_width)
@@ -365,31 +299,16 @@ def _checked_terminal(
 def _backup(
     e_next: np.ndarray, hw: tuple[int, int, int], t: int, opt: str
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Shifted opt over the actions: ``J_t(n, i) = opt_a E[n + a, i]``.
+    """``J_t(n, i) = opt_a E[n + a, i]`` and its smallest optimal action (-1: none feasible).
 
-    Parameters
-    ----------
-    e_next : np.ndarray, shape B_{t+1} + (M_t,)
-        Expected ``c_{t+1} + J_{t+1}`` given ``i``, already ``worst`` at infeasible points.
-    hw : tuple of 3 int
-        Control ranges.
-    t : int
-        Time of the values being computed.
-    opt : str
-        ``"min"`` or ``"max"``.
-
-    Returns
-    -------
-    values : np.ndarray, shape B_t + (M_t,)
-    policy : np.ndarray of int32, shape B_t + (M_t,)
-        Smallest optimal action index, -1 where every action is infeasible.
+    ``e_next`` (``B_{t+1} + (M_t,)``) is already ``worst`` at infeasible points.
     """
     b = box_shape(t, hw)
     best = np.full((*b, e_next.shape[-1]), _worst(opt))
     policy = np.full(best.shape, -1, dtype=np.int32)
     for k, (s1, s2, s3) in enumerate(action_shifts(hw) + np.asarray(hw)):
         q = e_next[s1 : s1 + b[0], s2 : s2 + b[1], s3 : s3 + b[2]]
-        better = _improves(q, best, opt)
+        better = q < best if opt == "min" else q > best  # strict: ties keep the smaller index
         np.copyto(best, q, where=better)
         policy[better] = k
     return best, policy
@@ -426,11 +345,6 @@ def solve_lattice_dp(
         Minimize or maximize the expected total cost.
     terminal_cost : np.ndarray, optional
         ``C_N``, shape ``B_N + (M_N,)``; default zeros.
-
-    Returns
-    -------
-    DPSolution
-        ``values[t]`` (``t = 0..N``) and ``policy[t]`` (``t = 0..N-1``) over box ``t``.
 
     Raises
     ------

@@ -1,49 +1,20 @@
 """The planner: the paper's quantized-MDP planner (Algorithms 1-4) and its whole-mission modes.
 
-Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets):
+Modes (``PlannerConfig.mode``; presets of :mod:`agents.registry` in brackets; docs/method.md
+says what each measured):
 
 ``olfc`` (the default) [``mdp``, ``mdp_olfc``]
-    Open-loop feedback over the whole mission: every step, the best open-loop plan to the
-    mission's end against ``terminal_samples`` (256) futures sampled from the present belief
-    (an exact lattice DP of expected costs, :mod:`agents.planning.open_loop`), its first move.
-    Measured the best (or tied best) mode in all four scenarios on tuning seeds, and the
-    cheapest (``benchmarks/planner.py --part terminal``); no quantization is needed.
-``improved`` with ``terminal: open_loop`` [``mdp_terminal``]
-    The quantized window DP below with the whole-mission open-loop value as its terminal cost.
-``improved`` [``mdp_window``]
-    The quantized window DP with the paper's zero terminal cost (the previous default).
+    Open-loop feedback over the whole mission (:mod:`agents.planning.open_loop`).
+``improved`` [``mdp_window``; with ``terminal: open_loop``, ``mdp_terminal``]
+    The quantized window DP with cell-averaged stage costs and a one-step lookahead online.
 ``paper`` [``mdp_paper``]
-    Algorithms 3-4 as written.
-
-Each (re)plan of the quantized modes:
-
-1. simulates ``n_runs`` trajectories of the joint target chain over the window from the
-   carrier's belief (the known state in scenarios 1-2, the TMA posterior N(w, Sigma) in 3-4);
-2. quantizes them with extended CLVQ (``agents.planning.quantization``, Algorithm 1) in the
-   time-to-go metric (velocity times the time left, i.e. metres of future displacement; the
-   metric chosen by ``benchmarks/quantization.py``);
-3. builds the stage costs ``c(m, j)`` on the carrier lattice of the window from the env's own
-   TL fields and cost (``agents.planning.lattice_mdp``) and solves the backward DP
-   (Algorithm 2, ``agents.planning.dp``).
-
-Online, the two quantized modes:
-
-``paper``
     Algorithms 3-4 as written: the cost at the grid point in the DP, and the action
-    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target state (true in scenarios
+    ``a*_t(s_t, w_hat_t)`` of the grid point nearest to the target's state (true in scenarios
     1-2, the TMA mean in 3-4).
-``improved``
-    (a) the DP's costs are averaged over each Voronoi cell's samples instead of taken at the
-    grid point; (b) online, a one-step lookahead: for each feasible move, the exact expected
-    cost of the next step from the present belief (Monte Carlo) plus the quantized
-    cost-to-go ``J_{t+1}`` at the nearest grid point of each sampled next state.
 
-Long-horizon mode (scenarios 1-2, paper) quantizes once over the whole mission; horizon
-splitting (scenarios 3-4: 5-step windows) replans every ``horizon`` steps. The improved mode
-uses 20-step windows when the state is known and, with TMA, re-plans its 5-step window every
-step from the latest posterior (a receding horizon). The planner never
-reads the true target state where the env gives a TMA estimate: its only target input is the
-belief in the step's decision view (``info["belief_mean"]``, ``info["belief_cov"]``).
+Each (re)plan of the quantized modes runs the pieces of docs/method.md's table over the window.
+The planner's only target input is the belief of the step's decision view, never the true
+target state where the env gives a TMA estimate.
 """
 
 from __future__ import annotations
@@ -66,9 +37,8 @@ from agents.planning.lattice_mdp import (
     sample_trajectories,
     target_positions,
 )
-from agents.planning.metric_scales import time_to_go_scales
 from agents.planning.open_loop import TERMINAL_SAMPLES, solve_open_loop, solve_per_sample
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.mission import Mission
@@ -78,9 +48,9 @@ MODES = ("improved", "paper", "olfc")
 TERMINALS = ("none", "open_loop", "qmdp")
 DEAD_END_COST = 1e9  # dB: the terminal cost of a window point from which no plan goes on
 TMA_WINDOW = 5  # steps per window with an estimated state (paper: 5 x 1 min)
-KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured, see window_horizon)
-TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured, see replan_every)
-KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured, see replan_every)
+KNOWN_STATE_WINDOW = 20  # improved mode with a known state (measured: docs/method.md)
+TMA_REPLAN_EVERY = 1  # improved mode with TMA: receding horizon (measured: docs/method.md)
+KNOWN_STATE_REPLAN_EVERY = 5  # improved mode with a known state (measured: docs/method.md)
 
 
 @dataclass(frozen=True)
@@ -90,10 +60,7 @@ class PlannerConfig:
     Attributes
     ----------
     mode : str
-        ``"olfc"`` (default: open-loop feedback, no quantization; every step, the best
-        open-loop plan over the rest of the mission against ``terminal_samples`` sampled
-        futures, its first move), ``"improved"`` (the quantized window DP, with ``terminal``)
-        or ``"paper"`` (Algorithms 3-4 as written).
+        ``"olfc"`` (default), ``"improved"`` or ``"paper"`` (see the module docstring).
     horizon : int or None
         Steps per planning window; None chooses by scenario and mode (see
         :meth:`QuantizedMDPPlanner.window_horizon`).
@@ -105,25 +72,17 @@ class PlannerConfig:
         Monte Carlo draws of the next target state for the one-step lookahead.
     replan_every : int or None
         Steps between replans. None: when the window is used up (the paper), except in
-        improved mode, which replans every step from the latest TMA posterior with an
-        estimated state (``TMA_REPLAN_EVERY``; measured better, ``benchmarks/planner.py --part
-        replan``) and every 5 steps from the true state with a known one
-        (``KNOWN_STATE_REPLAN_EVERY``; ``--part replan_known``).
+        improved mode (``TMA_REPLAN_EVERY``, ``KNOWN_STATE_REPLAN_EVERY``: docs/method.md).
     terminal : str
-        The window DP's terminal cost ``C_N``: ``"none"`` (zero, the paper), ``"open_loop"``
-        (improved mode: the expected cost-to-go of the best open-loop plan from the window's
-        end to the mission's end, :mod:`agents.planning.open_loop`) or ``"qmdp"`` (the
-        clairvoyant cost-to-go of each of ``terminal_samples`` sampled futures, averaged over
-        the futures that fall in each grid cell at the window's end: QMDP-like, optimistic).
+        The window DP's terminal cost ``C_N`` (improved mode): ``"none"`` (zero, the paper),
+        ``"open_loop"`` (the open-loop value, docs/method.md) or ``"qmdp"`` (each sampled
+        future's clairvoyant cost-to-go, averaged over the futures in each grid cell).
     terminal_samples : int
-        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``
-        (``TERMINAL_SAMPLES``, 256).
+        Sampled target futures of the open-loop value (``terminal``) and of ``olfc``.
     info_weight : float
-        ``olfc`` only, the belief-aware option (dB per nat, default 0 = off): each first move's
-        expected total cost is charged ``info_weight`` times the mean log-determinant of the
-        TMA position covariance predicted along its plan (:mod:`agents.planning.information`),
-        so that, other things equal, the planner prefers paths that will know the target
-        better (the dual effect).
+        ``olfc`` only (dB per nat, default 0 = off): each first move's expected total cost is
+        charged ``info_weight`` times the mean log-determinant of the TMA position covariance
+        predicted along its plan (:mod:`agents.planning.information`: the dual effect).
     """
 
     mode: str = "olfc"
@@ -148,21 +107,7 @@ class PlannerConfig:
     @classmethod
     def from_dict(cls, spec: Any, field: str = "planner") -> PlannerConfig:
         """Build from a mapping (``planner:`` options); unknown keys and bad values raise."""
-        d = check_keys(
-            spec,
-            field,
-            optional=[
-                "mode",
-                "horizon",
-                "quantizer",
-                "cell_samples",
-                "lookahead_samples",
-                "replan_every",
-                "terminal",
-                "terminal_samples",
-                "info_weight",
-            ],
-        )
+        d = check_keys(spec, field, optional=list(cls.__dataclass_fields__))
         mode = as_choice(d.get("mode", "olfc"), f"{field}.mode", MODES)
         terminal = as_choice(d.get("terminal", "none"), f"{field}.terminal", TERMINALS)
         if terminal != "none" and mode != "improved":
@@ -242,10 +187,8 @@ class QuantizedMDPPlanner(Agent):
     def window_horizon(self, steps_remaining: int) -> int:
         """Steps of the next window (never past the mission's end).
 
-        By default: with TMA (scenarios 3-4) 5 steps, the paper's horizon splitting; with a
-        known state (scenarios 1-2) the whole mission in paper mode (the paper's long-horizon
-        mode) and ``KNOWN_STATE_WINDOW`` = 20 steps in improved mode, which measured a lower
-        regret than one 40-step window (``benchmarks/planner.py --part window``).
+        By default: with TMA 5 steps (the paper's horizon splitting); with a known state the
+        whole mission in paper mode, ``KNOWN_STATE_WINDOW`` steps in improved mode.
         """
         h = self.config.horizon
         if h is None:
@@ -317,12 +260,7 @@ class QuantizedMDPPlanner(Agent):
         i0 = int(chain.nearest(0, mean.reshape(-1)))
         steps = horizon if terminal is None else int(info["steps_remaining"])
         forecast = solution.value(0, (0, 0, 0), i0) / steps
-        timings = {
-            "quantize": t1 - t0,
-            "costs": t_costs - t1,
-            "terminal": t2 - t_costs,
-            "dp": t3 - t2,
-        }
+        timings = dict(quantize=t1 - t0, costs=t_costs - t1, terminal=t2 - t_costs, dp=t3 - t2)
         self.plan = Plan(window, chain, solution, forecast, timings)
         self.forecasts.append(forecast)
         self._k = 0
@@ -332,12 +270,9 @@ class QuantizedMDPPlanner(Agent):
     def _terminal_cost(
         self, info: Info, window: PlanningWindow, chain: QuantizedChain
     ) -> np.ndarray | None:
-        """``C_N`` on the window's last box (B_N + (M_N,)), or None (zero).
+        """``C_N`` on the window's last box (B_N + (M_N,)), or None (zero) (see ``terminal``).
 
-        With ``terminal: open_loop`` and a window that ends before the mission: the expected
-        cost-to-go of the best open-loop plan from each point of the last box to the mission's
-        end, against ``terminal_samples`` futures sampled from the present belief (the same
-        for every grid point of the target: it ignores what the carrier will learn).
+        The open-loop value is the same for every grid point: it ignores what will be learnt.
         """
         steps = int(info["steps_remaining"])
         if self.config.terminal == "none" or window.horizon >= steps:
@@ -389,11 +324,8 @@ class QuantizedMDPPlanner(Agent):
     def _stage_cost(self, window: PlanningWindow, chain: QuantizedChain, k: int) -> np.ndarray:
         """c_k(m, j) on box k: at the grid points (paper) or averaged over cells (improved).
 
-        Only feasible lattice points are evaluated (the DP ignores the others, left at 0). In
-        improved mode the average over (up to ``cell_samples`` of) each cell's samples is summed
-        by a fused numba kernel (:meth:`World.pair_cost_group_sums`), and the cost at the grid
-        point is computed only for cells without samples: the same values as
-        :func:`reference_stage_cost` (tested), in a fraction of the time.
+        Only feasible lattice points are evaluated (the others are left at 0); a cell without
+        samples gets the cost at its grid point.
         """
         mission = self.mission
         feasible = window.feasible[k].reshape(-1)
@@ -445,43 +377,10 @@ class QuantizedMDPPlanner(Agent):
 
 
 def _kept_samples(cells: np.ndarray, m: int, per_cell: int) -> tuple[np.ndarray, np.ndarray]:
-    """The first ``per_cell`` samples of each of the ``m`` cells (samples are i.i.d.).
-
-    Returns the kept sample indices (in the order of a stable sort by cell) and their cells.
-    """
+    """The first ``per_cell`` samples of each of the ``m`` cells (stable by cell), their cells."""
     order = np.argsort(cells, kind="stable")
     sorted_cells = cells[order]
     first = np.searchsorted(sorted_cells, np.arange(m))
     rank = np.arange(order.size) - first[sorted_cells]
     keep = order[rank < per_cell]
     return keep, cells[keep]
-
-
-def reference_stage_cost(
-    mission: Mission,
-    window: PlanningWindow,
-    chain: QuantizedChain,
-    k: int,
-    mode: str,
-    cell_samples: int,
-) -> np.ndarray:
-    """The stage costs of box k computed the plain way.
-
-    Every point, the (P, S) matrix and a bincount: the reference that
-    :meth:`QuantizedMDPPlanner._stage_cost` is tested against.
-    """
-    shape = window.feasible[k].shape
-    positions = window.positions[k]
-    at_points = cost_matrix(mission, positions, chain.grids[k])
-    if mode == "paper":
-        return at_points.reshape((*shape, -1))
-    cells = chain.cell_of_sample[:, k]
-    m = chain.grids[k].shape[0]
-    keep, kept_cells = _kept_samples(cells, m, cell_samples)
-    per_sample = cost_matrix(mission, positions, chain.samples[keep, k])
-    counts = np.bincount(kept_cells, minlength=m).astype(float)
-    n_pos = positions.shape[0]
-    flat = (np.arange(n_pos)[:, None] * m + kept_cells[None, :]).ravel()
-    sums = np.bincount(flat, weights=per_sample.ravel(), minlength=n_pos * m).reshape(n_pos, m)
-    averaged = np.where(counts > 0, sums / np.maximum(counts, 1.0), at_points)
-    return averaged.reshape((*shape, -1))

@@ -10,46 +10,13 @@ finite chain:
 * the cell weights ``p_t(i) = P(w_t in C_i)``;
 * the transition matrices ``P^t_ij = P(w_{t+1} in C_j | w_t in C_i)``,
 
-all estimated from ``NR`` simulated trajectories. The grids are learnt by extended CLVQ
-(competitive learning vector quantization): for every sample ``w_t``, the nearest grid point
-``y`` moves toward it, ``y <- y - gamma_n (y - w_t)`` with ``gamma_n = A / (A + n)``; a few
-Lloyd (k-means) passes then refine them. Weights and transitions are counted over the same
-trajectories.
-
-Methods
--------
-``QuantizerConfig(method="clvq")`` (the default, above) learns the grids on the ``NR``
-trajectories themselves, so its grids are limited by them: on ``N(0, I_d)`` with
-``NR = 20,000`` and ``M = 50 .. 500`` they are 1.2-6.9% (``d = 4, 8``), up to 26% (``d = 2``)
-and x1.9-x13 (``d = 1``) above the best known distortion, and the distortion it reports
-(in-sample) is 2-35% below the out-of-sample one. ``method="gaussian"``
-(:mod:`agents.planning.gaussian_grids`) uses the fact that each time's law of the target chain
-is Gaussian: the grid quantizes the Gaussian with the samples' mean and covariance, from a
-cached optimal grid of ``N(0, I_r)`` (isotropic law; exact in 1-D; within 0.4% of the best
-known distortion above) or from CLVQ + Lloyd on fresh draws of the law (anisotropic law, as
-the planner's in its time-to-go metric: 0.4-0.8% above, at ~17x the time); weights and
-transitions are still counted on the trajectories. ``benchmarks/quantization.py --part
-optimality``, ``--part planner_law`` and ``--part planner_decisions`` measure both.
-
-Modules
--------
-This module learns the grids (:func:`quantize_chain`); the rest of the quantizer is in
-
-* :mod:`agents.planning.quantizer_config` - :class:`QuantizerConfig`, its settings;
-* :mod:`agents.planning.metric_scales` - the metric ``scales[t]`` the grids are learnt in
-  (:func:`time_to_go_scales`, the planner's; :func:`whitened_scales`);
-* :mod:`agents.planning.quantized_chain` - :class:`QuantizedChain`, the result: its grid
-  points and cells, weights and transitions counted on the trajectories, nearest-cell queries;
-* :mod:`agents.planning.vq_kernels` - the numba CLVQ and Lloyd kernels;
-* :mod:`agents.planning.gaussian_grids` - the grids of ``method="gaussian"`` (the exact 1-D
-  optimum in :mod:`agents.planning.normal_1d`).
-
-Time
-----
-Once the numba kernels are compiled (:mod:`agents.planning.vq_kernels`: 1.3 s the first time,
-0.2 s per process afterwards), the default ``NR = 20,000, N = 5, d = 4, M = 100`` quantization
-takes about 0.12 s and ``NR = 50,000, N = 40, d = 8, M = 100`` about 3 s (one core). Run
-``benchmarks/quantization.py`` for the figures.
+all estimated from ``NR`` simulated trajectories: grids by extended CLVQ,
+``y <- y - gamma_n (y - w_t)`` with ``gamma_n = A / (A + n)`` for the nearest grid point ``y``,
+then a few Lloyd passes; weights and transitions counted over the same trajectories.
+``method="gaussian"`` (:mod:`agents.planning.gaussian_grids`) quantizes the Gaussian with the
+samples' mean and covariance instead (docs/benchmarks.md compares both). Time ``t`` is
+quantized as ``samples[:, t] * scales[t]`` with the Euclidean distance (a zero scale removes a
+coordinate from the metric at that ``t``); docs/method.md says why :func:`time_to_go_scales`.
 """
 
 from __future__ import annotations
@@ -60,8 +27,9 @@ from agents.planning.gaussian_grids import LearnEffort, gaussian_centers
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from agents.planning.vq_kernels import assign, clvq_pass, lloyd_passes
+from bot_env.validation import as_float, as_int
 
-__all__ = ["quantize_chain"]
+__all__ = ["quantize_chain", "time_to_go_scales", "whitened_scales"]
 
 
 def quantize_chain(
@@ -88,8 +56,7 @@ def quantize_chain(
         every given trajectory is used).
     scales : np.ndarray, shape (N + 1, d), optional
         Metric: time ``t`` is quantized as ``samples[:, t] * scales[t]`` (non-negative;
-        default ones). See :mod:`~agents.planning.metric_scales` (:func:`time_to_go_scales`,
-        :func:`whitened_scales`).
+        default ones): :func:`time_to_go_scales`, :func:`whitened_scales`.
     transition_matrix : np.ndarray, shape (d, d), optional
         ``F`` of the (joint) target model in original units: grid ``t + 1`` is warm-started
         from ``F grids[t]``, and an empty cell's transition row points at the next point
@@ -98,10 +65,6 @@ def quantize_chain(
     seed : int
         Seed of the initial draws (and of the fresh draws of ``method="gaussian"``); same
         inputs and seed give identical results.
-
-    Returns
-    -------
-    QuantizedChain
 
     Notes
     -----
@@ -133,18 +96,10 @@ def _learn_grids(
     config: QuantizerConfig,
     rng: np.random.Generator,
 ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
-    """The grids of every time, in turn (grid ``t + 1`` is warm-started from grid ``t``).
+    """The grids of every time in turn (grid ``t + 1`` warm-started from grid ``t``).
 
-    Returns
-    -------
-    grids : list of np.ndarray
-        ``N + 1`` grids (M, d), original units.
-    centers : np.ndarray, shape (N + 1, M, d)
-        Voronoi centres, scaled metric.
-    cells : np.ndarray, shape (NR, N + 1), int32
-        Cell of every sample.
-    distortion : np.ndarray, shape (N + 1,)
-        Mean squared distance of a sample to its centre, scaled metric.
+    Returns the ``N + 1`` grids (M, d, original units), the Voronoi centres (N + 1, M, d,
+    scaled), the cell of every sample (NR, N + 1) and the distortion per time (scaled).
     """
     n_runs, n_times, d = x_all.shape
     m = config.n_points
@@ -159,7 +114,10 @@ def _learn_grids(
             idx, d2 = _cells(x, c)
         else:
             warm = None if t == 0 or f is None else grids[t - 1] @ f.T * scales[t]
-            c = _clvq_centers(x, _initial_centers(x, m, rng, warm), config)
+            start = (
+                _distinct_draw(x, m, rng) if warm is None else _propagated_start(warm, x, m, rng)
+            )
+            c = _clvq_centers(x, start, config)
             idx, d2 = _cells(x, c)
             grid = _cell_means(x_all[:, t], idx, c, scales[t])
         centers[t] = c
@@ -169,19 +127,11 @@ def _learn_grids(
     return grids, centers, cells, distortion
 
 
-def _initial_centers(
-    x: np.ndarray, m: int, rng: np.random.Generator, warm: np.ndarray | None
-) -> np.ndarray:
-    """CLVQ's start (M, d, scaled): random distinct samples, or the warm start ``warm``."""
-    return _distinct_draw(x, m, rng) if warm is None else _propagated_start(warm, x, m, rng)
-
-
 def _clvq_centers(x: np.ndarray, start: np.ndarray, config: QuantizerConfig) -> np.ndarray:
     """Centres (M, d) learnt on the samples ``x`` (NR, d): one CLVQ pass from ``start``, then Lloyd.
 
-    Extended CLVQ processes each trajectory through all ``t`` in turn; the update of grid ``t``
-    only reads the sample at ``t`` and grid ``t``, so one pass per ``t`` over the ``NR``
-    samples (with ``n`` = trajectory number) gives the same grids.
+    Extended CLVQ processes each trajectory through all ``t`` in turn, but the update of grid
+    ``t`` only reads the sample and grid at ``t``: one pass per ``t`` gives the same grids.
     """
     ct = np.ascontiguousarray(start.T)
     clvq_pass(x, ct, config.gamma_scale * config.n_points)
@@ -205,10 +155,9 @@ def _gaussian_grid(
     """Centres (M, d, scaled) and grid points (M, d, original units) of ``method="gaussian"``.
 
     ``x = w * scale`` (NR, d). The centres quantize ``N(mean(x), cov(x))``; grid point ``i``
-    is the conditional mean ``E[w | x in C_i]`` under the fitted joint Gaussian law of
-    ``(w, x)``, ``mean(w) + cov(w, x) cov(x)^+ (c_i - mean(x))`` with ``c_i`` the centre (the
-    cell's centroid at a Lloyd fixed point): ``c_i / scale`` where ``scale > 0`` and the
-    cov(x) has full rank, the regression on the metric's coordinates where ``scale = 0``.
+    is ``E[w | x in C_i]`` under the fitted joint Gaussian law of ``(w, x)``,
+    ``mean(w) + cov(w, x) cov(x)^+ (c_i - mean(x))``: ``c_i / scale`` where ``scale > 0``
+    (full rank), the regression on the metric's coordinates where ``scale = 0``.
     """
     mu_w = w.mean(axis=0)
     mu_x = mu_w * scale
@@ -301,3 +250,48 @@ def _cell_means(w: np.ndarray, idx: np.ndarray, c: np.ndarray, scale: np.ndarray
     sums = np.stack([np.bincount(idx, w[:, k], minlength=m) for k in range(d)], axis=1)
     fallback = np.where(scale > 0, c / np.where(scale > 0, scale, 1.0), w.mean(axis=0))
     return np.where(counts[:, None] > 0, sums / np.maximum(counts, 1.0)[:, None], fallback)
+
+
+def time_to_go_scales(n_steps: int, dt: float, n_targets: int = 1) -> np.ndarray:
+    """The time-to-go metric: positions in m, velocities times the time left ``(N - t) T``.
+
+    Parameters
+    ----------
+    n_steps : int
+        Horizon ``N`` (the chain has ``N + 1`` times).
+    dt : float
+        Time step ``T`` (s).
+    n_targets : int
+        Number of targets stacked in the state (``d = 4 n_targets``, order (x, vx, y, vy)
+        per target).
+
+    Returns
+    -------
+    np.ndarray, shape (N + 1, 4 n_targets)
+        ``(1, (N - t) T, 1, (N - t) T)`` per target (metres of future displacement).
+    """
+    n_steps = as_int(n_steps, "n_steps", ge=0)
+    dt = as_float(dt, "dt", gt=0, unit="s")
+    n_targets = as_int(n_targets, "n_targets", ge=1)
+    togo = (n_steps - np.arange(n_steps + 1)) * dt
+    one = np.stack([np.ones_like(togo), togo, np.ones_like(togo), togo], axis=1)
+    return np.tile(one, (1, n_targets))
+
+
+def whitened_scales(samples: np.ndarray) -> np.ndarray:
+    """The (diagonal) whitening metric: each coordinate divided by its marginal std at ``t``.
+
+    Parameters
+    ----------
+    samples : np.ndarray, shape (NR, N + 1, d)
+        Simulated trajectories.
+
+    Returns
+    -------
+    np.ndarray, shape (N + 1, d)
+        ``1 / std(samples[:, t, k])``; 0 where the std is 0 (a known coordinate).
+    """
+    std = np.asarray(samples, dtype=float).std(axis=0)
+    out = np.zeros_like(std)
+    np.divide(1.0, std, out=out, where=std > 0)
+    return out

@@ -7,27 +7,9 @@ ch. 2): at each decision, for every feasible move ``a``,
 
 where ``w^s`` are S joint target futures sampled from the present belief, ``p_1(a)`` the
 carrier's position after ``a`` and ``p_2(a) .. p_T(a)`` the positions the *base policy* would
-take from there to the mission's end; the move with the least Q is applied, and everything is
-done again at the next step from the updated belief. When Q is the base policy's exact
-expected cost-to-go, rollout is never worse than its base (the policy-improvement property);
-with S sampled futures it is so up to Monte Carlo error, which the tests check as a paired
-statistical fact.
-
-The base policies here decide from the present belief and then move open loop, so their
-cost-to-go needs no simulated measurements:
-
-``best_fixed_depth``
-    From ``p_1``: the lattice depth with the least mean cost over the rest of the mission on
-    the nominal course (scored on the same futures), reached as fast as the lattice allows,
-    no horizontal moves - the rule of :class:`~agents.baselines.BestFixedDepth`.
-``ce``
-    From ``p_1``: the certainty-equivalent plan, the exact DP against the belief's mean path
-    (the plan :class:`~agents.baselines.CertaintyEquivalentMPC` would commit to there). One DP
-    from the present position gives it for every ``p_1``: its policy on box 1 onward.
-``open_loop``
-    From ``p_1``: the best open-loop plan against the futures (:mod:`agents.planning.open_loop`);
-    rollout over it is open-loop feedback control, here with futures for the plan and for the
-    score drawn separately.
+take from there to the mission's end; the move with the least Q is applied. The bases
+(docs/method.md, "Rollout"): ``best_fixed_depth``, ``ce``, ``open_loop`` (against futures
+drawn apart from the scoring ones) and ``rl`` (:mod:`agents.planning.policy_rollout`).
 """
 
 from __future__ import annotations
@@ -39,7 +21,7 @@ import numpy as np
 from typing_extensions import override
 
 from agents.base import Agent, Info, belief
-from agents.planning.belief_paths import mean_path
+from agents.planning.belief_paths import best_fixed_depth, mean_path
 from agents.planning.dp import action_shifts
 from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, sample_trajectories
 from agents.planning.open_loop import OpenLoopSolution, solve_open_loop
@@ -60,9 +42,8 @@ BASES = ("best_fixed_depth", "ce", "open_loop", "rl")
 def follow_policy(sol: OpenLoopSolution, first: np.ndarray) -> np.ndarray:
     """Positions (A, H, 3) of the DP policy of ``sol`` started by each of the moves ``first``.
 
-    Step 1 is the move itself (box 1, index ``shift[a]``); steps 2..H follow the DP's policy
-    (its best action from each point, which is the best plan from there: principle of
-    optimality). A dead end (-1) holds the nominal course (zero move) from there on.
+    Steps 2..H follow the DP's policy (the best plan from there: principle of optimality); a
+    dead end (-1) holds the nominal course (zero move) from there on.
     """
     window: PlanningWindow = sol.window
     hw = window.half_width
@@ -85,29 +66,20 @@ def fixed_depth_paths(
 ) -> np.ndarray:
     """Positions (A, T, 3) of best-fixed-depth from the position after each move of ``first``.
 
-    The depth is chosen from the carrier's depths reachable on the lattice (as
-    :class:`~agents.baselines.BestFixedDepth` does) by its mean cost over steps 2..T on the
-    nominal course against ``futures``; the carrier then changes depth by the largest lattice
-    step toward it each step, with no horizontal move.
+    The depth of :func:`best_fixed_depth` over steps 2..T on the nominal course against
+    ``futures``, approached by the largest lattice step each step, with no horizontal move.
     """
-    lat, lim = mission.lattice, mission.limits
+    lat = mission.lattice
     t0, steps = int(info["time_index"]), futures.shape[1] - 1
     nominal = mission.nominal_offsets(t0, steps)  # (T + 1, 3)
     p1 = info["carrier_position"] + nominal[1] + lat.offsets[first]  # (A, 3)
-    dz = lat.step[2] or 25.0
     max_dz = lat.step[2] * lat.half_width[2]
     out = np.empty((len(first), steps, 3))
     out[:, 0] = p1
     for i, p in enumerate(p1):
-        depths = p[2] + dz * np.arange(-200, 201)
-        depths = depths[(depths >= lim.min_depth) & (depths <= lim.max_depth)]
         track = p + (nominal[2:] - nominal[1])  # (T - 1, 3): held course from p_1
-        scores = np.zeros(depths.size)
-        for k in range(steps - 1):
-            pos = np.repeat(track[k][None, :], depths.size, axis=0)
-            pos[:, 2] = depths
-            scores += cost_matrix(mission, pos, futures[:, k + 2]).mean(axis=1)
-        target = depths[np.argmin(scores)] if depths.size else p[2]
+        target = best_fixed_depth(mission, p[2], track, futures[:, 2:])
+        target = p[2] if target is None else target
         z = p[2]
         for k in range(steps - 1):
             z = z + float(np.clip(target - z, -max_dz, max_dz))
@@ -116,10 +88,7 @@ def fixed_depth_paths(
 
 
 def path_costs(mission: Mission, paths: np.ndarray, futures: np.ndarray) -> np.ndarray:
-    """Mean over futures of each path's total cost.
-
-    Returns shape (A,) from paths (A, T, 3) and futures (S, T + 1, 4 K).
-    """
+    """Mean over futures (S, T + 1, 4 K) of each path's total cost: (A,) for paths (A, T, 3)."""
     total = np.zeros(paths.shape[0])
     for k in range(paths.shape[1]):
         total += cost_matrix(mission, paths[:, k], futures[:, k + 1]).mean(axis=1)
@@ -143,12 +112,10 @@ class RolloutPlanner(Agent):
         make the plans).
     model : str or None
         The base policy of ``base="rl"``: ``"ALGO:PATH"`` of a trained model (ALGO in
-        :data:`~agents.planning.policy_rollout.ROLLOUT_ALGOS`), checked as ``bot eval`` checks
-        it (run record, spaces, VecNormalize statistics beside it).
+        :data:`~agents.planning.policy_rollout.ROLLOUT_ALGOS`), checked as ``bot eval`` does.
     margin : float
         Base ``rl`` only: leave the base policy's own move only when the best move's paired
-        advantage on the S futures exceeds ``margin`` standard errors (0: plain rollout, the
-        least mean cost). A guard against choosing a move for its Monte Carlo luck.
+        advantage on the S futures exceeds ``margin`` standard errors (0: plain rollout).
     """
 
     name = "rollout"
@@ -176,11 +143,8 @@ class RolloutPlanner(Agent):
         self.branches: PolicyBranches | None = None
         if self.base == "rl":
             if model is None:
-                raise fail(
-                    "rollout.model",
-                    None,
-                    f"'ALGO:PATH' of a trained model (ALGO in {list(ROLLOUT_ALGOS)}) with base rl",
-                )
+                allowed = f"'ALGO:PATH' of a trained model (ALGO in {list(ROLLOUT_ALGOS)})"
+                raise fail("rollout.model", None, f"{allowed} with base rl")
             parse_model_spec(model, "rollout.model")
             self.branches = PolicyBranches(self.mission, LearnedPolicy(self.mission, model))
         elif model is not None:
@@ -213,12 +177,11 @@ class RolloutPlanner(Agent):
         self._last = None
 
     def previous_position(self, info: Info) -> np.ndarray:
-        """The carrier's position one step before the present (m, (3,)): its own memory.
+        """The carrier's position one step before the present (m, (3,); at time 0 the present).
 
-        The position of its previous decision; at the first decision, the nominal course's
-        through the filtering-only prefix (:func:`~bot_env.sim.branches.prefix_positions`,
-        the env's own float operations); for an agent started later in a mission without that
-        memory, the present position less the nominal displacement.
+        The position of its previous decision; else the filtering-only prefix's
+        (:func:`~bot_env.sim.branches.prefix_positions`) if the carrier is on it, else the
+        present position less the nominal displacement.
         """
         t0, here = int(info["time_index"]), np.asarray(info["carrier_position"], dtype=float)
         if t0 == 0:
@@ -233,9 +196,8 @@ class RolloutPlanner(Agent):
     def _policy_choice(self, info: Info, actions: np.ndarray) -> tuple[np.ndarray, int]:
         """Mean total costs (A,) of the moves followed by the learned base, and the choice.
 
-        The choice is the least mean cost, unless ``margin`` > 0 and its paired advantage
-        over the base policy's own move (the same futures) is less than ``margin`` standard
-        errors: then the base's move (``deviations`` counts the decisions that leave it).
+        The least mean cost, unless its paired advantage over the base's own move is less than
+        ``margin`` standard errors (``deviations`` counts the decisions that leave it).
         """
         assert self.branches is not None
         k, s = self.mission.n_targets, self.n_samples

@@ -29,8 +29,7 @@ def variant_algo(name: str, field: str = "algo") -> tuple[str, dict[str, Any]]:
     Raises
     ------
     ConfigError
-        Naming ``field`` for a name that is neither in :data:`ALGOS` nor in
-        :data:`RL_VARIANTS`.
+        Naming ``field`` for a name neither in :data:`ALGOS` nor in :data:`RL_VARIANTS`.
     """
     if name in RL_VARIANTS:
         spec = RL_VARIANTS[name]
@@ -56,9 +55,8 @@ def algo_class(algo: str) -> Any:
         return {"ppo": sb3.PPO, "dqn": sb3.DQN, "a2c": sb3.A2C}[algo]
     import sb3_contrib
 
-    return {"maskable_ppo": sb3_contrib.MaskablePPO, "recurrent_ppo": sb3_contrib.RecurrentPPO}[
-        algo
-    ]
+    contrib = {"maskable_ppo": sb3_contrib.MaskablePPO, "recurrent_ppo": sb3_contrib.RecurrentPPO}
+    return contrib[algo]
 
 
 def library_versions() -> dict[str, str]:

@@ -1,24 +1,14 @@
 """A :class:`~bot_env.envs.vector_env.BOTVectorEnv` as a stable-baselines3 ``VecEnv``.
 
-``SB3VecEnv(BOTVectorEnv("scenario1", num_envs=64))`` trains PPO, DQN or sb3-contrib's
-MaskablePPO on N episodes stepped as arrays, and takes ``VecNormalize`` on top, with the
-streams SB3's ``DummyVecEnv`` over N ``BOTEnv`` would give (same seeds, same actions:
-``tests/agents/rl/test_vec_adapter.py``).
+``SB3VecEnv(BOTVectorEnv("scenario1", num_envs=64))`` gives the streams SB3's ``DummyVecEnv``
+over N ``BOTEnv`` would give (same seeds, same actions: ``tests/agents/rl/test_vec_adapter.py``),
+infos included (a list of N dicts, Python scalars for scalars).
 
-Autoreset. Gymnasium's vector env resets a finished env on the *next* step
-(``AutoresetMode.NEXT_STEP``); SB3 resets it in the *same* step: the step that ends an
-episode returns the new episode's first observation, ``done = True``, and the last
-observation in ``infos[i]["terminal_observation"]``. The adapter converts: after a step in
-which envs finished it resets exactly those envs at once (``reset(options={"reset_mask":
-done})``, no seed: each continues its own generator, as ``DummyVecEnv``'s ``env.reset()``
-does), so the vector env never runs its NEXT_STEP reset and no transition crosses an episode
-boundary: every (obs, action, reward, next obs) the learner sees belongs to one episode.
-
-Infos. ``infos`` is a list of N dicts, as ``DummyVecEnv`` returns: BOTEnv's keys (row i of
-each vectorized key, Python scalars for scalars), ``"TimeLimit.truncated"``, and
-``"terminal_observation"`` where an episode ended. Building N dicts costs about a
-microsecond per key and env; ``info_keys=()`` keeps only the two SB3 keys (what PPO, DQN and
-MaskablePPO read) for the fastest training.
+Autoreset. Gymnasium's vector env resets a finished env on the *next* step; SB3 resets it in
+the *same* step (the last observation in ``infos[i]["terminal_observation"]``). After a step
+in which envs finished, the adapter resets exactly those at once
+(``reset(options={"reset_mask": done})``, no seed: each continues its own generator, as
+``DummyVecEnv`` does), so no transition crosses an episode boundary.
 """
 
 from __future__ import annotations
@@ -50,12 +40,6 @@ class SB3VecEnv(VecEnv):
         BOTEnv info keys to copy into each env's info dict: None (default) all of them, as
         ``DummyVecEnv`` over BOTEnvs gives; ``()`` none (only ``TimeLimit.truncated`` and
         ``terminal_observation``).
-
-    Notes
-    -----
-    ``env_method("action_masks")`` returns each env's mask (MaskablePPO's
-    ``get_action_masks``); ``get_attr(name)`` each env's attribute as
-    :meth:`BOTVectorEnv.get_attr` gives it; ``render``/``get_images`` are not supported.
     """
 
     def __init__(self, venv: BOTVectorEnv, info_keys: Sequence[str] | None = None) -> None:
@@ -91,7 +75,6 @@ class SB3VecEnv(VecEnv):
         dones : np.ndarray of bool, (N,)
             ``terminated | truncated``.
         infos : list of N dict
-            As ``DummyVecEnv``'s (see the module docstring).
         """
         if self._actions is None:
             raise RuntimeError("step_wait() called without step_async()")
@@ -157,25 +140,10 @@ class SB3VecEnv(VecEnv):
     # ------------------------------------------------------------------ internals
     def _split(self, info: dict[str, Any], rows: Iterable[int]) -> list[dict[str, Any]]:
         """Per-env info dicts (rows ``rows``) from a vectorized info."""
-        keys = [
-            k
-            for k in info
-            if not k.startswith("_") and (self.info_keys is None or k in self.info_keys)
-        ]
-        rows = list(rows)
-        columns = {k: _column(info[k]) for k in keys}
-        masks = {k: info.get(f"_{k}") for k in keys}
-        out: list[dict[str, Any]] = []
-        for i in rows:
-            item: dict[str, Any] = {}
-            for k in keys:
-                mask = masks[k]
-                if mask is not None and not mask[i]:
-                    continue
-                col = columns[k]
-                item[k] = col(i) if callable(col) else col[i]
-            out.append(item)
-        return out
+        keep = self.info_keys
+        kept = {k: v for k, v in info.items() if k.startswith("_") or keep is None or k in keep}
+        row = _column(kept)  # the masks ``_k`` stay: they say which rows have ``k``
+        return [row(i) for i in rows]
 
 
 def _column(value: Any) -> Any:

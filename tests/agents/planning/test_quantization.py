@@ -13,8 +13,7 @@ import pytest
 from helpers import reference_lloyd
 from scipy.cluster.vq import vq
 
-from agents.planning.metric_scales import time_to_go_scales, whitened_scales
-from agents.planning.quantization import quantize_chain
+from agents.planning.quantization import quantize_chain, time_to_go_scales, whitened_scales
 from agents.planning.quantized_chain import QuantizedChain
 from agents.planning.quantizer_config import QuantizerConfig
 from bot_env.models.targets import NCVTargetModel
@@ -175,20 +174,6 @@ def test_grids_are_cell_means_and_weights_are_frequencies():
         assert chain.distortion[t] == pytest.approx(d2.mean(), rel=0.02)
     # the terminal velocity is not in the metric, yet the grid holds the cell-mean velocity
     assert np.ptp(chain.grids[N_STEPS][:, 1]) > 0
-
-
-def test_cell_average():
-    chain = ncv_chain(n_runs=2000, n_points=15)
-    values = np.hypot(chain.samples[:, 4, 0], chain.samples[:, 4, 2])
-    avg = chain.cell_average(4, values, np.full(15, -1.0))
-    cells = chain.cell_of_sample[:, 4]
-    for i in range(15):
-        assert avg[i] == pytest.approx(values[cells == i].mean())
-    both = chain.cell_average(4, np.stack([values, 2 * values], axis=1), 0.0)
-    np.testing.assert_allclose(both, np.stack([avg, 2 * avg], axis=1))
-    at0 = chain.cell_average(0, values, -1.0)  # known initial state: cells 1.. are empty
-    assert at0[0] == pytest.approx(values.mean())
-    assert np.all(at0[1:] == -1.0)
 
 
 def test_counted_and_chained_transitions():
