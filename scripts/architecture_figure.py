@@ -2,7 +2,8 @@
 
     python scripts/architecture_figure.py [--out docs/figures/architecture_step.png]
 
-Boxes are the functions of one ``Simulator.step`` (bot_env/sim/core.py) and the modules that
+Boxes are the functions of one step of N episodes — ``Simulator.step`` (bot_env/sim/core.py),
+then the env's ``Simulator.belief`` / ``observation`` and ``envs/info.py`` — and the modules that
 hold each relation; arrows are the arrays passed between them. Drawn with matplotlib only.
 """
 
@@ -25,12 +26,12 @@ BOXES = [
     ("mask", 3.6, 6.0, "applied move", "mask (N, A): sim/kernels.advance_rows"),
     ("carrier", 6.6, 6.0, "carrier motion", "p + d_t + a: Simulator._advance"),
     ("targets", 9.6, 6.0, "true targets at t", "drawn at reset: sim/state.py, ncv_paths"),
-    ("tl", 9.6, 4.5, "TL and stage cost", "World.state_losses: acoustics/kernels.py"),
+    ("tl", 9.6, 4.5, "TL and stage cost", "sim/kernels.losses_rows: acoustics/kernels.py"),
     ("sonar", 6.6, 4.5, "sonar equation", "SE both ways, detection: PassiveSonarSensor"),
-    ("h", 3.6, 4.5, "measurements", "h(x) + noise: models/measurement.py"),
+    ("h", 3.6, 4.5, "measurements", "h(x) + noise: models/sensor.measure_rows"),
     ("tma", 0.6, 4.5, "TMA filter bank", "predict / update / repair: tma/bank.py"),
-    ("belief", 0.6, 3.0, "belief", "truth (S1-2) or TMA: Simulator.belief"),
-    ("next_mask", 3.6, 3.0, "next masks", "sim/kernels.mask_rows (inside_limits)"),
+    ("next_mask", 0.6, 3.0, "next masks", "sim/kernels.mask_rows (inside_limits)"),
+    ("belief", 3.6, 3.0, "belief", "truth (S1-2) or TMA: Simulator.belief"),
     ("obs", 6.6, 3.0, "observation", "sim/observation.py (+ sim/features.py)"),
     ("info", 9.6, 3.0, "info / decision view", "envs/info.py, envs/decision_view.py"),
 ]
@@ -42,9 +43,9 @@ ARROWS = [
     ("tl", "sonar", "C^W, C^S"),
     ("sonar", "h", "detected"),
     ("h", "tma", "z (bearing, f)"),
-    ("tma", "belief", "mean, cov"),
-    ("belief", "next_mask", ""),
-    ("next_mask", "obs", "mask"),
+    ("tma", "next_mask", ""),
+    ("next_mask", "belief", ""),
+    ("belief", "obs", "mean, cov"),
     ("obs", "info", "obs (N, d)"),
     ("tl", "info", "cost, terms"),
 ]
@@ -97,7 +98,8 @@ def draw(out: Path) -> None:
     ax.text(
         5.1,
         2.05,
-        "one Simulator.step of N episodes (rows computed apart: the single env is N = 1)",
+        "one step of N episodes: Simulator.step, then Simulator.belief / observation and envs/info"
+        " (rows computed apart: the single env is N = 1)",
         ha="center",
         fontsize=9,
         style="italic",

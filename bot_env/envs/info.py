@@ -81,11 +81,11 @@ def batched_info(sim: Simulator, out: Outcome, belief: Belief | None = None) -> 
 def single_info(info: dict[str, Any], j: int = 0) -> dict[str, Any]:
     """Row ``j`` of a :func:`batched_info`: one episode's info, scalars as Python values."""
     out: dict[str, Any] = {}
-    for key, value in info.items():
-        if isinstance(value, dict):
-            out[key] = single_info(value, j)
-        elif key in SCALAR_KEYS:
+    for key, value in info.items():  # every step of the single env: the common cases first
+        if key in SCALAR_KEYS:
             out[key] = SCALAR_KEYS[key](value[j])
+        elif isinstance(value, dict):
+            out[key] = single_info(value, j)
         elif key in ACTION_KEYS:
             out[key] = None if value[j] is None else int(value[j])
         else:

@@ -107,6 +107,7 @@ class Simulator:
         self._target_depth = np.array([t.depth for t in sc.targets], dtype=float)
         self._nominal = np.ascontiguousarray(mission.nominal, dtype=float)
         self._dt = float(sc.time_step)
+        self._limits_box = mission.limits.box  # read every step: built once
         self._offsets = np.ascontiguousarray(self.lattice.offsets, dtype=float)
         #: the distances between lattice moves (those of ActionLattice.nearest_feasible)
         self._move_dist = np.stack(
@@ -269,7 +270,8 @@ class Simulator:
             feats = self.features.features(s.carrier[rows], t, s.mask[rows], mean, cov, known)
             base = np.concatenate([base, feats], axis=1)
         obs, bad = clip_rows(base, self.observation_space.low, self.observation_space.high)
-        return obs, np.flatnonzero(bad).tolist() if bad.any() else []
+        # `True in list`: cheaper than ndarray.any() on a handful of columns, every step
+        return obs, np.flatnonzero(bad).tolist() if True in bad.tolist() else []
 
     def decision_keys(self, rows: np.ndarray, belief: Belief | None = None) -> dict[str, Any]:
         """The carrier's own knowledge now (n leading): the decision keys of an env's info."""
@@ -313,13 +315,14 @@ class Simulator:
         s, sc = self.state, self.scenario
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         ended = s.controlled[rows] >= sc.horizon_steps
-        live = rows[~ended] if ended.any() else rows
-        if ended.any():
+        live = rows
+        if True in ended.tolist():  # cheaper than ndarray.any() for the single env's one row
+            live = rows[~ended]
             s.mask[rows[ended]] = True
             s.no_feasible_move[rows[ended]] = False
         if not live.size:
             return
-        lo, hi = self.mission.limits.box
+        lo, hi = self._limits_box
         mask_rows(
             live, s.carrier, s.t, self._nominal, self._offsets, lo, hi, s.mask, s.no_feasible_move
         )
