@@ -26,7 +26,7 @@ BOXES = [
     ("mask", 3.6, 6.0, "applied move", "mask (N, A): sim/kernels.advance_rows"),
     ("carrier", 6.6, 6.0, "carrier motion", "p + d_t + a: Simulator._advance"),
     ("targets", 9.6, 6.0, "true targets at t", "drawn at reset: sim/state.py, ncv_paths"),
-    ("tl", 9.6, 4.5, "TL and stage cost", "sim/kernels.losses_rows: acoustics/kernels.py"),
+    ("tl", 9.6, 4.5, "TL and stage cost", "losses_rows: sim/ + acoustics/kernels.py"),
     ("sonar", 6.6, 4.5, "sonar equation", "SE both ways, detection: PassiveSonarSensor"),
     ("h", 3.6, 4.5, "measurements", "h(x) + noise: models/sensor.measure_rows"),
     ("tma", 0.6, 4.5, "TMA filter bank", "predict / update / repair: tma/bank.py"),
