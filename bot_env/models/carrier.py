@@ -19,6 +19,10 @@ from bot_env.validation import ConfigError, as_float, as_int, check_keys, fail
 
 #: tolerance (m) of the operating limits: a position this far outside still counts as inside
 LIMIT_TOLERANCE_M = 1e-6
+#: largest lattice spacing (m) per axis (east, north, depth): 100 km horizontally (a carrier at
+#: its top speed of 25 m/s covers 90 km in the longest time step, 1 h), 11 km in depth (the
+#: deepest ocean). Every move, and its velocity over the shortest time step, stays finite
+MAX_LATTICE_STEP_M = (1e5, 1e5, 11_000.0)
 
 
 @njit(cache=True, inline="always")
@@ -149,7 +153,10 @@ class ActionLattice:
             raise fail(f"{field}.step", step, "three spacings [dx, dy, dz] in m")
         if not isinstance(hw, (list, tuple)) or len(hw) != 3:
             raise fail(f"{field}.half_width", hw, "three integers [L1, L2, L3]")
-        steps = tuple(as_float(s, f"{field}.step[{i}]", ge=0, unit="m") for i, s in enumerate(step))
+        steps = tuple(
+            as_float(s, f"{field}.step[{i}]", ge=0, le=MAX_LATTICE_STEP_M[i], unit="m")
+            for i, s in enumerate(step)
+        )
         hws = tuple(as_int(h, f"{field}.half_width[{i}]", ge=0, le=10) for i, h in enumerate(hw))
         for i in range(3):
             if hws[i] > 0 and steps[i] == 0:

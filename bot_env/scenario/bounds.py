@@ -20,6 +20,12 @@ MAX_TARGET_SPEED_MPS = 100.0
 MAX_POSITION_STD_M = 1e6
 #: largest standard deviation (m/s) of a target's initial velocity, per axis
 MAX_VELOCITY_STD_MPS = 50.0
+#: ``time_step`` (s): a sonar integration period from 1 ms (shorter than any bearing or
+#: frequency-line tracker integrates) to 1 h. The carrier's velocity is its lattice move over
+#: the time step: at 3.8e-303 s a 100 m move is 2.6e304 m/s and the Doppler shift overflows
+#: to -inf (issue 24); at 1 ms the largest move (1e5 m) is 1e8 m/s, a finite shift
+MIN_TIME_STEP_S = 1e-3
+MAX_TIME_STEP_S = 3600.0
 #: largest ``reward_scale``: a step's reward stays within float32 range (SB3 stores rewards as
 #: float32) for any cost below 1e35 dB
 MAX_REWARD_SCALE = 1e3

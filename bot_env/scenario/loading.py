@@ -17,7 +17,7 @@ import yaml
 
 from bot_env.acoustics.sonar import PassiveSonar
 from bot_env.paths import config_dir
-from bot_env.scenario.bounds import MAX_REWARD_SCALE
+from bot_env.scenario.bounds import MAX_REWARD_SCALE, MAX_TIME_STEP_S, MIN_TIME_STEP_S
 from bot_env.scenario.checks import (
     check_depth_coverage,
     check_field_costs,
@@ -176,7 +176,7 @@ def parse_scenario(spec: dict[str, Any]) -> Scenario:
     if not isinstance(description, str):
         raise fail("description", description, "a string")
     ocean = parse_ocean(d["ocean"])
-    dt = as_float(d["time_step"], "time_step", gt=0, le=3600, unit="s")
+    dt = as_float(d["time_step"], "time_step", ge=MIN_TIME_STEP_S, le=MAX_TIME_STEP_S, unit="s")
     horizon = as_int(d["horizon_steps"], "horizon_steps", ge=1, le=10_000)
     prefix = as_int(d.get("prefix_steps", 0), "prefix_steps", ge=0, le=10_000)
     ranges = parse_area(d["area"])
