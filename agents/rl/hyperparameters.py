@@ -96,6 +96,23 @@ _KINDS: dict[Any, str] = {
     type(None): "null",
 }
 _SCHEDULE = re.compile(r"lin_([-+0-9.eE]+)")
+#: integer constructor arguments and their least value (below it SB3 asserts, raises deep in
+#: training or silently never learns), with what the least value means where it is not 1
+INTEGER_MINIMA: dict[str, tuple[int, str]] = {
+    "n_steps": (1, ""),
+    "batch_size": (1, ""),
+    "n_epochs": (1, ""),
+    "buffer_size": (1, ""),
+    "learning_starts": (0, " (0: updates from the first step)"),
+    "train_freq": (1, ""),
+    "gradient_steps": (1, ", or -1 (as many gradient steps as env steps collected)"),
+    "target_update_interval": (1, ""),
+    "stats_window_size": (1, ""),
+    "sde_sample_freq": (-1, " (-1: only at the start of a rollout)"),
+}
+#: algorithms that normalize advantages per minibatch (``normalize_advantage``, default true)
+_ADVANTAGE_NORMALIZING = ("ppo", "maskable_ppo", "recurrent_ppo")
+_TRAIN_FREQ_UNITS = ("step", "episode")
 
 
 def hyperparameter_file(algo: str, path: str | Path | None = None) -> Path:
@@ -435,9 +452,53 @@ def check_hyperparameters(
     ):
         rest = {k: params[k] for k in keys if k != "policy_kwargs"}
         _check_arguments(rest, signature, where, algo, SET_BY_TRAIN, tuple(RUN_DEFAULTS))
+        _check_integer_ranges(algo, settings, params, rest, where)
         if "policy_kwargs" in keys and params["policy_kwargs"] is not None:
             policy = aliases[settings.policy]
             _check_policy_kwargs(params["policy_kwargs"], policy, where, settings.policy, algo)
+
+
+def _check_integer_ranges(
+    algo: str, settings: RunSettings, params: dict[str, Any], values: dict[str, Any], where: str
+) -> None:
+    """The ranges of the integer arguments in ``values`` (:data:`INTEGER_MINIMA`).
+
+    Their types are checked already (:func:`_check_arguments`: a boolean or a float is no
+    integer). ``params`` (all of the run's arguments) tells whether advantages are normalized.
+    """
+    normalized = algo in _ADVANTAGE_NORMALIZING and params.get("normalize_advantage", True)
+    for key, value in values.items():
+        if key not in INTEGER_MINIMA or value is None:  # batch_size None: the whole rollout
+            continue
+        field = f"{where}: {key}"
+        if key == "train_freq" and isinstance(value, (list, tuple)):
+            _check_train_freq(value, field)
+            continue
+        least, meaning = INTEGER_MINIMA[key]
+        if key == "batch_size" and normalized:
+            least, meaning = 2, " (advantages are normalized per minibatch; 1 only with "
+            meaning += "normalize_advantage: false)"
+        ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+        if not ok or (value < least and not (key == "gradient_steps" and value == -1)):
+            raise fail(field, value, f"an integer >= {least}{meaning}")
+    n_steps = params.get("n_steps", 1)
+    if normalized and "n_steps" in values and n_steps * settings.n_envs < 2:
+        raise fail(
+            f"{where}: n_steps",
+            n_steps,
+            f"an integer with n_steps * n_envs >= 2 (n_envs: {settings.n_envs}; advantages are "
+            "normalized over the rollout; 1 only with normalize_advantage: false)",
+        )
+
+
+def _check_train_freq(value: list[Any] | tuple[Any, ...], field: str) -> None:
+    """``train_freq`` as ``[frequency, unit]``: an integer >= 1 and ``step`` or ``episode``."""
+    allowed = f"an integer >= 1, or [an integer >= 1, one of {list(_TRAIN_FREQ_UNITS)}]"
+    if len(value) != 2 or value[1] not in _TRAIN_FREQ_UNITS:
+        raise fail(field, value, allowed)
+    freq = value[0]
+    if isinstance(freq, (bool, np.bool_)) or not isinstance(freq, (int, np.integer)) or freq < 1:
+        raise fail(field, value, allowed)
 
 
 def _check_policy_kwargs(spec: Any, policy: Any, where: str, name: str, algo: str) -> None:

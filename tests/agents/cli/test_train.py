@@ -21,7 +21,9 @@ import yaml
 import bot_env  # noqa: F401
 from agents.cli import main
 from agents.registry import make_agent
+from agents.rl.hyperparameters import load_hyperparameters
 from agents.rl.training_callbacks import CURVE_FIELDS
+from bot_env.paths import config_dir
 
 S1 = "bot_env/Scenario1-v0"
 RUNS = Path("ppo") / "bot_env_Scenario1-v0"
@@ -267,3 +269,77 @@ def test_a_continued_dqn_refills_its_replay_buffer_before_updating(tmp_path):
     assert again.num_timesteps == 500 and again._n_updates == updates  # still warming up
     longer = train("dqn", S1, 300, 0, tmp_path, overrides=small, **kwargs)
     assert DQN.load(longer / "model.zip", device="cpu")._n_updates > updates
+
+
+@pytest.mark.parametrize(
+    ("algo", "key", "value", "words"),
+    [
+        ("ppo", "n_steps", "-4", [">= 1"]),
+        ("ppo", "n_steps", "0", [">= 1"]),
+        ("ppo", "batch_size", "1", [">= 2", "normalize_advantage"]),
+        ("ppo", "n_epochs", "0", [">= 1"]),
+        ("ppo", "n_steps", "true", ["integer"]),
+        ("maskable_ppo", "n_steps", "-4", [">= 1"]),
+        ("maskable_ppo", "batch_size", "0", [">= 2"]),
+        ("a2c", "n_steps", "0", [">= 1"]),
+        ("recurrent_ppo", "n_epochs", "-1", [">= 1"]),
+        ("dqn", "buffer_size", "0", [">= 1"]),
+        ("dqn", "learning_starts", "-1", [">= 0"]),
+        ("dqn", "batch_size", "0", [">= 1"]),
+        ("dqn", "train_freq", "0", [">= 1"]),
+        ("dqn", "train_freq", "[4, hour]", ["step", "episode"]),
+        ("dqn", "train_freq", "[0, step]", [">= 1"]),
+        ("dqn", "train_freq", "false", ["integer"]),
+        ("dqn", "gradient_steps", "0", [">= 1", "-1"]),
+        ("dqn", "target_update_interval", "0", [">= 1"]),
+        ("dqn", "n_steps", "0", [">= 1"]),
+        ("dqn", "stats_window_size", "0", [">= 1"]),
+    ],
+)
+def test_a_bad_integer_hyperparameter_is_one_line_before_any_env(
+    tmp_path, capsys, no_env, algo, key, value, words
+):
+    """Issue 24: SB3's AssertionError (or a ValueError deep in training) before, one line now."""
+    config = tmp_path / f"{algo}.yaml"
+    config.write_text(f"{S1}: {{n_timesteps: 64, {key}: {value}}}\n")
+    out = tmp_path / "runs"
+    argv = ["train", "--algo", algo, "--env", S1, "--out", str(out), "--config", str(config)]
+    assert main([*argv, "--no-progress", "--verbose", "0"]) == 2
+    err = error_line(capsys)
+    for w in [str(config), key, *words]:
+        assert w in err, (w, err)
+    assert not out.exists()
+
+
+def test_ppo_batch_size_1_without_advantage_normalization_is_allowed():
+    from agents.rl.hyperparameters import check_hyperparameters, split_run_settings
+
+    params = {"batch_size": 1, "normalize_advantage": False, "n_steps": 2}
+    settings, rest = split_run_settings("ppo", params)
+    check_hyperparameters("ppo", settings, rest, "x.yaml")  # no error
+
+
+def test_a_one_step_ppo_rollout_is_refused(tmp_path, capsys, no_env):
+    """SB3 asserts ``n_steps * n_envs > 1`` when it normalizes advantages."""
+    assert bot_train(tmp_path / "runs", "-n", "64", "--hyperparams", "n_steps:1", "--n-envs", "1")
+    err = error_line(capsys)
+    assert "--hyperparams: n_steps" in err and "n_envs" in err
+
+
+SHIPPED = sorted(p.relative_to(config_dir()) for p in config_dir().glob("agents/**/*.yaml"))
+
+
+def test_the_shipped_configs_are_all_checked():
+    assert len(SHIPPED) == 8, SHIPPED
+
+
+@pytest.mark.parametrize("name", SHIPPED, ids=str)
+def test_every_shipped_config_passes_the_checks(name):
+    from agents.rl.hyperparameters import check_hyperparameters, split_run_settings
+
+    path = config_dir() / name
+    algo = path.stem
+    for env_id in yaml.safe_load(path.read_text()):
+        entry = load_hyperparameters(algo, env_id if env_id != "default" else S1, path)
+        settings, params = split_run_settings(algo, entry)
+        check_hyperparameters(algo, settings, params, path)
