@@ -158,10 +158,12 @@ def _add_override_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Train one model and print its run folder."""
+    from agents.experiments import outputs
     from agents.rl.train import train
     from agents.rl.zoo import parse_pairs
 
     check_env_id(args.env)
+    outputs.check_out_dir(args.out, "out")  # as bot eval and bot compare: before any work
     if args.timesteps is not None:
         as_int(args.timesteps, "n-timesteps", ge=1)
     if args.seed is not None:

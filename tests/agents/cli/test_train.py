@@ -9,6 +9,7 @@ built. Every run is tiny: PPO on scenario 1, 2 envs, rollouts of 256 steps.
 from __future__ import annotations
 
 import json
+import os
 import pickle
 from pathlib import Path
 
@@ -343,3 +344,58 @@ def test_every_shipped_config_passes_the_checks(name):
         entry = load_hyperparameters(algo, env_id if env_id != "default" else S1, path)
         settings, params = split_run_settings(algo, entry)
         check_hyperparameters(algo, settings, params, path)
+
+
+def test_out_under_a_file_is_one_line_before_any_env(tmp_path, capsys, no_env):
+    """Issue 24: NotADirectoryError in new_run_dir before."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    assert bot_train(a_file / "runs", "-n", "64") == 2
+    err = error_line(capsys)
+    assert "out" in err and str(a_file) in err and "not a folder" in err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_out_in_a_read_only_folder_is_one_line_before_any_env(tmp_path, capsys, no_env):
+    """Issue 24: PermissionError in new_run_dir before."""
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert bot_train(locked / "runs", "-n", "64") == 2
+    finally:
+        locked.chmod(0o755)
+    err = error_line(capsys)
+    assert "out" in err and str(locked) in err and "not writable" in err
+    assert not (locked / "runs").exists()
+
+
+def test_out_is_checked_with_the_checker_of_bot_eval(tmp_path, capsys, no_env, monkeypatch):
+    """The same check as bot eval's (a folder it refuses is refused, whoever runs the tests)."""
+    from bot_env.validation import ConfigError
+
+    seen = []
+
+    def refuse(path, field="out"):
+        seen.append((Path(path), field))
+        raise ConfigError(f"{field}: got {str(path)!r}; allowed: a test's refusal")
+
+    monkeypatch.setattr("agents.experiments.outputs.check_out_dir", refuse)
+    assert bot_train(tmp_path / "runs", "-n", "64") == 2
+    assert seen == [(tmp_path / "runs", "out")]
+    assert "a test's refusal" in error_line(capsys)
+
+
+def test_out_that_cannot_be_written_is_one_line_whoever_runs_the_tests(
+    tmp_path, capsys, no_env, monkeypatch
+):
+    """The read-only case as root too: the checker's probe folder cannot be made."""
+
+    def read_only(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("agents.experiments.outputs.tempfile.mkdtemp", read_only)
+    assert bot_train(tmp_path / "runs", "-n", "64") == 2
+    err = error_line(capsys)
+    assert "out" in err and str(tmp_path) in err and "not writable" in err
+    assert not (tmp_path / "runs").exists()
