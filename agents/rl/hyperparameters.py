@@ -413,8 +413,9 @@ def check_hyperparameters(
 
     Each name of ``params`` must be an argument of the algorithm's constructor that
     ``bot train`` does not set itself (:data:`SET_BY_TRAIN`), each ``policy_kwargs`` name an
-    argument of the policy class, and each value of the basic type its annotation names where
-    it names one (``lin_<x>`` for a schedule).
+    argument of the policy class, each value of the basic type its annotation names where
+    it names one (``lin_<x>`` for a schedule), and each integer argument of
+    :data:`INTEGER_MINIMA` at least its least value.
 
     Parameters
     ----------
