@@ -9,6 +9,7 @@ built. Every run is tiny: PPO on scenario 1, 2 envs, rollouts of 256 steps.
 from __future__ import annotations
 
 import json
+import os
 import pickle
 from pathlib import Path
 
@@ -21,7 +22,9 @@ import yaml
 import bot_env  # noqa: F401
 from agents.cli import main
 from agents.registry import make_agent
+from agents.rl.hyperparameters import load_hyperparameters
 from agents.rl.training_callbacks import CURVE_FIELDS
+from bot_env.paths import config_dir
 
 S1 = "bot_env/Scenario1-v0"
 RUNS = Path("ppo") / "bot_env_Scenario1-v0"
@@ -267,3 +270,132 @@ def test_a_continued_dqn_refills_its_replay_buffer_before_updating(tmp_path):
     assert again.num_timesteps == 500 and again._n_updates == updates  # still warming up
     longer = train("dqn", S1, 300, 0, tmp_path, overrides=small, **kwargs)
     assert DQN.load(longer / "model.zip", device="cpu")._n_updates > updates
+
+
+@pytest.mark.parametrize(
+    ("algo", "key", "value", "words"),
+    [
+        ("ppo", "n_steps", "-4", [">= 1"]),
+        ("ppo", "n_steps", "0", [">= 1"]),
+        ("ppo", "batch_size", "1", [">= 2", "normalize_advantage"]),
+        ("ppo", "n_epochs", "0", [">= 1"]),
+        ("ppo", "n_steps", "true", ["integer"]),
+        ("maskable_ppo", "n_steps", "-4", [">= 1"]),
+        ("maskable_ppo", "batch_size", "0", [">= 2"]),
+        ("a2c", "n_steps", "0", [">= 1"]),
+        ("recurrent_ppo", "n_epochs", "-1", [">= 1"]),
+        ("dqn", "buffer_size", "0", [">= 1"]),
+        ("dqn", "learning_starts", "-1", [">= 0"]),
+        ("dqn", "batch_size", "0", [">= 1"]),
+        ("dqn", "train_freq", "0", [">= 1"]),
+        ("dqn", "train_freq", "[4, hour]", ["step", "episode"]),
+        ("dqn", "train_freq", "[0, step]", [">= 1"]),
+        ("dqn", "train_freq", "false", ["integer"]),
+        ("dqn", "gradient_steps", "0", [">= 1", "-1"]),
+        ("dqn", "target_update_interval", "0", [">= 1"]),
+        ("dqn", "n_steps", "0", [">= 1"]),
+        ("dqn", "stats_window_size", "0", [">= 1"]),
+    ],
+)
+def test_a_bad_integer_hyperparameter_is_one_line_before_any_env(
+    tmp_path, capsys, no_env, algo, key, value, words
+):
+    """Issue 24: SB3's AssertionError (or a ValueError deep in training) before, one line now."""
+    config = tmp_path / f"{algo}.yaml"
+    config.write_text(f"{S1}: {{n_timesteps: 64, {key}: {value}}}\n")
+    out = tmp_path / "runs"
+    argv = ["train", "--algo", algo, "--env", S1, "--out", str(out), "--config", str(config)]
+    assert main([*argv, "--no-progress", "--verbose", "0"]) == 2
+    err = error_line(capsys)
+    for w in [str(config), key, *words]:
+        assert w in err, (w, err)
+    assert not out.exists()
+
+
+def test_ppo_batch_size_1_without_advantage_normalization_is_allowed():
+    from agents.rl.hyperparameters import check_hyperparameters, split_run_settings
+
+    params = {"batch_size": 1, "normalize_advantage": False, "n_steps": 2}
+    settings, rest = split_run_settings("ppo", params)
+    check_hyperparameters("ppo", settings, rest, "x.yaml")  # no error
+
+
+def test_a_one_step_ppo_rollout_is_refused(tmp_path, capsys, no_env):
+    """SB3 asserts ``n_steps * n_envs > 1`` when it normalizes advantages."""
+    assert bot_train(tmp_path / "runs", "-n", "64", "--hyperparams", "n_steps:1", "--n-envs", "1")
+    err = error_line(capsys)
+    assert "--hyperparams: n_steps" in err and "n_envs" in err
+
+
+SHIPPED = sorted(p.relative_to(config_dir()) for p in config_dir().glob("agents/**/*.yaml"))
+
+
+def test_the_shipped_configs_are_all_checked():
+    assert len(SHIPPED) == 8, SHIPPED
+
+
+@pytest.mark.parametrize("name", SHIPPED, ids=str)
+def test_every_shipped_config_passes_the_checks(name):
+    from agents.rl.hyperparameters import check_hyperparameters, split_run_settings
+
+    path = config_dir() / name
+    algo = path.stem
+    for env_id in yaml.safe_load(path.read_text()):
+        entry = load_hyperparameters(algo, env_id if env_id != "default" else S1, path)
+        settings, params = split_run_settings(algo, entry)
+        check_hyperparameters(algo, settings, params, path)
+
+
+def test_out_under_a_file_is_one_line_before_any_env(tmp_path, capsys, no_env):
+    """Issue 24: NotADirectoryError in new_run_dir before."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    assert bot_train(a_file / "runs", "-n", "64") == 2
+    err = error_line(capsys)
+    assert "out" in err and str(a_file) in err and "not a folder" in err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_out_in_a_read_only_folder_is_one_line_before_any_env(tmp_path, capsys, no_env):
+    """Issue 24: PermissionError in new_run_dir before."""
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert bot_train(locked / "runs", "-n", "64") == 2
+    finally:
+        locked.chmod(0o755)
+    err = error_line(capsys)
+    assert "out" in err and str(locked) in err and "not writable" in err
+    assert not (locked / "runs").exists()
+
+
+def test_out_is_checked_with_the_checker_of_bot_eval(tmp_path, capsys, no_env, monkeypatch):
+    """The same check as bot eval's (a folder it refuses is refused, whoever runs the tests)."""
+    from bot_env.validation import ConfigError
+
+    seen = []
+
+    def refuse(path, field="out"):
+        seen.append((Path(path), field))
+        raise ConfigError(f"{field}: got {str(path)!r}; allowed: a test's refusal")
+
+    monkeypatch.setattr("agents.experiments.outputs.check_out_dir", refuse)
+    assert bot_train(tmp_path / "runs", "-n", "64") == 2
+    assert seen == [(tmp_path / "runs", "out")]
+    assert "a test's refusal" in error_line(capsys)
+
+
+def test_out_that_cannot_be_written_is_one_line_whoever_runs_the_tests(
+    tmp_path, capsys, no_env, monkeypatch
+):
+    """The read-only case as root too: the checker's probe folder cannot be made."""
+
+    def read_only(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr("agents.experiments.outputs.tempfile.mkdtemp", read_only)
+    assert bot_train(tmp_path / "runs", "-n", "64") == 2
+    err = error_line(capsys)
+    assert "out" in err and str(tmp_path) in err and "not writable" in err
+    assert not (tmp_path / "runs").exists()
