@@ -246,3 +246,139 @@ def test_an_entry_under_another_key_is_recomputed(small_ocean, small_grid, tmp_p
             small_ocean, 100.0, grid=small_grid, cache=FieldCache(tmp_path)
         )
         assert fresh.field(100.0).frequency == 100.0
+
+
+# ------------------------------------------------ issue 24: dead writers, entries under another key
+class _StallingField(TLField):
+    """A field whose write stops half-way (a writer killed mid-write, once it is killed)."""
+
+    def save(self, path) -> None:
+        with open(path, "wb") as fh:
+            fh.write(b"half a field")
+        time.sleep(60)
+
+
+def _stalled_writer(root: str) -> None:
+    fld = synthetic_field(4)
+    FieldCache(root).store("34" * 32, _StallingField(fld.ranges, fld.depths, fld.values, 1.0, 2.0))
+
+
+def _open_cache(root: str) -> None:
+    FieldCache(root)  # a process of its own: its first open sweeps the folder
+
+
+def _temporaries(root) -> list:
+    return sorted(root.rglob(".*.tmp"))
+
+
+def test_a_killed_writers_temporary_is_removed_at_once_a_live_ones_is_kept(tmp_path):
+    ctx = mp.get_context("fork")
+    writer = ctx.Process(target=_stalled_writer, args=(str(tmp_path),))
+    writer.start()
+    deadline = time.monotonic() + 20
+    while not _temporaries(tmp_path) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(_temporaries(tmp_path)) == 1, "the writer made no temporary file"
+    try:
+        sweeper = ctx.Process(target=_open_cache, args=(str(tmp_path),))
+        sweeper.start()
+        sweeper.join(20)
+        assert sweeper.exitcode == 0
+        assert len(_temporaries(tmp_path)) == 1, "a live writer's temporary was removed"
+    finally:
+        writer.kill()
+        writer.join(20)
+    FieldCache(tmp_path)  # this process's first open of the folder: the writer is dead
+    assert not _temporaries(tmp_path), "a dead writer's temporary survived"
+
+
+def test_temporaries_of_other_hosts_follow_the_age_rule(tmp_path):
+    folder = tmp_path / "ab"
+    folder.mkdir()
+    other_old = folder / ".abababab-1@elsewhere~x1.tmp"
+    other_new = folder / ".abababab-1@elsewhere~x2.tmp"
+    for p in (other_old, other_new):
+        p.write_bytes(b"x")
+    old = time.time() - 2 * STALE_TEMP_SECONDS
+    os.utime(other_old, (old, old))
+    FieldCache(tmp_path)
+    assert not other_old.exists()
+    assert other_new.exists()  # another host's pid says nothing here: kept for an hour
+
+
+def test_an_entry_copied_under_another_key_is_not_returned(tmp_path):
+    cache = FieldCache(tmp_path)
+    k1, k2 = "a1" * 32, "b2" * 32
+    cache.store(k1, synthetic_field(1))
+    target = cache.path_for(k2)
+    target.parent.mkdir(parents=True)
+    shutil.copy(cache.path_for(k1), target)
+    with pytest.warns(MismatchedCacheWarning, match=rf"{target}.*recomputing"):
+        assert cache.load(k2) is None  # no request: the stored key is checked all the same
+    got = cache.get_or_compute(k2, lambda: synthetic_field(2))
+    assert got.checksum() == synthetic_field(2).checksum()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load(k2).checksum() == synthetic_field(2).checksum()
+        assert cache.load(k1).checksum() == synthetic_field(1).checksum()
+
+
+def test_a_stored_request_differing_from_the_asked_one_is_a_miss(tmp_path):
+    """Two requests under one key (a hash collision): the stored request tells them apart even
+    where the field's own metadata (none here) cannot."""
+    cache = FieldCache(tmp_path)
+    asked = {"frequency": 300.0, "source_depth": 50.0, "grid": {"a": 1}}
+    key = field_key(asked)
+    cache.get_or_compute(key, synthetic_field, request=asked)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load(key, asked) is not None
+    with pytest.warns(MismatchedCacheWarning, match="another grid"):
+        assert cache.load(key, {**asked, "grid": {"a": 2}}) is None
+
+
+def _legacy_entry(cache: FieldCache, key: str, fld: TLField) -> None:
+    """An entry as the cache wrote it before issue 24: the field's file, no record of its key."""
+    path = cache.path_for(key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fld.save(path)
+
+
+def test_an_old_entry_is_verified_by_the_key_its_metadata_rebuild(
+    small_ocean, small_grid, tmp_path
+):
+    """Entries written before issue 24 stay hits: a field computed by PyRAM stores every part of
+    its key, so the key is rebuilt from them; under another key's name it is a miss."""
+    cache = FieldCache(tmp_path)
+    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache)
+    parts = model.key_parts(50.0)
+    fld = synthetic_field(5)
+    metadata = {
+        "ocean": small_ocean.name,
+        "ocean_key": parts["ocean"],
+        "grid": parts["grid"],
+        "settings_requested": parts["settings"],
+        "pyram_version": parts["pyram"],
+        "algorithm_version": parts["algorithm"],
+    }
+    old = TLField(fld.ranges, fld.depths, fld.values, 50.0, 100.0, 0.0, metadata)
+    _legacy_entry(cache, model.key(50.0), old)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.load(model.key(50.0)).checksum() == fld.checksum()
+        assert model.field(50.0).checksum() == fld.checksum()
+    assert cache.misses == 0
+    _legacy_entry(cache, "c3" * 32, old)
+    with pytest.warns(MismatchedCacheWarning, match="recomputing"):
+        assert cache.load("c3" * 32) is None
+
+
+def test_an_old_entry_that_cannot_be_verified_is_a_miss_without_a_request(tmp_path):
+    cache = FieldCache(tmp_path)
+    _legacy_entry(cache, "d4" * 32, synthetic_field(6))  # no metadata to rebuild a key from
+    with pytest.warns(MismatchedCacheWarning, match="no record of its key.*recomputing"):
+        assert cache.load("d4" * 32) is None
+    _legacy_entry(cache, "d4" * 32, synthetic_field(6))
+    with warnings.catch_warnings():  # with a request: checked on what it stores, as before
+        warnings.simplefilter("error")
+        assert cache.load("d4" * 32, {"frequency": 300.0, "source_depth": 50.0}) is not None
