@@ -54,6 +54,38 @@ from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
 from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo  # noqa: E402
 from bot_env.registration import ALL_SCENARIO_IDS, SCENARIO_IDS  # noqa: E402
 
+#: what a record writes for a folder outside the repository (docs/rl.md)
+OUTSIDE = "<runs>"
+
+
+def portable_path(path: str | Path) -> str:
+    """``path`` as a record names it: relative to the repository root when under it.
+
+    A path outside the repository keeps only its last name, after :data:`OUTSIDE`
+    (``/any/where/runs`` -> ``<runs>/runs``): records name nothing of one machine.
+    """
+    full = Path(path).resolve()
+    if full.is_relative_to(ROOT):
+        return full.relative_to(ROOT).as_posix() or "."
+    return f"{OUTSIDE}/{full.name}"
+
+
+def portable_command(words: list[str]) -> str:
+    """The command line ``words`` with each absolute path (also ``--opt=PATH``) made portable.
+
+    Relative words are kept as typed (the repository root is the working folder).
+    """
+    out = []
+    for word in words:
+        key, eq, value = word.partition("=")
+        if word.startswith("--") and eq and os.path.isabs(value):
+            out.append(f"{key}={portable_path(value)}")
+        elif os.path.isabs(word):
+            out.append(portable_path(word))
+        else:
+            out.append(word)
+    return " ".join(out)
+
 
 def _job(
     name: str,
@@ -239,7 +271,7 @@ def main() -> None:
     )
     parser.add_argument("--models", default=str(ROOT / "models"))
     args = parser.parse_args()
-    command = " ".join(["scripts/train_baselines.py", *sys.argv[1:]])
+    command = portable_command(["scripts/train_baselines.py", *sys.argv[1:]])
     models = Path(args.models)
     manifest_path = models / "manifest.json"
     manifest = json.loads(manifest_path.read_text()) if manifest_path.exists() else []
@@ -282,6 +314,11 @@ def main() -> None:
         if (run_dir / "vecnormalize.pkl").exists():
             shutil.copy(run_dir / "vecnormalize.pkl", dest / f"{rec['seed']}.vecnormalize.pkl")
         rec["model"] = str((dest / f"{rec['seed']}.zip").relative_to(models))
+        if rec.get("trained_agent"):  # the continued model: the file ``model`` names now
+            rec["trained_agent"] = f"{portable_path(models)}/{rec['model']}"
+        source = Path(rec["options"]["hyperparameters"])
+        if source.is_absolute() and source.resolve().is_relative_to(ROOT):  # else kept whole:
+            rec["options"]["hyperparameters"] = portable_path(source)  # --extend reads it
         manifest = [
             m
             for m in manifest

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -100,6 +101,17 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     (rec,) = _train(tmp_path, 256, "--extend")
     assert first["timesteps"] == 128 and rec["timesteps"] == 256
     assert rec["extended_from"] == first
+    # the records name no path of this machine: folders outside the repository by name only
+    assert rec["options"]["hyperparameters"] == str(tmp_path / "conf" / "ppo.yaml")  # --extend
+    portable = json.loads(json.dumps(rec))
+    del (
+        portable["options"]["hyperparameters"],
+        portable["extended_from"]["options"]["hyperparameters"],
+    )
+    assert str(tmp_path) not in json.dumps(portable)
+    assert "--runs <runs>/runs --models <runs>/models" in rec["command"]
+    assert rec["trained_agent"] == "<runs>/models/ppo/bot_env_Scenario1-v0/3.zip"
+    assert first["trained_agent"] is None
     assert rec["wall_time_s"] > first["wall_time_s"]
     model = PPO.load(tmp_path / "models" / rec["model"], device="cpu")
     assert model.num_timesteps == 256  # the continued model, not a new one
@@ -121,3 +133,24 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     (twice,) = _train(tmp_path, 384, "--extend", conf="more")  # it keeps the chain
     assert twice["timesteps"] == 384 and twice["extended_from"] == rec
     assert twice["extended_from"]["extended_from"] == first
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("train_baselines", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_recorded_commands_name_paths_from_the_repository_root(tmp_path):
+    script = _script()
+    root = SCRIPT.parents[1]
+    words = ["scripts/train_baselines.py", "--config-dir", "configs/agents/converged"]
+    words += ["--runs", str(tmp_path / "campaign" / "runs"), f"--models={root / 'models'}"]
+    words += ["--envs", "bot_env/Scenario1-v0"]
+    assert script.portable_command(words) == (
+        "scripts/train_baselines.py --config-dir configs/agents/converged --runs <runs>/runs "
+        "--models=models --envs bot_env/Scenario1-v0"
+    )
+    assert script.portable_path(root / "models" / "ppo" / "x.zip") == "models/ppo/x.zip"
+    assert script.portable_path(root) == "."
