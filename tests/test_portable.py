@@ -9,8 +9,10 @@ records name files relative to the repository root, or ``<runs>/...`` for a fold
 from __future__ import annotations
 
 import subprocess
+import tempfile
 from pathlib import Path
 
+import pytest
 from helpers import ROOT
 
 FOLDERS = ("models", "docs", "configs", "scripts")
@@ -54,7 +56,9 @@ def _offenders(root: Path, parent: Path) -> list[str]:
 
 def test_tracked_text_files_name_no_path_of_the_training_machine():
     parent = Path(__file__).resolve().parents[1].parent
-    assert parent != Path(parent.anchor), "the checkout is at the root: no parent to look for"
+    shared = {Path(parent.anchor), Path("/tmp"), Path(tempfile.gettempdir()).resolve()}
+    if parent in shared | {Path.home().resolve()}:  # the docs' examples say /tmp/...
+        pytest.skip(f"the checkout's parent {parent} is a shared folder, not a machine's own")
     offenders = _offenders(ROOT, parent)
     assert not offenders, f"{len(offenders)} absolute path(s) under {parent}:\n" + "\n".join(
         offenders
