@@ -12,7 +12,6 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-import pytest
 from helpers import ROOT
 
 FOLDERS = ("models", "docs", "configs", "scripts")
@@ -58,7 +57,7 @@ def test_tracked_text_files_name_no_path_of_the_training_machine():
     parent = Path(__file__).resolve().parents[1].parent
     shared = {Path(parent.anchor), Path("/tmp"), Path(tempfile.gettempdir()).resolve()}
     if parent in shared | {Path.home().resolve()}:  # the docs' examples say /tmp/...
-        pytest.skip(f"the checkout's parent {parent} is a shared folder, not a machine's own")
+        parent = ROOT  # a shared parent: still no path into this checkout (never a skip)
     offenders = _offenders(ROOT, parent)
     assert not offenders, f"{len(offenders)} absolute path(s) under {parent}:\n" + "\n".join(
         offenders
