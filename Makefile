@@ -11,7 +11,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo compare test lint bench clean-venv pre-commit
+.PHONY: demo compare test lint bench clean-venv pre-commit mutation
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,7 +23,7 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)  # a re-run replaces the previous demo's files (--overwrite)
 	$(BIN)/bot compare --quick --out $(OUT)/demo --overwrite
 
-compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell)
+compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell; 26 min on 2 quiet CPUs, warm TL cache)
 	$(BIN)/bot compare --out $(OUT)/compare_full --overwrite  # interrupted? --resume instead
 
 lint: $(STAMP)
@@ -36,6 +36,17 @@ pre-commit: $(STAMP)  # install the git hooks of .pre-commit-config.yaml
 
 test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
+
+# mutmut over the core physics and the planner's DP ([tool.mutmut] of pyproject.toml; the
+# mutants/ folder it writes is git-ignored); the score and the equivalent mutants are in
+# docs/validation.md, "Mutation testing". About 10 min on 2 busy CPUs: one module with
+# `make mutation MUTANTS="bot_env.costs*"`
+MUTANTS ?=
+MUTMUT_CHILDREN ?= 2
+mutation: $(STAMP)
+	$(BIN)/mutmut run --max-children $(MUTMUT_CHILDREN) $(MUTANTS)
+	$(BIN)/mutmut results  # the survivors, if any: `mutmut show NAME` for a diff
+	$(BIN)/python scripts/mutation_score.py  # per module, equivalent and message-only left out
 
 BENCHMARKS := tl_fields tl_convergence pe_reference reciprocity env_step tma_filter tma_consistency quantization planner rl_budget
 

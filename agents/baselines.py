@@ -163,6 +163,9 @@ class ClairvoyantOracle(_CommittedPlan):
     It reads ``env.privileged().target_trajectories()``: not a causal policy, its cost is a
     lower bound for any agent with the same actions (the carrier's motion is deterministic).
     It plans once per episode and follows the plan; it must be given the env, not a mission.
+    ``planned_cost`` is the plan's mean stage cost (dB/step) over the controlled steps, as the
+    DP values it (kept out of ``forecasts``, which the episode results report for forecasting
+    agents; the oracle's forecast is exact, tests/agents/test_pinned_oracle.py).
     """
 
     name = "oracle"
@@ -171,6 +174,7 @@ class ClairvoyantOracle(_CommittedPlan):
     def __init__(self, env: gym.Env, seed: int = 0) -> None:
         super().__init__(env, seed)
         self._env = unwrap(env)
+        self.planned_cost = float("nan")
 
     @override
     def reset(self, observation: np.ndarray, info: Info) -> None:
@@ -179,5 +183,7 @@ class ClairvoyantOracle(_CommittedPlan):
         t = int(info["time_index"])
         future = self._env.privileged().target_trajectories()[t : t + horizon + 1]
         path = future.reshape(future.shape[0], -1)
-        self._plan = deterministic_plan(self.mission, info["carrier_position"], t, path, horizon)
+        plan = solve_open_loop(self.mission, info["carrier_position"], t, path[None])
+        self._plan = plan.plan()  # = deterministic_plan(..., path, horizon)
+        self.planned_cost = plan.expected_cost / horizon
         self._k = 0

@@ -76,6 +76,19 @@ def meta() -> dict[str, Any]:
     }
 
 
+def run_in_tree(tree: str | None, argv: list[str]) -> None:
+    """Run ``python *argv`` in a fresh process that imports code tree ``tree`` (None: this one).
+
+    ``PYTHONPATH=tree`` puts an earlier commit's worktree ahead of the installed package, so
+    ``--baseline DIR`` benchmarks measure before and after in one run; the output is discarded
+    (the child writes its rows to a JSON file named in ``argv``).
+    """
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    subprocess.run([sys.executable, *argv], env=env, check=True, stdout=subprocess.DEVNULL)
+
+
 def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
     """Print ``title`` after a blank line, then the table (cells as given, right-aligned)."""
     print(f"\n{title}")

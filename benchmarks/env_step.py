@@ -28,10 +28,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
-import os
 import pstats
-import subprocess
-import sys
 import tempfile
 import time
 import warnings
@@ -39,7 +36,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-from common import write_json  # benchmarks/common.py: {"meta", "rows"} JSON
+from common import run_in_tree, write_json  # benchmarks/common.py: {"meta", "rows"} JSON
 
 import bot_env
 from bot_env.envs.vector_env import BOTVectorEnv
@@ -189,16 +186,11 @@ def measured_in(tree: str | None, args: argparse.Namespace, env_id: str) -> list
     """The rows of one scenario measured in a fresh process of code tree ``tree`` (None: this)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "rows.json"
-        cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(args.steps)]
+        cmd = [__file__, "--env", env_id, "--steps", str(args.steps)]
         cmd += ["--seconds", str(args.seconds), "--json", str(out), "--clock", args.clock]
         cmd += ["--num-envs"]
         cmd += [str(n) for n in args.num_envs]
-        env = dict(os.environ)
-        if tree is not None:
-            env["PYTHONPATH"] = os.pathsep.join([tree, env.get("PYTHONPATH", "")]).rstrip(
-                os.pathsep
-            )
-        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        run_in_tree(tree, cmd)
         return json.loads(out.read_text())["rows"]
 
 

@@ -140,6 +140,29 @@ class World:
 
         return pair_costs_kernel(positions, target_xy, *packed)
 
+    def pair_cost_means(self, positions: np.ndarray, target_xy: np.ndarray) -> np.ndarray:
+        """Per carrier position, the mean stage cost (dB) over the target states.
+
+        Parameters
+        ----------
+        positions, target_xy : np.ndarray, shapes (P, 3) and (S, K, 2)
+            As for :meth:`pair_costs`.
+
+        Returns
+        -------
+        np.ndarray, shape (P, 1)
+            ``pair_costs(positions, target_xy).mean(axis=1, keepdims=True)`` to the last bit,
+            without the (P, S) matrix when the fields pack.
+        """
+        positions = np.ascontiguousarray(positions, dtype=float)
+        target_xy = np.ascontiguousarray(target_xy, dtype=float)
+        packed = self.packed_fields()
+        if packed is None:
+            return self.pair_costs(positions, target_xy).mean(axis=1, keepdims=True)
+        from bot_env.acoustics.kernels import pair_cost_means_kernel
+
+        return pair_cost_means_kernel(positions, target_xy, *packed)
+
     def pair_cost_group_sums(
         self, positions: np.ndarray, target_xy: np.ndarray, groups: np.ndarray, n_groups: int
     ) -> np.ndarray:

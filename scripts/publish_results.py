@@ -2,6 +2,7 @@
 
     bot compare --out out/compare_full            # the full comparison (100 episodes per cell)
     python scripts/publish_results.py out/compare_full
+    python scripts/results_tables.py --write      # then the README's and docs/results.md's tables
 
 Copies report.md/.html, summary.md/.json, summary_rl_models.json and every PNG/GIF the report
 references; leaves the per-episode files (episodes*.json/csv, a few MB) out.
@@ -36,6 +37,7 @@ def main() -> None:
             shutil.copy(src, args.dest / name)
     size = sum(p.stat().st_size for p in args.dest.iterdir()) / 1024
     print(f"copied {len(names)} files to {args.dest} ({size:.0f} KB)")
+    print("the README's and docs/results.md's tables: python scripts/results_tables.py --write")
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ time on local processes or on Ray (``--backend ray [--ray-address ADDR]``, see
 ``agents/experiments/parallel.py``); the final models are copied to
 ``models/<algo>/<env>/<seed>.zip`` (with their ``vecnormalize.pkl``) and
 ``models/manifest.json`` records, for each, the command, seed, steps, wall time and library
-versions.
+versions, and the SHA-256 of the model file and of its statistics (``model_sha256``,
+``vecnormalize_sha256``: loading refuses files that do not have them, docs/rl.md); the copied
+zip's ``tensorboard_log`` is made portable as the record's paths are.
 
 ``--algos`` takes algorithm names and variants (``agents.rl.algorithms.RL_VARIANTS``: e.g.
 ``maskable_ppo_planner``, MaskablePPO with the planner's observation features, trained with
@@ -51,40 +53,24 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
+from agents.experiments.portable import portable_command, portable_path  # noqa: E402
 from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo  # noqa: E402
+from agents.rl.model_files import file_hashes, set_tensorboard_log, tensorboard_log  # noqa: E402
 from bot_env.registration import ALL_SCENARIO_IDS, SCENARIO_IDS  # noqa: E402
 
-#: what a record writes for a folder outside the repository (docs/rl.md)
-OUTSIDE = "<runs>"
 
+def portable_tensorboard(value: object, runs: str | Path) -> object:
+    """A model zip's ``tensorboard_log`` as a record names a path (:func:`portable_path`).
 
-def portable_path(path: str | Path) -> str:
-    """``path`` as a record names it: relative to the repository root when under it.
-
-    A path outside the repository keeps only its last name, after :data:`OUTSIDE`
-    (``/any/where/runs`` -> ``<runs>/runs``): records name nothing of one machine.
+    A folder under ``runs`` (``--runs``) keeps its path from there: ``<runs>/runs/ppo/...``
+    for ``--runs /any/where/runs``; None and relative values are kept.
     """
-    full = Path(path).resolve()
-    if full.is_relative_to(ROOT):
-        return full.relative_to(ROOT).as_posix() or "."
-    return f"{OUTSIDE}/{full.name}"
-
-
-def portable_command(words: list[str]) -> str:
-    """The command line ``words`` with each absolute path (also ``--opt=PATH``) made portable.
-
-    Relative words are kept as typed (the repository root is the working folder).
-    """
-    out = []
-    for word in words:
-        key, eq, value = word.partition("=")
-        if word.startswith("--") and eq and os.path.isabs(value):
-            out.append(f"{key}={portable_path(value)}")
-        elif os.path.isabs(word):
-            out.append(portable_path(word))
-        else:
-            out.append(word)
-    return " ".join(out)
+    if not isinstance(value, str) or not os.path.isabs(value):
+        return value
+    full, root = Path(value).resolve(), Path(runs).resolve()
+    if full.is_relative_to(root):
+        return f"{portable_path(root)}/{full.relative_to(root).as_posix()}"
+    return portable_path(full)
 
 
 def _job(
@@ -310,10 +296,16 @@ def main() -> None:
             rec = _extended(earlier, rec, run_dir / "learning_curve.csv", curve)
         else:
             shutil.copy(run_dir / "learning_curve.csv", curve)
-        shutil.copy(run_dir / "model.zip", dest / f"{rec['seed']}.zip")
+        model_file = dest / f"{rec['seed']}.zip"
+        shutil.copy(run_dir / "model.zip", model_file)
+        stats = None
         if (run_dir / "vecnormalize.pkl").exists():
-            shutil.copy(run_dir / "vecnormalize.pkl", dest / f"{rec['seed']}.vecnormalize.pkl")
-        rec["model"] = str((dest / f"{rec['seed']}.zip").relative_to(models))
+            stats = dest / f"{rec['seed']}.vecnormalize.pkl"
+            shutil.copy(run_dir / "vecnormalize.pkl", stats)
+        tb = tensorboard_log(model_file)  # the zip names no folder of this machine
+        set_tensorboard_log(model_file, portable_tensorboard(tb, args.runs))
+        rec["model"] = str(model_file.relative_to(models))
+        rec.update(file_hashes(model_file, stats))  # checked before the files are loaded
         if rec.get("trained_agent"):  # the continued model: the file ``model`` names now
             rec["trained_agent"] = f"{portable_path(models)}/{rec['model']}"
         source = Path(rec["options"]["hyperparameters"])

@@ -2,7 +2,7 @@ r"""Tune an RL baseline's hyperparameters with Optuna (TPE, median pruner), as r
 
     python scripts/tune_rl.py --algo maskable_ppo --env bot_env/Scenario1-v0 --trials 30 \
         --timesteps 300000 --seed 0 --out runs/tuning [--n-envs 64] [--eval-episodes 50] \
-        [--eval-every 50000] [--workers 1]
+        [--eval-every 50000] [--workers 1] [--storage postgresql://USER@HOST/DB]
 
 Each trial samples hyperparameters, trains ``--timesteps`` steps on the native vector env
 (``--n-envs`` episodes at once, training seeds ``seed .. seed + n_envs - 1``) and is scored by
@@ -15,7 +15,13 @@ every ``--eval-every`` steps feed the median pruner. The study lives in
 ``--trials`` is the study's budget of finished trials: running the same command again resumes
 the study and runs only the missing trials (raise ``--trials`` to extend it). A resumed study
 must keep every other setting. One worker is deterministic given the seed; ``--workers 2``
-runs two trials at a time (not deterministic). See ``agents/experiments/tuning.py`` and docs/rl.md.
+runs two trials at a time (not deterministic). ``--storage URL`` keeps the study in that
+database instead of ``study.db``: the same command on several machines, with the same URL,
+adds trials to one study (docs/cluster.md); ``--backend ray [--ray-address HOST:PORT]`` runs
+the ``--workers`` as Ray tasks (on a cluster with a ``--storage`` URL). The recorded command
+names paths from the repository root, a folder outside it ``<runs>/<name>``, and hides a
+URL's password (as ``scripts/train_baselines.py``). See ``agents/experiments/tuning.py`` and
+docs/rl.md.
 """
 
 from __future__ import annotations
@@ -69,7 +75,36 @@ def parser() -> argparse.ArgumentParser:
         metavar="STUDY_DIR",
         help="first try these studies' best trials, in order (e.g. scenario 1's on scenario 3)",
     )
+    p.add_argument(
+        "--backend",
+        default="local",
+        help="local (processes, default) or ray (tasks on a local Ray or --ray-address)",
+    )
+    p.add_argument(
+        "--ray-address", default=None, help="a running Ray cluster (HOST:PORT; needs --storage)"
+    )
+    p.add_argument(
+        "--storage",
+        default=None,
+        metavar="URL",
+        help="the study's database (SQLAlchemy URL, e.g. postgresql://USER@HOST/DB) shared by "
+        "workers on several machines; default: <out>/<algo>/<env>/<seed>/study.db",
+    )
     return p
+
+
+def recorded_command(words: list[str]) -> str:
+    """The command line as ``study.json`` records it: portable paths, no password."""
+    from agents.experiments.portable import portable_command
+    from agents.experiments.tuning_config import shown_storage
+
+    shown = list(words)
+    for i, word in enumerate(shown):
+        if word == "--storage" and i + 1 < len(shown):
+            shown[i + 1] = shown_storage(shown[i + 1])
+        elif word.startswith("--storage="):
+            shown[i] = "--storage=" + shown_storage(word.partition("=")[2])
+    return portable_command(["python", "scripts/tune_rl.py", *shown])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
             pruner_warmup_steps=args.warmup_steps,
             config_path=args.config,
             enqueue_best_of=tuple(args.enqueue_best_of),
+            storage=args.storage,
+            backend=args.backend,
+            ray_address=args.ray_address,
         ).checked()
         if cfg.eval_episodes < 50:
             print(
@@ -107,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             )
         print(f"study {cfg.study_name} in {cfg.study_dir}", flush=True)
         words = sys.argv[1:] if argv is None else argv
-        study = run_study(cfg, command=" ".join(["python scripts/tune_rl.py", *words]))
+        study = run_study(cfg, command=recorded_command(words))
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -100,3 +100,26 @@ def load_benchmark(name: str):
     finally:
         sys.path.remove(str(ROOT / "benchmarks"))
     return module
+
+
+def tiny_study(out, **changes):
+    """Two MaskablePPO trials of 2048 steps on 8 envs, 3 held-out episodes of 5 decisions."""
+    from dataclasses import replace
+
+    from agents.experiments.tuning_config import StudyConfig
+
+    cfg = StudyConfig(
+        algo="maskable_ppo",
+        env_id="bot_env/Scenario1-v0",
+        trials=2,
+        timesteps=2048,
+        seed=0,
+        out=out,
+        n_envs=8,
+        eval_episodes=3,
+        eval_every=1024,
+        sampler_startup_trials=1,
+        pruner_startup_trials=1,
+        env_kwargs={"horizon_steps": 5},
+    )
+    return replace(cfg, **changes)

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -30,7 +30,7 @@ from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import rl_specs
 from agents.experiments.media import episode_media, media_stem
 from agents.experiments.outputs import EpisodeKey, RunFolder, model_digests, open_run_folder
-from agents.experiments.parallel import check_backend, default_workers, run_jobs
+from agents.experiments.parallel import check_backend, default_workers, ray_session, run_jobs
 from agents.experiments.report import Block, to_markdown, write_report
 from agents.experiments.report_sections import (
     ScenarioSection,
@@ -45,7 +45,7 @@ from agents.experiments.statistics import adjust_p_values, summarize
 from agents.registry import ORACLE_AGENT, make_agent
 from bot_env.record import EpisodeRecord
 from bot_env.registration import check_env_ids
-from bot_env.validation import ConfigError, as_int, fail
+from bot_env.validation import ConfigError, as_int
 
 
 @dataclass(frozen=True)
@@ -94,12 +94,14 @@ def run_compare(
     plan = _plan(config, quick, episodes, animations, use_rl)
     out = Path(out)
     parallel = ParallelSettings(workers, backend, ray_address, progress)
-    with _ray_session(parallel):
+    session = ray_session(workers, ray_address) if backend == "ray" else nullcontext()
+    with session:
         done = _start(folder, plan, parallel, reuse, out)
         evaluation = _evaluate(config, plan.pairs_by_env, plan.n_episodes, parallel, folder, done)
         media = _draw_media(config, evaluation, plan.animate, parallel, out)
     rows, model_rows = _write_rows(config, evaluation, plan.rl_info, out)
     elapsed = time.perf_counter() - t_start
+    folder.finish_session(elapsed, episodes_run=len(evaluation.results) - len(done))
     report = _write_compare_report(
         config, plan, rows, model_rows, media, folder, out, command, parallel, elapsed
     )
@@ -229,6 +231,7 @@ def _write_compare_report(
         elapsed,
         folder.reuse_records(),
         n_pairs,
+        folder.sessions(),
     )
     summary = summary_blocks(config, by_env, agent_order)
     blocks += summary
@@ -240,34 +243,6 @@ def _write_compare_report(
     blocks += compute_blocks(config, by_env, plan.rl_info, agent_order)
     blocks += [("h2", "Fairness"), ("p", fairness_text(config, plan.rl_info, plan.n_episodes))]
     return write_report(blocks, out, "bot_env comparison")
-
-
-@contextmanager
-def _ray_session(parallel: ParallelSettings) -> Iterator[None]:
-    """Start Ray for the comparison if asked for and not running; shut it down after."""
-    started = False
-    if parallel.backend == "ray":
-        import ray
-
-        if not ray.is_initialized():
-            address = parallel.ray_address
-            kwargs = {"address": address} if address else {"num_cpus": parallel.workers}
-            try:
-                ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
-            except ConnectionError as err:  # no cluster at that address
-                raise fail(
-                    "ray-address",
-                    address,
-                    "the address of a running Ray cluster (start one with `ray start "
-                    "--head`), or leave --ray-address out for a local Ray "
-                    f"(Ray: {' '.join(str(err).split())})",
-                ) from None
-            started = True
-    try:
-        yield
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def _evaluate(

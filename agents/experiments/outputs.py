@@ -10,11 +10,11 @@
 from __future__ import annotations
 
 import fnmatch
-import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -126,12 +126,13 @@ def check_out_file(path: str | Path, suffixes: Iterable[str], field: str = "out"
 def model_digests(specs: Iterable[Any]) -> dict[str, str]:
     """SHA-256 of the model file of each RL agent spec (``ALGO:PATH`` or mapping with a path)."""
     from agents.registry import parse_agent_spec
+    from agents.rl.model_files import sha256_file
 
     out = {}
     for spec in specs:
         parsed = parse_agent_spec(spec)
         if parsed.is_rl and parsed.path is not None and Path(parsed.path).is_file():
-            out[parsed.path] = hashlib.sha256(Path(parsed.path).read_bytes()).hexdigest()
+            out[parsed.path] = sha256_file(parsed.path)
     return out
 
 
@@ -217,6 +218,7 @@ class RunFolder:
                 self._check_same(run_file, settings)
                 done = read_episodes(self.episodes_file)
                 print(f"resuming {self.path}: {len(done)} finished episodes in {EPISODES_FILE}")
+                self._update_run_file(lambda data: _add_session(data, len(done)))
                 return done
             if self.overwrite:
                 removed = remove_outputs(self.path)
@@ -226,6 +228,7 @@ class RunFolder:
                     f"{self.path}" + (f" (left alone: {', '.join(kept)})" if kept else "")
                 )
             run_file.write_text(json.dumps({"settings": settings}, indent=2, sort_keys=True))
+            self._update_run_file(lambda data: _add_session(data, 0))
             self.episodes_file.write_text("")
         except OSError as err:
             raise ConfigError(
@@ -255,6 +258,33 @@ class RunFolder:
             "settings as that run, --overwrite to start afresh, or another --out"
         )
 
+    def _update_run_file(self, change: Callable[[dict[str, Any]], None]) -> None:
+        """Rewrite ``run.json`` with ``change(data)`` applied (the settings stay as they are)."""
+        run_file = self.path / RUN_FILE
+        data = json.loads(run_file.read_text())
+        change(data)
+        run_file.write_text(json.dumps(data, indent=2, sort_keys=True))
+
+    def finish_session(self, elapsed_s: float, episodes_run: int) -> None:
+        """Record the wall time (s) and the episodes run of this session in ``run.json``."""
+
+        def finish(data: dict[str, Any]) -> None:
+            last = data["sessions"][-1]
+            last.update(elapsed_s=round(float(elapsed_s), 1), episodes_run=episodes_run)
+
+        self._update_run_file(finish)
+
+    def sessions(self) -> list[dict[str, Any]]:
+        """The run's sessions (``run.json``): a fresh start, then each ``--resume``, in order.
+
+        Each has ``started_utc``, ``episodes_at_start`` and, once finished, ``elapsed_s`` and
+        ``episodes_run``; a run folder written before sessions were recorded has none.
+        """
+        run_file = self.path / RUN_FILE
+        if not run_file.exists():
+            return []
+        return list(json.loads(run_file.read_text()).get("sessions", []))
+
     def reuse_records(self) -> list[dict[str, Any]]:
         """What earlier runs' episodes this folder took (``run.json``'s ``reused`` list)."""
         run_file = self.path / RUN_FILE
@@ -264,10 +294,11 @@ class RunFolder:
 
     def add_reuse_record(self, record: Mapping[str, Any]) -> None:
         """Append ``record`` to ``run.json``'s ``reused`` list (the settings stay as they are)."""
-        run_file = self.path / RUN_FILE
-        data = json.loads(run_file.read_text())
-        data["reused"] = [*data.get("reused", []), normal_json(record)]
-        run_file.write_text(json.dumps(data, indent=2, sort_keys=True))
+
+        def add(data: dict[str, Any]) -> None:
+            data["reused"] = [*data.get("reused", []), normal_json(record)]
+
+        self._update_run_file(add)
 
     def record(self, results: Sequence[EpisodeResult]) -> None:
         """Append finished episodes to ``episodes.jsonl``, flushed and synced to disk."""
@@ -278,6 +309,30 @@ class RunFolder:
                 fh.write(json.dumps(asdict(r)) + "\n")
             fh.flush()
             os.fsync(fh.fileno())
+
+
+def _add_session(data: dict[str, Any], episodes_at_start: int) -> None:
+    """Append a session that starts now with ``episodes_at_start`` episodes already done."""
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    session = {"started_utc": started, "episodes_at_start": episodes_at_start}
+    data["sessions"] = [*data.get("sessions", []), session]
+
+
+def sessions_sentence(sessions: Sequence[Mapping[str, Any]], elapsed_s: float) -> str:
+    """The report header's account of how the run was made: one session, or resumed ones.
+
+    ``elapsed_s`` is this session's wall time, used when the folder has no session record.
+    """
+    if not sessions:
+        return f"{elapsed_s:.0f} s of wall time in this session (earlier sessions not recorded)"
+    times = [float(s.get("elapsed_s", 0.0)) for s in sessions]
+    if len(sessions) == 1:
+        return f"{times[0]:.0f} s wall time in one session (not resumed)"
+    parts = " + ".join(f"{t:.0f} s" for t in times)
+    return (
+        f"{sum(times):.0f} s wall time in {len(sessions)} sessions ({parts}: started, then "
+        f"resumed {len(sessions) - 1} time(s) with --resume)"
+    )
 
 
 def remove_outputs(folder: Path) -> list[str]:

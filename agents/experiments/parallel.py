@@ -3,16 +3,18 @@
 A job's result depends only on its arguments (seeds included), so every backend gives the same
 results (docs/method.md). ``local`` runs them in this process (``workers == 1``) or on
 ``forkserver`` processes (``fork`` is unsafe once torch or numba threads exist); ``ray`` as
-``ray.remote`` tasks on a local Ray or a cluster whose nodes share the jobs' files. A Ray
-started here is shut down at the end; one already initialized is reused and left running.
+``ray.remote`` tasks on a local Ray or a cluster whose nodes share the jobs' files
+(docs/cluster.md). :func:`ray_session` is the one place Ray is started: a Ray started there
+is shut down at its end; one already initialized is reused and left running.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any
 
 from bot_env.validation import ConfigError, fail
@@ -122,17 +124,73 @@ def _run_processes(
     pool.shutdown(wait=True)
 
 
-def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, done) -> None:
+@contextmanager
+def ray_session(workers: int, address: str | None = None) -> Iterator[None]:
+    """Ray for the jobs of the ``with`` block: joined, started, or the running one reused.
+
+    Parameters
+    ----------
+    workers : int
+        CPUs of a local Ray started here (``address`` None); ignored when joining a cluster.
+    address : str, optional
+        A running cluster to join (``"HOST:PORT"`` of its head, ``"auto"``, ``"ray://..."``).
+
+    Raises
+    ------
+    ConfigError
+        No cluster answers at ``address``, or it refused this client's token (one line each).
+    """
     import ray
 
-    started_here = False
+    started = False
     if not ray.is_initialized():
-        if address is None:
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        if address:
+            kwargs: dict[str, Any] = {"address": address}
         else:
-            ray.init(address=address, log_to_driver=False)
-        started_here = True
+            kwargs = {"num_cpus": workers, "include_dashboard": False}
+        try:
+            ray.init(log_to_driver=False, **kwargs)
+        except ray.exceptions.AuthenticationError as err:  # a ConnectionError: first
+            raise fail(
+                "ray-address",
+                address,
+                "a cluster whose token this client has: RAY_AUTH_TOKEN, the file "
+                "RAY_AUTH_TOKEN_PATH names, or ~/.ray/auth_token, copied from the head's "
+                f"`ray get-auth-token` (docs/cluster.md) (Ray: {_one_line(err)})",
+            ) from None
+        except ConnectionError as err:  # no cluster at that address
+            raise fail(
+                "ray-address",
+                address,
+                "the address of a running Ray cluster (start one with `ray start --head`, "
+                "docs/cluster.md), or leave --ray-address out for a local Ray "
+                f"(Ray: {_one_line(err)})",
+            ) from None
+        started = True
     try:
+        yield
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _one_line(err: BaseException, limit: int = 300) -> str:
+    """``err``'s message on one line, at most ``limit`` characters."""
+    text = " ".join(str(err).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _run_ray(
+    fn: Callable[..., Any],
+    jobs: list[tuple],
+    workers: int,
+    address: str | None,
+    done: Callable[[int, Any], None],
+) -> None:
+    """The jobs as ``ray.remote`` tasks (one CPU each), ``done(i, result)`` as each finishes."""
+    import ray
+
+    with ray_session(workers, address):
         remote = ray.remote(num_cpus=1)(fn)
         refs = [remote.remote(*job) for job in jobs]
         index = {ref: i for i, ref in enumerate(refs)}
@@ -146,6 +204,3 @@ def _run_ray(fn, jobs: list[tuple], workers: int, address: str | None, done) -> 
             for ref in pending:
                 ray.cancel(ref)
             raise
-    finally:
-        if started_here:
-            ray.shutdown()

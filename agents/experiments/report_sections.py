@@ -18,6 +18,7 @@ import numpy as np
 from agents.experiments.convergence import TailTrend
 from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import seed_overlaps, training_seed_ranges
+from agents.experiments.outputs import sessions_sentence
 from agents.experiments.report import Block
 from agents.experiments.reuse import reuse_sentence
 from agents.experiments.statistics import fmt_ci, iqm_text
@@ -53,22 +54,29 @@ def header_blocks(
     elapsed: float,
     reused: Sequence[dict[str, Any]] = (),
     n_pairs: int = 0,
+    sessions: Sequence[dict[str, Any]] | None = None,
 ) -> list[Block]:
-    """The report's title, command, settings, reuse (``run.json``'s list) and how to read it."""
+    """The report's title, command, settings, sessions and reuse (``run.json``) and how to read it.
+
+    ``sessions``: the run's sessions (:meth:`RunFolder.sessions`), told as one run or a resumed
+    one; None (a report redrawn from a folder of before sessions were recorded): ``elapsed``.
+    """
     versions = ", ".join(f"{k} {v}" for k, v in library_versions().items())
     source = Path(config.source)
     root = config_dir().parent.resolve()
     if source.is_absolute() and source.is_relative_to(root):
         source = source.relative_to(root)  # the report reads the same on any machine
     sentence = reuse_sentence(reused, n_pairs)
+    run_time = f"{elapsed:.0f} s" if sessions is None else sessions_sentence(sessions, elapsed)
     return [
         ("h1", "bot_env: planner against classical and learned baselines"),
         (
             "p",
             f"Command: `{command}` (experiment `{source}`); {n_episodes} episodes per "
             f"(scenario, agent), seeds {config.seed}–{config.seed + n_episodes - 1}; {workers} "
-            f"worker(s), backend {backend}; {elapsed:.0f} s on {os.cpu_count()} CPU(s), "
-            f"{platform.processor() or platform.machine()}. Versions: {versions}.",
+            f"worker(s), backend {backend}; {run_time} on {os.cpu_count()} CPU(s), "
+            f"{platform.processor() or platform.machine()}"
+            f"{'' if reused else '; no episodes reused from other runs'}. Versions: {versions}.",
         ),
         *([("p", sentence)] if sentence else []),
         (

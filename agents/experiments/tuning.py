@@ -21,7 +21,7 @@ import numpy as np
 import optuna
 from optuna.trial import FrozenTrial, TrialState
 
-from agents.experiments.tuning_config import StudyConfig
+from agents.experiments.tuning_config import StudyConfig, shown_storage
 from agents.experiments.tuning_record import best_trial, finished_trials, versions, write_record
 from agents.experiments.tuning_space import in_distribution, search_space, space_json
 from agents.experiments.tuning_trial import objective
@@ -42,17 +42,32 @@ HEARTBEAT_S, GRACE_S = 60, 180
 
 
 def _storage(cfg: StudyConfig) -> optuna.storages.RDBStorage:
-    """The study's SQLite storage, with Optuna's heartbeat (a dead trial becomes FAIL)."""
+    """The study's storage (``cfg.storage_url``), with Optuna's heartbeat.
+
+    A trial whose process died becomes FAIL; a database that cannot be reached is a one-line
+    ConfigError.
+    """
+    from sqlalchemy.exc import SQLAlchemyError
+
     cfg.study_dir.mkdir(parents=True, exist_ok=True)
-    url = f"sqlite:///{(cfg.study_dir / 'study.db').resolve()}"
+    url = cfg.storage_url
+    sqlite = url.startswith("sqlite:")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return optuna.storages.RDBStorage(
-            url,
-            engine_kwargs={"connect_args": {"timeout": 60}},
-            heartbeat_interval=HEARTBEAT_S,
-            grace_period=GRACE_S,
-        )
+        try:
+            return optuna.storages.RDBStorage(
+                url,
+                engine_kwargs={"connect_args": {"timeout": 60}} if sqlite else None,
+                heartbeat_interval=HEARTBEAT_S,
+                grace_period=GRACE_S,
+            )
+        except SQLAlchemyError as err:
+            message = " ".join(str(err).split())[:200]
+            raise fail(
+                "--storage",
+                shown_storage(cfg.storage),
+                f"a database this machine can reach and write ({message})",
+            ) from None
 
 
 def sampler_seed(seed: int, trials_before: int, worker: int) -> int:
@@ -203,11 +218,11 @@ def _run_trials(
     from agents.experiments.parallel import run_jobs
 
     missing, workers = sum(shares), len(shares)
-    if missing and workers == 1:
+    if missing and workers == 1 and cfg.backend == "local":
         _optimize(cfg, base, missing, seeds[0])
     elif missing:
         jobs = [(cfg, base, n, s) for n, s in zip(shares, seeds, strict=True)]
-        run_jobs(_worker, jobs, workers=workers)
+        run_jobs(_worker, jobs, workers=workers, backend=cfg.backend, ray_address=cfg.ray_address)
 
 
 def enqueue_best_of(study: optuna.Study, cfg: StudyConfig, other: Path) -> FrozenTrial:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from agents.experiments.parallel import check_backend
 from agents.experiments.tuning_space import MAX_N_ENVS, ROLLOUT_POWS, TUNABLE_ALGOS
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET
 from bot_env.registration import check_env_id
@@ -62,6 +63,12 @@ class StudyConfig:
         Held-out episodes per evaluation, training steps between two (n_envs..timesteps).
     workers : int
         Processes running trials at once (1: deterministic).
+    backend : {"local", "ray"}
+        Where the workers run (:mod:`agents.experiments.parallel`): local processes, or Ray
+        tasks (a local Ray, or the cluster at ``ray_address``, which needs a ``storage`` URL
+        every node reaches).
+    ray_address : str or None
+        A running Ray cluster to join (``HOST:PORT``), with ``backend="ray"``.
     sampler_startup_trials : int
         Random trials before TPE models the results.
     pruner : {"median", "none"}
@@ -74,6 +81,11 @@ class StudyConfig:
         Scenario overrides for training and evaluation (e.g. ``{"horizon_steps": 5}``).
     enqueue_best_of : sequence of str or Path
         Other studies' folders (same algorithm) whose best trials are this study's next ones.
+    storage : str or None
+        An SQLAlchemy database URL holding the study (``postgresql://USER@HOST/DB``,
+        ``mysql://...``, ``sqlite:////abs/path.db``): workers on several machines that give
+        the same URL add trials to one study (docs/cluster.md). None: ``study.db`` (SQLite)
+        in :attr:`study_dir`. The record files stay in :attr:`study_dir` on each machine.
     """
 
     algo: str
@@ -93,6 +105,9 @@ class StudyConfig:
     config_path: str | Path | None = None
     env_kwargs: dict[str, Any] | None = None
     enqueue_best_of: tuple[str | Path, ...] = ()
+    storage: str | None = None
+    backend: str = "local"
+    ray_address: str | None = None
 
     def checked(self) -> StudyConfig:
         """The config validated (a ConfigError names the option), the warmup steps resolved."""
@@ -124,12 +139,32 @@ class StudyConfig:
         if self.env_kwargs is not None and not isinstance(self.env_kwargs, dict):
             raise fail("env_kwargs", self.env_kwargs, "a mapping of scenario overrides or None")
         _check_seeds(seed, n_envs, episodes)
+        if self.storage is not None:
+            check_storage(self.storage)
+        check_backend(self.backend, int(self.workers))
+        if self.ray_address is not None and self.backend != "ray":
+            raise fail("--ray-address", self.ray_address, "only with --backend ray")
+        if self.ray_address is not None and self.storage is None:
+            raise fail(
+                "--storage",
+                None,
+                "a database URL every node of the cluster reaches (postgresql://...) when the "
+                "trials run on a Ray cluster (--ray-address): a study.db on one node is not "
+                "shared",
+            )
         return replace(self, pruner_warmup_steps=warmup)
 
     @property
     def study_dir(self) -> Path:
         """``<out>/<algo>/<env>/<seed>/``, as ``bot train`` lays out its runs."""
         return Path(self.out) / self.algo / self.env_id.replace("/", "_") / str(self.seed)
+
+    @property
+    def storage_url(self) -> str:
+        """The study's database URL: :attr:`storage`, or ``study.db`` in :attr:`study_dir`."""
+        if self.storage is not None:
+            return self.storage
+        return f"sqlite:///{(self.study_dir / 'study.db').resolve()}"
 
     @property
     def study_name(self) -> str:
@@ -158,3 +193,59 @@ def _check_seeds(seed: int, n_envs: int, episodes: int) -> None:
                 f"a seed whose training seeds (seed .. seed + n_envs - 1) and evaluation seeds "
                 f"({EVAL_SEED_OFFSET} + seed ..) avoid the comparison's seeds {lo}-{hi}",
             )
+
+
+#: the databases Optuna's RDB storage runs on (SQLAlchemy dialect names)
+STORAGE_DIALECTS = ("sqlite", "postgresql", "mysql")
+STORAGE_ALLOWED = (
+    "an SQLAlchemy database URL: postgresql://USER[:PASSWORD]@HOST[:PORT]/DB, "
+    "mysql://USER@HOST/DB or sqlite:////ABSOLUTE/PATH.db (a file in an existing folder), "
+    "with its driver installed; or leave --storage out for <study folder>/study.db"
+)
+
+
+def check_storage(url: str) -> None:
+    """Validate ``--storage`` without connecting (a ConfigError in one line).
+
+    The URL must parse, name a database Optuna supports (:data:`STORAGE_DIALECTS`) whose
+    Python driver imports here, and, for SQLite, a file (not ``:memory:``) in an existing folder.
+    """
+    from sqlalchemy import create_engine
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError, NoSuchModuleError
+
+    if not isinstance(url, str) or not url:
+        raise fail("--storage", url, STORAGE_ALLOWED)
+    try:
+        parsed = make_url(url)
+    except ArgumentError:
+        raise fail("--storage", url, STORAGE_ALLOWED) from None
+    shown = url if parsed.password is None else parsed.render_as_string(hide_password=True)
+    if parsed.get_backend_name() not in STORAGE_DIALECTS:
+        raise fail("--storage", shown, f"{STORAGE_ALLOWED} (databases: {list(STORAGE_DIALECTS)})")
+    if parsed.get_backend_name() == "sqlite":
+        db = parsed.database
+        if not db or db == ":memory:" or not Path(db).parent.is_dir():
+            raise fail("--storage", shown, STORAGE_ALLOWED)
+    try:
+        create_engine(parsed).dispose()  # imports the driver; connects only on first use
+    except (ImportError, NoSuchModuleError) as err:
+        raise fail("--storage", shown, f"{STORAGE_ALLOWED} (missing driver: {err})") from None
+
+
+def shown_storage(url: str | None) -> str:
+    """``study.json``'s ``storage``: ``study.db``, or the URL as a record names it.
+
+    The password is hidden, an SQLite file's path made portable
+    (:func:`~agents.experiments.portable.portable_path`).
+    """
+    from sqlalchemy.engine import make_url
+
+    from agents.experiments.portable import portable_path
+
+    if url is None:
+        return "study.db"
+    parsed = make_url(url)
+    if parsed.get_backend_name() == "sqlite" and parsed.database:
+        return f"sqlite:///{portable_path(parsed.database)}"
+    return parsed.render_as_string(hide_password=True)

@@ -13,7 +13,7 @@ import optuna
 import yaml
 from optuna.trial import FrozenTrial, TrialState
 
-from agents.experiments.tuning_config import COMPARISON_SEEDS, StudyConfig
+from agents.experiments.tuning_config import COMPARISON_SEEDS, StudyConfig, shown_storage
 from agents.experiments.tuning_space import space_json
 from agents.rl.algorithms import library_versions
 from agents.rl.hyperparameters import RUN_DEFAULTS
@@ -130,7 +130,7 @@ def study_summary(study: optuna.Study, cfg: StudyConfig) -> dict[str, Any]:
     settings = study.user_attrs.get("settings", {})
     return {
         "study_name": cfg.study_name,
-        "storage": "study.db",
+        "storage": shown_storage(cfg.storage),
         "algo": cfg.algo,
         "env": cfg.env_id,
         "env_kwargs": cfg.env_kwargs,

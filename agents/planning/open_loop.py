@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.planning.dp import DPSolution, action_shifts, solve_lattice_dp
-from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, make_window
+from agents.planning.lattice_mdp import PlanningWindow, cost_matrix, make_window, target_positions
 from bot_env.mission import Mission
 
 # sampled futures of olfc, of the open-loop terminal value and of the open_loop baseline: 256
@@ -92,8 +92,12 @@ def stage_costs(
         costs = np.zeros((feasible.size, n))
         flat = feasible.reshape(-1)
         if flat.any():
-            c = cost_matrix(mission, window.positions[k][flat], samples[:, k])
-            costs[flat] = c.mean(axis=1, keepdims=True) if mean else c
+            positions = window.positions[k][flat]
+            if mean:  # the same floats as cost_matrix(...).mean(axis=1), without the matrix
+                xy = target_positions(samples[:, k], mission.n_targets)
+                costs[flat] = mission.world.pair_cost_means(positions, xy)
+            else:
+                costs[flat] = cost_matrix(mission, positions, samples[:, k])
         out.append(costs.reshape((*feasible.shape, n)))
     return out
 

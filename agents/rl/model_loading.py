@@ -2,6 +2,8 @@
 
 What :func:`load_model` checks is in docs/rl.md ("Loading a model"); each failure is one line
 naming the file, and a model without a run record loads with an :class:`UncheckedModelWarning`.
+A model a ``manifest.json`` lists must first have the SHA-256 its record holds, and so must its
+statistics (:func:`~agents.rl.model_files.check_model_files`, before anything is unpickled).
 A model and its statistics are loaded once per process and file version.
 
 **Loading a model runs code** (its files are pickles): load only models you trust.
@@ -20,6 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.rl.algorithms import algo_class, check_algo
+from agents.rl.model_files import check_model_files
 from agents.rl.run_records import RunRecord, model_run_record
 from bot_env.sim.features import OBSERVATION_FEATURES, feature_bounds
 from bot_env.sim.observation import observation_space
@@ -276,13 +279,16 @@ def load_model(
     ------
     ConfigError
         One line naming the file, for a missing, unreadable or mismatched model, run record or
-        statistics file.
+        statistics file, and for a model or statistics file whose SHA-256 is not its manifest
+        record's.
     """
     algo = check_algo(algo)
     path = Path(path)
     if not path.is_file():
         raise fail("model", str(path), "an existing model.zip from `bot train`")
     record = _checked_record(path, algo, scenario, env_label)
+    stats = statistics_file(path) if normalize else None
+    check_model_files(path, stats)  # before anything is unpickled
     resolved = str(path.resolve())
     stamp = _stamp(path)
     model = _load_model(algo, resolved, stamp)
@@ -292,7 +298,6 @@ def load_model(
     _check_spaces(path, env_label, model, space, action_space, expected)
     normalizer = None
     if normalize:
-        stats = statistics_file(path)
         normalizer = _normalizer(algo, path, resolved, stamp, stats, record)
     return LoadedModel(model, normalizer, record, features)
 

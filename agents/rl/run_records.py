@@ -7,6 +7,8 @@ malformed record is a ConfigError naming the file.
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 from dataclasses import dataclass
 from pathlib import Path, PurePath
@@ -21,6 +23,10 @@ from bot_env.validation import ConfigError, as_float, as_int, fail
 
 #: the keys every ``models/manifest.json`` record has (``scripts/train_baselines.py``)
 MANIFEST_KEYS = ("algo", "env", "seed", "model", "timesteps", "wall_time_s")
+#: a record's SHA-256 of its model file and of its VecNormalize statistics (hex; optional keys,
+#: checked before loading: :mod:`agents.rl.model_files`)
+MODEL_HASH, STATS_HASH = "model_sha256", "vecnormalize_sha256"
+_HEX = frozenset("0123456789abcdef")
 
 
 @dataclass(frozen=True)
@@ -127,6 +133,10 @@ def _check_record(rec: Any, i: int, path: Path) -> dict[str, Any]:
         _strict_int(rec["n_envs"], f"{field}.n_envs", 1)
     if "name" in rec and (not isinstance(rec["name"], str) or not rec["name"]):
         raise fail(f"{field}.name", rec["name"], "a non-empty string (an algorithm variant)")
+    for key in (MODEL_HASH, STATS_HASH):
+        value = rec.get(key)
+        if key in rec and not (isinstance(value, str) and len(value) == 64 and _HEX >= set(value)):
+            raise fail(f"{field}.{key}", value, "a SHA-256 as 64 lower-case hex digits")
     record_features(rec.get("env_kwargs"), rec.get("name"), field)
     model_inside(path.parent, rec["model"], f"{field}.model")
     return rec
@@ -240,6 +250,32 @@ def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
     )
 
 
+@functools.lru_cache(maxsize=8)
+def _models_of(manifest: Path, stamp: tuple[int, int]) -> dict[Path, dict[str, Any]]:
+    """The checked records of a manifest by resolved model file (each file's first), per version."""
+    out: dict[Path, dict[str, Any]] = {}
+    for rec in read_manifest_records(manifest):
+        out.setdefault((manifest.parent / rec["model"]).resolve(), rec)
+    return out
+
+
+def manifest_record(model_path: str | Path) -> tuple[Path, dict[str, Any]] | None:
+    """The ``manifest.json`` listing a model file and (a copy of) its record; None if none does.
+
+    The manifest of a ``<models>/<algo>/<env>/<seed>.zip`` is ``<models>/manifest.json``
+    (``scripts/train_baselines.py``'s layout); its records are checked
+    (:func:`read_manifest_records`), once per version (mtime, size) of the file. Raises
+    ConfigError for an unreadable manifest.
+    """
+    path = Path(model_path).resolve()
+    if len(path.parents) < 3 or not (path.parents[2] / "manifest.json").exists():
+        return None
+    manifest = path.parents[2] / "manifest.json"
+    st = manifest.stat()
+    rec = _models_of(manifest, (st.st_mtime_ns, st.st_size)).get(path)
+    return None if rec is None else (manifest, copy.deepcopy(rec))
+
+
 def model_run_record(model_path: str | Path) -> RunRecord | None:
     """What a model file was trained on, from its run record; None if it has none.
 
@@ -256,21 +292,19 @@ def model_run_record(model_path: str | Path) -> RunRecord | None:
     zoo = zoo_run_files(path)
     if zoo is not None:
         return _zoo_record(*zoo)
-    if len(path.parents) < 3 or not (path.parents[2] / "manifest.json").exists():
+    found = manifest_record(path)
+    if found is None:
         return None
-    manifest = path.parents[2] / "manifest.json"
-    for rec in read_manifest_records(manifest):
-        if (manifest.parent / rec["model"]).resolve() == path:
-            normalize = rec.get("normalize")
-            return RunRecord(
-                algo=rec["algo"],
-                env=rec["env"],
-                seed=int(rec["seed"]),
-                n_envs=record_n_envs(rec),
-                normalize=normalize if isinstance(normalize, bool) else None,
-                source=manifest,
-                observation_features=record_features(
-                    rec.get("env_kwargs"), rec.get("name"), f"model: {manifest}"
-                ),
-            )
-    return None
+    manifest, rec = found
+    normalize = rec.get("normalize")
+    return RunRecord(
+        algo=rec["algo"],
+        env=rec["env"],
+        seed=int(rec["seed"]),
+        n_envs=record_n_envs(rec),
+        normalize=normalize if isinstance(normalize, bool) else None,
+        source=manifest,
+        observation_features=record_features(
+            rec.get("env_kwargs"), rec.get("name"), f"model: {manifest}"
+        ),
+    )

@@ -61,9 +61,11 @@ def _with_statistics(path: Path, raw_venv: Any, settings: RunSettings) -> Any:
     """``raw_venv`` in the saved model's VecNormalize statistics (training), if the run has them."""
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from agents.rl.model_files import check_model_files
     from agents.rl.model_loading import statistics_file
 
     stats = statistics_file(path)
+    check_model_files(path, stats)  # the model and its statistics, before either is unpickled
     if stats is not None and not settings.normalize:
         allowed = f"true: {path} was trained on normalized observations ({stats.name})"
         raise fail("normalize", False, allowed)

@@ -54,6 +54,11 @@ class TLField:
             )
         if r.size < 2 or z.size < 2:
             raise ValueError("TLField: need at least 2 ranges and 2 depths")
+        if not np.isfinite(v).all():  # the kernels rely on it (kernels._row_lerp)
+            bad = int(np.size(v) - np.isfinite(v).sum())
+            raise ValueError(
+                f"TLField.values: got {bad} non-finite losses; allowed: finite dB everywhere"
+            )
 
     @property
     def max_range(self) -> float:

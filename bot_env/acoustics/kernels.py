@@ -160,85 +160,196 @@ def hide_factors_kernel(cs, hide):
 
 
 @njit(cache=True)
-def _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, beyond, cw_x, cs_x):
-    """Fill, per (target state s, target k), the range part of :func:`bilinear` at (cx, cy).
+def _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, cw_x, cs_x):
+    """Fill, per (target k, target state s), the range part of :func:`bilinear` at (cx, cy).
 
-    The range cell ``ir``, its fraction ``tr``, ``beyond`` the field, and the terms added there
-    (``cw_x``, ``cs_x``): :func:`bilinear`'s operations in its order, so the same floats.
+    The range cell ``ir``, its fraction ``tr`` and the terms added beyond the field (``cw_x``,
+    ``cs_x``; 0.0 inside it, and ``x + 0.0`` is ``x``): :func:`bilinear`'s operations in its
+    order, so the same floats. Arrays (K, S), contiguous along the states.
     """
     dr, max_range = grid[0], grid[2]
-    for s in range(target_xy.shape[0]):
-        for k in range(target_xy.shape[1]):
+    for k in range(target_xy.shape[1]):
+        for s in range(target_xy.shape[0]):
             r = math.hypot(target_xy[s, k, 0] - cx, target_xy[s, k, 1] - cy)
             fr = min(r, max_range) / dr
             i = min(int(fr), nr - 2)
-            ir[s, k] = i
-            tr[s, k] = fr - i
-            beyond[s, k] = r > max_range
+            ir[k, s] = i
+            tr[k, s] = fr - i
             if r > max_range:
                 spread = 10.0 * math.log10(r / max_range)
-                cw_x[s, k] = spread + cw_alpha[k] * (r - max_range)
-                cs_x[s, k] = spread + cs_alpha[k] * (r - max_range)
+                cw_x[k, s] = spread + cw_alpha[k] * (r - max_range)
+                cs_x[k, s] = spread + cs_alpha[k] * (r - max_range)
+            else:
+                cw_x[k, s] = 0.0
+                cs_x[k, s] = 0.0
 
 
 @njit(cache=True, inline="always")
-def _cached_pair_cost(s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_values, weights, hide):
-    """The stage cost against target state ``s`` from its range terms and a depth cell."""
-    total = 0.0
-    for k in range(ir.shape[1]):
-        cw = _corner_lerp(cw_values, k, iz, tz, ir[s, k], tr[s, k])
-        if beyond[s, k]:
-            cw += cw_x[s, k]
-        cs = 0.0
-        if hide[0] > 0.0:
-            cs = _corner_lerp(cs_values, k, iz, tz, ir[s, k], tr[s, k])
-            if beyond[s, k]:
-                cs += cs_x[s, k]
-        total += cost_term(weights[k], cw, cs, hide)
-    return total
+def _row_lerp(top_row, bottom_row, tz, on_row, i, t):
+    """:func:`_corner_lerp` from the field's two depth rows (the same operations and float).
+
+    ``on_row`` (``tz == 0``: a depth on a field row, as every lattice depth that is a multiple
+    of the field's depth step): ``top + 0.0 * (...)`` is ``top`` because a field's values are
+    finite (:class:`~bot_env.acoustics.field.TLField` refuses others), so the second row is
+    not read, the same float for half the loads.
+    """
+    a = top_row[i]
+    top = a + t * (top_row[i + 1] - a)
+    if on_row:
+        return top
+    c = bottom_row[i]
+    return top + tz * (c + t * (bottom_row[i + 1] - c) - top)
 
 
 @njit(cache=True)
-def _pair_cost_rows(positions, target_xy, groups, n_groups, summed, packed):
-    """The loop behind both kernels: the cost of every (position, target state) pair.
+def _add_cost_row(row, first, k, iz, tz, ir, tr, cw_x, cs_x, cw_values, cs_values, weights, hide):
+    """``row[s] (+)= cost_term`` of target ``k`` against every state s at one depth cell.
+
+    ``first``: store the term (``0.0 + term`` is ``term``), else add it: the target-order sum
+    of :func:`state_losses_kernel`. One tight loop over the states per target, the field's two
+    depth rows hoisted out of it: about 2x the pairs per second of a loop over states that
+    walks the targets inside.
+    """
+    cw_top, cw_bottom = cw_values[k, iz], cw_values[k, iz + 1]
+    weight = weights[k]
+    on_row = tz == 0.0
+    if hide[0] > 0.0:
+        cs_top, cs_bottom = cs_values[k, iz], cs_values[k, iz + 1]
+        for s in range(row.shape[0]):
+            cw = _row_lerp(cw_top, cw_bottom, tz, on_row, ir[k, s], tr[k, s]) + cw_x[k, s]
+            cs = _row_lerp(cs_top, cs_bottom, tz, on_row, ir[k, s], tr[k, s]) + cs_x[k, s]
+            term = cost_term(weight, cw, cs, hide)
+            row[s] = term if first else row[s] + term
+    else:
+        for s in range(row.shape[0]):
+            cw = _row_lerp(cw_top, cw_bottom, tz, on_row, ir[k, s], tr[k, s]) + cw_x[k, s]
+            term = weight * cw
+            row[s] = term if first else row[s] + term
+
+
+@njit(cache=True, inline="always")
+def _block_sum(a, lo, n):
+    """The numpy sum of at most 128 contiguous terms ``a[lo:lo + n]`` (see :func:`pairwise_sum`)."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    end = n - n % 8
+    while i < end:
+        j = lo + i
+        r0 += a[j]
+        r1 += a[j + 1]
+        r2 += a[j + 2]
+        r3 += a[j + 3]
+        r4 += a[j + 4]
+        r5 += a[j + 5]
+        r6 += a[j + 6]
+        r7 += a[j + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def pairwise_sum(a, n, frames, partials):
+    """``a[:n].sum()`` as numpy sums a contiguous float64 row: the same float.
+
+    numpy's pairwise summation (``pairwise_sum`` in its ``loops_utils.h``): fewer than 8 terms
+    in order; up to 128 in eight interleaved partial sums combined as ``((r0 + r1) + (r2 +
+    r3)) + ((r4 + r5) + (r6 + r7))``, then the remainder; above 128, the two halves (the first
+    a multiple of 8) summed apart and added. Written out so that a kernel can average a row
+    without storing the matrix and still give ``np.mean``'s float
+    (``tests/bot_env/acoustics/test_kernels.py``). The halving is walked with an explicit
+    stack (numba cannot cache a recursive function): ``frames`` int64 (64, 2) and
+    ``partials`` float64 (64,) are scratch space, enough for any n below 2^30.
+    """
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    top, count = 1, 0  # frames in use; partial sums in use
+    frames[0, 0], frames[0, 1] = 0, n
+    while top > 0:
+        top -= 1
+        lo, m = frames[top, 0], frames[top, 1]
+        if m < 0:  # both halves done: their sum (a + b == b + a, so the order is immaterial)
+            count -= 1
+            partials[count - 1] = partials[count - 1] + partials[count]
+        elif m <= 128:
+            partials[count] = _block_sum(a, lo, m)
+            count += 1
+        else:
+            half = m // 2
+            half -= half % 8
+            frames[top, 0], frames[top, 1] = 0, -1
+            frames[top + 1, 0], frames[top + 1, 1] = lo + half, m - half
+            frames[top + 2, 0], frames[top + 2, 1] = lo, half
+            top += 3
+    return partials[0]
+
+
+_MATRIX, _GROUP_SUMS, _MEANS = 0, 1, 2  # what _pair_cost_rows returns
+
+
+@njit(cache=True)
+def _pair_cost_rows(positions, target_xy, groups, n_groups, mode, packed):
+    """The loop behind the three kernels: the cost of every (position, target state) pair.
 
     Not :func:`bilinear` per pair: the range terms depend only on the horizontal point, so they
     are computed once per run of equal (x, y) (a planning box's fastest axis is depth) and
     reused for every depth: several times faster (``benchmarks/planner.py --part defaults``),
     the same floats (``tests/bot_env/test_world.py``), correct in any order of positions.
 
-    ``summed``: return ``out[p, groups[s]] += cost`` (P, n_groups), else ``out[p, s]`` (P, S).
+    ``mode``: ``_MATRIX`` returns ``out[p, s]`` (P, S); ``_GROUP_SUMS`` ``out[p, groups[s]] +=
+    cost`` in the order of s (P, n_groups); ``_MEANS`` each row's mean (P, 1) by
+    :func:`pairwise_sum`, without the (P, S) matrix (hundreds of MB for a whole-mission box of
+    256 futures).
     """
     cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide = packed
     n_p = positions.shape[0]
     n_s, n_k = target_xy.shape[0], target_xy.shape[1]
     nz, nr = cw_values.shape[1], cw_values.shape[2]
     dz, max_depth = grid[1], grid[3]
-    out = np.zeros((n_p, n_groups)) if summed else np.empty((n_p, n_s))
-    ir = np.empty((n_s, n_k), dtype=np.int64)
-    tr = np.empty((n_s, n_k))
-    beyond = np.zeros((n_s, n_k), dtype=np.bool_)
-    cw_x = np.zeros((n_s, n_k))
-    cs_x = np.zeros((n_s, n_k))
+    if mode == _GROUP_SUMS:
+        out = np.zeros((n_p, n_groups))
+    elif mode == _MEANS:
+        out = np.empty((n_p, 1))
+    else:
+        out = np.empty((n_p, n_s))
+    row = np.empty(n_s)
+    frames = np.empty((64, 2), dtype=np.int64)
+    partials = np.empty(64)
+    ir = np.empty((n_k, n_s), dtype=np.int64)
+    tr = np.empty((n_k, n_s))
+    cw_x = np.zeros((n_k, n_s))
+    cs_x = np.zeros((n_k, n_s))
     px, py = np.nan, np.nan
     for p in range(n_p):
         cx, cy, cz = positions[p, 0], positions[p, 1], positions[p, 2]
         if not (cx == px and cy == py):  # a new horizontal point: its ranges to every state
-            _range_terms(
-                cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, beyond, cw_x, cs_x
-            )
+            _range_terms(cx, cy, target_xy, grid, nr, cw_alpha, cs_alpha, ir, tr, cw_x, cs_x)
             px, py = cx, cy
         fz = min(max(cz, 0.0), max_depth) / dz
         iz = min(int(fz), nz - 2)
         tz = fz - iz
-        for s in range(n_s):
-            c = _cached_pair_cost(
-                s, iz, tz, ir, tr, beyond, cw_x, cs_x, cw_values, cs_values, weights, hide
+        if n_k == 0:
+            row[:] = 0.0
+        for k in range(n_k):
+            _add_cost_row(
+                row, k == 0, k, iz, tz, ir, tr, cw_x, cs_x, cw_values, cs_values, weights, hide
             )
-            if summed:
-                out[p, groups[s]] += c
-            else:
-                out[p, s] = c
+        if mode == _GROUP_SUMS:
+            for s in range(n_s):
+                out[p, groups[s]] += row[s]
+        elif mode == _MEANS:
+            out[p, 0] = pairwise_sum(row, n_s, frames, partials) / n_s
+        else:
+            out[p, :] = row
     return out
 
 
@@ -262,7 +373,7 @@ def pair_costs_kernel(
     float64 (P, S)
     """
     packed = (cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide)
-    return _pair_cost_rows(positions, target_xy, np.zeros(1, dtype=np.int64), 0, False, packed)
+    return _pair_cost_rows(positions, target_xy, np.zeros(1, dtype=np.int64), 0, _MATRIX, packed)
 
 
 @njit(cache=True)
@@ -297,4 +408,28 @@ def pair_cost_group_sums_kernel(
     float64 (P, G)
     """
     packed = (cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide)
-    return _pair_cost_rows(positions, target_xy, groups, n_groups, True, packed)
+    return _pair_cost_rows(positions, target_xy, groups, n_groups, _GROUP_SUMS, packed)
+
+
+@njit(cache=True)
+def pair_cost_means_kernel(
+    positions, target_xy, cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide
+):
+    """Per position, the mean stage cost over the target states.
+
+    ``np.mean(matrix, axis=1, keepdims=True)`` of :func:`pair_costs_kernel`'s matrix to the
+    last bit, without building it.
+
+    Parameters
+    ----------
+    positions : float64 (P, 3)
+    target_xy : float64 (S, K, 2)
+    cw_values, ..., hide
+        The packed fields and cost (see the module docstring).
+
+    Returns
+    -------
+    float64 (P, 1)
+    """
+    packed = (cw_values, cs_values, grid, cw_alpha, cs_alpha, weights, hide)
+    return _pair_cost_rows(positions, target_xy, np.zeros(1, dtype=np.int64), 0, _MEANS, packed)

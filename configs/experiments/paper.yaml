@@ -15,9 +15,10 @@ envs:
 # PRESETS). `oracle` is privileged: it knows the episode's true future target path and is only
 # a lower bound on any causal policy's cost.
 # mdp is the planner's default (open-loop feedback over the whole mission); mdp_paper is the
-# paper's Algorithms 3-4 as written, mdp_window the quantized window DP without a terminal
-# value (the default until the planner saw the whole mission); open_loop the best open-loop
-# plan, committed once (no feedback); rollout_bfd one-step lookahead over best fixed depth.
+# paper's Algorithms 3-4 as written; open_loop the best open-loop plan, committed once (no
+# feedback); rollout_bfd one-step lookahead over best fixed depth. The quantized window DP
+# without a terminal value (mdp_window, the default until the planner saw the whole mission)
+# is a study of its own: configs/experiments/window_study.yaml (docs/benchmarks.md).
 agents:
   - no_control
   - random
@@ -27,7 +28,6 @@ agents:
   - open_loop
   - {name: rollout, base: best_fixed_depth, label: rollout_bfd}
   - mdp_paper
-  - mdp_window
   - mdp
   - oracle
 

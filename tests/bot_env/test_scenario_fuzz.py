@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import re
 import warnings
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -212,31 +213,52 @@ def run_to_the_end(env: BOTEnv, seed: int) -> None:
     assert np.all(np.isfinite(obs))
 
 
-def check(base: str, drawn: dict, seed: int) -> None:
-    """Loading fails cleanly, or the mission runs to its end with finite numbers."""
+def check(base: str, drawn: dict, seed: int) -> str:
+    """Loading fails cleanly, or the mission runs to its end with finite numbers.
+
+    Returns ``"refused"`` or ``"ran"`` (the fuzz tests count them).
+    """
     try:
         scenario = load_scenario(base, build(base, drawn))
     except ConfigError as err:
         check_error(err)
         event(f"refused: {str(err).split(':')[0]}")
-        return
+        return "refused"
     event("ran to the end")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # replaced moves, clipped estimates
         run_to_the_end(BOTEnv(scenario), seed)
+    return "ran"
 
 
-@FUZZ
-@given(base=st.sampled_from(BASES), drawn=scenario_overrides(edgy=True), seed=st.integers(0, 999))
-def test_any_values_load_cleanly_or_run_to_the_end(no_new_fields, base, drawn, seed):
+def fuzz(edgy: bool) -> Counter:
+    """Run the fuzz's examples (edge values or only plausible ones); how many ran, were refused."""
+    counts: Counter = Counter()
+
+    @FUZZ
+    @given(base=st.sampled_from(BASES), drawn=scenario_overrides(edgy), seed=st.integers(0, 999))
+    def examples(base, drawn, seed):
+        counts[check(base, drawn, seed)] += 1
+
+    examples()
+    return counts
+
+
+def test_any_values_load_cleanly_or_run_to_the_end(no_new_fields):
     """Edge values of every kind (0, NaN, inf, 1e300, strings, booleans, None) among
-    plausible ones."""
-    check(base, drawn, seed)
+    plausible ones; both outcomes are exercised: at least a tenth of the examples run to the
+    end (measured: 14 of 60) and at least half are refused (46 of 60)."""
+    counts = fuzz(edgy=True)
+    n = counts.total()
+    assert n >= 50 and set(counts) <= {"ran", "refused"}, counts
+    assert counts["ran"] >= 0.1 * n and counts["refused"] >= 0.5 * n, counts
 
 
-@FUZZ
-@given(base=st.sampled_from(BASES), drawn=scenario_overrides(edgy=False), seed=st.integers(0, 999))
-def test_plausible_values_load_cleanly_or_run_to_the_end(no_new_fields, base, drawn, seed):
-    """Only plausible values: most missions load, and every one that does runs to its end
-    (the cross-field rules: the course in the area, the depth band, the TMA prior...)."""
-    check(base, drawn, seed)
+def test_plausible_values_load_cleanly_or_run_to_the_end(no_new_fields):
+    """Only plausible values: many missions load (at least 30% of the examples; measured 24 of
+    60), and every one that does runs to its end (the cross-field rules: the course in the area,
+    the depth band, the TMA prior...)."""
+    counts = fuzz(edgy=False)
+    n = counts.total()
+    assert n >= 50 and set(counts) <= {"ran", "refused"}, counts
+    assert counts["ran"] >= 0.3 * n, counts

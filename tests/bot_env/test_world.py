@@ -44,6 +44,25 @@ def test_pair_costs_kernel_reuses_ranges_across_depths_exactly(env_id):
 
 
 @pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
+@pytest.mark.parametrize("n_states", [1, 7, 130, 256, 300])
+def test_pair_cost_means_is_the_matrix_mean_to_the_last_bit(env_id, n_states):
+    """The open-loop planner's costs (the mean over its sampled futures) without the (P, S)
+    matrix: np.mean's floats, in box order (runs of one horizontal point) and shuffled."""
+    world = gym.make(env_id).unwrapped.world
+    assert world.packed_fields() is not None
+    rng = np.random.default_rng(n_states)
+    k = world.scenario.n_targets
+    xs, ys, zs = np.meshgrid([-300.0, 0.0, 450.0], [-100.0, 250.0], [0.0, 35.0, 200.0, 999.0])
+    positions = np.stack([xs, ys, zs], axis=-1).reshape(-1, 3)
+    positions = np.concatenate([positions, rng.uniform(-5e3, 5e3, (20, 3))])
+    targets = rng.uniform(-60e3, 60e3, (n_states, k, 2))  # includes ranges beyond the grid
+    means = world.pair_cost_means(positions, targets)
+    assert means.shape == (len(positions), 1)
+    expected = world.pair_costs(positions, targets).mean(axis=1, keepdims=True)
+    np.testing.assert_array_equal(means, expected)
+
+
+@pytest.mark.parametrize("env_id", ["bot_env/Scenario2-v0", "bot_env/Scenario4-v0"])
 def test_the_env_and_the_planner_cost_a_state_alike(env_id):
     """state_losses (the simulator's step) and pair_costs (the planner's window) give the same
     floats for the same (carrier, targets), and equal each field's own lookup and the cost

@@ -94,6 +94,7 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     (tmp_path / "conf").mkdir()
     (tmp_path / "conf" / "ppo.yaml").write_text(TINY_PPO)
     (first,) = _train(tmp_path, 128)
+    _check_files(tmp_path, first)
     curve = tmp_path / "models" / "ppo" / "bot_env_Scenario1-v0" / "3.learning_curve.csv"
     first_rows = curve.read_text().splitlines()
     (again,) = _train(tmp_path, 128, "--extend")  # enough steps already: nothing to do
@@ -101,6 +102,7 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     (rec,) = _train(tmp_path, 256, "--extend")
     assert first["timesteps"] == 128 and rec["timesteps"] == 256
     assert rec["extended_from"] == first
+    _check_files(tmp_path, rec)  # the continued model's hashes, checked when it was loaded
     # the records name no path of this machine: folders outside the repository by name only
     assert rec["options"]["hyperparameters"] == str(tmp_path / "conf" / "ppo.yaml")  # --extend
     portable = json.loads(json.dumps(rec))
@@ -135,6 +137,22 @@ def test_extend_continues_a_run_and_joins_its_record_and_curve(tmp_path):
     assert twice["extended_from"]["extended_from"] == first
 
 
+def _check_files(tmp_path: Path, rec: dict) -> None:
+    """The record hashes its files; the zip names no folder of this machine (tmp_path)."""
+    import hashlib
+    import zipfile
+
+    model = tmp_path / "models" / rec["model"]
+    stats = model.with_name(f"{model.stem}.vecnormalize.pkl")
+    assert rec["model_sha256"] == hashlib.sha256(model.read_bytes()).hexdigest()
+    assert rec["vecnormalize_sha256"] == hashlib.sha256(stats.read_bytes()).hexdigest()
+    with zipfile.ZipFile(model) as zf:
+        data = zf.read("data").decode()
+    assert str(tmp_path) not in data
+    tb = json.loads(data)["tensorboard_log"]
+    assert tb is None or tb.startswith("<runs>/runs/ppo/bot_env_Scenario1-v0/3"), tb
+
+
 def _script():
     spec = importlib.util.spec_from_file_location("train_baselines", SCRIPT)
     module = importlib.util.module_from_spec(spec)
@@ -154,3 +172,7 @@ def test_recorded_commands_name_paths_from_the_repository_root(tmp_path):
     )
     assert script.portable_path(root / "models" / "ppo" / "x.zip") == "models/ppo/x.zip"
     assert script.portable_path(root) == "."
+    runs = tmp_path / "campaign" / "runs"
+    assert script.portable_tensorboard(f"{runs}/ppo/x/0/tb", runs) == "<runs>/runs/ppo/x/0/tb"
+    assert script.portable_tensorboard(f"{root}/runs/ppo/tb", runs) == "runs/ppo/tb"
+    assert script.portable_tensorboard(None, runs) is None

@@ -166,7 +166,7 @@ def test_bot_eval_negative_seed_is_a_clear_error(tmp_path, capsys):
     assert "seed: got -1" in err and ">= 0" in err
 
 
-def _copied_model(tmp_path, stats: bool):
+def _copied_model(tmp_path, stats: bool, hashes: bool = True):
     models = tmp_path / "models"
     dest = models / "ppo" / "bot_env_Scenario1-v0"
     dest.mkdir(parents=True)
@@ -175,6 +175,7 @@ def _copied_model(tmp_path, stats: bool):
         shutil.copy(PPO_S1.with_name("0.vecnormalize.pkl"), dest / "0.vecnormalize.pkl")
     records = json.loads((ROOT / "models" / "manifest.json").read_text())
     rec = next(r for r in records if r["model"] == "ppo/bot_env_Scenario1-v0/0.zip")
+    rec = {k: v for k, v in rec.items() if hashes or not k.endswith("_sha256")}
     (models / "manifest.json").write_text(json.dumps([rec]))
     return dest / "0.zip"
 
@@ -186,12 +187,15 @@ def test_bot_eval_refuses_a_model_without_its_statistics(tmp_path, capsys):
     assert "vecnormalize.pkl" in err and "--no-normalize" in err
 
 
-def test_bot_eval_corrupt_statistics_are_one_line(tmp_path, capsys):
-    path = _copied_model(tmp_path, stats=True)
+@pytest.mark.parametrize("hashes", [True, False])  # refused by its hash, by the loader
+def test_bot_eval_corrupt_statistics_are_one_line(tmp_path, capsys, hashes):
+    path = _copied_model(tmp_path, stats=True, hashes=hashes)
     stats = path.with_name("0.vecnormalize.pkl")
     stats.write_bytes(b"\x80\x04garbage")
     assert _eval(tmp_path, "--env", "bot_env/Scenario1-v0", "--agent", f"ppo:{path}") == 2
-    assert str(stats) in _error_line(capsys)
+    err = _error_line(capsys)
+    assert str(stats) in err
+    assert ("vecnormalize_sha256" in err) == hashes and ("could not be loaded" in err) != hashes
 
 
 def test_bot_eval_no_normalize_without_a_model_is_an_error(tmp_path, capsys):

@@ -9,7 +9,6 @@ built. Every run is tiny: PPO on scenario 1, 2 envs, rollouts of 256 steps.
 from __future__ import annotations
 
 import json
-import os
 import pickle
 from pathlib import Path
 
@@ -355,21 +354,6 @@ def test_out_under_a_file_is_one_line_before_any_env(tmp_path, capsys, no_env):
     assert "out" in err and str(a_file) in err and "not a folder" in err
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_out_in_a_read_only_folder_is_one_line_before_any_env(tmp_path, capsys, no_env):
-    """Issue 24: PermissionError in new_run_dir before."""
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o555)
-    try:
-        assert bot_train(locked / "runs", "-n", "64") == 2
-    finally:
-        locked.chmod(0o755)
-    err = error_line(capsys)
-    assert "out" in err and str(locked) in err and "not writable" in err
-    assert not (locked / "runs").exists()
-
-
 def test_out_is_checked_with_the_checker_of_bot_eval(tmp_path, capsys, no_env, monkeypatch):
     """The same check as bot eval's (a folder it refuses is refused, whoever runs the tests)."""
     from bot_env.validation import ConfigError
@@ -389,7 +373,8 @@ def test_out_is_checked_with_the_checker_of_bot_eval(tmp_path, capsys, no_env, m
 def test_out_that_cannot_be_written_is_one_line_whoever_runs_the_tests(
     tmp_path, capsys, no_env, monkeypatch
 ):
-    """The read-only case as root too: the checker's probe folder cannot be made."""
+    """A read-only --out parent, whoever runs the tests (root ignores mode bits): the
+    checker's probe folder cannot be made. (A chmod-ed twin skipped under root was dropped.)"""
 
     def read_only(*args, **kwargs):
         raise PermissionError(13, "Permission denied")

@@ -38,6 +38,21 @@ def test_shipped_experiment_loads_with_all_agents_and_rl():
     assert config.also_against == ("open_loop",)
 
 
+def test_the_window_study_shares_the_headline_seeds_and_left_it():
+    """mdp_window is a study (configs/experiments/window_study.yaml), not a headline row; its
+    common rows are the headline's episodes (same seeds, same specs)."""
+    paper, study = load_experiment("paper"), load_experiment("window_study")
+    assert "mdp_window" not in paper.labels and "mdp_paper" in paper.labels
+    assert "mdp_window" in study.labels and study.rl_algos == ()
+    assert (study.seed, study.episodes, study.envs) == (paper.seed, paper.episodes, paper.envs)
+    shared = set(study.labels) - {"mdp_window"}
+    assert shared <= set(paper.labels)
+    specs = dict(zip(paper.labels, paper.agents, strict=True))
+    for label, spec in zip(study.labels, study.agents, strict=True):
+        if label in shared:
+            assert spec == specs[label], label
+
+
 @pytest.mark.parametrize(
     ("text", "field"),
     [

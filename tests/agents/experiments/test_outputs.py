@@ -5,7 +5,9 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
+import stat
+import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -18,10 +20,9 @@ from agents.experiments.outputs import (
     check_out_file,
     open_run_folder,
     read_episodes,
+    sessions_sentence,
 )
 from bot_env.validation import ConfigError
-
-ROOT_USER = hasattr(os, "geteuid") and os.geteuid() == 0
 
 
 def _result(agent: str, seed: int, cost: float = 70.0) -> EpisodeResult:
@@ -51,8 +52,18 @@ def test_a_folder_under_a_regular_file_is_refused_and_nothing_is_created(tmp_pat
     assert not (tmp_path / "new").exists()  # a check creates nothing
 
 
-@pytest.mark.skipif(ROOT_USER, reason="root writes into read-only folders")
-def test_a_read_only_folder_is_refused(tmp_path):
+def test_a_read_only_folder_is_refused(tmp_path, monkeypatch):
+    """A folder without the write bit is refused, and so is a path under it: the probe is made
+    in the nearest existing folder. Root ignores mode bits, so the probe's ``mkdtemp`` refuses
+    as the kernel does for anyone else (a folder without the write bit), whoever runs it."""
+    real = tempfile.mkdtemp
+
+    def as_for_a_user(*args, dir=None, **kwargs):
+        if dir is not None and not Path(dir).stat().st_mode & stat.S_IWUSR:
+            raise PermissionError(13, "Permission denied")
+        return real(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr("tempfile.mkdtemp", as_for_a_user)
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o555)
@@ -60,9 +71,12 @@ def test_a_read_only_folder_is_refused(tmp_path):
         for path in (locked, locked / "eval"):
             with pytest.raises(ConfigError) as err:
                 check_out_dir(path)
-            assert "not writable" in _one_line(err) and str(path) in str(err.value)
+            message = _one_line(err)
+            assert f"{locked} is not writable (Permission denied)" in message
+            assert str(path) in message
     finally:
         locked.chmod(0o755)
+    assert check_out_dir(locked / "eval") == locked / "eval"  # writable again
 
 
 def test_a_folder_the_system_refuses_is_one_line_with_the_reason(tmp_path, monkeypatch):
@@ -173,3 +187,24 @@ def test_resume_refuses_another_run_and_reads_the_finished_episodes(tmp_path, ca
 def test_output_patterns_are_plain_file_names():
     assert all("/" not in p for p in OUTPUT_PATTERNS)
     assert RUN_FILE in OUTPUT_PATTERNS and EPISODES_FILE in OUTPUT_PATTERNS
+
+
+def test_sessions_are_recorded_and_told_as_one_run_or_a_resumed_one(tmp_path):
+    """run.json keeps each session (the start, then every --resume) with its wall time and
+    episodes, and the report header says which: one run, or the sessions it took."""
+    settings = {"command": "bot compare", "episodes": 3}
+    first = open_run_folder(tmp_path)
+    first.start(settings)
+    first.finish_session(100.4, episodes_run=2)
+    assert [s["episodes_at_start"] for s in first.sessions()] == [0]
+    told = sessions_sentence(first.sessions(), 0.0)
+    assert told == "100 s wall time in one session (not resumed)"
+    again = open_run_folder(tmp_path, resume=True)
+    again.start(settings)
+    again.finish_session(20.0, episodes_run=1)
+    sessions = again.sessions()
+    assert [(s["elapsed_s"], s["episodes_run"]) for s in sessions] == [(100.4, 2), (20.0, 1)]
+    text = sessions_sentence(sessions, 0.0)
+    assert "120 s wall time in 2 sessions (100 s + 20 s" in text and "resumed 1 time" in text
+    assert json.loads((tmp_path / RUN_FILE).read_text())["settings"] == settings
+    assert "not recorded" in sessions_sentence([], 42.0)

@@ -11,16 +11,8 @@ import pytest
 
 from agents.experiments.evaluation import evaluate
 from agents.experiments.parallel import check_backend, run_jobs
+from agents.experiments.reuse import TIMING_FIELDS  # the measured wall times
 from bot_env.validation import ConfigError
-
-TIMING_FIELDS = {
-    "decision_p50_s",
-    "decision_p95_s",
-    "decision_total_s",
-    "decision_max_s",
-    "replan_p50_s",
-    "replan_p95_s",
-}
 
 
 def _comparable(results):

@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 import optuna
 import pytest
-from helpers import ROOT
+from helpers import ROOT, tiny_study
 
 import bot_env  # noqa: F401
 from agents.experiments.tuning import run_study
@@ -30,22 +30,8 @@ SHORT = {"horizon_steps": 5}  # 5 decisions per episode: fast evaluations
 
 
 def tiny(out, **changes) -> StudyConfig:
-    """Two MaskablePPO trials of 2048 steps on 8 envs, 3 held-out episodes."""
-    cfg = StudyConfig(
-        algo="maskable_ppo",
-        env_id=ENV,
-        trials=2,
-        timesteps=2048,
-        seed=0,
-        out=out,
-        n_envs=8,
-        eval_episodes=3,
-        eval_every=1024,
-        sampler_startup_trials=1,
-        pruner_startup_trials=1,
-        env_kwargs=SHORT,
-    )
-    return replace(cfg, **changes)
+    """Two MaskablePPO trials of 2048 steps on 8 envs, 3 held-out episodes (helpers)."""
+    return tiny_study(out, **changes)
 
 
 def read_csv(path):

@@ -352,3 +352,45 @@ def test_medium_problem_runs():
     assert sol.values[0].shape == (1, 1, 1, m)
     assert np.all(np.isfinite(sol.values[0]))
     assert np.all((sol.policy[0] >= 0) & (sol.policy[0] < 45))
+
+
+def test_a_dead_end_behind_a_zero_probability_is_ignored():
+    """A value that is a dead end for one grid point only, seen through a row that gives it
+    no mass: it contributes nothing (no inf * 0 = NaN, no worst value).
+
+    N = 3, half_width (0, 0, 1), unit costs, zero terminal cost. At t = 3 only n = -3 is
+    allowed, so at t = 2 only n = -2 goes on. P^1 = [[1], [0]]: its grid point 1 has no
+    successor, so J_1(n, 1) = 0 for every n while J_1(n, 0) = inf for n = 0, 1 (no move
+    reaches n = -2). P^0 = [[0, 1]] puts all the mass on grid point 1: every move at t = 0
+    has the value c_1 + J_1(m, 1) = 1.
+    """
+    hw = (0, 0, 1)
+    feasible = [np.ones((1, 1, 3), bool), np.ones((1, 1, 5), bool), np.zeros((1, 1, 7), bool)]
+    feasible[2][0, 0, 0] = True
+    trans = [np.array([[0.0, 1.0]]), np.array([[1.0], [0.0]]), np.ones((1, 1))]
+    costs = [np.ones((1, 1, 3, 2)), np.ones((1, 1, 5, 1)), np.ones((1, 1, 7, 1))]
+    sol = solve_lattice_dp(costs, trans, hw, feasible=feasible)
+    assert sol.value(1, (0, 0, 0), 0) == np.inf and sol.value(1, (0, 0, 0), 1) == 0.0
+    np.testing.assert_array_equal(sol.q_values(0, (0, 0, 0), 0), [1.0, 1.0, 1.0])
+    assert sol.value(0, (0, 0, 0), 0) == 1.0 and sol.action(0, (0, 0, 0), 0) == 0
+
+
+def test_policy_is_int32_action_indices():
+    _, prob = _case(0, 2, (0, 0, 1), 0.75)
+    sol = solve_lattice_dp(**prob)
+    assert len(sol.policy) == 2 and all(p.dtype == np.int32 for p in sol.policy)
+
+
+def test_terminal_cost_is_ignored_at_infeasible_points():
+    """C_N may be NaN where the lattice point of N is not allowed (as the stage costs)."""
+    _, prob = _case(1, 3, (0, 0, 1), 0.5)
+    term = prob["terminal_cost"].copy()
+    term[~prob["feasible"][-1]] = np.nan
+    got = solve_lattice_dp(**{**prob, "terminal_cost": term})
+    ref = solve_lattice_dp(**prob)
+    for a, b in zip(got.values[:-1], ref.values[:-1], strict=True):
+        np.testing.assert_array_equal(a, b)
+    bad = term.copy()
+    bad[prob["feasible"][-1]] = np.nan
+    with pytest.raises(ValueError, match="terminal_cost must be finite"):
+        solve_lattice_dp(**{**prob, "terminal_cost": bad})

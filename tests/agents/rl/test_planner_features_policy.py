@@ -26,6 +26,7 @@ from agents.experiments.manifest import rl_specs, training_seed_ranges
 from agents.registry import make_agent
 from agents.rl.algorithms import algo_class
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET
+from agents.rl.model_files import file_hashes
 from agents.rl.model_loading import UncheckedModelWarning, check_model, with_features
 from agents.rl.policy import RLAgent
 from agents.rl.run_records import model_run_record
@@ -78,6 +79,7 @@ def models(planner_run, tmp_path_factory) -> Path:
             "name": "maskable_ppo_planner",
             **info,
             "model": "maskable_ppo_planner/bot_env_Scenario1-v0/1.zip",
+            **file_hashes(planner_dir / "1.zip", planner_dir / "1.vecnormalize.pkl"),
         }
     )
     plain = _untrained(S1, root / "scratch", None)
@@ -95,6 +97,7 @@ def models(planner_run, tmp_path_factory) -> Path:
             "timesteps": 64,
             "wall_time_s": 0.0,
             "model": "maskable_ppo/bot_env_Scenario1-v0/0.zip",
+            **file_hashes(plain_dir / "0.zip", None),
         }
     )
     (root / "manifest.json").write_text(json.dumps(records))

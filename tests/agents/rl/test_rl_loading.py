@@ -49,11 +49,13 @@ def copy_model(
     stats: bool = True,
     record: dict | None = None,
     manifest: bool = True,
+    hashes: bool = True,
 ) -> Path:
     """A committed model copied into ``root/<algo>/<env>/<seed>.zip`` (a models folder).
 
     With its statistics if ``stats``, and a ``manifest.json`` holding its committed record
-    (updated by ``record``) if ``manifest``.
+    (updated by ``record``; without its SHA-256 fields unless ``hashes``, so that files
+    changed on purpose reach the loader's own checks) if ``manifest``.
     """
     src = committed(algo, env_id, seed)
     dest = root / algo / env_id.replace("/", "_") / f"{seed}.zip"
@@ -66,6 +68,7 @@ def copy_model(
     if manifest:
         records = json.loads((ROOT / "models" / "manifest.json").read_text())
         rec = next(r for r in records if (r["algo"], r["env"], r["seed"]) == (algo, env_id, seed))
+        rec = {k: v for k, v in rec.items() if hashes or not k.endswith("_sha256")}
         (root / "manifest.json").write_text(json.dumps([{**rec, **(record or {})}]))
     return dest
 
@@ -135,22 +138,24 @@ def test_normalize_option_must_be_a_bool():
     )
 
 
+@pytest.mark.filterwarnings("ignore::agents.rl.model_files.UnhashedModelWarning")
 def test_corrupt_statistics_are_one_line_naming_the_file(envs, tmp_path):
-    path = copy_model(tmp_path)
+    path = copy_model(tmp_path, hashes=False)
     stats = path.with_name("0.vecnormalize.pkl")
     stats.write_bytes(b"not a pickle at all")
     with pytest.raises(ConfigError) as err:
         make_agent(f"ppo:{path}", envs[S1])
-    assert str(stats) in one_line(err)
+    assert str(stats) in one_line(err) and "could not be loaded" in one_line(err)
 
 
+@pytest.mark.filterwarnings("ignore::agents.rl.model_files.UnhashedModelWarning")
 def test_statistics_of_another_shape_are_refused(envs, tmp_path):
-    path = copy_model(tmp_path)
+    path = copy_model(tmp_path, hashes=False)
     other = committed("ppo", S2).with_name("0.vecnormalize.pkl")  # 22 observations, not 13
     shutil.copy(other, path.with_name("0.vecnormalize.pkl"))
     with pytest.raises(ConfigError) as err:
         make_agent(f"ppo:{path}", envs[S1])
-    assert "0.vecnormalize.pkl" in one_line(err)
+    assert "0.vecnormalize.pkl" in one_line(err) and "sha256" not in one_line(err)
 
 
 def _fake_run(tmp_path: Path, env_id: str = S1, normalize: bool = True, n_envs: int = 4) -> Path:

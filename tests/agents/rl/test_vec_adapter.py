@@ -113,8 +113,9 @@ def test_vec_env_sanity_and_masks():
 
 
 @pytest.mark.filterwarnings("ignore:BOTVectorEnv.*infeasible:RuntimeWarning")  # unmasked PPO, DQN
-def test_ppo_dqn_and_maskable_ppo_learn_on_it():
-    """PPO (with VecNormalize), DQN and MaskablePPO run ~2000 steps without error."""
+def test_ppo_dqn_and_maskable_ppo_train_on_it():
+    """PPO (with VecNormalize), DQN and MaskablePPO run ~2000 steps without error (that they
+    learn: :func:`test_ppo_and_maskable_ppo_learn_on_it`)."""
     import torch
     from sb3_contrib import MaskablePPO
     from stable_baselines3 import DQN, PPO
@@ -138,6 +139,64 @@ def test_ppo_dqn_and_maskable_ppo_learn_on_it():
     dqn = DQN("MlpPolicy", env, learning_starts=100, buffer_size=1000, policy_kwargs=small, seed=0)
     dqn.learn(600)
     assert dqn.num_timesteps >= 600
+
+
+def _mean_cost(policy, masked: bool) -> float:
+    """Mean stage cost (dB/step) of ``policy`` (deterministic) on 16 fixed scenario 1 episodes."""
+    vec = BOTVectorEnv("scenario1", num_envs=8, horizon_steps=40)
+    env = SB3VecEnv(vec, info_keys=())
+    env.seed(100)
+    obs, returns, steps, costs = env.reset(), np.zeros(8), np.zeros(8), []
+    while len(costs) < 16:
+        if masked:
+            action = policy.predict(obs, action_masks=env.action_masks(), deterministic=True)[0]
+        else:
+            action = policy.predict(obs, deterministic=True)[0]
+        obs, rewards, dones, _ = env.step(action)
+        returns += rewards
+        steps += 1
+        for i in np.flatnonzero(dones):  # reward = -reward_scale * cost
+            costs.append(-returns[i] / steps[i] / vec.scenario.reward_scale)
+            returns[i] = steps[i] = 0
+    env.close()
+    return float(np.mean(costs))
+
+
+@pytest.mark.filterwarnings("ignore:BOTVectorEnv.*infeasible:RuntimeWarning")  # unmasked PPO
+@pytest.mark.parametrize("algo", ["ppo", "maskable_ppo"])
+def test_ppo_and_maskable_ppo_learn_on_it(algo):
+    """Trained 8192 steps on scenario 1's whole mission, the policy's mean cost on 16 fixed
+    episodes is at least 2 dB/step below the same policy's untrained (training seeds 0 and 1).
+
+    Measured (busy machine, this test's settings, seeds 0-2): PPO 4.6-5.5 dB/step better,
+    MaskablePPO 3.6-4.9 (seeds 0-3); the random feasible policy's cost on these episodes is
+    75.6 dB, the untrained ones' 79.0-79.3 and the trained ones' 73.6-75.7. DQN at this budget
+    does not learn (-1.3 to +0.4 dB/step), so it is left to the converged models' benchmarks.
+    """
+    import torch
+    from sb3_contrib import MaskablePPO
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    masked = algo == "maskable_ppo"
+    for seed in (0, 1):
+        env = SB3VecEnv(BOTVectorEnv("scenario1", num_envs=8, horizon_steps=40), info_keys=())
+        model = (MaskablePPO if masked else PPO)(
+            "MlpPolicy",
+            env,
+            n_steps=64,
+            batch_size=128,
+            n_epochs=4,
+            learning_rate=3e-3,
+            gamma=0.9,
+            policy_kwargs={"net_arch": [32]},
+            seed=seed,
+        )
+        untrained = _mean_cost(model, masked)
+        model.learn(8192)
+        trained = _mean_cost(model, masked)
+        assert trained < untrained - 2.0, (algo, seed, untrained, trained)
+        env.close()
 
 
 def test_bot_train_on_the_native_vector_env_gives_the_dummy_vec_env_model(tmp_path):

@@ -73,6 +73,16 @@ def test_non_finite_queries_raise_a_clear_error(bad):
         f.tl(np.array([100.0, bad]), 10.0)
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_field_with_non_finite_losses_is_refused(bad):
+    """The kernels read a depth on a field row from that row alone, exact for finite fields."""
+    f = make_field()
+    values = f.values.copy()
+    values[3, 4] = bad
+    with pytest.raises(ValueError, match=r"TLField\.values: got 1 non-finite losses"):
+        TLField(f.ranges, f.depths, values, f.source_depth, f.frequency)
+
+
 def test_save_load_roundtrip(tmp_path):
     f = make_field()
     f.metadata["ocean"] = "x"

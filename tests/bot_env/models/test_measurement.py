@@ -67,3 +67,36 @@ def test_wrap_angle_maps_to_minus_pi_pi():
     for a in (-7.0, -math.pi, 0.0, math.pi, 3 * math.pi, 10.0):
         w = wrap_angle(a)
         assert -math.pi <= w < math.pi and math.isclose(math.cos(w), math.cos(a), abs_tol=1e-12)
+
+
+def test_wrap_angle_keeps_any_shape():
+    angles = np.array([[-7.0, 0.0, 4.0], [10.0, -math.pi, math.pi]])
+    w = wrap_angle(angles)
+    assert w.shape == (2, 3)
+    for a, got in zip(angles.ravel(), w.ravel(), strict=True):
+        expected = (a + math.pi) % (2 * math.pi) - math.pi
+        assert got == expected
+
+
+def test_one_state_seen_from_many_carriers():
+    """A single state (5,) against carriers (3, 2): one measurement per carrier, the carriers'
+    leading shape kept."""
+    state = np.array([0.0, 0.0, 10_000.0, 0.0, 300.0])
+    cxy = np.array([[0.0, 0.0], [10_000.0, 10_000.0], [0.0, 20_000.0]])
+    cv = np.zeros((3, 2))
+    got = measurement_function(state, cxy, cv)
+    assert got.shape == (3, 2)
+    np.testing.assert_allclose(got[:, 0], [0.0, -math.pi / 2, -math.pi], atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], 300.0)
+
+
+def test_float32_inputs_are_measured_in_float64():
+    """States and carriers are converted to float64 before h: float32 arrays give the
+    float64 answer of the same values."""
+    rng = np.random.default_rng(4)
+    states = rng.normal([0, 0, 0, 0, 300], [1e4, 5, 1e4, 5, 1], (6, 5)).astype(np.float32)
+    cxy, cv = rng.normal(0, 1e3, (6, 2)).astype(np.float32), rng.normal(0, 5, (6, 2))
+    cv = cv.astype(np.float32)
+    got = measurement_function(states, cxy, cv)
+    ref = measurement_function(states.astype(float), cxy.astype(float), cv.astype(float))
+    np.testing.assert_array_equal(got, ref)
