@@ -1,12 +1,14 @@
 # Two commands do all the set-up: `make demo` (the main job) and `make test` (the suite).
 # Both create .venv on first use and reuse it afterwards.
 #
-# PyTorch is installed first and pinned, so that pip never pulls a multi-GB CUDA build into an
-# empty venv; elsewhere, override it: `make test TORCH_SPEC="torch --index-url ..."`.
+# PyTorch is installed first and pinned. The pin finds a CPU wheel on this project's machines (a
+# local wheel comes first); from the public index on Linux, torch==2.13.0 is a CUDA build of
+# several GB. The CPU-only build: `make test TORCH_INDEX_URL=https://download.pytorch.org/whl/cpu`.
 
 PYTHON ?= python3
 VENV ?= .venv
 TORCH_SPEC ?= torch==2.13.0
+TORCH_INDEX_URL ?=
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
@@ -16,14 +18,14 @@ OUT ?= out
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/python -m pip install --quiet "$(TORCH_SPEC)" $(if $(TORCH_INDEX_URL),--index-url "$(TORCH_INDEX_URL)")
 	$(BIN)/python -m pip install --quiet -e ".[rl,dev]"
 	touch $(STAMP)
 
 demo: $(STAMP)  # a re-run replaces the previous demo's files (--overwrite)
 	$(BIN)/bot compare --quick --out $(OUT)/demo --overwrite
 
-compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell; 26 min on 2 quiet CPUs, warm TL cache)
+compare: $(STAMP)  # the full comparison of docs/results.md (100 episodes per cell; 22 min on 2 quiet CPUs, empty TL cache)
 	$(BIN)/bot compare --out $(OUT)/compare_full --overwrite  # interrupted? --resume instead
 
 lint: $(STAMP)

@@ -1,6 +1,7 @@
 """Scenario files: everything that defines an episode, loaded from YAML and validated.
 
-The four scenarios of the paper live in ``configs/scenarios/scenarioN.yaml``; a user's file
+The registered scenarios (the paper's four and scenario 5) live in
+``configs/scenarios/scenarioN.yaml``; a user's file
 with the same keys works the same way (``BOTEnv(scenario="path/to/mine.yaml")``). A file may
 inherit from another with ``base: NAME_OR_PATH`` and list only what differs (scenario 4 is
 scenario 3 with another cost). Overrides given to ``gym.make(id, **overrides)`` are deep-merged
