@@ -38,6 +38,9 @@ from agents.rl.algorithms import ALGOS
 from bot_env.validation import ConfigError, fail
 
 ORACLE_AGENT = "oracle"
+PRESENT_STATE_AGENT = "mdp_present"  # the planner given the true present state (privileged)
+#: agents that read the truth: bounds and references, never candidates in a comparison
+PRIVILEGED_AGENTS = (ORACLE_AGENT, PRESENT_STATE_AGENT)
 REFERENCE_AGENT = "mdp"
 PLANNER_OPTIONS = tuple(PlannerConfig.__dataclass_fields__)
 
@@ -52,6 +55,14 @@ class AgentEntry:
 
 def _planner(env: gym.Env, seed: int, **options: Any) -> Agent:
     return QuantizedMDPPlanner(env, seed, PlannerConfig.from_dict(options, "mdp"))
+
+
+def _present_state_planner(env: gym.Env, seed: int, **options: Any) -> Agent:
+    from agents.planning.present_state import KnownPresentStatePlanner
+
+    return KnownPresentStatePlanner(
+        env, seed, PlannerConfig.from_dict(options, PRESENT_STATE_AGENT)
+    )
 
 
 def _rollout(env: gym.Env, seed: int, **options: Any) -> Agent:
@@ -70,6 +81,9 @@ AGENTS: dict[str, AgentEntry] = {
     "mdp": AgentEntry(_planner, PLANNER_OPTIONS),
     "rollout": AgentEntry(_rollout, ("base", "n_samples", "model", "margin")),
     ORACLE_AGENT: AgentEntry(ClairvoyantOracle),  # privileged: knows the true future
+    PRESENT_STATE_AGENT: AgentEntry(
+        _present_state_planner, PLANNER_OPTIONS
+    ),  # privileged: the present
 }
 #: named option sets: a preset is written like an agent name
 PRESETS: dict[str, dict[str, Any]] = {
@@ -167,7 +181,8 @@ def make_agent(spec: Any, env: gym.Env, seed: int = 0) -> Agent:
     spec : str, mapping or AgentSpec
         The agent.
     env : gym.Env
-        The env it will act in (wrappers allowed); only the oracle keeps the env itself.
+        The env it will act in (wrappers allowed); only the privileged agents
+        (:data:`PRIVILEGED_AGENTS`) keep the env itself.
     seed : int
         Seed of the agent's own randomness.
 

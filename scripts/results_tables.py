@@ -49,6 +49,7 @@ BLOCK = re.compile(
 ENVS = [f"bot_env/Scenario{i}-v0" for i in range(1, 6)]
 LABELS = {
     "oracle": "oracle (privileged bound)",
+    "mdp_present": "planner given the true present state (privileged reference)",
     "mdp": "**quantized MDP planner, default (`mdp`: open-loop feedback)**",
     "no_control": "no control",
     "random": "random feasible",
@@ -103,7 +104,9 @@ def table(
     """
     by = {(r["env"], r["agent"]): r for r in rows}
     agents = list(dict.fromkeys(r["agent"] for r in rows))
-    order = ["oracle", "mdp"] + [a for a in agents if a not in ("oracle", "mdp")]
+    first = ["oracle", "mdp_present", "mdp"]
+    order = [a for a in first if a in agents or a != "mdp_present"]
+    order += [a for a in agents if a not in first]
     envs = [e for e in ENVS if any(r["env"] == e for r in rows)]
     out = []
     pairs = {k[3:] for r in rows for k in r if k.startswith("vs_") and not k.endswith("_ci")}
@@ -111,7 +114,7 @@ def table(
     if against is not None and against not in pairs:
         raise SystemExit(f"against: got {against!r}; allowed: one of {sorted(pairs)}")
     for a in order:
-        if paired and a in ("oracle", "mdp"):
+        if paired and a in first:
             continue
         if against is not None and a in ("oracle", against):
             continue

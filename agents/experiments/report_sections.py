@@ -22,7 +22,7 @@ from agents.experiments.outputs import sessions_sentence
 from agents.experiments.report import Block
 from agents.experiments.reuse import reuse_sentence
 from agents.experiments.statistics import fmt_ci, iqm_text
-from agents.registry import ORACLE_AGENT
+from agents.registry import ORACLE_AGENT, PRESENT_STATE_AGENT
 from agents.rl.algorithms import library_versions
 from bot_env.paths import config_dir
 from bot_env.scenario import Scenario, describe_scenario
@@ -35,11 +35,12 @@ def _p(x: float | None) -> str:
 def report_order(agent_order: Sequence[str], reference: str) -> list[str]:
     """The labels of ``agent_order`` in the report's row (and bar) order, each once.
 
-    The oracle (the bound), then ``reference``, then the others in ``agent_order`` (the
-    experiment file's: classical, then RL); the first two only if they are in ``agent_order``.
+    The oracle (the bound), the known-present-state reference, then ``reference``, then the
+    others in ``agent_order`` (the experiment file's: classical, then RL); the first three only
+    if they are in ``agent_order``.
     """
     seen: list[str] = []
-    for a in (ORACLE_AGENT, reference, *agent_order):
+    for a in (ORACLE_AGENT, PRESENT_STATE_AGENT, reference, *agent_order):
         if a in agent_order and a not in seen:
             seen.append(a)
     return seen
@@ -122,6 +123,55 @@ def summary_blocks(
             "with 95% CIs. Rows: the oracle first (the bound), then the reference "
             f"`{config.reference}`, then the other agents in the experiment file's order "
             "(classical, then RL).",
+        ),
+        ("table", header, rows),
+        *decomposition_blocks(config, by_env),
+    ]
+
+
+def decomposition_blocks(
+    config: ExperimentConfig, by_env: dict[str, dict[str, dict]]
+) -> list[Block]:
+    """The reference's regret split by the known-present-state reference (if it ran).
+
+    Per scenario: the reference's regret against the oracle = the price of the unknown future
+    (``mdp_present`` − oracle) + the price of the estimate (reference − ``mdp_present``), each
+    paired over the common episodes with its 95% CI. Nothing if ``mdp_present`` did not run.
+    """
+    ref = config.reference
+    rows = []
+    for e in config.envs:
+        env_rows = by_env.get(e, {})
+        present, agent = env_rows.get(PRESENT_STATE_AGENT), env_rows.get(ref)
+        if present is None or agent is None:
+            continue
+        rows.append(
+            [
+                e.split("/")[-1],
+                fmt_ci(agent.get("regret"), agent.get("regret_ci"), 3, sign=True),
+                fmt_ci(present.get("regret"), present.get("regret_ci"), 3, sign=True),
+                fmt_ci(agent.get("vs_present"), agent.get("vs_present_ci"), 3, sign=True),
+            ]
+        )
+    if not rows:
+        return []
+    header = [
+        "scenario",
+        f"regret of `{ref}`",
+        f"price of the unknown future (`{PRESENT_STATE_AGENT}` − oracle)",
+        f"price of the estimate (`{ref}` − `{PRESENT_STATE_AGENT}`)",
+    ]
+    return [
+        ("h3", "Regret decomposition"),
+        (
+            "p",
+            f"`{PRESENT_STATE_AGENT}` is the planner given the true present target state at "
+            "each decision (privileged, like the oracle: it knows the present, not the future). "
+            f"`{ref}`'s regret against the oracle splits into what knowing the present would "
+            "not remove (the unknown future) and what the estimate costs; each part paired "
+            "over the common episodes with its 95% CI (the two add up to the regret exactly "
+            "episode by episode; their CIs do not add). In scenarios with a known state the "
+            "second part is zero.",
         ),
         ("table", header, rows),
     ]

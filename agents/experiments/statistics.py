@@ -25,7 +25,7 @@ from scipy import stats
 
 from agents.experiments.evaluation import EpisodeResult
 from agents.experiments.report import markdown_table
-from agents.registry import ORACLE_AGENT, REFERENCE_AGENT
+from agents.registry import ORACLE_AGENT, PRESENT_STATE_AGENT, PRIVILEGED_AGENTS, REFERENCE_AGENT
 
 
 def mean_ci(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
@@ -133,8 +133,10 @@ def summarize(
 ) -> list[dict]:
     """One summary row per (env, agent).
 
-    Means with 95% CIs, regret against the oracle, and paired differences against
-    ``reference`` (t-test and Wilcoxon p-values); for each agent ``b`` of ``also_against``
+    Means with 95% CIs, regret against the oracle, the paired difference against the
+    known-present-state reference ``mdp_present`` where it ran (``vs_present``, ``vs_present_ci``:
+    the price of the estimate), and paired differences against ``reference`` (t-test and
+    Wilcoxon p-values); for each agent ``b`` of ``also_against``
     (e.g. ``open_loop``), ``vs_<b>``, ``vs_<b>_ci``, its t-test p-value ``p_<b>`` and that
     adjusted by Benjamini-Hochberg over the scenario's agents ``p_bh_<b>`` (absent in ``b``'s
     own row, the oracle's and where ``b`` did not run); the per-cell interquartile means of the
@@ -170,8 +172,12 @@ def _paired_cells(
 ) -> None:
     """``row``'s paired differences (regret, ``vs_reference``, ``vs_<b>``) and their p-values."""
     env_id, agent = row["env"], row["agent"]
-    against = [(ORACLE_AGENT, "regret"), (reference, "vs_reference")]
-    if agent != ORACLE_AGENT:  # the privileged bound is not a candidate against them
+    against = [
+        (ORACLE_AGENT, "regret"),
+        (reference, "vs_reference"),
+        (PRESENT_STATE_AGENT, "vs_present"),  # the price of the estimate, if it ran
+    ]
+    if agent not in PRIVILEGED_AGENTS:  # a bound or reference is not a candidate against them
         against += [(b, f"vs_{b}") for b in also_against]
     for other, key in against:
         ref = {r.seed: r.mean_cost for r in by_key.get((env_id, other), [])}
@@ -183,7 +189,7 @@ def _paired_cells(
                 row["p_value"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
                 if np.count_nonzero(paired) > 0:
                     row["p_wilcoxon"] = float(stats.wilcoxon(paired).pvalue)
-            elif key != "regret" and testable:
+            elif key not in ("regret", "vs_present") and testable:
                 row[f"p_{other}"] = float(stats.ttest_1samp(paired, 0.0).pvalue)
 
 
