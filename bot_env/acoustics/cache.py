@@ -235,6 +235,9 @@ class FieldCache:
     def load(self, key: str, request: Mapping[str, Any] | None = None) -> TLField | None:
         """The cached field, or None if absent, unreadable or not the requested one.
 
+        Without a request, the key the entry records is still checked (see the module's
+        notes for entries written before that record).
+
         Parameters
         ----------
         key : str
@@ -244,9 +247,6 @@ class FieldCache:
             ``grid``, ``settings``, ``ocean``, ``pyram``, ``algorithm``); compared with what
             the field stores and with the request the entry records. An unreadable or
             mismatched entry warns and is removed.
-
-        Without a request, the key the entry records is still checked (see the module's
-        notes for entries written before that record).
         """
         path = self.path_for(key)
         if not path.exists():

@@ -112,6 +112,9 @@ def divergence_rows(rows, nis, window, n_nis, threshold):
 class FilterBank:
     """M = N K TMA filters of N episodes with K targets (see the module docstring).
 
+    The estimates and counts are the properties :attr:`mean`, :attr:`cov`, :attr:`initialized`,
+    :attr:`repairs` and :attr:`reinitializations`.
+
     Parameters
     ----------
     config, dt : TMAConfig, float
@@ -128,9 +131,6 @@ class FilterBank:
     step_index, last_nis : np.ndarray, shape (M,)
         Per filter, time steps since the target law's time 0 (int64: the env's time index) and
         the last update's normalised innovation squared (NaN if not computed).
-
-    The estimates and counts are the properties :attr:`mean`, :attr:`cov`, :attr:`initialized`,
-    :attr:`repairs` and :attr:`reinitializations`.
     """
 
     def __init__(
