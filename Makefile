@@ -11,7 +11,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: demo compare test lint bench clean-venv pre-commit mutation
+.PHONY: demo compare test lint docs bench clean-venv pre-commit mutation
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -36,6 +36,13 @@ pre-commit: $(STAMP)  # install the git hooks of .pre-commit-config.yaml
 
 test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
+
+# the documentation site (mkdocs.yml: docs/ and the API reference from the docstrings) into
+# site/ (git-ignored; open site/index.html), every warning an error; the tools come with the
+# dev extra (`docs`). NO_MKDOCS_2_WARNING silences the banner Material for MkDocs prints on
+# every build: its end of life (May 2027), and Zensical, its successor, as the way on.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 
 # mutmut over the core physics and the planner's DP ([tool.mutmut] of pyproject.toml; the
 # mutants/ folder it writes is git-ignored); the score and the equivalent mutants are in
