@@ -160,17 +160,44 @@ def test_api_pages_are_in_the_nav():
         assert f"api/{page.name}" in nav, page.name
 
 
-def test_getting_started_python_runs(tmp_path):
-    text = (ROOT / "docs" / "getting_started.md").read_text()
+@pytest.mark.parametrize(
+    ("page", "n_blocks", "printed"),
+    [
+        ("getting_started.md", 2, ["mean cost", "EpisodeResult("]),
+        ("agents.md", 1, ["EpisodeResult("]),
+    ],
+)
+def test_python_snippets_run(tmp_path, page, n_blocks, printed):
+    """A page's Python snippets run as written, one after the other, printing what they show."""
+    text = (ROOT / "docs" / page).read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
-    assert len(blocks) == 2, "the page's two Python snippets, run one after the other"
+    assert len(blocks) == n_blocks
     script = tmp_path / "snippet.py"
     script.write_text("\n".join(blocks))
     out = subprocess.run(
         [sys.executable, str(script)], capture_output=True, text=True, cwd=tmp_path, timeout=600
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "mean cost" in out.stdout and "EpisodeResult(" in out.stdout
+    assert all(p in out.stdout for p in printed), out.stdout[-2000:]
+
+
+def test_agents_page_lists_every_agent_name_and_option():
+    from agents.registry import AGENTS, agent_names
+
+    text = (ROOT / "docs" / "agents.md").read_text()
+    body = text.split("\n## The agents by name\n", 1)[1].split("\n## ", 1)[0]
+    rows = [
+        [cell.strip() for cell in line.strip().strip("|").split("|")]
+        for line in body.splitlines()
+        if line.startswith("| `")
+    ]
+    assert rows[-1][0] == "`ALGO:PATH`"  # the RL models, last
+    assert {r[0].strip("`") for r in rows[:-1]} == set(agent_names())
+    for row in rows:
+        name = row[0].strip("`")
+        if name in AGENTS:
+            for option in AGENTS[name].options:
+                assert f"`{option}`" in row[2], (name, option)
 
 
 def _environment_table_rows(section: str) -> list[list[str]]:
