@@ -38,9 +38,10 @@ test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
 
 # the documentation site (mkdocs.yml: docs/ and the API reference from the docstrings) into
-# site/ (git-ignored; open site/index.html), every warning an error; the tools come with the
-# dev extra (`docs`). NO_MKDOCS_2_WARNING silences the banner Material for MkDocs prints on
-# every build: its end of life (May 2027), and Zensical, its successor, as the way on.
+# site/ (git-ignored), every warning an error; the tools come with the dev extra (`docs`).
+# Browse it with `python3 -m http.server -d site` (or `.venv/bin/mkdocs serve` while editing).
+# NO_MKDOCS_2_WARNING silences the banner Material for MkDocs prints on every build: its end
+# of life (May 2027), and Zensical, its successor, as the way on.
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(BIN)/python -m mkdocs build --strict --site-dir site
 

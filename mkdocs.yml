@@ -8,6 +8,8 @@ site_description: >-
   acoustics, and the quantized-MDP planner against classical and RL baselines
 docs_dir: docs
 site_dir: site
+# pages as folders (page/index.html): browse the built site through a local server,
+# `python3 -m http.server -d site` (page.html names would collide with docs/results/report.html)
 # no repo_url: links from a page to a file outside docs/ (configs/, scripts/, ...) become the
 # file's repository path as text (docs/_hooks/repo_links.py); with a repo_url they would link
 # to the file on the host instead
@@ -25,6 +27,7 @@ hooks:
 
 theme:
   name: material
+  font: false  # the system fonts: nothing is fetched from outside when a page is opened
   features:
     - navigation.sections
     - navigation.top
