@@ -5,8 +5,10 @@ filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints`` (the refere
 with ``h(x)`` of :func:`bot_env.models.measurement.bearing_frequency`, a circular bearing mean
 and wrapped residuals, in filterpy's order of products. Each result is symmetrised and given a
 status (:func:`symmetrise_and_check`) that the bank accepts or repairs. Rows are independent,
-so a filter's result does not depend on its batch. ``cache=False`` where a kernel calls
-``h(x)`` of another module (numba's cache would not see that module change).
+so a filter's result does not depend on its batch. Every kernel is cached on disk
+(``cache=True``), so a new process loads them instead of compiling them again; the update
+calls ``h(x)`` of :mod:`bot_env.models.measurement`, whose changes numba's cache does not see:
+after editing it, clear the caches (CONTRIBUTING.md, "numba's disk cache").
 """
 
 from __future__ import annotations
@@ -136,7 +138,7 @@ def nis_of(y0: float, y1: float, si: np.ndarray) -> float:
     return y0 * (si[0, 0] * y0 + si[0, 1] * y1) + y1 * (si[1, 0] * y0 + si[1, 1] * y1)
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def predict_rows(
     x: np.ndarray,
     p: np.ndarray,
@@ -206,7 +208,7 @@ def predict_rows(
     return x_out, p_out, status
 
 
-@numba.njit(cache=False, inline="always")
+@numba.njit(cache=True, inline="always")
 def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_cov, pxz):
     """The predicted bearing (circular mean) and frequency; ``s_cov`` (S) and ``pxz`` in place."""
     m, n = sig.shape[0], sig.shape[1]
@@ -239,7 +241,7 @@ def _measurement_moments(sig, xf, car, sound_speed, wm, wc, r_cov, sh, h, dz, s_
     return zp0, zp1
 
 
-@numba.njit(cache=False, inline="always")
+@numba.njit(cache=True, inline="always")
 def _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn):
     """``xn = x + K y`` and ``pn = P - K (S K^T)`` with ``K = Pxz S^-1`` (filterpy's order)."""
     n = xf.shape[0]
@@ -257,7 +259,7 @@ def _corrected(xf, pf, y0, y1, si, s_cov, pxz, gain, skt, xn, pn):
             pn[a, b] -= gain[a, 0] * skt[0, b] + gain[a, 1] * skt[1, b]
 
 
-@numba.njit(cache=False)
+@numba.njit(cache=True)
 def update_rows(
     x: np.ndarray,
     p: np.ndarray,
