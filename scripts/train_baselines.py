@@ -52,11 +52,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from agents.experiments.parallel import BACKENDS, run_jobs  # noqa: E402
+from agents.experiments.parallel import BACKENDS, probe_ray_address, run_jobs  # noqa: E402
 from agents.experiments.portable import portable_command, portable_path  # noqa: E402
 from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo  # noqa: E402
 from agents.rl.model_files import file_hashes, set_tensorboard_log, tensorboard_log  # noqa: E402
 from bot_env.registration import ALL_SCENARIO_IDS, SCENARIO_IDS  # noqa: E402
+from bot_env.validation import ConfigError  # noqa: E402
 
 
 def portable_tensorboard(value: object, runs: str | Path) -> object:
@@ -257,6 +258,8 @@ def main() -> None:
     )
     parser.add_argument("--models", default=str(ROOT / "models"))
     args = parser.parse_args()
+    if args.backend == "ray":
+        _probe_or_exit(args.ray_address)  # before anything is read or trained
     command = portable_command(["scripts/train_baselines.py", *sys.argv[1:]])
     models = Path(args.models)
     manifest_path = models / "manifest.json"
@@ -327,15 +330,28 @@ def main() -> None:
             flush=True,
         )
 
-    run_jobs(
-        _job,
-        jobs,
-        workers=args.workers,
-        backend=args.backend,
-        ray_address=args.ray_address,
-        on_result=save,
-    )
+    try:
+        run_jobs(
+            _job,
+            jobs,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            on_result=save,
+        )
+    except ConfigError as err:  # e.g. a Ray cluster that refused this client's token
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
     print(f"wrote {manifest_path}", file=sys.stderr)
+
+
+def _probe_or_exit(address: str | None) -> None:
+    """Exit 2 with one line if no Ray cluster can answer at ``address`` (checked at once)."""
+    try:
+        probe_ray_address(address)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 if __name__ == "__main__":

@@ -30,7 +30,13 @@ from agents.experiments.experiment import ExperimentConfig
 from agents.experiments.manifest import rl_specs
 from agents.experiments.media import episode_media, media_stem
 from agents.experiments.outputs import EpisodeKey, RunFolder, model_digests, open_run_folder
-from agents.experiments.parallel import check_backend, default_workers, ray_session, run_jobs
+from agents.experiments.parallel import (
+    check_backend,
+    default_workers,
+    probe_ray_address,
+    ray_session,
+    run_jobs,
+)
 from agents.experiments.report import Block, to_markdown, write_report
 from agents.experiments.report_sections import (
     ScenarioSection,
@@ -91,6 +97,8 @@ def run_compare(
     folder = open_run_folder(out, overwrite=overwrite, resume=resume)
     workers = default_workers() if workers is None else workers
     check_backend(backend, workers)
+    if backend == "ray":
+        probe_ray_address(ray_address)  # at once, before the agents' envs are built
     plan = _plan(config, quick, episodes, animations, use_rl)
     out = Path(out)
     parallel = ParallelSettings(workers, backend, ray_address, progress)

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import re
+import socket
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
@@ -20,6 +22,11 @@ from typing import Any
 from bot_env.validation import ConfigError, fail
 
 BACKENDS = ("local", "ray")
+#: how long (s) a ``HOST:PORT`` Ray address gets to accept a TCP connection before it is taken
+#: for unreachable (Ray's own client retries for about 35 s before it gives up)
+PROBE_TIMEOUT_S = 5.0
+#: a Ray address that names a host and a port: ``HOST:PORT`` or ``ray://HOST:PORT``
+_HOST_PORT = re.compile(r"(?:ray://)?(?P<host>\[[^\]]+\]|[^:/\[\]]+):(?P<port>[0-9]+)/?")
 
 
 def default_workers() -> int:
@@ -144,6 +151,7 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[None]:
 
     started = False
     if not ray.is_initialized():
+        probe_ray_address(address)
         if address:
             kwargs: dict[str, Any] = {"address": address}
         else:
@@ -172,6 +180,39 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[None]:
     finally:
         if started:
             ray.shutdown()
+
+
+def probe_ray_address(address: str | None, timeout: float = PROBE_TIMEOUT_S) -> None:
+    """Refuse, in one line and at once, a ``HOST:PORT`` Ray address nothing listens at.
+
+    A TCP connection to the host and port of ``HOST:PORT`` or ``ray://HOST:PORT`` must open
+    within ``timeout`` seconds; other addresses (``None``, ``"auto"``, ``"local"``, other
+    schemes) are left to ``ray.init``, which finds a running Ray or says it found none.
+
+    Raises
+    ------
+    ConfigError
+        The host has no address (DNS), refuses the connection or does not answer in time.
+    """
+    match = _HOST_PORT.fullmatch(address or "")
+    if match is None:
+        return
+    host, port = match["host"].strip("[]"), int(match["port"])
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            return
+    except socket.gaierror as err:
+        why = f"no host named {host!r} ({err.strerror or err})"
+    except TimeoutError:
+        why = f"{host}:{port} did not answer within {timeout:g} s"
+    except OSError as err:  # refused, unreachable network, port out of range
+        why = f"{host}:{port}: {err.strerror or err}"
+    raise fail(
+        "ray-address",
+        address,
+        "the address of a running Ray cluster (start one with `ray start --head`, "
+        f"docs/cluster.md), or leave --ray-address out for a local Ray ({why})",
+    )
 
 
 def _one_line(err: BaseException, limit: int = 300) -> str:

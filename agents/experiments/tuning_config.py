@@ -10,7 +10,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from agents.experiments.parallel import check_backend
+from agents.experiments.parallel import check_backend, probe_ray_address
 from agents.experiments.tuning_space import MAX_N_ENVS, ROLLOUT_POWS, TUNABLE_ALGOS
 from agents.rl.hyperparameters import EVAL_SEED_OFFSET
 from bot_env.registration import check_env_id
@@ -152,6 +152,8 @@ class StudyConfig:
                 "trials run on a Ray cluster (--ray-address): a study.db on one node is not "
                 "shared",
             )
+        if self.backend == "ray":
+            probe_ray_address(self.ray_address)  # before the study folder is made
         return replace(self, pruner_warmup_steps=warmup)
 
     @property
