@@ -11,6 +11,7 @@ is fixed is answered from the receiver depth's field (PyRAM agrees with itself o
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -25,7 +26,7 @@ from bot_env.acoustics.pyram_solver import (
     compute_field,
     pyram_version,
 )
-from bot_env.acoustics.run_estimate import field_cost
+from bot_env.acoustics.run_estimate import field_cost, human_seconds
 from bot_env.acoustics.settings import FieldGrid, SolverSettings
 from bot_env.ocean import Ocean, load_ocean
 
@@ -185,16 +186,19 @@ def build_fields(
 ) -> list[TLField]:
     """The fields of ``(model, source_depth)`` requests, in order; the missing ones computed first.
 
-    The missing fields are computed under one tqdm bar titled with their number and PyRAM's
-    estimated total time; the ``bot_env`` logger's lines go through the bar.
+    When fields are missing (not in memory nor in the disk cache), one line on stderr says
+    what is computed (how many fields, the ocean, frequencies and source depths) and PyRAM's
+    estimated total time (:func:`missing_fields_line`); then the fields are computed under one
+    tqdm bar titled with their number and that estimate; the ``bot_env`` logger's lines go
+    through the bar. Fields that all come from the cache print nothing.
 
     Parameters
     ----------
     requests : sequence of (TransmissionLossModel, float)
         Models and source depths (m).
     progress : bool or None
-        Show the bar: True always, False never, None only on a terminal (tqdm's
-        ``disable=None``), so that logs and tests keep their output.
+        True: the line and the bar; None: the line, and the bar only on a terminal (tqdm's
+        ``disable=None``); False: neither (tests, callers with their own report).
     """
     missing: list[tuple[TransmissionLossModel, float]] = []
     seen: set[tuple[int, float]] = set()
@@ -207,6 +211,7 @@ def build_fields(
         from tqdm.auto import tqdm
         from tqdm.contrib.logging import logging_redirect_tqdm
 
+        tqdm.write(missing_fields_line(missing), file=sys.stderr)
         seconds = sum(m.estimated_seconds() for m, _ in missing)
         desc = f"TL fields to compute: {len(missing)}, about {seconds:.0f} s on a quiet core"
         with logging_redirect_tqdm(loggers=[LOG]):
@@ -217,3 +222,57 @@ def build_fields(
                 bar.set_postfix_str(f"{model.ocean.name} {model.frequency:g} Hz, source {z:g} m")
                 model.field(z)
     return [model.field(z) for model, z in requests]
+
+
+def missing_fields_line(missing: Sequence[tuple[TransmissionLossModel, float]]) -> str:
+    """The one line said before computing ``missing`` fields: what, where, and how long.
+
+    Parameters
+    ----------
+    missing : sequence of (TransmissionLossModel, float)
+        The fields to compute: models and source depths (m), each pair once.
+
+    Returns
+    -------
+    str
+        E.g. ``bot_env: computing 4 TL fields with PyRAM (not in the TL cache /c/tl): ocean
+        'munk' at 100 Hz from sources at 50 and 150 m, at 300 Hz from sources at 50 and 150 m;
+        about 25 s on a quiet core (2-3 times that on a busy machine), then cached for later
+        runs``.
+    """
+    by_ocean: dict[str, dict[float, list[float]]] = {}
+    caches = {str(m.cache.root) for m, _ in missing if m.cache is not None}
+    for model, z in missing:
+        depths = by_ocean.setdefault(model.ocean.name, {}).setdefault(model.frequency, [])
+        depths.append(z)
+    parts = []
+    for ocean, freqs in by_ocean.items():
+        at = ", ".join(
+            f"at {hz:g} Hz from source{'s' if len(zs) > 1 else ''} at {_and(zs)} m"
+            for hz, zs in sorted(freqs.items())
+        )
+        parts.append(f"ocean {ocean!r} {at}")
+    seconds = sum(m.estimated_seconds() for m, _ in missing)
+    about = f"about {human_seconds(seconds)}" if seconds >= 1 else "under 1 s"
+    estimate = (
+        f"{about} on a quiet core (2-3 times that on a busy machine)"
+        if seconds > 0
+        else "time unknown"
+    )
+    n = len(missing)
+    where = (
+        f"not in the TL cache {', '.join(sorted(caches))}"
+        if caches
+        else "no TL cache: computed every time"
+    )
+    later = ", then cached for later runs" if caches else ""
+    return (
+        f"bot_env: computing {n} TL field{'s' if n > 1 else ''} with PyRAM ({where}): "
+        f"{'; '.join(parts)}; {estimate}{later}"
+    )
+
+
+def _and(values: Sequence[float]) -> str:
+    """``"50"``, ``"50 and 150"``, ``"50, 100 and 150"`` (sorted, ``%g``)."""
+    text = [f"{v:g}" for v in sorted(values)]
+    return text[0] if len(text) == 1 else f"{', '.join(text[:-1])} and {text[-1]}"

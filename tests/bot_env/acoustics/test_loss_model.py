@@ -134,9 +134,35 @@ def test_build_fields_computes_the_missing_fields_once_under_one_bar(
     assert "TL fields" not in capsys.readouterr().err
 
 
-def test_build_fields_shows_no_bar_off_a_terminal_by_default(small_ocean, small_grid, capsys):
-    from bot_env.acoustics.loss_model import build_fields
+def test_build_fields_says_once_what_it_computes_but_shows_no_bar_off_a_terminal(
+    small_ocean, small_grid, tmp_path, capsys
+):
+    """Issue 25: a cache miss is said in one line (what, where, how long) even off a terminal;
+    fields from the cache say nothing; ``progress=False`` says nothing either."""
+    from bot_env.acoustics.cache import FieldCache
 
-    model = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False)
-    build_fields([(model, 100.0)])  # progress=None: captured stderr is not a terminal
-    assert "TL fields" not in capsys.readouterr().err
+    cache = FieldCache(tmp_path / "tl")
+    a = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache)
+    b = TransmissionLossModel(small_ocean, 150.0, grid=small_grid, cache=cache)
+    build_fields([(a, 100.0), (a, 250.0), (b, 100.0), (a, 100.0)])  # progress=None
+    err = capsys.readouterr().err
+    assert "TL fields to compute" not in err  # captured stderr is not a terminal: no bar
+    (line,) = err.splitlines()
+    assert line.startswith("bot_env: computing 3 TL fields with PyRAM"), line
+    assert f"not in the TL cache {tmp_path / 'tl'}" in line
+    assert "at 100 Hz from sources at 100 and 250 m" in line
+    assert "at 150 Hz from source at 100 m" in line
+    assert f"ocean {small_ocean.name!r}" in line
+    seconds = a.estimated_seconds() * 2 + b.estimated_seconds()
+    about = f"about {seconds:.0f} s" if seconds >= 1 else "under 1 s"
+    assert f"; {about} on a quiet core (2-3 times that on a busy machine)" in line
+    # the same fields again, from the disk cache by fresh models: nothing said
+    fresh = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=cache)
+    build_fields([(fresh, 100.0), (fresh, 250.0)])
+    assert capsys.readouterr().err == ""
+    other = TransmissionLossModel(small_ocean, 100.0, grid=small_grid, cache=False)
+    build_fields([(other, 100.0)], progress=False)
+    assert capsys.readouterr().err == ""
+    build_fields([(other, 50.0)])
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "1 TL field with PyRAM (no TL cache: computed every time)" in line, line
