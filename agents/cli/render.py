@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -52,7 +53,23 @@ def add_parser(sub: SubParsers) -> None:
         default=None,
         help="GIF palette size, 2-255 (default: 64; `bot compare` reports use 32)",
     )
+    p.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress: neither the stage lines on stderr nor the bars (on a terminal) over "
+        "the TL fields to compute, the episode's steps and the frames",
+    )
     p.set_defaults(func=run)
+
+
+def _stage(progress: bool | None, text: str) -> None:
+    """Say on stderr which stage of the rendering starts (not when ``progress`` is False).
+
+    The stages are long (scenario 3 on a busy machine: about 1 min of episode, 3 min of
+    frames, 15 s of GIF); a terminal shows a bar over each of the first two as well.
+    """
+    if progress is not False:
+        print(f"bot render: {text}", file=sys.stderr, flush=True)
 
 
 def _check_agent_name(name: str) -> None:
@@ -81,7 +98,9 @@ def render_record_gif(
 ) -> dict[str, Any]:
     """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``.
 
-    ``progress``: bars over the TL fields to compute and the frames (None: on a terminal).
+    ``progress``: a line on stderr as each stage starts (drawing the frames, writing the GIF)
+    and bars over the TL fields to compute and the frames (True; None: the bars on a terminal
+    only; False: nothing).
     """
     from bot_env.render.animation import (
         DEFAULT_COLORS,
@@ -101,7 +120,10 @@ def render_record_gif(
     from bot_env.world import World
 
     world = World(record.scenario, progress=progress)
+    n_frames = len(range(0, record.n_times, every)) + ((record.n_times - 1) % every != 0)
+    _stage(progress, f"drawing {n_frames} frames (every {every} of {record.n_times} times)")
     frames = episode_frames(record, world, every=every, progress=progress)
+    _stage(progress, f"writing {out} ({len(frames)} frames, {colors} colours)")
     path = save_gif(frames, out, fps=fps, colors=colors)
     return {
         "path": path,
@@ -140,7 +162,9 @@ def render_episode_gif(
     save_record : Path, optional
         Also save the episode's record there (``.npz``).
     progress : bool or None
-        Bars over the TL fields, the episode's steps and the frames (None: on a terminal).
+        A line on stderr as each stage starts (the episode, the frames, the GIF) and bars over
+        the TL fields, the episode's steps and the frames (True; None: the bars on a terminal
+        only; False: nothing).
 
     Returns
     -------
@@ -196,8 +220,10 @@ def _play_one(env_id: str, agent_name: str, seed: int, progress: bool | None) ->
     from agents.experiments.evaluation import play_episode
     from agents.registry import make_agent
 
-    env = gym.make(env_id)  # its World shows a bar over missing TL fields on a terminal
+    env = gym.make(env_id)  # its World says which TL fields it computes, if any
     try:
+        steps = int(env.unwrapped.scenario.horizon_steps)  # type: ignore[attr-defined]
+        _stage(progress, f"playing {agent_name} on {env_id}, seed {seed} ({steps} steps)")
         _, record = play_episode(
             env, make_agent(agent_name, env, seed), seed, env_id, progress=progress
         )
@@ -214,8 +240,13 @@ def run(args: argparse.Namespace) -> int:
         from bot_env.record import EpisodeRecord
 
         info = render_record_gif(
-            EpisodeRecord.load(args.record), args.out, args.fps, args.every, args.colors
-        )  # progress bars on a terminal (the default)
+            EpisodeRecord.load(args.record),
+            args.out,
+            args.fps,
+            args.every,
+            args.colors,
+            progress=False if args.no_progress else None,
+        )
         what = f"record {args.record}"
     else:
         if args.env is None:
@@ -229,6 +260,7 @@ def run(args: argparse.Namespace) -> int:
             args.every,
             args.colors,
             args.save_record,
+            progress=False if args.no_progress else None,
         )
         what = f"{args.agent} on {args.env} seed {args.seed}"
     elapsed = time.perf_counter() - t0
