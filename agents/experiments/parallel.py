@@ -145,7 +145,8 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[None]:
     Raises
     ------
     ConfigError
-        No cluster answers at ``address``, or it refused this client's token (one line each).
+        No cluster answers at ``address`` (a ``HOST:PORT`` one is probed first, at once:
+        :func:`probe_ray_address`), or it refused this client's token (one line each).
     """
     import ray
 
