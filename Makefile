@@ -58,7 +58,7 @@ mutation: $(STAMP)
 	$(BIN)/mutmut results  # the survivors, if any: `mutmut show NAME` for a diff
 	$(BIN)/python scripts/mutation_score.py  # per module, equivalent and message-only left out
 
-BENCHMARKS := tl_fields tl_convergence pe_reference reciprocity env_step tma_filter tma_consistency quantization planner rl_budget
+BENCHMARKS := tl_fields tl_convergence pe_reference reciprocity env_step numba_start tma_filter tma_consistency quantization planner rl_budget
 
 # every benchmark with its defaults, each writing out/bench/<name>.json ({"meta", "rows"});
 # hours in all on 2 CPUs (the planner's studies dominate): run one with `make bench-<name>`
