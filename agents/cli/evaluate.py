@@ -153,7 +153,7 @@ def _episode_figures(
         name = f"{media_stem(env_id, drawn, seed)}.png"
         record = records[(env_id, drawn, seed)]
         world = cached_env(env_id).unwrapped.world  # type: ignore[attr-defined]
-        save_episode_png(record, out / name, world, dpi=70)
+        save_episode_png(record, out / name, world, dpi=70, label=drawn)
         figures[env_id] = name
     return figures
 

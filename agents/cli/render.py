@@ -78,10 +78,12 @@ def render_record_gif(
     every: int = 1,
     colors: int | None = None,
     progress: bool | None = None,
+    label: str | None = None,
 ) -> dict[str, Any]:
     """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``.
 
-    ``progress``: bars over the TL fields to compute and the frames (None: on a terminal).
+    ``progress``: bars over the TL fields to compute and the frames (None: on a terminal);
+    ``label``: the agent's name in the legends (None: "carrier").
     """
     from bot_env.render.animation import (
         DEFAULT_COLORS,
@@ -101,7 +103,7 @@ def render_record_gif(
     from bot_env.world import World
 
     world = World(record.scenario, progress=progress)
-    frames = episode_frames(record, world, every=every, progress=progress)
+    frames = episode_frames(record, world, every=every, progress=progress, label=label)
     path = save_gif(frames, out, fps=fps, colors=colors)
     return {
         "path": path,
@@ -156,7 +158,7 @@ def render_episode_gif(
     record = _play_one(env_id, agent_name, seed, progress)
     if save_record is not None:
         record.save(save_record)
-    return render_record_gif(record, out, fps, every, colors, progress)
+    return render_record_gif(record, out, fps, every, colors, progress, agent_name)
 
 
 def _check_episode_options(

@@ -47,7 +47,8 @@ def episode_media(
         GIF frames per second, drawn time stride and palette size (None: ``DEFAULT_COLORS``
         of :mod:`bot_env.render.animation`).
     label : str, optional
-        The drawn agent's name in the figure's legends (default: ``"episode"``).
+        The drawn agent's name in the figure's legends and titles (the comparison's media
+        agent; None: just "carrier").
     reference : EpisodeRecord, optional
         Another agent's record of the same episode (the oracle's), drawn dashed beside it.
     reference_label : str

@@ -20,8 +20,10 @@ if TYPE_CHECKING:
     from bot_env.record import EpisodeRecord
     from bot_env.world import World
 
-DEFAULT_FIGSIZE = (12.0, 5.0)  # inches; at DEFAULT_DPI an 864 x 360 px frame
-DEFAULT_DPI = 72.0  # dots per inch: 10 pt text is 10 px high, the smallest easily read
+#: inches: the episode figure's own size (its layout), at DEFAULT_DPI a 1248 x 518 px frame
+DEFAULT_FIGSIZE = (13.0, 5.4)
+#: dots per inch: the legends' x-small text (6.9 pt) is 9 px high, 10 pt text 13 px
+DEFAULT_DPI = 96.0
 DEFAULT_COLORS = 64  # GIF palette size (one more index is kept free for transparency)
 PALETTE_MISS = 40.0  # RGB distance beyond which a frequent colour gets its own palette entry
 PALETTE_MIN_SHARE = 5e-5  # ... if it covers at least this share of the sampled pixels

@@ -97,7 +97,9 @@ def _figure_and_axes(ax: Axes | None) -> tuple[Figure, Axes]:
         matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
 
-        return plt.subplots(figsize=(8, 4), layout="constrained")
+        from bot_env.render.reproducible import ReproducibleLayout
+
+        return plt.subplots(figsize=(8, 4), layout=ReproducibleLayout())
     return ax.get_figure(root=True), ax  # type: ignore[return-value]
 
 

@@ -11,13 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from bot_env.record import EpisodeRecord
-from bot_env.render.quantities import padded_span, ranges_m
+from bot_env.render.quantities import cost_by_depth, padded_span, ranges_m
 from bot_env.validation import as_int
 from bot_env.world import World
 
 ELLIPSES_PER_EPISODE = 8  # default number of TMA 2-sigma ellipses along a whole track
 TOP_VIEW_ASPECT = 0.95  # height / width of the top view's square-km box (equal axes)
 COST_HEADROOM = 0.55  # free space above the costs for the legend, as a share of their span
+STRIP_STEP_DB = 5.0  # the depth strip's colour limits are rounded out to this step (dB)
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,10 @@ class EpisodeLayout:
         range of the record (and the reference).
     cost_db : (float, float)
         Cost axis limits (dB).
+    depth_cost_db : (float, float)
+        Colour limits (stage cost, dB) of the depth panel's strip: the costs it shows over the
+        whole record (without a strip, the carrier's costs), rounded out to
+        ``STRIP_STEP_DB``.
     prefix_end_min : float or None
         End (min) of the filtering-only prefix; None without one.
     ellipse_every : int
@@ -50,6 +55,7 @@ class EpisodeLayout:
     max_depth: float
     ranges_km: tuple[tuple[float, float], ...]
     cost_db: tuple[float, float]
+    depth_cost_db: tuple[float, float]
     prefix_end_min: float | None
     ellipse_every: int
     per_target_cw: bool
@@ -84,12 +90,14 @@ def episode_layout(
     per_target = sc.n_targets > 1 or sc.cost.kind != "detection"
     if ellipse_every is None:
         ellipse_every = max(1, record.n_times // ELLIPSES_PER_EPISODE)
+    max_depth = _max_depth(world, both)
     return EpisodeLayout(
         xy_km=_top_view_box(record, both),
         time_min=(float(t[0]) - dt / 2, float(t[-1]) + dt / 2),
-        max_depth=_max_depth(world, both),
+        max_depth=max_depth,
         ranges_km=_range_windows(world, both),
         cost_db=_cost_limits(record, reference, per_target),
+        depth_cost_db=_strip_limits(record, world, max_depth),
         prefix_end_min=_prefix_end(record, t),
         ellipse_every=as_int(ellipse_every, "ellipse_every", ge=1),
         per_target_cw=per_target,
@@ -155,6 +163,24 @@ def _cost_limits(
         costs.append(np.asarray(reference, dtype=float))
     lo, hi = padded_span(np.concatenate(costs), 0.05, 0.5)
     return (lo, hi + COST_HEADROOM * (hi - lo))  # head room for the legend
+
+
+def strip_depths(world: World, max_depth: float) -> np.ndarray:
+    """The depths (m) of the depth panel's strip: the fields' depth step from 0 to ``max_depth``."""
+    dz = world.cw_fields[0].depth_step
+    return np.arange(0.0, max_depth + dz, dz)
+
+
+def _strip_limits(record: EpisodeRecord, world: World, max_depth: float) -> tuple[float, float]:
+    """The depth strip's colour limits (dB): its costs' span, rounded out to ``STRIP_STEP_DB``."""
+    strip = cost_by_depth(record, world, strip_depths(world, max_depth))
+    values = record.cost if strip is None else strip
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    lo, hi = (float(v.min()), float(v.max())) if v.size else (0.0, 1.0)
+    lo = STRIP_STEP_DB * np.floor(lo / STRIP_STEP_DB)
+    hi = max(STRIP_STEP_DB * np.ceil(hi / STRIP_STEP_DB), lo + STRIP_STEP_DB)
+    return (float(lo), float(hi))
 
 
 def _prefix_end(record: EpisodeRecord, t: np.ndarray) -> float | None:

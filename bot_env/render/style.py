@@ -11,6 +11,9 @@ from typing import Any
 TL_CMAP = "jet_r"  # TL and cost in dB: low loss dark red, high loss dark blue, as in the paper
 DEFAULT_TL_RANGE_DB = (40.0, 120.0)  # its scale; saturated at 120 dB as in the paper
 
+#: the carrier's name in the legends when the drawn agent's is not given
+UNNAMED = "carrier"
+
 CARRIER_COLOR = "tab:blue"
 TARGET_COLORS = ("tab:green", "tab:purple", "tab:brown", "tab:pink")  # target k: [k % 4]
 REFERENCE_COLOR = "tab:gray"  # the reference agent's (e.g. the oracle's) track and cost

@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from bot_env.render.layout import strip_depths
 from bot_env.render.quantities import cell_edges, cost_by_depth
 from bot_env.render.style import (
     CARRIER_COLOR,
-    DEFAULT_TL_RANGE_DB,
     PREFIX_COLOR,
     REFERENCE_COLOR,
     TARGET_COLORS,
@@ -38,9 +38,10 @@ def draw_depth_panel(
 ) -> None:
     """Carrier depth against time over the stage cost of every depth (see ``render.episode``).
 
-    ``norm`` is the colour scale (a ``matplotlib.colors.Normalize``) shared with the fields;
-    the other parameters are those of :func:`~bot_env.render.top_view.draw_top_view`, plus
-    the ``world`` whose fields give the cost at every depth.
+    ``norm`` is the strip's colour scale (a ``matplotlib.colors.Normalize`` of stage cost in
+    dB, ``lay.depth_cost_db``: its own colour bar, not the fields'); the other parameters are
+    those of :func:`~bot_env.render.top_view.draw_top_view`, plus the ``world`` whose fields
+    give the cost at every depth.
     """
     t = rec.time_s / 60.0
     what = _draw_depth_over_cost(ax, rec, n, world, lay, norm)
@@ -65,7 +66,7 @@ def _draw_depth_over_cost(
     """The carrier's depth over the cost of every depth (else coloured by its cost); the title."""
     t = rec.time_s / 60.0
     dz = world.cw_fields[0].depth_step
-    depths = np.arange(0.0, lay.max_depth + dz, dz)
+    depths = strip_depths(world, lay.max_depth)
     strip = cost_by_depth(rec.head(n), world, depths)
     z = rec.carrier[:n, 2]
     ctrl = rec.controlled[:n]
@@ -86,7 +87,7 @@ def _draw_depth_over_cost(
     ax.pcolormesh(
         cell_edges(t, rec.scenario.time_step / 60.0)[: n + 1],
         cell_edges(depths, dz),
-        np.clip(strip, *DEFAULT_TL_RANGE_DB),
+        np.clip(strip, *lay.depth_cost_db),
         cmap=TL_CMAP,
         norm=norm,
         shading="flat",

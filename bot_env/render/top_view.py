@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bot_env.render.quantities import ellipse_points, ellipse_times
-from bot_env.render.style import CARRIER_COLOR, REFERENCE_COLOR, TARGET_COLORS
+from bot_env.render.style import CARRIER_COLOR, REFERENCE_COLOR, TARGET_COLORS, UNNAMED
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -41,7 +41,8 @@ def draw_top_view(
     lay : EpisodeLayout
         The whole episode's limits.
     labels : (str, str)
-        Names of the episode and of the reference in the legend.
+        Names of the drawn agent (``style.UNNAMED`` when not given) and of the reference in
+        the legends and titles.
     """
     from matplotlib.lines import Line2D
 
@@ -68,7 +69,8 @@ def _draw_carrier_track(
 
     c = rec.carrier[:n] / 1e3
     ctrl = rec.controlled[:n]
-    handles = [Line2D([], [], color=CARRIER_COLOR, marker=".", label=f"carrier ({labels[0]})")]
+    name = labels[0] if labels[0] == UNNAMED else f"carrier ({labels[0]})"
+    handles = [Line2D([], [], color=CARRIER_COLOR, marker=".", label=name)]
     if ref is not None and ref.record is not None:
         rc = ref.record.carrier[:n] / 1e3
         ax.plot(

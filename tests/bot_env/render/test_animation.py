@@ -245,17 +245,51 @@ def test_render_cli_bad_input_exits_2(extra, message, tmp_path, capsys, monkeypa
 
 def test_a_saved_record_draws_the_same_gif(tmp_path, capsys):
     """An episode drawn from its saved record (no episode run) gives the same GIF bytes."""
+    from agents.cli.render import render_record_gif
+    from bot_env.record import EpisodeRecord
+
     saved = tmp_path / "ep.npz"
     argv = ["render", "--env", ENV_ID, "--agent", "greedy", "--every", "20"]
     assert _cli([*argv, "--out", str(tmp_path / "a.gif"), "--save-record", str(saved)])[0] == 0
-    assert (
-        _cli(["render", "--record", str(saved), "--every", "20", "--out", str(tmp_path / "b.gif")])[
-            0
-        ]
-        == 0
-    )
+    render_record_gif(EpisodeRecord.load(saved), tmp_path / "b.gif", every=20, label="greedy")
     assert (tmp_path / "a.gif").read_bytes() == (tmp_path / "b.gif").read_bytes()
-    assert f"record {saved}" in capsys.readouterr().out
+    # the record alone (the agent's name unknown: "carrier" in the legends)
+    c = tmp_path / "c.gif"
+    assert _cli(["render", "--record", str(saved), "--every", "20", "--out", str(c)])[0] == 0
+    assert c.is_file() and f"record {saved}" in capsys.readouterr().out
+
+
+def test_bot_render_names_the_agent(tmp_path, monkeypatch):
+    """Every frame's legends carry the agent's name, not "carrier (episode)"."""
+    import bot_env.render.episode as episode
+    from agents.cli.render import render_episode_gif
+
+    seen: list[list[str]] = []
+    original = episode.draw_episode
+
+    def wrapped(*args, **kwargs):
+        drawn = original(*args, **kwargs)
+        for ax in (drawn.top_view, drawn.cost_panel):
+            seen.append([t.get_text() for t in ax.get_legend().get_texts()])
+        return drawn
+
+    monkeypatch.setattr(episode, "draw_episode", wrapped)
+    render_episode_gif(ENV_ID, "greedy", 0, tmp_path / "g.gif", every=40)
+    assert len(seen) == 4  # two frames, two legends each
+    assert all("carrier (greedy)" in texts for texts in seen[0::2])
+    assert all("greedy ($C^W$)" in texts for texts in seen[1::2])
+    assert not any("episode" in t for texts in seen for t in texts)
+
+
+def test_the_gif_is_legible_by_default():
+    """The animation's default frame: the episode figure's layout, its smallest text >= 9 px."""
+    from bot_env.render import animation, episode
+
+    assert animation.DEFAULT_FIGSIZE == episode.DEFAULT_FIGSIZE
+    width, height = (round(v * animation.DEFAULT_DPI) for v in animation.DEFAULT_FIGSIZE)
+    assert width >= 1200 and height >= 500
+    x_small_pt = 10.0 * 0.694  # matplotlib's "x-small" at the default 10 pt font
+    assert x_small_pt * animation.DEFAULT_DPI / 72.0 >= 9.0
 
 
 def test_render_episode_gif_returns_its_numbers(tmp_path):

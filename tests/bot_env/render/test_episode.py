@@ -236,3 +236,163 @@ def test_tl_diagram_window(s1):
             check_window(field, bad)
     with pytest.raises(ConfigError, match="max_depth: got"):
         check_window(field, None, 0.0)
+
+
+def _legend_texts(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_the_figure_names_the_drawn_agent(s1):
+    """The carrier's line and the means carry the agent's name, not "episode"."""
+    record, world = s1
+    drawn = draw_episode(record, world, label="greedy")
+    assert "carrier (greedy)" in _legend_texts(drawn.top_view)
+    assert "greedy ($C^W$)" in _legend_texts(drawn.cost_panel)
+    assert "mean: greedy " in drawn.cost_panel.get_title()
+    _close(drawn)
+    # without a name: just "carrier"; a model's path shown without its folders
+    drawn = draw_episode(record, world)
+    texts = _legend_texts(drawn.top_view) + _legend_texts(drawn.cost_panel)
+    assert "carrier" in texts and not any("episode" in t for t in texts)
+    assert "mean: carrier " in drawn.cost_panel.get_title()
+    _close(drawn)
+    drawn = draw_episode(record, world, label="ppo:models/ppo/bot_env_Scenario1-v0/0.zip")
+    assert "carrier (ppo:0.zip)" in _legend_texts(drawn.top_view)
+    _close(drawn)
+
+
+def _capture_drawn_legends(monkeypatch):
+    """Wrap ``draw_episode`` so that every figure's legend texts are kept, in drawing order."""
+    import bot_env.render.episode as episode
+
+    seen: list[list[str]] = []
+    original = episode.draw_episode
+
+    def wrapped(*args, **kwargs):
+        drawn = original(*args, **kwargs)
+        seen.append(_legend_texts(drawn.top_view) + _legend_texts(drawn.cost_panel))
+        return drawn
+
+    monkeypatch.setattr(episode, "draw_episode", wrapped)
+    return seen
+
+
+def test_bot_eval_figures_name_the_agent(s1, tmp_path, monkeypatch):
+    from agents.cli.evaluate import _episode_figures
+
+    record, _ = s1
+    seen = _capture_drawn_legends(monkeypatch)
+    env_id = "bot_env/Scenario1-v0"
+    figures = _episode_figures({(env_id, "greedy", 0): record}, [env_id], "greedy", 0, tmp_path)
+    assert (tmp_path / figures[env_id]).is_file()
+    assert len(seen) == 1 and "carrier (greedy)" in seen[0] and "greedy ($C^W$)" in seen[0]
+
+
+def test_the_comparisons_media_name_the_agent(s1, monkeypatch):
+    from agents.experiments.media import episode_media
+
+    record, _ = s1
+    seen = _capture_drawn_legends(monkeypatch)
+    episode_media(record, "x", animate=True, fps=2, every=40, label="greedy")
+    assert len(seen) == 3  # the PNG and the GIF's frames at times 0 and 40
+    assert all("carrier (greedy)" in texts for texts in seen)
+
+
+@pytest.fixture(scope="module")
+def s5():
+    return _episode(5, "mdp")  # detect-and-hide with a towed-array target: costs below 40 dB
+
+
+def test_the_depth_strip_has_its_own_cost_colour_bar(s5):
+    """Not the TL bar's 40-120 dB: scenario 5's costs below 40 dB are not all one colour."""
+    from bot_env.render.layout import strip_depths
+
+    record, world = s5
+    drawn = draw_episode(record, world)
+    (mesh,) = drawn.depth_panel.collections
+    strip = cost_by_depth(record, world, strip_depths(world, drawn.depth_panel.get_ylim()[0]))
+    lo, hi = float(np.nanmin(strip)), float(np.nanmax(strip))
+    assert lo < 40.0  # scenario 5's costs: below the TL scale
+    norm = drawn.cost_colorbar.mappable.norm
+    assert mesh.norm.vmin == norm.vmin and mesh.norm.vmax == norm.vmax
+    assert norm.vmin <= lo < norm.vmin + 5.0 and hi <= norm.vmax < hi + 5.0
+    assert drawn.cost_colorbar.ax.get_ylabel() == "stage cost (dB)"
+    assert drawn.colorbar.ax.get_ylabel() == "TL (dB)"
+    tl = drawn.colorbar.mappable.norm
+    assert (tl.vmin, tl.vmax) == (40.0, 120.0)
+    # the cells below 40 dB keep their values' colours: more than one
+    below = np.asarray(mesh.get_array()).ravel()
+    assert len(np.unique(mesh.to_rgba(below[below < 40.0]), axis=0)) > 10
+    _close(drawn)
+
+
+def _targets_scenario(n_targets: int, kind: str = "detection") -> dict:
+    """Scenario 2 with ``n_targets`` targets (its two repeated, 300 Hz at 500 m and 100 m)."""
+    import copy
+
+    from bot_env.scenario.loading import read_scenario_dict
+
+    d = copy.deepcopy(read_scenario_dict("scenario2"))
+    targets = []
+    for i in range(n_targets):
+        t = copy.deepcopy(d["targets"][i % 2])
+        t["name"] = f"T{i + 1}"
+        t["initial_mean"][2] += 2000.0 * (i // 2)  # apart in the top view
+        targets.append(t)
+    d["name"] = f"scenario2_{n_targets}targets"
+    d["targets"] = targets
+    d["cost"] = {"kind": kind, "weights": [1.0 / n_targets] * n_targets}
+    return d
+
+
+@pytest.mark.parametrize("n_targets", [4, 5])
+def test_four_and_more_targets_draw_a_field_panel_each(n_targets):
+    from agents.experiments.evaluation import play_episode
+    from agents.registry import make_agent
+    from bot_env.envs.bot_env import BOTEnv
+
+    env = BOTEnv(scenario=_targets_scenario(n_targets))
+    _, record = play_episode(env, make_agent("no_control", env, 0), 0)
+    drawn = draw_episode(record, env.world)
+    assert len(drawn.tl_panels) == n_targets and drawn.cs_panels == ()
+    for ax, tgt in zip(drawn.tl_panels, record.scenario.targets, strict=True):
+        assert tgt.name in ax.get_title() and _lines(ax, "carrier-range-depth")
+    # two columns; the range label only under a panel with none below it
+    labelled = [ax for ax in drawn.tl_panels if ax.get_xlabel()]
+    assert len(labelled) == 2
+    bottoms = {ax.get_subplotspec().colspan.start: ax for ax in labelled}
+    assert set(bottoms) == {0, 1}
+    for ax in drawn.tl_panels:
+        below = [
+            b
+            for b in drawn.tl_panels
+            if b.get_subplotspec().colspan.start == ax.get_subplotspec().colspan.start
+            and b.get_subplotspec().rowspan.start > ax.get_subplotspec().rowspan.start
+        ]
+        assert bool(ax.get_xlabel()) == (not below)
+    assert len(_lines(drawn.top_view, "target-track")) == n_targets
+    _close(drawn)
+
+
+def test_png_bytes_are_the_same_from_two_renders(s3, tmp_path):
+    """Two renders of one episode are the same PNG, byte for byte (Agg, fixed metadata)."""
+    from bot_env.render.episode import save_episode_png
+
+    record, world = s3
+    a = save_episode_png(record, tmp_path / "a.png", world, dpi=50, label="no_control")
+    b = save_episode_png(record, tmp_path / "b.png", world, dpi=50, label="no_control")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_every_draw_puts_the_panels_at_the_same_positions(s3):
+    """Constrained layout's solver differs in the last bits from draw to draw (4e-16 of the
+    figure, enough to change anti-aliased pixels): the figure's layout rounds it away."""
+    record, world = s3
+    positions = set()
+    for _ in range(8):
+        drawn = draw_episode(record, world)
+        drawn.figure.draw_without_rendering()
+        boxes = [ax.get_position().get_points() for ax in drawn.figure.axes]
+        positions.add(np.array(boxes).tobytes())
+        _close(drawn)
+    assert len(positions) == 1
