@@ -37,6 +37,11 @@ FINAL_MARKERS = ("D", "s", "^", "v", "P", "X", "h")  # final policy of algorithm
 LEVEL_MARKS = 24  # marker positions along a level line (each level uses every 3rd, offset)
 LABEL_GAP = 0.06  # minimal vertical gap between level labels, as a share of the y axis
 LOG_STEPS_RATIO = 5.0  # a log step axis when the longest run is this many times the shortest
+#: what the learning curves are measured on (their points: the training runs' evaluations)
+CURVES_MEASURED_ON = "each run's own held-out evaluation episodes"
+#: what the reference levels and the final policies' markers are measured on
+LEVELS_MEASURED_ON = "this comparison's episodes"
+TREND_COLOR = "0.35"  # the legend's sample of the dashed trend lines (drawn in each run's colour)
 
 
 def _pyplot():
@@ -46,6 +51,13 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _reproducible_layout() -> Any:
+    """A constrained layout whose positions are the same in every draw (the same PNG bytes)."""
+    from bot_env.render.reproducible import ReproducibleLayout
+
+    return ReproducibleLayout()
 
 
 def save_chart(fig: Figure, path: Path) -> Path:
@@ -96,7 +108,8 @@ def regret_figure(
     vals = np.array([rows[a]["regret"] for a in names], dtype=float)
     errs = np.array([rows[a].get("regret_ci", 0.0) for a in names], dtype=float)
     errs = np.where(np.isfinite(errs), errs, 0.0)
-    fig, ax = plt.subplots(figsize=(6.4, 0.35 * len(names) + 1.6), layout="constrained")
+    height = 0.35 * len(names) + 1.6
+    fig, ax = plt.subplots(figsize=(6.4, height), layout=_reproducible_layout())
     y = np.arange(len(names))[::-1]
     cats = [_category(a, classical) for a in names]
     ax.barh(y, vals, xerr=errs, color=[CATEGORY_COLORS[c] for c in cats], alpha=0.85, capsize=3)
@@ -171,8 +184,15 @@ def learning_curve_figure(
     env_id: str,
     finals: Mapping[str, tuple[int, float]] | None = None,
     trends: Mapping[str, Sequence[TailTrend | None]] | None = None,
+    *,
+    curves_on: str = CURVES_MEASURED_ON,
+    levels_on: str = LEVELS_MEASURED_ON,
 ) -> Figure:
     """RL learning curves (mean cost per step vs training steps) against reference levels.
+
+    The curves and the levels are usually measured on different episodes (each training
+    run's held-out evaluation episodes, the comparison's episodes): the subtitle and the
+    legend say which line is measured on which, and what the dashed lines are.
 
     Parameters
     ----------
@@ -188,7 +208,11 @@ def learning_curve_figure(
         budget (one marker shape per algorithm, ``FINAL_MARKERS``).
     trends : mapping algo -> list of TailTrend or None, optional
         Each run's :func:`~agents.experiments.convergence.tail_trend` (in the order of
-        ``curves[algo]``), drawn dashed; the legend counts the flat runs ("flat k/n").
+        ``curves[algo]``), drawn dashed; the legend counts the flat runs ("flat k/n") and
+        names the dashed lines.
+    curves_on, levels_on : str
+        The episodes the curves and the levels (and the final markers) are measured on, as
+        the subtitle and the legend name them.
 
     Notes
     -----
@@ -196,14 +220,19 @@ def learning_curve_figure(
     MaskablePPO at 3·10⁶), the step axis is logarithmic, else linear from 0.
     """
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.2, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(7.2, 4.2), layout=_reproducible_layout())
     finals = finals or {}
     drawn = [(i, algo, runs) for i, (algo, runs) in enumerate(curves.items()) if runs]
     handles, x_max = _draw_runs(ax, drawn, finals, trends or {})
+    handles += _what_is_drawn(drawn, finals, trends or {}, curves_on, levels_on, bool(levels))
     axis = _step_axis(drawn, finals, x_max)
     _draw_finals(ax, drawn, finals, axis)
     handles += _draw_levels(ax, levels, axis)
     _finish_axes(ax, axis, env_id)
+    if drawn:
+        others = _level_words(bool(levels), any(algo in finals for _, algo, _ in drawn))
+        measured = f"curves: {curves_on}" + (f"; {others}: {levels_on}" if others else "")
+        ax.set_title(f"{env_id}\n{measured}", fontsize=8)
     _label_levels(fig, ax, levels)
     # two columns: the entries ("maskable_ppo_planner (3 seeds; flat 3/3); marker: final")
     # are too long for three in the figure's width
@@ -273,6 +302,46 @@ def _draw_runs(
         handle.set_label(f"{algo} ({len(runs)} seeds{flat})" + ("; marker: final" if final else ""))
         handles.append(handle)
     return handles, x_max
+
+
+def _what_is_drawn(
+    drawn: _Drawn,
+    finals: Mapping[str, tuple[int, float]],
+    trends: Mapping[str, Sequence[TailTrend | None]],
+    curves_on: str,
+    levels_on: str,
+    has_levels: bool,
+) -> list:
+    """Legend entries saying what the lines are and which episodes each is measured on."""
+    from matplotlib.lines import Line2D
+
+    from agents.experiments.convergence import TAIL_SHARE
+
+    if not drawn:
+        return []
+    handles: list = [
+        Line2D([], [], color=TREND_COLOR, linewidth=2, label=f"curves: {curves_on}"),
+    ]
+    if any(t is not None for ts in trends.values() for t in ts):
+        handles.append(
+            Line2D(
+                [],
+                [],
+                color=TREND_COLOR,
+                linestyle="--",
+                linewidth=1.4,
+                label=f"dashed: each run's trend over its last {TAIL_SHARE:.0%} of training",
+            )
+        )
+    others = _level_words(has_levels, any(algo in finals for _, algo, _ in drawn))
+    if others:
+        handles.append(Line2D([], [], color="none", label=f"{others}: {levels_on}"))
+    return handles
+
+
+def _level_words(has_levels: bool, has_finals: bool) -> str:
+    """What is measured on the comparison's episodes: "levels, markers", "levels", ... or ""."""
+    return ", ".join(w for w, drawn in (("levels", has_levels), ("markers", has_finals)) if drawn)
 
 
 def _step_axis(drawn: _Drawn, finals: Mapping[str, tuple[int, float]], x_max: float) -> _StepAxis:

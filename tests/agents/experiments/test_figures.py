@@ -194,3 +194,28 @@ def test_learning_curve_steps_go_logarithmic_when_budgets_differ_tenfold():
     level = next(ln for ln in ax.get_lines() if set(np.asarray(ln.get_ydata())) == {68.1})
     assert np.min(level.get_xdata()) > 0  # drawable on the log axis
     _close(fig)
+
+
+def test_learning_curves_say_which_episodes_each_line_is_measured_on():
+    """Curves on each run's held-out episodes, levels and markers on the comparison's: the
+    legend and the subtitle say so, and the legend names the dashed trend lines."""
+    from agents.experiments.convergence import tail_trend
+
+    curves = _curves()
+    trends = {a: [tail_trend(t, c) for t, c in runs] for a, runs in curves.items()}
+    finals = {"ppo": (300000, 71.7)}
+    fig = learning_curve_figure(curves, {"mdp": 68.1, "oracle": 68.0}, "x", finals, trends)
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "curves: each run's own held-out evaluation episodes" in legend
+    assert "levels, markers: this comparison's episodes" in legend
+    assert "dashed: each run's trend over its last 30% of training" in legend
+    title = fig.axes[0].get_title()
+    assert "held-out" in title and "this comparison's episodes" in title
+    assert _inside_figure(fig, fig.legends[0])
+    _close(fig)
+    # without trends no dashed entry; the episodes named as the caller says
+    fig = learning_curve_figure(curves, {"mdp": 68.1}, "x", levels_on="episodes 5000-5099")
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert not any(t.startswith("dashed") for t in legend)
+    assert "levels: episodes 5000-5099" in legend
+    _close(fig)
