@@ -20,8 +20,19 @@ def add_parser(sub: SubParsers) -> None:
     p.add_argument("--ocean", default="temperate", help="shipped ocean name or YAML path")
     p.add_argument("--source-depth", type=float, default=100.0, help="source depth (m)")
     p.add_argument("--frequency", type=float, default=300.0, help="frequency (Hz)")
-    p.add_argument("--max-range", type=float, default=40_000.0, help="last range (m)")
-    p.add_argument("--max-depth", type=float, default=1_000.0, help="deepest receiver (m)")
+    p.add_argument(
+        "--max-range",
+        type=float,
+        default=None,
+        help="last range (m); default: about two cycles of the ocean's sound channel (its "
+        "convergence zones: 140 km for munk, 90 km for temperate), 40 km without one",
+    )
+    p.add_argument(
+        "--max-depth",
+        type=float,
+        default=None,
+        help="deepest receiver (m); default: the ocean's floor",
+    )
     p.add_argument(
         "--out",
         type=Path,
@@ -46,7 +57,10 @@ def run(args: argparse.Namespace) -> int:
     formats = FigureCanvasBase.get_supported_filetypes()
     check_out_file(args.out, [f".{f}" for f in formats], "out")
 
-    grid = FieldGrid(max_range=args.max_range, max_depth=args.max_depth)
+    max_range, max_depth, window = field_window(args.ocean, args.max_range, args.max_depth)
+    if window:
+        print(f"window: {window}")
+    grid = FieldGrid(max_range=max_range, max_depth=max_depth)
     model = TransmissionLossModel(
         args.ocean, args.frequency, grid=grid, cache=False if args.no_cache else None
     )
@@ -64,3 +78,35 @@ def run(args: argparse.Namespace) -> int:
     fig.savefig(args.out, dpi=100)
     print(f"wrote {args.out}")
     return 0
+
+
+def field_window(
+    ocean: str, max_range: float | None, max_depth: float | None
+) -> tuple[float, float, str]:
+    """The field's last range and deepest receiver (m): the flags, else the ocean's window.
+
+    Parameters
+    ----------
+    ocean : str
+        Shipped ocean name or YAML path.
+    max_range, max_depth : float or None
+        ``--max-range`` and ``--max-depth`` (m); None: from
+        :func:`bot_env.render.diagram_window.default_window` (two ray cycles of the ocean's
+        sound channel, its whole depth).
+
+    Returns
+    -------
+    (float, float, str)
+        The range and depth (m), and what the defaults chose ("" when both flags are given).
+    """
+    from bot_env.ocean import load_ocean
+    from bot_env.render.diagram_window import default_window
+
+    if max_range is not None and max_depth is not None:
+        return float(max_range), float(max_depth), ""
+    window = default_window(load_ocean(ocean))
+    chosen = [window.range_reason()] if max_range is None else []
+    chosen += [window.depth_reason()] if max_depth is None else []
+    r = window.max_range if max_range is None else float(max_range)
+    z = window.max_depth if max_depth is None else float(max_depth)
+    return r, z, ", ".join(chosen)
