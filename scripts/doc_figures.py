@@ -64,7 +64,7 @@ def main() -> None:
         record,
         out / "scenario3_mdp.png",
         dpi=70,
-        label="planner (mdp)",
+        label="mdp",
         reference=oracle,
         reference_label="oracle",
     )
