@@ -49,12 +49,12 @@ def main() -> None:
     for env_id, scenario in sorted(bot_env.SCENARIO_IDS.items()):
         env = gym.make(env_id)
         env.reset(seed=0)
-        zero = env.unwrapped.lattice.zero_action
+        zero = env.unwrapped.lattice.zero_action  # type: ignore[attr-defined]
         done = False
         while not done:
             _, _, term, trunc, _ = env.step(zero)
             done = term or trunc
-        record = env.unwrapped.privileged().episode_record()
+        record = env.unwrapped.privileged().episode_record()  # type: ignore[attr-defined]
         path = save_episode_png(record, out / f"{scenario}_no_control.png", dpi=60)
         print(f"wrote {path}")
     env = gym.make("bot_env/Scenario3-v0")
