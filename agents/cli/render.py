@@ -95,12 +95,13 @@ def render_record_gif(
     every: int = 1,
     colors: int | None = None,
     progress: bool | None = None,
+    label: str | None = None,
 ) -> dict[str, Any]:
     """Write a recorded episode as a GIF; returns ``path``, ``frames``, ``kb``, ``mean_cost``.
 
     ``progress``: a line on stderr as each stage starts (drawing the frames, writing the GIF)
     and bars over the TL fields to compute and the frames (True; None: the bars on a terminal
-    only; False: nothing).
+    only; False: nothing); ``label``: the agent's name in the legends (None: "carrier").
     """
     from bot_env.render.animation import (
         DEFAULT_COLORS,
@@ -122,7 +123,7 @@ def render_record_gif(
     world = World(record.scenario, progress=progress)
     n_frames = len(range(0, record.n_times, every)) + ((record.n_times - 1) % every != 0)
     _stage(progress, f"drawing {n_frames} frames (every {every} of {record.n_times} times)")
-    frames = episode_frames(record, world, every=every, progress=progress)
+    frames = episode_frames(record, world, every=every, progress=progress, label=label)
     _stage(progress, f"writing {out} ({len(frames)} frames, {colors} colours)")
     path = save_gif(frames, out, fps=fps, colors=colors)
     return {
@@ -180,7 +181,7 @@ def render_episode_gif(
     record = _play_one(env_id, agent_name, seed, progress)
     if save_record is not None:
         record.save(save_record)
-    return render_record_gif(record, out, fps, every, colors, progress)
+    return render_record_gif(record, out, fps, every, colors, progress, agent_name)
 
 
 def _check_episode_options(
