@@ -34,7 +34,7 @@ from agents.baselines import (
     Greedy,
 )
 from agents.planning.planner import PlannerConfig, QuantizedMDPPlanner
-from agents.rl.algorithms import ALGOS
+from agents.rl.algorithms import ALGOS, canonical_algo
 from bot_env.validation import ConfigError, fail
 
 ORACLE_AGENT = "oracle"
@@ -101,7 +101,10 @@ def agent_names() -> list[str]:
 
 
 def _allowed() -> str:
-    return f"one of {agent_names()}, ALGO:PATH with ALGO in {list(ALGOS)}, or a mapping with 'name'"
+    return (
+        f"one of {agent_names()}, ALGO:PATH with ALGO in {list(ALGOS)} (or rl-zoo3's "
+        "ppo_lstm, ppo_mask), or a mapping with 'name'"
+    )
 
 
 def parse_agent_spec(spec: Any, field_name: str = "agent") -> AgentSpec:
@@ -111,6 +114,7 @@ def parse_agent_spec(spec: Any, field_name: str = "agent") -> AgentSpec:
     if isinstance(spec, str):
         if ":" in spec:
             algo, path = spec.split(":", 1)
+            algo = canonical_algo(algo)  # rl-zoo3's ppo_lstm, ppo_mask: ours
             if algo not in ALGOS or not path:
                 raise fail(field_name, spec, f"ALGO:PATH with ALGO in {list(ALGOS)}")
             return AgentSpec(algo, spec, path=path)
@@ -134,6 +138,7 @@ def _from_mapping(spec: Mapping[str, Any], field_name: str) -> AgentSpec:
             label = name
         name = preset.pop("name")
         d = {**preset, **d}
+    name = canonical_algo(name)  # rl-zoo3's ppo_lstm, ppo_mask: ours
     if name in ALGOS:
         path = d.pop("path", None)
         normalize = d.pop("normalize", True)

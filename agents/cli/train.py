@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from agents.cli.common import SubParsers
-from agents.rl.algorithms import ALGOS
+from agents.rl.algorithms import ALGOS, canonical_algo
 from agents.rl.hyperparameters import VEC_KINDS
 from bot_env.registration import check_env_id
 from bot_env.validation import as_int
@@ -31,7 +31,14 @@ def add_parser(sub: SubParsers) -> None:
 
 def _add_run_arguments(p: argparse.ArgumentParser) -> None:
     """What to train and where: the algorithm, env, steps, seed, config file and run root."""
-    p.add_argument("--algo", required=True, choices=list(ALGOS), help="the algorithm")
+    p.add_argument(
+        "--algo",
+        required=True,
+        type=canonical_algo,
+        choices=list(ALGOS),
+        help="the algorithm (rl-zoo3's names ppo_lstm and ppo_mask too: recurrent_ppo and "
+        "maskable_ppo)",
+    )
     p.add_argument("--env", required=True, help="env id, e.g. bot_env/Scenario1-v0")
     p.add_argument(
         "-n",
@@ -56,8 +63,9 @@ def _add_run_arguments(p: argparse.ArgumentParser) -> None:
         "--config",
         dest="config",
         type=Path,
-        help="hyperparameter YAML in rl-zoo3's format, or a run's config.yaml (default: the "
-        "config.yaml of the run continued with -i, else configs/agents/ALGO.yaml)",
+        help="hyperparameter YAML in rl-zoo3's format, or a run's config.yaml (default: "
+        "configs/agents/ALGO.yaml; with -i, what the model was trained with, from its run "
+        "record or its models/manifest.json record: given, it wins over them)",
     )
     p.add_argument(
         "-f",
@@ -143,8 +151,10 @@ def _add_override_arguments(p: argparse.ArgumentParser) -> None:
         "--trained-agent",
         type=Path,
         default=None,
-        help="continue training this model (with its own VecNormalize statistics) into a new "
-        "run folder",
+        help="continue training this model into a new run folder, with its own VecNormalize "
+        "statistics and the hyperparameters, n_envs, vec env and env kwargs it was trained "
+        "with (its run record, else its models/manifest.json record; refused without one "
+        "unless --config is given); one line says which",
     )
     p.add_argument(
         "--log-interval",

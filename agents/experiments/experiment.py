@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from agents.registry import ORACLE_AGENT, parse_agent_spec
-from agents.rl.algorithms import ALGOS, RL_VARIANTS, variant_algo
+from agents.rl.algorithms import ALGOS, RL_VARIANTS, canonical_algo, variant_algo
 from bot_env.paths import config_dir
 from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, check_keys, fail
@@ -95,6 +95,8 @@ def _parse_agents(agents: Any) -> tuple[tuple[Any, ...], tuple[str, ...]]:
 def _parse_rl(spec: Any) -> tuple[Path | None, tuple[str, ...]]:
     rl = check_keys(spec or {}, "experiment.rl", optional=["models", "algos"])
     algos = rl.get("algos", [])
+    if isinstance(algos, list):  # rl-zoo3's ppo_lstm, ppo_mask: ours
+        algos = [canonical_algo(a) for a in algos]
     if not isinstance(algos, list):
         raise fail("experiment.rl.algos", algos, f"a list from {list(ALGOS) + list(RL_VARIANTS)}")
     for a in algos:  # an algorithm, or a variant (a row of its own: maskable_ppo_planner)

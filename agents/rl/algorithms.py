@@ -10,6 +10,9 @@ from bot_env.validation import fail
 
 #: algorithm names (``--algo``), the one list every command and file refers to
 ALGOS = ("ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo")
+#: rl-zoo3's names of our algorithms where they differ (``rl_zoo3.utils.ALGOS``, sb3-contrib's
+#: docs): accepted wherever an algorithm is named, and read as ours (:func:`canonical_algo`)
+ZOO_ALIASES = {"ppo_lstm": "recurrent_ppo", "ppo_mask": "maskable_ppo"}
 
 #: named variants of an algorithm: a row of its own in a comparison, trained with the base
 #: algorithm's hyperparameters on a changed observation (``env_kwargs``), so that the row
@@ -23,32 +26,50 @@ RL_VARIANTS: dict[str, dict[str, Any]] = {
 }
 
 
+def canonical_algo(name: Any) -> Any:
+    """Our name of an algorithm: rl-zoo3's ``ppo_lstm`` / ``ppo_mask`` as ours, else ``name``.
+
+    Anything that is not an alias of :data:`ZOO_ALIASES` is returned as it is (checked by
+    the caller).
+    """
+    return ZOO_ALIASES.get(name, name) if isinstance(name, str) else name
+
+
+def allowed_algos() -> str:
+    """The algorithm names a message lists: ours, then rl-zoo3's aliases."""
+    aliases = ", ".join(f"{zoo} (= {ours})" for zoo, ours in ZOO_ALIASES.items())
+    return f"one of {list(ALGOS)}, or rl-zoo3's {aliases}"
+
+
 def variant_algo(name: str, field: str = "algo") -> tuple[str, dict[str, Any]]:
-    """The algorithm and env overrides of an algorithm or variant name.
+    """The algorithm and env overrides of an algorithm (or rl-zoo3 alias) or variant name.
 
     Raises
     ------
     ConfigError
-        Naming ``field`` for a name neither in :data:`ALGOS` nor in :data:`RL_VARIANTS`.
+        Naming ``field`` for a name neither in :data:`ALGOS`, :data:`ZOO_ALIASES` nor in
+        :data:`RL_VARIANTS`.
     """
     if name in RL_VARIANTS:
         spec = RL_VARIANTS[name]
         return str(spec["algo"]), dict(spec["env_kwargs"])
-    if name not in ALGOS:
-        raise fail(field, name, f"one of {list(ALGOS) + list(RL_VARIANTS)}")
-    return name, {}
+    algo = canonical_algo(name)
+    if algo not in ALGOS:
+        raise fail(field, name, f"{allowed_algos()}, or a variant from {list(RL_VARIANTS)}")
+    return str(algo), {}
 
 
 def check_algo(algo: Any, field: str = "algo") -> str:
-    """``algo`` if it is one of :data:`ALGOS`, else a ConfigError naming ``field``."""
-    if algo not in ALGOS:
-        raise fail(field, algo, f"one of {list(ALGOS)}")
-    return str(algo)
+    """Our name of ``algo`` (one of :data:`ALGOS` or :data:`ZOO_ALIASES`), else a ConfigError."""
+    name = canonical_algo(algo)
+    if name not in ALGOS:
+        raise fail(field, algo, allowed_algos())
+    return str(name)
 
 
 def algo_class(algo: str) -> Any:
     """The SB3 / sb3-contrib class of an algorithm name (imported on demand)."""
-    check_algo(algo)
+    algo = check_algo(algo)
     if algo in ("ppo", "dqn", "a2c"):
         import stable_baselines3 as sb3
 

@@ -2,10 +2,15 @@
 
 Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters``; zoo strings
 are parsed, never evaluated (:mod:`agents.rl.zoo`). ``policy_kwargs`` may also be a mapping
-with ``activation_fn`` by name (as Optuna's ``best.yaml`` writes it), and a file may set
-``bot train``'s own options ``eval_freq``, ``eval_episodes`` and ``vec``. A run's own
-``config.yaml`` is such a file (the older format with ``algo``, ``env``, ``hyperparameters``
-at the top is read too).
+with ``activation_fn`` by name (as Optuna's ``best.yaml`` writes it).
+
+``bot train``'s own options ``eval_freq``, ``eval_episodes`` and ``vec`` (:data:`BOT_TRAIN_KEYS`:
+rl-zoo3 takes them on its command line, and would pass them to the algorithm from an entry)
+are kept in the file's top-level section ``bot_train`` (:data:`BOT_TRAIN_SECTION`), keyed by
+env id or ``default`` as the entries are; rl-zoo3 reads only its env's entry, so the file
+loads in rl-zoo3 as it is. An entry may still set them itself (older files; it wins over the
+section). A run's own ``config.yaml`` is such a file (the older format with ``algo``, ``env``,
+``hyperparameters`` at the top is read too).
 """
 
 from __future__ import annotations
@@ -38,6 +43,12 @@ RUN_DEFAULTS: dict[str, Any] = {
     "eval_episodes": 10,  # bot train only (rl-zoo3: --eval-episodes)
     "vec": "dummy",  # bot train only: training envs (rl-zoo3: --vec-env)
 }
+#: ``bot train``'s own run settings, which rl-zoo3 takes on its command line (``--eval-freq``,
+#: ``--eval-episodes``, ``--vec-env``) and not in an entry
+BOT_TRAIN_KEYS = ("eval_freq", "eval_episodes", "vec")
+#: the top-level section of a hyperparameter file that holds :data:`BOT_TRAIN_KEYS` per env id
+#: (or ``default``); rl-zoo3 never reads it
+BOT_TRAIN_SECTION = "bot_train"
 #: training envs: SB3's DummyVecEnv or SubprocVecEnv of BOTEnvs, or the native vector env
 VEC_KINDS = ("dummy", "subproc", "native")
 #: evaluation envs of a run reset with seed EVAL_SEED_OFFSET + training seed
@@ -147,14 +158,16 @@ def _old_run_config(spec: dict[str, Any], env_id: str, path: Path) -> dict[str, 
 def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None) -> dict:
     """The hyperparameter entry of ``algo`` for ``env_id``, as the file holds it (a copy).
 
-    The entry of ``env_id``, else the ``default`` entry; a run's own ``config.yaml`` of either
-    format.
+    The entry of ``env_id``, else the ``default`` entry, over the file's ``bot_train`` options
+    for ``env_id`` (else its ``default``; see the module docstring); a run's own
+    ``config.yaml`` of either format.
 
     Raises
     ------
     ConfigError
-        For a missing file, bad YAML, or a file without an entry for ``env_id`` or
-        ``default`` (naming the entries it has).
+        For a missing file, bad YAML, a file without an entry for ``env_id`` or ``default``
+        (naming the entries it has), or a ``bot_train`` section with other keys than
+        :data:`BOT_TRAIN_KEYS`.
     """
     path = hyperparameter_file(algo, path)
     spec = _read_yaml(path)
@@ -165,18 +178,43 @@ def load_hyperparameters(algo: str, env_id: str, path: str | Path | None = None)
     if all(k in spec for k in _RUN_FILE_KEYS):
         return _old_run_config(spec, env_id, path)
     key = env_id if env_id in spec else "default" if "default" in spec else None
-    if key is None:
+    if key is None or key == BOT_TRAIN_SECTION:
+        entries = sorted(str(k) for k in spec if k != BOT_TRAIN_SECTION)
         raise ConfigError(
-            f"config: {path} has no entry for {env_id} and no 'default' entry (its top-level "
-            f"keys: {sorted(map(str, spec))}); allowed: a mapping keyed by env id, as rl-zoo3's "
-            f"hyperparams/{algo}.yml"
+            f"config: {path} has no entry for {env_id} and no 'default' entry (its entries: "
+            f"{entries}); allowed: a mapping keyed by env id, as rl-zoo3's hyperparams/{algo}.yml"
         )
     entry = spec[key]
     if entry is None:
-        return {}
+        entry = {}
     if not isinstance(entry, dict):
         raise fail(f"config: {path}: {key}", entry, "a mapping of hyperparameters")
-    return copy.deepcopy(entry)
+    return {**_bot_train_options(spec.get(BOT_TRAIN_SECTION), env_id, path), **copy.deepcopy(entry)}
+
+
+def _bot_train_options(section: Any, env_id: str, path: Path) -> dict[str, Any]:
+    """The ``bot_train`` options of a file for ``env_id`` (else its ``default``; ``{}``: none)."""
+    if section is None:
+        return {}
+    where = f"config: {path}: {BOT_TRAIN_SECTION}"
+    if not isinstance(section, dict):
+        raise fail(where, section, f"a mapping keyed by env id (or default) of {BOT_TRAIN_KEYS}")
+    key = env_id if env_id in section else "default" if "default" in section else None
+    options = {} if key is None else section[key] or {}
+    if not isinstance(options, dict):
+        raise fail(f"{where}.{key}", options, f"a mapping of options from {list(BOT_TRAIN_KEYS)}")
+    for k, value in options.items():
+        if k not in BOT_TRAIN_KEYS:
+            allowed = (
+                f"one of {list(BOT_TRAIN_KEYS)} (bot train's own options; the rest go in the entry)"
+            )
+            raise fail(f"{where}.{key}.{k}", value, allowed)
+    return dict(options)
+
+
+def bot_train_section(env_id: str, settings: RunSettings) -> dict[str, Any]:
+    """A run's ``bot_train`` section for its ``config.yaml``: its :data:`BOT_TRAIN_KEYS`."""
+    return {env_id: {k: getattr(settings, k) for k in BOT_TRAIN_KEYS}}
 
 
 def _normalize(value: Any) -> tuple[bool, dict[str, Any]]:

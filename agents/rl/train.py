@@ -21,10 +21,12 @@ from typing import Any
 
 import yaml
 
-from agents.rl.algorithms import algo_class, library_versions
+from agents.rl.algorithms import algo_class, check_algo, library_versions
 from agents.rl.hyperparameters import (
+    BOT_TRAIN_SECTION,
     EVAL_SEED_OFFSET,
     RunSettings,
+    bot_train_section,
     check_hyperparameters,
     hyperparameter_file,
     load_hyperparameters,
@@ -73,28 +75,6 @@ class _Run:
     progress: bool
     log_interval: int | None
     verbose: int
-
-
-def _parent_entry(path: Path, algo: str, env_id: str) -> tuple[dict[str, Any], str] | None:
-    """The hyperparameter entry a saved model was trained with, if its run folder has one.
-
-    ``config.yaml`` of a ``bot train`` run, or ``<env>/config.yml`` of an rl-zoo3 run (with
-    rl-zoo3's defaults where it is silent).
-    """
-    from agents.rl.zoo import load_zoo_yaml, zoo_run_files
-
-    own = path.parent / "config.yaml"
-    if own.is_file():
-        return load_hyperparameters(algo, env_id, own), str(own)
-    files = zoo_run_files(path)
-    if files is not None and files[1].is_file():
-        entry = load_zoo_yaml(files[1])
-        if not isinstance(entry, dict):
-            raise fail(f"trained-agent: {files[1]}", entry, "rl-zoo3's saved hyperparameters")
-        entry.setdefault("n_envs", 1)
-        entry.setdefault("normalize", False)
-        return entry, str(files[1])
-    return None
 
 
 def _check_parent(path: Path, algo: str, env_id: str) -> Any:
@@ -157,8 +137,9 @@ def train(
     out_root : str or Path
         Root of the run folders (:func:`new_run_dir`).
     config_path : str or Path or None
-        Hyperparameter file (default: the run of ``trained_agent``'s own, else
-        ``configs/agents/<algo>.yaml``).
+        Hyperparameter file (default: ``configs/agents/<algo>.yaml``; with ``trained_agent``,
+        the hyperparameters it was trained with, from its run record or its manifest record,
+        :func:`~agents.rl.continuation.continued_entry`: given, it wins over them).
     progress : bool
         SB3's progress bar (``progress_bar=True``; it needs ``rich``).
     env_kwargs : dict or None
@@ -179,8 +160,9 @@ def train(
     tensorboard_log : str, Path, bool or None
         True: TensorBoard logs in the run's ``tb/``; a folder: there; False/None/``""``: none.
     trained_agent : str or Path or None
-        A model to continue training (with its own VecNormalize statistics); the new run
-        counts its steps from the model's.
+        A model to continue training (with its own VecNormalize statistics and the
+        hyperparameters and run settings it was trained with, or ``config_path``'s; one line
+        says which); the new run counts its steps from the model's.
     log_interval : int or None
         SB3's ``log_interval`` (None: :data:`LOG_INTERVALS`, else SB3's default).
 
@@ -191,6 +173,7 @@ def train(
     """
     import torch
 
+    algo = check_algo(algo)  # rl-zoo3's ppo_lstm, ppo_mask: ours
     torch.set_num_threads(1)
     run = _resolve(
         algo,
@@ -281,17 +264,21 @@ def _entry(
     verbose: int,
 ) -> tuple[int, str, dict[str, Any]]:
     """The run's seed, hyperparameter file and entry (the continued run's, else the file's)."""
+    from agents.rl.continuation import continued_entry
+
     algo_class(algo)  # an unknown algorithm fails before anything is written
     record = _check_parent(parent, algo, env_id) if parent is not None else None
     if seed is None:
         seed = record.seed if record is not None else 0
     seed = as_int(seed, "seed", ge=0)
-    found = _parent_entry(parent, algo, env_id) if parent and not config_path else None
-    if found is not None:
-        entry, source = found
+    if parent is not None:  # what it was trained with, or --config: said in one line
+        entry, source, line = continued_entry(parent, algo, env_id, config_path)
+        print(line)
     else:
         entry = load_hyperparameters(algo, env_id, config_path)
         source = str(hyperparameter_file(algo, config_path))
+        if verbose >= 1:
+            print(f"hyperparameters: the entry of {env_id} (else default) in {source}")
     _silent_defaults(entry, source, verbose)
     return seed, source, entry
 
@@ -305,7 +292,10 @@ def _start_run_files(
     save_freq: int,
 ) -> dict[str, Any]:
     """Write the run's ``config.yaml``, its learning curve's header and ``run.json`` (returned)."""
-    config = {run.env_id: zoo_entry(settings, run.params, run.steps, run.loaded.get("normalize"))}
+    config = {
+        run.env_id: zoo_entry(settings, run.params, run.steps, run.loaded.get("normalize")),
+        BOT_TRAIN_SECTION: bot_train_section(run.env_id, settings),
+    }
     text = _config_header(run.source) + yaml.safe_dump(config, sort_keys=False)
     (run_dir / "config.yaml").write_text(text)
     (run_dir / "learning_curve.csv").write_text(",".join(CURVE_FIELDS) + "\n")
@@ -444,7 +434,8 @@ def _progress_bar_available() -> bool:
 def _config_header(source: str) -> str:
     return (
         "# The hyperparameters of this run (bot train), as an rl-zoo3 entry: train again with\n"
-        "# bot train --config <this file>, or rl-zoo3's -conf <this file>.\n"
+        "# bot train --config <this file>, or rl-zoo3's -conf <this file> (bot_train: bot train's\n"
+        "# own options, which rl-zoo3 takes on its command line and never reads here).\n"
         f"# From {source}, with the command line of run.json.\n"
     )
 

@@ -1,4 +1,4 @@
-# DQN (stable-baselines3) for the four scenarios, in rl-zoo3's format (one entry per env id
+# DQN (stable-baselines3) for the five scenarios, in rl-zoo3's format (one entry per env id
 # sharing the anchor &dqn; see ppo.yaml): `bot train --algo dqn` and `python -m rl_zoo3.train
 # --algo dqn --env bot_env/Scenario1-v0 --gym-packages bot_env -conf configs/agents/dqn.yaml`.
 # n_timesteps: the budget of docs/rl.md, "Training budget and learning curves".
@@ -21,4 +21,5 @@ bot_env/Scenario1-v0: &dqn
 bot_env/Scenario2-v0: *dqn
 bot_env/Scenario3-v0: *dqn
 bot_env/Scenario4-v0: *dqn
+bot_env/Scenario5-v0: *dqn
 default: *dqn               # any other env id

@@ -1,4 +1,4 @@
-# MaskablePPO (sb3-contrib), which takes the env's action_masks(), for the four scenarios, in
+# MaskablePPO (sb3-contrib), which takes the env's action_masks(), for the five scenarios, in
 # rl-zoo3's format (one entry per env id sharing the anchor &maskable_ppo; see ppo.yaml).
 # rl-zoo3 has no MaskablePPO: `bot train --algo maskable_ppo` reads this file, rl-zoo3 does not
 # (docs/rl_researchers.md). Measured on 2 cores (issue #5): DummyVecEnv with 8 envs and one
@@ -20,4 +20,5 @@ bot_env/Scenario1-v0: &maskable_ppo
 bot_env/Scenario2-v0: *maskable_ppo
 bot_env/Scenario3-v0: *maskable_ppo
 bot_env/Scenario4-v0: *maskable_ppo
+bot_env/Scenario5-v0: *maskable_ppo
 default: *maskable_ppo      # any other env id

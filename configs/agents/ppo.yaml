@@ -1,4 +1,4 @@
-# PPO (stable-baselines3) for the four scenarios, in rl-zoo3's format: one entry per env id,
+# PPO (stable-baselines3) for the five scenarios, in rl-zoo3's format: one entry per env id,
 # sharing the first one's values through the YAML anchor &ppo. Read by `bot train` and by
 #   python -m rl_zoo3.train --algo ppo --env bot_env/Scenario3-v0 --gym-packages bot_env \
 #     -conf configs/agents/ppo.yaml
@@ -23,4 +23,5 @@ bot_env/Scenario1-v0: &ppo
 bot_env/Scenario2-v0: *ppo
 bot_env/Scenario3-v0: *ppo
 bot_env/Scenario4-v0: *ppo
+bot_env/Scenario5-v0: *ppo
 default: *ppo               # any other env id (rl-zoo3 reads it too)

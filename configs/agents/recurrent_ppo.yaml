@@ -19,4 +19,5 @@ bot_env/Scenario1-v0: &recurrent_ppo
 bot_env/Scenario2-v0: *recurrent_ppo
 bot_env/Scenario3-v0: *recurrent_ppo
 bot_env/Scenario4-v0: *recurrent_ppo
+bot_env/Scenario5-v0: *recurrent_ppo
 default: *recurrent_ppo     # any other env id

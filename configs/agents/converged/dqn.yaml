@@ -11,10 +11,7 @@ bot_env/Scenario1-v0: &dqn
   n_timesteps: 3000000
   policy: MlpPolicy
   n_envs: 64
-  vec: native
   normalize: true
-  eval_freq: 100000
-  eval_episodes: 50
   learning_rate: 0.0005
   buffer_size: 100000
   learning_starts: 2000
@@ -29,9 +26,17 @@ bot_env/Scenario1-v0: &dqn
 bot_env/Scenario2-v0: *dqn
 bot_env/Scenario3-v0: *dqn
 bot_env/Scenario4-v0: *dqn
-# scenario 5: its costs spread far more between episodes (being heard costs up to 90 dB), so
-# each evaluation point plays 200 held-out episodes (the training is the same)
-bot_env/Scenario5-v0:
-  <<: *dqn
-  eval_episodes: 200
+bot_env/Scenario5-v0: *dqn
 default: *dqn
+# bot train's own options (rl-zoo3 takes them on its command line, --vec-env, --eval-freq and
+# --eval-episodes, and never reads this section: it reads only its env's entry): the native
+# vector env; a held-out evaluation every 1e5 steps of 50 episodes, and of 200 for scenario 5,
+# whose costs spread far more between episodes (being heard costs up to 90 dB)
+bot_train:
+  default: &bot_train
+    vec: native
+    eval_freq: 100000
+    eval_episodes: 50
+  bot_env/Scenario5-v0:
+    <<: *bot_train
+    eval_episodes: 200

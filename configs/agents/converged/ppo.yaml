@@ -15,10 +15,7 @@ bot_env/Scenario1-v0: &ppo
   n_timesteps: 3000000
   policy: MlpPolicy
   n_envs: 64
-  vec: native
   normalize: true
-  eval_freq: 100000
-  eval_episodes: 50
   learning_rate: 0.0009243021996033619
   n_steps: 256              # per env: 16384 steps per update
   batch_size: 1024
@@ -32,9 +29,17 @@ bot_env/Scenario1-v0: &ppo
 bot_env/Scenario2-v0: *ppo
 bot_env/Scenario3-v0: *ppo
 bot_env/Scenario4-v0: *ppo
-# scenario 5: its costs spread far more between episodes (being heard costs up to 90 dB), so
-# each evaluation point plays 200 held-out episodes (the training is the same)
-bot_env/Scenario5-v0:
-  <<: *ppo
-  eval_episodes: 200
+bot_env/Scenario5-v0: *ppo
 default: *ppo
+# bot train's own options (rl-zoo3 takes them on its command line, --vec-env, --eval-freq and
+# --eval-episodes, and never reads this section: it reads only its env's entry): the native
+# vector env; a held-out evaluation every 1e5 steps of 50 episodes, and of 200 for scenario 5,
+# whose costs spread far more between episodes (being heard costs up to 90 dB)
+bot_train:
+  default: &bot_train
+    vec: native
+    eval_freq: 100000
+    eval_episodes: 50
+  bot_env/Scenario5-v0:
+    <<: *bot_train
+    eval_episodes: 200

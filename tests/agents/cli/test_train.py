@@ -340,6 +340,8 @@ def test_every_shipped_config_passes_the_checks(name):
     path = config_dir() / name
     algo = path.stem
     for env_id in yaml.safe_load(path.read_text()):
+        if env_id == "bot_train":  # bot train's own options, not an entry
+            continue
         entry = load_hyperparameters(algo, env_id if env_id != "default" else S1, path)
         settings, params = split_run_settings(algo, entry)
         check_hyperparameters(algo, settings, params, path)
@@ -384,3 +386,15 @@ def test_out_that_cannot_be_written_is_one_line_whoever_runs_the_tests(
     err = error_line(capsys)
     assert "out" in err and str(tmp_path) in err and "not writable" in err
     assert not (tmp_path / "runs").exists()
+
+
+def test_continuing_a_run_reads_what_it_was_trained_with(runs):
+    """From its config.yaml: the entry and the bot_train section (issue 25)."""
+    from agents.rl.continuation import continued_entry
+
+    first = runs["first"]
+    config = yaml.safe_load((first / "config.yaml").read_text())
+    assert config["bot_train"][S1] == {"eval_freq": 384, "eval_episodes": 2, "vec": "dummy"}
+    entry, source, line = continued_entry(first / "model.zip", "ppo", S1, None)
+    assert source == str(first / "config.yaml") and str(first / "config.yaml") in line
+    assert (entry["n_envs"], entry["n_steps"], entry["eval_freq"]) == (2, 128, 384)

@@ -1,6 +1,7 @@
 """rl-zoo3's formats both ways: our files as rl-zoo3 reads them, rl-zoo3's files and runs here.
 
-rl-zoo3 is not installed: :func:`zoo_reads` reproduces what it does with a hyperparameter file,
+:func:`zoo_reads` reproduces what rl-zoo3 does with a hyperparameter file (test_zoo_train.py
+trains each shipped file in rl-zoo3 itself),
 from ``rl_zoo3/exp_manager.py`` of DLR-RM/rl-baselines3-zoo at commit 22e3ff2 (2026-04-23):
 
 * ``read_hyperparameters`` (lines 332-382): ``yaml.safe_load``, then the env id's entry, else
