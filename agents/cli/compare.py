@@ -6,10 +6,14 @@ import argparse
 import dataclasses
 import shlex
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from agents.cli.common import SubParsers, add_out_arguments, add_parallel_arguments
 from bot_env.registration import check_env_ids
 from bot_env.validation import fail
+
+if TYPE_CHECKING:
+    from agents.experiments.experiment import ExperimentConfig
 
 
 def add_parser(sub: SubParsers) -> None:
@@ -75,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
                 "no `rl` section (rl.algos): add one, or leave --models out",
             )
         config = dataclasses.replace(config, rl_models=args.models)
+    if not args.no_rl:
+        _check_trained_scenarios(config)
     result = run_compare(
         config,
         args.out,
@@ -95,3 +101,30 @@ def run(args: argparse.Namespace) -> int:
     print(summary.read_text() if summary.exists() else "")
     print(f"wrote {result['report']} and report.html ({result['elapsed_s']:.0f} s)")
     return 0
+
+
+def _check_trained_scenarios(config: ExperimentConfig) -> None:
+    """Every RL model of the experiment was trained on the scenario it is compared on.
+
+    A comparison evaluates every agent on each scenario as it is: a model whose run record
+    says it was trained with other env kwargs (``bot train --env-kwargs horizon_steps:20``) is
+    refused in one line, before any env is built (:mod:`agents.rl.trained_env`).
+    """
+    from agents.experiments.manifest import rl_specs
+    from agents.rl.run_records import model_run_record
+    from agents.rl.trained_env import check_trained_scenario
+
+    if not config.rl_algos or config.rl_models is None:
+        return
+    for env_id in config.envs:
+        for models in rl_specs(config.rl_models, config.rl_algos, env_id).values():
+            for m in models:
+                path = Path(str(m["spec"]).split(":", 1)[1])
+                check_trained_scenario(
+                    model_run_record(path),
+                    f"{m['label']} ({path})",
+                    None,
+                    "rl.models",
+                    "models trained on the scenarios as they are (a comparison evaluates every "
+                    "agent on each scenario's own episodes; bot eval applies a run's env kwargs)",
+                )

@@ -16,6 +16,7 @@ from bot_env.registration import check_env_ids
 from bot_env.validation import ConfigError, as_int, fail
 
 if TYPE_CHECKING:
+    from agents.rl.run_records import RunRecord
     from bot_env.record import EpisodeRecord
 
 DEFAULT_EXPERIMENT = "paper"  # `bot eval` without --agent runs this experiment's agents
@@ -31,14 +32,18 @@ def add_parser(sub: SubParsers) -> None:
         "the planner, detection and counter-detection, TMA error and compute.",
     )
     p.add_argument(
-        "--env", action="append", help="env id (repeatable; 'all' for the four; default: all)"
+        "--env",
+        action="append",
+        help="env id (repeatable; 'all': the paper's four scenarios, bot_env/Scenario1-v0 .. "
+        "Scenario4-v0; bot_env/Scenario5-v0 by its id; default: all)",
     )
     p.add_argument(
         "--agent",
         action="append",
         metavar="AGENT",
         help=f"repeatable: one of {agent_names()}, or ALGO:PATH of a trained model "
-        "(default: the agents of configs/experiments/paper.yaml)",
+        "(ALGO: ppo, dqn, ..., or rl-zoo3's ppo_lstm, ppo_mask; default: the agents of "
+        "configs/experiments/paper.yaml)",
     )
     p.add_argument(
         "--episodes", type=int, default=20, help="episodes per agent and env (default: 20)"
@@ -57,6 +62,15 @@ def add_parser(sub: SubParsers) -> None:
         help="evaluate the ALGO:PATH models on raw observations, without their VecNormalize "
         "statistics (a model without them is refused otherwise)",
     )
+    p.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        metavar="KEY:VALUE",
+        default=None,
+        help="scenario overrides of every env, as bot train's --env-kwargs (and rl-zoo3's "
+        "enjoy), e.g. horizon_steps:20 (default: those the ALGO:PATH models were trained "
+        "with, from their run records; a model trained with others is refused)",
+    )
     add_out_arguments(p, Path("out/eval"))
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_parallel_arguments(p)
@@ -73,25 +87,28 @@ def run(args: argparse.Namespace) -> int:
 
     folder = open_run_folder(args.out, overwrite=args.overwrite, resume=args.resume)
     env_ids = check_env_ids(args.env or ["all"], "env")
-    pairs, seed = _checked_agents(args, env_ids)
+    given = _given_env_kwargs(args.env_kwargs, env_ids)
+    pairs, seed, env_kwargs = _checked_agents(args, env_ids, given)
     drawn = REFERENCE_AGENT if REFERENCE_AGENT in dict(pairs) else pairs[0][0]
-    done = folder.start(
-        {
-            "command": "bot eval",
-            "version": bot_env.__version__,
-            "envs": env_ids,
-            "agents": pairs,
-            "models": model_digests(spec for _, spec in pairs),
-            "episodes": args.episodes,
-            "seed": seed,
-        }
-    )
+    settings: dict[str, Any] = {
+        "command": "bot eval",
+        "version": bot_env.__version__,
+        "envs": env_ids,
+        "agents": pairs,
+        "models": model_digests(spec for _, spec in pairs),
+        "episodes": args.episodes,
+        "seed": seed,
+    }
+    if env_kwargs:  # (absent, as before, without: a resumed older run folder still matches)
+        settings["env_kwargs"] = env_kwargs
+    done = folder.start(settings)
     t0 = time.perf_counter()
     evaluation = run_evaluation(
         {env_id: pairs for env_id in env_ids},
         args.episodes,
         seed,
         progress=not args.no_progress,
+        env_kwargs=env_kwargs or None,
         workers=default_workers() if args.workers is None else args.workers,
         backend=args.backend,
         ray_address=args.ray_address,
@@ -104,17 +121,38 @@ def run(args: argparse.Namespace) -> int:
     print(table)
     out = args.out
     write_results(evaluation.results, rows, out)
-    figures = _episode_figures(evaluation.records, env_ids, drawn, seed, out)
+    figures = _episode_figures(evaluation.records, env_ids, drawn, seed, out, env_kwargs)
     elapsed = time.perf_counter() - t0
-    _write_report(out, table, figures, env_ids, [label for label, _ in pairs], args, elapsed)
+    labels = [label for label, _ in pairs]
+    _write_report(out, table, figures, env_ids, labels, args, elapsed, env_kwargs)
     print(f"wrote {out / 'report.md'} ({elapsed:.0f} s)")
     return 0
 
 
+def _given_env_kwargs(items: list[str] | None, env_ids: list[str]) -> dict[str, Any] | None:
+    """``--env-kwargs``, parsed and checked against every env's scenario (None: not given)."""
+    if items is None:
+        return None
+    from agents.rl.training_envs import check_env_kwargs
+    from agents.rl.zoo import parse_pairs
+
+    given = parse_pairs(items, "--env-kwargs")
+    for env_id in env_ids:
+        try:
+            check_env_kwargs(env_id, given)
+        except ConfigError as err:
+            raise ConfigError(f"--env-kwargs: {err}") from None
+    return given
+
+
 def _checked_agents(
-    args: argparse.Namespace, env_ids: list[str]
-) -> tuple[list[tuple[str, Any]], int]:
-    """The ``(label, spec)`` pairs, checked on every env, and the first seed (set as args.seed)."""
+    args: argparse.Namespace, env_ids: list[str], given: dict[str, Any] | None
+) -> tuple[list[tuple[str, Any]], int, dict[str, Any]]:
+    """The checked agents, the first seed and the env kwargs of the evaluation.
+
+    The ``(label, spec)`` pairs, checked on every env; the first seed (set as args.seed); the
+    env kwargs of every env (:func:`_evaluation_env_kwargs`).
+    """
     from agents.experiments.evaluation import cached_env
     from agents.experiments.experiment import load_experiment, no_duplicates
     from agents.registry import make_agent, parse_agent_spec
@@ -129,11 +167,61 @@ def _checked_agents(
     pairs = [(parse_agent_spec(a).label, a) for a in agents]
     no_duplicates([label for label, _ in pairs], "agent")  # a repeat would double its rows
     # before any env is built: every model's scenario, spaces, statistics and seeds
-    _check_models(pairs, env_ids, seed, args.episodes, experiment.seed)
+    records = _check_models(pairs, env_ids, seed, args.episodes, experiment.seed)
+    env_kwargs = _evaluation_env_kwargs(given, records)
     for env_id in env_ids:  # fail fast: bad names, unreadable models
         for _, spec in pairs:
-            make_agent(spec, cached_env(env_id))
-    return pairs, seed
+            make_agent(spec, cached_env(env_id, env_kwargs or None))
+    return pairs, seed, env_kwargs
+
+
+def _evaluation_env_kwargs(
+    given: dict[str, Any] | None, records: list[tuple[str, RunRecord]]
+) -> dict[str, Any]:
+    """The env kwargs every env of the evaluation is made with.
+
+    ``--env-kwargs`` if given, else those the RL models were trained with (their run
+    records'; the scenario's own where they have none). Either way each model must have been
+    trained on the scenario they make (:func:`~agents.rl.trained_env.scenario_differences`):
+    a mismatch is one line. Says in one line when the models' env kwargs are applied.
+    """
+    from agents.rl.trained_env import (
+        describe,
+        format_kwargs,
+        scenario_differences,
+        scenario_overrides,
+        trained_scenario_name,
+    )
+
+    if given is not None:
+        kwargs, origin = dict(given), "--env-kwargs"
+    elif records:
+        label, first = records[0]
+        kwargs = scenario_overrides(first.env_kwargs)
+        origin = f"the run record of {label} ({first.source})"
+    else:
+        return {}
+    for label, record in records:
+        name = trained_scenario_name(record)
+        diff = [] if name is None else scenario_differences(name, record.env_kwargs, kwargs)
+        if not diff:
+            continue
+        trained = format_kwargs(scenario_overrides(record.env_kwargs))
+        where = f"{label} was trained with env kwargs {trained} (run record {record.source})"
+        if given is not None:
+            raise ConfigError(
+                f"--env-kwargs: got {format_kwargs(given)}, but {where}: "
+                f"{describe(diff, 'trained', '--env-kwargs')}; allowed: the env kwargs it was "
+                "trained with, or no --env-kwargs (bot eval then applies its run's)"
+            )
+        raise ConfigError(
+            f"agent: {where}, but {origin} sets {format_kwargs(kwargs)}: "
+            f"{describe(diff, label, 'the other')}; allowed: models trained on the same "
+            "scenario in one bot eval (evaluate the others in a run of their own)"
+        )
+    if given is None and kwargs:
+        print(f"env kwargs of every env: {format_kwargs(kwargs)}, from {origin}")
+    return kwargs
 
 
 def _episode_figures(
@@ -142,6 +230,7 @@ def _episode_figures(
     drawn: str,
     seed: int,
     out: Path,
+    env_kwargs: dict[str, Any],
 ) -> dict[str, str]:
     """The PNG of the drawn agent's first episode in each env; returns env id -> file name."""
     from agents.experiments.evaluation import cached_env
@@ -152,7 +241,7 @@ def _episode_figures(
     for env_id in env_ids:
         name = f"{media_stem(env_id, drawn, seed)}.png"
         record = records[(env_id, drawn, seed)]
-        world = cached_env(env_id).unwrapped.world  # type: ignore[attr-defined]
+        world = cached_env(env_id, env_kwargs or None).unwrapped.world  # type: ignore[attr-defined]
         save_episode_png(record, out / name, world, dpi=70)
         figures[env_id] = name
     return figures
@@ -175,14 +264,18 @@ def _unnormalized(agents: list[Any]) -> list[Any]:
 
 def _check_models(
     pairs: list[tuple[str, Any]], env_ids: list[str], seed: int, episodes: int, default: int
-) -> None:
-    """Each RL model fits each env (``check_model``) and its run's seeds avoid ``seed``'s range."""
+) -> list[tuple[str, RunRecord]]:
+    """Each RL model fits each env (``check_model``) and its run's seeds avoid ``seed``'s range.
+
+    Returns the ``(label, run record)`` of each model that has one.
+    """
     from agents.experiments.manifest import seed_overlaps, seed_ranges
     from agents.registry import parse_agent_spec
     from agents.rl.hyperparameters import EVAL_SEED_OFFSET
     from agents.rl.model_loading import check_model
 
     lo, hi = seed, seed + episodes - 1
+    records: list[tuple[str, RunRecord]] = []
     for label, spec in pairs:
         parsed = parse_agent_spec(spec)
         if not parsed.is_rl:
@@ -193,6 +286,8 @@ def _check_models(
             record = check_model(parsed.name, parsed.path, env_id, normalize)
             if record is None:
                 continue
+            if (label, record) not in records:
+                records.append((label, record))
             overlap = seed_overlaps(seed_ranges(record.seed, record.n_envs), lo, hi)
             if overlap:
                 raise ConfigError(
@@ -203,15 +298,19 @@ def _check_models(
                     f"episodes avoid them, e.g. the default {default} (the comparison's "
                     "evaluation range)"
                 )
+    return records
 
 
-def _write_report(out, table, figures, env_ids, labels, args, elapsed) -> None:
+def _write_report(out, table, figures, env_ids, labels, args, elapsed, env_kwargs) -> None:
+    from agents.rl.trained_env import format_kwargs
+
+    kwargs = f"; env kwargs: {format_kwargs(env_kwargs)}" if env_kwargs else ""
     lines = [
         "# bot_env evaluation",
         "",
         f"Command: `bot {shlex.join(args.argv)}` "
         f"(envs: {', '.join(env_ids)}; agents: {', '.join(labels)}; {args.episodes} episodes "
-        f"from seed {args.seed}); {elapsed:.0f} s.",
+        f"from seed {args.seed}{kwargs}); {elapsed:.0f} s.",
         "",
         "Mean stage cost in dB over the controlled steps (lower is better), mean ± 95% CI over "
         "episodes; regret and the difference against the planner (`mdp`) are paired over the "

@@ -10,7 +10,7 @@ from __future__ import annotations
 import copy
 import functools
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
 
@@ -50,6 +50,9 @@ class RunRecord:
         The file the record comes from (``run.json`` or ``manifest.json``).
     observation_features : str or None
         The observation it was trained on (:func:`record_features`); None: the default.
+    env_kwargs : dict
+        The env kwargs it was trained with, as recorded (a variant's included; ``{}``: none):
+        :mod:`agents.rl.trained_env` compares their scenario with an env's.
     """
 
     algo: str
@@ -59,6 +62,7 @@ class RunRecord:
     normalize: bool | None
     source: Path
     observation_features: str | None = None
+    env_kwargs: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
 
 
 def record_features(env_kwargs: Any, name: Any, field: str) -> str | None:
@@ -209,6 +213,7 @@ def _bot_train_record(run_json: Path) -> RunRecord:
     normalize = info.get("normalize", entry.get("normalize"))
     if isinstance(normalize, (str, dict)):  # VecNormalize options (rl-zoo3's form)
         normalize = True
+    env_kwargs = info.get("env_kwargs", _mapping_or_none(entry.get("env_kwargs")))
     return RunRecord(
         algo=str(info["algo"]),
         env=str(info["env"]),
@@ -216,11 +221,8 @@ def _bot_train_record(run_json: Path) -> RunRecord:
         n_envs=n_envs,
         normalize=normalize if isinstance(normalize, bool) else None,
         source=run_json,
-        observation_features=record_features(
-            info.get("env_kwargs", _mapping_or_none(entry.get("env_kwargs"))),
-            None,
-            f"model: {run_json}",
-        ),
+        observation_features=record_features(env_kwargs, None, f"model: {run_json}"),
+        env_kwargs=dict(env_kwargs or {}),
     )
 
 
@@ -235,6 +237,7 @@ def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
     config = config if isinstance(config, dict) else {}
     ours = {zoo: algo for algo, zoo in ZOO_ALGOS.items()}
     normalize = config.get("normalize", False)
+    env_kwargs = _mapping_or_none(config.get("env_kwargs", args.get("env_kwargs")))
     return RunRecord(
         algo=ours.get(str(args["algo"]), str(args["algo"])),
         env=str(args["env"]),
@@ -242,11 +245,8 @@ def _zoo_record(args_yml: Path, config_yml: Path) -> RunRecord:
         n_envs=_strict_int(config.get("n_envs", 1), f"model: {config_yml}: n_envs", 1),
         normalize=True if isinstance(normalize, (str, dict)) else bool(normalize),
         source=args_yml,
-        observation_features=record_features(
-            _mapping_or_none(config.get("env_kwargs", args.get("env_kwargs"))),
-            None,
-            f"model: {config_yml}",
-        ),
+        observation_features=record_features(env_kwargs, None, f"model: {config_yml}"),
+        env_kwargs=dict(env_kwargs or {}),
     )
 
 
@@ -297,6 +297,9 @@ def model_run_record(model_path: str | Path) -> RunRecord | None:
         return None
     manifest, rec = found
     normalize = rec.get("normalize")
+    env_kwargs = dict(rec.get("env_kwargs") or {})
+    if rec.get("name") in RL_VARIANTS:  # a variant's own env kwargs, where it does not record them
+        env_kwargs = {**RL_VARIANTS[rec["name"]]["env_kwargs"], **env_kwargs}
     return RunRecord(
         algo=rec["algo"],
         env=rec["env"],
@@ -307,4 +310,5 @@ def model_run_record(model_path: str | Path) -> RunRecord | None:
         observation_features=record_features(
             rec.get("env_kwargs"), rec.get("name"), f"model: {manifest}"
         ),
+        env_kwargs=env_kwargs,
     )
