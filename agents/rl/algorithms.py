@@ -10,8 +10,9 @@ from bot_env.validation import fail
 
 #: algorithm names (``--algo``), the one list every command and file refers to
 ALGOS = ("ppo", "dqn", "a2c", "maskable_ppo", "recurrent_ppo")
-#: rl-zoo3's names of our algorithms where they differ (``rl_zoo3.utils.ALGOS``, sb3-contrib's
-#: docs): accepted wherever an algorithm is named, and read as ours (:func:`canonical_algo`)
+#: the names rl-zoo3 users know our algorithms by: rl-zoo3's ``ppo_lstm`` (``rl_zoo3.utils.ALGOS``)
+#: and sb3-contrib's ``ppo_mask`` (its module of MaskablePPO, which rl-zoo3 2.9 does not have);
+#: accepted wherever an algorithm is named, and read as ours (:func:`canonical_algo`)
 ZOO_ALIASES = {"ppo_lstm": "recurrent_ppo", "ppo_mask": "maskable_ppo"}
 
 #: named variants of an algorithm: a row of its own in a comparison, trained with the base

@@ -1,6 +1,7 @@
 # MaskablePPO (sb3-contrib), which takes the env's action_masks(), for the five scenarios, in
 # rl-zoo3's format (one entry per env id sharing the anchor &maskable_ppo; see ppo.yaml).
-# rl-zoo3 has no MaskablePPO: `bot train --algo maskable_ppo` reads this file, rl-zoo3 does not
+# rl-zoo3 (2.9) has no MaskablePPO: `bot train --algo maskable_ppo` (or ppo_mask) trains this
+# file with masks; rl-zoo3's `--algo ppo -conf` of it trains plain PPO on the same values
 # (docs/rl_researchers.md). Measured on 2 cores (issue #5): DummyVecEnv with 8 envs and one
 # torch thread; VecNormalize on observations and rewards. n_timesteps: the budget of
 # docs/rl.md, "Training budget and learning curves".
