@@ -12,7 +12,11 @@ and learning-curve charts, written into ``--out``. Unlike ``bot compare --resume
 episode: the episode figures and animations are not redrawn (the report names ``RUN``'s, and
 its GIF sizes are read there). The header keeps the run's command, experiment file, workers,
 backend and wall time (read from ``RUN/report.md``) and the account of the episodes it took
-with ``--reuse`` (``RUN/run.json``).
+with ``--reuse`` (``RUN/run.json``). With ``--media`` the episode figures and animations are
+redrawn too, with this checkout's drawing code: the drawn episodes (the media agent's and the
+oracle's at the media seed, in each scenario) are played again, and each must give the run's
+result for that episode (its mean cost and step count, to the bit) before it is drawn, so the
+figures show the run's episodes.
 The experiment is the run's, as ``RUN/run.json`` records it (its envs after ``--env``, agents,
 reference, seeds, media; RL models unless it ran with ``--no-rl``), with the RL models of
 ``--models`` (default: the run's folder), which must be the run's models. With the code of the
@@ -28,10 +32,10 @@ from dataclasses import asdict, fields
 from pathlib import Path
 
 from agents.experiments import compare
-from agents.experiments.evaluation import EpisodeResult
+from agents.experiments.evaluation import EpisodeResult, cached_env, play_episode
 from agents.experiments.experiment import ExperimentConfig, MediaConfig
 from agents.experiments.manifest import rl_specs
-from agents.experiments.media import media_stem
+from agents.experiments.media import episode_media, media_stem
 from agents.experiments.outputs import normal_json
 from agents.experiments.report import to_markdown, write_report
 from agents.experiments.report_sections import (
@@ -41,6 +45,7 @@ from agents.experiments.report_sections import (
     scenario_blocks,
     summary_blocks,
 )
+from agents.registry import ORACLE_AGENT, make_agent
 
 # the header line; a run of before sessions were recorded gives its wall time there ("N s on")
 HEADER = re.compile(
@@ -68,6 +73,49 @@ def run_config(experiment: dict, source: str, models: str | None) -> ExperimentC
     )
 
 
+def redraw_media(config: ExperimentConfig, results: list[EpisodeResult], out: Path) -> None:
+    """Play the run's drawn episodes again, check them against the run, draw them into ``out``.
+
+    Raises SystemExit if a replayed episode's mean cost or step count is not the run's.
+    """
+    m = config.media
+    specs = dict(zip(config.labels, config.agents, strict=True))
+    drawn = [m.agent] + (
+        [ORACLE_AGENT] if ORACLE_AGENT in specs and m.agent != ORACLE_AGENT else []
+    )
+    run = {(r.env_id, r.agent, r.seed): r for r in results}
+    for e in config.envs:
+        records = {}
+        for label in drawn:
+            env = cached_env(e)
+            result, record = play_episode(env, make_agent(specs[label], env, m.seed), m.seed, e)
+            before = run.get((e, label, m.seed))
+            if before is None or (result.mean_cost, result.steps) != (
+                before.mean_cost,
+                before.steps,
+            ):
+                raise SystemExit(
+                    f"media: {e} {label} seed {m.seed} replayed to mean cost {result.mean_cost!r} "
+                    f"in {result.steps} steps; the run has "
+                    f"{None if before is None else (before.mean_cost, before.steps)}"
+                )
+            records[label] = record
+        stem = media_stem(e, m.agent, m.seed)
+        d = episode_media(
+            records[m.agent],
+            stem,
+            m.animations,
+            m.fps,
+            m.every,
+            m.colors,
+            m.agent,
+            records.get(ORACLE_AGENT),
+        )
+        for name, data in d["files"].items():
+            (out / name).write_bytes(data)
+        print(f"redrew {', '.join(sorted(d['files']))} ({e}: the run's episode, replayed equal)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -76,6 +124,11 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="where to write (not RUN)")
     parser.add_argument(
         "--models", default=None, help="the RL models' folder of the run (default: the run's)"
+    )
+    parser.add_argument(
+        "--media",
+        action="store_true",
+        help="also redraw the episode figures and animations (replays the drawn episodes)",
     )
     args = parser.parse_args()
     if args.out.resolve() == args.run.resolve():
@@ -120,10 +173,14 @@ def main() -> None:
     if model_rows:
         (out / "summary_rl_models.json").write_text(json.dumps(model_rows, indent=2))
     m = config.media
+    media_dir = args.run
+    if args.media:
+        redraw_media(config, results, out)
+        media_dir = out
     media = {}
     for e in config.envs:
         stem = media_stem(e, m.agent, m.seed)
-        gif = args.run / f"{stem}.gif"
+        gif = media_dir / f"{stem}.gif"
         drawn = next(r for r in results if (r.env_id, r.agent, r.seed) == (e, m.agent, m.seed))
         media[e] = {
             "png": f"{stem}.png",

@@ -443,6 +443,11 @@ def learning_curve(
 
 
 def model_spread(model_results: Sequence[EpisodeResult], labels: Sequence[str]) -> float:
-    """Standard deviation over models of each model's mean cost (dB)."""
-    means = [np.mean([r.mean_cost for r in model_results if r.agent == lab]) for lab in labels]
+    """Standard deviation over models of each model's mean cost (dB).
+
+    Each model's costs are summed in seed order, so the spread does not depend on the order in
+    which the episodes finished (2 workers and 1 give the same float).
+    """
+    ordered = sorted(model_results, key=lambda r: r.seed)
+    means = [np.mean([r.mean_cost for r in ordered if r.agent == lab]) for lab in labels]
     return float(np.std(means, ddof=1)) if len(means) > 1 else float("nan")

@@ -55,3 +55,35 @@ def test_redraw_report_gives_the_runs_files_byte_for_byte(tmp_path: Path, rl: bo
     for name in written:
         assert (out / name).read_bytes() == (run / name).read_bytes(), name
     assert "ppo" in (run / "report.md").read_text() if rl else True
+
+
+def test_media_redraws_the_runs_episode_figures_and_refuses_other_episodes(tmp_path: Path):
+    """``--media`` replays the drawn episodes: equal to the run's, they draw the run's figure."""
+    config = tmp_path / "tiny.yaml"
+    config.write_text(EXPERIMENT)
+    run = tmp_path / "run"
+    argv = ["compare", "--config", str(config), "--out", str(run), "--no-animations"]
+    assert main([*argv, "--workers", "1", "--no-progress", "--no-rl"]) == 0
+    out = tmp_path / "redrawn"
+    command = [sys.executable, str(SCRIPT), str(run), "--out", str(out), "--media"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr[-2000:]
+    figure = "episode_Scenario1-v0_greedy_seed7.png"
+    assert (out / figure).read_bytes() == (run / figure).read_bytes()
+    assert (out / "report.md").read_bytes() == (run / "report.md").read_bytes()
+    # a run whose drawn episode is not what this code plays: refused, nothing drawn
+    lines = (run / "episodes.jsonl").read_text().splitlines()
+    tampered = [
+        line.replace('"mean_cost": ', '"mean_cost": 1', 1)
+        if '"agent": "greedy", "seed": 7,' in line
+        else line
+        for line in lines
+    ]
+    assert tampered != lines
+    (run / "episodes.jsonl").write_text("\n".join(tampered) + "\n")
+    other = tmp_path / "other"
+    command = [sys.executable, str(SCRIPT), str(run), "--out", str(other), "--media"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert done.returncode != 0
+    assert "media: bot_env/Scenario1-v0 greedy seed 7 replayed" in done.stderr
+    assert not (other / figure).exists()
