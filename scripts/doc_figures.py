@@ -42,6 +42,10 @@ def main() -> None:
             "100",
             "--frequency",
             "300",
+            "--max-range",  # the paper's Fig. 1 window (bot field's default shows 90 km x 2 km)
+            "40000",
+            "--max-depth",
+            "1000",
             "--out",
             str(out / "tl_temperate_300Hz_src100m.png"),
         ]

@@ -4,13 +4,11 @@ Reading (:func:`load_hyperparameters`) follows rl-zoo3's ``read_hyperparameters`
 are parsed, never evaluated (:mod:`agents.rl.zoo`). ``policy_kwargs`` may also be a mapping
 with ``activation_fn`` by name (as Optuna's ``best.yaml`` writes it).
 
-``bot train``'s own options ``eval_freq``, ``eval_episodes`` and ``vec`` (:data:`BOT_TRAIN_KEYS`:
-rl-zoo3 takes them on its command line, and would pass them to the algorithm from an entry)
-are kept in the file's top-level section ``bot_train`` (:data:`BOT_TRAIN_SECTION`), keyed by
-env id or ``default`` as the entries are; rl-zoo3 reads only its env's entry, so the file
-loads in rl-zoo3 as it is. An entry may still set them itself (older files; it wins over the
-section). A run's own ``config.yaml`` is such a file (the older format with ``algo``, ``env``,
-``hyperparameters`` at the top is read too).
+``bot train``'s own options ``eval_freq``, ``eval_episodes``, ``vec`` (:data:`BOT_TRAIN_KEYS`,
+which rl-zoo3 would pass to the algorithm) sit in the top-level section ``bot_train``, keyed by
+env id or ``default``; rl-zoo3 reads only its env's entry, so the file loads there as it is. An
+entry may still set them (older files; the entry wins). A run's ``config.yaml`` is such a file
+(the older format with ``algo``, ``env``, ``hyperparameters`` at the top is read too).
 """
 
 from __future__ import annotations

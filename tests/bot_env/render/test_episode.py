@@ -283,7 +283,7 @@ def test_bot_eval_figures_name_the_agent(s1, tmp_path, monkeypatch):
     record, _ = s1
     seen = _capture_drawn_legends(monkeypatch)
     env_id = "bot_env/Scenario1-v0"
-    figures = _episode_figures({(env_id, "greedy", 0): record}, [env_id], "greedy", 0, tmp_path)
+    figures = _episode_figures({(env_id, "greedy", 0): record}, [env_id], "greedy", 0, tmp_path, {})
     assert (tmp_path / figures[env_id]).is_file()
     assert len(seen) == 1 and "carrier (greedy)" in seen[0] and "greedy ($C^W$)" in seen[0]
 
