@@ -37,14 +37,16 @@ pre-commit: $(STAMP)  # install the git hooks of .pre-commit-config.yaml
 test: lint  # ruff, ruff format, mypy, then the suite
 	$(BIN)/python -m pytest -q
 
-# mutmut over the core physics and the planner's DP ([tool.mutmut] of pyproject.toml; the
-# mutants/ folder it writes is git-ignored); the score and the equivalent mutants are in
-# docs/validation.md, "Mutation testing". About 10 min on 2 busy CPUs: one module with
-# `make mutation MUTANTS="bot_env.costs*"`
+# mutmut over the core physics, the planner's DP and the simulation core ([tool.mutmut] of
+# pyproject.toml; the mutants/ folder it writes is git-ignored), then the simulation core's
+# numba kernels and module constants, which mutmut skips, with the JIT off
+# (scripts/mutate_kernels.py); the score and the equivalent mutants are in docs/validation.md,
+# "Mutation testing". One module: `make mutation MUTANTS="bot_env.costs*"`
 MUTANTS ?=
 MUTMUT_CHILDREN ?= 2
 mutation: $(STAMP)
 	$(BIN)/mutmut run --max-children $(MUTMUT_CHILDREN) $(MUTANTS)
+	$(BIN)/python scripts/mutate_kernels.py --max-children $(MUTMUT_CHILDREN) $(MUTANTS)
 	$(BIN)/mutmut results  # the survivors, if any: `mutmut show NAME` for a diff
 	$(BIN)/python scripts/mutation_score.py  # per module, equivalent and message-only left out
 

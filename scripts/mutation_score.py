@@ -1,7 +1,9 @@
 """The mutation score of `make mutation`, per module, from mutmut's results in mutants/.
 
 mutmut 3 keeps one ``<module>.py.meta`` (JSON) per mutated file, with the exit code of the
-tests on each mutant (mutmut's own reading: 1 and 3 killed, 0 survived). The score counts the
+tests on each mutant (mutmut's own reading: 1 and 3 killed, 0 survived);
+``scripts/mutate_kernels.py`` writes the same for the numba kernels and module constants
+mutmut skips, under ``mutants/njit/`` (their rows: ``njit/<path>``). The score counts the
 mutants that change behaviour: the equivalent and message-only mutants listed in
 ``EXCLUDED`` below (with why; docs/validation.md, "Mutation testing") are left out of both
 the killed and the total. A listed mutant that mutmut no longer generates, or that is killed,

@@ -52,3 +52,13 @@ def test_no_results_is_an_error(tmp_path):
     assert out.returncode == 1 and "run `mutmut run` first" in out.stderr
     listed = _run("--list")
     assert listed.returncode == 0 and f"* `{LISTED}`: equivalent" in listed.stdout
+
+
+def test_the_kernel_drivers_results_are_counted_as_their_own_modules(tmp_path):
+    # scripts/mutate_kernels.py writes mutants/njit/<path>.meta in mutmut's format
+    _meta(tmp_path, "njit/bot_env/sim/kernels.py", {"bot_env.sim.kernels.x_f__mutmut_1": 1})
+    _meta(tmp_path, "bot_env/sim/core.py", {"bot_env.sim.core.x_g__mutmut_1": 0})
+    out = _run("--mutants", str(tmp_path))
+    assert "| njit/bot_env/sim/kernels.py | 1 | 0 | 0 | 1 | 0 | 0 | 100.0 |" in out.stdout
+    assert "| bot_env/sim/core.py | 1 | 0 | 0 | 0 | 1 | 0 | 0.0 |" in out.stdout
+    assert "| all | 2 | 0 | 0 | 1 | 1 | 0 | 50.0 |" in out.stdout
