@@ -39,6 +39,7 @@ import time
 import types
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -73,7 +74,7 @@ def disable_jit() -> None:
 
     if any(name == "bot_env" or name.startswith("bot_env.") for name in sys.modules):
         raise RuntimeError("disable_jit: bot_env was imported with the JIT on")
-    numba_config.DISABLE_JIT = True
+    numba_config.DISABLE_JIT = True  # type: ignore[attr-defined]
 
 
 def _is_njit(decorator) -> bool:
@@ -129,8 +130,10 @@ def make_mutants(path: str) -> list[Mutant]:
     stripped = parsed.with_changes(body=body).code
     module, mutations, _, _ = create_mutations(path, stripped)
     modname = path[: -len(".py")].replace("/", ".")
-    owners = {}  # top-level statement -> (mangled name, names it binds)
-    ids = {}
+    Statement = cst.SimpleStatementLine | cst.BaseCompoundStatement
+    # top-level statement -> (mangled name, names it binds)
+    owners: dict[cst.CSTNode, tuple[str, tuple[str, ...]]] = {}
+    ids: dict[cst.CSTNode, set[int]] = {}
     for stmt in module.body:
         if isinstance(stmt, cst.FunctionDef) and stmt.name.value in kernels:
             owners[stmt] = (f"x_{stmt.name.value}", (stmt.name.value,))
@@ -140,21 +143,21 @@ def make_mutants(path: str) -> list[Mutant]:
     counts: dict[cst.CSTNode, int] = {}
     out = []
     for m in mutations:
-        owner = m.contained_by_top_level_function
+        owner: cst.CSTNode | None = m.contained_by_top_level_function
         if owner is None:  # module-level code: a constant's statement, if any
             owner = next((s for s, i in ids.items() if id(m.original_node) in i), None)
-        if owner not in owners:
+        if owner is None or owner not in owners:
             continue
         counts[owner] = counts.get(owner, 0) + 1
         mangled, names = owners[owner]
-        mutated = deep_replace(owner, m.original_node, m.mutated_node)
+        mutated = cast(Statement, deep_replace(owner, m.original_node, m.mutated_node))
         out.append(
             Mutant(
                 name=f"{modname}.{mangled}__mutmut_{counts[owner]}",
                 path=path,
                 module=modname,
                 names=names,
-                original=cst.Module(body=[owner]).code,
+                original=cst.Module(body=[cast(Statement, owner)]).code,
                 mutated=cst.Module(body=[mutated]).code,
             )
         )

@@ -44,6 +44,11 @@ NAN_IGNORED = (
     "comparison never picks it and starts from the worst value"
 )
 
+#: the simulation core's index arrays: every caller passes int64 rows, and numba's kernels and
+#: numpy's indexing read any integer array alike
+ROWS = "equivalent: dtype=np.int64 dropped from the rows; they are integer index arrays already"
+UNUSED = "equivalent: a scratch buffer one entry larger; the extra entry is never read"
+
 EXCLUDED: dict[str, str] = {
     # bot_env/costs.py
     "bot_env.costs.xǁHideFactorǁ__call____mutmut_3": DTYPE,
@@ -173,6 +178,166 @@ EXCLUDED: dict[str, str] = {
         )
         for i in (31, 33)
     },
+    # bot_env/sim/core.py
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁ{name}": ROWS
+        for name in (
+            "carrier_velocity__mutmut_4",
+            "carrier_velocity__mutmut_6",
+            "belief__mutmut_3",
+            "belief__mutmut_5",
+            "observation__mutmut_4",
+            "observation__mutmut_6",
+            "decision_keys__mutmut_4",
+            "decision_keys__mutmut_6",
+            "_advance__mutmut_4",
+            "_advance__mutmut_6",
+            "_update_masks__mutmut_4",
+            "_update_masks__mutmut_6",
+        )
+    },
+    "bot_env.sim.core.xǁSimulatorǁcarrier_velocity__mutmut_20": (
+        "equivalent: the course's first step passed as (x, y, z) instead of (x, y); the kernel "
+        "reads its x and y only"
+    ),
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁobservation__mutmut_{i}": (
+            "equivalent: the `True in bad` shortcut before flatnonzero changed; an observation "
+            "always has an unclipped column (each target's 0/1 flag), so the list is the same"
+        )
+        for i in (68, 70)
+    },
+    "bot_env.sim.core.xǁSimulatorǁ_update_masks__mutmut_16": (
+        "equivalent: None written into a bool array is False"
+    ),
+    "bot_env.sim.core.xǁSimulatorǁ_update_tma__mutmut_59": RESHAPE,
+    "bot_env.sim.core.xǁSimulatorǁ_update_tma__mutmut_68": RESHAPE,
+    "bot_env.sim.core.xǁSimulatorǁ_update_tma__mutmut_74": (
+        "equivalent: tracks step at t > 0 -> t >= 0; no track exists at time 0 (reset forgets "
+        "them before observing time 0; a branch is first observed at t0 + 1)"
+    ),
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁ_start_tracks__mutmut_{i}": (
+            "equivalent: dtype=float dropped; FilterBank.start_from converts the estimate to float"
+        )
+        for i in (25, 27, 30, 32)
+    },
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁ__init____mutmut_{i}": DTYPE
+        for i in (66, 68, 71, 73, 79, 81)
+    },
+    "bot_env.sim.core.xǁSimulatorǁ__init____mutmut_55": (
+        "equivalent: one more entry of the headings' sines and cosines (time index "
+        "total_steps + 1), never read"
+    ),
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁ__init____mutmut_{i}": (
+            "equivalent: dtype=np.int64 dropped; np.full of a Python int is int64"
+        )
+        for i in (93, 96)
+    },
+    **{
+        f"bot_env.sim.core.xǁSimulatorǁ__init____mutmut_{i}": (
+            "equivalent: the prefix's mask of all moves as float ones; the kernel reads it as truth"
+        )
+        for i in (99, 101)
+    },
+    "bot_env.sim.core.xǁSimulatorǁ_observe__mutmut_95": (
+        "equivalent: counter-detection at SE > 0 -> SE >= 0 differs at exactly 0.0 dB only"
+    ),
+    # bot_env/sim/features.py
+    "bot_env.sim.features.xǁPlannerFeaturesǁ__init____mutmut_12": (
+        "equivalent: the codec name 'UTF-8' for 'utf-8'"
+    ),
+    "bot_env.sim.features.xǁPlannerFeaturesǁ__init____mutmut_37": (
+        "equivalent: one more (never filled, never read) row of prior covariances; times are "
+        "clipped to total_steps"
+    ),
+    **{f"bot_env.sim.features.xǁPlannerFeaturesǁ__init____mutmut_{i}": ZIP for i in (43, 46, 47)},
+    **{
+        f"bot_env.sim.features.xǁPlannerFeaturesǁ__init____mutmut_{i}": DTYPE
+        for i in (50, 52, 55, 57, 67, 69)
+    },
+    "bot_env.sim.features.xǁPlannerFeaturesǁapplied_actions__mutmut_21": (
+        "equivalent: the nearest allowed move taken for allowed moves too; it is the move itself "
+        "(distance 0)"
+    ),
+    **{
+        f"bot_env.sim.features.xǁPlannerFeaturesǁ{name}": (
+            "equivalent: dtype=np.int64 dropped from the time indices; they are integers already"
+        )
+        for name in (
+            "next_xy__mutmut_7",
+            "next_xy__mutmut_9",
+            "expected_costs__mutmut_3",
+            "expected_costs__mutmut_5",
+        )
+    },
+    **{
+        f"bot_env.sim.features.xǁPlannerFeaturesǁ{name}": DTYPE
+        for name in (
+            "next_xy__mutmut_26",
+            "next_xy__mutmut_28",
+            "next_xy__mutmut_30",
+            "next_xy__mutmut_32",
+            "expected_costs__mutmut_26",
+            "expected_costs__mutmut_28",
+        )
+    },
+    "bot_env.sim.features.xǁPlannerFeaturesǁexpected_costs__mutmut_29": (
+        "equivalent: the generic path taken with packed fields; World.pair_costs then calls the "
+        "same packed kernel on the same sums, so the costs are the same bit for bit"
+    ),
+    **{
+        f"bot_env.sim.features.xǁPlannerFeaturesǁexpected_costs__mutmut_{i}": (
+            "equivalent: dtype=bool dropped; the masks are bool arrays already"
+        )
+        for i in (55, 57)
+    },
+    "bot_env.sim.features.xǁPlannerFeaturesǁexpected_costs__mutmut_63": (
+        "equivalent: take_along_axis without axis=1 takes the last axis, the same for 2-D"
+    ),
+    **{
+        f"bot_env.sim.features.x_check_observation_features__mutmut_{i}": (
+            "equivalent: the separator of the allowed values; there is one value, so it never "
+            "appears"
+        )
+        for i in (11, 12)
+    },
+    # bot_env/sim/branches.py, state.py, observation.py
+    "bot_env.sim.branches.x_prefix_positions__mutmut_15": (
+        "equivalent: + zero -> - zero; x - 0.0 == x + 0.0 (a signed zero aside, equal)"
+    ),
+    **{f"bot_env.sim.state.xǁTargetLawsǁfrom_targets__mutmut_{i}": DTYPE for i in (4, 6, 19, 21)},
+    "bot_env.sim.observation.x_observation_space__mutmut_24": (
+        "equivalent: dtype=np.float32 dropped from Box; its default dtype is float32"
+    ),
+    **{
+        f"bot_env.sim.observation.x_observation_space__mutmut_{i}": (
+            "equivalent: a bound left float64; Box casts it to its float32 dtype, and every "
+            "bound is exact in float32"
+        )
+        for i in (25, 26)
+    },
+    # the njit kernels of bot_env/sim (scripts/mutate_kernels.py, numba's JIT off)
+    **{
+        f"bot_env.sim.kernels.x_advance_rows__mutmut_{i}": (
+            "equivalent: the initial 'best' of the nearest-move search; every row has an allowed "
+            "move (the holding fallback), which overwrites it"
+        )
+        for i in (13, 14)
+    },
+    "bot_env.sim.kernels.x_mask_rows__mutmut_13": (
+        "equivalent: anything = None instead of False; `None or ok` is ok"
+    ),
+    "bot_env.sim.kernels.x_losses_rows__mutmut_6": UNUSED,
+    "bot_env.sim.kernels.x_losses_rows__mutmut_9": UNUSED,
+    "bot_env.sim.features.x_psd_cholesky__mutmut_2": (
+        "equivalent: cov.shape[1] for shape[0] of a square matrix"
+    ),
+    "bot_env.sim.features.x_next_target_xy__mutmut_11": UNUSED,
+    "bot_env.sim.features.x_mean_costs_kernel__mutmut_8": UNUSED,
+    "bot_env.sim.observation.x_observation_rows__mutmut_56": "equivalent: col - 0 is col + 0",
 }
 
 
