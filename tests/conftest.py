@@ -36,3 +36,14 @@ def small_ocean() -> Ocean:
 @pytest.fixture
 def small_grid() -> FieldGrid:
     return FieldGrid(max_range=3000.0, range_step=50.0, max_depth=600.0, depth_step=10.0)
+
+
+@pytest.fixture
+def no_env(monkeypatch):
+    """Building a BOTEnv fails the test: errors must come before any env is built."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("an env was built")
+
+    monkeypatch.setattr("bot_env.envs.bot_env.BOTEnv.__init__", refuse)
+    monkeypatch.setattr("bot_env.envs.vector_env.BOTVectorEnv.__init__", refuse)

@@ -194,17 +194,6 @@ def test_an_rl_zoo3_file_trains(tmp_path):
     assert model.policy.activation_fn is torch.nn.ReLU
 
 
-@pytest.fixture
-def no_env(monkeypatch):
-    """Building a BOTEnv fails the test: errors must come before any env is built."""
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("an env was built")
-
-    monkeypatch.setattr("bot_env.envs.bot_env.BOTEnv.__init__", refuse)
-    monkeypatch.setattr("bot_env.envs.vector_env.BOTVectorEnv.__init__", refuse)
-
-
 @pytest.mark.parametrize(
     ("argv", "words"),
     [

@@ -46,17 +46,6 @@ def _one_line(capsys) -> str:
     return err
 
 
-@pytest.fixture
-def no_env(monkeypatch):
-    """Building a BOTEnv fails the test: errors must come before any env is built."""
-
-    def refuse(*args, **kwargs):
-        raise AssertionError("an env was built")
-
-    monkeypatch.setattr("bot_env.envs.bot_env.BOTEnv.__init__", refuse)
-    monkeypatch.setattr("bot_env.envs.vector_env.BOTVectorEnv.__init__", refuse)
-
-
 def test_continuing_a_committed_model_keeps_its_manifest_hyperparameters(tmp_path, capsys):
     """Today's values of configs/agents/ppo.yaml (gamma 0.99, 3e-4, batch 256, 8 dummy envs)
     were used before: a continuation must train with the model's own."""
